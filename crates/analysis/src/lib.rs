@@ -1,0 +1,1 @@
+//! emt-analysis: see docs/architecture.md.

@@ -1,0 +1,47 @@
+//! `emt`: the command-line front end. Wires the library crates together; the only crate that prints.
+
+mod cmd;
+mod exit;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// EMT: an electromagnetic-transient simulator for power systems and power electronics.
+#[derive(Parser)]
+#[command(name = "emt", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate a SPICE-style netlist and write waveforms (CSV or COMTRADE).
+    Sim(cmd::sim::Args),
+    /// Design a controller from a plant model (IMC, IMC-PID, Cohen-Coon).
+    #[command(subcommand)]
+    Design(cmd::design::Design),
+    /// FFT/THD analysis of a waveform file (CSV or COMTRADE).
+    Thd(cmd::thd::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let result = match cli.command {
+        None => cmd::report::run(),
+        Some(Command::Sim(args)) => cmd::sim::run(args),
+        Some(Command::Design(d)) => cmd::design::run(d),
+        Some(Command::Thd(args)) => cmd::thd::run(args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => e.report(),
+    }
+}

@@ -1,0 +1,1 @@
+//! emt-control: see docs/architecture.md.

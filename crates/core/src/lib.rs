@@ -1,0 +1,1 @@
+//! emt-core: see docs/architecture.md.

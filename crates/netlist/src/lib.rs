@@ -1,0 +1,1 @@
+//! emt-netlist: see docs/architecture.md.

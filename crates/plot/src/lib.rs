@@ -1,0 +1,1 @@
+//! emt-plot: see docs/architecture.md.

@@ -1,0 +1,38 @@
+//! Helpers shared by the end-to-end tests: locating the binary and the repository, running commands.
+
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+/// The repository root (two levels above the cli crate).
+pub fn repo_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().expect("repo root")
+}
+
+/// A `Command` for the `emt` binary built by cargo for this test run, started in the repository root.
+pub fn emt() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_emt"));
+    c.current_dir(repo_root());
+    c
+}
+
+/// Run a command and return its output, panicking with context if it cannot be started.
+pub fn run(mut c: Command) -> Output {
+    c.output().unwrap_or_else(|e| panic!("cannot run {c:?}: {e}"))
+}
+
+/// A fresh, empty scratch directory under the cargo target directory, unique to `name`.
+pub fn scratch(name: &str) -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("scratch dir");
+    d
+}
+
+/// Require an external tool (ngspice, python3 with a package): fail loudly with the install hint,
+/// never skip silently.
+pub fn require_tool(program: &str, hint: &str) {
+    let ok = Command::new(program).arg("--version").output().is_ok();
+    assert!(ok, "`{program}` is needed by this test and was not found: {hint}");
+}
