@@ -1,0 +1,4 @@
+//! emt-cases: case files (TOML) and the study runners that combine the network, the controllers and the
+//! analysis (the DVR case studies, the conical-tank study). No printing: results are returned as data.
+
+pub mod case;
