@@ -1,2 +1,352 @@
 //! Case files: loading TOML with positions, dotted-key overrides (`--set key=value`), and errors that name
 //! the file, line, column and key.
+//!
+//! Every study's case struct derives `Deserialize` with `#[serde(deny_unknown_fields)]` and has a
+//! `study: String` field (the key that selects the runner), so an unknown or misspelled key is an error
+//! at its position in the file. Overrides are applied on the parsed table and re-checked by the same
+//! struct, so a bad `--set` names the argument.
+
+use serde::de::DeserializeOwned;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// What can go wrong loading a case file or applying overrides.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CaseError {
+    /// The file cannot be read.
+    #[error("{path}: cannot read case file: {source}")]
+    Io {
+        /// The case file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A syntax or schema error at a position in the file.
+    #[error("{}:{line}:{col}: {message}", path.display())]
+    At {
+        /// The case file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        col: usize,
+        /// What is wrong (names the key).
+        message: String,
+    },
+    /// A `--set key=value` argument that is malformed or does not fit the case.
+    #[error("--set {arg}: {message}")]
+    Override {
+        /// The argument as given.
+        arg: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// A loaded case file: its text, the study it selects and the overrides to apply.
+#[derive(Clone, Debug)]
+pub struct CaseFile {
+    /// Where the file was read from.
+    pub path: PathBuf,
+    /// The case name: the file stem (`case1_sag_rl` for `cases/case1_sag_rl.toml`).
+    pub name: String,
+    /// The value of the top-level `study` key (`"dvr"`, `"tank"`).
+    pub study: String,
+    source: String,
+    table: toml::Table,
+    overrides: Vec<(String, String, toml::Value)>,
+}
+
+/// 1-based line and column of a byte offset in `text`.
+pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let offset = offset.min(text.len());
+    let before = &text[..offset];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
+
+fn at(path: &Path, text: &str, e: &toml::de::Error) -> CaseError {
+    let (line, col) = e.span().map_or((1, 1), |s| line_col(text, s.start));
+    CaseError::At {
+        path: path.to_path_buf(),
+        line,
+        col,
+        message: e.message().trim().to_string(),
+    }
+}
+
+/// Read and parse a case file; it must be valid TOML with a string `study` key.
+pub fn load(path: &Path) -> Result<CaseFile, CaseError> {
+    let source = std::fs::read_to_string(path).map_err(|source| CaseError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    from_str(path, source)
+}
+
+/// Parse case-file text as if read from `path` (used by `load` and by tests).
+pub fn from_str(path: &Path, source: String) -> Result<CaseFile, CaseError> {
+    let table: toml::Table = toml::from_str(&source).map_err(|e| at(path, &source, &e))?;
+    let study = match table.get("study") {
+        Some(toml::Value::String(s)) => s.clone(),
+        Some(_) => {
+            let off = source.find("study").unwrap_or(0);
+            let (line, col) = line_col(&source, off);
+            return Err(CaseError::At {
+                path: path.to_path_buf(),
+                line,
+                col,
+                message: "`study` must be a string".into(),
+            });
+        }
+        None => {
+            return Err(CaseError::At {
+                path: path.to_path_buf(),
+                line: 1,
+                col: 1,
+                message: "missing top-level key `study` (for example `study = \"dvr\"`)".into(),
+            })
+        }
+    };
+    let name = path
+        .file_stem()
+        .map_or_else(|| "case".to_string(), |s| s.to_string_lossy().into_owned());
+    Ok(CaseFile {
+        path: path.to_path_buf(),
+        name,
+        study,
+        source,
+        table,
+        overrides: Vec::new(),
+    })
+}
+
+/// Parse the value of a `--set` argument: a TOML value (`0.66`, `true`, `[1, 2]`, `"text"`), else a bare string.
+fn parse_value(text: &str) -> toml::Value {
+    match toml::from_str::<toml::Table>(&format!("v = {text}")) {
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or_else(|| toml::Value::String(text.to_string())),
+        Err(_) => toml::Value::String(text.to_string()),
+    }
+}
+
+impl CaseFile {
+    /// Add `--set key=value` overrides (dotted keys address nested tables: `fault.resistance=0.66`).
+    pub fn with_overrides<S: AsRef<str>>(mut self, sets: &[S]) -> Result<Self, CaseError> {
+        for s in sets {
+            let arg = s.as_ref();
+            let (key, value) = arg.split_once('=').ok_or_else(|| CaseError::Override {
+                arg: arg.to_string(),
+                message: "expected KEY=VALUE".into(),
+            })?;
+            let key = key.trim();
+            if key.is_empty() || key.split('.').any(|p| p.trim().is_empty()) {
+                return Err(CaseError::Override {
+                    arg: arg.to_string(),
+                    message: format!("bad key `{key}`"),
+                });
+            }
+            if key == "study" {
+                return Err(CaseError::Override {
+                    arg: arg.to_string(),
+                    message: "the study cannot be overridden".into(),
+                });
+            }
+            self.overrides
+                .push((arg.to_string(), key.to_string(), parse_value(value.trim())));
+        }
+        Ok(self)
+    }
+
+    /// The overrides as (key, value) pairs, in the order given.
+    pub fn overrides(&self) -> impl Iterator<Item = (&str, &toml::Value)> {
+        self.overrides.iter().map(|(_, k, v)| (k.as_str(), v))
+    }
+
+    /// The parsed table with the overrides applied.
+    pub fn table(&self) -> Result<toml::Table, CaseError> {
+        let mut table = self.table.clone();
+        for (arg, key, value) in &self.overrides {
+            set_dotted(&mut table, key, value.clone()).map_err(|message| CaseError::Override {
+                arg: arg.clone(),
+                message,
+            })?;
+        }
+        Ok(table)
+    }
+
+    /// Deserialise the case into the study's struct. Errors in the file carry file:line:col; errors that
+    /// only appear with the overrides name the offending `--set` argument.
+    pub fn parse<T: DeserializeOwned>(&self) -> Result<T, CaseError> {
+        let from_file: T =
+            toml::from_str(&self.source).map_err(|e| at(&self.path, &self.source, &e))?;
+        if self.overrides.is_empty() {
+            return Ok(from_file);
+        }
+        // Apply the overrides one at a time so that an error names the argument that caused it.
+        let mut table = self.table.clone();
+        for (arg, key, value) in &self.overrides {
+            set_dotted(&mut table, key, value.clone()).map_err(|message| CaseError::Override {
+                arg: arg.clone(),
+                message,
+            })?;
+            T::deserialize(toml::Value::Table(table.clone())).map_err(|e| CaseError::Override {
+                arg: arg.clone(),
+                message: e.message().trim().to_string(),
+            })?;
+        }
+        T::deserialize(toml::Value::Table(table)).map_err(|e| CaseError::Override {
+            arg: String::from("(all)"),
+            message: e.message().trim().to_string(),
+        })
+    }
+}
+
+impl fmt::Display for CaseFile {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} ({})", self.name, self.path.display())
+    }
+}
+
+/// Set `a.b.c = value` in `table`, creating intermediate tables; fails if a prefix is not a table.
+fn set_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), String> {
+    let parts: Vec<&str> = key.split('.').map(str::trim).collect();
+    let (last, prefix) = parts.split_last().ok_or_else(|| "empty key".to_string())?;
+    let mut cur = table;
+    let mut walked = String::new();
+    for p in prefix {
+        if !walked.is_empty() {
+            walked.push('.');
+        }
+        walked.push_str(p);
+        let entry = cur
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = match entry {
+            toml::Value::Table(t) => t,
+            _ => {
+                return Err(format!(
+                    "`{walked}` is not a table, so `{key}` cannot be set"
+                ))
+            }
+        };
+    }
+    if let Some(toml::Value::Table(_)) = cur.get(*last) {
+        return Err(format!("`{key}` is a table; set one of its keys instead"));
+    }
+    cur.insert(last.to_string(), value);
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde::Deserialize;
+
+    #[derive(Debug, Deserialize, PartialEq)]
+    #[serde(deny_unknown_fields)]
+    struct Fault {
+        resistance: f64,
+        #[serde(default)]
+        start: f64,
+    }
+
+    #[derive(Debug, Deserialize, PartialEq)]
+    #[serde(deny_unknown_fields)]
+    struct Demo {
+        study: String,
+        fault: Fault,
+        #[serde(default)]
+        label: String,
+    }
+
+    fn case(text: &str) -> CaseFile {
+        from_str(Path::new("cases/demo.toml"), text.to_string()).unwrap()
+    }
+
+    #[test]
+    fn parses_and_overrides_dotted_keys() {
+        let c = case("study = \"dvr\"\n[fault]\nresistance = 0.66\n")
+            .with_overrides(&[
+                "fault.resistance=0.001",
+                "fault.start = 0.2",
+                "label=imc run",
+            ])
+            .unwrap();
+        assert_eq!(c.study, "dvr");
+        assert_eq!(c.name, "demo");
+        let d: Demo = c.parse().unwrap();
+        assert_eq!(
+            d.fault,
+            Fault {
+                resistance: 0.001,
+                start: 0.2
+            }
+        );
+        assert_eq!(d.label, "imc run");
+    }
+
+    #[test]
+    fn unknown_key_in_file_names_line_col_and_key() {
+        let c = case("study = \"dvr\"\n[fault]\nresistance = 0.66\nresistanse = 1\n");
+        let e = c.parse::<Demo>().unwrap_err().to_string();
+        assert!(e.starts_with("cases/demo.toml:4:1:"), "{e}");
+        assert!(e.contains("resistanse"), "{e}");
+    }
+
+    #[test]
+    fn bad_override_names_the_argument() {
+        let c = case("study = \"dvr\"\n[fault]\nresistance = 0.66\n");
+        let e = c
+            .clone()
+            .with_overrides(&["fault.resistence=1"])
+            .unwrap()
+            .parse::<Demo>()
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("--set fault.resistence=1:") && e.contains("resistence"),
+            "{e}"
+        );
+        let e = c
+            .clone()
+            .with_overrides(&["fault.resistance=abc"])
+            .unwrap()
+            .parse::<Demo>()
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("--set fault.resistance=abc:"), "{e}");
+        let e = c
+            .clone()
+            .with_overrides(&["fault"])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("expected KEY=VALUE"), "{e}");
+        let e = c
+            .with_overrides(&["fault.resistance.x=1"])
+            .unwrap()
+            .parse::<Demo>()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not a table"), "{e}");
+    }
+
+    #[test]
+    fn syntax_error_and_missing_study_have_positions() {
+        let e = from_str(Path::new("c.toml"), "study = \"dvr\"\n[fault\n".into())
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("c.toml:2:"), "{e}");
+        let e = from_str(Path::new("c.toml"), "[fault]\nresistance = 1\n".into())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("missing top-level key `study`"), "{e}");
+        let e = from_str(Path::new("c.toml"), "\nstudy = 3\n".into())
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("c.toml:2:1:"), "{e}");
+    }
+}

@@ -23,6 +23,8 @@ enum Command {
     Design(cmd::design::Design),
     /// FFT/THD analysis of a waveform file (CSV or COMTRADE).
     Thd(cmd::thd::Args),
+    /// Run a case file (`cases/*.toml`): a DVR case study or the conical-tank study.
+    Run(cmd::run::Args),
 }
 
 fn main() -> ExitCode {
@@ -39,6 +41,7 @@ fn main() -> ExitCode {
         Some(Command::Sim(args)) => cmd::sim::run(args),
         Some(Command::Design(d)) => cmd::design::run(d),
         Some(Command::Thd(args)) => cmd::thd::run(args),
+        Some(Command::Run(args)) => cmd::run::run(args),
     };
     match result {
         Ok(code) => code,

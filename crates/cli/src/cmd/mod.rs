@@ -2,5 +2,8 @@
 
 pub mod design;
 pub mod report;
+pub mod run;
+pub mod run_dvr;
+pub mod run_tank;
 pub mod sim;
 pub mod thd;

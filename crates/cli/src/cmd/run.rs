@@ -1,0 +1,36 @@
+//! `emt run CASE [-o DIR] [--set key=value]...`: load a case file, apply overrides, and hand it to the
+//! runner of its study (`study = "dvr"` or `study = "tank"`).
+
+use crate::exit::{CmdResult, Exit};
+use std::path::PathBuf;
+
+/// Arguments of `emt run`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The case file (TOML), e.g. `cases/case1_sag_rl.toml`.
+    pub case: PathBuf,
+    /// Output folder; results go to `DIR/<case name>/`.
+    #[arg(short = 'o', long = "out", value_name = "DIR", default_value = "out")]
+    pub out: PathBuf,
+    /// Override a case parameter by its dotted key, e.g. `--set fault.resistance=0.66` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Print run statistics (steps, factorisations, cache hits, time by phase).
+    #[arg(long)]
+    pub stats: bool,
+}
+
+/// Run `emt run`.
+pub fn run(args: Args) -> CmdResult {
+    let case = emt_cases::case::load(&args.case)
+        .and_then(|c| c.with_overrides(&args.set))
+        .map_err(Exit::bad_input)?;
+    match case.study.as_str() {
+        "tank" => super::run_tank::run(&case, &args),
+        "dvr" => super::run_dvr::run(&case, &args),
+        other => Err(Exit::bad_input(format!(
+            "{}: unknown study `{other}` (expected `dvr` or `tank`)",
+            args.case.display()
+        ))),
+    }
+}
