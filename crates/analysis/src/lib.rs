@@ -1,1 +1,22 @@
-//! emt-analysis: see docs/architecture.md.
+//! emt-analysis: waveform analysis (FFT/THD in the MATLAB powergui way and the IEEE 519 harmonic
+//! way, RMS, space vectors, IEEE 1159 events, DVR metrics) and waveform files (CSV, COMTRADE).
+//!
+//! Works on any waveform, ours or imported; does no printing. Writers stream through [`RowSink`].
+
+pub mod comtrade;
+pub mod csvio;
+pub mod error;
+
+pub mod resample;
+pub mod thd;
+pub mod waveform;
+pub mod writer;
+
+pub use comtrade::{
+    read_comtrade, write_comtrade, ComtradeOptions, ComtradeWriter, DataFormat, Revision, Timestamp,
+};
+pub use csvio::{read_csv, write_csv, CsvWriter};
+pub use error::{Error, Result};
+pub use thd::{analyse, Harmonic, SpectrumBin, ThdConfig, ThdMode, ThdResult};
+pub use waveform::{Channel, Waveform};
+pub use writer::{create_writer, read_waveform, write_waveform, ChannelSpec, FileFormat, RowSink};

@@ -1,0 +1,212 @@
+//! CSV waveforms: a header row (`time,name1,name2,...`), then one row per sample, time (s) first.
+//!
+//! Lines starting with `#` are comments (golden files use them for their provenance header).
+//! Values are written with Rust's shortest round-trip formatting, so a write/read cycle is exact.
+
+use crate::error::{io_err, Error, Result};
+use crate::waveform::{check_row, Channel, Waveform};
+use crate::writer::RowSink;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// A streaming CSV writer: the header at creation, one row per [`RowSink::write_row`] call.
+pub struct CsvWriter {
+    out: BufWriter<File>,
+    path: PathBuf,
+    n: usize,
+    rows: usize,
+    last_t: Option<f64>,
+}
+
+impl CsvWriter {
+    /// Create `path` and write the header `time,<names...>`. Names must not contain `,`, `"` or newlines.
+    pub fn create(path: &Path, names: &[&str]) -> Result<Self> {
+        for n in names {
+            if n.contains([',', '"', '\n', '\r']) {
+                return Err(Error::InvalidParameter {
+                    name: "channel name",
+                    message: format!("`{n}` contains a comma, quote or newline"),
+                });
+            }
+        }
+        let f = File::create(path).map_err(io_err(path))?;
+        let mut out = BufWriter::with_capacity(1 << 16, f);
+        let mut header = String::from("time");
+        for n in names {
+            header.push(',');
+            header.push_str(n);
+        }
+        writeln!(out, "{header}").map_err(io_err(path))?;
+        Ok(CsvWriter {
+            out,
+            path: path.to_path_buf(),
+            n: names.len(),
+            rows: 0,
+            last_t: None,
+        })
+    }
+}
+
+impl RowSink for CsvWriter {
+    fn write_row(&mut self, t: f64, values: &[f64]) -> Result<()> {
+        check_row(self.rows + 1, self.last_t, t, values, self.n)?;
+        let p = &self.path;
+        write!(self.out, "{t}").map_err(io_err(p))?;
+        for v in values {
+            write!(self.out, ",{v}").map_err(io_err(p))?;
+        }
+        self.out.write_all(b"\n").map_err(io_err(p))?;
+        self.rows += 1;
+        self.last_t = Some(t);
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        self.out.flush().map_err(io_err(&self.path))
+    }
+}
+
+/// Write a whole waveform to `path` as CSV.
+pub fn write_csv(path: &Path, w: &Waveform) -> Result<()> {
+    let names = w.names();
+    let mut cw = CsvWriter::create(path, &names)?;
+    crate::writer::write_all(&mut cw, w)?;
+    cw.finish()
+}
+
+/// Read a CSV waveform: the first column is time (s) whatever its header says.
+pub fn read_csv(path: &Path) -> Result<Waveform> {
+    let f = File::open(path).map_err(io_err(path))?;
+    let mut rdr = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .has_headers(true)
+        .from_reader(f);
+    let perr = |line: usize, col: usize, message: String| Error::Parse {
+        path: path.to_path_buf(),
+        line,
+        col,
+        message,
+    };
+    let headers = rdr
+        .headers()
+        .map_err(|e| perr(1, 1, e.to_string()))?
+        .clone();
+    if headers.len() < 2 {
+        return Err(perr(
+            1,
+            1,
+            "the header needs a time column and at least one signal".into(),
+        ));
+    }
+    let mut w = Waveform {
+        time: Vec::new(),
+        channels: headers
+            .iter()
+            .skip(1)
+            .map(|h| Channel {
+                name: h.to_string(),
+                unit: String::new(),
+                values: Vec::new(),
+            })
+            .collect(),
+    };
+    let mut rec = csv::StringRecord::new();
+    loop {
+        match rdr.read_record(&mut rec) {
+            Ok(false) => break,
+            Ok(true) => {}
+            Err(e) => {
+                let line = e.position().map(|p| p.line() as usize).unwrap_or(0);
+                return Err(perr(line, 1, e.to_string()));
+            }
+        }
+        let line = rec.position().map(|p| p.line() as usize).unwrap_or(0);
+        if rec.len() != headers.len() {
+            return Err(perr(
+                line,
+                1,
+                format!("{} fields, the header has {}", rec.len(), headers.len()),
+            ));
+        }
+        let mut t = f64::NAN;
+        for (i, field) in rec.iter().enumerate() {
+            let v: f64 = field
+                .parse()
+                .map_err(|_| perr(line, i + 1, format!("`{field}` is not a number")))?;
+            if i == 0 {
+                t = v;
+            } else {
+                w.channels[i - 1].values.push(v);
+            }
+        }
+        if !t.is_finite() {
+            return Err(perr(line, 1, format!("time `{t}` is not finite")));
+        }
+        if let Some(&p) = w.time.last() {
+            if t <= p {
+                return Err(perr(
+                    line,
+                    1,
+                    format!("time {t} s is not after the previous {p} s"),
+                ));
+            }
+        }
+        w.time.push(t);
+    }
+    if w.time.is_empty() {
+        return Err(perr(2, 1, "no data rows".into()));
+    }
+    Ok(w)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tmp(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("emt-analysis-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d.join(name)
+    }
+
+    #[test]
+    fn round_trip_is_exact() {
+        let mut w = Waveform::with_channels(&["va", "vb"], &["V", "V"]);
+        for k in 0..100 {
+            let t = k as f64 * 1.3e-5 + (k as f64).sin() * 1e-7;
+            w.push(t, &[(t * 314.159).sin() * 8980.0, -1.0 / 3.0 + t])
+                .unwrap();
+        }
+        let p = tmp("rt.csv");
+        write_csv(&p, &w).unwrap();
+        let r = read_csv(&p).unwrap();
+        assert_eq!(r.time, w.time);
+        for (a, b) in r.channels.iter().zip(&w.channels) {
+            assert_eq!(a.name, b.name);
+            assert_eq!(a.values, b.values);
+        }
+    }
+
+    #[test]
+    fn bad_number_reports_line_and_column() {
+        let p = tmp("bad.csv");
+        std::fs::write(&p, "# comment\ntime,a,b\n0,1,2\n1e-3,x,4\n").unwrap();
+        let e = read_csv(&p).unwrap_err().to_string();
+        assert!(e.contains(":4:2:"), "{e}");
+        std::fs::write(&p, "time,a\n0,1\n0,2\n").unwrap();
+        let e = read_csv(&p).unwrap_err().to_string();
+        assert!(e.contains("not after"), "{e}");
+    }
+
+    #[test]
+    fn writer_rejects_bad_rows() {
+        let p = tmp("w.csv");
+        let mut cw = CsvWriter::create(&p, &["a"]).unwrap();
+        cw.write_row(0.0, &[1.0]).unwrap();
+        assert!(cw.write_row(0.0, &[1.0]).is_err());
+        assert!(cw.write_row(1.0, &[1.0, 2.0]).is_err());
+        assert!(CsvWriter::create(&p, &["a,b"]).is_err());
+    }
+}

@@ -1,0 +1,114 @@
+//! Streaming waveform output: the [`RowSink`] trait and [`create_writer`], which picks CSV or
+//! COMTRADE from the file extension (`.csv`, or `.cfg` with the `.dat` beside it).
+//!
+//! A simulation pushes one row per accepted time step through `write_row` (no allocation per row)
+//! and calls `finish` once at the end; nothing is guaranteed to be on disk before `finish`.
+
+use crate::comtrade::{ComtradeOptions, ComtradeWriter};
+use crate::csvio::CsvWriter;
+use crate::error::{Error, Result};
+use crate::waveform::Waveform;
+use std::path::Path;
+
+/// A destination for waveform rows: time (s) then one value per declared channel.
+pub trait RowSink {
+    /// Append one sample row. Times must strictly increase; `values.len()` must equal the channel count.
+    fn write_row(&mut self, t: f64, values: &[f64]) -> Result<()>;
+    /// Flush everything and complete the file(s) (COMTRADE: write the `.cfg` and the `.dat`).
+    /// Call exactly once, after the last row.
+    fn finish(&mut self) -> Result<()>;
+}
+
+/// One output channel: name and unit (SI symbol such as `V`, `A`; may be empty).
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct ChannelSpec {
+    /// Signal name (no commas).
+    pub name: String,
+    /// Unit symbol.
+    pub unit: String,
+}
+
+impl ChannelSpec {
+    /// A channel with a name and a unit.
+    pub fn new(name: impl Into<String>, unit: impl Into<String>) -> Self {
+        ChannelSpec {
+            name: name.into(),
+            unit: unit.into(),
+        }
+    }
+}
+
+/// The waveform file formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FileFormat {
+    /// `.csv`
+    Csv,
+    /// `.cfg` + `.dat`
+    Comtrade,
+}
+
+impl FileFormat {
+    /// The format a path's extension names (case-insensitive), or an error naming the path.
+    pub fn from_path(path: &Path) -> Result<Self> {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase())
+            .as_deref()
+        {
+            Some("csv") => Ok(FileFormat::Csv),
+            Some("cfg") => Ok(FileFormat::Comtrade),
+            _ => Err(Error::UnknownFormat {
+                path: path.to_path_buf(),
+            }),
+        }
+    }
+}
+
+/// Open a streaming writer for `path`, choosing the format from its extension.
+/// `comtrade` gives the COMTRADE header fields and encoding (ignored for CSV).
+pub fn create_writer(
+    path: &Path,
+    channels: &[ChannelSpec],
+    comtrade: &ComtradeOptions,
+) -> Result<Box<dyn RowSink + Send>> {
+    match FileFormat::from_path(path)? {
+        FileFormat::Csv => {
+            let names: Vec<&str> = channels.iter().map(|c| c.name.as_str()).collect();
+            Ok(Box::new(CsvWriter::create(path, &names)?))
+        }
+        FileFormat::Comtrade => Ok(Box::new(ComtradeWriter::create(path, channels, comtrade)?)),
+    }
+}
+
+/// Write every row of `w` to `sink` (does not call `finish`).
+pub fn write_all(sink: &mut dyn RowSink, w: &Waveform) -> Result<()> {
+    let mut row = vec![0.0; w.channels.len()];
+    for (k, &t) in w.time.iter().enumerate() {
+        for (r, c) in row.iter_mut().zip(&w.channels) {
+            *r = c.values[k];
+        }
+        sink.write_row(t, &row)?;
+    }
+    Ok(())
+}
+
+/// Write a whole waveform to `path` (format from the extension).
+pub fn write_waveform(path: &Path, w: &Waveform, comtrade: &ComtradeOptions) -> Result<()> {
+    let specs: Vec<ChannelSpec> = w
+        .channels
+        .iter()
+        .map(|c| ChannelSpec::new(c.name.clone(), c.unit.clone()))
+        .collect();
+    let mut sink = create_writer(path, &specs, comtrade)?;
+    write_all(sink.as_mut(), w)?;
+    sink.finish()
+}
+
+/// Read a waveform file (format from the extension: `.csv`, or `.cfg` with the `.dat` beside it).
+pub fn read_waveform(path: &Path) -> Result<Waveform> {
+    match FileFormat::from_path(path)? {
+        FileFormat::Csv => crate::csvio::read_csv(path),
+        FileFormat::Comtrade => crate::comtrade::read_comtrade(path),
+    }
+}
