@@ -2,3 +2,4 @@
 //! analysis (the DVR case studies, the conical-tank study). No printing: results are returned as data.
 
 pub mod case;
+pub mod sweep;
