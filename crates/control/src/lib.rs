@@ -1,1 +1,3 @@
 //! emt-control: see docs/architecture.md.
+
+pub mod mpc;
