@@ -1,1 +1,73 @@
-//! emt-plot: see docs/architecture.md.
+//! emt-plot: figures drawn with plotters, as PNG or SVG (chosen by the file extension):
+//! stacked (three-phase) waveform panels, the powergui-style FFT figure, Bode plots, x-y curves.
+//!
+//! Text uses DejaVu Sans embedded in the binary (`fonts/`, licence beside it), so figures render
+//! the same on a machine without system fonts.
+
+mod figures;
+mod font;
+
+pub use figures::{
+    bode, spectrum, three_phase, waveforms, xy, BodeCurve, Panel, SpectrumFigure, Trace,
+    WaveformFigure, XyFigure, XySeries,
+};
+
+use std::path::{Path, PathBuf};
+
+/// Errors of this crate.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// The output file's extension is neither `.png` nor `.svg`.
+    #[error("{path}: unknown figure format (use .png or .svg)")]
+    UnknownFormat {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The figure data are unusable (empty, mismatched lengths, no finite values).
+    #[error("figure `{figure}`: {message}")]
+    BadData {
+        /// Which figure.
+        figure: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// Drawing or writing the file failed.
+    #[error("{path}: drawing failed: {message}")]
+    Draw {
+        /// The file.
+        path: PathBuf,
+        /// The backend's message.
+        message: String,
+    },
+}
+
+/// Shorthand for results of this crate.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// The image formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ImageFormat {
+    /// Raster, `.png`.
+    Png,
+    /// Vector, `.svg`.
+    Svg,
+}
+
+impl ImageFormat {
+    /// The format named by a path's extension (case-insensitive).
+    pub fn from_path(path: &Path) -> Result<Self> {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase())
+            .as_deref()
+        {
+            Some("png") => Ok(ImageFormat::Png),
+            Some("svg") => Ok(ImageFormat::Svg),
+            _ => Err(Error::UnknownFormat {
+                path: path.to_path_buf(),
+            }),
+        }
+    }
+}
