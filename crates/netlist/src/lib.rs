@@ -1,1 +1,98 @@
-//! emt-netlist: see docs/architecture.md.
+//! emt-netlist: SPICE-compatible netlist text to a spanned syntax tree, a validated flat circuit, and
+//! `emt-core` builder calls. Diagnostics carry file:line:col; every error of a file is collected.
+//!
+//! The language is described in `docs/netlist.md`.
+
+pub mod diag;
+pub mod elab;
+pub mod expr;
+pub mod lex;
+pub mod parse;
+
+pub use diag::{Diagnostic, Diagnostics, Severity, Span};
+pub use elab::{Element, ElementKind, Netlist, ProbeReq, Tran, Wave};
+pub use parse::{parse_probe, ProbeWhat};
+
+use std::path::Path;
+
+/// Errors of this crate.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum NetlistError {
+    /// The netlist file cannot be read.
+    #[error("cannot read netlist `{path}`: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The netlist has errors (all of them, with positions, in `diagnostics`; warnings too).
+    #[error("{}", render(.diagnostics))]
+    Invalid {
+        /// Errors and warnings, in the order found.
+        diagnostics: Vec<Diagnostic>,
+    },
+}
+
+fn render(d: &[Diagnostic]) -> String {
+    let n = d.iter().filter(|d| d.severity == Severity::Error).count();
+    let mut s: Vec<String> = d
+        .iter()
+        .filter(|d| d.severity == Severity::Error)
+        .map(|d| d.to_string())
+        .collect();
+    s.push(format!("{n} error(s) in the netlist"));
+    s.join("\n")
+}
+
+/// A successfully read netlist and the warnings and notes found while reading it.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    /// The validated netlist.
+    pub netlist: Netlist,
+    /// Warnings and notes (no errors).
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+/// Parse and validate netlist text; `path` names it in diagnostics and anchors relative includes.
+pub fn load_str(path: &Path, text: &str, files: &dyn parse::Files) -> Result<Loaded, NetlistError> {
+    let mut diags = Diagnostics::default();
+    let parsed = parse::Parser::new(files, &mut diags).parse_top(path, text);
+    let netlist = elab::elaborate(&parsed, &mut diags);
+    // report in file order (files in order of first mention), then line and column
+    let mut order: Vec<std::sync::Arc<str>> = Vec::new();
+    for d in &diags.items {
+        if !order.contains(&d.span.file) {
+            order.push(d.span.file.clone());
+        }
+    }
+    diags.items.sort_by_key(|d| {
+        (
+            order.iter().position(|f| *f == d.span.file),
+            d.span.line,
+            d.span.col,
+        )
+    });
+    if diags.has_errors() {
+        return Err(NetlistError::Invalid {
+            diagnostics: diags.items,
+        });
+    }
+    Ok(Loaded {
+        netlist,
+        diagnostics: diags.items,
+    })
+}
+
+/// Read, parse and validate a netlist file.
+pub fn load(path: &Path) -> Result<Loaded, NetlistError> {
+    let text = std::fs::read_to_string(path).map_err(|e| NetlistError::Io {
+        path: path.display().to_string(),
+        source: e,
+    })?;
+    load_str(path, &text, &parse::RealFiles)
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,362 @@
+//! `{expression}` values: parsing to a small tree and evaluation against parameter scopes.
+
+use crate::lex::number_prefix;
+
+/// A parsed expression.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Expr {
+    /// A number.
+    Num(f64),
+    /// A parameter (lower-cased name) and its byte offset in the expression text.
+    Var(String, usize),
+    /// Unary minus.
+    Neg(Box<Expr>),
+    /// A binary operation.
+    Bin(Op, Box<Expr>, Box<Expr>),
+    /// A function call.
+    Call(Func, Vec<Expr>),
+}
+
+/// Binary operators.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Op {
+    /// `+`
+    Add,
+    /// `-`
+    Sub,
+    /// `*`
+    Mul,
+    /// `/`
+    Div,
+    /// `^` (also `**`)
+    Pow,
+}
+
+/// Built-in functions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Func {
+    /// square root
+    Sqrt,
+    /// sine (radians)
+    Sin,
+    /// cosine (radians)
+    Cos,
+    /// e^x
+    Exp,
+    /// natural logarithm
+    Log,
+    /// absolute value
+    Abs,
+    /// smaller of two
+    Min,
+    /// larger of two
+    Max,
+}
+
+impl Func {
+    fn from_name(s: &str) -> Option<(Func, usize)> {
+        Some(match s {
+            "sqrt" => (Func::Sqrt, 1),
+            "sin" => (Func::Sin, 1),
+            "cos" => (Func::Cos, 1),
+            "exp" => (Func::Exp, 1),
+            "log" | "ln" => (Func::Log, 1),
+            "abs" => (Func::Abs, 1),
+            "min" => (Func::Min, 2),
+            "max" => (Func::Max, 2),
+            _ => return None,
+        })
+    }
+}
+
+/// A parse error: message and byte offset in the expression text.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExprError {
+    /// What is wrong, naming the offending token.
+    pub message: String,
+    /// Byte offset in the expression text.
+    pub offset: usize,
+}
+
+struct P<'a> {
+    s: &'a str,
+    i: usize,
+}
+
+impl<'a> P<'a> {
+    fn ws(&mut self) {
+        while self.i < self.s.len() && self.s.as_bytes()[self.i].is_ascii_whitespace() {
+            self.i += 1;
+        }
+    }
+    fn peek(&mut self) -> Option<u8> {
+        self.ws();
+        self.s.as_bytes().get(self.i).copied()
+    }
+    fn err<T>(&self, msg: impl Into<String>) -> Result<T, ExprError> {
+        Err(ExprError {
+            message: msg.into(),
+            offset: self.i,
+        })
+    }
+    fn token_here(&self) -> String {
+        let rest = &self.s[self.i..];
+        let n = rest.find(|c: char| c.is_whitespace()).unwrap_or(rest.len());
+        rest[..n.max(1).min(rest.len())].to_string()
+    }
+
+    // expr := term (('+'|'-') term)*
+    fn expr(&mut self) -> Result<Expr, ExprError> {
+        let mut lhs = self.term()?;
+        loop {
+            let op = match self.peek() {
+                Some(b'+') => Op::Add,
+                Some(b'-') => Op::Sub,
+                _ => return Ok(lhs),
+            };
+            self.i += 1;
+            let rhs = self.term()?;
+            lhs = Expr::Bin(op, Box::new(lhs), Box::new(rhs));
+        }
+    }
+    // term := unary (('*'|'/') unary)*
+    fn term(&mut self) -> Result<Expr, ExprError> {
+        let mut lhs = self.unary()?;
+        loop {
+            let op = match self.peek() {
+                Some(b'*') if self.s.as_bytes().get(self.i + 1) != Some(&b'*') => Op::Mul,
+                Some(b'/') => Op::Div,
+                _ => return Ok(lhs),
+            };
+            self.i += 1;
+            let rhs = self.unary()?;
+            lhs = Expr::Bin(op, Box::new(lhs), Box::new(rhs));
+        }
+    }
+    // unary := ('-'|'+') unary | power
+    fn unary(&mut self) -> Result<Expr, ExprError> {
+        match self.peek() {
+            Some(b'-') => {
+                self.i += 1;
+                Ok(Expr::Neg(Box::new(self.unary()?)))
+            }
+            Some(b'+') => {
+                self.i += 1;
+                self.unary()
+            }
+            _ => self.power(),
+        }
+    }
+    // power := atom ('^' unary)?   (right associative)
+    fn power(&mut self) -> Result<Expr, ExprError> {
+        let base = self.atom()?;
+        let b = self.s.as_bytes();
+        match self.peek() {
+            Some(b'^') => self.i += 1,
+            Some(b'*') if b.get(self.i + 1) == Some(&b'*') => self.i += 2,
+            _ => return Ok(base),
+        }
+        let exp = self.unary()?;
+        Ok(Expr::Bin(Op::Pow, Box::new(base), Box::new(exp)))
+    }
+    fn atom(&mut self) -> Result<Expr, ExprError> {
+        let c = match self.peek() {
+            Some(c) => c,
+            None => return self.err("expression ends where a value is expected"),
+        };
+        if c == b'(' {
+            self.i += 1;
+            let e = self.expr()?;
+            if self.peek() != Some(b')') {
+                return self.err("missing `)`");
+            }
+            self.i += 1;
+            return Ok(e);
+        }
+        if c.is_ascii_digit() || c == b'.' {
+            let rest = &self.s[self.i..];
+            return match number_prefix(rest) {
+                Some((v, tail)) => {
+                    self.i += rest.len() - tail.len();
+                    Ok(Expr::Num(v))
+                }
+                None => self.err(format!("bad number `{}`", self.token_here())),
+            };
+        }
+        if c.is_ascii_alphabetic() || c == b'_' {
+            let start = self.i;
+            let b = self.s.as_bytes();
+            while self.i < b.len()
+                && (b[self.i].is_ascii_alphanumeric() || b[self.i] == b'_' || b[self.i] == b'.')
+            {
+                self.i += 1;
+            }
+            let name = self.s[start..self.i].to_ascii_lowercase();
+            if self.peek() == Some(b'(') {
+                let Some((f, arity)) = Func::from_name(&name) else {
+                    self.i = start;
+                    return self.err(format!("unknown function `{name}`"));
+                };
+                self.i += 1;
+                let mut args = vec![self.expr()?];
+                while self.peek() == Some(b',') {
+                    self.i += 1;
+                    args.push(self.expr()?);
+                }
+                if self.peek() != Some(b')') {
+                    return self.err("missing `)` after function arguments");
+                }
+                self.i += 1;
+                if args.len() != arity {
+                    self.i = start;
+                    return self.err(format!(
+                        "`{name}` takes {arity} argument(s), got {}",
+                        args.len()
+                    ));
+                }
+                return Ok(Expr::Call(f, args));
+            }
+            if name == "pi" {
+                return Ok(Expr::Num(std::f64::consts::PI));
+            }
+            return Ok(Expr::Var(name, start));
+        }
+        self.err(format!("unexpected `{}`", self.token_here()))
+    }
+}
+
+/// Parse an expression.
+pub fn parse(s: &str) -> Result<Expr, ExprError> {
+    let mut p = P { s, i: 0 };
+    let e = p.expr()?;
+    if p.peek().is_some() {
+        return p.err(format!("unexpected `{}`", p.token_here()));
+    }
+    Ok(e)
+}
+
+impl Expr {
+    /// Evaluate with `lookup` giving parameter values (`Err` carries a message for an unknown or
+    /// invalid parameter and the variable's byte offset).
+    pub fn eval(
+        &self,
+        lookup: &mut dyn FnMut(&str, usize) -> Result<f64, ExprError>,
+    ) -> Result<f64, ExprError> {
+        Ok(match self {
+            Expr::Num(v) => *v,
+            Expr::Var(n, off) => lookup(n, *off)?,
+            Expr::Neg(e) => -e.eval(lookup)?,
+            Expr::Bin(op, a, b) => {
+                let (a, b) = (a.eval(lookup)?, b.eval(lookup)?);
+                match op {
+                    Op::Add => a + b,
+                    Op::Sub => a - b,
+                    Op::Mul => a * b,
+                    Op::Div => a / b,
+                    Op::Pow => a.powf(b),
+                }
+            }
+            Expr::Call(f, args) => {
+                let x = args[0].eval(lookup)?;
+                match f {
+                    Func::Sqrt => x.sqrt(),
+                    Func::Sin => x.sin(),
+                    Func::Cos => x.cos(),
+                    Func::Exp => x.exp(),
+                    Func::Log => x.ln(),
+                    Func::Abs => x.abs(),
+                    Func::Min => x.min(args[1].eval(lookup)?),
+                    Func::Max => x.max(args[1].eval(lookup)?),
+                }
+            }
+        })
+    }
+
+    /// Names of the parameters used.
+    pub fn vars(&self, out: &mut Vec<String>) {
+        match self {
+            Expr::Num(_) => {}
+            Expr::Var(n, _) => out.push(n.clone()),
+            Expr::Neg(e) => e.vars(out),
+            Expr::Bin(_, a, b) => {
+                a.vars(out);
+                b.vars(out);
+            }
+            Expr::Call(_, args) => args.iter().for_each(|a| a.vars(out)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ev(s: &str) -> f64 {
+        let e = parse(s).unwrap_or_else(|e| panic!("{s}: {e:?}"));
+        e.eval(&mut |n, off| match n {
+            "a" => Ok(2.0),
+            "b_2" => Ok(3.0),
+            _ => Err(ExprError {
+                message: format!("unknown `{n}`"),
+                offset: off,
+            }),
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn arithmetic_precedence() {
+        assert_eq!(ev("1+2*3"), 7.0);
+        assert_eq!(ev("(1+2)*3"), 9.0);
+        assert_eq!(ev("2^3^2"), 512.0);
+        assert_eq!(ev("-2^2"), -4.0);
+        assert_eq!(ev("2**3"), 8.0);
+        assert_eq!(ev("10/4/5"), 0.5);
+        assert_eq!(ev("1-2-3"), -4.0);
+        assert_eq!(ev("--a"), 2.0);
+        assert_eq!(ev("a*b_2 + 1k"), 1006.0);
+        assert_eq!(ev("11k*2"), 22000.0);
+        assert_eq!(ev("1e-3*a"), 2e-3);
+        assert_eq!(ev("2*-a"), -4.0);
+    }
+
+    #[test]
+    fn functions() {
+        assert_eq!(ev("sqrt(16)"), 4.0);
+        assert_eq!(ev("max(a, b_2)"), 3.0);
+        assert_eq!(ev("min(a,b_2)"), 2.0);
+        assert_eq!(ev("abs(-3)"), 3.0);
+        assert!((ev("sin(pi/2)") - 1.0).abs() < 1e-15);
+        assert!((ev("cos(pi)") + 1.0).abs() < 1e-15);
+        assert!((ev("log(exp(2))") - 2.0).abs() < 1e-15);
+        assert!((ev("2*PI") - std::f64::consts::TAU).abs() < 1e-15);
+    }
+
+    #[test]
+    fn errors_point_at_offender() {
+        let e = parse("1 + * 2").unwrap_err();
+        assert_eq!(e.offset, 4);
+        let e = parse("foo(1)").unwrap_err();
+        assert!(e.message.contains("foo"));
+        let e = parse("max(1)").unwrap_err();
+        assert!(e.message.contains("2 argument"));
+        let e = parse("(1+2").unwrap_err();
+        assert!(e.message.contains(")"));
+        let e = parse("1 2").unwrap_err();
+        assert_eq!(e.offset, 2);
+        let e = parse("").unwrap_err();
+        assert!(e.message.contains("value"));
+        let e = parse("a+zz").unwrap();
+        let r = e.eval(&mut |n, off| {
+            if n == "a" {
+                Ok(1.0)
+            } else {
+                Err(ExprError {
+                    message: n.into(),
+                    offset: off,
+                })
+            }
+        });
+        assert_eq!(r.unwrap_err().offset, 2);
+    }
+}
