@@ -298,3 +298,308 @@ mod tests {
         }
     }
 }
+
+/// The metric columns of a sweep table, after the parameter columns, in this order.
+pub const METRIC_COLUMNS: [&str; 9] = [
+    "thd_percent",
+    "fundamental_pu",
+    "load_voltage_pu",
+    "pcc_voltage_pu",
+    "response_time_ms",
+    "passed",
+    "status",
+    "error",
+    "wall_time_s",
+];
+
+/// The metrics of one finished run (what a sweep keeps; never the waveforms).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RunMetrics {
+    /// Largest load-voltage THD of the three phases, %.
+    pub thd_percent: f64,
+    /// Fundamental of the load voltage in the THD window, pu of nominal.
+    pub fundamental_pu: f64,
+    /// Load voltage (fundamental during the window), pu.
+    pub load_voltage_pu: f64,
+    /// PCC voltage (fundamental during the window), pu.
+    pub pcc_voltage_pu: f64,
+    /// Response time, ms (`None` when the voltage never recovers).
+    pub response_time_ms: Option<f64>,
+    /// Whether every acceptance criterion passed.
+    pub passed: bool,
+}
+
+/// One row of a sweep table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunRow {
+    /// Parameter values in parameter order (as given to `--set`).
+    pub params: Vec<String>,
+    /// The metrics, or the error message of a failed run.
+    pub outcome: Result<RunMetrics, String>,
+    /// Wall time of the run, s.
+    pub wall_time_s: f64,
+}
+
+fn opt_num(v: Option<f64>) -> String {
+    v.map(format_number).unwrap_or_default()
+}
+
+/// The CSV header for these parameter keys.
+pub fn csv_header(keys: &[String]) -> Vec<String> {
+    keys.iter()
+        .cloned()
+        .chain(METRIC_COLUMNS.iter().map(|c| c.to_string()))
+        .collect()
+}
+
+/// The CSV text of a sweep table (header, then one line per row in the order given). Numbers are written
+/// in shortest round-trip form, so a table read back and written again is byte-identical.
+pub fn to_csv(keys: &[String], rows: &[RunRow]) -> String {
+    let mut w = csv::WriterBuilder::new()
+        .terminator(csv::Terminator::Any(b'\n'))
+        .from_writer(Vec::new());
+    // Writing to a Vec cannot fail.
+    let _ = w.write_record(csv_header(keys));
+    for r in rows {
+        let mut rec: Vec<String> = r.params.clone();
+        match &r.outcome {
+            Ok(m) => rec.extend([
+                format_number(m.thd_percent),
+                format_number(m.fundamental_pu),
+                format_number(m.load_voltage_pu),
+                format_number(m.pcc_voltage_pu),
+                opt_num(m.response_time_ms),
+                m.passed.to_string(),
+                "ok".into(),
+                String::new(),
+            ]),
+            Err(e) => rec.extend(
+                ["", "", "", "", "", "false", "error"]
+                    .map(String::from)
+                    .into_iter()
+                    .chain([e.clone()]),
+            ),
+        }
+        rec.push(format_number(r.wall_time_s));
+        let _ = w.write_record(&rec);
+    }
+    String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
+}
+
+/// The JSON text of a sweep table: a list of objects with the same fields as the CSV columns.
+pub fn to_json(keys: &[String], rows: &[RunRow]) -> String {
+    let list: Vec<serde_json::Value> = rows
+        .iter()
+        .map(|r| {
+            let mut o = serde_json::Map::new();
+            for (k, v) in keys.iter().zip(&r.params) {
+                let val = v
+                    .parse::<f64>()
+                    .ok()
+                    .and_then(serde_json::Number::from_f64)
+                    .map_or_else(
+                        || serde_json::Value::String(v.clone()),
+                        serde_json::Value::Number,
+                    );
+                o.insert(k.clone(), val);
+            }
+            let num = |x: f64| {
+                serde_json::Number::from_f64(x)
+                    .map_or(serde_json::Value::Null, serde_json::Value::Number)
+            };
+            match &r.outcome {
+                Ok(m) => {
+                    o.insert("thd_percent".into(), num(m.thd_percent));
+                    o.insert("fundamental_pu".into(), num(m.fundamental_pu));
+                    o.insert("load_voltage_pu".into(), num(m.load_voltage_pu));
+                    o.insert("pcc_voltage_pu".into(), num(m.pcc_voltage_pu));
+                    o.insert(
+                        "response_time_ms".into(),
+                        m.response_time_ms.map_or(serde_json::Value::Null, num),
+                    );
+                    o.insert("passed".into(), m.passed.into());
+                    o.insert("status".into(), "ok".into());
+                    o.insert("error".into(), serde_json::Value::Null);
+                }
+                Err(e) => {
+                    for k in [
+                        "thd_percent",
+                        "fundamental_pu",
+                        "load_voltage_pu",
+                        "pcc_voltage_pu",
+                        "response_time_ms",
+                    ] {
+                        o.insert(k.into(), serde_json::Value::Null);
+                    }
+                    o.insert("passed".into(), false.into());
+                    o.insert("status".into(), "error".into());
+                    o.insert("error".into(), e.clone().into());
+                }
+            }
+            o.insert("wall_time_s".into(), num(r.wall_time_s));
+            serde_json::Value::Object(o)
+        })
+        .collect();
+    let mut s = serde_json::to_string_pretty(&list).unwrap_or_else(|_| "[]".into());
+    s.push('\n');
+    s
+}
+
+/// Parse a sweep table written by [`to_csv`] with these parameter keys (for `--resume` and `merge`).
+pub fn from_csv(file: &str, keys: &[String], text: &str) -> Result<Vec<RunRow>, SweepError> {
+    let err = |m: String| SweepError::Table {
+        file: file.to_string(),
+        message: m,
+    };
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_reader(text.as_bytes());
+    let header: Vec<String> = r
+        .headers()
+        .map_err(|e| err(e.to_string()))?
+        .iter()
+        .map(String::from)
+        .collect();
+    let want = csv_header(keys);
+    if header != want {
+        return Err(err(format!(
+            "header `{}` does not match this sweep's `{}`",
+            header.join(","),
+            want.join(",")
+        )));
+    }
+    let np = keys.len();
+    let mut rows = Vec::new();
+    for (i, rec) in r.records().enumerate() {
+        let rec = rec.map_err(|e| err(e.to_string()))?;
+        let line = i + 2;
+        let f = |j: usize| rec.get(np + j).unwrap_or("");
+        let num = |j: usize| -> Result<f64, SweepError> {
+            f(j).parse().map_err(|_| {
+                err(format!(
+                    "line {line}: `{}` in column {} is not a number",
+                    f(j),
+                    want[np + j]
+                ))
+            })
+        };
+        let outcome = match f(6) {
+            "ok" => Ok(RunMetrics {
+                thd_percent: num(0)?,
+                fundamental_pu: num(1)?,
+                load_voltage_pu: num(2)?,
+                pcc_voltage_pu: num(3)?,
+                response_time_ms: if f(4).is_empty() { None } else { Some(num(4)?) },
+                passed: f(5) == "true",
+            }),
+            "error" => Err(f(7).to_string()),
+            other => return Err(err(format!("line {line}: unknown status `{other}`"))),
+        };
+        rows.push(RunRow {
+            params: (0..np)
+                .map(|j| rec.get(j).unwrap_or("").to_string())
+                .collect(),
+            outcome,
+            wall_time_s: num(8)?,
+        });
+    }
+    Ok(rows)
+}
+
+/// Write `contents` to `path` atomically: a temporary file in the same folder, flushed, then renamed, so
+/// a reader never sees half a file and a killed run leaves the previous version intact.
+pub fn write_atomic(path: &std::path::Path, contents: &[u8]) -> std::io::Result<()> {
+    use std::io::Write;
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."));
+    let name = path
+        .file_name()
+        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(contents)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+#[cfg(test)]
+mod table_tests {
+    use super::*;
+
+    fn rows() -> Vec<RunRow> {
+        vec![
+            RunRow {
+                params: vec!["0.66".into(), "imc".into()],
+                outcome: Ok(RunMetrics {
+                    thd_percent: 1.2345678901234,
+                    fundamental_pu: 0.99,
+                    load_voltage_pu: 0.99,
+                    pcc_voltage_pu: 0.51,
+                    response_time_ms: Some(2.5),
+                    passed: true,
+                }),
+                wall_time_s: 1.5,
+            },
+            RunRow {
+                params: vec!["0.001".into(), "pi".into()],
+                outcome: Err("singular matrix, \"node x\"".into()),
+                wall_time_s: 0.1,
+            },
+        ]
+    }
+
+    #[test]
+    fn csv_round_trip_is_exact() {
+        let keys = vec![
+            "fault.resistance".to_string(),
+            "controller.kind".to_string(),
+        ];
+        let text = to_csv(&keys, &rows());
+        assert!(text.starts_with("fault.resistance,controller.kind,thd_percent,fundamental_pu,load_voltage_pu,pcc_voltage_pu,response_time_ms,passed,status,error,wall_time_s\n"), "{text}");
+        let back = from_csv("sweep.csv", &keys, &text).unwrap();
+        assert_eq!(back, rows());
+        assert_eq!(to_csv(&keys, &back), text);
+        let e = from_csv("sweep.csv", &keys[..1], &text)
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("sweep.csv: header"), "{e}");
+    }
+
+    #[test]
+    fn json_has_the_fields() {
+        let keys = vec![
+            "fault.resistance".to_string(),
+            "controller.kind".to_string(),
+        ];
+        let v: serde_json::Value = serde_json::from_str(&to_json(&keys, &rows())).unwrap();
+        assert_eq!(v[0]["fault.resistance"], 0.66);
+        assert_eq!(v[0]["controller.kind"], "imc");
+        assert_eq!(v[1]["status"], "error");
+        assert_eq!(v[1]["thd_percent"], serde_json::Value::Null);
+    }
+
+    #[test]
+    fn atomic_write_replaces_whole_file() {
+        let dir = std::env::temp_dir().join(format!("emt-sweep-atomic-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("sweep.csv");
+        write_atomic(&p, b"one").unwrap();
+        write_atomic(&p, b"two").unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"two");
+        assert_eq!(
+            std::fs::read_dir(&dir).unwrap().count(),
+            1,
+            "no temporary file left behind"
+        );
+        assert!(write_atomic(&dir.join("missing/sweep.csv"), b"x").is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
