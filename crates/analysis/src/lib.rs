@@ -6,7 +6,7 @@
 pub mod comtrade;
 pub mod csvio;
 pub mod error;
-
+pub mod metrics;
 pub mod resample;
 pub mod thd;
 pub mod waveform;
@@ -17,6 +17,10 @@ pub use comtrade::{
 };
 pub use csvio::{read_csv, write_csv, CsvWriter};
 pub use error::{Error, Result};
+pub use metrics::{
+    detect_events, dvr_metrics, sliding_rms, space_vector_magnitude, DurationClass, DvrInput,
+    DvrMetrics, Event, EventKind, RmsSeries,
+};
 pub use thd::{analyse, Harmonic, SpectrumBin, ThdConfig, ThdMode, ThdResult};
 pub use waveform::{Channel, Waveform};
 pub use writer::{create_writer, read_waveform, write_waveform, ChannelSpec, FileFormat, RowSink};
