@@ -1,1 +1,20 @@
-//! emt-core: see docs/architecture.md.
+//! emt-core: the EMT simulation engine (modified nodal analysis, trapezoidal companion models, switches,
+//! diodes, transformers, a cached sparse LU, controllers and output sinks). No I/O. See
+//! `docs/architecture.md` and `docs/models.md`.
+
+mod circuit;
+mod control;
+mod error;
+mod ids;
+mod model;
+mod sim;
+mod solver;
+mod waveform;
+
+pub use circuit::{Circuit, ElementKind};
+pub use control::{ControlIo, Controller, NullSink, Sink, VecSink};
+pub use error::{CoreError, SimError, SinkError};
+pub use ids::{ElementId, NodeId};
+pub use model::{Connection, DiodeModel, SwitchModel, ThreePhaseWinding, VSwitchModel, Winding};
+pub use sim::{Damping, Probe, RunStats, SimOptions, Simulation};
+pub use waveform::Waveform;

@@ -1,0 +1,101 @@
+//! Interfaces to the outside of the core: the output [`Sink`], the [`Controller`] trait and the
+//! [`ControlIo`] view a controller gets each control period.
+
+use crate::sim::Engine;
+use crate::{ElementId, NodeId, SinkError};
+
+/// Receives `(t, probe values in add_probe order)` every recorded step (see
+/// [`crate::SimOptions::record_every`]); returning `Ok(false)` stops the run.
+pub trait Sink {
+    /// Record one time point; `t` in s, values in V / A / 0-1 as the probes define.
+    fn record(&mut self, t: f64, values: &[f64]) -> Result<bool, SinkError>;
+}
+
+/// A sink that keeps everything in memory: `t[k]` and `values[probe][k]`.
+#[derive(Debug, Default, Clone)]
+pub struct VecSink {
+    /// Recorded times, s.
+    pub t: Vec<f64>,
+    /// One column per probe.
+    pub values: Vec<Vec<f64>>,
+}
+
+impl VecSink {
+    /// An empty sink.
+    pub fn new() -> Self {
+        Self::default()
+    }
+}
+
+impl Sink for VecSink {
+    fn record(&mut self, t: f64, values: &[f64]) -> Result<bool, SinkError> {
+        if self.values.len() < values.len() {
+            self.values.resize(values.len(), Vec::new());
+        }
+        self.t.push(t);
+        for (c, v) in self.values.iter_mut().zip(values) {
+            c.push(*v);
+        }
+        Ok(true)
+    }
+}
+
+/// A sink that discards everything (for benchmarks).
+#[derive(Debug, Default, Clone, Copy)]
+pub struct NullSink;
+
+impl Sink for NullSink {
+    fn record(&mut self, _t: f64, _values: &[f64]) -> Result<bool, SinkError> {
+        Ok(true)
+    }
+}
+
+/// A controller outside the core. Every `period_steps` network steps (and once at t = 0) it reads
+/// measurements and sets gates and `External` source values; these take effect from the next step
+/// (one-step delay, like PSCAD's DSDYN/DSOUT).
+pub trait Controller {
+    /// Control period as a multiple of the network time step (>= 1).
+    fn period_steps(&self) -> u32 {
+        1
+    }
+    /// Called with the accepted solution at time `t` (s).
+    fn update(&mut self, t: f64, io: &mut ControlIo<'_>);
+}
+
+/// The controller's view of the network at the current time point.
+pub struct ControlIo<'a> {
+    pub(crate) eng: &'a mut Engine,
+}
+
+impl ControlIo<'_> {
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.eng.t
+    }
+    /// Network time step, s.
+    pub fn dt(&self) -> f64 {
+        self.eng.dt
+    }
+    /// Voltage v(a) - v(b), V.
+    pub fn voltage(&self, a: NodeId, b: NodeId) -> f64 {
+        self.eng.node_voltage(a) - self.eng.node_voltage(b)
+    }
+    /// Current of element `e` (A, in the element's reference direction; winding 1 for a transformer).
+    pub fn current(&self, e: ElementId) -> f64 {
+        self.eng.element_current(e, 0)
+    }
+    /// Conduction state of a switch, diode or IGBT/diode pair (true = on).
+    pub fn switch_state(&self, e: ElementId) -> bool {
+        self.eng.switch_state(e)
+    }
+    /// Set the gate of a gate switch or IGBT/diode pair. With `edge_time` (s) inside the next step the
+    /// switching instant is placed there exactly (interpolated switching); otherwise it acts at the start
+    /// of the next step.
+    pub fn set_gate(&mut self, e: ElementId, on: bool, edge_time: Option<f64>) {
+        self.eng.set_gate(e, on, edge_time);
+    }
+    /// Set the value (V or A) of a source with an [`crate::Waveform::External`] waveform from the next step.
+    pub fn set_source(&mut self, e: ElementId, value: f64) {
+        self.eng.set_source(e, value);
+    }
+}

@@ -1,0 +1,118 @@
+//! Error types of the core: [`CoreError`] for building a circuit or simulation, [`SimError`] for a failing run.
+
+/// An error while building a [`crate::Circuit`] or preparing a [`crate::Simulation`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CoreError {
+    /// An element parameter is out of range (non-finite, zero or negative where that is not allowed).
+    #[error("element `{element}`: invalid {what} = {value}")]
+    InvalidValue {
+        /// Element name.
+        element: String,
+        /// Which parameter.
+        what: &'static str,
+        /// The offending value.
+        value: f64,
+    },
+    /// Two elements with the same name.
+    #[error("duplicate element name `{name}`")]
+    DuplicateName {
+        /// The repeated name.
+        name: String,
+    },
+    /// An element id used in a call refers to an element of the wrong kind.
+    #[error("element `{element}`: {reason}")]
+    WrongElement {
+        /// Element name.
+        element: String,
+        /// What was expected.
+        reason: String,
+    },
+    /// An element id or node id that does not belong to this circuit.
+    #[error("unknown {what} id {index}")]
+    UnknownId {
+        /// "node" or "element".
+        what: &'static str,
+        /// The raw index.
+        index: usize,
+    },
+    /// Nodes without any conducting path to ground (the nodal matrix would be singular).
+    #[error("floating node(s) without a path to ground: {}", nodes.join(", "))]
+    FloatingNodes {
+        /// Names of the floating nodes.
+        nodes: Vec<String>,
+    },
+    /// Ideal voltage sources forming a loop (or two sources in parallel).
+    #[error("loop of ideal voltage sources: {}", elements.join(", "))]
+    VoltageSourceLoop {
+        /// Names of the sources in the loop.
+        elements: Vec<String>,
+    },
+    /// The conductance matrix is numerically singular.
+    #[error("singular conductance matrix at node(s) {}", nodes.join(", "))]
+    Singular {
+        /// Names of the nodes (or branch unknowns) where the pivot vanished.
+        nodes: Vec<String>,
+    },
+    /// A simulation option is out of range.
+    #[error("invalid option {what}: {reason}")]
+    InvalidOption {
+        /// Option name.
+        what: &'static str,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// An error during [`crate::Simulation::run`]; always says when (simulated time, s) and where.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// The conductance matrix of a switching state is singular (e.g. a node isolated by open ideal switches).
+    #[error("t = {t:.9e} s: singular conductance matrix at node(s) {}", nodes.join(", "))]
+    Singular {
+        /// Simulated time, s.
+        t: f64,
+        /// Offending node names.
+        nodes: Vec<String>,
+    },
+    /// Switch/diode states did not settle within the re-solve bound.
+    #[error("t = {t:.9e} s: switching chatter, `{element}` toggled {count} times without a consistent state")]
+    Chatter {
+        /// Simulated time, s.
+        t: f64,
+        /// The element that kept toggling.
+        element: String,
+        /// Number of re-solves at this time point.
+        count: u32,
+    },
+    /// A node voltage or branch current became NaN or infinite.
+    #[error("t = {t:.9e} s: non-finite value at {location}")]
+    NonFinite {
+        /// Simulated time, s.
+        t: f64,
+        /// Node or element name.
+        location: String,
+    },
+    /// A controller addressed an element that cannot take that command.
+    #[error("t = {t:.9e} s: controller error: {message}")]
+    Control {
+        /// Simulated time, s.
+        t: f64,
+        /// What went wrong.
+        message: String,
+    },
+    /// The sink failed.
+    #[error("t = {t:.9e} s: output sink failed: {source}")]
+    Sink {
+        /// Simulated time, s.
+        t: f64,
+        /// The sink's error.
+        source: SinkError,
+    },
+}
+
+/// Error returned by a [`crate::Sink`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct SinkError(pub String);

@@ -1,0 +1,1831 @@
+//! The simulation: compiles a [`Circuit`] into flat struct-of-arrays companion models, runs the
+//! fixed-step trapezoidal step loop with interpolated switching, critical damping adjustment, the
+//! factorisation cache, controllers and sinks.
+
+use std::collections::HashMap;
+
+use crate::circuit::ElementKind;
+use crate::solver::{Factor, FactorCache, FactorError, Pattern, PatternBuilder};
+use crate::{
+    Circuit, ControlIo, Controller, CoreError, ElementId, NodeId, SimError, Sink, Waveform,
+};
+
+/// How numerical oscillation after a discontinuity is suppressed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Damping {
+    /// Plain trapezoidal rule throughout.
+    None,
+    /// Critical damping adjustment: after every switching event (and at t = 0) two half steps of
+    /// backward Euler (same conductance matrix as the trapezoidal rule at dt).
+    Cda,
+}
+
+/// Simulation options.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimOptions {
+    /// Time step, s.
+    pub dt: f64,
+    /// Locate switching instants between grid points and interpolate (PSCAD-style). If false, state
+    /// changes act at the grid point where they are detected.
+    pub interpolation: bool,
+    /// Oscillation suppression after discontinuities.
+    pub damping: Damping,
+    /// Maximum number of cached factorisations (switching states).
+    pub cache_size: usize,
+    /// Maximum number of re-solves (switching-state changes) within one time step before the run
+    /// fails with [`SimError::Chatter`].
+    pub max_resolves: u32,
+    /// Hand every k-th step to the sink (1 = every step).
+    pub record_every: u32,
+}
+
+impl SimOptions {
+    /// Defaults with time step `dt` (s): interpolation on, CDA damping, 64 cached states, 64 re-solves,
+    /// every step recorded.
+    pub fn new(dt: f64) -> Self {
+        SimOptions {
+            dt,
+            interpolation: true,
+            damping: Damping::Cda,
+            cache_size: 64,
+            max_resolves: 64,
+            record_every: 1,
+        }
+    }
+}
+
+/// A quantity recorded every recorded step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Probe {
+    /// v(a) - v(b), V.
+    Voltage(NodeId, NodeId),
+    /// Current of an element, A: a->b for two-terminal elements, pos->neg through a voltage or current
+    /// source (SPICE), collector->emitter for an IGBT/diode pair, winding 1 (into its dotted terminal)
+    /// for a transformer.
+    Current(ElementId),
+    /// Current of winding k (0-based) of a transformer, A, into the dotted terminal.
+    WindingCurrent(ElementId, usize),
+    /// 1 if the switch / diode / IGBT pair conducts, else 0.
+    SwitchState(ElementId),
+}
+
+/// Run statistics (cumulative over all `run` calls).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RunStats {
+    /// Grid steps taken.
+    pub steps: u64,
+    /// Extra solves caused by switching-state changes (re-solves).
+    pub resolves: u64,
+    /// Numeric factorisations performed (cache misses).
+    pub factorisations: u64,
+    /// Switching-state changes served from the factorisation cache.
+    pub cache_hits: u64,
+    /// Distinct switching states currently cached.
+    pub cached_states: u64,
+    /// Switching events that were placed between grid points by interpolation.
+    pub interpolated_events: u64,
+    /// Largest number of re-solves within one step.
+    pub max_resolves_in_step: u32,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Method {
+    Trap,
+    BeHalf,
+}
+
+/// Interpolatable state at one time point.
+#[derive(Debug, Clone)]
+struct State {
+    /// Solved unknowns, then known node voltages, then ground (0).
+    x: Vec<f64>,
+    rl_i: Vec<f64>,
+    cap_i: Vec<f64>,
+    cap_v: Vec<f64>,
+    grp_i: Vec<f64>,
+}
+
+impl State {
+    fn lerp(&mut self, a: &State, b: &State, f: f64) {
+        fn l(o: &mut [f64], a: &[f64], b: &[f64], f: f64) {
+            for ((o, &a), &b) in o.iter_mut().zip(a).zip(b) {
+                *o = a + (b - a) * f;
+            }
+        }
+        l(&mut self.x, &a.x, &b.x, f);
+        l(&mut self.rl_i, &a.rl_i, &b.rl_i, f);
+        l(&mut self.cap_i, &a.cap_i, &b.cap_i, f);
+        l(&mut self.cap_v, &a.cap_v, &b.cap_v, f);
+        l(&mut self.grp_i, &a.grp_i, &b.grp_i, f);
+    }
+}
+
+#[derive(Debug, Clone)]
+enum SwKind {
+    Time {
+        times: Vec<f64>,
+        next: usize,
+        at_zero: bool,
+    },
+    VSwitch {
+        cp: u32,
+        cn: u32,
+        von: f64,
+        voff: f64,
+    },
+    Gate {
+        pending: Option<(bool, f64)>,
+    },
+    Diode,
+}
+
+/// Elementary branch currents (a->b) used to evaluate element and source currents.
+#[derive(Debug, Clone, Copy)]
+enum Cur {
+    Res { a: u32, b: u32, g: f64 },
+    Rl(u32),
+    Cap(u32),
+    Grp(u32),
+    Mna(u32),
+    Isrc { src: u32 },
+    Sw(u32),
+}
+
+#[derive(Debug, Clone)]
+enum ElemRef {
+    None,
+    Cur(Cur),
+    KnownSrc {
+        node: u32,
+        sign: f64,
+    },
+    Igbt {
+        sw: u32,
+        d: u32,
+    },
+    Switch(u32),
+    Transformer {
+        w1: Cur,
+        rm: Option<Cur>,
+        grp_off: u32,
+        m: u32,
+        series: bool,
+    },
+}
+
+/// The compiled network and its run state.
+#[derive(Debug)]
+pub(crate) struct Engine {
+    pub t: f64,
+    pub dt: f64,
+    step: u64,
+    opts: SimOptions,
+    node_map: Vec<u32>,
+    names: Vec<String>,
+    elem_names: Vec<String>,
+    nu: usize,
+    ng: usize,
+    // companion models
+    rl_a: Vec<u32>,
+    rl_b: Vec<u32>,
+    rl_g: Vec<f64>,
+    rl_kt: Vec<f64>,
+    rl_kb: Vec<f64>,
+    rl_ih: Vec<f64>,
+    cap_a: Vec<u32>,
+    cap_b: Vec<u32>,
+    cap_g: Vec<f64>,
+    cap_ih: Vec<f64>,
+    grp_m: Vec<u32>,
+    grp_off: Vec<u32>,
+    grp_moff: Vec<u32>,
+    grp_pa: Vec<u32>,
+    grp_pb: Vec<u32>,
+    grp_y: Vec<f64>,
+    grp_ykt: Vec<f64>,
+    grp_ylh: Vec<f64>,
+    grp_ih: Vec<f64>,
+    grp_v: Vec<f64>,
+    // sources
+    src_w: Vec<Waveform>,
+    src_ext: Vec<bool>,
+    src_val: Vec<f64>,
+    known: Vec<(u32, u32, f64)>,
+    mna: Vec<(u32, u32)>,
+    isrc: Vec<(u32, u32, u32)>,
+    // switches
+    sw_a: Vec<u32>,
+    sw_b: Vec<u32>,
+    sw_gon: Vec<f64>,
+    sw_goff: Vec<f64>,
+    sw_vf: Vec<f64>,
+    sw_on: Vec<bool>,
+    sw_kind: Vec<SwKind>,
+    sw_owner: Vec<u32>,
+    sw_slots: Vec<[Option<usize>; 4]>,
+    sw_alpha: Vec<f64>,
+    vf_list: Vec<u32>,
+    // matrix
+    pattern: Pattern,
+    base_vals: Vec<f64>,
+    vals: Vec<f64>,
+    edges: Vec<(u32, u32)>,
+    cache: FactorCache,
+    active: usize,
+    key: Vec<u64>,
+    active_key: Vec<u64>,
+    // buffers
+    cur: State,
+    next: State,
+    tmp: State,
+    inj: Vec<f64>,
+    ysc: Vec<f64>,
+    elem: Vec<ElemRef>,
+    known_inc: Vec<Vec<(Cur, f64)>>,
+    known_pos: HashMap<u32, usize>,
+    damp_left: u32,
+    ctrl_err: Option<String>,
+    pub stats: RunStats,
+    started: bool,
+}
+
+/// A prepared simulation of a circuit.
+pub struct Simulation {
+    eng: Engine,
+    probes: Vec<Probe>,
+    pvals: Vec<f64>,
+    circuit: Circuit,
+}
+
+struct Uf(Vec<usize>);
+impl Uf {
+    fn new(n: usize) -> Self {
+        Uf((0..n).collect())
+    }
+    fn find(&mut self, mut a: usize) -> usize {
+        while self.0[a] != a {
+            self.0[a] = self.0[self.0[a]];
+            a = self.0[a];
+        }
+        a
+    }
+    fn union(&mut self, a: usize, b: usize) -> bool {
+        let (ra, rb) = (self.find(a), self.find(b));
+        if ra == rb {
+            return false;
+        }
+        self.0[ra.max(rb)] = ra.min(rb);
+        true
+    }
+}
+
+/// Invert a small dense matrix (row-major, m x m) by Gauss-Jordan with partial pivoting.
+fn invert(m: usize, a: &[f64]) -> Option<Vec<f64>> {
+    let mut a = a.to_vec();
+    let mut inv = vec![0.0; m * m];
+    for i in 0..m {
+        inv[i * m + i] = 1.0;
+    }
+    let scale = a.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+    for c in 0..m {
+        let p = (c..m).max_by(|&i, &j| a[i * m + c].abs().total_cmp(&a[j * m + c].abs()))?;
+        if a[p * m + c].abs() <= 1e-14 * scale || a[p * m + c].is_nan() {
+            return None;
+        }
+        for k in 0..m {
+            a.swap(c * m + k, p * m + k);
+            inv.swap(c * m + k, p * m + k);
+        }
+        let d = 1.0 / a[c * m + c];
+        for k in 0..m {
+            a[c * m + k] *= d;
+            inv[c * m + k] *= d;
+        }
+        for r in 0..m {
+            if r != c {
+                let f = a[r * m + c];
+                if f != 0.0 {
+                    for k in 0..m {
+                        a[r * m + k] -= f * a[c * m + k];
+                        inv[r * m + k] -= f * inv[c * m + k];
+                    }
+                }
+            }
+        }
+    }
+    Some(inv)
+}
+
+fn matmul(m: usize, a: &[f64], b: &[f64]) -> Vec<f64> {
+    let mut o = vec![0.0; m * m];
+    for i in 0..m {
+        for k in 0..m {
+            for j in 0..m {
+                o[i * m + j] += a[i * m + k] * b[k * m + j];
+            }
+        }
+    }
+    o
+}
+
+/// Auto-ground conductance for islands coupled to the rest only magnetically, S.
+const AUTO_GROUND_G: f64 = 1e-8;
+
+impl Simulation {
+    /// Compile `circuit` for time step `opts.dt`. Fails on floating nodes, voltage-source loops and a
+    /// singular initial matrix, naming the nodes or elements.
+    pub fn new(circuit: Circuit, opts: SimOptions) -> Result<Simulation, CoreError> {
+        let eng = Engine::build(&circuit, opts)?;
+        Ok(Simulation {
+            eng,
+            probes: Vec::new(),
+            pvals: Vec::new(),
+            circuit,
+        })
+    }
+
+    /// The circuit this simulation was built from.
+    pub fn circuit(&self) -> &Circuit {
+        &self.circuit
+    }
+
+    /// Add a recorded quantity; returns its column index in the sink's value slice.
+    pub fn add_probe(&mut self, p: Probe) -> usize {
+        self.probes.push(p);
+        self.pvals.push(0.0);
+        self.probes.len() - 1
+    }
+
+    /// Current simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.eng.t
+    }
+
+    /// Statistics so far.
+    pub fn stats(&self) -> RunStats {
+        let mut s = self.eng.stats;
+        s.cached_states = self.eng.cache.len() as u64;
+        s
+    }
+
+    /// Voltage of node `n` at the current time point, V.
+    pub fn node_voltage(&self, n: NodeId) -> f64 {
+        self.eng.node_voltage(n)
+    }
+
+    /// Current of element `e` at the current time point, A (see [`Probe::Current`]).
+    pub fn element_current(&self, e: ElementId) -> f64 {
+        self.eng.element_current(e, 0)
+    }
+
+    /// Evaluate one probe at the current time point.
+    pub fn probe_value(&self, p: Probe) -> f64 {
+        self.eng.probe(p)
+    }
+
+    /// Run from the current time to `t_stop` (s, rounded to the step grid). At the first call the state
+    /// at t = 0 is recorded and the controllers are called once at t = 0.
+    pub fn run(
+        &mut self,
+        t_stop: f64,
+        controllers: &mut [&mut dyn Controller],
+        sink: &mut dyn Sink,
+    ) -> Result<RunStats, SimError> {
+        let n_end = (t_stop / self.eng.dt).round().max(0.0) as u64;
+        let k = self.eng.opts.record_every.max(1) as u64;
+        if !self.eng.started {
+            self.eng.started = true;
+            self.eng.apply_due(true).map_err(|e| e.at(0.0))?;
+            self.call_controllers(controllers, true)?;
+            if !self.record(sink)? {
+                return Ok(self.stats());
+            }
+        }
+        while self.eng.step < n_end {
+            self.eng.advance()?;
+            self.eng.check_finite()?;
+            self.call_controllers(controllers, false)?;
+            if self.eng.step % k == 0 && !self.record(sink)? {
+                break;
+            }
+        }
+        Ok(self.stats())
+    }
+
+    fn call_controllers(
+        &mut self,
+        controllers: &mut [&mut dyn Controller],
+        first: bool,
+    ) -> Result<(), SimError> {
+        for c in controllers.iter_mut() {
+            let p = c.period_steps().max(1) as u64;
+            if first || self.eng.step % p == 0 {
+                let t = self.eng.t;
+                let mut io = ControlIo { eng: &mut self.eng };
+                c.update(t, &mut io);
+            }
+        }
+        if let Some(m) = self.eng.ctrl_err.take() {
+            return Err(SimError::Control {
+                t: self.eng.t,
+                message: m,
+            });
+        }
+        Ok(())
+    }
+
+    fn record(&mut self, sink: &mut dyn Sink) -> Result<bool, SimError> {
+        for (v, p) in self.pvals.iter_mut().zip(&self.probes) {
+            *v = self.eng.probe(*p);
+        }
+        sink.record(self.eng.t, &self.pvals)
+            .map_err(|e| SimError::Sink {
+                t: self.eng.t,
+                source: e,
+            })
+    }
+}
+
+/// Errors inside a step before the time is attached.
+enum StepErr {
+    Singular(Vec<String>),
+}
+impl StepErr {
+    fn at(self, t: f64) -> SimError {
+        match self {
+            StepErr::Singular(nodes) => SimError::Singular { t, nodes },
+        }
+    }
+}
+
+impl Engine {
+    fn build(c: &Circuit, opts: SimOptions) -> Result<Engine, CoreError> {
+        let dt = opts.dt;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(CoreError::InvalidOption {
+                what: "dt",
+                reason: format!("time step must be > 0, got {dt}"),
+            });
+        }
+        if opts.cache_size == 0 {
+            return Err(CoreError::InvalidOption {
+                what: "cache_size",
+                reason: "must be >= 1".into(),
+            });
+        }
+        let nn_all = c.node_names.len();
+        let elems = &c.elements;
+        // ---- voltage source placement: eliminate sources to ground, MNA for the rest; detect loops
+        let mut known_of: Vec<Option<(usize, f64)>> = vec![None; nn_all]; // (element index, sign)
+        let mut mna_src: Vec<usize> = Vec::new();
+        let mut uf = Uf::new(nn_all);
+        let mut vs_members: Vec<usize> = Vec::new();
+        for (ei, e) in elems.iter().enumerate() {
+            if let ElementKind::VoltageSource { pos, neg, .. } = &e.kind {
+                if !uf.union(pos.index(), neg.index()) {
+                    let root = uf.find(pos.index());
+                    let mut names: Vec<String> = vs_members
+                        .iter()
+                        .filter(|&&k| match &elems[k].kind {
+                            ElementKind::VoltageSource { pos, .. } => uf.find(pos.index()) == root,
+                            _ => false,
+                        })
+                        .map(|&k| elems[k].name.clone())
+                        .collect();
+                    names.push(e.name.clone());
+                    return Err(CoreError::VoltageSourceLoop { elements: names });
+                }
+                vs_members.push(ei);
+                if *neg == NodeId::GROUND && known_of[pos.index()].is_none() {
+                    known_of[pos.index()] = Some((ei, 1.0));
+                } else if *pos == NodeId::GROUND && known_of[neg.index()].is_none() {
+                    known_of[neg.index()] = Some((ei, -1.0));
+                } else {
+                    mna_src.push(ei);
+                }
+            }
+        }
+        // ---- connectivity (optimistic: every switch conducting), islands coupled only magnetically
+        let mut galv = Uf::new(nn_all);
+        let mut mag_links: Vec<(usize, usize)> = Vec::new();
+        let mut edge_nodes: Vec<(usize, usize)> = Vec::new();
+        for e in elems {
+            match &e.kind {
+                ElementKind::Resistor { a, b, .. }
+                | ElementKind::Inductor { a, b, .. }
+                | ElementKind::Capacitor { a, b, .. }
+                | ElementKind::VoltageSource { pos: a, neg: b, .. }
+                | ElementKind::TimeSwitch { a, b, .. }
+                | ElementKind::VoltageSwitch { a, b, .. }
+                | ElementKind::GateSwitch { a, b, .. }
+                | ElementKind::Diode {
+                    anode: a,
+                    cathode: b,
+                    ..
+                }
+                | ElementKind::IgbtDiode {
+                    collector: a,
+                    emitter: b,
+                    ..
+                } => edge_nodes.push((a.index(), b.index())),
+                ElementKind::Transformer { windings, mid, .. } => {
+                    edge_nodes.push((windings[0].pos.index(), mid.index()));
+                    edge_nodes.push((mid.index(), windings[0].neg.index()));
+                    for w in &windings[1..] {
+                        edge_nodes.push((w.pos.index(), w.neg.index()));
+                        mag_links.push((mid.index(), w.pos.index()));
+                    }
+                }
+                _ => {}
+            }
+        }
+        for &(a, b) in &edge_nodes {
+            galv.union(a, b);
+        }
+        let mut magn = Uf::new(nn_all);
+        for &(a, b) in edge_nodes.iter().chain(&mag_links) {
+            magn.union(a, b);
+        }
+        let mut auto_ground: Vec<usize> = Vec::new();
+        let mut floating: Vec<String> = Vec::new();
+        let groot = galv.find(0);
+        let mroot = magn.find(0);
+        let mut seen_island: HashMap<usize, ()> = HashMap::new();
+        for n in 1..nn_all {
+            let r = galv.find(n);
+            if r == groot {
+                continue;
+            }
+            if magn.find(n) == mroot {
+                if seen_island.insert(r, ()).is_none() {
+                    auto_ground.push(n);
+                }
+            } else {
+                floating.push(c.node_names[n].clone());
+            }
+        }
+        if !floating.is_empty() {
+            return Err(CoreError::FloatingNodes { nodes: floating });
+        }
+        for &n in &auto_ground {
+            galv.union(n, 0);
+            edge_nodes.push((n, 0));
+        }
+        // ---- internal index order: free nodes, MNA branches, known nodes, ground
+        let mut node_map = vec![0u32; nn_all];
+        let mut names: Vec<String> = Vec::new();
+        for n in 1..nn_all {
+            if known_of[n].is_none() {
+                node_map[n] = names.len() as u32;
+                names.push(c.node_names[n].clone());
+            }
+        }
+        let nfree = names.len();
+        for &ei in &mna_src {
+            names.push(format!("I({})", elems[ei].name));
+        }
+        let nu = names.len();
+        let mut known = Vec::new();
+        let mut src_index: HashMap<usize, u32> = HashMap::new();
+        let mut src_w = Vec::new();
+        for (ei, e) in elems.iter().enumerate() {
+            if let ElementKind::VoltageSource { w, .. } | ElementKind::CurrentSource { w, .. } =
+                &e.kind
+            {
+                src_index.insert(ei, src_w.len() as u32);
+                src_w.push(w.clone());
+            }
+        }
+        let mut known_pos = HashMap::new();
+        for n in 1..nn_all {
+            if let Some((ei, sign)) = known_of[n] {
+                node_map[n] = names.len() as u32;
+                known_pos.insert(names.len() as u32, known.len());
+                known.push((names.len() as u32, src_index[&ei], sign));
+                names.push(c.node_names[n].clone());
+            }
+        }
+        let ng = names.len();
+        node_map[0] = ng as u32;
+        names.push("0".into());
+        let nfull = ng; // matrix columns excluding ground
+        let mut pb = PatternBuilder::new(nu, nfull);
+        let mut stamps: Vec<(usize, f64)> = Vec::new();
+        let stamp2 =
+            |pb: &mut PatternBuilder, st: &mut Vec<(usize, f64)>, r: u32, cc: u32, v: f64| {
+                if let Some(s) = pb.slot(r as usize, cc as usize) {
+                    st.push((s, v));
+                }
+            };
+        let stamp_g =
+            |pb: &mut PatternBuilder, st: &mut Vec<(usize, f64)>, a: u32, b: u32, g: f64| {
+                stamp2(pb, st, a, a, g);
+                stamp2(pb, st, a, b, -g);
+                stamp2(pb, st, b, a, -g);
+                stamp2(pb, st, b, b, g);
+            };
+        // diagonal of every free unknown exists structurally
+        for i in 0..nfree as u32 {
+            stamp2(&mut pb, &mut stamps, i, i, 0.0);
+        }
+        let m = |n: NodeId| node_map[n.index()];
+        let mut eng_edges: Vec<(u32, u32)> = Vec::new();
+        let mut rl = (vec![], vec![], vec![], vec![], vec![], vec![]); // a b g kt kb ic
+        let mut cap = (vec![], vec![], vec![], vec![]); // a b g ic
+        let mut elem: Vec<ElemRef> = vec![ElemRef::None; elems.len()];
+        let mut mna = Vec::new();
+        let mut isrc = Vec::new();
+        // switches
+        let mut sw_a = vec![];
+        let mut sw_b = vec![];
+        let mut sw_gon = vec![];
+        let mut sw_goff = vec![];
+        let mut sw_vf = vec![];
+        let mut sw_on = vec![];
+        let mut sw_kind = vec![];
+        let mut sw_owner = vec![];
+        // coupled inductor groups
+        let mut kuf = Uf::new(elems.len());
+        let mut coupled = vec![false; elems.len()];
+        for e in elems {
+            if let ElementKind::Coupling { l1, l2, .. } = &e.kind {
+                kuf.union(l1.index(), l2.index());
+                coupled[l1.index()] = true;
+                coupled[l2.index()] = true;
+            }
+        }
+        // groups: (ports a,b, L matrix, R diag, initial currents, owner)
+        struct G {
+            pa: Vec<u32>,
+            pb: Vec<u32>,
+            l: Vec<f64>,
+            r: Vec<f64>,
+            ic: Vec<f64>,
+            name: String,
+        }
+        let mut groups: Vec<G> = Vec::new();
+        let mut group_of_root: HashMap<usize, (usize, Vec<usize>)> = HashMap::new();
+        for (ei, &is_coupled) in coupled.iter().enumerate() {
+            if is_coupled {
+                let r = kuf.find(ei);
+                group_of_root
+                    .entry(r)
+                    .or_insert_with(|| (0, Vec::new()))
+                    .1
+                    .push(ei);
+            }
+        }
+        let mut roots: Vec<usize> = group_of_root.keys().copied().collect();
+        roots.sort_unstable();
+        for r in roots {
+            let members = group_of_root[&r].1.clone();
+            let mm = members.len();
+            let mut g = G {
+                pa: vec![],
+                pb: vec![],
+                l: vec![0.0; mm * mm],
+                r: vec![0.0; mm],
+                ic: vec![],
+                name: elems[members[0]].name.clone(),
+            };
+            for (p, &ei) in members.iter().enumerate() {
+                if let ElementKind::Inductor { a, b, henry, ic } = &elems[ei].kind {
+                    g.pa.push(m(*a));
+                    g.pb.push(m(*b));
+                    g.l[p * mm + p] = *henry;
+                    g.ic.push(ic.unwrap_or(0.0));
+                }
+            }
+            for e in elems {
+                if let ElementKind::Coupling { l1, l2, k } = &e.kind {
+                    if kuf.find(l1.index()) == r {
+                        let p = members.iter().position(|&x| x == l1.index()).unwrap_or(0);
+                        let q = members.iter().position(|&x| x == l2.index()).unwrap_or(0);
+                        let mv = k * (g.l[p * mm + p] * g.l[q * mm + q]).sqrt();
+                        g.l[p * mm + q] = mv;
+                        g.l[q * mm + p] = mv;
+                    }
+                }
+            }
+            let gi = groups.len();
+            let mut off = 0u32;
+            for g2 in &groups {
+                off += g2.pa.len() as u32;
+            }
+            for (p, &ei) in members.iter().enumerate() {
+                elem[ei] = ElemRef::Cur(Cur::Grp(off + p as u32));
+            }
+            let _ = gi;
+            groups.push(g);
+        }
+        for (ei, e) in elems.iter().enumerate() {
+            match &e.kind {
+                ElementKind::Resistor { a, b, ohm } => {
+                    stamp_g(&mut pb, &mut stamps, m(*a), m(*b), 1.0 / ohm);
+                    eng_edges.push((m(*a), m(*b)));
+                    elem[ei] = ElemRef::Cur(Cur::Res {
+                        a: m(*a),
+                        b: m(*b),
+                        g: 1.0 / ohm,
+                    });
+                }
+                ElementKind::Inductor { a, b, henry, ic } => {
+                    eng_edges.push((m(*a), m(*b)));
+                    if coupled[ei] {
+                        continue;
+                    }
+                    let g = dt / (2.0 * henry);
+                    stamp_g(&mut pb, &mut stamps, m(*a), m(*b), g);
+                    elem[ei] = ElemRef::Cur(Cur::Rl(rl.0.len() as u32));
+                    rl.0.push(m(*a));
+                    rl.1.push(m(*b));
+                    rl.2.push(g);
+                    rl.3.push(2.0 * henry / dt);
+                    rl.4.push(2.0 * henry / dt);
+                    rl.5.push(ic.unwrap_or(0.0));
+                }
+                ElementKind::Capacitor { a, b, farad, ic } => {
+                    let g = 2.0 * farad / dt;
+                    stamp_g(&mut pb, &mut stamps, m(*a), m(*b), g);
+                    eng_edges.push((m(*a), m(*b)));
+                    elem[ei] = ElemRef::Cur(Cur::Cap(cap.0.len() as u32));
+                    cap.0.push(m(*a));
+                    cap.1.push(m(*b));
+                    cap.2.push(g);
+                    cap.3.push(ic.unwrap_or(0.0));
+                }
+                ElementKind::Coupling { .. } => {}
+                ElementKind::VoltageSource { pos, neg, .. } => {
+                    eng_edges.push((m(*pos), m(*neg)));
+                    let src = src_index[&ei];
+                    if let Some(bi) = mna_src.iter().position(|&k| k == ei) {
+                        let br = (nfree + bi) as u32;
+                        stamp2(&mut pb, &mut stamps, m(*pos), br, 1.0);
+                        stamp2(&mut pb, &mut stamps, m(*neg), br, -1.0);
+                        stamp2(&mut pb, &mut stamps, br, m(*pos), 1.0);
+                        stamp2(&mut pb, &mut stamps, br, m(*neg), -1.0);
+                        mna.push((br, src));
+                        elem[ei] = ElemRef::Cur(Cur::Mna(br));
+                    } else {
+                        let (node, sign) = if *neg == NodeId::GROUND {
+                            (m(*pos), 1.0)
+                        } else {
+                            (m(*neg), -1.0)
+                        };
+                        elem[ei] = ElemRef::KnownSrc { node, sign };
+                    }
+                }
+                ElementKind::CurrentSource { pos, neg, .. } => {
+                    let src = src_index[&ei];
+                    isrc.push((m(*pos), m(*neg), src));
+                    elem[ei] = ElemRef::Cur(Cur::Isrc { src });
+                }
+                ElementKind::TimeSwitch {
+                    a,
+                    b,
+                    m: sm,
+                    initially_closed,
+                    toggle_times,
+                    open_at_current_zero,
+                } => {
+                    elem[ei] = ElemRef::Switch(sw_a.len() as u32);
+                    sw_a.push(m(*a));
+                    sw_b.push(m(*b));
+                    sw_gon.push(1.0 / sm.ron);
+                    sw_goff.push(1.0 / sm.roff);
+                    sw_vf.push(0.0);
+                    sw_on.push(*initially_closed);
+                    sw_kind.push(SwKind::Time {
+                        times: toggle_times.clone(),
+                        next: 0,
+                        at_zero: *open_at_current_zero,
+                    });
+                    sw_owner.push(ei as u32);
+                }
+                ElementKind::VoltageSwitch {
+                    a,
+                    b,
+                    ctrl_pos,
+                    ctrl_neg,
+                    m: sm,
+                    initially_on,
+                } => {
+                    elem[ei] = ElemRef::Switch(sw_a.len() as u32);
+                    sw_a.push(m(*a));
+                    sw_b.push(m(*b));
+                    sw_gon.push(1.0 / sm.ron);
+                    sw_goff.push(1.0 / sm.roff);
+                    sw_vf.push(0.0);
+                    sw_on.push(*initially_on);
+                    sw_kind.push(SwKind::VSwitch {
+                        cp: m(*ctrl_pos),
+                        cn: m(*ctrl_neg),
+                        von: sm.vt + sm.vh,
+                        voff: sm.vt - sm.vh,
+                    });
+                    sw_owner.push(ei as u32);
+                }
+                ElementKind::GateSwitch { a, b, m: sm } => {
+                    elem[ei] = ElemRef::Switch(sw_a.len() as u32);
+                    sw_a.push(m(*a));
+                    sw_b.push(m(*b));
+                    sw_gon.push(1.0 / sm.ron);
+                    sw_goff.push(1.0 / sm.roff);
+                    sw_vf.push(0.0);
+                    sw_on.push(false);
+                    sw_kind.push(SwKind::Gate { pending: None });
+                    sw_owner.push(ei as u32);
+                }
+                ElementKind::Diode {
+                    anode,
+                    cathode,
+                    m: dm,
+                } => {
+                    elem[ei] = ElemRef::Switch(sw_a.len() as u32);
+                    sw_a.push(m(*anode));
+                    sw_b.push(m(*cathode));
+                    sw_gon.push(1.0 / dm.ron);
+                    sw_goff.push(1.0 / dm.roff);
+                    sw_vf.push(dm.vf);
+                    sw_on.push(false);
+                    sw_kind.push(SwKind::Diode);
+                    sw_owner.push(ei as u32);
+                }
+                ElementKind::IgbtDiode {
+                    collector,
+                    emitter,
+                    sw,
+                    d,
+                } => {
+                    let s = sw_a.len() as u32;
+                    elem[ei] = ElemRef::Igbt { sw: s, d: s + 1 };
+                    sw_a.push(m(*collector));
+                    sw_b.push(m(*emitter));
+                    sw_gon.push(1.0 / sw.ron);
+                    sw_goff.push(1.0 / sw.roff);
+                    sw_vf.push(0.0);
+                    sw_on.push(false);
+                    sw_kind.push(SwKind::Gate { pending: None });
+                    sw_owner.push(ei as u32);
+                    sw_a.push(m(*emitter));
+                    sw_b.push(m(*collector));
+                    sw_gon.push(1.0 / d.ron);
+                    sw_goff.push(1.0 / d.roff);
+                    sw_vf.push(d.vf);
+                    sw_on.push(false);
+                    sw_kind.push(SwKind::Diode);
+                    sw_owner.push(ei as u32);
+                }
+                ElementKind::Transformer {
+                    windings,
+                    rm,
+                    lm,
+                    mid,
+                } => {
+                    let w1 = windings[0];
+                    let series = mid.index() != w1.pos.index();
+                    let w1cur = if series {
+                        eng_edges.push((m(w1.pos), m(*mid)));
+                        if w1.l_leak > 0.0 {
+                            let z = w1.r + 2.0 * w1.l_leak / dt;
+                            let k = rl.0.len() as u32;
+                            stamp_g(&mut pb, &mut stamps, m(w1.pos), m(*mid), 1.0 / z);
+                            rl.0.push(m(w1.pos));
+                            rl.1.push(m(*mid));
+                            rl.2.push(1.0 / z);
+                            rl.3.push(2.0 * w1.l_leak / dt - w1.r);
+                            rl.4.push(2.0 * w1.l_leak / dt);
+                            rl.5.push(0.0);
+                            Cur::Rl(k)
+                        } else {
+                            stamp_g(&mut pb, &mut stamps, m(w1.pos), m(*mid), 1.0 / w1.r);
+                            Cur::Res {
+                                a: m(w1.pos),
+                                b: m(*mid),
+                                g: 1.0 / w1.r,
+                            }
+                        }
+                    } else {
+                        Cur::Res { a: 0, b: 0, g: 0.0 }
+                    };
+                    let rmc = if rm.is_finite() {
+                        stamp_g(&mut pb, &mut stamps, m(*mid), m(w1.neg), 1.0 / rm);
+                        Some(Cur::Res {
+                            a: m(*mid),
+                            b: m(w1.neg),
+                            g: 1.0 / rm,
+                        })
+                    } else {
+                        None
+                    };
+                    let mm = windings.len();
+                    let u: Vec<f64> = windings.iter().map(|w| w1.v_rated / w.v_rated).collect();
+                    // u[k] = N1/Nk; port k inductance Lm/(a_j a_k) with a = N1/Nk
+                    let mut l = vec![0.0; mm * mm];
+                    let mut r = vec![0.0; mm];
+                    for j in 0..mm {
+                        for k in 0..mm {
+                            l[j * mm + k] = lm / (u[j] * u[k]);
+                        }
+                        if j > 0 {
+                            l[j * mm + j] += windings[j].l_leak;
+                            r[j] = windings[j].r;
+                        }
+                    }
+                    let mut g = G {
+                        pa: vec![],
+                        pb: vec![],
+                        l,
+                        r,
+                        ic: vec![0.0; mm],
+                        name: e.name.clone(),
+                    };
+                    g.pa.push(m(*mid));
+                    g.pb.push(m(w1.neg));
+                    eng_edges.push((m(*mid), m(w1.neg)));
+                    for w in &windings[1..] {
+                        g.pa.push(m(w.pos));
+                        g.pb.push(m(w.neg));
+                        eng_edges.push((m(w.pos), m(w.neg)));
+                    }
+                    let off: u32 = groups.iter().map(|g| g.pa.len() as u32).sum();
+                    elem[ei] = ElemRef::Transformer {
+                        w1: w1cur,
+                        rm: rmc,
+                        grp_off: off,
+                        m: mm as u32,
+                        series,
+                    };
+                    groups.push(g);
+                }
+            }
+        }
+        for &n in &auto_ground {
+            let a = node_map[n];
+            stamp_g(&mut pb, &mut stamps, a, ng as u32, AUTO_GROUND_G);
+            eng_edges.push((a, ng as u32));
+        }
+        // group matrices
+        let mut grp_m = vec![];
+        let mut grp_off = vec![];
+        let mut grp_moff = vec![];
+        let mut grp_pa = vec![];
+        let mut grp_pb = vec![];
+        let mut grp_y = vec![];
+        let mut grp_ykt = vec![];
+        let mut grp_ylh = vec![];
+        let mut grp_ic = vec![];
+        for g in &groups {
+            let mm = g.pa.len();
+            let mut z = vec![0.0; mm * mm];
+            let mut kt = vec![0.0; mm * mm];
+            let mut lh = vec![0.0; mm * mm];
+            for j in 0..mm {
+                for k in 0..mm {
+                    let l2 = 2.0 * g.l[j * mm + k] / dt;
+                    z[j * mm + k] = l2;
+                    kt[j * mm + k] = l2;
+                    lh[j * mm + k] = l2;
+                }
+                z[j * mm + j] += g.r[j];
+                kt[j * mm + j] -= g.r[j];
+            }
+            let y = invert(mm, &z).ok_or_else(|| CoreError::InvalidValue {
+                element: g.name.clone(),
+                what: "inductance matrix (not positive definite)",
+                value: f64::NAN,
+            })?;
+            grp_m.push(mm as u32);
+            grp_off.push(grp_pa.len() as u32);
+            grp_moff.push(grp_y.len() as u32);
+            for j in 0..mm {
+                for k in 0..mm {
+                    let yv = y[j * mm + k];
+                    stamp2(&mut pb, &mut stamps, g.pa[j], g.pa[k], yv);
+                    stamp2(&mut pb, &mut stamps, g.pa[j], g.pb[k], -yv);
+                    stamp2(&mut pb, &mut stamps, g.pb[j], g.pa[k], -yv);
+                    stamp2(&mut pb, &mut stamps, g.pb[j], g.pb[k], yv);
+                }
+            }
+            grp_ykt.extend(matmul(mm, &y, &kt));
+            grp_ylh.extend(matmul(mm, &y, &lh));
+            grp_y.extend(y);
+            grp_pa.extend(&g.pa);
+            grp_pb.extend(&g.pb);
+            grp_ic.extend(&g.ic);
+        }
+        // switch slots
+        let mut sw_slots = Vec::new();
+        for k in 0..sw_a.len() {
+            let (a, b) = (sw_a[k] as usize, sw_b[k] as usize);
+            sw_slots.push([pb.slot(a, a), pb.slot(a, b), pb.slot(b, a), pb.slot(b, b)]);
+        }
+        let pattern = pb.finish().map_err(|c0| CoreError::FloatingNodes {
+            nodes: vec![names[c0].clone()],
+        })?;
+        let mut base_vals = vec![0.0; pattern.nslots];
+        for (s, v) in stamps {
+            base_vals[s] += v;
+        }
+        // incidence of known nodes (for their source currents)
+        let mut known_inc: Vec<Vec<(Cur, f64)>> = vec![Vec::new(); known.len()];
+        {
+            let mut add = |node: u32, cur: Cur, sign: f64| {
+                if let Some(&k) = known_pos.get(&node) {
+                    known_inc[k].push((cur, sign));
+                }
+            };
+            for (ei, e) in elems.iter().enumerate() {
+                let _ = e;
+                match &elem[ei] {
+                    ElemRef::Cur(cu) => {
+                        let (a, b) = match *cu {
+                            Cur::Res { a, b, .. } => (a, b),
+                            Cur::Rl(k) => (rl.0[k as usize], rl.1[k as usize]),
+                            Cur::Cap(k) => (cap.0[k as usize], cap.1[k as usize]),
+                            Cur::Grp(k) => (grp_pa[k as usize], grp_pb[k as usize]),
+                            Cur::Mna(_) | Cur::Isrc { .. } => match &elems[ei].kind {
+                                ElementKind::VoltageSource { pos, neg, .. }
+                                | ElementKind::CurrentSource { pos, neg, .. } => (m(*pos), m(*neg)),
+                                _ => (0, 0),
+                            },
+                            Cur::Sw(k) => (sw_a[k as usize], sw_b[k as usize]),
+                        };
+                        add(a, *cu, 1.0);
+                        add(b, *cu, -1.0);
+                    }
+                    ElemRef::Switch(k) | ElemRef::Igbt { sw: k, .. } => {
+                        add(sw_a[*k as usize], Cur::Sw(*k), 1.0);
+                        add(sw_b[*k as usize], Cur::Sw(*k), -1.0);
+                        if let ElemRef::Igbt { d, .. } = &elem[ei] {
+                            add(sw_a[*d as usize], Cur::Sw(*d), 1.0);
+                            add(sw_b[*d as usize], Cur::Sw(*d), -1.0);
+                        }
+                    }
+                    ElemRef::Transformer {
+                        w1,
+                        rm,
+                        grp_off,
+                        m: mm,
+                        series,
+                    } => {
+                        if *series {
+                            if let Cur::Res { a, b, .. } = w1 {
+                                add(*a, *w1, 1.0);
+                                add(*b, *w1, -1.0);
+                            } else if let Cur::Rl(k) = w1 {
+                                add(rl.0[*k as usize], *w1, 1.0);
+                                add(rl.1[*k as usize], *w1, -1.0);
+                            }
+                        }
+                        if let Some(r @ Cur::Res { a, b, .. }) = rm {
+                            add(*a, *r, 1.0);
+                            add(*b, *r, -1.0);
+                        }
+                        for p in 0..*mm {
+                            let k = grp_off + p;
+                            add(grp_pa[k as usize], Cur::Grp(k), 1.0);
+                            add(grp_pb[k as usize], Cur::Grp(k), -1.0);
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            for &n in &auto_ground {
+                let a = node_map[n];
+                add(
+                    a,
+                    Cur::Res {
+                        a,
+                        b: ng as u32,
+                        g: AUTO_GROUND_G,
+                    },
+                    1.0,
+                );
+            }
+        }
+        let nsw = sw_a.len();
+        let nwords = nsw.div_ceil(64).max(1);
+        let ntot = ng + 1;
+        let vf_list: Vec<u32> = (0..nsw as u32)
+            .filter(|&k| sw_vf[k as usize] != 0.0)
+            .collect();
+        let state = State {
+            x: vec![0.0; ntot],
+            rl_i: rl.5.clone(),
+            cap_i: vec![0.0; cap.0.len()],
+            cap_v: cap.3.clone(),
+            grp_i: grp_ic.clone(),
+        };
+        let nsrc = src_w.len();
+        let src_ext: Vec<bool> = src_w
+            .iter()
+            .map(|w| matches!(w, Waveform::External))
+            .collect();
+        let elem_names = elems.iter().map(|e| e.name.clone()).collect();
+        let mut eng = Engine {
+            t: 0.0,
+            dt,
+            step: 0,
+            damp_left: if opts.damping == Damping::Cda { 2 } else { 0 },
+            cache: FactorCache::new(opts.cache_size),
+            opts,
+            node_map,
+            names,
+            elem_names,
+            nu,
+            ng,
+            rl_ih: vec![0.0; rl.0.len()],
+            rl_a: rl.0,
+            rl_b: rl.1,
+            rl_g: rl.2,
+            rl_kt: rl.3,
+            rl_kb: rl.4,
+            cap_ih: vec![0.0; cap.0.len()],
+            cap_a: cap.0,
+            cap_b: cap.1,
+            cap_g: cap.2,
+            grp_ih: vec![0.0; grp_pa.len()],
+            grp_v: vec![0.0; grp_pa.len()],
+            grp_m,
+            grp_off,
+            grp_moff,
+            grp_pa,
+            grp_pb,
+            grp_y,
+            grp_ykt,
+            grp_ylh,
+            src_w,
+            src_ext,
+            src_val: vec![0.0; nsrc],
+            known,
+            mna,
+            isrc,
+            sw_alpha: vec![f64::INFINITY; nsw],
+            sw_a,
+            sw_b,
+            sw_gon,
+            sw_goff,
+            sw_vf,
+            sw_on,
+            sw_kind,
+            sw_owner,
+            sw_slots,
+            vf_list,
+            vals: vec![0.0; pattern.nslots],
+            pattern,
+            base_vals,
+            edges: eng_edges,
+            active: usize::MAX,
+            key: vec![0; nwords],
+            active_key: vec![u64::MAX; nwords],
+            next: state.clone(),
+            tmp: state.clone(),
+            cur: state,
+            inj: vec![0.0; ntot],
+            ysc: vec![0.0; nu],
+            elem,
+            known_inc,
+            known_pos,
+            ctrl_err: None,
+            stats: RunStats::default(),
+            started: false,
+        };
+        // initial known voltages and a first factorisation (catches singular circuits at build time)
+        for k in 0..nsrc {
+            eng.src_val[k] = eng.src_w[k].eval(0.0);
+        }
+        for &(node, src, sign) in &eng.known {
+            eng.cur.x[node as usize] = sign * eng.src_val[src as usize];
+        }
+        for k in 0..nsw {
+            eng.set_key_bit(k);
+        }
+        eng.ensure_factor()
+            .map_err(|StepErr::Singular(nodes)| CoreError::Singular { nodes })?;
+        Ok(eng)
+    }
+
+    fn set_key_bit(&mut self, k: usize) {
+        let (w, b) = (k / 64, k % 64);
+        if self.sw_on[k] {
+            self.key[w] |= 1 << b;
+        } else {
+            self.key[w] &= !(1 << b);
+        }
+    }
+
+    fn toggle(&mut self, k: usize, on: bool) -> bool {
+        if self.sw_on[k] == on {
+            return false;
+        }
+        self.sw_on[k] = on;
+        self.set_key_bit(k);
+        true
+    }
+
+    /// Make the factorisation of the current switching state active (cache lookup or new factorisation).
+    fn ensure_factor(&mut self) -> Result<(), StepErr> {
+        if self.key == self.active_key {
+            return Ok(());
+        }
+        if let Some(i) = self.cache.get(&self.key) {
+            self.active = i;
+            self.active_key.copy_from_slice(&self.key);
+            self.stats.cache_hits += 1;
+            return Ok(());
+        }
+        // connectivity under this state
+        let ntot = self.ng + 1;
+        let mut uf = Uf::new(ntot);
+        for &(a, b) in &self.edges {
+            if self.is_node(a) && self.is_node(b) {
+                uf.union(a as usize, b as usize);
+            }
+        }
+        for k in 0..self.sw_a.len() {
+            let g = if self.sw_on[k] {
+                self.sw_gon[k]
+            } else {
+                self.sw_goff[k]
+            };
+            if g > 0.0 {
+                uf.union(self.sw_a[k] as usize, self.sw_b[k] as usize);
+            }
+        }
+        // known nodes are tied to ground through their sources
+        for &(node, _, _) in &self.known {
+            uf.union(node as usize, self.ng);
+        }
+        let gr = uf.find(self.ng);
+        let floating: Vec<String> = (0..self.ng)
+            .filter(|&i| self.is_node(i as u32) && uf.find(i) != gr)
+            .map(|i| self.names[i].clone())
+            .collect();
+        if !floating.is_empty() {
+            return Err(StepErr::Singular(floating));
+        }
+        self.vals.copy_from_slice(&self.base_vals);
+        for k in 0..self.sw_a.len() {
+            let g = if self.sw_on[k] {
+                self.sw_gon[k]
+            } else {
+                self.sw_goff[k]
+            };
+            let s = self.sw_slots[k];
+            for (slot, sign) in s.iter().zip([1.0, -1.0, -1.0, 1.0]) {
+                if let Some(sl) = slot {
+                    self.vals[*sl] += sign * g;
+                }
+            }
+        }
+        let f = Factor::new(&self.pattern, &self.vals)
+            .map_err(|FactorError::Singular(i)| StepErr::Singular(vec![self.names[i].clone()]))?;
+        self.active = self.cache.insert(&self.key, f);
+        self.active_key.copy_from_slice(&self.key);
+        self.stats.factorisations += 1;
+        Ok(())
+    }
+
+    fn is_node(&self, i: u32) -> bool {
+        let i = i as usize;
+        !(i >= self.nu - self.mna.len() && i < self.nu)
+    }
+
+    /// One solve from `cur` (at time `self.t`-ish) to `t_to`, writing `next`.
+    #[inline]
+    fn solve(&mut self, t_to: f64, method: Method) {
+        for k in 0..self.src_w.len() {
+            if !self.src_ext[k] {
+                self.src_val[k] = self.src_w[k].eval(t_to);
+            }
+        }
+        let x = &self.cur.x;
+        let inj = &mut self.inj;
+        inj.fill(0.0);
+        let trap = method == Method::Trap;
+        for k in 0..self.rl_a.len() {
+            let (a, b) = (self.rl_a[k] as usize, self.rl_b[k] as usize);
+            let i = self.cur.rl_i[k];
+            let ih = if trap {
+                self.rl_g[k] * (x[a] - x[b] + self.rl_kt[k] * i)
+            } else {
+                self.rl_g[k] * self.rl_kb[k] * i
+            };
+            self.rl_ih[k] = ih;
+            inj[a] -= ih;
+            inj[b] += ih;
+        }
+        for k in 0..self.cap_a.len() {
+            let (a, b) = (self.cap_a[k] as usize, self.cap_b[k] as usize);
+            let gv = self.cap_g[k] * self.cur.cap_v[k];
+            let ih = if trap { gv + self.cur.cap_i[k] } else { gv };
+            self.cap_ih[k] = ih;
+            inj[a] += ih;
+            inj[b] -= ih;
+        }
+        for gi in 0..self.grp_m.len() {
+            let mm = self.grp_m[gi] as usize;
+            let off = self.grp_off[gi] as usize;
+            let mo = self.grp_moff[gi] as usize;
+            for p in 0..mm {
+                self.grp_v[off + p] =
+                    x[self.grp_pa[off + p] as usize] - x[self.grp_pb[off + p] as usize];
+            }
+            for p in 0..mm {
+                let mut ih = 0.0;
+                let row = mo + p * mm;
+                if trap {
+                    for q in 0..mm {
+                        ih += self.grp_y[row + q] * self.grp_v[off + q]
+                            + self.grp_ykt[row + q] * self.cur.grp_i[off + q];
+                    }
+                } else {
+                    for q in 0..mm {
+                        ih += self.grp_ylh[row + q] * self.cur.grp_i[off + q];
+                    }
+                }
+                self.grp_ih[off + p] = ih;
+                inj[self.grp_pa[off + p] as usize] -= ih;
+                inj[self.grp_pb[off + p] as usize] += ih;
+            }
+        }
+        for &(a, b, s) in &self.isrc {
+            let i = self.src_val[s as usize];
+            inj[a as usize] -= i;
+            inj[b as usize] += i;
+        }
+        for &k in &self.vf_list {
+            let k = k as usize;
+            if self.sw_on[k] {
+                let i = self.sw_gon[k] * self.sw_vf[k];
+                inj[self.sw_a[k] as usize] += i;
+                inj[self.sw_b[k] as usize] -= i;
+            }
+        }
+        for &(br, s) in &self.mna {
+            inj[br as usize] = self.src_val[s as usize];
+        }
+        let xn = &mut self.next.x;
+        for &(node, s, sign) in &self.known {
+            xn[node as usize] = sign * self.src_val[s as usize];
+        }
+        xn[self.ng] = 0.0;
+        let f = &self.cache.factors[self.active];
+        for &(r, c, v) in &f.uk {
+            inj[r as usize] -= v * xn[c as usize];
+        }
+        f.solve(&inj[..self.nu], &mut self.ysc, &mut xn[..self.nu]);
+        let xn = &self.next.x;
+        for k in 0..self.rl_a.len() {
+            let v = xn[self.rl_a[k] as usize] - xn[self.rl_b[k] as usize];
+            self.next.rl_i[k] = self.rl_g[k] * v + self.rl_ih[k];
+        }
+        for k in 0..self.cap_a.len() {
+            let v = xn[self.cap_a[k] as usize] - xn[self.cap_b[k] as usize];
+            self.next.cap_v[k] = v;
+            self.next.cap_i[k] = self.cap_g[k] * v - self.cap_ih[k];
+        }
+        for gi in 0..self.grp_m.len() {
+            let mm = self.grp_m[gi] as usize;
+            let off = self.grp_off[gi] as usize;
+            let mo = self.grp_moff[gi] as usize;
+            for p in 0..mm {
+                self.grp_v[off + p] =
+                    xn[self.grp_pa[off + p] as usize] - xn[self.grp_pb[off + p] as usize];
+            }
+            for p in 0..mm {
+                let mut i = self.grp_ih[off + p];
+                for q in 0..mm {
+                    i += self.grp_y[mo + p * mm + q] * self.grp_v[off + q];
+                }
+                self.next.grp_i[off + p] = i;
+            }
+        }
+    }
+
+    #[inline]
+    fn sw_current(&self, x: &[f64], k: usize) -> f64 {
+        let v = x[self.sw_a[k] as usize] - x[self.sw_b[k] as usize];
+        if self.sw_on[k] {
+            self.sw_gon[k] * (v - self.sw_vf[k])
+        } else {
+            self.sw_goff[k] * v
+        }
+    }
+
+    /// Earliest state-change fraction in (t_cur, t_cur + h], per device into `sw_alpha`.
+    fn find_events(&mut self, t_cur: f64, h: f64) -> f64 {
+        let mut amin = f64::INFINITY;
+        for k in 0..self.sw_a.len() {
+            let mut a = f64::INFINITY;
+            let on = self.sw_on[k];
+            match &self.sw_kind[k] {
+                SwKind::Diode => {
+                    if on {
+                        let (i0, i1) = (
+                            self.sw_current(&self.cur.x, k),
+                            self.sw_current(&self.next.x, k),
+                        );
+                        if i1 < 0.0 {
+                            a = if i0 <= 0.0 { 0.0 } else { i0 / (i0 - i1) };
+                        }
+                    } else {
+                        let vf = self.sw_vf[k];
+                        let (sa, sb) = (self.sw_a[k] as usize, self.sw_b[k] as usize);
+                        let q0 = self.cur.x[sa] - self.cur.x[sb] - vf;
+                        let q1 = self.next.x[sa] - self.next.x[sb] - vf;
+                        if q1 > 0.0 {
+                            a = if q0 >= 0.0 { 0.0 } else { q0 / (q0 - q1) };
+                        }
+                    }
+                }
+                SwKind::VSwitch { cp, cn, von, voff } => {
+                    let q0 = self.cur.x[*cp as usize] - self.cur.x[*cn as usize];
+                    let q1 = self.next.x[*cp as usize] - self.next.x[*cn as usize];
+                    let th = if on { *voff } else { *von };
+                    let (d0, d1) = (q0 - th, q1 - th);
+                    let crossed = if on { d1 < 0.0 } else { d1 > 0.0 };
+                    if crossed {
+                        a = if (on && d0 <= 0.0) || (!on && d0 >= 0.0) {
+                            0.0
+                        } else {
+                            d0 / (d0 - d1)
+                        };
+                    }
+                }
+                SwKind::Gate {
+                    pending: Some((_, te)),
+                } => {
+                    a = ((te - t_cur) / h).max(0.0);
+                }
+                SwKind::Gate { pending: None } => {}
+                SwKind::Time {
+                    times,
+                    next,
+                    at_zero,
+                } => {
+                    if let Some(&tt) = times.get(*next) {
+                        if on && *at_zero {
+                            if tt <= t_cur + h {
+                                let (i0, i1) = (
+                                    self.sw_current(&self.cur.x, k),
+                                    self.sw_current(&self.next.x, k),
+                                );
+                                if i0 == 0.0 || i0 * i1 <= 0.0 {
+                                    let az = if i0 == 0.0 { 0.0 } else { i0 / (i0 - i1) };
+                                    let ta = ((tt - t_cur) / h).max(0.0);
+                                    if az >= ta - 1e-12 {
+                                        a = az;
+                                    }
+                                }
+                            }
+                        } else {
+                            a = ((tt - t_cur) / h).max(0.0);
+                        }
+                    }
+                }
+            }
+            if !self.opts.interpolation && a.is_finite() {
+                // without interpolation every change acts at the end of the step
+                a = if a <= 1.0 { 1.0 } else { a };
+            }
+            self.sw_alpha[k] = a;
+            if a < amin {
+                amin = a;
+            }
+        }
+        amin
+    }
+
+    /// Apply the changes of all devices whose event fraction is within `amax`; returns whether the
+    /// switching state changed and the last device changed.
+    fn apply_events(&mut self, amax: f64) -> (bool, usize) {
+        let mut changed = false;
+        let mut last = usize::MAX;
+        for k in 0..self.sw_a.len() {
+            if self.sw_alpha[k] > amax {
+                continue;
+            }
+            let on = self.sw_on[k];
+            let new_on = match &mut self.sw_kind[k] {
+                SwKind::Diode | SwKind::VSwitch { .. } => !on,
+                SwKind::Gate { pending } => {
+                    let s = pending.map(|p| p.0).unwrap_or(on);
+                    *pending = None;
+                    s
+                }
+                SwKind::Time { next, .. } => {
+                    *next += 1;
+                    !on
+                }
+            };
+            if self.toggle(k, new_on) {
+                changed = true;
+                last = k;
+            }
+        }
+        (changed, last)
+    }
+
+    /// Apply commands due at or before the current time (gate commands, breaker toggles). With
+    /// `initial`, also settle the initial states (no damping trigger).
+    fn apply_due(&mut self, _initial: bool) -> Result<bool, StepErr> {
+        let t = self.t;
+        let eps = 1e-9 * self.dt;
+        let mut changed = false;
+        for k in 0..self.sw_a.len() {
+            let on = self.sw_on[k];
+            let mut new_on = on;
+            match &mut self.sw_kind[k] {
+                SwKind::Gate { pending } => {
+                    if let Some((s, te)) = *pending {
+                        if te <= t + eps {
+                            new_on = s;
+                            *pending = None;
+                        }
+                    }
+                }
+                SwKind::Time {
+                    times,
+                    next,
+                    at_zero,
+                } => {
+                    while let Some(&tt) = times.get(*next) {
+                        if tt > t + eps || (new_on && *at_zero) {
+                            break;
+                        }
+                        new_on = !new_on;
+                        *next += 1;
+                    }
+                }
+                _ => {}
+            }
+            if self.toggle(k, new_on) {
+                changed = true;
+            }
+        }
+        if changed {
+            self.ensure_factor()?;
+        }
+        Ok(changed)
+    }
+
+    /// Advance one grid step, handling switching events inside it.
+    fn advance(&mut self) -> Result<(), SimError> {
+        let dt = self.dt;
+        let target = (self.step + 1) as f64 * dt;
+        let eps = 1e-9 * dt;
+        if self.apply_due(false).map_err(|e| e.at(self.t))? && self.opts.damping == Damping::Cda {
+            self.damp_left = 2;
+        }
+        let mut t_cur = self.t;
+        let mut resolves = 0u32;
+        let mut last_dev = usize::MAX;
+        loop {
+            let (h, method) = if self.damp_left > 0 {
+                (dt * 0.5, Method::BeHalf)
+            } else {
+                (dt, Method::Trap)
+            };
+            let t_to = t_cur + h;
+            self.solve(t_to, method);
+            let amin = if self.sw_a.is_empty() {
+                f64::INFINITY
+            } else {
+                self.find_events(t_cur, h)
+            };
+            let t_ev = t_cur + amin * h;
+            if amin <= 1.0 && t_ev <= target + eps {
+                resolves += 1;
+                self.stats.resolves += 1;
+                if resolves > self.opts.max_resolves {
+                    let dev = if last_dev == usize::MAX { 0 } else { last_dev };
+                    return Err(SimError::Chatter {
+                        t: t_ev,
+                        element: self.elem_names[self.sw_owner[dev] as usize].clone(),
+                        count: resolves,
+                    });
+                }
+                let tol = amin + 1e-9;
+                if amin > 1e-12 {
+                    // move to the event instant
+                    let f = amin;
+                    std::mem::swap(&mut self.tmp, &mut self.cur);
+                    self.cur.lerp(&self.tmp, &self.next, f);
+                    t_cur = t_ev;
+                    if amin < 1.0 - 1e-12 {
+                        self.stats.interpolated_events += 1;
+                    }
+                }
+                let (changed, dev) = self.apply_events(tol);
+                if dev != usize::MAX {
+                    last_dev = dev;
+                }
+                if changed {
+                    self.ensure_factor().map_err(|e| e.at(t_cur))?;
+                    if self.opts.damping == Damping::Cda {
+                        self.damp_left = 2;
+                    }
+                } else if amin <= 1e-12 && !changed {
+                    // a non-switching event (e.g. arming); avoid an endless loop
+                    continue;
+                }
+                if (t_cur - target).abs() <= eps {
+                    break;
+                }
+                continue;
+            }
+            if t_to >= target - eps {
+                if t_to > target + eps {
+                    let f = (target - t_cur) / h;
+                    std::mem::swap(&mut self.tmp, &mut self.cur);
+                    self.cur.lerp(&self.tmp, &self.next, f);
+                } else {
+                    std::mem::swap(&mut self.cur, &mut self.next);
+                }
+                if method == Method::BeHalf {
+                    self.damp_left -= 1;
+                }
+                break;
+            }
+            std::mem::swap(&mut self.cur, &mut self.next);
+            t_cur = t_to;
+            if method == Method::BeHalf {
+                self.damp_left -= 1;
+            }
+        }
+        self.step += 1;
+        self.t = target;
+        self.stats.steps += 1;
+        if resolves > self.stats.max_resolves_in_step {
+            self.stats.max_resolves_in_step = resolves;
+        }
+        Ok(())
+    }
+
+    fn check_finite(&self) -> Result<(), SimError> {
+        let s: f64 = self.cur.x.iter().sum::<f64>()
+            + self.cur.rl_i.iter().sum::<f64>()
+            + self.cur.grp_i.iter().sum::<f64>()
+            + self.cur.cap_i.iter().sum::<f64>();
+        if s.is_finite() {
+            return Ok(());
+        }
+        let location = if let Some(i) = self.cur.x.iter().position(|v| !v.is_finite()) {
+            format!("node {}", self.names[i])
+        } else {
+            let i = self.cur.rl_i.iter().position(|v| !v.is_finite());
+            let i2 = self.cur.grp_i.iter().position(|v| !v.is_finite());
+            let name = self
+                .elem
+                .iter()
+                .position(|e| {
+                    matches!(e, ElemRef::Cur(Cur::Rl(k)) if Some(*k as usize) == i)
+                        || matches!(e, ElemRef::Cur(Cur::Grp(k)) if Some(*k as usize) == i2)
+                })
+                .map(|e| self.elem_names[e].clone())
+                .unwrap_or_else(|| "an inductive branch".into());
+            format!("element {name}")
+        };
+        Err(SimError::NonFinite {
+            t: self.t,
+            location,
+        })
+    }
+
+    pub(crate) fn node_voltage(&self, n: NodeId) -> f64 {
+        self.node_map
+            .get(n.index())
+            .map(|&i| self.cur.x[i as usize])
+            .unwrap_or(f64::NAN)
+    }
+
+    fn cur_value(&self, c: Cur) -> f64 {
+        let x = &self.cur.x;
+        match c {
+            Cur::Res { a, b, g } => g * (x[a as usize] - x[b as usize]),
+            Cur::Rl(k) => self.cur.rl_i[k as usize],
+            Cur::Cap(k) => self.cur.cap_i[k as usize],
+            Cur::Grp(k) => self.cur.grp_i[k as usize],
+            Cur::Mna(k) => x[k as usize],
+            Cur::Isrc { src } => self.src_val[src as usize],
+            Cur::Sw(k) => self.sw_current(x, k as usize),
+        }
+    }
+
+    pub(crate) fn element_current(&self, e: ElementId, port: usize) -> f64 {
+        match self.elem.get(e.index()) {
+            Some(ElemRef::Cur(c)) => self.cur_value(*c),
+            Some(ElemRef::KnownSrc { node, sign }) => {
+                let k = self.known_pos[node];
+                let s: f64 = self.known_inc[k]
+                    .iter()
+                    .map(|&(c, sg)| sg * self.cur_value(c))
+                    .sum();
+                -sign * s
+            }
+            Some(ElemRef::Switch(k)) => self.sw_current(&self.cur.x, *k as usize),
+            Some(ElemRef::Igbt { sw, d }) => {
+                self.sw_current(&self.cur.x, *sw as usize)
+                    - self.sw_current(&self.cur.x, *d as usize)
+            }
+            Some(ElemRef::Transformer {
+                w1,
+                rm,
+                grp_off,
+                m,
+                series,
+            }) => {
+                if port == 0 {
+                    if *series {
+                        self.cur_value(*w1)
+                    } else {
+                        self.cur.grp_i[*grp_off as usize]
+                            + rm.map(|r| self.cur_value(r)).unwrap_or(0.0)
+                    }
+                } else if port < *m as usize {
+                    self.cur.grp_i[*grp_off as usize + port]
+                } else {
+                    f64::NAN
+                }
+            }
+            _ => f64::NAN,
+        }
+    }
+
+    pub(crate) fn switch_state(&self, e: ElementId) -> bool {
+        match self.elem.get(e.index()) {
+            Some(ElemRef::Switch(k)) => self.sw_on[*k as usize],
+            Some(ElemRef::Igbt { sw, d }) => self.sw_on[*sw as usize] || self.sw_on[*d as usize],
+            _ => false,
+        }
+    }
+
+    pub(crate) fn probe(&self, p: Probe) -> f64 {
+        match p {
+            Probe::Voltage(a, b) => self.node_voltage(a) - self.node_voltage(b),
+            Probe::Current(e) => self.element_current(e, 0),
+            Probe::WindingCurrent(e, k) => self.element_current(e, k),
+            Probe::SwitchState(e) => f64::from(u8::from(self.switch_state(e))),
+        }
+    }
+
+    pub(crate) fn set_gate(&mut self, e: ElementId, on: bool, edge_time: Option<f64>) {
+        let k = match self.elem.get(e.index()) {
+            Some(ElemRef::Switch(k))
+                if matches!(self.sw_kind[*k as usize], SwKind::Gate { .. }) =>
+            {
+                *k
+            }
+            Some(ElemRef::Igbt { sw, .. }) => *sw,
+            _ => {
+                let name = self
+                    .elem_names
+                    .get(e.index())
+                    .cloned()
+                    .unwrap_or_else(|| format!("#{}", e.index()));
+                self.ctrl_err = Some(format!(
+                    "set_gate on `{name}`, which is not a gate switch or IGBT"
+                ));
+                return;
+            }
+        };
+        let te = edge_time.unwrap_or(self.t).max(self.t);
+        let cur_on = self.sw_on[k as usize];
+        if let SwKind::Gate { pending } = &mut self.sw_kind[k as usize] {
+            if on == cur_on {
+                *pending = None;
+            } else {
+                *pending = Some((on, te));
+            }
+        }
+    }
+
+    pub(crate) fn set_source(&mut self, e: ElementId, value: f64) {
+        let src = match (self.elem.get(e.index()), self.elem_names.get(e.index())) {
+            (Some(ElemRef::Cur(Cur::Isrc { src })), _) => Some(*src),
+            (Some(ElemRef::Cur(Cur::Mna(br))), _) => {
+                self.mna.iter().find(|m| m.0 == *br).map(|m| m.1)
+            }
+            (Some(ElemRef::KnownSrc { node, .. }), _) => {
+                self.known.iter().find(|k| k.0 == *node).map(|k| k.1)
+            }
+            _ => None,
+        };
+        match src {
+            Some(s) if self.src_ext[s as usize] => self.src_val[s as usize] = value,
+            _ => {
+                let name = self
+                    .elem_names
+                    .get(e.index())
+                    .cloned()
+                    .unwrap_or_else(|| format!("#{}", e.index()));
+                self.ctrl_err = Some(format!(
+                    "set_source on `{name}`, which is not a source with an External waveform"
+                ));
+            }
+        }
+    }
+}

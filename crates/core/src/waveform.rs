@@ -1,0 +1,273 @@
+//! Source waveforms with SPICE semantics (DC, SIN, PULSE, PWL) and controller-set external values.
+
+use std::f64::consts::PI;
+
+/// Time function of an independent source. Values in V (voltage source) or A (current source); times in s.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Waveform {
+    /// Constant value.
+    Dc(f64),
+    /// SPICE `SIN(vo va freq td theta phase)`: for t <= td the value is `vo + va*sin(phase)`, afterwards
+    /// `vo + va*exp(-theta*(t-td))*sin(2*pi*freq*(t-td) + phase)`.
+    Sin {
+        /// Offset.
+        vo: f64,
+        /// Amplitude (peak).
+        va: f64,
+        /// Frequency, Hz.
+        freq: f64,
+        /// Delay, s.
+        td: f64,
+        /// Damping factor, 1/s.
+        theta: f64,
+        /// Phase, degrees.
+        phase_deg: f64,
+    },
+    /// SPICE `PULSE(v1 v2 td tr tf pw per)`. A rise or fall time of 0 is an ideal step; `per` <= 0 or
+    /// infinite means a single pulse.
+    Pulse {
+        /// Initial value.
+        v1: f64,
+        /// Pulsed value.
+        v2: f64,
+        /// Delay, s.
+        td: f64,
+        /// Rise time, s.
+        tr: f64,
+        /// Fall time, s.
+        tf: f64,
+        /// Pulse width (time at v2), s.
+        pw: f64,
+        /// Period, s.
+        per: f64,
+    },
+    /// SPICE `PWL(t1 v1 t2 v2 ...) [r=repeat_from]`: linear between points, first value before the first
+    /// point, last value after the last point unless `repeat_from` is given, in which case the section
+    /// from `repeat_from` to the last point repeats forever.
+    Pwl {
+        /// (time s, value) points, times non-decreasing.
+        points: Vec<(f64, f64)>,
+        /// Start of the repeated section, s.
+        repeat_from: Option<f64>,
+    },
+    /// Value set by a [`crate::Controller`] through [`crate::ControlIo::set_source`]; 0 until set.
+    External,
+}
+
+impl Waveform {
+    /// Value of the waveform at time `t` (s). `External` returns 0 (its value lives in the simulation).
+    pub fn eval(&self, t: f64) -> f64 {
+        match self {
+            Waveform::Dc(v) => *v,
+            Waveform::Sin {
+                vo,
+                va,
+                freq,
+                td,
+                theta,
+                phase_deg,
+            } => {
+                let ph = phase_deg * (PI / 180.0);
+                let tt = t - td;
+                if tt <= 0.0 {
+                    vo + va * ph.sin()
+                } else if *theta == 0.0 {
+                    vo + va * (2.0 * PI * freq * tt + ph).sin()
+                } else {
+                    vo + va * (-tt * theta).exp() * (2.0 * PI * freq * tt + ph).sin()
+                }
+            }
+            Waveform::Pulse {
+                v1,
+                v2,
+                td,
+                tr,
+                tf,
+                pw,
+                per,
+            } => {
+                if t < *td {
+                    return *v1;
+                }
+                let mut tt = t - td;
+                if per.is_finite() && *per > 0.0 {
+                    tt -= (tt / per).floor() * per;
+                }
+                if tt < *tr {
+                    v1 + (v2 - v1) * tt / tr
+                } else if tt < tr + pw {
+                    *v2
+                } else if tt < tr + pw + tf {
+                    v2 + (v1 - v2) * (tt - tr - pw) / tf
+                } else {
+                    *v1
+                }
+            }
+            Waveform::Pwl {
+                points,
+                repeat_from,
+            } => pwl_eval(points, *repeat_from, t),
+            Waveform::External => 0.0,
+        }
+    }
+
+    /// Check the parameters; `Err(reason)` names the bad one.
+    pub(crate) fn validate(&self) -> Result<(), (&'static str, f64)> {
+        let fin = |w: &'static str, v: f64| if v.is_finite() { Ok(()) } else { Err((w, v)) };
+        match self {
+            Waveform::Dc(v) => fin("dc value", *v),
+            Waveform::Sin {
+                vo,
+                va,
+                freq,
+                td,
+                theta,
+                phase_deg,
+            } => {
+                fin("sin offset", *vo)?;
+                fin("sin amplitude", *va)?;
+                fin("sin frequency", *freq)?;
+                fin("sin delay", *td)?;
+                fin("sin damping", *theta)?;
+                fin("sin phase", *phase_deg)
+            }
+            Waveform::Pulse {
+                v1,
+                v2,
+                td,
+                tr,
+                tf,
+                pw,
+                per,
+            } => {
+                fin("pulse v1", *v1)?;
+                fin("pulse v2", *v2)?;
+                fin("pulse delay", *td)?;
+                for (w, v) in [
+                    ("pulse rise time", *tr),
+                    ("pulse fall time", *tf),
+                    ("pulse width", *pw),
+                ] {
+                    if v.is_nan() || v < 0.0 {
+                        return Err((w, v));
+                    }
+                }
+                if per.is_nan() {
+                    return Err(("pulse period", *per));
+                }
+                Ok(())
+            }
+            Waveform::Pwl {
+                points,
+                repeat_from,
+            } => {
+                if points.is_empty() {
+                    return Err(("pwl point count", 0.0));
+                }
+                let mut last = f64::NEG_INFINITY;
+                for &(t, v) in points {
+                    fin("pwl value", v)?;
+                    if !t.is_finite() || t < last {
+                        return Err(("pwl time (must be non-decreasing)", t));
+                    }
+                    last = t;
+                }
+                if let Some(r) = repeat_from {
+                    if !(*r >= points[0].0.min(0.0) && *r < last) {
+                        return Err(("pwl repeat time", *r));
+                    }
+                }
+                Ok(())
+            }
+            Waveform::External => Ok(()),
+        }
+    }
+}
+
+fn pwl_eval(p: &[(f64, f64)], repeat_from: Option<f64>, t: f64) -> f64 {
+    let (t_last, v_last) = p[p.len() - 1];
+    let mut t = t;
+    if t > t_last {
+        match repeat_from {
+            Some(r) => {
+                let len = t_last - r;
+                t = r + (t - t_last) % len;
+                if t <= r {
+                    t = t_last.min(r + len);
+                }
+            }
+            None => return v_last,
+        }
+    }
+    if t <= p[0].0 {
+        return p[0].1;
+    }
+    // binary search for the segment containing t
+    let k = p.partition_point(|&(tk, _)| tk < t);
+    if k >= p.len() {
+        return v_last;
+    }
+    let (t1, v1) = p[k - 1];
+    let (t2, v2) = p[k];
+    if t2 <= t1 {
+        return v2;
+    }
+    v1 + (v2 - v1) * (t - t1) / (t2 - t1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sin_spice_semantics() {
+        let w = Waveform::Sin {
+            vo: 1.0,
+            va: 2.0,
+            freq: 50.0,
+            td: 0.01,
+            theta: 0.0,
+            phase_deg: 30.0,
+        };
+        assert!((w.eval(0.0) - (1.0 + 2.0 * 0.5)).abs() < 1e-12);
+        let t = 0.013;
+        let want = 1.0 + 2.0 * (2.0 * PI * 50.0 * 0.003 + PI / 6.0).sin();
+        assert!((w.eval(t) - want).abs() < 1e-12);
+    }
+
+    #[test]
+    fn pulse_shape() {
+        let w = Waveform::Pulse {
+            v1: 0.0,
+            v2: 5.0,
+            td: 1.0,
+            tr: 1.0,
+            tf: 2.0,
+            pw: 1.0,
+            per: 10.0,
+        };
+        assert_eq!(w.eval(0.5), 0.0);
+        assert!((w.eval(1.5) - 2.5).abs() < 1e-12);
+        assert_eq!(w.eval(2.5), 5.0);
+        assert!((w.eval(4.0) - 2.5).abs() < 1e-12);
+        assert_eq!(w.eval(6.0), 0.0);
+        assert!((w.eval(11.5) - 2.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn pwl_repeat() {
+        let w = Waveform::Pwl {
+            points: vec![(0.0, 0.0), (1.0, 1.0), (2.0, 0.0)],
+            repeat_from: Some(1.0),
+        };
+        assert!((w.eval(0.5) - 0.5).abs() < 1e-12);
+        assert!((w.eval(1.5) - 0.5).abs() < 1e-12);
+        // after t=2 the section 1..2 repeats: t=2.25 -> 1.25 -> 0.75
+        assert!((w.eval(2.25) - 0.75).abs() < 1e-12);
+        let once = Waveform::Pwl {
+            points: vec![(0.0, 0.0), (1.0, 1.0)],
+            repeat_from: None,
+        };
+        assert_eq!(once.eval(5.0), 1.0);
+    }
+}
