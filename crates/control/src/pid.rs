@@ -1,0 +1,328 @@
+//! PI and PID controllers: parallel or ideal form, filtered derivative, output limits, clamping
+//! anti-windup and bumpless enable/disable.
+//!
+//! Continuous law (parallel form): `u = kp e + ki ∫e dt + kd s/(tf s + 1) e`; the ideal form
+//! `kc (1 + 1/(ti s) + td s/(tf s + 1))` maps to `kp = kc, ki = kc/ti, kd = kc td`.
+//! Discretisation: trapezoidal integral, Tustin derivative filter (backward difference when `tf = 0`).
+
+use crate::block::Block;
+use crate::blocks::check_limits;
+use crate::error::{check_nonneg, check_ts};
+use crate::ControlError;
+use serde::{Deserialize, Serialize};
+
+/// PID gains in either form (serde: `form = "parallel"` or `form = "ideal"`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "form", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum PidGains {
+    /// `kp + ki/s + kd s`.
+    Parallel {
+        /// Proportional gain.
+        kp: f64,
+        /// Integral gain (1/s).
+        #[serde(default)]
+        ki: f64,
+        /// Derivative gain (s).
+        #[serde(default)]
+        kd: f64,
+    },
+    /// `kc (1 + 1/(ti s) + td s)`; `ti = inf` (or omitted) means no integral action.
+    Ideal {
+        /// Controller gain.
+        kc: f64,
+        /// Integral time (s).
+        #[serde(default = "inf")]
+        ti: f64,
+        /// Derivative time (s).
+        #[serde(default)]
+        td: f64,
+    },
+}
+
+fn inf() -> f64 {
+    f64::INFINITY
+}
+
+impl PidGains {
+    /// `(kp, ki, kd)` of the parallel form.
+    pub fn parallel(&self) -> Result<(f64, f64, f64), ControlError> {
+        let (kp, ki, kd) = match *self {
+            PidGains::Parallel { kp, ki, kd } => (kp, ki, kd),
+            PidGains::Ideal { kc, ti, td } => {
+                if ti.is_nan() || ti <= 0.0 {
+                    return Err(ControlError::param(
+                        "ti",
+                        ti,
+                        "integral time must be > 0 s (inf: none)",
+                    ));
+                }
+                check_nonneg("td", td)?;
+                (kc, if ti.is_infinite() { 0.0 } else { kc / ti }, kc * td)
+            }
+        };
+        for (n, v) in [("kp", kp), ("ki", ki), ("kd", kd)] {
+            if !v.is_finite() {
+                return Err(ControlError::param(n, v, "must be finite"));
+            }
+        }
+        Ok((kp, ki, kd))
+    }
+}
+
+/// Options of a [`Pid`] beyond its gains.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PidOptions {
+    /// Derivative filter time constant (s); 0 = unfiltered (backward difference).
+    #[serde(default)]
+    pub tf: f64,
+    /// Lower output limit.
+    #[serde(default = "neg_inf")]
+    pub u_min: f64,
+    /// Upper output limit.
+    #[serde(default = "inf")]
+    pub u_max: f64,
+    /// Initial integral state (output units).
+    #[serde(default)]
+    pub i0: f64,
+}
+
+fn neg_inf() -> f64 {
+    f64::NEG_INFINITY
+}
+
+impl Default for PidOptions {
+    fn default() -> Self {
+        PidOptions {
+            tf: 0.0,
+            u_min: f64::NEG_INFINITY,
+            u_max: f64::INFINITY,
+            i0: 0.0,
+        }
+    }
+}
+
+/// A discrete PID controller; input = error `e = r - y`, output = actuator command `u`.
+#[derive(Debug, Clone)]
+pub struct Pid {
+    kp: f64,
+    ki: f64,
+    kd: f64,
+    opt: PidOptions,
+    ts: f64,
+    // state
+    i: f64,
+    d: f64,
+    e_prev: f64,
+    enabled: bool,
+    manual: f64,
+    last_u: f64,
+}
+
+impl Pid {
+    /// Build a PID with gains, options and sample period `ts` (s).
+    pub fn new(gains: PidGains, opt: PidOptions, ts: f64) -> Result<Pid, ControlError> {
+        check_ts(ts)?;
+        let (kp, ki, kd) = gains.parallel()?;
+        check_nonneg("tf", opt.tf)?;
+        check_limits(opt.u_min, opt.u_max)?;
+        let i0 = opt.i0.clamp(opt.u_min, opt.u_max);
+        Ok(Pid {
+            kp,
+            ki,
+            kd,
+            opt,
+            ts,
+            i: i0,
+            d: 0.0,
+            e_prev: 0.0,
+            enabled: true,
+            manual: 0.0,
+            last_u: 0.0,
+        })
+    }
+
+    /// A PI controller `kp + ki/s` with output limits.
+    pub fn pi(kp: f64, ki: f64, u_min: f64, u_max: f64, ts: f64) -> Result<Pid, ControlError> {
+        Pid::new(
+            PidGains::Parallel { kp, ki, kd: 0.0 },
+            PidOptions {
+                u_min,
+                u_max,
+                ..Default::default()
+            },
+            ts,
+        )
+    }
+
+    /// Integral state (output units).
+    pub fn integral(&self) -> f64 {
+        self.i
+    }
+
+    /// Enable or disable. While disabled the output is the manual value (see [`Pid::set_manual`]) and
+    /// the integral tracks it, so that enabling is bumpless (the output continues from the manual value).
+    pub fn set_enabled(&mut self, on: bool) {
+        if !on && self.enabled {
+            self.manual = self.last_u;
+        }
+        self.enabled = on;
+    }
+
+    /// The output while disabled.
+    pub fn set_manual(&mut self, u: f64) {
+        self.manual = u.clamp(self.opt.u_min, self.opt.u_max);
+    }
+
+    /// Whether the controller is in automatic mode.
+    pub fn is_enabled(&self) -> bool {
+        self.enabled
+    }
+}
+
+impl Block for Pid {
+    fn step(&mut self, e: f64) -> f64 {
+        let (ts, tf) = (self.ts, self.opt.tf);
+        let de = e - self.e_prev;
+        self.d = if tf > 0.0 {
+            ((2.0 * tf - ts) * self.d + 2.0 * self.kd * de) / (2.0 * tf + ts)
+        } else {
+            self.kd * de / ts
+        };
+        let p = self.kp * e;
+        let u = if self.enabled {
+            let cand = self.i + self.ki * ts * 0.5 * (e + self.e_prev);
+            let u_un = p + cand + self.d;
+            // Clamping anti-windup: do not integrate further into a saturated direction.
+            let winding = (u_un > self.opt.u_max && e * self.ki > 0.0)
+                || (u_un < self.opt.u_min && e * self.ki < 0.0);
+            if !winding {
+                self.i = cand.clamp(self.opt.u_min, self.opt.u_max);
+            }
+            (p + self.i + self.d).clamp(self.opt.u_min, self.opt.u_max)
+        } else {
+            // Tracking: choose the integral so that P + I + D equals the manual output.
+            self.i = (self.manual - p - self.d).clamp(self.opt.u_min, self.opt.u_max);
+            self.manual
+        };
+        self.e_prev = e;
+        self.last_u = u;
+        u
+    }
+
+    fn reset(&mut self) {
+        self.i = self.opt.i0.clamp(self.opt.u_min, self.opt.u_max);
+        self.d = 0.0;
+        self.e_prev = 0.0;
+        self.enabled = true;
+        self.manual = 0.0;
+        self.last_u = 0.0;
+    }
+
+    fn ts(&self) -> f64 {
+        self.ts
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pi_open_loop_step_is_a_ramp() {
+        // u(t) = kp + ki t for a unit error step; trapezoid integral is exact for a ramp after k = 1.
+        let ts = 1e-3;
+        let mut c = Pid::pi(2.0, 50.0, f64::NEG_INFINITY, f64::INFINITY, ts).unwrap();
+        let mut worst: f64 = 0.0;
+        for k in 0..1000 {
+            let u = c.step(1.0);
+            let t = k as f64 * ts;
+            worst = worst.max((u - (2.0 + 50.0 * t)).abs());
+        }
+        // The first sample integrates half a step (trapezoid with e[-1] = 0): error ki ts / 2.
+        assert!(worst <= 50.0 * ts * 0.5 + 1e-12, "worst {worst}");
+    }
+
+    #[test]
+    fn filtered_derivative_matches_continuous() {
+        // kd s/(tf s + 1) on a unit step: (kd/tf) e^{-t/tf}; compare the integral (area = kd).
+        let (ts, tf, kd) = (1e-5, 1e-3, 0.5);
+        let g = PidGains::Parallel {
+            kp: 0.0,
+            ki: 0.0,
+            kd,
+        };
+        let mut c = Pid::new(
+            g,
+            PidOptions {
+                tf,
+                ..Default::default()
+            },
+            ts,
+        )
+        .unwrap();
+        let mut area = 0.0;
+        let mut worst: f64 = 0.0;
+        for k in 0..20_000 {
+            let u = c.step(1.0);
+            area += u * ts;
+            if k > 0 {
+                worst = worst.max((u - kd / tf * (-(k as f64) * ts / tf).exp()).abs());
+            }
+        }
+        assert!((area - kd).abs() < 1e-2 * kd, "area {area}");
+        assert!(worst < 0.01 * kd / tf, "worst {worst}");
+    }
+
+    #[test]
+    fn anti_windup_keeps_integrator_bounded_and_recovers() {
+        let ts = 1e-3;
+        let mut c = Pid::pi(1.0, 100.0, -1.0, 1.0, ts).unwrap();
+        for _ in 0..10_000 {
+            let u = c.step(10.0);
+            assert!(u <= 1.0);
+            assert!(c.integral() <= 1.0);
+        }
+        // With anti-windup, reversing the error leaves saturation within a few samples.
+        let mut k_leave = None;
+        for k in 0..1000 {
+            if c.step(-0.5) < 1.0 {
+                k_leave = Some(k);
+                break;
+            }
+        }
+        assert!(k_leave.unwrap() < 5, "{k_leave:?}");
+    }
+
+    #[test]
+    fn bumpless_enable() {
+        let ts = 1e-3;
+        let mut c = Pid::pi(1.0, 10.0, -10.0, 10.0, ts).unwrap();
+        c.set_enabled(false);
+        c.set_manual(3.0);
+        for _ in 0..100 {
+            assert_eq!(c.step(0.7), 3.0);
+        }
+        c.set_enabled(true);
+        let u = c.step(0.7);
+        // Continues from the manual value (plus one sample of integral action).
+        assert!((u - 3.0).abs() < 10.0 * 0.7 * ts + 1e-12, "u {u}");
+    }
+
+    #[test]
+    fn ideal_form_maps_to_parallel() {
+        let g = PidGains::Ideal {
+            kc: 2.0,
+            ti: 4.0,
+            td: 0.5,
+        };
+        assert_eq!(g.parallel().unwrap(), (2.0, 0.5, 1.0));
+        assert!(PidGains::Ideal {
+            kc: 1.0,
+            ti: 0.0,
+            td: 0.0
+        }
+        .parallel()
+        .is_err());
+    }
+}
