@@ -6,4 +6,5 @@ pub mod run;
 pub mod run_dvr;
 pub mod run_tank;
 pub mod sim;
+pub mod sweep;
 pub mod thd;

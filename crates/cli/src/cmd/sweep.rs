@@ -1,0 +1,434 @@
+//! `emt sweep CASE --param KEY=SPEC... [--jobs N] [-o DIR] [--shard K/N] [--resume]` and
+//! `emt sweep merge DIR`: a full-grid parameter sweep of a DVR case on every core.
+//!
+//! Every run is isolated (its own network, controllers and buffers; a panic is caught and recorded), so a
+//! failing run becomes a `status=error` row and the others go on. Rows are kept in grid order whatever the
+//! completion order, and the table is rewritten atomically after each finished run (`sweep.partial.csv`),
+//! so a killed sweep resumes with `--resume` from what it had finished. Only metrics are kept per run.
+
+use crate::exit::{CmdResult, Exit};
+use emt_cases::case::CaseFile;
+use emt_cases::sweep::{self, Param, RunMetrics, RunRow, Shard};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// Arguments of `emt sweep`.
+#[derive(clap::Args, Debug)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct Args {
+    #[command(subcommand)]
+    sub: Option<Sub>,
+    /// The case file to sweep, e.g. `cases/case1_sag_rl.toml`.
+    #[arg(required = true)]
+    case: Option<PathBuf>,
+    /// A swept parameter: `KEY=start:stop:count`, `KEY=log:start:stop:count` or `KEY=a,b,c` (repeatable; several form a full grid).
+    #[arg(long = "param", value_name = "KEY=SPEC", required = true)]
+    params: Vec<String>,
+    /// A fixed override applied to every run, as in `emt run --set` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Parallel runs (default: all cores).
+    #[arg(long, value_name = "N")]
+    jobs: Option<usize>,
+    /// Output folder (default `out/<case>-sweep`).
+    #[arg(short = 'o', long = "out", value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Run only the K-th of N interleaved slices of the grid and write `DIR/shard-K-of-N.csv`.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
+    /// Skip runs whose results are already in DIR.
+    #[arg(long)]
+    resume: bool,
+}
+
+#[derive(clap::Subcommand, Debug)]
+enum Sub {
+    /// Join `DIR/shard-K-of-N.csv` files into `DIR/sweep.csv` and `DIR/sweep.json`.
+    Merge {
+        /// The sweep's output folder.
+        dir: PathBuf,
+    },
+}
+
+/// Run `emt sweep`.
+pub fn run(args: Args) -> CmdResult {
+    if let Some(Sub::Merge { dir }) = args.sub {
+        return merge(&dir);
+    }
+    let case_path = args
+        .case
+        .clone()
+        .ok_or_else(|| Exit::bad_input("emt sweep needs a CASE"))?;
+    let params: Vec<Param> = args
+        .params
+        .iter()
+        .map(|p| sweep::parse_param(p))
+        .collect::<Result<_, _>>()
+        .map_err(Exit::bad_input)?;
+    let grid = sweep::grid(&params).map_err(Exit::bad_input)?;
+    let shard = args
+        .shard
+        .as_deref()
+        .map(Shard::parse)
+        .transpose()
+        .map_err(Exit::bad_input)?;
+    let jobs = match args.jobs {
+        Some(0) => return Err(Exit::bad_input("--jobs 0: need at least 1")),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let base = emt_cases::case::load(&case_path)
+        .and_then(|c| c.with_overrides(&args.set))
+        .map_err(Exit::bad_input)?;
+    if base.study != "dvr" {
+        return Err(Exit::bad_input(format!(
+            "{}: emt sweep runs `study = \"dvr\"` cases, this one is `{}`",
+            case_path.display(),
+            base.study
+        )));
+    }
+    // A key or value that no run can accept is bad input: check the first grid point before starting.
+    let first = with_point(&base, &grid[0]).map_err(Exit::bad_input)?;
+    emt_cases::dvr::load(&first).map_err(Exit::bad_input)?;
+
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-sweep", base.name)));
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| Exit::bad_input(format!("{}: cannot create folder: {e}", dir.display())))?;
+    let keys: Vec<String> = params.iter().map(|p| p.key.clone()).collect();
+    let final_name = match shard {
+        Some(s) => format!("shard-{}-of-{}.csv", s.k, s.n),
+        None => "sweep.csv".to_string(),
+    };
+    let final_path = dir.join(&final_name);
+    let partial_path = dir.join(format!(
+        "{}.partial.csv",
+        final_name.trim_end_matches(".csv")
+    ));
+
+    let mine: Vec<usize> = (0..grid.len())
+        .filter(|i| shard.is_none_or(|s| s.contains(*i)))
+        .collect();
+    let mut done: Vec<Option<RunRow>> = vec![None; grid.len()];
+    if args.resume {
+        for p in [&final_path, &partial_path] {
+            if let Ok(text) = std::fs::read_to_string(p) {
+                let rows = sweep::from_csv(&p.display().to_string(), &keys, &text)
+                    .map_err(Exit::bad_input)?;
+                for r in rows {
+                    if let Some(i) = grid
+                        .iter()
+                        .position(|g| g.iter().map(|(_, v)| v).eq(r.params.iter()))
+                    {
+                        done[i] = Some(r);
+                    }
+                }
+            }
+        }
+    }
+    let todo: Vec<usize> = mine
+        .iter()
+        .copied()
+        .filter(|&i| done[i].is_none())
+        .collect();
+    eprintln!(
+        "sweep {}: {} runs in the grid, {} in this {}, {} to run on {} job(s) -> {}",
+        base.name,
+        grid.len(),
+        mine.len(),
+        shard.map_or("sweep".to_string(), |s| format!("shard {s}")),
+        todo.len(),
+        jobs,
+        dir.display()
+    );
+
+    let bar = ProgressBar::new(todo.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} runs, ETA {eta}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let state = Mutex::new(done);
+    let write_error: Mutex<Option<String>> = Mutex::new(None);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .map_err(|e| Exit::failed(format!("cannot start {jobs} threads: {e}")))?;
+    pool.install(|| {
+        todo.par_iter().for_each(|&i| {
+            let row = run_one(&base, &grid[i]);
+            let mut st = state.lock().unwrap_or_else(|p| p.into_inner());
+            st[i] = Some(row);
+            let rows: Vec<RunRow> = mine.iter().filter_map(|&j| st[j].clone()).collect();
+            drop(st);
+            if let Err(e) =
+                sweep::write_atomic(&partial_path, sweep::to_csv(&keys, &rows).as_bytes())
+            {
+                *write_error.lock().unwrap_or_else(|p| p.into_inner()) =
+                    Some(format!("{}: {e}", partial_path.display()));
+            }
+            bar.inc(1);
+        });
+    });
+    bar.finish_and_clear();
+    if let Some(e) = write_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        return Err(Exit::failed(format!("cannot write the sweep table: {e}")));
+    }
+    let done = state.into_inner().unwrap_or_else(|p| p.into_inner());
+    let rows: Vec<RunRow> = mine.iter().filter_map(|&i| done[i].clone()).collect();
+    finish(&dir, &final_path, &keys, &rows, shard.is_none())?;
+    let _ = std::fs::remove_file(&partial_path);
+    report(&final_path, &rows)
+}
+
+/// The case with one grid point's values applied as overrides.
+fn with_point(
+    base: &CaseFile,
+    point: &[(String, String)],
+) -> Result<CaseFile, emt_cases::case::CaseError> {
+    let sets: Vec<String> = point.iter().map(|(k, v)| format!("{k}={v}")).collect();
+    base.clone().with_overrides(&sets)
+}
+
+/// One isolated run: its metrics, or its error (a panic included) as a message.
+fn run_one(base: &CaseFile, point: &[(String, String)]) -> RunRow {
+    let params: Vec<String> = point.iter().map(|(_, v)| v.clone()).collect();
+    let t0 = Instant::now();
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(
+        || -> Result<RunMetrics, String> {
+            let file = with_point(base, point).map_err(|e| e.to_string())?;
+            let case = emt_cases::dvr::load(&file).map_err(|e| e.to_string())?;
+            let out =
+                emt_cases::dvr::run(&file.name, &case, &mut |_| {}).map_err(|e| e.to_string())?;
+            let s = out.summary;
+            Ok(RunMetrics {
+                thd_percent: s.thd_percent,
+                fundamental_pu: s.fundamental_pu,
+                load_voltage_pu: s.load_voltage_pu,
+                pcc_voltage_pu: s.pcc_voltage_pu,
+                response_time_ms: s.response_time_ms,
+                passed: s.passed,
+            })
+        },
+    ))
+    .unwrap_or_else(|p| {
+        let msg = p
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()));
+        Err(format!(
+            "internal error (panic): {}",
+            msg.unwrap_or_default()
+        ))
+    });
+    RunRow {
+        params,
+        outcome,
+        wall_time_s: t0.elapsed().as_secs_f64(),
+    }
+}
+
+/// Write the final table (and for a whole sweep the JSON and the plots).
+fn finish(
+    dir: &Path,
+    csv_path: &Path,
+    keys: &[String],
+    rows: &[RunRow],
+    whole: bool,
+) -> Result<(), Exit> {
+    let fail =
+        |p: &Path, e: std::io::Error| Exit::failed(format!("{}: cannot write: {e}", p.display()));
+    sweep::write_atomic(csv_path, sweep::to_csv(keys, rows).as_bytes())
+        .map_err(|e| fail(csv_path, e))?;
+    if whole {
+        let json = dir.join("sweep.json");
+        sweep::write_atomic(&json, sweep::to_json(keys, rows).as_bytes())
+            .map_err(|e| fail(&json, e))?;
+        plots(dir, keys, rows);
+    }
+    Ok(())
+}
+
+/// THD and voltages against each numeric swept parameter (one PNG per parameter). With several
+/// parameters, each figure shows the runs in grid order against that parameter's value.
+fn plots(dir: &Path, keys: &[String], rows: &[RunRow]) {
+    for (j, key) in keys.iter().enumerate() {
+        let mut x = Vec::new();
+        let (mut thd, mut vl, mut vp) = (Vec::new(), Vec::new(), Vec::new());
+        for r in rows {
+            let (Ok(m), Ok(v)) = (&r.outcome, r.params[j].parse::<f64>()) else {
+                continue;
+            };
+            x.push(v);
+            thd.push(m.thd_percent);
+            vl.push(m.load_voltage_pu);
+            vp.push(m.pcc_voltage_pu);
+        }
+        if x.len() < 2 {
+            continue;
+        }
+        let log_x = x.iter().all(|&v| v > 0.0)
+            && x.iter().cloned().fold(0.0, f64::max)
+                / x.iter().cloned().fold(f64::INFINITY, f64::min)
+                > 100.0;
+        let figs = [
+            (
+                "thd",
+                "load-voltage THD (%)",
+                vec![emt_plot::XySeries {
+                    label: "THD, worst phase",
+                    x: &x,
+                    y: &thd,
+                }],
+            ),
+            (
+                "voltage",
+                "fundamental (pu)",
+                vec![
+                    emt_plot::XySeries {
+                        label: "load voltage",
+                        x: &x,
+                        y: &vl,
+                    },
+                    emt_plot::XySeries {
+                        label: "PCC voltage",
+                        x: &x,
+                        y: &vp,
+                    },
+                ],
+            ),
+        ];
+        for (what, y_label, series) in figs {
+            let path = dir.join(format!("sweep_{what}_{}.png", key.replace('.', "_")));
+            let fig = emt_plot::XyFigure {
+                title: format!("{y_label} against {key}"),
+                x_label: key.clone(),
+                y_label: y_label.to_string(),
+                series,
+                log_x,
+                size: (900, 600),
+            };
+            if let Err(e) = emt_plot::xy(&path, &fig) {
+                eprintln!("warning: {}: plot not written: {e}", path.display());
+            }
+        }
+    }
+}
+
+/// Print a short table and return exit 1 if any run failed.
+fn report(path: &Path, rows: &[RunRow]) -> CmdResult {
+    let failed: Vec<&RunRow> = rows.iter().filter(|r| r.outcome.is_err()).collect();
+    let passed = rows
+        .iter()
+        .filter(|r| matches!(&r.outcome, Ok(m) if m.passed))
+        .count();
+    println!(
+        "{} runs: {} ok ({} meeting every criterion), {} failed; table in {}",
+        rows.len(),
+        rows.len() - failed.len(),
+        passed,
+        failed.len(),
+        path.display()
+    );
+    for r in &failed {
+        if let Err(e) = &r.outcome {
+            println!("  failed [{}]: {e}", r.params.join(", "));
+        }
+    }
+    Ok(if failed.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+/// `emt sweep merge DIR`.
+fn merge(dir: &Path) -> CmdResult {
+    let entries =
+        std::fs::read_dir(dir).map_err(|e| Exit::bad_input(format!("{}: {e}", dir.display())))?;
+    let mut shards: Vec<(usize, usize, PathBuf)> = Vec::new();
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(rest) = name
+            .strip_prefix("shard-")
+            .and_then(|r| r.strip_suffix(".csv"))
+        else {
+            continue;
+        };
+        let Some((k, n)) = rest.split_once("-of-") else {
+            continue;
+        };
+        if let (Ok(k), Ok(n)) = (k.parse::<usize>(), n.parse::<usize>()) {
+            shards.push((k, n, e.path()));
+        }
+    }
+    let Some(&(_, n, _)) = shards.first() else {
+        return Err(Exit::bad_input(format!(
+            "{}: no shard-K-of-N.csv files",
+            dir.display()
+        )));
+    };
+    if shards.iter().any(|s| s.1 != n) {
+        return Err(Exit::bad_input(format!(
+            "{}: shard files of different N",
+            dir.display()
+        )));
+    }
+    shards.sort();
+    let have: Vec<usize> = shards.iter().map(|s| s.0).collect();
+    if have != (1..=n).collect::<Vec<_>>() {
+        return Err(Exit::bad_input(format!(
+            "{}: need shards 1..{n} of {n}, found {have:?}",
+            dir.display()
+        )));
+    }
+    let mut keys: Option<Vec<String>> = None;
+    let mut tables = Vec::new();
+    for (_, _, p) in &shards {
+        let text = std::fs::read_to_string(p)
+            .map_err(|e| Exit::bad_input(format!("{}: {e}", p.display())))?;
+        let header: Vec<String> = text
+            .lines()
+            .next()
+            .unwrap_or("")
+            .split(',')
+            .map(String::from)
+            .collect();
+        let np = header
+            .iter()
+            .position(|h| h == sweep::METRIC_COLUMNS[0])
+            .ok_or_else(|| Exit::bad_input(format!("{}: not a sweep table", p.display())))?;
+        let k = header[..np].to_vec();
+        if keys.as_ref().is_some_and(|prev| *prev != k) {
+            return Err(Exit::bad_input(format!(
+                "{}: parameters differ from the other shards",
+                p.display()
+            )));
+        }
+        tables.push(sweep::from_csv(&p.display().to_string(), &k, &text).map_err(Exit::bad_input)?);
+        keys = Some(k);
+    }
+    let keys = keys.unwrap_or_default();
+    let total: usize = tables.iter().map(Vec::len).sum();
+    // Shard k (1-based) holds grid runs k-1, k-1+n, ...: interleave them back into grid order.
+    let mut rows = Vec::with_capacity(total);
+    for i in 0..total {
+        let row = tables[i % n].get(i / n).ok_or_else(|| {
+            Exit::bad_input(format!(
+                "{}: shard sizes do not fit one grid",
+                dir.display()
+            ))
+        })?;
+        rows.push(row.clone());
+    }
+    let path = dir.join("sweep.csv");
+    finish(dir, &path, &keys, &rows, true)?;
+    report(&path, &rows)
+}
