@@ -7,7 +7,10 @@ use std::process::{Command, Output};
 
 /// The repository root (two levels above the cli crate).
 pub fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().expect("repo root")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .expect("repo root")
 }
 
 /// A `Command` for the `emt` binary built by cargo for this test run, started in the repository root.
@@ -19,7 +22,8 @@ pub fn emt() -> Command {
 
 /// Run a command and return its output, panicking with context if it cannot be started.
 pub fn run(mut c: Command) -> Output {
-    c.output().unwrap_or_else(|e| panic!("cannot run {c:?}: {e}"))
+    c.output()
+        .unwrap_or_else(|e| panic!("cannot run {c:?}: {e}"))
 }
 
 /// A fresh, empty scratch directory under the cargo target directory, unique to `name`.
@@ -34,5 +38,8 @@ pub fn scratch(name: &str) -> PathBuf {
 /// never skip silently.
 pub fn require_tool(program: &str, hint: &str) {
     let ok = Command::new(program).arg("--version").output().is_ok();
-    assert!(ok, "`{program}` is needed by this test and was not found: {hint}");
+    assert!(
+        ok,
+        "`{program}` is needed by this test and was not found: {hint}"
+    );
 }

@@ -15,12 +15,18 @@ pub struct Exit {
 impl Exit {
     /// Bad input (netlist, case file, argument, waveform file): exit code 2.
     pub fn bad_input(msg: impl Display) -> Self {
-        Exit { code: 2, message: msg.to_string() }
+        Exit {
+            code: 2,
+            message: msg.to_string(),
+        }
     }
 
     /// A simulation or check that failed: exit code 1.
     pub fn failed(msg: impl Display) -> Self {
-        Exit { code: 1, message: msg.to_string() }
+        Exit {
+            code: 1,
+            message: msg.to_string(),
+        }
     }
 
     /// Print the message on standard error and return the exit code.
