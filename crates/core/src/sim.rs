@@ -1128,7 +1128,8 @@ impl Engine {
             t: 0.0,
             dt,
             step: 0,
-            damp_left: if opts.damping == Damping::Cda { 2 } else { 0 },
+            // the first step always starts with two backward-Euler half steps (no valid history at t = 0)
+            damp_left: 2,
             cache: FactorCache::new(opts.cache_size),
             opts,
             node_map,

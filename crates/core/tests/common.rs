@@ -1,0 +1,78 @@
+//! Helpers shared by the integration tests: phasor extraction by a one-cycle DFT.
+#![allow(dead_code)]
+
+/// Fundamental phasor (peak amplitude, phase in rad, sine reference) of `y` sampled at `t` over the
+/// window [t0, t0 + 1/f), using the trapezoid-free rectangular DFT over whole samples.
+pub fn phasor(t: &[f64], y: &[f64], f: f64, t0: f64) -> (f64, f64) {
+    let period = 1.0 / f;
+    let (mut re, mut im, mut n) = (0.0, 0.0, 0usize);
+    for (k, &tk) in t.iter().enumerate() {
+        if tk >= t0 - 1e-12 && tk < t0 + period - 1e-12 {
+            let w = 2.0 * std::f64::consts::PI * f * tk;
+            re += y[k] * w.sin();
+            im += y[k] * w.cos();
+            n += 1;
+        }
+    }
+    let (re, im) = (2.0 * re / n as f64, 2.0 * im / n as f64);
+    // y = A sin(wt + phi) = A cos(phi) sin(wt) + A sin(phi) cos(wt)
+    (re.hypot(im), im.atan2(re))
+}
+
+/// Wrap an angle difference to (-pi, pi].
+pub fn wrap(a: f64) -> f64 {
+    let mut a = a % (2.0 * std::f64::consts::PI);
+    if a > std::f64::consts::PI {
+        a -= 2.0 * std::f64::consts::PI;
+    }
+    if a <= -std::f64::consts::PI {
+        a += 2.0 * std::f64::consts::PI;
+    }
+    a
+}
+
+/// Minimal complex arithmetic for phasor references.
+#[derive(Clone, Copy, Debug)]
+pub struct C(pub f64, pub f64);
+impl C {
+    pub fn abs(self) -> f64 {
+        self.0.hypot(self.1)
+    }
+    pub fn arg(self) -> f64 {
+        self.1.atan2(self.0)
+    }
+    pub fn polar(r: f64, th: f64) -> C {
+        C(r * th.cos(), r * th.sin())
+    }
+}
+impl std::ops::Add for C {
+    type Output = C;
+    fn add(self, o: C) -> C {
+        C(self.0 + o.0, self.1 + o.1)
+    }
+}
+impl std::ops::Sub for C {
+    type Output = C;
+    fn sub(self, o: C) -> C {
+        C(self.0 - o.0, self.1 - o.1)
+    }
+}
+impl std::ops::Mul for C {
+    type Output = C;
+    fn mul(self, o: C) -> C {
+        C(self.0 * o.0 - self.1 * o.1, self.0 * o.1 + self.1 * o.0)
+    }
+}
+impl std::ops::Div for C {
+    type Output = C;
+    fn div(self, o: C) -> C {
+        let d = o.0 * o.0 + o.1 * o.1;
+        C(
+            (self.0 * o.0 + self.1 * o.1) / d,
+            (self.1 * o.0 - self.0 * o.1) / d,
+        )
+    }
+}
+pub fn par(a: C, b: C) -> C {
+    (a * b) / (a + b)
+}
