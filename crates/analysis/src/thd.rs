@@ -48,7 +48,7 @@ impl Default for ThdConfig {
         ThdConfig {
             f0: 50.0,
             start: 0.0,
-            cycles: 2,
+            cycles: 1,
             mode: ThdMode::Powergui,
             max_freq: None,
             max_order: 50,
