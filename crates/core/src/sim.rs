@@ -38,6 +38,9 @@ pub struct SimOptions {
     pub max_resolves: u32,
     /// Hand every k-th step to the sink (1 = every step).
     pub record_every: u32,
+    /// Simulate series chains of resistors and inductors through otherwise unconnected nodes as single
+    /// branches (exact; the inner node voltages are derived). Off only for testing.
+    pub merge_series: bool,
 }
 
 impl SimOptions {
@@ -51,6 +54,7 @@ impl SimOptions {
             cache_size: 64,
             max_resolves: 64,
             record_every: 1,
+            merge_series: true,
         }
     }
 }
@@ -140,6 +144,57 @@ enum SwKind {
     Diode,
 }
 
+/// Sine sources sharing frequency, delay and damping share one sin/cos evaluation; on consecutive grid
+/// steps it is advanced by an exact rotation (re-evaluated every 1024 steps to bound round-off).
+#[derive(Debug, Clone)]
+struct SinGroup {
+    freq: f64,
+    td: f64,
+    theta: f64,
+    rot_c: f64,
+    rot_s: f64,
+    grid: u64,
+    s: f64,
+    c: f64,
+}
+
+impl SinGroup {
+    fn exact(&self, t: f64) -> (f64, f64) {
+        let tt = t - self.td;
+        if tt <= 0.0 {
+            return (0.0, 1.0);
+        }
+        let ph = (self.freq * tt).fract() * (2.0 * std::f64::consts::PI);
+        ph.sin_cos()
+    }
+
+    /// (sin, cos) of the sine argument at `t`, `grid` = Some(n) when t = n dt exactly.
+    #[inline]
+    fn at(&mut self, t: f64, grid: Option<u64>, dt: f64) -> (f64, f64) {
+        match grid {
+            Some(n) if n == self.grid => (self.s, self.c),
+            Some(n) => {
+                let (s, c) = if n == self.grid.wrapping_add(1)
+                    && n % 1024 != 0
+                    && (n - 1) as f64 * dt > self.td
+                {
+                    (
+                        self.s * self.rot_c + self.c * self.rot_s,
+                        self.c * self.rot_c - self.s * self.rot_s,
+                    )
+                } else {
+                    self.exact(t)
+                };
+                self.grid = n;
+                self.s = s;
+                self.c = c;
+                (s, c)
+            }
+            None => self.exact(t),
+        }
+    }
+}
+
 /// Elementary branch currents (a->b) used to evaluate element and source currents.
 #[derive(Debug, Clone, Copy)]
 enum Cur {
@@ -156,6 +211,10 @@ enum Cur {
 enum ElemRef {
     None,
     Cur(Cur),
+    Chain {
+        cur: Cur,
+        sign: f64,
+    },
     KnownSrc {
         node: u32,
         sign: f64,
@@ -182,6 +241,7 @@ pub(crate) struct Engine {
     step: u64,
     opts: SimOptions,
     node_map: Vec<u32>,
+    derived: Vec<Option<Derived>>,
     names: Vec<String>,
     elem_names: Vec<String>,
     nu: usize,
@@ -211,6 +271,11 @@ pub(crate) struct Engine {
     src_w: Vec<Waveform>,
     src_ext: Vec<bool>,
     src_val: Vec<f64>,
+    /// Sources evaluated generically (not sine, not external).
+    src_generic: Vec<u32>,
+    sin_groups: Vec<SinGroup>,
+    /// (source, group, vo, va, cos(phase), sin(phase)).
+    sin_src: Vec<(u32, u32, f64, f64, f64, f64)>,
     known: Vec<(u32, u32, f64)>,
     mna: Vec<(u32, u32)>,
     isrc: Vec<(u32, u32, u32)>,
@@ -327,6 +392,165 @@ fn matmul(m: usize, a: &[f64], b: &[f64]) -> Vec<f64> {
         }
     }
     o
+}
+
+/// A series chain of resistors and uncoupled inductors through nodes that touch nothing else; it is
+/// simulated as one R-L branch from `a` to `b` and its inner node voltages are derived.
+struct Chain {
+    a: usize,
+    b: usize,
+    /// (element, +1 if oriented a->b along the chain).
+    elems: Vec<(usize, f64)>,
+    /// (inner node, resistance between a and the node, inductance between a and the node).
+    inner: Vec<(usize, f64, f64)>,
+    r: f64,
+    l: f64,
+    ic: f64,
+}
+
+fn element_nodes(k: &ElementKind) -> Vec<usize> {
+    match k {
+        ElementKind::Resistor { a, b, .. }
+        | ElementKind::Inductor { a, b, .. }
+        | ElementKind::Capacitor { a, b, .. }
+        | ElementKind::VoltageSource { pos: a, neg: b, .. }
+        | ElementKind::CurrentSource { pos: a, neg: b, .. }
+        | ElementKind::TimeSwitch { a, b, .. }
+        | ElementKind::GateSwitch { a, b, .. }
+        | ElementKind::Diode {
+            anode: a,
+            cathode: b,
+            ..
+        }
+        | ElementKind::IgbtDiode {
+            collector: a,
+            emitter: b,
+            ..
+        } => vec![a.index(), b.index()],
+        ElementKind::VoltageSwitch {
+            a,
+            b,
+            ctrl_pos,
+            ctrl_neg,
+            ..
+        } => {
+            vec![a.index(), b.index(), ctrl_pos.index(), ctrl_neg.index()]
+        }
+        ElementKind::Transformer { windings, mid, .. } => {
+            let mut v: Vec<usize> = windings
+                .iter()
+                .flat_map(|w| [w.pos.index(), w.neg.index()])
+                .collect();
+            v.push(mid.index());
+            v.push(mid.index());
+            v
+        }
+        ElementKind::Coupling { .. } => vec![],
+    }
+}
+
+type ChainEnds = (usize, usize, f64, f64, Option<f64>);
+
+fn find_chains(c: &Circuit, keep: &[bool], coupled: &[bool]) -> Vec<Chain> {
+    let elems = &c.elements;
+    let nn = c.node_names.len();
+    let mut adj: Vec<Vec<usize>> = vec![Vec::new(); nn];
+    for (ei, e) in elems.iter().enumerate() {
+        for n in element_nodes(&e.kind) {
+            adj[n].push(ei);
+        }
+    }
+    let ends = |ei: usize| -> Option<ChainEnds> {
+        match &elems[ei].kind {
+            ElementKind::Resistor { a, b, ohm } => Some((a.index(), b.index(), *ohm, 0.0, None)),
+            ElementKind::Inductor { a, b, henry, ic } if !coupled[ei] => {
+                Some((a.index(), b.index(), 0.0, *henry, *ic))
+            }
+            _ => None,
+        }
+    };
+    let candidate = |n: usize| -> bool {
+        n != 0
+            && !keep[n]
+            && adj[n].len() == 2
+            && adj[n][0] != adj[n][1]
+            && ends(adj[n][0]).is_some()
+            && ends(adj[n][1]).is_some()
+    };
+    let other_at = |n: usize, e: usize| if adj[n][0] == e { adj[n][1] } else { adj[n][0] };
+    let mut visited = vec![false; elems.len()];
+    let mut chains = Vec::new();
+    for ei in 0..elems.len() {
+        let Some((p, q, ..)) = ends(ei) else { continue };
+        if visited[ei] || (!candidate(p) && !candidate(q)) {
+            continue;
+        }
+        // walk back through p to the chain end
+        let (mut e, mut n) = (ei, p);
+        let mut steps = 0;
+        while candidate(n) && steps <= elems.len() {
+            e = other_at(n, e);
+            let (ep, eq, ..) = ends(e).expect("chainable");
+            n = if ep == n { eq } else { ep };
+            steps += 1;
+        }
+        if steps > elems.len() {
+            visited[ei] = true;
+            continue;
+        }
+        let a = n;
+        let mut ch = Chain {
+            a,
+            b: a,
+            elems: vec![],
+            inner: vec![],
+            r: 0.0,
+            l: 0.0,
+            ic: 0.0,
+        };
+        let mut ic: Option<f64> = None;
+        let mut ok = true;
+        let mut cur = a;
+        loop {
+            let (ep, eq, r, l, eic) = ends(e).expect("chainable");
+            let (sign, next) = if ep == cur { (1.0, eq) } else { (-1.0, ep) };
+            visited[e] = true;
+            ch.elems.push((e, sign));
+            ch.r += r;
+            ch.l += l;
+            if l > 0.0 {
+                let v = eic.unwrap_or(0.0) * sign;
+                match ic {
+                    None => ic = Some(v),
+                    Some(x) if x != v => ok = false,
+                    _ => {}
+                }
+            }
+            if !candidate(next) || ch.elems.len() > elems.len() {
+                ch.b = next;
+                break;
+            }
+            ch.inner.push((next, ch.r, ch.l));
+            e = other_at(next, e);
+            cur = next;
+        }
+        ch.ic = ic.unwrap_or(0.0);
+        if ok && ch.a != ch.b && !ch.inner.is_empty() {
+            chains.push(ch);
+        }
+    }
+    chains
+}
+
+/// An eliminated inner node of a series chain: v = v(a) - r_before i - lfrac (v(a) - v(b) - r i).
+#[derive(Debug, Clone, Copy)]
+struct Derived {
+    a: u32,
+    b: u32,
+    cur: Cur,
+    r_before: f64,
+    lfrac: f64,
+    r: f64,
 }
 
 /// Auto-ground conductance for islands coupled to the rest only magnetically, S.
@@ -572,11 +796,38 @@ impl Engine {
             galv.union(n, 0);
             edge_nodes.push((n, 0));
         }
+        // ---- series R-L chains through otherwise unconnected nodes become single branches
+        let mut coupled = vec![false; elems.len()];
+        for e in elems {
+            if let ElementKind::Coupling { l1, l2, .. } = &e.kind {
+                coupled[l1.index()] = true;
+                coupled[l2.index()] = true;
+            }
+        }
+        let mut keep: Vec<bool> = known_of.iter().map(|k| k.is_some()).collect();
+        for &n in &auto_ground {
+            keep[n] = true;
+        }
+        let chains = if opts.merge_series {
+            find_chains(c, &keep, &coupled)
+        } else {
+            Vec::new()
+        };
+        let mut eliminated = vec![false; nn_all];
+        let mut merged = vec![false; elems.len()];
+        for ch in &chains {
+            for &(n, _, _) in &ch.inner {
+                eliminated[n] = true;
+            }
+            for &(e, _) in &ch.elems {
+                merged[e] = true;
+            }
+        }
         // ---- internal index order: free nodes, MNA branches, known nodes, ground
         let mut node_map = vec![0u32; nn_all];
         let mut names: Vec<String> = Vec::new();
         for n in 1..nn_all {
-            if known_of[n].is_none() {
+            if known_of[n].is_none() && !eliminated[n] {
                 node_map[n] = names.len() as u32;
                 names.push(c.node_names[n].clone());
             }
@@ -647,12 +898,9 @@ impl Engine {
         let mut sw_owner = vec![];
         // coupled inductor groups
         let mut kuf = Uf::new(elems.len());
-        let mut coupled = vec![false; elems.len()];
         for e in elems {
             if let ElementKind::Coupling { l1, l2, .. } = &e.kind {
                 kuf.union(l1.index(), l2.index());
-                coupled[l1.index()] = true;
-                coupled[l2.index()] = true;
             }
         }
         // groups: (ports a,b, L matrix, R diag, initial currents, owner)
@@ -720,6 +968,9 @@ impl Engine {
             groups.push(g);
         }
         for (ei, e) in elems.iter().enumerate() {
+            if merged[ei] {
+                continue;
+            }
             match &e.kind {
                 ElementKind::Resistor { a, b, ohm } => {
                     stamp_g(&mut pb, &mut stamps, m(*a), m(*b), 1.0 / ohm);
@@ -961,6 +1212,46 @@ impl Engine {
                 }
             }
         }
+        let mut derived: Vec<Option<Derived>> = vec![None; nn_all];
+        let mut chain_curs: Vec<(u32, u32, Cur)> = Vec::new();
+        for ch in &chains {
+            let (a, b) = (node_map[ch.a], node_map[ch.b]);
+            let cur = if ch.l == 0.0 {
+                stamp_g(&mut pb, &mut stamps, a, b, 1.0 / ch.r);
+                Cur::Res {
+                    a,
+                    b,
+                    g: 1.0 / ch.r,
+                }
+            } else {
+                let z = ch.r + 2.0 * ch.l / dt;
+                stamp_g(&mut pb, &mut stamps, a, b, 1.0 / z);
+                let k = rl.0.len() as u32;
+                rl.0.push(a);
+                rl.1.push(b);
+                rl.2.push(1.0 / z);
+                rl.3.push(2.0 * ch.l / dt - ch.r);
+                rl.4.push(2.0 * ch.l / dt);
+                rl.5.push(ch.ic);
+                Cur::Rl(k)
+            };
+            eng_edges.push((a, b));
+            chain_curs.push((a, b, cur));
+            for &(e, sign) in &ch.elems {
+                elem[e] = ElemRef::Chain { cur, sign };
+            }
+            for &(n, rb, lb) in &ch.inner {
+                let lfrac = if ch.l > 0.0 { lb / ch.l } else { 0.0 };
+                derived[n] = Some(Derived {
+                    a,
+                    b,
+                    cur,
+                    r_before: rb,
+                    lfrac,
+                    r: ch.r,
+                });
+            }
+        }
         for &n in &auto_ground {
             let a = node_map[n];
             stamp_g(&mut pb, &mut stamps, a, ng as u32, AUTO_GROUND_G);
@@ -1092,6 +1383,10 @@ impl Engine {
                     _ => {}
                 }
             }
+            for &(a, b, cu) in &chain_curs {
+                add(a, cu, 1.0);
+                add(b, cu, -1.0);
+            }
             for &n in &auto_ground {
                 let a = node_map[n];
                 add(
@@ -1119,6 +1414,46 @@ impl Engine {
             grp_i: grp_ic.clone(),
         };
         let nsrc = src_w.len();
+        let mut sin_groups: Vec<SinGroup> = Vec::new();
+        let mut sin_src = Vec::new();
+        let mut src_generic = Vec::new();
+        for (k, w) in src_w.iter().enumerate() {
+            match w {
+                Waveform::Sin {
+                    vo,
+                    va,
+                    freq,
+                    td,
+                    theta,
+                    phase_deg,
+                } => {
+                    let gi = match sin_groups
+                        .iter()
+                        .position(|g| g.freq == *freq && g.td == *td && g.theta == *theta)
+                    {
+                        Some(i) => i,
+                        None => {
+                            let a = 2.0 * std::f64::consts::PI * freq * dt;
+                            sin_groups.push(SinGroup {
+                                freq: *freq,
+                                td: *td,
+                                theta: *theta,
+                                rot_c: a.cos(),
+                                rot_s: a.sin(),
+                                grid: u64::MAX - 1,
+                                s: 0.0,
+                                c: 1.0,
+                            });
+                            sin_groups.len() - 1
+                        }
+                    };
+                    let ph = phase_deg.to_radians();
+                    sin_src.push((k as u32, gi as u32, *vo, *va, ph.cos(), ph.sin()));
+                }
+                Waveform::External => {}
+                _ => src_generic.push(k as u32),
+            }
+        }
         let src_ext: Vec<bool> = src_w
             .iter()
             .map(|w| matches!(w, Waveform::External))
@@ -1133,6 +1468,7 @@ impl Engine {
             cache: FactorCache::new(opts.cache_size),
             opts,
             node_map,
+            derived,
             names,
             elem_names,
             nu,
@@ -1160,6 +1496,9 @@ impl Engine {
             src_w,
             src_ext,
             src_val: vec![0.0; nsrc],
+            src_generic,
+            sin_groups,
+            sin_src,
             known,
             mna,
             isrc,
@@ -1194,9 +1533,7 @@ impl Engine {
             started: false,
         };
         // initial known voltages and a first factorisation (catches singular circuits at build time)
-        for k in 0..nsrc {
-            eng.src_val[k] = eng.src_w[k].eval(0.0);
-        }
+        eng.eval_sources(0.0, Some(0));
         for &(node, src, sign) in &eng.known {
             eng.cur.x[node as usize] = sign * eng.src_val[src as usize];
         }
@@ -1296,12 +1633,25 @@ impl Engine {
 
     /// One solve from `cur` (at time `self.t`-ish) to `t_to`, writing `next`.
     #[inline]
-    fn solve(&mut self, t_to: f64, method: Method) {
-        for k in 0..self.src_w.len() {
-            if !self.src_ext[k] {
-                self.src_val[k] = self.src_w[k].eval(t_to);
-            }
+    fn eval_sources(&mut self, t: f64, grid: Option<u64>) {
+        for &k in &self.src_generic {
+            self.src_val[k as usize] = self.src_w[k as usize].eval(t);
         }
+        for &(k, g, vo, va, cph, sph) in &self.sin_src {
+            let grp = &mut self.sin_groups[g as usize];
+            let (sn, cs) = grp.at(t, grid, self.dt);
+            let tt = t - grp.td;
+            let damp = if grp.theta != 0.0 && tt > 0.0 {
+                (-grp.theta * tt).exp()
+            } else {
+                1.0
+            };
+            self.src_val[k as usize] = vo + va * damp * (sn * cph + cs * sph);
+        }
+    }
+
+    fn solve(&mut self, t_to: f64, grid: Option<u64>, method: Method) {
+        self.eval_sources(t_to, grid);
         let x = &self.cur.x;
         let inj = &mut self.inj;
         inj.fill(0.0);
@@ -1590,8 +1940,13 @@ impl Engine {
             } else {
                 (dt, Method::Trap)
             };
-            let t_to = t_cur + h;
-            self.solve(t_to, method);
+            let on_grid = t_cur == self.t && method == Method::Trap;
+            let t_to = if on_grid { target } else { t_cur + h };
+            self.solve(
+                t_to,
+                if on_grid { Some(self.step + 1) } else { None },
+                method,
+            );
             let amin = if self.sw_a.is_empty() {
                 f64::INFINITY
             } else {
@@ -1697,6 +2052,11 @@ impl Engine {
     }
 
     pub(crate) fn node_voltage(&self, n: NodeId) -> f64 {
+        if let Some(Some(d)) = self.derived.get(n.index()) {
+            let (va, vb) = (self.cur.x[d.a as usize], self.cur.x[d.b as usize]);
+            let i = self.cur_value(d.cur);
+            return va - d.r_before * i - d.lfrac * (va - vb - d.r * i);
+        }
         self.node_map
             .get(n.index())
             .map(|&i| self.cur.x[i as usize])
@@ -1719,6 +2079,7 @@ impl Engine {
     pub(crate) fn element_current(&self, e: ElementId, port: usize) -> f64 {
         match self.elem.get(e.index()) {
             Some(ElemRef::Cur(c)) => self.cur_value(*c),
+            Some(ElemRef::Chain { cur, sign }) => sign * self.cur_value(*cur),
             Some(ElemRef::KnownSrc { node, sign }) => {
                 let k = self.known_pos[node];
                 let s: f64 = self.known_inc[k]

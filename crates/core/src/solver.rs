@@ -238,21 +238,17 @@ impl Factor {
         }
         for j in 0..n {
             let yj = y[j];
-            if yj != 0.0 {
-                let (s, e) = (self.l_ptr[j] as usize, self.l_ptr[j + 1] as usize);
-                for (&r, &v) in self.l_idx[s..e].iter().zip(&self.l_val[s..e]) {
-                    y[r as usize] -= v * yj;
-                }
+            let (s, e) = (self.l_ptr[j] as usize, self.l_ptr[j + 1] as usize);
+            for (&r, &v) in self.l_idx[s..e].iter().zip(&self.l_val[s..e]) {
+                y[r as usize] -= v * yj;
             }
         }
         for j in (0..n).rev() {
             let yj = y[j] * self.u_dinv[j];
             y[j] = yj;
-            if yj != 0.0 {
-                let (s, e) = (self.u_ptr[j] as usize, self.u_ptr[j + 1] as usize);
-                for (&r, &v) in self.u_idx[s..e].iter().zip(&self.u_val[s..e]) {
-                    y[r as usize] -= v * yj;
-                }
+            let (s, e) = (self.u_ptr[j] as usize, self.u_ptr[j + 1] as usize);
+            for (&r, &v) in self.u_idx[s..e].iter().zip(&self.u_val[s..e]) {
+                y[r as usize] -= v * yj;
             }
         }
         for (&c, &yj) in self.col_perm.iter().zip(y.iter()) {

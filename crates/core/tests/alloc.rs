@@ -1,0 +1,126 @@
+//! The step loop allocates nothing: a counting global allocator (dhat, testing mode) around a switching run (H-bridge of
+//! IGBT/diode pairs with PWM from a controller, a diode rectifier, a transformer) after warm-up.
+
+use emt_core::*;
+use std::f64::consts::PI;
+
+#[global_allocator]
+static ALLOC: dhat::Alloc = dhat::Alloc;
+
+fn count() -> u64 {
+    dhat::HeapStats::get().total_blocks
+}
+
+struct Pwm([ElementId; 4]);
+impl Controller for Pwm {
+    fn update(&mut self, t: f64, io: &mut ControlIo<'_>) {
+        let d = |t: f64| {
+            let ph = (t * 2050.0).fract();
+            let car = if ph < 0.5 {
+                -1.0 + 4.0 * ph
+            } else {
+                3.0 - 4.0 * ph
+            };
+            0.8 * (2.0 * PI * 50.0 * t).sin() - car
+        };
+        let (d0, d1) = (d(t), d(t + io.dt()));
+        let edge = if (d0 > 0.0) != (d1 > 0.0) {
+            Some(t + io.dt() * d0 / (d0 - d1))
+        } else {
+            None
+        };
+        let on = d1 > 0.0;
+        io.set_gate(self.0[0], on, edge);
+        io.set_gate(self.0[3], on, edge);
+        io.set_gate(self.0[1], !on, edge);
+        io.set_gate(self.0[2], !on, edge);
+    }
+}
+
+fn main() {
+    step_loop_does_not_allocate();
+    println!("test step_loop_does_not_allocate ... ok");
+}
+
+fn step_loop_does_not_allocate() {
+    let _profiler = dhat::Profiler::builder().testing().build();
+    let g = NodeId::GROUND;
+    let mut c = Circuit::new();
+    let (p, a, b, m) = (c.node("p"), c.node("a"), c.node("b"), c.node("m"));
+    c.add_voltage_source("VDC", p, g, Waveform::Dc(400.0))
+        .unwrap();
+    let swm = SwitchModel {
+        ron: 1e-3,
+        roff: 1e6,
+    };
+    let dm = DiodeModel {
+        ron: 1e-3,
+        roff: 1e6,
+        vf: 0.8,
+    };
+    let s: Vec<ElementId> = [(p, a), (a, g), (p, b), (b, g)]
+        .iter()
+        .enumerate()
+        .map(|(k, &(x, y))| {
+            c.add_igbt_diode(&format!("S{}", k + 1), x, y, swm, dm)
+                .unwrap()
+        })
+        .collect();
+    c.add_resistor("RL", a, m, 5.0).unwrap();
+    c.add_inductor("LL", m, b, 10e-3, None).unwrap();
+    // a transformer-fed diode rectifier on the side
+    let (h, l, k) = (c.node("h"), c.node("l"), c.node("k"));
+    c.add_voltage_source(
+        "VS",
+        h,
+        g,
+        Waveform::Sin {
+            vo: 0.0,
+            va: 325.0,
+            freq: 50.0,
+            td: 0.0,
+            theta: 0.0,
+            phase_deg: 0.0,
+        },
+    )
+    .unwrap();
+    let w = |pos, v| Winding {
+        pos,
+        neg: g,
+        v_rated: v,
+        r: 0.01,
+        l_leak: 1e-4,
+    };
+    c.add_transformer("T1", &[w(h, 230.0), w(l, 115.0)], 1e5, 10.0)
+        .unwrap();
+    c.add_diode("D1", l, k, dm).unwrap();
+    c.add_capacitor("CF", k, g, 1e-3, None).unwrap();
+    c.add_resistor("RD", k, g, 20.0).unwrap();
+    let mut sim = Simulation::new(c, SimOptions::new(5e-6)).unwrap();
+    sim.add_probe(Probe::Voltage(a, b));
+    sim.add_probe(Probe::Current(s[0]));
+    sim.add_probe(Probe::Voltage(k, g));
+    let mut ctl = Pwm([s[0], s[1], s[2], s[3]]);
+    // warm-up: every switching state is visited and factorised
+    sim.run(0.04, &mut [&mut ctl], &mut NullSink).unwrap();
+    let before_stats = sim.stats();
+    let n0 = count();
+    let st = sim.run(0.1, &mut [&mut ctl], &mut NullSink).unwrap();
+    let n1 = count();
+    println!(
+        "allocations during 12000 steps with {} switching re-solves: {} (factorisations {} -> {})",
+        st.resolves - before_stats.resolves,
+        n1 - n0,
+        before_stats.factorisations,
+        st.factorisations
+    );
+    assert!(
+        st.resolves - before_stats.resolves > 200,
+        "the measured window must switch"
+    );
+    assert_eq!(
+        st.factorisations, before_stats.factorisations,
+        "new states after warm-up"
+    );
+    assert_eq!(n1 - n0, 0, "the step loop allocated");
+}
