@@ -731,10 +731,10 @@ impl<'d> Elab<'d> {
                 let Some(kv) = self.eval(k, scope) else {
                     return;
                 };
-                if !(kv > 0.0 && kv <= 1.0) {
+                if !(kv > 0.0 && kv < 1.0) {
                     self.diags.error(
                         &k.span,
-                        format!("coupling coefficient of `{name}` must be in (0, 1], got {kv}"),
+                        format!("coupling coefficient of `{name}` must be in (0, 1) (k = 1 makes the EMT inductance matrix singular), got {kv}"),
                     );
                     return;
                 }
@@ -835,7 +835,7 @@ impl<'d> Elab<'d> {
             ElementKind::Xfmr { windings, .. } => {
                 (1..=windings.len()).map(|k| k.to_string()).collect()
             }
-            ElementKind::Xfmr3 { .. } => ["1a", "1b", "1c", "2a", "2b", "2c"]
+            ElementKind::Xfmr3 { .. } => ["a", "b", "c", "a.1", "a.2", "b.1", "b.2", "c.1", "c.2"]
                 .iter()
                 .map(|s| s.to_string())
                 .collect(),

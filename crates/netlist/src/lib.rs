@@ -7,10 +7,12 @@ pub mod diag;
 pub mod elab;
 pub mod expr;
 pub mod lex;
+pub mod lower;
 pub mod parse;
 
 pub use diag::{Diagnostic, Diagnostics, Severity, Span};
 pub use elab::{Element, ElementKind, Netlist, ProbeReq, Tran, Wave};
+pub use lower::{build, Built, NetlistControl};
 pub use parse::{parse_probe, ProbeWhat};
 
 use std::path::Path;

@@ -354,7 +354,7 @@ fn coupling_checks() {
     let msgs: Vec<&str> = e.iter().map(|d| d.message.as_str()).collect();
     assert!(msgs.contains(&"`r2` is not an inductor"), "{msgs:?}");
     assert!(msgs.contains(&"unknown inductor `l9`"), "{msgs:?}");
-    assert!(msgs.iter().any(|m| m.contains("(0, 1]")), "{msgs:?}");
+    assert!(msgs.iter().any(|m| m.contains("(0, 1)")), "{msgs:?}");
 }
 
 #[test]
@@ -777,7 +777,7 @@ R1 s2 0 1
             wave: Wave::External(0.0)
         }
     );
-    for p in ["vs.a", "vs.c", "t1.2", "t2.3", "tx.2b", "brk1"] {
+    for p in ["vs.a", "vs.c", "t1.2", "t2.3", "tx.b.2", "tx.a", "brk1"] {
         assert!(n.check_probe(&ProbeWhat::I(p.into())).is_ok(), "{p}");
     }
     assert!(n.check_probe(&ProbeWhat::I("t1.3".into())).is_err());

@@ -1,12 +1,430 @@
-//! `emt sim`: placeholder until its issue lands.
+//! `emt sim`: simulate a netlist and stream the probed waveforms to CSV (file or stdout) or COMTRADE.
 
 use crate::exit::{CmdResult, Exit};
+use emt_analysis::{ChannelSpec, ComtradeOptions, RowSink};
+use emt_core::{Controller, SimOptions, Simulation, Sink, SinkError};
+use emt_netlist::{NetlistError, ProbeWhat, Severity};
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
 
 /// Arguments of `emt sim`.
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// The netlist file (SPICE subset, see docs/netlist.md).
+    pub netlist: PathBuf,
+    /// Stop time, s (SPICE suffixes allowed: 200m); default the netlist's `.tran` TSTOP.
+    #[arg(long, value_name = "S")]
+    pub tstop: Option<String>,
+    /// Time step, s (SPICE suffixes allowed: 1u); default `.tran` TMAX, else TSTEP.
+    #[arg(long, value_name = "S")]
+    pub dt: Option<String>,
+    /// A probe: v(node), v(n1,n2) or i(element); `x1.node`, `x1.r3` inside instances. Repeatable.
+    /// Default: the netlist's .save/.probe/.print selection, else all top-level node voltages.
+    #[arg(long = "probe", value_name = "EXPR")]
+    pub probes: Vec<String>,
+    /// Output: `out.csv`, `out.cfg` (COMTRADE, `.dat` beside it), or `-` for CSV on standard output
+    /// (the default).
+    #[arg(short = 'o', long = "output", value_name = "FILE")]
+    pub output: Option<PathBuf>,
+}
+
+fn seconds(s: &str, what: &str) -> Result<f64, Exit> {
+    match emt_netlist::lex::parse_number(s.trim()) {
+        Some(v) if v > 0.0 && v.is_finite() => Ok(v),
+        _ => Err(Exit::bad_input(format!(
+            "--{what} `{s}` is not a positive time in seconds"
+        ))),
+    }
+}
+
+/// CSV rows written as they come: `time,probe...`, 11 significant digits, from TSTART on.
+struct CsvOut<W: Write> {
+    out: W,
+    tstart: f64,
+    line: Vec<u8>,
+    num: ryu::Buffer,
+    broken: bool,
+}
+
+/// Append `v` in scientific notation with at least 10 significant digits and never fewer than needed
+/// to read back the same double (ryu's shortest round-trip digits, padded with zeros to 10).
+fn push_num(line: &mut Vec<u8>, v: f64, buf: &mut ryu::Buffer) {
+    if !v.is_finite() {
+        line.extend_from_slice(if v.is_nan() {
+            b"nan"
+        } else if v > 0.0 {
+            b"inf"
+        } else {
+            b"-inf"
+        });
+        return;
+    }
+    if v == 0.0 {
+        line.extend_from_slice(b"0.000000000e0");
+        return;
+    }
+    let s = buf.format_finite(v).as_bytes();
+    let (s, neg) = match s.first() {
+        Some(b'-') => (&s[1..], true),
+        _ => (s, false),
+    };
+    let (mant, exp) = match s.iter().position(|c| *c == b'e' || *c == b'E') {
+        Some(k) => {
+            let (mut e, mut sign, mut i) = (0i32, 1i32, k + 1);
+            if s.get(i) == Some(&b'-') {
+                sign = -1;
+                i += 1;
+            }
+            for &c in &s[i..] {
+                e = e * 10 + (c - b'0') as i32;
+            }
+            (&s[..k], sign * e)
+        }
+        None => (s, 0),
+    };
+    // digits without the point (at most 17 from ryu), and the position of the point
+    let point = mant.iter().position(|c| *c == b'.').unwrap_or(mant.len()) as i32;
+    let mut dig = [0u8; 40];
+    let mut n = 0;
+    let mut lead = 0;
+    for &c in mant {
+        if c == b'.' {
+            continue;
+        }
+        if n == 0 && c == b'0' {
+            lead += 1;
+            continue;
+        }
+        if n < dig.len() {
+            dig[n] = c;
+            n += 1;
+        }
+    }
+    while n > 1 && dig[n - 1] == b'0' {
+        n -= 1;
+    }
+    let e10 = exp + point - 1 - lead;
+    if neg {
+        line.push(b'-');
+    }
+    line.push(dig[0]);
+    line.push(b'.');
+    line.extend_from_slice(&dig[1..n]);
+    for _ in n..10 {
+        line.push(b'0');
+    }
+    line.push(b'e');
+    if e10 < 0 {
+        line.push(b'-');
+    }
+    let e = e10.unsigned_abs();
+    if e >= 100 {
+        line.push(b'0' + (e / 100) as u8);
+    }
+    if e >= 10 {
+        line.push(b'0' + (e / 10 % 10) as u8);
+    }
+    line.push(b'0' + (e % 10) as u8);
+}
+
+impl<W: Write> CsvOut<W> {
+    fn new(mut out: W, labels: &[String], tstart: f64) -> std::io::Result<Self> {
+        let mut header = String::from("time");
+        for l in labels {
+            header.push(',');
+            if l.contains([',', '"']) {
+                header.push('"');
+                header.push_str(&l.replace('"', "\"\""));
+                header.push('"');
+            } else {
+                header.push_str(l);
+            }
+        }
+        header.push('\n');
+        out.write_all(header.as_bytes())?;
+        Ok(CsvOut {
+            out,
+            tstart,
+            line: Vec::with_capacity(512),
+            num: ryu::Buffer::new(),
+            broken: false,
+        })
+    }
+}
+
+impl<W: Write> Sink for CsvOut<W> {
+    fn record(&mut self, t: f64, values: &[f64]) -> Result<bool, SinkError> {
+        if t < self.tstart {
+            return Ok(true);
+        }
+        self.line.clear();
+        push_num(&mut self.line, t, &mut self.num);
+        for v in values {
+            self.line.push(b',');
+            push_num(&mut self.line, *v, &mut self.num);
+        }
+        self.line.push(b'\n');
+        match self.out.write_all(&self.line) {
+            Ok(()) => Ok(true),
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {
+                // the reader went away (`| head`): stop quietly
+                self.broken = true;
+                Ok(false)
+            }
+            Err(e) => Err(SinkError(e.to_string())),
+        }
+    }
+}
+
+/// COMTRADE rows through emt-analysis's streaming writer.
+struct CfgOut {
+    w: Box<dyn RowSink + Send>,
+    tstart: f64,
+}
+
+impl Sink for CfgOut {
+    fn record(&mut self, t: f64, values: &[f64]) -> Result<bool, SinkError> {
+        if t < self.tstart {
+            return Ok(true);
+        }
+        self.w
+            .write_row(t, values)
+            .map_err(|e| SinkError(e.to_string()))?;
+        Ok(true)
+    }
+}
 
 /// Run `emt sim`.
-pub fn run(_args: Args) -> CmdResult {
-    Err(Exit::failed("`emt sim` is not built yet"))
+pub fn run(args: Args) -> CmdResult {
+    let started = Instant::now();
+    let loaded = match emt_netlist::load(&args.netlist) {
+        Ok(l) => l,
+        Err(NetlistError::Invalid { diagnostics }) => {
+            for d in &diagnostics {
+                eprintln!("{d}");
+            }
+            let n = diagnostics
+                .iter()
+                .filter(|d| d.severity == Severity::Error)
+                .count();
+            return Err(Exit::bad_input(format!(
+                "{n} error(s) in {}",
+                args.netlist.display()
+            )));
+        }
+        Err(e) => return Err(Exit::bad_input(e)),
+    };
+    for d in &loaded.diagnostics {
+        eprintln!("{d}");
+    }
+    let nl = &loaded.netlist;
+    let tran = nl.tran.as_ref();
+    let tstop = match (&args.tstop, tran) {
+        (Some(s), _) => seconds(s, "tstop")?,
+        (None, Some(t)) => t.tstop,
+        (None, None) => return Err(Exit::bad_input("no `.tran` in the netlist and no --tstop")),
+    };
+    let dt = match (&args.dt, tran) {
+        (Some(s), _) => seconds(s, "dt")?,
+        (None, Some(t)) => t.dt(),
+        (None, None) => return Err(Exit::bad_input("no `.tran` in the netlist and no --dt")),
+    };
+    let tstart = tran.map_or(0.0, |t| t.tstart);
+    if dt > tstop {
+        return Err(Exit::bad_input(format!(
+            "time step {dt} s is longer than the stop time {tstop} s"
+        )));
+    }
+    // probes: command line, netlist selection, all top-level nodes
+    let mut probes: Vec<(String, ProbeWhat)> = Vec::new();
+    if !args.probes.is_empty() {
+        let mut bad = Vec::new();
+        for p in &args.probes {
+            match emt_netlist::parse_probe(p).and_then(|w| nl.check_probe(&w).map(|_| w)) {
+                Ok(w) => probes.push((p.to_ascii_lowercase(), w)),
+                Err(e) => bad.push(format!("--probe `{p}`: {e}")),
+            }
+        }
+        if !bad.is_empty() {
+            return Err(Exit::bad_input(bad.join("\n")));
+        }
+    } else if !nl.probes.is_empty() {
+        probes = nl
+            .probes
+            .iter()
+            .map(|p| (p.label.clone(), p.what.clone()))
+            .collect();
+    } else {
+        probes = nl
+            .top_nodes
+            .iter()
+            .map(|n| (format!("v({n})"), ProbeWhat::V(n.clone(), None)))
+            .collect();
+    }
+    let built = match emt_netlist::build(nl) {
+        Ok(b) => b,
+        Err(NetlistError::Invalid { diagnostics }) => {
+            for d in &diagnostics {
+                eprintln!("{d}");
+            }
+            return Err(Exit::bad_input(format!(
+                "{} error(s) in {}",
+                diagnostics.len(),
+                args.netlist.display()
+            )));
+        }
+        Err(e) => return Err(Exit::bad_input(e)),
+    };
+    let mut core_probes = Vec::with_capacity(probes.len());
+    for (label, w) in &probes {
+        core_probes.push(
+            built
+                .probe(w)
+                .map_err(|e| Exit::bad_input(format!("probe `{label}`: {e}")))?,
+        );
+    }
+    let mut control = built.control.clone();
+    let needs_control = control.is_needed();
+    for e in &nl.elements {
+        if let emt_netlist::ElementKind::Igbt { ctrl: None, .. } = e.kind {
+            eprintln!("warning: {}: IGBT `{}` has no `ctrl=` and no controller drives it in `emt sim`: it stays off", e.span, e.name);
+        }
+    }
+    let mut sim = Simulation::new(built.circuit, SimOptions::new(dt))
+        .map_err(|e| Exit::bad_input(format!("{}: {e}", args.netlist.display())))?;
+    for p in core_probes {
+        sim.add_probe(p);
+    }
+    let labels: Vec<String> = probes.iter().map(|p| p.0.clone()).collect();
+    let mut controllers: Vec<&mut dyn Controller> = Vec::new();
+    if needs_control {
+        controllers.push(&mut control);
+    }
+
+    let out = args.output.as_deref().filter(|p| *p != Path::new("-"));
+    let ext = out
+        .and_then(|p| p.extension())
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
+    let result = match (out, ext.as_deref()) {
+        (None, _) => {
+            let stdout = std::io::stdout();
+            let lock = BufWriter::with_capacity(1 << 16, stdout.lock());
+            let mut sink = CsvOut::new(lock, &labels, tstart)
+                .map_err(|e| Exit::failed(format!("standard output: {e}")))?;
+            let r = sim.run(tstop, &mut controllers, &mut sink);
+            let flushed = sink.out.flush();
+            if !sink.broken {
+                flushed.map_err(|e| Exit::failed(format!("standard output: {e}")))?;
+            }
+            r
+        }
+        (Some(path), Some("csv")) => {
+            let f = std::fs::File::create(path)
+                .map_err(|e| Exit::bad_input(format!("cannot create `{}`: {e}", path.display())))?;
+            let mut sink = CsvOut::new(BufWriter::with_capacity(1 << 16, f), &labels, tstart)
+                .map_err(|e| Exit::failed(format!("{}: {e}", path.display())))?;
+            let r = sim.run(tstop, &mut controllers, &mut sink);
+            sink.out
+                .flush()
+                .map_err(|e| Exit::failed(format!("{}: {e}", path.display())))?;
+            r
+        }
+        (Some(path), Some("cfg")) => {
+            let specs: Vec<ChannelSpec> = probes
+                .iter()
+                .map(|(l, w)| {
+                    ChannelSpec::new(
+                        l.replace(',', ";"),
+                        if matches!(w, ProbeWhat::V(..)) {
+                            "V"
+                        } else {
+                            "A"
+                        },
+                    )
+                })
+                .collect();
+            let w = emt_analysis::create_writer(path, &specs, &ComtradeOptions::default())
+                .map_err(|e| Exit::bad_input(format!("cannot create `{}`: {e}", path.display())))?;
+            let mut sink = CfgOut { w, tstart };
+            let r = sim.run(tstop, &mut controllers, &mut sink);
+            if r.is_ok() {
+                sink.w
+                    .finish()
+                    .map_err(|e| Exit::failed(format!("{}: {e}", path.display())))?;
+            }
+            r
+        }
+        (Some(path), _) => {
+            return Err(Exit::bad_input(format!(
+                "output `{}`: unknown format (use .csv, .cfg or -)",
+                path.display()
+            )))
+        }
+    };
+    let stats = result.map_err(|e| {
+        Exit::failed(format!(
+            "simulation of {} failed: {e}",
+            args.netlist.display()
+        ))
+    })?;
+    eprintln!(
+        "emt sim: {} steps, {} re-solves, {} factorisations, {} cache hits, {:.3} s wall",
+        stats.steps,
+        stats.resolves,
+        stats.factorisations,
+        stats.cache_hits,
+        started.elapsed().as_secs_f64()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::push_num;
+
+    fn fmt(v: f64) -> String {
+        let mut s = Vec::new();
+        push_num(&mut s, v, &mut ryu::Buffer::new());
+        String::from_utf8(s).unwrap()
+    }
+
+    #[test]
+    fn at_least_ten_significant_digits_and_exact() {
+        for (v, want) in [
+            (0.5, "5.000000000e-1"),
+            (-0.5, "-5.000000000e-1"),
+            (1e-6, "1.000000000e-6"),
+            (0.0, "0.000000000e0"),
+            (15556.349186174146, "1.5556349186174146e4"),
+            (123.456, "1.234560000e2"),
+            (1e21, "1.000000000e21"),
+            (0.000123, "1.230000000e-4"),
+            (1.0, "1.000000000e0"),
+            (100.0, "1.000000000e2"),
+        ] {
+            assert_eq!(fmt(v), want, "{v}");
+        }
+        // round trip on awkward values
+        for v in [
+            std::f64::consts::PI,
+            1.0 / 3.0,
+            -2.2250738585072014e-308,
+            1.7976931348623157e308,
+            4.9e-324,
+            0.1 + 0.2,
+        ] {
+            let s = fmt(v);
+            assert_eq!(s.parse::<f64>().unwrap(), v, "{s}");
+            let mant = s
+                .trim_start_matches('-')
+                .split('e')
+                .next()
+                .unwrap()
+                .replace('.', "");
+            assert!(mant.len() >= 10, "{s}");
+        }
+    }
 }
