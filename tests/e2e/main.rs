@@ -1,4 +1,5 @@
 //! End-to-end tests: run the `emt` binary over the fixtures in `netlists/`, `cases/` and `tests/`.
 //! One module per subcommand or study; shared helpers in `util`.
 
+mod thd;
 mod util;
