@@ -3,3 +3,4 @@
 
 mod thd;
 mod util;
+mod xval;
