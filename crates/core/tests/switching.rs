@@ -370,3 +370,52 @@ fn chatter_is_reported_with_time_and_element() {
         e => panic!("expected chatter, got {e}"),
     }
 }
+
+#[test]
+fn six_pulse_diode_bridge_dc_voltage_with_commutation_overlap() {
+    // 400 V, 50 Hz source with source inductance Ls feeding a six-diode bridge, large C and R on the DC
+    // side. Classical result (continuous conduction, ripple-free Id): Vd = 3 sqrt(2)/pi V_ll - 3 w Ls/pi Id.
+    let (vll, f, ls, rdc) = (400.0, 50.0, 0.5e-3, 10.0);
+    let mut c = Circuit::new();
+    let s = [c.node("sa"), c.node("sb"), c.node("sc")];
+    let ac = [c.node("a"), c.node("b"), c.node("c")];
+    let (p, n) = (c.node("p"), c.node("n"));
+    c.add_three_phase_source("VS", s, G, vll, f, 0.0).unwrap();
+    let dm = DiodeModel {
+        ron: 1e-4,
+        roff: 1e8,
+        vf: 0.0,
+    };
+    for k in 0..3 {
+        c.add_inductor(&format!("Ls{k}"), s[k], ac[k], ls, None)
+            .unwrap();
+        c.add_diode(&format!("DU{k}"), ac[k], p, dm).unwrap();
+        c.add_diode(&format!("DL{k}"), n, ac[k], dm).unwrap();
+    }
+    let q = c.node("q");
+    c.add_inductor("LD", p, q, 50e-3, None).unwrap();
+    c.add_capacitor("CD", q, n, 5e-3, None).unwrap();
+    c.add_resistor("RD", q, n, rdc).unwrap();
+    c.add_resistor("RG", n, G, 1e6).unwrap();
+    let mut sim = Simulation::new(c, SimOptions::new(5e-6)).unwrap();
+    sim.add_probe(Probe::Voltage(q, n));
+    let mut sk = VecSink::new();
+    let st = sim.run(1.0, &mut [], &mut sk).unwrap();
+    let tail: Vec<f64> =
+        sk.t.iter()
+            .zip(&sk.values[0])
+            .filter(|(t, _)| **t >= 0.9)
+            .map(|(_, v)| *v)
+            .collect();
+    let vd = tail.iter().sum::<f64>() / tail.len() as f64;
+    let id = vd / rdc;
+    let w = 2.0 * PI * f;
+    let want = 3.0 * 2f64.sqrt() / PI * vll - 3.0 * w * ls / PI * id;
+    println!(
+        "six-pulse bridge: Vd {vd:.3} V, classical formula {want:.3} V (rel {:.2e}); {st:?}",
+        (vd - want) / want
+    );
+    assert!(((vd - want) / want).abs() < 2e-3);
+    // states recur: six-pulse operation with overlap visits at most 12 diode patterns (+ start-up)
+    assert!(st.factorisations <= 20, "{st:?}");
+}
