@@ -3,3 +3,4 @@
 
 pub mod case;
 pub mod sweep;
+pub mod tank;
