@@ -55,12 +55,12 @@ def write_csv(path, t, x):
 
 def analyse(t, x):
     T = 1.0 / F0
-    tol = 1e-12 * max(abs(START), abs(t[-1]))
+    tol = 1e-12 * abs(START)
     k0 = int(np.searchsorted(t, START + tol, side="right")) - 1
     ts = t[k0]
     te = ts + CYCLES * T
     assert te <= t[-1] + 1e-9 * T, "window outside the data"
-    tol_e = 1e-12 * max(abs(te), abs(t[-1]))
+    tol_e = 1e-12 * abs(te)
     k1 = max(int(np.searchsorted(t, te + tol_e, side="right")) - 1, k0 + 1)
     steps = np.diff(t[k0 : k1 + 1])
     h = np.sort(steps)[len(steps) // 2]

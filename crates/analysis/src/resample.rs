@@ -26,7 +26,7 @@ pub fn is_uniform(time: &[f64], i0: usize, i1: usize, rel: f64) -> bool {
 /// Index of the last sample at or before `t` (with a relative tolerance of 1e-12 on `t`, so that
 /// a start time printed in decimal still finds "its" sample), or `None` if `t` precedes the data.
 pub fn last_at_or_before(time: &[f64], t: f64) -> Option<usize> {
-    let tol = 1e-12 * t.abs().max(time.last().map_or(0.0, |x| x.abs()));
+    let tol = 1e-12 * t.abs();
     let k = time.partition_point(|&x| x <= t + tol);
     k.checked_sub(1)
 }

@@ -15,6 +15,9 @@ use rustfft::{num_complex::Complex, FftPlanner};
 /// Fewest samples per fundamental cycle accepted.
 pub const MIN_SAMPLES_PER_CYCLE: usize = 8;
 
+/// Most samples accepted in one (resampled) window, 2^25 (the FFT buffer is 16 bytes a sample).
+pub const MAX_WINDOW_SAMPLES: usize = 1 << 25;
+
 /// Which bins enter the THD sum.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ThdMode {
@@ -160,8 +163,23 @@ pub fn analyse(time: &[f64], values: &[f64], cfg: &ThdConfig) -> Result<ThdResul
         .unwrap_or(k0)
         .max(k0 + 1)
         .min(time.len() - 1);
+    if let Some(j) = (k0..k1).find(|&j| time[j + 1].is_nan() || time[j + 1] <= time[j]) {
+        return Err(Error::BadSample {
+            row: j + 2,
+            message: format!("time {} s is not after {} s", time[j + 1], time[j]),
+        });
+    }
     let h = median_step(time, k0, k1);
     let ratio = period / h;
+    if ratio * cfg.cycles as f64 > MAX_WINDOW_SAMPLES as f64 {
+        return Err(invalid(
+            "cycles",
+            format!(
+                "the window would need {:.3e} samples at the median step {h:e} s (at most {MAX_WINDOW_SAMPLES}); use fewer cycles",
+                ratio * cfg.cycles as f64
+            ),
+        ));
+    }
     let uniform = is_uniform(time, k0, k1, 1e-6);
     let m_round = ratio.round();
     let direct = uniform && (ratio - m_round).abs() <= 1e-6 * ratio;
@@ -396,5 +414,22 @@ mod tests {
             analyse(&time, &v, &c),
             Err(Error::WindowOutsideData { .. })
         ));
+        c.start = 0.0;
+        let mut bad = time.clone();
+        bad[100] = bad[99];
+        assert!(matches!(
+            analyse(&bad, &v, &c),
+            Err(Error::BadSample { row: 101, .. })
+        ));
+        // 1000 samples 1 ps apart, then one at 1 s: a 1 s window would need 1e12 samples.
+        let mut sparse: Vec<f64> = (0..1000).map(|k| k as f64 * 1e-12).collect();
+        sparse.push(1.0);
+        c.f0 = 1.0;
+        c.cycles = 1;
+        let r = analyse(&sparse, &[0.0; 1001], &c);
+        assert!(
+            matches!(r, Err(Error::InvalidParameter { name: "cycles", .. })),
+            "{r:?}"
+        );
     }
 }
