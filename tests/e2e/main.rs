@@ -2,6 +2,7 @@
 //! One module per subcommand or study; shared helpers in `util`.
 
 mod tank;
+mod sim;
 mod thd;
 mod util;
 mod xval;

@@ -190,7 +190,6 @@ pub enum ElementKind {
         vh: f64,
         ron: f64,
         roff: f64,
-        vf: f64,
         rd: f64,
         vfd: f64,
     },
@@ -961,7 +960,7 @@ impl<'d> Elab<'d> {
             EmtKind::Xfmr => (&["v", "r", "l", "rm", "lm"], &[]),
             EmtKind::Xfmr3 => (&["conn", "vll", "r", "l", "rm", "lm"], &[]),
             EmtKind::Breaker => (&["t", "ron", "roff"], &["closed", "izero"]),
-            EmtKind::Igbt => (&["ctrl", "vt", "vh", "ron", "roff", "vf", "rd", "vfd"], &[]),
+            EmtKind::Igbt => (&["ctrl", "vt", "vh", "ron", "roff", "rd", "vfd"], &[]),
             EmtKind::Vext | EmtKind::Iext => (&["init"], &[]),
         };
         let mut ok = true;
@@ -1254,7 +1253,6 @@ impl<'d> Elab<'d> {
                     ("vh", 0.0),
                     ("ron", 1e-3),
                     ("roff", 1e6),
-                    ("vf", 0.0),
                     ("rd", 1e-3),
                     ("vfd", 0.0),
                 ]
@@ -1262,12 +1260,11 @@ impl<'d> Elab<'d> {
                 .map(|(k, d)| one(self, k, Some(*d)))
                 .collect();
                 let v: Vec<f64> = vals.into_iter().collect::<Option<Vec<_>>>()?;
-                if !(v[2] > 0.0 && v[3] > v[2] && v[5] > 0.0 && v[3] > v[5])
+                if !(v[2] > 0.0 && v[3] > v[2] && v[4] > 0.0 && v[3] > v[4])
                     || v[1] < 0.0
-                    || v[4] < 0.0
-                    || v[6] < 0.0
+                    || v[5] < 0.0
                 {
-                    self.diags.error(sp, format!("`{name}`: ron, rd must be positive and below roff; vh, vf, vfd not negative"));
+                    self.diags.error(sp, format!("`{name}`: ron, rd must be positive and below roff; vh, vfd not negative"));
                     return None;
                 }
                 ElementKind::Igbt {
@@ -1278,9 +1275,8 @@ impl<'d> Elab<'d> {
                     vh: v[1],
                     ron: v[2],
                     roff: v[3],
-                    vf: v[4],
-                    rd: v[5],
-                    vfd: v[6],
+                    rd: v[4],
+                    vfd: v[5],
                 }
             }
             EmtKind::Vext | EmtKind::Iext => {

@@ -295,7 +295,6 @@ pub fn build(netlist: &Netlist) -> Result<Built, NetlistError> {
                     vh,
                     ron,
                     roff,
-                    vf: _,
                     rd,
                     vfd,
                 } => {
