@@ -1,8 +1,8 @@
 //! End-to-end tests: run the `emt` binary over the fixtures in `netlists/`, `cases/` and `tests/`.
 //! One module per subcommand or study; shared helpers in `util`.
 
-mod tank;
 mod sim;
+mod tank;
 mod thd;
 mod util;
 mod xval;
