@@ -124,9 +124,31 @@ impl Timestamp {
             + self.second
     }
 
+    /// Whole microseconds since 1970-01-01 00:00:00 (exact in `i64`; seconds rounded to 1 us).
+    pub fn to_unix_us(&self) -> i64 {
+        let whole = days_from_civil(self.year, self.month, self.day) * 86_400
+            + self.hour as i64 * 3600
+            + self.minute as i64 * 60;
+        whole * 1_000_000 + (self.second * 1e6).round() as i64
+    }
+
+    /// `self - other` in seconds, computed in whole microseconds (no loss of precision).
+    pub fn seconds_since(&self, other: &Timestamp) -> f64 {
+        (self.to_unix_us() - other.to_unix_us()) as f64 * 1e-6
+    }
+
+    /// This timestamp plus `s` seconds, rounded to 1 us.
+    pub fn plus_seconds(&self, s: f64) -> Self {
+        Self::from_unix_us(self.to_unix_us() + (s * 1e6).round() as i64)
+    }
+
     /// The timestamp `s` seconds after 1970-01-01 00:00:00, rounded to 1 us.
     pub fn from_unix(s: f64) -> Self {
-        let us_total = (s * 1e6).round() as i64;
+        Self::from_unix_us((s * 1e6).round() as i64)
+    }
+
+    /// The timestamp `us_total` microseconds after 1970-01-01 00:00:00.
+    pub fn from_unix_us(us_total: i64) -> Self {
         let days = us_total.div_euclid(86_400_000_000);
         let rem = us_total.rem_euclid(86_400_000_000);
         let (year, month, day) = civil_from_days(days);
@@ -453,11 +475,7 @@ impl ComtradeWriter {
         } else {
             c += &format!("0{nl}0,{}{nl}", self.rows);
         }
-        let origin = o.start.to_unix();
-        c += &format!(
-            "{}{nl}",
-            Timestamp::from_unix(origin + self.first_t).to_cfg()
-        );
+        c += &format!("{}{nl}", o.start.plus_seconds(self.first_t).to_cfg());
         c += &format!("{}{nl}", o.start.to_cfg());
         c += &format!("{}{nl}", fmt.name());
         c += &format!("{timemult_str}{nl}");
@@ -776,7 +794,7 @@ pub fn read_comtrade(cfg_path: &Path) -> Result<Waveform> {
         col,
         message,
     };
-    let offset = h.start.to_unix() - h.trigger.to_unix();
+    let offset = h.start.seconds_since(&h.trigger);
     // Rate segments: (rate, end sample, first sample number, its time).
     let mut segs = Vec::new();
     let (mut n0, mut t0) = (1usize, 0.0f64);
@@ -1079,6 +1097,26 @@ mod tests {
         .unwrap();
         let e = read_comtrade(&p).unwrap_err().to_string();
         assert!(e.contains("trunc.cfg:5:1"), "{e}");
+    }
+
+    /// A hand-written 1991-style record (no revision year, no timemult, 10-field analog lines)
+    /// with one status channel, ASCII.
+    #[test]
+    fn reads_1991_ascii_with_status_channel() {
+        let p = tmp("old.cfg");
+        let cfg = "Sub,Relay\r\n2,1A,1D\r\n1,IA,A,,A,0.5,1.0,0,-1000,1000\r\n1,TRIP,,,0\r\n60\r\n1\r\n1000,3\r\n\
+                   01/02/1995,10:00:00.000000\r\n01/02/1995,10:00:00.001000\r\nASCII\r\n";
+        std::fs::write(&p, cfg).unwrap();
+        std::fs::write(dat_path(&p), "1,0,10,0\r\n2,1000,-4,1\r\n3,2000,,1\r\n").unwrap();
+        let w = read_comtrade(&p).unwrap();
+        assert_eq!(w.names(), ["IA", "TRIP"]);
+        assert_eq!(w.channels[0].values[..2], [6.0, -1.0]);
+        assert!(w.channels[0].values[2].is_nan());
+        assert_eq!(w.channels[1].values, [0.0, 1.0, 1.0]);
+        // start 1 ms before the trigger: times -1 ms, 0, +1 ms at 1000 Hz
+        for (a, b) in w.time.iter().zip([-1e-3, 0.0, 1e-3]) {
+            assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+        }
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! CSV waveforms: a header row (`time,name1,name2,...`), then one row per sample, time (s) first.
 //!
 //! Lines starting with `#` are comments (golden files use them for their provenance header).
-//! Values are written with Rust's shortest round-trip formatting, so a write/read cycle is exact.
+//! Values are written in the shortest round-trip form (ryu), so a write/read cycle is exact.
 
 use crate::error::{io_err, Error, Result};
 use crate::waveform::{check_row, Channel, Waveform};
@@ -17,6 +17,7 @@ pub struct CsvWriter {
     n: usize,
     rows: usize,
     last_t: Option<f64>,
+    num: ryu::Buffer,
 }
 
 impl CsvWriter {
@@ -44,6 +45,7 @@ impl CsvWriter {
             n: names.len(),
             rows: 0,
             last_t: None,
+            num: ryu::Buffer::new(),
         })
     }
 }
@@ -52,9 +54,14 @@ impl RowSink for CsvWriter {
     fn write_row(&mut self, t: f64, values: &[f64]) -> Result<()> {
         check_row(self.rows + 1, self.last_t, t, values, self.n)?;
         let p = &self.path;
-        write!(self.out, "{t}").map_err(io_err(p))?;
-        for v in values {
-            write!(self.out, ",{v}").map_err(io_err(p))?;
+        self.out
+            .write_all(self.num.format(t).as_bytes())
+            .map_err(io_err(p))?;
+        for &v in values {
+            self.out.write_all(b",").map_err(io_err(p))?;
+            self.out
+                .write_all(self.num.format(v).as_bytes())
+                .map_err(io_err(p))?;
         }
         self.out.write_all(b"\n").map_err(io_err(p))?;
         self.rows += 1;
