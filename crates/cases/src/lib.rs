@@ -2,5 +2,6 @@
 //! analysis (the DVR case studies, the conical-tank study). No printing: results are returned as data.
 
 pub mod case;
+pub mod dvr;
 pub mod sweep;
 pub mod tank;

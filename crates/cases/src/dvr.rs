@@ -1,0 +1,527 @@
+//! The DVR case studies of the thesis (section 5.5): the test system with a cascaded-H-bridge DVR, a
+//! PCC fault (sag or interruption), an RL or rectifier load, the IMC or PI controller in the thesis's
+//! delta scheme or the in-phase reference scheme; the runner returns the waveforms, the powergui THD of
+//! the load voltage, the DVR metrics and the acceptance criteria as data.
+
+// Phase loops index several parallel three-element arrays; ranges read better than zipped iterators.
+#![allow(clippy::needless_range_loop)]
+
+pub mod blocks;
+pub mod controller;
+pub mod design;
+pub mod network;
+pub mod params;
+
+use crate::case::{CaseError, CaseFile};
+use controller::{DvrController, Gains};
+use emt_analysis::{ThdConfig, ThdMode, ThdResult, Waveform};
+use emt_core::{Probe, RunStats, SimOptions, Simulation, Sink, SinkError};
+use network::{DvrNetwork, PHASES};
+pub use params::DvrCase;
+use params::{LoadKind, Scheme};
+use serde::Serialize;
+use std::time::Instant;
+
+/// What can go wrong in a DVR case.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum DvrError {
+    /// The case file is malformed.
+    #[error(transparent)]
+    Case(#[from] CaseError),
+    /// A parameter is out of range (names the key).
+    #[error("{case}: `{key}` = {value}: {reason}")]
+    Param {
+        /// Case name.
+        case: String,
+        /// Dotted key.
+        key: &'static str,
+        /// The value.
+        value: String,
+        /// Why it is rejected.
+        reason: String,
+    },
+    /// A probe names an unknown node or element, or is malformed.
+    #[error("{case}: probe `{probe}`: {reason}")]
+    Probe {
+        /// Case name.
+        case: String,
+        /// The probe text.
+        probe: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// Building the network failed.
+    #[error("{case}: building the test system: {source}")]
+    Build {
+        /// Case name.
+        case: String,
+        /// The core's error.
+        source: emt_core::CoreError,
+    },
+    /// The simulation failed (time and element inside).
+    #[error("{case}: simulation failed: {source}")]
+    Sim {
+        /// Case name.
+        case: String,
+        /// The core's error.
+        source: emt_core::SimError,
+    },
+    /// The THD analysis failed.
+    #[error("{case}: THD of {signal}: {source}")]
+    Thd {
+        /// Case name.
+        case: String,
+        /// The signal.
+        signal: String,
+        /// The analyser's error.
+        source: emt_analysis::Error,
+    },
+}
+
+/// One acceptance criterion and its outcome.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Criterion {
+    /// `thd_percent`, `load_voltage_pu` or `response_time_ms`.
+    pub name: String,
+    /// The limit (upper for THD and response time, lower for the load voltage).
+    pub limit: f64,
+    /// The measured value (null: never recovered).
+    pub value: Option<f64>,
+    /// Whether it is met.
+    pub passed: bool,
+}
+
+/// `summary.json`.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Summary {
+    /// Case name (file stem).
+    pub case: String,
+    /// `"imc"` or `"pi"`.
+    pub controller: String,
+    /// True for the in-phase reference scheme, false for the thesis's delta scheme.
+    pub reference: bool,
+    /// Largest load-voltage THD of the three phases in the window, %.
+    pub thd_percent: f64,
+    /// Load-voltage THD per phase [a, b, c], %.
+    pub thd_percent_phases: [f64; 3],
+    /// Fundamental of the phase-a load voltage in the window, pu of the nominal phase peak (the number
+    /// in the thesis's FFT figures).
+    pub fundamental_pu: f64,
+    /// Smallest load-voltage fundamental of the three phases in the window, pu.
+    pub load_voltage_pu: f64,
+    /// Smallest PCC-voltage fundamental of the three phases in the window, pu.
+    pub pcc_voltage_pu: f64,
+    /// From fault inception until the load-voltage space vector re-enters 0.9-1.1 pu for good, ms.
+    pub response_time_ms: Option<f64>,
+    /// The acceptance criteria.
+    pub criteria: Vec<Criterion>,
+    /// All criteria met.
+    pub passed: bool,
+    /// Network time steps.
+    pub steps: u64,
+    /// Wall time of the simulation, s.
+    pub wall_time_s: f64,
+}
+
+/// Everything a run produces.
+pub struct DvrOutcome {
+    /// The summary.
+    pub summary: Summary,
+    /// Decimated waveforms (V): load, pcc, injected, inverter output, rectifier DC, extra probes.
+    pub waveforms: Waveform,
+    /// Load-voltage THD analyses of phases a, b, c.
+    pub thd: [ThdResult; 3],
+    /// Full-rate load voltage of phase a in the THD window (time s, V), for the spectrum figure.
+    pub window: (Vec<f64>, Vec<f64>),
+    /// Detector transitions (time s, injecting).
+    pub events: Vec<(f64, bool)>,
+    /// The designed controller gains.
+    pub gains: Gains,
+    /// Engine statistics.
+    pub stats: RunStats,
+    /// Nominal phase peak, V.
+    pub v_nom_pk: f64,
+    /// The case, with overrides applied.
+    pub case: DvrCase,
+}
+
+/// Load a DVR case from a case file (overrides applied) and check its parameters.
+pub fn load(file: &CaseFile) -> Result<DvrCase, DvrError> {
+    let case: DvrCase = file.parse()?;
+    validate(&file.name, &case)?;
+    Ok(case)
+}
+
+fn validate(name: &str, c: &DvrCase) -> Result<(), DvrError> {
+    let bad = |key: &'static str, value: f64, reason: &str| {
+        Err(DvrError::Param {
+            case: name.into(),
+            key,
+            value: value.to_string(),
+            reason: reason.into(),
+        })
+    };
+    let pos = [
+        ("sim.dt", c.sim.dt),
+        ("sim.t_stop", c.sim.t_stop),
+        ("dvr.vdc", c.dvr.vdc),
+        ("dvr.carrier_hz", c.dvr.carrier_hz),
+        ("dvr.ratio", c.dvr.ratio),
+        ("dvr.lf", c.dvr.lf),
+        ("dvr.cf", c.dvr.cf),
+        ("dvr.rf", c.dvr.rf),
+        ("load.s", c.load.s),
+        ("fault.resistance", c.fault.resistance),
+        ("controller.lambda", c.controller.lambda),
+        ("controller.meas_tau", c.controller.meas_tau),
+        ("controller.pll_hz", c.controller.pll_hz),
+        ("controller.pi_ms", c.controller.pi_ms - 1.0),
+        ("detector.tau", c.detector.tau),
+    ];
+    for (k, v) in pos {
+        if !(v.is_finite() && v > 0.0) {
+            return bad(k, v, "must be a positive number");
+        }
+    }
+    if c.dvr.cells < 1 {
+        return bad("dvr.cells", c.dvr.cells as f64, "needs at least one cell");
+    }
+    if c.controller.order != 2 {
+        return bad(
+            "controller.order",
+            c.controller.order as f64,
+            "the LC-filter IMC is built for n = 2 (the thesis's order)",
+        );
+    }
+    if !(c.controller.m > 0.0 && c.controller.m <= 1.0) {
+        return bad("controller.m", c.controller.m, "must be in (0, 1]");
+    }
+    if !(c.fault.end > c.fault.start && c.fault.start > 0.0) {
+        return bad("fault.end", c.fault.end, "must be after fault.start > 0");
+    }
+    let t_end = c.thd.start + c.thd.cycles as f64 / c.network.f;
+    if c.thd.start < c.fault.start || t_end > c.fault.end + 1e-9 {
+        return bad(
+            "thd.start",
+            c.thd.start,
+            "the THD window must lie inside the fault",
+        );
+    }
+    if t_end > c.sim.t_stop {
+        return bad("sim.t_stop", c.sim.t_stop, "ends before the THD window");
+    }
+    if c.thd.mode != "powergui" && c.thd.mode != "harmonic" {
+        return Err(DvrError::Param {
+            case: name.into(),
+            key: "thd.mode",
+            value: c.thd.mode.clone(),
+            reason: "expected \"powergui\" or \"harmonic\"".into(),
+        });
+    }
+    if c.sim.decimation == 0 {
+        return bad("sim.decimation", 0.0, "must be at least 1");
+    }
+    Ok(())
+}
+
+/// Probe column layout.
+struct Layout {
+    n_fixed: usize,
+    has_dc: bool,
+}
+
+fn parse_probe(case: &str, net: &DvrNetwork, text: &str) -> Result<Probe, DvrError> {
+    let err = |reason: &str| DvrError::Probe {
+        case: case.into(),
+        probe: text.into(),
+        reason: reason.into(),
+    };
+    let t = text.trim().to_ascii_lowercase();
+    let (kind, rest) = t
+        .split_once('(')
+        .ok_or_else(|| err("expected v(node), v(n1,n2) or i(element)"))?;
+    let inner = rest.strip_suffix(')').ok_or_else(|| err("missing `)`"))?;
+    let node = |n: &str| {
+        net.circuit
+            .find_node(n.trim())
+            .ok_or_else(|| err(&format!("unknown node `{}`", n.trim())))
+    };
+    match kind.trim() {
+        "v" => {
+            let mut parts = inner.split(',');
+            let a = node(parts.next().unwrap_or(""))?;
+            let b = match parts.next() {
+                Some(b) => node(b)?,
+                None => emt_core::NodeId::GROUND,
+            };
+            Ok(Probe::Voltage(a, b))
+        }
+        "i" => net
+            .circuit
+            .find_element(inner.trim())
+            .map(Probe::Current)
+            .ok_or_else(|| err(&format!("unknown element `{}`", inner.trim()))),
+        _ => Err(err("expected v(...) or i(...)")),
+    }
+}
+
+/// The recording sink: decimated waveforms, full-rate THD window, response-time tracking, progress.
+struct Recorder<'p> {
+    layout: Layout,
+    decimation: u64,
+    count: u64,
+    wave: Waveform,
+    row: Vec<f64>,
+    win: (f64, f64),
+    win_t: Vec<f64>,
+    win_v: [Vec<f64>; 6],
+    v_nom: f64,
+    fault: (f64, f64),
+    last_out: Option<f64>,
+    in_band_at_end: bool,
+    progress: &'p mut dyn FnMut(f64),
+    next_progress: f64,
+}
+
+impl Sink for Recorder<'_> {
+    fn record(&mut self, t: f64, v: &[f64]) -> Result<bool, SinkError> {
+        // response time: load-voltage space-vector magnitude vs the 0.9-1.1 pu band during the fault
+        if t >= self.fault.0 && t <= self.fault.1 {
+            let mag = emt_control::signal::space_vector_magnitude(v[0], v[1], v[2]) / self.v_nom;
+            let inside = (0.9..=1.1).contains(&mag);
+            if !inside {
+                self.last_out = Some(t);
+            }
+            self.in_band_at_end = inside;
+        }
+        if t >= self.win.0 && t <= self.win.1 {
+            self.win_t.push(t);
+            for k in 0..6 {
+                self.win_v[k].push(v[k]);
+            }
+        }
+        if self.count % self.decimation == 0 {
+            self.row.clear();
+            self.row.extend_from_slice(&v[..3]); // load
+            self.row.extend_from_slice(&v[3..6]); // pcc
+            for k in 0..3 {
+                self.row.push(v[k] - v[3 + k]); // injected
+            }
+            self.row.extend_from_slice(&v[6..9]); // inverter outputs
+            let rest = if self.layout.has_dc { 10 } else { 9 };
+            if self.layout.has_dc {
+                self.row.push(v[9]);
+            }
+            self.row.extend_from_slice(&v[rest..]);
+            debug_assert_eq!(rest, self.layout.n_fixed);
+            self.wave
+                .push(t, &self.row)
+                .map_err(|e| SinkError(e.to_string()))?;
+        }
+        self.count += 1;
+        if t >= self.next_progress {
+            (self.progress)(t);
+            self.next_progress = t + 0.01;
+        }
+        Ok(true)
+    }
+}
+
+/// Run a DVR case. `name` is the case name (file stem); `progress` is called with the simulated time
+/// about every 10 ms of simulated time.
+pub fn run(
+    name: &str,
+    case: &DvrCase,
+    progress: &mut dyn FnMut(f64),
+) -> Result<DvrOutcome, DvrError> {
+    validate(name, case)?;
+    let net = network::build(case).map_err(|source| DvrError::Build {
+        case: name.into(),
+        source,
+    })?;
+    let mut ctl = DvrController::new(case, &net);
+    let extra: Vec<Probe> = case
+        .sim
+        .probes
+        .iter()
+        .map(|p| parse_probe(name, &net, p))
+        .collect::<Result<_, _>>()?;
+    let g = emt_core::NodeId::GROUND;
+    let has_dc = case.load.kind == LoadKind::Rectifier;
+    let mut names: Vec<String> = Vec::new();
+    let mut units: Vec<&str> = Vec::new();
+    for what in ["load", "pcc", "inj", "inv"] {
+        for p in PHASES {
+            names.push(format!("v({what}_{p})"));
+            units.push("V");
+        }
+    }
+    if has_dc {
+        names.push("v(rect_dc)".into());
+        units.push("V");
+    }
+    for p in &case.sim.probes {
+        names.push(p.trim().to_ascii_lowercase());
+        units.push(if p.trim().to_ascii_lowercase().starts_with('i') {
+            "A"
+        } else {
+            "V"
+        });
+    }
+    let v_nom = net.v_nom_pk;
+    let mut opts = SimOptions::new(case.sim.dt);
+    opts.cache_size = 4096;
+    let probes_fixed: Vec<Probe> = net
+        .load
+        .iter()
+        .chain(net.pcc.iter())
+        .map(|&n| Probe::Voltage(n, g))
+        .chain(net.dvr.iter().map(|u| Probe::Voltage(u.inv.0, u.inv.1)))
+        .chain(net.dc_bus.map(|(p, n)| Probe::Voltage(p, n)))
+        .collect();
+    let n_fixed = probes_fixed.len();
+    let mut sim = Simulation::new(net.circuit, opts).map_err(|source| DvrError::Build {
+        case: name.into(),
+        source,
+    })?;
+    for p in probes_fixed.into_iter().chain(extra) {
+        sim.add_probe(p);
+    }
+    let f0 = case.network.f;
+    let win = (
+        case.thd.start - 2.0 * case.sim.dt,
+        case.thd.start + case.thd.cycles as f64 / f0 + 2.0 * case.sim.dt,
+    );
+    let name_refs: Vec<&str> = names.iter().map(String::as_str).collect();
+    let mut rec = Recorder {
+        layout: Layout { n_fixed, has_dc },
+        decimation: case.sim.decimation as u64,
+        count: 0,
+        wave: Waveform::with_channels(&name_refs, &units),
+        row: Vec::with_capacity(names.len()),
+        win,
+        win_t: Vec::new(),
+        win_v: Default::default(),
+        v_nom,
+        fault: (case.fault.start, case.fault.end),
+        last_out: None,
+        in_band_at_end: false,
+        progress,
+        next_progress: 0.0,
+    };
+    let t0 = Instant::now();
+    let stats = {
+        let mut ctls: [&mut dyn emt_core::Controller; 1] = [&mut ctl];
+        sim.run(case.sim.t_stop, &mut ctls, &mut rec)
+            .map_err(|source| DvrError::Sim {
+                case: name.into(),
+                source,
+            })?
+    };
+    let wall = t0.elapsed().as_secs_f64();
+    (rec.progress)(case.sim.t_stop);
+
+    // THD of the load (and PCC fundamental) in the window
+    let cfg = ThdConfig {
+        f0,
+        start: case.thd.start,
+        cycles: case.thd.cycles,
+        mode: if case.thd.mode == "harmonic" {
+            ThdMode::Harmonic
+        } else {
+            ThdMode::Powergui
+        },
+        max_freq: None,
+        max_order: 50,
+    };
+    let analyse = |k: usize, label: &str| {
+        emt_analysis::analyse(&rec.win_t, &rec.win_v[k], &cfg).map_err(|source| DvrError::Thd {
+            case: name.into(),
+            signal: label.into(),
+            source,
+        })
+    };
+    let thd = [
+        analyse(0, "v(load_a)")?,
+        analyse(1, "v(load_b)")?,
+        analyse(2, "v(load_c)")?,
+    ];
+    let mut pcc_min = f64::INFINITY;
+    for k in 0..3 {
+        pcc_min = pcc_min.min(analyse(3 + k, PHASES[k])?.fundamental / v_nom);
+    }
+    let thd_phases = [thd[0].thd_percent, thd[1].thd_percent, thd[2].thd_percent];
+    let thd_max = thd_phases.iter().cloned().fold(0.0, f64::max);
+    let load_min = thd
+        .iter()
+        .map(|r| r.fundamental / v_nom)
+        .fold(f64::INFINITY, f64::min);
+    let response = if rec.in_band_at_end {
+        Some(
+            rec.last_out
+                .map_or(0.0, |t| (t - case.fault.start).max(0.0))
+                * 1e3,
+        )
+    } else {
+        None
+    };
+    let mut criteria = Vec::new();
+    if let Some(cr) = &case.criteria {
+        if let Some(l) = cr.thd_percent_max {
+            criteria.push(Criterion {
+                name: "thd_percent".into(),
+                limit: l,
+                value: Some(thd_max),
+                passed: thd_max < l,
+            });
+        }
+        if let Some(l) = cr.load_voltage_pu_min {
+            criteria.push(Criterion {
+                name: "load_voltage_pu".into(),
+                limit: l,
+                value: Some(load_min),
+                passed: load_min >= l,
+            });
+        }
+        if let Some(l) = cr.response_time_ms_max {
+            criteria.push(Criterion {
+                name: "response_time_ms".into(),
+                limit: l,
+                value: response,
+                passed: response.is_some_and(|r| r < l),
+            });
+        }
+    }
+    let passed = criteria.iter().all(|c| c.passed);
+    let summary = Summary {
+        case: name.into(),
+        controller: case.controller.kind.name().into(),
+        reference: case.controller.scheme == Scheme::Reference,
+        thd_percent: thd_max,
+        thd_percent_phases: thd_phases,
+        fundamental_pu: thd[0].fundamental / v_nom,
+        load_voltage_pu: load_min,
+        pcc_voltage_pu: pcc_min,
+        response_time_ms: response,
+        criteria,
+        passed,
+        steps: stats.steps,
+        wall_time_s: wall,
+    };
+    let window = (
+        std::mem::take(&mut rec.win_t),
+        std::mem::take(&mut rec.win_v[0]),
+    );
+    Ok(DvrOutcome {
+        summary,
+        waveforms: rec.wave,
+        thd,
+        window,
+        events: std::mem::take(&mut ctl.events),
+        gains: ctl.gains,
+        stats,
+        v_nom_pk: v_nom,
+        case: case.clone(),
+    })
+}

@@ -1,0 +1,347 @@
+//! The DVR controller wired to the network through the core's `Controller` trait: PLL on the PCC, sag
+//! detector, the magnitude (delta scheme) or dq (reference scheme) controller, optional active damping,
+//! the bypass switches and the phase-shifted-carrier PWM of the cascaded H-bridges.
+
+use super::blocks::{park, Compensator, LowPass, Pll, PsPwm};
+use super::design::{imc, tune_pi, LcPlant};
+use super::network::DvrNetwork;
+use super::params::{ControllerKind, DvrCase, Scheme};
+use emt_core::{ControlIo, Controller, ElementId, NodeId};
+use std::f64::consts::PI;
+
+/// The designed gains, for the report.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Gains {
+    /// IMC parallel form.
+    Imc {
+        /// Direct gain.
+        k_inf: f64,
+        /// Integral gain, 1/s.
+        k_i: f64,
+        /// Lag gain, 1/s.
+        k_l: f64,
+        /// Lag pole, rad/s.
+        a: f64,
+    },
+    /// PI.
+    Pi {
+        /// Proportional gain.
+        kp: f64,
+        /// Integral gain, 1/s.
+        ki: f64,
+    },
+}
+
+struct PhaseIo {
+    pcc: NodeId,
+    load: NodeId,
+    filter_l: ElementId,
+    bypass: ElementId,
+    legs: Vec<[ElementId; 4]>, // per cell: a upper, a lower, b upper, b lower
+    state: Vec<[bool; 2]>,     // leg up-state per cell
+    bypass_closed: bool,
+}
+
+/// The DVR controller.
+pub struct DvrController {
+    phases: Vec<PhaseIo>,
+    scheme: Scheme,
+    v_nom: f64,
+    /// Volts of line-side injection per unit of modulation index.
+    v_per_m: f64,
+    m: f64,
+    rv: f64,
+    ts: f64,
+    pll: Pll,
+    pcc_mag: LowPass,
+    load_mag: LowPass,
+    pcc_d: LowPass,
+    pcc_q: LowPass,
+    load_d: LowPass,
+    load_q: LowPass,
+    ctl: [Compensator; 2],
+    pwm: PsPwm,
+    threshold: f64,
+    release: f64,
+    release_hold: f64,
+    above_since: Option<f64>,
+    active: bool,
+    releasing: bool,
+    /// Detector transitions (time s, active).
+    pub events: Vec<(f64, bool)>,
+    /// The designed controller.
+    pub gains: Gains,
+    /// Control output at the last update (delta in rad, or u_d in pu).
+    pub last_u: f64,
+}
+
+impl DvrController {
+    /// Build the controller for a network.
+    pub fn new(case: &DvrCase, net: &DvrNetwork) -> Self {
+        let c = &case.controller;
+        let d = &case.dvr;
+        let ts = case.sim.dt;
+        let plant = LcPlant {
+            l: d.lf,
+            r: d.rf + c.virtual_r,
+            c: d.cf,
+        };
+        let (lo, hi) = match c.scheme {
+            Scheme::Delta => (0.0, PI),
+            Scheme::Reference => (-1.5, 1.5),
+        };
+        let (gains, mk) = match c.kind {
+            ControllerKind::Imc => {
+                let g = imc(&plant, c.lambda);
+                (
+                    Gains::Imc {
+                        k_inf: g.k_inf,
+                        k_i: g.k_i,
+                        k_l: g.k_l,
+                        a: g.a,
+                    },
+                    Compensator::parallel(g.k_inf, g.k_i, g.k_l, g.a, lo, hi, ts),
+                )
+            }
+            ControllerKind::Pi => {
+                let tuned = if c.kp.is_none() || c.ki.is_none() {
+                    Some(tune_pi(&plant, c.pi_ms))
+                } else {
+                    None
+                };
+                let kp = c.kp.unwrap_or_else(|| tuned.map_or(0.0, |t| t.kp));
+                let ki = c.ki.unwrap_or_else(|| tuned.map_or(0.0, |t| t.ki));
+                (Gains::Pi { kp, ki }, Compensator::pi(kp, ki, lo, hi, ts))
+            }
+        };
+        let phases = (0..3)
+            .map(|k| {
+                let u = &net.dvr[k];
+                PhaseIo {
+                    pcc: net.pcc[k],
+                    load: net.load[k],
+                    filter_l: u.filter_l,
+                    bypass: u.bypass,
+                    legs: u
+                        .cells
+                        .iter()
+                        .map(|c| [c.a.upper, c.a.lower, c.b.upper, c.b.lower])
+                        .collect(),
+                    state: vec![[false, false]; u.cells.len()],
+                    bypass_closed: false,
+                }
+            })
+            .collect();
+        let f0 = case.network.f;
+        DvrController {
+            phases,
+            scheme: c.scheme,
+            v_nom: net.v_nom_pk,
+            v_per_m: d.ratio * d.vdc,
+            m: c.m,
+            rv: c.virtual_r,
+            ts,
+            pll: Pll::new(f0, c.pll_hz, ts),
+            pcc_mag: LowPass::new(case.detector.tau, ts, 0.0),
+            load_mag: LowPass::new(c.meas_tau, ts, 0.0),
+            pcc_d: LowPass::new(c.meas_tau, ts, 0.0),
+            pcc_q: LowPass::new(c.meas_tau, ts, 0.0),
+            load_d: LowPass::new(c.meas_tau, ts, 0.0),
+            load_q: LowPass::new(c.meas_tau, ts, 0.0),
+            ctl: [mk.clone(), mk],
+            pwm: PsPwm::new(d.cells.max(1) as usize, d.carrier_hz),
+            threshold: case.detector.threshold,
+            release: case.detector.release,
+            release_hold: case.detector.release_hold,
+            above_since: None,
+            active: false,
+            releasing: false,
+            events: Vec::new(),
+            gains,
+            last_u: 0.0,
+        }
+    }
+
+    /// Whether the DVR is injecting.
+    pub fn active(&self) -> bool {
+        self.active
+    }
+
+    /// The DVR's maximum injection (m = 1) in pu of the nominal phase peak.
+    fn capability_pu(&self) -> f64 {
+        self.v_per_m / self.v_nom
+    }
+
+    fn set_leg(
+        io: &mut ControlIo<'_>,
+        ph: &mut PhaseIo,
+        j: usize,
+        leg: usize,
+        up: bool,
+        edge: Option<f64>,
+    ) {
+        if ph.state[j][leg] == up {
+            return;
+        }
+        ph.state[j][leg] = up;
+        let (u, l) = (ph.legs[j][2 * leg], ph.legs[j][2 * leg + 1]);
+        io.set_gate(u, up, edge);
+        io.set_gate(l, !up, edge);
+    }
+
+    fn idle_phase(io: &mut ControlIo<'_>, ph: &mut PhaseIo) {
+        for j in 0..ph.legs.len() {
+            for leg in 0..2 {
+                Self::set_leg(io, ph, j, leg, false, None);
+            }
+        }
+        if !ph.bypass_closed {
+            ph.bypass_closed = true;
+            io.set_gate(ph.bypass, true, None);
+        }
+    }
+}
+
+impl Controller for DvrController {
+    fn update(&mut self, t: f64, io: &mut ControlIo<'_>) {
+        let g = NodeId::GROUND;
+        let vn = self.v_nom;
+        let mut vp = [0.0; 3];
+        let mut vl = [0.0; 3];
+        for k in 0..3 {
+            vp[k] = io.voltage(self.phases[k].pcc, g) / vn;
+            vl[k] = io.voltage(self.phases[k].load, g) / vn;
+        }
+        if t == 0.0 {
+            // initial state: idle, bypass closed, all cells in the zero state
+            for j in 0..self.phases[0].legs.len() {
+                for ph in &mut self.phases {
+                    let l = ph.legs[j];
+                    io.set_gate(l[1], true, None);
+                    io.set_gate(l[3], true, None);
+                }
+            }
+            for ph in &mut self.phases {
+                ph.bypass_closed = true;
+                io.set_gate(ph.bypass, true, None);
+            }
+        }
+        // the PLL tracks the PCC while idle and free-runs while injecting (pre-disturbance phase)
+        let theta_s = self.pll.theta;
+        let (pd, pq) = if self.active {
+            self.pll.step_frozen(vp)
+        } else {
+            self.pll.step(vp)
+        };
+        let theta = self.pll.theta; // the angle of the next step, where the references act
+        let (ld, lq) = park(vl, theta_s);
+        let pmag = self.pcc_mag.step(pd.hypot(pq));
+        let lmag = self.load_mag.step(ld.hypot(lq));
+        let pdf = self.pcc_d.step(pd);
+        let pqf = self.pcc_q.step(pq);
+        let ldf = self.load_d.step(ld);
+        let lqf = self.load_q.step(lq);
+
+        // Sag detector with release hold; ignores the first cycle (energisation from zero).
+        let armed = t > 0.05;
+        if !self.active && armed && pmag < self.threshold {
+            self.active = true;
+            self.releasing = false;
+            self.above_since = None;
+            self.events.push((t, true));
+            for ph in &mut self.phases {
+                ph.bypass_closed = false;
+                io.set_gate(ph.bypass, false, None);
+            }
+            match self.scheme {
+                Scheme::Delta => {
+                    // bumpless start: the angle that gives 1 pu with the measured PCC phasor
+                    let p = pd.hypot(pq).max(1e-6);
+                    let phi = pq.atan2(pd);
+                    let vi = self.m * self.capability_pu();
+                    let arg = ((1.0 - p * p - vi * vi) / (2.0 * p * vi)).clamp(-1.0, 1.0);
+                    let d0 = (phi + arg.acos()).clamp(0.0, PI);
+                    self.ctl[0].preload(d0, lmag - 1.0);
+                }
+                Scheme::Reference => {
+                    self.ctl[0].reset();
+                    self.ctl[1].reset();
+                }
+            }
+        }
+        if self.active && !self.releasing {
+            if pmag > self.release {
+                let since = *self.above_since.get_or_insert(t);
+                if t - since >= self.release_hold {
+                    self.releasing = true;
+                    self.events.push((t, false));
+                }
+            } else {
+                self.above_since = None;
+            }
+        }
+        if !self.active {
+            return;
+        }
+
+        // Injection reference per phase, pu of the nominal phase peak.
+        let mut vref = [0.0; 3];
+        match self.scheme {
+            Scheme::Delta => {
+                // |V| falls as delta grows on (0, pi): the controller acts on |V| - 1
+                let delta = self.ctl[0].step(lmag - 1.0);
+                self.last_u = delta;
+                let a = self.m * self.capability_pu();
+                for (k, v) in vref.iter_mut().enumerate() {
+                    *v = a * (theta + delta - k as f64 * 2.0 * PI / 3.0).sin();
+                }
+            }
+            Scheme::Reference => {
+                // in-phase compensation: the load reference is the PCC phasor scaled to 1 pu (the
+                // pre-disturbance phase when the PCC has collapsed below 0.1 pu)
+                let pm = pdf.hypot(pqf);
+                let (rd, rq) = if pm > 0.1 {
+                    (pdf / pm, pqf / pm)
+                } else {
+                    (1.0, 0.0)
+                };
+                let ud = (rd - pdf) + self.ctl[0].step(rd - ldf);
+                let uq = (rq - pqf) + self.ctl[1].step(rq - lqf);
+                self.last_u = ud;
+                for (k, v) in vref.iter_mut().enumerate() {
+                    let th = theta - k as f64 * 2.0 * PI / 3.0;
+                    *v = ud * th.sin() + uq * th.cos();
+                }
+            }
+        }
+
+        // PWM (and the bypass hand-back at the injected voltage's zero crossing when releasing).
+        let t1 = t + self.ts;
+        let mut all_closed = true;
+        for (k, ph) in self.phases.iter_mut().enumerate() {
+            if ph.bypass_closed {
+                continue;
+            }
+            if self.releasing && (vl[k] - vp[k]).abs() < 0.02 {
+                Self::idle_phase(io, ph);
+                continue;
+            }
+            all_closed = false;
+            let i_f = io.current(ph.filter_l);
+            let m = ((vref[k] * vn - self.rv * i_f) / self.v_per_m).clamp(-1.0, 1.0);
+            for j in 0..ph.legs.len() {
+                for leg in 0..2 {
+                    let cmd = self.pwm.leg(j, leg, m, t, t1);
+                    Self::set_leg(io, ph, j, leg, cmd.up, cmd.edge);
+                }
+            }
+        }
+        if self.releasing && all_closed {
+            self.active = false;
+            self.releasing = false;
+            for c in &mut self.ctl {
+                c.reset();
+            }
+        }
+    }
+}
