@@ -7,6 +7,8 @@ use emt_netlist::{NetlistError, ProbeWhat, Severity};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{channel, sync_channel, Receiver, SyncSender};
 use std::time::Instant;
 
 /// Arguments of `emt sim`.
@@ -39,13 +41,12 @@ fn seconds(s: &str, what: &str) -> Result<f64, Exit> {
     }
 }
 
-/// CSV rows written as they come: `time,probe...`, 11 significant digits, from TSTART on.
+/// The CSV text: header `time,probe...`, then one row per step from TSTART, numbers with at least 10
+/// significant digits (exact round trip).
 struct CsvOut<W: Write> {
     out: W,
-    tstart: f64,
     line: Vec<u8>,
     num: ryu::Buffer,
-    broken: bool,
 }
 
 /// Append `v` in scientific notation with at least 10 significant digits and never fewer than needed
@@ -130,7 +131,7 @@ fn push_num(line: &mut Vec<u8>, v: f64, buf: &mut ryu::Buffer) {
 }
 
 impl<W: Write> CsvOut<W> {
-    fn new(mut out: W, labels: &[String], tstart: f64) -> std::io::Result<Self> {
+    fn new(mut out: W, labels: &[String]) -> std::io::Result<Self> {
         let mut header = String::from("time");
         for l in labels {
             header.push(',');
@@ -146,36 +147,140 @@ impl<W: Write> CsvOut<W> {
         out.write_all(header.as_bytes())?;
         Ok(CsvOut {
             out,
-            tstart,
             line: Vec::with_capacity(512),
             num: ryu::Buffer::new(),
-            broken: false,
         })
     }
 }
 
-impl<W: Write> Sink for CsvOut<W> {
-    fn record(&mut self, t: f64, values: &[f64]) -> Result<bool, SinkError> {
-        if t < self.tstart {
-            return Ok(true);
-        }
+impl<W: Write> CsvOut<W> {
+    fn write_row(&mut self, row: &[f64]) -> std::io::Result<()> {
         self.line.clear();
-        push_num(&mut self.line, t, &mut self.num);
-        for v in values {
-            self.line.push(b',');
+        for (k, v) in row.iter().enumerate() {
+            if k > 0 {
+                self.line.push(b',');
+            }
             push_num(&mut self.line, *v, &mut self.num);
         }
         self.line.push(b'\n');
-        match self.out.write_all(&self.line) {
-            Ok(()) => Ok(true),
-            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {
-                // the reader went away (`| head`): stop quietly
-                self.broken = true;
-                Ok(false)
-            }
-            Err(e) => Err(SinkError(e.to_string())),
+        self.out.write_all(&self.line)
+    }
+}
+
+/// Rows per block handed to the formatting thread.
+const BLOCK_ROWS: usize = 4096;
+
+/// The simulation side of the CSV output: rows (time first) are collected in blocks and handed to a
+/// formatting thread, so that stepping and number formatting run on two cores. The file is the same as
+/// a single-threaded write; block buffers are recycled, so the step loop does not allocate once warm.
+struct BlockSink<'a> {
+    block: Vec<f64>,
+    width: usize,
+    tstart: f64,
+    tx: Option<SyncSender<Vec<f64>>>,
+    back: Receiver<Vec<f64>>,
+    stop: &'a AtomicBool,
+}
+
+impl BlockSink<'_> {
+    fn send(&mut self) -> Result<(), SinkError> {
+        if self.block.is_empty() {
+            return Ok(());
+        }
+        let next = self
+            .back
+            .try_recv()
+            .unwrap_or_else(|_| Vec::with_capacity(self.width * BLOCK_ROWS));
+        let full = std::mem::replace(&mut self.block, next);
+        match &self.tx {
+            Some(tx) => tx
+                .send(full)
+                .map_err(|_| SinkError("the CSV writer stopped".into())),
+            None => Ok(()),
         }
     }
+}
+
+impl Sink for BlockSink<'_> {
+    fn record(&mut self, t: f64, values: &[f64]) -> Result<bool, SinkError> {
+        if self.stop.load(Ordering::Relaxed) {
+            return Ok(false);
+        }
+        if t < self.tstart {
+            return Ok(true);
+        }
+        self.block.push(t);
+        self.block.extend_from_slice(values);
+        if self.block.len() >= self.width * BLOCK_ROWS {
+            self.send()?;
+        }
+        Ok(true)
+    }
+}
+
+/// Run `body` with a CSV sink writing to `out`; returns the body's result and the writer's: `Ok(true)`
+/// when the reader went away (broken pipe, e.g. `| head`), which stops the run quietly.
+fn with_csv<W: Write + Send, R>(
+    out: W,
+    labels: &[String],
+    tstart: f64,
+    body: impl FnOnce(&mut dyn Sink) -> R,
+) -> (R, std::io::Result<bool>) {
+    let width = labels.len() + 1;
+    let (tx, rx) = sync_channel::<Vec<f64>>(4);
+    let (back_tx, back_rx) = channel::<Vec<f64>>();
+    let stop = AtomicBool::new(false);
+    std::thread::scope(|s| {
+        let stop_ref = &stop;
+        let writer = s.spawn(move || -> std::io::Result<bool> {
+            let mut csv = match CsvOut::new(out, labels) {
+                Ok(c) => c,
+                Err(e) => {
+                    stop_ref.store(true, Ordering::Relaxed);
+                    return Err(e);
+                }
+            };
+            let mut err: Option<std::io::Error> = None;
+            for mut block in rx {
+                if err.is_none() {
+                    for row in block.chunks_exact(width) {
+                        if let Err(e) = csv.write_row(row) {
+                            err = Some(e);
+                            stop_ref.store(true, Ordering::Relaxed);
+                            break;
+                        }
+                    }
+                }
+                block.clear();
+                let _ = back_tx.send(block);
+            }
+            if err.is_none() {
+                if let Err(e) = csv.out.flush() {
+                    err = Some(e);
+                }
+            }
+            match err {
+                None => Ok(false),
+                Some(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(true),
+                Some(e) => Err(e),
+            }
+        });
+        let mut sink = BlockSink {
+            block: Vec::with_capacity(width * BLOCK_ROWS),
+            width,
+            tstart,
+            tx: Some(tx),
+            back: back_rx,
+            stop: stop_ref,
+        };
+        let r = body(&mut sink);
+        let _ = sink.send();
+        drop(sink.tx.take());
+        let w = writer
+            .join()
+            .unwrap_or_else(|_| Err(std::io::Error::other("the CSV writer thread panicked")));
+        (r, w)
+    })
 }
 
 /// COMTRADE rows through emt-analysis's streaming writer.
@@ -310,26 +415,23 @@ pub fn run(args: Args) -> CmdResult {
         .map(|e| e.to_ascii_lowercase());
     let result = match (out, ext.as_deref()) {
         (None, _) => {
-            let stdout = std::io::stdout();
-            let lock = BufWriter::with_capacity(1 << 16, stdout.lock());
-            let mut sink = CsvOut::new(lock, &labels, tstart)
-                .map_err(|e| Exit::failed(format!("standard output: {e}")))?;
-            let r = sim.run(tstop, &mut controllers, &mut sink);
-            let flushed = sink.out.flush();
-            if !sink.broken {
-                flushed.map_err(|e| Exit::failed(format!("standard output: {e}")))?;
-            }
+            let stdout = BufWriter::with_capacity(1 << 16, std::io::stdout());
+            let (r, w) = with_csv(stdout, &labels, tstart, |sink| {
+                sim.run(tstop, &mut controllers, sink)
+            });
+            w.map_err(|e| Exit::failed(format!("standard output: {e}")))?;
             r
         }
         (Some(path), Some("csv")) => {
             let f = std::fs::File::create(path)
                 .map_err(|e| Exit::bad_input(format!("cannot create `{}`: {e}", path.display())))?;
-            let mut sink = CsvOut::new(BufWriter::with_capacity(1 << 16, f), &labels, tstart)
-                .map_err(|e| Exit::failed(format!("{}: {e}", path.display())))?;
-            let r = sim.run(tstop, &mut controllers, &mut sink);
-            sink.out
-                .flush()
-                .map_err(|e| Exit::failed(format!("{}: {e}", path.display())))?;
+            let (r, w) = with_csv(
+                BufWriter::with_capacity(1 << 16, f),
+                &labels,
+                tstart,
+                |sink| sim.run(tstop, &mut controllers, sink),
+            );
+            w.map_err(|e| Exit::failed(format!("{}: {e}", path.display())))?;
             r
         }
         (Some(path), Some("cfg")) => {
