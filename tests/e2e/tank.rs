@@ -171,3 +171,67 @@ fn tank_case_bad_input_exits_2_with_the_key() {
         "{err}"
     );
 }
+
+fn require_python_module(m: &str) {
+    crate::util::require_tool("python3", "install Python 3");
+    let ok = std::process::Command::new("python3")
+        .args(["-c", &format!("import {m}")])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    assert!(
+        ok,
+        "python3 module `{m}` is needed: python3 -m pip install -r tests/requirements.txt"
+    );
+}
+
+/// The MPC closed loop against the independent python reference (scipy DARE, simulated prediction,
+/// BVLS on the input levels) on the two linear plants: the valve at every MPC sample to 1e-6 %.
+#[test]
+fn tank_mpc_closed_loop_matches_the_python_reference() {
+    require_python_module("numpy");
+    require_python_module("scipy");
+    for plant in ["state_space", "fopdt"] {
+        let (_, _, dir) = run_case(&format!("tank_ref_{plant}"), &[&format!("plant={plant}")]);
+        let csv = std::fs::read_to_string(dir.join("traces.csv")).unwrap();
+        let ours: Vec<(f64, f64)> = csv
+            .lines()
+            .filter(|l| !l.starts_with('#') && !l.starts_with("t_s"))
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[0].parse().unwrap(), f[7].parse().unwrap())
+            })
+            .collect();
+        let mut c = std::process::Command::new("python3");
+        c.current_dir(crate::util::repo_root()).args([
+            "tests/reference/tank_mpc_reference.py",
+            "--plant",
+            plant,
+        ]);
+        let o = run(c);
+        assert!(
+            o.status.success(),
+            "reference script failed: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let text = String::from_utf8_lossy(&o.stdout).into_owned();
+        let mut n = 0;
+        let mut worst: f64 = 0.0;
+        for line in text.lines() {
+            let mut it = line.split_whitespace();
+            let t: f64 = it.next().unwrap().parse().unwrap();
+            let v: f64 = it.next().unwrap().parse().unwrap();
+            let (_, ov) = ours
+                .iter()
+                .find(|(ot, _)| (ot - t).abs() < 1e-9)
+                .expect("sample time in traces.csv");
+            worst = worst.max((ov - v).abs());
+            n += 1;
+        }
+        assert_eq!(n, 151, "{plant}: reference samples");
+        assert!(
+            worst < 1e-6,
+            "{plant}: MPC valve differs from the python reference by {worst} %"
+        );
+    }
+}
