@@ -345,6 +345,20 @@ mod tests {
     use super::*;
 
     #[test]
+    fn lc_filter_natural_frequency_and_damping() {
+        // Thesis: L = 3 mH, R = 1 ohm, C = 20 uF; "zeta = 0.04 and wn = 4082.4 rad/s".
+        let g = lc_filter_plant(3e-3, 1.0, 20e-6).unwrap();
+        let p = g.poles();
+        let wn = p[0].norm();
+        let zeta = -p[0].re / wn;
+        assert!((wn - 4082.4829).abs() < 1e-3, "wn {wn}");
+        assert!((zeta - 0.0408248).abs() < 1e-6, "zeta {zeta}");
+        // 2 zeta wn = R/L and wn^2 = 1/LC exactly.
+        assert!((2.0 * zeta * wn - 1.0 / 3e-3).abs() < 1e-9);
+        assert!((g.dc_gain() - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
     fn lc_filter_design_is_pid_with_filter() {
         let g = lc_filter_plant(3e-3, 1.0, 20e-6).unwrap();
         for lambda in [1e-4, 1e-3] {

@@ -5,13 +5,16 @@
 //! not depend on `emt-core`: a consumer wires blocks into a simulation through the core's
 //! `Controller` trait. See `docs/control.md` for the equations and discretisations.
 
+pub mod analysis;
 pub mod block;
 pub mod blocks;
+pub mod design;
 pub mod error;
 pub mod imc;
 pub mod mpc;
 pub mod pid;
 pub mod poly;
+pub mod pso;
 pub mod pwm;
 pub mod signal;
 pub mod spec;

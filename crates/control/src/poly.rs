@@ -233,7 +233,13 @@ pub fn format_sig(x: f64) -> String {
             s
         }
     } else {
-        format!("{x:.5e}")
+        let s = format!("{x:.5e}");
+        match s.split_once('e') {
+            Some((m, e)) if m.contains('.') => {
+                format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.'))
+            }
+            _ => s,
+        }
     }
 }
 
