@@ -319,6 +319,7 @@ pub(crate) struct Engine {
 pub struct Simulation {
     eng: Engine,
     probes: Vec<Probe>,
+    plans: Vec<ProbePlan>,
     pvals: Vec<f64>,
     circuit: Circuit,
 }
@@ -564,6 +565,7 @@ impl Simulation {
         Ok(Simulation {
             eng,
             probes: Vec::new(),
+            plans: Vec::new(),
             pvals: Vec::new(),
             circuit,
         })
@@ -577,6 +579,11 @@ impl Simulation {
     /// Add a recorded quantity; returns its column index in the sink's value slice.
     pub fn add_probe(&mut self, p: Probe) -> usize {
         self.probes.push(p);
+        let plan = match p {
+            Probe::Voltage(a, b) => ProbePlan::Voltage(self.eng.node_ref(a), self.eng.node_ref(b)),
+            _ => ProbePlan::Other(p),
+        };
+        self.plans.push(plan);
         self.pvals.push(0.0);
         self.probes.len() - 1
     }
@@ -628,13 +635,41 @@ impl Simulation {
         }
         while self.eng.step < n_end {
             self.eng.advance()?;
-            self.eng.check_finite()?;
+            self.eng.check_finite().map_err(|e| self.name_elements(e))?;
             self.call_controllers(controllers, false)?;
             if self.eng.step % k == 0 && !self.record(sink)? {
                 break;
             }
         }
         Ok(self.stats())
+    }
+
+    /// Add the elements touching a non-finite node to the error.
+    fn name_elements(&self, e: SimError) -> SimError {
+        match e {
+            SimError::NonFinite { t, location } if location.starts_with("node ") => {
+                let node = &location[5..];
+                let names: Vec<&str> = self
+                    .circuit
+                    .elements
+                    .iter()
+                    .filter(|el| {
+                        crate::sim::element_nodes(&el.kind)
+                            .iter()
+                            .any(|&n| self.circuit.node_names[n] == node)
+                    })
+                    .map(|el| el.name.as_str())
+                    .take(4)
+                    .collect();
+                let location = if names.is_empty() {
+                    location
+                } else {
+                    format!("{location} (elements {})", names.join(", "))
+                };
+                SimError::NonFinite { t, location }
+            }
+            e => e,
+        }
     }
 
     fn call_controllers(
@@ -660,8 +695,11 @@ impl Simulation {
     }
 
     fn record(&mut self, sink: &mut dyn Sink) -> Result<bool, SimError> {
-        for (v, p) in self.pvals.iter_mut().zip(&self.probes) {
-            *v = self.eng.probe(*p);
+        for (v, p) in self.pvals.iter_mut().zip(&self.plans) {
+            *v = match p {
+                ProbePlan::Voltage(a, b) => self.eng.node_ref_value(a) - self.eng.node_ref_value(b),
+                ProbePlan::Other(p) => self.eng.probe(*p),
+            };
         }
         sink.record(self.eng.t, &self.pvals)
             .map_err(|e| SimError::Sink {
@@ -669,6 +707,20 @@ impl Simulation {
                 source: e,
             })
     }
+}
+
+/// Where a node voltage comes from, resolved once per probe.
+#[derive(Debug, Clone, Copy)]
+enum NodeRef {
+    Index(u32),
+    Derived(Derived),
+    Invalid,
+}
+
+#[derive(Debug, Clone, Copy)]
+enum ProbePlan {
+    Voltage(NodeRef, NodeRef),
+    Other(Probe),
 }
 
 /// Errors inside a step before the time is attached.
@@ -2049,6 +2101,27 @@ impl Engine {
             t: self.t,
             location,
         })
+    }
+
+    fn node_ref(&self, n: NodeId) -> NodeRef {
+        match (self.derived.get(n.index()), self.node_map.get(n.index())) {
+            (Some(Some(d)), _) => NodeRef::Derived(*d),
+            (_, Some(&i)) => NodeRef::Index(i),
+            _ => NodeRef::Invalid,
+        }
+    }
+
+    #[inline]
+    fn node_ref_value(&self, r: &NodeRef) -> f64 {
+        match r {
+            NodeRef::Index(i) => self.cur.x[*i as usize],
+            NodeRef::Derived(d) => {
+                let (va, vb) = (self.cur.x[d.a as usize], self.cur.x[d.b as usize]);
+                let i = self.cur_value(d.cur);
+                va - d.r_before * i - d.lfrac * (va - vb - d.r * i)
+            }
+            NodeRef::Invalid => f64::NAN,
+        }
     }
 
     pub(crate) fn node_voltage(&self, n: NodeId) -> f64 {

@@ -220,7 +220,7 @@ fn non_finite_value_is_reported_with_time_and_node() {
     match err {
         SimError::NonFinite { t, location } => {
             assert!((t - 4e-3).abs() < 1e-12, "t = {t}");
-            assert_eq!(location, "node a");
+            assert_eq!(location, "node a (elements VX, R1)");
         }
         e => panic!("{e}"),
     }
