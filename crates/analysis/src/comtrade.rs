@@ -471,6 +471,12 @@ impl ComtradeWriter {
         c += &format!("{}{nl}", o.line_frequency);
         if uniform {
             let rate = (self.rows - 1) as f64 / span;
+            // 49999.99999999999 from accumulated steps is declared as the intended 50000.
+            let rate = if (rate - rate.round()).abs() <= 1e-9 * rate {
+                rate.round()
+            } else {
+                rate
+            };
             c += &format!("1{nl}{rate},{}{nl}", self.rows);
         } else {
             c += &format!("0{nl}0,{}{nl}", self.rows);
