@@ -133,7 +133,7 @@ fn cross_validate(case: &str, netlist: &str, ng_file: &str, signals: &[Compare])
     let out = run(ng);
     let ng_path = dir.join(ng_file);
     assert!(
-        ng_path.exists(),
+        out.status.success() && ng_path.exists(),
         "ngspice wrote no {ng_file}:\n{}\n{}",
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
