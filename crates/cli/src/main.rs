@@ -25,6 +25,8 @@ enum Command {
     Thd(cmd::thd::Args),
     /// Run a case file (`cases/*.toml`): a DVR case study or the conical-tank study.
     Run(cmd::run::Args),
+    /// Run DVR case files and check their acceptance criteria (exit 1 if any fails).
+    Check(cmd::check::Args),
     /// Sweep case parameters over a grid, in parallel (`emt sweep merge DIR` joins shards).
     Sweep(cmd::sweep::Args),
 }
@@ -44,6 +46,7 @@ fn main() -> ExitCode {
         Some(Command::Design(d)) => cmd::design::run(d),
         Some(Command::Thd(args)) => cmd::thd::run(args),
         Some(Command::Run(args)) => cmd::run::run(args),
+        Some(Command::Check(args)) => cmd::check::run(args),
         Some(Command::Sweep(args)) => cmd::sweep::run(args),
     };
     match result {

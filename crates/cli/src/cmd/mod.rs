@@ -1,5 +1,6 @@
 //! One module per subcommand; each exposes `Args` (clap) and `run`.
 
+pub mod check;
 pub mod design;
 pub mod report;
 pub mod run;

@@ -1,13 +1,257 @@
-//! `emt run` for `study = "dvr"` cases: runs the study and writes its outputs.
-//! (Owned by the issue-7 (DVR case-study) engineer; placeholder until it lands.)
+//! `emt run` for `study = "dvr"` cases: runs the case with a progress bar, prints the summary and
+//! writes `DIR/<case>/`: `summary.json`, the waveforms (`waveforms.csv`, COMTRADE `waveforms.cfg` +
+//! `.dat`) and the figures (`load_voltage.png`, `spectrum.png`, `phase_a.png`, `inverter_dc.png`).
 
 use super::run::Args;
 use crate::exit::{CmdResult, Exit};
+use emt_analysis::{write_waveform, ComtradeOptions};
 use emt_cases::case::CaseFile;
+use emt_cases::dvr::{self, DvrError, DvrOutcome};
+use emt_plot::{Panel, SpectrumFigure, Trace, WaveformFigure};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::path::Path;
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// Map a DVR error to an exit code: a failed simulation 1, everything else is bad input (2).
+pub fn exit_of(e: DvrError) -> Exit {
+    match e {
+        DvrError::Sim { .. } | DvrError::Thd { .. } => Exit::failed(e),
+        _ => Exit::bad_input(e),
+    }
+}
+
+/// Run one DVR case file; with `bar`, a progress bar appears on standard error once the run has taken
+/// more than a second.
+pub fn simulate(case: &CaseFile, bar: bool) -> Result<DvrOutcome, Exit> {
+    let c = dvr::load(case).map_err(exit_of)?;
+    let pb = ProgressBar::with_draw_target(
+        Some((c.sim.t_stop * 1e3) as u64),
+        ProgressDrawTarget::hidden(),
+    );
+    pb.set_style(
+        ProgressStyle::with_template(
+            "{prefix} [{bar:40}] {pos}/{len} ms simulated, {elapsed} elapsed, eta {eta}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    pb.set_prefix(case.name.clone());
+    let start = Instant::now();
+    let mut shown = false;
+    let mut progress = |t: f64| {
+        if bar && !shown && start.elapsed().as_secs_f64() > 1.0 {
+            pb.set_draw_target(ProgressDrawTarget::stderr());
+            shown = true;
+        }
+        pb.set_position((t * 1e3) as u64);
+    };
+    let out = dvr::run(&case.name, &c, &mut progress).map_err(exit_of);
+    pb.finish_and_clear();
+    out
+}
+
+fn io_err(path: &Path, e: impl std::fmt::Display) -> Exit {
+    Exit::failed(format!("{}: {e}", path.display()))
+}
+
+/// Write summary.json, the waveforms and the figures of a run into `dir`.
+pub fn write_outputs(out: &DvrOutcome, dir: &Path) -> Result<(), Exit> {
+    std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
+    let json = serde_json::to_string_pretty(&out.summary).map_err(Exit::failed)?;
+    let p = dir.join("summary.json");
+    std::fs::write(&p, json + "\n").map_err(|e| io_err(&p, e))?;
+    let w = &out.waveforms;
+    for name in ["waveforms.csv", "waveforms.cfg"] {
+        let p = dir.join(name);
+        let opts = ComtradeOptions {
+            station: format!("emt {}", out.summary.case),
+            ..ComtradeOptions::default()
+        };
+        write_waveform(&p, w, &opts).map_err(|e| io_err(&p, e))?;
+    }
+    let pu = |name: &str| -> Result<Vec<f64>, Exit> {
+        let c = w.channel(name).map_err(Exit::failed)?;
+        Ok(c.values.iter().map(|v| v / out.v_nom_pk).collect())
+    };
+    let t = &w.time;
+    let (la, lb, lc) = (pu("v(load_a)")?, pu("v(load_b)")?, pu("v(load_c)")?);
+    let title = |what: &str| {
+        format!(
+            "{}: {what} ({}, {})",
+            out.summary.case,
+            out.summary.controller,
+            if out.summary.reference {
+                "reference scheme"
+            } else {
+                "delta scheme"
+            }
+        )
+    };
+    let p = dir.join("load_voltage.png");
+    emt_plot::three_phase(
+        &p,
+        &title("load voltage"),
+        t,
+        [("Va (pu)", &la), ("Vb (pu)", &lb), ("Vc (pu)", &lc)],
+    )
+    .map_err(|e| io_err(&p, e))?;
+    let p = dir.join("spectrum.png");
+    // the analysis in pu, so the title reads like the thesis's "Fundamental (50Hz) = 0.9351"
+    let mut thd_pu = out.thd[0].clone();
+    let k = 1.0 / out.v_nom_pk;
+    thd_pu.fundamental *= k;
+    thd_pu.dc *= k;
+    thd_pu.harmonics.iter_mut().for_each(|h| h.magnitude *= k);
+    thd_pu.spectrum.iter_mut().for_each(|b| b.magnitude *= k);
+    let fig = SpectrumFigure {
+        time: t,
+        values: &la,
+        signal_label: "Va (pu)".into(),
+        result: &thd_pu,
+        f0: out.case.network.f,
+        max_order: 20,
+        size: (900, 650),
+    };
+    emt_plot::spectrum(&p, &fig).map_err(|e| io_err(&p, e))?;
+    let (pa, ia) = (pu("v(pcc_a)")?, pu("v(inj_a)")?);
+    let p = dir.join("phase_a.png");
+    let fig = WaveformFigure {
+        title: title("phase a"),
+        time: t,
+        panels: vec![
+            Panel {
+                y_label: "PCC (pu)".into(),
+                traces: vec![Trace {
+                    label: "",
+                    values: &pa,
+                }],
+            },
+            Panel {
+                y_label: "injected (pu)".into(),
+                traces: vec![Trace {
+                    label: "",
+                    values: &ia,
+                }],
+            },
+            Panel {
+                y_label: "load (pu)".into(),
+                traces: vec![Trace {
+                    label: "",
+                    values: &la,
+                }],
+            },
+        ],
+        size: (900, 700),
+    };
+    emt_plot::waveforms(&p, &fig).map_err(|e| io_err(&p, e))?;
+    let kv = |name: &str| -> Result<Vec<f64>, Exit> {
+        Ok(w.channel(name)
+            .map_err(Exit::failed)?
+            .values
+            .iter()
+            .map(|v| v / 1e3)
+            .collect())
+    };
+    let (va, vb, vc) = (kv("v(inv_a)")?, kv("v(inv_b)")?, kv("v(inv_c)")?);
+    let dc = if w.channel("v(rect_dc)").is_ok() {
+        Some(kv("v(rect_dc)")?)
+    } else {
+        None
+    };
+    let mut panels = vec![Panel {
+        y_label: "inverter (kV)".into(),
+        traces: vec![
+            Trace {
+                label: "a",
+                values: &va,
+            },
+            Trace {
+                label: "b",
+                values: &vb,
+            },
+            Trace {
+                label: "c",
+                values: &vc,
+            },
+        ],
+    }];
+    if let Some(dc) = &dc {
+        panels.push(Panel {
+            y_label: "rectifier DC (kV)".into(),
+            traces: vec![Trace {
+                label: "",
+                values: dc,
+            }],
+        });
+    }
+    let p = dir.join("inverter_dc.png");
+    let fig = WaveformFigure {
+        title: title("inverter output and DC side"),
+        time: t,
+        panels,
+        size: (900, 600),
+    };
+    emt_plot::waveforms(&p, &fig).map_err(|e| io_err(&p, e))?;
+    Ok(())
+}
+
+/// One line per criterion, for the terminal.
+pub fn print_summary(out: &DvrOutcome) {
+    let s = &out.summary;
+    println!(
+        "{} ({}, {} scheme): load-voltage THD {:.3} % (a {:.3}, b {:.3}, c {:.3}), fundamental (a) {:.4} pu",
+        s.case,
+        s.controller,
+        if s.reference { "reference" } else { "delta" },
+        s.thd_percent,
+        s.thd_percent_phases[0],
+        s.thd_percent_phases[1],
+        s.thd_percent_phases[2],
+        s.fundamental_pu
+    );
+    println!(
+        "  load voltage {:.4} pu, PCC voltage {:.4} pu, response time {}",
+        s.load_voltage_pu,
+        s.pcc_voltage_pu,
+        s.response_time_ms
+            .map_or("never (not recovered)".to_string(), |r| format!(
+                "{r:.2} ms"
+            ))
+    );
+    for c in &s.criteria {
+        let value = c.value.map_or("null".to_string(), |v| format!("{v:.4}"));
+        println!(
+            "  {:<17} {:>10} limit {:<8} {}",
+            c.name,
+            value,
+            c.limit,
+            if c.passed { "pass" } else { "FAIL" }
+        );
+    }
+    let sim_s = out.case.sim.t_stop;
+    println!(
+        "  {} steps, {:.2} s wall for {:.2} s simulated ({:.2} s per simulated second), {} factorisations, {} cache hits",
+        s.steps,
+        s.wall_time_s,
+        sim_s,
+        s.wall_time_s / sim_s,
+        out.stats.factorisations,
+        out.stats.cache_hits
+    );
+}
 
 /// Run a `study = "dvr"` case.
-pub fn run(case: &CaseFile, _args: &Args) -> CmdResult {
-    Err(Exit::failed(format!(
-        "{case}: the dvr study runner is not built yet"
-    )))
+pub fn run(case: &CaseFile, args: &Args) -> CmdResult {
+    let out = simulate(case, true)?;
+    print_summary(&out);
+    if args.stats {
+        println!("  stats: {:?}", out.stats);
+        println!("  detector transitions (s, injecting): {:?}", out.events);
+        println!("  controller: {:?}", out.gains);
+    }
+    let dir = args.out.join(&case.name);
+    write_outputs(&out, &dir)?;
+    println!("  wrote {}", dir.display());
+    Ok(ExitCode::SUCCESS)
 }
