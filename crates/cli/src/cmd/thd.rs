@@ -135,12 +135,12 @@ pub fn run(a: Args) -> CmdResult {
         println!("THD = {:.4} % ({mode_name}: {span})", r.thd_percent);
         println!("DC = {:.6}{unit}", r.dc);
         println!(
-            "{:>5} {:>11} {:>14} {:>10}",
+            "{:>5} {:>11} {:>16} {:>10}",
             "order", "freq (Hz)", "magnitude", "% of fund"
         );
         for h in &r.harmonics {
             println!(
-                "{:>5} {:>11.3} {:>14.6e} {:>10.4}",
+                "{:>5} {:>11.3} {:>16.6} {:>10.4}",
                 h.order, h.frequency_hz, h.magnitude, h.percent
             );
         }
