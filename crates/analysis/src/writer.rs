@@ -112,3 +112,37 @@ pub fn read_waveform(path: &Path) -> Result<Waveform> {
         FileFormat::Comtrade => crate::comtrade::read_comtrade(path),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn format_follows_the_extension() {
+        let d = std::env::temp_dir().join(format!("emt-analysis-writer-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let specs = [ChannelSpec::new("va", "V"), ChannelSpec::new("ia", "A")];
+        for name in ["w.csv", "w.CFG"] {
+            let p = d.join(name);
+            let mut s = create_writer(&p, &specs, &ComtradeOptions::default()).unwrap();
+            for k in 0..10 {
+                s.write_row(k as f64 * 1e-4, &[k as f64, -(k as f64)])
+                    .unwrap();
+            }
+            s.finish().unwrap();
+            let w = read_waveform(&p).unwrap();
+            assert_eq!(w.names(), ["va", "ia"]);
+            assert_eq!(w.time.len(), 10);
+            assert!((w.channels[1].values[9] + 9.0).abs() < 1e-3);
+        }
+        assert!(d.join("w.DAT").exists());
+        assert!(matches!(
+            create_writer(&d.join("w.txt"), &specs, &ComtradeOptions::default()),
+            Err(Error::UnknownFormat { .. })
+        ));
+        assert!(matches!(
+            read_waveform(&d.join("missing.csv")),
+            Err(Error::Io { .. })
+        ));
+    }
+}
