@@ -1,4 +1,4 @@
-//! Run the benchmark circuit once (1 s at 1 us) and print the wall time; for `perf stat`.
+//! Run the benchmark circuit once (1 s at 1 us) and print the wall time; for `perf stat -e task-clock`.
 use emt_core::*;
 fn main() {
     let g = NodeId::GROUND;
@@ -18,7 +18,10 @@ fn main() {
         c.add_inductor(&format!("Ll{p}"), ld[p], g, 30e-3, None)
             .unwrap();
     }
-    let mut sim = Simulation::new(c, SimOptions::new(1e-6)).unwrap();
+    let mut o = SimOptions::new(1e-6);
+    // `bench_once nomerge` keeps the series R-L nodes as unknowns (9 unknowns instead of 0)
+    o.merge_series = std::env::args().nth(1).as_deref() != Some("nomerge");
+    let mut sim = Simulation::new(c, o).unwrap();
     for b in bus {
         sim.add_probe(Probe::Voltage(b, g));
     }
