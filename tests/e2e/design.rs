@@ -286,8 +286,9 @@ fn second_source_imc_pid_numbers() {
         ]
         .map(String::from),
     );
+    // kc = 0.965831 -> 0.9658; td = 0.283951 min is printed truncated as 0.2839.
     let trunc4 = |x: f64| (x * 1e4).floor() / 1e4;
-    assert_eq!(trunc4(f(&j, "kc").unwrap()), 0.9658);
+    assert!((f(&j, "kc").unwrap() - 0.9658).abs() < 5e-5);
     assert_eq!(trunc4(f(&j, "tau_d_s").unwrap() / 60.0), 0.2839);
     // tau_I = tau + theta/2 = 135 s = 2.25 min (printed 2.26).
     assert!((f(&j, "tau_i_s").unwrap() - 135.0).abs() < 1e-12);

@@ -171,9 +171,9 @@ mod tests {
         let lam = imc_pid_lambda_for_gain(K, TAU, THETA, 0.9658).unwrap();
         assert!((lam - 32.0).abs() < 0.01, "lambda {lam}");
         let t = imc_pid(K, TAU, THETA, 32.0, ImcPidForm::Pid).unwrap();
-        // The paper's digits are truncated (not rounded) to 4 decimals: kc = 0.965889.., td = 0.283950.. min.
+        // kc = 0.965831 (0.9658 to 4 decimals); td = 0.283951 min, printed 0.2839: truncated, not rounded.
+        assert!((t.kc - 0.9658).abs() < 5e-5, "kc {}", t.kc);
         let trunc4 = |x: f64| (x * 1e4).floor() / 1e4;
-        assert_eq!(trunc4(t.kc), 0.9658, "kc {}", t.kc);
         assert_eq!(trunc4(t.td / 60.0), 0.2839, "td {} min", t.td / 60.0);
         // tau_I = tau + theta/2 = 135 s = 2.25 min; the paper prints 2.26 min (see docs/control.md).
         assert!((t.ti - 135.0).abs() < 1e-12);
