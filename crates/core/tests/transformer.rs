@@ -171,6 +171,19 @@ fn yg_delta_delta_bank() {
     }
     let mut sk = VecSink::new();
     sim.run(0.3, &mut [], &mut sk).unwrap();
+    // per-phase phasor reference: three-winding T circuit, winding 2 loaded by its own delta resistor
+    // (500 ohm across a2-b2 is across winding a), winding 3 open
+    let w = 2.0 * PI * F;
+    let v1 = 11e3 * (2.0f64 / 3.0).sqrt();
+    let (a2r, a3r) = (11e3 / 3f64.sqrt() / 3.3e3, 11e3 / 3f64.sqrt() / 400.0);
+    let z1 = C(1.0, w * 0.01);
+    let zm = par(C(1e6, 0.0), C(0.0, w * 500.0));
+    let z2 = C(0.1, w * 1e-3);
+    let rl = C(500.0, 0.0);
+    let zp = par(zm, C(a2r * a2r, 0.0) * (z2 + rl));
+    let vmid = C(v1, 0.0) * zp / (z1 + zp);
+    let v2_ref = vmid / C(a2r, 0.0) * rl / (z2 + rl);
+    let v3_ref = vmid / C(a3r, 0.0);
     for p in 0..3 {
         // Yg winding a carries V_A; delta winding a (a->b) is in phase with it, ratio of the winding ratings
         let want_ph = (-120.0 * p as f64).to_radians();
@@ -188,5 +201,18 @@ fn yg_delta_delta_bank() {
             wrap(p2 - want_ph).to_degrees().abs() < 0.5
                 && wrap(p3 - want_ph).to_degrees().abs() < 0.5
         );
+        let e2 = (
+            (a2 - v2_ref.abs()) / v2_ref.abs(),
+            wrap(p2 - want_ph - v2_ref.arg()).to_degrees(),
+        );
+        let e3 = (
+            (a3 - v3_ref.abs()) / v3_ref.abs(),
+            wrap(p3 - want_ph - v3_ref.arg()).to_degrees(),
+        );
+        println!(
+            "Yg/D/D phase {p} vs phasor: V2 rel {:.2e}, {:.2e} deg; V3 rel {:.2e}, {:.2e} deg",
+            e2.0, e2.1, e3.0, e3.1
+        );
+        assert!(e2.0.abs() < 2e-4 && e2.1.abs() < 1e-2 && e3.0.abs() < 2e-4 && e3.1.abs() < 1e-2);
     }
 }
