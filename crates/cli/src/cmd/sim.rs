@@ -49,8 +49,9 @@ struct CsvOut<W: Write> {
     num: ryu::Buffer,
 }
 
-/// Append `v` in scientific notation with at least 10 significant digits and never fewer than needed
-/// to read back the same double (ryu's shortest round-trip digits, padded with zeros to 10).
+/// Append `v` with at least 10 significant digits and never fewer than needed to read back the same
+/// double: ryu's shortest round-trip text when it has 10 digits or more (`-6224.165725297748`), else
+/// those digits padded with zeros in scientific notation (`5.000000000e-1`).
 fn push_num(line: &mut Vec<u8>, v: f64, buf: &mut ryu::Buffer) {
     if !v.is_finite() {
         line.extend_from_slice(if v.is_nan() {
@@ -67,6 +68,24 @@ fn push_num(line: &mut Vec<u8>, v: f64, buf: &mut ryu::Buffer) {
         return;
     }
     let s = buf.format_finite(v).as_bytes();
+    // fast path: ryu's text already has 10 or more significant digits (most simulated values)
+    let mut sig = 0;
+    let mut seen = false;
+    for &c in s {
+        match c {
+            b'e' | b'E' => break,
+            b'1'..=b'9' => {
+                seen = true;
+                sig += 1;
+            }
+            b'0' if seen => sig += 1,
+            _ => {}
+        }
+    }
+    if sig >= 10 {
+        line.extend_from_slice(s);
+        return;
+    }
     let (s, neg) = match s.first() {
         Some(b'-') => (&s[1..], true),
         _ => (s, false),
@@ -500,7 +519,7 @@ mod tests {
             (-0.5, "-5.000000000e-1"),
             (1e-6, "1.000000000e-6"),
             (0.0, "0.000000000e0"),
-            (15556.349186174146, "1.5556349186174146e4"),
+            (15556.349186174146, "15556.349186174146"),
             (123.456, "1.234560000e2"),
             (1e21, "1.000000000e21"),
             (0.000123, "1.230000000e-4"),
