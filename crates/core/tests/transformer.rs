@@ -138,6 +138,22 @@ fn delta_yg_bank_phase_shift_and_ratio() {
             "amplitude {amp}"
         );
         assert!(e_ph.abs() < 0.1, "phase error {e_ph} deg");
+        // exact per-phase phasor: the HV winding sees V_AB, T circuit, 100 ohm on the LV winding
+        let w = 2.0 * PI * F;
+        let vph = 11e3 * (2.0f64 / 3.0).sqrt();
+        let vab = C::polar(vph, -(p as f64) * 2.0 * PI / 3.0)
+            - C::polar(vph, -((p + 1) as f64) * 2.0 * PI / 3.0);
+        let ar = 11e3 / (400.0 / 3f64.sqrt());
+        let (z1, z2, rl) = (C(2.0, w * 0.02), C(1e-3, w * 1e-5), C(100.0, 0.0));
+        let zm = par(C(1e6, 0.0), C(0.0, w * 500.0));
+        let zp = par(zm, C(ar * ar, 0.0) * (z2 + rl));
+        let v2 = vab * zp / (z1 + zp) / C(ar, 0.0) * rl / (z2 + rl);
+        let (ea, ep) = (
+            (amp - v2.abs()) / v2.abs(),
+            wrap(ph - v2.arg()).to_degrees(),
+        );
+        println!("Delta/Yg phase {p} vs phasor: rel {ea:.2e}, {ep:.2e} deg");
+        assert!(ea.abs() < 2e-4 && ep.abs() < 1e-2);
     }
 }
 
