@@ -862,3 +862,86 @@ fn never_panics_on_garbage() {
         let _ = load_str(Path::new("g.cir"), text, &mem(&[]));
     }
 }
+
+#[test]
+fn lowering_maps_names_probes_and_controllers() {
+    use emt_core::Probe;
+    let text = "t
+K1 L1 L2 0.9
+L1 a 0 1m
+L2 b 0 2m
+R1 b 0 10
+.emt vsrc3 VS a c d 0 vll=400
+.emt xfmr T1 c 0 e 0 v=230,115 r=0.1,0.05 l=1m,0.5m
+R2 e 0 5
+.emt xfmr3 TX a c d f g h conn=d,y vll=400,400 l=1m,1m
+R3 f 0 1
+R4 g 0 1
+R5 h 0 1
+.emt igbt Q1 d k ctrl=a,0
+R6 k 0 1
+.emt vext VX m 0 init=2
+R7 m 0 1
+";
+    let l = ok(text);
+    let b = build(&l.netlist).unwrap_or_else(|e| panic!("{e}"));
+    let c = &b.circuit;
+    assert!(c.find_element("k1").is_some() && c.find_element("vs.b").is_some());
+    let id = |n: &str| b.element(n).unwrap_or_else(|| panic!("{n}"));
+    assert_eq!(
+        b.probe(&ProbeWhat::I("vs.b".into())),
+        Ok(Probe::Current(id("vs.b")))
+    );
+    assert_eq!(
+        b.probe(&ProbeWhat::I("t1.2".into())),
+        Ok(Probe::WindingCurrent(id("t1"), 1))
+    );
+    assert_eq!(
+        b.probe(&ProbeWhat::I("t1".into())),
+        Ok(Probe::Current(id("t1")))
+    );
+    assert_eq!(
+        b.probe(&ProbeWhat::I("tx.b.2".into())),
+        Ok(Probe::WindingCurrent(id("tx.b"), 1))
+    );
+    let (a, e) = (c.find_node("a").unwrap(), c.find_node("e").unwrap());
+    assert_eq!(
+        b.probe(&ProbeWhat::V("a".into(), Some("e".into()))),
+        Ok(Probe::Voltage(a, e))
+    );
+    assert_eq!(
+        b.probe(&ProbeWhat::V("tx.n2".into(), None)),
+        Ok(Probe::Voltage(
+            c.find_node("tx.n2").unwrap(),
+            emt_core::NodeId::GROUND
+        ))
+    );
+    assert!(b.probe(&ProbeWhat::I("nope".into())).is_err());
+    assert!(b.control.is_needed());
+    // the controller-driven pieces work in a run: the vext source holds its init value
+    let mut sim =
+        emt_core::Simulation::new(b.circuit.clone(), emt_core::SimOptions::new(1e-5)).unwrap();
+    let pm = sim.add_probe(b.probe(&ProbeWhat::V("m".into(), None)).unwrap());
+    let mut ctl = b.control.clone();
+    let mut sink = emt_core::VecSink::new();
+    sim.run(1e-3, &mut [&mut ctl], &mut sink).unwrap();
+    assert!((sink.values[pm].last().unwrap() - 2.0).abs() < 1e-9);
+}
+
+#[test]
+fn lowering_reports_core_rejections_at_the_element() {
+    // a second winding without resistance or leakage is rejected by the core
+    let l = ok("t\nV1 a 0 1\n.emt xfmr T1 a 0 b 0 v=1,2\nR1 b 0 1\n");
+    match build(&l.netlist) {
+        Err(NetlistError::Invalid { diagnostics }) => {
+            assert_eq!(diagnostics.len(), 1);
+            assert_eq!((diagnostics[0].span.line, diagnostics[0].span.col), (3, 11));
+            assert!(
+                diagnostics[0].message.contains("t1"),
+                "{}",
+                diagnostics[0].message
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+}
