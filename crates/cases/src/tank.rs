@@ -9,6 +9,7 @@
 //! reported in absolute level (cm) and valve position (%).
 
 use crate::case::{CaseError, CaseFile};
+use emt_control::analysis;
 use emt_control::block::Block;
 use emt_control::mpc::{Mpc, MpcConfig, MpcError, ObserverWeights, SoftOutputBounds, StateSpace};
 use emt_control::pid::{Pid, PidGains, PidOptions};
@@ -424,9 +425,9 @@ pub struct Metrics {
     pub steady_state: f64,
     /// Set point minus steady state, cm.
     pub offset: f64,
-    /// 10-90 % rise time of the set-point change, s (None if never reached).
+    /// 10-90 % rise time of the level change (initial to steady state), s (None if never reached).
     pub rise_time_s: Option<f64>,
-    /// 2 % settling time: last exit from the band +-2 % of the set-point change around the steady
+    /// 2 % settling time: last exit from the band +-2 % of the level change around the steady
     /// state, s (None if still outside at the end).
     pub settling_time_s: Option<f64>,
     /// Integral of |e| dt, cm s (e = set point - level).
@@ -978,7 +979,9 @@ pub fn run(case: &TankCase) -> Result<TankResult, TankError> {
 }
 
 /// Table 4.1's figures from a level response `y` (cm) to a set-point step to `r` from `y0`, and the
-/// valve extremes. Integrals by the trapezoidal rule on the given grid.
+/// valve extremes. Rise and settling times by `emt_control::analysis::metrics` on the deviation
+/// `y - y0` with the steady state as final value (10-90 % rise, 2 % band, interpolated); IAE, ISE, ITAE
+/// by `emt_control::analysis::error_indices` (trapezoidal rule) on `e = r - y`.
 pub fn metrics(t: &[f64], y: &[f64], valve: &[f64], r: f64, y0: f64) -> Metrics {
     let n = t.len();
     let t_end = t[n - 1];
@@ -989,44 +992,21 @@ pub fn metrics(t: &[f64], y: &[f64], valve: &[f64], r: f64, y0: f64) -> Metrics 
         .map(|(_, yi)| *yi)
         .collect();
     let steady = tail.iter().sum::<f64>() / tail.len() as f64;
-    let step = r - y0;
-    let crossing = |frac: f64| -> Option<f64> {
-        let level = y0 + frac * step;
-        let above = |v: f64| (v - level) * step.signum() >= 0.0;
-        (1..n).find(|&i| above(y[i]) && !above(y[i - 1])).map(|i| {
-            let (a, b) = (y[i - 1] - level, y[i] - level);
-            t[i - 1] + (t[i] - t[i - 1]) * a.abs() / (a - b).abs().max(1e-300)
-        })
-    };
-    let rise = match (crossing(0.1), crossing(0.9)) {
-        (Some(a), Some(b)) => Some(b - a),
-        _ => None,
-    };
-    let band = 0.02 * step.abs();
-    let settling = match (0..n).rev().find(|&i| (y[i] - steady).abs() > band) {
-        None => Some(0.0),
-        Some(i) if i + 1 < n => Some(t[i + 1]),
-        Some(_) => None,
-    };
-    let (mut iae, mut ise, mut itae) = (0.0, 0.0, 0.0);
-    for i in 1..n {
-        let h = t[i] - t[i - 1];
-        let (e0, e1) = (r - y[i - 1], r - y[i]);
-        iae += 0.5 * h * (e0.abs() + e1.abs());
-        ise += 0.5 * h * (e0 * e0 + e1 * e1);
-        itae += 0.5 * h * (t[i - 1] * e0.abs() + t[i] * e1.abs());
-    }
+    let dev: Vec<f64> = y.iter().map(|v| v - y0).collect();
+    let step = analysis::metrics(t, &dev, steady - y0);
+    let e: Vec<f64> = y.iter().map(|v| r - v).collect();
+    let idx = analysis::error_indices(t, &e);
     let u_min = valve.iter().copied().fold(f64::INFINITY, f64::min);
     let u_max = valve.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let peak = y.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     Metrics {
         steady_state: steady,
         offset: r - steady,
-        rise_time_s: rise,
-        settling_time_s: settling,
-        iae,
-        ise,
-        itae,
+        rise_time_s: step.rise_time,
+        settling_time_s: step.settling_time,
+        iae: idx.iae,
+        ise: idx.ise,
+        itae: idx.itae,
         u_min,
         u_max,
         peak_cm: peak,
