@@ -1,6 +1,7 @@
 //! End-to-end tests: run the `emt` binary over the fixtures in `netlists/`, `cases/` and `tests/`.
 //! One module per subcommand or study; shared helpers in `util`.
 
+mod cases;
 mod design;
 mod sim;
 mod tank;

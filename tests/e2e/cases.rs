@@ -1,0 +1,268 @@
+//! The thesis's four DVR case studies (`cases/case*.toml`) run end to end in the release build: every
+//! acceptance criterion is re-checked here from `summary.json` against the case file's limits, the
+//! output files are checked, and bad case input must give exit code 2 with a position.
+
+use crate::util::{emt, repo_root, run, scratch};
+use serde_json::Value;
+use std::path::Path;
+
+/// Run `emt run CASE -o DIR [--set ...]` and return the parsed summary.json.
+fn run_case(case: &str, sets: &[&str], tag: &str) -> (Value, std::path::PathBuf) {
+    let out = scratch(&format!("cases_{tag}"));
+    let mut c = emt();
+    c.args(["run", &format!("cases/{case}.toml"), "-o"])
+        .arg(&out);
+    for s in sets {
+        c.args(["--set", s]);
+    }
+    let o = run(c);
+    assert!(
+        o.status.success(),
+        "emt run {case} failed: {}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let dir = out.join(case);
+    let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
+    (
+        serde_json::from_str(&text).expect("summary.json is JSON"),
+        dir,
+    )
+}
+
+fn limits(case: &str) -> toml::Table {
+    let text = std::fs::read_to_string(repo_root().join(format!("cases/{case}.toml"))).unwrap();
+    let t: toml::Table = toml::from_str(&text).unwrap();
+    t["criteria"].as_table().unwrap().clone()
+}
+
+/// Assert the criteria from the summary's measured values (not from its `passed` flags).
+fn assert_criteria(case: &str, s: &Value) {
+    let lim = limits(case);
+    let thd_max = lim["thd_percent_max"].as_float().unwrap();
+    let v_min = lim["load_voltage_pu_min"].as_float().unwrap();
+    let t_max = lim["response_time_ms_max"].as_float().unwrap();
+    let phases: Vec<f64> = s["thd_percent_phases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(phases.len(), 3);
+    for (k, thd) in phases.iter().enumerate() {
+        assert!(
+            *thd > 0.0 && *thd < thd_max,
+            "{case}: THD of phase {k} = {thd} %, limit {thd_max} %"
+        );
+    }
+    let v = s["load_voltage_pu"].as_f64().unwrap();
+    assert!(v >= v_min, "{case}: load voltage {v} pu < {v_min} pu");
+    let r = s["response_time_ms"].as_f64();
+    assert!(
+        r.is_some_and(|r| r < t_max),
+        "{case}: response time {r:?} ms, limit {t_max} ms"
+    );
+    assert_eq!(s["passed"], Value::Bool(true), "{case}: {s}");
+}
+
+#[test]
+fn case1_sag_rl_meets_its_criteria() {
+    let (s, dir) = run_case("case1_sag_rl", &[], "case1");
+    assert_criteria("case1_sag_rl", &s);
+    // the sag itself: the PCC retains about half its voltage, as the thesis's Rf = 0.66 ohm does
+    let pcc = s["pcc_voltage_pu"].as_f64().unwrap();
+    assert!((0.4..0.6).contains(&pcc), "PCC {pcc} pu");
+    // exactly the summary fields
+    let mut keys: Vec<&str> = s.as_object().unwrap().keys().map(String::as_str).collect();
+    keys.sort_unstable();
+    assert_eq!(
+        keys,
+        [
+            "case",
+            "controller",
+            "criteria",
+            "fundamental_pu",
+            "load_voltage_pu",
+            "passed",
+            "pcc_voltage_pu",
+            "reference",
+            "response_time_ms",
+            "steps",
+            "thd_percent",
+            "thd_percent_phases",
+            "wall_time_s"
+        ]
+    );
+    assert_eq!(s["controller"], "imc");
+    assert_eq!(s["reference"], false);
+    assert_eq!(s["steps"].as_u64(), Some(1_100_000));
+    for f in [
+        "waveforms.csv",
+        "waveforms.cfg",
+        "waveforms.dat",
+        "load_voltage.png",
+        "spectrum.png",
+        "phase_a.png",
+        "inverter_dc.png",
+    ] {
+        let m = std::fs::metadata(dir.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert!(m.len() > 1000, "{f} is only {} bytes", m.len());
+    }
+    let csv = std::fs::read_to_string(dir.join("waveforms.csv")).unwrap();
+    assert!(
+        csv.lines().next().unwrap().contains("v(load_a)"),
+        "CSV header"
+    );
+}
+
+#[test]
+fn case2_sag_rectifier_meets_its_criteria() {
+    let (s, _) = run_case("case2_sag_rectifier", &[], "case2");
+    assert_criteria("case2_sag_rectifier", &s);
+}
+
+#[test]
+fn case3_interruption_rl_meets_its_criteria() {
+    let (s, _) = run_case("case3_interruption_rl", &[], "case3");
+    assert_criteria("case3_interruption_rl", &s);
+    let pcc = s["pcc_voltage_pu"].as_f64().unwrap();
+    assert!(pcc < 0.1, "an interruption: PCC {pcc} pu");
+}
+
+#[test]
+fn case4_interruption_rectifier_meets_its_criteria() {
+    let (s, _) = run_case("case4_interruption_rectifier", &[], "case4");
+    assert_criteria("case4_interruption_rectifier", &s);
+}
+
+#[test]
+fn the_reference_scheme_and_the_pi_run_through_overrides() {
+    // a short sag (0.25 s simulated) with the in-phase reference scheme and the tuned PI
+    let sets = [
+        "controller.kind=pi",
+        "controller.scheme=reference",
+        "sim.t_stop=0.25",
+        "fault.start=0.1",
+        "fault.end=0.25",
+        "thd.start=0.15",
+        "thd.cycles=4",
+    ];
+    let (s, _) = run_case("case1_sag_rl", &sets, "reference_pi");
+    assert_eq!(s["controller"], "pi");
+    assert_eq!(s["reference"], true);
+    let v = s["load_voltage_pu"].as_f64().unwrap();
+    assert!((0.95..1.05).contains(&v), "load voltage {v} pu");
+}
+
+#[test]
+fn bad_case_input_is_exit_2_with_position() {
+    let dir = scratch("cases_bad");
+    let bad = dir.join("bad.toml");
+    let text = std::fs::read_to_string(repo_root().join("cases/case1_sag_rl.toml")).unwrap();
+    std::fs::write(
+        &bad,
+        text.replace("resistance = 0.66", "resistance = 0.66\nresistanse = 1"),
+    )
+    .unwrap();
+    let o = run({
+        let mut c = emt();
+        c.arg("run").arg(&bad);
+        c
+    });
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("bad.toml:") && err.contains("resistanse"),
+        "{err}"
+    );
+    // a value out of range names its key
+    let o = run({
+        let mut c = emt();
+        c.args(["run", "cases/case1_sag_rl.toml", "--set", "dvr.vdc=-5"]);
+        c
+    });
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("dvr.vdc"), "{err}");
+    // check refuses a case of another study, exit 2
+    let tank = dir.join("t.toml");
+    std::fs::write(&tank, "study = \"tank\"\n").unwrap();
+    let o = run({
+        let mut c = emt();
+        c.arg("check").arg(Path::new(&tank));
+        c
+    });
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// The fundamental (V peak) of `signal` in a CSV over `cycles` cycles from `start`, by `emt thd --json`.
+fn fundamental(csv: &Path, signal: &str, start: f64, cycles: u32) -> f64 {
+    let o = run({
+        let mut c = emt();
+        c.arg("thd").arg(csv).args([
+            "--signal",
+            signal,
+            "--start",
+            &start.to_string(),
+            "--cycles",
+            &cycles.to_string(),
+            "--json",
+        ]);
+        c
+    });
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    v["fundamental"].as_f64().unwrap()
+}
+
+#[test]
+fn netlist_and_case_runner_build_the_same_test_system() {
+    // netlists/dvr/system.cir (subcircuits, .include, the DVR idle) under `emt sim`, against the case
+    // runner's circuit with the detector disabled, and against the phasor calculation of
+    // docs/test-system.md (0.498 pu retained at the PCC for Rf = 0.66 ohm, 0.991 pu before the fault)
+    let dir = scratch("cases_netlist");
+    let csv = dir.join("system.csv");
+    let o = run({
+        let mut c = emt();
+        c.args(["sim", "netlists/dvr/system.cir", "--tstop", "0.2", "-o"])
+            .arg(&csv);
+        c
+    });
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let vnom = 11e3 * (2.0f64 / 3.0).sqrt();
+    let sag_netlist = fundamental(&csv, "v(pcc_a)", 0.14, 3) / vnom;
+    let pre_netlist = fundamental(&csv, "v(pcc_a)", 0.06, 2) / vnom;
+    let sets = [
+        "detector.threshold=0",
+        "sim.t_stop=0.2",
+        "fault.start=0.1",
+        "fault.end=0.2",
+        "thd.start=0.14",
+        "thd.cycles=3",
+        "sim.decimation=1",
+    ];
+    let (s, dir) = run_case("case1_sag_rl", &sets, "idle");
+    let sag_runner = s["pcc_voltage_pu"].as_f64().unwrap();
+    let pre_runner = fundamental(&dir.join("waveforms.csv"), "v(pcc_a)", 0.06, 2) / vnom;
+    assert!(
+        (sag_netlist - sag_runner).abs() < 2e-3,
+        "netlist {sag_netlist} pu, runner {sag_runner} pu"
+    );
+    assert!(
+        (pre_netlist - pre_runner).abs() < 2e-3,
+        "netlist {pre_netlist} pu, runner {pre_runner} pu"
+    );
+    assert!(
+        (sag_runner - 0.498).abs() < 0.01,
+        "phasor 0.498 pu, simulated {sag_runner} pu"
+    );
+    assert!(
+        (pre_runner - 0.991).abs() < 0.01,
+        "phasor 0.991 pu, simulated {pre_runner} pu"
+    );
+}
