@@ -256,7 +256,8 @@ impl CarrierPwm {
             }
             self.gates[gi] = state;
         }
-        edges[start..].sort_by(|x, y| x.t.total_cmp(&y.t).then(x.gate.cmp(&y.gate)));
+        // In place and allocation-free; (t, gate) is unique, so the order is deterministic.
+        edges[start..].sort_unstable_by(|x, y| x.t.total_cmp(&y.t).then(x.gate.cmp(&y.gate)));
         self.t_prev = t1;
         self.r_prev = r1;
     }

@@ -763,6 +763,35 @@ mod tests {
     }
 
     #[test]
+    fn lc_filter_imc_from_a_case_file_controls_the_lc_plant() {
+        // The DVR use: IMC for L = 3 mH, R = 1 ohm, C = 20 uF, lambda = 1e-4 s, sampled at 5 us,
+        // closing the loop on the exact ZOH LC plant: y follows 1 - (1 + t/λ) e^{-t/λ}.
+        let (l, r, c, lam, ts) = (3e-3, 1.0, 20e-6, 1e-4, 5e-6);
+        for structure in ["imc", "feedback"] {
+            let text = format!(
+                "controller = {{ kind = \"imc-lc\", l = {l:e}, r = {r:e}, c = {c:e}, lambda = {lam:e}, structure = \"{structure}\" }}"
+            );
+            let case: Case = toml::from_str(&text).unwrap();
+            let mut ctl = case.controller.build_siso(ts).unwrap();
+            let g = crate::imc::lc_filter_plant(l, r, c).unwrap();
+            let mut plant = TfBlock::new(&g, ts, Discretisation::Zoh).unwrap();
+            let mut y = 0.0;
+            let mut worst: f64 = 0.0;
+            for k in 0..400 {
+                let u = ctl.step(1.0 - y);
+                plant.step(u);
+                y = plant.state_output();
+                let t = (k + 1) as f64 * ts;
+                worst = worst.max((y - (1.0 - (1.0 + t / lam) * (-t / lam).exp())).abs());
+            }
+            // Measured: 8.7e-5 (IMC structure, its ZOH model matches the plant exactly) and 5.7e-3
+            // (feedback form: Tustin Gc does not cancel the lightly damped plant poles exactly).
+            let tol = if structure == "imc" { 1e-3 } else { 1e-2 };
+            assert!(worst < tol, "{structure}: worst {worst}");
+        }
+    }
+
+    #[test]
     fn diagram_wires_blocks_by_name() {
         // e = r - y; u = PI(e); a first-order plant inside the diagram fed back by name (unit delay).
         let text = r#"
