@@ -175,6 +175,7 @@ fn validate(name: &str, c: &DvrCase) -> Result<(), DvrError> {
         ("fault.resistance", c.fault.resistance),
         ("controller.lambda", c.controller.lambda),
         ("controller.meas_tau", c.controller.meas_tau),
+        ("controller.dq_tau", c.controller.dq_tau),
         ("controller.pll_hz", c.controller.pll_hz),
         ("controller.pi_ms", c.controller.pi_ms - 1.0),
         ("detector.tau", c.detector.tau),

@@ -303,8 +303,10 @@ pub struct ControllerSection {
     pub m: f64,
     /// Active damping: virtual series resistance in the filter-inductor branch, ohm (0 disables it).
     pub virtual_r: f64,
-    /// Time constant of the voltage-magnitude measurement filter, s.
+    /// Time constant of the voltage-magnitude measurement filter (delta scheme), s.
     pub meas_tau: f64,
+    /// Time constant of the dq measurement filters (reference scheme), s.
+    pub dq_tau: f64,
     /// PLL natural frequency, Hz (damping 0.707).
     pub pll_hz: f64,
 }
@@ -322,6 +324,7 @@ impl Default for ControllerSection {
             m: 0.9,
             virtual_r: 11.0,
             meas_tau: 1e-3,
+            dq_tau: 1e-4,
             pll_hz: 20.0,
         }
     }
