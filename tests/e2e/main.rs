@@ -4,6 +4,7 @@
 mod cases;
 mod design;
 mod sim;
+mod sweep;
 mod tank;
 mod thd;
 mod util;

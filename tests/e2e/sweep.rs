@@ -1,0 +1,226 @@
+//! `emt sweep`: SPEC errors, an isolated failing run, jobs-1 vs jobs-N equality, shard + merge equality,
+//! `--resume` after a SIGKILL.
+
+use crate::util::{emt, run, scratch};
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+/// A short variant of case 1 (0.35 s at 5 us, a 5-cycle window) so that a run takes well under a second.
+const SHORT: [&str; 12] = [
+    "--set",
+    "sim.t_stop=0.35",
+    "--set",
+    "sim.dt=5e-6",
+    "--set",
+    "fault.start=0.1",
+    "--set",
+    "fault.end=0.3",
+    "--set",
+    "thd.start=0.2",
+    "--set",
+    "thd.cycles=5",
+];
+
+fn sweep(dir: &Path, params: &[&str], extra: &[&str]) -> Command {
+    let mut c = emt();
+    c.args(["sweep", "cases/case1_sag_rl.toml"]);
+    for p in params {
+        c.args(["--param", p]);
+    }
+    c.args(SHORT).arg("-o").arg(dir).args(extra);
+    c
+}
+
+/// The table without the wall-time column (the only column allowed to differ between runs).
+fn table(path: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let wall = header
+        .iter()
+        .position(|h| *h == "wall_time_s")
+        .expect("wall_time_s column");
+    let mut rdr = csv::ReaderBuilder::new().from_reader(text.as_bytes());
+    let mut out = vec![header.join(",")];
+    for rec in rdr.records() {
+        let rec = rec.expect("csv record");
+        out.push(
+            rec.iter()
+                .enumerate()
+                .filter(|(i, _)| *i != wall)
+                .map(|(_, v)| v)
+                .collect::<Vec<_>>()
+                .join(","),
+        );
+    }
+    out
+}
+
+#[test]
+fn bad_specs_are_exit_2_naming_the_argument() {
+    let dir = scratch("sweep-bad");
+    for (spec, needle) in [
+        ("fault.resistance=1:2", "--param fault.resistance=1:2"),
+        ("fault.resistance=a:2:3", "start `a` is not a number"),
+        (
+            "fault.resistance=log:0:1:3",
+            "log sweep needs start and stop > 0",
+        ),
+        ("fault.resistance=1:2:0", "count must be at least 1"),
+        ("nonsense", "expected KEY=SPEC"),
+        ("fault.resistence=1,2", "resistence"),
+    ] {
+        let out = run(sweep(&dir, &[spec], &[]));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{spec}: {err}");
+        assert!(err.contains(needle), "{spec}: {err}");
+        assert!(!err.contains("panicked"), "{spec}: {err}");
+    }
+    let out = run(sweep(&dir, &["fault.resistance=1,2"], &["--shard", "3/2"]));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--shard 3/2"));
+}
+
+#[test]
+fn failing_run_is_isolated_and_jobs_do_not_change_results() {
+    let (d1, d2) = (scratch("sweep-j1"), scratch("sweep-j2"));
+    let params = ["fault.resistance=0.66,-1,0.001"];
+    let out1 = run(sweep(&d1, &params, &["--jobs", "1"]));
+    assert_eq!(
+        out1.status.code(),
+        Some(1),
+        "a failed run gives exit 1: {}",
+        String::from_utf8_lossy(&out1.stderr)
+    );
+    let out2 = run(sweep(&d2, &params, &["--jobs", "2"]));
+    assert_eq!(out2.status.code(), Some(1));
+    let t1 = table(&d1.join("sweep.csv"));
+    assert_eq!(t1.len(), 4, "{t1:?}");
+    assert!(
+        t1[1].starts_with("0.66,") && t1[1].contains(",ok,"),
+        "{}",
+        t1[1]
+    );
+    assert!(
+        t1[2].starts_with("-1,") && t1[2].contains(",error,") && t1[2].contains("positive"),
+        "{}",
+        t1[2]
+    );
+    assert!(
+        t1[3].starts_with("0.001,") && t1[3].contains(",ok,"),
+        "{}",
+        t1[3]
+    );
+    assert_eq!(
+        t1,
+        table(&d2.join("sweep.csv")),
+        "--jobs 1 and --jobs 2 differ"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d1.join("sweep.json")).unwrap()).unwrap();
+    assert_eq!(json[1]["status"], "error");
+    assert!(
+        json[0]["thd_percent"]
+            .as_f64()
+            .is_some_and(|t| t > 0.0 && t < 5.0),
+        "{}",
+        json[0]
+    );
+    assert!(d1.join("sweep_thd_fault_resistance.png").exists());
+}
+
+#[test]
+fn shards_merge_to_the_unsharded_table() {
+    let (whole, sharded) = (scratch("sweep-whole"), scratch("sweep-sharded"));
+    let params = ["fault.resistance=0.66,0.2", "controller.kind=pi,imc"];
+    assert_eq!(
+        run(sweep(&whole, &params, &["--jobs", "2"])).status.code(),
+        Some(0)
+    );
+    for k in ["1/2", "2/2"] {
+        let out = run(sweep(&sharded, &params, &["--shard", k, "--jobs", "1"]));
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    assert!(
+        !sharded.join("sweep.csv").exists(),
+        "a shard must not write sweep.csv"
+    );
+    let mut m = emt();
+    m.args(["sweep", "merge"]).arg(&sharded);
+    let out = run(m);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        table(&sharded.join("sweep.csv")),
+        table(&whole.join("sweep.csv"))
+    );
+    // A missing shard is refused.
+    let lonely = scratch("sweep-lonely");
+    std::fs::copy(
+        sharded.join("shard-1-of-2.csv"),
+        lonely.join("shard-1-of-2.csv"),
+    )
+    .unwrap();
+    let mut m = emt();
+    m.args(["sweep", "merge"]).arg(&lonely);
+    let out = run(m);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("need shards 1..2"));
+}
+
+#[test]
+fn resume_after_sigkill_gives_the_uninterrupted_table() {
+    let (clean, killed) = (scratch("sweep-clean"), scratch("sweep-killed"));
+    let params = ["fault.resistance=0.66,0.5,0.3,0.2,0.1,0.05"];
+    assert_eq!(
+        run(sweep(&clean, &params, &["--jobs", "1"])).status.code(),
+        Some(0)
+    );
+    // Kill the sweep with SIGKILL once it has finished at least one run (and before it finishes all).
+    let mut child = sweep(&killed, &params, &["--jobs", "1"])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let partial = killed.join("sweep.partial.csv");
+    let t0 = Instant::now();
+    while !partial.exists() && t0.elapsed() < Duration::from_secs(120) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    child.kill().unwrap(); // SIGKILL on Unix
+    let _ = child.wait();
+    assert!(partial.exists(), "no partial table within 120 s");
+    assert!(
+        !killed.join("sweep.csv").exists(),
+        "killed before the end: no final table yet"
+    );
+    let done_before = table(&partial).len() - 1;
+    assert!(
+        (1..6).contains(&done_before),
+        "{done_before} runs done before the kill"
+    );
+    let out = run(sweep(&killed, &params, &["--jobs", "1", "--resume"]));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains(&format!("{} to run", 6 - done_before)),
+        "{err}"
+    );
+    assert_eq!(
+        table(&killed.join("sweep.csv")),
+        table(&clean.join("sweep.csv"))
+    );
+    assert!(
+        !partial.exists(),
+        "the partial table is removed once the sweep is complete"
+    );
+}

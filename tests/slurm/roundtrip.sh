@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# The Slurm round trip (issue 8): start a single-node Slurm on localhost, submit a 2-shard sweep through
+# scripts/slurm-sweep.sh, run the same sweep locally, and check that the merged table equals the local one
+# in every column except wall_time_s. Needs root (it installs and starts munge, slurmctld and slurmd).
+# Usage: tests/slurm/roundtrip.sh [path/to/emt]     (default target/release/emt, built if missing)
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+emt=${1:-target/release/emt}
+[ -x "$emt" ] || cargo build --release --bin emt
+scripts/slurm-local.sh start >/dev/null
+trap 'scripts/slurm-local.sh stop' EXIT
+work=$(mktemp -d /tmp/emt-slurm-XXXXXX)
+# A short variant of case 1 (0.35 s simulated at 5 us, THD window of 5 cycles) keeps the test quick; the
+# sweep covers a sag, an interruption and an invalid (negative) fault resistance that must fail alone.
+sweep_args=(cases/case1_sag_rl.toml --param "fault.resistance=0.66,0.001,-1" --param "controller.kind=pi,imc"
+  --set sim.t_stop=0.35 --set sim.dt=5e-6 --set fault.start=0.1 --set fault.end=0.3 --set thd.start=0.2 --set thd.cycles=5)
+status=0
+scripts/slurm-sweep.sh -n 2 -o "$work/slurm" --emt "$emt" --wait -- "${sweep_args[@]}" || status=$?
+[ "$status" -le 1 ] || { echo "FAILED: the Slurm sweep did not complete (exit $status)"; cat "$work"/slurm/slurm/*.log; exit 1; }
+"$emt" sweep "${sweep_args[@]}" -o "$work/local" --jobs 2 >/dev/null || true
+strip() { python3 -c '
+import csv, sys
+rows = list(csv.reader(open(sys.argv[1])))
+i = rows[0].index("wall_time_s")
+for r in rows: print(",".join(r[:i] + r[i+1:]))' "$1"; }
+if [ ! -s "$work/slurm/sweep.csv" ] || [ ! -s "$work/local/sweep.csv" ]; then
+  echo "FAILED: missing sweep.csv (slurm: $(ls "$work/slurm"), local: $(ls "$work/local"))"
+  exit 1
+fi
+if diff <(strip "$work/slurm/sweep.csv") <(strip "$work/local/sweep.csv"); then
+  rows=$(($(wc -l < "$work/local/sweep.csv") - 1))
+  errors=$(grep -c ',false,error,' "$work/local/sweep.csv" || true)
+  if [ "$rows" -ne 6 ] || [ "$errors" -ne 2 ]; then
+    echo "FAILED: expected 6 runs of which 2 fail (negative Rf), got $rows runs and $errors errors"
+    exit 1
+  fi
+  echo "slurm round trip: the merged 2-shard table equals the local sweep ($rows runs)"
+  echo "1 passed, 0 failed"
+else
+  echo "FAILED: the merged Slurm table differs from the local sweep"
+  exit 1
+fi
