@@ -224,3 +224,77 @@ fn resume_after_sigkill_gives_the_uninterrupted_table() {
         "the partial table is removed once the sweep is complete"
     );
 }
+
+#[test]
+fn tune_is_deterministic_across_jobs_and_rejects_bad_ranges() {
+    let mut outs = Vec::new();
+    for jobs in ["1", "2"] {
+        let dir = scratch(&format!("tune-j{jobs}"));
+        let mut c = emt();
+        c.args([
+            "tune",
+            "cases/case1_sag_rl.toml",
+            "--param",
+            "controller.lambda=2e-5:1e-3",
+        ]);
+        c.args([
+            "--particles",
+            "3",
+            "--iterations",
+            "2",
+            "--seed",
+            "7",
+            "--jobs",
+            jobs,
+        ])
+        .args(SHORT)
+        .arg("-o")
+        .arg(&dir);
+        let out = run(c);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("tune.json")).unwrap()).unwrap();
+        let lambda = v["best"][0].as_f64().unwrap();
+        assert!(
+            (2e-5..=1e-3).contains(&lambda),
+            "best lambda {lambda} outside the range"
+        );
+        let hist: Vec<f64> = v["history"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert_eq!(hist.len(), 3);
+        assert!(
+            hist.windows(2).all(|w| w[1] <= w[0]),
+            "best-so-far must not increase: {hist:?}"
+        );
+        assert_eq!(v["best_summary"]["case"], "case1_sag_rl");
+        assert!(dir.join("convergence.png").exists() && dir.join("convergence.csv").exists());
+        outs.push((
+            v["best"].clone(),
+            v["history"].clone(),
+            v["best_value"].clone(),
+        ));
+    }
+    assert_eq!(
+        outs[0], outs[1],
+        "--jobs 1 and --jobs 2 found different optima"
+    );
+    let mut c = emt();
+    c.args([
+        "tune",
+        "cases/case1_sag_rl.toml",
+        "--param",
+        "controller.lambda=1e-3:1e-5",
+    ]);
+    let out = run(c);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--param controller.lambda=1e-3:1e-5"));
+}

@@ -299,6 +299,15 @@ mod tests {
     }
 }
 
+/// The case with one grid point's values applied as `--set` overrides.
+pub fn with_point(
+    base: &crate::case::CaseFile,
+    point: &[(String, String)],
+) -> Result<crate::case::CaseFile, crate::case::CaseError> {
+    let sets: Vec<String> = point.iter().map(|(k, v)| format!("{k}={v}")).collect();
+    base.clone().with_overrides(&sets)
+}
+
 /// The metric columns of a sweep table, after the parameter columns, in this order.
 pub const METRIC_COLUMNS: [&str; 9] = [
     "thd_percent",

@@ -29,6 +29,8 @@ enum Command {
     Check(cmd::check::Args),
     /// Sweep case parameters over a grid, in parallel (`emt sweep merge DIR` joins shards).
     Sweep(cmd::sweep::Args),
+    /// Tune case parameters by particle-swarm optimisation over whole simulations.
+    Tune(cmd::tune::Args),
 }
 
 fn main() -> ExitCode {
@@ -48,6 +50,7 @@ fn main() -> ExitCode {
         Some(Command::Run(args)) => cmd::run::run(args),
         Some(Command::Check(args)) => cmd::check::run(args),
         Some(Command::Sweep(args)) => cmd::sweep::run(args),
+        Some(Command::Tune(args)) => cmd::tune::run(args),
     };
     match result {
         Ok(code) => code,

@@ -9,3 +9,4 @@ pub mod run_tank;
 pub mod sim;
 pub mod sweep;
 pub mod thd;
+pub mod tune;

@@ -92,7 +92,7 @@ pub fn run(args: Args) -> CmdResult {
         )));
     }
     // A key or value that no run can accept is bad input: check the first grid point before starting.
-    let first = with_point(&base, &grid[0]).map_err(Exit::bad_input)?;
+    let first = sweep::with_point(&base, &grid[0]).map_err(Exit::bad_input)?;
     emt_cases::dvr::load(&first).map_err(Exit::bad_input)?;
 
     let dir = args
@@ -188,22 +188,13 @@ pub fn run(args: Args) -> CmdResult {
     report(&final_path, &rows)
 }
 
-/// The case with one grid point's values applied as overrides.
-fn with_point(
-    base: &CaseFile,
-    point: &[(String, String)],
-) -> Result<CaseFile, emt_cases::case::CaseError> {
-    let sets: Vec<String> = point.iter().map(|(k, v)| format!("{k}={v}")).collect();
-    base.clone().with_overrides(&sets)
-}
-
 /// One isolated run: its metrics, or its error (a panic included) as a message.
 fn run_one(base: &CaseFile, point: &[(String, String)]) -> RunRow {
     let params: Vec<String> = point.iter().map(|(_, v)| v.clone()).collect();
     let t0 = Instant::now();
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(
         || -> Result<RunMetrics, String> {
-            let file = with_point(base, point).map_err(|e| e.to_string())?;
+            let file = sweep::with_point(base, point).map_err(|e| e.to_string())?;
             let case = emt_cases::dvr::load(&file).map_err(|e| e.to_string())?;
             let out =
                 emt_cases::dvr::run(&file.name, &case, &mut |_| {}).map_err(|e| e.to_string())?;
