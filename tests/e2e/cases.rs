@@ -113,6 +113,26 @@ fn case1_sag_rl_meets_its_criteria() {
         csv.lines().next().unwrap().contains("v(load_a)"),
         "CSV header"
     );
+    // the response time against emt-analysis's independent DVR metrics on the written waveforms
+    // (every 20th step: 20 us resolution)
+    let w = emt_analysis::read_csv(&dir.join("waveforms.csv")).unwrap();
+    let sig = |n: &str| w.signal(n).unwrap();
+    let m = emt_analysis::metrics::dvr_metrics(&emt_analysis::metrics::DvrInput {
+        time: &w.time,
+        pcc: [sig("v(pcc_a)"), sig("v(pcc_b)"), sig("v(pcc_c)")],
+        load: [sig("v(load_a)"), sig("v(load_b)"), sig("v(load_c)")],
+        f0: 50.0,
+        base_peak: 11e3 * (2.0f64 / 3.0).sqrt(),
+        fault_start: 0.3,
+        fault_end: 0.8,
+    })
+    .unwrap();
+    let ours = s["response_time_ms"].as_f64().unwrap();
+    let theirs = m.response_time.expect("recovers") * 1e3;
+    assert!(
+        (ours - theirs).abs() < 0.05,
+        "summary {ours} ms, emt-analysis {theirs} ms"
+    );
 }
 
 #[test]
