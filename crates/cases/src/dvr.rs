@@ -150,6 +150,21 @@ pub struct DvrOutcome {
 pub fn load(file: &CaseFile) -> Result<DvrCase, DvrError> {
     let case: DvrCase = file.parse()?;
     validate(&file.name, &case)?;
+    if let Some(n) = &case.netlist {
+        let p = file
+            .path
+            .parent()
+            .unwrap_or(std::path::Path::new("."))
+            .join(n);
+        if !p.is_file() {
+            return Err(DvrError::Param {
+                case: file.name.clone(),
+                key: "netlist",
+                value: n.clone(),
+                reason: format!("{} does not exist", p.display()),
+            });
+        }
+    }
     Ok(case)
 }
 
