@@ -316,6 +316,11 @@ impl Controller for DvrController {
         }
 
         // PWM (and the bypass hand-back at the injected voltage's zero crossing when releasing).
+        if self.releasing {
+            // the disturbance is over: stop injecting at once (the damped filter discharges within a
+            // millisecond) and hand each phase to its bypass at its injected voltage's zero crossing
+            vref = [0.0; 3];
+        }
         let t1 = t + self.ts;
         let mut all_closed = true;
         for (k, ph) in self.phases.iter_mut().enumerate() {
