@@ -3,6 +3,7 @@
 
 mod cases;
 mod design;
+mod robust;
 mod sim;
 mod sweep;
 mod tank;

@@ -1,0 +1,7 @@
+//! Robustness tests (issue 10, docs/robustness.md): the bad-input catalogue, determinism hashes, and
+//! regression tests for crashes found by fuzzing (`fuzz/`).
+
+#[path = "bad_inputs.rs"]
+mod bad_inputs;
+#[path = "determinism.rs"]
+mod determinism;
