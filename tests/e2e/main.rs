@@ -2,6 +2,7 @@
 //! One module per subcommand or study; shared helpers in `util`.
 
 mod cases;
+mod cli;
 mod design;
 mod robust;
 mod sim;
