@@ -3,6 +3,25 @@
 //!
 //! Text uses DejaVu Sans embedded in the binary (`fonts/`, licence beside it), so figures render
 //! the same on a machine without system fonts.
+//!
+//! ```
+//! use emt_plot::{xy, XyFigure, XySeries};
+//! let rf = [0.001, 0.1, 0.66, 1.0];
+//! let thd = [1.9, 1.2, 0.26, 0.2];
+//! let path = std::env::temp_dir().join(format!("emt-plot-doc-{}.svg", std::process::id()));
+//! let fig = XyFigure {
+//!     title: "THD against fault resistance".into(),
+//!     x_label: "fault resistance (ohm)".into(),
+//!     y_label: "THD (%)".into(),
+//!     series: vec![XySeries { label: "load voltage", x: &rf, y: &thd }],
+//!     log_x: true,
+//!     size: (800, 500),
+//! };
+//! xy(&path, &fig).unwrap();
+//! let svg = std::fs::read_to_string(&path).unwrap();
+//! assert!(svg.contains("THD against fault resistance"));
+//! # std::fs::remove_file(&path).unwrap();
+//! ```
 
 mod figures;
 mod font;
