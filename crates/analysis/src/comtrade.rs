@@ -690,7 +690,7 @@ pub fn read_cfg(cfg_path: &Path) -> Result<ComtradeHeader> {
     };
     let na = count(&l2[1], 'A', 2)?;
     let nd = count(&l2[2], 'D', 3)?;
-    let mut analog = Vec::with_capacity(na);
+    let mut analog = Vec::with_capacity(na.min(lines.len()));
     for _ in 0..na {
         let (n, v) = next("an analog channel line")?;
         if v.len() < 10 {
@@ -710,7 +710,7 @@ pub fn read_cfg(cfg_path: &Path) -> Result<ComtradeHeader> {
             b: f64_at(&v, 6, n)?,
         });
     }
-    let mut status = Vec::with_capacity(nd);
+    let mut status = Vec::with_capacity(nd.min(lines.len()));
     for _ in 0..nd {
         let (n, v) = next("a status channel line")?;
         if v.len() < 2 {
