@@ -38,3 +38,19 @@ impl Exit {
 
 /// The result every subcommand returns.
 pub type CmdResult = Result<ExitCode, Exit>;
+
+/// Default for `--max-steps`: a run needing more network steps than this is refused up front
+/// (1e9 steps is 1000 s of simulated time at 1 us).
+pub const DEFAULT_MAX_STEPS: f64 = 1e9;
+
+/// Refuse, before anything is allocated or simulated, a run of `t_stop / dt` steps above `max_steps`;
+/// `what` names the input (file) and the keys the user should change.
+pub fn check_steps(what: &str, t_stop: f64, dt: f64, max_steps: f64) -> Result<(), Exit> {
+    let steps = (t_stop / dt).ceil();
+    if steps.is_finite() && steps <= max_steps {
+        return Ok(());
+    }
+    Err(Exit::bad_input(format!(
+        "{what}: the run would take {steps:.3e} steps (stop time {t_stop} s / step {dt} s), more than the limit of {max_steps:.3e} steps; raise it with --max-steps if this is intended"
+    )))
+}

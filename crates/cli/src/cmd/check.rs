@@ -79,7 +79,7 @@ pub fn run(args: Args) -> CmdResult {
     }
     let results: Vec<_> = cases
         .par_iter()
-        .map(|c| super::run_dvr::simulate(c, false))
+        .map(|c| super::run_dvr::simulate(c, false, crate::exit::DEFAULT_MAX_STEPS))
         .collect();
     println!(
         "{:<30} {:<5} {:<17} {:>10} {:>8} {:>6}",

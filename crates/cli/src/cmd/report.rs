@@ -42,7 +42,7 @@ pub fn run() -> CmdResult {
     let results: Vec<Result<DvrOutcome, Exit>> = jobs
         .par_iter()
         .map(|(kind, c)| {
-            let out = simulate(c, false)?;
+            let out = simulate(c, false, crate::exit::DEFAULT_MAX_STEPS)?;
             let dir = if *kind == "imc" {
                 c.name.clone()
             } else {

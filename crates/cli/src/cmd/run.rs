@@ -18,6 +18,9 @@ pub struct Args {
     /// Print run statistics (steps, factorisations, cache hits, time by phase).
     #[arg(long)]
     pub stats: bool,
+    /// Refuse up front a run that needs more time steps than this.
+    #[arg(long, value_name = "N", default_value_t = crate::exit::DEFAULT_MAX_STEPS)]
+    pub max_steps: f64,
 }
 
 /// Run `emt run`.

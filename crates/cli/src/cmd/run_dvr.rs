@@ -23,8 +23,15 @@ pub fn exit_of(e: DvrError) -> Exit {
 
 /// Run one DVR case file; with `bar`, a progress bar appears on standard error once the run has taken
 /// more than a second.
-pub fn simulate(case: &CaseFile, bar: bool) -> Result<DvrOutcome, Exit> {
+/// A run needing more than `max_steps` network steps is refused before it starts.
+pub fn simulate(case: &CaseFile, bar: bool, max_steps: f64) -> Result<DvrOutcome, Exit> {
     let c = dvr::load(case).map_err(exit_of)?;
+    crate::exit::check_steps(
+        &format!("{} (sim.t_stop, sim.dt)", case.path.display()),
+        c.sim.t_stop,
+        c.sim.dt,
+        max_steps,
+    )?;
     let pb = ProgressBar::with_draw_target(
         Some((c.sim.t_stop * 1e3) as u64),
         ProgressDrawTarget::hidden(),
@@ -243,7 +250,7 @@ pub fn print_summary(out: &DvrOutcome) {
 
 /// Run a `study = "dvr"` case.
 pub fn run(case: &CaseFile, args: &Args) -> CmdResult {
-    let out = simulate(case, true)?;
+    let out = simulate(case, true, args.max_steps)?;
     print_summary(&out);
     if args.stats {
         println!("  stats: {:?}", out.stats);

@@ -228,6 +228,12 @@ fn write_plots(dir: &Path, c: &TankCase, r: &TankResult) -> Result<(), Exit> {
 /// Run a `study = "tank"` case.
 pub fn run(case: &CaseFile, args: &Args) -> CmdResult {
     let c = TankCase::from_case(case).map_err(exit_of)?;
+    crate::exit::check_steps(
+        &format!("{} (scenario.t_end_s, scenario.dt_s)", case.path.display()),
+        c.scenario.t_end_s,
+        c.scenario.dt_s,
+        args.max_steps,
+    )?;
     let r = tank::run(&c).map_err(exit_of)?;
     let dir = args.out.join(&case.name);
     std::fs::create_dir_all(&dir).map_err(|e| io_err(&dir, e))?;

@@ -30,6 +30,9 @@ pub struct Args {
     /// (the default).
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     pub output: Option<PathBuf>,
+    /// Refuse up front a run that needs more time steps than this.
+    #[arg(long, value_name = "N", default_value_t = crate::exit::DEFAULT_MAX_STEPS)]
+    pub max_steps: f64,
 }
 
 fn seconds(s: &str, what: &str) -> Result<f64, Exit> {
@@ -361,6 +364,12 @@ pub fn run(args: Args) -> CmdResult {
             "time step {dt} s is longer than the stop time {tstop} s"
         )));
     }
+    crate::exit::check_steps(
+        &args.netlist.display().to_string(),
+        tstop,
+        dt,
+        args.max_steps,
+    )?;
     // probes: command line, netlist selection, all top-level nodes
     let mut probes: Vec<(String, ProbeWhat)> = Vec::new();
     if !args.probes.is_empty() {
