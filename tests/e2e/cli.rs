@@ -7,8 +7,13 @@ use std::process::Stdio;
 #[test]
 fn closed_stdout_is_a_quiet_end_not_a_panic() {
     let mut c = emt();
-    c.args(["run", "cases/tank.toml", "-o"]).arg(crate::util::scratch("cli-pipe"));
-    let mut child = c.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    c.args(["run", "cases/tank.toml", "-o"])
+        .arg(crate::util::scratch("cli-pipe"));
+    let mut child = c
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
     let mut out = BufReader::new(child.stdout.take().unwrap());
     let mut first = String::new();
     out.read_line(&mut first).unwrap();
