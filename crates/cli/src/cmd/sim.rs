@@ -326,6 +326,12 @@ impl Sink for CfgOut {
 /// Run `emt sim`.
 pub fn run(args: Args) -> CmdResult {
     let started = Instant::now();
+    if std::fs::metadata(&args.netlist).is_ok_and(|m| m.is_file() && m.len() == 0) {
+        return Err(Exit::bad_input(format!(
+            "{}: the netlist is empty (a title line, elements and a `.tran` are expected)",
+            args.netlist.display()
+        )));
+    }
     let loaded = match emt_netlist::load(&args.netlist) {
         Ok(l) => l,
         Err(NetlistError::Invalid { diagnostics }) => {
@@ -351,12 +357,22 @@ pub fn run(args: Args) -> CmdResult {
     let tstop = match (&args.tstop, tran) {
         (Some(s), _) => seconds(s, "tstop")?,
         (None, Some(t)) => t.tstop,
-        (None, None) => return Err(Exit::bad_input("no `.tran` in the netlist and no --tstop")),
+        (None, None) => {
+            return Err(Exit::bad_input(format!(
+                "{}: no `.tran` in the netlist and no --tstop",
+                args.netlist.display()
+            )))
+        }
     };
     let dt = match (&args.dt, tran) {
         (Some(s), _) => seconds(s, "dt")?,
         (None, Some(t)) => t.dt(),
-        (None, None) => return Err(Exit::bad_input("no `.tran` in the netlist and no --dt")),
+        (None, None) => {
+            return Err(Exit::bad_input(format!(
+                "{}: no `.tran` in the netlist and no --dt",
+                args.netlist.display()
+            )))
+        }
     };
     let tstart = tran.map_or(0.0, |t| t.tstart);
     if dt > tstop {
