@@ -76,11 +76,7 @@ pub fn run(args: Args) -> CmdResult {
         .map(Shard::parse)
         .transpose()
         .map_err(Exit::bad_input)?;
-    let jobs = match args.jobs {
-        Some(0) => return Err(Exit::bad_input("--jobs 0: need at least 1")),
-        Some(n) => n,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
-    };
+    let (pool, jobs) = pool(args.jobs)?;
     let base = emt_cases::case::load(&case_path)
         .and_then(|c| c.with_overrides(&args.set))
         .map_err(Exit::bad_input)?;
@@ -148,19 +144,9 @@ pub fn run(args: Args) -> CmdResult {
         dir.display()
     );
 
-    let bar = ProgressBar::new(todo.len() as u64);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} runs, ETA {eta}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = progress_bar(todo.len(), "runs");
     let state = Mutex::new(done);
     let write_error: Mutex<Option<String>> = Mutex::new(None);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .map_err(|e| Exit::failed(format!("cannot start {jobs} threads: {e}")))?;
     pool.install(|| {
         todo.par_iter().for_each(|&i| {
             let row = run_one(&base, &grid[i]);
@@ -186,6 +172,32 @@ pub fn run(args: Args) -> CmdResult {
     finish(&dir, &final_path, &keys, &rows, shard.is_none())?;
     let _ = std::fs::remove_file(&partial_path);
     report(&final_path, &rows)
+}
+
+/// The rayon pool for `--jobs` (default: all cores) and its size; `--jobs 0` is bad input.
+pub(crate) fn pool(jobs: Option<usize>) -> Result<(rayon::ThreadPool, usize), Exit> {
+    let jobs = match jobs {
+        Some(0) => return Err(Exit::bad_input("--jobs 0: need at least 1")),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .map_err(|e| Exit::failed(format!("cannot start {jobs} threads: {e}")))?;
+    Ok((pool, jobs))
+}
+
+/// A progress bar with ETA over `len` items called `unit` (hidden when standard error is not a terminal).
+pub(crate) fn progress_bar(len: usize, unit: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len as u64);
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{spinner}} [{{elapsed_precise}}] {{bar:40}} {{pos}}/{{len}} {unit}, ETA {{eta}}"
+        ))
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
 }
 
 /// One isolated run: its metrics, or its error (a panic included) as a message.

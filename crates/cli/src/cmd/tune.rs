@@ -8,7 +8,6 @@ use crate::exit::{CmdResult, Exit};
 use emt_cases::case::CaseFile;
 use emt_cases::sweep;
 use emt_control::pso::{self, PsoOptions};
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -130,11 +129,7 @@ pub fn run(args: Args) -> CmdResult {
             "--particles and --iterations must be at least 1",
         ));
     }
-    let jobs = match args.jobs {
-        Some(0) => return Err(Exit::bad_input("--jobs 0: need at least 1")),
-        Some(n) => n,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
-    };
+    let (pool, jobs) = super::sweep::pool(args.jobs)?;
     let base = emt_cases::case::load(&args.case)
         .and_then(|c| c.with_overrides(&args.set))
         .map_err(Exit::bad_input)?;
@@ -166,13 +161,7 @@ pub fn run(args: Args) -> CmdResult {
         args.particles,
         args.iterations + 1
     );
-    let bar = ProgressBar::new(total as u64);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} simulations, ETA {eta}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = super::sweep::progress_bar(total, "simulations");
     let opts = PsoOptions {
         particles: args.particles,
         iterations: args.iterations,
@@ -180,10 +169,6 @@ pub fn run(args: Args) -> CmdResult {
         parallel: true,
         ..PsoOptions::default()
     };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .map_err(|e| Exit::failed(format!("cannot start {jobs} threads: {e}")))?;
     let objective = |x: &[f64]| {
         let v = evaluate(&base, &keys, x, args.index).unwrap_or(f64::INFINITY);
         bar.inc(1);
