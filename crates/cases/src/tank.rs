@@ -11,7 +11,7 @@
 use crate::case::{CaseError, CaseFile};
 use emt_control::analysis;
 use emt_control::block::Block;
-use emt_control::mpc::{Mpc, MpcConfig, MpcError, ObserverWeights, SoftOutputBounds, StateSpace};
+use emt_control::mpc::{Mpc, MpcConfig, ObserverWeights, SoftOutputBounds, StateSpace};
 use emt_control::pid::{Pid, PidGains, PidOptions};
 use emt_control::tuning::{imc_pid, ImcPidForm};
 use emt_control::ControlError;
@@ -47,7 +47,7 @@ pub enum TankError {
         /// Simulation time, s.
         time: f64,
         /// The MPC's error.
-        source: MpcError,
+        source: ControlError,
     },
     /// The simulated plant left its physical range (a tank emptied or a non-finite level).
     #[error("tank case: controller `{controller}`, plant `{plant}`: {message} at t = {time} s")]
@@ -735,7 +735,7 @@ fn build_plant(case: &TankCase) -> Result<(Box<dyn Plant>, f64), TankError> {
     }
 }
 
-fn ss_model(m: &SsModel, ts: f64) -> Result<StateSpace, MpcError> {
+fn ss_model(m: &SsModel, ts: f64) -> Result<StateSpace, ControlError> {
     let a = DMatrix::from_row_slice(2, 2, &[m.a[0][0], m.a[0][1], m.a[1][0], m.a[1][1]]);
     let b = DMatrix::from_row_slice(2, 1, &m.b);
     let c = DMatrix::from_row_slice(1, 2, &m.c);
@@ -751,7 +751,7 @@ enum Controller {
 }
 
 impl Controller {
-    fn update(&mut self, y_dev: f64, r_dev: f64) -> Result<f64, MpcError> {
+    fn update(&mut self, y_dev: f64, r_dev: f64) -> Result<f64, ControlError> {
         match self {
             Controller::Pid(p) => Ok(p.step(r_dev - y_dev)),
             Controller::Mpc(m) => Ok(m.step(&[y_dev], &[r_dev])?[0]),

@@ -1,7 +1,7 @@
 //! The crate's error type: every failure names the offending parameter or block.
 
 /// Errors from block construction, design and analysis.
-#[derive(Debug, thiserror::Error, PartialEq)]
+#[derive(Debug, Clone, thiserror::Error, PartialEq)]
 #[non_exhaustive]
 pub enum ControlError {
     /// A parameter is out of its valid range (e.g. `lambda <= 0`, `ts <= 0`).
@@ -47,6 +47,82 @@ pub enum ControlError {
         what: String,
         /// Details.
         reason: String,
+    },
+    /// MPC: the model matrices are inconsistent or not finite.
+    #[error("MPC model: {0}")]
+    MpcModel(String),
+    /// MPC: a configuration value is out of range.
+    #[error("MPC setting `{key}`: {message}")]
+    MpcConfig {
+        /// The setting's name.
+        key: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+    /// MPC: the steady-state Kalman filter could not be computed.
+    #[error("MPC observer: {0}")]
+    MpcObserver(String),
+    /// MPC: the hard input constraints cannot be met from the previous input within the rate bounds.
+    #[error("MPC sample {sample}: the input bounds cannot be reached from u = {u_prev:?} within the rate bounds")]
+    MpcInfeasible {
+        /// The sample index.
+        sample: u64,
+        /// The previous input.
+        u_prev: Vec<f64>,
+    },
+    /// MPC: the QP solver failed at a sample (`source` is one of the `Qp*` variants).
+    #[error("MPC sample {sample}: {source}")]
+    MpcQp {
+        /// The sample index.
+        sample: u64,
+        /// The solver's error.
+        source: Box<ControlError>,
+    },
+    /// MPC: a measurement or set point has the wrong length or is not finite.
+    #[error("MPC sample {sample}: {message}")]
+    MpcInput {
+        /// The sample index.
+        sample: u64,
+        /// What is wrong.
+        message: String,
+    },
+    /// QP: `H` is not symmetric positive definite (the Cholesky pivot at `index` is not positive).
+    #[error("the QP Hessian is not positive definite (Cholesky pivot {index} = {pivot:e})")]
+    QpNotPositiveDefinite {
+        /// Row of the failing pivot.
+        index: usize,
+        /// Its value.
+        pivot: f64,
+    },
+    /// QP: a vector or matrix has the wrong size.
+    #[error("QP dimension mismatch: {what} has length {got}, expected {expected}")]
+    QpDimension {
+        /// Which argument.
+        what: &'static str,
+        /// Its size.
+        got: usize,
+        /// The size required.
+        expected: usize,
+    },
+    /// QP: the starting point violates constraint `constraint` by `violation`.
+    #[error("the QP starting point violates constraint {constraint} by {violation:e}")]
+    QpInfeasibleStart {
+        /// Index of the most violated constraint.
+        constraint: usize,
+        /// By how much (`a_i'x - b_i`).
+        violation: f64,
+    },
+    /// QP: no optimum within the iteration limit (cycling on a degenerate problem).
+    #[error("the QP active-set method did not converge in {iterations} iterations")]
+    QpIterationLimit {
+        /// Iterations made.
+        iterations: usize,
+    },
+    /// QP: a non-finite number in the data or during the solve.
+    #[error("non-finite number in the QP ({what})")]
+    QpNonFinite {
+        /// Where it appeared.
+        what: &'static str,
     },
 }
 

@@ -26,51 +26,9 @@
 pub mod qp;
 
 use nalgebra::{DMatrix, DVector};
-pub use qp::{DenseQp, QpError, QpInfo};
+pub use qp::{DenseQp, QpInfo};
 
-/// What can go wrong building or running an MPC.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum MpcError {
-    /// The model matrices are inconsistent or not finite.
-    #[error("MPC model: {0}")]
-    Model(String),
-    /// A configuration value is out of range.
-    #[error("MPC setting `{key}`: {message}")]
-    Config {
-        /// The setting's name.
-        key: &'static str,
-        /// What is wrong.
-        message: String,
-    },
-    /// The steady-state Kalman filter could not be computed.
-    #[error("MPC observer: {0}")]
-    Observer(String),
-    /// The hard input constraints cannot be met from the previous input within the rate bounds.
-    #[error("MPC sample {sample}: the input bounds cannot be reached from u = {u_prev:?} within the rate bounds")]
-    Infeasible {
-        /// The sample index.
-        sample: u64,
-        /// The previous input.
-        u_prev: Vec<f64>,
-    },
-    /// The QP solver failed.
-    #[error("MPC sample {sample}: {source}")]
-    Qp {
-        /// The sample index.
-        sample: u64,
-        /// The solver's error.
-        source: QpError,
-    },
-    /// A measurement or set point has the wrong length or is not finite.
-    #[error("MPC sample {sample}: {message}")]
-    Input {
-        /// The sample index.
-        sample: u64,
-        /// What is wrong.
-        message: String,
-    },
-}
+use crate::ControlError;
 
 /// A discrete-time state-space model `x[k+1] = A x[k] + B u[k]`, `y[k] = C x[k]` with sample time `ts`.
 #[derive(Debug, Clone, PartialEq)]
@@ -92,31 +50,31 @@ impl StateSpace {
         b: DMatrix<f64>,
         c: DMatrix<f64>,
         ts: f64,
-    ) -> Result<Self, MpcError> {
+    ) -> Result<Self, ControlError> {
         let nx = a.nrows();
         if nx == 0 || a.ncols() != nx {
-            return Err(MpcError::Model(format!(
+            return Err(ControlError::MpcModel(format!(
                 "A must be square and non-empty, got {}x{}",
                 a.nrows(),
                 a.ncols()
             )));
         }
         if b.nrows() != nx || b.ncols() == 0 {
-            return Err(MpcError::Model(format!(
+            return Err(ControlError::MpcModel(format!(
                 "B must have {nx} rows and at least one column, got {}x{}",
                 b.nrows(),
                 b.ncols()
             )));
         }
         if c.ncols() != nx || c.nrows() == 0 {
-            return Err(MpcError::Model(format!(
+            return Err(ControlError::MpcModel(format!(
                 "C must have {nx} columns and at least one row, got {}x{}",
                 c.nrows(),
                 c.ncols()
             )));
         }
         if !(ts.is_finite() && ts > 0.0) {
-            return Err(MpcError::Model(format!(
+            return Err(ControlError::MpcModel(format!(
                 "sample time must be positive, got {ts}"
             )));
         }
@@ -125,7 +83,9 @@ impl StateSpace {
             .chain(c.iter())
             .any(|v| !v.is_finite())
         {
-            return Err(MpcError::Model("non-finite entry in A, B or C".into()));
+            return Err(ControlError::MpcModel(
+                "non-finite entry in A, B or C".into(),
+            ));
         }
         Ok(StateSpace { a, b, c, ts })
     }
@@ -138,7 +98,7 @@ impl StateSpace {
         b: &DMatrix<f64>,
         c: &DMatrix<f64>,
         ts: f64,
-    ) -> Result<Self, MpcError> {
+    ) -> Result<Self, ControlError> {
         // validate shapes with a placeholder discrete model first
         StateSpace::discrete(a.clone(), b.clone(), c.clone(), ts)?;
         let (nx, nu) = (a.nrows(), b.ncols());
@@ -295,8 +255,8 @@ pub struct Mpc {
     xz: Vec<f64>,
 }
 
-fn config(key: &'static str, message: impl Into<String>) -> MpcError {
-    MpcError::Config {
+fn config(key: &'static str, message: impl Into<String>) -> ControlError {
+    ControlError::MpcConfig {
         key,
         message: message.into(),
     }
@@ -306,7 +266,7 @@ impl Mpc {
     /// Build the controller: prediction matrices, the QP (Hessian factorised once), the Kalman gain.
     /// The initial estimate is `x = 0`, `d = 0` and the previous input `u = 0` (deviation variables at
     /// the operating point); see [`Mpc::set_state`].
-    pub fn new(model: StateSpace, cfg: MpcConfig) -> Result<Self, MpcError> {
+    pub fn new(model: StateSpace, cfg: MpcConfig) -> Result<Self, ControlError> {
         let (nx, nu, ny) = (model.nx(), model.nu(), model.ny());
         let (p, m) = (cfg.prediction_horizon, cfg.control_horizon);
         if p == 0 {
@@ -501,11 +461,14 @@ impl Mpc {
         }
         let amat = DMatrix::from_fn(arows.len(), n_var, |r, c| arows[r][c]);
         let qp = DenseQp::new(&h, &amat).map_err(|e| match e {
-            QpError::NotPositiveDefinite { .. } => config(
+            ControlError::QpNotPositiveDefinite { .. } => config(
                 "move_weight",
                 format!("the QP Hessian Theta'Q Theta + W is singular ({e}); raise the move weight or the output weight"),
             ),
-            other => MpcError::Qp { sample: 0, source: other },
+            other => ControlError::MpcQp {
+                sample: 0,
+                source: Box::new(other),
+            },
         })?;
 
         let kalman = kalman_gain(&model, w)?;
@@ -581,10 +544,10 @@ impl Mpc {
 
     /// One controller sample: correct the estimate with the measurement `y` (ny), solve the QP for the
     /// set point `r` (ny, held over the horizon), advance the estimate, and return the input `u(k)` (nu).
-    pub fn step(&mut self, y: &[f64], r: &[f64]) -> Result<&[f64], MpcError> {
+    pub fn step(&mut self, y: &[f64], r: &[f64]) -> Result<&[f64], ControlError> {
         let (nx, ny) = (self.model.nx(), self.model.ny());
         if y.len() != ny || y.iter().any(|v| !v.is_finite()) {
-            return Err(MpcError::Input {
+            return Err(ControlError::MpcInput {
                 sample: self.sample,
                 message: format!("measurement must be {ny} finite values, got {y:?}"),
             });
@@ -642,11 +605,11 @@ impl Mpc {
         d: &[f64],
         u_prev: &[f64],
         r: &[f64],
-    ) -> Result<&[f64], MpcError> {
+    ) -> Result<&[f64], ControlError> {
         self.x_hat.iter_mut().zip(x).for_each(|(a, b)| *a = *b);
         self.d_hat.iter_mut().zip(d).for_each(|(a, b)| *a = *b);
         if u_prev.len() != self.u_prev.len() {
-            return Err(MpcError::Input {
+            return Err(ControlError::MpcInput {
                 sample: self.sample,
                 message: "u_prev has the wrong length".into(),
             });
@@ -659,11 +622,11 @@ impl Mpc {
         Ok(&self.plan)
     }
 
-    fn optimise_current(&mut self, r: &[f64]) -> Result<(), MpcError> {
+    fn optimise_current(&mut self, r: &[f64]) -> Result<(), ControlError> {
         let (nx, nu, ny) = (self.model.nx(), self.model.nu(), self.model.ny());
         let p = self.cfg.prediction_horizon;
         if r.len() != ny || r.iter().any(|v| !v.is_finite()) {
-            return Err(MpcError::Input {
+            return Err(ControlError::MpcInput {
                 sample: self.sample,
                 message: format!("set point must be {ny} finite values, got {r:?}"),
             });
@@ -705,17 +668,18 @@ impl Mpc {
             };
         }
         match self.solve_from(self.have_plan) {
-            Err(MpcError::Qp {
-                source: QpError::InfeasibleStart { .. },
-                ..
-            }) if self.have_plan => self.solve_from(false),
+            Err(ControlError::MpcQp { ref source, .. })
+                if self.have_plan && matches!(**source, ControlError::QpInfeasibleStart { .. }) =>
+            {
+                self.solve_from(false)
+            }
             other => other,
         }
     }
 
     /// Build the starting point (warm: the shifted plan; cold: the fastest move into the input box) and
     /// solve the QP whose `g` and `b` are already assembled.
-    fn solve_from(&mut self, warm: bool) -> Result<(), MpcError> {
+    fn solve_from(&mut self, warm: bool) -> Result<(), ControlError> {
         let (nu, m) = (self.model.nu(), self.cfg.control_horizon);
         // Warm start: the previous plan shifted by one move (feasible for the hard constraints because
         // u_prev is the input that plan applied); else the fastest move into the input box.
@@ -742,7 +706,7 @@ impl Mpc {
                     let first = self.u_prev[j] + self.x0[j];
                     first < self.cfg.u_min[j] - 1e-12 || first > self.cfg.u_max[j] + 1e-12
                 } {
-                    return Err(MpcError::Infeasible {
+                    return Err(ControlError::MpcInfeasible {
                         sample: self.sample,
                         u_prev: self.u_prev.clone(),
                     });
@@ -772,7 +736,12 @@ impl Mpc {
         self.plan.copy_from_slice(&self.x0);
         let info = match self.qp.solve(&self.g, &self.bvec, &mut self.plan) {
             Ok(info) => info,
-            Err(e) => return Err(MpcError::Qp { sample, source: e }),
+            Err(e) => {
+                return Err(ControlError::MpcQp {
+                    sample,
+                    source: Box::new(e),
+                })
+            }
         };
         self.info = info;
         self.have_plan = true;
@@ -782,7 +751,7 @@ impl Mpc {
 
 /// Steady-state Kalman gain (filter form, `z+ = z- + K (y - C z-)`) of the model augmented with an
 /// integrating output disturbance, from the discrete Riccati equation iterated to convergence.
-fn kalman_gain(model: &StateSpace, w: ObserverWeights) -> Result<DMatrix<f64>, MpcError> {
+fn kalman_gain(model: &StateSpace, w: ObserverWeights) -> Result<DMatrix<f64>, ControlError> {
     let (nx, ny) = (model.nx(), model.ny());
     let nz = nx + ny;
     let mut az = DMatrix::<f64>::identity(nz, nz);
@@ -806,7 +775,7 @@ fn kalman_gain(model: &StateSpace, w: ObserverWeights) -> Result<DMatrix<f64>, M
         let s = &cz * &p * cz.transpose() + &r;
         let s_inv = s
             .try_inverse()
-            .ok_or_else(|| MpcError::Observer("innovation covariance is singular".into()))?;
+            .ok_or_else(|| ControlError::MpcObserver("innovation covariance is singular".into()))?;
         let k = &p * cz.transpose() * &s_inv;
         let p_post = &p - &k * &cz * &p;
         let p_next = &az * &p_post * az.transpose() + &q;
@@ -814,19 +783,19 @@ fn kalman_gain(model: &StateSpace, w: ObserverWeights) -> Result<DMatrix<f64>, M
         let scale = p_next.amax().max(1e-300);
         p = p_next;
         if !delta.is_finite() {
-            return Err(MpcError::Observer(
+            return Err(ControlError::MpcObserver(
                 "the Riccati iteration diverged (is the model detectable?)".into(),
             ));
         }
         if delta <= 1e-13 * scale {
             let s = &cz * &p * cz.transpose() + &r;
-            let s_inv = s
-                .try_inverse()
-                .ok_or_else(|| MpcError::Observer("innovation covariance is singular".into()))?;
+            let s_inv = s.try_inverse().ok_or_else(|| {
+                ControlError::MpcObserver("innovation covariance is singular".into())
+            })?;
             return Ok(&p * cz.transpose() * s_inv);
         }
     }
-    Err(MpcError::Observer("the Riccati iteration did not converge (an eigenvalue of A at 1 makes the disturbance unobservable)".into()))
+    Err(ControlError::MpcObserver("the Riccati iteration did not converge (an eigenvalue of A at 1 makes the disturbance unobservable)".into()))
 }
 
 #[cfg(test)]
@@ -1103,7 +1072,7 @@ mod tests {
         let model = tank_model(10.0);
         assert!(matches!(
             Mpc::new(model.clone(), MpcConfig::siso(5, 6, 0.0)),
-            Err(MpcError::Config {
+            Err(ControlError::MpcConfig {
                 key: "control_horizon",
                 ..
             })
@@ -1113,7 +1082,7 @@ mod tests {
         cfg.u_max = vec![0.0];
         assert!(matches!(
             Mpc::new(model.clone(), cfg),
-            Err(MpcError::Config { .. })
+            Err(ControlError::MpcConfig { .. })
         ));
         let mut cfg = MpcConfig::siso(5, 2, 0.0);
         cfg.u_min = vec![0.0];
@@ -1126,7 +1095,7 @@ mod tests {
         );
         assert!(matches!(
             mpc.step(&[f64::NAN], &[1.0]),
-            Err(MpcError::Input { .. })
+            Err(ControlError::MpcInput { .. })
         ));
     }
 }

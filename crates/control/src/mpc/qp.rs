@@ -18,51 +18,8 @@
 // Dense numerical kernels read most clearly with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
+use crate::ControlError;
 use nalgebra::DMatrix;
-
-/// What can go wrong building or solving a QP.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum QpError {
-    /// `H` is not symmetric positive definite (the Cholesky pivot at `index` is not positive).
-    #[error("the QP Hessian is not positive definite (Cholesky pivot {index} = {pivot:e})")]
-    NotPositiveDefinite {
-        /// Row of the failing pivot.
-        index: usize,
-        /// Its value.
-        pivot: f64,
-    },
-    /// A vector or matrix has the wrong size.
-    #[error("QP dimension mismatch: {what} has length {got}, expected {expected}")]
-    Dimension {
-        /// Which argument.
-        what: &'static str,
-        /// Its size.
-        got: usize,
-        /// The size required.
-        expected: usize,
-    },
-    /// The starting point violates constraint `constraint` by `violation`.
-    #[error("the QP starting point violates constraint {constraint} by {violation:e}")]
-    InfeasibleStart {
-        /// Index of the most violated constraint.
-        constraint: usize,
-        /// By how much (`a_i'x - b_i`).
-        violation: f64,
-    },
-    /// No optimum within the iteration limit (cycling on a degenerate problem).
-    #[error("the QP active-set method did not converge in {iterations} iterations")]
-    IterationLimit {
-        /// Iterations made.
-        iterations: usize,
-    },
-    /// A non-finite number in the data or during the solve.
-    #[error("non-finite number in the QP ({what})")]
-    NonFinite {
-        /// Where it appeared.
-        what: &'static str,
-    },
-}
 
 /// How a solve went.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -108,24 +65,24 @@ pub struct DenseQp {
 
 impl DenseQp {
     /// Build the solver for Hessian `h` and constraint matrix `a` (may have zero rows).
-    pub fn new(h: &DMatrix<f64>, a: &DMatrix<f64>) -> Result<Self, QpError> {
+    pub fn new(h: &DMatrix<f64>, a: &DMatrix<f64>) -> Result<Self, ControlError> {
         let n = h.nrows();
         if h.ncols() != n {
-            return Err(QpError::Dimension {
+            return Err(ControlError::QpDimension {
                 what: "H columns",
                 got: h.ncols(),
                 expected: n,
             });
         }
         if a.ncols() != n && a.nrows() > 0 {
-            return Err(QpError::Dimension {
+            return Err(ControlError::QpDimension {
                 what: "A columns",
                 got: a.ncols(),
                 expected: n,
             });
         }
         if h.iter().chain(a.iter()).any(|x| !x.is_finite()) {
-            return Err(QpError::NonFinite { what: "H or A" });
+            return Err(ControlError::QpNonFinite { what: "H or A" });
         }
         let m = a.nrows();
         let mut hv = vec![0.0; n * n];
@@ -194,31 +151,31 @@ impl DenseQp {
     /// Solve for gradient term `g` (length n) and bounds `b` (length m; `+inf` allowed for an inactive
     /// row). `x` holds a feasible starting point on entry (the warm start) and the optimum on return.
     /// Constraints active at the start (within the feasibility tolerance) form the initial working set.
-    pub fn solve(&mut self, g: &[f64], b: &[f64], x: &mut [f64]) -> Result<QpInfo, QpError> {
+    pub fn solve(&mut self, g: &[f64], b: &[f64], x: &mut [f64]) -> Result<QpInfo, ControlError> {
         let (n, m) = (self.n, self.m);
         if g.len() != n {
-            return Err(QpError::Dimension {
+            return Err(ControlError::QpDimension {
                 what: "g",
                 got: g.len(),
                 expected: n,
             });
         }
         if b.len() != m {
-            return Err(QpError::Dimension {
+            return Err(ControlError::QpDimension {
                 what: "b",
                 got: b.len(),
                 expected: m,
             });
         }
         if x.len() != n {
-            return Err(QpError::Dimension {
+            return Err(ControlError::QpDimension {
                 what: "x",
                 got: x.len(),
                 expected: n,
             });
         }
         if g.iter().chain(x.iter()).any(|v| !v.is_finite()) || b.iter().any(|v| v.is_nan()) {
-            return Err(QpError::NonFinite {
+            return Err(ControlError::QpNonFinite {
                 what: "g, b or the start x",
             });
         }
@@ -231,7 +188,7 @@ impl DenseQp {
             }
         }
         if m > 0 && worst.1 > self.feasibility_tol * (1.0 + b[worst.0].abs()) {
-            return Err(QpError::InfeasibleStart {
+            return Err(ControlError::QpInfeasibleStart {
                 constraint: worst.0,
                 violation: worst.1,
             });
@@ -255,14 +212,14 @@ impl DenseQp {
         let mut at_eqp_min = false;
         loop {
             if iterations >= self.max_iterations {
-                return Err(QpError::IterationLimit { iterations });
+                return Err(ControlError::QpIterationLimit { iterations });
             }
             iterations += 1;
             self.step_direction(g, x);
             let pnorm = self.p.iter().fold(0.0f64, |a, v| a.max(v.abs()));
             let xnorm = x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
             if !pnorm.is_finite() {
-                return Err(QpError::NonFinite { what: "step" });
+                return Err(ControlError::QpNonFinite { what: "step" });
             }
             if at_eqp_min || pnorm <= 1e-13 * (1.0 + xnorm) {
                 // Stationary on the working set: check the multipliers.
@@ -405,7 +362,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// In-place lower Cholesky of a row-major n x n matrix (upper part zeroed).
-fn cholesky_in_place(m: &mut [f64], n: usize) -> Result<(), QpError> {
+fn cholesky_in_place(m: &mut [f64], n: usize) -> Result<(), ControlError> {
     let scale = (0..n).fold(0.0f64, |a, i| a.max(m[i * n + i].abs()));
     for j in 0..n {
         let mut d = m[j * n + j];
@@ -413,7 +370,7 @@ fn cholesky_in_place(m: &mut [f64], n: usize) -> Result<(), QpError> {
             d -= m[j * n + q] * m[j * n + q];
         }
         if d <= 1e-14 * scale || !d.is_finite() {
-            return Err(QpError::NotPositiveDefinite { index: j, pivot: d });
+            return Err(ControlError::QpNotPositiveDefinite { index: j, pivot: d });
         }
         let d = d.sqrt();
         m[j * n + j] = d;
@@ -688,7 +645,7 @@ pub(crate) mod tests {
         let a = DMatrix::<f64>::zeros(0, 2);
         assert!(matches!(
             DenseQp::new(&h, &a),
-            Err(QpError::NotPositiveDefinite { .. })
+            Err(ControlError::QpNotPositiveDefinite { .. })
         ));
         let h = DMatrix::<f64>::identity(2, 2);
         let a = DMatrix::from_row_slice(1, 2, &[1.0, 0.0]);
@@ -696,11 +653,11 @@ pub(crate) mod tests {
         let mut x = [2.0, 0.0];
         assert!(matches!(
             qp.solve(&[0.0, 0.0], &[1.0], &mut x),
-            Err(QpError::InfeasibleStart { constraint: 0, .. })
+            Err(ControlError::QpInfeasibleStart { constraint: 0, .. })
         ));
         assert!(matches!(
             qp.solve(&[0.0], &[1.0], &mut x),
-            Err(QpError::Dimension { .. })
+            Err(ControlError::QpDimension { .. })
         ));
     }
 }
