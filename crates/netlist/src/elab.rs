@@ -181,6 +181,15 @@ pub enum ElementKind {
         ron: f64,
         roff: f64,
     },
+    /// Ideal switch whose gate a Rust controller sets (`ControlIo::set_gate`); `closed`: the netlist's
+    /// controller closes it at t = 0.
+    Switch {
+        a: String,
+        b: String,
+        closed: bool,
+        ron: f64,
+        roff: f64,
+    },
     /// IGBT with anti-parallel diode; `ctrl` = gate control nodes when netlist-gated.
     Igbt {
         c: String,
@@ -535,8 +544,28 @@ impl<'d> Elab<'d> {
         for n in names {
             let _ = self.eval_param(scope, &n);
         }
+        self.body(stmts, scope, chain);
+    }
+
+    /// Elaborate the elements of `stmts` in `scope`, choosing one branch of each `.if` block.
+    fn body(&mut self, stmts: &[Stmt], scope: &Rc<Scope>, chain: &mut Vec<String>) {
         for s in stmts {
             match s {
+                Stmt::If(branches) => {
+                    for (cond, body) in branches {
+                        let take = match cond {
+                            None => true,
+                            Some(c) => match self.eval(c, scope) {
+                                Some(v) => v != 0.0,
+                                None => break, // reported; elaborate no branch
+                            },
+                        };
+                        if take {
+                            self.body(body, scope, chain);
+                            break;
+                        }
+                    }
+                }
                 Stmt::Elem(e) => self.element(e, scope, chain),
                 Stmt::Tran(t) if !scope.prefix.is_empty() || !chain.is_empty() => {
                     self.diags.error(&t.span, "`.tran` inside a subcircuit")
@@ -960,6 +989,7 @@ impl<'d> Elab<'d> {
             EmtKind::Xfmr => (&["v", "r", "l", "rm", "lm"], &[]),
             EmtKind::Xfmr3 => (&["conn", "vll", "r", "l", "rm", "lm"], &[]),
             EmtKind::Breaker => (&["t", "ron", "roff"], &["closed", "izero"]),
+            EmtKind::Switch => (&["ron", "roff"], &["closed"]),
             EmtKind::Igbt => (&["ctrl", "vt", "vh", "ron", "roff", "rd", "vfd"], &[]),
             EmtKind::Vext | EmtKind::Iext => (&["init"], &[]),
         };
@@ -1218,6 +1248,19 @@ impl<'d> Elab<'d> {
                     roff,
                 }
             }
+            EmtKind::Switch => {
+                let ron = one(self, "ron", Some(1e-3));
+                let roff = one(self, "roff", Some(1e6));
+                let ron = self.positive(ron, sp, "ron")?;
+                let roff = self.positive(roff, sp, "roff")?;
+                ElementKind::Switch {
+                    a: nodes[0].clone(),
+                    b: nodes[1].clone(),
+                    closed: flags.iter().any(|x| x.name == "closed"),
+                    ron,
+                    roff,
+                }
+            }
             EmtKind::Igbt => {
                 let ctrl = match get("ctrl") {
                     None => None,
@@ -1304,6 +1347,19 @@ impl<'d> Elab<'d> {
 /// Elaborate a parsed netlist. Errors and warnings go to `diags`; the result is meaningful only when
 /// `diags` has no errors.
 pub fn elaborate(parsed: &crate::parse::Parsed, diags: &mut Diagnostics) -> Netlist {
+    elaborate_with(parsed, &[], None, diags)
+}
+
+/// [`elaborate`] with top-level parameter overrides: each `(name, value)` replaces the value of the
+/// top-level `.param name` (as if the line said `.param name=value`; parameters defined from it follow).
+/// A name that is not a top-level parameter is an error at `origin` (the top file's first line when
+/// `None` is given by a caller without a file).
+pub fn elaborate_with(
+    parsed: &crate::parse::Parsed,
+    overrides: &[(&str, f64)],
+    origin: Option<&Span>,
+    diags: &mut Diagnostics,
+) -> Netlist {
     let mut el = Elab {
         diags,
         out: Netlist {
@@ -1321,6 +1377,36 @@ pub fn elaborate(parsed: &crate::parse::Parsed, diags: &mut Diagnostics) -> Netl
         HashMap::new(),
         HashMap::new(),
     );
+    for (name, value) in overrides {
+        let key = name.to_ascii_lowercase();
+        let known = top.params.borrow().contains_key(&key);
+        let at = origin
+            .cloned()
+            .unwrap_or_else(|| Span::new(&std::sync::Arc::from("<netlist>"), 1, 1));
+        if !known {
+            let mut names: Vec<String> = top.params.borrow().keys().cloned().collect();
+            names.sort();
+            el.diags.error(
+                &at,
+                format!(
+                    "parameter override `{key}={value}`: the netlist has no top-level `.param {key}` \
+                     (its top-level parameters: {})",
+                    if names.is_empty() {
+                        "none".to_string()
+                    } else {
+                        names.join(" ")
+                    }
+                ),
+            );
+        } else if !value.is_finite() {
+            el.diags.error(
+                &at,
+                format!("parameter override `{key}={value}`: not a finite number"),
+            );
+        } else {
+            top.params.borrow_mut().insert(key, PState::Done(*value));
+        }
+    }
     // .tran first: SIN and PULSE defaults depend on it
     let mut tran_span: Option<Span> = None;
     for s in &parsed.stmts {

@@ -11,6 +11,8 @@ pub enum Expr {
     Var(String, usize),
     /// Unary minus.
     Neg(Box<Expr>),
+    /// Logical not `!` (1 if the operand is zero, else 0).
+    Not(Box<Expr>),
     /// A binary operation.
     Bin(Op, Box<Expr>, Box<Expr>),
     /// A function call.
@@ -30,6 +32,22 @@ pub enum Op {
     Div,
     /// `^` (also `**`)
     Pow,
+    /// `==` (1 if equal, else 0; as ngspice)
+    Eq,
+    /// `!=`
+    Ne,
+    /// `<`
+    Lt,
+    /// `<=`
+    Le,
+    /// `>`
+    Gt,
+    /// `>=`
+    Ge,
+    /// `&&` (1 if both are non-zero)
+    And,
+    /// `||` (1 if either is non-zero)
+    Or,
 }
 
 /// Built-in functions.
@@ -105,8 +123,47 @@ impl<'a> P<'a> {
         rest[..n.max(1).min(rest.len())].to_string()
     }
 
-    // expr := term (('+'|'-') term)*
+    // expr := and ('||' and)*
     fn expr(&mut self) -> Result<Expr, ExprError> {
+        let mut lhs = self.and()?;
+        while self.peek() == Some(b'|') && self.s.as_bytes().get(self.i + 1) == Some(&b'|') {
+            self.i += 2;
+            let rhs = self.and()?;
+            lhs = Expr::Bin(Op::Or, Box::new(lhs), Box::new(rhs));
+        }
+        Ok(lhs)
+    }
+    // and := cmp ('&&' cmp)*
+    fn and(&mut self) -> Result<Expr, ExprError> {
+        let mut lhs = self.cmp()?;
+        while self.peek() == Some(b'&') && self.s.as_bytes().get(self.i + 1) == Some(&b'&') {
+            self.i += 2;
+            let rhs = self.cmp()?;
+            lhs = Expr::Bin(Op::And, Box::new(lhs), Box::new(rhs));
+        }
+        Ok(lhs)
+    }
+    // cmp := sum (('=='|'!='|'<'|'<='|'>'|'>=') sum)*
+    fn cmp(&mut self) -> Result<Expr, ExprError> {
+        let mut lhs = self.sum()?;
+        loop {
+            let next = self.s.as_bytes().get(self.i + 1).copied();
+            let (op, len) = match (self.peek(), next) {
+                (Some(b'='), Some(b'=')) => (Op::Eq, 2),
+                (Some(b'!'), Some(b'=')) => (Op::Ne, 2),
+                (Some(b'<'), Some(b'=')) => (Op::Le, 2),
+                (Some(b'>'), Some(b'=')) => (Op::Ge, 2),
+                (Some(b'<'), _) => (Op::Lt, 1),
+                (Some(b'>'), _) => (Op::Gt, 1),
+                _ => return Ok(lhs),
+            };
+            self.i += len;
+            let rhs = self.sum()?;
+            lhs = Expr::Bin(op, Box::new(lhs), Box::new(rhs));
+        }
+    }
+    // sum := term (('+'|'-') term)*
+    fn sum(&mut self) -> Result<Expr, ExprError> {
         let mut lhs = self.term()?;
         loop {
             let op = match self.peek() {
@@ -133,7 +190,7 @@ impl<'a> P<'a> {
             lhs = Expr::Bin(op, Box::new(lhs), Box::new(rhs));
         }
     }
-    // unary := ('-'|'+') unary | power
+    // unary := ('-'|'+'|'!') unary | power
     fn unary(&mut self) -> Result<Expr, ExprError> {
         match self.peek() {
             Some(b'-') => {
@@ -143,6 +200,10 @@ impl<'a> P<'a> {
             Some(b'+') => {
                 self.i += 1;
                 self.unary()
+            }
+            Some(b'!') if self.s.as_bytes().get(self.i + 1) != Some(&b'=') => {
+                self.i += 1;
+                Ok(Expr::Not(Box::new(self.unary()?)))
             }
             _ => self.power(),
         }
@@ -235,6 +296,15 @@ pub fn parse(s: &str) -> Result<Expr, ExprError> {
     Ok(e)
 }
 
+/// 1.0 for true, 0.0 for false (the value of a comparison, as in ngspice).
+fn truth(b: bool) -> f64 {
+    if b {
+        1.0
+    } else {
+        0.0
+    }
+}
+
 impl Expr {
     /// Evaluate with `lookup` giving parameter values (`Err` carries a message for an unknown or
     /// invalid parameter and the variable's byte offset).
@@ -246,9 +316,18 @@ impl Expr {
             Expr::Num(v) => *v,
             Expr::Var(n, off) => lookup(n, *off)?,
             Expr::Neg(e) => -e.eval(lookup)?,
+            Expr::Not(e) => truth(e.eval(lookup)? == 0.0),
             Expr::Bin(op, a, b) => {
                 let (a, b) = (a.eval(lookup)?, b.eval(lookup)?);
                 match op {
+                    Op::Eq => truth(a == b),
+                    Op::Ne => truth(a != b),
+                    Op::Lt => truth(a < b),
+                    Op::Le => truth(a <= b),
+                    Op::Gt => truth(a > b),
+                    Op::Ge => truth(a >= b),
+                    Op::And => truth(a != 0.0 && b != 0.0),
+                    Op::Or => truth(a != 0.0 || b != 0.0),
                     Op::Add => a + b,
                     Op::Sub => a - b,
                     Op::Mul => a * b,
@@ -277,7 +356,7 @@ impl Expr {
         match self {
             Expr::Num(_) => {}
             Expr::Var(n, _) => out.push(n.clone()),
-            Expr::Neg(e) => e.vars(out),
+            Expr::Neg(e) | Expr::Not(e) => e.vars(out),
             Expr::Bin(_, a, b) => {
                 a.vars(out);
                 b.vars(out);
@@ -330,6 +409,26 @@ mod tests {
         assert!((ev("cos(pi)") + 1.0).abs() < 1e-15);
         assert!((ev("log(exp(2))") - 2.0).abs() < 1e-15);
         assert!((ev("2*PI") - std::f64::consts::TAU).abs() < 1e-15);
+    }
+
+    #[test]
+    fn comparisons_and_logic() {
+        assert_eq!(ev("a == 2"), 1.0);
+        assert_eq!(ev("a != 2"), 0.0);
+        assert_eq!(ev("a < b_2"), 1.0);
+        assert_eq!(ev("a <= 2"), 1.0);
+        assert_eq!(ev("a > 2"), 0.0);
+        assert_eq!(ev("a >= 3"), 0.0);
+        // arithmetic binds tighter than comparison, comparison tighter than && and ||
+        assert_eq!(ev("a + 1 == b_2"), 1.0);
+        assert_eq!(ev("a == 2 && b_2 == 3"), 1.0);
+        assert_eq!(ev("a == 1 || b_2 == 3 && a == 2"), 1.0);
+        assert_eq!(ev("(a == 1 || b_2 == 3) && a == 0"), 0.0);
+        assert_eq!(ev("!(a == 2)"), 0.0);
+        assert_eq!(ev("!0"), 1.0);
+        assert_eq!(ev("2*(a > 1)"), 2.0);
+        assert!(parse("a = 2").is_err());
+        assert!(parse("a & 2").is_err());
     }
 
     #[test]

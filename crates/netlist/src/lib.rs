@@ -59,9 +59,20 @@ pub struct Loaded {
 
 /// Parse and validate netlist text; `path` names it in diagnostics and anchors relative includes.
 pub fn load_str(path: &Path, text: &str, files: &dyn parse::Files) -> Result<Loaded, NetlistError> {
+    load_str_with_params(path, text, files, &[])
+}
+
+/// [`load_str`] with top-level parameter overrides (see [`load_with_params`]).
+pub fn load_str_with_params(
+    path: &Path,
+    text: &str,
+    files: &dyn parse::Files,
+    params: &[(&str, f64)],
+) -> Result<Loaded, NetlistError> {
     let mut diags = Diagnostics::default();
     let parsed = parse::Parser::new(files, &mut diags).parse_top(path, text);
-    let netlist = elab::elaborate(&parsed, &mut diags);
+    let origin = Span::new(&std::sync::Arc::from(path.display().to_string()), 1, 1);
+    let netlist = elab::elaborate_with(&parsed, params, Some(&origin), &mut diags);
     // report in file order (files in order of first mention), then line and column
     let mut order: Vec<std::sync::Arc<str>> = Vec::new();
     for d in &diags.items {
@@ -89,11 +100,19 @@ pub fn load_str(path: &Path, text: &str, files: &dyn parse::Files) -> Result<Loa
 
 /// Read, parse and validate a netlist file.
 pub fn load(path: &Path) -> Result<Loaded, NetlistError> {
+    load_with_params(path, &[])
+}
+
+/// Read, parse and validate a netlist file with top-level parameter overrides: each `(name, value)`
+/// replaces the value of the netlist's top-level `.param name` (names are case-insensitive; parameters
+/// and `.if` conditions defined from it follow). A name that is not a top-level parameter is an error
+/// at the netlist's `file:1:1` naming the parameter and listing the netlist's top-level parameters.
+pub fn load_with_params(path: &Path, params: &[(&str, f64)]) -> Result<Loaded, NetlistError> {
     let text = std::fs::read_to_string(path).map_err(|e| NetlistError::Io {
         path: path.display().to_string(),
         source: e,
     })?;
-    load_str(path, &text, &parse::RealFiles)
+    load_str_with_params(path, &text, &parse::RealFiles, params)
 }
 
 #[cfg(test)]

@@ -27,12 +27,13 @@ pub struct Built {
 }
 
 /// Drives `.emt igbt ... ctrl=cp,cn` gates from their control voltage (comparator with hysteresis,
-/// evaluated every step, acting from the next step) and sets the `init=` values of `.emt vext`/`iext`
-/// sources at t = 0.
+/// evaluated every step, acting from the next step), sets the `init=` values of `.emt vext`/`iext`
+/// sources and closes the `.emt switch ... closed` switches at t = 0 (from the first step on).
 #[derive(Debug, Clone, Default)]
 pub struct NetlistControl {
     gates: Vec<Gate>,
     inits: Vec<(ElementId, f64)>,
+    closed: Vec<ElementId>,
     started: bool,
 }
 
@@ -49,7 +50,7 @@ struct Gate {
 impl NetlistControl {
     /// Whether there is anything to drive (otherwise the controller need not be passed to `run`).
     pub fn is_needed(&self) -> bool {
-        !self.gates.is_empty() || !self.inits.is_empty()
+        !self.gates.is_empty() || !self.inits.is_empty() || !self.closed.is_empty()
     }
 }
 
@@ -59,6 +60,9 @@ impl Controller for NetlistControl {
             self.started = true;
             for &(id, v) in &self.inits {
                 io.set_source(id, v);
+            }
+            for &id in &self.closed {
+                io.set_gate(id, true, None);
             }
         }
         for g in &mut self.gates {
@@ -287,6 +291,24 @@ pub fn build(netlist: &Netlist) -> Result<Built, NetlistError> {
                     let id = c.add_time_switch(name, a, b, m, *closed, times.clone(), *izero)?;
                     currents.insert(name.into(), (id, None));
                 }
+                ElementKind::Switch {
+                    a,
+                    b,
+                    closed,
+                    ron,
+                    roff,
+                } => {
+                    let (a, b) = (c.node(a), c.node(b));
+                    let m = SwitchModel {
+                        ron: *ron,
+                        roff: *roff,
+                    };
+                    let id = c.add_gate_switch(name, a, b, m)?;
+                    if *closed {
+                        control.closed.push(id);
+                    }
+                    currents.insert(name.into(), (id, None));
+                }
                 ElementKind::Igbt {
                     c: col,
                     e: emi,
@@ -383,8 +405,23 @@ impl Built {
         }
     }
 
-    /// The element id of a netlist element name (`x1.q1`), for a Rust controller.
+    /// The element id of a netlist element name (`x1.q1`, case-insensitive), for a Rust controller.
     pub fn element(&self, name: &str) -> Option<ElementId> {
-        self.currents.get(name).map(|x| x.0)
+        self.currents
+            .get(name)
+            .or_else(|| self.currents.get(&name.to_ascii_lowercase()))
+            .map(|x| x.0)
+    }
+
+    /// Alias of [`Built::element`].
+    pub fn find_element(&self, name: &str) -> Option<ElementId> {
+        self.element(name)
+    }
+
+    /// The node id of a netlist node name (`pcc_a`, `x1.mid`, case-insensitive; `0`/`gnd` is ground).
+    pub fn find_node(&self, name: &str) -> Option<NodeId> {
+        self.circuit
+            .find_node(name)
+            .or_else(|| self.circuit.find_node(&name.to_ascii_lowercase()))
     }
 }

@@ -59,6 +59,8 @@ pub enum EmtKind {
     Xfmr3,
     /// `.emt breaker`
     Breaker,
+    /// `.emt switch` (gate-controlled by a Rust controller)
+    Switch,
     /// `.emt igbt`
     Igbt,
     /// `.emt vext`
@@ -74,6 +76,7 @@ impl EmtKind {
             "xfmr" => EmtKind::Xfmr,
             "xfmr3" => EmtKind::Xfmr3,
             "breaker" => EmtKind::Breaker,
+            "switch" => EmtKind::Switch,
             "igbt" => EmtKind::Igbt,
             "vext" => EmtKind::Vext,
             "iext" => EmtKind::Iext,
@@ -87,7 +90,9 @@ impl EmtKind {
             EmtKind::Vsrc3 => &[4],
             EmtKind::Xfmr => &[4, 6],
             EmtKind::Xfmr3 => &[6],
-            EmtKind::Breaker | EmtKind::Igbt | EmtKind::Vext | EmtKind::Iext => &[2],
+            EmtKind::Breaker | EmtKind::Switch | EmtKind::Igbt | EmtKind::Vext | EmtKind::Iext => {
+                &[2]
+            }
         }
     }
 }
@@ -210,6 +215,9 @@ pub enum Stmt {
     Tran(TranSyn),
     /// `.save`/`.probe`/`.print`; `None` entries mean `all`.
     Save(Vec<ProbeSyn>, Option<Span>),
+    /// `.if (cond) ... [.elseif (cond) ...]... [.else ...] .endif` (ngspice): the branches in order, each
+    /// with its condition (`None` for `.else`); the first whose condition is non-zero is elaborated.
+    If(Vec<(Option<Val>, Vec<Stmt>)>),
 }
 
 /// A parsed file tree.
@@ -274,6 +282,8 @@ pub struct Parser<'a> {
     files: &'a dyn Files,
     diags: &'a mut Diagnostics,
     stack: Vec<PathBuf>,
+    /// Depth of `.if` blocks being read (a block returns at `.elseif`/`.else`/`.endif` when > 0).
+    if_depth: usize,
 }
 
 const KNOWN_OPTIONS: &[&str] = &[
@@ -305,6 +315,7 @@ impl<'a> Parser<'a> {
             files,
             diags,
             stack: Vec::new(),
+            if_depth: 0,
         }
     }
 
@@ -370,7 +381,41 @@ impl<'a> Parser<'a> {
             let first = &line.tokens[0];
             let kw = first.lower();
             if kw.starts_with('.') {
+                if self.if_depth > 0 {
+                    match kw.as_str() {
+                        ".elseif" | ".else" | ".endif" => {
+                            *i -= 1; // the caller reads the terminator
+                            return out;
+                        }
+                        ".param" | ".subckt" | ".model" | ".include" | ".inc" | ".tran"
+                        | ".save" | ".probe" | ".print" | ".plot" | ".ends" => {
+                            self.diags.error(
+                                &first.span,
+                                format!(
+                                    "`{kw}` inside `.if` is not supported by emt (only elements, \
+                                     instances, `.emt` lines and nested `.if` blocks)"
+                                ),
+                            );
+                            if kw == ".subckt" {
+                                // consume the body so that its `.ends` is not reported again
+                                let depth = std::mem::replace(&mut self.if_depth, 0);
+                                let _ = self.subckt(lines, i, line, dir);
+                                self.if_depth = depth;
+                            }
+                            continue;
+                        }
+                        _ => {}
+                    }
+                }
                 match kw.as_str() {
+                    ".if" => {
+                        if let Some(st) = self.conditional(lines, i, line, dir) {
+                            out.push(st);
+                        }
+                    }
+                    ".elseif" | ".else" | ".endif" => self
+                        .diags
+                        .error(&first.span, format!("`{kw}` without `.if`")),
                     ".ends" => {
                         match sub {
                             None => self.diags.error(&first.span, "`.ends` without `.subckt`"),
@@ -436,6 +481,75 @@ impl<'a> Parser<'a> {
                 .error(&n.span, format!("subcircuit `{}` has no `.ends`", n.name));
         }
         out
+    }
+
+    /// The condition of a `.if`/`.elseif` line: the rest of the line as an expression (`(a == 1)`,
+    /// `{a == 1}` or bare).
+    fn condition(&mut self, line: &Line) -> Option<Val> {
+        let kw = &line.tokens[0];
+        let rest = &line.tokens[1..];
+        if rest.is_empty() {
+            self.diags
+                .error(&kw.span, format!("`{}` needs a condition", kw.text));
+            return None;
+        }
+        if rest.len() == 1 && rest[0].kind == TokKind::Expr {
+            return self.expr_val(&rest[0].text, &rest[0].span.shifted(1));
+        }
+        let (a, b) = (rest[0].range.0, rest[rest.len() - 1].range.1);
+        let text = line.text[a..b].to_string();
+        self.expr_val(&text, &rest[0].span)
+    }
+
+    /// A `.if` block whose `.if` line is `line` (already consumed), up to and including its `.endif`.
+    fn conditional(
+        &mut self,
+        lines: &[Line],
+        i: &mut usize,
+        line: &Line,
+        dir: &Path,
+    ) -> Option<Stmt> {
+        let mut branches = Vec::new();
+        let mut cond = self.condition(line);
+        let mut ok = cond.is_some();
+        let mut is_else = false;
+        let mut else_span: Option<Span> = None;
+        loop {
+            self.if_depth += 1;
+            let body = self.block(lines, i, None, dir);
+            self.if_depth -= 1;
+            branches.push((if is_else { None } else { cond.take() }, body));
+            let Some(term) = lines.get(*i) else {
+                self.diags
+                    .error(&line.tokens[0].span, "`.if` without `.endif`");
+                return None;
+            };
+            *i += 1;
+            let t0 = &term.tokens[0];
+            match t0.lower().as_str() {
+                ".endif" => break,
+                ".else" | ".elseif" if is_else => {
+                    let first = else_span
+                        .as_ref()
+                        .map(|s| s.to_string())
+                        .unwrap_or_default();
+                    self.diags.error(
+                        &t0.span,
+                        format!("`{}` after `.else` (at {first})", t0.text),
+                    );
+                    ok = false;
+                }
+                ".else" => {
+                    is_else = true;
+                    else_span = Some(t0.span.clone());
+                }
+                _ => {
+                    cond = self.condition(term);
+                    ok &= cond.is_some();
+                }
+            }
+        }
+        ok.then_some(Stmt::If(branches))
     }
 
     fn name(t: &Token) -> Name {
@@ -1095,12 +1209,12 @@ impl<'a> Parser<'a> {
         let Some(kt) = toks.get(1) else {
             self.diags.error(
                 &line.span,
-                "`.emt` needs an element kind (vsrc3, xfmr, xfmr3, breaker, igbt, vext, iext)",
+                "`.emt` needs an element kind (vsrc3, xfmr, xfmr3, breaker, switch, igbt, vext, iext)",
             );
             return None;
         };
         let Some(kind) = EmtKind::from_name(&kt.lower()) else {
-            self.diags.error(&kt.span, format!("unknown `.emt` element kind `{}` (vsrc3, xfmr, xfmr3, breaker, igbt, vext, iext)", kt.text));
+            self.diags.error(&kt.span, format!("unknown `.emt` element kind `{}` (vsrc3, xfmr, xfmr3, breaker, switch, igbt, vext, iext)", kt.text));
             return None;
         };
         let Some(nt) = toks.get(2).filter(|t| t.kind == TokKind::Word) else {

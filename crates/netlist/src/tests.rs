@@ -945,3 +945,150 @@ fn lowering_reports_core_rejections_at_the_element() {
         other => panic!("{other:?}"),
     }
 }
+
+fn res(n: &Netlist, name: &str) -> f64 {
+    match elem(n, name) {
+        ElementKind::Resistor { ohm, .. } => *ohm,
+        k => panic!("{name} is {k:?}"),
+    }
+}
+
+#[test]
+fn if_blocks_choose_one_branch_at_top_and_in_subcircuits() {
+    // the same text as the ngspice check in docs/netlist.md (ngspice 39 picks the same branches)
+    let text = "t\n.param kind=1 r2=5\n.subckt ld a params: k=0\n.if (k == 1)\nR1 a 0 1k\n.elseif (k == 2)\nR1 a 0 2k\n.else\nR1 a 0 3k\n.endif\n.ends ld\nV1 in 0 DC 1\n.if (kind == 1 && r2 > 2)\nR9 in mid 1k\n.else\nR9 in mid 9k\n.endif\nX1 mid ld params: k={kind+1}\nX2 mid ld\n.IF (kind != 1)\nR8 in 0 1\n.ENDIF\n.end\n";
+    let l = ok(text);
+    let n = &l.netlist;
+    assert_eq!(res(n, "r9"), 1e3);
+    assert_eq!(res(n, "x1.r1"), 2e3);
+    assert_eq!(res(n, "x2.r1"), 3e3);
+    assert!(!n.elements.iter().any(|e| e.name == "r8"));
+    // nested blocks, instances and .emt lines inside branches
+    let l = ok("t\n.param a=2 b=0\n.if (a >= 2)\n.if (b)\nR1 x 0 1\n.else\nR1 x 0 2\n.emt switch S1 x y closed\n.endif\n.endif\nV1 x 0 1\nR2 y 0 1\n.end\n");
+    assert_eq!(res(&l.netlist, "r1"), 2.0);
+    assert!(matches!(
+        elem(&l.netlist, "s1"),
+        ElementKind::Switch { closed: true, .. }
+    ));
+}
+
+#[test]
+fn if_block_errors_have_positions() {
+    let e = errs("t\n.if (1)\nR1 a 0 1\n.end\n");
+    assert!(
+        e.iter()
+            .any(|d| d.message.contains("without `.endif`") && d.span.line == 2),
+        "{e:?}"
+    );
+    let e = errs("t\nR1 a 0 1\n.endif\n.else\n.end\n");
+    assert!(
+        e.iter()
+            .any(|d| d.message.contains("`.endif` without `.if`") && d.span.line == 3),
+        "{e:?}"
+    );
+    assert!(
+        e.iter()
+            .any(|d| d.message.contains("`.else` without `.if`") && d.span.line == 4),
+        "{e:?}"
+    );
+    let e =
+        errs("t\n.if (1)\n.param a=1\nR1 a 0 1\n.else\nR1 a 0 2\n.else\nR1 a 0 3\n.endif\n.end\n");
+    assert!(
+        e.iter()
+            .any(|d| d.message.contains("`.param` inside `.if`") && d.span.line == 3),
+        "{e:?}"
+    );
+    assert!(
+        e.iter()
+            .any(|d| d.message.contains("after `.else`") && d.span.line == 7),
+        "{e:?}"
+    );
+    let e = errs(
+        "t\n.if (zz == 1)\nR1 a 0 1\n.endif\n.if\nR2 a 0 1\n.endif\n.if (1 +)\n.endif\n.end\n",
+    );
+    assert!(
+        e.iter()
+            .any(|d| d.message.contains("undefined parameter `zz`")
+                && d.span.line == 2
+                && d.span.col == 6),
+        "{e:?}"
+    );
+    assert!(
+        e.iter()
+            .any(|d| d.message.contains("needs a condition") && d.span.line == 5),
+        "{e:?}"
+    );
+    assert!(
+        e.iter()
+            .any(|d| d.message.contains("in expression") && d.span.line == 8),
+        "{e:?}"
+    );
+}
+
+#[test]
+fn top_level_parameter_overrides() {
+    let text = "t\n.param rf=0.66 kind=0 g={2*rf}\nR1 a 0 {rf}\nR2 a 0 {g}\n.if (kind == 1)\nR3 a 0 5\n.endif\nX1 a sub\n.subckt sub p params: rf=7\nR4 p 0 {rf}\n.ends sub\nV1 a 0 1\n.end\n";
+    let files = mem(&[]);
+    let l = load_str_with_params(Path::new("t.cir"), text, &files, &[]).unwrap();
+    assert_eq!(res(&l.netlist, "r1"), 0.66);
+    assert!(!l.netlist.elements.iter().any(|e| e.name == "r3"));
+    let l = load_str_with_params(
+        Path::new("t.cir"),
+        text,
+        &files,
+        &[("RF", 1.5), ("kind", 1.0)],
+    )
+    .unwrap();
+    let n = &l.netlist;
+    assert_eq!(res(n, "r1"), 1.5);
+    assert_eq!(res(n, "r2"), 3.0); // a parameter defined from it follows
+    assert_eq!(res(n, "r3"), 5.0); // and so does an .if condition
+    assert_eq!(res(n, "x1.r4"), 7.0); // a subcircuit's own parameter of the same name is not touched
+    match load_str_with_params(Path::new("net/t.cir"), text, &files, &[("rff", 1.0)]) {
+        Err(NetlistError::Invalid { diagnostics }) => {
+            let d = &diagnostics[0];
+            assert_eq!(d.span.to_string(), "net/t.cir:1:1");
+            assert!(
+                d.message.contains("`rff=1`") && d.message.contains("g kind rf"),
+                "{d}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(load_str_with_params(Path::new("t.cir"), text, &files, &[("rf", f64::NAN)]).is_err());
+}
+
+#[test]
+fn gate_switch_is_closed_by_the_netlist_controller_from_the_first_step() {
+    let l = ok("t\nV1 a 0 10\n.emt switch S1 a b closed ron=1\nR1 b 0 9\n.emt switch S2 a c\nR2 c 0 1\n.tran 1u 5u uic\n.end\n");
+    let b = build(&l.netlist).unwrap();
+    assert!(b.control.is_needed());
+    let s1 = b.find_element("S1").unwrap();
+    let pb = b.find_node("B").unwrap();
+    let pc = b.find_node("c").unwrap();
+    let mut sim =
+        emt_core::Simulation::new(b.circuit.clone(), emt_core::SimOptions::new(1e-6)).unwrap();
+    sim.add_probe(emt_core::Probe::Voltage(pb, emt_core::NodeId::GROUND));
+    sim.add_probe(emt_core::Probe::Voltage(pc, emt_core::NodeId::GROUND));
+    sim.add_probe(emt_core::Probe::SwitchState(s1));
+    let mut sink = emt_core::VecSink::default();
+    let mut ctl = b.control.clone();
+    let mut ctls: [&mut dyn emt_core::Controller; 1] = [&mut ctl];
+    sim.run(5e-6, &mut ctls, &mut sink).unwrap();
+    let n = sink.t.len();
+    // the first step (the controller acts from the next one) and every later one: S1 closed
+    assert_eq!(sink.values[2][n - 1], 1.0);
+    assert!(
+        (sink.values[0][n - 1] - 9.0).abs() < 1e-6,
+        "{:?}",
+        sink.values[0]
+    ); // 10 V * 9 / (1 + 9)
+    assert!(sink.values[1][n - 1].abs() < 1e-4, "{:?}", sink.values[1]); // S2 stays open (1 MOhm vs 1 ohm)
+    let e = errs("t\n.emt switch S1 a b t=1\n.emt switch S2 a b closed ron=0\n.end\n");
+    assert!(
+        e.iter()
+            .any(|d| d.message.contains("unknown parameter `t`")),
+        "{e:?}"
+    );
+    assert!(e.iter().any(|d| d.span.line == 3), "{e:?}");
+}
