@@ -16,5 +16,5 @@ pub use control::{ControlIo, Controller, NullSink, Sink, VecSink};
 pub use error::{CoreError, SimError, SinkError};
 pub use ids::{ElementId, NodeId};
 pub use model::{Connection, DiodeModel, SwitchModel, ThreePhaseWinding, VSwitchModel, Winding};
-pub use sim::{Damping, Probe, RunStats, SimOptions, Simulation};
+pub use sim::{Damping, PhaseTimes, Probe, RunStats, SimOptions, Simulation, PROFILE_SAMPLE};
 pub use waveform::Waveform;

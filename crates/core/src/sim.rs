@@ -3,6 +3,7 @@
 //! factorisation cache, controllers and sinks.
 
 use std::collections::HashMap;
+use std::time::Instant;
 
 use crate::circuit::ElementKind;
 use crate::solver::{Factor, FactorCache, FactorError, Pattern, PatternBuilder};
@@ -91,6 +92,139 @@ pub struct RunStats {
     pub interpolated_events: u64,
     /// Largest number of re-solves within one step.
     pub max_resolves_in_step: u32,
+    /// Solved unknowns of the nodal system (free nodes and source branch currents).
+    pub unknowns: u64,
+    /// Nonzeros of L + U of the active factorisation (diagonal included).
+    pub lu_nonzeros: u64,
+    /// Solves (grid steps, half steps of damping and re-solves after switching).
+    pub solves: u64,
+    /// Where the time went (see [`PhaseTimes`]).
+    pub phases: PhaseTimes,
+}
+
+/// Wall time by phase of the step loop, ns, cumulative over all `run` calls.
+///
+/// `run_ns` and `factorise_ns` are measured on every call / every factorisation. The other phases are
+/// measured only on a pseudo-random sample of about one step in [`PROFILE_SAMPLE`] (a fixed-seed
+/// generator: no aliasing with PWM or control periods) and scaled by `steps / sampled_steps`, so that
+/// the timing costs two clock reads per phase on sampled steps and one branch elsewhere; they are
+/// estimates whose statistical error shrinks with the run length. `run_ns` minus the phases is the
+/// loop's own overhead (the finite-value check, step bookkeeping).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PhaseTimes {
+    /// Whole `run` calls, ns (measured).
+    pub run_ns: u64,
+    /// Numeric factorisations on cache misses, with the connectivity check, ns (measured).
+    pub factorise_ns: u64,
+    /// Source evaluation and history injections (the right-hand side), ns (estimated).
+    pub assembly_ns: u64,
+    /// Triangular solves, ns (estimated).
+    pub solve_ns: u64,
+    /// Branch state update from the solution (inductor, capacitor, coupled currents), ns (estimated).
+    pub update_ns: u64,
+    /// Switching: due commands, event detection, interpolation to event instants, state changes and
+    /// factorisation cache look-ups, ns (estimated).
+    pub switching_ns: u64,
+    /// Controllers, ns (estimated).
+    pub controllers_ns: u64,
+    /// Probe evaluation and the sink, ns (estimated).
+    pub output_ns: u64,
+    /// Steps that were timed phase by phase.
+    pub sampled_steps: u64,
+}
+
+/// About one step in this many is timed phase by phase (see [`PhaseTimes`]).
+pub const PROFILE_SAMPLE: u64 = 32;
+
+const PH_ASSEMBLY: usize = 0;
+const PH_SOLVE: usize = 1;
+const PH_UPDATE: usize = 2;
+const PH_SWITCHING: usize = 3;
+const PH_CONTROL: usize = 4;
+const PH_OUTPUT: usize = 5;
+const PH_OTHER: usize = 6;
+const NPH: usize = 7;
+
+/// The sampling phase timer. On a sampled step every `lap` adds the time since the previous lap to a
+/// phase; on other steps `lap` is a predictable branch. Never allocates.
+#[derive(Debug, Clone)]
+struct Prof {
+    on: bool,
+    last: Option<Instant>,
+    acc: [u64; NPH],
+    rng: u64,
+    sampled: u64,
+}
+
+impl Prof {
+    fn new() -> Self {
+        Prof {
+            on: false,
+            last: None,
+            acc: [0; NPH],
+            rng: 0x9E37_79B9_7F4A_7C15,
+            sampled: 0,
+        }
+    }
+
+    /// Decide whether the coming step is timed (xorshift64, about 1 in `PROFILE_SAMPLE`).
+    #[inline]
+    fn begin_step(&mut self) {
+        let mut x = self.rng;
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        self.rng = x;
+        self.on = x % PROFILE_SAMPLE == 0;
+        if self.on {
+            self.sampled += 1;
+            self.last = Some(Instant::now());
+        }
+    }
+
+    /// Charge the time since the previous lap to `phase`.
+    #[inline]
+    fn lap(&mut self, phase: usize) {
+        if self.on {
+            let now = Instant::now();
+            if let Some(l) = self.last {
+                self.acc[phase] += now.saturating_duration_since(l).as_nanos() as u64;
+            }
+            self.last = Some(now);
+        }
+    }
+
+    /// Forget the time since the previous lap (it was measured exactly elsewhere).
+    #[inline]
+    fn skip(&mut self) {
+        if self.on {
+            self.last = Some(Instant::now());
+        }
+    }
+
+    #[inline]
+    fn end_step(&mut self) {
+        self.lap(PH_OUTPUT);
+        self.on = false;
+    }
+
+    /// The estimated phase times, scaled from the sampled steps to `steps`.
+    fn fill(&self, steps: u64, p: &mut PhaseTimes) {
+        let scale = |ns: u64| -> u64 {
+            if self.sampled == 0 {
+                0
+            } else {
+                (ns as f64 * steps as f64 / self.sampled as f64).round() as u64
+            }
+        };
+        p.assembly_ns = scale(self.acc[PH_ASSEMBLY]);
+        p.solve_ns = scale(self.acc[PH_SOLVE]);
+        p.update_ns = scale(self.acc[PH_UPDATE]);
+        p.switching_ns = scale(self.acc[PH_SWITCHING]);
+        p.controllers_ns = scale(self.acc[PH_CONTROL]);
+        p.output_ns = scale(self.acc[PH_OUTPUT]);
+        p.sampled_steps = self.sampled;
+    }
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -312,6 +446,7 @@ pub(crate) struct Engine {
     damp_left: u32,
     ctrl_err: Option<String>,
     pub stats: RunStats,
+    prof: Prof,
     started: bool,
 }
 
@@ -597,6 +732,9 @@ impl Simulation {
     pub fn stats(&self) -> RunStats {
         let mut s = self.eng.stats;
         s.cached_states = self.eng.cache.len() as u64;
+        s.unknowns = self.eng.nu as u64;
+        s.lu_nonzeros = self.eng.cache.factors[self.eng.active].nonzeros() as u64;
+        self.eng.prof.fill(s.steps, &mut s.phases);
         s
     }
 
@@ -623,6 +761,19 @@ impl Simulation {
         controllers: &mut [&mut dyn Controller],
         sink: &mut dyn Sink,
     ) -> Result<RunStats, SimError> {
+        let t0 = Instant::now();
+        let r = self.run_inner(t_stop, controllers, sink);
+        self.eng.prof.on = false;
+        self.eng.stats.phases.run_ns += t0.elapsed().as_nanos() as u64;
+        r.map(|()| self.stats())
+    }
+
+    fn run_inner(
+        &mut self,
+        t_stop: f64,
+        controllers: &mut [&mut dyn Controller],
+        sink: &mut dyn Sink,
+    ) -> Result<(), SimError> {
         let n_end = (t_stop / self.eng.dt).round().max(0.0) as u64;
         let k = self.eng.opts.record_every.max(1) as u64;
         if !self.eng.started {
@@ -630,18 +781,23 @@ impl Simulation {
             self.eng.apply_due(true).map_err(|e| e.at(0.0))?;
             self.call_controllers(controllers, true)?;
             if !self.record(sink)? {
-                return Ok(self.stats());
+                return Ok(());
             }
         }
         while self.eng.step < n_end {
+            self.eng.prof.begin_step();
             self.eng.advance()?;
             self.eng.check_finite().map_err(|e| self.name_elements(e))?;
+            self.eng.prof.lap(PH_OTHER);
             self.call_controllers(controllers, false)?;
+            self.eng.prof.lap(PH_CONTROL);
             if self.eng.step % k == 0 && !self.record(sink)? {
+                self.eng.prof.end_step();
                 break;
             }
+            self.eng.prof.end_step();
         }
-        Ok(self.stats())
+        Ok(())
     }
 
     /// Add the elements touching a non-finite node to the error.
@@ -1582,6 +1738,7 @@ impl Engine {
             known_pos,
             ctrl_err: None,
             stats: RunStats::default(),
+            prof: Prof::new(),
             started: false,
         };
         // initial known voltages and a first factorisation (catches singular circuits at build time)
@@ -1626,6 +1783,17 @@ impl Engine {
             self.stats.cache_hits += 1;
             return Ok(());
         }
+        // a miss: timed exactly, and excluded from the sampled phases
+        self.prof.lap(PH_SWITCHING);
+        let t0 = Instant::now();
+        let r = self.factorise_current();
+        self.stats.phases.factorise_ns += t0.elapsed().as_nanos() as u64;
+        self.prof.skip();
+        r
+    }
+
+    /// Check connectivity and factorise the current switching state into the cache.
+    fn factorise_current(&mut self) -> Result<(), StepErr> {
         // connectivity under this state
         let ntot = self.ng + 1;
         let mut uf = Uf::new(ntot);
@@ -1779,7 +1947,10 @@ impl Engine {
         for &(r, c, v) in &f.uk {
             inj[r as usize] -= v * xn[c as usize];
         }
+        self.prof.lap(PH_ASSEMBLY);
         f.solve(&inj[..self.nu], &mut self.ysc, &mut xn[..self.nu]);
+        self.prof.lap(PH_SOLVE);
+        self.stats.solves += 1;
         let xn = &self.next.x;
         for k in 0..self.rl_a.len() {
             let v = xn[self.rl_a[k] as usize] - xn[self.rl_b[k] as usize];
@@ -1806,6 +1977,7 @@ impl Engine {
                 self.next.grp_i[off + p] = i;
             }
         }
+        self.prof.lap(PH_UPDATE);
     }
 
     #[inline]
@@ -1994,6 +2166,7 @@ impl Engine {
             };
             let on_grid = t_cur == self.t && method == Method::Trap;
             let t_to = if on_grid { target } else { t_cur + h };
+            self.prof.lap(PH_SWITCHING);
             self.solve(
                 t_to,
                 if on_grid { Some(self.step + 1) } else { None },
@@ -2064,6 +2237,7 @@ impl Engine {
                 self.damp_left -= 1;
             }
         }
+        self.prof.lap(PH_SWITCHING);
         self.step += 1;
         self.t = target;
         self.stats.steps += 1;

@@ -228,6 +228,11 @@ impl Factor {
         Ok(f)
     }
 
+    /// Nonzeros of L + U (unit diagonal of L not counted, diagonal of U counted).
+    pub fn nonzeros(&self) -> usize {
+        self.l_idx.len() + self.u_idx.len() + self.u_dinv.len()
+    }
+
     /// Solve A x = b; `y` is scratch of length n; the result goes to `x[..n]`.
     #[inline]
     pub fn solve(&self, b: &[f64], y: &mut [f64], x: &mut [f64]) {

@@ -253,7 +253,10 @@ pub fn run(case: &CaseFile, args: &Args) -> CmdResult {
     let out = simulate(case, true, args.max_steps)?;
     print_summary(&out);
     if args.stats {
-        println!("  stats: {:?}", out.stats);
+        print!(
+            "{}",
+            super::sim::stats_table(&out.stats, out.case.sim.t_stop)
+        );
         println!("  detector transitions (s, injecting): {:?}", out.events);
         println!("  controller: {:?}", out.gains);
     }

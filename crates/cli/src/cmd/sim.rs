@@ -33,6 +33,9 @@ pub struct Args {
     /// Refuse up front a run that needs more time steps than this.
     #[arg(long, value_name = "N", default_value_t = crate::exit::DEFAULT_MAX_STEPS)]
     pub max_steps: f64,
+    /// Print the step loop's statistics and profile by phase to standard error.
+    #[arg(long)]
+    pub stats: bool,
 }
 
 fn seconds(s: &str, what: &str) -> Result<f64, Exit> {
@@ -323,6 +326,65 @@ impl Sink for CfgOut {
     }
 }
 
+/// The `--stats` table of `emt sim` and `emt run`: speed, solver counts and the step loop's profile by
+/// phase (`emt_core::PhaseTimes`; the phases other than factorisation are sampled estimates).
+pub(crate) fn stats_table(s: &emt_core::RunStats, simulated_s: f64) -> String {
+    use std::fmt::Write as _;
+    let p = &s.phases;
+    let run = p.run_ns as f64 * 1e-9;
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "  step loop: {:.3} s wall for {:.4} s simulated = {:.3} s per simulated second, {:.0} steps/s, {:.0} ns/step",
+        run,
+        simulated_s,
+        if simulated_s > 0.0 { run / simulated_s } else { f64::NAN },
+        s.steps as f64 / run.max(1e-12),
+        p.run_ns as f64 / (s.steps.max(1)) as f64
+    );
+    let _ = writeln!(
+        o,
+        "  network: {} unknowns, {} nonzeros in L+U; {} solves, {} re-solves (max {} in a step), {} interpolated events",
+        s.unknowns, s.lu_nonzeros, s.solves, s.resolves, s.max_resolves_in_step, s.interpolated_events
+    );
+    let _ = writeln!(
+        o,
+        "  switching states: {} factorisations, {} cache hits, {} cached",
+        s.factorisations, s.cache_hits, s.cached_states
+    );
+    let phases = [
+        ("assembly (sources, history injections)", p.assembly_ns),
+        ("triangular solve", p.solve_ns),
+        ("history update (branch states)", p.update_ns),
+        ("switching (events, interpolation, cache)", p.switching_ns),
+        ("factorisation (cache misses, measured)", p.factorise_ns),
+        ("controllers", p.controllers_ns),
+        ("output (probes, sink)", p.output_ns),
+    ];
+    let listed: u64 = phases.iter().map(|x| x.1).sum();
+    let _ = writeln!(
+        o,
+        "  {:<42} {:>9} {:>7} {:>9}   ({} of {} steps timed)",
+        "phase", "s", "%", "ns/step", p.sampled_steps, s.steps
+    );
+    let other = p.run_ns.saturating_sub(listed);
+    for (name, ns) in phases
+        .iter()
+        .copied()
+        .chain([("other (checks, loop)", other)])
+    {
+        let _ = writeln!(
+            o,
+            "  {:<42} {:>9.4} {:>6.1}% {:>9.1}",
+            name,
+            ns as f64 * 1e-9,
+            100.0 * ns as f64 / p.run_ns.max(1) as f64,
+            ns as f64 / s.steps.max(1) as f64
+        );
+    }
+    o
+}
+
 /// Run `emt sim`.
 pub fn run(args: Args) -> CmdResult {
     let started = Instant::now();
@@ -524,6 +586,9 @@ pub fn run(args: Args) -> CmdResult {
         stats.cache_hits,
         started.elapsed().as_secs_f64()
     );
+    if args.stats {
+        eprint!("{}", stats_table(&stats, tstop));
+    }
     Ok(ExitCode::SUCCESS)
 }
 
