@@ -181,6 +181,16 @@ impl Timestamp {
 }
 
 // Howard Hinnant's days_from_civil / civil_from_days.
+/// Days in month `m` (1..=12) of year `y` (proleptic Gregorian).
+fn days_in_month(y: i32, m: u32) -> u32 {
+    match m {
+        4 | 6 | 9 | 11 => 30,
+        2 if (y % 4 == 0 && y % 100 != 0) || y % 400 == 0 => 29,
+        2 => 28,
+        _ => 31,
+    }
+}
+
 fn days_from_civil(y: i32, m: u32, d: u32) -> i64 {
     let y = if m <= 2 { y as i64 - 1 } else { y as i64 };
     let era = y.div_euclid(400);
@@ -594,7 +604,13 @@ pub struct AnalogInfo {
     pub b: f64,
 }
 
-fn parse_timestamp(s: &str, perr: &dyn Fn(usize, String) -> Error) -> Result<(Timestamp, bool)> {
+/// Parse `dd/mm/yyyy,hh:mm:ss.ssssss` (1999 and 2013), or `mm/dd/yy...` when `month_first` (the
+/// 1991 revision); every field is range-checked (the error names the field).
+fn parse_timestamp(
+    s: &str,
+    month_first: bool,
+    perr: &dyn Fn(usize, String) -> Error,
+) -> Result<(Timestamp, bool)> {
     let (date, time) = s
         .split_once(',')
         .ok_or_else(|| perr(1, format!("`{s}` is not `dd/mm/yyyy,hh:mm:ss.ssssss`")))?;
@@ -611,7 +627,12 @@ fn parse_timestamp(s: &str, perr: &dyn Fn(usize, String) -> Error) -> Result<(Ti
             .parse()
             .map_err(|_| perr(col, format!("`{x}` is not a number")))
     };
-    let (day, month, year) = (num(d[0], 1)?, num(d[1], 1)?, num(d[2], 1)? as i32);
+    let (first, second_field, year) = (num(d[0], 1)?, num(d[1], 1)?, num(d[2], 1)?);
+    let (day, month) = if month_first {
+        (second_field, first)
+    } else {
+        (first, second_field)
+    };
     let (hour, minute) = (num(tm[0], 2)?, num(tm[1], 2)?);
     let second: f64 = tm[2]
         .trim()
@@ -620,6 +641,34 @@ fn parse_timestamp(s: &str, perr: &dyn Fn(usize, String) -> Error) -> Result<(Ti
     let nanos = tm[2]
         .split_once('.')
         .is_some_and(|(_, f)| f.trim().len() > 6);
+    // Range checks: an out-of-range field would otherwise shift the time axis silently, and a huge
+    // year overflows the i64 microsecond arithmetic of `Timestamp::to_unix_us`.
+    let field = |col: usize, name: &str, value: u32, lo: u32, hi: u32| -> Result<()> {
+        if (lo..=hi).contains(&value) {
+            Ok(())
+        } else {
+            Err(perr(
+                col,
+                format!("timestamp `{s}`: {name} {value} is out of range {lo}..={hi}"),
+            ))
+        }
+    };
+    field(1, "year", year, 1, 9999)?;
+    let year = year as i32;
+    field(1, "month", month, 1, 12)?;
+    field(1, "day", day, 1, days_in_month(year, month))?;
+    field(2, "hour", hour, 0, 23)?;
+    field(2, "minute", minute, 0, 59)?;
+    // 60.x is a leap second.
+    if !(second.is_finite() && (0.0..61.0).contains(&second)) {
+        return Err(perr(
+            2,
+            format!(
+                "timestamp `{s}`: seconds {} is out of range 0 <= s < 61",
+                tm[2].trim()
+            ),
+        ));
+    }
     Ok((
         Timestamp {
             year,
@@ -736,9 +785,10 @@ pub fn read_cfg(cfg_path: &Path) -> Result<ComtradeHeader> {
         rates.push((if nrates == 0 { 0.0 } else { samp }, end as usize));
     }
     let (n, v) = next("the start timestamp")?;
-    let (start, ns1) = parse_timestamp(&v.join(","), &|c, m| perr_at(n, c, m))?;
+    let month_first = revision_year == "1991";
+    let (start, ns1) = parse_timestamp(&v.join(","), month_first, &|c, m| perr_at(n, c, m))?;
     let (n, v) = next("the trigger timestamp")?;
-    let (trigger, ns2) = parse_timestamp(&v.join(","), &|c, m| perr_at(n, c, m))?;
+    let (trigger, ns2) = parse_timestamp(&v.join(","), month_first, &|c, m| perr_at(n, c, m))?;
     let (n, v) = next("the file type")?;
     let format = match v[0].to_ascii_uppercase().as_str() {
         "ASCII" => DataFormat::Ascii,
@@ -1123,6 +1173,76 @@ mod tests {
         for (a, b) in w.time.iter().zip([-1e-3, 0.0, 1e-3]) {
             assert!((a - b).abs() < 1e-9, "{a} vs {b}");
         }
+    }
+
+    /// Timestamp fields are range-checked; the error names the line, the column (1 date, 2 time)
+    /// and the field (a huge year used to overflow the microsecond arithmetic).
+    #[test]
+    fn timestamp_fields_are_range_checked() {
+        let cfg = |start: &str, rev: &str| {
+            format!(
+                "st,dev{rev}\n1,1A,0D\n1,va,,,V,1.0,0.0,0.0,-32767,32767,1,1,P\n50\n1\n1000,3\n\
+                 {start}\n01/01/2026,00:00:00.000000\nASCII\n1\n"
+            )
+        };
+        let p = tmp("ts_range.cfg");
+        for (start, loc, needle) in [
+            (
+                "01/06/1202009,00:00:00.000000",
+                ":7:1:",
+                "year 1202009 is out of range 1..=9999",
+            ),
+            (
+                "01/13/2026,00:00:00.000000",
+                ":7:1:",
+                "month 13 is out of range 1..=12",
+            ),
+            (
+                "29/02/2025,00:00:00.000000",
+                ":7:1:",
+                "day 29 is out of range 1..=28",
+            ),
+            (
+                "00/01/2026,00:00:00.000000",
+                ":7:1:",
+                "day 0 is out of range 1..=31",
+            ),
+            (
+                "01/01/2026,24:00:00.000000",
+                ":7:2:",
+                "hour 24 is out of range 0..=23",
+            ),
+            (
+                "01/01/2026,00:60:00.000000",
+                ":7:2:",
+                "minute 60 is out of range 0..=59",
+            ),
+            (
+                "01/01/2026,00:00:61.000000",
+                ":7:2:",
+                "seconds 61.000000 is out of range",
+            ),
+            (
+                "01/01/2026,00:00:inf",
+                ":7:2:",
+                "seconds inf is out of range",
+            ),
+        ] {
+            std::fs::write(&p, cfg(start, ",1999")).unwrap();
+            let e = read_cfg(&p).unwrap_err().to_string();
+            assert!(
+                e.contains("ts_range.cfg") && e.contains(loc) && e.contains(needle),
+                "{start}: {e}"
+            );
+        }
+        // A leap day and a leap second are valid.
+        std::fs::write(&p, cfg("29/02/2024,23:59:60.500000", ",1999")).unwrap();
+        let h = read_cfg(&p).unwrap();
+        assert_eq!((h.start.day, h.start.month, h.start.second), (29, 2, 60.5));
+        // 1991 files write mm/dd/yy: 12/25 is 25 December, not month 25.
+        std::fs::write(&p, cfg("12/25/1995,00:00:00.000000", "")).unwrap();
+        let h = read_cfg(&p).unwrap();
+        assert_eq!((h.start.day, h.start.month, h.start.year), (25, 12, 1995));
     }
 
     #[test]

@@ -180,9 +180,31 @@ impl CaseFile {
 
     /// Deserialise the case into the study's struct. Errors in the file carry file:line:col; errors that
     /// only appear with the overrides name the offending `--set` argument.
+    ///
+    /// Every number must be finite: TOML's `inf` and `nan` are refused here, for every study, naming
+    /// the key (a setpoint of `inf` would otherwise run and fail later with a NaN state).
     pub fn parse<T: DeserializeOwned>(&self) -> Result<T, CaseError> {
         let from_file: T =
             toml::from_str(&self.source).map_err(|e| at(&self.path, &self.source, &e))?;
+        if let Some((key, x)) = first_non_finite(&self.table, "") {
+            let (line, col) = locate_non_finite(&self.source, &key);
+            return Err(CaseError::At {
+                path: self.path.clone(),
+                line,
+                col,
+                message: format!("`{key}` = {x}: every number in a case file must be finite"),
+            });
+        }
+        for (arg, key, value) in &self.overrides {
+            let mut one = toml::Table::new();
+            one.insert(key.clone(), value.clone());
+            if let Some((_, x)) = first_non_finite(&one, "") {
+                return Err(CaseError::Override {
+                    arg: arg.clone(),
+                    message: format!("{x} is not a finite number"),
+                });
+            }
+        }
         if self.overrides.is_empty() {
             return Ok(from_file);
         }
@@ -209,6 +231,57 @@ impl fmt::Display for CaseFile {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{} ({})", self.name, self.path.display())
     }
+}
+
+/// The dotted key (`a.b[2]`) and value of the first non-finite float in `table`, in key order.
+fn first_non_finite(table: &toml::Table, prefix: &str) -> Option<(String, f64)> {
+    fn walk(v: &toml::Value, key: String) -> Option<(String, f64)> {
+        match v {
+            toml::Value::Float(x) if !x.is_finite() => Some((key, *x)),
+            toml::Value::Table(t) => first_non_finite(t, &key),
+            toml::Value::Array(a) => a
+                .iter()
+                .enumerate()
+                .find_map(|(i, v)| walk(v, format!("{key}[{i}]"))),
+            _ => None,
+        }
+    }
+    table.iter().find_map(|(k, v)| {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        walk(v, key)
+    })
+}
+
+/// Best-effort 1-based line and column of the non-finite value of `key` in the source: the first
+/// `last_segment = ...` line with an `inf` or `nan` token after the `=` (1:1 if none is found).
+fn locate_non_finite(source: &str, key: &str) -> (usize, usize) {
+    let last = key.rsplit('.').next().unwrap_or(key);
+    let last = last.split('[').next().unwrap_or(last);
+    for (i, line) in source.lines().enumerate() {
+        let t = line.trim_start();
+        let Some(rest) = t
+            .strip_prefix(last)
+            .or_else(|| t.strip_prefix(&format!("\"{last}\"")))
+        else {
+            continue;
+        };
+        let Some(value) = rest.trim_start().strip_prefix('=') else {
+            continue;
+        };
+        let value = value.split('#').next().unwrap_or("");
+        if let Some(pos) = ["inf", "nan"].iter().filter_map(|w| value.find(w)).min() {
+            let mut col = line.len() - value.len() + pos;
+            if col > 0 && matches!(line.as_bytes()[col - 1], b'+' | b'-') {
+                col -= 1;
+            }
+            return (i + 1, line[..col].chars().count() + 1);
+        }
+    }
+    (1, 1)
 }
 
 /// Set `a.b.c = value` in `table`, creating intermediate tables; fails if a prefix is not a table.
@@ -295,6 +368,33 @@ mod tests {
         let e = c.parse::<Demo>().unwrap_err().to_string();
         assert!(e.starts_with("cases/demo.toml:4:1:"), "{e}");
         assert!(e.contains("resistanse"), "{e}");
+    }
+
+    #[test]
+    fn non_finite_numbers_are_refused_with_key_and_position() {
+        let e = case("study = \"demo\"\n[fault]\nresistance = -inf\n")
+            .parse::<Demo>()
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("demo.toml:3:14: `fault.resistance` = -inf"),
+            "{e}"
+        );
+        let e = case("study = \"demo\"\n[fault]\nresistance = 1.0\nstart = nan\n")
+            .parse::<Demo>()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("demo.toml:4:9: `fault.start` = NaN"), "{e}");
+        let e = case("study = \"demo\"\n[fault]\nresistance = 1.0\n")
+            .with_overrides(&["fault.start=inf"])
+            .unwrap()
+            .parse::<Demo>()
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("--set fault.start=inf: inf is not a finite number"),
+            "{e}"
+        );
     }
 
     #[test]
