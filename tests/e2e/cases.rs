@@ -241,10 +241,11 @@ fn fundamental(csv: &Path, signal: &str, start: f64, cycles: u32) -> f64 {
 }
 
 #[test]
-fn netlist_and_case_runner_build_the_same_test_system() {
-    // netlists/dvr/system.cir (subcircuits, .include, the DVR idle) under `emt sim`, against the case
-    // runner's circuit with the detector disabled, and against the phasor calculation of
-    // docs/test-system.md (0.498 pu retained at the PCC for Rf = 0.66 ohm, 0.991 pu before the fault)
+fn netlist_under_emt_sim_and_the_case_runner_agree() {
+    // netlists/dvr/system.cir (subcircuits, .include, .if, the DVR idle) under `emt sim` with its own
+    // .param defaults, against the case runner reading the same netlist with the case's parameters as
+    // overrides and the detector disabled, and against the phasor calculation of docs/test-system.md
+    // (0.498 pu retained at the PCC for Rf = 0.66 ohm, 0.991 pu before the fault)
     let dir = scratch("cases_netlist");
     let csv = dir.join("system.csv");
     let o = run({

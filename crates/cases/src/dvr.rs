@@ -51,6 +51,24 @@ pub enum DvrError {
         /// What is wrong.
         reason: String,
     },
+    /// The case's netlist cannot be read, is invalid, or rejects a parameter override (positions inside).
+    #[error("{case}: {source}")]
+    NetlistInvalid {
+        /// Case name.
+        case: String,
+        /// The netlist front end's error (every diagnostic, file:line:col).
+        source: emt_netlist::NetlistError,
+    },
+    /// The netlist lacks a node or element the runner needs, or does not use a case parameter.
+    #[error("{case}: netlist {}: {message}", path.display())]
+    Netlist {
+        /// Case name.
+        case: String,
+        /// The netlist file.
+        path: std::path::PathBuf,
+        /// What is missing or inconsistent (names the node, element or key).
+        message: String,
+    },
     /// Building the network failed.
     #[error("{case}: building the test system: {source}")]
     Build {
@@ -148,23 +166,32 @@ pub struct DvrOutcome {
 
 /// Load a DVR case from a case file (overrides applied) and check its parameters.
 pub fn load(file: &CaseFile) -> Result<DvrCase, DvrError> {
-    let case: DvrCase = file.parse()?;
+    let mut case: DvrCase = file.parse()?;
     validate(&file.name, &case)?;
-    if let Some(n) = &case.netlist {
-        let p = file
-            .path
-            .parent()
-            .unwrap_or(std::path::Path::new("."))
-            .join(n);
-        if !p.is_file() {
-            return Err(DvrError::Param {
-                case: file.name.clone(),
-                key: "netlist",
-                value: n.clone(),
-                reason: format!("{} does not exist", p.display()),
-            });
-        }
+    let Some(n) = &case.netlist else {
+        return Err(DvrError::Param {
+            case: file.name.clone(),
+            key: "netlist",
+            value: String::new(),
+            reason: "a DVR case must name its netlist (for example \
+                     `netlist = \"../netlists/dvr/system.cir\"`)"
+                .into(),
+        });
+    };
+    let p = file
+        .path
+        .parent()
+        .unwrap_or(std::path::Path::new("."))
+        .join(n);
+    if !p.is_file() {
+        return Err(DvrError::Param {
+            case: file.name.clone(),
+            key: "netlist",
+            value: n.clone(),
+            reason: format!("{} does not exist", p.display()),
+        });
     }
+    case.netlist_path = Some(p);
     Ok(case)
 }
 
@@ -248,38 +275,13 @@ struct Layout {
 }
 
 fn parse_probe(case: &str, net: &DvrNetwork, text: &str) -> Result<Probe, DvrError> {
-    let err = |reason: &str| DvrError::Probe {
+    let err = |reason: String| DvrError::Probe {
         case: case.into(),
         probe: text.into(),
-        reason: reason.into(),
+        reason,
     };
-    let t = text.trim().to_ascii_lowercase();
-    let (kind, rest) = t
-        .split_once('(')
-        .ok_or_else(|| err("expected v(node), v(n1,n2) or i(element)"))?;
-    let inner = rest.strip_suffix(')').ok_or_else(|| err("missing `)`"))?;
-    let node = |n: &str| {
-        net.circuit
-            .find_node(n.trim())
-            .ok_or_else(|| err(&format!("unknown node `{}`", n.trim())))
-    };
-    match kind.trim() {
-        "v" => {
-            let mut parts = inner.split(',');
-            let a = node(parts.next().unwrap_or(""))?;
-            let b = match parts.next() {
-                Some(b) => node(b)?,
-                None => emt_core::NodeId::GROUND,
-            };
-            Ok(Probe::Voltage(a, b))
-        }
-        "i" => net
-            .circuit
-            .find_element(inner.trim())
-            .map(Probe::Current)
-            .ok_or_else(|| err(&format!("unknown element `{}`", inner.trim()))),
-        _ => Err(err("expected v(...) or i(...)")),
-    }
+    let what = emt_netlist::parse_probe(text).map_err(err)?;
+    net.built.probe(&what).map_err(err)
 }
 
 /// The recording sink: decimated waveforms, full-rate THD window, response-time tracking, progress.
@@ -352,10 +354,7 @@ pub fn run(
     progress: &mut dyn FnMut(f64),
 ) -> Result<DvrOutcome, DvrError> {
     validate(name, case)?;
-    let net = network::build(case).map_err(|source| DvrError::Build {
-        case: name.into(),
-        source,
-    })?;
+    let net = network::load(name, case)?;
     let mut ctl = DvrController::new(case, &net);
     let extra: Vec<Probe> = case
         .sim
@@ -397,6 +396,7 @@ pub fn run(
         .chain(net.dc_bus.map(|(p, n)| Probe::Voltage(p, n)))
         .collect();
     let n_fixed = probes_fixed.len();
+    let mut net_ctl = net.control;
     let mut sim = Simulation::new(net.circuit, opts).map_err(|source| DvrError::Build {
         case: name.into(),
         source,
@@ -404,7 +404,7 @@ pub fn run(
     for p in probes_fixed.into_iter().chain(extra) {
         sim.add_probe(p);
     }
-    let f0 = case.network.f;
+    let f0 = net.stage.f;
     let win = (
         case.thd.start - 2.0 * case.sim.dt,
         case.thd.start + case.thd.cycles as f64 / f0 + 2.0 * case.sim.dt,
@@ -428,7 +428,7 @@ pub fn run(
     };
     let t0 = Instant::now();
     let stats = {
-        let mut ctls: [&mut dyn emt_core::Controller; 1] = [&mut ctl];
+        let mut ctls: [&mut dyn emt_core::Controller; 2] = [&mut net_ctl, &mut ctl];
         sim.run(case.sim.t_stop, &mut ctls, &mut rec)
             .map_err(|source| DvrError::Sim {
                 case: name.into(),

@@ -79,7 +79,8 @@ impl DvrController {
     /// Build the controller for a network.
     pub fn new(case: &DvrCase, net: &DvrNetwork) -> Self {
         let c = &case.controller;
-        let d = &case.dvr;
+        // the power stage as the netlist has it (the case's values, checked by network::load)
+        let d = &net.stage;
         let ts = case.sim.dt;
         let plant = LcPlant {
             l: d.lf,
@@ -132,7 +133,7 @@ impl DvrController {
                 }
             })
             .collect();
-        let f0 = case.network.f;
+        let f0 = d.f;
         DvrController {
             phases,
             scheme: c.scheme,
@@ -149,7 +150,7 @@ impl DvrController {
             load_d: LowPass::new(c.dq_tau, ts, 0.0),
             load_q: LowPass::new(c.dq_tau, ts, 0.0),
             ctl: [mk.clone(), mk],
-            pwm: PsPwm::new(d.cells.max(1) as usize, d.carrier_hz),
+            pwm: PsPwm::new(d.cells.max(1), case.dvr.carrier_hz),
             threshold: case.detector.threshold,
             release: case.detector.release,
             release_hold: case.detector.release_hold,

@@ -15,10 +15,13 @@ pub struct DvrCase {
     /// A one-line description for reports.
     #[serde(default)]
     pub title: String,
-    /// The netlist of the test system, relative to the case file (documentation of the circuit; the
-    /// runner builds the same circuit, see `docs/test-system.md`).
+    /// The netlist of the test system, relative to the case file: the runner reads it with this case's
+    /// parameters as top-level `.param` overrides (mapping: `docs/test-system.md`).
     #[serde(default)]
     pub netlist: Option<String>,
+    /// `netlist` resolved against the case file's folder (set by [`crate::dvr::load`]).
+    #[serde(skip)]
+    pub netlist_path: Option<std::path::PathBuf>,
     /// Simulation settings.
     #[serde(default)]
     pub sim: SimSection,
