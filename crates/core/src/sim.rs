@@ -96,6 +96,9 @@ pub struct RunStats {
     pub unknowns: u64,
     /// Nonzeros of L + U of the active factorisation (diagonal included).
     pub lu_nonzeros: u64,
+    /// Longest chain of dependent updates in a forward + backward substitution of the active
+    /// factorisation (the latency bound of one solve, in multiply-subtract operations).
+    pub solve_critical_path: u64,
     /// Solves (grid steps, half steps of damping and re-solves after switching).
     pub solves: u64,
     /// Where the time went (see [`PhaseTimes`]).
@@ -129,8 +132,10 @@ pub struct PhaseTimes {
     pub controllers_ns: u64,
     /// Probe evaluation and the sink, ns (estimated).
     pub output_ns: u64,
-    /// Steps that were timed phase by phase.
+    /// Steps that were timed phase by phase (and kept).
     pub sampled_steps: u64,
+    /// Timed steps dropped as outliers (descheduled: more than 20 times the mean sampled step).
+    pub dropped_samples: u64,
 }
 
 /// About one step in this many is timed phase by phase (see [`PhaseTimes`]).
@@ -152,18 +157,35 @@ struct Prof {
     on: bool,
     last: Option<Instant>,
     acc: [u64; NPH],
+    /// Laps of the current sampled step, committed at its end unless it was an outlier.
+    step_acc: [u64; NPH],
     rng: u64,
     sampled: u64,
+    /// Sampled steps dropped as outliers (the thread was descheduled within them).
+    dropped: u64,
+    /// Cost of one clock read, ns, subtracted from every lap.
+    overhead: u64,
 }
 
 impl Prof {
     fn new() -> Self {
+        // the clock's own cost: the smallest of a few back-to-back reads
+        let mut overhead = u64::MAX;
+        let mut prev = Instant::now();
+        for _ in 0..64 {
+            let now = Instant::now();
+            overhead = overhead.min(now.saturating_duration_since(prev).as_nanos() as u64);
+            prev = now;
+        }
         Prof {
             on: false,
             last: None,
             acc: [0; NPH],
+            step_acc: [0; NPH],
             rng: 0x9E37_79B9_7F4A_7C15,
             sampled: 0,
+            dropped: 0,
+            overhead,
         }
     }
 
@@ -177,7 +199,7 @@ impl Prof {
         self.rng = x;
         self.on = x % PROFILE_SAMPLE == 0;
         if self.on {
-            self.sampled += 1;
+            self.step_acc = [0; NPH];
             self.last = Some(Instant::now());
         }
     }
@@ -188,7 +210,8 @@ impl Prof {
         if self.on {
             let now = Instant::now();
             if let Some(l) = self.last {
-                self.acc[phase] += now.saturating_duration_since(l).as_nanos() as u64;
+                let ns = now.saturating_duration_since(l).as_nanos() as u64;
+                self.step_acc[phase] += ns.saturating_sub(self.overhead);
             }
             self.last = Some(now);
         }
@@ -202,10 +225,26 @@ impl Prof {
         }
     }
 
+    /// Close a sampled step. A step that took more than 20 times the mean of the steps kept so far
+    /// (after 64 of them) is dropped: the thread was descheduled in it, which would charge the wait
+    /// to one phase (steps with many re-solves stay well within that bound).
     #[inline]
     fn end_step(&mut self) {
+        if !self.on {
+            return;
+        }
         self.lap(PH_OUTPUT);
         self.on = false;
+        let total: u64 = self.step_acc.iter().sum();
+        let kept: u64 = self.acc.iter().sum();
+        if self.sampled >= 64 && total > 20 * kept / self.sampled {
+            self.dropped += 1;
+            return;
+        }
+        for (a, s) in self.acc.iter_mut().zip(&self.step_acc) {
+            *a += s;
+        }
+        self.sampled += 1;
     }
 
     /// The estimated phase times, scaled from the sampled steps to `steps`.
@@ -224,6 +263,7 @@ impl Prof {
         p.controllers_ns = scale(self.acc[PH_CONTROL]);
         p.output_ns = scale(self.acc[PH_OUTPUT]);
         p.sampled_steps = self.sampled;
+        p.dropped_samples = self.dropped;
     }
 }
 
@@ -424,6 +464,15 @@ pub(crate) struct Engine {
     sw_owner: Vec<u32>,
     sw_slots: Vec<[Option<usize>; 4]>,
     sw_alpha: Vec<f64>,
+    /// Devices by kind, so that event detection does not dispatch per device.
+    sw_diodes: Vec<u32>,
+    sw_gates: Vec<u32>,
+    sw_others: Vec<u32>,
+    /// Devices with a finite event fraction after the last `find_events`.
+    ev: Vec<u32>,
+    /// Lower bound of the earliest pending gate command or breaker time (s); `apply_due` scans the
+    /// devices only once the time reaches it.
+    next_due: f64,
     vf_list: Vec<u32>,
     // matrix
     pattern: Pattern,
@@ -442,7 +491,8 @@ pub(crate) struct Engine {
     ysc: Vec<f64>,
     elem: Vec<ElemRef>,
     known_inc: Vec<Vec<(Cur, f64)>>,
-    known_pos: HashMap<u32, usize>,
+    /// Known-node index -> position in `known` (u32::MAX for other nodes).
+    known_pos: Vec<u32>,
     damp_left: u32,
     ctrl_err: Option<String>,
     pub stats: RunStats,
@@ -689,6 +739,24 @@ struct Derived {
     r: f64,
 }
 
+/// Whether every value is finite: `v * 0` is 0 for finite `v` and NaN otherwise; eight independent
+/// accumulators keep the loop free of a serial dependency chain (it vectorises).
+#[inline]
+fn all_finite(v: &[f64]) -> bool {
+    let mut acc = [0.0f64; 8];
+    let mut it = v.chunks_exact(8);
+    for c in &mut it {
+        for k in 0..8 {
+            acc[k] += c[k] * 0.0;
+        }
+    }
+    let mut r = 0.0;
+    for &x in it.remainder() {
+        r += x * 0.0;
+    }
+    (acc.iter().sum::<f64>() + r) == 0.0
+}
+
 /// Auto-ground conductance for islands coupled to the rest only magnetically, S.
 const AUTO_GROUND_G: f64 = 1e-8;
 
@@ -734,6 +802,7 @@ impl Simulation {
         s.cached_states = self.eng.cache.len() as u64;
         s.unknowns = self.eng.nu as u64;
         s.lu_nonzeros = self.eng.cache.factors[self.eng.active].nonzeros() as u64;
+        s.solve_critical_path = self.eng.cache.factors[self.eng.active].critical_path() as u64;
         self.eng.prof.fill(s.steps, &mut s.phases);
         s
     }
@@ -1658,7 +1727,8 @@ impl Engine {
                     let ph = phase_deg.to_radians();
                     sin_src.push((k as u32, gi as u32, *vo, *va, ph.cos(), ph.sin()));
                 }
-                Waveform::External => {}
+                // constant: evaluated once at build
+                Waveform::External | Waveform::Dc(_) => {}
                 _ => src_generic.push(k as u32),
             }
         }
@@ -1711,6 +1781,17 @@ impl Engine {
             mna,
             isrc,
             sw_alpha: vec![f64::INFINITY; nsw],
+            sw_diodes: (0..nsw as u32)
+                .filter(|&k| matches!(sw_kind[k as usize], SwKind::Diode))
+                .collect(),
+            sw_gates: (0..nsw as u32)
+                .filter(|&k| matches!(sw_kind[k as usize], SwKind::Gate { .. }))
+                .collect(),
+            sw_others: (0..nsw as u32)
+                .filter(|&k| !matches!(sw_kind[k as usize], SwKind::Diode | SwKind::Gate { .. }))
+                .collect(),
+            ev: Vec::with_capacity(nsw),
+            next_due: f64::NEG_INFINITY,
             sw_a,
             sw_b,
             sw_gon,
@@ -1735,13 +1816,24 @@ impl Engine {
             ysc: vec![0.0; nu],
             elem,
             known_inc,
-            known_pos,
+            known_pos: {
+                let mut v = vec![u32::MAX; ng + 1];
+                for (&node, &k) in &known_pos {
+                    v[node as usize] = k as u32;
+                }
+                v
+            },
             ctrl_err: None,
             stats: RunStats::default(),
             prof: Prof::new(),
             started: false,
         };
         // initial known voltages and a first factorisation (catches singular circuits at build time)
+        for (k, w) in eng.src_w.iter().enumerate() {
+            if let Waveform::Dc(v) = w {
+                eng.src_val[k] = *v;
+            }
+        }
         eng.eval_sources(0.0, Some(0));
         for &(node, src, sign) in &eng.known {
             eng.cur.x[node as usize] = sign * eng.src_val[src as usize];
@@ -1876,23 +1968,42 @@ impl Engine {
         let inj = &mut self.inj;
         inj.fill(0.0);
         let trap = method == Method::Trap;
-        for k in 0..self.rl_a.len() {
-            let (a, b) = (self.rl_a[k] as usize, self.rl_b[k] as usize);
-            let i = self.cur.rl_i[k];
-            let ih = if trap {
-                self.rl_g[k] * (x[a] - x[b] + self.rl_kt[k] * i)
-            } else {
-                self.rl_g[k] * self.rl_kb[k] * i
-            };
-            self.rl_ih[k] = ih;
-            inj[a] -= ih;
-            inj[b] += ih;
+        // (zipped slices: no bounds checks on the branch arrays; separate loops per method)
+        let rl = self
+            .rl_a
+            .iter()
+            .zip(&self.rl_b)
+            .zip(&self.rl_g)
+            .zip(self.cur.rl_i.iter().zip(self.rl_ih.iter_mut()));
+        if trap {
+            for ((((&a, &b), &g), (&i, ih_out)), &kt) in rl.zip(&self.rl_kt) {
+                let (a, b) = (a as usize, b as usize);
+                let ih = g * (x[a] - x[b] + kt * i);
+                *ih_out = ih;
+                inj[a] -= ih;
+                inj[b] += ih;
+            }
+        } else {
+            for ((((&a, &b), &g), (&i, ih_out)), &kb) in rl.zip(&self.rl_kb) {
+                let (a, b) = (a as usize, b as usize);
+                let ih = g * kb * i;
+                *ih_out = ih;
+                inj[a] -= ih;
+                inj[b] += ih;
+            }
         }
-        for k in 0..self.cap_a.len() {
-            let (a, b) = (self.cap_a[k] as usize, self.cap_b[k] as usize);
-            let gv = self.cap_g[k] * self.cur.cap_v[k];
-            let ih = if trap { gv + self.cur.cap_i[k] } else { gv };
-            self.cap_ih[k] = ih;
+        let caps = self
+            .cap_a
+            .iter()
+            .zip(&self.cap_b)
+            .zip(&self.cap_g)
+            .zip(self.cur.cap_v.iter().zip(&self.cur.cap_i))
+            .zip(self.cap_ih.iter_mut());
+        for ((((&a, &b), &g), (&v, &i)), ih_out) in caps {
+            let (a, b) = (a as usize, b as usize);
+            let gv = g * v;
+            let ih = if trap { gv + i } else { gv };
+            *ih_out = ih;
             inj[a] += ih;
             inj[b] -= ih;
         }
@@ -1900,26 +2011,32 @@ impl Engine {
             let mm = self.grp_m[gi] as usize;
             let off = self.grp_off[gi] as usize;
             let mo = self.grp_moff[gi] as usize;
-            for p in 0..mm {
-                self.grp_v[off + p] =
-                    x[self.grp_pa[off + p] as usize] - x[self.grp_pb[off + p] as usize];
+            let pa = &self.grp_pa[off..off + mm];
+            let pb = &self.grp_pb[off..off + mm];
+            let v = &mut self.grp_v[off..off + mm];
+            let gi_cur = &self.cur.grp_i[off..off + mm];
+            for ((v, &a), &b) in v.iter_mut().zip(pa).zip(pb) {
+                *v = x[a as usize] - x[b as usize];
             }
+            let v = &self.grp_v[off..off + mm];
+            let ih_out = &mut self.grp_ih[off..off + mm];
             for p in 0..mm {
                 let mut ih = 0.0;
                 let row = mo + p * mm;
                 if trap {
+                    let (y, ykt) = (&self.grp_y[row..row + mm], &self.grp_ykt[row..row + mm]);
                     for q in 0..mm {
-                        ih += self.grp_y[row + q] * self.grp_v[off + q]
-                            + self.grp_ykt[row + q] * self.cur.grp_i[off + q];
+                        ih += y[q] * v[q] + ykt[q] * gi_cur[q];
                     }
                 } else {
+                    let ylh = &self.grp_ylh[row..row + mm];
                     for q in 0..mm {
-                        ih += self.grp_ylh[row + q] * self.cur.grp_i[off + q];
+                        ih += ylh[q] * gi_cur[q];
                     }
                 }
-                self.grp_ih[off + p] = ih;
-                inj[self.grp_pa[off + p] as usize] -= ih;
-                inj[self.grp_pb[off + p] as usize] += ih;
+                ih_out[p] = ih;
+                inj[pa[p] as usize] -= ih;
+                inj[pb[p] as usize] += ih;
             }
         }
         for &(a, b, s) in &self.isrc {
@@ -1952,14 +2069,28 @@ impl Engine {
         self.prof.lap(PH_SOLVE);
         self.stats.solves += 1;
         let xn = &self.next.x;
-        for k in 0..self.rl_a.len() {
-            let v = xn[self.rl_a[k] as usize] - xn[self.rl_b[k] as usize];
-            self.next.rl_i[k] = self.rl_g[k] * v + self.rl_ih[k];
+        let rl = self
+            .rl_a
+            .iter()
+            .zip(&self.rl_b)
+            .zip(&self.rl_g)
+            .zip(&self.rl_ih)
+            .zip(self.next.rl_i.iter_mut());
+        for ((((&a, &b), &g), &ih), out) in rl {
+            let v = xn[a as usize] - xn[b as usize];
+            *out = g * v + ih;
         }
-        for k in 0..self.cap_a.len() {
-            let v = xn[self.cap_a[k] as usize] - xn[self.cap_b[k] as usize];
-            self.next.cap_v[k] = v;
-            self.next.cap_i[k] = self.cap_g[k] * v - self.cap_ih[k];
+        let caps = self
+            .cap_a
+            .iter()
+            .zip(&self.cap_b)
+            .zip(&self.cap_g)
+            .zip(&self.cap_ih)
+            .zip(self.next.cap_v.iter_mut().zip(self.next.cap_i.iter_mut()));
+        for ((((&a, &b), &g), &ih), (cv, ci)) in caps {
+            let v = xn[a as usize] - xn[b as usize];
+            *cv = v;
+            *ci = g * v - ih;
         }
         for gi in 0..self.grp_m.len() {
             let mm = self.grp_m[gi] as usize;
@@ -1990,35 +2121,61 @@ impl Engine {
         }
     }
 
-    /// Earliest state-change fraction in (t_cur, t_cur + h], per device into `sw_alpha`.
+    /// Earliest state-change fraction in (t_cur, t_cur + h]; the devices with a finite fraction go to
+    /// `ev`, their fractions to `sw_alpha`.
     fn find_events(&mut self, t_cur: f64, h: f64) -> f64 {
         let mut amin = f64::INFINITY;
-        for k in 0..self.sw_a.len() {
-            let mut a = f64::INFINITY;
-            let on = self.sw_on[k];
-            match &self.sw_kind[k] {
-                SwKind::Diode => {
-                    if on {
-                        let (i0, i1) = (
-                            self.sw_current(&self.cur.x, k),
-                            self.sw_current(&self.next.x, k),
-                        );
-                        if i1 < 0.0 {
-                            a = if i0 <= 0.0 { 0.0 } else { i0 / (i0 - i1) };
-                        }
-                    } else {
-                        let vf = self.sw_vf[k];
-                        let (sa, sb) = (self.sw_a[k] as usize, self.sw_b[k] as usize);
-                        let q0 = self.cur.x[sa] - self.cur.x[sb] - vf;
-                        let q1 = self.next.x[sa] - self.next.x[sb] - vf;
-                        if q1 > 0.0 {
-                            a = if q0 >= 0.0 { 0.0 } else { q0 / (q0 - q1) };
-                        }
-                    }
+        self.ev.clear();
+        let interpolation = self.opts.interpolation;
+        let mut push = |alpha: &mut [f64], ev: &mut Vec<u32>, k: u32, mut a: f64| {
+            if !interpolation {
+                // without interpolation every change acts at the end of the step
+                a = if a <= 1.0 { 1.0 } else { a };
+            }
+            alpha[k as usize] = a;
+            ev.push(k);
+            if a < amin {
+                amin = a;
+            }
+        };
+        let (x0, x1) = (&self.cur.x, &self.next.x);
+        for &k in &self.sw_diodes {
+            let ku = k as usize;
+            let (sa, sb) = (self.sw_a[ku] as usize, self.sw_b[ku] as usize);
+            let (v0, v1) = (x0[sa] - x0[sb], x1[sa] - x1[sb]);
+            let vf = self.sw_vf[ku];
+            if self.sw_on[ku] {
+                let g = self.sw_gon[ku];
+                let (i0, i1) = (g * (v0 - vf), g * (v1 - vf));
+                if i1 < 0.0 {
+                    let a = if i0 <= 0.0 { 0.0 } else { i0 / (i0 - i1) };
+                    push(&mut self.sw_alpha, &mut self.ev, k, a);
                 }
+            } else {
+                let (q0, q1) = (v0 - vf, v1 - vf);
+                if q1 > 0.0 {
+                    let a = if q0 >= 0.0 { 0.0 } else { q0 / (q0 - q1) };
+                    push(&mut self.sw_alpha, &mut self.ev, k, a);
+                }
+            }
+        }
+        for &k in &self.sw_gates {
+            if let SwKind::Gate {
+                pending: Some((_, te)),
+            } = &self.sw_kind[k as usize]
+            {
+                let a = ((te - t_cur) / h).max(0.0);
+                push(&mut self.sw_alpha, &mut self.ev, k, a);
+            }
+        }
+        for &k in &self.sw_others {
+            let ku = k as usize;
+            let mut a = f64::INFINITY;
+            let on = self.sw_on[ku];
+            match &self.sw_kind[ku] {
                 SwKind::VSwitch { cp, cn, von, voff } => {
-                    let q0 = self.cur.x[*cp as usize] - self.cur.x[*cn as usize];
-                    let q1 = self.next.x[*cp as usize] - self.next.x[*cn as usize];
+                    let q0 = x0[*cp as usize] - x0[*cn as usize];
+                    let q1 = x1[*cp as usize] - x1[*cn as usize];
                     let th = if on { *voff } else { *von };
                     let (d0, d1) = (q0 - th, q1 - th);
                     let crossed = if on { d1 < 0.0 } else { d1 > 0.0 };
@@ -2030,12 +2187,6 @@ impl Engine {
                         };
                     }
                 }
-                SwKind::Gate {
-                    pending: Some((_, te)),
-                } => {
-                    a = ((te - t_cur) / h).max(0.0);
-                }
-                SwKind::Gate { pending: None } => {}
                 SwKind::Time {
                     times,
                     next,
@@ -2044,10 +2195,7 @@ impl Engine {
                     if let Some(&tt) = times.get(*next) {
                         if on && *at_zero {
                             if tt <= t_cur + h {
-                                let (i0, i1) = (
-                                    self.sw_current(&self.cur.x, k),
-                                    self.sw_current(&self.next.x, k),
-                                );
+                                let (i0, i1) = (self.sw_current(x0, ku), self.sw_current(x1, ku));
                                 if i0 == 0.0 || i0 * i1 <= 0.0 {
                                     let az = if i0 == 0.0 { 0.0 } else { i0 / (i0 - i1) };
                                     let ta = ((tt - t_cur) / h).max(0.0);
@@ -2061,25 +2209,22 @@ impl Engine {
                         }
                     }
                 }
+                SwKind::Diode | SwKind::Gate { .. } => {}
             }
-            if !self.opts.interpolation && a.is_finite() {
-                // without interpolation every change acts at the end of the step
-                a = if a <= 1.0 { 1.0 } else { a };
-            }
-            self.sw_alpha[k] = a;
-            if a < amin {
-                amin = a;
+            if a.is_finite() {
+                push(&mut self.sw_alpha, &mut self.ev, k, a);
             }
         }
         amin
     }
 
-    /// Apply the changes of all devices whose event fraction is within `amax`; returns whether the
-    /// switching state changed and the last device changed.
+    /// Apply the changes of all devices in `ev` whose event fraction is within `amax`; returns whether
+    /// the switching state changed and the last (highest-numbered) device changed.
     fn apply_events(&mut self, amax: f64) -> (bool, usize) {
         let mut changed = false;
         let mut last = usize::MAX;
-        for k in 0..self.sw_a.len() {
+        for i in 0..self.ev.len() {
+            let k = self.ev[i] as usize;
             if self.sw_alpha[k] > amax {
                 continue;
             }
@@ -2089,16 +2234,20 @@ impl Engine {
                 SwKind::Gate { pending } => {
                     let s = pending.map(|p| p.0).unwrap_or(on);
                     *pending = None;
+                    self.next_due = f64::NEG_INFINITY;
                     s
                 }
                 SwKind::Time { next, .. } => {
                     *next += 1;
+                    self.next_due = f64::NEG_INFINITY;
                     !on
                 }
             };
             if self.toggle(k, new_on) {
                 changed = true;
-                last = k;
+                if last == usize::MAX || k > last {
+                    last = k;
+                }
             }
         }
         (changed, last)
@@ -2109,7 +2258,11 @@ impl Engine {
     fn apply_due(&mut self, _initial: bool) -> Result<bool, StepErr> {
         let t = self.t;
         let eps = 1e-9 * self.dt;
+        if t + eps < self.next_due {
+            return Ok(false);
+        }
         let mut changed = false;
+        let mut next_due = f64::INFINITY;
         for k in 0..self.sw_a.len() {
             let on = self.sw_on[k];
             let mut new_on = on;
@@ -2119,6 +2272,8 @@ impl Engine {
                         if te <= t + eps {
                             new_on = s;
                             *pending = None;
+                        } else {
+                            next_due = next_due.min(te);
                         }
                     }
                 }
@@ -2134,6 +2289,12 @@ impl Engine {
                         new_on = !new_on;
                         *next += 1;
                     }
+                    // a breaker waiting for its current zero acts through the event search only
+                    if let Some(&tt) = times.get(*next) {
+                        if !(new_on && *at_zero) {
+                            next_due = next_due.min(tt);
+                        }
+                    }
                 }
                 _ => {}
             }
@@ -2141,6 +2302,7 @@ impl Engine {
                 changed = true;
             }
         }
+        self.next_due = next_due;
         if changed {
             self.ensure_factor()?;
         }
@@ -2248,11 +2410,11 @@ impl Engine {
     }
 
     fn check_finite(&self) -> Result<(), SimError> {
-        let s: f64 = self.cur.x.iter().sum::<f64>()
-            + self.cur.rl_i.iter().sum::<f64>()
-            + self.cur.grp_i.iter().sum::<f64>()
-            + self.cur.cap_i.iter().sum::<f64>();
-        if s.is_finite() {
+        if all_finite(&self.cur.x)
+            && all_finite(&self.cur.rl_i)
+            && all_finite(&self.cur.grp_i)
+            && all_finite(&self.cur.cap_i)
+        {
             return Ok(());
         }
         let location = if let Some(i) = self.cur.x.iter().position(|v| !v.is_finite()) {
@@ -2328,7 +2490,7 @@ impl Engine {
             Some(ElemRef::Cur(c)) => self.cur_value(*c),
             Some(ElemRef::Chain { cur, sign }) => sign * self.cur_value(*cur),
             Some(ElemRef::KnownSrc { node, sign }) => {
-                let k = self.known_pos[node];
+                let k = self.known_pos[*node as usize] as usize;
                 let s: f64 = self.known_inc[k]
                     .iter()
                     .map(|&(c, sg)| sg * self.cur_value(c))
@@ -2408,6 +2570,7 @@ impl Engine {
                 *pending = None;
             } else {
                 *pending = Some((on, te));
+                self.next_due = self.next_due.min(te);
             }
         }
     }

@@ -113,19 +113,27 @@ impl PatternBuilder {
     }
 }
 
+/// One off-diagonal entry of L or U: `y[r] -= v * y[c]` (U: `y[c]` scaled by `1/U[c,c]` first).
+#[derive(Debug, Clone, Copy)]
+struct Entry {
+    r: u32,
+    c: u32,
+    v: f64,
+}
+
 /// LU factors of one switching state, in flat arrays.
+///
+/// The triangular solves run over one flat stream of entries each, ordered by column (ascending for L,
+/// descending for U), so that there is no per-column loop overhead; the arithmetic and its order are
+/// those of the column-oriented substitution.
 #[derive(Debug, Clone)]
 pub(crate) struct Factor {
     /// y[p] = b[row_perm[p]].
     row_perm: Vec<u32>,
-    /// Strictly lower part of L by columns (permuted row indices).
-    l_ptr: Vec<u32>,
-    l_idx: Vec<u32>,
-    l_val: Vec<f64>,
-    /// Strictly upper part of U by columns.
-    u_ptr: Vec<u32>,
-    u_idx: Vec<u32>,
-    u_val: Vec<f64>,
+    /// Strictly lower part of L (permuted row indices), by ascending column.
+    l: Vec<Entry>,
+    /// Strictly upper part of U, by descending column.
+    u: Vec<Entry>,
     u_dinv: Vec<f64>,
     col_perm: Vec<u32>,
     /// Coupling to known node voltages: rhs[row] -= val * x[col].
@@ -150,12 +158,8 @@ impl Factor {
         if n == 0 {
             return Ok(Factor {
                 row_perm: vec![],
-                l_ptr: vec![0],
-                l_idx: vec![],
-                l_val: vec![],
-                u_ptr: vec![0],
-                u_idx: vec![],
-                u_val: vec![],
+                l: vec![],
+                u: vec![],
                 u_dinv: vec![],
                 col_perm: vec![],
                 uk,
@@ -189,48 +193,69 @@ impl Factor {
         let u = lu.u_factor_unsorted();
         let mut f = Factor {
             row_perm: row_perm.iter().map(|&r| r as u32).collect(),
-            l_ptr: Vec::with_capacity(n + 1),
-            l_idx: Vec::new(),
-            l_val: Vec::new(),
-            u_ptr: Vec::with_capacity(n + 1),
-            u_idx: Vec::new(),
-            u_val: Vec::new(),
+            l: Vec::new(),
+            u: Vec::new(),
             u_dinv: vec![0.0; n],
             col_perm: p.col_perm.iter().map(|&c| c as u32).collect(),
             uk,
         };
-        f.l_ptr.push(0);
-        f.u_ptr.push(0);
         let tol = 1e-13 * amax.max(f64::MIN_POSITIVE);
+        // U by columns, collected per column and then laid out in descending column order
+        let mut u_cols: Vec<(usize, usize)> = Vec::with_capacity(n);
+        let mut u_tmp: Vec<Entry> = Vec::new();
         for j in 0..n {
             for (&r, &v) in l.row_idx_of_col_raw(j).iter().zip(l.val_of_col(j)) {
                 if r > j && v != 0.0 {
-                    f.l_idx.push(r as u32);
-                    f.l_val.push(v);
+                    f.l.push(Entry {
+                        r: r as u32,
+                        c: j as u32,
+                        v,
+                    });
                 }
             }
-            f.l_ptr.push(f.l_idx.len() as u32);
             let mut diag = 0.0;
+            let start = u_tmp.len();
             for (&r, &v) in u.row_idx_of_col_raw(j).iter().zip(u.val_of_col(j)) {
                 if r == j {
                     diag = v;
                 } else if r < j && v != 0.0 {
-                    f.u_idx.push(r as u32);
-                    f.u_val.push(v);
+                    u_tmp.push(Entry {
+                        r: r as u32,
+                        c: j as u32,
+                        v,
+                    });
                 }
             }
-            f.u_ptr.push(f.u_idx.len() as u32);
+            u_cols.push((start, u_tmp.len()));
             if diag.abs() <= tol || !diag.is_finite() {
                 return Err(FactorError::Singular(p.col_perm[j]));
             }
             f.u_dinv[j] = 1.0 / diag;
         }
+        f.u.reserve_exact(u_tmp.len());
+        for &(s0, s1) in u_cols.iter().rev() {
+            f.u.extend_from_slice(&u_tmp[s0..s1]);
+        }
         Ok(f)
+    }
+
+    /// Longest chain of dependent updates through the forward and backward substitution (the
+    /// latency bound of a solve, in entries).
+    pub fn critical_path(&self) -> usize {
+        let n = self.u_dinv.len();
+        let mut d = vec![0usize; n];
+        for e in self.l.iter().chain(&self.u) {
+            let v = d[e.c as usize] + 1;
+            if v > d[e.r as usize] {
+                d[e.r as usize] = v;
+            }
+        }
+        d.into_iter().max().unwrap_or(0)
     }
 
     /// Nonzeros of L + U (unit diagonal of L not counted, diagonal of U counted).
     pub fn nonzeros(&self) -> usize {
-        self.l_idx.len() + self.u_idx.len() + self.u_dinv.len()
+        self.l.len() + self.u.len() + self.u_dinv.len()
     }
 
     /// Solve A x = b; `y` is scratch of length n; the result goes to `x[..n]`.
@@ -241,23 +266,20 @@ impl Factor {
         for (yp, &r) in y.iter_mut().zip(&self.row_perm) {
             *yp = b[r as usize];
         }
-        for j in 0..n {
-            let yj = y[j];
-            let (s, e) = (self.l_ptr[j] as usize, self.l_ptr[j + 1] as usize);
-            for (&r, &v) in self.l_idx[s..e].iter().zip(&self.l_val[s..e]) {
-                y[r as usize] -= v * yj;
-            }
+        // L: y[c] is final once the entries of the columns before c are applied
+        for e in &self.l {
+            let yc = y[e.c as usize];
+            y[e.r as usize] -= e.v * yc;
         }
-        for j in (0..n).rev() {
-            let yj = y[j] * self.u_dinv[j];
-            y[j] = yj;
-            let (s, e) = (self.u_ptr[j] as usize, self.u_ptr[j + 1] as usize);
-            for (&r, &v) in self.u_idx[s..e].iter().zip(&self.u_val[s..e]) {
-                y[r as usize] -= v * yj;
-            }
+        // U: y[c] is final (before scaling) once the columns after c are applied; scaling it on use
+        // gives the same product as scaling it once
+        let d = &self.u_dinv;
+        for e in &self.u {
+            let yc = y[e.c as usize] * d[e.c as usize];
+            y[e.r as usize] -= e.v * yc;
         }
-        for (&c, &yj) in self.col_perm.iter().zip(y.iter()) {
-            x[c as usize] = yj;
+        for ((&c, &yj), &dj) in self.col_perm.iter().zip(y.iter()).zip(d) {
+            x[c as usize] = yj * dj;
         }
     }
 }
@@ -325,6 +347,76 @@ impl FactorCache {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The column-oriented substitution the flat entry streams replace (reference for bit equality).
+    fn solve_by_columns(f: &Factor, b: &[f64]) -> Vec<f64> {
+        let n = f.u_dinv.len();
+        let mut y: Vec<f64> = f.row_perm.iter().map(|&r| b[r as usize]).collect();
+        for j in 0..n {
+            let yj = y[j];
+            for e in f.l.iter().filter(|e| e.c as usize == j) {
+                y[e.r as usize] -= e.v * yj;
+            }
+        }
+        for j in (0..n).rev() {
+            let yj = y[j] * f.u_dinv[j];
+            y[j] = yj;
+            for e in f.u.iter().filter(|e| e.c as usize == j) {
+                y[e.r as usize] -= e.v * yj;
+            }
+        }
+        let mut x = vec![0.0; n];
+        for (&c, &yj) in f.col_perm.iter().zip(&y) {
+            x[c as usize] = yj;
+        }
+        x
+    }
+
+    #[test]
+    fn flat_solve_is_bit_identical_to_column_substitution() {
+        // random sparse nodal-like matrices (diagonally weighted, some zero diagonals needing pivots)
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for n in [3usize, 8, 20, 60] {
+            let mut pb = PatternBuilder::new(n, n);
+            let mut vals = vec![];
+            let put = |pb: &mut PatternBuilder, vals: &mut Vec<f64>, r: usize, c: usize, v| {
+                let s = pb.slot(r, c).unwrap();
+                if vals.len() <= s {
+                    vals.resize(s + 1, 0.0);
+                }
+                vals[s] += v;
+            };
+            for i in 0..n {
+                let d = if i % 7 == 3 { 0.0 } else { 4.0 + rnd() };
+                put(&mut pb, &mut vals, i, i, d);
+            }
+            for _ in 0..3 * n {
+                let (r, c) = ((rnd() * n as f64) as usize, (rnd() * n as f64) as usize);
+                if r != c {
+                    let v = rnd() - 0.5;
+                    put(&mut pb, &mut vals, r, c, v);
+                    put(&mut pb, &mut vals, c, r, v + 0.25);
+                }
+            }
+            let p = pb.finish().ok().unwrap();
+            let Ok(f) = Factor::new(&p, &vals) else {
+                continue;
+            };
+            let b: Vec<f64> = (0..n).map(|_| rnd() * 100.0 - 50.0).collect();
+            let (mut y, mut x) = (vec![0.0; n], vec![0.0; n]);
+            f.solve(&b, &mut y, &mut x);
+            let want = solve_by_columns(&f, &b);
+            for k in 0..n {
+                assert_eq!(x[k].to_bits(), want[k].to_bits(), "n = {n}, x[{k}]");
+            }
+        }
+    }
 
     #[test]
     fn factor_solves_like_dense() {
