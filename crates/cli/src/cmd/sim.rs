@@ -344,8 +344,8 @@ pub(crate) fn stats_table(s: &emt_core::RunStats, simulated_s: f64) -> String {
     );
     let _ = writeln!(
         o,
-        "  network: {} unknowns, {} nonzeros in L+U; {} solves, {} re-solves (max {} in a step), {} interpolated events",
-        s.unknowns, s.lu_nonzeros, s.solves, s.resolves, s.max_resolves_in_step, s.interpolated_events
+        "  network: {} unknowns, {} nonzeros in L+U (critical path {}); {} solves, {} re-solves (max {} in a step), {} interpolated events",
+        s.unknowns, s.lu_nonzeros, s.solve_critical_path, s.solves, s.resolves, s.max_resolves_in_step, s.interpolated_events
     );
     let _ = writeln!(
         o,
@@ -364,14 +364,14 @@ pub(crate) fn stats_table(s: &emt_core::RunStats, simulated_s: f64) -> String {
     let listed: u64 = phases.iter().map(|x| x.1).sum();
     let _ = writeln!(
         o,
-        "  {:<42} {:>9} {:>7} {:>9}   ({} of {} steps timed)",
-        "phase", "s", "%", "ns/step", p.sampled_steps, s.steps
+        "  {:<42} {:>9} {:>7} {:>9}   ({} of {} steps timed, {} dropped as descheduled)",
+        "phase", "s", "%", "ns/step", p.sampled_steps, s.steps, p.dropped_samples
     );
     let other = p.run_ns.saturating_sub(listed);
     for (name, ns) in phases
         .iter()
         .copied()
-        .chain([("other (checks, loop)", other)])
+        .chain([("other (checks, loop; time descheduled)", other)])
     {
         let _ = writeln!(
             o,
