@@ -18,6 +18,7 @@
 //! The start timestamp is `options.start + t_first`; the trigger timestamp is `options.start`
 //! (our t = 0), so [`read_comtrade`] restores absolute times as `(start - trigger) + time`.
 
+use crate::atomic::AtomicFile;
 use crate::error::{io_err, Error, Result};
 use crate::waveform::{check_row, Channel, Waveform};
 use crate::writer::{ChannelSpec, RowSink};
@@ -310,10 +311,8 @@ impl ComtradeWriter {
                 format!("{} Hz must be positive", opts.line_frequency),
             ));
         }
-        let mut spool_path = dat_path(cfg_path).into_os_string();
-        spool_path.push(".spool");
-        let spool_path = PathBuf::from(spool_path);
-        let f = File::create(&spool_path).map_err(io_err(&spool_path))?;
+        let spool_path = crate::atomic::temp_path(&dat_path(cfg_path)).with_extension("spool");
+        let f = File::create(&spool_path).map_err(io_err(cfg_path))?;
         let n = channels.len();
         Ok(ComtradeWriter {
             cfg_path: cfg_path.to_path_buf(),
@@ -331,6 +330,16 @@ impl ComtradeWriter {
         })
     }
 
+    /// Complete an incomplete record (an interrupted or failed run) under `cfg_path` (and its `.dat`)
+    /// instead of the name given at creation, with `note` (for example `interrupted at t = 0.1 s`)
+    /// appended to the station name, the only free-text field of the `.cfg`: the rows written so far
+    /// stay readable and the record says it is incomplete. Commas in `note` become `;`.
+    pub fn finish_partial(&mut self, cfg_path: &Path, note: &str) -> Result<()> {
+        self.cfg_path = cfg_path.to_path_buf();
+        self.opts.station = format!("{} INCOMPLETE {}", self.opts.station, note.replace(',', ";"));
+        RowSink::finish(self)
+    }
+
     fn finish_inner(&mut self) -> Result<()> {
         let Some(mut spool) = self.spool.take() else {
             return Err(Error::InvalidParameter {
@@ -338,7 +347,7 @@ impl ComtradeWriter {
                 message: "called twice".into(),
             });
         };
-        spool.flush().map_err(io_err(&self.spool_path))?;
+        spool.flush().map_err(io_err(&self.cfg_path))?;
         drop(spool);
         if self.rows == 0 {
             return Err(Error::BadSample {
@@ -381,14 +390,15 @@ impl ComtradeWriter {
 
         // Encode the .dat from the spool.
         let dat = dat_path(&self.cfg_path);
-        let sp = File::open(&self.spool_path).map_err(io_err(&self.spool_path))?;
+        let sp = File::open(&self.spool_path).map_err(io_err(&self.cfg_path))?;
         let mut rd = BufReader::with_capacity(1 << 16, sp);
-        let df = File::create(&dat).map_err(io_err(&dat))?;
-        let mut out = BufWriter::with_capacity(1 << 16, df);
+        // Both files are written under temporary names, then the `.dat` and last the `.cfg` are
+        // renamed into place (crate::atomic): a reader that finds the `.cfg` finds a complete pair.
+        let mut out = AtomicFile::create(&dat).map_err(io_err(&dat))?;
         let mut buf = vec![0u8; 8 * (n + 1)];
         let mut line = String::new();
         for row in 0..self.rows {
-            rd.read_exact(&mut buf).map_err(io_err(&self.spool_path))?;
+            rd.read_exact(&mut buf).map_err(io_err(&self.cfg_path))?;
             let val =
                 |j: usize| f64::from_le_bytes(buf[8 * j..8 * j + 8].try_into().expect("8 bytes"));
             let t = val(0);
@@ -498,7 +508,14 @@ impl ComtradeWriter {
         if o.revision == Revision::R2013 {
             c += &format!("0,0{nl}0,0{nl}");
         }
-        std::fs::write(&self.cfg_path, c).map_err(io_err(&self.cfg_path))?;
+        let mut cfg = AtomicFile::create(&self.cfg_path).map_err(io_err(&self.cfg_path))?;
+        cfg.write_all(c.as_bytes())
+            .map_err(io_err(&self.cfg_path))?;
+        out.commit().map_err(io_err(&dat))?;
+        if let Err(e) = cfg.commit() {
+            let _ = std::fs::remove_file(&dat);
+            return Err(io_err(&self.cfg_path)(e));
+        }
         Ok(())
     }
 }
@@ -514,11 +531,11 @@ impl RowSink for ComtradeWriter {
         };
         spool
             .write_all(&t.to_le_bytes())
-            .map_err(io_err(&self.spool_path))?;
+            .map_err(io_err(&self.cfg_path))?;
         for (i, &v) in values.iter().enumerate() {
             spool
                 .write_all(&v.to_le_bytes())
-                .map_err(io_err(&self.spool_path))?;
+                .map_err(io_err(&self.cfg_path))?;
             if v.is_finite() {
                 self.lo[i] = self.lo[i].min(v);
                 self.hi[i] = self.hi[i].max(v);
@@ -538,7 +555,10 @@ impl RowSink for ComtradeWriter {
     }
 
     fn finish(&mut self) -> Result<()> {
-        self.finish_inner()
+        let r = self.finish_inner();
+        // The spool is scratch: gone whether the files were completed or not.
+        let _ = std::fs::remove_file(&self.spool_path);
+        r
     }
 }
 

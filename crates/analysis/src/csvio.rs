@@ -3,16 +3,19 @@
 //! Lines starting with `#` are comments (golden files use them for their provenance header).
 //! Values are written in the shortest round-trip form (ryu), so a write/read cycle is exact.
 
+use crate::atomic::AtomicFile;
 use crate::error::{io_err, Error, Result};
 use crate::waveform::{check_row, Channel, Waveform};
 use crate::writer::RowSink;
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// A streaming CSV writer: the header at creation, one row per [`RowSink::write_row`] call.
+/// A streaming CSV writer: the header at creation, one row per [`RowSink::write_row`] call. The rows go
+/// to a temporary file renamed to `path` by [`RowSink::finish`] (see [`crate::atomic`]); a writer
+/// dropped before `finish` leaves no file.
 pub struct CsvWriter {
-    out: BufWriter<File>,
+    out: Option<AtomicFile>,
     path: PathBuf,
     n: usize,
     rows: usize,
@@ -31,8 +34,7 @@ impl CsvWriter {
                 });
             }
         }
-        let f = File::create(path).map_err(io_err(path))?;
-        let mut out = BufWriter::with_capacity(1 << 16, f);
+        let mut out = AtomicFile::create(path).map_err(io_err(path))?;
         let mut header = String::from("time");
         for n in names {
             header.push(',');
@@ -40,7 +42,7 @@ impl CsvWriter {
         }
         writeln!(out, "{header}").map_err(io_err(path))?;
         Ok(CsvWriter {
-            out,
+            out: Some(out),
             path: path.to_path_buf(),
             n: names.len(),
             rows: 0,
@@ -54,23 +56,33 @@ impl RowSink for CsvWriter {
     fn write_row(&mut self, t: f64, values: &[f64]) -> Result<()> {
         check_row(self.rows + 1, self.last_t, t, values, self.n)?;
         let p = &self.path;
-        self.out
-            .write_all(self.num.format(t).as_bytes())
+        let Some(out) = self.out.as_mut() else {
+            return Err(Error::BadSample {
+                row: self.rows + 1,
+                message: "write after finish".into(),
+            });
+        };
+        out.write_all(self.num.format(t).as_bytes())
             .map_err(io_err(p))?;
         for &v in values {
-            self.out.write_all(b",").map_err(io_err(p))?;
-            self.out
-                .write_all(self.num.format(v).as_bytes())
+            out.write_all(b",").map_err(io_err(p))?;
+            out.write_all(self.num.format(v).as_bytes())
                 .map_err(io_err(p))?;
         }
-        self.out.write_all(b"\n").map_err(io_err(p))?;
+        out.write_all(b"\n").map_err(io_err(p))?;
         self.rows += 1;
         self.last_t = Some(t);
         Ok(())
     }
 
     fn finish(&mut self) -> Result<()> {
-        self.out.flush().map_err(io_err(&self.path))
+        match self.out.take() {
+            Some(out) => out.commit().map_err(io_err(&self.path)),
+            None => Err(Error::InvalidParameter {
+                name: "finish",
+                message: "called twice".into(),
+            }),
+        }
     }
 }
 

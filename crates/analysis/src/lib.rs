@@ -3,6 +3,7 @@
 //!
 //! Works on any waveform, ours or imported; does no printing. Writers stream through [`RowSink`].
 
+pub mod atomic;
 pub mod comtrade;
 pub mod csvio;
 pub mod error;

@@ -28,25 +28,38 @@ fn e2s<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
 
-/// Open `path` as PNG or SVG with `size` (pixels) and run `draw` on each backend type.
+/// Open `path` as PNG or SVG with `size` (pixels) and run `draw` on each backend type. The figure is
+/// drawn into a temporary file beside `path` and renamed into place when complete
+/// (`emt_analysis::atomic`): a failed draw or write leaves the previous figure, never half a file.
 macro_rules! render {
     ($path:expr, $size:expr, $draw:ident ( $($arg:expr),* )) => {{
         font::ensure();
         let path: &Path = $path;
         let wrap = |message: String| Error::Draw { path: path.to_path_buf(), message };
-        match ImageFormat::from_path(path)? {
-            ImageFormat::Png => {
-                let root = BitMapBackend::new(path, $size).into_drawing_area();
-                $draw(&root, $($arg),*).map_err(wrap)?;
-                root.present().map_err(|e| wrap(e.to_string()))?;
+        let format = ImageFormat::from_path(path)?;
+        let tmp = emt_analysis::atomic::temp_path(path);
+        let drawn = (|| -> std::result::Result<(), String> {
+            match format {
+                ImageFormat::Png => {
+                    let root = BitMapBackend::new(&tmp, $size).into_drawing_area();
+                    $draw(&root, $($arg),*)?;
+                    root.present().map_err(|e| e.to_string())?;
+                }
+                ImageFormat::Svg => {
+                    let root = SVGBackend::new(&tmp, $size).into_drawing_area();
+                    $draw(&root, $($arg),*)?;
+                    root.present().map_err(|e| e.to_string())?;
+                }
             }
-            ImageFormat::Svg => {
-                let root = SVGBackend::new(path, $size).into_drawing_area();
-                $draw(&root, $($arg),*).map_err(wrap)?;
-                root.present().map_err(|e| wrap(e.to_string()))?;
+            Ok(())
+        })();
+        match drawn {
+            Ok(()) => emt_analysis::atomic::commit(&tmp, path).map_err(|e| wrap(e.to_string())),
+            Err(m) => {
+                let _ = std::fs::remove_file(&tmp);
+                Err(wrap(m))
             }
         }
-        Ok(())
     }};
 }
 

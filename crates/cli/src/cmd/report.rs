@@ -100,11 +100,11 @@ pub fn run() -> CmdResult {
     );
     print!("{md}");
     std::fs::create_dir_all("out").map_err(|e| Exit::failed(format!("out: {e}")))?;
-    std::fs::write("out/report.md", &md)
+    emt_analysis::atomic::write_atomic("out/report.md".as_ref(), md.as_bytes())
         .map_err(|e| Exit::failed(format!("out/report.md: {e}")))?;
     let json: Vec<_> = outs.iter().map(|o| &o.summary).collect();
     let text = serde_json::to_string_pretty(&json).map_err(Exit::failed)?;
-    std::fs::write("out/report.json", text + "\n")
+    emt_analysis::atomic::write_atomic("out/report.json".as_ref(), (text + "\n").as_bytes())
         .map_err(|e| Exit::failed(format!("out/report.json: {e}")))?;
     println!("wrote out/report.md, out/report.json and out/<case>[_pi]/");
     if !all_pass {

@@ -67,7 +67,7 @@ pub fn write_outputs(out: &DvrOutcome, dir: &Path) -> Result<(), Exit> {
     std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
     let json = serde_json::to_string_pretty(&out.summary).map_err(Exit::failed)?;
     let p = dir.join("summary.json");
-    std::fs::write(&p, json + "\n").map_err(|e| io_err(&p, e))?;
+    emt_analysis::atomic::write_atomic(&p, (json + "\n").as_bytes()).map_err(|e| io_err(&p, e))?;
     let w = &out.waveforms;
     for name in ["waveforms.csv", "waveforms.cfg"] {
         let p = dir.join(name);

@@ -160,7 +160,7 @@ fn write_csv(path: &Path, r: &TankResult) -> Result<(), Exit> {
         }
         s.push('\n');
     }
-    std::fs::write(path, s).map_err(|e| io_err(path, e))
+    emt_analysis::atomic::write_atomic(path, s.as_bytes()).map_err(|e| io_err(path, e))
 }
 
 fn write_plots(dir: &Path, c: &TankCase, r: &TankResult) -> Result<(), Exit> {
@@ -239,7 +239,7 @@ pub fn run(case: &CaseFile, args: &Args) -> CmdResult {
     std::fs::create_dir_all(&dir).map_err(|e| io_err(&dir, e))?;
     let json = serde_json::to_string_pretty(&summary(case, &c, &r)).map_err(Exit::failed)?;
     let p = dir.join("summary.json");
-    std::fs::write(&p, json + "\n").map_err(|e| io_err(&p, e))?;
+    emt_analysis::atomic::write_atomic(&p, (json + "\n").as_bytes()).map_err(|e| io_err(&p, e))?;
     write_csv(&dir.join("traces.csv"), &r)?;
     write_plots(&dir, &c, &r)?;
     print!("{}", table(&r));
