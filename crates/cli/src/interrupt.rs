@@ -19,7 +19,6 @@ static INSTALLED: OnceLock<Result<(), String>> = OnceLock::new();
 /// Install the SIGINT handler (once per process; later calls return the first call's result).
 /// An error (another handler already installed by a library) is returned as text for the caller to
 /// report or ignore: without the handler Ctrl-C simply kills the process as before.
-#[allow(dead_code)] // until every long command polls it
 pub fn install() -> Result<(), String> {
     INSTALLED
         .get_or_init(|| {
@@ -35,13 +34,12 @@ pub fn install() -> Result<(), String> {
 
 /// Whether a SIGINT has arrived since the process started (polled by long loops; one relaxed-cost
 /// atomic load).
-#[allow(dead_code)]
 pub fn requested() -> bool {
     REQUESTED.load(Ordering::Relaxed)
 }
 
 /// Set the flag as a SIGINT would (unit tests and in-process callers that want the same clean stop).
-#[allow(dead_code)]
+#[cfg(test)]
 pub fn request() {
     REQUESTED.store(true, Ordering::SeqCst);
 }

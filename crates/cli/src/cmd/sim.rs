@@ -1,7 +1,8 @@
 //! `emt sim`: simulate a netlist and stream the probed waveforms to CSV (file or stdout) or COMTRADE.
 
 use crate::exit::{CmdResult, Exit};
-use emt_analysis::{ChannelSpec, ComtradeOptions, RowSink};
+use emt_analysis::atomic::{partial_path, AtomicFile};
+use emt_analysis::{ChannelSpec, ComtradeOptions, ComtradeWriter, RowSink};
 use emt_core::{Controller, SimOptions, Simulation, Sink, SinkError};
 use emt_netlist::{NetlistError, ProbeWhat, Severity};
 use std::io::{BufWriter, Write};
@@ -243,21 +244,22 @@ impl Sink for BlockSink<'_> {
     }
 }
 
-/// Run `body` with a CSV sink writing to `out`; returns the body's result and the writer's: `Ok(true)`
-/// when the reader went away (broken pipe, e.g. `| head`), which stops the run quietly.
+/// Run `body` with a CSV sink writing to `out`; returns the body's result and the writer, flushed, or
+/// its first write error (a broken pipe, e.g. `| head`, is `ErrorKind::BrokenPipe`: the caller stops
+/// quietly).
 fn with_csv<W: Write + Send, R>(
     out: W,
     labels: &[String],
     tstart: f64,
     body: impl FnOnce(&mut dyn Sink) -> R,
-) -> (R, std::io::Result<bool>) {
+) -> (R, std::io::Result<W>) {
     let width = labels.len() + 1;
     let (tx, rx) = sync_channel::<Vec<f64>>(4);
     let (back_tx, back_rx) = channel::<Vec<f64>>();
     let stop = AtomicBool::new(false);
     std::thread::scope(|s| {
         let stop_ref = &stop;
-        let writer = s.spawn(move || -> std::io::Result<bool> {
+        let writer = s.spawn(move || -> std::io::Result<W> {
             let mut csv = match CsvOut::new(out, labels) {
                 Ok(c) => c,
                 Err(e) => {
@@ -285,8 +287,7 @@ fn with_csv<W: Write + Send, R>(
                 }
             }
             match err {
-                None => Ok(false),
-                Some(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(true),
+                None => Ok(csv.out),
                 Some(e) => Err(e),
             }
         });
@@ -310,8 +311,69 @@ fn with_csv<W: Write + Send, R>(
 
 /// COMTRADE rows through emt-analysis's streaming writer.
 struct CfgOut {
-    w: Box<dyn RowSink + Send>,
+    w: ComtradeWriter,
     tstart: f64,
+}
+
+/// Stops the run at the first recorded step after Ctrl-C (`crate::interrupt`), after passing that
+/// step on, and remembers the last recorded time.
+struct Interruptible<'a> {
+    inner: &'a mut dyn Sink,
+    last_t: Option<f64>,
+    interrupted: bool,
+}
+
+impl Sink for Interruptible<'_> {
+    fn record(&mut self, t: f64, values: &[f64]) -> Result<bool, SinkError> {
+        let go_on = self.inner.record(t, values)?;
+        self.last_t = Some(t);
+        if crate::interrupt::requested() {
+            self.interrupted = true;
+            return Ok(false);
+        }
+        Ok(go_on)
+    }
+}
+
+/// How a run ended, for the output files.
+enum Ending {
+    /// Reached the stop time: the file goes to its final name.
+    Complete,
+    /// Stopped by Ctrl-C: the rows so far go to `<name>.partial.<ext>`, marked with this note
+    /// ("interrupted (Ctrl-C) at t = ... s of ... s"); exit code 130.
+    Interrupted(String),
+    /// The simulation failed: the rows so far go to `<name>.partial.<ext>` with this note; exit 1.
+    Failed(String),
+    /// Writing the output failed (full disk, ...): no file is left.
+    OutputFailed,
+}
+
+/// Run the simulation through an [`Interruptible`] wrapper around `sink`; returns the result and how
+/// the run ended.
+fn run_to_end(
+    sim: &mut Simulation,
+    tstop: f64,
+    controllers: &mut [&mut dyn Controller],
+    sink: &mut dyn Sink,
+) -> (Result<emt_core::RunStats, emt_core::SimError>, Ending) {
+    let mut w = Interruptible {
+        inner: sink,
+        last_t: None,
+        interrupted: false,
+    };
+    let r = sim.run(tstop, controllers, &mut w);
+    let reached = w
+        .last_t
+        .map_or_else(|| "no step".to_string(), |t| format!("t = {t} s"));
+    let ending = match &r {
+        Ok(_) if w.interrupted => {
+            Ending::Interrupted(format!("interrupted (Ctrl-C) at {reached} of {tstop} s"))
+        }
+        Ok(_) => Ending::Complete,
+        Err(emt_core::SimError::Sink { .. }) => Ending::OutputFailed,
+        Err(e) => Ending::Failed(format!("simulation failed after {reached}: {e}")),
+    };
+    (r, ending)
 }
 
 impl Sink for CfgOut {
@@ -519,26 +581,59 @@ pub fn run(args: Args) -> CmdResult {
         .and_then(|p| p.extension())
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase());
-    let result = match (out, ext.as_deref()) {
+    if let Err(e) = crate::interrupt::install() {
+        eprintln!("warning: {e}");
+    }
+    let cannot_create = |path: &Path, e: &dyn std::fmt::Display| {
+        Exit::bad_input(format!("cannot create `{}`: {e}", path.display()))
+    };
+    let write_failed = |path: &Path, e: &dyn std::fmt::Display| {
+        Exit::failed(format!(
+            "writing `{}` failed: {e} (no output file was left)",
+            path.display()
+        ))
+    };
+    // Each arm runs the simulation and leaves its output complete under the final name, incomplete
+    // under `<name>.partial.<ext>` (Ctrl-C, failed simulation) or absent (the output failed).
+    let (result, ending, written) = match (out, ext.as_deref()) {
         (None, _) => {
             let stdout = BufWriter::with_capacity(1 << 16, std::io::stdout());
-            let (r, w) = with_csv(stdout, &labels, tstart, |sink| {
-                sim.run(tstop, &mut controllers, sink)
+            let ((r, ending), w) = with_csv(stdout, &labels, tstart, |sink| {
+                run_to_end(&mut sim, tstop, &mut controllers, sink)
             });
-            w.map_err(|e| Exit::failed(format!("standard output: {e}")))?;
-            r
+            match w {
+                Ok(mut o) => {
+                    if let Ending::Interrupted(note) | Ending::Failed(note) = &ending {
+                        let _ = writeln!(o, "# incomplete: {note}").and_then(|()| o.flush());
+                    }
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {}
+                Err(e) => return Err(Exit::failed(format!("standard output: {e}"))),
+            }
+            (r, ending, PathBuf::from("standard output"))
         }
         (Some(path), Some("csv")) => {
-            let f = std::fs::File::create(path)
-                .map_err(|e| Exit::bad_input(format!("cannot create `{}`: {e}", path.display())))?;
-            let (r, w) = with_csv(
-                BufWriter::with_capacity(1 << 16, f),
-                &labels,
-                tstart,
-                |sink| sim.run(tstop, &mut controllers, sink),
-            );
-            w.map_err(|e| Exit::failed(format!("{}: {e}", path.display())))?;
-            r
+            let f = AtomicFile::create(path).map_err(|e| cannot_create(path, &e))?;
+            let ((r, ending), w) = with_csv(f, &labels, tstart, |sink| {
+                run_to_end(&mut sim, tstop, &mut controllers, sink)
+            });
+            // On a write error the writer thread dropped the file: its temporary name is gone.
+            let mut f = w.map_err(|e| write_failed(path, &e))?;
+            let written = match &ending {
+                Ending::Complete => {
+                    f.commit().map_err(|e| write_failed(path, &e))?;
+                    path.to_path_buf()
+                }
+                Ending::Interrupted(note) | Ending::Failed(note) => {
+                    let p = partial_path(path);
+                    writeln!(f, "# incomplete: {note}")
+                        .and_then(|()| f.commit_as(&p))
+                        .map_err(|e| write_failed(&p, &e))?;
+                    p
+                }
+                Ending::OutputFailed => PathBuf::new(),
+            };
+            (r, ending, written)
         }
         (Some(path), Some("cfg")) => {
             let specs: Vec<ChannelSpec> = probes
@@ -554,16 +649,29 @@ pub fn run(args: Args) -> CmdResult {
                     )
                 })
                 .collect();
-            let w = emt_analysis::create_writer(path, &specs, &ComtradeOptions::default())
-                .map_err(|e| Exit::bad_input(format!("cannot create `{}`: {e}", path.display())))?;
+            let w = ComtradeWriter::create(path, &specs, &ComtradeOptions::default())
+                .map_err(|e| cannot_create(path, &e))?;
             let mut sink = CfgOut { w, tstart };
-            let r = sim.run(tstop, &mut controllers, &mut sink);
-            if r.is_ok() {
-                sink.w
-                    .finish()
-                    .map_err(|e| Exit::failed(format!("{}: {e}", path.display())))?;
-            }
-            r
+            let (r, ending) = run_to_end(&mut sim, tstop, &mut controllers, &mut sink);
+            let written = match &ending {
+                Ending::Complete => {
+                    sink.w.finish().map_err(|e| write_failed(path, &e))?;
+                    path.to_path_buf()
+                }
+                Ending::Interrupted(note) | Ending::Failed(note) => {
+                    let p = partial_path(path);
+                    match sink.w.finish_partial(&p, note) {
+                        Ok(()) => p,
+                        // No rows yet (stopped before the first sample): nothing to keep.
+                        Err(emt_analysis::Error::BadSample { .. }) => {
+                            PathBuf::from("(no file: no rows)")
+                        }
+                        Err(e) => return Err(write_failed(&p, &e)),
+                    }
+                }
+                Ending::OutputFailed => PathBuf::new(),
+            };
+            (r, ending, written)
         }
         (Some(path), _) => {
             return Err(Exit::bad_input(format!(
@@ -572,12 +680,35 @@ pub fn run(args: Args) -> CmdResult {
             )))
         }
     };
-    let stats = result.map_err(|e| {
-        Exit::failed(format!(
-            "simulation of {} failed: {e}",
-            args.netlist.display()
-        ))
-    })?;
+    let stats = match (result, ending) {
+        (Ok(stats), Ending::Complete) => stats,
+        (_, Ending::Interrupted(note)) => {
+            eprintln!(
+                "emt sim: {note}; the waveforms up to there are in {} (marked incomplete)",
+                written.display()
+            );
+            return Ok(ExitCode::from(crate::interrupt::EXIT_CODE));
+        }
+        (Err(e), Ending::OutputFailed) => {
+            let file = out.map_or_else(|| "standard output".into(), |p| p.display().to_string());
+            return Err(Exit::failed(format!(
+                "writing `{file}` failed: {e} (no output file was left)"
+            )));
+        }
+        (r, _) => {
+            if let Err(e) = &r {
+                eprintln!(
+                    "emt sim: the waveforms up to the failure are in {} (marked incomplete)",
+                    written.display()
+                );
+                return Err(Exit::failed(format!(
+                    "simulation of {} failed: {e}",
+                    args.netlist.display()
+                )));
+            }
+            return Err(Exit::failed("internal: inconsistent run ending"));
+        }
+    };
     eprintln!(
         "emt sim: {} steps, {} re-solves, {} factorisations, {} cache hits, {:.3} s wall",
         stats.steps,
@@ -595,6 +726,42 @@ pub fn run(args: Args) -> CmdResult {
 #[cfg(test)]
 mod tests {
     use super::push_num;
+
+    /// A disk with room for `.0` more bytes: then every write fails with ENOSPC.
+    struct FullAfter(usize);
+
+    impl std::io::Write for FullAfter {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            if self.0 == 0 {
+                return Err(std::io::Error::from_raw_os_error(28));
+            }
+            let n = b.len().min(self.0);
+            self.0 -= n;
+            Ok(n)
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    /// The CSV output stops the run (the sink answers `Ok(false)`) and hands back the ENOSPC error
+    /// once the writer fails, instead of panicking or carrying on.
+    #[test]
+    fn a_full_disk_stops_the_run_and_returns_the_error() {
+        let labels = vec!["v(a)".to_string()];
+        let limit = 10_000_000u64;
+        let (recorded, w) = super::with_csv(FullAfter(50_000), &labels, 0.0, |sink| {
+            let mut k = 0u64;
+            while k < limit && matches!(sink.record(k as f64 * 1e-6, &[1.0]), Ok(true)) {
+                k += 1;
+            }
+            k
+        });
+        let e = w.err().expect("the write error");
+        assert_eq!(e.raw_os_error(), Some(28), "{e}");
+        assert_eq!(e.kind(), std::io::ErrorKind::StorageFull);
+        assert!(recorded < limit, "the sink never asked the run to stop");
+    }
 
     fn fmt(v: f64) -> String {
         let mut s = Vec::new();

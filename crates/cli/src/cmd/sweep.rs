@@ -144,11 +144,18 @@ pub fn run(args: Args) -> CmdResult {
         dir.display()
     );
 
+    // Ctrl-C: the points already running finish (and are recorded), no new point starts.
+    if let Err(e) = crate::interrupt::install() {
+        eprintln!("warning: {e}");
+    }
     let bar = progress_bar(todo.len(), "runs");
     let state = Mutex::new(done);
     let write_error: Mutex<Option<String>> = Mutex::new(None);
     pool.install(|| {
         todo.par_iter().for_each(|&i| {
+            if crate::interrupt::requested() {
+                return;
+            }
             let row = run_one(&base, &grid[i]);
             let mut st = state.lock().unwrap_or_else(|p| p.into_inner());
             st[i] = Some(row);
@@ -169,6 +176,16 @@ pub fn run(args: Args) -> CmdResult {
     }
     let done = state.into_inner().unwrap_or_else(|p| p.into_inner());
     let rows: Vec<RunRow> = mine.iter().filter_map(|&i| done[i].clone()).collect();
+    if crate::interrupt::requested() && rows.len() < mine.len() {
+        eprintln!(
+            "emt sweep: interrupted (Ctrl-C): {} of {} runs of this {} are done and recorded in {}; run the same command with --resume to continue",
+            rows.len(),
+            mine.len(),
+            shard.map_or("sweep".to_string(), |s| format!("shard {s}")),
+            partial_path.display()
+        );
+        return Ok(ExitCode::from(crate::interrupt::EXIT_CODE));
+    }
     finish(&dir, &final_path, &keys, &rows, shard.is_none())?;
     let _ = std::fs::remove_file(&partial_path);
     report(&final_path, &rows)
