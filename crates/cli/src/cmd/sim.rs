@@ -75,6 +75,13 @@ fn push_num(line: &mut Vec<u8>, v: f64, buf: &mut ryu::Buffer) {
         return;
     }
     let s = buf.format_finite(v).as_bytes();
+    // fastest path: no exponent (it would be in the last 5 bytes) and a nonzero leading digit, so every
+    // digit is significant, and at least 10 of them
+    let lead = usize::from(s[0] == b'-');
+    if s.len() >= 11 + lead && s[lead] != b'0' && !s[s.len() - 5..].contains(&b'e') {
+        line.extend_from_slice(s);
+        return;
+    }
     // fast path: ryu's text already has 10 or more significant digits (most simulated values)
     let mut sig = 0;
     let mut seen = false;
