@@ -365,3 +365,35 @@ fn sigint_stops_a_sweep_and_resume_finishes_it() {
         assert!(after.contains(row), "row `{row}` lost on resume");
     }
 }
+
+#[test]
+fn failed_simulation_keeps_its_rows_marked_incomplete() {
+    let dir = scratch("faults-failed-sim");
+    // A current ramp to 1e300 A into 1 pF: the node voltage overflows after a few steps.
+    let cir = dir.join("runaway.cir");
+    std::fs::write(
+        &cir,
+        "runaway\nI1 0 a PWL(0 0 1m 1e300)\nC1 a 0 1p\nR1 a 0 1e300\n.tran 1u 2m\n.end\n",
+    )
+    .unwrap();
+    let o = run({
+        let mut c = emt();
+        c.arg("sim").arg(&cir).arg("-o").arg(dir.join("w.csv"));
+        c
+    });
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("non-finite value at node a"), "{err}");
+    assert_eq!(listing(&dir), ["runaway.cir", "w.partial.csv"]);
+    let text = std::fs::read_to_string(dir.join("w.partial.csv")).unwrap();
+    let rows = data_rows(&text, 2);
+    assert!(!rows.is_empty());
+    let t_end = rows.last().unwrap()[0];
+    let last = text.lines().last().unwrap();
+    assert!(
+        last.starts_with(&format!(
+            "# incomplete: simulation failed after t = {t_end} s: "
+        )),
+        "{last}"
+    );
+}
