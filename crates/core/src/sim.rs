@@ -426,11 +426,20 @@ pub(crate) struct Engine {
     rl_g: Vec<f64>,
     rl_kt: Vec<f64>,
     rl_kb: Vec<f64>,
-    rl_ih: Vec<f64>,
+    /// History currents of the R-L branches, then the capacitors, then the coupled-group ports (one
+    /// flat array so that the right-hand side is gathered row by row from `inc`).
+    ihs: Vec<f64>,
+    ih_cap0: usize,
+    ih_grp0: usize,
+    /// Per solved row, the history currents flowing into it: `inc_idx[inc_ptr[r]..inc_ptr[r + 1]]` index
+    /// `ihs`, with the sign in `inc_sgn` (+1 into the row, -1 out of it), in the order the stamps were
+    /// made, so that each row sums its terms in a fixed order with no store-to-load chain between rows.
+    inc_ptr: Vec<u32>,
+    inc_idx: Vec<u32>,
+    inc_sgn: Vec<f64>,
     cap_a: Vec<u32>,
     cap_b: Vec<u32>,
     cap_g: Vec<f64>,
-    cap_ih: Vec<f64>,
     grp_m: Vec<u32>,
     grp_off: Vec<u32>,
     grp_moff: Vec<u32>,
@@ -439,7 +448,6 @@ pub(crate) struct Engine {
     grp_y: Vec<f64>,
     grp_ykt: Vec<f64>,
     grp_ylh: Vec<f64>,
-    grp_ih: Vec<f64>,
     grp_v: Vec<f64>,
     // sources
     src_w: Vec<Waveform>,
@@ -1751,17 +1759,20 @@ impl Engine {
             elem_names,
             nu,
             ng,
-            rl_ih: vec![0.0; rl.0.len()],
+            ihs: vec![0.0; rl.0.len() + cap.0.len() + grp_pa.len()],
+            ih_cap0: rl.0.len(),
+            ih_grp0: rl.0.len() + cap.0.len(),
+            inc_ptr: Vec::new(),
+            inc_idx: Vec::new(),
+            inc_sgn: Vec::new(),
             rl_a: rl.0,
             rl_b: rl.1,
             rl_g: rl.2,
             rl_kt: rl.3,
             rl_kb: rl.4,
-            cap_ih: vec![0.0; cap.0.len()],
             cap_a: cap.0,
             cap_b: cap.1,
             cap_g: cap.2,
-            grp_ih: vec![0.0; grp_pa.len()],
             grp_v: vec![0.0; grp_pa.len()],
             grp_m,
             grp_off,
@@ -1829,6 +1840,7 @@ impl Engine {
             started: false,
         };
         // initial known voltages and a first factorisation (catches singular circuits at build time)
+        eng.build_incidence();
         for (k, w) in eng.src_w.iter().enumerate() {
             if let Waveform::Dc(v) = w {
                 eng.src_val[k] = *v;
@@ -1844,6 +1856,41 @@ impl Engine {
         eng.ensure_factor()
             .map_err(|StepErr::Singular(nodes)| CoreError::Singular { nodes })?;
         Ok(eng)
+    }
+
+    /// The row-wise incidence of the history currents (see `inc_ptr`).
+    fn build_incidence(&mut self) {
+        let nu = self.nu;
+        let mut terms: Vec<(u32, u32, f64)> = Vec::new(); // (row, index into ihs, sign)
+        let mut add = |row: u32, idx: usize, sign: f64| {
+            if (row as usize) < nu {
+                terms.push((row, idx as u32, sign));
+            }
+        };
+        for k in 0..self.rl_a.len() {
+            add(self.rl_a[k], k, -1.0);
+            add(self.rl_b[k], k, 1.0);
+        }
+        for k in 0..self.cap_a.len() {
+            add(self.cap_a[k], self.ih_cap0 + k, 1.0);
+            add(self.cap_b[k], self.ih_cap0 + k, -1.0);
+        }
+        for k in 0..self.grp_pa.len() {
+            add(self.grp_pa[k], self.ih_grp0 + k, -1.0);
+            add(self.grp_pb[k], self.ih_grp0 + k, 1.0);
+        }
+        // stable by row: each row keeps the stamping order
+        terms.sort_by_key(|t| t.0);
+        let mut ptr = vec![0u32; nu + 1];
+        for t in &terms {
+            ptr[t.0 as usize + 1] += 1;
+        }
+        for r in 0..nu {
+            ptr[r + 1] += ptr[r];
+        }
+        self.inc_ptr = ptr;
+        self.inc_idx = terms.iter().map(|t| t.1).collect();
+        self.inc_sgn = terms.iter().map(|t| t.2).collect();
     }
 
     fn set_key_bit(&mut self, k: usize) {
@@ -1965,31 +2012,23 @@ impl Engine {
     fn solve(&mut self, t_to: f64, grid: Option<u64>, method: Method) {
         self.eval_sources(t_to, grid);
         let x = &self.cur.x;
-        let inj = &mut self.inj;
-        inj.fill(0.0);
         let trap = method == Method::Trap;
+        let (rl_ih, rest) = self.ihs.split_at_mut(self.ih_cap0);
+        let (cap_ih, grp_ih) = rest.split_at_mut(self.ih_grp0 - self.ih_cap0);
         // (zipped slices: no bounds checks on the branch arrays; separate loops per method)
         let rl = self
             .rl_a
             .iter()
             .zip(&self.rl_b)
             .zip(&self.rl_g)
-            .zip(self.cur.rl_i.iter().zip(self.rl_ih.iter_mut()));
+            .zip(self.cur.rl_i.iter().zip(rl_ih.iter_mut()));
         if trap {
             for ((((&a, &b), &g), (&i, ih_out)), &kt) in rl.zip(&self.rl_kt) {
-                let (a, b) = (a as usize, b as usize);
-                let ih = g * (x[a] - x[b] + kt * i);
-                *ih_out = ih;
-                inj[a] -= ih;
-                inj[b] += ih;
+                *ih_out = g * (x[a as usize] - x[b as usize] + kt * i);
             }
         } else {
-            for ((((&a, &b), &g), (&i, ih_out)), &kb) in rl.zip(&self.rl_kb) {
-                let (a, b) = (a as usize, b as usize);
-                let ih = g * kb * i;
-                *ih_out = ih;
-                inj[a] -= ih;
-                inj[b] += ih;
+            for ((((_, _), &g), (&i, ih_out)), &kb) in rl.zip(&self.rl_kb) {
+                *ih_out = g * kb * i;
             }
         }
         let caps = self
@@ -1998,14 +2037,10 @@ impl Engine {
             .zip(&self.cap_b)
             .zip(&self.cap_g)
             .zip(self.cur.cap_v.iter().zip(&self.cur.cap_i))
-            .zip(self.cap_ih.iter_mut());
-        for ((((&a, &b), &g), (&v, &i)), ih_out) in caps {
-            let (a, b) = (a as usize, b as usize);
+            .zip(cap_ih.iter_mut());
+        for ((((_, _), &g), (&v, &i)), ih_out) in caps {
             let gv = g * v;
-            let ih = if trap { gv + i } else { gv };
-            *ih_out = ih;
-            inj[a] += ih;
-            inj[b] -= ih;
+            *ih_out = if trap { gv + i } else { gv };
         }
         for gi in 0..self.grp_m.len() {
             let mm = self.grp_m[gi] as usize;
@@ -2019,8 +2054,8 @@ impl Engine {
                 *v = x[a as usize] - x[b as usize];
             }
             let v = &self.grp_v[off..off + mm];
-            let ih_out = &mut self.grp_ih[off..off + mm];
-            for p in 0..mm {
+            let ih_out = &mut grp_ih[off..off + mm];
+            for (p, ih_p) in ih_out.iter_mut().enumerate() {
                 let mut ih = 0.0;
                 let row = mo + p * mm;
                 if trap {
@@ -2034,11 +2069,22 @@ impl Engine {
                         ih += ylh[q] * gi_cur[q];
                     }
                 }
-                ih_out[p] = ih;
-                inj[pa[p] as usize] -= ih;
-                inj[pb[p] as usize] += ih;
+                *ih_p = ih;
             }
         }
+        // gather the history currents row by row (the same terms in the same order as a scatter)
+        let inj = &mut self.inj;
+        let nu = self.nu;
+        let ihs = &self.ihs;
+        for (r, out) in inj[..nu].iter_mut().enumerate() {
+            let (s0, s1) = (self.inc_ptr[r] as usize, self.inc_ptr[r + 1] as usize);
+            let mut acc = 0.0;
+            for (&i, &sg) in self.inc_idx[s0..s1].iter().zip(&self.inc_sgn[s0..s1]) {
+                acc += sg * ihs[i as usize];
+            }
+            *out = acc;
+        }
+        inj[nu..].fill(0.0);
         for &(a, b, s) in &self.isrc {
             let i = self.src_val[s as usize];
             inj[a as usize] -= i;
@@ -2074,7 +2120,7 @@ impl Engine {
             .iter()
             .zip(&self.rl_b)
             .zip(&self.rl_g)
-            .zip(&self.rl_ih)
+            .zip(&self.ihs[..self.ih_cap0])
             .zip(self.next.rl_i.iter_mut());
         for ((((&a, &b), &g), &ih), out) in rl {
             let v = xn[a as usize] - xn[b as usize];
@@ -2085,7 +2131,7 @@ impl Engine {
             .iter()
             .zip(&self.cap_b)
             .zip(&self.cap_g)
-            .zip(&self.cap_ih)
+            .zip(&self.ihs[self.ih_cap0..self.ih_grp0])
             .zip(self.next.cap_v.iter_mut().zip(self.next.cap_i.iter_mut()));
         for ((((&a, &b), &g), &ih), (cv, ci)) in caps {
             let v = xn[a as usize] - xn[b as usize];
@@ -2101,7 +2147,7 @@ impl Engine {
                     xn[self.grp_pa[off + p] as usize] - xn[self.grp_pb[off + p] as usize];
             }
             for p in 0..mm {
-                let mut i = self.grp_ih[off + p];
+                let mut i = self.ihs[self.ih_grp0 + off + p];
                 for q in 0..mm {
                     i += self.grp_y[mo + p * mm + q] * self.grp_v[off + q];
                 }

@@ -135,6 +135,8 @@ pub(crate) struct Factor {
     /// Strictly upper part of U, by descending column.
     u: Vec<Entry>,
     u_dinv: Vec<f64>,
+    /// Longest dependency chain of a solve (see `critical_path`), computed once.
+    depth: usize,
     col_perm: Vec<u32>,
     /// Coupling to known node voltages: rhs[row] -= val * x[col].
     pub uk: Vec<(u32, u32, f64)>,
@@ -161,6 +163,7 @@ impl Factor {
                 l: vec![],
                 u: vec![],
                 u_dinv: vec![],
+                depth: 0,
                 col_perm: vec![],
                 uk,
             });
@@ -196,6 +199,7 @@ impl Factor {
             l: Vec::new(),
             u: Vec::new(),
             u_dinv: vec![0.0; n],
+            depth: 0,
             col_perm: p.col_perm.iter().map(|&c| c as u32).collect(),
             uk,
         };
@@ -236,12 +240,17 @@ impl Factor {
         for &(s0, s1) in u_cols.iter().rev() {
             f.u.extend_from_slice(&u_tmp[s0..s1]);
         }
+        f.depth = f.compute_depth();
         Ok(f)
     }
 
     /// Longest chain of dependent updates through the forward and backward substitution (the
     /// latency bound of a solve, in entries).
     pub fn critical_path(&self) -> usize {
+        self.depth
+    }
+
+    fn compute_depth(&self) -> usize {
         let n = self.u_dinv.len();
         let mut d = vec![0usize; n];
         for e in self.l.iter().chain(&self.u) {
