@@ -67,8 +67,12 @@ struct Comparator {
 }
 
 impl Comparator {
+    #[inline]
     fn carrier(&self, t: f64, fc: f64) -> f64 {
-        let u = (t * fc + self.phase).rem_euclid(1.0);
+        // `x - floor(x)` is `x.rem_euclid(1.0)` bit for bit (both exact, or the same single rounding
+        // of `x + 1` for x in (-1, 0)) without the libm `fmod` call
+        let x = t * fc + self.phase;
+        let u = x - x.floor();
         let tri = 1.0 - 4.0 * (u - 0.5).abs();
         self.offset + self.scale * (tri + 1.0) * 0.5
     }
@@ -329,6 +333,31 @@ mod tests {
             levels.push(q.level());
         }
         (p, all, levels)
+    }
+
+    #[test]
+    fn carrier_phase_matches_rem_euclid() {
+        let c = Comparator {
+            sign: 1.0,
+            offset: -1.0,
+            scale: 2.0,
+            phase: 1.0 / 6.0,
+        };
+        let reference = |t: f64, fc: f64| {
+            let u = (t * fc + c.phase).rem_euclid(1.0);
+            let tri = 1.0 - 4.0 * (u - 0.5).abs();
+            c.offset + c.scale * (tri + 1.0) * 0.5
+        };
+        for k in -2000..200_000 {
+            let t = k as f64 * 1e-6 + 3.7e-9 * (k % 7) as f64;
+            for fc in [1000.0, 2050.0, 6000.0] {
+                assert_eq!(
+                    c.carrier(t, fc).to_bits(),
+                    reference(t, fc).to_bits(),
+                    "t = {t}"
+                );
+            }
+        }
     }
 
     #[test]
