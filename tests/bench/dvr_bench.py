@@ -1,0 +1,101 @@
+#!/usr/bin/env python3
+"""Benchmark: the four DVR case studies (cases/case*.toml) through `emt run --stats`.
+
+For each case, N runs (default 3) one after the other; prints the medians of the step loop's wall time
+per simulated second and steps per second (as `--stats` reports them), the whole command's wall and CPU
+time (user + system, from getrusage: includes loading, the THD analysis and the output files), the
+factorisations and cache hits, and the step loop's profile by phase of the median run (ns per step;
+factorisation measured, the other phases sampled, see docs/performance.md). Target (issue 9): case 1
+at most 1 s of wall time per simulated second on one core.
+
+Usage: python3 tests/bench/dvr_bench.py [--emt PATH] [--runs N] [--cases 1,2,3,4] [--set KEY=VALUE ...]
+(build first: cargo build --release -p emt-cli; the default binary is target/release/emt, or
+$CARGO_TARGET_DIR/release/emt when that variable is set).
+"""
+import argparse
+import glob
+import os
+import re
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+LOOP = re.compile(r"step loop: ([\d.]+) s wall for ([\d.]+) s simulated = ([\d.]+) s per simulated second, (\d+) steps/s")
+STATES = re.compile(r"switching states: (\d+) factorisations, (\d+) cache hits")
+NET = re.compile(r"network: (\d+) unknowns, (\d+) nonzeros")
+PHASE = re.compile(r"^\s+(.+?)\s+([\d.]+)\s+([\d.]+)%\s+([\d.]+)$")
+
+
+def cpu_children():
+    u = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return u.ru_utime + u.ru_stime
+
+
+def run_case(emt, case, out, sets):
+    cmd = [emt, "run", case, "-o", out, "--stats"]
+    for s in sets:
+        cmd += ["--set", s]
+    c0 = cpu_children()
+    t0 = time.perf_counter()
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if r.returncode != 0:
+        sys.exit(f"failed ({r.returncode}): {' '.join(cmd)}\n{r.stdout[-2000:]}{r.stderr[-2000:]}")
+    m, s, n = LOOP.search(r.stdout), STATES.search(r.stdout), NET.search(r.stdout)
+    if not (m and s and n):
+        sys.exit(f"no --stats table in the output of {' '.join(cmd)}:\n{r.stdout}")
+    phases = []
+    for line in r.stdout.splitlines():
+        p = PHASE.match(line)
+        if p and not line.strip().startswith("step loop"):
+            phases.append((p.group(1), float(p.group(4)), float(p.group(3))))
+    return {
+        "loop_s": float(m.group(1)), "sim_s": float(m.group(2)), "per_sim_s": float(m.group(3)),
+        "steps_s": int(m.group(4)), "fact": int(s.group(1)), "hits": int(s.group(2)),
+        "unknowns": int(n.group(1)), "nnz": int(n.group(2)),
+        "wall": wall, "cpu": cpu_children() - c0, "phases": phases,
+    }
+
+
+def main():
+    target = os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target"))
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--emt", default=os.path.join(target, "release", "emt"))
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--cases", default="1,2,3,4")
+    ap.add_argument("--set", action="append", default=[], help="passed to emt run --set")
+    a = ap.parse_args()
+    if not os.path.exists(a.emt):
+        sys.exit(f"no emt binary at {a.emt}: cargo build --release -p emt-cli")
+    print(f"load average before: {os.getloadavg()[0]:.2f} (on {os.cpu_count()} cores); medians of {a.runs} runs")
+    print(f"{'case':<28} {'sim s':>5} {'loop s':>7} {'s/sim s':>8} {'steps/s':>9} | {'cmd wall':>8} {'cmd cpu':>8}"
+          f" | {'unk':>4} {'nnz':>5} {'fact':>6} {'hits':>7}")
+    profiles = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in a.cases.split(","):
+            paths = sorted(glob.glob(os.path.join(ROOT, "cases", f"case{k}_*.toml")))
+            if not paths:
+                sys.exit(f"no cases/case{k}_*.toml")
+            runs = [run_case(a.emt, paths[0], tmp, a.set) for _ in range(a.runs)]
+            runs.sort(key=lambda r: r["per_sim_s"])
+            med = runs[len(runs) // 2]
+            md = lambda key: statistics.median(r[key] for r in runs)
+            name = os.path.basename(paths[0])[:-5]
+            print(f"{name:<28} {med['sim_s']:>5.2f} {md('loop_s'):>7.3f} {md('per_sim_s'):>8.3f} {md('steps_s'):>9.0f} |"
+                  f" {md('wall'):>8.3f} {md('cpu'):>8.3f} | {med['unknowns']:>4} {med['nnz']:>5} {med['fact']:>6} {med['hits']:>7}",
+                  flush=True)
+            profiles.append((name, med["phases"]))
+    print("\nprofile of the median run, ns per step (share of the step loop's wall time):")
+    names = [p[0] for p in profiles[0][1]]
+    print(f"{'phase':<42}" + "".join(f" {n[:16]:>18}" for n, _ in profiles))
+    for i, ph in enumerate(names):
+        row = "".join(f" {p[i][1]:>10.1f} ({p[i][2]:>4.1f}%)" for _, p in profiles)
+        print(f"{ph:<42}{row}")
+
+
+if __name__ == "__main__":
+    main()
