@@ -69,6 +69,7 @@ def main():
     ap.add_argument("--cases", default="1,2,3,4")
     ap.add_argument("--set", action="append", default=[], help="passed to emt run --set")
     a = ap.parse_args()
+    a.emt = os.path.abspath(a.emt)
     if not os.path.exists(a.emt):
         sys.exit(f"no emt binary at {a.emt}: cargo build --release -p emt-cli")
     print(f"load average before: {os.getloadavg()[0]:.2f} (on {os.cpu_count()} cores); medians of {a.runs} runs")

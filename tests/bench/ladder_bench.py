@@ -91,6 +91,7 @@ def main():
     ap.add_argument("--no-ngspice", action="store_true", help="emt only (for the largest sizes)")
     ap.add_argument("--write", nargs=2, metavar=("N", "T"), help="print the netlist and exit")
     a = ap.parse_args()
+    a.emt = os.path.abspath(a.emt)
     if a.write:
         sys.stdout.write(ladder(int(a.write[0]), float(a.write[1])))
         return

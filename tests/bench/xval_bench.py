@@ -1,12 +1,18 @@
 #!/usr/bin/env python3
 """Benchmark: the cross-validation netlists (a)-(d) of netlists/xval in ngspice and in `emt sim`.
 
-Each netlist runs three times in each simulator, in turn (ngspice -b with its own .control/wrdata block,
-emt sim writing the same probes to a CSV file), both from a scratch directory; the script prints the
-median wall times and the ratio ngspice/emt, and the same for the CPU time (user + system, all threads),
-which is the fairer figure on a loaded machine. Targets (issue 3): >= 20x on (a) and (b), >= 10x on (d).
+Each netlist runs three times in each of four set-ups, in turn, from a scratch directory:
+  ngspice text  `ngspice -b` with the netlist's own .control block (`run`, then `wrdata` of the probes
+                with 12 digits: the same rows and columns emt writes);
+  ngspice run   the same netlist with the `wrdata` line removed (simulation only, nothing written);
+  emt CSV       `emt sim -o x.csv` (the same probes, >= 10 significant digits, exact round trip);
+  emt COMTRADE  `emt sim -o x.cfg` (binary .dat, 16-bit scaled samples: the cheap output path).
+The script prints the median wall times and the ratios text/text (ngspice text / emt CSV) and
+run/binary (ngspice run / emt COMTRADE), and the same for the CPU time (user + system, all threads),
+which is the fairer figure on a loaded machine. Targets (issue 9): >= 40x on (a), >= 30x on (b),
+>= 20x on (d) (issue 3 asked 20x, 20x, 10x).
 
-Usage: python3 tests/bench/xval_bench.py [--emt PATH] [--runs N]
+Usage: python3 tests/bench/xval_bench.py [--emt PATH] [--runs N] [--cases a,b,c,d]
 (build first: cargo build --release -p emt-cli; the default binary is target/release/emt, or
 $CARGO_TARGET_DIR/release/emt when that variable is set).
 """
@@ -22,10 +28,10 @@ import time
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 CASES = [
-    ("a", "a_rl_load.cir", 20.0),
-    ("b", "b_diode_bridge.cir", 20.0),
+    ("a", "a_rl_load.cir", 40.0),
+    ("b", "b_diode_bridge.cir", 30.0),
     ("c", "c_rl_fault.cir", None),
-    ("d", "d_hbridge_pwm.cir", 10.0),
+    ("d", "d_hbridge_pwm.cir", 20.0),
 ]
 
 
@@ -50,26 +56,37 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--emt", default=os.path.join(target, "release", "emt"))
     ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--cases", default="a,b,c,d")
     a = ap.parse_args()
+    a.emt = os.path.abspath(a.emt)
     if shutil.which("ngspice") is None:
         sys.exit("ngspice is needed: apt-get install ngspice")
     if not os.path.exists(a.emt):
         sys.exit(f"no emt binary at {a.emt}: cargo build --release -p emt-cli")
-    print(f"load average before: {os.getloadavg()[0]:.2f} (on {os.cpu_count()} cores)")
-    print(f"{'case':<5} {'netlist':<22} {'ngspice s':>10} {'emt s':>10} {'ratio':>8} {'target':>8}"
-          f" | {'ngspice cpu':>11} {'emt cpu':>8} {'cpu ratio':>9}")
+    print(f"load average before: {os.getloadavg()[0]:.2f} (on {os.cpu_count()} cores); medians of {a.runs} runs")
+    print(f"{'case':<5} {'ngspice text':>12} {'emt CSV':>8} {'ratio':>7} | {'ngspice run':>11} {'emt cfg':>8} {'ratio':>7}"
+          f" | {'target':>6} | cpu: {'ng text':>7} {'emt CSV':>7} {'ratio':>6} {'ng run':>7} {'emt cfg':>7} {'ratio':>6}")
     with tempfile.TemporaryDirectory() as tmp:
         for case, name, goal in CASES:
+            if case not in a.cases.split(","):
+                continue
             path = os.path.join(ROOT, "netlists", "xval", name)
-            ng, em = [], []
+            quiet = os.path.join(tmp, "run_" + name)
+            with open(path) as f, open(quiet, "w") as g:
+                g.write("".join(line for line in f if not line.lower().startswith("wrdata")))
+            res = {k: [] for k in ("nt", "nr", "ec", "eb")}
             for _ in range(a.runs):
-                ng.append(wall(["ngspice", "-b", path], tmp))
-                em.append(wall([a.emt, "sim", path, "-o", os.path.join(tmp, "emt.csv")], tmp))
-            mn, me = statistics.median(w for w, _ in ng), statistics.median(w for w, _ in em)
-            cn, ce = statistics.median(c for _, c in ng), statistics.median(c for _, c in em)
+                res["nt"].append(wall(["ngspice", "-b", path], tmp))
+                res["nr"].append(wall(["ngspice", "-b", quiet], tmp))
+                res["ec"].append(wall([a.emt, "sim", path, "-o", os.path.join(tmp, "emt.csv")], tmp))
+                res["eb"].append(wall([a.emt, "sim", path, "-o", os.path.join(tmp, "emt.cfg")], tmp))
+            w = {k: statistics.median(x for x, _ in v) for k, v in res.items()}
+            c = {k: statistics.median(y for _, y in v) for k, v in res.items()}
             goal_s = f">={goal:.0f}x" if goal else "-"
-            print(f"({case})   {name:<22} {mn:>10.3f} {me:>10.3f} {mn / me:>7.1f}x {goal_s:>8}"
-                  f" | {cn:>11.3f} {ce:>8.3f} {cn / ce:>8.1f}x", flush=True)
+            print(f"({case})   {w['nt']:>12.3f} {w['ec']:>8.3f} {w['nt'] / w['ec']:>6.1f}x |"
+                  f" {w['nr']:>11.3f} {w['eb']:>8.3f} {w['nr'] / w['eb']:>6.1f}x | {goal_s:>6} |"
+                  f"      {c['nt']:>7.3f} {c['ec']:>7.3f} {c['nt'] / c['ec']:>5.1f}x"
+                  f" {c['nr']:>7.3f} {c['eb']:>7.3f} {c['nr'] / c['eb']:>5.1f}x", flush=True)
 
 
 if __name__ == "__main__":
