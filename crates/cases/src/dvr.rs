@@ -6,7 +6,6 @@
 // Phase loops index several parallel three-element arrays; ranges read better than zipped iterators.
 #![allow(clippy::needless_range_loop)]
 
-pub mod blocks;
 pub mod controller;
 pub mod design;
 pub mod network;
@@ -68,6 +67,14 @@ pub enum DvrError {
         path: std::path::PathBuf,
         /// What is missing or inconsistent (names the node, element or key).
         message: String,
+    },
+    /// The controller's blocks reject a parameter (names it).
+    #[error("{case}: building the controller: {source}")]
+    Controller {
+        /// Case name.
+        case: String,
+        /// The block's error.
+        source: emt_control::ControlError,
     },
     /// Building the network failed.
     #[error("{case}: building the test system: {source}")]
@@ -355,7 +362,10 @@ pub fn run(
 ) -> Result<DvrOutcome, DvrError> {
     validate(name, case)?;
     let net = network::load(name, case)?;
-    let mut ctl = DvrController::new(case, &net);
+    let mut ctl = DvrController::new(case, &net).map_err(|source| DvrError::Controller {
+        case: name.into(),
+        source,
+    })?;
     let extra: Vec<Probe> = case
         .sim
         .probes

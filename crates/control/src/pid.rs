@@ -102,6 +102,18 @@ impl Default for PidOptions {
     }
 }
 
+/// How a [`Pid`] keeps its integral from winding up at the output limits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AntiWindup {
+    /// Conditional integration (default): the integral stops while the unlimited output is beyond a
+    /// limit and the error drives it further; the integral itself stays inside the limits.
+    #[default]
+    Conditional,
+    /// Integral clamping to the limits of the output: after each step the integral is clamped so that
+    /// `p + i + d` lies inside the limits, so the output leaves a limit as soon as the error reverses.
+    ClampToOutput,
+}
+
 /// A discrete PID controller; input = error `e = r - y`, output = actuator command `u`.
 #[derive(Debug, Clone)]
 pub struct Pid {
@@ -110,6 +122,7 @@ pub struct Pid {
     kd: f64,
     opt: PidOptions,
     ts: f64,
+    anti_windup: AntiWindup,
     // state
     i: f64,
     d: f64,
@@ -133,6 +146,7 @@ impl Pid {
             kd,
             opt,
             ts,
+            anti_windup: AntiWindup::Conditional,
             i: i0,
             d: 0.0,
             e_prev: 0.0,
@@ -153,6 +167,12 @@ impl Pid {
             },
             ts,
         )
+    }
+
+    /// The same controller with another anti-windup method.
+    pub fn with_anti_windup(mut self, a: AntiWindup) -> Pid {
+        self.anti_windup = a;
+        self
     }
 
     /// Integral state (output units).
@@ -178,6 +198,23 @@ impl Pid {
     pub fn is_enabled(&self) -> bool {
         self.enabled
     }
+
+    /// Bumpless start on an error step: set the state as if the error had been 0 and had just stepped
+    /// to `e`, with the output for it equal to `u` (clamped to the limits). The filtered derivative holds
+    /// its instantaneous step response `kd e / tf` (0 without a filter), the integral the rest of `u`;
+    /// the next [`Block::step`] with the same `e` continues from `u` by one integration step.
+    pub fn preload(&mut self, u: f64, e: f64) {
+        let u = u.clamp(self.opt.u_min, self.opt.u_max);
+        self.d = if self.opt.tf > 0.0 {
+            self.kd * e / self.opt.tf
+        } else {
+            0.0
+        };
+        self.e_prev = e;
+        self.i = u - self.kp * e - self.d;
+        self.enabled = true;
+        self.last_u = u;
+    }
 }
 
 impl Block for Pid {
@@ -193,6 +230,14 @@ impl Block for Pid {
         let u = if self.enabled {
             let cand = self.i + self.ki * ts * 0.5 * (e + self.e_prev);
             let u_un = p + cand + self.d;
+            if self.anti_windup == AntiWindup::ClampToOutput {
+                let rest = p + self.d;
+                self.i = cand.clamp(self.opt.u_min - rest, self.opt.u_max - rest);
+                let u = (self.i + rest).clamp(self.opt.u_min, self.opt.u_max);
+                self.e_prev = e;
+                self.last_u = u;
+                return u;
+            }
             // Clamping anti-windup: do not integrate further into a saturated direction.
             let winding = (u_un > self.opt.u_max && e * self.ki > 0.0)
                 || (u_un < self.opt.u_min && e * self.ki < 0.0);
@@ -295,6 +340,25 @@ mod tests {
     }
 
     #[test]
+    fn clamp_to_output_leaves_the_limit_when_the_error_reverses() {
+        let ts = 1e-3;
+        let mut c = Pid::pi(1.0, 100.0, -1.0, 1.0, ts)
+            .unwrap()
+            .with_anti_windup(AntiWindup::ClampToOutput);
+        for _ in 0..1000 {
+            assert!(c.step(0.5) <= 1.0);
+        }
+        // p + i = 1 exactly at the limit: i = 0.5
+        assert!((c.integral() - 0.5).abs() < 1e-12, "{}", c.integral());
+        // the first step with a negative error is below the limit: p drops at once
+        let u = c.step(-0.2);
+        assert!(
+            (u - (-0.2 + 0.5 + 100.0 * ts * 0.5 * (0.5 - 0.2))).abs() < 1e-12,
+            "{u}"
+        );
+    }
+
+    #[test]
     fn bumpless_enable() {
         let ts = 1e-3;
         let mut c = Pid::pi(1.0, 10.0, -10.0, 10.0, ts).unwrap();
@@ -307,6 +371,37 @@ mod tests {
         let u = c.step(0.7);
         // Continues from the manual value (plus one sample of integral action).
         assert!((u - 3.0).abs() < 10.0 * 0.7 * ts + 1e-12, "u {u}");
+    }
+
+    #[test]
+    fn preload_starts_from_the_given_output() {
+        let ts = 1e-4;
+        // PI: the first step after the preload is u + ki ts e
+        let mut c = Pid::pi(0.5, 100.0, -1.0, 1.0, ts).unwrap();
+        c.preload(0.3, 0.2);
+        assert!((c.step(0.2) - (0.3 + 100.0 * ts * 0.2)).abs() < 1e-12);
+        // with a filtered derivative the output at the preload is u, and the derivative term then
+        // decays as the continuous one does after an error step (kd e / tf e^(-t / tf))
+        let (kp, ki, kd, tf) = (1.0, 10.0, 0.02, 1e-2);
+        let mut c = Pid::new(
+            PidGains::Parallel { kp, ki, kd },
+            PidOptions {
+                tf,
+                ..Default::default()
+            },
+            ts,
+        )
+        .unwrap();
+        let (u0, e) = (2.0, 0.5);
+        c.preload(u0, e);
+        let mut worst: f64 = 0.0;
+        for k in 1..=1000 {
+            let t = k as f64 * ts;
+            let y = c.step(e);
+            let expect = u0 + ki * e * t - kd * e / tf * (1.0 - (-t / tf).exp());
+            worst = worst.max((y - expect).abs());
+        }
+        assert!(worst < 1e-4, "worst {worst}");
     }
 
     #[test]

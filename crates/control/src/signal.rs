@@ -99,6 +99,7 @@ pub struct Pll {
     integ: f64,
     omega: f64,
     theta0: f64,
+    v_ref: Option<f64>,
 }
 
 impl Pll {
@@ -116,7 +117,17 @@ impl Pll {
             integ: 0.0,
             omega: w0,
             theta0,
+            v_ref: None,
         })
+    }
+
+    /// Normalise the phase error by a fixed amplitude `v_ref` (the nominal peak) instead of the
+    /// measured `|v|`: the loop gain then falls with the voltage, and the PLL coasts at its last frequency
+    /// when the voltage collapses (an interruption) instead of following noise at full gain.
+    pub fn with_fixed_amplitude(mut self, v_ref: f64) -> Result<Pll, ControlError> {
+        check_pos("v_ref", v_ref)?;
+        self.v_ref = Some(v_ref);
+        Ok(self)
     }
 
     /// Current angle estimate (rad, in [0, 2π)).
@@ -134,10 +145,29 @@ impl Pll {
     pub fn update(&mut self, a: f64, b: f64, c: f64) -> (f64, f64, f64, f64) {
         let th = self.theta;
         let [d, q, _] = abc_to_dq0(a, b, c, th);
-        let mag = d.hypot(q);
-        let err = if mag > 1e-12 { q / mag } else { 0.0 };
+        let err = match self.v_ref {
+            Some(v) => q / v,
+            None => {
+                let mag = d.hypot(q);
+                if mag > 1e-12 {
+                    q / mag
+                } else {
+                    0.0
+                }
+            }
+        };
         self.integ += self.p.ki * self.ts * err;
         self.omega = TAU * self.p.f_nominal + self.p.kp * err + self.integ;
+        self.theta = (self.theta + self.omega * self.ts).rem_euclid(TAU);
+        (th, self.omega, d, q)
+    }
+
+    /// One sample with the loop open: the angle advances at the held frequency and the loop filter keeps
+    /// its state (to hold the pre-disturbance phase while a compensator acts). Returns what
+    /// [`Pll::update`] returns.
+    pub fn update_frozen(&mut self, a: f64, b: f64, c: f64) -> (f64, f64, f64, f64) {
+        let th = self.theta;
+        let [d, q, _] = abc_to_dq0(a, b, c, th);
         self.theta = (self.theta + self.omega * self.ts).rem_euclid(TAU);
         (th, self.omega, d, q)
     }
@@ -442,6 +472,44 @@ mod tests {
             err_after_jump.to_degrees()
         );
         assert!((pll.omega() - w).abs() < 0.5, "omega {}", pll.omega());
+    }
+
+    #[test]
+    fn pll_with_fixed_amplitude_coasts_and_frozen_holds_the_frequency() {
+        let (f, ts) = (50.0, 1e-4);
+        let w = TAU * f;
+        let p = PllParams::from_bandwidth(f, 2.0 * PI * 20.0, 0.707);
+        let mut pll = Pll::new(p, 0.0, ts)
+            .unwrap()
+            .with_fixed_amplitude(1.0)
+            .unwrap();
+        assert!(Pll::new(p, 0.0, ts)
+            .unwrap()
+            .with_fixed_amplitude(0.0)
+            .is_err());
+        // lock on a 1 pu set 1.02 Hz above nominal
+        let w1 = w + TAU * 1.02;
+        for k in 0..20_000 {
+            let [a, b, c] = abc(1.0, w1 * k as f64 * ts);
+            pll.update(a, b, c);
+        }
+        assert!((pll.omega() - w1).abs() < 1e-3, "omega {}", pll.omega());
+        // the voltage collapses to 1e-4 pu with a phase jump: the error is q / 1, so the frequency
+        // barely moves (with q / |v| it would slew at full gain)
+        let k0 = 20_000;
+        for k in k0..k0 + 200 {
+            let [a, b, c] = abc(1e-4, w1 * k as f64 * ts + 1.0);
+            pll.update(a, b, c);
+        }
+        assert!((pll.omega() - w1).abs() < 0.1, "omega {}", pll.omega());
+        // frozen: the angle advances at the held frequency exactly, whatever the input
+        let (om, th0) = (pll.omega(), pll.theta());
+        for _ in 0..100 {
+            let (_, o, _, _) = pll.update_frozen(0.0, 5.0, -3.0);
+            assert_eq!(o, om);
+        }
+        let expect = (th0 + 100.0 * om * ts).rem_euclid(TAU);
+        assert!(wrap_angle(pll.theta() - expect).abs() < 1e-9);
     }
 
     #[test]

@@ -2,12 +2,16 @@
 //! detector, the magnitude (delta scheme) or dq (reference scheme) controller, optional active damping,
 //! the bypass switches and the phase-shifted-carrier PWM of the cascaded H-bridges.
 
-use super::blocks::{park, Compensator, LowPass, Pll, PsPwm};
 use super::design::{imc, tune_pi, LcPlant};
 use super::network::DvrNetwork;
 use super::params::{ControllerKind, DvrCase, Scheme};
+use emt_control::blocks::{LowPass, TfBlock};
+use emt_control::pid::{AntiWindup, Pid, PidGains, PidOptions};
+use emt_control::pwm::{CarrierPwm, Edge, PwmKind};
+use emt_control::signal::{abc_to_dq0, Pll, PllParams};
+use emt_control::{Block, ControlError};
 use emt_core::{ControlIo, Controller, ElementId, NodeId};
-use std::f64::consts::PI;
+use std::f64::consts::{FRAC_PI_2, PI};
 
 /// The designed gains, for the report.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,15 +56,22 @@ pub struct DvrController {
     m: f64,
     rv: f64,
     ts: f64,
+    /// SRF-PLL on the PCC (cosine-referenced: the sine-referenced angle of the references is
+    /// `theta + pi/2`), error normalised by the nominal peak.
     pll: Pll,
-    pcc_mag: LowPass,
-    load_mag: LowPass,
-    pcc_d: LowPass,
-    pcc_q: LowPass,
-    load_d: LowPass,
-    load_q: LowPass,
-    ctl: [Compensator; 2],
-    pwm: PsPwm,
+    pcc_mag: TfBlock,
+    load_mag: TfBlock,
+    pcc_d: TfBlock,
+    pcc_q: TfBlock,
+    load_d: TfBlock,
+    load_q: TfBlock,
+    /// The magnitude (delta scheme) or d and q (reference scheme) controllers: PI, or the IMC in its
+    /// exact PID-with-filter form.
+    ctl: [Pid; 2],
+    /// Phase-shifted-carrier PWM of each phase's cascade.
+    pwm: Vec<CarrierPwm>,
+    /// Edge buffer of one phase's step (capacity kept: no allocation per step).
+    edges: Vec<Edge>,
     threshold: f64,
     release: f64,
     release_hold: f64,
@@ -77,7 +88,7 @@ pub struct DvrController {
 
 impl DvrController {
     /// Build the controller for a network.
-    pub fn new(case: &DvrCase, net: &DvrNetwork) -> Self {
+    pub fn new(case: &DvrCase, net: &DvrNetwork) -> Result<Self, ControlError> {
         let c = &case.controller;
         // the power stage as the netlist has it (the case's values, checked by network::load)
         let d = &net.stage;
@@ -94,6 +105,23 @@ impl DvrController {
         let (gains, mk) = match c.kind {
             ControllerKind::Imc => {
                 let g = imc(&plant, c.lambda);
+                // k_inf + k_i/s + k_l/(s + a) = kp + k_i/s + kd s/(tf s + 1) with tf = 1/a,
+                // kd = -k_l/a^2, kp = k_inf + k_l/a (k_l/(s+a) = k_l/a - (k_l/a^2) s/(s/a + 1))
+                let pid = Pid::new(
+                    PidGains::Parallel {
+                        kp: g.k_inf + g.k_l / g.a,
+                        ki: g.k_i,
+                        kd: -g.k_l / (g.a * g.a),
+                    },
+                    PidOptions {
+                        tf: 1.0 / g.a,
+                        u_min: lo,
+                        u_max: hi,
+                        i0: 0.0,
+                    },
+                    ts,
+                )?
+                .with_anti_windup(AntiWindup::ClampToOutput);
                 (
                     Gains::Imc {
                         k_inf: g.k_inf,
@@ -101,7 +129,7 @@ impl DvrController {
                         k_l: g.k_l,
                         a: g.a,
                     },
-                    Compensator::parallel(g.k_inf, g.k_i, g.k_l, g.a, lo, hi, ts),
+                    pid,
                 )
             }
             ControllerKind::Pi => {
@@ -112,7 +140,10 @@ impl DvrController {
                 };
                 let kp = c.kp.unwrap_or_else(|| tuned.map_or(0.0, |t| t.kp));
                 let ki = c.ki.unwrap_or_else(|| tuned.map_or(0.0, |t| t.ki));
-                (Gains::Pi { kp, ki }, Compensator::pi(kp, ki, lo, hi, ts))
+                (
+                    Gains::Pi { kp, ki },
+                    Pid::pi(kp, ki, lo, hi, ts)?.with_anti_windup(AntiWindup::ClampToOutput),
+                )
             }
         };
         let phases = (0..3)
@@ -134,7 +165,15 @@ impl DvrController {
             })
             .collect();
         let f0 = d.f;
-        DvrController {
+        let wn = 2.0 * PI * c.pll_hz;
+        // the references' angle starts at 0 (sine-referenced), the PLL's at -pi/2 (cosine-referenced)
+        let pll = Pll::new(PllParams::from_bandwidth(f0, wn, 0.707), -FRAC_PI_2, ts)?
+            .with_fixed_amplitude(1.0)?;
+        let ncell = d.cells.max(1);
+        let pwm = (0..3)
+            .map(|_| CarrierPwm::new(PwmKind::PhaseShifted { n: ncell }, case.dvr.carrier_hz, ts))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(DvrController {
             phases,
             scheme: c.scheme,
             v_nom: net.v_nom_pk,
@@ -142,15 +181,16 @@ impl DvrController {
             m: c.m,
             rv: c.virtual_r,
             ts,
-            pll: Pll::new(f0, c.pll_hz, ts),
-            pcc_mag: LowPass::new(case.detector.tau, ts, 0.0),
-            load_mag: LowPass::new(c.meas_tau, ts, 0.0),
-            pcc_d: LowPass::new(c.dq_tau, ts, 0.0),
-            pcc_q: LowPass::new(c.dq_tau, ts, 0.0),
-            load_d: LowPass::new(c.dq_tau, ts, 0.0),
-            load_q: LowPass::new(c.dq_tau, ts, 0.0),
+            pll,
+            pcc_mag: LowPass::new(case.detector.tau, ts)?,
+            load_mag: LowPass::new(c.meas_tau, ts)?,
+            pcc_d: LowPass::new(c.dq_tau, ts)?,
+            pcc_q: LowPass::new(c.dq_tau, ts)?,
+            load_d: LowPass::new(c.dq_tau, ts)?,
+            load_q: LowPass::new(c.dq_tau, ts)?,
             ctl: [mk.clone(), mk],
-            pwm: PsPwm::new(d.cells.max(1), case.dvr.carrier_hz),
+            pwm,
+            edges: Vec::with_capacity(64),
             threshold: case.detector.threshold,
             release: case.detector.release,
             release_hold: case.detector.release_hold,
@@ -160,7 +200,7 @@ impl DvrController {
             events: Vec::new(),
             gains,
             last_u: 0.0,
-        }
+        })
     }
 
     /// Whether the DVR is injecting.
@@ -228,14 +268,14 @@ impl Controller for DvrController {
             }
         }
         // the PLL tracks the PCC while idle and free-runs while injecting (pre-disturbance phase)
-        let theta_s = self.pll.theta;
-        let (pd, pq) = if self.active {
-            self.pll.step_frozen(vp)
+        let (th, _, pd, pq) = if self.active {
+            self.pll.update_frozen(vp[0], vp[1], vp[2])
         } else {
-            self.pll.step(vp)
+            self.pll.update(vp[0], vp[1], vp[2])
         };
-        let theta = self.pll.theta; // the angle of the next step, where the references act
-        let (ld, lq) = park(vl, theta_s);
+        // the sine-referenced angle of the next step, where the references act (v_a = V sin(theta))
+        let theta = self.pll.theta() + FRAC_PI_2;
+        let [ld, lq, _] = abc_to_dq0(vl[0], vl[1], vl[2], th);
         let pmag = self.pcc_mag.step(pd.hypot(pq));
         let lmag = self.load_mag.step(ld.hypot(lq));
         let pdf = self.pcc_d.step(pd);
@@ -324,7 +364,8 @@ impl Controller for DvrController {
         }
         let t1 = t + self.ts;
         let mut all_closed = true;
-        for (k, ph) in self.phases.iter_mut().enumerate() {
+        for k in 0..3 {
+            let ph = &mut self.phases[k];
             if ph.bypass_closed {
                 continue;
             }
@@ -335,10 +376,23 @@ impl Controller for DvrController {
             all_closed = false;
             let i_f = io.current(ph.filter_l);
             let m = ((vref[k] * vn - self.rv * i_f) / self.v_per_m).clamp(-1.0, 1.0);
+            // the modulation is held over the step (zero-order hold): the comparators start from
+            // their state for the new m at t, and every crossing in (t, t1] comes with its exact time
+            let pwm = &mut self.pwm[k];
+            pwm.init(t, m);
+            self.edges.clear();
+            pwm.advance(t, t1, m, m, &mut self.edges);
             for j in 0..ph.legs.len() {
-                for leg in 0..2 {
-                    let cmd = self.pwm.leg(j, leg, m, t, t1);
-                    Self::set_leg(io, ph, j, leg, cmd.up, cmd.edge);
+                let (a, b) = pwm.cell_gates(j);
+                for (leg, up) in [(0, a), (1, b)] {
+                    let gate = 2 * j + leg;
+                    let edge = self
+                        .edges
+                        .iter()
+                        .rev()
+                        .find(|e| e.gate == gate)
+                        .map(|e| e.t);
+                    Self::set_leg(io, ph, j, leg, up, edge);
                 }
             }
         }
