@@ -1855,7 +1855,28 @@ impl Engine {
         }
         eng.ensure_factor()
             .map_err(|StepErr::Singular(nodes)| CoreError::Singular { nodes })?;
+        eng.choose_ordering();
         Ok(eng)
+    }
+
+    /// Keep COLAMD's column order unless a nested-dissection order makes the initial state's solve
+    /// clearly cheaper (chain-like networks of 64 unknowns or more: a shorter chain of dependent
+    /// updates; see `Factor::solve_cost`). Decided once, at build.
+    fn choose_ordering(&mut self) {
+        if self.nu < 64 {
+            return;
+        }
+        let alt = self.pattern.with_nested_dissection();
+        let Ok(f) = Factor::new(&alt, &self.vals) else {
+            return;
+        };
+        self.stats.factorisations += 1;
+        let cur = self.cache.factors[self.active].solve_cost();
+        if 4 * f.solve_cost() < 3 * cur {
+            self.pattern = alt;
+            self.cache = FactorCache::new(self.opts.cache_size);
+            self.active = self.cache.insert(&self.key, f);
+        }
     }
 
     /// The row-wise incidence of the history currents (see `inc_ptr`).

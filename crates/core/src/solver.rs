@@ -121,6 +121,132 @@ struct Entry {
     v: f64,
 }
 
+impl Pattern {
+    /// The same pattern with a nested-dissection column order instead of COLAMD's.
+    pub fn with_nested_dissection(&self) -> Pattern {
+        let (perm, inv) = nested_dissection(self.n, &self.col_ptr, &self.row_idx);
+        Pattern {
+            col_perm: perm,
+            col_perm_inv: inv,
+            ..self.clone()
+        }
+    }
+}
+
+/// A nested-dissection order of the symmetrised pattern of an `n` x `n` CSC matrix: every connected
+/// part is split by a level set of a breadth-first search from a pseudo-peripheral node (its middle
+/// level), the two sides are ordered first and the separator last, recursively. On chain-like networks
+/// (ladders, feeders) this keeps the elimination tree shallow, so that the substitutions are no longer
+/// one long chain of dependent updates. Returns (position -> column, column -> position).
+pub(crate) fn nested_dissection(
+    n: usize,
+    col_ptr: &[usize],
+    row_idx: &[usize],
+) -> (Vec<usize>, Vec<usize>) {
+    // undirected adjacency without self loops
+    let mut edges: Vec<(usize, usize)> = Vec::with_capacity(2 * row_idx.len());
+    for c in 0..n {
+        for &r in &row_idx[col_ptr[c]..col_ptr[c + 1]] {
+            if r != c {
+                edges.push((r, c));
+                edges.push((c, r));
+            }
+        }
+    }
+    edges.sort_unstable();
+    edges.dedup();
+    let mut adj_ptr = vec![0usize; n + 1];
+    for &(a, _) in &edges {
+        adj_ptr[a + 1] += 1;
+    }
+    for i in 0..n {
+        adj_ptr[i + 1] += adj_ptr[i];
+    }
+    let adj: Vec<usize> = edges.iter().map(|e| e.1).collect();
+    let mut perm = vec![usize::MAX; n];
+    // membership stamps and BFS levels
+    let mut stamp = vec![0u32; n];
+    let mut gen = 0u32;
+    let mut level = vec![usize::MAX; n];
+    let mut queue: Vec<usize> = Vec::with_capacity(n);
+    // work items: (nodes of the part, one past the last position it occupies)
+    let mut work: Vec<(Vec<usize>, usize)> = vec![((0..n).collect(), n)];
+    while let Some((part, end)) = work.pop() {
+        if part.len() <= 8 {
+            for (k, &v) in part.iter().enumerate() {
+                perm[end - part.len() + k] = v;
+            }
+            continue;
+        }
+        gen += 1;
+        for &v in &part {
+            stamp[v] = gen;
+            level[v] = usize::MAX;
+        }
+        // BFS from `start` inside the part; returns the visited nodes in order (levels in `level`)
+        let bfs = |start: usize, level: &mut [usize], queue: &mut Vec<usize>| {
+            for &v in queue.iter() {
+                level[v] = usize::MAX;
+            }
+            queue.clear();
+            queue.push(start);
+            level[start] = 0;
+            let mut h = 0;
+            while h < queue.len() {
+                let v = queue[h];
+                h += 1;
+                for &w in &adj[adj_ptr[v]..adj_ptr[v + 1]] {
+                    if stamp[w] == gen && level[w] == usize::MAX {
+                        level[w] = level[v] + 1;
+                        queue.push(w);
+                    }
+                }
+            }
+        };
+        queue.clear();
+        bfs(part[0], &mut level, &mut queue);
+        if queue.len() < part.len() {
+            // disconnected: the component of part[0], then the rest
+            let comp: Vec<usize> = queue.clone();
+            let rest: Vec<usize> = part
+                .iter()
+                .copied()
+                .filter(|&v| level[v] == usize::MAX)
+                .collect();
+            let rest_len = rest.len();
+            work.push((rest, end));
+            work.push((comp, end - rest_len));
+            continue;
+        }
+        // pseudo-peripheral start: the last node reached, searched from again
+        let far = *queue.last().expect("non-empty part");
+        bfs(far, &mut level, &mut queue);
+        let depth = level[*queue.last().expect("non-empty part")];
+        if depth < 2 {
+            for (k, &v) in part.iter().enumerate() {
+                perm[end - part.len() + k] = v;
+            }
+            continue;
+        }
+        let mid = depth / 2;
+        let sep: Vec<usize> = queue.iter().copied().filter(|&v| level[v] == mid).collect();
+        let left: Vec<usize> = queue.iter().copied().filter(|&v| level[v] < mid).collect();
+        let right: Vec<usize> = queue.iter().copied().filter(|&v| level[v] > mid).collect();
+        for (k, &v) in sep.iter().enumerate() {
+            perm[end - sep.len() + k] = v;
+        }
+        let right_end = end - sep.len();
+        let left_end = right_end - right.len();
+        work.push((right, right_end));
+        work.push((left, left_end));
+    }
+    let mut inv = vec![0usize; n];
+    for (p, &c) in perm.iter().enumerate() {
+        inv[c] = p;
+    }
+    (perm, inv)
+}
+
 /// LU factors of one switching state, in flat arrays.
 ///
 /// The triangular solves run over one flat stream of entries each, ordered by column (ascending for L,
@@ -262,6 +388,12 @@ impl Factor {
         d.into_iter().max().unwrap_or(0)
     }
 
+    /// Estimated cost of one solve in units of one independent multiply-subtract: the entries, or the
+    /// dependency chain at about four times the latency of an independent update, whichever is larger.
+    pub fn solve_cost(&self) -> usize {
+        (self.nonzeros()).max(4 * self.depth)
+    }
+
     /// Nonzeros of L + U (unit diagonal of L not counted, diagonal of U counted).
     pub fn nonzeros(&self) -> usize {
         self.l.len() + self.u.len() + self.u_dinv.len()
@@ -379,6 +511,55 @@ mod tests {
             x[c as usize] = yj;
         }
         x
+    }
+
+    #[test]
+    fn nested_dissection_is_a_permutation_and_shortens_a_chain() {
+        // a path of 200 unknowns (a ladder): COLAMD gives a chain of dependent updates ~2n long
+        let n = 200;
+        let mut pb = PatternBuilder::new(n, n);
+        let mut vals = vec![];
+        let mut put = |pb: &mut PatternBuilder, r: usize, c: usize, v: f64| {
+            let s = pb.slot(r, c).unwrap();
+            if vals.len() <= s {
+                vals.resize(s + 1, 0.0);
+            }
+            vals[s] += v;
+        };
+        for i in 0..n {
+            put(&mut pb, i, i, 2.5);
+            if i + 1 < n {
+                put(&mut pb, i, i + 1, -1.0);
+                put(&mut pb, i + 1, i, -1.0);
+            }
+        }
+        let p = pb.finish().ok().unwrap();
+        let nd = p.with_nested_dissection();
+        let mut seen = vec![false; n];
+        for (pos, &c) in nd.col_perm.iter().enumerate() {
+            assert!(!seen[c]);
+            seen[c] = true;
+            assert_eq!(nd.col_perm_inv[c], pos);
+        }
+        let fa = Factor::new(&p, &vals).ok().unwrap();
+        let fb = Factor::new(&nd, &vals).ok().unwrap();
+        assert!(
+            fb.critical_path() * 4 < fa.critical_path(),
+            "{} vs {}",
+            fb.critical_path(),
+            fa.critical_path()
+        );
+        // the same solution
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+        let (mut y, mut xa, mut xb) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        fa.solve(&b, &mut y, &mut xa);
+        fb.solve(&b, &mut y, &mut xb);
+        for i in 0..n {
+            assert!(
+                (xa[i] - xb[i]).abs() <= 1e-12 * xa[i].abs().max(1.0),
+                "x[{i}]"
+            );
+        }
     }
 
     #[test]
