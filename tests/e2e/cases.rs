@@ -79,6 +79,7 @@ fn case1_sag_rl_meets_its_criteria() {
         keys,
         [
             "case",
+            "complete",
             "controller",
             "criteria",
             "fundamental_pu",
@@ -95,6 +96,7 @@ fn case1_sag_rl_meets_its_criteria() {
     );
     assert_eq!(s["controller"], "imc");
     assert_eq!(s["reference"], false);
+    assert_eq!(s["complete"], true);
     assert_eq!(s["steps"].as_u64(), Some(1_100_000));
     for f in [
         "waveforms.csv",
@@ -286,4 +288,91 @@ fn netlist_under_emt_sim_and_the_case_runner_agree() {
         (pre_runner - 0.991).abs() < 0.01,
         "phasor 0.991 pu, simulated {pre_runner} pu"
     );
+}
+
+#[test]
+fn ctrl_c_stops_emt_run_with_the_partial_waveforms_and_exit_130() {
+    use std::process::Stdio;
+    use std::time::{Duration, Instant};
+    let out = scratch("cases_sigint");
+    // a 30 s run (about a minute of CPU): it is stopped long before its end
+    let mut child = emt()
+        .args([
+            "run",
+            "cases/case1_sag_rl.toml",
+            "--set",
+            "sim.t_stop=30",
+            "-o",
+        ])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn emt");
+    let dir = out.join("case1_sag_rl");
+    let tmp = dir.join(format!(".waveforms.csv.tmp-{}.csv", child.id()));
+    // the waveforms stream to their temporary file while the run goes on
+    let t0 = Instant::now();
+    while std::fs::metadata(&tmp).map_or(0, |m| m.len()) < 200_000 {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before streaming to {}",
+            tmp.display()
+        );
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no streaming to {}",
+            tmp.display()
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let ok = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("cannot run `kill`")
+        .success();
+    assert!(ok, "kill -INT failed");
+    let t1 = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if t1.elapsed() > Duration::from_secs(60) {
+            let _ = child.kill();
+            panic!("emt run did not stop within 60 s of SIGINT");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut err = String::new();
+    use std::io::Read;
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    assert_eq!(status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted"), "{err}");
+    let s: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["complete"], false);
+    assert_eq!(s["passed"], false);
+    let steps = s["steps"].as_u64().unwrap();
+    assert!(steps > 0 && steps < 30_000_000, "steps {steps}");
+    // the partial waveforms: whole rows up to the stop, every 20th step
+    let w = emt_analysis::read_csv(&dir.join("waveforms.csv")).unwrap();
+    let last = *w.time.last().unwrap();
+    assert!(last > 0.0 && last < 30.0, "last row at {last} s");
+    assert!(
+        (w.time.len() as f64 - (steps as f64 / 20.0)).abs() < 2.0,
+        "{} rows",
+        w.time.len()
+    );
+    emt_analysis::read_comtrade(&dir.join("waveforms.cfg")).unwrap();
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp-"))
+        .collect();
+    assert!(names.is_empty(), "temporary files left: {names:?}");
 }

@@ -13,7 +13,7 @@ pub mod params;
 
 use crate::case::{CaseError, CaseFile};
 use controller::{DvrController, Gains};
-use emt_analysis::{ThdConfig, ThdMode, ThdResult, Waveform};
+use emt_analysis::{ChannelSpec, RowSink, ThdConfig, ThdMode, ThdResult, Waveform};
 use emt_core::{Probe, RunStats, SimOptions, Simulation, Sink, SinkError};
 use network::{DvrNetwork, PHASES};
 pub use params::DvrCase;
@@ -143,6 +143,10 @@ pub struct Summary {
     pub criteria: Vec<Criterion>,
     /// All criteria met.
     pub passed: bool,
+    /// False when the run was stopped early ([`RunOptions::progress`] returned false, e.g. Ctrl-C): the
+    /// metrics are those of the simulated part (THD null if its window was not reached, response time
+    /// null if stopped before the fault ended) and `passed` is false.
+    pub complete: bool,
     /// Network time steps.
     pub steps: u64,
     /// Wall time of the simulation, s.
@@ -153,7 +157,8 @@ pub struct Summary {
 pub struct DvrOutcome {
     /// The summary.
     pub summary: Summary,
-    /// Decimated waveforms (V): load, pcc, injected, inverter output, rectifier DC, extra probes.
+    /// Decimated waveforms (V): load, pcc, injected, inverter output, rectifier DC, extra probes (see
+    /// [`channels`]); every decimated row from [`run`], a thinned copy from [`run_with`] with `keep_rows`.
     pub waveforms: Waveform,
     /// Load-voltage THD analyses of phases a, b, c.
     pub thd: [ThdResult; 3],
@@ -296,6 +301,11 @@ struct Recorder<'p> {
     layout: Layout,
     decimation: u64,
     count: u64,
+    /// Decimated rows written so far.
+    rows: u64,
+    /// Keep every `keep_stride`-th decimated row in `wave` (1 without a stream).
+    keep_stride: u64,
+    stream: &'p mut [&'p mut dyn RowSink],
     wave: Waveform,
     row: Vec<f64>,
     win: (f64, f64),
@@ -305,8 +315,9 @@ struct Recorder<'p> {
     fault: (f64, f64),
     last_out: Option<f64>,
     in_band_at_end: bool,
-    progress: &'p mut dyn FnMut(f64),
+    progress: &'p mut dyn FnMut(f64) -> bool,
     next_progress: f64,
+    stopped_at: Option<f64>,
 }
 
 impl Sink for Recorder<'_> {
@@ -340,26 +351,89 @@ impl Sink for Recorder<'_> {
             }
             self.row.extend_from_slice(&v[rest..]);
             debug_assert_eq!(rest, self.layout.n_fixed);
-            self.wave
-                .push(t, &self.row)
-                .map_err(|e| SinkError(e.to_string()))?;
+            for s in self.stream.iter_mut() {
+                s.write_row(t, &self.row)
+                    .map_err(|e| SinkError(e.to_string()))?;
+            }
+            if self.rows % self.keep_stride == 0 {
+                self.wave
+                    .push(t, &self.row)
+                    .map_err(|e| SinkError(e.to_string()))?;
+            }
+            self.rows += 1;
         }
         self.count += 1;
         if t >= self.next_progress {
-            (self.progress)(t);
             self.next_progress = t + 0.01;
+            if !(self.progress)(t) {
+                self.stopped_at = Some(t);
+                return Ok(false);
+            }
         }
         Ok(true)
     }
 }
 
 /// Run a DVR case. `name` is the case name (file stem); `progress` is called with the simulated time
-/// about every 10 ms of simulated time.
+/// about every 10 ms of simulated time. Every decimated waveform row is kept in memory
+/// ([`DvrOutcome::waveforms`]); see [`run_with`] to stream them to files and to stop a run.
 pub fn run(
     name: &str,
     case: &DvrCase,
     progress: &mut dyn FnMut(f64),
 ) -> Result<DvrOutcome, DvrError> {
+    run_with(
+        name,
+        case,
+        RunOptions {
+            progress: &mut |t| {
+                progress(t);
+                true
+            },
+            stream: &mut [],
+            keep_rows: usize::MAX,
+        },
+    )
+}
+
+/// How [`run_with`] reports progress and where the waveform rows go.
+pub struct RunOptions<'a> {
+    /// Called with the simulated time (s) about every 10 ms of simulated time; returning `false` stops
+    /// the run there: the outcome is then partial (`summary.complete == false`, metrics of what was
+    /// simulated, see [`Summary::complete`]).
+    pub progress: &'a mut dyn FnMut(f64) -> bool,
+    /// Sinks (files) that receive every decimated row as it is produced, in the column layout of
+    /// [`channels`]; the caller calls their `finish`.
+    pub stream: &'a mut [&'a mut dyn RowSink],
+    /// At most about this many decimated rows are kept in [`DvrOutcome::waveforms`] (evenly thinned,
+    /// for figures); `usize::MAX` keeps them all.
+    pub keep_rows: usize,
+}
+
+/// The waveform columns of a case's rows (after the time): load, pcc, injected and inverter voltages of
+/// phases a, b, c, the rectifier's DC bus when the load is a rectifier, then the case's extra probes.
+pub fn channels(case: &DvrCase) -> Vec<ChannelSpec> {
+    let mut out = Vec::new();
+    for what in ["load", "pcc", "inj", "inv"] {
+        for p in PHASES {
+            out.push(ChannelSpec::new(format!("v({what}_{p})"), "V"));
+        }
+    }
+    if case.load.kind == LoadKind::Rectifier {
+        out.push(ChannelSpec::new("v(rect_dc)", "V"));
+    }
+    for p in &case.sim.probes {
+        let name = p.trim().to_ascii_lowercase();
+        let unit = if name.starts_with('i') { "A" } else { "V" };
+        out.push(ChannelSpec::new(name, unit));
+    }
+    out
+}
+
+/// Run a DVR case with a stoppable progress callback, streaming the decimated rows to `opts.stream`
+/// and keeping only a thinned copy in memory: the metrics need only the full-rate THD window (kept) and
+/// the response time (tracked on the fly), so the memory does not grow with the run's length.
+pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOutcome, DvrError> {
     validate(name, case)?;
     let net = network::load(name, case)?;
     let mut ctl = DvrController::new(case, &net).map_err(|source| DvrError::Controller {
@@ -374,26 +448,9 @@ pub fn run(
         .collect::<Result<_, _>>()?;
     let g = emt_core::NodeId::GROUND;
     let has_dc = case.load.kind == LoadKind::Rectifier;
-    let mut names: Vec<String> = Vec::new();
-    let mut units: Vec<&str> = Vec::new();
-    for what in ["load", "pcc", "inj", "inv"] {
-        for p in PHASES {
-            names.push(format!("v({what}_{p})"));
-            units.push("V");
-        }
-    }
-    if has_dc {
-        names.push("v(rect_dc)".into());
-        units.push("V");
-    }
-    for p in &case.sim.probes {
-        names.push(p.trim().to_ascii_lowercase());
-        units.push(if p.trim().to_ascii_lowercase().starts_with('i') {
-            "A"
-        } else {
-            "V"
-        });
-    }
+    let specs = channels(case);
+    let names: Vec<&str> = specs.iter().map(|c| c.name.as_str()).collect();
+    let units: Vec<&str> = specs.iter().map(|c| c.unit.as_str()).collect();
     let v_nom = net.v_nom_pk;
     let mut opts = SimOptions::new(case.sim.dt);
     opts.cache_size = 4096;
@@ -419,12 +476,21 @@ pub fn run(
         case.thd.start - 2.0 * case.sim.dt,
         case.thd.start + case.thd.cycles as f64 / f0 + 2.0 * case.sim.dt,
     );
-    let name_refs: Vec<&str> = names.iter().map(String::as_str).collect();
+    let decimation = case.sim.decimation as u64;
+    let total_rows = (case.sim.t_stop / case.sim.dt).ceil() as u64 / decimation + 1;
+    let keep_stride = if run.keep_rows == usize::MAX {
+        1
+    } else {
+        total_rows.div_ceil(run.keep_rows.max(1) as u64).max(1)
+    };
     let mut rec = Recorder {
         layout: Layout { n_fixed, has_dc },
-        decimation: case.sim.decimation as u64,
+        decimation,
         count: 0,
-        wave: Waveform::with_channels(&name_refs, &units),
+        rows: 0,
+        keep_stride,
+        stream: run.stream,
+        wave: Waveform::with_channels(&names, &units),
         row: Vec::with_capacity(names.len()),
         win,
         win_t: Vec::new(),
@@ -433,8 +499,9 @@ pub fn run(
         fault: (case.fault.start, case.fault.end),
         last_out: None,
         in_band_at_end: false,
-        progress,
+        progress: run.progress,
         next_progress: 0.0,
+        stopped_at: None,
     };
     let t0 = Instant::now();
     let stats = {
@@ -446,7 +513,10 @@ pub fn run(
             })?
     };
     let wall = t0.elapsed().as_secs_f64();
-    (rec.progress)(case.sim.t_stop);
+    let complete = rec.stopped_at.is_none();
+    if complete {
+        (rec.progress)(case.sim.t_stop);
+    }
 
     // THD of the load (and PCC fundamental) in the window
     let cfg = ThdConfig {
@@ -468,6 +538,23 @@ pub fn run(
             source,
         })
     };
+    // a stopped run whose THD window was not simulated to its end has no THD (NaN, null in JSON)
+    let missing = ThdResult {
+        fundamental: f64::NAN,
+        fundamental_phase_deg: f64::NAN,
+        thd_percent: f64::NAN,
+        dc: f64::NAN,
+        harmonics: Vec::new(),
+        spectrum: Vec::new(),
+        window_start: cfg.start,
+        window_end: cfg.start + cfg.cycles as f64 / f0,
+        samples_per_cycle: 0,
+        resampled: false,
+    };
+    let analyse = |k: usize, label: &str| match analyse(k, label) {
+        Err(_) if !complete => Ok(missing.clone()),
+        r => r,
+    };
     let thd = [
         analyse(0, "v(load_a)")?,
         analyse(1, "v(load_b)")?,
@@ -475,15 +562,21 @@ pub fn run(
     ];
     let mut pcc_min = f64::INFINITY;
     for k in 0..3 {
-        pcc_min = pcc_min.min(analyse(3 + k, PHASES[k])?.fundamental / v_nom);
+        let v = analyse(3 + k, PHASES[k])?.fundamental / v_nom;
+        pcc_min = if v.is_nan() { v } else { pcc_min.min(v) };
     }
     let thd_phases = [thd[0].thd_percent, thd[1].thd_percent, thd[2].thd_percent];
-    let thd_max = thd_phases.iter().cloned().fold(0.0, f64::max);
+    // NaN-propagating max/min: a missing THD window stays NaN
+    let thd_max = thd_phases
+        .iter()
+        .fold(0.0, |a: f64, &b| if b.is_nan() { b } else { a.max(b) });
     let load_min = thd
         .iter()
         .map(|r| r.fundamental / v_nom)
-        .fold(f64::INFINITY, f64::min);
-    let response = if rec.in_band_at_end {
+        .fold(f64::INFINITY, |a, b| if b.is_nan() { b } else { a.min(b) });
+    let response = if !complete && rec.stopped_at.is_some_and(|t| t < case.fault.end) {
+        None // stopped before the fault ended: the response is not known yet
+    } else if rec.in_band_at_end {
         Some(
             rec.last_out
                 .map_or(0.0, |t| (t - case.fault.start).max(0.0))
@@ -519,8 +612,9 @@ pub fn run(
             });
         }
     }
-    let passed = criteria.iter().all(|c| c.passed);
+    let passed = complete && criteria.iter().all(|c| c.passed);
     let summary = Summary {
+        complete,
         case: name.into(),
         controller: case.controller.kind.name().into(),
         reference: case.controller.scheme == Scheme::Reference,

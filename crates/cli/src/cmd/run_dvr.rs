@@ -4,7 +4,7 @@
 
 use super::run::Args;
 use crate::exit::{CmdResult, Exit};
-use emt_analysis::{write_waveform, ComtradeOptions};
+use emt_analysis::{create_writer, write_waveform, ComtradeOptions, RowSink};
 use emt_cases::case::CaseFile;
 use emt_cases::dvr::{self, DvrError, DvrOutcome};
 use emt_plot::{Panel, SpectrumFigure, Trace, WaveformFigure};
@@ -25,6 +25,21 @@ pub fn exit_of(e: DvrError) -> Exit {
 /// more than a second.
 /// A run needing more than `max_steps` network steps is refused before it starts.
 pub fn simulate(case: &CaseFile, bar: bool, max_steps: f64) -> Result<DvrOutcome, Exit> {
+    simulate_to(case, bar, max_steps, None)
+}
+
+/// Rows kept in memory for the figures when the waveforms are streamed to files.
+const FIGURE_ROWS: usize = 100_000;
+
+/// [`simulate`]; with `dir`, the waveforms stream to `dir/waveforms.csv` and `dir/waveforms.cfg` as
+/// they are produced (each renamed into place when complete, also after Ctrl-C, which stops the run:
+/// `summary.complete` is then false) and only a thinned copy stays in memory for the figures.
+pub fn simulate_to(
+    case: &CaseFile,
+    bar: bool,
+    max_steps: f64,
+    dir: Option<&Path>,
+) -> Result<DvrOutcome, Exit> {
     let c = dvr::load(case).map_err(exit_of)?;
     crate::exit::check_steps(
         &format!("{} (sim.t_stop, sim.dt)", case.path.display()),
@@ -53,9 +68,51 @@ pub fn simulate(case: &CaseFile, bar: bool, max_steps: f64) -> Result<DvrOutcome
         }
         pb.set_position((t * 1e3) as u64);
     };
-    let out = dvr::run(&case.name, &c, &mut progress).map_err(exit_of);
+    let Some(dir) = dir else {
+        let out = dvr::run(&case.name, &c, &mut progress).map_err(exit_of);
+        pb.finish_and_clear();
+        return out;
+    };
+    std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
+    let specs = dvr::channels(&c);
+    let opts = ComtradeOptions {
+        station: format!("emt {}", case.name),
+        ..ComtradeOptions::default()
+    };
+    let mut files = Vec::new();
+    for name in ["waveforms.csv", "waveforms.cfg"] {
+        let p = dir.join(name);
+        files.push((
+            create_writer(&p, &specs, &opts).map_err(|e| io_err(&p, e))?,
+            p,
+        ));
+    }
+    let out = {
+        let mut sinks: Vec<&mut dyn RowSink> = files
+            .iter_mut()
+            .map(|(w, _)| w.as_mut() as &mut dyn RowSink)
+            .collect();
+        let mut go = |t: f64| {
+            progress(t);
+            !crate::interrupt::requested()
+        };
+        dvr::run_with(
+            &case.name,
+            &c,
+            dvr::RunOptions {
+                progress: &mut go,
+                stream: &mut sinks,
+                keep_rows: FIGURE_ROWS,
+            },
+        )
+        .map_err(exit_of)
+    };
     pb.finish_and_clear();
-    out
+    let out = out?; // on an error the writers are dropped and their temporary files removed
+    for (w, p) in &mut files {
+        w.finish().map_err(|e| io_err(p, e))?;
+    }
+    Ok(out)
 }
 
 fn io_err(path: &Path, e: impl std::fmt::Display) -> Exit {
@@ -64,12 +121,20 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> Exit {
 
 /// Write summary.json, the waveforms and the figures of a run into `dir`.
 pub fn write_outputs(out: &DvrOutcome, dir: &Path) -> Result<(), Exit> {
+    write_results(out, dir, true)
+}
+
+/// Write summary.json and the figures, and the waveform files when `waveforms` (not already streamed).
+fn write_results(out: &DvrOutcome, dir: &Path, waveforms: bool) -> Result<(), Exit> {
     std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
     let json = serde_json::to_string_pretty(&out.summary).map_err(Exit::failed)?;
     let p = dir.join("summary.json");
     emt_analysis::atomic::write_atomic(&p, (json + "\n").as_bytes()).map_err(|e| io_err(&p, e))?;
     let w = &out.waveforms;
-    for name in ["waveforms.csv", "waveforms.cfg"] {
+    for name in ["waveforms.csv", "waveforms.cfg"]
+        .iter()
+        .filter(|_| waveforms)
+    {
         let p = dir.join(name);
         let opts = ComtradeOptions {
             station: format!("emt {}", out.summary.case),
@@ -105,22 +170,25 @@ pub fn write_outputs(out: &DvrOutcome, dir: &Path) -> Result<(), Exit> {
     .map_err(|e| io_err(&p, e))?;
     let p = dir.join("spectrum.png");
     // the analysis in pu, so the title reads like the thesis's "Fundamental (50Hz) = 0.9351"
+    // (none for a run stopped before its THD window ended)
     let mut thd_pu = out.thd[0].clone();
-    let k = 1.0 / out.v_nom_pk;
-    thd_pu.fundamental *= k;
-    thd_pu.dc *= k;
-    thd_pu.harmonics.iter_mut().for_each(|h| h.magnitude *= k);
-    thd_pu.spectrum.iter_mut().for_each(|b| b.magnitude *= k);
-    let fig = SpectrumFigure {
-        time: t,
-        values: &la,
-        signal_label: "Va (pu)".into(),
-        result: &thd_pu,
-        f0: out.case.network.f,
-        max_order: 20,
-        size: (900, 650),
-    };
-    emt_plot::spectrum(&p, &fig).map_err(|e| io_err(&p, e))?;
+    if !thd_pu.spectrum.is_empty() {
+        let k = 1.0 / out.v_nom_pk;
+        thd_pu.fundamental *= k;
+        thd_pu.dc *= k;
+        thd_pu.harmonics.iter_mut().for_each(|h| h.magnitude *= k);
+        thd_pu.spectrum.iter_mut().for_each(|b| b.magnitude *= k);
+        let fig = SpectrumFigure {
+            time: t,
+            values: &la,
+            signal_label: "Va (pu)".into(),
+            result: &thd_pu,
+            f0: out.case.network.f,
+            max_order: 20,
+            size: (900, 650),
+        };
+        emt_plot::spectrum(&p, &fig).map_err(|e| io_err(&p, e))?;
+    }
     let (pa, ia) = (pu("v(pcc_a)")?, pu("v(inj_a)")?);
     let p = dir.join("phase_a.png");
     let fig = WaveformFigure {
@@ -250,7 +318,11 @@ pub fn print_summary(out: &DvrOutcome) {
 
 /// Run a `study = "dvr"` case.
 pub fn run(case: &CaseFile, args: &Args) -> CmdResult {
-    let out = simulate(case, true, args.max_steps)?;
+    if let Err(e) = crate::interrupt::install() {
+        eprintln!("warning: {e}");
+    }
+    let dir = args.out.join(&case.name);
+    let out = simulate_to(case, true, args.max_steps, Some(&dir))?;
     print_summary(&out);
     if args.stats {
         print!(
@@ -260,8 +332,13 @@ pub fn run(case: &CaseFile, args: &Args) -> CmdResult {
         println!("  detector transitions (s, injecting): {:?}", out.events);
         println!("  controller: {:?}", out.gains);
     }
-    let dir = args.out.join(&case.name);
-    write_outputs(&out, &dir)?;
+    write_results(&out, &dir, false)?;
     println!("  wrote {}", dir.display());
+    if !out.summary.complete {
+        eprintln!(
+            "emt run: interrupted (Ctrl-C); the waveforms up to the stop and summary.json (\"complete\": false) are written"
+        );
+        return Ok(ExitCode::from(crate::interrupt::EXIT_CODE));
+    }
     Ok(ExitCode::SUCCESS)
 }
