@@ -4,6 +4,7 @@
 mod cases;
 mod cli;
 mod design;
+mod netlist_if;
 mod robust;
 mod sim;
 mod sweep;
