@@ -23,13 +23,13 @@ fn ngspice_mid(path: &std::path::Path) -> f64 {
         .expect("run ngspice");
     let text = String::from_utf8_lossy(&o.stdout);
     text.lines()
-        .filter_map(|l| {
+        .rev()
+        .find_map(|l| {
             let f: Vec<&str> = l.split_whitespace().collect();
             (f.len() == 3 && f[0].parse::<u32>().is_ok())
                 .then(|| f[2].parse::<f64>().ok())
                 .flatten()
         })
-        .last()
         .unwrap_or_else(|| panic!("no `print v(mid)` rows from ngspice:\n{text}"))
 }
 
