@@ -289,10 +289,15 @@ pub fn print_summary(out: &DvrOutcome) {
         "  load voltage {:.4} pu, PCC voltage {:.4} pu, response time {}",
         s.load_voltage_pu,
         s.pcc_voltage_pu,
-        s.response_time_ms
-            .map_or("never (not recovered)".to_string(), |r| format!(
-                "{r:.2} ms"
-            ))
+        s.response_time_ms.map_or(
+            if s.complete {
+                "never (not recovered)"
+            } else {
+                "unknown (run stopped)"
+            }
+            .to_string(),
+            |r| format!("{r:.2} ms")
+        )
     );
     for c in &s.criteria {
         let value = c.value.map_or("null".to_string(), |v| format!("{v:.4}"));
