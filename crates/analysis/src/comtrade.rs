@@ -336,7 +336,11 @@ impl ComtradeWriter {
     /// stay readable and the record says it is incomplete. Commas in `note` become `;`.
     pub fn finish_partial(&mut self, cfg_path: &Path, note: &str) -> Result<()> {
         self.cfg_path = cfg_path.to_path_buf();
-        self.opts.station = format!("{} INCOMPLETE {}", self.opts.station, note.replace(',', ";"));
+        self.opts.station = format!(
+            "{} INCOMPLETE {}",
+            self.opts.station,
+            note.replace(',', ";")
+        );
         RowSink::finish(self)
     }
 
@@ -802,6 +806,21 @@ pub fn read_cfg(cfg_path: &Path) -> Result<ComtradeHeader> {
         let (n, v) = next("`samp,endsamp`")?;
         let samp = f64_at(&v, 0, n)?;
         let end = f64_at(&v, 1, n)?;
+        if !(samp.is_finite() && samp >= 0.0) {
+            return Err(perr_at(
+                n,
+                1,
+                format!("sample rate `{samp}` is not a rate in Hz"),
+            ));
+        }
+        // Sample numbers have at most 10 digits (IEEE C37.111); a larger count is no record.
+        if !(end.is_finite() && end >= 0.0 && end.fract() == 0.0 && end <= 9_999_999_999.0) {
+            return Err(perr_at(
+                n,
+                2,
+                format!("last sample number `{end}` is not a sample count (0..=9999999999)"),
+            ));
+        }
         rates.push((if nrates == 0 { 0.0 } else { samp }, end as usize));
     }
     let (n, v) = next("the start timestamp")?;
@@ -864,6 +883,8 @@ pub fn read_comtrade(cfg_path: &Path) -> Result<Waveform> {
     let na = h.analog.len();
     let nd = h.status.len();
     let total = h.rates.last().map(|r| r.1).unwrap_or(0);
+    // Preallocate no more samples than the .dat can hold (each takes at least one byte).
+    let capacity = total.min(bytes.len());
     let perr = |line: usize, col: usize, message: String| Error::Parse {
         path: dat.clone(),
         line,
@@ -889,14 +910,14 @@ pub fn read_comtrade(cfg_path: &Path) -> Result<Waveform> {
         }
     };
     let mut w = Waveform {
-        time: Vec::with_capacity(total),
+        time: Vec::with_capacity(capacity),
         channels: h
             .analog
             .iter()
             .map(|c| Channel {
                 name: c.name.clone(),
                 unit: c.unit.clone(),
-                values: Vec::with_capacity(total),
+                values: Vec::with_capacity(capacity),
             })
             .chain(h.status.iter().map(|s| Channel {
                 name: s.clone(),
@@ -1255,6 +1276,14 @@ mod tests {
                 "{start}: {e}"
             );
         }
+        // The last sample number must be a count (found by fuzzing: 4e91 overflowed a capacity).
+        let big = cfg("01/01/2026,00:00:00.000000", ",1999").replace("1000,3", "1000,4e91");
+        std::fs::write(&p, big).unwrap();
+        let e = read_cfg(&p).unwrap_err().to_string();
+        assert!(
+            e.contains(":6:2:") && e.contains("is not a sample count"),
+            "{e}"
+        );
         // A leap day and a leap second are valid.
         std::fs::write(&p, cfg("29/02/2024,23:59:60.500000", ",1999")).unwrap();
         let h = read_cfg(&p).unwrap();
