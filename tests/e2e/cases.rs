@@ -1,15 +1,81 @@
 //! The thesis's four DVR case studies (`cases/case*.toml`) run end to end in the release build: every
 //! acceptance criterion is re-checked here from `summary.json` against the case file's limits, the
 //! output files are checked, and bad case input must give exit code 2 with a position.
+//!
+//! Determinism as a tested contract: each case's `summary.json` `waveform_hash` (FNV-1a 64 of the
+//! `f64::to_bits` of every written waveform sample) must equal the golden value below, under the
+//! default rayon thread count and (case 3) under one thread; case 1's hash is recomputed here from
+//! `waveforms.csv`. To regenerate after an intended change of the numerics:
+//! `EMT_BLESS=1 cargo test -p emt-cli --release --test e2e cases -- --nocapture` prints the new values
+//! (and skips only the golden comparison); paste them below and say why in the commit.
 
 use crate::util::{emt, repo_root, run, scratch};
 use serde_json::Value;
 use std::path::Path;
 
+/// (case, `waveform_hash` of `emt run cases/<case>.toml`). Generated with `EMT_BLESS=1` on 2026-12-13
+/// (x86_64 Linux, release build, main at 2a848f2 + the waveform-hash change).
+const GOLDEN: &[(&str, &str)] = &[
+    ("case1_sag_rl", "0x89877cc824b1f712"),
+    ("case2_sag_rectifier", "0x43d84e3e457bd33b"),
+    ("case3_interruption_rl", "0x7affe6cf4c38a066"),
+    ("case4_interruption_rectifier", "0xbd2a5779be9ad89e"),
+];
+
+/// The summary's waveform hash against the golden table (printed instead under `EMT_BLESS`).
+fn assert_golden_hash(case: &str, s: &Value) {
+    let h = s["waveform_hash"]
+        .as_str()
+        .expect("waveform_hash is a string");
+    if std::env::var_os("EMT_BLESS").is_some() {
+        eprintln!("EMT_BLESS: (\"{case}\", \"{h}\"),");
+        return;
+    }
+    let g = GOLDEN
+        .iter()
+        .find(|g| g.0 == case)
+        .unwrap_or_else(|| panic!("{case}: no golden hash"));
+    assert_eq!(
+        h, g.1,
+        "{case}: waveform hash {h} differs from the golden {}; if the numerics changed on purpose, \
+         regenerate with EMT_BLESS=1",
+        g.1
+    );
+}
+
+/// FNV-1a (64 bit) of the `f64::to_bits` of every sample of a CSV written by `emt run`, row by row.
+fn csv_hash(path: &Path) -> u64 {
+    let text = std::fs::read_to_string(path).expect("read waveforms.csv");
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for (k, line) in text.lines().enumerate().skip(1) {
+        for f in line.split(',') {
+            let v: f64 = f
+                .parse()
+                .unwrap_or_else(|e| panic!("{}: row {}: `{f}`: {e}", path.display(), k + 1));
+            for b in v.to_bits().to_le_bytes() {
+                h ^= b as u64;
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        }
+    }
+    h
+}
+
 /// Run `emt run CASE -o DIR [--set ...]` and return the parsed summary.json.
 fn run_case(case: &str, sets: &[&str], tag: &str) -> (Value, std::path::PathBuf) {
+    run_case_env(case, sets, tag, &[])
+}
+
+/// [`run_case`] with extra environment variables.
+fn run_case_env(
+    case: &str,
+    sets: &[&str],
+    tag: &str,
+    env: &[(&str, &str)],
+) -> (Value, std::path::PathBuf) {
     let out = scratch(&format!("cases_{tag}"));
     let mut c = emt();
+    c.envs(env.iter().copied());
     c.args(["run", &format!("cases/{case}.toml"), "-o"])
         .arg(&out);
     for s in sets {
@@ -91,7 +157,8 @@ fn case1_sag_rl_meets_its_criteria() {
             "steps",
             "thd_percent",
             "thd_percent_phases",
-            "wall_time_s"
+            "wall_time_s",
+            "waveform_hash"
         ]
     );
     assert_eq!(s["controller"], "imc");
@@ -115,6 +182,13 @@ fn case1_sag_rl_meets_its_criteria() {
         csv.lines().next().unwrap().contains("v(load_a)"),
         "CSV header"
     );
+    // the summary's hash is the hash of what was written
+    assert_eq!(
+        s["waveform_hash"].as_str().unwrap(),
+        format!("0x{:016x}", csv_hash(&dir.join("waveforms.csv"))),
+        "summary.json waveform_hash vs the hash of waveforms.csv"
+    );
+    assert_golden_hash("case1_sag_rl", &s);
     // the response time against emt-analysis's independent DVR metrics on the written waveforms
     // (every 20th step: 20 us resolution)
     let w = emt_analysis::read_csv(&dir.join("waveforms.csv")).unwrap();
@@ -141,12 +215,20 @@ fn case1_sag_rl_meets_its_criteria() {
 fn case2_sag_rectifier_meets_its_criteria() {
     let (s, _) = run_case("case2_sag_rectifier", &[], "case2");
     assert_criteria("case2_sag_rectifier", &s);
+    assert_golden_hash("case2_sag_rectifier", &s);
 }
 
 #[test]
 fn case3_interruption_rl_meets_its_criteria() {
-    let (s, _) = run_case("case3_interruption_rl", &[], "case3");
+    // one rayon thread here, the default (all cores) for the other cases: same golden contract
+    let (s, _) = run_case_env(
+        "case3_interruption_rl",
+        &[],
+        "case3",
+        &[("RAYON_NUM_THREADS", "1")],
+    );
     assert_criteria("case3_interruption_rl", &s);
+    assert_golden_hash("case3_interruption_rl", &s);
     let pcc = s["pcc_voltage_pu"].as_f64().unwrap();
     assert!(pcc < 0.1, "an interruption: PCC {pcc} pu");
 }
@@ -155,6 +237,7 @@ fn case3_interruption_rl_meets_its_criteria() {
 fn case4_interruption_rectifier_meets_its_criteria() {
     let (s, _) = run_case("case4_interruption_rectifier", &[], "case4");
     assert_criteria("case4_interruption_rectifier", &s);
+    assert_golden_hash("case4_interruption_rectifier", &s);
 }
 
 #[test]

@@ -277,15 +277,21 @@ fn tune_is_deterministic_across_jobs_and_rejects_bad_ranges() {
         );
         assert_eq!(v["best_summary"]["case"], "case1_sag_rl");
         assert!(dir.join("convergence.png").exists() && dir.join("convergence.csv").exists());
+        let hash = &v["best_summary"]["waveform_hash"];
+        assert!(
+            hash.as_str().is_some_and(|h| h.len() == 18),
+            "best_summary.waveform_hash: {hash}"
+        );
         outs.push((
             v["best"].clone(),
             v["history"].clone(),
             v["best_value"].clone(),
+            hash.clone(),
         ));
     }
     assert_eq!(
         outs[0], outs[1],
-        "--jobs 1 and --jobs 2 found different optima"
+        "--jobs 1 and --jobs 2 found different optima or best-run waveforms"
     );
     let mut c = emt();
     c.args([

@@ -151,6 +151,26 @@ pub struct Summary {
     pub steps: u64,
     /// Wall time of the simulation, s.
     pub wall_time_s: f64,
+    /// FNV-1a (64 bit, `0x` and 16 hex digits) of the little-endian `f64::to_bits` of every waveform
+    /// sample written, row by row (time, then the channels in file order): equal hashes mean
+    /// bit-identical waveforms. See [`waveform_hash`].
+    pub waveform_hash: String,
+}
+
+/// FNV-1a offset basis: the hash of no samples.
+pub const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// Fold the `f64::to_bits` (little-endian bytes) of `values` into the FNV-1a (64 bit) hash `h`: the
+/// waveform hash of [`Summary::waveform_hash`] is this over every row `[t, channels...]` from
+/// [`FNV_OFFSET`].
+pub fn waveform_hash(mut h: u64, values: &[f64]) -> u64 {
+    for v in values {
+        for b in v.to_bits().to_le_bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
 }
 
 /// Everything a run produces.
@@ -318,6 +338,8 @@ struct Recorder<'p> {
     progress: &'p mut dyn FnMut(f64) -> bool,
     next_progress: f64,
     stopped_at: Option<f64>,
+    /// [`waveform_hash`] of the decimated rows so far.
+    hash: u64,
 }
 
 impl Sink for Recorder<'_> {
@@ -351,6 +373,7 @@ impl Sink for Recorder<'_> {
             }
             self.row.extend_from_slice(&v[rest..]);
             debug_assert_eq!(rest, self.layout.n_fixed);
+            self.hash = waveform_hash(waveform_hash(self.hash, &[t]), &self.row);
             for s in self.stream.iter_mut() {
                 s.write_row(t, &self.row)
                     .map_err(|e| SinkError(e.to_string()))?;
@@ -502,7 +525,14 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
         progress: run.progress,
         next_progress: 0.0,
         stopped_at: None,
+        hash: FNV_OFFSET,
     };
+    // the THD window's samples are known in advance: no growth inside the step loop
+    let win_samples = ((win.1 - win.0) / case.sim.dt).ceil() as usize + 2;
+    rec.win_t.reserve_exact(win_samples);
+    for v in &mut rec.win_v {
+        v.reserve_exact(win_samples);
+    }
     let t0 = Instant::now();
     let stats = {
         let mut ctls: [&mut dyn emt_core::Controller; 2] = [&mut net_ctl, &mut ctl];
@@ -628,6 +658,7 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
         passed,
         steps: stats.steps,
         wall_time_s: wall,
+        waveform_hash: format!("0x{:016x}", rec.hash),
     };
     let window = (
         std::mem::take(&mut rec.win_t),

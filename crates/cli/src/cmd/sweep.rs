@@ -225,8 +225,14 @@ fn run_one(base: &CaseFile, point: &[(String, String)]) -> RunRow {
         || -> Result<RunMetrics, String> {
             let file = sweep::with_point(base, point).map_err(|e| e.to_string())?;
             let case = emt_cases::dvr::load(&file).map_err(|e| e.to_string())?;
+            // a sweep keeps metrics, never waveforms: hold at most a couple of rows in memory
+            let opts = emt_cases::dvr::RunOptions {
+                progress: &mut |_| true,
+                stream: &mut [],
+                keep_rows: 2,
+            };
             let out =
-                emt_cases::dvr::run(&file.name, &case, &mut |_| {}).map_err(|e| e.to_string())?;
+                emt_cases::dvr::run_with(&file.name, &case, opts).map_err(|e| e.to_string())?;
             let s = out.summary;
             Ok(RunMetrics {
                 thd_percent: s.thd_percent,
