@@ -397,3 +397,54 @@ fn failed_simulation_keeps_its_rows_marked_incomplete() {
         "{last}"
     );
 }
+
+#[test]
+fn sigint_stops_a_tune_with_the_best_point_so_far() {
+    let dir = scratch("faults-sigint-tune");
+    let mut c = emt();
+    c.args([
+        "tune",
+        "cases/case1_sag_rl.toml",
+        "--param",
+        "controller.lambda=2e-5:1e-3",
+    ])
+    .args([
+        "--particles",
+        "4",
+        "--iterations",
+        "200",
+        "--seed",
+        "7",
+        "--jobs",
+        "1",
+    ])
+    .args([
+        "--set",
+        "sim.t_stop=0.35",
+        "--set",
+        "sim.dt=5e-6",
+        "--set",
+        "fault.start=0.1",
+        "--set",
+        "fault.end=0.3",
+        "--set",
+        "thd.start=0.2",
+        "--set",
+        "thd.cycles=5",
+    ])
+    .arg("-o")
+    .arg(&dir)
+    .stderr(Stdio::piped());
+    let child = c.spawn().unwrap();
+    // 804 simulations would take minutes: interrupt after a few.
+    std::thread::sleep(Duration::from_secs(3));
+    sigint(&child);
+    let (code, err) = wait_with_limit(child, Duration::from_secs(60));
+    assert_eq!(code, Some(130), "{err}");
+    assert!(
+        err.contains("interrupted (Ctrl-C) after")
+            && err.contains("best so far: controller.lambda = "),
+        "{err}"
+    );
+    assert!(listing(&dir).is_empty(), "{:?}", listing(&dir));
+}

@@ -169,8 +169,18 @@ pub fn run(args: Args) -> CmdResult {
         parallel: true,
         ..PsoOptions::default()
     };
+    // Ctrl-C: the simulations already running finish, every later evaluation is skipped (infinite
+    // cost), and the best point found so far is reported; no result file is written.
+    if let Err(e) = crate::interrupt::install() {
+        eprintln!("warning: {e}");
+    }
+    let simulated = std::sync::atomic::AtomicUsize::new(0);
     let objective = |x: &[f64]| {
+        if crate::interrupt::requested() {
+            return f64::INFINITY;
+        }
         let v = evaluate(&base, &keys, x, args.index).unwrap_or(f64::INFINITY);
+        simulated.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         bar.inc(1);
         v
     };
@@ -178,6 +188,21 @@ pub fn run(args: Args) -> CmdResult {
         .install(|| pso::minimize(objective, &lower, &upper, &opts))
         .map_err(Exit::bad_input)?;
     bar.finish_and_clear();
+    if crate::interrupt::requested() {
+        let best: Vec<String> = keys
+            .iter()
+            .zip(&result.best)
+            .map(|(k, v)| format!("{k} = {v:.6e}"))
+            .collect();
+        eprintln!(
+            "emt tune: interrupted (Ctrl-C) after {} of up to {total} simulations; best so far: {} with {} = {:.6e}; no result file written",
+            simulated.into_inner(),
+            best.join(", "),
+            format!("{:?}", args.index).to_uppercase(),
+            result.best_value
+        );
+        return Ok(ExitCode::from(crate::interrupt::EXIT_CODE));
+    }
     if !result.best_value.is_finite() {
         return Err(Exit::failed(
             "every evaluation failed: no run of the case succeeded inside the ranges",
