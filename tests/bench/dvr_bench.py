@@ -12,27 +12,22 @@ Usage: python3 tests/bench/dvr_bench.py [--emt PATH] [--runs N] [--cases 1,2,3,4
 (build first: cargo build --release -p emt-cli; the default binary is target/release/emt, or
 $CARGO_TARGET_DIR/release/emt when that variable is set).
 """
-import argparse
 import glob
 import os
 import re
-import resource
 import statistics
 import subprocess
 import sys
 import tempfile
+
+from benchlib import ROOT, banner, check_tools, cpu_children, parser
 import time
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 LOOP = re.compile(r"step loop: ([\d.]+) s wall for ([\d.]+) s simulated = ([\d.]+) s per simulated second, (\d+) steps/s")
 STATES = re.compile(r"switching states: (\d+) factorisations, (\d+) cache hits")
 NET = re.compile(r"network: (\d+) unknowns, (\d+) nonzeros")
 PHASE = re.compile(r"^\s+(.+?)\s+([\d.]+)\s+([\d.]+)%\s+([\d.]+)$")
 
-
-def cpu_children():
-    u = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return u.ru_utime + u.ru_stime
 
 
 def run_case(emt, case, out, sets):
@@ -62,17 +57,13 @@ def run_case(emt, case, out, sets):
 
 
 def main():
-    target = os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target"))
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--emt", default=os.path.join(target, "release", "emt"))
-    ap.add_argument("--runs", type=int, default=3)
+    ap = parser(__doc__)
     ap.add_argument("--cases", default="1,2,3,4")
     ap.add_argument("--set", action="append", default=[], help="passed to emt run --set")
     a = ap.parse_args()
     a.emt = os.path.abspath(a.emt)
-    if not os.path.exists(a.emt):
-        sys.exit(f"no emt binary at {a.emt}: cargo build --release -p emt-cli")
-    print(f"load average before: {os.getloadavg()[0]:.2f} (on {os.cpu_count()} cores); medians of {a.runs} runs")
+    check_tools(a.emt, ngspice=False)
+    banner(a.runs)
     print(f"{'case':<28} {'sim s':>5} {'loop s':>7} {'s/sim s':>8} {'steps/s':>9} | {'cmd wall':>8} {'cmd cpu':>8}"
           f" | {'unk':>4} {'nnz':>5} {'fact':>6} {'hits':>7}")
     profiles = []

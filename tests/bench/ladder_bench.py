@@ -18,17 +18,13 @@ Usage: python3 tests/bench/ladder_bench.py [--emt PATH] [--runs N] [--sections 1
 (build first: cargo build --release -p emt-cli; the default binary is target/release/emt, or
 $CARGO_TARGET_DIR/release/emt when that variable is set).
 """
-import argparse
 import os
-import resource
-import shutil
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+from benchlib import banner, check_tools, parser, timed
+
 # simulated time per size: 20 ms (1000 cycles of the step... 20 000 steps) up to 2000 sections, 2 ms above
 DEFAULT_T = {10: 0.02, 100: 0.02, 1000: 0.02, 2000: 0.02, 10000: 0.002}
 
@@ -66,26 +62,10 @@ def nodes(n):
     return 1 + (n + 1) + n + nd
 
 
-def cpu_children():
-    u = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return u.ru_utime + u.ru_stime
-
-
-def timed(cmd, cwd):
-    c0 = cpu_children()
-    t0 = time.perf_counter()
-    r = subprocess.run(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    dt = time.perf_counter() - t0
-    if r.returncode != 0:
-        sys.exit(f"failed ({r.returncode}): {' '.join(cmd)}\n{r.stderr.decode(errors='replace')[-2000:]}")
-    return dt, cpu_children() - c0
 
 
 def main():
-    target = os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target"))
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--emt", default=os.path.join(target, "release", "emt"))
-    ap.add_argument("--runs", type=int, default=3)
+    ap = parser(__doc__)
     ap.add_argument("--sections", default="10,100,1000,2000,10000")
     ap.add_argument("--tstop", type=float, default=None, help="simulated time for every size, s")
     ap.add_argument("--no-ngspice", action="store_true", help="emt only (for the largest sizes)")
@@ -95,11 +75,8 @@ def main():
     if a.write:
         sys.stdout.write(ladder(int(a.write[0]), float(a.write[1])))
         return
-    if not a.no_ngspice and shutil.which("ngspice") is None:
-        sys.exit("ngspice is needed: apt-get install ngspice")
-    if not os.path.exists(a.emt):
-        sys.exit(f"no emt binary at {a.emt}: cargo build --release -p emt-cli")
-    print(f"load average before: {os.getloadavg()[0]:.2f} (on {os.cpu_count()} cores); medians of {a.runs} runs")
+    check_tools(a.emt, ngspice=not a.no_ngspice)
+    banner(a.runs)
     print(f"{'sections':>8} {'nodes':>6} {'sim s':>6} {'steps':>6} | {'ngspice s':>9} {'cpu':>7} {'us/step':>8}"
           f" | {'emt s':>7} {'cpu':>7} {'us/step':>8} | {'ratio':>6} {'cpu ratio':>9}")
     with tempfile.TemporaryDirectory() as tmp:

@@ -16,17 +16,12 @@ Usage: python3 tests/bench/xval_bench.py [--emt PATH] [--runs N] [--cases a,b,c,
 (build first: cargo build --release -p emt-cli; the default binary is target/release/emt, or
 $CARGO_TARGET_DIR/release/emt when that variable is set).
 """
-import argparse
 import os
-import resource
-import shutil
 import statistics
-import subprocess
-import sys
 import tempfile
-import time
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+from benchlib import ROOT, banner, check_tools, parser, timed
+
 CASES = [
     ("a", "a_rl_load.cir", 40.0),
     ("b", "b_diode_bridge.cir", 30.0),
@@ -35,35 +30,15 @@ CASES = [
 ]
 
 
-def cpu_children():
-    u = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return u.ru_utime + u.ru_stime
-
-
-def wall(cmd, cwd):
-    """Wall time and CPU time (user + system, all threads) of one run, s."""
-    c0 = cpu_children()
-    t0 = time.perf_counter()
-    r = subprocess.run(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    dt = time.perf_counter() - t0
-    if r.returncode != 0:
-        sys.exit(f"failed ({r.returncode}): {' '.join(cmd)}\n{r.stderr.decode(errors='replace')}")
-    return dt, cpu_children() - c0
 
 
 def main():
-    target = os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target"))
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--emt", default=os.path.join(target, "release", "emt"))
-    ap.add_argument("--runs", type=int, default=3)
+    ap = parser(__doc__)
     ap.add_argument("--cases", default="a,b,c,d")
     a = ap.parse_args()
     a.emt = os.path.abspath(a.emt)
-    if shutil.which("ngspice") is None:
-        sys.exit("ngspice is needed: apt-get install ngspice")
-    if not os.path.exists(a.emt):
-        sys.exit(f"no emt binary at {a.emt}: cargo build --release -p emt-cli")
-    print(f"load average before: {os.getloadavg()[0]:.2f} (on {os.cpu_count()} cores); medians of {a.runs} runs")
+    check_tools(a.emt)
+    banner(a.runs)
     print(f"{'case':<5} {'ngspice text':>12} {'emt CSV':>8} {'ratio':>7} | {'ngspice run':>11} {'emt cfg':>8} {'ratio':>7}"
           f" | {'target':>6} | cpu: {'ng text':>7} {'emt CSV':>7} {'ratio':>6} {'ng run':>7} {'emt cfg':>7} {'ratio':>6}")
     with tempfile.TemporaryDirectory() as tmp:
@@ -76,10 +51,10 @@ def main():
                 g.write("".join(line for line in f if not line.lower().startswith("wrdata")))
             res = {k: [] for k in ("nt", "nr", "ec", "eb")}
             for _ in range(a.runs):
-                res["nt"].append(wall(["ngspice", "-b", path], tmp))
-                res["nr"].append(wall(["ngspice", "-b", quiet], tmp))
-                res["ec"].append(wall([a.emt, "sim", path, "-o", os.path.join(tmp, "emt.csv")], tmp))
-                res["eb"].append(wall([a.emt, "sim", path, "-o", os.path.join(tmp, "emt.cfg")], tmp))
+                res["nt"].append(timed(["ngspice", "-b", path], tmp))
+                res["nr"].append(timed(["ngspice", "-b", quiet], tmp))
+                res["ec"].append(timed([a.emt, "sim", path, "-o", os.path.join(tmp, "emt.csv")], tmp))
+                res["eb"].append(timed([a.emt, "sim", path, "-o", os.path.join(tmp, "emt.cfg")], tmp))
             w = {k: statistics.median(x for x, _ in v) for k, v in res.items()}
             c = {k: statistics.median(y for _, y in v) for k, v in res.items()}
             goal_s = f">={goal:.0f}x" if goal else "-"
