@@ -14,12 +14,13 @@ use serde_json::Value;
 use std::path::Path;
 
 /// (case, `waveform_hash` of `emt run cases/<case>.toml`). Generated with `EMT_BLESS=1` on 2026-12-13
-/// (x86_64 Linux, release build, main at 2a848f2 + the waveform-hash change).
+/// (x86_64 Linux, release build, main at fdd0fc1 + the DVR controller's fixed 10 us sample period with
+/// continuous-time PWM references, which changes every DVR waveform; emt-core as committed at fdd0fc1).
 const GOLDEN: &[(&str, &str)] = &[
-    ("case1_sag_rl", "0x89877cc824b1f712"),
-    ("case2_sag_rectifier", "0x43d84e3e457bd33b"),
-    ("case3_interruption_rl", "0x7affe6cf4c38a066"),
-    ("case4_interruption_rectifier", "0xbd2a5779be9ad89e"),
+    ("case1_sag_rl", "0x823e2f4d379edcc2"),
+    ("case2_sag_rectifier", "0xe10972236f0ac207"),
+    ("case3_interruption_rl", "0x4e6c86f53c271661"),
+    ("case4_interruption_rectifier", "0x0aac856d689a1583"),
 ];
 
 /// The summary's waveform hash against the golden table (printed instead under `EMT_BLESS`).

@@ -251,6 +251,7 @@ fn validate(name: &str, c: &DvrCase) -> Result<(), DvrError> {
         ("controller.meas_tau", c.controller.meas_tau),
         ("controller.dq_tau", c.controller.dq_tau),
         ("controller.pll_hz", c.controller.pll_hz),
+        ("controller.ts", c.controller.ts),
         ("controller.pi_ms", c.controller.pi_ms - 1.0),
         ("detector.tau", c.detector.tau),
     ];

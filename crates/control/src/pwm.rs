@@ -5,6 +5,11 @@
 //! The reference is linear between two samples; each carrier is a triangle, so every comparator
 //! crossing is the root of a linear equation on a piece between carrier vertices and is returned
 //! with its exact time, for the core's switching interpolation. Gate `true` = upper switch of a leg on.
+//!
+//! A sinusoidal reference [`SineRef`], continuous in time, can instead be held for a whole control
+//! interval ([`CarrierPwm::start_interval`], [`CarrierPwm::advance_interval`]): each comparator's next
+//! crossing is solved once (Newton on the carrier piece) and a step without a crossing costs one
+//! comparison, so the edges do not depend on the network step that the modulator is advanced by.
 
 use crate::block::MultiBlock;
 use crate::error::{check_pos, check_ts};
@@ -19,6 +24,44 @@ pub struct Edge {
     pub gate: usize,
     /// New gate state.
     pub on: bool,
+}
+
+/// A reference `amp sin(w (t - t0) + phase) + offset + ramp (t - t0)`, continuous in time (modulation
+/// units). The ramp must stay well below the carriers' slope (`2 fc` per unit of carrier height).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SineRef {
+    /// Amplitude.
+    pub amp: f64,
+    /// Angular frequency, rad/s.
+    pub w: f64,
+    /// Time origin, s.
+    pub t0: f64,
+    /// Phase at `t0`, rad.
+    pub phase: f64,
+    /// Constant offset.
+    pub offset: f64,
+    /// Slope of the linear term, 1/s.
+    pub ramp: f64,
+}
+
+impl SineRef {
+    /// The reference at `t` (s).
+    #[inline]
+    pub fn value(&self, t: f64) -> f64 {
+        let x = t - self.t0;
+        self.amp * (self.w * x + self.phase).sin() + self.offset + self.ramp * x
+    }
+
+    /// Value and time derivative (1/s) at `t`.
+    #[inline]
+    fn value_slope(&self, t: f64) -> (f64, f64) {
+        let x = t - self.t0;
+        let (s, c) = (self.w * x + self.phase).sin_cos();
+        (
+            self.amp * s + self.offset + self.ramp * x,
+            self.amp * self.w * c + self.ramp,
+        )
+    }
 }
 
 /// Level-shifted carrier arrangement.
@@ -90,6 +133,12 @@ pub struct CarrierPwm {
     t_prev: f64,
     r_prev: f64,
     scratch: Vec<Edge>,
+    // Control-interval use: the held reference, the interval's end, each comparator's next crossing
+    // in it (infinity: none) and their minimum.
+    sref: SineRef,
+    horizon: f64,
+    next: Vec<f64>,
+    next_min: f64,
 }
 
 impl CarrierPwm {
@@ -148,6 +197,7 @@ impl CarrierPwm {
             }
         };
         let gates = vec![false; comps.len()];
+        let next = vec![f64::INFINITY; comps.len()];
         Ok(CarrierPwm {
             kind,
             fc,
@@ -157,6 +207,10 @@ impl CarrierPwm {
             t_prev: 0.0,
             r_prev: 0.0,
             scratch: Vec::with_capacity(64),
+            sref: SineRef::default(),
+            horizon: f64::NEG_INFINITY,
+            next,
+            next_min: f64::INFINITY,
         })
     }
 
@@ -264,6 +318,111 @@ impl CarrierPwm {
         edges[start..].sort_unstable_by(|x, y| x.t.total_cmp(&y.t).then(x.gate.cmp(&y.gate)));
         self.t_prev = t1;
         self.r_prev = r1;
+    }
+}
+
+impl CarrierPwm {
+    /// Start a control interval at `t` (s) with the reference `r`, held until `horizon` (s, > `t`):
+    /// the comparators that differ for `r` at `t` switch at `t` (edges at `t`, appended to `edges`), and
+    /// each comparator's next crossing in `(t, horizon]` is solved once.
+    pub fn start_interval(&mut self, t: f64, horizon: f64, r: SineRef, edges: &mut Vec<Edge>) {
+        let rt = r.value(t);
+        self.sref = r;
+        self.horizon = horizon;
+        self.next_min = f64::INFINITY;
+        for gi in 0..self.comps.len() {
+            let c = self.comps[gi];
+            let state = c.sign * rt > c.carrier(t, self.fc);
+            if state != self.gates[gi] {
+                self.gates[gi] = state;
+                edges.push(Edge {
+                    t,
+                    gate: gi,
+                    on: state,
+                });
+            }
+            let n = self.next_crossing(gi, state, t);
+            self.next[gi] = n;
+            self.next_min = self.next_min.min(n);
+        }
+        self.t_prev = t;
+        self.r_prev = rt;
+    }
+
+    /// Advance the current control interval to `t1` (s, at most its horizon): appends the edges in
+    /// `(t_prev, t1]` (sorted by time) and leaves the gate states at their value at `t1`. Without a
+    /// crossing before `t1` this is one comparison.
+    pub fn advance_interval(&mut self, t1: f64, edges: &mut Vec<Edge>) {
+        if self.next_min > t1 {
+            self.t_prev = t1;
+            return;
+        }
+        let start = edges.len();
+        self.next_min = f64::INFINITY;
+        for gi in 0..self.comps.len() {
+            while self.next[gi] <= t1 {
+                let te = self.next[gi];
+                let state = !self.gates[gi];
+                self.gates[gi] = state;
+                edges.push(Edge {
+                    t: te,
+                    gate: gi,
+                    on: state,
+                });
+                self.next[gi] = self.next_crossing(gi, state, te);
+            }
+            self.next_min = self.next_min.min(self.next[gi]);
+        }
+        edges[start..].sort_unstable_by(|x, y| x.t.total_cmp(&y.t).then(x.gate.cmp(&y.gate)));
+        self.t_prev = t1;
+    }
+
+    /// The first time in `(a, horizon]` where comparator `gi`, in `state` at `a`, changes state under
+    /// the held reference (infinity: none). The carrier is linear between its vertices and much
+    /// steeper than the reference, so each piece holds at most one crossing: the sign at its end
+    /// tells, and Newton from the secant estimate finds it.
+    fn next_crossing(&self, gi: usize, state: bool, a0: f64) -> f64 {
+        let c = self.comps[gi];
+        let (fc, h, r) = (self.fc, self.horizon, self.sref);
+        let f = |t: f64| c.sign * r.value(t) - c.carrier(t, fc);
+        let mut a = a0;
+        let mut vk = ((a * fc + c.phase) * 2.0).floor() + 1.0;
+        loop {
+            let tv = (vk * 0.5 - c.phase) / fc;
+            let b = if tv < h { tv } else { h };
+            if b > a {
+                let fb = f(b);
+                if (fb > 0.0) != state {
+                    // solved on the whole carrier piece, so that the root does not depend on where
+                    // the search started (bit-identical edges whatever step the caller advances by)
+                    let p0 = ((vk - 1.0) * 0.5 - c.phase) / fc;
+                    let (f0, f1) = (f(p0), f(tv));
+                    let mut x = if f1 != f0 {
+                        p0 + (-f0 / (f1 - f0)).clamp(0.0, 1.0) * (tv - p0)
+                    } else {
+                        tv
+                    };
+                    // the carrier's slope on this piece (rising when the piece's vertex index is odd)
+                    let rising = (vk as i64).rem_euclid(2) == 1;
+                    let cs = if rising { 2.0 } else { -2.0 } * c.scale * fc;
+                    for _ in 0..3 {
+                        let (v, dv) = r.value_slope(x);
+                        let g = c.sign * v - c.carrier(x, fc);
+                        let dg = c.sign * dv - cs;
+                        if dg != 0.0 {
+                            x = (x - g / dg).clamp(p0, tv);
+                        }
+                    }
+                    let x = x.clamp(a, b);
+                    return x;
+                }
+            }
+            if tv >= h {
+                return f64::INFINITY;
+            }
+            a = b;
+            vk += 1.0;
+        }
     }
 }
 
@@ -402,6 +561,68 @@ mod tests {
                 "n = {n}: f_eff {f_eff} vs {expect}"
             );
             assert_eq!(edges.len() as f64, changes);
+        }
+    }
+
+    /// The interval mode with a held sine reference: every edge is an exact crossing of the sine (not
+    /// of a linearised one), the edges are bit-identical whatever step the modulator is advanced by,
+    /// and they agree with the linear-reference `advance` at a fine step.
+    #[test]
+    fn interval_edges_are_exact_and_step_independent() {
+        let fc = 1000.0;
+        let kind = PwmKind::PhaseShifted { n: 3 };
+        let r = SineRef {
+            amp: 0.9,
+            w: TAU * 50.0,
+            t0: 0.0,
+            phase: 0.3,
+            offset: 0.05,
+            ramp: 0.0,
+        };
+        let ts_ctl = 1e-5;
+        let run_interval = |dt: f64| {
+            let mut p = CarrierPwm::new(kind, fc, dt).unwrap();
+            let mut edges = Vec::new();
+            let per = (ts_ctl / dt).round() as usize;
+            for k in 0..4000 * per {
+                if k % per == 0 {
+                    // the sample instants j ts_ctl, as the DVR controller computes them
+                    let j = k / per;
+                    p.start_interval(j as f64 * ts_ctl, (j + 1) as f64 * ts_ctl, r, &mut edges);
+                }
+                p.advance_interval((k + 1) as f64 * dt, &mut edges);
+            }
+            edges
+        };
+        let e1 = run_interval(1e-6);
+        let e5 = run_interval(5e-6);
+        let e_half = run_interval(5e-7);
+        // the first interval start switches the gates that start on: drop those edges at t = 0
+        let live = |e: &[Edge]| e.iter().filter(|x| x.t > 0.0).copied().collect::<Vec<_>>();
+        assert!(live(&e1) == live(&e5), "1 us and 5 us steps differ");
+        assert!(live(&e1) == live(&e_half), "1 us and 0.5 us steps differ");
+        let p = CarrierPwm::new(kind, fc, 1e-6).unwrap();
+        for e in live(&e1) {
+            let c = p.comps[e.gate];
+            assert!(
+                (c.sign * r.value(e.t) - c.carrier(e.t, fc)).abs() < 1e-12,
+                "{e:?}"
+            );
+        }
+        // the linear-reference modulator at 0.1 us finds the same edges to within its chord error
+        let mut q = CarrierPwm::new(kind, fc, 1e-7).unwrap();
+        q.init(0.0, r.value(0.0));
+        let mut lin = Vec::new();
+        for k in 0..400_000 {
+            let (t0, t1) = (k as f64 * 1e-7, (k + 1) as f64 * 1e-7);
+            q.advance(t0, t1, r.value(t0), r.value(t1), &mut lin);
+        }
+        let e1 = live(&e1);
+        assert_eq!(lin.len(), e1.len());
+        assert!(e1.len() > 400);
+        for (a, b) in lin.iter().zip(&e1) {
+            assert_eq!((a.gate, a.on), (b.gate, b.on));
+            assert!((a.t - b.t).abs() < 1e-11, "{a:?} vs {b:?}");
         }
     }
 

@@ -1,13 +1,18 @@
 //! The DVR controller wired to the network through the core's `Controller` trait: PLL on the PCC, sag
 //! detector, the magnitude (delta scheme) or dq (reference scheme) controller, optional active damping,
 //! the bypass switches and the phase-shifted-carrier PWM of the cascaded H-bridges.
+//!
+//! The control law runs at a fixed sample period (`controller.ts`, a whole number of network steps);
+//! between its samples the modulator compares the carriers with the reference sinusoids it set, which
+//! are continuous in time, so every PWM edge is an exact crossing that does not depend on the network
+//! step (the core places it by switching interpolation).
 
 use super::design::{imc, tune_pi, LcPlant};
 use super::network::DvrNetwork;
 use super::params::{ControllerKind, DvrCase, Scheme};
 use emt_control::blocks::{LowPass, TfBlock};
 use emt_control::pid::{AntiWindup, Pid, PidGains, PidOptions};
-use emt_control::pwm::{CarrierPwm, Edge, PwmKind};
+use emt_control::pwm::{CarrierPwm, Edge, PwmKind, SineRef};
 use emt_control::signal::{abc_to_dq0, Pll, PllParams};
 use emt_control::{Block, ControlError};
 use emt_core::{ControlIo, Controller, ElementId, NodeId};
@@ -55,7 +60,16 @@ pub struct DvrController {
     v_per_m: f64,
     m: f64,
     rv: f64,
+    /// Control sample period, s (a whole number of network steps).
     ts: f64,
+    /// Network step, s.
+    dt: f64,
+    /// Network steps per control sample.
+    per: u64,
+    /// Filter-inductor currents at the previous sample, A.
+    i_prev: [f64; 3],
+    /// A phase's gates changed at the start of its control interval (its legs need setting).
+    restarted: [bool; 3],
     /// SRF-PLL on the PCC (cosine-referenced: the sine-referenced angle of the references is
     /// `theta + pi/2`), error normalised by the nominal peak.
     pll: Pll,
@@ -92,7 +106,15 @@ impl DvrController {
         let c = &case.controller;
         // the power stage as the netlist has it (the case's values, checked by network::load)
         let d = &net.stage;
-        let ts = case.sim.dt;
+        let dt = case.sim.dt;
+        let per = ((c.ts / dt).round() as u64).max(1);
+        // the sample instants are j ts with the nominal period when it is a whole number of steps (so
+        // that they are the same numbers whatever the step), otherwise the nearest multiple of dt
+        let ts = if (per as f64 * dt - c.ts).abs() <= 1e-9 * c.ts {
+            c.ts
+        } else {
+            per as f64 * dt
+        };
         let plant = LcPlant {
             l: d.lf,
             r: d.rf + c.virtual_r,
@@ -181,6 +203,10 @@ impl DvrController {
             m: c.m,
             rv: c.virtual_r,
             ts,
+            dt,
+            per,
+            i_prev: [0.0; 3],
+            restarted: [false; 3],
             pll,
             pcc_mag: LowPass::new(case.detector.tau, ts)?,
             load_mag: LowPass::new(c.meas_tau, ts)?,
@@ -245,6 +271,18 @@ impl DvrController {
 
 impl Controller for DvrController {
     fn update(&mut self, t: f64, io: &mut ControlIo<'_>) {
+        let k = (t / self.dt).round() as u64;
+        if k % self.per == 0 {
+            self.sample((k / self.per) as f64 * self.ts, t, io);
+        }
+        self.modulate(t, io);
+    }
+}
+
+impl DvrController {
+    /// One control sample at the nominal instant `ts` (s; the network time is `t`): measurements, PLL,
+    /// detector, control law; sets the phases' references for `[ts, ts + self.ts]`.
+    fn sample(&mut self, ts: f64, t: f64, io: &mut ControlIo<'_>) {
         let g = NodeId::GROUND;
         let vn = self.v_nom;
         let mut vp = [0.0; 3];
@@ -252,6 +290,14 @@ impl Controller for DvrController {
         for k in 0..3 {
             vp[k] = io.voltage(self.phases[k].pcc, g) / vn;
             vl[k] = io.voltage(self.phases[k].load, g) / vn;
+        }
+        // filter-inductor currents (A) and their mean slope over the last period (A/s)
+        let mut i_f = [0.0; 3];
+        let mut di_f = [0.0; 3];
+        for k in 0..3 {
+            i_f[k] = io.current(self.phases[k].filter_l);
+            di_f[k] = (i_f[k] - self.i_prev[k]) / self.ts;
+            self.i_prev[k] = i_f[k];
         }
         if t == 0.0 {
             // initial state: idle, bypass closed, all cells in the zero state
@@ -273,8 +319,10 @@ impl Controller for DvrController {
         } else {
             self.pll.update(vp[0], vp[1], vp[2])
         };
-        // the sine-referenced angle of the next step, where the references act (v_a = V sin(theta))
-        let theta = self.pll.theta() + FRAC_PI_2;
+        // the sine-referenced angle at this instant (v_a = V sin(theta)); the references advance from
+        // it at the PLL's frequency until the next sample
+        let theta = th + FRAC_PI_2;
+        let w = self.pll.omega();
         let [ld, lq, _] = abc_to_dq0(vl[0], vl[1], vl[2], th);
         let pmag = self.pcc_mag.step(pd.hypot(pq));
         let lmag = self.load_mag.step(ld.hypot(lq));
@@ -325,8 +373,8 @@ impl Controller for DvrController {
             return;
         }
 
-        // Injection reference per phase, pu of the nominal phase peak.
-        let mut vref = [0.0; 3];
+        // Injection reference per phase, pu of the nominal phase peak: amplitude and phase at `ts`.
+        let mut vref = [(0.0, 0.0); 3];
         match self.scheme {
             Scheme::Delta => {
                 // |V| falls as delta grows on (0, pi): the controller acts on |V| - 1
@@ -334,7 +382,7 @@ impl Controller for DvrController {
                 self.last_u = delta;
                 let a = self.m * self.capability_pu();
                 for (k, v) in vref.iter_mut().enumerate() {
-                    *v = a * (theta + delta - k as f64 * 2.0 * PI / 3.0).sin();
+                    *v = (a, theta + delta - k as f64 * 2.0 * PI / 3.0);
                 }
             }
             Scheme::Reference => {
@@ -349,20 +397,26 @@ impl Controller for DvrController {
                 let ud = (rd - pdf) + self.ctl[0].step(rd - ldf);
                 let uq = (rq - pqf) + self.ctl[1].step(rq - lqf);
                 self.last_u = ud;
+                // ud sin(th) + uq cos(th) = |u| sin(th + atan2(uq, ud))
+                let (a, phi) = (ud.hypot(uq), uq.atan2(ud));
                 for (k, v) in vref.iter_mut().enumerate() {
-                    let th = theta - k as f64 * 2.0 * PI / 3.0;
-                    *v = ud * th.sin() + uq * th.cos();
+                    *v = (a, theta + phi - k as f64 * 2.0 * PI / 3.0);
                 }
             }
         }
 
-        // PWM (and the bypass hand-back at the injected voltage's zero crossing when releasing).
+        // PWM references (and the bypass hand-back at the injected voltage's zero crossing when
+        // releasing).
         if self.releasing {
             // the disturbance is over: stop injecting at once (the damped filter discharges within a
             // millisecond) and hand each phase to its bypass at its injected voltage's zero crossing
-            vref = [0.0; 3];
+            vref = [(0.0, 0.0); 3];
         }
-        let t1 = t + self.ts;
+        let horizon = ts + self.ts;
+        // the damping current goes on as it went over the last period (first-order-hold prediction,
+        // which removes the hold's ts/2 delay from the damping loop); the ramp is kept below a quarter
+        // of the carriers' slope (4 fc per s), so each carrier piece has at most one crossing
+        let ramp_max = self.pwm[0].fc();
         let mut all_closed = true;
         for k in 0..3 {
             let ph = &mut self.phases[k];
@@ -374,14 +428,54 @@ impl Controller for DvrController {
                 continue;
             }
             all_closed = false;
-            let i_f = io.current(ph.filter_l);
-            let m = ((vref[k] * vn - self.rv * i_f) / self.v_per_m).clamp(-1.0, 1.0);
-            // the modulation is held over the step (zero-order hold): the comparators start from
-            // their state for the new m at t, and every crossing in (t, t1] comes with its exact time
-            let pwm = &mut self.pwm[k];
-            pwm.init(t, m);
+            // modulation = (reference sinusoid - active damping) / (volts per unit m); the damping term
+            // is sampled and held, the sinusoid runs on. The modulator compares the unclamped
+            // reference: the carriers lie in [-1, 1], so that equals comparing the clamped one.
+            let (i_f, di) = (i_f[k], di_f[k]);
+            let (a, phase) = vref[k];
+            let r = SineRef {
+                amp: a * vn / self.v_per_m,
+                w,
+                t0: ts,
+                phase,
+                offset: -self.rv * i_f / self.v_per_m,
+                ramp: (-self.rv * di / self.v_per_m).clamp(-ramp_max, ramp_max),
+            };
+            // the comparators that differ for the new reference switch now (at the step's start:
+            // `modulate` sets the legs from the final gate states)
             self.edges.clear();
-            pwm.advance(t, t1, m, m, &mut self.edges);
+            self.pwm[k].start_interval(ts, horizon, r, &mut self.edges);
+            self.restarted[k] = !self.edges.is_empty();
+        }
+        if self.releasing && all_closed {
+            self.active = false;
+            self.releasing = false;
+            for c in &mut self.ctl {
+                c.reset();
+            }
+        }
+    }
+
+    /// Every network step: advance each injecting phase's modulator over `(t, t + dt]` and set its legs,
+    /// each with the exact time of its last edge in the step (an edge at a sample instant acts from the
+    /// step's start).
+    fn modulate(&mut self, t: f64, io: &mut ControlIo<'_>) {
+        if !self.active {
+            return;
+        }
+        let t1 = t + self.dt;
+        for k in 0..3 {
+            let ph = &mut self.phases[k];
+            if ph.bypass_closed {
+                continue;
+            }
+            let pwm = &mut self.pwm[k];
+            self.edges.clear();
+            pwm.advance_interval(t1, &mut self.edges);
+            if self.edges.is_empty() && !self.restarted[k] {
+                continue; // no gate changed: the legs are as they were
+            }
+            self.restarted[k] = false;
             for j in 0..ph.legs.len() {
                 let (a, b) = pwm.cell_gates(j);
                 for (leg, up) in [(0, a), (1, b)] {
@@ -391,16 +485,10 @@ impl Controller for DvrController {
                         .iter()
                         .rev()
                         .find(|e| e.gate == gate)
-                        .map(|e| e.t);
+                        .map(|e| e.t)
+                        .filter(|&te| te > t);
                     Self::set_leg(io, ph, j, leg, up, edge);
                 }
-            }
-        }
-        if self.releasing && all_closed {
-            self.active = false;
-            self.releasing = false;
-            for c in &mut self.ctl {
-                c.reset();
             }
         }
     }

@@ -312,6 +312,10 @@ pub struct ControllerSection {
     pub dq_tau: f64,
     /// PLL natural frequency, Hz (damping 0.707).
     pub pll_hz: f64,
+    /// Control sample period, s: the measurements, PLL, detector and control law run at these instants
+    /// only (rounded to a whole number of network steps, at least one); the modulator's reference is
+    /// the sinusoid they set, continuous in time in between.
+    pub ts: f64,
 }
 
 impl Default for ControllerSection {
@@ -329,6 +333,7 @@ impl Default for ControllerSection {
             meas_tau: 1e-3,
             dq_tau: 1e-4,
             pll_hz: 20.0,
+            ts: 1e-5,
         }
     }
 }
