@@ -10,12 +10,13 @@ use crate::util::{emt, repo_root, run, scratch};
 use std::path::Path;
 
 /// (netlist file name, FNV-1a hash of header + sample bits, number of samples). Generated with
-/// `EMT_BLESS=1` on 2026-12-13 (emt-core at 2ac54bb + working tree, x86_64 Linux).
+/// `EMT_BLESS=1` on 2026-12-13 (x86_64 Linux; main at fdd0fc1 + emt-core's supernode elimination of
+/// floating voltage sources, which changed (d)'s last bits: its H-bridge DC source is floating).
 const GOLDEN: &[(&str, u64, usize)] = &[
     ("a_rl_load.cir", 0x2333e96ed88e9839, 1600008),
     ("b_diode_bridge.cir", 0x273bba1dac9e03a4, 1200006),
     ("c_rl_fault.cir", 0x2adc3be2bcbed29d, 1400007),
-    ("d_hbridge_pwm.cir", 0x120515b2f23ceb14, 1000005),
+    ("d_hbridge_pwm.cir", 0xd30de673374ab28b, 1000005),
 ];
 
 fn fnv1a(h: &mut u64, bytes: &[u8]) {

@@ -42,6 +42,10 @@ pub struct SimOptions {
     /// Simulate series chains of resistors and inductors through otherwise unconnected nodes as single
     /// branches (exact; the inner node voltages are derived). Off only for testing.
     pub merge_series: bool,
+    /// Eliminate ideal voltage sources between nodes that have no voltage-source path to ground as
+    /// supernodes (the node at one end carries the other at the source's value: no unknowns for the
+    /// source; its current is recovered by KCL). Off only for testing.
+    pub supernodes: bool,
 }
 
 impl SimOptions {
@@ -56,6 +60,7 @@ impl SimOptions {
             max_resolves: 64,
             record_every: 1,
             merge_series: true,
+            supernodes: true,
         }
     }
 }
@@ -67,7 +72,9 @@ pub enum Probe {
     Voltage(NodeId, NodeId),
     /// Current of an element, A: a->b for two-terminal elements, pos->neg through a voltage or current
     /// source (SPICE), collector->emitter for an IGBT/diode pair, winding 1 (into its dotted terminal)
-    /// for a transformer.
+    /// for a transformer. The current of a grounded source or of one eliminated into a supernode is the
+    /// KCL sum of the other elements' currents at its node, under the device states in force at the
+    /// recorded point (an MNA branch current is the solved one).
     Current(ElementId),
     /// Current of winding k (0-based) of a transformer, A, into the dotted terminal.
     WindingCurrent(ElementId, usize),
@@ -393,6 +400,10 @@ enum ElemRef {
         node: u32,
         sign: f64,
     },
+    /// A voltage source eliminated into a supernode: `off[k]`.
+    OffSrc {
+        k: u32,
+    },
     Igbt {
         sw: u32,
         d: u32,
@@ -459,6 +470,14 @@ pub(crate) struct Engine {
     /// (source, group, vo, va, cos(phase), sin(phase)).
     sin_src: Vec<(u32, u32, f64, f64, f64, f64)>,
     known: Vec<(u32, u32, f64)>,
+    /// Supernode members in topological order (parents first), see [`Off`].
+    off: Vec<Off>,
+    /// Per member of `off`: the currents leaving its node through the other elements (`Cur`, sign),
+    /// and its child sources (index into `off`).
+    off_inc: Vec<Vec<(Cur, f64)>>,
+    off_children: Vec<Vec<u32>>,
+    /// Range of the offset-value indices in `x` (not nodes).
+    offval_range: (u32, u32),
     mna: Vec<(u32, u32)>,
     isrc: Vec<(u32, u32, u32)>,
     // switches
@@ -470,7 +489,8 @@ pub(crate) struct Engine {
     sw_on: Vec<bool>,
     sw_kind: Vec<SwKind>,
     sw_owner: Vec<u32>,
-    sw_slots: Vec<[Option<usize>; 4]>,
+    /// Per switch, the value slots of its conductance stamp with their signs.
+    sw_slots: Vec<Vec<(usize, f64)>>,
     sw_alpha: Vec<f64>,
     /// Devices by kind, so that event detection does not dispatch per device.
     sw_diodes: Vec<u32>,
@@ -747,6 +767,20 @@ struct Derived {
     r: f64,
 }
 
+/// A node eliminated into a supernode: v(node) = v(root) + x[val], x[val] = x[parent_val] + sign V,
+/// V the value of source `src` between the node and its parent (`parent_val` = the ground index when
+/// the parent is the root, whose x is 0). All indices are into `x`.
+#[derive(Debug, Clone, Copy)]
+struct Off {
+    node: u32,
+    root: u32,
+    val: u32,
+    parent_val: u32,
+    src: u32,
+    /// +1 if `node` is the source's positive terminal, -1 if its negative one.
+    sign: f64,
+}
+
 /// Whether every value is finite: `v * 0` is 0 for finite `v` and NaN otherwise; eight independent
 /// accumulators keep the loop free of a serial dependency chain (it vectorises).
 #[inline]
@@ -1015,6 +1049,71 @@ impl Engine {
                 }
             }
         }
+        // ---- sources in components of the source graph without ground become supernodes: the
+        // component's lowest node is the root, every other node hangs off its parent by one source
+        // (breadth-first, sources in element order): (node, parent, element, sign)
+        let mut off_tree: Vec<(usize, usize, usize, f64)> = Vec::new();
+        if opts.supernodes {
+            let g0 = uf.find(0);
+            let floating: Vec<usize> = mna_src
+                .iter()
+                .copied()
+                .filter(|&ei| match &elems[ei].kind {
+                    ElementKind::VoltageSource { pos, .. } => uf.find(pos.index()) != g0,
+                    _ => false,
+                })
+                .collect();
+            mna_src.retain(|ei| !floating.contains(ei));
+            let ends = |ei: usize| match &elems[ei].kind {
+                ElementKind::VoltageSource { pos, neg, .. } => (pos.index(), neg.index()),
+                _ => (0, 0),
+            };
+            let mut placed = vec![false; nn_all];
+            let mut used = vec![false; elems.len()];
+            let mut roots: Vec<usize> = floating
+                .iter()
+                .flat_map(|&ei| {
+                    let (p, n) = ends(ei);
+                    [p, n]
+                })
+                .collect();
+            roots.sort_unstable();
+            for r in roots {
+                if placed[r] {
+                    continue;
+                }
+                placed[r] = true;
+                let mut queue = vec![r];
+                let mut qi = 0;
+                while qi < queue.len() {
+                    let u = queue[qi];
+                    qi += 1;
+                    for &ei in &floating {
+                        if used[ei] {
+                            continue;
+                        }
+                        let (p, n) = ends(ei);
+                        let (child, sign) = if p == u {
+                            (n, -1.0)
+                        } else if n == u {
+                            (p, 1.0)
+                        } else {
+                            continue;
+                        };
+                        used[ei] = true;
+                        if !placed[child] {
+                            placed[child] = true;
+                            off_tree.push((child, u, ei, sign));
+                            queue.push(child);
+                        }
+                    }
+                }
+            }
+        }
+        let mut off_of: Vec<Option<usize>> = vec![None; nn_all]; // position in off_tree
+        for (k, t) in off_tree.iter().enumerate() {
+            off_of[t.0] = Some(k);
+        }
         // ---- connectivity (optimistic: every switch conducting), islands coupled only magnetically
         let mut galv = Uf::new(nn_all);
         let mut mag_links: Vec<(usize, usize)> = Vec::new();
@@ -1112,7 +1211,7 @@ impl Engine {
         let mut node_map = vec![0u32; nn_all];
         let mut names: Vec<String> = Vec::new();
         for n in 1..nn_all {
-            if known_of[n].is_none() && !eliminated[n] {
+            if known_of[n].is_none() && !eliminated[n] && off_of[n].is_none() {
                 node_map[n] = names.len() as u32;
                 names.push(c.node_names[n].clone());
             }
@@ -1142,16 +1241,60 @@ impl Engine {
                 names.push(c.node_names[n].clone());
             }
         }
+        // supernode members: their voltages (derived after each solve), then their offsets from the
+        // root (known before each solve)
+        for &(n, ..) in &off_tree {
+            node_map[n] = names.len() as u32;
+            names.push(c.node_names[n].clone());
+        }
+        let offval0 = names.len();
+        for &(n, ..) in &off_tree {
+            names.push(format!("{}#offset", c.node_names[n]));
+        }
         let ng = names.len();
         node_map[0] = ng as u32;
         names.push("0".into());
+        let mut off: Vec<Off> = Vec::with_capacity(off_tree.len());
+        for (k, &(n, parent, ei, sign)) in off_tree.iter().enumerate() {
+            let (root, parent_val) = match off_of[parent] {
+                Some(pk) => (off[pk].root, (offval0 + pk) as u32),
+                None => (node_map[parent], ng as u32),
+            };
+            off.push(Off {
+                node: node_map[n],
+                root,
+                val: (offval0 + k) as u32,
+                parent_val,
+                src: src_index[&ei],
+                sign,
+            });
+        }
+        // stamps on a supernode member's row go to its root's row; on its column, to the root's
+        // column and (times the offset) to the right-hand side
+        let mut row_to: Vec<u32> = (0..=ng as u32).collect();
+        let mut col_off: Vec<u32> = vec![u32::MAX; ng + 1];
+        for o in &off {
+            row_to[o.node as usize] = o.root;
+            col_off[o.node as usize] = o.val;
+        }
         let nfull = ng; // matrix columns excluding ground
         let mut pb = PatternBuilder::new(nu, nfull);
         let mut stamps: Vec<(usize, f64)> = Vec::new();
         let stamp2 =
             |pb: &mut PatternBuilder, st: &mut Vec<(usize, f64)>, r: u32, cc: u32, v: f64| {
-                if let Some(s) = pb.slot(r as usize, cc as usize) {
-                    st.push((s, v));
+                let r = row_to[r as usize] as usize;
+                let co = col_off[cc as usize];
+                if co == u32::MAX {
+                    if let Some(s) = pb.slot(r, cc as usize) {
+                        st.push((s, v));
+                    }
+                } else {
+                    if let Some(s) = pb.slot(r, row_to[cc as usize] as usize) {
+                        st.push((s, v));
+                    }
+                    if let Some(s) = pb.slot(r, co as usize) {
+                        st.push((s, v));
+                    }
                 }
             };
         let stamp_g =
@@ -1303,6 +1446,8 @@ impl Engine {
                         stamp2(&mut pb, &mut stamps, br, m(*neg), -1.0);
                         mna.push((br, src));
                         elem[ei] = ElemRef::Cur(Cur::Mna(br));
+                    } else if let Some(k) = off_tree.iter().position(|t| t.2 == ei) {
+                        elem[ei] = ElemRef::OffSrc { k: k as u32 };
                     } else {
                         let (node, sign) = if *neg == NodeId::GROUND {
                             (m(*pos), 1.0)
@@ -1594,8 +1739,13 @@ impl Engine {
         // switch slots
         let mut sw_slots = Vec::new();
         for k in 0..sw_a.len() {
-            let (a, b) = (sw_a[k] as usize, sw_b[k] as usize);
-            sw_slots.push([pb.slot(a, a), pb.slot(a, b), pb.slot(b, a), pb.slot(b, b)]);
+            let (a, b) = (sw_a[k], sw_b[k]);
+            let mut l = Vec::new();
+            stamp2(&mut pb, &mut l, a, a, 1.0);
+            stamp2(&mut pb, &mut l, a, b, -1.0);
+            stamp2(&mut pb, &mut l, b, a, -1.0);
+            stamp2(&mut pb, &mut l, b, b, 1.0);
+            sw_slots.push(l);
         }
         let pattern = pb.finish().map_err(|c0| CoreError::FloatingNodes {
             nodes: vec![names[c0].clone()],
@@ -1606,10 +1756,21 @@ impl Engine {
         }
         // incidence of known nodes (for their source currents)
         let mut known_inc: Vec<Vec<(Cur, f64)>> = vec![Vec::new(); known.len()];
+        let mut off_inc: Vec<Vec<(Cur, f64)>> = vec![Vec::new(); off.len()];
+        let mut off_children: Vec<Vec<u32>> = vec![Vec::new(); off.len()];
+        for (k, &(_, parent, ..)) in off_tree.iter().enumerate() {
+            if let Some(pk) = off_of[parent] {
+                off_children[pk].push(k as u32);
+            }
+        }
         {
+            let off_first = off.first().map(|o| o.node).unwrap_or(u32::MAX);
+            let noff = off.len() as u32;
             let mut add = |node: u32, cur: Cur, sign: f64| {
                 if let Some(&k) = known_pos.get(&node) {
                     known_inc[k].push((cur, sign));
+                } else if node >= off_first && node < off_first + noff {
+                    off_inc[(node - off_first) as usize].push((cur, sign));
                 }
             };
             for (ei, e) in elems.iter().enumerate() {
@@ -1789,6 +1950,10 @@ impl Engine {
             sin_groups,
             sin_src,
             known,
+            offval_range: (offval0 as u32, (offval0 + off.len()) as u32),
+            off,
+            off_inc,
+            off_children,
             mna,
             isrc,
             sw_alpha: vec![f64::INFINITY; nsw],
@@ -1850,6 +2015,11 @@ impl Engine {
         for &(node, src, sign) in &eng.known {
             eng.cur.x[node as usize] = sign * eng.src_val[src as usize];
         }
+        for o in &eng.off {
+            let x = &mut eng.cur.x;
+            x[o.val as usize] = x[o.parent_val as usize] + o.sign * eng.src_val[o.src as usize];
+            x[o.node as usize] = x[o.root as usize] + x[o.val as usize];
+        }
         for k in 0..nsw {
             eng.set_key_bit(k);
         }
@@ -1882,8 +2052,13 @@ impl Engine {
     /// The row-wise incidence of the history currents (see `inc_ptr`).
     fn build_incidence(&mut self) {
         let nu = self.nu;
+        let mut row_to: Vec<u32> = (0..=self.ng as u32).collect();
+        for o in &self.off {
+            row_to[o.node as usize] = o.root;
+        }
         let mut terms: Vec<(u32, u32, f64)> = Vec::new(); // (row, index into ihs, sign)
         let mut add = |row: u32, idx: usize, sign: f64| {
+            let row = row_to[row as usize];
             if (row as usize) < nu {
                 terms.push((row, idx as u32, sign));
             }
@@ -1976,6 +2151,10 @@ impl Engine {
         for &(node, _, _) in &self.known {
             uf.union(node as usize, self.ng);
         }
+        // supernode members to their roots (also through the source edges; the offsets are no nodes)
+        for o in &self.off {
+            uf.union(o.node as usize, o.root as usize);
+        }
         let gr = uf.find(self.ng);
         let floating: Vec<String> = (0..self.ng)
             .filter(|&i| self.is_node(i as u32) && uf.find(i) != gr)
@@ -1991,11 +2170,8 @@ impl Engine {
             } else {
                 self.sw_goff[k]
             };
-            let s = self.sw_slots[k];
-            for (slot, sign) in s.iter().zip([1.0, -1.0, -1.0, 1.0]) {
-                if let Some(sl) = slot {
-                    self.vals[*sl] += sign * g;
-                }
+            for &(sl, sign) in &self.sw_slots[k] {
+                self.vals[sl] += sign * g;
             }
         }
         let f = Factor::new(&self.pattern, &self.vals)
@@ -2007,8 +2183,9 @@ impl Engine {
     }
 
     fn is_node(&self, i: u32) -> bool {
-        let i = i as usize;
-        !(i >= self.nu - self.mna.len() && i < self.nu)
+        let (o0, o1) = self.offval_range;
+        let mna0 = (self.nu - self.mna.len()) as u32;
+        !((mna0..self.nu as u32).contains(&i) || (o0..o1).contains(&i))
     }
 
     /// One solve from `cur` (at time `self.t`-ish) to `t_to`, writing `next`.
@@ -2122,11 +2299,18 @@ impl Engine {
         for &(br, s) in &self.mna {
             inj[br as usize] = self.src_val[s as usize];
         }
+        // current-source and forward-voltage injections into supernode members go to the root rows
+        for o in &self.off {
+            inj[o.root as usize] += inj[o.node as usize];
+        }
         let xn = &mut self.next.x;
         for &(node, s, sign) in &self.known {
             xn[node as usize] = sign * self.src_val[s as usize];
         }
         xn[self.ng] = 0.0;
+        for o in &self.off {
+            xn[o.val as usize] = xn[o.parent_val as usize] + o.sign * self.src_val[o.src as usize];
+        }
         let f = &self.cache.factors[self.active];
         for &(r, c, v) in &f.uk {
             inj[r as usize] -= v * xn[c as usize];
@@ -2135,6 +2319,9 @@ impl Engine {
         f.solve(&inj[..self.nu], &mut self.ysc, &mut xn[..self.nu]);
         self.prof.lap(PH_SOLVE);
         self.stats.solves += 1;
+        for o in &self.off {
+            xn[o.node as usize] = xn[o.root as usize] + xn[o.val as usize];
+        }
         let xn = &self.next.x;
         let rl = self
             .rl_a
@@ -2564,6 +2751,7 @@ impl Engine {
                     .sum();
                 -sign * s
             }
+            Some(ElemRef::OffSrc { k }) => self.off_current(*k as usize),
             Some(ElemRef::Switch(k)) => self.sw_current(&self.cur.x, *k as usize),
             Some(ElemRef::Igbt { sw, d }) => {
                 self.sw_current(&self.cur.x, *sw as usize)
@@ -2591,6 +2779,19 @@ impl Engine {
             }
             _ => f64::NAN,
         }
+    }
+
+    /// Current pos->neg through the eliminated source of supernode member `k`, A: KCL at its node over
+    /// the other elements and the sources hanging off it (recursively).
+    fn off_current(&self, k: usize) -> f64 {
+        let mut s: f64 = self.off_inc[k]
+            .iter()
+            .map(|&(c, sg)| sg * self.cur_value(c))
+            .sum();
+        for &ch in &self.off_children[k] {
+            s -= self.off[ch as usize].sign * self.off_current(ch as usize);
+        }
+        -self.off[k].sign * s
     }
 
     pub(crate) fn switch_state(&self, e: ElementId) -> bool {
@@ -2651,6 +2852,7 @@ impl Engine {
             (Some(ElemRef::KnownSrc { node, .. }), _) => {
                 self.known.iter().find(|k| k.0 == *node).map(|k| k.1)
             }
+            (Some(ElemRef::OffSrc { k }), _) => Some(self.off[*k as usize].src),
             _ => None,
         };
         match src {

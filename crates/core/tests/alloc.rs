@@ -96,7 +96,14 @@ fn step_loop_does_not_allocate() {
     c.add_diode("D1", l, k, dm).unwrap();
     c.add_capacitor("CF", k, g, 1e-3, None).unwrap();
     c.add_resistor("RD", k, g, 20.0).unwrap();
+    // a floating source (a supernode: k carries kf at 12 V), its current recovered by KCL when probed
+    let kf = c.node("kf");
+    let vf = c
+        .add_voltage_source("VF", k, kf, Waveform::Dc(12.0))
+        .unwrap();
+    c.add_resistor("RF", kf, g, 50.0).unwrap();
     let mut sim = Simulation::new(c, SimOptions::new(5e-6)).unwrap();
+    sim.add_probe(Probe::Current(vf));
     sim.add_probe(Probe::Voltage(a, b));
     sim.add_probe(Probe::Current(s[0]));
     sim.add_probe(Probe::Voltage(k, g));
