@@ -14,13 +14,14 @@ use serde_json::Value;
 use std::path::Path;
 
 /// (case, `waveform_hash` of `emt run cases/<case>.toml`). Generated with `EMT_BLESS=1` on 2026-12-13
-/// (x86_64 Linux, release build, main at fdd0fc1 + emt-core's supernode elimination of the cells'
-/// floating DC sources, which changes the last bits: relative differences <= 5e-10 in case 1).
+/// (x86_64 Linux, release build, main at 92398b7: the DVR controller's fixed 10 us sample period with
+/// continuous-time PWM references (8f4e078), which changes every DVR waveform, and emt-core's
+/// supernode elimination of the cells' floating DC sources (92398b7), which changes the last bits).
 const GOLDEN: &[(&str, &str)] = &[
-    ("case1_sag_rl", "0xa56fd300bc1d5738"),
-    ("case2_sag_rectifier", "0xd6d3e940e51e37ff"),
-    ("case3_interruption_rl", "0xeaf8bf401c4362a5"),
-    ("case4_interruption_rectifier", "0xfd56528431bcb59b"),
+    ("case1_sag_rl", "0x823e2f4d379edcc2"),
+    ("case2_sag_rectifier", "0xe10972236f0ac207"),
+    ("case3_interruption_rl", "0x4e6c86f53c271661"),
+    ("case4_interruption_rectifier", "0x0aac856d689a1583"),
 ];
 
 /// The summary's waveform hash against the golden table (printed instead under `EMT_BLESS`).
