@@ -3,7 +3,7 @@
 //! left and the previous file untouched, and SIGINT stops `emt sim` (CSV, COMTRADE) and `emt sweep`
 //! cleanly with exit code 130 and the partial results marked or resumable.
 
-use crate::util::{emt, run, scratch};
+use crate::util::{emt, run, scratch, SHORT};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -315,22 +315,8 @@ fn sigint_stops_a_sweep_and_resume_finishes_it() {
         let mut c = emt();
         c.args(["sweep", "cases/case1_sag_rl.toml"])
             .args(["--param", "fault.resistance=0.66,0.5,0.3,0.2,0.1,0.05"])
-            .args([
-                "--set",
-                "sim.t_stop=0.35",
-                "--set",
-                "sim.dt=5e-6",
-                "--set",
-                "fault.start=0.1",
-                "--set",
-                "fault.end=0.3",
-                "--set",
-                "thd.start=0.2",
-                "--set",
-                "thd.cycles=5",
-                "--jobs",
-                "1",
-            ])
+            .args(SHORT)
+            .args(["--jobs", "1"])
             .arg("-o")
             .arg(&dir)
             .args(extra);
@@ -418,20 +404,7 @@ fn sigint_stops_a_tune_with_the_best_point_so_far() {
         "--jobs",
         "1",
     ])
-    .args([
-        "--set",
-        "sim.t_stop=0.35",
-        "--set",
-        "sim.dt=5e-6",
-        "--set",
-        "fault.start=0.1",
-        "--set",
-        "fault.end=0.3",
-        "--set",
-        "thd.start=0.2",
-        "--set",
-        "thd.cycles=5",
-    ])
+    .args(SHORT)
     .arg("-o")
     .arg(&dir)
     .stderr(Stdio::piped());

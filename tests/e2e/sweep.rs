@@ -1,26 +1,10 @@
 //! `emt sweep`: SPEC errors, an isolated failing run, jobs-1 vs jobs-N equality, shard + merge equality,
 //! `--resume` after a SIGKILL.
 
-use crate::util::{emt, run, scratch};
+use crate::util::{emt, run, scratch, SHORT};
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
-
-/// A short variant of case 1 (0.35 s at 5 us, a 5-cycle window) so that a run takes well under a second.
-const SHORT: [&str; 12] = [
-    "--set",
-    "sim.t_stop=0.35",
-    "--set",
-    "sim.dt=5e-6",
-    "--set",
-    "fault.start=0.1",
-    "--set",
-    "fault.end=0.3",
-    "--set",
-    "thd.start=0.2",
-    "--set",
-    "thd.cycles=5",
-];
 
 fn sweep(dir: &Path, params: &[&str], extra: &[&str]) -> Command {
     let mut c = emt();

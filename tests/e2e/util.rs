@@ -43,3 +43,19 @@ pub fn require_tool(program: &str, hint: &str) {
         "`{program}` is needed by this test and was not found: {hint}"
     );
 }
+
+/// A short variant of case 1 (0.35 s at 5 us, a 5-cycle window) so that a run takes well under a second.
+pub const SHORT: [&str; 12] = [
+    "--set",
+    "sim.t_stop=0.35",
+    "--set",
+    "sim.dt=5e-6",
+    "--set",
+    "fault.start=0.1",
+    "--set",
+    "fault.end=0.3",
+    "--set",
+    "thd.start=0.2",
+    "--set",
+    "thd.cycles=5",
+];
