@@ -4,7 +4,8 @@
 # earlier runs grew in fuzz/corpus/<target>/ (git-ignored). Prints one summary line per target
 # (executions, exec/s, coverage at start, libFuzzer's last status line) and exits 1 if any target found
 # a crash, timeout or out-of-memory (the input is then in fuzz/artifacts/<target>/).
-# Environment: FUZZ_JOBS targets at a time (default 1), FUZZ_TIMEOUT seconds per input (default 10).
+# Environment: FUZZ_JOBS targets at a time (default 1), FUZZ_TIMEOUT seconds per input (default 10),
+# FUZZ_SEED libFuzzer's random seed (default 0: a new one each run; CI fixes it so a run is repeatable).
 # Needs cargo-fuzz (`cargo install cargo-fuzz`); the stable toolchain is enough (RUSTC_BOOTSTRAP=1).
 # Usage: bash fuzz/run_all.sh [SECONDS] [TARGET...]    (docs/robustness.md)
 set -euo pipefail
@@ -15,6 +16,7 @@ targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=(netlist case_file csv_reader comtrade_reader)
 jobs=${FUZZ_JOBS:-1}
 per_input=${FUZZ_TIMEOUT:-10}
+seed=${FUZZ_SEED:-0}
 export RUSTC_BOOTSTRAP=1
 export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-../target-fuzz}
 command -v cargo-fuzz >/dev/null || { echo "cargo-fuzz is needed: cargo install cargo-fuzz" >&2; exit 2; }
@@ -27,7 +29,7 @@ fuzz_one() {
   log=$(mktemp)
   set +e
   cargo fuzz run "$t" -s none -a -- -max_total_time="$secs" -max_len=8192 -timeout="$per_input" \
-    -rss_limit_mb=2048 -print_final_stats=1 >"$log" 2>&1
+    -rss_limit_mb=2048 -seed="$seed" -print_final_stats=1 >"$log" 2>&1
   rc=$?
   set -e
   last=$(grep -E '^#[0-9]+' "$log" | tail -1 || true)
