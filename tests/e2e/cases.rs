@@ -445,7 +445,17 @@ fn ctrl_c_stops_emt_run_with_the_partial_waveforms_and_exit_130() {
     let steps = s["steps"].as_u64().unwrap();
     assert!(steps > 0 && steps < 30_000_000, "steps {steps}");
     // the partial waveforms: whole rows up to the stop, every 20th step
-    let w = emt_analysis::read_csv(&dir.join("waveforms.csv")).unwrap();
+    assert!(
+        !dir.join("waveforms.csv").exists() && !dir.join("waveforms.cfg").exists(),
+        "an interrupted run leaves no complete-looking waveform file"
+    );
+    let csv = std::fs::read_to_string(dir.join("waveforms.partial.csv")).unwrap();
+    let mark = csv.lines().last().unwrap();
+    assert!(
+        mark.starts_with("# incomplete: interrupted (Ctrl-C) at t = "),
+        "{mark}"
+    );
+    let w = emt_analysis::read_csv(&dir.join("waveforms.partial.csv")).unwrap();
     let last = *w.time.last().unwrap();
     assert!(last > 0.0 && last < 30.0, "last row at {last} s");
     assert!(
@@ -453,7 +463,13 @@ fn ctrl_c_stops_emt_run_with_the_partial_waveforms_and_exit_130() {
         "{} rows",
         w.time.len()
     );
-    emt_analysis::read_comtrade(&dir.join("waveforms.cfg")).unwrap();
+    let cfg = std::fs::read_to_string(dir.join("waveforms.partial.cfg")).unwrap();
+    assert!(
+        cfg.lines().next().unwrap().contains("INCOMPLETE"),
+        "{}",
+        cfg.lines().next().unwrap()
+    );
+    emt_analysis::read_comtrade(&dir.join("waveforms.partial.cfg")).unwrap();
     let names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())

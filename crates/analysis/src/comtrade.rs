@@ -330,20 +330,6 @@ impl ComtradeWriter {
         })
     }
 
-    /// Complete an incomplete record (an interrupted or failed run) under `cfg_path` (and its `.dat`)
-    /// instead of the name given at creation, with `note` (for example `interrupted at t = 0.1 s`)
-    /// appended to the station name, the only free-text field of the `.cfg`: the rows written so far
-    /// stay readable and the record says it is incomplete. Commas in `note` become `;`.
-    pub fn finish_partial(&mut self, cfg_path: &Path, note: &str) -> Result<()> {
-        self.cfg_path = cfg_path.to_path_buf();
-        self.opts.station = format!(
-            "{} INCOMPLETE {}",
-            self.opts.station,
-            note.replace(',', ";")
-        );
-        RowSink::finish(self)
-    }
-
     fn finish_inner(&mut self) -> Result<()> {
         let Some(mut spool) = self.spool.take() else {
             return Err(Error::InvalidParameter {
@@ -563,6 +549,20 @@ impl RowSink for ComtradeWriter {
         // The spool is scratch: gone whether the files were completed or not.
         let _ = std::fs::remove_file(&self.spool_path);
         r
+    }
+
+    /// Complete an incomplete record (an interrupted or failed run) under `cfg_path` (and its `.dat`)
+    /// instead of the name given at creation, with `note` (for example `interrupted at t = 0.1 s`)
+    /// appended to the station name, the only free-text field of the `.cfg`: the rows written so far
+    /// stay readable and the record says it is incomplete. Commas in `note` become `;`.
+    fn finish_partial(&mut self, cfg_path: &Path, note: &str) -> Result<()> {
+        self.cfg_path = cfg_path.to_path_buf();
+        self.opts.station = format!(
+            "{} INCOMPLETE {}",
+            self.opts.station,
+            note.replace(',', ";")
+        );
+        RowSink::finish(self)
     }
 }
 

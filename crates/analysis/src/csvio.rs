@@ -84,6 +84,18 @@ impl RowSink for CsvWriter {
             }),
         }
     }
+
+    fn finish_partial(&mut self, path: &Path, note: &str) -> Result<()> {
+        match self.out.take() {
+            Some(mut out) => writeln!(out, "# incomplete: {}", note.replace('\n', " "))
+                .and_then(|()| out.commit_as(path))
+                .map_err(io_err(path)),
+            None => Err(Error::InvalidParameter {
+                name: "finish",
+                message: "called twice".into(),
+            }),
+        }
+    }
 }
 
 /// Write a whole waveform to `path` as CSV.

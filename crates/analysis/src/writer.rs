@@ -17,6 +17,11 @@ pub trait RowSink {
     /// Flush everything and complete the file(s) (COMTRADE: write the `.cfg` and the `.dat`).
     /// Call exactly once, after the last row.
     fn finish(&mut self) -> Result<()>;
+    /// Complete an incomplete record (an interrupted or failed run) under `path` instead of the name
+    /// given at creation, marked with `note` (for example `interrupted (Ctrl-C) at t = 0.1 s`): CSV
+    /// appends a last line `# incomplete: <note>`, COMTRADE puts `INCOMPLETE <note>` in the station
+    /// name. Call instead of [`RowSink::finish`], once.
+    fn finish_partial(&mut self, path: &Path, note: &str) -> Result<()>;
 }
 
 /// One output channel: name and unit (SI symbol such as `V`, `A`; may be empty).

@@ -109,8 +109,22 @@ pub fn simulate_to(
     };
     pb.finish_and_clear();
     let out = out?; // on an error the writers are dropped and their temporary files removed
-    for (w, p) in &mut files {
-        w.finish().map_err(|e| io_err(p, e))?;
+    if out.summary.complete {
+        for (w, p) in &mut files {
+            w.finish().map_err(|e| io_err(p, e))?;
+        }
+    } else {
+        // as `emt sim` does: the rows so far under `<name>.partial.<ext>`, marked incomplete
+        let note = format!(
+            "interrupted (Ctrl-C) at t = {} s of {} s",
+            out.stats.steps as f64 * c.sim.dt,
+            c.sim.t_stop
+        );
+        for (w, p) in &mut files {
+            let partial = emt_analysis::atomic::partial_path(p);
+            w.finish_partial(&partial, &note)
+                .map_err(|e| io_err(&partial, e))?;
+        }
     }
     Ok(out)
 }
@@ -341,7 +355,7 @@ pub fn run(case: &CaseFile, args: &Args) -> CmdResult {
     println!("  wrote {}", dir.display());
     if !out.summary.complete {
         eprintln!(
-            "emt run: interrupted (Ctrl-C); the waveforms up to the stop and summary.json (\"complete\": false) are written"
+            "emt run: interrupted (Ctrl-C); the waveforms up to the stop are in waveforms.partial.csv/.cfg (marked incomplete) and summary.json says \"complete\": false"
         );
         return Ok(ExitCode::from(crate::interrupt::EXIT_CODE));
     }
