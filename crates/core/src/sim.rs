@@ -496,6 +496,9 @@ pub(crate) struct Engine {
     sw_diodes: Vec<u32>,
     sw_gates: Vec<u32>,
     sw_others: Vec<u32>,
+    /// False only when no gate has a pending command (set by `set_gate`, cleared by the event scan
+    /// when it finds none), so that the scan skips the gates on most steps.
+    gates_pending: bool,
     /// Devices with a finite event fraction after the last `find_events`.
     ev: Vec<u32>,
     /// Lower bound of the earliest pending gate command or breaker time (s); `apply_due` scans the
@@ -1963,6 +1966,7 @@ impl Engine {
             sw_gates: (0..nsw as u32)
                 .filter(|&k| matches!(sw_kind[k as usize], SwKind::Gate { .. }))
                 .collect(),
+            gates_pending: false,
             sw_others: (0..nsw as u32)
                 .filter(|&k| !matches!(sw_kind[k as usize], SwKind::Diode | SwKind::Gate { .. }))
                 .collect(),
@@ -2282,7 +2286,13 @@ impl Engine {
             }
             *out = acc;
         }
-        inj[nu..].fill(0.0);
+        // the rows past `nu` (supernode members) only carry current-source and forward-voltage
+        // injections; with none, they stay +0.0 and moving them to the root rows (below) is the
+        // identity (the gathered rows are never -0.0: each sum starts from +0.0)
+        let member_inj = !self.isrc.is_empty() || !self.vf_list.is_empty();
+        if member_inj {
+            inj[nu..].fill(0.0);
+        }
         for &(a, b, s) in &self.isrc {
             let i = self.src_val[s as usize];
             inj[a as usize] -= i;
@@ -2300,8 +2310,10 @@ impl Engine {
             inj[br as usize] = self.src_val[s as usize];
         }
         // current-source and forward-voltage injections into supernode members go to the root rows
-        for o in &self.off {
-            inj[o.root as usize] += inj[o.node as usize];
+        if member_inj {
+            for o in &self.off {
+                inj[o.root as usize] += inj[o.node as usize];
+            }
         }
         let xn = &mut self.next.x;
         for &(node, s, sign) in &self.known {
@@ -2413,14 +2425,19 @@ impl Engine {
                 }
             }
         }
-        for &k in &self.sw_gates {
-            if let SwKind::Gate {
-                pending: Some((_, te)),
-            } = &self.sw_kind[k as usize]
-            {
-                let a = ((te - t_cur) / h).max(0.0);
-                push(&mut self.sw_alpha, &mut self.ev, k, a);
+        if self.gates_pending {
+            let mut any = false;
+            for &k in &self.sw_gates {
+                if let SwKind::Gate {
+                    pending: Some((_, te)),
+                } = &self.sw_kind[k as usize]
+                {
+                    any = true;
+                    let a = ((te - t_cur) / h).max(0.0);
+                    push(&mut self.sw_alpha, &mut self.ev, k, a);
+                }
             }
+            self.gates_pending = any;
         }
         for &k in &self.sw_others {
             let ku = k as usize;
@@ -2838,6 +2855,7 @@ impl Engine {
                 *pending = None;
             } else {
                 *pending = Some((on, te));
+                self.gates_pending = true;
                 self.next_due = self.next_due.min(te);
             }
         }
