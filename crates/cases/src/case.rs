@@ -6,43 +6,10 @@
 //! at its position in the file. Overrides are applied on the parsed table and re-checked by the same
 //! struct, so a bad `--set` names the argument.
 
+use crate::Error;
 use serde::de::DeserializeOwned;
 use std::fmt;
 use std::path::{Path, PathBuf};
-
-/// What can go wrong loading a case file or applying overrides.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum CaseError {
-    /// The file cannot be read.
-    #[error("{path}: cannot read case file: {source}")]
-    Io {
-        /// The case file.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
-    },
-    /// A syntax or schema error at a position in the file.
-    #[error("{}:{line}:{col}: {message}", path.display())]
-    At {
-        /// The case file.
-        path: PathBuf,
-        /// 1-based line.
-        line: usize,
-        /// 1-based column.
-        col: usize,
-        /// What is wrong (names the key).
-        message: String,
-    },
-    /// A `--set key=value` argument that is malformed or does not fit the case.
-    #[error("--set {arg}: {message}")]
-    Override {
-        /// The argument as given.
-        arg: String,
-        /// What is wrong.
-        message: String,
-    },
-}
 
 /// A loaded case file: its text, the study it selects and the overrides to apply.
 #[derive(Clone, Debug)]
@@ -67,9 +34,9 @@ pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
     (line, col)
 }
 
-fn at(path: &Path, text: &str, e: &toml::de::Error) -> CaseError {
+fn at(path: &Path, text: &str, e: &toml::de::Error) -> Error {
     let (line, col) = e.span().map_or((1, 1), |s| line_col(text, s.start));
-    CaseError::At {
+    Error::CaseAt {
         path: path.to_path_buf(),
         line,
         col,
@@ -78,8 +45,8 @@ fn at(path: &Path, text: &str, e: &toml::de::Error) -> CaseError {
 }
 
 /// Read and parse a case file; it must be valid TOML with a string `study` key.
-pub fn load(path: &Path) -> Result<CaseFile, CaseError> {
-    let source = std::fs::read_to_string(path).map_err(|source| CaseError::Io {
+pub fn load(path: &Path) -> Result<CaseFile, Error> {
+    let source = std::fs::read_to_string(path).map_err(|source| Error::CaseIo {
         path: path.to_path_buf(),
         source,
     })?;
@@ -87,14 +54,14 @@ pub fn load(path: &Path) -> Result<CaseFile, CaseError> {
 }
 
 /// Parse case-file text as if read from `path` (used by `load` and by tests).
-pub fn from_str(path: &Path, source: String) -> Result<CaseFile, CaseError> {
+pub fn from_str(path: &Path, source: String) -> Result<CaseFile, Error> {
     let table: toml::Table = toml::from_str(&source).map_err(|e| at(path, &source, &e))?;
     let study = match table.get("study") {
         Some(toml::Value::String(s)) => s.clone(),
         Some(_) => {
             let off = source.find("study").unwrap_or(0);
             let (line, col) = line_col(&source, off);
-            return Err(CaseError::At {
+            return Err(Error::CaseAt {
                 path: path.to_path_buf(),
                 line,
                 col,
@@ -102,7 +69,7 @@ pub fn from_str(path: &Path, source: String) -> Result<CaseFile, CaseError> {
             });
         }
         None => {
-            return Err(CaseError::At {
+            return Err(Error::CaseAt {
                 path: path.to_path_buf(),
                 line: 1,
                 col: 1,
@@ -135,22 +102,22 @@ fn parse_value(text: &str) -> toml::Value {
 
 impl CaseFile {
     /// Add `--set key=value` overrides (dotted keys address nested tables: `fault.resistance=0.66`).
-    pub fn with_overrides<S: AsRef<str>>(mut self, sets: &[S]) -> Result<Self, CaseError> {
+    pub fn with_overrides<S: AsRef<str>>(mut self, sets: &[S]) -> Result<Self, Error> {
         for s in sets {
             let arg = s.as_ref();
-            let (key, value) = arg.split_once('=').ok_or_else(|| CaseError::Override {
+            let (key, value) = arg.split_once('=').ok_or_else(|| Error::CaseOverride {
                 arg: arg.to_string(),
                 message: "expected KEY=VALUE".into(),
             })?;
             let key = key.trim();
             if key.is_empty() || key.split('.').any(|p| p.trim().is_empty()) {
-                return Err(CaseError::Override {
+                return Err(Error::CaseOverride {
                     arg: arg.to_string(),
                     message: format!("bad key `{key}`"),
                 });
             }
             if key == "study" {
-                return Err(CaseError::Override {
+                return Err(Error::CaseOverride {
                     arg: arg.to_string(),
                     message: "the study cannot be overridden".into(),
                 });
@@ -167,10 +134,10 @@ impl CaseFile {
     }
 
     /// The parsed table with the overrides applied.
-    pub fn table(&self) -> Result<toml::Table, CaseError> {
+    pub fn table(&self) -> Result<toml::Table, Error> {
         let mut table = self.table.clone();
         for (arg, key, value) in &self.overrides {
-            set_dotted(&mut table, key, value.clone()).map_err(|message| CaseError::Override {
+            set_dotted(&mut table, key, value.clone()).map_err(|message| Error::CaseOverride {
                 arg: arg.clone(),
                 message,
             })?;
@@ -183,12 +150,12 @@ impl CaseFile {
     ///
     /// Every number must be finite: TOML's `inf` and `nan` are refused here, for every study, naming
     /// the key (a setpoint of `inf` would otherwise run and fail later with a NaN state).
-    pub fn parse<T: DeserializeOwned>(&self) -> Result<T, CaseError> {
+    pub fn parse<T: DeserializeOwned>(&self) -> Result<T, Error> {
         let from_file: T =
             toml::from_str(&self.source).map_err(|e| at(&self.path, &self.source, &e))?;
         if let Some((key, x)) = first_non_finite(&self.table, "") {
             let (line, col) = locate_non_finite(&self.source, &key);
-            return Err(CaseError::At {
+            return Err(Error::CaseAt {
                 path: self.path.clone(),
                 line,
                 col,
@@ -199,7 +166,7 @@ impl CaseFile {
             let mut one = toml::Table::new();
             one.insert(key.clone(), value.clone());
             if let Some((_, x)) = first_non_finite(&one, "") {
-                return Err(CaseError::Override {
+                return Err(Error::CaseOverride {
                     arg: arg.clone(),
                     message: format!("{x} is not a finite number"),
                 });
@@ -211,16 +178,16 @@ impl CaseFile {
         // Apply the overrides one at a time so that an error names the argument that caused it.
         let mut table = self.table.clone();
         for (arg, key, value) in &self.overrides {
-            set_dotted(&mut table, key, value.clone()).map_err(|message| CaseError::Override {
+            set_dotted(&mut table, key, value.clone()).map_err(|message| Error::CaseOverride {
                 arg: arg.clone(),
                 message,
             })?;
-            T::deserialize(toml::Value::Table(table.clone())).map_err(|e| CaseError::Override {
+            T::deserialize(toml::Value::Table(table.clone())).map_err(|e| Error::CaseOverride {
                 arg: arg.clone(),
                 message: e.message().trim().to_string(),
             })?;
         }
-        T::deserialize(toml::Value::Table(table)).map_err(|e| CaseError::Override {
+        T::deserialize(toml::Value::Table(table)).map_err(|e| Error::CaseOverride {
             arg: String::from("(all)"),
             message: e.message().trim().to_string(),
         })

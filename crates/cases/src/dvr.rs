@@ -11,7 +11,8 @@ pub mod design;
 pub mod network;
 pub mod params;
 
-use crate::case::{CaseError, CaseFile};
+use crate::case::CaseFile;
+use crate::Error;
 use controller::{DvrController, Gains};
 use emt_analysis::{ChannelSpec, RowSink, ThdConfig, ThdMode, ThdResult, Waveform};
 use emt_core::{Probe, RunStats, SimOptions, Simulation, Sink, SinkError};
@@ -20,89 +21,6 @@ pub use params::DvrCase;
 use params::{LoadKind, Scheme};
 use serde::Serialize;
 use std::time::Instant;
-
-/// What can go wrong in a DVR case.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum DvrError {
-    /// The case file is malformed.
-    #[error(transparent)]
-    Case(#[from] CaseError),
-    /// A parameter is out of range (names the key).
-    #[error("{case}: `{key}` = {value}: {reason}")]
-    Param {
-        /// Case name.
-        case: String,
-        /// Dotted key.
-        key: &'static str,
-        /// The value.
-        value: String,
-        /// Why it is rejected.
-        reason: String,
-    },
-    /// A probe names an unknown node or element, or is malformed.
-    #[error("{case}: probe `{probe}`: {reason}")]
-    Probe {
-        /// Case name.
-        case: String,
-        /// The probe text.
-        probe: String,
-        /// What is wrong.
-        reason: String,
-    },
-    /// The case's netlist cannot be read, is invalid, or rejects a parameter override (positions inside).
-    #[error("{case}: {source}")]
-    NetlistInvalid {
-        /// Case name.
-        case: String,
-        /// The netlist front end's error (every diagnostic, file:line:col).
-        source: emt_netlist::NetlistError,
-    },
-    /// The netlist lacks a node or element the runner needs, or does not use a case parameter.
-    #[error("{case}: netlist {}: {message}", path.display())]
-    Netlist {
-        /// Case name.
-        case: String,
-        /// The netlist file.
-        path: std::path::PathBuf,
-        /// What is missing or inconsistent (names the node, element or key).
-        message: String,
-    },
-    /// The controller's blocks reject a parameter (names it).
-    #[error("{case}: building the controller: {source}")]
-    Controller {
-        /// Case name.
-        case: String,
-        /// The block's error.
-        source: emt_control::ControlError,
-    },
-    /// Building the network failed.
-    #[error("{case}: building the test system: {source}")]
-    Build {
-        /// Case name.
-        case: String,
-        /// The core's error.
-        source: emt_core::CoreError,
-    },
-    /// The simulation failed (time and element inside).
-    #[error("{case}: simulation failed: {source}")]
-    Sim {
-        /// Case name.
-        case: String,
-        /// The core's error.
-        source: emt_core::SimError,
-    },
-    /// The THD analysis failed.
-    #[error("{case}: THD of {signal}: {source}")]
-    Thd {
-        /// Case name.
-        case: String,
-        /// The signal.
-        signal: String,
-        /// The analyser's error.
-        source: emt_analysis::Error,
-    },
-}
 
 /// One acceptance criterion and its outcome.
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -197,11 +115,11 @@ pub struct DvrOutcome {
 }
 
 /// Load a DVR case from a case file (overrides applied) and check its parameters.
-pub fn load(file: &CaseFile) -> Result<DvrCase, DvrError> {
+pub fn load(file: &CaseFile) -> Result<DvrCase, Error> {
     let mut case: DvrCase = file.parse()?;
     validate(&file.name, &case)?;
     let Some(n) = &case.netlist else {
-        return Err(DvrError::Param {
+        return Err(Error::DvrParam {
             case: file.name.clone(),
             key: "netlist",
             value: String::new(),
@@ -216,7 +134,7 @@ pub fn load(file: &CaseFile) -> Result<DvrCase, DvrError> {
         .unwrap_or(std::path::Path::new("."))
         .join(n);
     if !p.is_file() {
-        return Err(DvrError::Param {
+        return Err(Error::DvrParam {
             case: file.name.clone(),
             key: "netlist",
             value: n.clone(),
@@ -227,9 +145,9 @@ pub fn load(file: &CaseFile) -> Result<DvrCase, DvrError> {
     Ok(case)
 }
 
-fn validate(name: &str, c: &DvrCase) -> Result<(), DvrError> {
+fn validate(name: &str, c: &DvrCase) -> Result<(), Error> {
     let bad = |key: &'static str, value: f64, reason: &str| {
-        Err(DvrError::Param {
+        Err(Error::DvrParam {
             case: name.into(),
             key,
             value: value.to_string(),
@@ -288,7 +206,7 @@ fn validate(name: &str, c: &DvrCase) -> Result<(), DvrError> {
         return bad("sim.t_stop", c.sim.t_stop, "ends before the THD window");
     }
     if c.thd.mode != "powergui" && c.thd.mode != "harmonic" {
-        return Err(DvrError::Param {
+        return Err(Error::DvrParam {
             case: name.into(),
             key: "thd.mode",
             value: c.thd.mode.clone(),
@@ -307,8 +225,8 @@ struct Layout {
     has_dc: bool,
 }
 
-fn parse_probe(case: &str, net: &DvrNetwork, text: &str) -> Result<Probe, DvrError> {
-    let err = |reason: String| DvrError::Probe {
+fn parse_probe(case: &str, net: &DvrNetwork, text: &str) -> Result<Probe, Error> {
+    let err = |reason: String| Error::DvrProbe {
         case: case.into(),
         probe: text.into(),
         reason,
@@ -401,11 +319,7 @@ impl Sink for Recorder<'_> {
 /// Run a DVR case. `name` is the case name (file stem); `progress` is called with the simulated time
 /// about every 10 ms of simulated time. Every decimated waveform row is kept in memory
 /// ([`DvrOutcome::waveforms`]); see [`run_with`] to stream them to files and to stop a run.
-pub fn run(
-    name: &str,
-    case: &DvrCase,
-    progress: &mut dyn FnMut(f64),
-) -> Result<DvrOutcome, DvrError> {
+pub fn run(name: &str, case: &DvrCase, progress: &mut dyn FnMut(f64)) -> Result<DvrOutcome, Error> {
     run_with(
         name,
         case,
@@ -457,10 +371,10 @@ pub fn channels(case: &DvrCase) -> Vec<ChannelSpec> {
 /// Run a DVR case with a stoppable progress callback, streaming the decimated rows to `opts.stream`
 /// and keeping only a thinned copy in memory: the metrics need only the full-rate THD window (kept) and
 /// the response time (tracked on the fly), so the memory does not grow with the run's length.
-pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOutcome, DvrError> {
+pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOutcome, Error> {
     validate(name, case)?;
     let net = network::load(name, case)?;
-    let mut ctl = DvrController::new(case, &net).map_err(|source| DvrError::Controller {
+    let mut ctl = DvrController::new(case, &net).map_err(|source| Error::DvrController {
         case: name.into(),
         source,
     })?;
@@ -488,7 +402,7 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
         .collect();
     let n_fixed = probes_fixed.len();
     let mut net_ctl = net.control;
-    let mut sim = Simulation::new(net.circuit, opts).map_err(|source| DvrError::Build {
+    let mut sim = Simulation::new(net.circuit, opts).map_err(|source| Error::DvrBuild {
         case: name.into(),
         source,
     })?;
@@ -538,7 +452,7 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
     let stats = {
         let mut ctls: [&mut dyn emt_core::Controller; 2] = [&mut net_ctl, &mut ctl];
         sim.run(case.sim.t_stop, &mut ctls, &mut rec)
-            .map_err(|source| DvrError::Sim {
+            .map_err(|source| Error::DvrSim {
                 case: name.into(),
                 source,
             })?
@@ -563,7 +477,7 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
         max_order: 50,
     };
     let analyse = |k: usize, label: &str| {
-        emt_analysis::analyse(&rec.win_t, &rec.win_v[k], &cfg).map_err(|source| DvrError::Thd {
+        emt_analysis::analyse(&rec.win_t, &rec.win_v[k], &cfg).map_err(|source| Error::DvrThd {
             case: name.into(),
             signal: label.into(),
             source,

@@ -3,5 +3,8 @@
 
 pub mod case;
 pub mod dvr;
+pub mod error;
 pub mod sweep;
 pub mod tank;
+
+pub use error::Error;

@@ -5,37 +5,8 @@
 //! list `a,b,c` (numbers or strings). Several parameters form a full grid in which the first parameter
 //! varies slowest; run `i` of the grid is the same run whatever the shard, job count or completion order.
 
+use crate::Error;
 use std::fmt;
-
-/// What can be wrong with a sweep argument or a result table.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum SweepError {
-    /// A `--param KEY=SPEC` that cannot be parsed.
-    #[error("--param {arg}: {message}")]
-    Param {
-        /// The argument as given.
-        arg: String,
-        /// What is wrong.
-        message: String,
-    },
-    /// A `--shard K/N` that cannot be parsed.
-    #[error("--shard {arg}: {message}")]
-    Shard {
-        /// The argument as given.
-        arg: String,
-        /// What is wrong.
-        message: String,
-    },
-    /// A result table that does not fit the sweep (resume, merge).
-    #[error("{file}: {message}")]
-    Table {
-        /// The table's file name.
-        file: String,
-        /// What is wrong.
-        message: String,
-    },
-}
 
 /// One swept parameter: its dotted key and its values, as the text given to `--set KEY=VALUE`.
 #[derive(Debug, Clone, PartialEq)]
@@ -46,14 +17,14 @@ pub struct Param {
     pub values: Vec<String>,
 }
 
-fn param_err(arg: &str, message: impl Into<String>) -> SweepError {
-    SweepError::Param {
+fn param_err(arg: &str, message: impl Into<String>) -> Error {
+    Error::SweepParam {
         arg: arg.to_string(),
         message: message.into(),
     }
 }
 
-fn number(arg: &str, what: &str, text: &str) -> Result<f64, SweepError> {
+fn number(arg: &str, what: &str, text: &str) -> Result<f64, Error> {
     let v: f64 = text
         .trim()
         .parse()
@@ -65,7 +36,7 @@ fn number(arg: &str, what: &str, text: &str) -> Result<f64, SweepError> {
     }
 }
 
-fn count(arg: &str, text: &str) -> Result<usize, SweepError> {
+fn count(arg: &str, text: &str) -> Result<usize, Error> {
     let n: usize = text
         .trim()
         .parse()
@@ -93,7 +64,7 @@ pub fn format_number(v: f64) -> String {
 }
 
 /// Parse `KEY=SPEC`.
-pub fn parse_param(arg: &str) -> Result<Param, SweepError> {
+pub fn parse_param(arg: &str) -> Result<Param, Error> {
     let (key, spec) = arg
         .split_once('=')
         .ok_or_else(|| param_err(arg, "expected KEY=SPEC"))?;
@@ -164,7 +135,7 @@ pub fn parse_param(arg: &str) -> Result<Param, SweepError> {
 
 /// The full grid: one entry per run, each a list of (key, value) in parameter order; the first parameter
 /// varies slowest. Duplicate keys are an error.
-pub fn grid(params: &[Param]) -> Result<Vec<Vec<(String, String)>>, SweepError> {
+pub fn grid(params: &[Param]) -> Result<Vec<Vec<(String, String)>>, Error> {
     for (i, p) in params.iter().enumerate() {
         if params[..i].iter().any(|q| q.key == p.key) {
             return Err(param_err(&p.key, "this key is swept twice"));
@@ -201,8 +172,8 @@ pub struct Shard {
 
 impl Shard {
     /// Parse `K/N` with 1 <= K <= N.
-    pub fn parse(arg: &str) -> Result<Shard, SweepError> {
-        let err = |m: &str| SweepError::Shard {
+    pub fn parse(arg: &str) -> Result<Shard, Error> {
+        let err = |m: &str| Error::SweepShard {
             arg: arg.to_string(),
             message: m.to_string(),
         };
@@ -303,7 +274,7 @@ mod tests {
 pub fn with_point(
     base: &crate::case::CaseFile,
     point: &[(String, String)],
-) -> Result<crate::case::CaseFile, crate::case::CaseError> {
+) -> Result<crate::case::CaseFile, crate::Error> {
     let sets: Vec<String> = point.iter().map(|(k, v)| format!("{k}={v}")).collect();
     base.clone().with_overrides(&sets)
 }
@@ -455,8 +426,8 @@ pub fn to_json(keys: &[String], rows: &[RunRow]) -> String {
 }
 
 /// Parse a sweep table written by [`to_csv`] with these parameter keys (for `--resume` and `merge`).
-pub fn from_csv(file: &str, keys: &[String], text: &str) -> Result<Vec<RunRow>, SweepError> {
-    let err = |m: String| SweepError::Table {
+pub fn from_csv(file: &str, keys: &[String], text: &str) -> Result<Vec<RunRow>, Error> {
+    let err = |m: String| Error::SweepTable {
         file: file.to_string(),
         message: m,
     };
@@ -483,7 +454,7 @@ pub fn from_csv(file: &str, keys: &[String], text: &str) -> Result<Vec<RunRow>, 
         let rec = rec.map_err(|e| err(e.to_string()))?;
         let line = i + 2;
         let f = |j: usize| rec.get(np + j).unwrap_or("");
-        let num = |j: usize| -> Result<f64, SweepError> {
+        let num = |j: usize| -> Result<f64, Error> {
             f(j).parse().map_err(|_| {
                 err(format!(
                     "line {line}: `{}` in column {} is not a number",

@@ -8,7 +8,8 @@
 //! from the operating point (valve 30 %, level 16 cm). Controllers see deviation variables; results are
 //! reported in absolute level (cm) and valve position (%).
 
-use crate::case::{CaseError, CaseFile};
+use crate::case::CaseFile;
+use crate::Error;
 use emt_control::analysis;
 use emt_control::block::Block;
 use emt_control::mpc::{Mpc, MpcConfig, ObserverWeights, SoftOutputBounds, StateSpace};
@@ -18,53 +19,8 @@ use emt_control::ControlError;
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
-/// What can go wrong in the tank study.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum TankError {
-    /// The case file does not parse into a tank case.
-    #[error(transparent)]
-    Case(#[from] CaseError),
-    /// A setting is out of range (names the case-file key).
-    #[error("tank case: `{key}`: {message}")]
-    Config {
-        /// Dotted case-file key.
-        key: String,
-        /// What is wrong.
-        message: String,
-    },
-    /// A controller could not be built.
-    #[error("tank case: controller `{controller}`: {source}")]
-    Control {
-        /// `pid` or `imc_pid`.
-        controller: &'static str,
-        /// The block's error.
-        source: ControlError,
-    },
-    /// The MPC failed to build or to solve at a sample.
-    #[error("tank case: MPC at t = {time} s: {source}")]
-    Mpc {
-        /// Simulation time, s.
-        time: f64,
-        /// The MPC's error.
-        source: ControlError,
-    },
-    /// The simulated plant left its physical range (a tank emptied or a non-finite level).
-    #[error("tank case: controller `{controller}`, plant `{plant}`: {message} at t = {time} s")]
-    Diverged {
-        /// Which controller was running.
-        controller: &'static str,
-        /// Which plant.
-        plant: &'static str,
-        /// Simulation time, s.
-        time: f64,
-        /// What happened.
-        message: String,
-    },
-}
-
-fn cfg_err(key: &str, message: impl Into<String>) -> TankError {
-    TankError::Config {
+fn cfg_err(key: &str, message: impl Into<String>) -> Error {
+    Error::TankConfig {
         key: key.to_string(),
         message: message.into(),
     }
@@ -353,8 +309,8 @@ pub struct TankCase {
 
 impl TankCase {
     /// Parse a loaded case file (with its overrides) into a tank case.
-    pub fn from_case(case: &CaseFile) -> Result<Self, TankError> {
-        Ok(case.parse::<TankCase>()?)
+    pub fn from_case(case: &CaseFile) -> Result<Self, Error> {
+        case.parse::<TankCase>()
     }
 }
 
@@ -651,7 +607,7 @@ impl Plant for ConicalTanks {
     }
 }
 
-fn whole_steps(key: &str, t: f64, dt: f64) -> Result<usize, TankError> {
+fn whole_steps(key: &str, t: f64, dt: f64) -> Result<usize, Error> {
     let n = (t / dt).round();
     if !(t.is_finite() && t >= 0.0) || (n * dt - t).abs() > 1e-9 * t.max(1.0) {
         return Err(cfg_err(
@@ -662,7 +618,7 @@ fn whole_steps(key: &str, t: f64, dt: f64) -> Result<usize, TankError> {
     Ok(n as usize)
 }
 
-fn build_plant(case: &TankCase) -> Result<(Box<dyn Plant>, f64), TankError> {
+fn build_plant(case: &TankCase) -> Result<(Box<dyn Plant>, f64), Error> {
     let sc = &case.scenario;
     let dt = sc.dt_s;
     match case.plant {
@@ -763,14 +719,14 @@ impl Controller {
 type ControllerSet = Vec<(&'static str, Controller, f64)>;
 
 /// The PID, IMC-PID and MPC as built for a case.
-fn build_controllers(case: &TankCase) -> Result<(ControllerSet, Designs), TankError> {
+fn build_controllers(case: &TankCase) -> Result<(ControllerSet, Designs), Error> {
     let sc = &case.scenario;
     let per = sc.percent_per_unit;
     let phys = (
         (sc.valve_min_percent - sc.valve_percent) / per,
         (sc.valve_max_percent - sc.valve_percent) / per,
     );
-    let pid_err = |controller, source| TankError::Control { controller, source };
+    let pid_err = |controller, source| Error::TankControl { controller, source };
     // PID with the source's gains.
     let ps = &case.pid;
     let td = if ps.kp != 0.0 { ps.kd / ps.kp } else { 0.0 };
@@ -817,7 +773,7 @@ fn build_controllers(case: &TankCase) -> Result<(ControllerSet, Designs), TankEr
     // MPC on model (b).
     let ms = &case.mpc;
     let model = ss_model(&case.state_space, ms.ts_s)
-        .map_err(|source| TankError::Mpc { time: 0.0, source })?;
+        .map_err(|source| Error::TankMpc { time: 0.0, source })?;
     let mut cfg = MpcConfig::siso(ms.prediction_horizon, ms.control_horizon, ms.move_weight);
     let bounds = (
         (ms.valve_min_percent - sc.valve_percent) / per,
@@ -841,7 +797,7 @@ fn build_controllers(case: &TankCase) -> Result<(ControllerSet, Designs), TankEr
         disturbance: ms.observer_disturbance,
         measurement: ms.observer_measurement,
     };
-    let mpc = Mpc::new(model, cfg).map_err(|source| TankError::Mpc { time: 0.0, source })?;
+    let mpc = Mpc::new(model, cfg).map_err(|source| Error::TankMpc { time: 0.0, source })?;
     let designs = Designs {
         pid: (ps.kp, ps.ki, ps.kd),
         imc_pid: (t.kc, t.ti, t.td, case.imc_pid.lambda_s),
@@ -857,7 +813,7 @@ fn build_controllers(case: &TankCase) -> Result<(ControllerSet, Designs), TankEr
     ))
 }
 
-fn check_scenario(case: &TankCase) -> Result<(), TankError> {
+fn check_scenario(case: &TankCase) -> Result<(), Error> {
     let sc = &case.scenario;
     if !(sc.dt_s.is_finite() && sc.dt_s > 0.0) {
         return Err(cfg_err("scenario.dt_s", "must be positive"));
@@ -900,7 +856,7 @@ fn check_scenario(case: &TankCase) -> Result<(), TankError> {
 }
 
 /// Run the study: each controller on the selected plant from the steady state, set-point step at t = 0.
-pub fn run(case: &TankCase) -> Result<TankResult, TankError> {
+pub fn run(case: &TankCase) -> Result<TankResult, Error> {
     check_scenario(case)?;
     let sc = &case.scenario;
     let dt = sc.dt_s;
@@ -929,7 +885,7 @@ pub fn run(case: &TankCase) -> Result<TankResult, TankError> {
         for (i, &t) in time.iter().enumerate() {
             let y = plant.level();
             if !y.is_finite() || y < 0.5 {
-                return Err(TankError::Diverged {
+                return Err(Error::TankDiverged {
                     controller: name,
                     plant: case.plant.name(),
                     time: t,
@@ -939,7 +895,7 @@ pub fn run(case: &TankCase) -> Result<TankResult, TankError> {
             if i % n_sub == 0 {
                 let u = ctl
                     .update(y - sc.level_cm, r_dev)
-                    .map_err(|source| TankError::Mpc { time: t, source })?;
+                    .map_err(|source| Error::TankMpc { time: t, source })?;
                 v = (sc.valve_percent + sc.percent_per_unit * u)
                     .clamp(sc.valve_min_percent, sc.valve_max_percent);
                 if let Controller::Mpc(m) = &ctl {

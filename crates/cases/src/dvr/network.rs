@@ -7,7 +7,7 @@
 //! simulated circuit share one source: the netlist.
 
 use super::params::{DvrCase, LoadKind};
-use super::DvrError;
+use super::Error;
 use emt_core::{Circuit, ElementId, NodeId};
 use emt_netlist::{Built, ElementKind, Netlist, NetlistControl, Wave};
 use std::path::{Path, PathBuf};
@@ -189,13 +189,13 @@ pub struct DvrNetwork {
 }
 
 /// The netlist of a case: `netlist_path` when `load` resolved it, else `netlist` as given.
-pub fn netlist_path(name: &str, case: &DvrCase) -> Result<PathBuf, DvrError> {
+pub fn netlist_path(name: &str, case: &DvrCase) -> Result<PathBuf, Error> {
     if let Some(p) = &case.netlist_path {
         return Ok(p.clone());
     }
     match &case.netlist {
         Some(n) => Ok(PathBuf::from(n)),
-        None => Err(DvrError::Param {
+        None => Err(Error::DvrParam {
             case: name.into(),
             key: "netlist",
             value: String::new(),
@@ -214,24 +214,24 @@ struct Lookup<'a> {
 }
 
 impl Lookup<'_> {
-    fn missing(&self, what: String) -> DvrError {
-        DvrError::Netlist {
+    fn missing(&self, what: String) -> Error {
+        Error::DvrNetlist {
             case: self.case.into(),
             path: self.path.to_path_buf(),
             message: what,
         }
     }
-    fn node(&self, n: &str) -> Result<NodeId, DvrError> {
+    fn node(&self, n: &str) -> Result<NodeId, Error> {
         self.built
             .find_node(n)
             .ok_or_else(|| self.missing(format!("has no node `{n}`")))
     }
-    fn element(&self, e: &str) -> Result<ElementId, DvrError> {
+    fn element(&self, e: &str) -> Result<ElementId, Error> {
         self.built
             .find_element(e)
             .ok_or_else(|| self.missing(format!("has no element `{e}`")))
     }
-    fn kind(&self, e: &str) -> Result<&ElementKind, DvrError> {
+    fn kind(&self, e: &str) -> Result<&ElementKind, Error> {
         self.netlist
             .elements
             .iter()
@@ -239,11 +239,11 @@ impl Lookup<'_> {
             .map(|x| &x.kind)
             .ok_or_else(|| self.missing(format!("has no element `{e}`")))
     }
-    fn wrong(&self, e: &str, want: &str) -> DvrError {
+    fn wrong(&self, e: &str, want: &str) -> Error {
         self.missing(format!("element `{e}` is not {want}"))
     }
     /// The netlist's value must be the case's (else the netlist does not take the key's parameter).
-    fn agree(&self, key: &str, case: f64, element: &str, netlist: f64) -> Result<(), DvrError> {
+    fn agree(&self, key: &str, case: f64, element: &str, netlist: f64) -> Result<(), Error> {
         if (case - netlist).abs() <= 1e-9 * case.abs().max(netlist.abs()) {
             return Ok(());
         }
@@ -256,16 +256,16 @@ impl Lookup<'_> {
 }
 
 /// Read the netlist of a case with the case's parameters, lower it and find the handles.
-pub fn load(name: &str, case: &DvrCase) -> Result<DvrNetwork, DvrError> {
+pub fn load(name: &str, case: &DvrCase) -> Result<DvrNetwork, Error> {
     let path = netlist_path(name, case)?;
     let params = overrides(case);
     let loaded = emt_netlist::load_with_params(&path, &params).map_err(|source| {
-        DvrError::NetlistInvalid {
+        Error::DvrNetlistInvalid {
             case: name.into(),
             source,
         }
     })?;
-    let built = emt_netlist::build(&loaded.netlist).map_err(|source| DvrError::NetlistInvalid {
+    let built = emt_netlist::build(&loaded.netlist).map_err(|source| Error::DvrNetlistInvalid {
         case: name.into(),
         source,
     })?;
@@ -275,7 +275,7 @@ pub fn load(name: &str, case: &DvrCase) -> Result<DvrNetwork, DvrError> {
         netlist: &loaded.netlist,
         built: &built,
     };
-    let nodes3 = |prefix: &str| -> Result<[NodeId; 3], DvrError> {
+    let nodes3 = |prefix: &str| -> Result<[NodeId; 3], Error> {
         Ok([
             lk.node(&format!("{prefix}_a"))?,
             lk.node(&format!("{prefix}_b"))?,
@@ -300,7 +300,7 @@ pub fn load(name: &str, case: &DvrCase) -> Result<DvrNetwork, DvrError> {
             .is_some()
         {
             let c = format!("{x}.x{}", cells.len() + 1);
-            let leg = |l: &str| -> Result<Leg, DvrError> {
+            let leg = |l: &str| -> Result<Leg, Error> {
                 Ok(Leg {
                     upper: lk.element(&format!("{c}.q{l}u"))?,
                     lower: lk.element(&format!("{c}.q{l}l"))?,

@@ -6,7 +6,8 @@ use super::run::Args;
 use crate::exit::{CmdResult, Exit};
 use emt_analysis::{create_writer, write_waveform, ComtradeOptions, RowSink};
 use emt_cases::case::CaseFile;
-use emt_cases::dvr::{self, DvrError, DvrOutcome};
+use emt_cases::dvr::{self, DvrOutcome};
+use emt_cases::Error;
 use emt_plot::{Panel, SpectrumFigure, Trace, WaveformFigure};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::Path;
@@ -14,9 +15,9 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 /// Map a DVR error to an exit code: a failed simulation 1, everything else is bad input (2).
-pub fn exit_of(e: DvrError) -> Exit {
+pub fn exit_of(e: Error) -> Exit {
     match e {
-        DvrError::Sim { .. } | DvrError::Thd { .. } => Exit::failed(e),
+        Error::DvrSim { .. } | Error::DvrThd { .. } => Exit::failed(e),
         _ => Exit::bad_input(e),
     }
 }

@@ -5,17 +5,18 @@
 use super::run::Args;
 use crate::exit::{CmdResult, Exit};
 use emt_cases::case::CaseFile;
-use emt_cases::tank::{self, TankCase, TankError, TankResult, SOURCE_TABLE};
+use emt_cases::tank::{self, TankCase, TankResult, SOURCE_TABLE};
+use emt_cases::Error;
 use serde_json::{json, Value};
 use std::fmt::Write as _;
 use std::path::Path;
 use std::process::ExitCode;
 
 /// Map a tank-study error to an exit code: bad input 2, failed simulation 1.
-fn exit_of(e: TankError) -> Exit {
+fn exit_of(e: Error) -> Exit {
     match e {
-        TankError::Diverged { .. } => Exit::failed(e),
-        TankError::Mpc { time, .. } if time > 0.0 => Exit::failed(e),
+        Error::TankDiverged { .. } => Exit::failed(e),
+        Error::TankMpc { time, .. } if time > 0.0 => Exit::failed(e),
         _ => Exit::bad_input(e),
     }
 }

@@ -1,0 +1,177 @@
+//! The crate's one error type: case files, the DVR and tank studies and sweeps; every variant names the
+//! file and position, the case, the key or the argument it is about.
+
+use emt_control::ControlError;
+use std::path::PathBuf;
+
+/// What can go wrong in emt-cases.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    // --- Case files: loading and `--set` overrides.
+    /// The file cannot be read.
+    #[error("{path}: cannot read case file: {source}")]
+    CaseIo {
+        /// The case file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A syntax or schema error at a position in the file.
+    #[error("{}:{line}:{col}: {message}", path.display())]
+    CaseAt {
+        /// The case file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        col: usize,
+        /// What is wrong (names the key).
+        message: String,
+    },
+    /// A `--set key=value` argument that is malformed or does not fit the case.
+    #[error("--set {arg}: {message}")]
+    CaseOverride {
+        /// The argument as given.
+        arg: String,
+        /// What is wrong.
+        message: String,
+    },
+    // --- The DVR case studies.
+    /// A parameter is out of range (names the key).
+    #[error("{case}: `{key}` = {value}: {reason}")]
+    DvrParam {
+        /// Case name.
+        case: String,
+        /// Dotted key.
+        key: &'static str,
+        /// The value.
+        value: String,
+        /// Why it is rejected.
+        reason: String,
+    },
+    /// A probe names an unknown node or element, or is malformed.
+    #[error("{case}: probe `{probe}`: {reason}")]
+    DvrProbe {
+        /// Case name.
+        case: String,
+        /// The probe text.
+        probe: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The case's netlist cannot be read, is invalid, or rejects a parameter override (positions inside).
+    #[error("{case}: {source}")]
+    DvrNetlistInvalid {
+        /// Case name.
+        case: String,
+        /// The netlist front end's error (every diagnostic, file:line:col).
+        source: emt_netlist::NetlistError,
+    },
+    /// The netlist lacks a node or element the runner needs, or does not use a case parameter.
+    #[error("{case}: netlist {}: {message}", path.display())]
+    DvrNetlist {
+        /// Case name.
+        case: String,
+        /// The netlist file.
+        path: std::path::PathBuf,
+        /// What is missing or inconsistent (names the node, element or key).
+        message: String,
+    },
+    /// The controller's blocks reject a parameter (names it).
+    #[error("{case}: building the controller: {source}")]
+    DvrController {
+        /// Case name.
+        case: String,
+        /// The block's error.
+        source: emt_control::ControlError,
+    },
+    /// Building the network failed.
+    #[error("{case}: building the test system: {source}")]
+    DvrBuild {
+        /// Case name.
+        case: String,
+        /// The core's error.
+        source: emt_core::CoreError,
+    },
+    /// The simulation failed (time and element inside).
+    #[error("{case}: simulation failed: {source}")]
+    DvrSim {
+        /// Case name.
+        case: String,
+        /// The core's error.
+        source: emt_core::SimError,
+    },
+    /// The THD analysis failed.
+    #[error("{case}: THD of {signal}: {source}")]
+    DvrThd {
+        /// Case name.
+        case: String,
+        /// The signal.
+        signal: String,
+        /// The analyser's error.
+        source: emt_analysis::Error,
+    },
+    // --- The conical-tank study.
+    /// A setting is out of range (names the case-file key).
+    #[error("tank case: `{key}`: {message}")]
+    TankConfig {
+        /// Dotted case-file key.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A controller could not be built.
+    #[error("tank case: controller `{controller}`: {source}")]
+    TankControl {
+        /// `pid` or `imc_pid`.
+        controller: &'static str,
+        /// The block's error.
+        source: ControlError,
+    },
+    /// The MPC failed to build or to solve at a sample.
+    #[error("tank case: MPC at t = {time} s: {source}")]
+    TankMpc {
+        /// Simulation time, s.
+        time: f64,
+        /// The MPC's error.
+        source: ControlError,
+    },
+    /// The simulated plant left its physical range (a tank emptied or a non-finite level).
+    #[error("tank case: controller `{controller}`, plant `{plant}`: {message} at t = {time} s")]
+    TankDiverged {
+        /// Which controller was running.
+        controller: &'static str,
+        /// Which plant.
+        plant: &'static str,
+        /// Simulation time, s.
+        time: f64,
+        /// What happened.
+        message: String,
+    },
+    // --- Sweep arguments and result tables.
+    /// A `--param KEY=SPEC` that cannot be parsed.
+    #[error("--param {arg}: {message}")]
+    SweepParam {
+        /// The argument as given.
+        arg: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A `--shard K/N` that cannot be parsed.
+    #[error("--shard {arg}: {message}")]
+    SweepShard {
+        /// The argument as given.
+        arg: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A result table that does not fit the sweep (resume, merge).
+    #[error("{file}: {message}")]
+    SweepTable {
+        /// The table's file name.
+        file: String,
+        /// What is wrong.
+        message: String,
+    },
+}
