@@ -1,5 +1,4 @@
 //! Benchmark: three-phase 11 kV 50 Hz source, RL source impedance (0.5 ohm, 5 mH), grounded-star RL load
-#![allow(clippy::needless_range_loop)]
 //! (20 ohm, 30 mH), 1 s simulated at dt = 1 us (one million steps), three bus voltages probed into a
 //! null sink. Target: <= 0.1 s wall time on one core. The peers on the same circuit (see
 //! /work/shared/PERFORMANCE-FACTS.md): ngspice 39 about 4 s, DPsim about 1 s.
@@ -7,29 +6,11 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use emt_core::*;
 
+#[path = "common/three_phase.rs"]
+mod circuit;
+
 fn build() -> (Simulation, [NodeId; 3]) {
-    let g = NodeId::GROUND;
-    let mut c = Circuit::new();
-    let s = [c.node("sa"), c.node("sb"), c.node("sc")];
-    let m = [c.node("ma"), c.node("mb"), c.node("mc")];
-    let bus = [c.node("a"), c.node("b"), c.node("c")];
-    let ld = [c.node("la"), c.node("lb"), c.node("lc")];
-    c.add_three_phase_source("VS", s, g, 11e3, 50.0, 0.0)
-        .unwrap();
-    for p in 0..3 {
-        c.add_resistor(&format!("Rs{p}"), s[p], m[p], 0.5).unwrap();
-        c.add_inductor(&format!("Ls{p}"), m[p], bus[p], 5e-3, None)
-            .unwrap();
-        c.add_resistor(&format!("Rl{p}"), bus[p], ld[p], 20.0)
-            .unwrap();
-        c.add_inductor(&format!("Ll{p}"), ld[p], g, 30e-3, None)
-            .unwrap();
-    }
-    let mut sim = Simulation::new(c, SimOptions::new(1e-6)).unwrap();
-    for b in bus {
-        sim.add_probe(Probe::Voltage(b, g));
-    }
-    (sim, bus)
+    circuit::build(SimOptions::new(1e-6))
 }
 
 fn bench(cr: &mut Criterion) {
