@@ -12,11 +12,12 @@ run/binary (ngspice run / emt COMTRADE), and the same for the CPU time (user + s
 which is the fairer figure on a loaded machine. Targets (issue 9): >= 40x on (a), >= 30x on (b),
 >= 20x on (d) (issue 3 asked 20x, 20x, 10x).
 
-Usage: python3 tests/bench/xval_bench.py [--emt PATH] [--runs N] [--cases a,b,c,d]
+Usage: python3 tests/bench/xval_bench.py [--emt PATH] [--runs N] [--cases a,b,c,d] [--tstop S]
 (build first: cargo build --release -p emt-cli; the default binary is target/release/emt, or
 $CARGO_TARGET_DIR/release/emt when that variable is set).
 """
 import os
+import re
 import statistics
 import tempfile
 
@@ -35,6 +36,8 @@ CASES = [
 def main():
     ap = parser(__doc__)
     ap.add_argument("--cases", default="a,b,c,d")
+    ap.add_argument("--tstop", type=float, default=None,
+                    help="simulated time for every netlist, s (rewrites the .tran line; default: the netlist's 0.2 s)")
     a = ap.parse_args()
     a.emt = os.path.abspath(a.emt)
     check_tools(a.emt)
@@ -46,9 +49,18 @@ def main():
             if case not in a.cases.split(","):
                 continue
             path = os.path.join(ROOT, "netlists", "xval", name)
+            with open(path) as f:
+                lines = f.readlines()
+            if a.tstop is not None:
+                # `.tran TSTEP TSTOP ...`: the same new stop time for both simulators
+                lines = [re.sub(r"^(\.tran\s+\S+\s+)\S+", lambda m: m.group(1) + repr(a.tstop), ln, flags=re.I)
+                         for ln in lines]
+                path = os.path.join(tmp, name)
+                with open(path, "w") as g:
+                    g.write("".join(lines))
             quiet = os.path.join(tmp, "run_" + name)
-            with open(path) as f, open(quiet, "w") as g:
-                g.write("".join(line for line in f if not line.lower().startswith("wrdata")))
+            with open(quiet, "w") as g:
+                g.write("".join(ln for ln in lines if not ln.lower().startswith("wrdata")))
             res = {k: [] for k in ("nt", "nr", "ec", "eb")}
             for _ in range(a.runs):
                 res["nt"].append(timed(["ngspice", "-b", path], tmp))
