@@ -119,8 +119,20 @@ impl<'a> P<'a> {
     }
     fn token_here(&self) -> String {
         let rest = &self.s[self.i..];
-        let n = rest.find(|c: char| c.is_whitespace()).unwrap_or(rest.len());
-        rest[..n.max(1).min(rest.len())].to_string()
+        let n = rest.find(char::is_whitespace).unwrap_or(rest.len());
+        // at least the first character, whole (a Unicode space such as U+0085 is several bytes)
+        let n = if n == 0 {
+            rest.chars().next().map_or(0, char::len_utf8)
+        } else {
+            n
+        };
+        let tok = &rest[..n];
+        // an invisible character (control, Unicode space) is named by its code point
+        if tok.chars().any(|c| c.is_control() || c.is_whitespace()) {
+            tok.escape_debug().to_string()
+        } else {
+            tok.to_string()
+        }
     }
 
     // expr := and ('||' and)*
@@ -368,6 +380,20 @@ impl Expr {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_unicode_space_in_an_expression_is_an_error_not_a_panic() {
+        // fuzz crash (netlist target, 2026-12-13): U+0085 is whitespace to Rust but not to the
+        // tokenizer, and the error message sliced it in half
+        for s in ["ll\u{85}el", "a + \u{85}", "\u{2003}", "1 \u{85}"] {
+            let e = super::parse(s).expect_err(s);
+            assert!(
+                e.message.contains("`\\u{"),
+                "{s}: {}",
+                e.message
+            );
+        }
+    }
+
     use super::*;
 
     fn ev(s: &str) -> f64 {
