@@ -386,11 +386,7 @@ mod tests {
         // tokenizer, and the error message sliced it in half
         for s in ["ll\u{85}el", "a + \u{85}", "\u{2003}", "1 \u{85}"] {
             let e = super::parse(s).expect_err(s);
-            assert!(
-                e.message.contains("`\\u{"),
-                "{s}: {}",
-                e.message
-            );
+            assert!(e.message.contains("`\\u{"), "{s}: {}", e.message);
         }
     }
 
