@@ -9,7 +9,7 @@
 //! `EMT_BLESS=1 cargo test -p emt-cli --release --test e2e cases -- --nocapture` prints the new values
 //! (and skips only the golden comparison); paste them below and say why in the commit.
 
-use crate::util::{emt, repo_root, run, scratch};
+use crate::util::{emt, fnv1a, repo_root, run, scratch, FNV_OFFSET};
 use serde_json::Value;
 use std::path::Path;
 
@@ -48,16 +48,13 @@ fn assert_golden_hash(case: &str, s: &Value) {
 /// FNV-1a (64 bit) of the `f64::to_bits` of every sample of a CSV written by `emt run`, row by row.
 fn csv_hash(path: &Path) -> u64 {
     let text = std::fs::read_to_string(path).expect("read waveforms.csv");
-    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    let mut h = FNV_OFFSET;
     for (k, line) in text.lines().enumerate().skip(1) {
         for f in line.split(',') {
             let v: f64 = f
                 .parse()
                 .unwrap_or_else(|e| panic!("{}: row {}: `{f}`: {e}", path.display(), k + 1));
-            for b in v.to_bits().to_le_bytes() {
-                h ^= b as u64;
-                h = h.wrapping_mul(0x0000_0100_0000_01b3);
-            }
+            fnv1a(&mut h, &v.to_bits().to_le_bytes());
         }
     }
     h

@@ -6,7 +6,7 @@
 //! change of the numerics: `EMT_BLESS=1 cargo test -p emt-cli --release --test e2e determinism -- --nocapture`
 //! prints the new table (and skips only the golden comparison); paste it below and say why in the commit.
 
-use crate::util::{emt, repo_root, run, scratch};
+use crate::util::{emt, fnv1a, repo_root, run, scratch, FNV_OFFSET};
 use std::path::Path;
 
 /// (netlist file name, FNV-1a hash of header + sample bits, number of samples). Generated with
@@ -18,13 +18,6 @@ const GOLDEN: &[(&str, u64, usize)] = &[
     ("c_rl_fault.cir", 0x2adc3be2bcbed29d, 1400007),
     ("d_hbridge_pwm.cir", 0xd30de673374ab28b, 1000005),
 ];
-
-fn fnv1a(h: &mut u64, bytes: &[u8]) {
-    for &b in bytes {
-        *h ^= b as u64;
-        *h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-}
 
 /// Simulate `netlist` with `threads` rayon threads; (hash, samples).
 fn hash_run(netlist: &Path, threads: usize, tag: &str) -> (u64, usize) {
@@ -45,7 +38,7 @@ fn hash_run(netlist: &Path, threads: usize, tag: &str) -> (u64, usize) {
     );
     let text = std::fs::read_to_string(&out).expect("read output");
     let mut lines = text.lines();
-    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    let mut h = FNV_OFFSET;
     fnv1a(&mut h, lines.next().expect("header").as_bytes());
     let mut n = 0;
     for (k, line) in lines.enumerate() {

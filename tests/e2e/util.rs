@@ -59,3 +59,15 @@ pub const SHORT: [&str; 12] = [
     "--set",
     "thd.cycles=5",
 ];
+
+/// FNV-1a (64 bit) offset basis: the hash of nothing.
+pub const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// Fold `bytes` into the FNV-1a (64 bit) hash `h` (the determinism hashes of the e2e tests; the same
+/// hash as `emt_cases::dvr::waveform_hash`, written here independently of the code under test).
+pub fn fnv1a(h: &mut u64, bytes: &[u8]) {
+    for &b in bytes {
+        *h ^= b as u64;
+        *h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+}
