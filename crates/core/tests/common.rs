@@ -1,5 +1,19 @@
-//! Helpers shared by the integration tests: phasor extraction by a one-cycle DFT.
+//! Helpers shared by the integration tests: sinusoidal sources and phasor extraction by a one-cycle DFT.
 #![allow(dead_code)]
+
+use emt_core::Waveform;
+
+/// A sinusoidal source `vpk sin(2 pi f t + phase_deg)` (V or A peak, Hz, degrees), no offset or delay.
+pub fn sine(vpk: f64, f: f64, phase_deg: f64) -> Waveform {
+    Waveform::Sin {
+        vo: 0.0,
+        va: vpk,
+        freq: f,
+        td: 0.0,
+        theta: 0.0,
+        phase_deg,
+    }
+}
 
 /// Fundamental phasor (peak amplitude, phase in rad, sine reference) of `y` sampled at `t` over the
 /// window [t0, t0 + 1/f), using the trapezoid-free rectangular DFT over whole samples.

@@ -2,20 +2,11 @@
 //! MNA formulation (`SimOptions::supernodes = false`) for chains of sources, switching devices, current
 //! sources and an island coupled only through a transformer.
 
+mod common;
+use common::sine;
 use emt_core::*;
 
 const G: NodeId = NodeId::GROUND;
-
-fn sine(vpk: f64, f: f64, ph: f64) -> Waveform {
-    Waveform::Sin {
-        vo: 0.0,
-        va: vpk,
-        freq: f,
-        td: 0.0,
-        theta: 0.0,
-        phase_deg: ph,
-    }
-}
 
 #[test]
 fn floating_dc_source_between_two_resistors() {

@@ -11,23 +11,12 @@ use std::f64::consts::PI;
 
 const G: NodeId = NodeId::GROUND;
 
-fn sine(vpk: f64, f: f64) -> Waveform {
-    Waveform::Sin {
-        vo: 0.0,
-        va: vpk,
-        freq: f,
-        td: 0.0,
-        theta: 0.0,
-        phase_deg: 0.0,
-    }
-}
-
 #[test]
 fn half_wave_rectifier_average_and_conduction_angle() {
     let (vp, f, vf, ron, r) = (100.0, 50.0, 0.7, 0.01, 10.0);
     let mut c = Circuit::new();
     let (a, k) = (c.node("a"), c.node("k"));
-    c.add_voltage_source("V1", a, G, sine(vp, f)).unwrap();
+    c.add_voltage_source("V1", a, G, sine(vp, f, 0.0)).unwrap();
     let d = c
         .add_diode("D1", a, k, DiodeModel { ron, roff: 1e8, vf })
         .unwrap();
@@ -70,7 +59,7 @@ fn breaker_opens_at_current_zero() {
     let dt = 20e-6;
     let mut c = Circuit::new();
     let (a, b, m) = (c.node("a"), c.node("b"), c.node("m"));
-    c.add_voltage_source("V1", a, G, sine(vp, f)).unwrap();
+    c.add_voltage_source("V1", a, G, sine(vp, f, 0.0)).unwrap();
     let brk = c
         .add_time_switch(
             "BRK",

@@ -10,17 +10,6 @@ use std::f64::consts::PI;
 const G: NodeId = NodeId::GROUND;
 const F: f64 = 50.0;
 
-fn sine(vpk: f64, deg: f64) -> Waveform {
-    Waveform::Sin {
-        vo: 0.0,
-        va: vpk,
-        freq: F,
-        td: 0.0,
-        theta: 0.0,
-        phase_deg: deg,
-    }
-}
-
 /// Single-phase 11 kV / 400 V, 100 kVA-ish: returns (|V2| sim, |V2| phasor, phase error rad).
 fn single_phase(r_load: f64) -> (f64, f64, f64) {
     let (v1r, v2r) = (11e3, 400.0);
@@ -28,7 +17,7 @@ fn single_phase(r_load: f64) -> (f64, f64, f64) {
     let mut c = Circuit::new();
     let (p, s) = (c.node("p"), c.node("s"));
     let vpk = v1r * 2f64.sqrt();
-    c.add_voltage_source("V1", p, G, sine(vpk, 0.0)).unwrap();
+    c.add_voltage_source("V1", p, G, sine(vpk, F, 0.0)).unwrap();
     c.add_transformer(
         "T1",
         &[
