@@ -49,175 +49,333 @@ fn seconds(s: &str, what: &str) -> Result<f64, Exit> {
 }
 
 /// The CSV text: header `time,probe...`, then one row per step from TSTART, numbers with at least 10
-/// significant digits (exact round trip).
-struct CsvOut<W: Write> {
-    out: W,
-    line: Vec<u8>,
-    num: ryu::Buffer,
+/// significant digits (exact round trip) by [`push_num`], a block of rows at a time by
+/// [`format_rows`] into one reused text buffer written with one `write_all`.
+fn write_header<W: Write>(out: &mut W, labels: &[String]) -> std::io::Result<()> {
+    let mut header = String::from("time");
+    for l in labels {
+        header.push(',');
+        if l.contains([',', '"']) {
+            header.push('"');
+            header.push_str(&l.replace('"', "\"\""));
+            header.push('"');
+        } else {
+            header.push_str(l);
+        }
+    }
+    header.push('\n');
+    out.write_all(header.as_bytes())
 }
 
-/// Append `v` with at least 10 significant digits and never fewer than needed to read back the same
-/// double: ryu's shortest round-trip text when it has 10 digits or more (`-6224.165725297748`), else
-/// those digits padded with zeros in scientific notation (`5.000000000e-1`).
-fn push_num(line: &mut Vec<u8>, v: f64, buf: &mut ryu::Buffer) {
+/// The longest number text [`push_num`] writes: zmij's longest shortest-round-trip form
+/// (`-2.2250738585072014e-308`, 24 bytes); the padded form is at most 17 bytes.
+const NUM_MAX: usize = 24;
+
+/// Copy `s` (at most 32 bytes) to `out[pos..]` with at most two fixed-size copies (no `memcpy` call
+/// for the usual 8..=32-byte number texts).
+#[inline(always)]
+fn put(out: &mut [u8], pos: usize, s: &[u8]) {
+    let n = s.len();
+    if n >= 16 {
+        out[pos..pos + 16].copy_from_slice(&s[..16]);
+        out[pos + n - 16..pos + n].copy_from_slice(&s[n - 16..]);
+    } else if n >= 8 {
+        out[pos..pos + 8].copy_from_slice(&s[..8]);
+        out[pos + n - 8..pos + n].copy_from_slice(&s[n - 8..]);
+    } else {
+        out[pos..pos + n].copy_from_slice(s);
+    }
+}
+
+/// Write `v` at `out[pos..]` and return the position after it; `out` must have [`NUM_MAX`] bytes of
+/// room from `pos`. The text has at least 10 significant digits and never fewer than needed to read
+/// back the same double: the shortest round-trip text (zmij's, which is ryu's with `e+` written `e`)
+/// when it has 10 digits or more (`-6224.165725297748`, `1.2345678901e21`), else those digits padded
+/// with zeros in scientific notation (`5.000000000e-1`). Zero is `0.000000000e0`, and non-finite
+/// values `nan`, `inf`, `-inf`.
+#[inline]
+fn push_num(out: &mut [u8], pos: usize, v: f64, buf: &mut zmij::Buffer) -> usize {
     if !v.is_finite() {
-        line.extend_from_slice(if v.is_nan() {
+        let s: &[u8] = if v.is_nan() {
             b"nan"
         } else if v > 0.0 {
             b"inf"
         } else {
             b"-inf"
-        });
-        return;
+        };
+        put(out, pos, s);
+        return pos + s.len();
     }
     if v == 0.0 {
-        line.extend_from_slice(b"0.000000000e0");
-        return;
+        put(out, pos, b"0.000000000e0");
+        return pos + 13;
     }
     let s = buf.format_finite(v).as_bytes();
-    // fastest path: no exponent (it would be in the last 5 bytes) and a nonzero leading digit, so every
-    // digit is significant, and at least 10 of them
+    let n = s.len();
     let lead = usize::from(s[0] == b'-');
-    if s.len() >= 11 + lead && s[lead] != b'0' && !s[s.len() - 5..].contains(&b'e') {
-        line.extend_from_slice(s);
-        return;
-    }
-    // fast path: ryu's text already has 10 or more significant digits (most simulated values)
-    let mut sig = 0;
-    let mut seen = false;
-    for &c in s {
-        match c {
-            b'e' | b'E' => break,
-            b'1'..=b'9' => {
-                seen = true;
-                sig += 1;
+    // 10 or more significant digits need 11 characters or more
+    if n >= 11 + lead {
+        // an exponent would be in the last 5 bytes (`e-308`)
+        match s[n - 5..].iter().position(|&c| c == b'e') {
+            // fixed notation with a nonzero leading digit: every digit is significant
+            None if s[lead] != b'0' => {
+                put(out, pos, s);
+                return pos + n;
             }
-            b'0' if seen => sig += 1,
-            _ => {}
-        }
-    }
-    if sig >= 10 {
-        line.extend_from_slice(s);
-        return;
-    }
-    let (s, neg) = match s.first() {
-        Some(b'-') => (&s[1..], true),
-        _ => (s, false),
-    };
-    let (mant, exp) = match s.iter().position(|c| *c == b'e' || *c == b'E') {
-        Some(k) => {
-            let (mut e, mut sign, mut i) = (0i32, 1i32, k + 1);
-            if s.get(i) == Some(&b'-') {
-                sign = -1;
-                i += 1;
+            // `0.000ddd`
+            None => {
+                let zeros = s[lead + 2..].iter().take_while(|&&c| c == b'0').count();
+                if n - lead - 2 - zeros >= 10 {
+                    put(out, pos, s);
+                    return pos + n;
+                }
             }
-            for &c in &s[i..] {
-                e = e * 10 + (c - b'0') as i32;
+            // `d.ddde-7` / `d.ddde+21`: digits = mantissa less the point
+            Some(i) => {
+                let e = n - 5 + i;
+                if e - lead > 10 {
+                    if s[e + 1] == b'+' {
+                        put(out, pos, &s[..=e]);
+                        put(out, pos + e + 1, &s[e + 2..]);
+                        return pos + n - 1;
+                    }
+                    put(out, pos, s);
+                    return pos + n;
+                }
             }
-            (&s[..k], sign * e)
-        }
-        None => (s, 0),
-    };
-    // digits without the point (at most 17 from ryu), and the position of the point
-    let point = mant.iter().position(|c| *c == b'.').unwrap_or(mant.len()) as i32;
-    let mut dig = [0u8; 40];
-    let mut n = 0;
-    let mut lead = 0;
-    for &c in mant {
-        if c == b'.' {
-            continue;
-        }
-        if n == 0 && c == b'0' {
-            lead += 1;
-            continue;
-        }
-        if n < dig.len() {
-            dig[n] = c;
-            n += 1;
         }
     }
-    while n > 1 && dig[n - 1] == b'0' {
-        n -= 1;
+    push_short(out, pos, v).unwrap_or_else(|| push_num_padded(out, pos, s))
+}
+
+/// 10^k for k = 0..=22, all exact in `f64`.
+const POW10: [f64; 23] = {
+    let mut p = [1.0; 23];
+    let mut k = 1;
+    while k < 23 {
+        p[k] = p[k - 1] * 10.0;
+        k += 1;
     }
-    let e10 = exp + point - 1 - lead;
-    if neg {
-        line.push(b'-');
+    p
+};
+
+/// `00`, `01`, ..., `99`.
+const DIGITS2: [[u8; 2]; 100] = {
+    let mut d = [[0u8; 2]; 100];
+    let mut k = 0;
+    while k < 100 {
+        d[k] = [b'0' + (k / 10) as u8, b'0' + (k % 10) as u8];
+        k += 1;
     }
-    line.push(dig[0]);
-    line.push(b'.');
-    line.extend_from_slice(&dig[1..n]);
-    for _ in n..10 {
-        line.push(b'0');
-    }
-    line.push(b'e');
+    d
+};
+
+/// Write `e` (|e| < 1000) as `e<digits>` or `e-<digits>` without leading zeros.
+#[inline]
+fn push_exp(out: &mut [u8], mut p: usize, e10: i32) -> usize {
+    out[p] = b'e';
+    p += 1;
     if e10 < 0 {
-        line.push(b'-');
+        out[p] = b'-';
+        p += 1;
     }
     let e = e10.unsigned_abs();
     if e >= 100 {
-        line.push(b'0' + (e / 100) as u8);
+        out[p] = b'0' + (e / 100) as u8;
+        p += 1;
     }
     if e >= 10 {
-        line.push(b'0' + (e / 10 % 10) as u8);
+        out[p] = b'0' + (e / 10 % 10) as u8;
+        p += 1;
     }
-    line.push(b'0' + (e % 10) as u8);
+    out[p] = b'0' + (e % 10) as u8;
+    p + 1
 }
 
-impl<W: Write> CsvOut<W> {
-    fn new(mut out: W, labels: &[String]) -> std::io::Result<Self> {
-        let mut header = String::from("time");
-        for l in labels {
-            header.push(',');
-            if l.contains([',', '"']) {
-                header.push('"');
-                header.push_str(&l.replace('"', "\"\""));
-                header.push('"');
-            } else {
-                header.push_str(l);
+/// `v` (finite, nonzero) in the padded form `d.ddddddddde<exp>` (10 digits) when it has at most 9
+/// significant digits, without a shortest-digit search: with `e = floor(log10 |v|)` (or one less),
+/// `r = round(|v| 10^(8-e))` is the candidate, and it is the value's digits exactly when
+/// `r / 10^(8-e)`, one correctly rounded operation on exact operands, gives back `|v|` (the
+/// decimals of 9 or 10 digits that read back as a double are unique: its rounding interval is
+/// narrower than 1e-15 relative). `None` for a value with 10 or more digits, with `e` outside
+/// -14..=29 (where 10^(8-e) is not exact), or in 8..=15 (see below).
+#[inline]
+fn push_short(out: &mut [u8], pos: usize, v: f64) -> Option<usize> {
+    let a = v.abs();
+    let bexp = ((a.to_bits() >> 52) & 0x7ff) as i64 - 1023;
+    // floor(bexp log10 2) (exact for |bexp| < 5e6); log10 |v| is in [e, e + 1 + log10 2)
+    let mut e = ((bexp * 661_971_961_083) >> 41) as i32;
+    if !(-14..=29).contains(&e) {
+        return None;
+    }
+    let k = 8 - e;
+    let (r, back) = if k >= 0 {
+        let p = POW10[k as usize];
+        let r = (a * p).round();
+        (r, r / p)
+    } else {
+        let p = POW10[(-k) as usize];
+        let r = (a / p).round();
+        (r, r * p)
+    };
+    if back != a || r >= 1e10 {
+        return None;
+    }
+    let mut r = r as u64;
+    if r >= 1_000_000_000 {
+        // e was one low: 10 digits, of which the last must be a padding zero
+        if r % 10 != 0 {
+            return None;
+        }
+        r /= 10;
+        e += 1;
+    }
+    if (8..=15).contains(&e) {
+        // an integer of 9 to 16 digits: the shortest text `123000000.0` already has 10 characters
+        // that count as digits, and is written as it is
+        return None;
+    }
+    let r = r as u32;
+    let mut p = pos;
+    if v < 0.0 {
+        out[p] = b'-';
+        p += 1;
+    }
+    let rest = (r % 100_000_000) as usize;
+    out[p] = b'0' + (r / 100_000_000) as u8;
+    out[p + 1] = b'.';
+    out[p + 2..p + 4].copy_from_slice(&DIGITS2[rest / 1_000_000]);
+    out[p + 4..p + 6].copy_from_slice(&DIGITS2[rest / 10_000 % 100]);
+    out[p + 6..p + 8].copy_from_slice(&DIGITS2[rest / 100 % 100]);
+    out[p + 8..p + 10].copy_from_slice(&DIGITS2[rest % 100]);
+    out[p + 10] = b'0';
+    Some(push_exp(out, p + 11, e))
+}
+
+/// [`push_num`] for a shortest text `s` with fewer than 10 significant digits that
+/// [`push_short`] did not take: its digits padded with zeros (also correct, if slower, for any text).
+#[inline(never)]
+fn push_num_padded(out: &mut [u8], pos: usize, s: &[u8]) -> usize {
+    let neg = s[0] == b'-';
+    let m = &s[usize::from(neg)..];
+    // significant digits (from the first nonzero one, at most 17), prefilled with the zeros of the
+    // padding; digits before the point; zeros before the first nonzero digit; where the exponent is
+    let mut dig = [b'0'; 24];
+    let (mut nd, mut point, mut zeros, mut e_at) = (0usize, None, 0i32, m.len());
+    for (i, &c) in m.iter().enumerate() {
+        match c {
+            b'.' => point = Some(i as i32),
+            b'e' => {
+                e_at = i;
+                break;
+            }
+            b'0' if nd == 0 => zeros += 1,
+            _ => {
+                dig[nd] = c;
+                nd += 1;
             }
         }
-        header.push('\n');
-        out.write_all(header.as_bytes())?;
-        Ok(CsvOut {
-            out,
-            line: Vec::with_capacity(512),
-            num: ryu::Buffer::new(),
-        })
     }
-}
-
-impl<W: Write> CsvOut<W> {
-    fn write_row(&mut self, row: &[f64]) -> std::io::Result<()> {
-        self.line.clear();
-        for (k, v) in row.iter().enumerate() {
-            if k > 0 {
-                self.line.push(b',');
+    if nd >= 10 {
+        // enough digits: the text as it is, without the `+` of a positive exponent
+        return match m[e_at..].get(1) {
+            Some(b'+') => {
+                let k = s.len() - m.len() + e_at + 1;
+                put(out, pos, &s[..k]);
+                put(out, pos + k, &s[k + 1..]);
+                pos + s.len() - 1
             }
-            push_num(&mut self.line, *v, &mut self.num);
-        }
-        self.line.push(b'\n');
-        self.out.write_all(&self.line)
+            _ => {
+                put(out, pos, s);
+                pos + s.len()
+            }
+        };
     }
+    let mut exp = 0i32;
+    if e_at < m.len() {
+        let mut i = e_at + 1;
+        let sign = match m.get(i) {
+            Some(b'-') => {
+                i += 1;
+                -1
+            }
+            Some(b'+') => {
+                i += 1;
+                1
+            }
+            _ => 1,
+        };
+        for &c in &m[i..] {
+            exp = exp * 10 + i32::from(c - b'0');
+        }
+        exp *= sign;
+    }
+    let point = point.unwrap_or(e_at as i32);
+    let mut p = pos;
+    if neg {
+        out[p] = b'-';
+        p += 1;
+    }
+    // d.ddddddddd: the digits then the prefilled zeros, 10 in all
+    out[p] = dig[0];
+    out[p + 1] = b'.';
+    out[p + 2..p + 11].copy_from_slice(&dig[1..10]);
+    push_exp(out, p + 11, exp + point - 1 - zeros)
 }
 
-/// Rows per block handed to the formatting thread.
+/// Format the rows of `block` (`width` numbers each) as CSV lines into `text` (grown as needed, never
+/// shrunk: its length is room, not content); returns the length of the text.
+fn format_rows(block: &[f64], width: usize, text: &mut Vec<u8>, num: &mut zmij::Buffer) -> usize {
+    let rows = block.len() / width.max(1);
+    let room = rows * width * (NUM_MAX + 1);
+    if text.len() < room {
+        text.resize(room, 0);
+    }
+    let mut pos = 0;
+    for row in block.chunks_exact(width) {
+        // the time: usually few digits (k dt), so the padded form is tried first
+        let t = row[0];
+        pos = match t.is_finite() && t != 0.0 {
+            true => push_short(text, pos, t).unwrap_or_else(|| push_num(text, pos, t, num)),
+            false => push_num(text, pos, t, num),
+        };
+        for &v in &row[1..] {
+            text[pos] = b',';
+            pos = push_num(text, pos + 1, v, num);
+        }
+        text[pos] = b'\n';
+        pos += 1;
+    }
+    pos
+}
+
+/// Rows per block handed to a formatting thread.
 const BLOCK_ROWS: usize = 4096;
 
-/// The simulation side of the CSV output: rows (time first) are collected in blocks and handed to a
-/// formatting thread, so that stepping and number formatting run on two cores. The file is the same as
-/// a single-threaded write; block buffers are recycled, so the step loop does not allocate once warm.
+/// Formatting threads of the CSV output: two when the machine has at least two cores (the step loop
+/// and two formatters share them: formatting 8 numbers costs about as much as a small network's step),
+/// else one. The file does not depend on it.
+fn csv_formatters() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get().min(2))
+}
+
+/// The simulation side of the CSV output: rows (time first) are collected in blocks and handed, in
+/// turn, to the formatting threads, whose texts a writer thread writes in the same turn, so that the
+/// rows stay in order and the file is the same as a single-threaded write. Block buffers are
+/// recycled, so the step loop does not allocate once warm.
 struct BlockSink<'a> {
     block: Vec<f64>,
     width: usize,
     tstart: f64,
-    tx: Option<SyncSender<Vec<f64>>>,
+    tx: Vec<SyncSender<Vec<f64>>>,
+    sent: usize,
     back: Receiver<Vec<f64>>,
     stop: &'a AtomicBool,
 }
 
 impl BlockSink<'_> {
     fn send(&mut self) -> Result<(), SinkError> {
-        if self.block.is_empty() {
+        if self.block.is_empty() || self.tx.is_empty() {
             return Ok(());
         }
         let next = self
@@ -225,12 +383,11 @@ impl BlockSink<'_> {
             .try_recv()
             .unwrap_or_else(|_| Vec::with_capacity(self.width * BLOCK_ROWS));
         let full = std::mem::replace(&mut self.block, next);
-        match &self.tx {
-            Some(tx) => tx
-                .send(full)
-                .map_err(|_| SinkError("the CSV writer stopped".into())),
-            None => Ok(()),
-        }
+        let k = self.sent % self.tx.len();
+        self.sent += 1;
+        self.tx[k]
+            .send(full)
+            .map_err(|_| SinkError("the CSV writer stopped".into()))
     }
 }
 
@@ -260,41 +417,75 @@ fn with_csv<W: Write + Send, R>(
     tstart: f64,
     body: impl FnOnce(&mut dyn Sink) -> R,
 ) -> (R, std::io::Result<W>) {
+    with_csv_threads(out, labels, tstart, csv_formatters(), body)
+}
+
+/// [`with_csv`] with `formatters` formatting threads (at least one).
+fn with_csv_threads<W: Write + Send, R>(
+    out: W,
+    labels: &[String],
+    tstart: f64,
+    formatters: usize,
+    body: impl FnOnce(&mut dyn Sink) -> R,
+) -> (R, std::io::Result<W>) {
     let width = labels.len() + 1;
-    let (tx, rx) = sync_channel::<Vec<f64>>(4);
+    let formatters = formatters.max(1);
     let (back_tx, back_rx) = channel::<Vec<f64>>();
     let stop = AtomicBool::new(false);
     std::thread::scope(|s| {
         let stop_ref = &stop;
-        let writer = s.spawn(move || -> std::io::Result<W> {
-            let mut csv = match CsvOut::new(out, labels) {
-                Ok(c) => c,
-                Err(e) => {
-                    stop_ref.store(true, Ordering::Relaxed);
-                    return Err(e);
-                }
-            };
-            let mut err: Option<std::io::Error> = None;
-            for mut block in rx {
-                if err.is_none() {
-                    for row in block.chunks_exact(width) {
-                        if let Err(e) = csv.write_row(row) {
-                            err = Some(e);
-                            stop_ref.store(true, Ordering::Relaxed);
-                            break;
-                        }
+        // formatter k: blocks k, k + F, k + 2F, ... in; their texts (buffer, length) out, in order
+        let mut block_txs = Vec::with_capacity(formatters);
+        let mut texts = Vec::with_capacity(formatters);
+        for _ in 0..formatters {
+            let (block_tx, block_rx) = sync_channel::<Vec<f64>>(2);
+            let (text_tx, text_rx) = sync_channel::<(Vec<u8>, usize)>(2);
+            let (spare_tx, spare_rx) = channel::<Vec<u8>>();
+            let back = back_tx.clone();
+            s.spawn(move || {
+                let mut num = zmij::Buffer::new();
+                for mut block in block_rx {
+                    let mut text = spare_rx.try_recv().unwrap_or_default();
+                    let len = format_rows(&block, width, &mut text, &mut num);
+                    block.clear();
+                    let _ = back.send(block);
+                    if text_tx.send((text, len)).is_err() {
+                        break;
                     }
                 }
-                block.clear();
-                let _ = back_tx.send(block);
+            });
+            block_txs.push(block_tx);
+            texts.push((text_rx, spare_tx));
+        }
+        drop(back_tx);
+        let writer = s.spawn(move || -> std::io::Result<W> {
+            let mut out = out;
+            let mut err = write_header(&mut out, labels).err();
+            if err.is_some() {
+                stop_ref.store(true, Ordering::Relaxed);
             }
+            // the texts in block order; the first formatter with nothing more ends the file
+            for k in (0..formatters).cycle() {
+                let Ok((text, len)) = texts[k].0.recv() else {
+                    break;
+                };
+                if err.is_none() {
+                    if let Err(e) = out.write_all(&text[..len]) {
+                        err = Some(e);
+                        stop_ref.store(true, Ordering::Relaxed);
+                    }
+                }
+                let _ = texts[k].1.send(text);
+            }
+            // an error stops the run at its next step; the formatters drain what was sent
+            drop(texts);
             if err.is_none() {
-                if let Err(e) = csv.out.flush() {
+                if let Err(e) = out.flush() {
                     err = Some(e);
                 }
             }
             match err {
-                None => Ok(csv.out),
+                None => Ok(out),
                 Some(e) => Err(e),
             }
         });
@@ -302,13 +493,14 @@ fn with_csv<W: Write + Send, R>(
             block: Vec::with_capacity(width * BLOCK_ROWS),
             width,
             tstart,
-            tx: Some(tx),
+            tx: block_txs,
+            sent: 0,
             back: back_rx,
             stop: stop_ref,
         };
         let r = body(&mut sink);
         let _ = sink.send();
-        drop(sink.tx.take());
+        sink.tx.clear();
         let w = writer
             .join()
             .unwrap_or_else(|_| Err(std::io::Error::other("the CSV writer thread panicked")));
@@ -770,10 +962,159 @@ mod tests {
         assert!(recorded < limit, "the sink never asked the run to stop");
     }
 
+    /// One, two or three formatting threads write the same bytes: the rows in order, the header
+    /// first, over many blocks and a last partial one.
+    #[test]
+    fn the_file_does_not_depend_on_the_formatter_count() {
+        let labels = vec!["v(a)".to_string(), "i(\"x\",y)".to_string()];
+        let rows = 3 * super::BLOCK_ROWS + 123;
+        let write = |formatters: usize| -> Vec<u8> {
+            let (n, w) = super::with_csv_threads(Vec::new(), &labels, 2e-6, formatters, |sink| {
+                let mut n = 0;
+                for k in 0..rows {
+                    let t = k as f64 * 1e-6;
+                    let v = [(t * 314.159).sin() * 8980.0, 1.0 / (k as f64 + 0.5)];
+                    if sink.record(t, &v).unwrap() {
+                        n += 1;
+                    }
+                }
+                n
+            });
+            assert_eq!(n, rows);
+            w.unwrap()
+        };
+        let one = write(1);
+        let text = std::str::from_utf8(&one).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], "time,v(a),\"i(\"\"x\"\",y)\"");
+        // rows before TSTART = 2 us are not written
+        assert_eq!(lines.len(), 1 + rows - 2);
+        assert!(lines[1].starts_with("2.000000000e-6,"), "{}", lines[1]);
+        for (k, l) in lines[1..].iter().enumerate() {
+            let t: f64 = l.split(',').next().unwrap().parse().unwrap();
+            assert_eq!(t, (k + 2) as f64 * 1e-6, "row {k}");
+        }
+        assert_eq!(write(2), one);
+        assert_eq!(write(3), one);
+    }
+
     fn fmt(v: f64) -> String {
-        let mut s = Vec::new();
-        push_num(&mut s, v, &mut ryu::Buffer::new());
+        let mut s = vec![0u8; super::NUM_MAX];
+        let n = push_num(&mut s, 0, v, &mut zmij::Buffer::new());
+        s.truncate(n);
         String::from_utf8(s).unwrap()
+    }
+
+    /// The significant digits of a number text (from the first nonzero digit, trailing zeros
+    /// dropped) and whether it has an exponent.
+    fn digits(s: &str) -> String {
+        let mant = s.trim_start_matches('-').split('e').next().unwrap();
+        let d: String = mant.chars().filter(|c| c.is_ascii_digit()).collect();
+        d.trim_start_matches('0').trim_end_matches('0').to_string()
+    }
+
+    /// Random bit patterns (every exponent and sign, subnormals included): the text reads back as
+    /// the same double, has at least 10 significant digits, and carries exactly ryu's shortest
+    /// round-trip digits (padding zeros aside); a text with 10 or more digits is ryu's own text.
+    #[test]
+    fn random_bits_round_trip_exactly_with_at_least_ten_digits() {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut ryu_buf = ryu::Buffer::new();
+        let (mut checked, mut shorts) = (0, 0);
+        for k in 0..400_000u64 {
+            // splitmix64
+            x = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = x;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^= z >> 31;
+            // every fourth value a "simulation-like" one: few digits, or a modest magnitude
+            let v = match k % 4 {
+                0 => (z % 2_000_001) as f64 / 1e6,
+                1 => f64::from_bits(z) % 1e4,
+                _ => f64::from_bits(z),
+            };
+            let s = fmt(v);
+            if !v.is_finite() {
+                assert_eq!(s, format!("{v}").to_lowercase(), "{v:?}");
+                continue;
+            }
+            let back: f64 = s.parse().unwrap_or_else(|_| panic!("{s} does not parse"));
+            if v == 0.0 {
+                assert_eq!(s, "0.000000000e0");
+                continue;
+            }
+            assert_eq!(back.to_bits(), v.to_bits(), "{v:?} -> {s}");
+            let mant = s.trim_start_matches('-').split('e').next().unwrap();
+            let sig = mant
+                .trim_start_matches(['0', '.'])
+                .chars()
+                .filter(|c| c.is_ascii_digit())
+                .count();
+            assert!(sig >= 10, "{v:?} -> {s}: {sig} significant digits");
+            let r = ryu_buf.format_finite(v);
+            assert_eq!(digits(&s), digits(r), "{v:?}: {s} vs ryu {r}");
+            if digits(r).len() >= 10 {
+                assert_eq!(s, r, "{v:?}");
+            }
+            // the time column's short-form shortcut writes the same bytes when it applies
+            let mut b = [0u8; super::NUM_MAX];
+            if let Some(n) = super::push_short(&mut b, 0, v) {
+                assert_eq!(std::str::from_utf8(&b[..n]).unwrap(), s, "{v:?}");
+                shorts += 1;
+            } else if digits(r).len() <= 9
+                && (1e-14..1e29).contains(&v.abs())
+                && !(1e8..1e16).contains(&v.abs())
+            {
+                panic!("{v:?} ({s}) has at most 9 digits but push_short missed it");
+            }
+            checked += 1;
+        }
+        assert!(checked > 390_000, "{checked}");
+        assert!(shorts > 90_000, "{shorts}");
+    }
+
+    /// Around every power of ten where the short form applies (and beyond): the shortcut, the
+    /// general path and the digit-by-digit padding of ryu's text write the same bytes.
+    #[test]
+    fn short_form_agrees_with_the_padded_ryu_text_at_the_decade_edges() {
+        let mut ryu_buf = ryu::Buffer::new();
+        let mut hits = 0;
+        for e in -17..=32 {
+            for m in [
+                "1",
+                "1.5",
+                "2.5",
+                "9.99999999",
+                "9.999999999",
+                "1.00000001",
+                "1.000000001",
+                "1.23456789",
+                "9.9",
+                "5",
+            ] {
+                for sign in ["", "-"] {
+                    let v: f64 = format!("{sign}{m}e{e}").parse().unwrap();
+                    let want = {
+                        let mut b = [0u8; super::NUM_MAX];
+                        let n =
+                            super::push_num_padded(&mut b, 0, ryu_buf.format_finite(v).as_bytes());
+                        String::from_utf8(b[..n].to_vec()).unwrap()
+                    };
+                    assert_eq!(fmt(v), want, "{v:?}");
+                    let mut b = [0u8; super::NUM_MAX];
+                    if let Some(n) = super::push_short(&mut b, 0, v) {
+                        assert_eq!(std::str::from_utf8(&b[..n]).unwrap(), want, "{v:?}");
+                        hits += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(
+            hits,
+            8 * 2 * 36,
+            "short values with e in -14..=7 or 16..=29"
+        );
     }
 
     #[test]
