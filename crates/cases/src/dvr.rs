@@ -330,6 +330,7 @@ pub fn run(name: &str, case: &DvrCase, progress: &mut dyn FnMut(f64)) -> Result<
             },
             stream: &mut [],
             keep_rows: usize::MAX,
+            profile: false,
         },
     )
 }
@@ -346,6 +347,8 @@ pub struct RunOptions<'a> {
     /// At most about this many decimated rows are kept in [`DvrOutcome::waveforms`] (evenly thinned,
     /// for figures); `usize::MAX` keeps them all.
     pub keep_rows: usize,
+    /// Time the step loop's phases ([`emt_core::SimOptions::profile`], for `--stats`).
+    pub profile: bool,
 }
 
 /// The waveform columns of a case's rows (after the time): load, pcc, injected and inverter voltages of
@@ -392,6 +395,7 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
     let v_nom = net.v_nom_pk;
     let mut opts = SimOptions::new(case.sim.dt);
     opts.cache_size = 4096;
+    opts.profile = run.profile;
     let probes_fixed: Vec<Probe> = net
         .load
         .iter()

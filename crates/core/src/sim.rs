@@ -46,11 +46,14 @@ pub struct SimOptions {
     /// supernodes (the node at one end carries the other at the source's value: no unknowns for the
     /// source; its current is recovered by KCL). Off only for testing.
     pub supernodes: bool,
+    /// Time the phases of about one step in [`PROFILE_SAMPLE`] for [`RunStats::phases`] (`--stats`).
+    /// Off by default: the clock reads cost about 5 ns per step, a tenth of a small circuit's step.
+    pub profile: bool,
 }
 
 impl SimOptions {
     /// Defaults with time step `dt` (s): interpolation on, CDA damping, 64 cached states, 64 re-solves,
-    /// every step recorded.
+    /// every step recorded, no phase profile.
     pub fn new(dt: f64) -> Self {
         SimOptions {
             dt,
@@ -61,6 +64,7 @@ impl SimOptions {
             record_every: 1,
             merge_series: true,
             supernodes: true,
+            profile: false,
         }
     }
 }
@@ -115,7 +119,8 @@ pub struct RunStats {
 /// Wall time by phase of the step loop, ns, cumulative over all `run` calls.
 ///
 /// `run_ns` and `factorise_ns` are measured on every call / every factorisation. The other phases are
-/// measured only on a pseudo-random sample of about one step in [`PROFILE_SAMPLE`] (a fixed-seed
+/// measured only with [`SimOptions::profile`] (else they stay 0), on a pseudo-random sample of about
+/// one step in [`PROFILE_SAMPLE`] (a fixed-seed
 /// generator: no aliasing with PWM or control periods) and scaled by `steps / sampled_steps`, so that
 /// the timing costs two clock reads per phase on sampled steps and one branch elsewhere; they are
 /// estimates whose statistical error shrinks with the run length. `run_ns` minus the phases is the
@@ -161,6 +166,8 @@ const NPH: usize = 7;
 /// phase; on other steps `lap` is a predictable branch. Never allocates.
 #[derive(Debug, Clone)]
 struct Prof {
+    /// Sample steps at all ([`SimOptions::profile`]).
+    enabled: bool,
     on: bool,
     last: Option<Instant>,
     acc: [u64; NPH],
@@ -175,7 +182,7 @@ struct Prof {
 }
 
 impl Prof {
-    fn new() -> Self {
+    fn new(enabled: bool) -> Self {
         // the clock's own cost: the smallest of a few back-to-back reads
         let mut overhead = u64::MAX;
         let mut prev = Instant::now();
@@ -185,6 +192,7 @@ impl Prof {
             prev = now;
         }
         Prof {
+            enabled,
             on: false,
             last: None,
             acc: [0; NPH],
@@ -199,6 +207,9 @@ impl Prof {
     /// Decide whether the coming step is timed (xorshift64, about 1 in `PROFILE_SAMPLE`).
     #[inline]
     fn begin_step(&mut self) {
+        if !self.enabled {
+            return;
+        }
         let mut x = self.rng;
         x ^= x << 13;
         x ^= x >> 7;
@@ -1007,6 +1018,7 @@ impl StepErr {
 
 impl Engine {
     fn build(c: &Circuit, opts: SimOptions) -> Result<Engine, CoreError> {
+        let profile = opts.profile;
         let dt = opts.dt;
         if !(dt.is_finite() && dt > 0.0) {
             return Err(CoreError::InvalidOption {
@@ -2005,7 +2017,7 @@ impl Engine {
             },
             ctrl_err: None,
             stats: RunStats::default(),
-            prof: Prof::new(),
+            prof: Prof::new(profile),
             started: false,
         };
         // initial known voltages and a first factorisation (catches singular circuits at build time)

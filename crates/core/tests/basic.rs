@@ -38,3 +38,56 @@ fn rc_step_response() {
     assert!(err < 1e-6, "max |v - v_exact| = {err:e}");
     assert!(ierr < 1e-3, "max relative current error = {ierr:e}");
 }
+
+#[test]
+fn phase_profile_only_when_asked_and_results_unchanged() {
+    // the same run with and without SimOptions::profile: bit-identical samples; the estimated phases
+    // are 0 without it, and with it about one step in PROFILE_SAMPLE is timed, the scaled phases adding
+    // up to the order of the measured loop (they are sampled estimates, so not exactly)
+    let run = |profile: bool| {
+        let (c, b, _) = rc_circuit();
+        let mut o = SimOptions::new(1e-6);
+        o.profile = profile;
+        let mut sim = Simulation::new(c, o).unwrap();
+        sim.add_probe(Probe::Voltage(b, NodeId::GROUND));
+        let mut sink = VecSink::new();
+        let st = sim.run(20e-3, &mut [], &mut sink).unwrap();
+        (st, sink.values[0].clone())
+    };
+    let (off, v_off) = run(false);
+    let (on, v_on) = run(true);
+    assert!(v_off
+        .iter()
+        .zip(&v_on)
+        .all(|(a, b)| a.to_bits() == b.to_bits()));
+    let p = off.phases;
+    assert_eq!(p.sampled_steps, 0);
+    assert_eq!(
+        [
+            p.assembly_ns,
+            p.solve_ns,
+            p.update_ns,
+            p.switching_ns,
+            p.controllers_ns,
+            p.output_ns
+        ],
+        [0; 6]
+    );
+    assert!(p.run_ns > 0);
+    let p = on.phases;
+    let expect = on.steps / PROFILE_SAMPLE;
+    assert!(
+        p.sampled_steps + p.dropped_samples > expect / 2 && p.sampled_steps < expect * 2,
+        "{} sampled steps of {}",
+        p.sampled_steps,
+        on.steps
+    );
+    assert!(p.assembly_ns > 0 && p.solve_ns > 0);
+    let sum =
+        p.assembly_ns + p.solve_ns + p.update_ns + p.switching_ns + p.controllers_ns + p.output_ns;
+    assert!(
+        sum > p.run_ns / 4 && sum < 2 * p.run_ns,
+        "phases {sum} ns vs loop {} ns",
+        p.run_ns
+    );
+}

@@ -26,7 +26,7 @@ pub fn exit_of(e: Error) -> Exit {
 /// more than a second.
 /// A run needing more than `max_steps` network steps is refused before it starts.
 pub fn simulate(case: &CaseFile, bar: bool, max_steps: f64) -> Result<DvrOutcome, Exit> {
-    simulate_to(case, bar, max_steps, None)
+    simulate_to(case, bar, max_steps, None, false)
 }
 
 /// Rows kept in memory for the figures when the waveforms are streamed to files.
@@ -34,12 +34,14 @@ const FIGURE_ROWS: usize = 100_000;
 
 /// [`simulate`]; with `dir`, the waveforms stream to `dir/waveforms.csv` and `dir/waveforms.cfg` as
 /// they are produced (each renamed into place when complete, also after Ctrl-C, which stops the run:
-/// `summary.complete` is then false) and only a thinned copy stays in memory for the figures.
+/// `summary.complete` is then false) and only a thinned copy stays in memory for the figures. With
+/// `profile`, the step loop's phases are timed (`--stats`).
 pub fn simulate_to(
     case: &CaseFile,
     bar: bool,
     max_steps: f64,
     dir: Option<&Path>,
+    profile: bool,
 ) -> Result<DvrOutcome, Exit> {
     let c = dvr::load(case).map_err(exit_of)?;
     crate::exit::check_steps(
@@ -104,6 +106,7 @@ pub fn simulate_to(
                 progress: &mut go,
                 stream: &mut sinks,
                 keep_rows: FIGURE_ROWS,
+                profile,
             },
         )
         .map_err(exit_of)
@@ -342,7 +345,7 @@ pub fn run(case: &CaseFile, args: &Args) -> CmdResult {
         eprintln!("warning: {e}");
     }
     let dir = args.out.join(&case.name);
-    let out = simulate_to(case, true, args.max_steps, Some(&dir))?;
+    let out = simulate_to(case, true, args.max_steps, Some(&dir), args.stats)?;
     print_summary(&out);
     if args.stats {
         print!(

@@ -764,7 +764,9 @@ pub fn run(args: Args) -> CmdResult {
             eprintln!("warning: {}: IGBT `{}` has no `ctrl=` and no controller drives it in `emt sim`: it stays off", e.span, e.name);
         }
     }
-    let mut sim = Simulation::new(built.circuit, SimOptions::new(dt))
+    let mut sim_opts = SimOptions::new(dt);
+    sim_opts.profile = args.stats;
+    let mut sim = Simulation::new(built.circuit, sim_opts)
         .map_err(|e| Exit::bad_input(format!("{}: {e}", args.netlist.display())))?;
     for p in core_probes {
         sim.add_probe(p);

@@ -230,6 +230,7 @@ fn run_one(base: &CaseFile, point: &[(String, String)]) -> RunRow {
                 progress: &mut |_| true,
                 stream: &mut [],
                 keep_rows: 2,
+                profile: false,
             };
             let out =
                 emt_cases::dvr::run_with(&file.name, &case, opts).map_err(|e| e.to_string())?;
