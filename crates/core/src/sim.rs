@@ -840,6 +840,14 @@ impl Simulation {
         self.probes.push(p);
         let plan = match p {
             Probe::Voltage(a, b) => ProbePlan::Voltage(self.eng.node_ref(a), self.eng.node_ref(b)),
+            Probe::Current(e) => match self.eng.elem.get(e.index()) {
+                Some(ElemRef::Cur(c)) => ProbePlan::Current(*c, None),
+                Some(ElemRef::Chain { cur, sign }) => ProbePlan::Current(*cur, Some(*sign)),
+                Some(ElemRef::KnownSrc { node, sign }) => {
+                    ProbePlan::KnownSrc(self.eng.known_pos[*node as usize], *sign)
+                }
+                _ => ProbePlan::Other(p),
+            },
             _ => ProbePlan::Other(p),
         };
         self.plans.push(plan);
@@ -979,6 +987,9 @@ impl Simulation {
         for (v, p) in self.pvals.iter_mut().zip(&self.plans) {
             *v = match p {
                 ProbePlan::Voltage(a, b) => self.eng.node_ref_value(a) - self.eng.node_ref_value(b),
+                ProbePlan::Current(c, None) => self.eng.cur_value(*c),
+                ProbePlan::Current(c, Some(sign)) => sign * self.eng.cur_value(*c),
+                ProbePlan::KnownSrc(k, sign) => self.eng.known_src_current(*k as usize, *sign),
                 ProbePlan::Other(p) => self.eng.probe(*p),
             };
         }
@@ -998,9 +1009,15 @@ enum NodeRef {
     Invalid,
 }
 
+/// How a probe is evaluated, resolved once in [`Simulation::add_probe`] (the same arithmetic as
+/// [`Engine::probe`], without its look-ups).
 #[derive(Debug, Clone, Copy)]
 enum ProbePlan {
     Voltage(NodeRef, NodeRef),
+    /// An elementary branch current, times the sign of a merged chain's member.
+    Current(Cur, Option<f64>),
+    /// The current of the known-node source `known[k]`, with the element's sign.
+    KnownSrc(u32, f64),
     Other(Probe),
 }
 
@@ -2773,12 +2790,7 @@ impl Engine {
             Some(ElemRef::Cur(c)) => self.cur_value(*c),
             Some(ElemRef::Chain { cur, sign }) => sign * self.cur_value(*cur),
             Some(ElemRef::KnownSrc { node, sign }) => {
-                let k = self.known_pos[*node as usize] as usize;
-                let s: f64 = self.known_inc[k]
-                    .iter()
-                    .map(|&(c, sg)| sg * self.cur_value(c))
-                    .sum();
-                -sign * s
+                self.known_src_current(self.known_pos[*node as usize] as usize, *sign)
             }
             Some(ElemRef::OffSrc { k }) => self.off_current(*k as usize),
             Some(ElemRef::Switch(k)) => self.sw_current(&self.cur.x, *k as usize),
@@ -2808,6 +2820,17 @@ impl Engine {
             }
             _ => f64::NAN,
         }
+    }
+
+    /// Current of the source fixing known node `known[k]` (KCL over its incident branches), with the
+    /// element's `sign`.
+    #[inline]
+    fn known_src_current(&self, k: usize, sign: f64) -> f64 {
+        let s: f64 = self.known_inc[k]
+            .iter()
+            .map(|&(c, sg)| sg * self.cur_value(c))
+            .sum();
+        -sign * s
     }
 
     /// Current pos->neg through the eliminated source of supernode member `k`, A: KCL at its node over
