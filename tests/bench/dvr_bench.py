@@ -8,7 +8,13 @@ factorisations and cache hits, and the step loop's profile by phase of the media
 factorisation measured, the other phases sampled, see docs/performance.md). Target (issue 9): case 1
 at most 1 s of wall time per simulated second on one core.
 
+With --network, a last row runs the cases' network alone: `emt sim netlists/dvr/system.cir --tstop 1.1
+--stats` (the same netlist with its defaults: no controller, so the bypass stays closed and the DVR is
+idle). It separates what the network costs per step from the controller, the switching of the
+inverter and the case runner's recording.
+
 Usage: python3 tests/bench/dvr_bench.py [--emt PATH] [--runs N] [--cases 1,2,3,4] [--set KEY=VALUE ...]
+       [--network]
 (build first: cargo build --release -p emt-cli; the default binary is target/release/emt, or
 $CARGO_TARGET_DIR/release/emt when that variable is set).
 """
@@ -30,21 +36,23 @@ PHASE = re.compile(r"^\s+(.+?)\s+([\d.]+)\s+([\d.]+)%\s+([\d.]+)$")
 
 
 
-def run_case(emt, case, out, sets):
-    cmd = [emt, "run", case, "-o", out, "--stats"]
-    for s in sets:
-        cmd += ["--set", s]
+def run_case(emt, case, out, sets, cmd=None):
+    if cmd is None:
+        cmd = [emt, "run", case, "-o", out, "--stats"]
+        for s in sets:
+            cmd += ["--set", s]
     c0 = cpu_children()
     t0 = time.perf_counter()
     r = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
     if r.returncode != 0:
         sys.exit(f"failed ({r.returncode}): {' '.join(cmd)}\n{r.stdout[-2000:]}{r.stderr[-2000:]}")
-    m, s, n = LOOP.search(r.stdout), STATES.search(r.stdout), NET.search(r.stdout)
+    text = r.stdout + r.stderr
+    m, s, n = LOOP.search(text), STATES.search(text), NET.search(text)
     if not (m and s and n):
-        sys.exit(f"no --stats table in the output of {' '.join(cmd)}:\n{r.stdout}")
+        sys.exit(f"no --stats table in the output of {' '.join(cmd)}:\n{text}")
     phases = []
-    for line in r.stdout.splitlines():
+    for line in text.splitlines():
         p = PHASE.match(line)
         if p and not line.strip().startswith("step loop"):
             phases.append((p.group(1), float(p.group(4)), float(p.group(3))))
@@ -60,6 +68,8 @@ def main():
     ap = parser(__doc__)
     ap.add_argument("--cases", default="1,2,3,4")
     ap.add_argument("--set", action="append", default=[], help="passed to emt run --set")
+    ap.add_argument("--network", action="store_true",
+                    help="add a row for the network alone (emt sim netlists/dvr/system.cir, DVR idle)")
     a = ap.parse_args()
     a.emt = os.path.abspath(a.emt)
     check_tools(a.emt, ngspice=False)
@@ -68,15 +78,21 @@ def main():
           f" | {'unk':>4} {'nnz':>5} {'fact':>6} {'hits':>7}")
     profiles = []
     with tempfile.TemporaryDirectory() as tmp:
+        jobs = []
         for k in a.cases.split(","):
             paths = sorted(glob.glob(os.path.join(ROOT, "cases", f"case{k}_*.toml")))
             if not paths:
                 sys.exit(f"no cases/case{k}_*.toml")
-            runs = [run_case(a.emt, paths[0], tmp, a.set) for _ in range(a.runs)]
+            jobs.append((os.path.basename(paths[0])[:-5], paths[0], None))
+        if a.network:
+            net = os.path.join(ROOT, "netlists", "dvr", "system.cir")
+            jobs.append(("network alone (DVR idle)", net,
+                         [a.emt, "sim", net, "--tstop", "1.1", "-o", os.path.join(tmp, "net.cfg"), "--stats"]))
+        for name, path, cmd in jobs:
+            runs = [run_case(a.emt, path, tmp, a.set, cmd) for _ in range(a.runs)]
             runs.sort(key=lambda r: r["per_sim_s"])
             med = runs[len(runs) // 2]
             md = lambda key: statistics.median(r[key] for r in runs)
-            name = os.path.basename(paths[0])[:-5]
             print(f"{name:<28} {med['sim_s']:>5.2f} {md('loop_s'):>7.3f} {md('per_sim_s'):>8.3f} {md('steps_s'):>9.0f} |"
                   f" {md('wall'):>8.3f} {md('cpu'):>8.3f} | {med['unknowns']:>4} {med['nnz']:>5} {med['fact']:>6} {med['hits']:>7}",
                   flush=True)
