@@ -387,6 +387,17 @@ impl SinGroup {
     }
 }
 
+/// A diode's event-search data: device index, terminals (a -> b, MNA indices), forward voltage (V) and
+/// on-conductance (S), copies of `sw_*[k]`.
+#[derive(Debug, Clone, Copy)]
+struct DiodeChk {
+    k: u32,
+    a: u32,
+    b: u32,
+    vf: f64,
+    gon: f64,
+}
+
 /// Elementary branch currents (a->b) used to evaluate element and source currents.
 #[derive(Debug, Clone, Copy)]
 enum Cur {
@@ -503,8 +514,9 @@ pub(crate) struct Engine {
     /// Per switch, the value slots of its conductance stamp with their signs.
     sw_slots: Vec<Vec<(usize, f64)>>,
     sw_alpha: Vec<f64>,
-    /// Devices by kind, so that event detection does not dispatch per device.
-    sw_diodes: Vec<u32>,
+    /// Devices by kind, so that event detection does not dispatch per device; the diodes with their
+    /// (constant) terminals and parameters side by side, read together on every step.
+    sw_diodes: Vec<DiodeChk>,
     sw_gates: Vec<u32>,
     sw_others: Vec<u32>,
     /// False only when no gate has a pending command (set by `set_gate`, cleared by the event scan
@@ -1989,8 +2001,15 @@ impl Engine {
             mna,
             isrc,
             sw_alpha: vec![f64::INFINITY; nsw],
-            sw_diodes: (0..nsw as u32)
-                .filter(|&k| matches!(sw_kind[k as usize], SwKind::Diode))
+            sw_diodes: (0..nsw)
+                .filter(|&k| matches!(sw_kind[k], SwKind::Diode))
+                .map(|k| DiodeChk {
+                    k: k as u32,
+                    a: sw_a[k],
+                    b: sw_b[k],
+                    vf: sw_vf[k],
+                    gon: sw_gon[k],
+                })
                 .collect(),
             sw_gates: (0..nsw as u32)
                 .filter(|&k| matches!(sw_kind[k as usize], SwKind::Gate { .. }))
@@ -2434,13 +2453,13 @@ impl Engine {
             }
         };
         let (x0, x1) = (&self.cur.x, &self.next.x);
-        for &k in &self.sw_diodes {
-            let ku = k as usize;
-            let (sa, sb) = (self.sw_a[ku] as usize, self.sw_b[ku] as usize);
+        for d in &self.sw_diodes {
+            let k = d.k;
+            let (sa, sb) = (d.a as usize, d.b as usize);
             let (v0, v1) = (x0[sa] - x0[sb], x1[sa] - x1[sb]);
-            let vf = self.sw_vf[ku];
-            if self.sw_on[ku] {
-                let g = self.sw_gon[ku];
+            let vf = d.vf;
+            if self.sw_on[k as usize] {
+                let g = d.gon;
                 let (i0, i1) = (g * (v0 - vf), g * (v1 - vf));
                 if i1 < 0.0 {
                     let a = if i0 <= 0.0 { 0.0 } else { i0 / (i0 - i1) };
