@@ -3,11 +3,12 @@
 //!
 //! # Writing (streaming)
 //! [`ComtradeWriter`] accepts one row at a time. Because the integer encodings need each channel's
-//! scaling (`a`, `b`) before the first sample can be encoded, rows are spooled as raw `f64` to a
-//! temporary file `<name>.dat.spool` beside the output; [`RowSink::finish`] then computes, per
-//! channel, `b = (max + min) / 2` and `a = (max - min) / (2 * IMAX)` from the observed range,
-//! encodes the `.dat` from the spool, writes the `.cfg` (sample count, scaling, rates) and removes
-//! the spool. The quantisation error is therefore at most `a / 2` = range / (4 * IMAX):
+//! scaling (`a`, `b`) before the first sample can be encoded, rows are spooled as raw `f64`: in
+//! memory up to 64 MiB (1.1 million rows of 7 channels), beyond that in a temporary file
+//! `.<name>.dat.tmp-<pid>.spool` beside the output, written 1 MiB at a time; [`RowSink::finish`]
+//! then computes, per channel, `b = (max + min) / 2` and `a = (max - min) / (2 * IMAX)` from the
+//! observed range, encodes the `.dat` from the spool (a block of rows at a time), writes the `.cfg`
+//! (sample count, scaling, rates) and removes the spool. The quantisation error is therefore at most `a / 2` = range / (4 * IMAX):
 //! IMAX = 99 998 (ASCII), 32 767 (BINARY), 2 147 483 647 (BINARY32); FLOAT32 stores `f32` with a = 1.
 //! Non-finite values are written as the standard's "missing" code and read back as NaN.
 //!
@@ -23,7 +24,7 @@ use crate::error::{io_err, Error, Result};
 use crate::waveform::{check_row, Channel, Waveform};
 use crate::writer::{ChannelSpec, RowSink};
 use std::fs::File;
-use std::io::{BufReader, BufWriter, Read, Write};
+use std::io::{BufReader, Read, Seek, Write};
 use std::path::{Path, PathBuf};
 
 /// The standard revision written in the `.cfg`.
@@ -254,11 +255,139 @@ pub fn dat_path(cfg: &Path) -> PathBuf {
     cfg.with_extension(if upper { "DAT" } else { "dat" })
 }
 
+/// The spool is kept in memory up to this many `f64` values (64 MiB).
+const SPOOL_MEM_VALUES: usize = 64 << 17;
+/// Beyond that, values go to the spool file this many at a time (1 MiB), and the `.dat` is encoded
+/// from blocks of rows of about this many values.
+const SPOOL_CHUNK_VALUES: usize = 1 << 17;
+
+/// The rows of a [`ComtradeWriter`] until `finish`: raw `f64`, time first, in memory and, past
+/// [`SPOOL_MEM_VALUES`], the older ones in a temporary file.
+struct Spool {
+    /// The values not in the file (all of them while the spool is small).
+    mem: Vec<f64>,
+    /// The spool file, once the rows outgrew the memory, and the number of values in it.
+    file: Option<(File, usize)>,
+    /// Conversion buffer for the file writes.
+    bytes: Vec<u8>,
+    /// Values kept in memory before the first spill ([`SPOOL_MEM_VALUES`]; smaller in tests).
+    mem_limit: usize,
+}
+
+impl Spool {
+    fn new() -> Self {
+        Spool {
+            mem: Vec::new(),
+            file: None,
+            bytes: Vec::new(),
+            mem_limit: SPOOL_MEM_VALUES,
+        }
+    }
+
+    fn push(&mut self, t: f64, values: &[f64], path: &Path) -> std::io::Result<()> {
+        self.mem.push(t);
+        self.mem.extend_from_slice(values);
+        let limit = if self.file.is_some() {
+            SPOOL_CHUNK_VALUES
+        } else {
+            self.mem_limit
+        };
+        if self.mem.len() >= limit {
+            self.spill(path)?;
+        }
+        Ok(())
+    }
+
+    /// Move the values in memory to the spool file (created at `path` the first time).
+    fn spill(&mut self, path: &Path) -> std::io::Result<()> {
+        if self.file.is_none() {
+            let f = std::fs::OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(true)
+                .open(path)?;
+            self.file = Some((f, 0));
+        }
+        let Some((f, n)) = self.file.as_mut() else {
+            return Ok(());
+        };
+        for chunk in self.mem.chunks(SPOOL_CHUNK_VALUES) {
+            self.bytes.clear();
+            for v in chunk {
+                self.bytes.extend_from_slice(&v.to_le_bytes());
+            }
+            f.write_all(&self.bytes)?;
+        }
+        *n += self.mem.len();
+        self.mem.clear();
+        self.mem.shrink_to(SPOOL_CHUNK_VALUES + 4096);
+        Ok(())
+    }
+
+    /// Call `each` with blocks of whole rows (`width` values each) in order: the file's, then the
+    /// memory's.
+    fn for_each_block(
+        &mut self,
+        width: usize,
+        mut each: impl FnMut(&[f64]) -> Result<()>,
+        err: impl Fn(std::io::Error) -> Error,
+    ) -> Result<()> {
+        let block = (SPOOL_CHUNK_VALUES / width).max(1) * width;
+        if let Some((f, n)) = self.file.as_mut() {
+            f.rewind().map_err(&err)?;
+            let mut rd = BufReader::with_capacity(1 << 16, &*f);
+            let mut vals = Vec::with_capacity(block);
+            let mut left = *n;
+            while left > 0 {
+                let k = left.min(block);
+                self.bytes.resize(8 * k, 0);
+                rd.read_exact(&mut self.bytes).map_err(&err)?;
+                vals.clear();
+                vals.extend(
+                    self.bytes
+                        .chunks_exact(8)
+                        .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes"))),
+                );
+                each(&vals)?;
+                left -= k;
+            }
+        }
+        for rows in self.mem.chunks(block) {
+            each(rows)?;
+        }
+        Ok(())
+    }
+}
+
+/// `y.round()` (half away from zero) as an integer, without the libm call that `f64::round` is on
+/// baseline x86-64: the same value for every finite |y| < 2^62 (the fractional part `y - trunc(y)`
+/// is exact); NaN gives 0, like `NaN as i64`.
+#[inline]
+fn round_i64(y: f64) -> i64 {
+    let t = y as i64;
+    let f = y - t as f64;
+    t + i64::from(f >= 0.5) - i64::from(f <= -0.5)
+}
+
+/// The scaled integer `round((x - b) / a)` within +-`imax` (|`imax`| < 2^62), as
+/// `((x - b) / a).round().clamp(-imax, imax)`.
+#[inline]
+fn quantise(x: f64, a: f64, b: f64, imax: f64) -> i64 {
+    // clamping first to one past the range does not change the clamped result
+    let y = ((x - b) / a).clamp(-imax - 1.0, imax + 1.0);
+    let imax = imax as i64;
+    round_i64(y).clamp(-imax, imax)
+}
+
 /// A streaming COMTRADE writer (see the module docs for the spool and the scaling).
 pub struct ComtradeWriter {
     cfg_path: PathBuf,
     spool_path: PathBuf,
-    spool: Option<BufWriter<File>>,
+    spool: Option<Spool>,
+    /// The `.dat`, under its temporary name from the start (so that an unwritable folder is an error
+    /// at creation), filled by `finish`.
+    dat: Option<AtomicFile>,
     channels: Vec<ChannelSpec>,
     opts: ComtradeOptions,
     rows: usize,
@@ -312,12 +441,13 @@ impl ComtradeWriter {
             ));
         }
         let spool_path = crate::atomic::temp_path(&dat_path(cfg_path)).with_extension("spool");
-        let f = File::create(&spool_path).map_err(io_err(cfg_path))?;
         let n = channels.len();
+        let dat = AtomicFile::create(&dat_path(cfg_path)).map_err(io_err(cfg_path))?;
         Ok(ComtradeWriter {
             cfg_path: cfg_path.to_path_buf(),
             spool_path,
-            spool: Some(BufWriter::with_capacity(1 << 16, f)),
+            spool: Some(Spool::new()),
+            dat: Some(dat),
             channels: channels.to_vec(),
             opts: opts.clone(),
             rows: 0,
@@ -331,14 +461,12 @@ impl ComtradeWriter {
     }
 
     fn finish_inner(&mut self) -> Result<()> {
-        let Some(mut spool) = self.spool.take() else {
+        let (Some(mut spool), Some(mut out)) = (self.spool.take(), self.dat.take()) else {
             return Err(Error::InvalidParameter {
                 name: "finish",
                 message: "called twice".into(),
             });
         };
-        spool.flush().map_err(io_err(&self.cfg_path))?;
-        drop(spool);
         if self.rows == 0 {
             return Err(Error::BadSample {
                 row: 0,
@@ -378,72 +506,32 @@ impl ComtradeWriter {
         let timemult: f64 = timemult_str.parse().expect("timemult literal");
         let tick = 1e-6 * timemult;
 
-        // Encode the .dat from the spool.
-        let dat = dat_path(&self.cfg_path);
-        let sp = File::open(&self.spool_path).map_err(io_err(&self.cfg_path))?;
-        let mut rd = BufReader::with_capacity(1 << 16, sp);
+        // Encode the .dat from the spool, a block of rows at a time, each written with one call.
         // Both files are written under temporary names, then the `.dat` and last the `.cfg` are
         // renamed into place (crate::atomic): a reader that finds the `.cfg` finds a complete pair.
-        let mut out = AtomicFile::create(&dat).map_err(io_err(&dat))?;
-        let mut buf = vec![0u8; 8 * (n + 1)];
-        let mut line = String::new();
-        for row in 0..self.rows {
-            rd.read_exact(&mut buf).map_err(io_err(&self.cfg_path))?;
-            let val =
-                |j: usize| f64::from_le_bytes(buf[8 * j..8 * j + 8].try_into().expect("8 bytes"));
-            let t = val(0);
-            let ts = ((t - self.first_t) / tick).round().max(0.0) as u64;
-            let sample = row as u64 + 1;
-            match fmt {
-                DataFormat::Ascii => {
-                    use std::fmt::Write as _;
-                    line.clear();
-                    let _ = write!(line, "{sample},{ts}");
-                    for i in 0..n {
-                        let x = val(i + 1);
-                        if x.is_finite() {
-                            let q = ((x - b[i]) / a[i]).round().clamp(-imax, imax) as i64;
-                            let _ = write!(line, ",{q}");
-                        } else {
-                            line.push_str(",99999");
-                        }
-                    }
-                    line.push_str("\r\n");
-                    out.write_all(line.as_bytes()).map_err(io_err(&dat))?;
-                }
-                _ => {
-                    out.write_all(&(sample as u32).to_le_bytes())
-                        .map_err(io_err(&dat))?;
-                    out.write_all(&(ts as u32).to_le_bytes())
-                        .map_err(io_err(&dat))?;
-                    for i in 0..n {
-                        let x = val(i + 1);
-                        let r = match fmt {
-                            DataFormat::Binary => {
-                                let q = if x.is_finite() {
-                                    ((x - b[i]) / a[i]).round().clamp(-imax, imax) as i16
-                                } else {
-                                    i16::MIN
-                                };
-                                out.write_all(&q.to_le_bytes())
-                            }
-                            DataFormat::Binary32 => {
-                                let q = if x.is_finite() {
-                                    ((x - b[i]) / a[i]).round().clamp(-imax, imax) as i32
-                                } else {
-                                    i32::MIN
-                                };
-                                out.write_all(&q.to_le_bytes())
-                            }
-                            _ => out.write_all(&(x as f32).to_le_bytes()),
-                        };
-                        r.map_err(io_err(&dat))?;
-                    }
-                }
-            }
-        }
+        let dat = dat_path(&self.cfg_path);
+        let first_t = self.first_t;
+        let mut row = 0u64;
+        let mut bytes = Vec::new();
+        spool.for_each_block(
+            n + 1,
+            |block| {
+                bytes.clear();
+                let enc = Encoding {
+                    fmt,
+                    a: &a,
+                    b: &b,
+                    imax,
+                    first_t,
+                    tick,
+                };
+                row = enc.block(&mut bytes, row, block);
+                out.write_all(&bytes).map_err(io_err(&dat))
+            },
+            |e| io_err(&self.cfg_path)(e),
+        )?;
         out.flush().map_err(io_err(&dat))?;
-        drop(rd);
+        drop(spool);
         let _ = std::fs::remove_file(&self.spool_path);
 
         // The .cfg.
@@ -501,7 +589,7 @@ impl ComtradeWriter {
         let mut cfg = AtomicFile::create(&self.cfg_path).map_err(io_err(&self.cfg_path))?;
         cfg.write_all(c.as_bytes())
             .map_err(io_err(&self.cfg_path))?;
-        out.commit().map_err(io_err(&dat))?;
+        out.commit_as(&dat).map_err(io_err(&dat))?;
         if let Err(e) = cfg.commit() {
             let _ = std::fs::remove_file(&dat);
             return Err(io_err(&self.cfg_path)(e));
@@ -520,12 +608,9 @@ impl RowSink for ComtradeWriter {
             });
         };
         spool
-            .write_all(&t.to_le_bytes())
+            .push(t, values, &self.spool_path)
             .map_err(io_err(&self.cfg_path))?;
         for (i, &v) in values.iter().enumerate() {
-            spool
-                .write_all(&v.to_le_bytes())
-                .map_err(io_err(&self.cfg_path))?;
             if v.is_finite() {
                 self.lo[i] = self.lo[i].min(v);
                 self.hi[i] = self.hi[i].max(v);
@@ -568,8 +653,90 @@ impl RowSink for ComtradeWriter {
 
 impl Drop for ComtradeWriter {
     fn drop(&mut self) {
-        if self.spool.take().is_some() {
+        if self.spool.take().is_some_and(|s| s.file.is_some()) {
             let _ = std::fs::remove_file(&self.spool_path);
+        }
+    }
+}
+
+/// How `.dat` records are encoded: the format, the channels' scaling `a`, `b` (value =
+/// `a * raw + b`) and the time base.
+struct Encoding<'a> {
+    fmt: DataFormat,
+    a: &'a [f64],
+    b: &'a [f64],
+    imax: f64,
+    /// Time of the first sample, s.
+    first_t: f64,
+    /// Timestamp unit, s.
+    tick: f64,
+}
+
+impl Encoding<'_> {
+    /// Append the records of the rows of `block` (time then one value per channel), numbered from
+    /// `last + 1`, to `out`; returns the last sample number. Non-finite values get the "missing" code.
+    fn block(&self, out: &mut Vec<u8>, last: u64, block: &[f64]) -> u64 {
+        let n = self.a.len();
+        let rows = block.chunks_exact(n + 1);
+        let count = rows.len() as u64;
+        let ts = |t: f64| round_i64((t - self.first_t) / self.tick).max(0) as u64;
+        let (a, b, imax) = (self.a, self.b, self.imax);
+        match self.fmt {
+            DataFormat::Ascii => {
+                for (k, r) in rows.clone().enumerate() {
+                    let _ = write!(out, "{},{}", last + 1 + k as u64, ts(r[0]));
+                    for (i, &x) in r[1..].iter().enumerate() {
+                        if x.is_finite() {
+                            let _ = write!(out, ",{}", quantise(x, a[i], b[i], imax));
+                        } else {
+                            out.extend_from_slice(b",99999");
+                        }
+                    }
+                    out.extend_from_slice(b"\r\n");
+                }
+            }
+            DataFormat::Binary => binary_records(out, block, n, last, ts, |i, x| {
+                if x.is_finite() {
+                    (quantise(x, a[i], b[i], imax) as i16).to_le_bytes()
+                } else {
+                    i16::MIN.to_le_bytes()
+                }
+            }),
+            DataFormat::Binary32 => binary_records(out, block, n, last, ts, |i, x| {
+                if x.is_finite() {
+                    (quantise(x, a[i], b[i], imax) as i32).to_le_bytes()
+                } else {
+                    i32::MIN.to_le_bytes()
+                }
+            }),
+            DataFormat::Float32 => {
+                binary_records(out, block, n, last, ts, |_, x| (x as f32).to_le_bytes())
+            }
+        }
+        last + count
+    }
+}
+
+/// Append fixed-size binary records (sample number and timestamp as `u32`, then `value(channel, x)`
+/// for each of the `n` values) for the rows of `block`, numbered from `last + 1`, written in place.
+#[inline]
+fn binary_records<const SIZE: usize>(
+    out: &mut Vec<u8>,
+    block: &[f64],
+    n: usize,
+    last: u64,
+    ts: impl Fn(f64) -> u64,
+    value: impl Fn(usize, f64) -> [u8; SIZE],
+) {
+    let rec = 8 + SIZE * n;
+    let rows = block.chunks_exact(n + 1);
+    let start = out.len();
+    out.resize(start + rec * rows.len(), 0);
+    for (k, (r, d)) in rows.zip(out[start..].chunks_exact_mut(rec)).enumerate() {
+        d[..4].copy_from_slice(&((last + 1 + k as u64) as u32).to_le_bytes());
+        d[4..8].copy_from_slice(&(ts(r[0]) as u32).to_le_bytes());
+        for (i, (&x, v)) in r[1..].iter().zip(d[8..].chunks_exact_mut(SIZE)).enumerate() {
+            v.copy_from_slice(&value(i, x));
         }
     }
 }
@@ -1139,6 +1306,93 @@ mod tests {
                 err <= tol.max(1e-12 * hi.abs()),
                 "{format:?} ch{i}: err {err} > {tol}"
             );
+        }
+    }
+
+    /// The libm-free rounding is `f64::round` exactly: halves, near-halves, negatives, large values.
+    #[test]
+    fn quantise_is_round_then_clamp() {
+        let mut vals = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            0.49999999999999994,
+            -0.49999999999999994,
+        ];
+        for k in -70_000..70_000 {
+            let x = k as f64 * 0.5;
+            // the neighbouring doubles (away from and towards zero; MSRV 1.85 has no next_up)
+            let (up, down) = (
+                f64::from_bits(x.to_bits() + 1),
+                f64::from_bits(x.to_bits().max(1) - 1),
+            );
+            vals.extend([x, up, down]);
+        }
+        let mut z = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..200_000 {
+            z ^= z << 13;
+            z ^= z >> 7;
+            z ^= z << 17;
+            vals.push((z >> 11) as f64 / (1u64 << 53) as f64 * 80_000.0 - 40_000.0);
+        }
+        vals.extend([
+            1e300,
+            -1e300,
+            f64::MAX,
+            4.5e15,
+            -4.5e15,
+            2f64.powi(60) + 0.0,
+        ]);
+        for &y in &vals {
+            if y.abs() < 2f64.powi(62) {
+                assert_eq!(round_i64(y), y.round() as i64, "{y:?}");
+            }
+            for imax in [
+                DataFormat::Ascii.imax(),
+                DataFormat::Binary.imax(),
+                DataFormat::Binary32.imax(),
+            ] {
+                let want = y.round().clamp(-imax, imax) as i64;
+                assert_eq!(quantise(y, 1.0, 0.0, imax), want, "{y:?} {imax}");
+            }
+        }
+        assert_eq!(round_i64(f64::NAN), 0);
+    }
+
+    /// A spool too large for memory goes to its temporary file and back: the same `.cfg` and
+    /// `.dat` bytes as an in-memory spool, and no spool file left.
+    #[test]
+    fn a_spilled_spool_writes_the_same_files() {
+        let w = sample(false);
+        let specs: Vec<ChannelSpec> = w
+            .channels
+            .iter()
+            .map(|c| ChannelSpec::new(c.name.clone(), c.unit.clone()))
+            .collect();
+        for format in [DataFormat::Binary, DataFormat::Ascii, DataFormat::Float32] {
+            let opts = ComtradeOptions {
+                format,
+                ..Default::default()
+            };
+            let mut files = Vec::new();
+            for limit in [SPOOL_MEM_VALUES, 1000] {
+                let p = tmp(&format!("spill_{}_{limit}.cfg", format.name()));
+                let mut cw = ComtradeWriter::create(&p, &specs, &opts).unwrap();
+                cw.spool.as_mut().unwrap().mem_limit = limit;
+                crate::writer::write_all(&mut cw, &w).unwrap();
+                assert_eq!(cw.spool.as_ref().unwrap().file.is_some(), limit == 1000);
+                cw.finish().unwrap();
+                assert!(!cw.spool_path.exists());
+                files.push((
+                    std::fs::read(&p).unwrap(),
+                    std::fs::read(dat_path(&p)).unwrap(),
+                ));
+            }
+            assert_eq!(files[0], files[1], "{}", format.name());
         }
     }
 

@@ -359,10 +359,10 @@ fn csv_formatters() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get().min(2))
 }
 
-/// The simulation side of the CSV output: rows (time first) are collected in blocks and handed, in
-/// turn, to the formatting threads, whose texts a writer thread writes in the same turn, so that the
-/// rows stay in order and the file is the same as a single-threaded write. Block buffers are
-/// recycled, so the step loop does not allocate once warm.
+/// The simulation side of the output: rows (time first) are collected in blocks and handed, in turn,
+/// to the receiving threads (CSV: the formatters, whose texts a writer thread writes in the same turn,
+/// so that the rows stay in order and the file is the same as a single-threaded write; COMTRADE: the
+/// spool thread). Block buffers are recycled, so the step loop does not allocate once warm.
 struct BlockSink<'a> {
     block: Vec<f64>,
     width: usize,
@@ -508,10 +508,59 @@ fn with_csv_threads<W: Write + Send, R>(
     })
 }
 
-/// COMTRADE rows through emt-analysis's streaming writer.
-struct CfgOut {
+/// Run `body` with a sink whose rows (from `tstart`) a second thread passes to the COMTRADE writer
+/// `w` (which spools them for the `.dat`), in blocks as for the CSV output, so that the step loop only
+/// copies each row once. Returns the body's result and the writer, to be finished, or its first
+/// error (the writer is then dropped: no file is left).
+fn with_cfg<R>(
     w: ComtradeWriter,
+    width: usize,
     tstart: f64,
+    body: impl FnOnce(&mut dyn Sink) -> R,
+) -> (R, Result<ComtradeWriter, String>) {
+    let (tx, rx) = sync_channel::<Vec<f64>>(4);
+    let (back_tx, back_rx) = channel::<Vec<f64>>();
+    let stop = AtomicBool::new(false);
+    std::thread::scope(|s| {
+        let stop_ref = &stop;
+        let spooler = s.spawn(move || -> Result<ComtradeWriter, String> {
+            let mut w = w;
+            let mut err = None;
+            for mut block in rx {
+                if err.is_none() {
+                    for row in block.chunks_exact(width) {
+                        if let Err(e) = w.write_row(row[0], &row[1..]) {
+                            err = Some(e.to_string());
+                            stop_ref.store(true, Ordering::Relaxed);
+                            break;
+                        }
+                    }
+                }
+                block.clear();
+                let _ = back_tx.send(block);
+            }
+            match err {
+                None => Ok(w),
+                Some(e) => Err(e),
+            }
+        });
+        let mut sink = BlockSink {
+            block: Vec::with_capacity(width * BLOCK_ROWS),
+            width,
+            tstart,
+            tx: vec![tx],
+            sent: 0,
+            back: back_rx,
+            stop: stop_ref,
+        };
+        let r = body(&mut sink);
+        let _ = sink.send();
+        sink.tx.clear();
+        let w = spooler
+            .join()
+            .unwrap_or_else(|_| Err("the COMTRADE spool thread panicked".into()));
+        (r, w)
+    })
 }
 
 /// Stops the run at the first recorded step after Ctrl-C (`crate::interrupt`), after passing that
@@ -573,18 +622,6 @@ fn run_to_end(
         Err(e) => Ending::Failed(format!("simulation failed after {reached}: {e}")),
     };
     (r, ending)
-}
-
-impl Sink for CfgOut {
-    fn record(&mut self, t: f64, values: &[f64]) -> Result<bool, SinkError> {
-        if t < self.tstart {
-            return Ok(true);
-        }
-        self.w
-            .write_row(t, values)
-            .map_err(|e| SinkError(e.to_string()))?;
-        Ok(true)
-    }
 }
 
 /// The `--stats` table of `emt sim` and `emt run`: speed, solver counts and the step loop's profile by
@@ -852,16 +889,18 @@ pub fn run(args: Args) -> CmdResult {
                 .collect();
             let w = ComtradeWriter::create(path, &specs, &ComtradeOptions::default())
                 .map_err(|e| cannot_create(path, &e))?;
-            let mut sink = CfgOut { w, tstart };
-            let (r, ending) = run_to_end(&mut sim, tstop, &mut controllers, &mut sink);
+            let ((r, ending), w) = with_cfg(w, labels.len() + 1, tstart, |sink| {
+                run_to_end(&mut sim, tstop, &mut controllers, sink)
+            });
+            let mut w = w.map_err(|e| write_failed(path, &e))?;
             let written = match &ending {
                 Ending::Complete => {
-                    sink.w.finish().map_err(|e| write_failed(path, &e))?;
+                    w.finish().map_err(|e| write_failed(path, &e))?;
                     path.to_path_buf()
                 }
                 Ending::Interrupted(note) | Ending::Failed(note) => {
                     let p = partial_path(path);
-                    match sink.w.finish_partial(&p, note) {
+                    match w.finish_partial(&p, note) {
                         Ok(()) => p,
                         // No rows yet (stopped before the first sample): nothing to keep.
                         Err(emt_analysis::Error::BadSample { .. }) => {
