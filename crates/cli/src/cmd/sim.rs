@@ -417,15 +417,22 @@ fn with_csv<W: Write + Send, R>(
     tstart: f64,
     body: impl FnOnce(&mut dyn Sink) -> R,
 ) -> (R, std::io::Result<W>) {
-    with_csv_threads(out, labels, tstart, csv_formatters(), body)
+    with_csv_threads(out, labels, tstart, csv_formatters(), None, body)
 }
 
-/// [`with_csv`] with `formatters` formatting threads (at least one).
+/// Bytes of CSV text between two early syncs of the file being written (see [`with_csv_threads`]).
+const SYNC_EVERY: usize = 16 << 20;
+
+/// [`with_csv`] with `formatters` formatting threads (at least one). With `synced`, the path of the
+/// file that `out` writes, a thread asks the kernel every [`SYNC_EVERY`] bytes to write the file's
+/// data to disk (`fdatasync`) while the run goes on, so that the sync before the final rename
+/// (`AtomicFile::commit`) finds little left to do; errors of these early syncs are left to that one.
 fn with_csv_threads<W: Write + Send, R>(
     out: W,
     labels: &[String],
     tstart: f64,
     formatters: usize,
+    synced: Option<&Path>,
     body: impl FnOnce(&mut dyn Sink) -> R,
 ) -> (R, std::io::Result<W>) {
     let width = labels.len() + 1;
@@ -434,6 +441,17 @@ fn with_csv_threads<W: Write + Send, R>(
     let stop = AtomicBool::new(false);
     std::thread::scope(|s| {
         let stop_ref = &stop;
+        // at most one sync request waits; more while a sync runs are dropped (the next one covers them)
+        let (sync_tx, sync_rx) = sync_channel::<()>(1);
+        let sync_tx = synced.and_then(|path| {
+            let f = std::fs::File::open(path).ok()?;
+            s.spawn(move || {
+                for () in sync_rx {
+                    let _ = f.sync_data();
+                }
+            });
+            Some(sync_tx)
+        });
         // formatter k: blocks k, k + F, k + 2F, ... in; their texts (buffer, length) out, in order
         let mut block_txs = Vec::with_capacity(formatters);
         let mut texts = Vec::with_capacity(formatters);
@@ -465,6 +483,7 @@ fn with_csv_threads<W: Write + Send, R>(
                 stop_ref.store(true, Ordering::Relaxed);
             }
             // the texts in block order; the first formatter with nothing more ends the file
+            let mut unsynced = 0;
             for k in (0..formatters).cycle() {
                 let Ok((text, len)) = texts[k].0.recv() else {
                     break;
@@ -474,9 +493,17 @@ fn with_csv_threads<W: Write + Send, R>(
                         err = Some(e);
                         stop_ref.store(true, Ordering::Relaxed);
                     }
+                    unsynced += len;
+                    if unsynced >= SYNC_EVERY {
+                        if let Some(tx) = &sync_tx {
+                            let _ = tx.try_send(());
+                        }
+                        unsynced = 0;
+                    }
                 }
                 let _ = texts[k].1.send(text);
             }
+            drop(sync_tx);
             // an error stops the run at its next step; the formatters drain what was sent
             drop(texts);
             if err.is_none() {
@@ -852,9 +879,11 @@ pub fn run(args: Args) -> CmdResult {
         }
         (Some(path), Some("csv")) => {
             let f = AtomicFile::create(path).map_err(|e| cannot_create(path, &e))?;
-            let ((r, ending), w) = with_csv(f, &labels, tstart, |sink| {
-                run_to_end(&mut sim, tstop, &mut controllers, sink)
-            });
+            let tmp = emt_analysis::atomic::temp_path(path);
+            let ((r, ending), w) =
+                with_csv_threads(f, &labels, tstart, csv_formatters(), Some(&tmp), |sink| {
+                    run_to_end(&mut sim, tstop, &mut controllers, sink)
+                });
             // On a write error the writer thread dropped the file: its temporary name is gone.
             let mut f = w.map_err(|e| write_failed(path, &e))?;
             let written = match &ending {
@@ -1010,17 +1039,18 @@ mod tests {
         let labels = vec!["v(a)".to_string(), "i(\"x\",y)".to_string()];
         let rows = 3 * super::BLOCK_ROWS + 123;
         let write = |formatters: usize| -> Vec<u8> {
-            let (n, w) = super::with_csv_threads(Vec::new(), &labels, 2e-6, formatters, |sink| {
-                let mut n = 0;
-                for k in 0..rows {
-                    let t = k as f64 * 1e-6;
-                    let v = [(t * 314.159).sin() * 8980.0, 1.0 / (k as f64 + 0.5)];
-                    if sink.record(t, &v).unwrap() {
-                        n += 1;
+            let (n, w) =
+                super::with_csv_threads(Vec::new(), &labels, 2e-6, formatters, None, |sink| {
+                    let mut n = 0;
+                    for k in 0..rows {
+                        let t = k as f64 * 1e-6;
+                        let v = [(t * 314.159).sin() * 8980.0, 1.0 / (k as f64 + 0.5)];
+                        if sink.record(t, &v).unwrap() {
+                            n += 1;
+                        }
                     }
-                }
-                n
-            });
+                    n
+                });
             assert_eq!(n, rows);
             w.unwrap()
         };
