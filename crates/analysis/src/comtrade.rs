@@ -26,6 +26,7 @@ use crate::writer::{ChannelSpec, RowSink};
 use std::fs::File;
 use std::io::{BufReader, Read, Seek, Write};
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{channel, sync_channel};
 
 /// The standard revision written in the `.cfg`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -325,15 +326,14 @@ impl Spool {
         Ok(())
     }
 
-    /// Call `each` with blocks of whole rows (`width` values each) in order: the file's, then the
-    /// memory's.
-    fn for_each_block(
+    /// Call `each` with the rows in the spool file (if any) in order, in blocks of `block` values
+    /// (whole rows); the rows in memory follow them, in `self.mem`.
+    fn for_each_file_block(
         &mut self,
-        width: usize,
+        block: usize,
         mut each: impl FnMut(&[f64]) -> Result<()>,
         err: impl Fn(std::io::Error) -> Error,
     ) -> Result<()> {
-        let block = (SPOOL_CHUNK_VALUES / width).max(1) * width;
         if let Some((f, n)) = self.file.as_mut() {
             f.rewind().map_err(&err)?;
             let mut rd = BufReader::with_capacity(1 << 16, &*f);
@@ -352,9 +352,6 @@ impl Spool {
                 each(&vals)?;
                 left -= k;
             }
-        }
-        for rows in self.mem.chunks(block) {
-            each(rows)?;
         }
         Ok(())
     }
@@ -506,30 +503,81 @@ impl ComtradeWriter {
         let timemult: f64 = timemult_str.parse().expect("timemult literal");
         let tick = 1e-6 * timemult;
 
-        // Encode the .dat from the spool, a block of rows at a time, each written with one call.
-        // Both files are written under temporary names, then the `.dat` and last the `.cfg` are
-        // renamed into place (crate::atomic): a reader that finds the `.cfg` finds a complete pair.
+        // Encode the .dat from the spool, a block of rows at a time, each written with one call
+        // by a writer thread (the second half of the rows in memory is encoded meanwhile by another
+        // thread, then written at once). Both files are written under temporary names, then the
+        // `.dat` and last the `.cfg` are renamed into place (crate::atomic): a reader that finds the
+        // `.cfg` finds a complete pair.
         let dat = dat_path(&self.cfg_path);
-        let first_t = self.first_t;
-        let mut row = 0u64;
-        let mut bytes = Vec::new();
-        spool.for_each_block(
-            n + 1,
-            |block| {
-                bytes.clear();
-                let enc = Encoding {
-                    fmt,
-                    a: &a,
-                    b: &b,
-                    imax,
-                    first_t,
-                    tick,
-                };
-                row = enc.block(&mut bytes, row, block);
-                out.write_all(&bytes).map_err(io_err(&dat))
-            },
-            |e| io_err(&self.cfg_path)(e),
-        )?;
+        let enc = Encoding {
+            fmt,
+            a: &a,
+            b: &b,
+            imax,
+            first_t: self.first_t,
+            tick,
+        };
+        let enc = &enc;
+        let width = n + 1;
+        let block = (SPOOL_CHUNK_VALUES / width).max(1) * width;
+        let cfg_path = &self.cfg_path;
+        let mut out = std::thread::scope(|s| -> Result<AtomicFile> {
+            let (tx, rx) = sync_channel::<Vec<u8>>(4);
+            let (back_tx, back_rx) = channel::<Vec<u8>>();
+            let writer = s.spawn(move || -> std::io::Result<AtomicFile> {
+                let mut err = None;
+                for buf in rx {
+                    if err.is_none() {
+                        err = out.write_all(&buf).err();
+                    }
+                    let _ = back_tx.send(buf);
+                }
+                match err {
+                    None => out.flush().map(|()| out),
+                    Some(e) => Err(e),
+                }
+            });
+            let mut row = 0u64;
+            let encode_send = |rows: &[f64], row: &mut u64| {
+                let mut buf = back_rx.try_recv().unwrap_or_default();
+                buf.clear();
+                *row = enc.block(&mut buf, *row, rows);
+                // a send fails only if the writer is gone: its join below gives the reason
+                let _ = tx.send(buf);
+            };
+            spool.for_each_file_block(
+                block,
+                |rows| {
+                    encode_send(rows, &mut row);
+                    Ok(())
+                },
+                |e| io_err(cfg_path)(e),
+            )?;
+            let mem_rows = spool.mem.len() / width;
+            let (first, second) = if mem_rows >= 4 * (block / width) {
+                spool.mem.split_at(mem_rows / 2 * width)
+            } else {
+                (&spool.mem[..], &[][..])
+            };
+            let second_from = row + (first.len() / width) as u64;
+            let helper = s.spawn(move || {
+                let mut buf = Vec::new();
+                enc.block(&mut buf, second_from, second);
+                buf
+            });
+            for rows in first.chunks(block) {
+                encode_send(rows, &mut row);
+            }
+            let rest = helper.join().unwrap_or_default();
+            if !rest.is_empty() {
+                let _ = tx.send(rest);
+            }
+            drop(tx);
+            writer
+                .join()
+                .unwrap_or_else(|_| Err(std::io::Error::other("the .dat writer thread panicked")))
+                .map_err(io_err(&dat))
+        })?;
         out.flush().map_err(io_err(&dat))?;
         drop(spool);
         let _ = std::fs::remove_file(&self.spool_path);
@@ -1361,6 +1409,38 @@ mod tests {
             }
         }
         assert_eq!(round_i64(f64::NAN), 0);
+    }
+
+    /// Enough rows in memory for the `.dat` to be encoded on two threads (the second half by a
+    /// helper): the same bytes as the sequential encoding of the same rows from a spilled spool.
+    #[test]
+    fn the_two_thread_encoding_writes_the_same_dat() {
+        let specs = [ChannelSpec::new("a", "V"), ChannelSpec::new("b", "A")];
+        // block = SPOOL_CHUNK_VALUES / 3 rows: more than 4 blocks in memory
+        let rows = 5 * SPOOL_CHUNK_VALUES / 3 + 17;
+        let mut files = Vec::new();
+        for limit in [SPOOL_MEM_VALUES, 1000] {
+            let p = tmp(&format!("split_{limit}.cfg"));
+            let mut cw = ComtradeWriter::create(&p, &specs, &ComtradeOptions::default()).unwrap();
+            cw.spool.as_mut().unwrap().mem_limit = limit;
+            for k in 0..rows {
+                let t = k as f64 * 1e-6;
+                cw.write_row(t, &[(t * 314.159).sin() * 8980.0, (k % 977) as f64])
+                    .unwrap();
+            }
+            cw.finish().unwrap();
+            files.push((
+                std::fs::read(&p).unwrap(),
+                std::fs::read(dat_path(&p)).unwrap(),
+            ));
+        }
+        assert_eq!(files[0].1.len(), rows * (8 + 2 * 2));
+        assert!(files[0] == files[1], "the .cfg/.dat differ");
+        let w = read_comtrade(&tmp(&format!("split_{SPOOL_MEM_VALUES}.cfg"))).unwrap();
+        assert_eq!(w.time.len(), rows);
+        // 16-bit samples: within a / 2 = 976 / (4 * 32767) of the value
+        let last = w.channels[1].values[rows - 1];
+        assert!((last - ((rows - 1) % 977) as f64).abs() < 0.008, "{last}");
     }
 
     /// A spool too large for memory goes to its temporary file and back: the same `.cfg` and
