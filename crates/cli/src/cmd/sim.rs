@@ -110,7 +110,12 @@ fn push_num(out: &mut [u8], pos: usize, v: f64, buf: &mut zmij::Buffer) -> usize
         put(out, pos, b"0.000000000e0");
         return pos + 13;
     }
-    let s = buf.format_finite(v).as_bytes();
+    push_text(out, pos, v, buf.format_finite(v).as_bytes())
+}
+
+/// [`push_num`] for a finite nonzero `v` whose shortest text `s` zmij has written.
+#[inline]
+fn push_text(out: &mut [u8], pos: usize, v: f64, s: &[u8]) -> usize {
     let n = s.len();
     let lead = usize::from(s[0] == b'-');
     // 10 or more significant digits need 11 characters or more
@@ -325,7 +330,16 @@ fn push_num_padded(out: &mut [u8], pos: usize, s: &[u8]) -> usize {
 
 /// Format the rows of `block` (`width` numbers each) as CSV lines into `text` (grown as needed, never
 /// shrunk: its length is room, not content); returns the length of the text.
-fn format_rows(block: &[f64], width: usize, text: &mut Vec<u8>, num: &mut zmij::Buffer) -> usize {
+///
+/// The values after the time are formatted two at a time into two buffers, both before either text
+/// is copied: the copy of a text just written by zmij (in pieces) waits for those stores to retire,
+/// and the second conversion fills that wait.
+fn format_rows(
+    block: &[f64],
+    width: usize,
+    text: &mut Vec<u8>,
+    num: &mut [zmij::Buffer; 2],
+) -> usize {
     let rows = block.len() / width.max(1);
     let room = rows * width * (NUM_MAX + 1);
     if text.len() < room {
@@ -335,13 +349,33 @@ fn format_rows(block: &[f64], width: usize, text: &mut Vec<u8>, num: &mut zmij::
     for row in block.chunks_exact(width) {
         // the time: usually few digits (k dt), so the padded form is tried first
         let t = row[0];
+        let [na, nb] = num;
         pos = match t.is_finite() && t != 0.0 {
-            true => push_short(text, pos, t).unwrap_or_else(|| push_num(text, pos, t, num)),
-            false => push_num(text, pos, t, num),
+            true => push_short(text, pos, t).unwrap_or_else(|| push_num(text, pos, t, na)),
+            false => push_num(text, pos, t, na),
         };
-        for &v in &row[1..] {
+        let mut pairs = row[1..].chunks_exact(2);
+        for xy in &mut pairs {
+            let (x, y) = (xy[0], xy[1]);
+            if x.is_finite() && y.is_finite() && x != 0.0 && y != 0.0 {
+                let (sx, sy) = (
+                    na.format_finite(x).as_bytes(),
+                    nb.format_finite(y).as_bytes(),
+                );
+                text[pos] = b',';
+                pos = push_text(text, pos + 1, x, sx);
+                text[pos] = b',';
+                pos = push_text(text, pos + 1, y, sy);
+            } else {
+                text[pos] = b',';
+                pos = push_num(text, pos + 1, x, na);
+                text[pos] = b',';
+                pos = push_num(text, pos + 1, y, nb);
+            }
+        }
+        for &v in pairs.remainder() {
             text[pos] = b',';
-            pos = push_num(text, pos + 1, v, num);
+            pos = push_num(text, pos + 1, v, na);
         }
         text[pos] = b'\n';
         pos += 1;
@@ -461,7 +495,7 @@ fn with_csv_threads<W: Write + Send, R>(
             let (spare_tx, spare_rx) = channel::<Vec<u8>>();
             let back = back_tx.clone();
             s.spawn(move || {
-                let mut num = zmij::Buffer::new();
+                let mut num = [zmij::Buffer::new(), zmij::Buffer::new()];
                 for mut block in block_rx {
                     let mut text = spare_rx.try_recv().unwrap_or_default();
                     let len = format_rows(&block, width, &mut text, &mut num);
@@ -1036,16 +1070,43 @@ mod tests {
     /// first, over many blocks and a last partial one.
     #[test]
     fn the_file_does_not_depend_on_the_formatter_count() {
-        let labels = vec!["v(a)".to_string(), "i(\"x\",y)".to_string()];
+        let labels = vec![
+            "v(a)".to_string(),
+            "i(\"x\",y)".to_string(),
+            "v(c)".to_string(),
+        ];
         let rows = 3 * super::BLOCK_ROWS + 123;
+        // the values of row k: the third column has zeros and non-finite values now and then, in
+        // either place of the pairs the formatter converts together
+        let values = |k: usize| {
+            let t = k as f64 * 1e-6;
+            let special = [
+                0.0,
+                f64::NAN,
+                f64::INFINITY,
+                -f64::INFINITY,
+                -0.0,
+                0.5,
+                1e300,
+            ];
+            let c = if k % 3 == 0 {
+                special[k / 3 % 7]
+            } else {
+                -t * 1e5
+            };
+            let a = if k % 11 == 0 {
+                special[k % 7]
+            } else {
+                (t * 314.159).sin() * 8980.0
+            };
+            [a, 1.0 / (k as f64 + 0.5), c]
+        };
         let write = |formatters: usize| -> Vec<u8> {
             let (n, w) =
                 super::with_csv_threads(Vec::new(), &labels, 2e-6, formatters, None, |sink| {
                     let mut n = 0;
                     for k in 0..rows {
-                        let t = k as f64 * 1e-6;
-                        let v = [(t * 314.159).sin() * 8980.0, 1.0 / (k as f64 + 0.5)];
-                        if sink.record(t, &v).unwrap() {
+                        if sink.record(k as f64 * 1e-6, &values(k)).unwrap() {
                             n += 1;
                         }
                     }
@@ -1057,13 +1118,14 @@ mod tests {
         let one = write(1);
         let text = std::str::from_utf8(&one).unwrap();
         let lines: Vec<&str> = text.lines().collect();
-        assert_eq!(lines[0], "time,v(a),\"i(\"\"x\"\",y)\"");
+        assert_eq!(lines[0], "time,v(a),\"i(\"\"x\"\",y)\",v(c)");
         // rows before TSTART = 2 us are not written
         assert_eq!(lines.len(), 1 + rows - 2);
         assert!(lines[1].starts_with("2.000000000e-6,"), "{}", lines[1]);
         for (k, l) in lines[1..].iter().enumerate() {
-            let t: f64 = l.split(',').next().unwrap().parse().unwrap();
-            assert_eq!(t, (k + 2) as f64 * 1e-6, "row {k}");
+            let t = (k + 2) as f64 * 1e-6;
+            let want: Vec<String> = [t].iter().chain(&values(k + 2)).map(|&v| fmt(v)).collect();
+            assert_eq!(*l, want.join(","), "row {k}");
         }
         assert_eq!(write(2), one);
         assert_eq!(write(3), one);
