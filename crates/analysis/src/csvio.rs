@@ -1,7 +1,8 @@
 //! CSV waveforms: a header row (`time,name1,name2,...`), then one row per sample, time (s) first.
 //!
 //! Lines starting with `#` are comments (golden files use them for their provenance header).
-//! Values are written in the shortest round-trip form (ryu), so a write/read cycle is exact.
+//! Values are written in the shortest round-trip form (zmij; the same text as ryu's, a positive
+//! exponent without `+`: `1e21`), so a write/read cycle is exact.
 
 use crate::atomic::AtomicFile;
 use crate::error::{io_err, Error, Result};
@@ -20,7 +21,26 @@ pub struct CsvWriter {
     n: usize,
     rows: usize,
     last_t: Option<f64>,
-    num: ryu::Buffer,
+    num: zmij::Buffer,
+    line: Vec<u8>,
+}
+
+/// Append the shortest round-trip text of `v` (`NaN`, `inf`, `-inf` for non-finite values), with a
+/// positive exponent written without `+` (`1e21`, as ryu writes it).
+fn push_shortest(line: &mut Vec<u8>, num: &mut zmij::Buffer, v: f64) {
+    let s = num.format(v).as_bytes();
+    // zmij writes an exponent `e+` only for the values of 1e16 and more
+    if v.abs() < 1e15 {
+        line.extend_from_slice(s);
+        return;
+    }
+    match s.iter().position(|&c| c == b'+') {
+        Some(k) => {
+            line.extend_from_slice(&s[..k]);
+            line.extend_from_slice(&s[k + 1..]);
+        }
+        None => line.extend_from_slice(s),
+    }
 }
 
 impl CsvWriter {
@@ -47,7 +67,8 @@ impl CsvWriter {
             n: names.len(),
             rows: 0,
             last_t: None,
-            num: ryu::Buffer::new(),
+            num: zmij::Buffer::new(),
+            line: Vec::new(),
         })
     }
 }
@@ -62,14 +83,14 @@ impl RowSink for CsvWriter {
                 message: "write after finish".into(),
             });
         };
-        out.write_all(self.num.format(t).as_bytes())
-            .map_err(io_err(p))?;
+        self.line.clear();
+        push_shortest(&mut self.line, &mut self.num, t);
         for &v in values {
-            out.write_all(b",").map_err(io_err(p))?;
-            out.write_all(self.num.format(v).as_bytes())
-                .map_err(io_err(p))?;
+            self.line.push(b',');
+            push_shortest(&mut self.line, &mut self.num, v);
         }
-        out.write_all(b"\n").map_err(io_err(p))?;
+        self.line.push(b'\n');
+        out.write_all(&self.line).map_err(io_err(p))?;
         self.rows += 1;
         self.last_t = Some(t);
         Ok(())
@@ -217,6 +238,61 @@ mod tests {
         for (a, b) in r.channels.iter().zip(&w.channels) {
             assert_eq!(a.name, b.name);
             assert_eq!(a.values, b.values);
+        }
+    }
+
+    /// The row text is ryu's shortest text of every value (random bit patterns, non-finite ones
+    /// included), and reads back as the same doubles.
+    #[test]
+    fn rows_are_ryus_shortest_text() {
+        let p = tmp("ryu.csv");
+        let mut cw = CsvWriter::create(&p, &["a", "b", "c"]).unwrap();
+        let mut ryu_buf = ryu::Buffer::new();
+        let mut want = String::from("time,a,b,c\n");
+        let mut z = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rows = Vec::new();
+        for k in 0..20_000u64 {
+            let mut vals = [0.0; 3];
+            for v in &mut vals {
+                z ^= z << 13;
+                z ^= z >> 7;
+                z ^= z << 17;
+                *v = f64::from_bits(z);
+            }
+            if k % 100 == 0 {
+                vals[1] = [
+                    f64::NAN,
+                    f64::INFINITY,
+                    -f64::INFINITY,
+                    1e21,
+                    0.0,
+                    1e16,
+                    9999999999999998.0,
+                    -1.5e16,
+                    1e15,
+                ][(k / 100 % 9) as usize];
+            }
+            let t = k as f64 * 1e-6;
+            cw.write_row(t, &vals).unwrap();
+            want.push_str(ryu_buf.format(t));
+            for v in vals {
+                want.push(',');
+                want.push_str(ryu_buf.format(v));
+            }
+            want.push('\n');
+            rows.push((t, vals));
+        }
+        cw.finish().unwrap();
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), want);
+        let r = read_csv(&p).unwrap();
+        for (k, (t, vals)) in rows.iter().enumerate() {
+            assert_eq!(r.time[k], *t);
+            for (c, v) in r.channels.iter().zip(vals) {
+                assert!(
+                    c.values[k] == *v || (v.is_nan() && c.values[k].is_nan()),
+                    "{v:?}"
+                );
+            }
         }
     }
 
