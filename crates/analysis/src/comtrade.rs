@@ -4,8 +4,9 @@
 //! # Writing (streaming)
 //! [`ComtradeWriter`] accepts one row at a time. Because the integer encodings need each channel's
 //! scaling (`a`, `b`) before the first sample can be encoded, rows are spooled as raw `f64`: in
-//! memory up to 64 MiB (1.1 million rows of 7 channels), beyond that in a temporary file
-//! `.<name>.dat.tmp-<pid>.spool` beside the output, written 1 MiB at a time; [`RowSink::finish`]
+//! memory up to 1 MiB, beyond that in a temporary file `.<name>.dat.tmp-<pid>.spool` beside the
+//! output, written 1 MiB at a time (on this project's 2-core VM a 64 MiB spool in memory was no
+//! faster than the file and cost more CPU time in page faults); [`RowSink::finish`]
 //! then computes, per channel, `b = (max + min) / 2` and `a = (max - min) / (2 * IMAX)` from the
 //! observed range, encodes the `.dat` from the spool (a block of rows at a time), writes the `.cfg`
 //! (sample count, scaling, rates) and removes the spool. The quantisation error is therefore at most `a / 2` = range / (4 * IMAX):
@@ -256,8 +257,8 @@ pub fn dat_path(cfg: &Path) -> PathBuf {
     cfg.with_extension(if upper { "DAT" } else { "dat" })
 }
 
-/// The spool is kept in memory up to this many `f64` values (64 MiB).
-const SPOOL_MEM_VALUES: usize = 64 << 17;
+/// The spool is kept in memory up to this many `f64` values (1 MiB).
+const SPOOL_MEM_VALUES: usize = 1 << 17;
 /// Beyond that, values go to the spool file this many at a time (1 MiB), and the `.dat` is encoded
 /// from blocks of rows of about this many values.
 const SPOOL_CHUNK_VALUES: usize = 1 << 17;
@@ -504,10 +505,9 @@ impl ComtradeWriter {
         let tick = 1e-6 * timemult;
 
         // Encode the .dat from the spool, a block of rows at a time, each written with one call
-        // by a writer thread (the second half of the rows in memory is encoded meanwhile by another
-        // thread, then written at once). Both files are written under temporary names, then the
-        // `.dat` and last the `.cfg` are renamed into place (crate::atomic): a reader that finds the
-        // `.cfg` finds a complete pair.
+        // by a writer thread while the next block is encoded. Both files are written under
+        // temporary names, then the `.dat` and last the `.cfg` are renamed into place
+        // (crate::atomic): a reader that finds the `.cfg` finds a complete pair.
         let dat = dat_path(&self.cfg_path);
         let enc = Encoding {
             fmt,
@@ -553,24 +553,8 @@ impl ComtradeWriter {
                 },
                 |e| io_err(cfg_path)(e),
             )?;
-            let mem_rows = spool.mem.len() / width;
-            let (first, second) = if mem_rows >= 4 * (block / width) {
-                spool.mem.split_at(mem_rows / 2 * width)
-            } else {
-                (&spool.mem[..], &[][..])
-            };
-            let second_from = row + (first.len() / width) as u64;
-            let helper = s.spawn(move || {
-                let mut buf = Vec::new();
-                enc.block(&mut buf, second_from, second);
-                buf
-            });
-            for rows in first.chunks(block) {
+            for rows in spool.mem.chunks(block) {
                 encode_send(rows, &mut row);
-            }
-            let rest = helper.join().unwrap_or_default();
-            if !rest.is_empty() {
-                let _ = tx.send(rest);
             }
             drop(tx);
             writer
@@ -1411,12 +1395,13 @@ mod tests {
         assert_eq!(round_i64(f64::NAN), 0);
     }
 
-    /// Enough rows in memory for the `.dat` to be encoded on two threads (the second half by a
-    /// helper): the same bytes as the sequential encoding of the same rows from a spilled spool.
+    /// A long record (many spool chunks, the file's last one partial) reads back from the spool
+    /// file in order: the same bytes whether it spilled after 1000 values or after 1 MiB, and the
+    /// values read back.
     #[test]
-    fn the_two_thread_encoding_writes_the_same_dat() {
+    fn a_long_spilled_record_writes_the_same_dat() {
         let specs = [ChannelSpec::new("a", "V"), ChannelSpec::new("b", "A")];
-        // block = SPOOL_CHUNK_VALUES / 3 rows: more than 4 blocks in memory
+        // block = SPOOL_CHUNK_VALUES / 3 rows: five blocks and a bit
         let rows = 5 * SPOOL_CHUNK_VALUES / 3 + 17;
         let mut files = Vec::new();
         for limit in [SPOOL_MEM_VALUES, 1000] {
