@@ -486,30 +486,6 @@ pub fn from_csv(file: &str, keys: &[String], text: &str) -> Result<Vec<RunRow>, 
     Ok(rows)
 }
 
-/// Write `contents` to `path` atomically: a temporary file in the same folder, flushed, then renamed, so
-/// a reader never sees half a file and a killed run leaves the previous version intact.
-pub fn write_atomic(path: &std::path::Path, contents: &[u8]) -> std::io::Result<()> {
-    use std::io::Write;
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(std::path::Path::new("."));
-    let name = path
-        .file_name()
-        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(contents)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
-}
-
 #[cfg(test)]
 mod table_tests {
     use super::*;
@@ -564,22 +540,5 @@ mod table_tests {
         assert_eq!(v[0]["controller.kind"], "imc");
         assert_eq!(v[1]["status"], "error");
         assert_eq!(v[1]["thd_percent"], serde_json::Value::Null);
-    }
-
-    #[test]
-    fn atomic_write_replaces_whole_file() {
-        let dir = std::env::temp_dir().join(format!("emt-sweep-atomic-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let p = dir.join("sweep.csv");
-        write_atomic(&p, b"one").unwrap();
-        write_atomic(&p, b"two").unwrap();
-        assert_eq!(std::fs::read(&p).unwrap(), b"two");
-        assert_eq!(
-            std::fs::read_dir(&dir).unwrap().count(),
-            1,
-            "no temporary file left behind"
-        );
-        assert!(write_atomic(&dir.join("missing/sweep.csv"), b"x").is_err());
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -157,16 +157,19 @@ pub fn run(args: Args) -> CmdResult {
                 return;
             }
             let row = run_one(&base, &grid[i]);
+            // the table is written under the lock: two workers finishing together would otherwise
+            // share the temporary file (one rename then fails) or put an older table over a newer one
             let mut st = state.lock().unwrap_or_else(|p| p.into_inner());
             st[i] = Some(row);
             let rows: Vec<RunRow> = mine.iter().filter_map(|&j| st[j].clone()).collect();
-            drop(st);
-            if let Err(e) =
-                sweep::write_atomic(&partial_path, sweep::to_csv(&keys, &rows).as_bytes())
-            {
+            if let Err(e) = emt_analysis::atomic::write_atomic(
+                &partial_path,
+                sweep::to_csv(&keys, &rows).as_bytes(),
+            ) {
                 *write_error.lock().unwrap_or_else(|p| p.into_inner()) =
                     Some(format!("{}: {e}", partial_path.display()));
             }
+            drop(st);
             bar.inc(1);
         });
     });
@@ -272,11 +275,11 @@ fn finish(
 ) -> Result<(), Exit> {
     let fail =
         |p: &Path, e: std::io::Error| Exit::failed(format!("{}: cannot write: {e}", p.display()));
-    sweep::write_atomic(csv_path, sweep::to_csv(keys, rows).as_bytes())
+    emt_analysis::atomic::write_atomic(csv_path, sweep::to_csv(keys, rows).as_bytes())
         .map_err(|e| fail(csv_path, e))?;
     if whole {
         let json = dir.join("sweep.json");
-        sweep::write_atomic(&json, sweep::to_json(keys, rows).as_bytes())
+        emt_analysis::atomic::write_atomic(&json, sweep::to_json(keys, rows).as_bytes())
             .map_err(|e| fail(&json, e))?;
         plots(dir, keys, rows);
     }

@@ -237,7 +237,7 @@ pub fn run(args: Args) -> CmdResult {
     });
     let write = |name: &str, bytes: &[u8]| {
         let p = dir.join(name);
-        sweep::write_atomic(&p, bytes)
+        emt_analysis::atomic::write_atomic(&p, bytes)
             .map_err(|e| Exit::failed(format!("{}: cannot write: {e}", p.display())))
     };
     write("convergence.csv", csv.as_bytes())?;
