@@ -407,7 +407,35 @@ struct BlockSink<'a> {
     stop: &'a AtomicBool,
 }
 
-impl BlockSink<'_> {
+impl<'a> BlockSink<'a> {
+    /// Rows of `width` values (time first) from `tstart`, in blocks sent to `tx` in turn; emptied
+    /// blocks come back through `back`; `stop` set by a consumer stops the run.
+    fn new(
+        width: usize,
+        tstart: f64,
+        tx: Vec<SyncSender<Vec<f64>>>,
+        back: Receiver<Vec<f64>>,
+        stop: &'a AtomicBool,
+    ) -> Self {
+        BlockSink {
+            block: Vec::with_capacity(width * BLOCK_ROWS),
+            width,
+            tstart,
+            tx,
+            sent: 0,
+            back,
+            stop,
+        }
+    }
+
+    /// Run `body` on this sink, then send the last block and close the channels.
+    fn drive<R>(mut self, body: impl FnOnce(&mut dyn Sink) -> R) -> R {
+        let r = body(&mut self);
+        let _ = self.send();
+        self.tx.clear();
+        r
+    }
+
     fn send(&mut self) -> Result<(), SinkError> {
         if self.block.is_empty() || self.tx.is_empty() {
             return Ok(());
@@ -550,18 +578,7 @@ fn with_csv_threads<W: Write + Send, R>(
                 Some(e) => Err(e),
             }
         });
-        let mut sink = BlockSink {
-            block: Vec::with_capacity(width * BLOCK_ROWS),
-            width,
-            tstart,
-            tx: block_txs,
-            sent: 0,
-            back: back_rx,
-            stop: stop_ref,
-        };
-        let r = body(&mut sink);
-        let _ = sink.send();
-        sink.tx.clear();
+        let r = BlockSink::new(width, tstart, block_txs, back_rx, stop_ref).drive(body);
         let w = writer
             .join()
             .unwrap_or_else(|_| Err(std::io::Error::other("the CSV writer thread panicked")));
@@ -605,18 +622,7 @@ fn with_cfg<R>(
                 Some(e) => Err(e),
             }
         });
-        let mut sink = BlockSink {
-            block: Vec::with_capacity(width * BLOCK_ROWS),
-            width,
-            tstart,
-            tx: vec![tx],
-            sent: 0,
-            back: back_rx,
-            stop: stop_ref,
-        };
-        let r = body(&mut sink);
-        let _ = sink.send();
-        sink.tx.clear();
+        let r = BlockSink::new(width, tstart, vec![tx], back_rx, stop_ref).drive(body);
         let w = spooler
             .join()
             .unwrap_or_else(|_| Err("the COMTRADE spool thread panicked".into()));
