@@ -14,6 +14,8 @@ use rustfft::{num_complex::Complex, FftPlanner};
 
 /// Fewest samples per fundamental cycle accepted.
 pub const MIN_SAMPLES_PER_CYCLE: usize = 8;
+/// Most resampled points per original sample of the window (see [`analyse`]).
+pub const RESAMPLE_DENSITY: usize = 16;
 
 /// Most samples accepted in one (resampled) window, 2^25 (the FFT buffer is 16 bytes a sample).
 pub const MAX_WINDOW_SAMPLES: usize = 1 << 25;
@@ -171,23 +173,35 @@ pub fn analyse(time: &[f64], values: &[f64], cfg: &ThdConfig) -> Result<ThdResul
     }
     let h = median_step(time, k0, k1);
     let ratio = period / h;
-    if ratio * cfg.cycles as f64 > MAX_WINDOW_SAMPLES as f64 {
+    let uniform = is_uniform(time, k0, k1, 1e-6);
+    let m_round = ratio.round();
+    // the samples as they are: uniform steps, a whole number per cycle, and all of them in the data
+    let direct = uniform
+        && (ratio - m_round).abs() <= 1e-6 * ratio
+        && (k0 as f64 + m_round * cfg.cycles as f64) <= values.len() as f64;
+    // Resampled data get at most RESAMPLE_DENSITY points per sample that shapes the window (those
+    // inside it and the one after it, which the interpolation reaches): more points of a piecewise
+    // linear interpolant add no information, only time (a few very short steps among long ones would
+    // otherwise make the median step, and the resampled window, arbitrarily fine).
+    let shaping = (k1 + 2).min(time.len()) - k0;
+    let m_cap = (RESAMPLE_DENSITY * shaping)
+        .div_ceil(cfg.cycles)
+        .max(MIN_SAMPLES_PER_CYCLE) as f64;
+    let m_f = if direct {
+        m_round
+    } else {
+        (ratio - 1e-6 * ratio).ceil().min(m_cap)
+    };
+    if m_f * cfg.cycles as f64 > MAX_WINDOW_SAMPLES as f64 {
         return Err(invalid(
             "cycles",
             format!(
                 "the window would need {:.3e} samples at the median step {h:e} s (at most {MAX_WINDOW_SAMPLES}); use fewer cycles",
-                ratio * cfg.cycles as f64
+                m_f * cfg.cycles as f64
             ),
         ));
     }
-    let uniform = is_uniform(time, k0, k1, 1e-6);
-    let m_round = ratio.round();
-    let direct = uniform && (ratio - m_round).abs() <= 1e-6 * ratio;
-    let m = if direct {
-        m_round as usize
-    } else {
-        (ratio - 1e-6 * ratio).ceil() as usize
-    };
+    let m = m_f as usize;
     if m < MIN_SAMPLES_PER_CYCLE {
         return Err(Error::TooFewSamples {
             per_cycle: m,
@@ -195,7 +209,7 @@ pub fn analyse(time: &[f64], values: &[f64], cfg: &ThdConfig) -> Result<ThdResul
         });
     }
     let l = cfg.cycles * m;
-    let window: Vec<f64> = if direct && k0 + l <= values.len() {
+    let window: Vec<f64> = if direct {
         values[k0..k0 + l].to_vec()
     } else {
         resample_uniform(time, values, t_s, period / m as f64, l)
@@ -369,6 +383,31 @@ mod tests {
     }
 
     #[test]
+    fn a_few_tiny_steps_do_not_make_the_resampled_grid_fine() {
+        // 50 us steps (400 per cycle) with 1 700 steps of 1 ns at the start of the window: the median
+        // step alone would ask for 2e7 samples per cycle (8e7 in the window, over the 2^25 bound); the
+        // bound keeps 16 per original sample, and the THD is that of the 50 us samples
+        let mut time: Vec<f64> = (0..=2000).map(|k| k as f64 * 50e-6).collect();
+        let t0 = time[2000];
+        time.extend((1..=1700).map(|j| t0 + j as f64 * 1e-9));
+        time.extend((2001..=5000).map(|k| k as f64 * 50e-6));
+        let v: Vec<f64> = time.iter().map(|&t| signal(t)).collect();
+        let c = cfg(ThdMode::Harmonic);
+        let r = analyse(&time, &v, &c).unwrap();
+        assert!(r.resampled);
+        let k0 = last_at_or_before(&time, c.start).unwrap();
+        let k1 = last_at_or_before(&time, time[k0] + 4.0 / 50.0).unwrap();
+        let shaping = k1 + 2 - k0;
+        assert_eq!(
+            r.samples_per_cycle,
+            (RESAMPLE_DENSITY * shaping).div_ceil(4)
+        );
+        let rel = ((r.thd_percent - exact_harmonic()) / exact_harmonic()).abs();
+        assert!(rel < 1e-3, "THD {} vs {}", r.thd_percent, exact_harmonic());
+        assert!((r.fundamental - 1.0).abs() < 1e-3);
+    }
+
+    #[test]
     fn max_freq_and_max_order_limit_the_sum() {
         let dt = 1.0 / 50.0 / 200.0;
         let time: Vec<f64> = (0..20_000).map(|k| k as f64 * dt).collect();
@@ -421,12 +460,19 @@ mod tests {
             analyse(&bad, &v, &c),
             Err(Error::BadSample { row: 101, .. })
         ));
-        // 1000 samples 1 ps apart, then one at 1 s: a 1 s window would need 1e12 samples.
+        // 1000 samples 1 ps apart, then one at 1 s: the median step asks for 1e12 samples in the 1 s
+        // window; resampling is bounded by the samples that shape it (16 per sample)
         let mut sparse: Vec<f64> = (0..1000).map(|k| k as f64 * 1e-12).collect();
         sparse.push(1.0);
         c.f0 = 1.0;
         c.cycles = 1;
-        let r = analyse(&sparse, &[0.0; 1001], &c);
+        let r = analyse(&sparse, &[0.0; 1001], &c).unwrap();
+        assert_eq!(r.samples_per_cycle, RESAMPLE_DENSITY * 1001);
+        // with 2.2 million such samples even that bound is over MAX_WINDOW_SAMPLES: an error
+        let n = 2_200_000;
+        let mut dense: Vec<f64> = (0..n).map(|k| k as f64 * 1e-12).collect();
+        dense.push(1.0);
+        let r = analyse(&dense, &vec![0.0; n + 1], &c);
         assert!(
             matches!(r, Err(Error::InvalidParameter { name: "cycles", .. })),
             "{r:?}"
