@@ -189,15 +189,10 @@ pub fn run(args: Args) -> CmdResult {
         .map_err(Exit::bad_input)?;
     bar.finish_and_clear();
     if crate::interrupt::requested() {
-        let best: Vec<String> = keys
-            .iter()
-            .zip(&result.best)
-            .map(|(k, v)| format!("{k} = {v:.6e}"))
-            .collect();
         eprintln!(
             "emt tune: interrupted (Ctrl-C) after {} of up to {total} simulations; best so far: {} with {} = {:.6e}; no result file written",
             simulated.into_inner(),
-            best.join(", "),
+            point_text(&keys, &result.best),
             format!("{:?}", args.index).to_uppercase(),
             result.best_value
         );
@@ -266,15 +261,10 @@ pub fn run(args: Args) -> CmdResult {
     if let Err(e) = emt_plot::xy(&png, &fig) {
         eprintln!("warning: {}: plot not written: {e}", png.display());
     }
-    let best_text: Vec<String> = keys
-        .iter()
-        .zip(&result.best)
-        .map(|(k, v)| format!("{k} = {v:.6e}"))
-        .collect();
     println!(
         "best {}: {} with {} = {:.6e} after {} simulations; best run: THD {:.3} %, load voltage {:.4} pu, response {} ms; written to {}",
         if keys.len() == 1 { "value" } else { "values" },
-        best_text.join(", "),
+        point_text(&keys, &result.best),
         index_name.to_uppercase(),
         result.best_value,
         result.evaluations,
@@ -284,4 +274,14 @@ pub fn run(args: Args) -> CmdResult {
         dir.display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// `key = value, ...` of a point of the search (values to 7 significant digits).
+fn point_text(keys: &[String], point: &[f64]) -> String {
+    let parts: Vec<String> = keys
+        .iter()
+        .zip(point)
+        .map(|(k, v)| format!("{k} = {v:.6e}"))
+        .collect();
+    parts.join(", ")
 }
