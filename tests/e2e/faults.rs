@@ -3,7 +3,7 @@
 //! left and the previous file untouched, and SIGINT stops `emt sim` (CSV, COMTRADE) and `emt sweep`
 //! cleanly with exit code 130 and the partial results marked or resumable.
 
-use crate::util::{emt, run, scratch, SHORT};
+use crate::util::{emt, run, scratch, tune_lambda, SHORT};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -387,27 +387,8 @@ fn failed_simulation_keeps_its_rows_marked_incomplete() {
 #[test]
 fn sigint_stops_a_tune_with_the_best_point_so_far() {
     let dir = scratch("faults-sigint-tune");
-    let mut c = emt();
-    c.args([
-        "tune",
-        "cases/case1_sag_rl.toml",
-        "--param",
-        "controller.lambda=2e-5:1e-3",
-    ])
-    .args([
-        "--particles",
-        "4",
-        "--iterations",
-        "200",
-        "--seed",
-        "7",
-        "--jobs",
-        "1",
-    ])
-    .args(SHORT)
-    .arg("-o")
-    .arg(&dir)
-    .stderr(Stdio::piped());
+    let mut c = tune_lambda(&dir, "4", "200", "1");
+    c.stderr(Stdio::piped());
     let child = c.spawn().unwrap();
     // 804 simulations would take minutes: interrupt after a few.
     std::thread::sleep(Duration::from_secs(3));

@@ -1,7 +1,7 @@
 //! `emt sweep`: SPEC errors, an isolated failing run, jobs-1 vs jobs-N equality, shard + merge equality,
 //! `--resume` after a SIGKILL.
 
-use crate::util::{emt, run, scratch, SHORT};
+use crate::util::{emt, run, scratch, tune_lambda, SHORT};
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -214,27 +214,7 @@ fn tune_is_deterministic_across_jobs_and_rejects_bad_ranges() {
     let mut outs = Vec::new();
     for jobs in ["1", "2"] {
         let dir = scratch(&format!("tune-j{jobs}"));
-        let mut c = emt();
-        c.args([
-            "tune",
-            "cases/case1_sag_rl.toml",
-            "--param",
-            "controller.lambda=2e-5:1e-3",
-        ]);
-        c.args([
-            "--particles",
-            "3",
-            "--iterations",
-            "2",
-            "--seed",
-            "7",
-            "--jobs",
-            jobs,
-        ])
-        .args(SHORT)
-        .arg("-o")
-        .arg(&dir);
-        let out = run(c);
+        let out = run(tune_lambda(&dir, "3", "2", jobs));
         assert_eq!(
             out.status.code(),
             Some(0),

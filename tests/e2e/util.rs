@@ -2,7 +2,7 @@
 
 #![allow(dead_code)]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// The repository root (two levels above the cli crate).
@@ -59,6 +59,30 @@ pub const SHORT: [&str; 12] = [
     "--set",
     "thd.cycles=5",
 ];
+
+/// `emt tune` of the controller's lambda (2e-5 to 1e-3 s) on the short case 1 ([`SHORT`]), seed 7,
+/// results in `dir`.
+pub fn tune_lambda(dir: &Path, particles: &str, iterations: &str, jobs: &str) -> Command {
+    let mut c = emt();
+    c.args([
+        "tune",
+        "cases/case1_sag_rl.toml",
+        "--param",
+        "controller.lambda=2e-5:1e-3",
+        "--particles",
+        particles,
+        "--iterations",
+        iterations,
+        "--seed",
+        "7",
+        "--jobs",
+        jobs,
+    ])
+    .args(SHORT)
+    .arg("-o")
+    .arg(dir);
+    c
+}
 
 /// FNV-1a (64 bit) offset basis: the hash of nothing.
 pub const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
