@@ -300,9 +300,16 @@ struct State {
     cap_i: Vec<f64>,
     cap_v: Vec<f64>,
     grp_i: Vec<f64>,
+    /// History currents of this state for the next trapezoidal step (R-L branches, then capacitors,
+    /// then coupled groups; see [`Engine::solve`]), valid when `ih_ok`: the update phase that makes a
+    /// state computes them while its branch voltages are at hand, so the next step only reads them.
+    ih: Vec<f64>,
+    ih_ok: bool,
 }
 
 impl State {
+    /// `a + (b - a) f`, entry by entry; the history currents are not interpolated (their bits would
+    /// differ from the ones computed from the interpolated state) but recomputed by the next step.
     fn lerp(&mut self, a: &State, b: &State, f: f64) {
         fn l(o: &mut [f64], a: &[f64], b: &[f64], f: f64) {
             for ((o, &a), &b) in o.iter_mut().zip(a).zip(b) {
@@ -314,6 +321,7 @@ impl State {
         l(&mut self.cap_i, &a.cap_i, &b.cap_i, f);
         l(&mut self.cap_v, &a.cap_v, &b.cap_v, f);
         l(&mut self.grp_i, &a.grp_i, &b.grp_i, f);
+        self.ih_ok = false;
     }
 }
 
@@ -459,13 +467,13 @@ pub(crate) struct Engine {
     rl_g: Vec<f64>,
     rl_kt: Vec<f64>,
     rl_kb: Vec<f64>,
-    /// History currents of the R-L branches, then the capacitors, then the coupled-group ports (one
-    /// flat array so that the right-hand side is gathered row by row from `inc`).
-    ihs: Vec<f64>,
+    /// Where the capacitors' and the coupled-group ports' history currents start in `State::ih`
+    /// (after the R-L branches': one flat array so that the right-hand side is gathered row by row
+    /// from `inc`).
     ih_cap0: usize,
     ih_grp0: usize,
     /// Per solved row, the history currents flowing into it: `inc_idx[inc_ptr[r]..inc_ptr[r + 1]]` index
-    /// `ihs`, with the sign in `inc_sgn` (+1 into the row, -1 out of it), in the order the stamps were
+    /// `State::ih`, with the sign in `inc_sgn` (+1 into the row, -1 out of it), in the order the stamps were
     /// made, so that each row sums its terms in a fixed order with no store-to-load chain between rows.
     inc_ptr: Vec<u32>,
     inc_idx: Vec<u32>,
@@ -1902,6 +1910,8 @@ impl Engine {
             cap_i: vec![0.0; cap.0.len()],
             cap_v: cap.3.clone(),
             grp_i: grp_ic.clone(),
+            ih: vec![0.0; rl.0.len() + cap.0.len() + grp_pa.len()],
+            ih_ok: false,
         };
         let nsrc = src_w.len();
         let mut sin_groups: Vec<SinGroup> = Vec::new();
@@ -1964,7 +1974,6 @@ impl Engine {
             elem_names,
             nu,
             ng,
-            ihs: vec![0.0; rl.0.len() + cap.0.len() + grp_pa.len()],
             ih_cap0: rl.0.len(),
             ih_grp0: rl.0.len() + cap.0.len(),
             inc_ptr: Vec::new(),
@@ -2108,7 +2117,7 @@ impl Engine {
         for o in &self.off {
             row_to[o.node as usize] = o.root;
         }
-        let mut terms: Vec<(u32, u32, f64)> = Vec::new(); // (row, index into ihs, sign)
+        let mut terms: Vec<(u32, u32, f64)> = Vec::new(); // (row, index into State::ih, sign)
         let mut add = |row: u32, idx: usize, sign: f64| {
             let row = row_to[row as usize];
             if (row as usize) < nu {
@@ -2259,11 +2268,19 @@ impl Engine {
         }
     }
 
-    fn solve(&mut self, t_to: f64, grid: Option<u64>, method: Method) {
-        self.eval_sources(t_to, grid);
-        let x = &self.cur.x;
-        let trap = method == Method::Trap;
-        let (rl_ih, rest) = self.ihs.split_at_mut(self.ih_cap0);
+    /// The history currents of the present state into `cur.ih`: trapezoidal (`trap`) or backward
+    /// Euler at half a step (the same conductances); only the former are valid for reuse.
+    fn history(&mut self, trap: bool) {
+        let State {
+            x,
+            rl_i,
+            cap_i,
+            cap_v,
+            grp_i,
+            ih,
+            ih_ok,
+        } = &mut self.cur;
+        let (rl_ih, rest) = ih.split_at_mut(self.ih_cap0);
         let (cap_ih, grp_ih) = rest.split_at_mut(self.ih_grp0 - self.ih_cap0);
         // (zipped slices: no bounds checks on the branch arrays; separate loops per method)
         let rl = self
@@ -2271,7 +2288,7 @@ impl Engine {
             .iter()
             .zip(&self.rl_b)
             .zip(&self.rl_g)
-            .zip(self.cur.rl_i.iter().zip(rl_ih.iter_mut()));
+            .zip(rl_i.iter().zip(rl_ih.iter_mut()));
         if trap {
             for ((((&a, &b), &g), (&i, ih_out)), &kt) in rl.zip(&self.rl_kt) {
                 *ih_out = g * (x[a as usize] - x[b as usize] + kt * i);
@@ -2282,13 +2299,11 @@ impl Engine {
             }
         }
         let caps = self
-            .cap_a
+            .cap_g
             .iter()
-            .zip(&self.cap_b)
-            .zip(&self.cap_g)
-            .zip(self.cur.cap_v.iter().zip(&self.cur.cap_i))
+            .zip(cap_v.iter().zip(cap_i.iter()))
             .zip(cap_ih.iter_mut());
-        for ((((_, _), &g), (&v, &i)), ih_out) in caps {
+        for ((&g, (&v, &i)), ih_out) in caps {
             let gv = g * v;
             *ih_out = if trap { gv + i } else { gv };
         }
@@ -2299,7 +2314,7 @@ impl Engine {
             let pa = &self.grp_pa[off..off + mm];
             let pb = &self.grp_pb[off..off + mm];
             let v = &mut self.grp_v[off..off + mm];
-            let gi_cur = &self.cur.grp_i[off..off + mm];
+            let gi_cur = &grp_i[off..off + mm];
             for ((v, &a), &b) in v.iter_mut().zip(pa).zip(pb) {
                 *v = x[a as usize] - x[b as usize];
             }
@@ -2322,10 +2337,21 @@ impl Engine {
                 *ih_p = ih;
             }
         }
+        *ih_ok = trap;
+    }
+
+    fn solve(&mut self, t_to: f64, grid: Option<u64>, method: Method) {
+        self.eval_sources(t_to, grid);
+        let trap = method == Method::Trap;
+        // the history currents of the present state: made by the update phase that produced it
+        // (trapezoidal, the same expressions on the same values) unless it was interpolated since
+        if !(trap && self.cur.ih_ok) {
+            self.history(trap);
+        }
         // gather the history currents row by row (the same terms in the same order as a scatter)
         let inj = &mut self.inj;
         let nu = self.nu;
-        let ihs = &self.ihs;
+        let ihs = &self.cur.ih;
         for (r, out) in inj[..nu].iter_mut().enumerate() {
             let (s0, s1) = (self.inc_ptr[r] as usize, self.inc_ptr[r + 1] as usize);
             let mut acc = 0.0;
@@ -2382,46 +2408,74 @@ impl Engine {
         for o in &self.off {
             xn[o.node as usize] = xn[o.root as usize] + xn[o.val as usize];
         }
-        let xn = &self.next.x;
+        // the branch states at `t_to`, and their history currents for the next trapezoidal step
+        // (the expressions of `history` on the same values, so the bits are the same)
+        let (ih, next) = (&self.cur.ih, &mut self.next);
+        let xn = &next.x;
+        let (rl_ih, rest) = next.ih.split_at_mut(self.ih_cap0);
+        let (cap_ih, grp_ih) = rest.split_at_mut(self.ih_grp0 - self.ih_cap0);
         let rl = self
             .rl_a
             .iter()
             .zip(&self.rl_b)
-            .zip(&self.rl_g)
-            .zip(&self.ihs[..self.ih_cap0])
-            .zip(self.next.rl_i.iter_mut());
-        for ((((&a, &b), &g), &ih), out) in rl {
+            .zip(self.rl_g.iter().zip(&self.rl_kt))
+            .zip(&ih[..self.ih_cap0])
+            .zip(next.rl_i.iter_mut().zip(rl_ih.iter_mut()));
+        for ((((&a, &b), (&g, &kt)), &ih), (out, ih_out)) in rl {
             let v = xn[a as usize] - xn[b as usize];
-            *out = g * v + ih;
+            let i = g * v + ih;
+            *out = i;
+            *ih_out = g * (v + kt * i);
         }
         let caps = self
             .cap_a
             .iter()
             .zip(&self.cap_b)
             .zip(&self.cap_g)
-            .zip(&self.ihs[self.ih_cap0..self.ih_grp0])
-            .zip(self.next.cap_v.iter_mut().zip(self.next.cap_i.iter_mut()));
-        for ((((&a, &b), &g), &ih), (cv, ci)) in caps {
+            .zip(&ih[self.ih_cap0..self.ih_grp0])
+            .zip(next.cap_v.iter_mut().zip(next.cap_i.iter_mut()))
+            .zip(cap_ih.iter_mut());
+        for (((((&a, &b), &g), &ih), (cv, ci)), ih_out) in caps {
             let v = xn[a as usize] - xn[b as usize];
+            let gv = g * v;
             *cv = v;
-            *ci = g * v - ih;
+            *ci = gv - ih;
+            *ih_out = gv + *ci;
         }
         for gi in 0..self.grp_m.len() {
             let mm = self.grp_m[gi] as usize;
             let off = self.grp_off[gi] as usize;
             let mo = self.grp_moff[gi] as usize;
-            for p in 0..mm {
-                self.grp_v[off + p] =
-                    xn[self.grp_pa[off + p] as usize] - xn[self.grp_pb[off + p] as usize];
+            let v = &mut self.grp_v[off..off + mm];
+            for ((v, &a), &b) in v
+                .iter_mut()
+                .zip(&self.grp_pa[off..])
+                .zip(&self.grp_pb[off..])
+            {
+                *v = xn[a as usize] - xn[b as usize];
             }
-            for p in 0..mm {
-                let mut i = self.ihs[self.ih_grp0 + off + p];
-                for q in 0..mm {
-                    i += self.grp_y[mo + p * mm + q] * self.grp_v[off + q];
+            let v = &self.grp_v[off..off + mm];
+            let gi_next = &mut next.grp_i[off..off + mm];
+            for (p, i_out) in gi_next.iter_mut().enumerate() {
+                let mut i = ih[self.ih_grp0 + off + p];
+                let y = &self.grp_y[mo + p * mm..mo + p * mm + mm];
+                for (&y, &v) in y.iter().zip(v) {
+                    i += y * v;
                 }
-                self.next.grp_i[off + p] = i;
+                *i_out = i;
+            }
+            let gi_next = &next.grp_i[off..off + mm];
+            for (p, ih_p) in grp_ih[off..off + mm].iter_mut().enumerate() {
+                let row = mo + p * mm;
+                let (y, ykt) = (&self.grp_y[row..row + mm], &self.grp_ykt[row..row + mm]);
+                let mut h = 0.0;
+                for q in 0..mm {
+                    h += y[q] * v[q] + ykt[q] * gi_next[q];
+                }
+                *ih_p = h;
             }
         }
+        next.ih_ok = true;
         self.prof.lap(PH_UPDATE);
     }
 
