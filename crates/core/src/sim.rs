@@ -2845,6 +2845,7 @@ impl Engine {
             .unwrap_or(f64::NAN)
     }
 
+    #[inline]
     fn cur_value(&self, c: Cur) -> f64 {
         let x = &self.cur.x;
         match c {
