@@ -121,6 +121,28 @@ struct Entry {
     v: f64,
 }
 
+/// Reorder a substitution stream (L by ascending or U by descending column) into dependency levels,
+/// so that consecutive entries are independent and the processor overlaps them instead of waiting
+/// for each `y[c]` a few entries back. Entry `e` goes to the first level after the last write into
+/// its `y[c]` (so `y[c]` is final when read) and after the previous write into its `y[r]` (so every
+/// row receives its updates in the original order: the same operations on the same values, the same
+/// bits). Entries of one level are independent (no two write one row, none reads a row written in
+/// it); the order within a level is the original one.
+fn schedule(entries: &mut Vec<Entry>, n: usize) {
+    // next_free[r]: 1 + the level of the last entry so far that writes y[r] (0: none)
+    let mut next_free = vec![0u32; n];
+    let mut level: Vec<(u32, Entry)> = Vec::with_capacity(entries.len());
+    for &e in entries.iter() {
+        // in the original order every write into y[c] comes before the entries that read it
+        let t = next_free[e.c as usize].max(next_free[e.r as usize]);
+        next_free[e.r as usize] = t + 1;
+        level.push((t, e));
+    }
+    level.sort_by_key(|&(t, _)| t); // stable
+    entries.clear();
+    entries.extend(level.into_iter().map(|(_, e)| e));
+}
+
 impl Pattern {
     /// The same pattern with a nested-dissection column order instead of COLAMD's.
     pub fn with_nested_dissection(&self) -> Pattern {
@@ -256,9 +278,10 @@ pub(crate) fn nested_dissection(
 pub(crate) struct Factor {
     /// y[p] = b[row_perm[p]].
     row_perm: Vec<u32>,
-    /// Strictly lower part of L (permuted row indices), by ascending column.
+    /// Strictly lower part of L (permuted row indices), in the dependency levels of [`schedule`] of
+    /// the ascending-column order.
     l: Vec<Entry>,
-    /// Strictly upper part of U, by descending column.
+    /// Strictly upper part of U, in the dependency levels of the descending-column order.
     u: Vec<Entry>,
     u_dinv: Vec<f64>,
     /// Longest dependency chain of a solve (see `critical_path`), computed once.
@@ -366,6 +389,8 @@ impl Factor {
         for &(s0, s1) in u_cols.iter().rev() {
             f.u.extend_from_slice(&u_tmp[s0..s1]);
         }
+        schedule(&mut f.l, n);
+        schedule(&mut f.u, n);
         f.depth = f.compute_depth();
         Ok(f)
     }
@@ -407,7 +432,8 @@ impl Factor {
         for (yp, &r) in y.iter_mut().zip(&self.row_perm) {
             *yp = b[r as usize];
         }
-        // L: y[c] is final once the entries of the columns before c are applied
+        // L: y[c] is final once the entries of the columns before c are applied (the streams are in
+        // dependency levels, see `schedule`: every read comes after the writes it needs)
         for e in &self.l {
             let yc = y[e.c as usize];
             y[e.r as usize] -= e.v * yc;
@@ -604,6 +630,18 @@ mod tests {
             let want = solve_by_columns(&f, &b);
             for k in 0..n {
                 assert_eq!(x[k].to_bits(), want[k].to_bits(), "n = {n}, x[{k}]");
+            }
+            // the level-scheduled streams: no row is written after it was read
+            for stream in [&f.l, &f.u] {
+                let mut read = vec![false; n];
+                for e in stream.iter() {
+                    assert!(
+                        !read[e.r as usize],
+                        "n = {n}: y[{}] written after a read",
+                        e.r
+                    );
+                    read[e.c as usize] = true;
+                }
             }
         }
     }
