@@ -468,16 +468,18 @@ pub(crate) struct Engine {
     rl_kt: Vec<f64>,
     rl_kb: Vec<f64>,
     /// Where the capacitors' and the coupled-group ports' history currents start in `State::ih`
-    /// (after the R-L branches': one flat array so that the right-hand side is gathered row by row
+    /// (after the R-L branches': one flat array so that the right-hand side is summed row by row
     /// from `inc`).
     ih_cap0: usize,
     ih_grp0: usize,
-    /// Per solved row, the history currents flowing into it: `inc_idx[inc_ptr[r]..inc_ptr[r + 1]]` index
-    /// `State::ih`, with the sign in `inc_sgn` (+1 into the row, -1 out of it), in the order the stamps were
-    /// made, so that each row sums its terms in a fixed order with no store-to-load chain between rows.
-    inc_ptr: Vec<u32>,
-    inc_idx: Vec<u32>,
-    inc_sgn: Vec<f64>,
+    /// The history currents flowing into the solved rows, grouped by the rows' number of terms:
+    /// class `(k, m)` of `inc_class` is the next `m` rows of `inc_rows` with `k` terms each, the next
+    /// `k m` entries `(index into State::ih, sign)` of `inc_terms` (+1 into the row, -1 out of it), row
+    /// by row in the order the stamps were made. Every row sums its terms from +0.0 in that order; the
+    /// inner loop runs the same number of times through a class, so it is predicted.
+    inc_class: Vec<(u32, u32)>,
+    inc_rows: Vec<u32>,
+    inc_terms: Vec<(u32, f64)>,
     cap_a: Vec<u32>,
     cap_b: Vec<u32>,
     cap_g: Vec<f64>,
@@ -1976,9 +1978,9 @@ impl Engine {
             ng,
             ih_cap0: rl.0.len(),
             ih_grp0: rl.0.len() + cap.0.len(),
-            inc_ptr: Vec::new(),
-            inc_idx: Vec::new(),
-            inc_sgn: Vec::new(),
+            inc_class: Vec::new(),
+            inc_rows: Vec::new(),
+            inc_terms: Vec::new(),
             rl_a: rl.0,
             rl_b: rl.1,
             rl_g: rl.2,
@@ -2110,7 +2112,7 @@ impl Engine {
         }
     }
 
-    /// The row-wise incidence of the history currents (see `inc_ptr`).
+    /// The incidence of the history currents on the solved rows (see `inc`).
     fn build_incidence(&mut self) {
         let nu = self.nu;
         let mut row_to: Vec<u32> = (0..=self.ng as u32).collect();
@@ -2138,16 +2140,31 @@ impl Engine {
         }
         // stable by row: each row keeps the stamping order
         terms.sort_by_key(|t| t.0);
-        let mut ptr = vec![0u32; nu + 1];
+        let mut count = vec![0u32; nu];
         for t in &terms {
-            ptr[t.0 as usize + 1] += 1;
+            count[t.0 as usize] += 1;
         }
+        let mut start = vec![0usize; nu + 1];
         for r in 0..nu {
-            ptr[r + 1] += ptr[r];
+            start[r + 1] = start[r] + count[r] as usize;
         }
-        self.inc_ptr = ptr;
-        self.inc_idx = terms.iter().map(|t| t.1).collect();
-        self.inc_sgn = terms.iter().map(|t| t.2).collect();
+        // rows by (number of terms, row); rows without terms are only cleared
+        let mut rows: Vec<u32> = (0..nu as u32).filter(|&r| count[r as usize] > 0).collect();
+        rows.sort_by_key(|&r| (count[r as usize], r));
+        self.inc_class.clear();
+        self.inc_rows.clear();
+        self.inc_terms.clear();
+        for &r in &rows {
+            let k = count[r as usize];
+            match self.inc_class.last_mut() {
+                Some((kk, m)) if *kk == k => *m += 1,
+                _ => self.inc_class.push((k, 1)),
+            }
+            self.inc_rows.push(r);
+            let (s0, s1) = (start[r as usize], start[r as usize + 1]);
+            self.inc_terms
+                .extend(terms[s0..s1].iter().map(|t| (t.1, t.2)));
+        }
     }
 
     fn set_key_bit(&mut self, k: usize) {
@@ -2348,21 +2365,28 @@ impl Engine {
         if !(trap && self.cur.ih_ok) {
             self.history(trap);
         }
-        // gather the history currents row by row (the same terms in the same order as a scatter)
+        // the history currents into the rows: every row from +0.0, its terms in the stamping order
         let inj = &mut self.inj;
         let nu = self.nu;
         let ihs = &self.cur.ih;
-        for (r, out) in inj[..nu].iter_mut().enumerate() {
-            let (s0, s1) = (self.inc_ptr[r] as usize, self.inc_ptr[r + 1] as usize);
-            let mut acc = 0.0;
-            for (&i, &sg) in self.inc_idx[s0..s1].iter().zip(&self.inc_sgn[s0..s1]) {
-                acc += sg * ihs[i as usize];
+        inj[..nu].fill(0.0);
+        let (mut rows, mut terms) = (&self.inc_rows[..], &self.inc_terms[..]);
+        for &(k, m) in &self.inc_class {
+            let (k, m) = (k as usize, m as usize);
+            let (class_rows, rest_rows) = rows.split_at(m);
+            let (class_terms, rest_terms) = terms.split_at(k * m);
+            for (&r, row_terms) in class_rows.iter().zip(class_terms.chunks_exact(k)) {
+                let mut acc = 0.0;
+                for &(i, sg) in row_terms {
+                    acc += sg * ihs[i as usize];
+                }
+                inj[r as usize] = acc;
             }
-            *out = acc;
+            (rows, terms) = (rest_rows, rest_terms);
         }
         // the rows past `nu` (supernode members) only carry current-source and forward-voltage
         // injections; with none, they stay +0.0 and moving them to the root rows (below) is the
-        // identity (the gathered rows are never -0.0: each sum starts from +0.0)
+        // identity (the summed rows are never -0.0: each sum starts from +0.0)
         let member_inj = !self.isrc.is_empty() || !self.vf_list.is_empty();
         if member_inj {
             inj[nu..].fill(0.0);
