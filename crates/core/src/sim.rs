@@ -1055,6 +1055,114 @@ impl StepErr {
     }
 }
 
+/// The coupled-group kernels for a group of `m` ports, always inlined: called from [`by_ports!`]
+/// with `m` a literal and stack arrays for the scratch (2 and 3 ports: the transformers), the
+/// compiler unrolls them and keeps the scratch in registers. Each sum runs from left to right; `y`,
+/// `ykt`, `ylh` are the group's m x m matrices, row-major.
+mod group {
+    /// The update phase: the port voltages `v` at `x`, the port currents after the step
+    /// `i[p] = ih[p] + sum_q y[p][q] v[q]`, and their trapezoidal history currents for the next
+    /// step (see [`trap`]). `v` and `iv` are scratch of at least `m` values.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub(super) fn update(
+        m: usize,
+        (x, pa, pb): (&[f64], &[u32], &[u32]),
+        (y, ykt): (&[f64], &[f64]),
+        ih: &[f64],
+        mut v: impl AsMut<[f64]>,
+        mut iv: impl AsMut<[f64]>,
+        i_out: &mut [f64],
+        ih_out: &mut [f64],
+    ) {
+        let (v, iv) = (&mut v.as_mut()[..m], &mut iv.as_mut()[..m]);
+        voltages(m, x, pa, pb, v);
+        let (y, ih) = (&y[..m * m], &ih[..m]);
+        for p in 0..m {
+            let mut s = ih[p];
+            for q in 0..m {
+                s += y[p * m + q] * v[q];
+            }
+            iv[p] = s;
+        }
+        trap(m, y, ykt, v, iv, ih_out);
+        i_out[..m].copy_from_slice(iv);
+    }
+
+    /// The trapezoidal history currents of the state with node voltages `x` and port currents `i`
+    /// (see [`trap`]); `v` is scratch of at least `m` values.
+    #[inline(always)]
+    pub(super) fn history(
+        m: usize,
+        (x, pa, pb): (&[f64], &[u32], &[u32]),
+        (y, ykt): (&[f64], &[f64]),
+        i: &[f64],
+        mut v: impl AsMut<[f64]>,
+        ih_out: &mut [f64],
+    ) {
+        let v = &mut v.as_mut()[..m];
+        voltages(m, x, pa, pb, v);
+        trap(m, y, ykt, v, i, ih_out);
+    }
+
+    /// `v[q] = x[pa[q]] - x[pb[q]]`.
+    #[inline(always)]
+    fn voltages(m: usize, x: &[f64], pa: &[u32], pb: &[u32], v: &mut [f64]) {
+        let (pa, pb, v) = (&pa[..m], &pb[..m], &mut v[..m]);
+        for q in 0..m {
+            v[q] = x[pa[q] as usize] - x[pb[q] as usize];
+        }
+    }
+
+    /// The trapezoidal history currents, `ih[p] = sum_q y[p][q] v[q] + ykt[p][q] i[q]` from +0.0.
+    #[inline(always)]
+    fn trap(m: usize, y: &[f64], ykt: &[f64], v: &[f64], i: &[f64], ih: &mut [f64]) {
+        let (y, ykt, v, i, ih) = (&y[..m * m], &ykt[..m * m], &v[..m], &i[..m], &mut ih[..m]);
+        for p in 0..m {
+            let mut s = 0.0;
+            for q in 0..m {
+                s += y[p * m + q] * v[q] + ykt[p * m + q] * i[q];
+            }
+            ih[p] = s;
+        }
+    }
+
+    /// The backward-Euler (half-step) history currents, `ih[p] = sum_q ylh[p][q] i[q]` from +0.0.
+    #[inline(always)]
+    pub(super) fn be(m: usize, ylh: &[f64], i: &[f64], ih: &mut [f64]) {
+        let (ylh, i, ih) = (&ylh[..m * m], &i[..m], &mut ih[..m]);
+        for p in 0..m {
+            let mut s = 0.0;
+            for q in 0..m {
+                s += ylh[p * m + q] * i[q];
+            }
+            ih[p] = s;
+        }
+    }
+}
+
+/// Run `$body` with `$k` bound to the number of ports `$m` and `$a`, `$b` to scratch of that size:
+/// literals and stack arrays for two and three ports (so that the inlined kernels are unrolled),
+/// else `$m` and the slices `$va`, `$vb`.
+macro_rules! by_ports {
+    ($m:expr, $va:expr, $vb:expr, |$k:ident, $a:ident, $b:ident| $body:expr) => {
+        match $m {
+            2 => {
+                let ($k, $a, $b) = (2, [0.0f64; 2], [0.0f64; 2]);
+                $body
+            }
+            3 => {
+                let ($k, $a, $b) = (3, [0.0f64; 3], [0.0f64; 3]);
+                $body
+            }
+            m => {
+                let ($k, $a, $b) = (m, $va, $vb);
+                $body
+            }
+        }
+    };
+}
+
 impl Engine {
     fn build(c: &Circuit, opts: SimOptions) -> Result<Engine, CoreError> {
         let profile = opts.profile;
@@ -1989,7 +2097,7 @@ impl Engine {
             cap_a: cap.0,
             cap_b: cap.1,
             cap_g: cap.2,
-            grp_v: vec![0.0; grp_pa.len()],
+            grp_v: vec![0.0; 2 * grp_pa.len()],
             grp_m,
             grp_off,
             grp_moff,
@@ -2328,30 +2436,22 @@ impl Engine {
             let mm = self.grp_m[gi] as usize;
             let off = self.grp_off[gi] as usize;
             let mo = self.grp_moff[gi] as usize;
-            let pa = &self.grp_pa[off..off + mm];
-            let pb = &self.grp_pb[off..off + mm];
             let v = &mut self.grp_v[off..off + mm];
-            let gi_cur = &grp_i[off..off + mm];
-            for ((v, &a), &b) in v.iter_mut().zip(pa).zip(pb) {
-                *v = x[a as usize] - x[b as usize];
-            }
-            let v = &self.grp_v[off..off + mm];
-            let ih_out = &mut grp_ih[off..off + mm];
-            for (p, ih_p) in ih_out.iter_mut().enumerate() {
-                let mut ih = 0.0;
-                let row = mo + p * mm;
-                if trap {
-                    let (y, ykt) = (&self.grp_y[row..row + mm], &self.grp_ykt[row..row + mm]);
-                    for q in 0..mm {
-                        ih += y[q] * v[q] + ykt[q] * gi_cur[q];
-                    }
-                } else {
-                    let ylh = &self.grp_ylh[row..row + mm];
-                    for q in 0..mm {
-                        ih += ylh[q] * gi_cur[q];
-                    }
-                }
-                *ih_p = ih;
+            let (i, ih) = (&grp_i[off..], &mut grp_ih[off..]);
+            if trap {
+                let (y, ykt) = (&self.grp_y[mo..], &self.grp_ykt[mo..]);
+                let (pa, pb) = (&self.grp_pa[off..], &self.grp_pb[off..]);
+                by_ports!(mm, &mut *v, (), |m, v, _b| group::history(
+                    m,
+                    (x, pa, pb),
+                    (y, ykt),
+                    i,
+                    v,
+                    ih
+                ));
+            } else {
+                let ylh = &self.grp_ylh[mo..];
+                by_ports!(mm, (), (), |m, _a, _b| group::be(m, ylh, i, ih));
             }
         }
         *ih_ok = trap;
@@ -2470,34 +2570,22 @@ impl Engine {
             let mm = self.grp_m[gi] as usize;
             let off = self.grp_off[gi] as usize;
             let mo = self.grp_moff[gi] as usize;
-            let v = &mut self.grp_v[off..off + mm];
-            for ((v, &a), &b) in v
-                .iter_mut()
-                .zip(&self.grp_pa[off..])
-                .zip(&self.grp_pb[off..])
-            {
-                *v = xn[a as usize] - xn[b as usize];
-            }
-            let v = &self.grp_v[off..off + mm];
-            let gi_next = &mut next.grp_i[off..off + mm];
-            for (p, i_out) in gi_next.iter_mut().enumerate() {
-                let mut i = ih[self.ih_grp0 + off + p];
-                let y = &self.grp_y[mo + p * mm..mo + p * mm + mm];
-                for (&y, &v) in y.iter().zip(v) {
-                    i += y * v;
-                }
-                *i_out = i;
-            }
-            let gi_next = &next.grp_i[off..off + mm];
-            for (p, ih_p) in grp_ih[off..off + mm].iter_mut().enumerate() {
-                let row = mo + p * mm;
-                let (y, ykt) = (&self.grp_y[row..row + mm], &self.grp_ykt[row..row + mm]);
-                let mut h = 0.0;
-                for q in 0..mm {
-                    h += y[q] * v[q] + ykt[q] * gi_next[q];
-                }
-                *ih_p = h;
-            }
+            let (va, vb) = self.grp_v.split_at_mut(self.grp_pa.len());
+            let (va, vb) = (&mut va[off..off + mm], &mut vb[off..off + mm]);
+            let (y, ykt) = (&self.grp_y[mo..], &self.grp_ykt[mo..]);
+            let (pa, pb) = (&self.grp_pa[off..], &self.grp_pb[off..]);
+            let (i_new, ih_new) = (&mut next.grp_i[off..], &mut grp_ih[off..]);
+            let ih = &ih[self.ih_grp0 + off..];
+            by_ports!(mm, va, vb, |m, v, iv| group::update(
+                m,
+                (xn, pa, pb),
+                (y, ykt),
+                ih,
+                v,
+                iv,
+                i_new,
+                ih_new
+            ));
         }
         next.ih_ok = true;
         self.prof.lap(PH_UPDATE);

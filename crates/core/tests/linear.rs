@@ -228,3 +228,81 @@ fn three_phase_rl_steady_state() {
     );
     assert!(worst.0 < 1e-4 && worst.1 < 1e-4, "{worst:?}");
 }
+
+#[test]
+fn four_coupled_inductors_match_phasor_solution() {
+    // a group of four mutually coupled inductors (the engine's general m-port kernels; two and
+    // three ports have unrolled ones): L1 driven through R1, L2..L4 each loaded by a resistor
+    use nalgebra::{Complex, Matrix4, Vector4};
+    let l = [10e-3, 4e-3, 2.5e-3, 6e-3];
+    let kk = [
+        (0, 1, 0.9),
+        (0, 2, 0.8),
+        (0, 3, 0.85),
+        (1, 2, 0.7),
+        (1, 3, 0.6),
+        (2, 3, 0.75),
+    ];
+    let (r1, rl, f) = (1.0, [0.0, 5.0, 3.0, 8.0], 50.0);
+    let mut c = Circuit::new();
+    let s = c.node("s");
+    let nodes = [c.node("p"), c.node("q2"), c.node("q3"), c.node("q4")];
+    c.add_voltage_source(
+        "V1",
+        s,
+        G,
+        Waveform::Sin {
+            vo: 0.0,
+            va: 100.0,
+            freq: f,
+            td: 0.0,
+            theta: 0.0,
+            phase_deg: 0.0,
+        },
+    )
+    .unwrap();
+    c.add_resistor("R1", s, nodes[0], r1).unwrap();
+    let ids: Vec<_> = (0..4)
+        .map(|j| {
+            c.add_inductor(&format!("L{}", j + 1), nodes[j], G, l[j], None)
+                .unwrap()
+        })
+        .collect();
+    for (n, &(a, b, k)) in kk.iter().enumerate() {
+        c.add_coupling(&format!("K{n}"), ids[a], ids[b], k).unwrap();
+    }
+    for j in 1..4 {
+        c.add_resistor(&format!("RL{j}"), nodes[j], G, rl[j])
+            .unwrap();
+    }
+    let mut sim = Simulation::new(c, SimOptions::new(1e-6)).unwrap();
+    for j in 1..4 {
+        sim.add_probe(Probe::Voltage(nodes[j], G));
+    }
+    let mut sk = VecSink::new();
+    sim.run(0.2, &mut [], &mut sk).unwrap();
+    // phasors: V e1 = (R + jwL) I with I_j the current in L_j to ground; v(q_j) = -RL_j I_j
+    let w = 2.0 * PI * f;
+    let mut z = Matrix4::<Complex<f64>>::zeros();
+    for j in 0..4 {
+        z[(j, j)] = Complex::new(if j == 0 { r1 } else { rl[j] }, w * l[j]);
+    }
+    for &(a, b, k) in &kk {
+        let m = Complex::new(0.0, w * k * (l[a] * l[b]).sqrt());
+        z[(a, b)] = m;
+        z[(b, a)] = m;
+    }
+    let v = Vector4::new(Complex::new(100.0, 0.0), 0.0.into(), 0.0.into(), 0.0.into());
+    let i = z.lu().solve(&v).expect("nonsingular impedance matrix");
+    for j in 1..4 {
+        let vq = -i[j] * rl[j];
+        let (amp, ph) = phasor(&sk.t, &sk.values[j - 1], f, 0.18);
+        let (ea, ep) = ((amp - vq.norm()) / vq.norm(), wrap(ph - vq.arg()));
+        println!("four coupled L: |Vq{}| sim {amp:.5} vs phasor {:.5} (rel {ea:.2e}), phase {ep:.2e} rad", j + 1, vq.norm());
+        assert!(
+            ea.abs() < 1e-3 && ep.abs() < 1e-3,
+            "q{}: {ea:e} {ep:e}",
+            j + 1
+        );
+    }
+}
