@@ -130,20 +130,8 @@ fn coupled_inductors_match_phasor_solution() {
     let (l1, l2, k, r1, rl, f) = (10e-3, 2.5e-3, 0.95, 1.0, 5.0, 50.0);
     let mut c = Circuit::new();
     let (s, p, q) = (c.node("s"), c.node("p"), c.node("q"));
-    c.add_voltage_source(
-        "V1",
-        s,
-        G,
-        Waveform::Sin {
-            vo: 0.0,
-            va: 100.0,
-            freq: f,
-            td: 0.0,
-            theta: 0.0,
-            phase_deg: 0.0,
-        },
-    )
-    .unwrap();
+    c.add_voltage_source("V1", s, G, sine(100.0, f, 0.0))
+        .unwrap();
     c.add_resistor("R1", s, p, r1).unwrap();
     let a = c.add_inductor("L1", p, G, l1, None).unwrap();
     let b = c.add_inductor("L2", q, G, l2, None).unwrap();
@@ -247,20 +235,8 @@ fn four_coupled_inductors_match_phasor_solution() {
     let mut c = Circuit::new();
     let s = c.node("s");
     let nodes = [c.node("p"), c.node("q2"), c.node("q3"), c.node("q4")];
-    c.add_voltage_source(
-        "V1",
-        s,
-        G,
-        Waveform::Sin {
-            vo: 0.0,
-            va: 100.0,
-            freq: f,
-            td: 0.0,
-            theta: 0.0,
-            phase_deg: 0.0,
-        },
-    )
-    .unwrap();
+    c.add_voltage_source("V1", s, G, sine(100.0, f, 0.0))
+        .unwrap();
     c.add_resistor("R1", s, nodes[0], r1).unwrap();
     let ids: Vec<_> = (0..4)
         .map(|j| {
