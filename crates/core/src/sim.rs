@@ -1055,7 +1055,7 @@ impl StepErr {
     }
 }
 
-/// The coupled-group kernels for a group of `m` ports, always inlined: called from [`by_ports!`]
+/// The coupled-group kernels for a group of `m` ports, always inlined: called from `by_ports!`
 /// with `m` a literal and stack arrays for the scratch (2 and 3 ports: the transformers), the
 /// compiler unrolls them and keeps the scratch in registers. Each sum runs from left to right; `y`,
 /// `ykt`, `ylh` are the group's m x m matrices, row-major.
@@ -2220,7 +2220,7 @@ impl Engine {
         }
     }
 
-    /// The incidence of the history currents on the solved rows (see `inc`).
+    /// The incidence of the history currents on the solved rows (see `inc_class`).
     fn build_incidence(&mut self) {
         let nu = self.nu;
         let mut row_to: Vec<u32> = (0..=self.ng as u32).collect();
