@@ -469,7 +469,7 @@ pub(crate) struct Engine {
     rl_kb: Vec<f64>,
     /// Where the capacitors' and the coupled-group ports' history currents start in `State::ih`
     /// (after the R-L branches': one flat array so that the right-hand side is summed row by row
-    /// from `inc`).
+    /// from `inc_class`).
     ih_cap0: usize,
     ih_grp0: usize,
     /// The history currents flowing into the solved rows, grouped by the rows' number of terms:
@@ -491,6 +491,8 @@ pub(crate) struct Engine {
     grp_y: Vec<f64>,
     grp_ykt: Vec<f64>,
     grp_ylh: Vec<f64>,
+    /// Scratch for the coupled groups' port voltages and currents of more than three ports (two
+    /// halves of `grp_pa.len()`, indexed like the ports).
     grp_v: Vec<f64>,
     // sources
     src_w: Vec<Waveform>,
@@ -1053,6 +1055,14 @@ impl StepErr {
             StepErr::Singular(nodes) => SimError::Singular { t, nodes },
         }
     }
+}
+
+/// The trapezoidal history current of an R-L branch (conductance `g`, constant `kt`) with voltage
+/// `v` and current `i`: one expression for the update phase and [`Engine::history`], whose bits must
+/// agree.
+#[inline(always)]
+fn rl_trap_history(g: f64, kt: f64, v: f64, i: f64) -> f64 {
+    g * (v + kt * i)
 }
 
 /// The coupled-group kernels for a group of `m` ports, always inlined: called from `by_ports!`
@@ -2416,7 +2426,7 @@ impl Engine {
             .zip(rl_i.iter().zip(rl_ih.iter_mut()));
         if trap {
             for ((((&a, &b), &g), (&i, ih_out)), &kt) in rl.zip(&self.rl_kt) {
-                *ih_out = g * (x[a as usize] - x[b as usize] + kt * i);
+                *ih_out = rl_trap_history(g, kt, x[a as usize] - x[b as usize], i);
             }
         } else {
             for ((((_, _), &g), (&i, ih_out)), &kb) in rl.zip(&self.rl_kb) {
@@ -2549,7 +2559,7 @@ impl Engine {
             let v = xn[a as usize] - xn[b as usize];
             let i = g * v + ih;
             *out = i;
-            *ih_out = g * (v + kt * i);
+            *ih_out = rl_trap_history(g, kt, v, i);
         }
         let caps = self
             .cap_a
