@@ -1,0 +1,90 @@
+#!/usr/bin/env python3
+"""Bit-identity check for a refactor: runs two emt binaries on the same inputs and compares what they
+write, byte for byte.
+
+- `emt sim` of every netlist under netlists/ and tests/bad-inputs/netlists/ (default probes, the
+  netlist's own .tran; CSV and COMTRADE): the output files' bytes, the exit code and stderr;
+- `emt run` of the DVR cases (short: --set to shorten them is not used, the cases run whole) when
+  --cases is given: the waveforms.csv bytes and summary.json's waveform_hash.
+
+Exit 1 when an output file or exit code differs; stderr differences are listed (messages may be
+reworded on purpose) but only counted with --strict-stderr.
+
+    python3 scripts/compare_outputs.py OLD_EMT NEW_EMT [--cases] [--strict-stderr]
+"""
+import glob
+import json
+import os
+import pathlib
+import subprocess
+import sys
+import tempfile
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+
+def run(emt, args, cwd):
+    p = subprocess.run([emt, *args], cwd=cwd, capture_output=True, timeout=600)
+    return p.returncode, p.stderr.decode("utf-8", "replace")
+
+
+def files(d):
+    return {p.name: p.read_bytes() for p in sorted(pathlib.Path(d).iterdir()) if p.is_file()}
+
+
+def main():
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    if len(args) != 2:
+        print(__doc__)
+        return 2
+    old, new = (os.path.abspath(a) for a in args)
+    strict = "--strict-stderr" in sys.argv
+    bad, notes, n = 0, 0, 0
+    jobs = []
+    for net in sorted(glob.glob(str(ROOT / "netlists/**/*.cir"), recursive=True)) + sorted(
+        glob.glob(str(ROOT / "tests/bad-inputs/netlists/*.cir"))
+    ):
+        rel = os.path.relpath(net, ROOT)
+        for ext in ("csv", "cfg"):
+            jobs.append((rel + " ." + ext, lambda o, ext=ext, rel=rel: ["sim", rel, "-o", f"{o}/out.{ext}"]))
+    if "--cases" in sys.argv:
+        for case in sorted(glob.glob(str(ROOT / "cases/case*.toml"))):
+            rel = os.path.relpath(case, ROOT)
+            jobs.append((rel, lambda o, rel=rel: ["run", rel, "-o", o]))
+    for name, mk in jobs:
+        n += 1
+        with tempfile.TemporaryDirectory() as a, tempfile.TemporaryDirectory() as b:
+            ca, ea = run(old, mk(a), ROOT)
+            cb, eb = run(new, mk(b), ROOT)
+            fa, fb = files(a), files(b)
+            if "summary.json" in fa and "summary.json" in fb:
+                ha = json.loads(fa["summary.json"]).get("waveform_hash")
+                hb = json.loads(fb["summary.json"]).get("waveform_hash")
+                if ha != hb:
+                    print(f"DIFF {name}: waveform_hash {ha} -> {hb}")
+                    bad += 1
+                # summary.json holds wall times: compare the rest only
+                fa.pop("summary.json"), fb.pop("summary.json")
+            fa = {k: v for k, v in fa.items() if not k.endswith(".png") and not k.endswith(".svg")}
+            fb = {k: v for k, v in fb.items() if not k.endswith(".png") and not k.endswith(".svg")}
+            if ca != cb:
+                print(f"DIFF {name}: exit {ca} -> {cb}")
+                bad += 1
+            if fa.keys() != fb.keys():
+                print(f"DIFF {name}: files {sorted(fa)} -> {sorted(fb)}")
+                bad += 1
+            for k in fa.keys() & fb.keys():
+                if fa[k] != fb[k]:
+                    print(f"DIFF {name}: {k} differs ({len(fa[k])} vs {len(fb[k])} bytes)")
+                    bad += 1
+            if ea != eb:
+                print(f"stderr {name}:\n  old: {ea.strip()[:300]}\n  new: {eb.strip()[:300]}")
+                notes += 1
+                if strict:
+                    bad += 1
+    print(f"compare_outputs: {n} runs, {bad} differences in outputs/exit codes, {notes} in stderr")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
