@@ -16,6 +16,7 @@ import glob
 import json
 import os
 import pathlib
+import re
 import subprocess
 import sys
 import tempfile
@@ -25,7 +26,11 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 def run(emt, args, cwd):
     p = subprocess.run([emt, *args], cwd=cwd, capture_output=True, timeout=600)
-    return p.returncode, p.stderr.decode("utf-8", "replace")
+    err = p.stderr.decode("utf-8", "replace")
+    # wall times and rates vary from run to run
+    err = re.sub(r"[0-9.]+(e[-+]?[0-9]+)? s wall", "<t> s wall", err)
+    err = re.sub(r"[0-9.]+ (steps/s|s per simulated second)", r"<t> \1", err)
+    return p.returncode, err
 
 
 def files(d):
