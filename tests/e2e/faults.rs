@@ -64,14 +64,19 @@ fn sim(out: &Path, tstop: &str) -> Command {
     c
 }
 
-/// Send SIGINT to a child (the `kill` command: no extra dependency).
+/// Send SIGINT to a child.
 fn sigint(child: &Child) {
+    signal(child, "INT");
+}
+
+/// Send the signal `name` (`INT`, `TERM`, `HUP`) to a child (the `kill` command: no extra dependency).
+fn signal(child: &Child, name: &str) {
     let ok = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([&format!("-{name}"), &child.id().to_string()])
         .status()
         .expect("cannot run `kill`")
         .success();
-    assert!(ok, "kill -INT failed");
+    assert!(ok, "kill -{name} failed");
 }
 
 /// Wait for `child` to end, killing it (and failing) after `limit`.
@@ -253,6 +258,36 @@ fn sigint_stops_sim_with_the_csv_flushed_and_marked_incomplete() {
         (t_end - (rows.len() - 1) as f64 * 1e-6).abs() < 1e-9,
         "t_end {t_end}"
     );
+}
+
+/// SIGTERM and SIGHUP (what `timeout`, Slurm and systemd send) stop a run as Ctrl-C does: the rows so
+/// far in `<name>.partial.<ext>` marked with the signal's name, no temporary file left, exit 128 + the
+/// signal's number (issue 25).
+#[test]
+fn sigterm_and_sighup_stop_sim_like_sigint() {
+    for (name, code) in [("TERM", 143), ("HUP", 129)] {
+        let dir = scratch(&format!("faults-sig{}", name.to_lowercase()));
+        let csv = dir.join("w.csv");
+        let mut child = sim(&csv, "30").stderr(Stdio::piped()).spawn().unwrap();
+        wait_for_bytes(&temp_of(&dir, "w.csv", child.id()), 100_000, &mut child);
+        signal(&child, name);
+        let (got, err) = wait_with_limit(child, Duration::from_secs(60));
+        assert_eq!(got, Some(code), "SIG{name}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(
+            err.contains(&format!("interrupted (SIG{name}) at t = ")),
+            "{err}"
+        );
+        assert_eq!(listing(&dir), ["w.partial.csv"], "SIG{name}");
+        let text = std::fs::read_to_string(dir.join("w.partial.csv")).unwrap();
+        let rows = data_rows(&text, 2);
+        assert!(rows.len() > 1000, "{} rows", rows.len());
+        let t_end = rows.last().unwrap()[0];
+        assert_eq!(
+            text.lines().last().unwrap(),
+            format!("# incomplete: interrupted (SIG{name}) at t = {t_end} s of 30 s")
+        );
+    }
 }
 
 #[test]

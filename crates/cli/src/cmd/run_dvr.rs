@@ -120,7 +120,8 @@ pub fn simulate_to(
     } else {
         // as `emt sim` does: the rows so far under `<name>.partial.<ext>`, marked incomplete
         let note = format!(
-            "interrupted (Ctrl-C) at t = {} s of {} s",
+            "interrupted ({}) at t = {} s of {} s",
+            crate::interrupt::reason(),
             out.stats.steps as f64 * c.sim.dt,
             c.sim.t_stop
         );
@@ -359,9 +360,10 @@ pub fn run(case: &CaseFile, args: &Args) -> CmdResult {
     println!("  wrote {}", dir.display());
     if !out.summary.complete {
         eprintln!(
-            "emt run: interrupted (Ctrl-C); the waveforms up to the stop are in waveforms.partial.csv/.cfg (marked incomplete) and summary.json says \"complete\": false"
+            "emt run: interrupted ({}); the waveforms up to the stop are in waveforms.partial.csv/.cfg (marked incomplete) and summary.json says \"complete\": false",
+            crate::interrupt::reason()
         );
-        return Ok(ExitCode::from(crate::interrupt::EXIT_CODE));
+        return Ok(ExitCode::from(crate::interrupt::exit_code()));
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -681,9 +681,10 @@ fn run_to_end(
         .last_t
         .map_or_else(|| "no step".to_string(), |t| format!("t = {t} s"));
     let ending = match &r {
-        Ok(_) if w.interrupted => {
-            Ending::Interrupted(format!("interrupted (Ctrl-C) at {reached} of {tstop} s"))
-        }
+        Ok(_) if w.interrupted => Ending::Interrupted(format!(
+            "interrupted ({}) at {reached} of {tstop} s",
+            crate::interrupt::reason()
+        )),
         Ok(_) => Ending::Complete,
         Err(emt_core::SimError::Sink { .. }) => Ending::OutputFailed,
         Err(e) => Ending::Failed(format!("simulation failed after {reached}: {e}")),
@@ -996,7 +997,7 @@ pub fn run(args: Args) -> CmdResult {
                 "emt sim: {note}; the waveforms up to there are in {} (marked incomplete)",
                 written.display()
             );
-            return Ok(ExitCode::from(crate::interrupt::EXIT_CODE));
+            return Ok(ExitCode::from(crate::interrupt::exit_code()));
         }
         (Err(e), Ending::OutputFailed) => {
             let file = out.map_or_else(|| "standard output".into(), |p| p.display().to_string());

@@ -181,13 +181,14 @@ pub fn run(args: Args) -> CmdResult {
     let rows: Vec<RunRow> = mine.iter().filter_map(|&i| done[i].clone()).collect();
     if crate::interrupt::requested() && rows.len() < mine.len() {
         eprintln!(
-            "emt sweep: interrupted (Ctrl-C): {} of {} runs of this {} are done and recorded in {}; run the same command with --resume to continue",
+            "emt sweep: interrupted ({}): {} of {} runs of this {} are done and recorded in {}; run the same command with --resume to continue",
+            crate::interrupt::reason(),
             rows.len(),
             mine.len(),
             shard.map_or("sweep".to_string(), |s| format!("shard {s}")),
             partial_path.display()
         );
-        return Ok(ExitCode::from(crate::interrupt::EXIT_CODE));
+        return Ok(ExitCode::from(crate::interrupt::exit_code()));
     }
     finish(&dir, &final_path, &keys, &rows, shard.is_none())?;
     let _ = std::fs::remove_file(&partial_path);

@@ -190,13 +190,14 @@ pub fn run(args: Args) -> CmdResult {
     bar.finish_and_clear();
     if crate::interrupt::requested() {
         eprintln!(
-            "emt tune: interrupted (Ctrl-C) after {} of up to {total} simulations; best so far: {} with {} = {:.6e}; no result file written",
+            "emt tune: interrupted ({}) after {} of up to {total} simulations; best so far: {} with {} = {:.6e}; no result file written",
+            crate::interrupt::reason(),
             simulated.into_inner(),
             point_text(&keys, &result.best),
             format!("{:?}", args.index).to_uppercase(),
             result.best_value
         );
-        return Ok(ExitCode::from(crate::interrupt::EXIT_CODE));
+        return Ok(ExitCode::from(crate::interrupt::exit_code()));
     }
     if !result.best_value.is_finite() {
         return Err(Exit::failed(
