@@ -68,6 +68,12 @@ pub enum Error {
         /// Why it is invalid.
         message: String,
     },
+    /// The signal is so large that its spectrum overflows (|x| near f64::MAX).
+    #[error("the spectrum of the window overflows (largest |sample| {max_abs:e}): scale the signal below 1e300")]
+    Overflow {
+        /// The largest magnitude among the window's samples.
+        max_abs: f64,
+    },
     /// Samples given to a writer or an analysis are not usable (time not increasing, wrong row length, NaN).
     #[error("bad sample at row {row}: {message}")]
     BadSample {

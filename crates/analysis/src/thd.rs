@@ -12,6 +12,10 @@ use crate::error::{Error, Result};
 use crate::resample::{is_uniform, last_at_or_before, median_step, resample_uniform};
 use rustfft::{num_complex::Complex, FftPlanner};
 
+/// A fundamental at most this fraction of the largest spectral component (DC included) is taken as
+/// absent: the THD and the harmonics' percentages are then NaN (undefined).
+pub const NEGLIGIBLE_FUNDAMENTAL: f64 = 1e-9;
+
 /// Fewest samples per fundamental cycle accepted.
 pub const MIN_SAMPLES_PER_CYCLE: usize = 8;
 /// Most resampled points per original sample of the window (see [`analyse`]).
@@ -90,7 +94,8 @@ pub struct ThdResult {
     pub fundamental: f64,
     /// Phase of the fundamental, degrees, as `x = A cos(2 pi f0 (t - window_start) + phase)`.
     pub fundamental_phase_deg: f64,
-    /// Total harmonic distortion, % of the fundamental.
+    /// Total harmonic distortion, % of the fundamental; NaN when the fundamental is zero or
+    /// negligible ([`NEGLIGIBLE_FUNDAMENTAL`]): a THD is then undefined.
     pub thd_percent: f64,
     /// Mean value over the window, in the signal's unit.
     pub dc: f64,
@@ -249,13 +254,32 @@ pub fn analyse(time: &[f64], values: &[f64], cfg: &ThdConfig) -> Result<ThdResul
             .map(|k| amp(k).powi(2))
             .sum(),
     };
-    let thd = if fund > 0.0 {
+    // A fundamental that is zero or negligible against the largest component (an all-zero or a DC
+    // signal, a wrong f0) leaves the THD undefined: NaN, never an infinite or a meaningless ratio.
+    let largest = (0..=nyq).map(amp).fold(0.0, f64::max);
+    if !largest.is_finite() || !(0..=nyq).all(|k| amp(k).is_finite()) {
+        let max_abs = window.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+        return Err(Error::Overflow { max_abs });
+    }
+    let defined = fund > 0.0 && fund > NEGLIGIBLE_FUNDAMENTAL * largest;
+    let thd = if !defined {
+        f64::NAN
+    } else if sum_sq.is_finite() {
         100.0 * sum_sq.sqrt() / fund
     } else {
-        f64::INFINITY
+        // the squares overflow (|x| near 1e154 and above): the same sum scaled by the largest bin
+        let scaled: f64 = match cfg.mode {
+            ThdMode::Powergui => (n + 1..=kmax_f).map(|k| (amp(k) / largest).powi(2)).sum(),
+            ThdMode::Harmonic => (2..=cfg.max_order)
+                .map(|hh| hh * n)
+                .take_while(|&k| k <= kmax_f)
+                .map(|k| (amp(k) / largest).powi(2))
+                .sum(),
+        };
+        100.0 * (scaled.sqrt() * largest) / fund
     };
     let pct = |x: f64| {
-        if fund > 0.0 {
+        if defined {
             100.0 * x / fund
         } else {
             f64::NAN
@@ -297,6 +321,55 @@ pub fn analyse(time: &[f64], values: &[f64], cfg: &ThdConfig) -> Result<ThdResul
 mod tests {
     use super::*;
     use std::f64::consts::PI;
+
+    #[test]
+    fn thd_of_a_signal_without_fundamental_is_undefined() {
+        let cfg = ThdConfig {
+            cycles: 5,
+            ..ThdConfig::default()
+        };
+        let t: Vec<f64> = (0..=2000).map(|k| k as f64 * 1e-4).collect();
+        // all zero, a DC level, and a 100 Hz tone with no 50 Hz content
+        let zero = vec![0.0; t.len()];
+        let dc = vec![3.0; t.len()];
+        let h2: Vec<f64> = t.iter().map(|&x| (2.0 * PI * 100.0 * x).sin()).collect();
+        for (name, x) in [("zero", &zero), ("dc", &dc), ("100 Hz", &h2)] {
+            let r = analyse(&t, x, &cfg).unwrap();
+            assert!(r.thd_percent.is_nan(), "{name}: THD {}", r.thd_percent);
+            assert!(r.harmonics.iter().all(|h| h.percent.is_nan()), "{name}");
+        }
+        // a fundamental of 1e-6 of the DC level is small but defined
+        let small: Vec<f64> = t
+            .iter()
+            .map(|&x| 3.0 + 3e-6 * (2.0 * PI * 50.0 * x).sin())
+            .collect();
+        let r = analyse(&t, &small, &cfg).unwrap();
+        assert!(
+            r.thd_percent.is_finite() && r.thd_percent < 1e-3,
+            "{}",
+            r.thd_percent
+        );
+        // 1e300: the squares overflow, the THD does not (a pure sine: ~0)
+        let big: Vec<f64> = t
+            .iter()
+            .map(|&x| 1e300 * (2.0 * PI * 50.0 * x).sin())
+            .collect();
+        let r = analyse(&t, &big, &cfg).unwrap();
+        assert!(
+            r.thd_percent.is_finite() && r.thd_percent < 1e-6,
+            "{}",
+            r.thd_percent
+        );
+        // a signal near f64::MAX overflows the FFT: an error, not an infinite fundamental
+        let huge: Vec<f64> = t
+            .iter()
+            .map(|&x| 1e308 * (2.0 * PI * 50.0 * x).sin())
+            .collect();
+        assert!(matches!(
+            analyse(&t, &huge, &cfg),
+            Err(Error::Overflow { max_abs }) if max_abs > 9e307
+        ));
+    }
 
     /// DC 0.3, fundamental 1.0 at 50 Hz, 5th 0.04, 7th 0.03, interharmonic 125 Hz 0.02,
     /// subharmonic 25 Hz 0.05 (below the fundamental: never counted).

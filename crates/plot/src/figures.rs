@@ -107,16 +107,22 @@ fn decimate(time: &[f64], values: &[f64], cols: usize) -> Vec<(f64, f64)> {
     out
 }
 
+/// Smallest and largest value of magnitude at most [`AXIS_MAX`] (NaN and infinities skipped).
 fn finite_range<'a>(it: impl IntoIterator<Item = &'a f64>) -> Option<(f64, f64)> {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for &v in it {
-        if v.is_finite() {
+        // beyond +-AXIS_MAX a range's width or padding would overflow (plotters then never ends
+        // laying out ticks): such values are left out of the axis and drawn clipped
+        if v.abs() <= AXIS_MAX {
             lo = lo.min(v);
             hi = hi.max(v);
         }
     }
     (lo <= hi).then_some((lo, hi))
 }
+
+/// Largest magnitude that sets an axis range (see [`finite_range`]).
+const AXIS_MAX: f64 = 1e300;
 
 /// Pad a data range by 5 % each side (or +-1 / +-5 % for a flat line).
 fn padded((lo, hi): (f64, f64)) -> (f64, f64) {

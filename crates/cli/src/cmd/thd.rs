@@ -71,6 +71,29 @@ pub fn run(a: Args) -> CmdResult {
     };
     let r = analyse(&w.time, &ch.values, &cfg)
         .map_err(|e| Exit::bad_input(format!("{}: {e}", a.file.display())))?;
+    if r.thd_percent.is_nan() {
+        // no fundamental in the window (an all-zero or DC signal, or a wrong --f0): no THD to report
+        let top = r
+            .spectrum
+            .iter()
+            .fold(None::<&emt_analysis::SpectrumBin>, |m, b| match m {
+                Some(m) if m.magnitude >= b.magnitude => Some(m),
+                _ => Some(b),
+            });
+        let largest = top.map_or("no component".to_string(), |b| {
+            format!("{:e} at {} Hz", b.magnitude, b.frequency_hz)
+        });
+        return Err(Exit::bad_input(format!(
+            "{}: signal `{}`: THD undefined: the fundamental at {} Hz is {:e} in the window {} s .. {} s, \
+             negligible against the largest component ({largest}); is --f0 right, or is the signal zero?",
+            a.file.display(),
+            ch.name,
+            a.f0,
+            r.fundamental,
+            r.window_start,
+            r.window_end
+        )));
+    }
     let mode_name = match a.mode {
         Mode::Powergui => "powergui",
         Mode::Harmonic => "harmonic",
