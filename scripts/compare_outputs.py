@@ -5,18 +5,21 @@ write, byte for byte.
 - `emt sim` of every netlist under netlists/ and tests/bad-inputs/netlists/ (default probes, the
   netlist's own .tran; CSV and COMTRADE): the output files' bytes, the exit code and stderr;
 - `emt run` of the DVR cases (short: --set to shorten them is not used, the cases run whole) when
-  --cases is given: the waveforms.csv bytes and summary.json's waveform_hash.
+  --cases is given: the waveforms.csv and summary.json's waveform_hash.
 
-Exit 1 when an output file or exit code differs; stderr differences are listed (messages may be
-reworded on purpose) but only counted with --strict-stderr.
+Exit 1 when an output file or exit code differs. A CSV whose number text differs but whose every
+value reads back as the same double is listed as a text difference, counted only with --strict-text;
+stderr differences are listed (messages may be reworded on purpose) but only counted with
+--strict-stderr. Comment lines (`# incomplete: ...`) are compared as text.
 
-    python3 scripts/compare_outputs.py OLD_EMT NEW_EMT [--cases] [--strict-stderr]
+    python3 scripts/compare_outputs.py OLD_EMT NEW_EMT [--cases] [--strict-stderr] [--strict-text]
 """
 import glob
 import json
 import os
 import pathlib
 import re
+import struct
 import subprocess
 import sys
 import tempfile
@@ -33,6 +36,23 @@ def run(emt, args, cwd):
     return p.returncode, err
 
 
+def csv_values(data):
+    """A CSV's header, comment lines and every field as the bits of its double (text otherwise)."""
+    out = []
+    for line in data.decode("utf-8", "replace").splitlines():
+        if line.startswith("#") or not out:
+            out.append(line)
+            continue
+        row = []
+        for f in line.split(","):
+            try:
+                row.append(struct.pack("<d", float(f)))
+            except ValueError:
+                row.append(f)
+        out.append(row)
+    return out
+
+
 def files(d):
     return {p.name: p.read_bytes() for p in sorted(pathlib.Path(d).iterdir()) if p.is_file()}
 
@@ -44,6 +64,7 @@ def main():
         return 2
     old, new = (os.path.abspath(a) for a in args)
     strict = "--strict-stderr" in sys.argv
+    strict_text = "--strict-text" in sys.argv
     bad, notes, n = 0, 0, 0
     jobs = []
     for net in sorted(glob.glob(str(ROOT / "netlists/**/*.cir"), recursive=True)) + sorted(
@@ -79,9 +100,16 @@ def main():
                 print(f"DIFF {name}: files {sorted(fa)} -> {sorted(fb)}")
                 bad += 1
             for k in fa.keys() & fb.keys():
-                if fa[k] != fb[k]:
-                    print(f"DIFF {name}: {k} differs ({len(fa[k])} vs {len(fb[k])} bytes)")
-                    bad += 1
+                if fa[k] == fb[k]:
+                    continue
+                if k.endswith(".csv") and csv_values(fa[k]) == csv_values(fb[k]):
+                    print(f"text {name}: {k}: other number text, the same values (bit for bit)")
+                    notes += 1
+                    if strict_text:
+                        bad += 1
+                    continue
+                print(f"DIFF {name}: {k} differs ({len(fa[k])} vs {len(fb[k])} bytes)")
+                bad += 1
             if ea != eb:
                 print(f"stderr {name}:\n  old: {ea.strip()[:300]}\n  new: {eb.strip()[:300]}")
                 notes += 1
