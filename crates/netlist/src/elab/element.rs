@@ -1,0 +1,310 @@
+//! SPICE elements (R, L, C, K, V, I, S, D): values evaluated and checked, models resolved, source
+//! waveforms with their SPICE defaults. Dispatches `X` to `instance.rs` and `.emt` to `emt.rs`.
+
+use super::scope::Scope;
+use super::{Elab, ElementKind, Wave};
+use crate::diag::Span;
+use crate::parse::{ElemStmt, ElemSyn, ModelSyn, ModelType, Name, Val, WaveSyn};
+use std::collections::HashMap;
+use std::rc::Rc;
+
+const SW_PARAMS: &[&str] = &["vt", "vh", "ron", "roff"];
+const D_PARAMS: &[&str] = &[
+    "is", "js", "n", "rs", "cjo", "cj0", "cj", "vj", "pb", "m", "mj", "tt", "bv", "vb", "ibv",
+    "ib", "eg", "xti", "kf", "af", "fc", "tnom", "tref", "area", "cjsw", "cjp", "php", "mjsw",
+    "ikf", "ik", "ikr", "isr", "nr", "nbv", "ibvl", "nbvl", "trs", "tbv", "tcv", "level", "vf",
+    "roff", "lm", "lp", "xm", "xp", "jsw", "ns", "rsw",
+];
+
+impl Elab<'_> {
+    pub(super) fn model(
+        &mut self,
+        scope: &Rc<Scope>,
+        name: &Name,
+        want: ModelType,
+    ) -> Option<(Rc<ModelSyn>, Rc<Scope>)> {
+        let mut s = Some(scope.clone());
+        while let Some(sc) = s {
+            if let Some(m) = sc.models.get(&name.name) {
+                if m.mtype != want {
+                    let w = if want == ModelType::Sw { "SW" } else { "D" };
+                    self.diags.error(
+                        &name.span,
+                        format!("model `{}` is not a {w} model", name.name),
+                    );
+                    return None;
+                }
+                return Some((m.clone(), sc.clone()));
+            }
+            s = sc.parent.clone();
+        }
+        self.diags
+            .error(&name.span, format!("unknown model `{}`", name.name));
+        None
+    }
+
+    pub(super) fn model_params(
+        &mut self,
+        m: &ModelSyn,
+        scope: &Rc<Scope>,
+        known: &[&str],
+    ) -> HashMap<String, f64> {
+        let mut out = HashMap::new();
+        for (n, v) in &m.params {
+            if !known.contains(&n.name.as_str()) {
+                self.diags.warning(
+                    &n.span,
+                    format!("unknown model parameter `{}` ignored", n.name),
+                );
+                continue;
+            }
+            if let Some(x) = self.eval(v, scope) {
+                out.insert(n.name.clone(), x);
+            }
+        }
+        out
+    }
+
+    pub(super) fn positive(&mut self, v: Option<f64>, span: &Span, what: &str) -> Option<f64> {
+        let v = v?;
+        if v > 0.0 {
+            Some(v)
+        } else {
+            self.diags
+                .error(span, format!("{what} must be positive, got {v}"));
+            None
+        }
+    }
+
+    pub(super) fn wave(&mut self, w: &WaveSyn, scope: &Rc<Scope>, span: &Span) -> Option<Wave> {
+        let vals = |list: &[Val], this: &mut Self| -> Option<Vec<f64>> {
+            let v: Vec<Option<f64>> = list.iter().map(|v| this.eval(v, scope)).collect();
+            v.into_iter().collect()
+        };
+        let (tstep, tstop) = self.tstop_hint.unwrap_or((0.0, 0.0));
+        Some(match w {
+            WaveSyn::Dc(v) => Wave::Dc(self.eval(v, scope)?),
+            WaveSyn::Sin(a) => {
+                let v = vals(a, self)?;
+                let g = |i: usize, d: f64| v.get(i).copied().unwrap_or(d);
+                let freq = match v.get(2) {
+                    Some(f) => *f,
+                    None if tstop > 0.0 => 1.0 / tstop,
+                    None => {
+                        self.diags.error(
+                            span,
+                            "`SIN` without a frequency needs `.tran` (default 1/TSTOP)",
+                        );
+                        return None;
+                    }
+                };
+                Wave::Sin {
+                    vo: v[0],
+                    va: v[1],
+                    freq,
+                    td: g(3, 0.0),
+                    theta: g(4, 0.0),
+                    phase_deg: g(5, 0.0),
+                }
+            }
+            WaveSyn::Pulse(a) => {
+                let v = vals(a, self)?;
+                let g = |i: usize, d: f64| v.get(i).copied().unwrap_or(d);
+                Wave::Pulse {
+                    v1: v[0],
+                    v2: v[1],
+                    td: g(2, 0.0),
+                    tr: g(3, tstep),
+                    tf: g(4, tstep),
+                    pw: g(5, tstop),
+                    per: g(6, tstop),
+                }
+            }
+            WaveSyn::Pwl(a, r) => {
+                let v = vals(a, self)?;
+                let points: Vec<(f64, f64)> = v.chunks(2).map(|c| (c[0], c[1])).collect();
+                for w in points.windows(2) {
+                    if w[1].0 < w[0].0 {
+                        self.diags.error(
+                            span,
+                            format!(
+                                "`PWL` times must not decrease ({} after {})",
+                                w[1].0, w[0].0
+                            ),
+                        );
+                        return None;
+                    }
+                }
+                let repeat_from = match r {
+                    Some(r) => Some(self.eval(r, scope)?),
+                    None => None,
+                };
+                Wave::Pwl {
+                    points,
+                    repeat_from,
+                }
+            }
+        })
+    }
+
+    pub(super) fn element(&mut self, e: &ElemStmt, scope: &Rc<Scope>, chain: &mut Vec<String>) {
+        let name = format!("{}{}", scope.prefix, e.name.name);
+        let sp = &e.name.span;
+        // names are checked before the element itself, so that a broken first definition still clashes
+        if let Some(first) = self.names.get(&name) {
+            self.diags.error(
+                sp,
+                format!("duplicate element name `{name}` (first defined at {first})"),
+            );
+            return;
+        }
+        self.names.insert(name.clone(), sp.clone());
+        let kind = match &e.syn {
+            ElemSyn::R(n, v) => {
+                let (a, b) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
+                let x = self.eval(v, scope);
+                let Some(ohm) = x.filter(|x| *x != 0.0) else {
+                    if x.is_some() {
+                        self.diags
+                            .error(&v.span, format!("resistor `{name}` has zero resistance"));
+                    }
+                    return;
+                };
+                ElementKind::Resistor { a, b, ohm }
+            }
+            ElemSyn::L(n, v, ic) | ElemSyn::C(n, v, ic) => {
+                let (a, b) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
+                let x = self.eval(v, scope);
+                let ic = match ic {
+                    Some(ic) => match self.eval(ic, scope) {
+                        Some(x) => Some(x),
+                        None => return,
+                    },
+                    None => None,
+                };
+                let Some(x) = self.positive(x, &v.span, &format!("the value of `{name}`")) else {
+                    return;
+                };
+                if matches!(e.syn, ElemSyn::L(..)) {
+                    ElementKind::Inductor { a, b, henry: x, ic }
+                } else {
+                    ElementKind::Capacitor { a, b, farad: x, ic }
+                }
+            }
+            ElemSyn::K(l1, l2, k) => {
+                let Some(kv) = self.eval(k, scope) else {
+                    return;
+                };
+                if !(kv > 0.0 && kv < 1.0) {
+                    self.diags.error(
+                        &k.span,
+                        format!("coupling coefficient of `{name}` must be in (0, 1) (k = 1 makes the EMT inductance matrix singular), got {kv}"),
+                    );
+                    return;
+                }
+                let idx = self.out.elements.len();
+                self.couplings.push((idx, l1.span.clone(), l2.span.clone()));
+                ElementKind::Coupling {
+                    l1: format!("{}{}", scope.prefix, l1.name),
+                    l2: format!("{}{}", scope.prefix, l2.name),
+                    k: kv,
+                }
+            }
+            ElemSyn::V(n, w) | ElemSyn::I(n, w) => {
+                let (pos, neg) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
+                let Some(wave) = self.wave(w, scope, sp) else {
+                    return;
+                };
+                if matches!(e.syn, ElemSyn::V(..)) {
+                    ElementKind::Vsource { pos, neg, wave }
+                } else {
+                    ElementKind::Isource { pos, neg, wave }
+                }
+            }
+            ElemSyn::S(n, m, on) => {
+                let nodes: Vec<String> = n.iter().map(|x| self.node(scope, x)).collect();
+                let Some((model, mscope)) = self.model(scope, m, ModelType::Sw) else {
+                    return;
+                };
+                let p = self.model_params(&model, &mscope, SW_PARAMS);
+                let g = |k: &str, d: f64| p.get(k).copied().unwrap_or(d);
+                let (ron, roff) = (g("ron", 1.0), g("roff", 1e12));
+                if !(ron > 0.0 && roff > 0.0) || g("vh", 0.0) < 0.0 {
+                    self.diags.error(
+                        &model.name.span,
+                        format!(
+                            "model `{}`: Ron and Roff must be positive and Vh not negative",
+                            model.name.name
+                        ),
+                    );
+                    return;
+                }
+                ElementKind::VSwitch {
+                    a: nodes[0].clone(),
+                    b: nodes[1].clone(),
+                    cp: nodes[2].clone(),
+                    cn: nodes[3].clone(),
+                    vt: g("vt", 0.0),
+                    vh: g("vh", 0.0),
+                    ron,
+                    roff,
+                    on: *on,
+                }
+            }
+            ElemSyn::D(n, m) => {
+                let (anode, cathode) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
+                let Some((model, mscope)) = self.model(scope, m, ModelType::D) else {
+                    return;
+                };
+                let p = self.model_params(&model, &mscope, D_PARAMS);
+                let ron = p.get("rs").copied().filter(|r| *r > 0.0).unwrap_or(1e-3);
+                let roff = p.get("roff").copied().unwrap_or(1e6);
+                let vf = p.get("vf").copied().unwrap_or(0.0);
+                if roff.is_nan() || roff <= ron || vf < 0.0 {
+                    self.diags.error(
+                        &model.name.span,
+                        format!(
+                            "model `{}`: roff must exceed Rs and vf must not be negative",
+                            model.name.name
+                        ),
+                    );
+                    return;
+                }
+                ElementKind::Diode {
+                    anode,
+                    cathode,
+                    ron,
+                    roff,
+                    vf,
+                }
+            }
+            ElemSyn::X(nodes, sub, params) => {
+                self.instance(&name, e, nodes, sub, params, scope, chain);
+                return;
+            }
+            ElemSyn::Emt {
+                kind,
+                nodes,
+                params,
+                flags,
+            } => {
+                let Some(k) = self.emt(&name, sp, *kind, nodes, params, flags, scope) else {
+                    return;
+                };
+                k
+            }
+        };
+        let parts: Vec<String> = match &kind {
+            ElementKind::Vsrc3 { .. } => vec!["a".into(), "b".into(), "c".into()],
+            ElementKind::Xfmr { windings, .. } => {
+                (1..=windings.len()).map(|k| k.to_string()).collect()
+            }
+            ElementKind::Xfmr3 { .. } => ["a", "b", "c", "a.1", "a.2", "b.1", "b.2", "c.1", "c.2"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            _ => vec![],
+        };
+        self.add(name, sp, kind, &parts);
+    }
+}

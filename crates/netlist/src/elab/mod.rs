@@ -1,0 +1,215 @@
+//! The elaborator: the syntax tree to a validated, flat circuit description. Evaluates parameters in
+//! their scopes, expands subcircuit instances (hierarchical names `x1.r3`), resolves models, checks names
+//! and probes. Every error is collected. This module holds the pass's state and its top-level order.
+
+mod element;
+mod emt;
+mod instance;
+mod probe;
+mod scope;
+mod types;
+
+pub use types::*;
+
+use crate::diag::{Diagnostics, Span};
+use crate::parse::{Name, Stmt};
+use scope::{PState, Scope};
+use std::collections::HashMap;
+use std::rc::Rc;
+
+/// The elaboration state: the netlist being built and what the later checks need.
+struct Elab<'d> {
+    /// Where errors and warnings go.
+    diags: &'d mut Diagnostics,
+    /// The netlist being built.
+    out: Netlist,
+    /// Element full names already defined, with where.
+    names: HashMap<String, Span>,
+    /// Couplings to check once all inductors exist: (element index, span of L1, span of L2).
+    couplings: Vec<(usize, Span, Span)>,
+    /// `.tran` TSTEP and TSTOP, s, for the SIN and PULSE defaults.
+    tstop_hint: Option<(f64, f64)>,
+}
+
+impl Elab<'_> {
+    fn node(&mut self, scope: &Rc<Scope>, n: &Name) -> String {
+        if n.name == "0" || n.name == "gnd" {
+            return "0".into();
+        }
+        if let Some(outer) = scope.ports.get(&n.name) {
+            return outer.clone();
+        }
+        let full = format!("{}{}", scope.prefix, n.name);
+        if self.out.nodes.insert(full.clone()) && scope.prefix.is_empty() {
+            self.out.top_nodes.push(full.clone());
+        }
+        full
+    }
+
+    fn add(&mut self, name: String, span: &Span, kind: ElementKind, parts: &[String]) {
+        self.out.current_names.insert(name.clone());
+        for p in parts {
+            self.out.current_names.insert(format!("{name}.{p}"));
+        }
+        self.out.elements.push(Element {
+            name,
+            span: span.clone(),
+            kind,
+        });
+    }
+}
+
+/// Elaborate a parsed netlist. Errors and warnings go to `diags`; the result is meaningful only when
+/// `diags` has no errors.
+pub fn elaborate(parsed: &crate::parse::Parsed, diags: &mut Diagnostics) -> Netlist {
+    elaborate_with(parsed, &[], None, diags)
+}
+
+/// [`elaborate`] with top-level parameter overrides: each `(name, value)` replaces the value of the
+/// top-level `.param name` (as if the line said `.param name=value`; parameters defined from it follow).
+/// A name that is not a top-level parameter is an error at `origin` (the top file's first line when
+/// `None` is given by a caller without a file).
+pub fn elaborate_with(
+    parsed: &crate::parse::Parsed,
+    overrides: &[(&str, f64)],
+    origin: Option<&Span>,
+    diags: &mut Diagnostics,
+) -> Netlist {
+    let mut el = Elab {
+        diags,
+        out: Netlist {
+            title: parsed.title.clone(),
+            ..Default::default()
+        },
+        names: HashMap::new(),
+        couplings: Vec::new(),
+        tstop_hint: None,
+    };
+    let top = el.new_scope(
+        &parsed.stmts,
+        None,
+        String::new(),
+        HashMap::new(),
+        HashMap::new(),
+    );
+    el.overrides(&top, overrides, origin);
+    // .tran first: SIN and PULSE defaults depend on it
+    el.tran(&parsed.stmts, &top);
+    let mut chain = Vec::new();
+    el.block(&parsed.stmts, &top, &mut chain);
+    el.check_couplings();
+    el.select_probes(&parsed.stmts);
+    el.out
+}
+
+impl Elab<'_> {
+    /// Apply the top-level parameter overrides to the top scope; an unknown name or a value that is
+    /// not finite is an error at `origin`.
+    fn overrides(&mut self, top: &Rc<Scope>, overrides: &[(&str, f64)], origin: Option<&Span>) {
+        for (name, value) in overrides {
+            let key = name.to_ascii_lowercase();
+            let known = top.params.borrow().contains_key(&key);
+            let at = origin
+                .cloned()
+                .unwrap_or_else(|| Span::new(&std::sync::Arc::from("<netlist>"), 1, 1));
+            if !known {
+                let mut names: Vec<String> = top.params.borrow().keys().cloned().collect();
+                names.sort();
+                self.diags.error(
+                &at,
+                format!(
+                    "parameter override `{key}={value}`: the netlist has no top-level `.param {key}` \
+                     (its top-level parameters: {})",
+                    if names.is_empty() {
+                        "none".to_string()
+                    } else {
+                        names.join(" ")
+                    }
+                ),
+            );
+            } else if !value.is_finite() {
+                self.diags.error(
+                    &at,
+                    format!("parameter override `{key}={value}`: not a finite number"),
+                );
+            } else {
+                top.params.borrow_mut().insert(key, PState::Done(*value));
+            }
+        }
+    }
+
+    /// Evaluate `.tran` (the first one; a second is an error) into `out.tran` and the SIN/PULSE
+    /// default hint.
+    fn tran(&mut self, stmts: &[Stmt], top: &Rc<Scope>) {
+        let mut tran_span: Option<Span> = None;
+        for s in stmts {
+            if let Stmt::Tran(t) = s {
+                if let Some(first) = &tran_span {
+                    self.diags
+                        .error(&t.span, format!("second `.tran` (first at {first})"));
+                    continue;
+                }
+                tran_span = Some(t.span.clone());
+                let v: Vec<Option<f64>> = t.vals.iter().map(|v| self.eval(v, top)).collect();
+                if t.vals.len() < 2 || v.iter().any(Option::is_none) {
+                    continue;
+                }
+                let v: Vec<f64> = v.into_iter().map(|x| x.unwrap_or(0.0)).collect();
+                let tran = Tran {
+                    tstep: v[0],
+                    tstop: v[1],
+                    tstart: v.get(2).copied().unwrap_or(0.0),
+                    tmax: v.get(3).copied(),
+                    uic: t.uic,
+                };
+                if tran.tstep.is_nan()
+                    || tran.tstep <= 0.0
+                    || tran.tstop.is_nan()
+                    || tran.tstop <= 0.0
+                    || tran.tstart < 0.0
+                    || tran.tstart >= tran.tstop
+                {
+                    self.diags.error(
+                        &t.span,
+                        "`.tran` needs TSTEP > 0, TSTOP > 0 and 0 <= TSTART < TSTOP",
+                    );
+                    continue;
+                }
+                if !tran.uic {
+                    self.diags.warning(&t.span, "`.tran` without UIC: ngspice starts from a DC operating point, emt from the initial conditions (as ngspice with UIC)");
+                }
+                self.tstop_hint = Some((tran.tstep, tran.tstop));
+                self.out.tran = Some(tran);
+            }
+        }
+    }
+
+    /// Couplings refer to inductors: report the ones that name something else or nothing.
+    fn check_couplings(&mut self) {
+        let kinds: HashMap<String, bool> = self
+            .out
+            .elements
+            .iter()
+            .map(|e| {
+                (
+                    e.name.clone(),
+                    matches!(e.kind, ElementKind::Inductor { .. }),
+                )
+            })
+            .collect();
+        for (idx, s1, s2) in std::mem::take(&mut self.couplings) {
+            let Some(e) = self.out.elements.get(idx) else {
+                continue;
+            };
+            if let ElementKind::Coupling { l1, l2, .. } = &e.kind {
+                for (l, sp) in [(l1.clone(), s1), (l2.clone(), s2)] {
+                    match kinds.get(&l) {
+                        Some(true) => {}
+                        Some(false) => self.diags.error(&sp, format!("`{l}` is not an inductor")),
+                        None => self.diags.error(&sp, format!("unknown inductor `{l}`")),
+                    }
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,65 @@
+//! Probe checks: whether a probe's nodes and elements exist in the flat netlist, and the probe
+//! selection of `.save`/`.probe`/`.print` (with `all`). Does not touch the elements themselves.
+
+use super::{Elab, Netlist, ProbeReq};
+use crate::parse::ProbeWhat;
+use crate::parse::Stmt;
+
+impl Netlist {
+    /// Check a probe against the circuit: nodes and elements must exist. `Err` names the unknown one.
+    pub fn check_probe(&self, what: &ProbeWhat) -> Result<(), String> {
+        let node_ok = |n: &str| n == "0" || n == "gnd" || self.nodes.contains(n);
+        match what {
+            ProbeWhat::V(a, b) => {
+                for n in std::iter::once(a).chain(b.iter()) {
+                    if !node_ok(n) {
+                        return Err(format!("unknown node `{n}` in probe"));
+                    }
+                }
+                Ok(())
+            }
+            ProbeWhat::I(e) => {
+                if self.current_names.contains(e) {
+                    Ok(())
+                } else {
+                    Err(format!("unknown element `{e}` in probe"))
+                }
+            }
+        }
+    }
+}
+
+impl Elab<'_> {
+    /// The probes selected by `.save`/`.probe`/`.print` (checked against the circuit), then with
+    /// `all` every top-level node voltage not selected yet, into `out.probes`.
+    pub(super) fn select_probes(&mut self, stmts: &[Stmt]) {
+        let mut probes = Vec::new();
+        let mut all = false;
+        for s in stmts {
+            if let Stmt::Save(list, a) = s {
+                all |= a.is_some();
+                for p in list {
+                    match self.out.check_probe(&p.what) {
+                        Ok(()) => probes.push(ProbeReq {
+                            label: p.label.clone(),
+                            what: p.what.clone(),
+                        }),
+                        Err(m) => self.diags.error(&p.span, m),
+                    }
+                }
+            }
+        }
+        if all {
+            for n in self.out.top_nodes.clone() {
+                let label = format!("v({n})");
+                if !probes.iter().any(|p: &ProbeReq| p.label == label) {
+                    probes.push(ProbeReq {
+                        label,
+                        what: ProbeWhat::V(n, None),
+                    });
+                }
+            }
+        }
+        self.out.probes = probes;
+    }
+}

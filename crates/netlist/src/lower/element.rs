@@ -1,0 +1,266 @@
+//! Element lowering: one flat netlist element to its `emt-core` builder call(s), recording the names
+//! that `i(...)` probes resolve to and what the netlist's controller drives. Node numbering is the
+//! caller's (`build`); values pass through unchanged.
+
+use super::control::{Gate, NetlistControl};
+use super::{conn, LM_ABSENT};
+use crate::elab::{ElementKind, Wave};
+use emt_core::{
+    Circuit, CoreError, DiodeModel, ElementId, SwitchModel, ThreePhaseWinding, VSwitchModel,
+    Winding,
+};
+use std::collections::HashMap;
+
+use super::wave;
+
+/// The lowering state: the circuit being built and the tables `Built` keeps.
+pub(super) struct Lowering {
+    /// The circuit being built.
+    pub(super) c: Circuit,
+    /// Netlist current names to (element, winding index).
+    pub(super) currents: HashMap<String, (ElementId, Option<usize>)>,
+    /// The netlist's controller being set up.
+    pub(super) control: NetlistControl,
+}
+
+impl Lowering {
+    /// Add element `name` (anything but a coupling, which needs all inductors first).
+    pub(super) fn element(&mut self, name: &str, kind: &ElementKind) -> Result<(), CoreError> {
+        match kind {
+            ElementKind::Resistor { a, b, ohm } => {
+                let (a, b) = (self.c.node(a), self.c.node(b));
+                let id = self.c.add_resistor(name, a, b, *ohm)?;
+                self.currents.insert(name.into(), (id, None));
+            }
+            ElementKind::Inductor { a, b, henry, ic } => {
+                let (a, b) = (self.c.node(a), self.c.node(b));
+                let id = self.c.add_inductor(name, a, b, *henry, *ic)?;
+                self.currents.insert(name.into(), (id, None));
+            }
+            ElementKind::Capacitor { a, b, farad, ic } => {
+                let (a, b) = (self.c.node(a), self.c.node(b));
+                let id = self.c.add_capacitor(name, a, b, *farad, *ic)?;
+                self.currents.insert(name.into(), (id, None));
+            }
+            ElementKind::Coupling { .. } => {}
+            ElementKind::Vsource { pos, neg, wave: w }
+            | ElementKind::Isource { pos, neg, wave: w } => {
+                let (p, m) = (self.c.node(pos), self.c.node(neg));
+                let id = if matches!(kind, ElementKind::Vsource { .. }) {
+                    self.c.add_voltage_source(name, p, m, wave(w))?
+                } else {
+                    self.c.add_current_source(name, p, m, wave(w))?
+                };
+                if let Wave::External(init) = w {
+                    self.control.inits.push((id, *init));
+                }
+                self.currents.insert(name.into(), (id, None));
+            }
+            ElementKind::VSwitch {
+                a,
+                b,
+                cp,
+                cn,
+                vt,
+                vh,
+                ron,
+                roff,
+                on,
+            } => {
+                let (a, b, cp, cn) = (
+                    self.c.node(a),
+                    self.c.node(b),
+                    self.c.node(cp),
+                    self.c.node(cn),
+                );
+                let m = VSwitchModel {
+                    vt: *vt,
+                    vh: *vh,
+                    ron: *ron,
+                    roff: *roff,
+                };
+                let id = self.c.add_voltage_switch(name, a, b, cp, cn, m, *on)?;
+                self.currents.insert(name.into(), (id, None));
+            }
+            ElementKind::Diode {
+                anode,
+                cathode,
+                ron,
+                roff,
+                vf,
+            } => {
+                let (a, k) = (self.c.node(anode), self.c.node(cathode));
+                let id = self.c.add_diode(
+                    name,
+                    a,
+                    k,
+                    DiodeModel {
+                        ron: *ron,
+                        roff: *roff,
+                        vf: *vf,
+                    },
+                )?;
+                self.currents.insert(name.into(), (id, None));
+            }
+            ElementKind::Vsrc3 { .. } | ElementKind::Xfmr { .. } | ElementKind::Xfmr3 { .. } => {
+                self.polyphase(name, kind)?
+            }
+            ElementKind::Breaker { .. } | ElementKind::Switch { .. } | ElementKind::Igbt { .. } => {
+                self.switch(name, kind)?
+            }
+        }
+        Ok(())
+    }
+
+    /// Three-phase sources and transformers: several core elements or windings under one name.
+    fn polyphase(&mut self, name: &str, kind: &ElementKind) -> Result<(), CoreError> {
+        match kind {
+            ElementKind::Vsrc3 {
+                abc,
+                n,
+                vll,
+                freq,
+                phase_deg,
+            } => {
+                let abc_id = [
+                    self.c.node(&abc[0]),
+                    self.c.node(&abc[1]),
+                    self.c.node(&abc[2]),
+                ];
+                let nn = self.c.node(n);
+                let ids = self
+                    .c
+                    .add_three_phase_source(name, abc_id, nn, *vll, *freq, *phase_deg)?;
+                for (id, ph) in ids.iter().zip(["a", "b", "c"]) {
+                    self.currents.insert(format!("{name}.{ph}"), (*id, None));
+                }
+            }
+            ElementKind::Xfmr { windings, rm, lm } => {
+                let ws: Vec<Winding> = windings
+                    .iter()
+                    .map(|w| Winding {
+                        pos: self.c.node(&w.pos),
+                        neg: self.c.node(&w.neg),
+                        v_rated: w.v,
+                        r: w.r,
+                        l_leak: w.l,
+                    })
+                    .collect();
+                let lm = if lm.is_finite() { *lm } else { LM_ABSENT };
+                let id = self.c.add_transformer(name, &ws, *rm, lm)?;
+                self.currents.insert(name.into(), (id, Some(0)));
+                for k in 0..ws.len() {
+                    self.currents
+                        .insert(format!("{name}.{}", k + 1), (id, Some(k)));
+                }
+            }
+            ElementKind::Xfmr3 { sides, rm, lm } => {
+                let ss: Vec<ThreePhaseWinding> = sides
+                    .iter()
+                    .map(|s| ThreePhaseWinding {
+                        abc: [
+                            self.c.node(&s.abc[0]),
+                            self.c.node(&s.abc[1]),
+                            self.c.node(&s.abc[2]),
+                        ],
+                        conn: conn(s.conn),
+                        v_ll_rated: s.vll,
+                        r: s.r,
+                        l_leak: s.l,
+                    })
+                    .collect();
+                let lm = if lm.is_finite() { *lm } else { LM_ABSENT };
+                let ids = self.c.add_three_phase_transformer(name, &ss, *rm, lm)?;
+                for (id, ph) in ids.iter().zip(["a", "b", "c"]) {
+                    self.currents.insert(format!("{name}.{ph}"), (*id, Some(0)));
+                    for k in 0..ss.len() {
+                        self.currents
+                            .insert(format!("{name}.{ph}.{}", k + 1), (*id, Some(k)));
+                    }
+                }
+            }
+            _ => unreachable!("polyphase called for another kind"),
+        }
+        Ok(())
+    }
+
+    /// Breakers, gate switches and IGBTs: switches whose state a time table or a controller sets.
+    fn switch(&mut self, name: &str, kind: &ElementKind) -> Result<(), CoreError> {
+        match kind {
+            ElementKind::Breaker {
+                a,
+                b,
+                times,
+                closed,
+                izero,
+                ron,
+                roff,
+            } => {
+                let (a, b) = (self.c.node(a), self.c.node(b));
+                let m = SwitchModel {
+                    ron: *ron,
+                    roff: *roff,
+                };
+                let id = self
+                    .c
+                    .add_time_switch(name, a, b, m, *closed, times.clone(), *izero)?;
+                self.currents.insert(name.into(), (id, None));
+            }
+            ElementKind::Switch {
+                a,
+                b,
+                closed,
+                ron,
+                roff,
+            } => {
+                let (a, b) = (self.c.node(a), self.c.node(b));
+                let m = SwitchModel {
+                    ron: *ron,
+                    roff: *roff,
+                };
+                let id = self.c.add_gate_switch(name, a, b, m)?;
+                if *closed {
+                    self.control.closed.push(id);
+                }
+                self.currents.insert(name.into(), (id, None));
+            }
+            ElementKind::Igbt {
+                c: col,
+                e: emi,
+                ctrl,
+                vt,
+                vh,
+                ron,
+                roff,
+                rd,
+                vfd,
+            } => {
+                let (a, b) = (self.c.node(col), self.c.node(emi));
+                let sw = SwitchModel {
+                    ron: *ron,
+                    roff: *roff,
+                };
+                let d = DiodeModel {
+                    ron: *rd,
+                    roff: *roff,
+                    vf: *vfd,
+                };
+                let id = self.c.add_igbt_diode(name, a, b, sw, d)?;
+                if let Some((cp, cn)) = ctrl {
+                    let (cp, cn) = (self.c.node(cp), self.c.node(cn));
+                    self.control.gates.push(Gate {
+                        id,
+                        cp,
+                        cn,
+                        vt: *vt,
+                        vh: *vh,
+                        on: false,
+                    });
+                }
+                self.currents.insert(name.into(), (id, None));
+            }
+            _ => unreachable!("switch called for another kind"),
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,195 @@
+//! The simple directives: `.model`, `.tran`, `.save`/`.probe`/`.print` and `.options`. Each reads one
+//! line; the nested blocks (`.subckt`, `.if`, `.include`) are elsewhere.
+
+use super::{parse_probe, ModelSyn, ModelType, Parser, ProbeSyn, ProbeWhat, TranSyn};
+use crate::diag::Span;
+use crate::lex::{Line, TokKind, Token};
+
+const KNOWN_OPTIONS: &[&str] = &[
+    "method",
+    "reltol",
+    "abstol",
+    "vntol",
+    "chgtol",
+    "trtol",
+    "itl1",
+    "itl2",
+    "itl4",
+    "gmin",
+    "temp",
+    "tnom",
+    "maxord",
+    "noacct",
+    "nopage",
+    "acct",
+    "interp",
+    "keepopinfo",
+    "savecurrents",
+];
+
+impl Parser<'_> {
+    pub(super) fn model(&mut self, line: &Line) -> Option<ModelSyn> {
+        let toks: Vec<&Token> = line
+            .tokens
+            .iter()
+            .filter(|t| !matches!(t.kind, TokKind::LParen | TokKind::RParen))
+            .collect();
+        let (Some(n), Some(ty)) = (toks.get(1), toks.get(2)) else {
+            self.diags
+                .error(&line.span, "`.model` needs a name and a type");
+            return None;
+        };
+        let mtype = match ty.lower().as_str() {
+            "sw" => ModelType::Sw,
+            "d" => ModelType::D,
+            _ => {
+                self.diags.error(
+                    &ty.span,
+                    format!("model type `{}` is not supported (SW and D are)", ty.text),
+                );
+                return None;
+            }
+        };
+        let mut params = Vec::new();
+        let mut k = 3;
+        while k < toks.len() {
+            let t = toks[k];
+            if t.kind == TokKind::Word && toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq) {
+                match toks.get(k + 2) {
+                    Some(v) if Self::is_value(v) => {
+                        if let Some(v) = self.value(v) {
+                            params.push((Self::name(t), v));
+                        }
+                        k += 3;
+                    }
+                    _ => {
+                        self.diags.error(
+                            &t.span,
+                            format!("model parameter `{}` has no value", t.text),
+                        );
+                        k += 2;
+                    }
+                }
+            } else {
+                self.diags.error(
+                    &t.span,
+                    format!("expected `name=value` in `.model`, found `{}`", t.text),
+                );
+                k += 1;
+            }
+        }
+        Some(ModelSyn {
+            name: Self::name(n),
+            mtype,
+            params,
+        })
+    }
+
+    pub(super) fn tran(&mut self, line: &Line) -> TranSyn {
+        let mut vals = Vec::new();
+        let mut uic = false;
+        for t in &line.tokens[1..] {
+            if t.is_word("uic") {
+                uic = true;
+            } else if let Some(v) = self.value(t) {
+                vals.push(v);
+            }
+        }
+        if vals.len() < 2 {
+            self.diags
+                .error(&line.span, "`.tran` needs TSTEP and TSTOP");
+        } else if vals.len() > 4 {
+            self.diags.error(
+                &vals[4].span,
+                "`.tran` takes at most TSTEP TSTOP TSTART TMAX [UIC]",
+            );
+        }
+        TranSyn {
+            span: line.span.clone(),
+            vals,
+            uic,
+        }
+    }
+
+    pub(super) fn probes(&mut self, line: &Line) -> (Vec<ProbeSyn>, Option<Span>) {
+        let toks = &line.tokens;
+        let mut out = Vec::new();
+        let mut all = None;
+        let mut k = 1;
+        if toks.get(1).is_some_and(|t| t.is_word("tran")) {
+            k = 2;
+        }
+        while k < toks.len() {
+            let t = &toks[k];
+            if t.is_word("all") {
+                all = Some(t.span.clone());
+                k += 1;
+                continue;
+            }
+            if t.kind == TokKind::Word && toks.get(k + 1).map(|x| x.kind) == Some(TokKind::LParen) {
+                let close = (k + 2..toks.len()).find(|&j| toks[j].kind == TokKind::RParen);
+                let Some(close) = close else {
+                    self.diags
+                        .error(&t.span, format!("probe `{}(` has no `)`", t.text));
+                    return (out, all);
+                };
+                let text = line.text[t.range.0..toks[close].range.1].to_string();
+                match parse_probe(&text) {
+                    Ok(what) => out.push(ProbeSyn {
+                        label: text.to_ascii_lowercase(),
+                        what,
+                        span: t.span.clone(),
+                    }),
+                    Err(e) => self.diags.error(&t.span, e),
+                }
+                k = close + 1;
+                continue;
+            }
+            if t.kind == TokKind::Word && !t.text.contains(['@', '[', '#']) {
+                // a bare node name, as ngspice's `.save`
+                out.push(ProbeSyn {
+                    label: t.lower(),
+                    what: ProbeWhat::V(t.lower(), None),
+                    span: t.span.clone(),
+                });
+            } else {
+                self.diags
+                    .error(&t.span, format!("unsupported probe `{}`", t.text));
+            }
+            k += 1;
+        }
+        (out, all)
+    }
+
+    pub(super) fn options(&mut self, line: &Line) {
+        let toks = &line.tokens;
+        let mut k = 1;
+        while k < toks.len() {
+            let t = &toks[k];
+            if t.kind == TokKind::Word {
+                let key = t.lower();
+                if !KNOWN_OPTIONS.contains(&key.as_str()) {
+                    self.diags
+                        .warning(&t.span, format!("unknown option `{}` ignored", t.text));
+                } else if key == "method" {
+                    if let Some(v) = toks.get(k + 2) {
+                        if !v.is_word("trap") && !v.is_word("trapezoidal") {
+                            self.diags.warning(
+                                &v.span,
+                                format!(
+                                    "method `{}` ignored: emt integrates with the trapezoidal rule",
+                                    v.text
+                                ),
+                            );
+                        }
+                    }
+                }
+            }
+            k += if toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq) {
+                3
+            } else {
+                1
+            };
+        }
+    }
+}

@@ -1,0 +1,332 @@
+//! SPICE element lines (R, L, C, K, V, I, S, D, X) and source waveforms as written. Values stay
+//! unevaluated; the `.emt` lines are in `emt.rs`.
+
+use super::{ElemStmt, ElemSyn, Name, Parser, WaveSyn};
+use crate::lex::{Line, TokKind, Token};
+
+impl Parser<'_> {
+    pub(super) fn element(&mut self, line: &Line) -> Option<ElemStmt> {
+        let all: Vec<&Token> = line.tokens.iter().collect();
+        let first = all[0];
+        let toks: Vec<&Token> = all
+            .iter()
+            .copied()
+            .filter(|t| !matches!(t.kind, TokKind::LParen | TokKind::RParen))
+            .collect();
+        let name = Self::name(first);
+        let letter = name.name.chars().next().unwrap_or(' ');
+        let syn = match letter {
+            'r' | 'l' | 'c' => {
+                let n: [Name; 2] = self.nodes(&toks, first)?;
+                // value, possibly `r=value`, then key=value options
+                let mut k = 3;
+                let mut val = None;
+                let mut ic = None;
+                while k < toks.len() {
+                    let t = toks[k];
+                    if t.kind == TokKind::Word
+                        && toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq)
+                    {
+                        let key = t.lower();
+                        let v = toks.get(k + 2).and_then(|v| self.value(v));
+                        if toks.get(k + 2).is_none() {
+                            self.diags
+                                .error(&t.span, format!("`{}=` has no value", t.text));
+                        }
+                        match key.as_str() {
+                            "ic" if letter != 'r' => ic = v,
+                            k1 if k1 == letter.to_string() => val = val.or(v),
+                            _ => self.diags.warning(
+                                &t.span,
+                                format!("instance parameter `{}` ignored", t.text),
+                            ),
+                        }
+                        k += 3;
+                    } else if val.is_none() {
+                        val = self.value(t);
+                        val.as_ref()?;
+                        k += 1;
+                    } else {
+                        self.diags.error(
+                            &t.span,
+                            format!(
+                                "unexpected `{}` after the value of `{}`",
+                                t.text, first.text
+                            ),
+                        );
+                        k += 1;
+                    }
+                }
+                let Some(val) = val else {
+                    self.diags
+                        .error(&first.span, format!("`{}` has no value", first.text));
+                    return None;
+                };
+                match letter {
+                    'r' => ElemSyn::R(n, val),
+                    'l' => ElemSyn::L(n, val, ic),
+                    _ => ElemSyn::C(n, val, ic),
+                }
+            }
+            'k' => {
+                if toks.len() < 4 {
+                    self.diags.error(
+                        &first.span,
+                        format!(
+                            "`{}` needs two inductors and a coupling coefficient",
+                            first.text
+                        ),
+                    );
+                    return None;
+                }
+                let k = self.value(toks[3])?;
+                if toks.len() > 4 {
+                    self.diags
+                        .error(&toks[4].span, format!("unexpected `{}`", toks[4].text));
+                }
+                ElemSyn::K(Self::name(toks[1]), Self::name(toks[2]), k)
+            }
+            'v' | 'i' => {
+                let n: [Name; 2] = self.nodes(&toks, first)?;
+                let w = self.wave(&toks[3..], first)?;
+                if letter == 'v' {
+                    ElemSyn::V(n, w)
+                } else {
+                    ElemSyn::I(n, w)
+                }
+            }
+            's' => {
+                let n: [Name; 4] = self.nodes(&toks, first)?;
+                let Some(m) = toks.get(5) else {
+                    self.diags
+                        .error(&first.span, format!("`{}` needs a model name", first.text));
+                    return None;
+                };
+                let mut on = false;
+                for t in &toks[6..] {
+                    if t.is_word("on") {
+                        on = true;
+                    } else if t.is_word("off") {
+                        on = false;
+                    } else {
+                        self.diags.error(
+                            &t.span,
+                            format!("unexpected `{}` (ON or OFF expected)", t.text),
+                        );
+                    }
+                }
+                ElemSyn::S(n, Self::name(m), on)
+            }
+            'd' => {
+                let n: [Name; 2] = self.nodes(&toks, first)?;
+                let Some(m) = toks.get(3) else {
+                    self.diags
+                        .error(&first.span, format!("`{}` needs a model name", first.text));
+                    return None;
+                };
+                // area factor, `off`, `key=value` instance parameters: accepted (no EMT meaning)
+                let mut k = 4;
+                while k < toks.len() {
+                    let t = toks[k];
+                    if t.kind == TokKind::Word
+                        && toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq)
+                    {
+                        k += 3;
+                        continue;
+                    }
+                    if !(Self::is_value(t) || t.is_word("off")) {
+                        self.diags
+                            .error(&t.span, format!("unexpected `{}`", t.text));
+                    }
+                    k += 1;
+                }
+                ElemSyn::D(n, Self::name(m))
+            }
+            'x' => {
+                // nodes... subckt [params:] a=1 ...
+                let mut k = 1;
+                let mut words = Vec::new();
+                while k < toks.len() {
+                    let t = toks[k];
+                    if t.is_word("params:") || toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq)
+                    {
+                        break;
+                    }
+                    if t.kind != TokKind::Word {
+                        self.diags.error(
+                            &t.span,
+                            format!("expected a node or subcircuit name, found `{}`", t.text),
+                        );
+                    } else {
+                        words.push(Self::name(t));
+                    }
+                    k += 1;
+                }
+                if toks.get(k).is_some_and(|t| t.is_word("params:")) {
+                    k += 1;
+                }
+                let Some(sub) = words.pop() else {
+                    self.diags.error(
+                        &first.span,
+                        format!("`{}` needs a subcircuit name", first.text),
+                    );
+                    return None;
+                };
+                // positions in the original token list for the assignments
+                let from = toks.get(k).map(|t| {
+                    line.tokens
+                        .iter()
+                        .position(|x| std::ptr::eq(x, *t))
+                        .unwrap_or(0)
+                });
+                let params = match from {
+                    Some(f) => self.assignments(line, f, false),
+                    None => Vec::new(),
+                };
+                ElemSyn::X(words, sub, params)
+            }
+            'e' | 'f' | 'g' | 'h' | 'b' | 'j' | 'm' | 'q' | 't' | 'w' | 'u' | 'o' | 'a' | 'y'
+            | 'z' | 'p' | 'n' => {
+                self.diags.error(
+                    &first.span,
+                    format!(
+                        "element type `{}` of `{}` is not supported by emt",
+                        letter.to_ascii_uppercase(),
+                        first.text
+                    ),
+                );
+                return None;
+            }
+            _ => {
+                self.diags
+                    .error(&first.span, format!("unknown element `{}`", first.text));
+                return None;
+            }
+        };
+        Some(ElemStmt { name, syn })
+    }
+
+    pub(super) fn wave(&mut self, toks: &[&Token], elem: &Token) -> Option<WaveSyn> {
+        let mut k = 0;
+        let mut dc = None;
+        let mut tran = None;
+        let mut ok = true;
+        while k < toks.len() {
+            let t = toks[k];
+            let kw = t.lower();
+            if t.kind == TokKind::Word && matches!(kw.as_str(), "sin" | "pulse" | "pwl") {
+                k += 1;
+                let mut args = Vec::new();
+                while k < toks.len() && Self::is_value(toks[k]) {
+                    match self.value(toks[k]) {
+                        Some(v) => args.push(v),
+                        None => ok = false,
+                    }
+                    k += 1;
+                }
+                let (lo, hi) = match kw.as_str() {
+                    "sin" => (2, 6),
+                    "pulse" => (2, 7),
+                    _ => (2, usize::MAX),
+                };
+                if args.len() < lo || args.len() > hi {
+                    self.diags.error(
+                        &t.span,
+                        format!(
+                            "`{}` takes {lo} to {} values, got {}",
+                            t.text,
+                            hi.min(7),
+                            args.len()
+                        ),
+                    );
+                    ok = false;
+                }
+                let mut r = None;
+                if kw == "pwl" {
+                    if args.len() % 2 == 1 {
+                        self.diags
+                            .error(&t.span, "`PWL` needs pairs of time and value");
+                        ok = false;
+                    }
+                    while k + 2 < toks.len() + 1
+                        && toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq)
+                    {
+                        let key = toks[k];
+                        match (key.lower().as_str(), toks.get(k + 2)) {
+                            ("r", Some(v)) => r = self.value(v),
+                            _ => {
+                                self.diags.error(
+                                    &key.span,
+                                    format!("unsupported PWL option `{}`", key.text),
+                                );
+                                ok = false;
+                            }
+                        }
+                        k += 3;
+                    }
+                }
+                let w = match kw.as_str() {
+                    "sin" => WaveSyn::Sin(args),
+                    "pulse" => WaveSyn::Pulse(args),
+                    _ => WaveSyn::Pwl(args, r),
+                };
+                if tran.is_some() {
+                    self.diags
+                        .error(&t.span, "a source has only one transient waveform");
+                }
+                tran = Some(w);
+                continue;
+            }
+            if t.is_word("dc") {
+                match toks.get(k + 1) {
+                    Some(v) if Self::is_value(v) => {
+                        dc = self.value(v);
+                        k += 2;
+                    }
+                    _ => {
+                        self.diags.error(&t.span, "`DC` needs a value");
+                        return None;
+                    }
+                }
+                continue;
+            }
+            if t.is_word("ac") {
+                self.diags.warning(
+                    &t.span,
+                    "`AC` specification ignored (no small-signal analysis in emt)",
+                );
+                k += 1;
+                while k < toks.len() && Self::is_value(toks[k]) {
+                    k += 1;
+                }
+                continue;
+            }
+            if Self::is_value(t) && dc.is_none() && tran.is_none() {
+                dc = self.value(t);
+                if dc.is_none() {
+                    ok = false;
+                }
+                k += 1;
+                continue;
+            }
+            self.diags.error(
+                &t.span,
+                format!("unexpected `{}` in source `{}`", t.text, elem.text),
+            );
+            ok = false;
+            k += 1;
+        }
+        if !ok {
+            return None;
+        }
+        match (tran, dc) {
+            (Some(w), _) => Some(w),
+            (None, Some(v)) => Some(WaveSyn::Dc(v)),
+            (None, None) => {
+                self.diags
+                    .error(&elem.span, format!("source `{}` has no value", elem.text));
+                None
+            }
+        }
+    }
+}

@@ -1,0 +1,225 @@
+//! The parser: logical lines to a spanned syntax tree (statements), with `.include` and `.subckt`
+//! blocks resolved into nested statement lists. Errors are collected; parsing goes on. This module
+//! holds the parser state, the file access and the line dispatcher; it evaluates no values.
+
+mod blocks;
+mod dot;
+mod element;
+mod emt;
+mod probe;
+mod syntax;
+mod value;
+
+pub use probe::{parse_probe, ProbeWhat};
+pub use syntax::*;
+
+use crate::diag::Diagnostics;
+use crate::lex::{self, Line};
+use std::path::{Path, PathBuf};
+use std::rc::Rc;
+use std::sync::Arc;
+
+/// File access for the parser (the real file system, or a map in tests).
+pub trait Files {
+    /// Read a file's text.
+    fn read(&self, path: &Path) -> std::io::Result<String>;
+    /// A canonical key for recursion detection.
+    fn canonical(&self, path: &Path) -> PathBuf;
+}
+
+/// The real file system.
+pub struct RealFiles;
+
+impl Files for RealFiles {
+    fn read(&self, path: &Path) -> std::io::Result<String> {
+        std::fs::read_to_string(path)
+    }
+    fn canonical(&self, path: &Path) -> PathBuf {
+        path.canonicalize().unwrap_or_else(|_| path.to_path_buf())
+    }
+}
+
+/// The parser state.
+pub struct Parser<'a> {
+    files: &'a dyn Files,
+    diags: &'a mut Diagnostics,
+    stack: Vec<PathBuf>,
+    /// Depth of `.if` blocks being read (a block returns at `.elseif`/`.else`/`.endif` when > 0).
+    if_depth: usize,
+}
+
+impl<'a> Parser<'a> {
+    /// A parser reading through `files` and reporting into `diags`.
+    pub fn new(files: &'a dyn Files, diags: &'a mut Diagnostics) -> Self {
+        Parser {
+            files,
+            diags,
+            stack: Vec::new(),
+            if_depth: 0,
+        }
+    }
+
+    /// Parse the top file from its text.
+    pub fn parse_top(&mut self, path: &Path, text: &str) -> Parsed {
+        let file: Arc<str> = Arc::from(path.display().to_string());
+        self.stack.push(self.files.canonical(path));
+        let lexed = lex::lex(&file, text, true, self.diags);
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        let mut i = 0;
+        let stmts = self.block(&lexed.lines, &mut i, None, &dir);
+        self.stack.pop();
+        Parsed {
+            title: lexed.title.unwrap_or_default(),
+            stmts,
+        }
+    }
+
+    fn include(&mut self, line: &Line, dir: &Path, out: &mut Vec<Stmt>) {
+        let Some(t) = line.tokens.get(1) else {
+            self.diags.error(&line.span, "`.include` needs a file name");
+            return;
+        };
+        let path = dir.join(&t.text);
+        let canon = self.files.canonical(&path);
+        if self.stack.contains(&canon) {
+            self.diags
+                .error(&t.span, format!("recursive include of `{}`", t.text));
+            return;
+        }
+        let text = match self.files.read(&path) {
+            Ok(s) => s,
+            Err(e) => {
+                self.diags.error(
+                    &t.span,
+                    format!("cannot read include file `{}`: {e}", path.display()),
+                );
+                return;
+            }
+        };
+        let file: Arc<str> = Arc::from(path.display().to_string());
+        self.stack.push(canon);
+        let lexed = lex::lex(&file, &text, false, self.diags);
+        let sub = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        let mut i = 0;
+        let stmts = self.block(&lexed.lines, &mut i, None, &sub);
+        out.extend(stmts);
+        self.stack.pop();
+    }
+
+    /// Parse lines from `*i` until the end, or `.ends` when inside the subcircuit `sub`.
+    fn block(
+        &mut self,
+        lines: &[Line],
+        i: &mut usize,
+        sub: Option<&Name>,
+        dir: &Path,
+    ) -> Vec<Stmt> {
+        let mut out = Vec::new();
+        while *i < lines.len() {
+            let line = &lines[*i];
+            *i += 1;
+            let first = &line.tokens[0];
+            let kw = first.lower();
+            if kw.starts_with('.') {
+                if self.if_depth > 0 {
+                    match kw.as_str() {
+                        ".elseif" | ".else" | ".endif" => {
+                            *i -= 1; // the caller reads the terminator
+                            return out;
+                        }
+                        ".param" | ".subckt" | ".model" | ".include" | ".inc" | ".tran"
+                        | ".save" | ".probe" | ".print" | ".plot" | ".ends" => {
+                            self.diags.error(
+                                &first.span,
+                                format!(
+                                    "`{kw}` inside `.if` is not supported by emt (only elements, \
+                                     instances, `.emt` lines and nested `.if` blocks)"
+                                ),
+                            );
+                            if kw == ".subckt" {
+                                // consume the body so that its `.ends` is not reported again
+                                let depth = std::mem::replace(&mut self.if_depth, 0);
+                                let _ = self.subckt(lines, i, line, dir);
+                                self.if_depth = depth;
+                            }
+                            continue;
+                        }
+                        _ => {}
+                    }
+                }
+                match kw.as_str() {
+                    ".if" => {
+                        if let Some(st) = self.conditional(lines, i, line, dir) {
+                            out.push(st);
+                        }
+                    }
+                    ".elseif" | ".else" | ".endif" => self
+                        .diags
+                        .error(&first.span, format!("`{kw}` without `.if`")),
+                    ".ends" => {
+                        match sub {
+                            None => self.diags.error(&first.span, "`.ends` without `.subckt`"),
+                            Some(n) => {
+                                if let Some(t) = line.tokens.get(1) {
+                                    if t.lower() != n.name {
+                                        self.diags.error(
+                                            &t.span,
+                                            format!(
+                                                "`.ends {}` closes subcircuit `{}`",
+                                                t.text, n.name
+                                            ),
+                                        );
+                                    }
+                                }
+                                return out;
+                            }
+                        }
+                        continue;
+                    }
+                    ".subckt" => {
+                        if let Some(s) = self.subckt(lines, i, line, dir) {
+                            out.push(Stmt::Subckt(Rc::new(s)));
+                        }
+                    }
+                    ".include" | ".inc" => self.include(line, dir, &mut out),
+                    ".param" => out.push(Stmt::Param(self.assignments(line, 1, true))),
+                    ".model" => {
+                        if let Some(m) = self.model(line) {
+                            out.push(Stmt::Model(Rc::new(m)));
+                        }
+                    }
+                    ".tran" => out.push(Stmt::Tran(self.tran(line))),
+                    ".save" | ".probe" | ".print" | ".plot" => {
+                        let (p, all) = self.probes(line);
+                        out.push(Stmt::Save(p, all));
+                    }
+                    ".options" | ".option" | ".opt" => self.options(line),
+                    ".emt" => {
+                        if let Some(e) = self.emt(line) {
+                            out.push(Stmt::Elem(Box::new(e)));
+                        }
+                    }
+                    ".op" | ".ac" | ".dc" | ".four" | ".fourier" | ".meas" | ".measure"
+                    | ".temp" | ".width" => self.diags.warning(
+                        &first.span,
+                        format!("`{kw}` is not supported by emt and is ignored"),
+                    ),
+                    ".endc" => self.diags.error(&first.span, "`.endc` without `.control`"),
+                    _ => self.diags.error(
+                        &first.span,
+                        format!("unknown or unsupported directive `{}`", first.text),
+                    ),
+                }
+                continue;
+            }
+            if let Some(e) = self.element(line) {
+                out.push(Stmt::Elem(Box::new(e)));
+            }
+        }
+        if let Some(n) = sub {
+            self.diags
+                .error(&n.span, format!("subcircuit `{}` has no `.ends`", n.name));
+        }
+        out
+    }
+}

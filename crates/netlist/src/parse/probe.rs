@@ -1,0 +1,39 @@
+//! Probe expressions `v(a)`, `v(a,b)`, `i(x)`: what a probe measures and its parser. Checks syntax
+//! only: whether the node or element exists is the elaborator's (and the lowering's) business.
+
+/// What a probe measures.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ProbeWhat {
+    /// `v(a)` or `v(a,b)`.
+    V(String, Option<String>),
+    /// `i(name)`.
+    I(String),
+}
+
+/// Parse a probe expression `v(a)`, `v(a,b)`, `i(x)` (case-insensitive; whitespace allowed).
+pub fn parse_probe(s: &str) -> Result<ProbeWhat, String> {
+    let t: String = s
+        .chars()
+        .filter(|c| !c.is_whitespace())
+        .collect::<String>()
+        .to_ascii_lowercase();
+    let bad = || format!("bad probe `{s}`: expected v(node), v(node1,node2) or i(element)");
+    let (kind, rest) = t.split_at(t.find('(').ok_or_else(bad)?);
+    let inner = rest
+        .strip_prefix('(')
+        .and_then(|r| r.strip_suffix(')'))
+        .ok_or_else(bad)?;
+    let args: Vec<&str> = inner.split(',').collect();
+    if args
+        .iter()
+        .any(|a| a.is_empty() || a.contains('(') || a.contains(')'))
+    {
+        return Err(bad());
+    }
+    match (kind, args.len()) {
+        ("v", 1) => Ok(ProbeWhat::V(args[0].into(), None)),
+        ("v", 2) => Ok(ProbeWhat::V(args[0].into(), Some(args[1].into()))),
+        ("i", 1) => Ok(ProbeWhat::I(args[0].into())),
+        _ => Err(bad()),
+    }
+}

@@ -1,0 +1,193 @@
+//! The syntax tree as written: values, names, element and directive statements with their positions.
+//! Plain data: no parsing, no evaluation, no diagnostics.
+
+use crate::diag::Span;
+use crate::expr::Expr;
+use crate::lex::Token;
+use std::rc::Rc;
+
+use super::ProbeWhat;
+
+/// A value as written: a number or an expression.
+#[derive(Clone, Debug)]
+pub enum ValueKind {
+    /// A number literal (already scaled).
+    Num(f64),
+    /// An `{expression}`; `text` is the inside.
+    Expr(Expr),
+}
+
+/// A value with its position.
+#[derive(Clone, Debug)]
+pub struct Val {
+    /// The value.
+    pub kind: ValueKind,
+    /// Where it was written (for expressions: the first character inside the braces).
+    pub span: Span,
+}
+
+/// A name (node, element, model, subcircuit, parameter) lower-cased, with its position.
+#[derive(Clone, Debug)]
+pub struct Name {
+    /// Lower-cased.
+    pub name: String,
+    /// Where.
+    pub span: Span,
+}
+
+/// A source waveform as written (defaults filled in by the elaborator, which knows `.tran`).
+#[derive(Clone, Debug)]
+pub enum WaveSyn {
+    /// `DC v` or `v`.
+    Dc(Val),
+    /// `SIN(...)` arguments.
+    Sin(Vec<Val>),
+    /// `PULSE(...)` arguments.
+    Pulse(Vec<Val>),
+    /// `PWL(...)` arguments and `r=`.
+    Pwl(Vec<Val>, Option<Val>),
+}
+
+/// The kinds of `.emt` elements.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EmtKind {
+    /// `.emt vsrc3`
+    Vsrc3,
+    /// `.emt xfmr`
+    Xfmr,
+    /// `.emt xfmr3`
+    Xfmr3,
+    /// `.emt breaker`
+    Breaker,
+    /// `.emt switch` (gate-controlled by a Rust controller)
+    Switch,
+    /// `.emt igbt`
+    Igbt,
+    /// `.emt vext`
+    Vext,
+    /// `.emt iext`
+    Iext,
+}
+
+/// The element kinds as written.
+#[derive(Clone, Debug)]
+pub enum ElemSyn {
+    /// `R n1 n2 value`
+    R([Name; 2], Val),
+    /// `L n1 n2 value [IC=]`
+    L([Name; 2], Val, Option<Val>),
+    /// `C n1 n2 value [IC=]`
+    C([Name; 2], Val, Option<Val>),
+    /// `K L1 L2 k`
+    K(Name, Name, Val),
+    /// `V n+ n- waveform`
+    V([Name; 2], WaveSyn),
+    /// `I n+ n- waveform`
+    I([Name; 2], WaveSyn),
+    /// `S n1 n2 nc+ nc- model [ON|OFF]`
+    S([Name; 4], Name, bool),
+    /// `D anode cathode model`
+    D([Name; 2], Name),
+    /// `X nodes... subckt params`
+    X(Vec<Name>, Name, Vec<(Name, Val)>),
+    /// `.emt KIND NAME nodes... key=list... flags...`
+    Emt {
+        kind: EmtKind,
+        nodes: Vec<Name>,
+        params: Vec<(Name, Vec<Token>)>,
+        flags: Vec<Name>,
+    },
+}
+
+/// An element statement.
+#[derive(Clone, Debug)]
+pub struct ElemStmt {
+    /// The element name, lower-cased (with its letter).
+    pub name: Name,
+    /// What it is.
+    pub syn: ElemSyn,
+}
+
+/// A `.subckt` definition.
+#[derive(Clone, Debug)]
+pub struct Subckt {
+    /// Its name.
+    pub name: Name,
+    /// Port node names.
+    pub ports: Vec<Name>,
+    /// Parameter defaults.
+    pub params: Vec<(Name, Val)>,
+    /// The body.
+    pub body: Vec<Stmt>,
+}
+
+/// Model types.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ModelType {
+    /// Voltage-controlled switch.
+    Sw,
+    /// Diode.
+    D,
+}
+
+/// A `.model` card.
+#[derive(Clone, Debug)]
+pub struct ModelSyn {
+    /// Model name.
+    pub name: Name,
+    /// Type.
+    pub mtype: ModelType,
+    /// Parameters, names lower-cased.
+    pub params: Vec<(Name, Val)>,
+}
+
+/// `.tran` as written.
+#[derive(Clone, Debug)]
+pub struct TranSyn {
+    /// Where.
+    pub span: Span,
+    /// TSTEP, TSTOP, TSTART, TMAX.
+    pub vals: Vec<Val>,
+    /// `UIC` given.
+    pub uic: bool,
+}
+
+/// A probe request as written.
+#[derive(Clone, Debug)]
+pub struct ProbeSyn {
+    /// The label (the text as written, lower-cased).
+    pub label: String,
+    /// The measurement.
+    pub what: ProbeWhat,
+    /// Where.
+    pub span: Span,
+}
+
+/// A statement.
+#[derive(Clone, Debug)]
+pub enum Stmt {
+    /// An element.
+    Elem(Box<ElemStmt>),
+    /// `.param` definitions.
+    Param(Vec<(Name, Val)>),
+    /// A subcircuit definition.
+    Subckt(Rc<Subckt>),
+    /// A model.
+    Model(Rc<ModelSyn>),
+    /// `.tran`.
+    Tran(TranSyn),
+    /// `.save`/`.probe`/`.print`; `None` entries mean `all`.
+    Save(Vec<ProbeSyn>, Option<Span>),
+    /// `.if (cond) ... [.elseif (cond) ...]... [.else ...] .endif` (ngspice): the branches in order, each
+    /// with its condition (`None` for `.else`); the first whose condition is non-zero is elaborated.
+    If(Vec<(Option<Val>, Vec<Stmt>)>),
+}
+
+/// A parsed file tree.
+#[derive(Debug, Default)]
+pub struct Parsed {
+    /// The title line.
+    pub title: String,
+    /// The top-level statements (includes spliced in).
+    pub stmts: Vec<Stmt>,
+}

@@ -1,0 +1,245 @@
+//! Element lines: values, nodes, `.tran`, source waveforms, switch and diode models, couplings.
+
+use super::*;
+
+#[test]
+fn basic_elements_values_and_nodes() {
+    let l = ok("title\nV1 In 0 DC 5\nR1 in MID 1kOhm\nL1 mid out 10mH IC=0.5\nC1 out 0 4.7uF ic=2\nI1 0 out 1m\n.tran 1u 10m uic\n.end\n");
+    let n = &l.netlist;
+    assert_eq!(n.title, "title");
+    assert_eq!(n.top_nodes, ["in", "mid", "out"]);
+    assert_eq!(
+        *elem(n, "v1"),
+        ElementKind::Vsource {
+            pos: "in".into(),
+            neg: "0".into(),
+            wave: Wave::Dc(5.0)
+        }
+    );
+    assert_eq!(
+        *elem(n, "r1"),
+        ElementKind::Resistor {
+            a: "in".into(),
+            b: "mid".into(),
+            ohm: 1000.0
+        }
+    );
+    assert_eq!(
+        *elem(n, "l1"),
+        ElementKind::Inductor {
+            a: "mid".into(),
+            b: "out".into(),
+            henry: 10e-3,
+            ic: Some(0.5)
+        }
+    );
+    match elem(n, "c1") {
+        ElementKind::Capacitor { farad, ic, .. } => {
+            assert!(close(*farad, 4.7e-6) && *ic == Some(2.0))
+        }
+        k => panic!("{k:?}"),
+    }
+    assert_eq!(
+        *elem(n, "i1"),
+        ElementKind::Isource {
+            pos: "0".into(),
+            neg: "out".into(),
+            wave: Wave::Dc(1e-3)
+        }
+    );
+    assert!(l.diagnostics.is_empty(), "{:?}", l.diagnostics);
+}
+
+#[test]
+fn title_line_is_never_an_element_and_end_stops() {
+    let l = ok("R1 a b garbage\nR1 a 0 1\n.end\nthis is not parsed\n");
+    assert_eq!(l.netlist.elements.len(), 1);
+}
+
+#[test]
+fn tran_fields_and_emt_step() {
+    let n = ok("t\nR1 a 0 1\n.tran 10u 0.2 0.1 1u UIC\n").netlist;
+    let t = n.tran.unwrap();
+    assert_eq!(
+        (t.tstep, t.tstop, t.tstart, t.tmax, t.uic),
+        (10e-6, 0.2, 0.1, Some(1e-6), true)
+    );
+    assert_eq!(t.dt(), 1e-6);
+    let n = ok("t\nR1 a 0 1\n.tran 5u 1m uic\n").netlist;
+    assert_eq!(n.tran.unwrap().dt(), 5e-6);
+}
+
+#[test]
+fn tran_without_uic_warns() {
+    let l = ok("t\nR1 a 0 1\n.tran 5u 1m\n");
+    assert!(l
+        .diagnostics
+        .iter()
+        .any(|d| d.severity == Severity::Warning && d.message.contains("UIC")));
+}
+
+#[test]
+fn waveforms_with_spice_defaults() {
+    let n = ok("t\nV1 a 0 SIN(0 325 50 0 0 -120)\nV2 b 0 sin(1 2)\nV3 c 0 PULSE(0 5 1m)\nV4 d 0 PWL(0 0 1m 1 2m -1) r=0\nV5 e 0 DC 0 SIN(0 1 60)\nR1 a b 1\nR2 c d 1\nR3 e 0 1\n.tran 1u 0.1 uic\n").netlist;
+    assert_eq!(
+        *elem(&n, "v1"),
+        ElementKind::Vsource {
+            pos: "a".into(),
+            neg: "0".into(),
+            wave: Wave::Sin {
+                vo: 0.0,
+                va: 325.0,
+                freq: 50.0,
+                td: 0.0,
+                theta: 0.0,
+                phase_deg: -120.0
+            }
+        }
+    );
+    match elem(&n, "v2") {
+        ElementKind::Vsource {
+            wave: Wave::Sin { freq, .. },
+            ..
+        } => assert!(close(*freq, 10.0)),
+        k => panic!("{k:?}"),
+    }
+    match elem(&n, "v3") {
+        ElementKind::Vsource {
+            wave:
+                Wave::Pulse {
+                    td,
+                    tr,
+                    tf,
+                    pw,
+                    per,
+                    ..
+                },
+            ..
+        } => {
+            assert_eq!((*td, *tr, *tf, *pw, *per), (1e-3, 1e-6, 1e-6, 0.1, 0.1))
+        }
+        k => panic!("{k:?}"),
+    }
+    assert_eq!(
+        *elem(&n, "v4"),
+        ElementKind::Vsource {
+            pos: "d".into(),
+            neg: "0".into(),
+            wave: Wave::Pwl {
+                points: vec![(0.0, 0.0), (1e-3, 1.0), (2e-3, -1.0)],
+                repeat_from: Some(0.0)
+            }
+        }
+    );
+    match elem(&n, "v5") {
+        ElementKind::Vsource {
+            wave: Wave::Sin { freq, .. },
+            ..
+        } => assert_eq!(*freq, 60.0),
+        k => panic!("{k:?}"),
+    }
+}
+
+#[test]
+fn waveform_errors() {
+    let e = errs("t\nV1 a 0 SIN(0)\nV2 a 0 PWL(0 1 2)\nV3 a 0 PWL(1 0 0 1)\nV4 a 0\nV5 a 0 foo\n.tran 1u 1m uic\n");
+    let lines: Vec<u32> = e.iter().map(|d| d.span.line).collect();
+    assert_eq!(lines, [2, 3, 4, 5, 6], "{e:?}");
+}
+
+#[test]
+fn switch_and_diode_models() {
+    let n = ok("t\n.model sw1 SW(Vt=0.5 Vh=0.1 Ron=1m Roff=1meg)\n.model d1 D(Is=1e-14 N=1.5 Rs=2m vf=0.7 cjo=1p)\n.model d2 d(is=1e-12)\nS1 a 0 c 0 sw1 ON\nS2 a b c 0 SW1\nD1 a b d1\nD2 b 0 d2\nV1 c 0 1\n.tran 1u 1m uic\n").netlist;
+    assert_eq!(
+        *elem(&n, "s1"),
+        ElementKind::VSwitch {
+            a: "a".into(),
+            b: "0".into(),
+            cp: "c".into(),
+            cn: "0".into(),
+            vt: 0.5,
+            vh: 0.1,
+            ron: 1e-3,
+            roff: 1e6,
+            on: true
+        }
+    );
+    match elem(&n, "s2") {
+        ElementKind::VSwitch { on, .. } => assert!(!on),
+        k => panic!("{k:?}"),
+    }
+    assert_eq!(
+        *elem(&n, "d1"),
+        ElementKind::Diode {
+            anode: "a".into(),
+            cathode: "b".into(),
+            ron: 2e-3,
+            roff: 1e6,
+            vf: 0.7
+        }
+    );
+    assert_eq!(
+        *elem(&n, "d2"),
+        ElementKind::Diode {
+            anode: "b".into(),
+            cathode: "0".into(),
+            ron: 1e-3,
+            roff: 1e6,
+            vf: 0.0
+        }
+    );
+}
+
+#[test]
+fn model_errors() {
+    let e = errs("t\n.model sw1 SW(Ron=1)\n.model d1 D(rs=1)\n.model q1 NPN(bf=100)\nS1 a 0 c 0 d1\nD1 a 0 nomodel\nD2 a 0 sw1\n.model sw1 sw(ron=2)\n");
+    let msgs: Vec<String> = e
+        .iter()
+        .map(|d| format!("{}:{} {}", d.span.line, d.span.col, d.message))
+        .collect();
+    assert!(
+        msgs.contains(&"4:11 model type `NPN` is not supported (SW and D are)".to_string()),
+        "{msgs:?}"
+    );
+    assert!(
+        msgs.contains(&"5:12 model `d1` is not a SW model".to_string()),
+        "{msgs:?}"
+    );
+    assert!(
+        msgs.contains(&"6:8 unknown model `nomodel`".to_string()),
+        "{msgs:?}"
+    );
+    assert!(
+        msgs.contains(&"7:8 model `sw1` is not a D model".to_string()),
+        "{msgs:?}"
+    );
+    assert!(
+        msgs.iter()
+            .any(|m| m.starts_with("8:8 duplicate model `sw1`")),
+        "{msgs:?}"
+    );
+}
+
+#[test]
+fn coupling_checks() {
+    let n = ok("t\nL1 a 0 1m\nL2 b 0 4m\nK1 L1 L2 0.99\nR1 a b 1\n").netlist;
+    assert_eq!(
+        *elem(&n, "k1"),
+        ElementKind::Coupling {
+            l1: "l1".into(),
+            l2: "l2".into(),
+            k: 0.99
+        }
+    );
+    let e = errs("t\nL1 a 0 1m\nR2 b 0 4\nK1 L1 R2 0.9\nK2 L1 L9 0.9\nK3 L1 L1 1.5\n");
+    let msgs: Vec<&str> = e.iter().map(|d| d.message.as_str()).collect();
+    assert!(msgs.contains(&"`r2` is not an inductor"), "{msgs:?}");
+    assert!(msgs.contains(&"unknown inductor `l9`"), "{msgs:?}");
+    assert!(msgs.iter().any(|m| m.contains("(0, 1)")), "{msgs:?}");
+}
+
+#[test]
+fn zero_and_negative_values_are_errors() {
+    let e = errs("t\nR1 a 0 0\nL1 a 0 -1m\nC1 a 0 {1/0}\n");
+    assert_eq!(e.len(), 3, "{e:?}");
+}
