@@ -11,7 +11,7 @@ pub mod lower;
 pub mod parse;
 
 pub use diag::{Diagnostic, Diagnostics, Severity, Span};
-pub use elab::{Element, ElementKind, Netlist, ProbeReq, Tran, Wave};
+pub use elab::{Element, ElementKind, Netlist, ProbeReq, Tran};
 pub use lower::{build, Built, NetlistControl};
 pub use parse::{parse_probe, ProbeWhat};
 

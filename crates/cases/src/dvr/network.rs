@@ -8,8 +8,8 @@
 
 use super::params::{DvrCase, LoadKind};
 use super::Error;
-use emt_core::{Circuit, ElementId, NodeId};
-use emt_netlist::{Built, ElementKind, Netlist, NetlistControl, Wave};
+use emt_core::{Circuit, ElementId, NodeId, Waveform};
+use emt_netlist::{Built, ElementKind, Netlist, NetlistControl};
 use std::path::{Path, PathBuf};
 
 /// Phase letters.
@@ -313,7 +313,8 @@ pub fn load(name: &str, case: &DvrCase) -> Result<DvrNetwork, Error> {
             let src = format!("{c}.vdc");
             match lk.kind(&src)? {
                 ElementKind::Vsource {
-                    wave: Wave::Dc(v), ..
+                    wave: Waveform::Dc(v),
+                    ..
                 } => vdc += v,
                 _ => return Err(lk.wrong(&src, "a DC voltage source")),
             }

@@ -2,9 +2,10 @@
 //! waveforms with their SPICE defaults. Dispatches `X` to `instance.rs` and `.emt` to `emt.rs`.
 
 use super::scope::Scope;
-use super::{Elab, ElementKind, Wave};
+use super::{Elab, ElementKind};
 use crate::diag::Span;
 use crate::parse::{ElemStmt, ElemSyn, ModelSyn, ModelType, Name, Val, WaveSyn};
+use emt_core::Waveform;
 use std::collections::HashMap;
 use std::rc::Rc;
 
@@ -76,14 +77,14 @@ impl Elab<'_> {
         }
     }
 
-    pub(super) fn wave(&mut self, w: &WaveSyn, scope: &Rc<Scope>, span: &Span) -> Option<Wave> {
+    pub(super) fn wave(&mut self, w: &WaveSyn, scope: &Rc<Scope>, span: &Span) -> Option<Waveform> {
         let vals = |list: &[Val], this: &mut Self| -> Option<Vec<f64>> {
             let v: Vec<Option<f64>> = list.iter().map(|v| this.eval(v, scope)).collect();
             v.into_iter().collect()
         };
         let (tstep, tstop) = self.tstop_hint.unwrap_or((0.0, 0.0));
         Some(match w {
-            WaveSyn::Dc(v) => Wave::Dc(self.eval(v, scope)?),
+            WaveSyn::Dc(v) => Waveform::Dc(self.eval(v, scope)?),
             WaveSyn::Sin(a) => {
                 let v = vals(a, self)?;
                 let g = |i: usize, d: f64| v.get(i).copied().unwrap_or(d);
@@ -98,7 +99,7 @@ impl Elab<'_> {
                         return None;
                     }
                 };
-                Wave::Sin {
+                Waveform::Sin {
                     vo: v[0],
                     va: v[1],
                     freq,
@@ -110,7 +111,7 @@ impl Elab<'_> {
             WaveSyn::Pulse(a) => {
                 let v = vals(a, self)?;
                 let g = |i: usize, d: f64| v.get(i).copied().unwrap_or(d);
-                Wave::Pulse {
+                Waveform::Pulse {
                     v1: v[0],
                     v2: v[1],
                     td: g(2, 0.0),
@@ -139,7 +140,7 @@ impl Elab<'_> {
                     Some(r) => Some(self.eval(r, scope)?),
                     None => None,
                 };
-                Wave::Pwl {
+                Waveform::Pwl {
                     points,
                     repeat_from,
                 }
@@ -216,9 +217,19 @@ impl Elab<'_> {
                     return;
                 };
                 if matches!(e.syn, ElemSyn::V(..)) {
-                    ElementKind::Vsource { pos, neg, wave }
+                    ElementKind::Vsource {
+                        pos,
+                        neg,
+                        wave,
+                        init: None,
+                    }
                 } else {
-                    ElementKind::Isource { pos, neg, wave }
+                    ElementKind::Isource {
+                        pos,
+                        neg,
+                        wave,
+                        init: None,
+                    }
                 }
             }
             ElemSyn::S(n, m, on) => {

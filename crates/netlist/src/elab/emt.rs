@@ -3,10 +3,11 @@
 //! in `element.rs`.
 
 use super::scope::Scope;
-use super::{Conn, Elab, ElementKind, Side3, Wave, Winding1};
+use super::{Conn, Elab, ElementKind, Side3, Winding1};
 use crate::diag::Span;
 use crate::lex::{self, TokKind, Token};
 use crate::parse::{EmtKind, Name, Val, ValueKind};
+use emt_core::Waveform;
 use std::rc::Rc;
 
 /// One `.emt` line being elaborated: what every kind's reader needs.
@@ -465,13 +466,15 @@ impl Elab<'_> {
             ElementKind::Vsource {
                 pos,
                 neg,
-                wave: Wave::External(init),
+                wave: Waveform::External,
+                init: Some(init),
             }
         } else {
             ElementKind::Isource {
                 pos,
                 neg,
-                wave: Wave::External(init),
+                wave: Waveform::External,
+                init: Some(init),
             }
         })
     }

@@ -3,55 +3,8 @@
 
 use crate::diag::Span;
 use crate::parse::ProbeWhat;
+use emt_core::Waveform;
 use std::collections::HashSet;
-
-/// A source waveform with all values evaluated (SPICE defaults filled in).
-#[derive(Clone, Debug, PartialEq)]
-pub enum Wave {
-    /// Constant, V or A.
-    Dc(f64),
-    /// `SIN(vo va freq td theta phase_deg)`.
-    Sin {
-        /// Offset.
-        vo: f64,
-        /// Peak amplitude.
-        va: f64,
-        /// Hz.
-        freq: f64,
-        /// Delay, s.
-        td: f64,
-        /// Damping, 1/s.
-        theta: f64,
-        /// Phase, degrees.
-        phase_deg: f64,
-    },
-    /// `PULSE(v1 v2 td tr tf pw per)`, times in s.
-    Pulse {
-        /// Initial value.
-        v1: f64,
-        /// Pulsed value.
-        v2: f64,
-        /// Delay.
-        td: f64,
-        /// Rise time.
-        tr: f64,
-        /// Fall time.
-        tf: f64,
-        /// Width.
-        pw: f64,
-        /// Period.
-        per: f64,
-    },
-    /// `PWL(t v ...) [r=]`.
-    Pwl {
-        /// (s, value) points.
-        points: Vec<(f64, f64)>,
-        /// Start of the repeated section, s.
-        repeat_from: Option<f64>,
-    },
-    /// Set by a controller (`.emt vext`/`iext`), with its initial value.
-    External(f64),
-}
 
 /// Winding connection of a three-phase transformer side.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -97,101 +50,182 @@ pub struct Winding1 {
 /// A flat element: names and nodes are full hierarchical names, values in SI units.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ElementKind {
-    /// Resistor, ohm.
-    Resistor { a: String, b: String, ohm: f64 },
-    /// Inductor, H, initial current A.
+    /// Resistor.
+    Resistor {
+        /// Node a.
+        a: String,
+        /// Node b.
+        b: String,
+        /// Resistance, ohm.
+        ohm: f64,
+    },
+    /// Inductor.
     Inductor {
+        /// Node a.
         a: String,
+        /// Node b.
         b: String,
+        /// Inductance, H.
         henry: f64,
+        /// Initial current a -> b, A (`IC=`).
         ic: Option<f64>,
     },
-    /// Capacitor, F, initial voltage V.
+    /// Capacitor.
     Capacitor {
+        /// Node a.
         a: String,
+        /// Node b.
         b: String,
+        /// Capacitance, F.
         farad: f64,
+        /// Initial voltage a - b, V (`IC=`).
         ic: Option<f64>,
     },
-    /// Mutual coupling of two inductors (full names).
-    Coupling { l1: String, l2: String, k: f64 },
+    /// Mutual coupling of two inductors.
+    Coupling {
+        /// First inductor, full name.
+        l1: String,
+        /// Second inductor, full name.
+        l2: String,
+        /// Coupling coefficient, in (0, 1).
+        k: f64,
+    },
     /// Voltage source.
     Vsource {
+        /// Node +.
         pos: String,
+        /// Node -.
         neg: String,
-        wave: Wave,
+        /// The waveform, V (`Waveform::External` for `.emt vext`).
+        wave: Waveform,
+        /// Initial value of a controller-set source (`.emt vext ... init=`), V; `None` for the others.
+        init: Option<f64>,
     },
     /// Current source (flows pos -> source -> neg).
     Isource {
+        /// Node +.
         pos: String,
+        /// Node -.
         neg: String,
-        wave: Wave,
+        /// The waveform, A (`Waveform::External` for `.emt iext`).
+        wave: Waveform,
+        /// Initial value of a controller-set source (`.emt iext ... init=`), A; `None` for the others.
+        init: Option<f64>,
     },
     /// SPICE `S` switch.
     VSwitch {
+        /// Switch node a.
         a: String,
+        /// Switch node b.
         b: String,
+        /// Control node +.
         cp: String,
+        /// Control node -.
         cn: String,
+        /// Threshold voltage, V.
         vt: f64,
+        /// Hysteresis voltage, V.
         vh: f64,
+        /// On resistance, ohm.
         ron: f64,
+        /// Off resistance, ohm.
         roff: f64,
+        /// Initially on.
         on: bool,
     },
     /// Diode (EMT two-state model).
     Diode {
+        /// Anode.
         anode: String,
+        /// Cathode.
         cathode: String,
+        /// On resistance, ohm.
         ron: f64,
+        /// Off resistance, ohm.
         roff: f64,
+        /// Forward voltage, V.
         vf: f64,
     },
-    /// Three-phase source (line-to-line rms V, Hz, degrees).
+    /// Three-phase source.
     Vsrc3 {
+        /// Phase nodes a, b, c.
         abc: [String; 3],
+        /// Neutral node.
         n: String,
+        /// Line-to-line voltage, V rms.
         vll: f64,
+        /// Frequency, Hz.
         freq: f64,
+        /// Phase of phase a, degrees.
         phase_deg: f64,
     },
-    /// Single-phase transformer with 2 or 3 windings; magnetising branch on winding 1 (ohm, H; infinite = absent).
+    /// Single-phase transformer with 2 or 3 windings; magnetising branch on winding 1.
     Xfmr {
+        /// The windings, in order.
         windings: Vec<Winding1>,
+        /// Magnetising resistance, ohm (infinite: absent).
         rm: f64,
+        /// Magnetising inductance, H (infinite: absent).
         lm: f64,
     },
     /// Three-phase transformer bank.
-    Xfmr3 { sides: [Side3; 2], rm: f64, lm: f64 },
+    Xfmr3 {
+        /// The two sides.
+        sides: [Side3; 2],
+        /// Magnetising resistance, ohm (infinite: absent).
+        rm: f64,
+        /// Magnetising inductance, H (infinite: absent).
+        lm: f64,
+    },
     /// Time-controlled breaker.
     Breaker {
+        /// Node a.
         a: String,
+        /// Node b.
         b: String,
+        /// Switching times, s, increasing.
         times: Vec<f64>,
+        /// Initially closed.
         closed: bool,
+        /// Opens at the current zero after an opening time.
         izero: bool,
+        /// On resistance, ohm.
         ron: f64,
+        /// Off resistance, ohm.
         roff: f64,
     },
-    /// Ideal switch whose gate a Rust controller sets (`ControlIo::set_gate`); `closed`: the netlist's
-    /// controller closes it at t = 0.
+    /// Ideal switch whose gate a Rust controller sets (`ControlIo::set_gate`).
     Switch {
+        /// Node a.
         a: String,
+        /// Node b.
         b: String,
+        /// The netlist's controller closes it at t = 0.
         closed: bool,
+        /// On resistance, ohm.
         ron: f64,
+        /// Off resistance, ohm.
         roff: f64,
     },
-    /// IGBT with anti-parallel diode; `ctrl` = gate control nodes when netlist-gated.
+    /// IGBT with anti-parallel diode.
     Igbt {
+        /// Collector.
         c: String,
+        /// Emitter.
         e: String,
+        /// Gate control nodes (+, -) when netlist-gated.
         ctrl: Option<(String, String)>,
+        /// Gate threshold of the control voltage, V.
         vt: f64,
+        /// Gate hysteresis, V.
         vh: f64,
+        /// IGBT on resistance, ohm.
         ron: f64,
+        /// Off resistance (IGBT and diode), ohm.
         roff: f64,
+        /// Diode on resistance, ohm.
         rd: f64,
+        /// Diode forward voltage, V.
         vfd: f64,
     },
 }

@@ -4,14 +4,12 @@
 
 use super::control::{Gate, NetlistControl};
 use super::{conn, LM_ABSENT};
-use crate::elab::{ElementKind, Wave};
+use crate::elab::ElementKind;
 use emt_core::{
     Circuit, CoreError, DiodeModel, ElementId, SwitchModel, ThreePhaseWinding, VSwitchModel,
     Winding,
 };
 use std::collections::HashMap;
-
-use super::wave;
 
 /// The lowering state: the circuit being built and the tables `Built` keeps.
 pub(super) struct Lowering {
@@ -43,15 +41,25 @@ impl Lowering {
                 self.currents.insert(name.into(), (id, None));
             }
             ElementKind::Coupling { .. } => {}
-            ElementKind::Vsource { pos, neg, wave: w }
-            | ElementKind::Isource { pos, neg, wave: w } => {
+            ElementKind::Vsource {
+                pos,
+                neg,
+                wave: w,
+                init,
+            }
+            | ElementKind::Isource {
+                pos,
+                neg,
+                wave: w,
+                init,
+            } => {
                 let (p, m) = (self.c.node(pos), self.c.node(neg));
                 let id = if matches!(kind, ElementKind::Vsource { .. }) {
-                    self.c.add_voltage_source(name, p, m, wave(w))?
+                    self.c.add_voltage_source(name, p, m, w.clone())?
                 } else {
-                    self.c.add_current_source(name, p, m, wave(w))?
+                    self.c.add_current_source(name, p, m, w.clone())?
                 };
-                if let Wave::External(init) = w {
+                if let Some(init) = init {
                     self.control.inits.push((id, *init));
                 }
                 self.currents.insert(name.into(), (id, None));

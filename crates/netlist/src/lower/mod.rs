@@ -8,11 +8,11 @@ mod element;
 pub use control::NetlistControl;
 
 use crate::diag::{Diagnostic, Severity};
-use crate::elab::{Conn, ElementKind, Netlist, Wave};
+use crate::elab::{Conn, ElementKind, Netlist};
 use crate::parse::ProbeWhat;
 use crate::NetlistError;
 use element::Lowering;
-use emt_core::{Circuit, Connection, ElementId, NodeId, Probe, Waveform};
+use emt_core::{Circuit, Connection, ElementId, NodeId, Probe};
 use std::collections::HashMap;
 
 /// Magnetising inductance used when a transformer's `lm` is omitted, H (practically no magnetising
@@ -28,52 +28,6 @@ pub struct Built {
     currents: HashMap<String, (ElementId, Option<usize>)>,
     /// The netlist's own controller (IGBT gates from `ctrl=`, initial values of `.emt vext/iext`).
     pub control: NetlistControl,
-}
-
-fn wave(w: &Wave) -> Waveform {
-    match w {
-        Wave::Dc(v) => Waveform::Dc(*v),
-        Wave::Sin {
-            vo,
-            va,
-            freq,
-            td,
-            theta,
-            phase_deg,
-        } => Waveform::Sin {
-            vo: *vo,
-            va: *va,
-            freq: *freq,
-            td: *td,
-            theta: *theta,
-            phase_deg: *phase_deg,
-        },
-        Wave::Pulse {
-            v1,
-            v2,
-            td,
-            tr,
-            tf,
-            pw,
-            per,
-        } => Waveform::Pulse {
-            v1: *v1,
-            v2: *v2,
-            td: *td,
-            tr: *tr,
-            tf: *tf,
-            pw: *pw,
-            per: *per,
-        },
-        Wave::Pwl {
-            points,
-            repeat_from,
-        } => Waveform::Pwl {
-            points: points.clone(),
-            repeat_from: *repeat_from,
-        },
-        Wave::External(_) => Waveform::External,
-    }
 }
 
 fn conn(c: Conn) -> Connection {

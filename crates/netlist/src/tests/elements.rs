@@ -1,6 +1,7 @@
 //! Element lines: values, nodes, `.tran`, source waveforms, switch and diode models, couplings.
 
 use super::*;
+use emt_core::Waveform;
 
 #[test]
 fn basic_elements_values_and_nodes() {
@@ -13,7 +14,8 @@ fn basic_elements_values_and_nodes() {
         ElementKind::Vsource {
             pos: "in".into(),
             neg: "0".into(),
-            wave: Wave::Dc(5.0)
+            wave: Waveform::Dc(5.0),
+            init: None,
         }
     );
     assert_eq!(
@@ -44,7 +46,8 @@ fn basic_elements_values_and_nodes() {
         ElementKind::Isource {
             pos: "0".into(),
             neg: "out".into(),
-            wave: Wave::Dc(1e-3)
+            wave: Waveform::Dc(1e-3),
+            init: None,
         }
     );
     assert!(l.diagnostics.is_empty(), "{:?}", l.diagnostics);
@@ -86,19 +89,20 @@ fn waveforms_with_spice_defaults() {
         ElementKind::Vsource {
             pos: "a".into(),
             neg: "0".into(),
-            wave: Wave::Sin {
+            wave: Waveform::Sin {
                 vo: 0.0,
                 va: 325.0,
                 freq: 50.0,
                 td: 0.0,
                 theta: 0.0,
                 phase_deg: -120.0
-            }
+            },
+            init: None,
         }
     );
     match elem(&n, "v2") {
         ElementKind::Vsource {
-            wave: Wave::Sin { freq, .. },
+            wave: Waveform::Sin { freq, .. },
             ..
         } => assert!(close(*freq, 10.0)),
         k => panic!("{k:?}"),
@@ -106,7 +110,7 @@ fn waveforms_with_spice_defaults() {
     match elem(&n, "v3") {
         ElementKind::Vsource {
             wave:
-                Wave::Pulse {
+                Waveform::Pulse {
                     td,
                     tr,
                     tf,
@@ -125,15 +129,16 @@ fn waveforms_with_spice_defaults() {
         ElementKind::Vsource {
             pos: "d".into(),
             neg: "0".into(),
-            wave: Wave::Pwl {
+            wave: Waveform::Pwl {
                 points: vec![(0.0, 0.0), (1e-3, 1.0), (2e-3, -1.0)],
                 repeat_from: Some(0.0)
-            }
+            },
+            init: None,
         }
     );
     match elem(&n, "v5") {
         ElementKind::Vsource {
-            wave: Wave::Sin { freq, .. },
+            wave: Waveform::Sin { freq, .. },
             ..
         } => assert_eq!(*freq, 60.0),
         k => panic!("{k:?}"),

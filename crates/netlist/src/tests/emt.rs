@@ -1,6 +1,7 @@
 //! `.emt` elements and their errors.
 
 use super::*;
+use emt_core::Waveform;
 
 #[test]
 fn emt_elements() {
@@ -101,7 +102,8 @@ R1 s2 0 1
         ElementKind::Vsource {
             pos: "g".into(),
             neg: "0".into(),
-            wave: Wave::External(1.0)
+            wave: Waveform::External,
+            init: Some(1.0),
         }
     );
     assert_eq!(
@@ -109,7 +111,8 @@ R1 s2 0 1
         ElementKind::Isource {
             pos: "0".into(),
             neg: "s1".into(),
-            wave: Wave::External(0.0)
+            wave: Waveform::External,
+            init: Some(0.0),
         }
     );
     for p in ["vs.a", "vs.c", "t1.2", "t2.3", "tx.b.2", "tx.a", "brk1"] {
