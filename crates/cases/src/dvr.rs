@@ -226,10 +226,10 @@ struct Layout {
 }
 
 fn parse_probe(case: &str, net: &DvrNetwork, text: &str) -> Result<Probe, Error> {
-    let err = |reason: String| Error::DvrProbe {
+    let err = |reason: emt_netlist::ProbeError| Error::DvrProbe {
         case: case.into(),
         probe: text.into(),
-        reason,
+        reason: reason.to_string(),
     };
     let what = emt_netlist::parse_probe(text).map_err(err)?;
     net.built.probe(&what).map_err(err)

@@ -5,6 +5,7 @@
 
 pub mod diag;
 pub mod elab;
+mod error;
 pub mod expr;
 pub mod lex;
 pub mod lower;
@@ -12,41 +13,11 @@ pub mod parse;
 
 pub use diag::{Diagnostic, Diagnostics, Severity, Span};
 pub use elab::{Element, ElementKind, Netlist, ProbeReq, Tran};
+pub use error::{NetlistError, ProbeError};
 pub use lower::{build, Built, NetlistControl};
 pub use parse::{parse_probe, ProbeWhat};
 
 use std::path::Path;
-
-/// Errors of this crate.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum NetlistError {
-    /// The netlist file cannot be read.
-    #[error("cannot read netlist `{path}`: {source}")]
-    Io {
-        /// The file.
-        path: String,
-        /// Why.
-        source: std::io::Error,
-    },
-    /// The netlist has errors (all of them, with positions, in `diagnostics`; warnings too).
-    #[error("{}", render(.diagnostics))]
-    Invalid {
-        /// Errors and warnings, in the order found.
-        diagnostics: Vec<Diagnostic>,
-    },
-}
-
-fn render(d: &[Diagnostic]) -> String {
-    let n = d.iter().filter(|d| d.severity == Severity::Error).count();
-    let mut s: Vec<String> = d
-        .iter()
-        .filter(|d| d.severity == Severity::Error)
-        .map(|d| d.to_string())
-        .collect();
-    s.push(format!("{n} error(s) in the netlist"));
-    s.join("\n")
-}
 
 /// A successfully read netlist and the warnings and notes found while reading it.
 #[derive(Debug, Clone)]

@@ -2,18 +2,18 @@
 //! selection of `.save`/`.probe`/`.print` (with `all`). Does not touch the elements themselves.
 
 use super::{Elab, Netlist, ProbeReq};
-use crate::parse::ProbeWhat;
-use crate::parse::Stmt;
+use crate::error::ProbeError;
+use crate::parse::{ProbeWhat, Stmt};
 
 impl Netlist {
     /// Check a probe against the circuit: nodes and elements must exist. `Err` names the unknown one.
-    pub fn check_probe(&self, what: &ProbeWhat) -> Result<(), String> {
+    pub fn check_probe(&self, what: &ProbeWhat) -> Result<(), ProbeError> {
         let node_ok = |n: &str| n == "0" || n == "gnd" || self.nodes.contains(n);
         match what {
             ProbeWhat::V(a, b) => {
                 for n in std::iter::once(a).chain(b.iter()) {
                     if !node_ok(n) {
-                        return Err(format!("unknown node `{n}` in probe"));
+                        return Err(ProbeError::UnknownNode { node: n.clone() });
                     }
                 }
                 Ok(())
@@ -22,7 +22,7 @@ impl Netlist {
                 if self.current_names.contains(e) {
                     Ok(())
                 } else {
-                    Err(format!("unknown element `{e}` in probe"))
+                    Err(ProbeError::UnknownElement { element: e.clone() })
                 }
             }
         }
@@ -44,7 +44,7 @@ impl Elab<'_> {
                             label: p.label.clone(),
                             what: p.what.clone(),
                         }),
-                        Err(m) => self.diags.error(&p.span, m),
+                        Err(m) => self.diags.error(&p.span, m.to_string()),
                     }
                 }
             }

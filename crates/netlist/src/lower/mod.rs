@@ -9,8 +9,8 @@ pub use control::NetlistControl;
 
 use crate::diag::{Diagnostic, Severity};
 use crate::elab::{Conn, ElementKind, Netlist};
+use crate::error::{NetlistError, ProbeError};
 use crate::parse::ProbeWhat;
-use crate::NetlistError;
 use element::Lowering;
 use emt_core::{Circuit, Connection, ElementId, NodeId, Probe};
 use std::collections::HashMap;
@@ -94,11 +94,11 @@ pub fn build(netlist: &Netlist) -> Result<Built, NetlistError> {
 impl Built {
     /// The core probe for a netlist probe (names as in the netlist: `v(x1.a)`, `i(vs.a)`, `i(t1.2)`).
     /// `Err` names the unknown node or element.
-    pub fn probe(&self, what: &ProbeWhat) -> Result<Probe, String> {
-        let node = |n: &str| -> Result<NodeId, String> {
+    pub fn probe(&self, what: &ProbeWhat) -> Result<Probe, ProbeError> {
+        let node = |n: &str| -> Result<NodeId, ProbeError> {
             self.circuit
                 .find_node(n)
-                .ok_or_else(|| format!("unknown node `{n}` in probe"))
+                .ok_or_else(|| ProbeError::UnknownNode { node: n.into() })
         };
         match what {
             ProbeWhat::V(a, b) => {
@@ -113,7 +113,7 @@ impl Built {
                 Some(&(id, None)) => Ok(Probe::Current(id)),
                 Some(&(id, Some(0))) => Ok(Probe::Current(id)),
                 Some(&(id, Some(k))) => Ok(Probe::WindingCurrent(id, k)),
-                None => Err(format!("unknown element `{e}` in probe")),
+                None => Err(ProbeError::UnknownElement { element: e.clone() }),
             },
         }
     }

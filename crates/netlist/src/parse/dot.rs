@@ -140,7 +140,7 @@ impl Parser<'_> {
                         what,
                         span: t.span.clone(),
                     }),
-                    Err(e) => self.diags.error(&t.span, e),
+                    Err(e) => self.diags.error(&t.span, e.to_string()),
                 }
                 k = close + 1;
                 continue;

@@ -1,6 +1,8 @@
 //! Probe expressions `v(a)`, `v(a,b)`, `i(x)`: what a probe measures and its parser. Checks syntax
 //! only: whether the node or element exists is the elaborator's (and the lowering's) business.
 
+use crate::error::ProbeError;
+
 /// What a probe measures.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum ProbeWhat {
@@ -11,13 +13,15 @@ pub enum ProbeWhat {
 }
 
 /// Parse a probe expression `v(a)`, `v(a,b)`, `i(x)` (case-insensitive; whitespace allowed).
-pub fn parse_probe(s: &str) -> Result<ProbeWhat, String> {
+pub fn parse_probe(s: &str) -> Result<ProbeWhat, ProbeError> {
     let t: String = s
         .chars()
         .filter(|c| !c.is_whitespace())
         .collect::<String>()
         .to_ascii_lowercase();
-    let bad = || format!("bad probe `{s}`: expected v(node), v(node1,node2) or i(element)");
+    let bad = || ProbeError::Syntax {
+        text: s.to_string(),
+    };
     let (kind, rest) = t.split_at(t.find('(').ok_or_else(bad)?);
     let inner = rest
         .strip_prefix('(')
