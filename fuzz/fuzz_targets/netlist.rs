@@ -16,7 +16,7 @@ struct MemFiles<'a> {
 const LIB: &str =
     "* library\n.subckt rl a b r=1 l=1m\nR1 a m {r}\nL1 m b {l}\n.ends\n.param lp=2\n";
 
-impl emt_netlist::parse::Files for MemFiles<'_> {
+impl emt_netlist::Files for MemFiles<'_> {
     fn read(&self, path: &Path) -> std::io::Result<String> {
         if path.file_name().is_some_and(|f| f == "lib.cir") {
             Ok(LIB.to_string())

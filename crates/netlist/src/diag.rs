@@ -75,7 +75,7 @@ impl fmt::Display for Diagnostic {
 
 /// A collector of diagnostics: parsing goes on after an error so that all of them are reported.
 #[derive(Default, Debug, Clone)]
-pub struct Diagnostics {
+pub(crate) struct Diagnostics {
     /// Everything collected, in the order found.
     pub items: Vec<Diagnostic>,
 }
@@ -114,6 +114,7 @@ impl Diagnostics {
     }
 
     /// The errors only.
+    #[cfg(test)]
     pub fn errors(&self) -> impl Iterator<Item = &Diagnostic> {
         self.items.iter().filter(|d| d.severity == Severity::Error)
     }

@@ -4,7 +4,7 @@ use crate::lex::number_prefix;
 
 /// A parsed expression.
 #[derive(Clone, Debug, PartialEq)]
-pub enum Expr {
+pub(crate) enum Expr {
     /// A number.
     Num(f64),
     /// A parameter (lower-cased name) and its byte offset in the expression text.
@@ -21,7 +21,7 @@ pub enum Expr {
 
 /// Binary operators.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Op {
+pub(crate) enum Op {
     /// `+`
     Add,
     /// `-`
@@ -52,7 +52,7 @@ pub enum Op {
 
 /// Built-in functions.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Func {
+pub(crate) enum Func {
     /// square root
     Sqrt,
     /// sine (radians)
@@ -89,7 +89,7 @@ impl Func {
 
 /// A parse error: message and byte offset in the expression text.
 #[derive(Clone, Debug, PartialEq)]
-pub struct ExprError {
+pub(crate) struct ExprError {
     /// What is wrong, naming the offending token.
     pub message: String,
     /// Byte offset in the expression text.
@@ -299,7 +299,7 @@ impl<'a> P<'a> {
 }
 
 /// Parse an expression.
-pub fn parse(s: &str) -> Result<Expr, ExprError> {
+pub(crate) fn parse(s: &str) -> Result<Expr, ExprError> {
     let mut p = P { s, i: 0 };
     let e = p.expr()?;
     if p.peek().is_some() {
@@ -361,20 +361,6 @@ impl Expr {
                 }
             }
         })
-    }
-
-    /// Names of the parameters used.
-    pub fn vars(&self, out: &mut Vec<String>) {
-        match self {
-            Expr::Num(_) => {}
-            Expr::Var(n, _) => out.push(n.clone()),
-            Expr::Neg(e) | Expr::Not(e) => e.vars(out),
-            Expr::Bin(_, a, b) => {
-                a.vars(out);
-                b.vars(out);
-            }
-            Expr::Call(_, args) => args.iter().for_each(|a| a.vars(out)),
-        }
     }
 }
 

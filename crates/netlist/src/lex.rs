@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 /// What a token is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TokKind {
+pub(crate) enum TokKind {
     /// A name, number or keyword (anything not below).
     Word,
     /// `{...}` or `'...'`: an expression; the text is the inside.
@@ -23,7 +23,7 @@ pub enum TokKind {
 
 /// One token of a logical line.
 #[derive(Clone, Debug)]
-pub struct Token {
+pub(crate) struct Token {
     /// Kind.
     pub kind: TokKind,
     /// The text as written (inside of braces or quotes for `Expr` and `Str`).
@@ -50,7 +50,7 @@ impl Token {
 
 /// A logical line: a statement with its continuations joined, comments removed.
 #[derive(Clone, Debug)]
-pub struct Line {
+pub(crate) struct Line {
     /// The joined text (continuations joined by a space).
     pub text: String,
     /// The tokens.
@@ -79,7 +79,7 @@ impl Line {
 
 /// The result of lexing one file.
 #[derive(Debug, Default)]
-pub struct Lexed {
+pub(crate) struct Lexed {
     /// The title (first line), when the file has one.
     pub title: Option<String>,
     /// The logical lines.
@@ -111,7 +111,7 @@ fn strip_comment(s: &str) -> &str {
 }
 
 /// Lex a file's text. `has_title` is true for the top file (its first line is the title).
-pub fn lex(file: &Arc<str>, text: &str, has_title: bool, diags: &mut Diagnostics) -> Lexed {
+pub(crate) fn lex(file: &Arc<str>, text: &str, has_title: bool, diags: &mut Diagnostics) -> Lexed {
     let mut out = Lexed::default();
     // (text, pieces) of logical lines before tokenising.
     let mut raw: Vec<(String, Vec<(usize, Span)>)> = Vec::new();
@@ -289,7 +289,7 @@ pub fn parse_number(s: &str) -> Option<f64> {
 
 /// Parse the longest SPICE number at the start of `s` (suffix and unit letters included) and return the
 /// value and the rest of the text (which starts with a non-letter).
-pub fn number_prefix(s: &str) -> Option<(f64, &str)> {
+pub(crate) fn number_prefix(s: &str) -> Option<(f64, &str)> {
     let b = s.as_bytes();
     let mut i = 0;
     if i < b.len() && (b[i] == b'+' || b[i] == b'-') {

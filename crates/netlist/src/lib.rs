@@ -1,21 +1,26 @@
 //! emt-netlist: SPICE-compatible netlist text to a spanned syntax tree, a validated flat circuit, and
 //! `emt-core` builder calls. Diagnostics carry file:line:col; every error of a file is collected.
+//! The passes are private modules (`lex`, `expr`, `parse`, `elab`, `lower`); this file holds the
+//! entry points (`load*`) and re-exports what other crates use, no pass logic.
 //!
 //! The language is described in `docs/netlist.md`.
 
-pub mod diag;
-pub mod elab;
+mod diag;
+mod elab;
 mod error;
-pub mod expr;
-pub mod lex;
-pub mod lower;
-pub mod parse;
+mod expr;
+mod lex;
+mod lower;
+mod parse;
 
-pub use diag::{Diagnostic, Diagnostics, Severity, Span};
-pub use elab::{Element, ElementKind, Netlist, ProbeReq, Tran};
+pub use diag::{Diagnostic, Severity, Span};
+pub use elab::{Conn, Element, ElementKind, Netlist, ProbeReq, Side3, Tran, Winding1};
 pub use error::{NetlistError, ProbeError};
+pub use lex::parse_number;
 pub use lower::{build, Built, NetlistControl};
-pub use parse::{parse_probe, ProbeWhat};
+pub use parse::{parse_probe, Files, ProbeWhat};
+
+use diag::Diagnostics;
 
 use std::path::Path;
 

@@ -40,7 +40,7 @@ pub struct Args {
 }
 
 fn seconds(s: &str, what: &str) -> Result<f64, Exit> {
-    match emt_netlist::lex::parse_number(s.trim()) {
+    match emt_netlist::parse_number(s.trim()) {
         Some(v) if v > 0.0 && v.is_finite() => Ok(v),
         _ => Err(Exit::bad_input(format!(
             "--{what} `{s}` is not a positive time in seconds"

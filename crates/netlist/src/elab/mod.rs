@@ -60,16 +60,11 @@ impl Elab<'_> {
 }
 
 /// Elaborate a parsed netlist. Errors and warnings go to `diags`; the result is meaningful only when
-/// `diags` has no errors.
-pub fn elaborate(parsed: &crate::parse::Parsed, diags: &mut Diagnostics) -> Netlist {
-    elaborate_with(parsed, &[], None, diags)
-}
-
-/// [`elaborate`] with top-level parameter overrides: each `(name, value)` replaces the value of the
+/// `diags` has no errors. Top-level parameter overrides: each `(name, value)` replaces the value of the
 /// top-level `.param name` (as if the line said `.param name=value`; parameters defined from it follow).
 /// A name that is not a top-level parameter is an error at `origin` (the top file's first line when
 /// `None` is given by a caller without a file).
-pub fn elaborate_with(
+pub(crate) fn elaborate_with(
     parsed: &crate::parse::Parsed,
     overrides: &[(&str, f64)],
     origin: Option<&Span>,

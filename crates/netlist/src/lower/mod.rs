@@ -17,7 +17,7 @@ use std::collections::HashMap;
 
 /// Magnetising inductance used when a transformer's `lm` is omitted, H (practically no magnetising
 /// current: 1e6 H draws 35 uA at 11 kV, 50 Hz).
-pub const LM_ABSENT: f64 = 1e6;
+pub(crate) const LM_ABSENT: f64 = 1e6;
 
 /// A netlist lowered to an `emt-core` circuit, with the name tables needed to resolve probes.
 #[derive(Debug, Clone)]

@@ -11,7 +11,7 @@ mod syntax;
 mod value;
 
 pub use probe::{parse_probe, ProbeWhat};
-pub use syntax::*;
+pub(crate) use syntax::*;
 
 use crate::diag::Diagnostics;
 use crate::lex::{self, Line};
@@ -28,7 +28,7 @@ pub trait Files {
 }
 
 /// The real file system.
-pub struct RealFiles;
+pub(crate) struct RealFiles;
 
 impl Files for RealFiles {
     fn read(&self, path: &Path) -> std::io::Result<String> {
@@ -40,7 +40,7 @@ impl Files for RealFiles {
 }
 
 /// The parser state.
-pub struct Parser<'a> {
+pub(crate) struct Parser<'a> {
     files: &'a dyn Files,
     diags: &'a mut Diagnostics,
     stack: Vec<PathBuf>,

@@ -10,7 +10,7 @@ use super::ProbeWhat;
 
 /// A value as written: a number or an expression.
 #[derive(Clone, Debug)]
-pub enum ValueKind {
+pub(crate) enum ValueKind {
     /// A number literal (already scaled).
     Num(f64),
     /// An `{expression}`; `text` is the inside.
@@ -19,7 +19,7 @@ pub enum ValueKind {
 
 /// A value with its position.
 #[derive(Clone, Debug)]
-pub struct Val {
+pub(crate) struct Val {
     /// The value.
     pub kind: ValueKind,
     /// Where it was written (for expressions: the first character inside the braces).
@@ -28,7 +28,7 @@ pub struct Val {
 
 /// A name (node, element, model, subcircuit, parameter) lower-cased, with its position.
 #[derive(Clone, Debug)]
-pub struct Name {
+pub(crate) struct Name {
     /// Lower-cased.
     pub name: String,
     /// Where.
@@ -37,7 +37,7 @@ pub struct Name {
 
 /// A source waveform as written (defaults filled in by the elaborator, which knows `.tran`).
 #[derive(Clone, Debug)]
-pub enum WaveSyn {
+pub(crate) enum WaveSyn {
     /// `DC v` or `v`.
     Dc(Val),
     /// `SIN(...)` arguments.
@@ -50,7 +50,7 @@ pub enum WaveSyn {
 
 /// The kinds of `.emt` elements.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum EmtKind {
+pub(crate) enum EmtKind {
     /// `.emt vsrc3`
     Vsrc3,
     /// `.emt xfmr`
@@ -71,7 +71,7 @@ pub enum EmtKind {
 
 /// The element kinds as written.
 #[derive(Clone, Debug)]
-pub enum ElemSyn {
+pub(crate) enum ElemSyn {
     /// `R n1 n2 value`
     R([Name; 2], Val),
     /// `L n1 n2 value [IC=]`
@@ -101,7 +101,7 @@ pub enum ElemSyn {
 
 /// An element statement.
 #[derive(Clone, Debug)]
-pub struct ElemStmt {
+pub(crate) struct ElemStmt {
     /// The element name, lower-cased (with its letter).
     pub name: Name,
     /// What it is.
@@ -110,7 +110,7 @@ pub struct ElemStmt {
 
 /// A `.subckt` definition.
 #[derive(Clone, Debug)]
-pub struct Subckt {
+pub(crate) struct Subckt {
     /// Its name.
     pub name: Name,
     /// Port node names.
@@ -123,7 +123,7 @@ pub struct Subckt {
 
 /// Model types.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ModelType {
+pub(crate) enum ModelType {
     /// Voltage-controlled switch.
     Sw,
     /// Diode.
@@ -132,7 +132,7 @@ pub enum ModelType {
 
 /// A `.model` card.
 #[derive(Clone, Debug)]
-pub struct ModelSyn {
+pub(crate) struct ModelSyn {
     /// Model name.
     pub name: Name,
     /// Type.
@@ -143,7 +143,7 @@ pub struct ModelSyn {
 
 /// `.tran` as written.
 #[derive(Clone, Debug)]
-pub struct TranSyn {
+pub(crate) struct TranSyn {
     /// Where.
     pub span: Span,
     /// TSTEP, TSTOP, TSTART, TMAX.
@@ -154,7 +154,7 @@ pub struct TranSyn {
 
 /// A probe request as written.
 #[derive(Clone, Debug)]
-pub struct ProbeSyn {
+pub(crate) struct ProbeSyn {
     /// The label (the text as written, lower-cased).
     pub label: String,
     /// The measurement.
@@ -165,7 +165,7 @@ pub struct ProbeSyn {
 
 /// A statement.
 #[derive(Clone, Debug)]
-pub enum Stmt {
+pub(crate) enum Stmt {
     /// An element.
     Elem(Box<ElemStmt>),
     /// `.param` definitions.
@@ -185,7 +185,7 @@ pub enum Stmt {
 
 /// A parsed file tree.
 #[derive(Debug, Default)]
-pub struct Parsed {
+pub(crate) struct Parsed {
     /// The title line.
     pub title: String,
     /// The top-level statements (includes spliced in).

@@ -31,3 +31,24 @@ fn probe_expression_parser() {
         assert!(parse_probe(bad).is_err(), "{bad}");
     }
 }
+
+#[test]
+fn probe_errors_are_typed_and_keep_their_messages() {
+    assert_eq!(
+        parse_probe("va").unwrap_err().to_string(),
+        "bad probe `va`: expected v(node), v(node1,node2) or i(element)"
+    );
+    let n = ok("t\nR1 a 0 1\n").netlist;
+    let e = n.check_probe(&ProbeWhat::V("a".into(), Some("b".into())));
+    assert_eq!(e, Err(ProbeError::UnknownNode { node: "b".into() }));
+    assert_eq!(e.unwrap_err().to_string(), "unknown node `b` in probe");
+    let e = n.check_probe(&ProbeWhat::I("r2".into())).unwrap_err();
+    assert_eq!(e.to_string(), "unknown element `r2` in probe");
+    let built = build(&n).unwrap();
+    assert_eq!(
+        built.probe(&ProbeWhat::I("r2".into())).unwrap_err(),
+        ProbeError::UnknownElement {
+            element: "r2".into()
+        }
+    );
+}
