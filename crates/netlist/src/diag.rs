@@ -1,4 +1,5 @@
-//! Source positions (file:line:col) and the diagnostics (errors, warnings, notes) that carry them.
+//! Source positions (file:line:col) and the diagnostics (errors, warnings, notes) that carry them,
+//! with their collector. Knows nothing of the netlist language; no I/O.
 
 use std::fmt;
 use std::sync::Arc;

@@ -1,4 +1,5 @@
-//! `{expression}` values: parsing to a small tree and evaluation against parameter scopes.
+//! `{expression}` values: parsing to a small tree and evaluation through a caller-given name lookup.
+//! Knows no scopes or statements (the elaborator resolves names).
 
 use crate::lex::number_prefix;
 
@@ -96,8 +97,11 @@ pub(crate) struct ExprError {
     pub offset: usize,
 }
 
+/// The expression parser's cursor.
 struct P<'a> {
+    /// The expression text.
     s: &'a str,
+    /// Byte offset of the next character.
     i: usize,
 }
 

@@ -1,5 +1,6 @@
 //! The lexer: physical lines to logical lines (comments, `+` continuations, `.control` blocks, `.end`)
-//! and logical lines to tokens with spans; SPICE numbers with scale suffixes.
+//! and logical lines to tokens with spans; SPICE numbers with scale suffixes. Knows no statements:
+//! what a line means is the parser's.
 
 use crate::diag::{Diagnostics, Span};
 use std::sync::Arc;

@@ -16,58 +16,7 @@ impl Parser<'_> {
         let name = Self::name(first);
         let letter = name.name.chars().next().unwrap_or(' ');
         let syn = match letter {
-            'r' | 'l' | 'c' => {
-                let n: [Name; 2] = self.nodes(&toks, first)?;
-                // value, possibly `r=value`, then key=value options
-                let mut k = 3;
-                let mut val = None;
-                let mut ic = None;
-                while k < toks.len() {
-                    let t = toks[k];
-                    if t.kind == TokKind::Word
-                        && toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq)
-                    {
-                        let key = t.lower();
-                        let v = toks.get(k + 2).and_then(|v| self.value(v));
-                        if toks.get(k + 2).is_none() {
-                            self.diags
-                                .error(&t.span, format!("`{}=` has no value", t.text));
-                        }
-                        match key.as_str() {
-                            "ic" if letter != 'r' => ic = v,
-                            k1 if k1 == letter.to_string() => val = val.or(v),
-                            _ => self.diags.warning(
-                                &t.span,
-                                format!("instance parameter `{}` ignored", t.text),
-                            ),
-                        }
-                        k += 3;
-                    } else if val.is_none() {
-                        val = self.value(t);
-                        val.as_ref()?;
-                        k += 1;
-                    } else {
-                        self.diags.error(
-                            &t.span,
-                            format!(
-                                "unexpected `{}` after the value of `{}`",
-                                t.text, first.text
-                            ),
-                        );
-                        k += 1;
-                    }
-                }
-                let Some(val) = val else {
-                    self.diags
-                        .error(&first.span, format!("`{}` has no value", first.text));
-                    return None;
-                };
-                match letter {
-                    'r' => ElemSyn::R(n, val),
-                    'l' => ElemSyn::L(n, val, ic),
-                    _ => ElemSyn::C(n, val, ic),
-                }
-            }
+            'r' | 'l' | 'c' => self.rlc(&toks, first, letter)?,
             'k' => {
                 if toks.len() < 4 {
                     self.diags.error(
@@ -142,49 +91,7 @@ impl Parser<'_> {
                 }
                 ElemSyn::D(n, Self::name(m))
             }
-            'x' => {
-                // nodes... subckt [params:] a=1 ...
-                let mut k = 1;
-                let mut words = Vec::new();
-                while k < toks.len() {
-                    let t = toks[k];
-                    if t.is_word("params:") || toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq)
-                    {
-                        break;
-                    }
-                    if t.kind != TokKind::Word {
-                        self.diags.error(
-                            &t.span,
-                            format!("expected a node or subcircuit name, found `{}`", t.text),
-                        );
-                    } else {
-                        words.push(Self::name(t));
-                    }
-                    k += 1;
-                }
-                if toks.get(k).is_some_and(|t| t.is_word("params:")) {
-                    k += 1;
-                }
-                let Some(sub) = words.pop() else {
-                    self.diags.error(
-                        &first.span,
-                        format!("`{}` needs a subcircuit name", first.text),
-                    );
-                    return None;
-                };
-                // positions in the original token list for the assignments
-                let from = toks.get(k).map(|t| {
-                    line.tokens
-                        .iter()
-                        .position(|x| std::ptr::eq(x, *t))
-                        .unwrap_or(0)
-                });
-                let params = match from {
-                    Some(f) => self.assignments(line, f, false),
-                    None => Vec::new(),
-                };
-                ElemSyn::X(words, sub, params)
-            }
+            'x' => self.instance(line, &toks, first)?,
             'e' | 'f' | 'g' | 'h' | 'b' | 'j' | 'm' | 'q' | 't' | 'w' | 'u' | 'o' | 'a' | 'y'
             | 'z' | 'p' | 'n' => {
                 self.diags.error(
@@ -204,6 +111,101 @@ impl Parser<'_> {
             }
         };
         Some(ElemStmt { name, syn })
+    }
+
+    /// `R`, `L` or `C` (`letter`): two nodes, the value (or `r=`/`l=`/`c=`), `IC=` for L and C.
+    fn rlc(&mut self, toks: &[&Token], first: &Token, letter: char) -> Option<ElemSyn> {
+        let n: [Name; 2] = self.nodes(toks, first)?;
+        // value, possibly `r=value`, then key=value options
+        let mut k = 3;
+        let mut val = None;
+        let mut ic = None;
+        while k < toks.len() {
+            let t = toks[k];
+            if t.kind == TokKind::Word && toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq) {
+                let key = t.lower();
+                let v = toks.get(k + 2).and_then(|v| self.value(v));
+                if toks.get(k + 2).is_none() {
+                    self.diags
+                        .error(&t.span, format!("`{}=` has no value", t.text));
+                }
+                match key.as_str() {
+                    "ic" if letter != 'r' => ic = v,
+                    k1 if k1 == letter.to_string() => val = val.or(v),
+                    _ => self
+                        .diags
+                        .warning(&t.span, format!("instance parameter `{}` ignored", t.text)),
+                }
+                k += 3;
+            } else if val.is_none() {
+                val = self.value(t);
+                val.as_ref()?;
+                k += 1;
+            } else {
+                self.diags.error(
+                    &t.span,
+                    format!(
+                        "unexpected `{}` after the value of `{}`",
+                        t.text, first.text
+                    ),
+                );
+                k += 1;
+            }
+        }
+        let Some(val) = val else {
+            self.diags
+                .error(&first.span, format!("`{}` has no value", first.text));
+            return None;
+        };
+        Some(match letter {
+            'r' => ElemSyn::R(n, val),
+            'l' => ElemSyn::L(n, val, ic),
+            _ => ElemSyn::C(n, val, ic),
+        })
+    }
+
+    /// `X`: nodes, the subcircuit name, then `[params:] name=value ...`.
+    fn instance(&mut self, line: &Line, toks: &[&Token], first: &Token) -> Option<ElemSyn> {
+        // nodes... subckt [params:] a=1 ...
+        let mut k = 1;
+        let mut words = Vec::new();
+        while k < toks.len() {
+            let t = toks[k];
+            if t.is_word("params:") || toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq) {
+                break;
+            }
+            if t.kind != TokKind::Word {
+                self.diags.error(
+                    &t.span,
+                    format!("expected a node or subcircuit name, found `{}`", t.text),
+                );
+            } else {
+                words.push(Self::name(t));
+            }
+            k += 1;
+        }
+        if toks.get(k).is_some_and(|t| t.is_word("params:")) {
+            k += 1;
+        }
+        let Some(sub) = words.pop() else {
+            self.diags.error(
+                &first.span,
+                format!("`{}` needs a subcircuit name", first.text),
+            );
+            return None;
+        };
+        // positions in the original token list for the assignments
+        let from = toks.get(k).map(|t| {
+            line.tokens
+                .iter()
+                .position(|x| std::ptr::eq(x, *t))
+                .unwrap_or(0)
+        });
+        let params = match from {
+            Some(f) => self.assignments(line, f, false),
+            None => Vec::new(),
+        };
+        Some(ElemSyn::X(words, sub, params))
     }
 
     pub(super) fn wave(&mut self, toks: &[&Token], elem: &Token) -> Option<WaveSyn> {

@@ -41,8 +41,11 @@ impl Files for RealFiles {
 
 /// The parser state.
 pub(crate) struct Parser<'a> {
+    /// Where files (the top file's includes) are read from.
     files: &'a dyn Files,
+    /// Where errors and warnings go.
     diags: &'a mut Diagnostics,
+    /// Canonical keys of the files being read, outermost first (recursive includes are refused).
     stack: Vec<PathBuf>,
     /// Depth of `.if` blocks being read (a block returns at `.elseif`/`.else`/`.endif` when > 0).
     if_depth: usize,
