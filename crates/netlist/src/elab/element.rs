@@ -161,7 +161,7 @@ impl Elab<'_> {
         }
         self.names.insert(name.clone(), sp.clone());
         let kind = match &e.syn {
-            ElemSyn::R(n, v) => {
+            ElemSyn::R { nodes: n, value: v } => {
                 let (a, b) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
                 let x = self.eval(v, scope);
                 let Some(ohm) = x.filter(|x| *x != 0.0) else {
@@ -173,7 +173,16 @@ impl Elab<'_> {
                 };
                 ElementKind::Resistor { a, b, ohm }
             }
-            ElemSyn::L(n, v, ic) | ElemSyn::C(n, v, ic) => {
+            ElemSyn::L {
+                nodes: n,
+                value: v,
+                ic,
+            }
+            | ElemSyn::C {
+                nodes: n,
+                value: v,
+                ic,
+            } => {
                 let (a, b) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
                 let x = self.eval(v, scope);
                 let ic = match ic {
@@ -186,13 +195,13 @@ impl Elab<'_> {
                 let Some(x) = self.positive(x, &v.span, &format!("the value of `{name}`")) else {
                     return;
                 };
-                if matches!(e.syn, ElemSyn::L(..)) {
+                if matches!(e.syn, ElemSyn::L { .. }) {
                     ElementKind::Inductor { a, b, henry: x, ic }
                 } else {
                     ElementKind::Capacitor { a, b, farad: x, ic }
                 }
             }
-            ElemSyn::K(l1, l2, k) => {
+            ElemSyn::K { l1, l2, k } => {
                 let Some(kv) = self.eval(k, scope) else {
                     return;
                 };
@@ -211,12 +220,12 @@ impl Elab<'_> {
                     k: kv,
                 }
             }
-            ElemSyn::V(n, w) | ElemSyn::I(n, w) => {
+            ElemSyn::V { nodes: n, wave: w } | ElemSyn::I { nodes: n, wave: w } => {
                 let (pos, neg) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
                 let Some(wave) = self.wave(w, scope, sp) else {
                     return;
                 };
-                if matches!(e.syn, ElemSyn::V(..)) {
+                if matches!(e.syn, ElemSyn::V { .. }) {
                     ElementKind::Vsource {
                         pos,
                         neg,
@@ -232,7 +241,11 @@ impl Elab<'_> {
                     }
                 }
             }
-            ElemSyn::S(n, m, on) => {
+            ElemSyn::S {
+                nodes: n,
+                model: m,
+                on,
+            } => {
                 let nodes: Vec<String> = n.iter().map(|x| self.node(scope, x)).collect();
                 let Some((model, mscope)) = self.model(scope, m, ModelType::Sw) else {
                     return;
@@ -262,7 +275,7 @@ impl Elab<'_> {
                     on: *on,
                 }
             }
-            ElemSyn::D(n, m) => {
+            ElemSyn::D { nodes: n, model: m } => {
                 let (anode, cathode) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
                 let Some((model, mscope)) = self.model(scope, m, ModelType::D) else {
                     return;
@@ -289,7 +302,11 @@ impl Elab<'_> {
                     vf,
                 }
             }
-            ElemSyn::X(nodes, sub, params) => {
+            ElemSyn::X {
+                nodes,
+                subckt: sub,
+                params,
+            } => {
                 self.instance(&name, e, nodes, sub, params, scope, chain);
                 return;
             }

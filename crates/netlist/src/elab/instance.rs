@@ -43,7 +43,7 @@ impl Elab<'_> {
                 Stmt::Tran(t) if !scope.prefix.is_empty() || !chain.is_empty() => {
                     self.diags.error(&t.span, "`.tran` inside a subcircuit")
                 }
-                Stmt::Save(p, _) if !chain.is_empty() => {
+                Stmt::Save { probes: p, .. } if !chain.is_empty() => {
                     if let Some(p) = p.first() {
                         self.diags
                             .error(&p.span, "probe selection inside a subcircuit")

@@ -36,7 +36,11 @@ impl Elab<'_> {
         let mut probes = Vec::new();
         let mut all = false;
         for s in stmts {
-            if let Stmt::Save(list, a) = s {
+            if let Stmt::Save {
+                probes: list,
+                all: a,
+            } = s
+            {
                 all |= a.is_some();
                 for p in list {
                     match self.out.check_probe(&p.what) {

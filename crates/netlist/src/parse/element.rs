@@ -33,15 +33,19 @@ impl Parser<'_> {
                     self.diags
                         .error(&toks[4].span, format!("unexpected `{}`", toks[4].text));
                 }
-                ElemSyn::K(Self::name(toks[1]), Self::name(toks[2]), k)
+                ElemSyn::K {
+                    l1: Self::name(toks[1]),
+                    l2: Self::name(toks[2]),
+                    k,
+                }
             }
             'v' | 'i' => {
                 let n: [Name; 2] = self.nodes(&toks, first)?;
                 let w = self.wave(&toks[3..], first)?;
                 if letter == 'v' {
-                    ElemSyn::V(n, w)
+                    ElemSyn::V { nodes: n, wave: w }
                 } else {
-                    ElemSyn::I(n, w)
+                    ElemSyn::I { nodes: n, wave: w }
                 }
             }
             's' => {
@@ -64,7 +68,11 @@ impl Parser<'_> {
                         );
                     }
                 }
-                ElemSyn::S(n, Self::name(m), on)
+                ElemSyn::S {
+                    nodes: n,
+                    model: Self::name(m),
+                    on,
+                }
             }
             'd' => {
                 let n: [Name; 2] = self.nodes(&toks, first)?;
@@ -89,7 +97,10 @@ impl Parser<'_> {
                     }
                     k += 1;
                 }
-                ElemSyn::D(n, Self::name(m))
+                ElemSyn::D {
+                    nodes: n,
+                    model: Self::name(m),
+                }
             }
             'x' => self.instance(line, &toks, first)?,
             'e' | 'f' | 'g' | 'h' | 'b' | 'j' | 'm' | 'q' | 't' | 'w' | 'u' | 'o' | 'a' | 'y'
@@ -158,9 +169,20 @@ impl Parser<'_> {
             return None;
         };
         Some(match letter {
-            'r' => ElemSyn::R(n, val),
-            'l' => ElemSyn::L(n, val, ic),
-            _ => ElemSyn::C(n, val, ic),
+            'r' => ElemSyn::R {
+                nodes: n,
+                value: val,
+            },
+            'l' => ElemSyn::L {
+                nodes: n,
+                value: val,
+                ic,
+            },
+            _ => ElemSyn::C {
+                nodes: n,
+                value: val,
+                ic,
+            },
         })
     }
 
@@ -205,7 +227,11 @@ impl Parser<'_> {
             Some(f) => self.assignments(line, f, false),
             None => Vec::new(),
         };
-        Some(ElemSyn::X(words, sub, params))
+        Some(ElemSyn::X {
+            nodes: words,
+            subckt: sub,
+            params,
+        })
     }
 
     pub(super) fn wave(&mut self, toks: &[&Token], elem: &Token) -> Option<WaveSyn> {

@@ -193,8 +193,8 @@ impl<'a> Parser<'a> {
                     }
                     ".tran" => out.push(Stmt::Tran(self.tran(line))),
                     ".save" | ".probe" | ".print" | ".plot" => {
-                        let (p, all) = self.probes(line);
-                        out.push(Stmt::Save(p, all));
+                        let (probes, all) = self.probes(line);
+                        out.push(Stmt::Save { probes, all });
                     }
                     ".options" | ".option" | ".opt" => self.options(line),
                     ".emt" => {

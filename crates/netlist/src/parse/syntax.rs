@@ -73,28 +73,87 @@ pub(crate) enum EmtKind {
 #[derive(Clone, Debug)]
 pub(crate) enum ElemSyn {
     /// `R n1 n2 value`
-    R([Name; 2], Val),
+    R {
+        /// n1, n2.
+        nodes: [Name; 2],
+        /// Resistance, ohm.
+        value: Val,
+    },
     /// `L n1 n2 value [IC=]`
-    L([Name; 2], Val, Option<Val>),
+    L {
+        /// n1, n2.
+        nodes: [Name; 2],
+        /// Inductance, H.
+        value: Val,
+        /// Initial current, A.
+        ic: Option<Val>,
+    },
     /// `C n1 n2 value [IC=]`
-    C([Name; 2], Val, Option<Val>),
+    C {
+        /// n1, n2.
+        nodes: [Name; 2],
+        /// Capacitance, F.
+        value: Val,
+        /// Initial voltage, V.
+        ic: Option<Val>,
+    },
     /// `K L1 L2 k`
-    K(Name, Name, Val),
+    K {
+        /// First inductor.
+        l1: Name,
+        /// Second inductor.
+        l2: Name,
+        /// Coupling coefficient.
+        k: Val,
+    },
     /// `V n+ n- waveform`
-    V([Name; 2], WaveSyn),
+    V {
+        /// n+, n-.
+        nodes: [Name; 2],
+        /// The waveform, V.
+        wave: WaveSyn,
+    },
     /// `I n+ n- waveform`
-    I([Name; 2], WaveSyn),
+    I {
+        /// n+, n-.
+        nodes: [Name; 2],
+        /// The waveform, A.
+        wave: WaveSyn,
+    },
     /// `S n1 n2 nc+ nc- model [ON|OFF]`
-    S([Name; 4], Name, bool),
+    S {
+        /// n1, n2, nc+, nc-.
+        nodes: [Name; 4],
+        /// The SW model.
+        model: Name,
+        /// `ON` given.
+        on: bool,
+    },
     /// `D anode cathode model`
-    D([Name; 2], Name),
+    D {
+        /// Anode, cathode.
+        nodes: [Name; 2],
+        /// The D model.
+        model: Name,
+    },
     /// `X nodes... subckt params`
-    X(Vec<Name>, Name, Vec<(Name, Val)>),
+    X {
+        /// The nodes connected to the ports, in order.
+        nodes: Vec<Name>,
+        /// The subcircuit.
+        subckt: Name,
+        /// Parameter values given on the line.
+        params: Vec<(Name, Val)>,
+    },
     /// `.emt KIND NAME nodes... key=list... flags...`
     Emt {
+        /// The kind.
         kind: EmtKind,
+        /// The nodes.
         nodes: Vec<Name>,
+        /// `key=list` parameters as written.
         params: Vec<(Name, Vec<Token>)>,
+        /// Words after the nodes.
         flags: Vec<Name>,
     },
 }
@@ -176,8 +235,13 @@ pub(crate) enum Stmt {
     Model(Rc<ModelSyn>),
     /// `.tran`.
     Tran(TranSyn),
-    /// `.save`/`.probe`/`.print`; `None` entries mean `all`.
-    Save(Vec<ProbeSyn>, Option<Span>),
+    /// `.save`/`.probe`/`.print`.
+    Save {
+        /// The probes named.
+        probes: Vec<ProbeSyn>,
+        /// Where `all` was written, if it was.
+        all: Option<Span>,
+    },
     /// `.if (cond) ... [.elseif (cond) ...]... [.else ...] .endif` (ngspice): the branches in order, each
     /// with its condition (`None` for `.else`); the first whose condition is non-zero is elaborated.
     If(Vec<(Option<Val>, Vec<Stmt>)>),
