@@ -48,7 +48,7 @@ pub fn load_str_with_params(
     let mut diags = Diagnostics::default();
     let parsed = parse::Parser::new(files, &mut diags).parse_top(path, text);
     let origin = Span::new(&std::sync::Arc::from(path.display().to_string()), 1, 1);
-    let netlist = elab::elaborate_with(&parsed, params, Some(&origin), &mut diags);
+    let netlist = elab::elaborate(&parsed, params, Some(&origin), &mut diags);
     // report in file order (files in order of first mention), then line and column
     let mut order: Vec<std::sync::Arc<str>> = Vec::new();
     for d in &diags.items {

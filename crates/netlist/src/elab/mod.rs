@@ -64,7 +64,7 @@ impl Elab<'_> {
 /// top-level `.param name` (as if the line said `.param name=value`; parameters defined from it follow).
 /// A name that is not a top-level parameter is an error at `origin` (the top file's first line when
 /// `None` is given by a caller without a file).
-pub(crate) fn elaborate_with(
+pub(crate) fn elaborate(
     parsed: &crate::parse::Parsed,
     overrides: &[(&str, f64)],
     origin: Option<&Span>,
@@ -110,18 +110,18 @@ impl Elab<'_> {
             if !known {
                 let mut names: Vec<String> = top.params.borrow().keys().cloned().collect();
                 names.sort();
+                let list = if names.is_empty() {
+                    "none".to_string()
+                } else {
+                    names.join(" ")
+                };
                 self.diags.error(
-                &at,
-                format!(
-                    "parameter override `{key}={value}`: the netlist has no top-level `.param {key}` \
-                     (its top-level parameters: {})",
-                    if names.is_empty() {
-                        "none".to_string()
-                    } else {
-                        names.join(" ")
-                    }
-                ),
-            );
+                    &at,
+                    format!(
+                        "parameter override `{key}={value}`: the netlist has no top-level \
+                         `.param {key}` (its top-level parameters: {list})"
+                    ),
+                );
             } else if !value.is_finite() {
                 self.diags.error(
                     &at,
