@@ -1,4 +1,5 @@
-//! Source positions (file:line:col) and the diagnostics (errors, warnings, notes) that carry them.
+//! Source positions (file:line:col) and the diagnostics (errors, warnings, notes) that carry them,
+//! with their collector. Knows nothing of the netlist language; no I/O.
 
 use std::fmt;
 use std::sync::Arc;
@@ -75,7 +76,7 @@ impl fmt::Display for Diagnostic {
 
 /// A collector of diagnostics: parsing goes on after an error so that all of them are reported.
 #[derive(Default, Debug, Clone)]
-pub struct Diagnostics {
+pub(crate) struct Diagnostics {
     /// Everything collected, in the order found.
     pub items: Vec<Diagnostic>,
 }
@@ -114,6 +115,7 @@ impl Diagnostics {
     }
 
     /// The errors only.
+    #[cfg(test)]
     pub fn errors(&self) -> impl Iterator<Item = &Diagnostic> {
         self.items.iter().filter(|d| d.severity == Severity::Error)
     }

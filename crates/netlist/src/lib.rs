@@ -1,52 +1,28 @@
 //! emt-netlist: SPICE-compatible netlist text to a spanned syntax tree, a validated flat circuit, and
 //! `emt-core` builder calls. Diagnostics carry file:line:col; every error of a file is collected.
+//! The passes are private modules (`lex`, `expr`, `parse`, `elab`, `lower`); this file holds the
+//! entry points (`load*`) and re-exports what other crates use, no pass logic.
 //!
 //! The language is described in `docs/netlist.md`.
 
-pub mod diag;
-pub mod elab;
-pub mod expr;
-pub mod lex;
-pub mod lower;
-pub mod parse;
+mod diag;
+mod elab;
+mod error;
+mod expr;
+mod lex;
+mod lower;
+mod parse;
 
-pub use diag::{Diagnostic, Diagnostics, Severity, Span};
-pub use elab::{Element, ElementKind, Netlist, ProbeReq, Tran, Wave};
+pub use diag::{Diagnostic, Severity, Span};
+pub use elab::{Conn, Element, ElementKind, Netlist, ProbeReq, Side3, Tran, Winding1};
+pub use error::{NetlistError, ProbeError};
+pub use lex::parse_number;
 pub use lower::{build, Built, NetlistControl};
-pub use parse::{parse_probe, ProbeWhat};
+pub use parse::{parse_probe, Files, ProbeWhat};
+
+use diag::Diagnostics;
 
 use std::path::Path;
-
-/// Errors of this crate.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum NetlistError {
-    /// The netlist file cannot be read.
-    #[error("cannot read netlist `{path}`: {source}")]
-    Io {
-        /// The file.
-        path: String,
-        /// Why.
-        source: std::io::Error,
-    },
-    /// The netlist has errors (all of them, with positions, in `diagnostics`; warnings too).
-    #[error("{}", render(.diagnostics))]
-    Invalid {
-        /// Errors and warnings, in the order found.
-        diagnostics: Vec<Diagnostic>,
-    },
-}
-
-fn render(d: &[Diagnostic]) -> String {
-    let n = d.iter().filter(|d| d.severity == Severity::Error).count();
-    let mut s: Vec<String> = d
-        .iter()
-        .filter(|d| d.severity == Severity::Error)
-        .map(|d| d.to_string())
-        .collect();
-    s.push(format!("{n} error(s) in the netlist"));
-    s.join("\n")
-}
 
 /// A successfully read netlist and the warnings and notes found while reading it.
 #[derive(Debug, Clone)]
@@ -72,7 +48,7 @@ pub fn load_str_with_params(
     let mut diags = Diagnostics::default();
     let parsed = parse::Parser::new(files, &mut diags).parse_top(path, text);
     let origin = Span::new(&std::sync::Arc::from(path.display().to_string()), 1, 1);
-    let netlist = elab::elaborate_with(&parsed, params, Some(&origin), &mut diags);
+    let netlist = elab::elaborate(&parsed, params, Some(&origin), &mut diags);
     // report in file order (files in order of first mention), then line and column
     let mut order: Vec<std::sync::Arc<str>> = Vec::new();
     for d in &diags.items {
