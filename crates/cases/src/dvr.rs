@@ -411,7 +411,10 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
         source,
     })?;
     for p in probes_fixed.into_iter().chain(extra) {
-        sim.add_probe(p);
+        sim.add_probe(p).map_err(|source| Error::DvrBuild {
+            case: name.into(),
+            source,
+        })?;
     }
     let f0 = net.stage.f;
     let win = (

@@ -50,7 +50,7 @@ fn main() {
     }
     c.add_resistor("RLOAD", prev, g, 50.0).unwrap();
     let mut sim = Simulation::new(c, SimOptions::new(1e-6)).unwrap();
-    sim.add_probe(Probe::Voltage(prev, g));
+    sim.add_probe(Probe::Voltage(prev, g)).unwrap();
     let t0 = std::time::Instant::now();
     let st = sim.run(20e-3, &mut [], &mut NullSink).unwrap();
     eprintln!(

@@ -93,6 +93,51 @@ pub enum ElementKind {
     },
 }
 
+impl ElementKind {
+    /// The element's terminal nodes (circuit indices) in terminal order; a transformer lists each
+    /// winding's terminals and then its magnetising node twice; a coupling has none.
+    pub(crate) fn nodes(&self) -> Vec<usize> {
+        match self {
+            Self::Resistor { a, b, .. }
+            | Self::Inductor { a, b, .. }
+            | Self::Capacitor { a, b, .. }
+            | Self::VoltageSource { pos: a, neg: b, .. }
+            | Self::CurrentSource { pos: a, neg: b, .. }
+            | Self::TimeSwitch { a, b, .. }
+            | Self::GateSwitch { a, b, .. }
+            | Self::Diode {
+                anode: a,
+                cathode: b,
+                ..
+            }
+            | Self::IgbtDiode {
+                collector: a,
+                emitter: b,
+                ..
+            } => vec![a.index(), b.index()],
+            Self::VoltageSwitch {
+                a,
+                b,
+                ctrl_pos,
+                ctrl_neg,
+                ..
+            } => {
+                vec![a.index(), b.index(), ctrl_pos.index(), ctrl_neg.index()]
+            }
+            Self::Transformer { windings, mid, .. } => {
+                let mut v: Vec<usize> = windings
+                    .iter()
+                    .flat_map(|w| [w.pos.index(), w.neg.index()])
+                    .collect();
+                v.push(mid.index());
+                v.push(mid.index());
+                v
+            }
+            Self::Coupling { .. } => vec![],
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 pub(crate) struct Element {
     pub name: String,

@@ -91,8 +91,8 @@ pub enum SimError {
     NonFinite {
         /// Simulated time, s.
         t: f64,
-        /// Node or element name.
-        location: String,
+        /// The node or element.
+        location: Location,
     },
     /// A controller addressed an element that cannot take that command.
     #[error("t = {t:.9e} s: controller error: {message}")]
@@ -110,6 +110,40 @@ pub enum SimError {
         /// The sink's error.
         source: SinkError,
     },
+}
+
+/// Where a non-finite value appeared ([`SimError::NonFinite`]); displayed as `node <name>`
+/// (with ` (elements <e1>, <e2>)` when elements touch it) or `element <name>`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Location {
+    /// A node voltage (or a branch unknown, named `I(<source>)`, or a supernode offset).
+    Node {
+        /// The node's name.
+        name: String,
+        /// Up to four elements touching the node, in element order.
+        elements: Vec<String>,
+    },
+    /// The current of an inductive element.
+    Element {
+        /// The element's name.
+        name: String,
+    },
+    /// An inductive branch that belongs to no single element.
+    InductiveBranch,
+}
+
+impl std::fmt::Display for Location {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Location::Node { name, elements } if elements.is_empty() => write!(f, "node {name}"),
+            Location::Node { name, elements } => {
+                write!(f, "node {name} (elements {})", elements.join(", "))
+            }
+            Location::Element { name } => write!(f, "element {name}"),
+            Location::InductiveBranch => write!(f, "element an inductive branch"),
+        }
+    }
 }
 
 /// Error returned by a [`crate::Sink`].

@@ -4,6 +4,7 @@
 
 mod circuit;
 mod control;
+mod elements;
 mod error;
 mod ids;
 mod model;
@@ -13,7 +14,7 @@ mod waveform;
 
 pub use circuit::{Circuit, ElementKind};
 pub use control::{ControlIo, Controller, NullSink, Sink, VecSink};
-pub use error::{CoreError, SimError, SinkError};
+pub use error::{CoreError, Location, SimError, SinkError};
 pub use ids::{ElementId, NodeId};
 pub use model::{Connection, DiodeModel, SwitchModel, ThreePhaseWinding, VSwitchModel, Winding};
 pub use sim::{Damping, PhaseTimes, Probe, RunStats, SimOptions, Simulation, PROFILE_SAMPLE};

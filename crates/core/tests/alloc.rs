@@ -103,10 +103,10 @@ fn step_loop_does_not_allocate() {
         .unwrap();
     c.add_resistor("RF", kf, g, 50.0).unwrap();
     let mut sim = Simulation::new(c, SimOptions::new(5e-6)).unwrap();
-    sim.add_probe(Probe::Current(vf));
-    sim.add_probe(Probe::Voltage(a, b));
-    sim.add_probe(Probe::Current(s[0]));
-    sim.add_probe(Probe::Voltage(k, g));
+    sim.add_probe(Probe::Current(vf)).unwrap();
+    sim.add_probe(Probe::Voltage(a, b)).unwrap();
+    sim.add_probe(Probe::Current(s[0])).unwrap();
+    sim.add_probe(Probe::Voltage(k, g)).unwrap();
     let mut ctl = Pwm([s[0], s[1], s[2], s[3]]);
     // warm-up: every switching state is visited and factorised
     sim.run(0.04, &mut [&mut ctl], &mut NullSink).unwrap();

@@ -20,8 +20,8 @@ fn rc_step_response() {
     // tau = 1 ms; dt = 1 us; v(t) = 1 - exp(-t/tau)
     let (c, b, cap) = rc_circuit();
     let mut sim = Simulation::new(c, SimOptions::new(1e-6)).unwrap();
-    sim.add_probe(Probe::Voltage(b, NodeId::GROUND));
-    sim.add_probe(Probe::Current(cap));
+    sim.add_probe(Probe::Voltage(b, NodeId::GROUND)).unwrap();
+    sim.add_probe(Probe::Current(cap)).unwrap();
     let mut sink = VecSink::new();
     sim.run(5e-3, &mut [], &mut sink).unwrap();
     let mut err = 0.0f64;
@@ -49,7 +49,7 @@ fn phase_profile_only_when_asked_and_results_unchanged() {
         let mut o = SimOptions::new(1e-6);
         o.profile = profile;
         let mut sim = Simulation::new(c, o).unwrap();
-        sim.add_probe(Probe::Voltage(b, NodeId::GROUND));
+        sim.add_probe(Probe::Voltage(b, NodeId::GROUND)).unwrap();
         let mut sink = VecSink::new();
         let st = sim.run(20e-3, &mut [], &mut sink).unwrap();
         (st, sink.values[0].clone())

@@ -181,7 +181,7 @@ fn external_circuit() -> (Circuit, ElementId, NodeId) {
 fn external_source_one_step_delay_and_controller_period() {
     let (c, v, a) = external_circuit();
     let mut sim = Simulation::new(c, SimOptions::new(1e-3)).unwrap();
-    sim.add_probe(Probe::Voltage(a, G));
+    sim.add_probe(Probe::Voltage(a, G)).unwrap();
     let mut ctl = SetSource {
         src: v,
         value: 5.0,
@@ -220,7 +220,14 @@ fn non_finite_value_is_reported_with_time_and_node() {
     match err {
         SimError::NonFinite { t, location } => {
             assert!((t - 4e-3).abs() < 1e-12, "t = {t}");
-            assert_eq!(location, "node a (elements VX, R1)");
+            assert_eq!(location.to_string(), "node a (elements VX, R1)");
+            assert_eq!(
+                location,
+                emt_core::Location::Node {
+                    name: "a".into(),
+                    elements: vec!["VX".into(), "R1".into()],
+                }
+            );
         }
         e => panic!("{e}"),
     }
@@ -244,6 +251,53 @@ fn controller_addressing_a_wrong_element_fails_cleanly() {
 }
 
 #[test]
+fn the_first_controller_error_is_kept_with_its_time() {
+    struct Two(ElementId, ElementId);
+    impl Controller for Two {
+        fn update(&mut self, t: f64, io: &mut ControlIo<'_>) {
+            if t > 1.5e-3 {
+                io.set_gate(self.0, true, None);
+                io.set_source(self.1, 1.0);
+            }
+        }
+    }
+    let (c, v, _) = external_circuit();
+    let r1 = c.find_element("R1").unwrap();
+    let mut sim = Simulation::new(c, SimOptions::new(1e-3)).unwrap();
+    let err = sim
+        .run(5e-3, &mut [&mut Two(v, r1)], &mut NullSink)
+        .unwrap_err();
+    match &err {
+        SimError::Control { t, message } => {
+            assert!((t - 2e-3).abs() < 1e-12, "t = {t}");
+            assert!(message.starts_with("set_gate on `VX`"), "{message}");
+        }
+        e => panic!("{e}"),
+    }
+}
+
+#[test]
+fn a_probe_of_a_wrong_id_is_an_error() {
+    let (c, v, a) = external_circuit();
+    let mut other = Circuit::new();
+    for k in 0..5 {
+        other.node(&format!("n{k}"));
+    }
+    let far = other.node("far");
+    let mut sim = Simulation::new(c, SimOptions::new(1e-3)).unwrap();
+    assert_eq!(sim.add_probe(Probe::Voltage(a, G)), Ok(0));
+    assert!(matches!(
+        sim.add_probe(Probe::Voltage(far, G)),
+        Err(CoreError::UnknownId { what: "node", .. })
+    ));
+    assert!(matches!(
+        sim.add_probe(Probe::WindingCurrent(v, 1)),
+        Err(CoreError::WrongElement { .. })
+    ));
+    assert_eq!(sim.add_probe(Probe::Current(v)), Ok(1));
+}
+
+#[test]
 fn sink_every_kth_step_and_stop() {
     let mut c = Circuit::new();
     let a = c.node("a");
@@ -261,7 +315,7 @@ fn sink_every_kth_step_and_stop() {
     let mut o = SimOptions::new(1e-6);
     o.record_every = 10;
     let mut sim = Simulation::new(c, o).unwrap();
-    sim.add_probe(Probe::Voltage(a, G));
+    sim.add_probe(Probe::Voltage(a, G)).unwrap();
     let mut sk = VecSink::new();
     sim.run(3e-3, &mut [], &mut sk).unwrap();
     assert_eq!(sk.t.len(), 301);
@@ -317,10 +371,10 @@ fn ladder(merge: bool) -> Vec<Vec<f64>> {
     o.merge_series = merge;
     let mut sim = Simulation::new(c, o).unwrap();
     for n in [m1, m2, m3, out] {
-        sim.add_probe(Probe::Voltage(n, G));
+        sim.add_probe(Probe::Voltage(n, G)).unwrap();
     }
-    sim.add_probe(Probe::Current(r1));
-    sim.add_probe(Probe::Current(l2));
+    sim.add_probe(Probe::Current(r1)).unwrap();
+    sim.add_probe(Probe::Current(l2)).unwrap();
     let mut sk = VecSink::new();
     sim.run(0.05, &mut [], &mut sk).unwrap();
     sk.values
@@ -406,7 +460,7 @@ fn breaker_closing_between_grid_points() {
     c.add_resistor("R2", b, m, r).unwrap();
     let li = c.add_inductor("L1", m, G, l, None).unwrap();
     let mut sim = Simulation::new(c, SimOptions::new(dt)).unwrap();
-    sim.add_probe(Probe::Current(li));
+    sim.add_probe(Probe::Current(li)).unwrap();
     let mut sk = VecSink::new();
     sim.run(0.04, &mut [], &mut sk).unwrap();
     let w = 2.0 * PI * f;
@@ -472,7 +526,7 @@ fn comparator_switch_instants_follow_the_threshold_with_hysteresis() {
         )
         .unwrap();
     let mut sim = Simulation::new(c, SimOptions::new(dt)).unwrap();
-    sim.add_probe(Probe::SwitchState(s));
+    sim.add_probe(Probe::SwitchState(s)).unwrap();
     let mut sk = VecSink::new();
     sim.run(0.02, &mut [], &mut sk).unwrap();
     let on_k = sk.values[0].iter().position(|&v| v > 0.5).unwrap();

@@ -19,7 +19,7 @@ fn rl_step_response() {
     c.add_resistor("R1", a, b, 10.0).unwrap();
     let l = c.add_inductor("L1", b, G, 10e-3, None).unwrap();
     let mut sim = Simulation::new(c, SimOptions::new(1e-6)).unwrap();
-    sim.add_probe(Probe::Current(l));
+    sim.add_probe(Probe::Current(l)).unwrap();
     let mut s = VecSink::new();
     sim.run(5e-3, &mut [], &mut s).unwrap();
     let err =
@@ -44,7 +44,7 @@ fn rlc_error(dt: f64, damping: Damping) -> f64 {
     let mut o = SimOptions::new(dt);
     o.damping = damping;
     let mut sim = Simulation::new(c, o).unwrap();
-    sim.add_probe(Probe::Voltage(n3, G));
+    sim.add_probe(Probe::Voltage(n3, G)).unwrap();
     let mut s = VecSink::new();
     sim.run(2e-3, &mut [], &mut s).unwrap();
     let a = r / (2.0 * l);
@@ -87,8 +87,8 @@ fn lc_tank(damping: Damping) -> (f64, f64) {
     let mut o = SimOptions::new(1e-6);
     o.damping = damping;
     let mut sim = Simulation::new(c, o).unwrap();
-    sim.add_probe(Probe::Voltage(a, G));
-    sim.add_probe(Probe::Current(lid));
+    sim.add_probe(Probe::Voltage(a, G)).unwrap();
+    sim.add_probe(Probe::Current(lid)).unwrap();
     let mut s = VecSink::new();
     sim.run(0.1, &mut [], &mut s).unwrap();
     assert_eq!(s.t.len(), 100_001);
@@ -138,7 +138,7 @@ fn coupled_inductors_match_phasor_solution() {
     c.add_coupling("K1", a, b, k).unwrap();
     c.add_resistor("RL", q, G, rl).unwrap();
     let mut sim = Simulation::new(c, SimOptions::new(1e-6)).unwrap();
-    sim.add_probe(Probe::Voltage(q, G));
+    sim.add_probe(Probe::Voltage(q, G)).unwrap();
     let mut sk = VecSink::new();
     sim.run(0.2, &mut [], &mut sk).unwrap();
     let (amp, ph) = phasor(&sk.t, &sk.values[0], f, 0.18);
@@ -188,8 +188,8 @@ fn three_phase_rl_steady_state() {
     c.add_resistor("Rn", n, G, 1e6).unwrap();
     let mut sim = Simulation::new(c, SimOptions::new(1e-6)).unwrap();
     for p in 0..3 {
-        sim.add_probe(Probe::Current(il[p]));
-        sim.add_probe(Probe::Voltage(bus[p], G));
+        sim.add_probe(Probe::Current(il[p])).unwrap();
+        sim.add_probe(Probe::Voltage(bus[p], G)).unwrap();
     }
     let mut sk = VecSink::new();
     sim.run(0.3, &mut [], &mut sk).unwrap();
@@ -253,7 +253,7 @@ fn four_coupled_inductors_match_phasor_solution() {
     }
     let mut sim = Simulation::new(c, SimOptions::new(1e-6)).unwrap();
     for j in 1..4 {
-        sim.add_probe(Probe::Voltage(nodes[j], G));
+        sim.add_probe(Probe::Voltage(nodes[j], G)).unwrap();
     }
     let mut sk = VecSink::new();
     sim.run(0.2, &mut [], &mut sk).unwrap();

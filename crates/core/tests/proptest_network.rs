@@ -366,10 +366,11 @@ fn compare(net: &Net, seq: &[u32], opts: SimOptions) -> Result<(), TestCaseError
     let mut sim =
         Simulation::new(c, opts).map_err(|e| TestCaseError::fail(format!("build: {e}")))?;
     for node in &b.nodes[1..] {
-        sim.add_probe(Probe::Voltage(*node, NodeId::GROUND));
+        sim.add_probe(Probe::Voltage(*node, NodeId::GROUND))
+            .unwrap();
     }
     for id in &b.branches {
-        sim.add_probe(Probe::Current(*id));
+        sim.add_probe(Probe::Current(*id)).unwrap();
     }
     let mut ctl = GateSeq {
         seq: seq.to_vec(),
@@ -463,19 +464,19 @@ proptest! {
             .map_err(|e| TestCaseError::fail(format!("build: {e}")))?;
         let mut cols = Vec::new();
         for (k, br) in net.branches.iter().enumerate() {
-            let v = sim.add_probe(Probe::Voltage(b.nodes[br.a], b.nodes[br.b]));
-            let i = sim.add_probe(Probe::Current(b.branches[k]));
+            let v = sim.add_probe(Probe::Voltage(b.nodes[br.a], b.nodes[br.b])).unwrap();
+            let i = sim.add_probe(Probe::Current(b.branches[k])).unwrap();
             cols.push((v, i));
         }
         let mut src_cols = Vec::new();
         for (k, (p, q, _)) in net.vsrc.iter().enumerate() {
-            let v = sim.add_probe(Probe::Voltage(b.nodes[*p], b.nodes[*q]));
-            let i = sim.add_probe(Probe::Current(b.vsrc[k]));
+            let v = sim.add_probe(Probe::Voltage(b.nodes[*p], b.nodes[*q])).unwrap();
+            let i = sim.add_probe(Probe::Current(b.vsrc[k])).unwrap();
             src_cols.push((v, i));
         }
         for (k, (p, q, _)) in net.isrc.iter().enumerate() {
-            let v = sim.add_probe(Probe::Voltage(b.nodes[*p], b.nodes[*q]));
-            let i = sim.add_probe(Probe::Current(b.isrc[k]));
+            let v = sim.add_probe(Probe::Voltage(b.nodes[*p], b.nodes[*q])).unwrap();
+            let i = sim.add_probe(Probe::Current(b.isrc[k])).unwrap();
             src_cols.push((v, i));
         }
         let mut sink = VecSink::new();

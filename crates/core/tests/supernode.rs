@@ -23,9 +23,9 @@ fn floating_dc_source_between_two_resistors() {
         let mut o = SimOptions::new(1e-6);
         o.supernodes = supernodes;
         let mut sim = Simulation::new(c, o).unwrap();
-        sim.add_probe(Probe::Voltage(a, G));
-        sim.add_probe(Probe::Voltage(b, G));
-        sim.add_probe(Probe::Current(v));
+        sim.add_probe(Probe::Voltage(a, G)).unwrap();
+        sim.add_probe(Probe::Voltage(b, G)).unwrap();
+        sim.add_probe(Probe::Current(v)).unwrap();
         let mut sk = VecSink::new();
         let st = sim.run(10e-6, &mut [], &mut sk).unwrap();
         assert_eq!(st.unknowns, if supernodes { 1 } else { 3 });
@@ -124,13 +124,13 @@ fn chain(supernodes: bool) -> (Vec<Vec<f64>>, u64) {
     o.supernodes = supernodes;
     let mut sim = Simulation::new(c, o).unwrap();
     for nd in [l, p, n, q, r, t, rb] {
-        sim.add_probe(Probe::Voltage(nd, G));
+        sim.add_probe(Probe::Voltage(nd, G)).unwrap();
     }
     for e in [v1, v2, v3, s1, d1] {
-        sim.add_probe(Probe::Current(e));
+        sim.add_probe(Probe::Current(e)).unwrap();
     }
     for e in [s1, d1] {
-        sim.add_probe(Probe::SwitchState(e));
+        sim.add_probe(Probe::SwitchState(e)).unwrap();
     }
     let mut sk = VecSink::new();
     let st = sim.run(0.03, &mut [], &mut sk).unwrap();
@@ -238,10 +238,10 @@ fn island(supernodes: bool) -> (Vec<Vec<f64>>, u64) {
     o.supernodes = supernodes;
     let mut sim = Simulation::new(c, o).unwrap();
     for nd in [a, p, n, m] {
-        sim.add_probe(Probe::Voltage(nd, G));
+        sim.add_probe(Probe::Voltage(nd, G)).unwrap();
     }
-    sim.add_probe(Probe::Voltage(m, n));
-    sim.add_probe(Probe::Current(vdc));
+    sim.add_probe(Probe::Voltage(m, n)).unwrap();
+    sim.add_probe(Probe::Current(vdc)).unwrap();
     let mut sk = VecSink::new();
     let st = sim.run(0.04, &mut [], &mut sk).unwrap();
     (sk.values, st.unknowns)

@@ -22,8 +22,8 @@ fn half_wave_rectifier_average_and_conduction_angle() {
         .unwrap();
     c.add_resistor("RL", k, G, r).unwrap();
     let mut sim = Simulation::new(c, SimOptions::new(10e-6)).unwrap();
-    sim.add_probe(Probe::Voltage(k, G));
-    sim.add_probe(Probe::SwitchState(d));
+    sim.add_probe(Probe::Voltage(k, G)).unwrap();
+    sim.add_probe(Probe::SwitchState(d)).unwrap();
     let mut sk = VecSink::new();
     let st = sim.run(0.1, &mut [], &mut sk).unwrap();
     // average over the last 4 cycles (trapezoid rule on samples), conduction fraction from the state
@@ -77,8 +77,8 @@ fn breaker_opens_at_current_zero() {
     c.add_resistor("R1", b, m, r).unwrap();
     c.add_inductor("L1", m, G, l, None).unwrap();
     let mut sim = Simulation::new(c, SimOptions::new(dt)).unwrap();
-    sim.add_probe(Probe::Current(brk));
-    sim.add_probe(Probe::SwitchState(brk));
+    sim.add_probe(Probe::Current(brk)).unwrap();
+    sim.add_probe(Probe::SwitchState(brk)).unwrap();
     let mut sk = VecSink::new();
     sim.run(0.06, &mut [], &mut sk).unwrap();
     // analytic current with the breaker closed since t = 0 (ron neglected: 1e-4 of R)
@@ -150,9 +150,9 @@ fn chopping_alternations(damping: Damping) -> (usize, f64) {
     let mut o = SimOptions::new(10e-6);
     o.damping = damping;
     let mut sim = Simulation::new(c, o).unwrap();
-    sim.add_probe(Probe::Voltage(b, G));
-    sim.add_probe(Probe::Voltage(a, b));
-    sim.add_probe(Probe::Voltage(a, G));
+    sim.add_probe(Probe::Voltage(b, G)).unwrap();
+    sim.add_probe(Probe::Voltage(a, b)).unwrap();
+    sim.add_probe(Probe::Voltage(a, G)).unwrap();
     let mut sk = VecSink::new();
     sim.run(8e-3, &mut [], &mut sk).unwrap();
     let mut alternations = 0;
@@ -271,7 +271,7 @@ fn hbridge(dt: f64, use_edges: bool, interpolation: bool) -> (f64, RunStats, usi
     let mut o = SimOptions::new(dt);
     o.interpolation = interpolation;
     let mut sim = Simulation::new(c, o).unwrap();
-    sim.add_probe(Probe::Current(l));
+    sim.add_probe(Probe::Current(l)).unwrap();
     let mut ctl = Pwm {
         sw: [s1, s2, s3, s4],
         f_ref: 50.0,
@@ -387,7 +387,7 @@ fn six_pulse_diode_bridge_dc_voltage_with_commutation_overlap() {
     c.add_resistor("RD", q, n, rdc).unwrap();
     c.add_resistor("RG", n, G, 1e6).unwrap();
     let mut sim = Simulation::new(c, SimOptions::new(5e-6)).unwrap();
-    sim.add_probe(Probe::Voltage(q, n));
+    sim.add_probe(Probe::Voltage(q, n)).unwrap();
     let mut sk = VecSink::new();
     let st = sim.run(1.0, &mut [], &mut sk).unwrap();
     let tail: Vec<f64> =

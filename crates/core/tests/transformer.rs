@@ -42,7 +42,7 @@ fn single_phase(r_load: f64) -> (f64, f64, f64) {
     .unwrap();
     c.add_resistor("RL", s, G, r_load).unwrap();
     let mut sim = Simulation::new(c, SimOptions::new(2e-6)).unwrap();
-    sim.add_probe(Probe::Voltage(s, G));
+    sim.add_probe(Probe::Voltage(s, G)).unwrap();
     let mut sk = VecSink::new();
     sim.run(0.4, &mut [], &mut sk).unwrap();
     let (amp, ph) = phasor(&sk.t, &sk.values[0], F, 0.38);
@@ -111,7 +111,7 @@ fn delta_yg_bank_phase_shift_and_ratio() {
     }
     let mut sim = Simulation::new(c, SimOptions::new(2e-6)).unwrap();
     for p in 0..3 {
-        sim.add_probe(Probe::Voltage(lv[p], G));
+        sim.add_probe(Probe::Voltage(lv[p], G)).unwrap();
     }
     let mut sk = VecSink::new();
     sim.run(0.3, &mut [], &mut sk).unwrap();
@@ -171,8 +171,10 @@ fn yg_delta_delta_bank() {
     }
     let mut sim = Simulation::new(c, SimOptions::new(2e-6)).unwrap();
     for p in 0..3 {
-        sim.add_probe(Probe::Voltage(s2[p], s2[(p + 1) % 3]));
-        sim.add_probe(Probe::Voltage(s3[p], s3[(p + 1) % 3]));
+        sim.add_probe(Probe::Voltage(s2[p], s2[(p + 1) % 3]))
+            .unwrap();
+        sim.add_probe(Probe::Voltage(s3[p], s3[(p + 1) % 3]))
+            .unwrap();
     }
     let mut sk = VecSink::new();
     sim.run(0.3, &mut [], &mut sk).unwrap();

@@ -921,7 +921,9 @@ R7 m 0 1
     // the controller-driven pieces work in a run: the vext source holds its init value
     let mut sim =
         emt_core::Simulation::new(b.circuit.clone(), emt_core::SimOptions::new(1e-5)).unwrap();
-    let pm = sim.add_probe(b.probe(&ProbeWhat::V("m".into(), None)).unwrap());
+    let pm = sim
+        .add_probe(b.probe(&ProbeWhat::V("m".into(), None)).unwrap())
+        .unwrap();
     let mut ctl = b.control.clone();
     let mut sink = emt_core::VecSink::new();
     sim.run(1e-3, &mut [&mut ctl], &mut sink).unwrap();
@@ -1068,9 +1070,11 @@ fn gate_switch_is_closed_by_the_netlist_controller_from_the_first_step() {
     let pc = b.find_node("c").unwrap();
     let mut sim =
         emt_core::Simulation::new(b.circuit.clone(), emt_core::SimOptions::new(1e-6)).unwrap();
-    sim.add_probe(emt_core::Probe::Voltage(pb, emt_core::NodeId::GROUND));
-    sim.add_probe(emt_core::Probe::Voltage(pc, emt_core::NodeId::GROUND));
-    sim.add_probe(emt_core::Probe::SwitchState(s1));
+    sim.add_probe(emt_core::Probe::Voltage(pb, emt_core::NodeId::GROUND))
+        .unwrap();
+    sim.add_probe(emt_core::Probe::Voltage(pc, emt_core::NodeId::GROUND))
+        .unwrap();
+    sim.add_probe(emt_core::Probe::SwitchState(s1)).unwrap();
     let mut sink = emt_core::VecSink::default();
     let mut ctl = b.control.clone();
     let mut ctls: [&mut dyn emt_core::Controller; 1] = [&mut ctl];

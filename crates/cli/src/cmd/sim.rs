@@ -873,7 +873,8 @@ pub fn run(args: Args) -> CmdResult {
     let mut sim = Simulation::new(built.circuit, sim_opts)
         .map_err(|e| Exit::bad_input(format!("{}: {e}", args.netlist.display())))?;
     for p in core_probes {
-        sim.add_probe(p);
+        sim.add_probe(p)
+            .map_err(|e| Exit::bad_input(format!("{}: {e}", args.netlist.display())))?;
     }
     let labels: Vec<String> = probes.iter().map(|p| p.0.clone()).collect();
     let mut controllers: Vec<&mut dyn Controller> = Vec::new();

@@ -28,7 +28,7 @@ pub fn build(opts: SimOptions) -> (Simulation, [NodeId; 3]) {
     }
     let mut sim = Simulation::new(c, opts).unwrap();
     for b in bus {
-        sim.add_probe(Probe::Voltage(b, g));
+        sim.add_probe(Probe::Voltage(b, g)).unwrap();
     }
     (sim, bus)
 }

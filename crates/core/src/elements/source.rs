@@ -1,0 +1,274 @@
+//! Sources and known nodes: the source waveforms and their values per solve (sine sources sharing
+//! one rotation), grounded voltage sources as known nodes, MNA voltage-source branches and current
+//! sources with their right-hand-side injections. Knows nothing of switches or passive families.
+
+use super::{Cur, ElemRef};
+use crate::sim::compile::stamps::Stamper;
+use crate::Waveform;
+
+/// Sine sources sharing frequency, delay and damping share one sin/cos evaluation; on consecutive grid
+/// steps it is advanced by an exact rotation (re-evaluated every 1024 steps to bound round-off).
+#[derive(Debug, Clone)]
+pub(crate) struct SinGroup {
+    /// Frequency, Hz.
+    freq: f64,
+    /// Delay, s.
+    pub td: f64,
+    /// Damping factor, 1/s.
+    pub theta: f64,
+    /// cos of the rotation per grid step.
+    rot_c: f64,
+    /// sin of the rotation per grid step.
+    rot_s: f64,
+    /// Grid step of `s`, `c`.
+    grid: u64,
+    /// sin of the argument at step `grid`.
+    s: f64,
+    /// cos of the argument at step `grid`.
+    c: f64,
+}
+
+impl SinGroup {
+    fn exact(&self, t: f64) -> (f64, f64) {
+        let tt = t - self.td;
+        if tt <= 0.0 {
+            return (0.0, 1.0);
+        }
+        let ph = (self.freq * tt).fract() * (2.0 * std::f64::consts::PI);
+        ph.sin_cos()
+    }
+
+    /// (sin, cos) of the sine argument at `t`, `grid` = Some(n) when t = n dt exactly.
+    #[inline]
+    fn at(&mut self, t: f64, grid: Option<u64>, dt: f64) -> (f64, f64) {
+        match grid {
+            Some(n) if n == self.grid => (self.s, self.c),
+            Some(n) => {
+                let (s, c) = if n == self.grid.wrapping_add(1)
+                    && n % 1024 != 0
+                    && (n - 1) as f64 * dt > self.td
+                {
+                    (
+                        self.s * self.rot_c + self.c * self.rot_s,
+                        self.c * self.rot_c - self.s * self.rot_s,
+                    )
+                } else {
+                    self.exact(t)
+                };
+                self.grid = n;
+                self.s = s;
+                self.c = c;
+                (s, c)
+            }
+            None => self.exact(t),
+        }
+    }
+}
+
+/// A sine source: `vo + va damp (sin(arg) cos(phase) + cos(arg) sin(phase))`.
+#[derive(Debug, Clone, Copy)]
+struct SinSource {
+    /// Source index.
+    src: u32,
+    /// Its group in `sin_groups`.
+    group: u32,
+    /// Offset, V or A.
+    vo: f64,
+    /// Amplitude, V or A.
+    va: f64,
+    /// cos of the phase.
+    cos_ph: f64,
+    /// sin of the phase.
+    sin_ph: f64,
+}
+
+/// All voltage and current sources in element order, and their present values.
+#[derive(Debug, Clone)]
+pub(crate) struct Sources {
+    /// Waveforms.
+    pub w: Vec<Waveform>,
+    /// Whether the waveform is [`Waveform::External`] (set by controllers).
+    pub ext: Vec<bool>,
+    /// Values at the time of the last evaluation, V or A.
+    pub val: Vec<f64>,
+    /// Sources evaluated generically (not sine, not external, not constant).
+    generic: Vec<u32>,
+    /// Sine groups (shared rotations).
+    sin_groups: Vec<SinGroup>,
+    /// Sine sources.
+    sin: Vec<SinSource>,
+}
+
+impl Sources {
+    /// Classify the waveforms `w` (time step `dt`, s) and set the constant values.
+    pub(crate) fn new(w: Vec<Waveform>, dt: f64) -> Sources {
+        let mut sin_groups: Vec<SinGroup> = Vec::new();
+        let mut sin = Vec::new();
+        let mut generic = Vec::new();
+        for (k, w) in w.iter().enumerate() {
+            match w {
+                Waveform::Sin {
+                    vo,
+                    va,
+                    freq,
+                    td,
+                    theta,
+                    phase_deg,
+                } => {
+                    let gi = match sin_groups
+                        .iter()
+                        .position(|g| g.freq == *freq && g.td == *td && g.theta == *theta)
+                    {
+                        Some(i) => i,
+                        None => {
+                            let a = 2.0 * std::f64::consts::PI * freq * dt;
+                            sin_groups.push(SinGroup {
+                                freq: *freq,
+                                td: *td,
+                                theta: *theta,
+                                rot_c: a.cos(),
+                                rot_s: a.sin(),
+                                grid: u64::MAX - 1,
+                                s: 0.0,
+                                c: 1.0,
+                            });
+                            sin_groups.len() - 1
+                        }
+                    };
+                    let ph = phase_deg.to_radians();
+                    sin.push(SinSource {
+                        src: k as u32,
+                        group: gi as u32,
+                        vo: *vo,
+                        va: *va,
+                        cos_ph: ph.cos(),
+                        sin_ph: ph.sin(),
+                    });
+                }
+                // constant: evaluated once at build
+                Waveform::External | Waveform::Dc(_) => {}
+                _ => generic.push(k as u32),
+            }
+        }
+        let ext = w.iter().map(|w| matches!(w, Waveform::External)).collect();
+        let mut val = vec![0.0; w.len()];
+        for (k, w) in w.iter().enumerate() {
+            if let Waveform::Dc(v) = w {
+                val[k] = *v;
+            }
+        }
+        Sources {
+            w,
+            ext,
+            val,
+            generic,
+            sin_groups,
+            sin,
+        }
+    }
+
+    /// The source values at `t` (s; `grid` = Some(n) when t = n dt exactly).
+    #[inline]
+    pub(crate) fn eval(&mut self, t: f64, grid: Option<u64>, dt: f64) {
+        for &k in &self.generic {
+            self.val[k as usize] = self.w[k as usize].eval(t);
+        }
+        for s in &self.sin {
+            let grp = &mut self.sin_groups[s.group as usize];
+            let (sn, cs) = grp.at(t, grid, dt);
+            let tt = t - grp.td;
+            let damp = if grp.theta != 0.0 && tt > 0.0 {
+                (-grp.theta * tt).exp()
+            } else {
+                1.0
+            };
+            self.val[s.src as usize] = s.vo + s.va * damp * (sn * s.cos_ph + cs * s.sin_ph);
+        }
+    }
+}
+
+/// A node fixed by a grounded voltage source: `x[node] = sign * val[src]`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct KnownNode {
+    /// The node (MNA index).
+    pub node: u32,
+    /// Its source.
+    pub src: u32,
+    /// +1 if the node is the source's positive terminal, -1 if its negative one.
+    pub sign: f64,
+}
+
+/// The known nodes, with the branch currents leaving each (for its source's current by KCL).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct KnownNodes {
+    /// The known nodes in node order.
+    pub list: Vec<KnownNode>,
+    /// MNA index -> position in `list` (`u32::MAX` for other nodes).
+    pub pos: Vec<u32>,
+    /// Per known node, the currents leaving it through the other elements (`Cur`, sign).
+    pub inc: Vec<Vec<(Cur, f64)>>,
+}
+
+impl KnownNodes {
+    /// Set the known node voltages in `x` from the source values `val`.
+    #[inline]
+    pub(crate) fn set(&self, val: &[f64], x: &mut [f64]) {
+        for k in &self.list {
+            x[k.node as usize] = k.sign * val[k.src as usize];
+        }
+    }
+}
+
+/// A voltage source solved by MNA: its branch-current unknown `row` carries `val[src]`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct MnaBranch {
+    /// The branch unknown (row and column index).
+    pub row: u32,
+    /// Its source.
+    pub src: u32,
+}
+
+/// A current source `val[src]` flowing a -> b through the source (out of a, into b).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct CurrentSource {
+    /// Positive terminal (MNA index).
+    pub a: u32,
+    /// Negative terminal (MNA index).
+    pub b: u32,
+    /// Its source.
+    pub src: u32,
+}
+
+/// Compile an MNA voltage source with branch unknown `br` between `pos` and `neg`.
+pub(crate) fn compile_mna_source(
+    st: &mut Stamper,
+    mna: &mut Vec<MnaBranch>,
+    (pos, neg): (u32, u32),
+    br: u32,
+    src: u32,
+) -> ElemRef {
+    st.stamp(pos, br, 1.0);
+    st.stamp(neg, br, -1.0);
+    st.stamp(br, pos, 1.0);
+    st.stamp(br, neg, -1.0);
+    mna.push(MnaBranch { row: br, src });
+    ElemRef::Cur(Cur::Mna(br))
+}
+
+/// The current sources' injections into their terminals' rows.
+#[inline]
+pub(crate) fn inject_current_sources(isrc: &[CurrentSource], val: &[f64], inj: &mut [f64]) {
+    for s in isrc {
+        let i = val[s.src as usize];
+        inj[s.a as usize] -= i;
+        inj[s.b as usize] += i;
+    }
+}
+
+/// The MNA source rows' right-hand side: the source values.
+#[inline]
+pub(crate) fn inject_mna_sources(mna: &[MnaBranch], val: &[f64], inj: &mut [f64]) {
+    for m in mna {
+        inj[m.row as usize] = val[m.src as usize];
+    }
+}

@@ -1,0 +1,525 @@
+//! Switches, diodes and IGBTs: two-state conductances (struct-of-arrays over all devices), their
+//! compile step, the switching-state key, event detection (crossings between two solutions),
+//! due commands and state changes. Does not factorise: the engine looks the key up.
+
+use super::ElemRef;
+use crate::circuit::ElementKind;
+use crate::sim::compile::stamps::Stamper;
+use crate::NodeId;
+
+/// What makes a device change state.
+#[derive(Debug, Clone)]
+pub(crate) enum SwKind {
+    /// A breaker toggling at given times (optionally opening at the next current zero).
+    Time {
+        /// Toggle times, s.
+        times: Vec<f64>,
+        /// Next entry of `times`.
+        next: usize,
+        /// Open only at a current zero after the toggle time.
+        at_zero: bool,
+    },
+    /// A voltage-controlled switch with hysteresis.
+    VSwitch {
+        /// Control voltage positive node (MNA index).
+        cp: u32,
+        /// Control voltage negative node (MNA index).
+        cn: u32,
+        /// Turn-on threshold, V.
+        von: f64,
+        /// Turn-off threshold, V.
+        voff: f64,
+    },
+    /// A gate-controlled switch (or an IGBT): the pending command (state, time in s).
+    Gate {
+        /// The command not yet applied.
+        pending: Option<(bool, f64)>,
+    },
+    /// A diode: on while forward-biased, off when its current reverses.
+    Diode,
+}
+
+/// A diode's event-search data: device index, terminals (a -> b, MNA indices), forward voltage (V) and
+/// on-conductance (S), copies of the device arrays.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct DiodeChk {
+    /// Device index.
+    k: u32,
+    /// Anode (MNA index).
+    a: u32,
+    /// Cathode (MNA index).
+    b: u32,
+    /// Forward voltage, V.
+    vf: f64,
+    /// On-conductance, S.
+    gon: f64,
+}
+
+/// All switching devices, struct-of-arrays, one entry per device a -> b (an IGBT/diode pair is two).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Switches {
+    /// Terminal a (MNA index).
+    pub a: Vec<u32>,
+    /// Terminal b (MNA index).
+    pub b: Vec<u32>,
+    /// On-conductance, S.
+    pub gon: Vec<f64>,
+    /// Off-conductance, S.
+    pub goff: Vec<f64>,
+    /// Forward voltage while on, V (diodes; 0 for the others).
+    pub vf: Vec<f64>,
+    /// Conducting now.
+    pub on: Vec<bool>,
+    /// What changes the state.
+    pub kind: Vec<SwKind>,
+    /// The circuit element of each device.
+    pub owner: Vec<u32>,
+    /// Per device, the value slots of its conductance stamp with their signs.
+    pub slots: Vec<Vec<(usize, f64)>>,
+    /// The switching state as bits (`on`), the factorisation cache's key.
+    pub key: Vec<u64>,
+    /// Event fractions of the devices in `ev` after the last [`Switches::find_events`].
+    alpha: Vec<f64>,
+    /// Devices with a finite event fraction after the last [`Switches::find_events`].
+    ev: Vec<u32>,
+    /// The diodes with their (constant) terminals and parameters side by side, read together on
+    /// every step (devices by kind: event detection does not dispatch per device).
+    diodes: Vec<DiodeChk>,
+    /// The gate-controlled devices.
+    gates: Vec<u32>,
+    /// The other devices (breakers, voltage-controlled switches).
+    others: Vec<u32>,
+    /// False only when no gate has a pending command (set by `set_gate`, cleared by the event scan
+    /// when it finds none), so that the scan skips the gates on most steps.
+    pub gates_pending: bool,
+    /// Lower bound of the earliest pending gate command or breaker time (s); `apply_due` scans the
+    /// devices only once the time reaches it.
+    pub next_due: f64,
+    /// Devices with a forward voltage (an injection while on).
+    pub vf_list: Vec<u32>,
+}
+
+impl Switches {
+    /// Number of devices.
+    pub(crate) fn len(&self) -> usize {
+        self.a.len()
+    }
+
+    /// Whether there are no devices.
+    pub(crate) fn is_empty(&self) -> bool {
+        self.a.is_empty()
+    }
+
+    /// Add a device of element `owner` between `a` and `b` with on/off resistances (ohm), forward
+    /// voltage (V) and initial state; returns its index.
+    fn push(
+        &mut self,
+        owner: usize,
+        (a, b): (u32, u32),
+        (ron, roff, vf): (f64, f64, f64),
+        on: bool,
+        kind: SwKind,
+    ) -> u32 {
+        let k = self.a.len() as u32;
+        self.a.push(a);
+        self.b.push(b);
+        self.gon.push(1.0 / ron);
+        self.goff.push(1.0 / roff);
+        self.vf.push(vf);
+        self.on.push(on);
+        self.kind.push(kind);
+        self.owner.push(owner as u32);
+        k
+    }
+
+    /// Compile switching element `ei` (a switch, diode or IGBT/diode pair; `None` for other kinds),
+    /// node indices by `m`.
+    pub(crate) fn compile(
+        &mut self,
+        ei: usize,
+        kind: &ElementKind,
+        m: impl Fn(NodeId) -> u32,
+    ) -> Option<ElemRef> {
+        let r = match kind {
+            ElementKind::TimeSwitch {
+                a,
+                b,
+                m: sm,
+                initially_closed,
+                toggle_times,
+                open_at_current_zero,
+            } => ElemRef::Switch(self.push(
+                ei,
+                (m(*a), m(*b)),
+                (sm.ron, sm.roff, 0.0),
+                *initially_closed,
+                SwKind::Time {
+                    times: toggle_times.clone(),
+                    next: 0,
+                    at_zero: *open_at_current_zero,
+                },
+            )),
+            ElementKind::VoltageSwitch {
+                a,
+                b,
+                ctrl_pos,
+                ctrl_neg,
+                m: sm,
+                initially_on,
+            } => ElemRef::Switch(self.push(
+                ei,
+                (m(*a), m(*b)),
+                (sm.ron, sm.roff, 0.0),
+                *initially_on,
+                SwKind::VSwitch {
+                    cp: m(*ctrl_pos),
+                    cn: m(*ctrl_neg),
+                    von: sm.vt + sm.vh,
+                    voff: sm.vt - sm.vh,
+                },
+            )),
+            ElementKind::GateSwitch { a, b, m: sm } => ElemRef::Switch(self.push(
+                ei,
+                (m(*a), m(*b)),
+                (sm.ron, sm.roff, 0.0),
+                false,
+                SwKind::Gate { pending: None },
+            )),
+            ElementKind::Diode {
+                anode,
+                cathode,
+                m: dm,
+            } => ElemRef::Switch(self.push(
+                ei,
+                (m(*anode), m(*cathode)),
+                (dm.ron, dm.roff, dm.vf),
+                false,
+                SwKind::Diode,
+            )),
+            ElementKind::IgbtDiode {
+                collector,
+                emitter,
+                sw,
+                d,
+            } => {
+                let (c, e) = (m(*collector), m(*emitter));
+                let s = self.push(
+                    ei,
+                    (c, e),
+                    (sw.ron, sw.roff, 0.0),
+                    false,
+                    SwKind::Gate { pending: None },
+                );
+                let d = self.push(ei, (e, c), (d.ron, d.roff, d.vf), false, SwKind::Diode);
+                ElemRef::Igbt { sw: s, d }
+            }
+            _ => return None,
+        };
+        Some(r)
+    }
+
+    /// After all devices are compiled: their conductance slots, the key, the per-kind lists.
+    pub(crate) fn finish(&mut self, st: &mut Stamper) {
+        let nsw = self.len();
+        self.slots = (0..nsw)
+            .map(|k| st.conductance_slots(self.a[k], self.b[k]))
+            .collect();
+        self.key = vec![0; nsw.div_ceil(64).max(1)];
+        self.vf_list = (0..nsw as u32)
+            .filter(|&k| self.vf[k as usize] != 0.0)
+            .collect();
+        self.alpha = vec![f64::INFINITY; nsw];
+        self.diodes = (0..nsw)
+            .filter(|&k| matches!(self.kind[k], SwKind::Diode))
+            .map(|k| DiodeChk {
+                k: k as u32,
+                a: self.a[k],
+                b: self.b[k],
+                vf: self.vf[k],
+                gon: self.gon[k],
+            })
+            .collect();
+        self.gates = (0..nsw as u32)
+            .filter(|&k| matches!(self.kind[k as usize], SwKind::Gate { .. }))
+            .collect();
+        self.gates_pending = false;
+        self.others = (0..nsw as u32)
+            .filter(|&k| !matches!(self.kind[k as usize], SwKind::Diode | SwKind::Gate { .. }))
+            .collect();
+        self.ev = Vec::with_capacity(nsw);
+        self.next_due = f64::NEG_INFINITY;
+        for k in 0..nsw {
+            self.set_key_bit(k);
+        }
+    }
+
+    /// The conductance of device `k` in its present state, S.
+    #[inline]
+    pub(crate) fn conductance(&self, k: usize) -> f64 {
+        if self.on[k] {
+            self.gon[k]
+        } else {
+            self.goff[k]
+        }
+    }
+
+    /// Add the conductances of the present states to the matrix values `vals`.
+    pub(crate) fn stamp_values(&self, vals: &mut [f64]) {
+        for k in 0..self.len() {
+            let g = self.conductance(k);
+            for &(sl, sign) in &self.slots[k] {
+                vals[sl] += sign * g;
+            }
+        }
+    }
+
+    /// The forward-voltage injections of the conducting diodes.
+    #[inline]
+    pub(crate) fn inject_vf(&self, inj: &mut [f64]) {
+        for &k in &self.vf_list {
+            let k = k as usize;
+            if self.on[k] {
+                let i = self.gon[k] * self.vf[k];
+                inj[self.a[k] as usize] += i;
+                inj[self.b[k] as usize] -= i;
+            }
+        }
+    }
+
+    /// Current a -> b of device `k` at node voltages `x`, A.
+    #[inline]
+    pub(crate) fn current(&self, x: &[f64], k: usize) -> f64 {
+        let v = x[self.a[k] as usize] - x[self.b[k] as usize];
+        if self.on[k] {
+            self.gon[k] * (v - self.vf[k])
+        } else {
+            self.goff[k] * v
+        }
+    }
+
+    fn set_key_bit(&mut self, k: usize) {
+        let (w, b) = (k / 64, k % 64);
+        if self.on[k] {
+            self.key[w] |= 1 << b;
+        } else {
+            self.key[w] &= !(1 << b);
+        }
+    }
+
+    fn toggle(&mut self, k: usize, on: bool) -> bool {
+        if self.on[k] == on {
+            return false;
+        }
+        self.on[k] = on;
+        self.set_key_bit(k);
+        true
+    }
+
+    /// Earliest state-change fraction in (t_cur, t_cur + h] between the solutions `x0` (at t_cur)
+    /// and `x1`; the devices with a finite fraction go to `ev`, their fractions to `alpha`. Without
+    /// `interpolation` every change acts at the end of the step.
+    #[inline]
+    pub(crate) fn find_events(
+        &mut self,
+        (x0, x1): (&[f64], &[f64]),
+        t_cur: f64,
+        h: f64,
+        interpolation: bool,
+    ) -> f64 {
+        let mut amin = f64::INFINITY;
+        self.ev.clear();
+        let mut push = |alpha: &mut [f64], ev: &mut Vec<u32>, k: u32, mut a: f64| {
+            if !interpolation {
+                // without interpolation every change acts at the end of the step
+                a = if a <= 1.0 { 1.0 } else { a };
+            }
+            alpha[k as usize] = a;
+            ev.push(k);
+            if a < amin {
+                amin = a;
+            }
+        };
+        for d in &self.diodes {
+            let k = d.k;
+            let (sa, sb) = (d.a as usize, d.b as usize);
+            let (v0, v1) = (x0[sa] - x0[sb], x1[sa] - x1[sb]);
+            let vf = d.vf;
+            if self.on[k as usize] {
+                let g = d.gon;
+                let (i0, i1) = (g * (v0 - vf), g * (v1 - vf));
+                if i1 < 0.0 {
+                    let a = if i0 <= 0.0 { 0.0 } else { i0 / (i0 - i1) };
+                    push(&mut self.alpha, &mut self.ev, k, a);
+                }
+            } else {
+                let (q0, q1) = (v0 - vf, v1 - vf);
+                if q1 > 0.0 {
+                    let a = if q0 >= 0.0 { 0.0 } else { q0 / (q0 - q1) };
+                    push(&mut self.alpha, &mut self.ev, k, a);
+                }
+            }
+        }
+        if self.gates_pending {
+            let mut any = false;
+            for &k in &self.gates {
+                if let SwKind::Gate {
+                    pending: Some((_, te)),
+                } = &self.kind[k as usize]
+                {
+                    any = true;
+                    let a = ((te - t_cur) / h).max(0.0);
+                    push(&mut self.alpha, &mut self.ev, k, a);
+                }
+            }
+            self.gates_pending = any;
+        }
+        for &k in &self.others {
+            let ku = k as usize;
+            let mut a = f64::INFINITY;
+            let on = self.on[ku];
+            match &self.kind[ku] {
+                SwKind::VSwitch { cp, cn, von, voff } => {
+                    let q0 = x0[*cp as usize] - x0[*cn as usize];
+                    let q1 = x1[*cp as usize] - x1[*cn as usize];
+                    let th = if on { *voff } else { *von };
+                    let (d0, d1) = (q0 - th, q1 - th);
+                    let crossed = if on { d1 < 0.0 } else { d1 > 0.0 };
+                    if crossed {
+                        a = if (on && d0 <= 0.0) || (!on && d0 >= 0.0) {
+                            0.0
+                        } else {
+                            d0 / (d0 - d1)
+                        };
+                    }
+                }
+                SwKind::Time {
+                    times,
+                    next,
+                    at_zero,
+                } => {
+                    if let Some(&tt) = times.get(*next) {
+                        if on && *at_zero {
+                            if tt <= t_cur + h {
+                                let (i0, i1) = (self.current(x0, ku), self.current(x1, ku));
+                                if i0 == 0.0 || i0 * i1 <= 0.0 {
+                                    let az = if i0 == 0.0 { 0.0 } else { i0 / (i0 - i1) };
+                                    let ta = ((tt - t_cur) / h).max(0.0);
+                                    if az >= ta - 1e-12 {
+                                        a = az;
+                                    }
+                                }
+                            }
+                        } else {
+                            a = ((tt - t_cur) / h).max(0.0);
+                        }
+                    }
+                }
+                SwKind::Diode | SwKind::Gate { .. } => {}
+            }
+            if a.is_finite() {
+                push(&mut self.alpha, &mut self.ev, k, a);
+            }
+        }
+        amin
+    }
+
+    /// Apply the changes of all devices in `ev` whose event fraction is within `amax`; returns whether
+    /// the switching state changed and the last (highest-numbered) device changed.
+    pub(crate) fn apply_events(&mut self, amax: f64) -> (bool, usize) {
+        let mut changed = false;
+        let mut last = usize::MAX;
+        for i in 0..self.ev.len() {
+            let k = self.ev[i] as usize;
+            if self.alpha[k] > amax {
+                continue;
+            }
+            let on = self.on[k];
+            let new_on = match &mut self.kind[k] {
+                SwKind::Diode | SwKind::VSwitch { .. } => !on,
+                SwKind::Gate { pending } => {
+                    let s = pending.map(|p| p.0).unwrap_or(on);
+                    *pending = None;
+                    self.next_due = f64::NEG_INFINITY;
+                    s
+                }
+                SwKind::Time { next, .. } => {
+                    *next += 1;
+                    self.next_due = f64::NEG_INFINITY;
+                    !on
+                }
+            };
+            if self.toggle(k, new_on) {
+                changed = true;
+                if last == usize::MAX || k > last {
+                    last = k;
+                }
+            }
+        }
+        (changed, last)
+    }
+
+    /// Apply commands due at or before `t` (s; gate commands, breaker toggles) within `eps` (s);
+    /// returns whether the switching state changed.
+    pub(crate) fn apply_due(&mut self, t: f64, eps: f64) -> bool {
+        if t + eps < self.next_due {
+            return false;
+        }
+        let mut changed = false;
+        let mut next_due = f64::INFINITY;
+        for k in 0..self.len() {
+            let on = self.on[k];
+            let mut new_on = on;
+            match &mut self.kind[k] {
+                SwKind::Gate { pending } => {
+                    if let Some((s, te)) = *pending {
+                        if te <= t + eps {
+                            new_on = s;
+                            *pending = None;
+                        } else {
+                            next_due = next_due.min(te);
+                        }
+                    }
+                }
+                SwKind::Time {
+                    times,
+                    next,
+                    at_zero,
+                } => {
+                    while let Some(&tt) = times.get(*next) {
+                        if tt > t + eps || (new_on && *at_zero) {
+                            break;
+                        }
+                        new_on = !new_on;
+                        *next += 1;
+                    }
+                    // a breaker waiting for its current zero acts through the event search only
+                    if let Some(&tt) = times.get(*next) {
+                        if !(new_on && *at_zero) {
+                            next_due = next_due.min(tt);
+                        }
+                    }
+                }
+                _ => {}
+            }
+            if self.toggle(k, new_on) {
+                changed = true;
+            }
+        }
+        self.next_due = next_due;
+        changed
+    }
+
+    /// A gate command for device `k` (a gate switch or an IGBT): state `on` from `te` (s).
+    pub(crate) fn command(&mut self, k: usize, on: bool, te: f64) {
+        let cur_on = self.on[k];
+        if let SwKind::Gate { pending } = &mut self.kind[k] {
+            if on == cur_on {
+                *pending = None;
+            } else {
+                *pending = Some((on, te));
+                self.gates_pending = true;
+                self.next_due = self.next_due.min(te);
+            }
+        }
+    }
+}

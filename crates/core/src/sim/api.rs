@@ -1,0 +1,314 @@
+//! The public API of the simulation: [`Simulation`], [`SimOptions`], [`Damping`], [`Probe`] and
+//! [`RunStats`], and the run loop that drives the engine, the controllers and the sink. No
+//! numerics of its own: every value comes from the engine.
+
+use std::time::Instant;
+
+use super::probes::ProbePlan;
+use super::profile::{PhaseTimes, PH_CONTROL, PH_OTHER};
+use super::Engine;
+use crate::{
+    Circuit, Controller, CoreError, ElementId, ElementKind, Location, NodeId, SimError, Sink,
+};
+
+/// How numerical oscillation after a discontinuity is suppressed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Damping {
+    /// Plain trapezoidal rule throughout.
+    None,
+    /// Critical damping adjustment: after every switching event (and at t = 0) two half steps of
+    /// backward Euler (same conductance matrix as the trapezoidal rule at dt).
+    Cda,
+}
+
+/// Simulation options.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimOptions {
+    /// Time step, s.
+    pub dt: f64,
+    /// Locate switching instants between grid points and interpolate (PSCAD-style). If false, state
+    /// changes act at the grid point where they are detected.
+    pub interpolation: bool,
+    /// Oscillation suppression after discontinuities.
+    pub damping: Damping,
+    /// Maximum number of cached factorisations (switching states).
+    pub cache_size: usize,
+    /// Maximum number of re-solves (switching-state changes) within one time step before the run
+    /// fails with [`SimError::Chatter`].
+    pub max_resolves: u32,
+    /// Hand every k-th step to the sink (1 = every step).
+    pub record_every: u32,
+    /// Simulate series chains of resistors and inductors through otherwise unconnected nodes as single
+    /// branches (exact; the inner node voltages are derived). Off only for testing.
+    pub merge_series: bool,
+    /// Eliminate ideal voltage sources between nodes that have no voltage-source path to ground as
+    /// supernodes (the node at one end carries the other at the source's value: no unknowns for the
+    /// source; its current is recovered by KCL). Off only for testing.
+    pub supernodes: bool,
+    /// Time the phases of about one step in [`PROFILE_SAMPLE`] for [`RunStats::phases`] (`--stats`).
+    /// Off by default: the clock reads cost about 5 ns per step, a tenth of a small circuit's step.
+    pub profile: bool,
+}
+
+impl SimOptions {
+    /// Defaults with time step `dt` (s): interpolation on, CDA damping, 64 cached states, 64 re-solves,
+    /// every step recorded, no phase profile.
+    pub fn new(dt: f64) -> Self {
+        SimOptions {
+            dt,
+            interpolation: true,
+            damping: Damping::Cda,
+            cache_size: 64,
+            max_resolves: 64,
+            record_every: 1,
+            merge_series: true,
+            supernodes: true,
+            profile: false,
+        }
+    }
+}
+
+/// A quantity recorded every recorded step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Probe {
+    /// v(a) - v(b), V.
+    Voltage(NodeId, NodeId),
+    /// Current of an element, A: a->b for two-terminal elements, pos->neg through a voltage or current
+    /// source (SPICE), collector->emitter for an IGBT/diode pair, winding 1 (into its dotted terminal)
+    /// for a transformer. The current of a grounded source or of one eliminated into a supernode is the
+    /// KCL sum of the other elements' currents at its node, under the device states in force at the
+    /// recorded point (an MNA branch current is the solved one).
+    Current(ElementId),
+    /// Current of winding k (0-based) of a transformer, A, into the dotted terminal.
+    WindingCurrent(ElementId, usize),
+    /// 1 if the switch / diode / IGBT pair conducts, else 0.
+    SwitchState(ElementId),
+}
+
+/// Run statistics (cumulative over all `run` calls).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RunStats {
+    /// Grid steps taken.
+    pub steps: u64,
+    /// Extra solves caused by switching-state changes (re-solves).
+    pub resolves: u64,
+    /// Numeric factorisations performed (cache misses).
+    pub factorisations: u64,
+    /// Switching-state changes served from the factorisation cache.
+    pub cache_hits: u64,
+    /// Distinct switching states currently cached.
+    pub cached_states: u64,
+    /// Switching events that were placed between grid points by interpolation.
+    pub interpolated_events: u64,
+    /// Largest number of re-solves within one step.
+    pub max_resolves_in_step: u32,
+    /// Solved unknowns of the nodal system (free nodes and source branch currents).
+    pub unknowns: u64,
+    /// Nonzeros of L + U of the active factorisation (diagonal included).
+    pub lu_nonzeros: u64,
+    /// Longest chain of dependent updates in a forward + backward substitution of the active
+    /// factorisation (the latency bound of one solve, in multiply-subtract operations).
+    pub solve_critical_path: u64,
+    /// Solves (grid steps, half steps of damping and re-solves after switching).
+    pub solves: u64,
+    /// Where the time went (see [`PhaseTimes`]).
+    pub phases: PhaseTimes,
+}
+
+/// A prepared simulation of a circuit.
+pub struct Simulation {
+    /// The compiled network and its run state.
+    pub(super) eng: Engine,
+    /// The probes, in column order.
+    probes: Vec<Probe>,
+    /// How each probe is evaluated.
+    plans: Vec<ProbePlan>,
+    /// The probe values of the recorded step (the sink's slice).
+    pvals: Vec<f64>,
+    /// The circuit the simulation was built from.
+    circuit: Circuit,
+}
+
+impl Simulation {
+    /// Compile `circuit` for time step `opts.dt`. Fails on floating nodes, voltage-source loops and a
+    /// singular initial matrix, naming the nodes or elements.
+    pub fn new(circuit: Circuit, opts: SimOptions) -> Result<Simulation, CoreError> {
+        let eng = Engine::build(&circuit, opts)?;
+        Ok(Simulation {
+            eng,
+            probes: Vec::new(),
+            plans: Vec::new(),
+            pvals: Vec::new(),
+            circuit,
+        })
+    }
+
+    /// The circuit this simulation was built from.
+    pub fn circuit(&self) -> &Circuit {
+        &self.circuit
+    }
+
+    /// Add a recorded quantity; returns its column index in the sink's value slice. A node or
+    /// element id not of this circuit is [`CoreError::UnknownId`]; a winding number not of a
+    /// transformer's windings is [`CoreError::WrongElement`].
+    pub fn add_probe(&mut self, p: Probe) -> Result<usize, CoreError> {
+        self.check_probe(p)?;
+        let plan = self.eng.plan(p);
+        self.probes.push(p);
+        self.plans.push(plan);
+        self.pvals.push(0.0);
+        Ok(self.probes.len() - 1)
+    }
+
+    /// Whether probe `p` addresses this circuit's nodes and elements.
+    fn check_probe(&self, p: Probe) -> Result<(), CoreError> {
+        let node = |n: NodeId| match n.index() < self.circuit.node_names.len() {
+            true => Ok(()),
+            false => Err(CoreError::UnknownId {
+                what: "node",
+                index: n.index(),
+            }),
+        };
+        let element = |e: ElementId| match self.circuit.elements.get(e.index()) {
+            Some(el) => Ok(el),
+            None => Err(CoreError::UnknownId {
+                what: "element",
+                index: e.index(),
+            }),
+        };
+        match p {
+            Probe::Voltage(a, b) => node(a).and(node(b)),
+            Probe::Current(e) | Probe::SwitchState(e) => element(e).map(|_| ()),
+            Probe::WindingCurrent(e, k) => {
+                let el = element(e)?;
+                match &el.kind {
+                    ElementKind::Transformer { windings, .. } if k < windings.len() => Ok(()),
+                    _ => Err(CoreError::WrongElement {
+                        element: el.name.clone(),
+                        reason: format!("no winding {} of a transformer", k + 1),
+                    }),
+                }
+            }
+        }
+    }
+
+    /// Current simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.eng.t
+    }
+
+    /// Statistics so far.
+    pub fn stats(&self) -> RunStats {
+        let mut s = self.eng.stats;
+        let f = &self.eng.fact;
+        s.cached_states = f.cache.len() as u64;
+        s.unknowns = self.eng.nu as u64;
+        s.lu_nonzeros = f.cache.factors[f.active].nonzeros() as u64;
+        s.solve_critical_path = f.cache.factors[f.active].critical_path() as u64;
+        self.eng.prof.fill(s.steps, &mut s.phases);
+        s
+    }
+
+    /// Voltage of node `n` at the current time point, V.
+    pub fn node_voltage(&self, n: NodeId) -> f64 {
+        self.eng.node_voltage(n)
+    }
+
+    /// Current of element `e` at the current time point, A (see [`Probe::Current`]).
+    pub fn element_current(&self, e: ElementId) -> f64 {
+        self.eng.element_current(e, 0)
+    }
+
+    /// Evaluate one probe at the current time point.
+    pub fn probe_value(&self, p: Probe) -> f64 {
+        self.eng.probe(p)
+    }
+
+    /// Run from the current time to `t_stop` (s, rounded to the step grid). At the first call the state
+    /// at t = 0 is recorded and the controllers are called once at t = 0.
+    pub fn run(
+        &mut self,
+        t_stop: f64,
+        controllers: &mut [&mut dyn Controller],
+        sink: &mut dyn Sink,
+    ) -> Result<RunStats, SimError> {
+        let t0 = Instant::now();
+        let r = self.run_inner(t_stop, controllers, sink);
+        self.eng.prof.on = false;
+        self.eng.stats.phases.run_ns += t0.elapsed().as_nanos() as u64;
+        r.map(|()| self.stats())
+    }
+
+    fn run_inner(
+        &mut self,
+        t_stop: f64,
+        controllers: &mut [&mut dyn Controller],
+        sink: &mut dyn Sink,
+    ) -> Result<(), SimError> {
+        let n_end = (t_stop / self.eng.dt).round().max(0.0) as u64;
+        let k = self.eng.opts.record_every.max(1) as u64;
+        if !self.eng.started {
+            self.eng.started = true;
+            self.eng.apply_due(true).map_err(|e| e.at(0.0))?;
+            self.eng.call_controllers(controllers, true)?;
+            if !self.record(sink)? {
+                return Ok(());
+            }
+        }
+        while self.eng.step < n_end {
+            self.eng.prof.begin_step();
+            self.eng.advance()?;
+            self.eng.check_finite().map_err(|e| self.name_elements(e))?;
+            self.eng.prof.lap(PH_OTHER);
+            self.eng.call_controllers(controllers, false)?;
+            self.eng.prof.lap(PH_CONTROL);
+            if self.eng.step % k == 0 && !self.record(sink)? {
+                self.eng.prof.end_step();
+                break;
+            }
+            self.eng.prof.end_step();
+        }
+        Ok(())
+    }
+
+    /// Add the elements touching a non-finite node to the error.
+    fn name_elements(&self, e: SimError) -> SimError {
+        match e {
+            SimError::NonFinite {
+                t,
+                location: Location::Node { name, .. },
+            } => {
+                let elements: Vec<String> = self
+                    .circuit
+                    .elements
+                    .iter()
+                    .filter(|el| {
+                        el.kind
+                            .nodes()
+                            .iter()
+                            .any(|&n| self.circuit.node_names[n] == name)
+                    })
+                    .map(|el| el.name.clone())
+                    .take(4)
+                    .collect();
+                SimError::NonFinite {
+                    t,
+                    location: Location::Node { name, elements },
+                }
+            }
+            e => e,
+        }
+    }
+
+    fn record(&mut self, sink: &mut dyn Sink) -> Result<bool, SimError> {
+        for (v, p) in self.pvals.iter_mut().zip(&self.plans) {
+            *v = self.eng.plan_value(p);
+        }
+        sink.record(self.eng.t, &self.pvals)
+            .map_err(|e| SimError::Sink {
+                t: self.eng.t,
+                source: e,
+            })
+    }
+}

@@ -1,0 +1,226 @@
+//! The step kernels: one solve (sources, history currents, right-hand side, triangular solves,
+//! the families' update phase), the grid step with switching events, interpolation and critical
+//! damping, and the finite-value check. Calls the families in a fixed order; allocates nothing.
+
+use super::dense::all_finite;
+use super::profile::{PH_ASSEMBLY, PH_SOLVE, PH_SWITCHING, PH_UPDATE};
+use super::state::State;
+use super::{Damping, Engine, Method};
+use crate::elements::source::{inject_current_sources, inject_mna_sources};
+use crate::elements::{Cur, ElemRef};
+use crate::{Location, SimError};
+
+impl Engine {
+    /// The history currents of the present state into `cur.ih`: trapezoidal (`trap`) or backward
+    /// Euler at half a step (the same conductances); only the former are valid for reuse.
+    fn history(&mut self, trap: bool) {
+        let State {
+            x,
+            rl_i,
+            cap_i,
+            cap_v,
+            grp_i,
+            ih,
+            ih_ok,
+        } = &mut self.cur;
+        let (rl_ih, rest) = ih.split_at_mut(self.inc.ih_cap0);
+        let (cap_ih, grp_ih) = rest.split_at_mut(self.inc.ih_grp0 - self.inc.ih_cap0);
+        self.rl.history(x, rl_i, rl_ih, trap);
+        self.caps.history(cap_v, cap_i, cap_ih, trap);
+        self.groups.history(x, grp_i, grp_ih, trap);
+        *ih_ok = trap;
+    }
+
+    /// One solve from `cur` (at time `self.t`-ish) to `t_to`, writing `next`.
+    fn solve(&mut self, t_to: f64, grid: Option<u64>, method: Method) {
+        self.sources.eval(t_to, grid, self.dt);
+        let trap = method == Method::Trap;
+        // the history currents of the present state: made by the update phase that produced it
+        // (trapezoidal, the same expressions on the same values) unless it was interpolated since
+        if !(trap && self.cur.ih_ok) {
+            self.history(trap);
+        }
+        // the history currents into the rows: every row from +0.0, its terms in the stamping order
+        let inj = &mut self.inj;
+        let nu = self.nu;
+        self.inc.inject(&self.cur.ih, inj, nu);
+        // the rows past `nu` (supernode members) only carry current-source and forward-voltage
+        // injections; with none, they stay +0.0 and moving them to the root rows (below) is the
+        // identity (the summed rows are never -0.0: each sum starts from +0.0)
+        let member_inj = !self.isrc.is_empty() || !self.switches.vf_list.is_empty();
+        if member_inj {
+            inj[nu..].fill(0.0);
+        }
+        let val = &self.sources.val;
+        inject_current_sources(&self.isrc, val, inj);
+        self.switches.inject_vf(inj);
+        inject_mna_sources(&self.mna, val, inj);
+        // current-source and forward-voltage injections into supernode members go to the root rows
+        if member_inj {
+            self.supernodes.fold_rows(inj);
+        }
+        let xn = &mut self.next.x;
+        self.known.set(val, xn);
+        xn[self.ng] = 0.0;
+        self.supernodes.set_offsets(val, xn);
+        let f = self.fact.active();
+        for &(r, c, v) in &f.uk {
+            inj[r as usize] -= v * xn[c as usize];
+        }
+        self.prof.lap(PH_ASSEMBLY);
+        f.solve(&inj[..self.nu], &mut self.ysc, &mut xn[..self.nu]);
+        self.prof.lap(PH_SOLVE);
+        self.stats.solves += 1;
+        self.supernodes.set_voltages(xn);
+        // the branch states at `t_to`, and their history currents for the next trapezoidal step
+        // (the expressions of `history` on the same values, so the bits are the same)
+        let (ih, next) = (&self.cur.ih, &mut self.next);
+        let (ih_cap0, ih_grp0) = (self.inc.ih_cap0, self.inc.ih_grp0);
+        let xn = &next.x;
+        let (rl_ih, rest) = next.ih.split_at_mut(ih_cap0);
+        let (cap_ih, grp_ih) = rest.split_at_mut(ih_grp0 - ih_cap0);
+        self.rl.update(xn, &ih[..ih_cap0], &mut next.rl_i, rl_ih);
+        let cap_out = (&mut next.cap_v[..], &mut next.cap_i[..]);
+        self.caps.update(xn, &ih[ih_cap0..ih_grp0], cap_out, cap_ih);
+        self.groups
+            .update(xn, &ih[ih_grp0..], &mut next.grp_i, grp_ih);
+        next.ih_ok = true;
+        self.prof.lap(PH_UPDATE);
+    }
+
+    /// Advance one grid step, handling switching events inside it.
+    pub(super) fn advance(&mut self) -> Result<(), SimError> {
+        let dt = self.dt;
+        let target = (self.step + 1) as f64 * dt;
+        let eps = 1e-9 * dt;
+        if self.apply_due(false).map_err(|e| e.at(self.t))? && self.opts.damping == Damping::Cda {
+            self.damp_left = 2;
+        }
+        let mut t_cur = self.t;
+        let mut resolves = 0u32;
+        let mut last_dev = usize::MAX;
+        loop {
+            let (h, method) = if self.damp_left > 0 {
+                (dt * 0.5, Method::BeHalf)
+            } else {
+                (dt, Method::Trap)
+            };
+            let on_grid = t_cur == self.t && method == Method::Trap;
+            let t_to = if on_grid { target } else { t_cur + h };
+            self.prof.lap(PH_SWITCHING);
+            self.solve(
+                t_to,
+                if on_grid { Some(self.step + 1) } else { None },
+                method,
+            );
+            let amin = if self.switches.is_empty() {
+                f64::INFINITY
+            } else {
+                let xs = (&self.cur.x[..], &self.next.x[..]);
+                self.switches
+                    .find_events(xs, t_cur, h, self.opts.interpolation)
+            };
+            let t_ev = t_cur + amin * h;
+            if amin <= 1.0 && t_ev <= target + eps {
+                resolves += 1;
+                self.stats.resolves += 1;
+                if resolves > self.opts.max_resolves {
+                    let dev = if last_dev == usize::MAX { 0 } else { last_dev };
+                    return Err(SimError::Chatter {
+                        t: t_ev,
+                        element: self.elem_names[self.switches.owner[dev] as usize].clone(),
+                        count: resolves,
+                    });
+                }
+                let tol = amin + 1e-9;
+                if amin > 1e-12 {
+                    // move to the event instant
+                    let f = amin;
+                    std::mem::swap(&mut self.tmp, &mut self.cur);
+                    self.cur.lerp(&self.tmp, &self.next, f);
+                    t_cur = t_ev;
+                    if amin < 1.0 - 1e-12 {
+                        self.stats.interpolated_events += 1;
+                    }
+                }
+                let (changed, dev) = self.switches.apply_events(tol);
+                if dev != usize::MAX {
+                    last_dev = dev;
+                }
+                if changed {
+                    self.ensure_factor().map_err(|e| e.at(t_cur))?;
+                    if self.opts.damping == Damping::Cda {
+                        self.damp_left = 2;
+                    }
+                } else if amin <= 1e-12 && !changed {
+                    // a non-switching event (e.g. arming); avoid an endless loop
+                    continue;
+                }
+                if (t_cur - target).abs() <= eps {
+                    break;
+                }
+                continue;
+            }
+            if t_to >= target - eps {
+                if t_to > target + eps {
+                    let f = (target - t_cur) / h;
+                    std::mem::swap(&mut self.tmp, &mut self.cur);
+                    self.cur.lerp(&self.tmp, &self.next, f);
+                } else {
+                    std::mem::swap(&mut self.cur, &mut self.next);
+                }
+                if method == Method::BeHalf {
+                    self.damp_left -= 1;
+                }
+                break;
+            }
+            std::mem::swap(&mut self.cur, &mut self.next);
+            t_cur = t_to;
+            if method == Method::BeHalf {
+                self.damp_left -= 1;
+            }
+        }
+        self.prof.lap(PH_SWITCHING);
+        self.step += 1;
+        self.t = target;
+        self.stats.steps += 1;
+        if resolves > self.stats.max_resolves_in_step {
+            self.stats.max_resolves_in_step = resolves;
+        }
+        Ok(())
+    }
+
+    /// Fail with the first non-finite node voltage or inductive current of the present state.
+    pub(super) fn check_finite(&self) -> Result<(), SimError> {
+        if all_finite(&self.cur.x)
+            && all_finite(&self.cur.rl_i)
+            && all_finite(&self.cur.grp_i)
+            && all_finite(&self.cur.cap_i)
+        {
+            return Ok(());
+        }
+        let location = if let Some(i) = self.cur.x.iter().position(|v| !v.is_finite()) {
+            Location::Node {
+                name: self.names[i].clone(),
+                elements: Vec::new(),
+            }
+        } else {
+            let i = self.cur.rl_i.iter().position(|v| !v.is_finite());
+            let i2 = self.cur.grp_i.iter().position(|v| !v.is_finite());
+            self.elem
+                .iter()
+                .position(|e| {
+                    matches!(e, ElemRef::Cur(Cur::Rl(k)) if Some(*k as usize) == i)
+                        || matches!(e, ElemRef::Cur(Cur::Grp(k)) if Some(*k as usize) == i2)
+                })
+                .map(|e| Location::Element {
+                    name: self.elem_names[e].clone(),
+                })
+                .unwrap_or(Location::InductiveBranch)
+        };
+        Err(SimError::NonFinite {
+            t: self.t,
+            location,
+        })
+    }
+}
