@@ -460,6 +460,7 @@ impl Switches {
 
     /// Apply commands due at or before `t` (s; gate commands, breaker toggles) within `eps` (s);
     /// returns whether the switching state changed.
+    #[inline]
     pub(crate) fn apply_due(&mut self, t: f64, eps: f64) -> bool {
         if t + eps < self.next_due {
             return false;

@@ -2,17 +2,24 @@
 //! inversion and product of small row-major matrices. Pure functions on slices; no engine state.
 
 /// Union-find over `0..n` with path halving; the lower index becomes the root.
-pub(crate) struct Uf(Vec<usize>);
+pub(crate) struct Uf {
+    /// Parent of each element (a root is its own parent).
+    parent: Vec<usize>,
+}
+
 impl Uf {
     /// `n` singletons.
     pub(crate) fn new(n: usize) -> Self {
-        Uf((0..n).collect())
+        Uf {
+            parent: (0..n).collect(),
+        }
     }
     /// The root of `a`.
     pub(crate) fn find(&mut self, mut a: usize) -> usize {
-        while self.0[a] != a {
-            self.0[a] = self.0[self.0[a]];
-            a = self.0[a];
+        let p = &mut self.parent;
+        while p[a] != a {
+            p[a] = p[p[a]];
+            a = p[a];
         }
         a
     }
@@ -22,7 +29,7 @@ impl Uf {
         if ra == rb {
             return false;
         }
-        self.0[ra.max(rb)] = ra.min(rb);
+        self.parent[ra.max(rb)] = ra.min(rb);
         true
     }
 }

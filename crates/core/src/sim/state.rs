@@ -25,6 +25,7 @@ pub(crate) struct State {
 impl State {
     /// `a + (b - a) f`, entry by entry; the history currents are not interpolated (their bits would
     /// differ from the ones computed from the interpolated state) but recomputed by the next step.
+    #[inline]
     pub(crate) fn lerp(&mut self, a: &State, b: &State, f: f64) {
         fn l(o: &mut [f64], a: &[f64], b: &[f64], f: f64) {
             for ((o, &a), &b) in o.iter_mut().zip(a).zip(b) {

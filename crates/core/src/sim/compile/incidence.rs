@@ -127,9 +127,9 @@ pub(crate) struct Families<'a> {
     pub switches: &'a Switches,
 }
 
-/// The terminals (MNA indices) of the currents of `elem` (with `src_nodes` giving a source
-/// element's terminals), the chains' currents and the auto-ground branches, each as
-/// `(a, b, current)` in element order; `add(node, cur, sign)` receives them per terminal.
+/// The terminals (MNA indices) of the branch currents of `elem` in element order (`src_nodes`
+/// gives a source element's terminals): `add(node, cur, sign)` receives each current at each of
+/// its terminals, +1 at a (leaving), -1 at b.
 pub(crate) fn for_each_terminal(
     elem: &[ElemRef],
     f: &Families<'_>,

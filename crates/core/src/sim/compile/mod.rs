@@ -197,13 +197,13 @@ fn compile_chains(
         for &(e, sign) in &ch.elems {
             elem[e] = ElemRef::Chain { cur, sign };
         }
-        for &(n, rb, lb) in &ch.inner {
-            let lfrac = if ch.l > 0.0 { lb / ch.l } else { 0.0 };
-            derived[n] = Some(Derived {
+        for inn in &ch.inner {
+            let lfrac = if ch.l > 0.0 { inn.l_before / ch.l } else { 0.0 };
+            derived[inn.node] = Some(Derived {
                 a,
                 b,
                 cur,
-                r_before: rb,
+                r_before: inn.r_before,
                 lfrac,
                 r: ch.r,
             });
@@ -247,8 +247,8 @@ fn chains(c: &Circuit, p: &Placement, auto_ground: &[usize], merge_series: bool)
     let mut eliminated = vec![false; c.node_names.len()];
     let mut merged = vec![false; elems.len()];
     for ch in &chains {
-        for &(n, _, _) in &ch.inner {
-            eliminated[n] = true;
+        for inn in &ch.inner {
+            eliminated[inn.node] = true;
         }
         for &(e, _) in &ch.elems {
             merged[e] = true;

@@ -89,14 +89,25 @@ pub(crate) struct Chain {
     pub b: usize,
     /// (element, +1 if oriented a->b along the chain).
     pub elems: Vec<(usize, f64)>,
-    /// (inner node, resistance between a and the node, inductance between a and the node).
-    pub inner: Vec<(usize, f64, f64)>,
+    /// The inner nodes from a to b.
+    pub inner: Vec<InnerNode>,
     /// Total resistance, ohm.
     pub r: f64,
     /// Total inductance, H.
     pub l: f64,
     /// Initial current a -> b, A.
     pub ic: f64,
+}
+
+/// An inner node of a chain.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct InnerNode {
+    /// The node (circuit index).
+    pub node: usize,
+    /// Resistance between the chain's end a and the node, ohm.
+    pub r_before: f64,
+    /// Inductance between the chain's end a and the node, H.
+    pub l_before: f64,
 }
 
 type ChainEnds = (usize, usize, f64, f64, Option<f64>);
@@ -180,7 +191,11 @@ pub(crate) fn find_chains(c: &Circuit, keep: &[bool], coupled: &[bool]) -> Vec<C
                 ch.b = next;
                 break;
             }
-            ch.inner.push((next, ch.r, ch.l));
+            ch.inner.push(InnerNode {
+                node: next,
+                r_before: ch.r,
+                l_before: ch.l,
+            });
             e = other_at(next, e);
             cur = next;
         }
