@@ -18,6 +18,7 @@ pub(crate) struct ControlError {
 impl Engine {
     /// Call the controllers due at this step (all of them when `first`); the first controller
     /// error of the call fails the run.
+    #[inline]
     pub(crate) fn call_controllers(
         &mut self,
         controllers: &mut [&mut dyn Controller],

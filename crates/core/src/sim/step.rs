@@ -88,7 +88,9 @@ impl Engine {
         self.prof.lap(PH_UPDATE);
     }
 
-    /// Advance one grid step, handling switching events inside it.
+    /// Advance one grid step, handling switching events inside it (`#[inline]`: called once per
+    /// step from the run loop in another module, into which it was inlined when they shared one).
+    #[inline]
     pub(super) fn advance(&mut self) -> Result<(), SimError> {
         let dt = self.dt;
         let target = (self.step + 1) as f64 * dt;
@@ -191,6 +193,7 @@ impl Engine {
     }
 
     /// Fail with the first non-finite node voltage or inductive current of the present state.
+    #[inline]
     pub(super) fn check_finite(&self) -> Result<(), SimError> {
         if all_finite(&self.cur.x)
             && all_finite(&self.cur.rl_i)
