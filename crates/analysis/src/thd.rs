@@ -246,14 +246,6 @@ pub fn analyse(time: &[f64], values: &[f64], cfg: &ThdConfig) -> Result<ThdResul
         .max_freq
         .map_or(nyq, |f| ((f / df) * (1.0 + 1e-12)).floor() as usize)
         .min(nyq);
-    let sum_sq: f64 = match cfg.mode {
-        ThdMode::Powergui => (n + 1..=kmax_f).map(|k| amp(k).powi(2)).sum(),
-        ThdMode::Harmonic => (2..=cfg.max_order)
-            .map(|hh| hh * n)
-            .take_while(|&k| k <= kmax_f)
-            .map(|k| amp(k).powi(2))
-            .sum(),
-    };
     // A fundamental that is zero or negligible against the largest component (an all-zero or a DC
     // signal, a wrong f0) leaves the THD undefined: NaN, never an infinite or a meaningless ratio.
     let largest = (0..=nyq).map(amp).fold(0.0, f64::max);
@@ -262,21 +254,10 @@ pub fn analyse(time: &[f64], values: &[f64], cfg: &ThdConfig) -> Result<ThdResul
         return Err(Error::Overflow { max_abs });
     }
     let defined = fund > 0.0 && fund > NEGLIGIBLE_FUNDAMENTAL * largest;
-    let thd = if !defined {
-        f64::NAN
-    } else if sum_sq.is_finite() {
-        100.0 * sum_sq.sqrt() / fund
+    let thd = if defined {
+        thd_of(cfg, kmax_f, fund, largest, amp)
     } else {
-        // the squares overflow (|x| near 1e154 and above): the same sum scaled by the largest bin
-        let scaled: f64 = match cfg.mode {
-            ThdMode::Powergui => (n + 1..=kmax_f).map(|k| (amp(k) / largest).powi(2)).sum(),
-            ThdMode::Harmonic => (2..=cfg.max_order)
-                .map(|hh| hh * n)
-                .take_while(|&k| k <= kmax_f)
-                .map(|k| (amp(k) / largest).powi(2))
-                .sum(),
-        };
-        100.0 * (scaled.sqrt() * largest) / fund
+        f64::NAN
     };
     let pct = |x: f64| {
         if defined {
@@ -315,6 +296,35 @@ pub fn analyse(time: &[f64], values: &[f64], cfg: &ThdConfig) -> Result<ThdResul
         samples_per_cycle: m,
         resampled: !direct,
     })
+}
+
+/// THD in % of the fundamental `fund` (bin `cfg.cycles`) over the bins `cfg.mode` counts up to bin
+/// `kmax`, from the bin amplitudes `amp`; when the squares overflow, the same sum scaled by the
+/// largest bin `largest`.
+fn thd_of(
+    cfg: &ThdConfig,
+    kmax: usize,
+    fund: f64,
+    largest: f64,
+    amp: impl Fn(usize) -> f64,
+) -> f64 {
+    let n = cfg.cycles;
+    let sum = |scale: f64| -> f64 {
+        match cfg.mode {
+            ThdMode::Powergui => (n + 1..=kmax).map(|k| (amp(k) / scale).powi(2)).sum(),
+            ThdMode::Harmonic => (2..=cfg.max_order)
+                .map(|hh| hh * n)
+                .take_while(|&k| k <= kmax)
+                .map(|k| (amp(k) / scale).powi(2))
+                .sum(),
+        }
+    };
+    let sum_sq = sum(1.0);
+    if sum_sq.is_finite() {
+        100.0 * sum_sq.sqrt() / fund
+    } else {
+        100.0 * (sum(largest).sqrt() * largest) / fund
+    }
 }
 
 #[cfg(test)]
