@@ -149,6 +149,12 @@ pub enum Error {
         /// What happened.
         message: String,
     },
+    /// Table 4.1's figures cannot be computed from the traces given (empty or of unequal lengths).
+    #[error("tank case: metrics: {message}")]
+    TankMetrics {
+        /// What is wrong with the traces.
+        message: String,
+    },
     // --- Sweep arguments and result tables.
     /// A `--param KEY=SPEC` that cannot be parsed.
     #[error("--param {arg}: {message}")]

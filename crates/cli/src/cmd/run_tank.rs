@@ -71,12 +71,12 @@ fn summary(case: &CaseFile, c: &TankCase, r: &TankResult) -> Value {
         "controllers": controllers,
         "details": details,
         "designs": {
-            "pid": { "kp": d.pid.0, "ki": d.pid.1, "kd": d.pid.2, "ts_s": c.pid.ts_s },
-            "imc_pid": { "kc": d.imc_pid.0, "tau_i_s": d.imc_pid.1, "tau_d_s": d.imc_pid.2, "lambda_s": d.imc_pid.3, "ts_s": c.imc_pid.ts_s },
+            "pid": { "kp": d.pid_kp, "ki": d.pid_ki, "kd": d.pid_kd, "ts_s": c.pid.ts_s },
+            "imc_pid": { "kc": d.imc_kc, "tau_i_s": d.imc_ti_s, "tau_d_s": d.imc_td_s, "lambda_s": d.imc_lambda_s, "ts_s": c.imc_pid.ts_s },
             "mpc": {
                 "ts_s": c.mpc.ts_s, "prediction_horizon": c.mpc.prediction_horizon, "control_horizon": c.mpc.control_horizon,
                 "move_weight": c.mpc.move_weight, "valve_min_percent": c.mpc.valve_min_percent, "valve_max_percent": c.mpc.valve_max_percent,
-                "u_bounds_model_units": [d.mpc_u_bounds.0, d.mpc_u_bounds.1]
+                "u_bounds_model_units": [d.mpc_u_min, d.mpc_u_max]
             }
         },
         "source_table_4_1": SOURCE_TABLE,
