@@ -221,7 +221,9 @@ fn validate(name: &str, c: &DvrCase) -> Result<(), Error> {
 
 /// Probe column layout.
 struct Layout {
+    /// Probe columns before the case's extra probes (load, pcc, inverter outputs, the DC bus if any).
     n_fixed: usize,
+    /// Whether the rectifier's DC bus is probed (column 9).
     has_dc: bool,
 }
 
@@ -237,25 +239,41 @@ fn parse_probe(case: &str, net: &DvrNetwork, text: &str) -> Result<Probe, Error>
 
 /// The recording sink: decimated waveforms, full-rate THD window, response-time tracking, progress.
 struct Recorder<'p> {
+    /// The probe columns.
     layout: Layout,
+    /// Record every `decimation`-th step.
     decimation: u64,
+    /// Steps seen so far.
     count: u64,
     /// Decimated rows written so far.
     rows: u64,
     /// Keep every `keep_stride`-th decimated row in `wave` (1 without a stream).
     keep_stride: u64,
+    /// Sinks that receive every decimated row.
     stream: &'p mut [&'p mut dyn RowSink],
+    /// The decimated rows kept in memory (every `keep_stride`-th).
     wave: Waveform,
+    /// The row being assembled (workspace).
     row: Vec<f64>,
+    /// The THD window with a margin of two steps each side (start, end), s.
     win: (f64, f64),
+    /// Full-rate times in the THD window, s.
     win_t: Vec<f64>,
+    /// Full-rate load and PCC voltages a, b, c in the THD window, V.
     win_v: [Vec<f64>; 6],
+    /// Nominal phase peak, V (the 1 pu base).
     v_nom: f64,
+    /// Fault inception and clearing, s.
     fault: (f64, f64),
+    /// The last time in the fault the load space vector was outside 0.9-1.1 pu, s.
     last_out: Option<f64>,
+    /// Whether it was inside the band at the last sample of the fault so far.
     in_band_at_end: bool,
+    /// Progress callback; `false` stops the run.
     progress: &'p mut dyn FnMut(f64) -> bool,
+    /// Simulated time of the next progress call, s.
     next_progress: f64,
+    /// The time the run was stopped at, if it was.
     stopped_at: Option<f64>,
     /// [`waveform_hash`] of the decimated rows so far.
     hash: u64,
@@ -313,6 +331,64 @@ impl Sink for Recorder<'_> {
             }
         }
         Ok(true)
+    }
+}
+
+impl<'p> Recorder<'p> {
+    /// A recorder for `case` (fundamental `f0` Hz, nominal phase peak `v_nom` V, probe columns `layout`)
+    /// streaming to `stream`, keeping about `keep_rows` decimated rows, reporting to `progress`; the
+    /// THD window's buffers are reserved in full.
+    fn new(
+        case: &DvrCase,
+        f0: f64,
+        v_nom: f64,
+        layout: Layout,
+        keep_rows: usize,
+        stream: &'p mut [&'p mut dyn RowSink],
+        progress: &'p mut dyn FnMut(f64) -> bool,
+    ) -> Recorder<'p> {
+        let specs = channels(case);
+        let names: Vec<&str> = specs.iter().map(|c| c.name.as_str()).collect();
+        let units: Vec<&str> = specs.iter().map(|c| c.unit.as_str()).collect();
+        let win = (
+            case.thd.start - 2.0 * case.sim.dt,
+            case.thd.start + case.thd.cycles as f64 / f0 + 2.0 * case.sim.dt,
+        );
+        let decimation = case.sim.decimation as u64;
+        let total_rows = (case.sim.t_stop / case.sim.dt).ceil() as u64 / decimation + 1;
+        let keep_stride = if keep_rows == usize::MAX {
+            1
+        } else {
+            total_rows.div_ceil(keep_rows.max(1) as u64).max(1)
+        };
+        let mut rec = Recorder {
+            layout,
+            decimation,
+            count: 0,
+            rows: 0,
+            keep_stride,
+            stream,
+            wave: Waveform::with_channels(&names, &units),
+            row: Vec::with_capacity(names.len()),
+            win,
+            win_t: Vec::new(),
+            win_v: Default::default(),
+            v_nom,
+            fault: (case.fault.start, case.fault.end),
+            last_out: None,
+            in_band_at_end: false,
+            progress,
+            next_progress: 0.0,
+            stopped_at: None,
+            hash: FNV_OFFSET,
+        };
+        // the THD window's samples are known in advance: no growth inside the step loop
+        let win_samples = ((win.1 - win.0) / case.sim.dt).ceil() as usize + 2;
+        rec.win_t.reserve_exact(win_samples);
+        for v in &mut rec.win_v {
+            v.reserve_exact(win_samples);
+        }
+        rec
     }
 }
 
@@ -389,9 +465,6 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
         .collect::<Result<_, _>>()?;
     let g = emt_core::NodeId::GROUND;
     let has_dc = case.load.kind == LoadKind::Rectifier;
-    let specs = channels(case);
-    let names: Vec<&str> = specs.iter().map(|c| c.name.as_str()).collect();
-    let units: Vec<&str> = specs.iter().map(|c| c.unit.as_str()).collect();
     let v_nom = net.v_nom_pk;
     let mut opts = SimOptions::new(case.sim.dt);
     opts.cache_size = 4096;
@@ -414,44 +487,16 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
         sim.add_probe(p);
     }
     let f0 = net.stage.f;
-    let win = (
-        case.thd.start - 2.0 * case.sim.dt,
-        case.thd.start + case.thd.cycles as f64 / f0 + 2.0 * case.sim.dt,
-    );
-    let decimation = case.sim.decimation as u64;
-    let total_rows = (case.sim.t_stop / case.sim.dt).ceil() as u64 / decimation + 1;
-    let keep_stride = if run.keep_rows == usize::MAX {
-        1
-    } else {
-        total_rows.div_ceil(run.keep_rows.max(1) as u64).max(1)
-    };
-    let mut rec = Recorder {
-        layout: Layout { n_fixed, has_dc },
-        decimation,
-        count: 0,
-        rows: 0,
-        keep_stride,
-        stream: run.stream,
-        wave: Waveform::with_channels(&names, &units),
-        row: Vec::with_capacity(names.len()),
-        win,
-        win_t: Vec::new(),
-        win_v: Default::default(),
+    let layout = Layout { n_fixed, has_dc };
+    let mut rec = Recorder::new(
+        case,
+        f0,
         v_nom,
-        fault: (case.fault.start, case.fault.end),
-        last_out: None,
-        in_band_at_end: false,
-        progress: run.progress,
-        next_progress: 0.0,
-        stopped_at: None,
-        hash: FNV_OFFSET,
-    };
-    // the THD window's samples are known in advance: no growth inside the step loop
-    let win_samples = ((win.1 - win.0) / case.sim.dt).ceil() as usize + 2;
-    rec.win_t.reserve_exact(win_samples);
-    for v in &mut rec.win_v {
-        v.reserve_exact(win_samples);
-    }
+        layout,
+        run.keep_rows,
+        run.stream,
+        run.progress,
+    );
     let t0 = Instant::now();
     let stats = {
         let mut ctls: [&mut dyn emt_core::Controller; 2] = [&mut net_ctl, &mut ctl];
@@ -534,33 +579,7 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
     } else {
         None
     };
-    let mut criteria = Vec::new();
-    if let Some(cr) = &case.criteria {
-        if let Some(l) = cr.thd_percent_max {
-            criteria.push(Criterion {
-                name: "thd_percent".into(),
-                limit: l,
-                value: Some(thd_max),
-                passed: thd_max < l,
-            });
-        }
-        if let Some(l) = cr.load_voltage_pu_min {
-            criteria.push(Criterion {
-                name: "load_voltage_pu".into(),
-                limit: l,
-                value: Some(load_min),
-                passed: load_min >= l,
-            });
-        }
-        if let Some(l) = cr.response_time_ms_max {
-            criteria.push(Criterion {
-                name: "response_time_ms".into(),
-                limit: l,
-                value: response,
-                passed: response.is_some_and(|r| r < l),
-            });
-        }
-    }
+    let criteria = criteria(case, thd_max, load_min, response);
     let passed = complete && criteria.iter().all(|c| c.passed);
     let summary = Summary {
         complete,
@@ -594,4 +613,37 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
         v_nom_pk: v_nom,
         case: case.clone(),
     })
+}
+
+/// The case's acceptance criteria evaluated on the largest THD `thd_max` (%), the smallest load-voltage
+/// fundamental `load_min` (pu) and the response time `response` (ms, `None`: never recovered).
+fn criteria(case: &DvrCase, thd_max: f64, load_min: f64, response: Option<f64>) -> Vec<Criterion> {
+    let mut criteria = Vec::new();
+    if let Some(cr) = &case.criteria {
+        if let Some(l) = cr.thd_percent_max {
+            criteria.push(Criterion {
+                name: "thd_percent".into(),
+                limit: l,
+                value: Some(thd_max),
+                passed: thd_max < l,
+            });
+        }
+        if let Some(l) = cr.load_voltage_pu_min {
+            criteria.push(Criterion {
+                name: "load_voltage_pu".into(),
+                limit: l,
+                value: Some(load_min),
+                passed: load_min >= l,
+            });
+        }
+        if let Some(l) = cr.response_time_ms_max {
+            criteria.push(Criterion {
+                name: "response_time_ms".into(),
+                limit: l,
+                value: response,
+                passed: response.is_some_and(|r| r < l),
+            });
+        }
+    }
+    criteria
 }
