@@ -188,11 +188,11 @@ fn case1_sag_rl_meets_its_criteria() {
         "summary.json waveform_hash vs the hash of waveforms.csv"
     );
     assert_golden_hash("case1_sag_rl", &s);
-    // the response time against emt-analysis's independent DVR metrics on the written waveforms
-    // (every 20th step: 20 us resolution)
+    // the response time against the DVR metrics computed afterwards from the written waveforms
+    // (emt_cases::dvr::metrics; every 20th step: 20 us resolution)
     let w = emt_analysis::read_csv(&dir.join("waveforms.csv")).unwrap();
     let sig = |n: &str| w.signal(n).unwrap();
-    let m = emt_analysis::metrics::dvr_metrics(&emt_analysis::metrics::DvrInput {
+    let m = emt_cases::dvr::metrics::dvr_metrics(&emt_cases::dvr::metrics::DvrInput {
         time: &w.time,
         pcc: [sig("v(pcc_a)"), sig("v(pcc_b)"), sig("v(pcc_c)")],
         load: [sig("v(load_a)"), sig("v(load_b)"), sig("v(load_c)")],
@@ -206,7 +206,7 @@ fn case1_sag_rl_meets_its_criteria() {
     let theirs = m.response_time.expect("recovers") * 1e3;
     assert!(
         (ours - theirs).abs() < 0.05,
-        "summary {ours} ms, emt-analysis {theirs} ms"
+        "summary {ours} ms, from the waveforms {theirs} ms"
     );
 }
 

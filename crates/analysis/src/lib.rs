@@ -1,5 +1,5 @@
 //! emt-analysis: waveform analysis (FFT/THD in the MATLAB powergui way and the IEEE 519 harmonic
-//! way, RMS, space vectors, IEEE 1159 events, DVR metrics) and waveform files (CSV, COMTRADE).
+//! way, RMS, IEEE 1159 events) and waveform files (CSV, COMTRADE).
 //!
 //! Works on any waveform, ours or imported; does no printing. Writers stream through [`RowSink`].
 
@@ -18,10 +18,7 @@ pub use comtrade::{
 };
 pub use csvio::{read_csv, write_csv, CsvWriter};
 pub use error::{Error, Result};
-pub use metrics::{
-    detect_events, dvr_metrics, sliding_rms, space_vector_magnitude, DurationClass, DvrInput,
-    DvrMetrics, Event, EventKind, RmsSeries,
-};
+pub use metrics::{detect_events, sliding_rms, DurationClass, Event, EventKind, RmsSeries};
 pub use thd::{analyse, Harmonic, SpectrumBin, ThdConfig, ThdMode, ThdResult};
 pub use waveform::{Channel, Waveform};
 pub use writer::{create_writer, read_waveform, write_waveform, ChannelSpec, FileFormat, RowSink};

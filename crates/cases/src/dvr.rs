@@ -8,6 +8,7 @@
 
 pub mod controller;
 pub mod design;
+pub mod metrics;
 pub mod network;
 pub mod params;
 

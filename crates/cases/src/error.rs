@@ -1,5 +1,5 @@
-//! The crate's one error type: case files, the DVR and tank studies and sweeps; every variant names the
-//! file and position, the case, the key or the argument it is about.
+//! The crate's one error type: case files, the DVR and tank studies, the tuning objective and sweeps;
+//! every variant names the file and position, the case, the key or the argument it is about.
 
 use emt_control::ControlError;
 use std::path::PathBuf;
@@ -112,6 +112,22 @@ pub enum Error {
         /// The analyser's error.
         source: emt_analysis::Error,
     },
+    /// The waveforms or times given to the DVR metrics do not fit (lengths, base, event window).
+    #[error("DVR metrics: `{key}`: {message}")]
+    DvrMetricsInput {
+        /// The input at fault.
+        key: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+    /// The THD analysis inside the DVR metrics failed.
+    #[error("DVR metrics: THD of {signal}: {source}")]
+    DvrMetricsThd {
+        /// The signal, e.g. `v(load_a)`.
+        signal: String,
+        /// The analyser's error.
+        source: emt_analysis::Error,
+    },
     // --- The conical-tank study.
     /// A setting is out of range (names the case-file key).
     #[error("tank case: `{key}`: {message}")]
@@ -153,6 +169,15 @@ pub enum Error {
     #[error("tank case: metrics: {message}")]
     TankMetrics {
         /// What is wrong with the traces.
+        message: String,
+    },
+    // --- The tuning objective.
+    /// The objective cannot be computed from a run (a missing signal, too few samples in the event).
+    #[error("{case}: tuning objective: {message}")]
+    TuneObjective {
+        /// Case name.
+        case: String,
+        /// What is wrong.
         message: String,
     },
     // --- Sweep arguments and result tables.

@@ -1,12 +1,12 @@
 //! `emt tune CASE --param KEY=LOW:HIGH [--index ise|iae|itae] [--particles P] [--iterations I] [--seed S]
 //! [--jobs N] [-o DIR]`: the thesis's particle-swarm search (section 5.4) in which every evaluation is a
-//! whole simulation of the case. The index is computed on the load-voltage error during the event:
-//! e(t) = 1 - |v_load(t)| / V_nom, the space-vector magnitude in pu, from fault inception to clearing.
+//! whole simulation of the case; the objective (the index of the load-voltage error during the event)
+//! is `emt_cases::tune`. This command parses, runs the swarm, prints and writes.
 //! Deterministic for a given seed whatever `--jobs` is (the swarm and each simulation are).
 
 use crate::exit::{CmdResult, Exit};
-use emt_cases::case::CaseFile;
 use emt_cases::sweep;
+use emt_cases::tune::{case_at, evaluate, ErrorIndex};
 use emt_control::pso::{self, PsoOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -73,48 +73,14 @@ fn parse_range(arg: &str) -> Result<(String, f64, f64), Exit> {
     Ok((key.to_string(), lo, hi))
 }
 
-/// The case at one particle position.
-fn at(base: &CaseFile, keys: &[String], x: &[f64]) -> Result<CaseFile, String> {
-    let point: Vec<(String, String)> = keys
-        .iter()
-        .zip(x)
-        .map(|(k, v)| (k.clone(), sweep::format_number(*v)))
-        .collect();
-    sweep::with_point(base, &point).map_err(|e| e.to_string())
-}
-
-/// Simulate the case at `x` and return the index of the load-voltage error during the event.
-fn evaluate(base: &CaseFile, keys: &[String], x: &[f64], index: Index) -> Result<f64, String> {
-    let file = at(base, keys, x)?;
-    let case = emt_cases::dvr::load(&file).map_err(|e| e.to_string())?;
-    let out = emt_cases::dvr::run(&file.name, &case, &mut |_| {}).map_err(|e| e.to_string())?;
-    let w = &out.waveforms;
-    let sig = |n: &str| w.signal(n).map_err(|e| e.to_string());
-    let sv = emt_analysis::metrics::space_vector_magnitude(
-        sig("v(load_a)")?,
-        sig("v(load_b)")?,
-        sig("v(load_c)")?,
-        out.v_nom_pk,
-    );
-    let (t0, t1) = (case.fault.start, case.fault.end);
-    let (mut t, mut e) = (Vec::new(), Vec::new());
-    for (&ti, &m) in w.time.iter().zip(&sv) {
-        if ti >= t0 && ti <= t1 {
-            t.push(ti - t0);
-            e.push(1.0 - m);
+impl From<Index> for ErrorIndex {
+    fn from(i: Index) -> ErrorIndex {
+        match i {
+            Index::Ise => ErrorIndex::Ise,
+            Index::Iae => ErrorIndex::Iae,
+            Index::Itae => ErrorIndex::Itae,
         }
     }
-    if t.len() < 2 {
-        return Err(format!(
-            "the event ({t0} s to {t1} s) holds fewer than 2 recorded samples"
-        ));
-    }
-    let ix = emt_control::analysis::error_indices(&t, &e);
-    Ok(match index {
-        Index::Ise => ix.ise,
-        Index::Iae => ix.iae,
-        Index::Itae => ix.itae,
-    })
 }
 
 /// Run `emt tune`.
@@ -144,7 +110,7 @@ pub fn run(args: Args) -> CmdResult {
     let upper: Vec<f64> = ranges.iter().map(|r| r.2).collect();
     // Keys that the case does not accept are bad input: check both corners before simulating anything.
     for x in [&lower, &upper] {
-        let f = at(&base, &keys, x).map_err(Exit::bad_input)?;
+        let f = case_at(&base, &keys, x).map_err(Exit::bad_input)?;
         emt_cases::dvr::load(&f).map_err(Exit::bad_input)?;
     }
     let dir = args
@@ -179,7 +145,7 @@ pub fn run(args: Args) -> CmdResult {
         if crate::interrupt::requested() {
             return f64::INFINITY;
         }
-        let v = evaluate(&base, &keys, x, args.index).unwrap_or(f64::INFINITY);
+        let v = evaluate(&base, &keys, x, args.index.into()).unwrap_or(f64::INFINITY);
         simulated.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         bar.inc(1);
         v
@@ -205,7 +171,7 @@ pub fn run(args: Args) -> CmdResult {
     }
 
     // The best run again, for its summary.
-    let best_file = at(&base, &keys, &result.best).map_err(Exit::failed)?;
+    let best_file = case_at(&base, &keys, &result.best).map_err(Exit::failed)?;
     let best_case = emt_cases::dvr::load(&best_file).map_err(Exit::failed)?;
     let best =
         emt_cases::dvr::run(&best_file.name, &best_case, &mut |_| {}).map_err(Exit::failed)?;
