@@ -1,6 +1,10 @@
-//! Constrained linear model predictive control: a condensed QP in the input moves solved every sample by
-//! an exact, warm-started active-set method ([`qp::DenseQp`]), offset-free through an integrating output
-//! disturbance estimated with the model states by a steady-state Kalman filter.
+//! Constrained linear model predictive control: the controller [`Mpc`] and its per-sample work (estimate,
+//! QP data, warm start); the model, settings, condensed QP matrices and observer design are in the
+//! submodules. Nothing here allocates once the controller is built; no I/O.
+//!
+//! A condensed QP in the input moves is solved every sample by an exact, warm-started active-set method
+//! ([`qp::DenseQp`]), offset-free through an integrating output disturbance estimated with the model
+//! states by a steady-state Kalman filter.
 //!
 //! Formulation (all quantities in the model's units, usually deviation variables about an operating point):
 //!
@@ -19,9 +23,6 @@
 //! The QP is solved exactly (KKT to round-off) every sample, started from the previous plan shifted by one
 //! move, which is feasible for the hard constraints by construction; the first move is applied. No
 //! unconstrained solution is ever clipped.
-//!
-//! This module holds the controller and its per-sample work (estimate, QP data, warm start); the model,
-//! the settings, the condensed QP's matrices and the observer design live in the submodules below.
 
 // Dense numerical kernels read most clearly with explicit indices.
 #![allow(clippy::needless_range_loop)]

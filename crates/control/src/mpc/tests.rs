@@ -1,5 +1,5 @@
-//! Tests of the MPC against independent references: direct simulation of the model, KKT enumeration
-//! and clarabel for the QP, the cold start for the warm start.
+//! Tests of the MPC, through its public API only, against independent references: direct simulation
+//! of the model, KKT enumeration and clarabel for the QP, the cold start for the warm start.
 
 use super::qp::tests::{clarabel_solve, kkt_enumeration};
 use super::*;
