@@ -2,10 +2,13 @@
 //! COMTRADE from the file extension (`.csv`, or `.cfg` with the `.dat` beside it).
 //!
 //! A simulation pushes one row per accepted time step through `write_row` (no allocation per row)
-//! and calls `finish` once at the end; nothing is guaranteed to be on disk before `finish`.
+//! and calls `finish` once at the end; nothing is guaranteed to be on disk before `finish`. Both
+//! writers work on threads of their own (the CSV formatters, the COMTRADE spool): see
+//! [`CsvWriter`] and [`crate::background`].
 
+use crate::background::Background;
 use crate::comtrade::{ComtradeOptions, ComtradeWriter};
-use crate::csvio::CsvWriter;
+use crate::csvio::{CsvWriter, NumberStyle};
 use crate::error::{Error, Result};
 use crate::waveform::Waveform;
 use std::path::Path;
@@ -14,6 +17,12 @@ use std::path::Path;
 pub trait RowSink {
     /// Append one sample row. Times must strictly increase; `values.len()` must equal the channel count.
     fn write_row(&mut self, t: f64, values: &[f64]) -> Result<()>;
+    /// No more rows: wait until the rows given so far are written (not yet synced or renamed) and
+    /// return the first write error of a writer that writes on another thread. Optional before
+    /// `finish` or `finish_partial` (which call it); a sink that writes as it goes has nothing to do.
+    fn end_rows(&mut self) -> Result<()> {
+        Ok(())
+    }
     /// Flush everything and complete the file(s) (COMTRADE: write the `.cfg` and the `.dat`).
     /// Call exactly once, after the last row.
     fn finish(&mut self) -> Result<()>;
@@ -70,19 +79,50 @@ impl FileFormat {
     }
 }
 
+/// The options of [`create_writer_with`]: one set for each format.
+#[derive(Debug, Clone, Default)]
+pub struct WriterOptions {
+    /// COMTRADE header fields and encoding.
+    pub comtrade: ComtradeOptions,
+    /// How the CSV writer spells numbers.
+    pub csv_numbers: NumberStyle,
+}
+
 /// Open a streaming writer for `path`, choosing the format from its extension.
-/// `comtrade` gives the COMTRADE header fields and encoding (ignored for CSV).
+/// `comtrade` gives the COMTRADE header fields and encoding (ignored for CSV); CSV numbers are
+/// written in the [`NumberStyle::Shortest`] style.
 pub fn create_writer(
     path: &Path,
     channels: &[ChannelSpec],
     comtrade: &ComtradeOptions,
 ) -> Result<Box<dyn RowSink + Send>> {
+    let opts = WriterOptions {
+        comtrade: comtrade.clone(),
+        csv_numbers: NumberStyle::Shortest,
+    };
+    create_writer_with(path, channels, &opts)
+}
+
+/// [`create_writer`] with the options of both formats. The COMTRADE writer spools its rows on a
+/// thread of its own ([`Background`]); the CSV writer formats and writes on its own threads.
+pub fn create_writer_with(
+    path: &Path,
+    channels: &[ChannelSpec],
+    opts: &WriterOptions,
+) -> Result<Box<dyn RowSink + Send>> {
     match FileFormat::from_path(path)? {
         FileFormat::Csv => {
             let names: Vec<&str> = channels.iter().map(|c| c.name.as_str()).collect();
-            Ok(Box::new(CsvWriter::create(path, &names)?))
+            Ok(Box::new(CsvWriter::create_styled(
+                path,
+                &names,
+                opts.csv_numbers,
+            )?))
         }
-        FileFormat::Comtrade => Ok(Box::new(ComtradeWriter::create(path, channels, comtrade)?)),
+        FileFormat::Comtrade => {
+            let w = ComtradeWriter::create(path, channels, &opts.comtrade)?;
+            Ok(Box::new(Background::new(Box::new(w), channels.len())?))
+        }
     }
 }
 

@@ -1,0 +1,156 @@
+//! [`Background`]: any [`RowSink`] moved to a thread of its own, its rows handed over in blocks,
+//! so that the producer (a step loop) only copies each row once.
+//!
+//! Knows no file format: the wrapped sink does the writing; this module only passes rows on.
+
+use crate::error::{Error, Result};
+use crate::rowblocks::Blocks;
+use crate::waveform::check_row;
+use crate::writer::RowSink;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{channel, sync_channel};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+
+/// The worker thread's result: the sink, and its first error (rows after it were dropped).
+type Worker = JoinHandle<(Box<dyn RowSink + Send>, Option<Error>)>;
+
+/// A [`RowSink`] whose rows a worker thread passes to the wrapped sink, a block at a time. A
+/// failing `write_row` of the wrapped sink stops the worker: the next [`RowSink::write_row`] (or
+/// `end_rows`, `finish`) returns its error, and the wrapped sink is then dropped (no file is left).
+pub struct Background {
+    /// The producing side; `None` once the rows are ended.
+    blocks: Option<Blocks>,
+    /// The worker; `None` once joined.
+    worker: Option<Worker>,
+    /// The wrapped sink once the worker has ended without error, until `finish`.
+    sink: Option<Box<dyn RowSink + Send>>,
+    /// Set by the worker on an error.
+    stop: Arc<AtomicBool>,
+    /// Channels per row.
+    n: usize,
+    /// Rows passed on so far.
+    rows: usize,
+    /// The last row's time, s.
+    last_t: Option<f64>,
+}
+
+impl Background {
+    /// Move `sink`, which takes rows of `n` channels, to a worker thread.
+    pub fn new(sink: Box<dyn RowSink + Send>, n: usize) -> Result<Self> {
+        let width = n + 1;
+        let (tx, rx) = sync_channel::<Vec<f64>>(4);
+        let (back_tx, back_rx) = channel::<Vec<f64>>();
+        let stop = Arc::new(AtomicBool::new(false));
+        let stop_w = Arc::clone(&stop);
+        let worker = std::thread::Builder::new()
+            .name("emt-row-sink".into())
+            .spawn(move || {
+                let mut sink = sink;
+                let mut err = None;
+                for mut block in rx {
+                    if err.is_none() {
+                        for row in block.chunks_exact(width) {
+                            if let Err(e) = sink.write_row(row[0], &row[1..]) {
+                                err = Some(e);
+                                stop_w.store(true, Ordering::Relaxed);
+                                break;
+                            }
+                        }
+                    }
+                    block.clear();
+                    let _ = back_tx.send(block);
+                }
+                (sink, err)
+            })
+            .map_err(|source| Error::Io {
+                path: "(row sink thread)".into(),
+                source,
+            })?;
+        Ok(Background {
+            blocks: Some(Blocks::new(width, vec![tx], back_rx)),
+            worker: Some(worker),
+            sink: None,
+            stop,
+            n,
+            rows: 0,
+            last_t: None,
+        })
+    }
+
+    /// The error to report once the worker has stopped: its own, from [`RowSink::end_rows`].
+    fn stopped(&mut self) -> Error {
+        match self.end_rows() {
+            Err(e) => e,
+            Ok(()) => Error::BadSample {
+                row: self.rows + 1,
+                message: "the row sink thread stopped".into(),
+            },
+        }
+    }
+
+    /// The wrapped sink after [`RowSink::end_rows`], or the error of a second finish.
+    fn ended(&mut self) -> Result<Box<dyn RowSink + Send>> {
+        self.end_rows()?;
+        self.sink.take().ok_or_else(|| Error::InvalidParameter {
+            name: "finish",
+            message: "called twice or after a write error".into(),
+        })
+    }
+}
+
+impl RowSink for Background {
+    #[inline]
+    fn write_row(&mut self, t: f64, values: &[f64]) -> Result<()> {
+        check_row(self.rows + 1, self.last_t, t, values, self.n)?;
+        let Some(b) = self.blocks.as_mut() else {
+            return Err(Error::BadSample {
+                row: self.rows + 1,
+                message: "write after the end of the rows".into(),
+            });
+        };
+        if self.stop.load(Ordering::Relaxed) || !b.push(t, values) {
+            return Err(self.stopped());
+        }
+        self.rows += 1;
+        self.last_t = Some(t);
+        Ok(())
+    }
+
+    fn end_rows(&mut self) -> Result<()> {
+        let Some(mut b) = self.blocks.take() else {
+            return Ok(());
+        };
+        b.close();
+        drop(b);
+        let Some(w) = self.worker.take() else {
+            return Ok(());
+        };
+        let (mut sink, err) = w.join().map_err(|_| Error::BadSample {
+            row: self.rows,
+            message: "the row sink thread panicked".into(),
+        })?;
+        if let Some(e) = err {
+            return Err(e);
+        }
+        sink.end_rows()?;
+        self.sink = Some(sink);
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        self.ended()?.finish()
+    }
+
+    fn finish_partial(&mut self, path: &Path, note: &str) -> Result<()> {
+        self.ended()?.finish_partial(path, note)
+    }
+}
+
+impl Drop for Background {
+    /// Not finished: stop the worker; the wrapped sink is dropped (and removes its files).
+    fn drop(&mut self) {
+        let _ = self.end_rows();
+    }
+}

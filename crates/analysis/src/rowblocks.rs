@@ -1,0 +1,76 @@
+//! Rows in blocks for a writer thread: the producing side collects rows (time first) into blocks of
+//! [`BLOCK_ROWS`] rows and hands them, in turn, to one or more receiving threads.
+//!
+//! No formatting and no files: only the hand-over (channels and recycled buffers).
+
+use std::sync::mpsc::{Receiver, SyncSender};
+
+/// Rows per block handed to a receiving thread.
+pub(crate) const BLOCK_ROWS: usize = 4096;
+
+/// The producing side: rows of `width` values (time first) collected in a block and sent, when full,
+/// to the receivers in turn (block k to receiver k mod n), so that receivers taking turns in the
+/// same order see the rows in order. Emptied blocks come back through `back` and are reused, so the
+/// producer does not allocate once warm.
+pub(crate) struct Blocks {
+    /// The block being filled: whole rows, `width` values each.
+    block: Vec<f64>,
+    /// Values per row (the time and the channels).
+    width: usize,
+    /// The receivers, in turn; empty once closed.
+    tx: Vec<SyncSender<Vec<f64>>>,
+    /// Blocks sent so far.
+    sent: usize,
+    /// Emptied blocks coming back from the receivers.
+    back: Receiver<Vec<f64>>,
+}
+
+impl Blocks {
+    /// Rows of `width` values sent to `tx` in turn; emptied blocks come back through `back`.
+    pub(crate) fn new(
+        width: usize,
+        tx: Vec<SyncSender<Vec<f64>>>,
+        back: Receiver<Vec<f64>>,
+    ) -> Self {
+        Blocks {
+            block: Vec::with_capacity(width * BLOCK_ROWS),
+            width,
+            tx,
+            sent: 0,
+            back,
+        }
+    }
+
+    /// Append one row (`t`, then `values`: `width - 1` of them); `false` when a full block could
+    /// not be sent because its receiver has stopped.
+    #[inline]
+    pub(crate) fn push(&mut self, t: f64, values: &[f64]) -> bool {
+        self.block.push(t);
+        self.block.extend_from_slice(values);
+        if self.block.len() >= self.width * BLOCK_ROWS {
+            return self.send();
+        }
+        true
+    }
+
+    /// Send the block filled so far (if any) to the next receiver; `false` if it has stopped.
+    fn send(&mut self) -> bool {
+        if self.block.is_empty() || self.tx.is_empty() {
+            return true;
+        }
+        let next = self
+            .back
+            .try_recv()
+            .unwrap_or_else(|_| Vec::with_capacity(self.width * BLOCK_ROWS));
+        let full = std::mem::replace(&mut self.block, next);
+        let k = self.sent % self.tx.len();
+        self.sent += 1;
+        self.tx[k].send(full).is_ok()
+    }
+
+    /// Send the last block and close the channels: the receivers end once they have drained them.
+    pub(crate) fn close(&mut self) {
+        let _ = self.send();
+        self.tx.clear();
+    }
+}
