@@ -261,6 +261,14 @@ struct Recorder<'p> {
     hash: u64,
 }
 
+/// The [`SinkError`] of a waveform writer's error (the same message).
+fn sink_error(e: emt_analysis::Error) -> SinkError {
+    match e {
+        emt_analysis::Error::Io { path, source } => SinkError::io(path, &source),
+        e => SinkError::rejected(e.to_string()),
+    }
+}
+
 impl Sink for Recorder<'_> {
     fn record(&mut self, t: f64, v: &[f64]) -> Result<bool, SinkError> {
         // response time: load-voltage space-vector magnitude vs the 0.9-1.1 pu band during the fault
@@ -294,13 +302,10 @@ impl Sink for Recorder<'_> {
             debug_assert_eq!(rest, self.layout.n_fixed);
             self.hash = waveform_hash(waveform_hash(self.hash, &[t]), &self.row);
             for s in self.stream.iter_mut() {
-                s.write_row(t, &self.row)
-                    .map_err(|e| SinkError(e.to_string()))?;
+                s.write_row(t, &self.row).map_err(sink_error)?;
             }
             if self.rows % self.keep_stride == 0 {
-                self.wave
-                    .push(t, &self.row)
-                    .map_err(|e| SinkError(e.to_string()))?;
+                self.wave.push(t, &self.row).map_err(sink_error)?;
             }
             self.rows += 1;
         }

@@ -112,7 +112,43 @@ pub enum SimError {
     },
 }
 
-/// Error returned by a [`crate::Sink`].
+/// Error returned by a [`crate::Sink`]: why the output of a run could not take a row.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{0}")]
-pub struct SinkError(pub String);
+#[non_exhaustive]
+pub enum SinkError {
+    /// Writing an output file or stream failed.
+    #[error("{}: {message}", path.display())]
+    Io {
+        /// The file being written.
+        path: std::path::PathBuf,
+        /// The kind of the I/O error (`StorageFull`, `BrokenPipe`, ...).
+        kind: std::io::ErrorKind,
+        /// The I/O error's message.
+        message: String,
+    },
+    /// The output refused the row: a time not after the previous row's, a wrong number of
+    /// values, a row after the output was finished.
+    #[error("{message}")]
+    Rejected {
+        /// What the output said.
+        message: String,
+    },
+}
+
+impl SinkError {
+    /// The error of a failed write of `path`.
+    pub fn io(path: impl Into<std::path::PathBuf>, e: &std::io::Error) -> Self {
+        SinkError::Io {
+            path: path.into(),
+            kind: e.kind(),
+            message: e.to_string(),
+        }
+    }
+
+    /// A row the output refused, with its message.
+    pub fn rejected(message: impl Into<String>) -> Self {
+        SinkError::Rejected {
+            message: message.into(),
+        }
+    }
+}
