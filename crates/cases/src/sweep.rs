@@ -53,14 +53,10 @@ fn count(arg: &str, text: &str) -> Result<usize, Error> {
     Ok(n)
 }
 
-/// Format a swept number so that it reads back to the same `f64` (shortest round-trip form).
+/// Format a swept number so that it reads back to the same `f64`: the shortest round-trip text of
+/// the waveform CSV files (`emt_analysis::format_number`; `nan`, `inf`, `-inf`).
 pub fn format_number(v: f64) -> String {
-    let s = format!("{v}");
-    if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") {
-        s
-    } else {
-        format!("{s}.0")
-    }
+    emt_analysis::format_number(v, emt_analysis::NumberStyle::Shortest)
 }
 
 /// Parse `KEY=SPEC`.
