@@ -1,7 +1,6 @@
-//! [`Background`]: any [`RowSink`] moved to a thread of its own, its rows handed over in blocks,
-//! so that the producer (a step loop) only copies each row once.
-//!
-//! Knows no file format: the wrapped sink does the writing; this module only passes rows on.
+//! [`Background`]: any [`RowSink`] moved to a thread of its own, its rows handed over in blocks, so
+//! that the producer (a step loop) only copies each row once. Knows no file format: the wrapped
+//! sink does the writing.
 
 use crate::error::{Error, Result};
 use crate::rowblocks::Blocks;

@@ -1,7 +1,6 @@
-//! emt-analysis: waveform analysis (FFT/THD in the MATLAB powergui way and the IEEE 519 harmonic
-//! way, RMS, space vectors, IEEE 1159 events, DVR metrics) and waveform files (CSV, COMTRADE).
-//!
-//! Works on any waveform, ours or imported; does no printing. Writers stream through [`RowSink`].
+//! emt-analysis: waveform analysis (FFT/THD the MATLAB powergui and IEEE 519 ways, RMS, space
+//! vectors, IEEE 1159 events, DVR metrics) and waveform files (CSV, COMTRADE), ours or imported.
+//! Does no printing; writers stream through [`RowSink`] and may run threads of their own.
 
 pub mod atomic;
 pub mod background;

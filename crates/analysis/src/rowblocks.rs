@@ -1,7 +1,6 @@
-//! Rows in blocks for a writer thread: the producing side collects rows (time first) into blocks of
-//! [`BLOCK_ROWS`] rows and hands them, in turn, to one or more receiving threads.
-//!
-//! No formatting and no files: only the hand-over (channels and recycled buffers).
+//! Rows in blocks for writer threads: the producer collects rows (time first) into blocks of
+//! [`BLOCK_ROWS`] rows and hands them, in turn, to one or more receiving threads. No formatting and
+//! no files: only the hand-over (channels and recycled buffers).
 
 use std::sync::mpsc::{Receiver, SyncSender};
 

@@ -1,5 +1,6 @@
 //! Streaming waveform output: the [`RowSink`] trait and [`create_writer`], which picks CSV or
-//! COMTRADE from the file extension (`.csv`, or `.cfg` with the `.dat` beside it).
+//! COMTRADE from the file extension (`.csv`, or `.cfg` with the `.dat` beside it). Encodes nothing
+//! itself: the format modules do.
 //!
 //! A simulation pushes one row per accepted time step through `write_row` (no allocation per row)
 //! and calls `finish` once at the end; nothing is guaranteed to be on disk before `finish`. Both

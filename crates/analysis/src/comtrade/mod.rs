@@ -1,5 +1,6 @@
-//! COMTRADE (IEEE C37.111-1999 and -2013) waveform files: `.cfg` + `.dat`, ASCII and BINARY
-//! (and, for 2013, BINARY32 and FLOAT32), analog channels with names, units and scaling.
+//! COMTRADE (IEEE C37.111-1999 and -2013) files, `.cfg` + `.dat` (ASCII, BINARY; 2013 also BINARY32,
+//! FLOAT32): the types writing and reading share; `time`, `spool`, `write` and `read` do the work.
+//! Knows nothing of simulations.
 //!
 //! # Writing (streaming)
 //! [`ComtradeWriter`] accepts one row at a time. Because the integer encodings need each channel's

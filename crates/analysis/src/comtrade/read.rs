@@ -1,7 +1,6 @@
-//! Reading COMTRADE: [`read_cfg`] (the `.cfg` header) and [`read_comtrade`] (the `.dat` samples,
-//! scaled back to physical values, with their times), for every revision (1991, 1999, 2013).
-//!
-//! Does not write files; timestamps are parsed by `time`.
+//! Reading COMTRADE: [`read_cfg`] (the `.cfg` header) and [`read_comtrade`] (the `.dat` samples
+//! scaled back to physical values, with their times), revisions 1991, 1999 and 2013. Writes no
+//! files; timestamps are parsed by `time`.
 
 use super::time::{parse_timestamp, Timestamp};
 use super::{dat_path, DataFormat};

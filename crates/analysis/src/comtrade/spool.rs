@@ -1,7 +1,6 @@
 //! The spool of [`super::ComtradeWriter`]: its rows as raw `f64` until `finish`, in memory and,
-//! beyond [`SPOOL_MEM_VALUES`], in a temporary file read back a block of rows at a time.
-//!
-//! Knows nothing of the COMTRADE encodings: it stores and replays rows.
+//! beyond [`SPOOL_MEM_VALUES`], in a temporary file read back a block of rows at a time. Knows
+//! nothing of the COMTRADE encodings: it stores and replays rows.
 
 use crate::error::{Error, Result};
 use std::fs::File;

@@ -1,7 +1,6 @@
 //! COMTRADE timestamps: [`Timestamp`] (calendar time, UTC), its conversions to and from Unix time,
-//! and its `.cfg` text (`dd/mm/yyyy,hh:mm:ss.ssssss`) both ways.
-//!
-//! Pure conversions: no file I/O, no knowledge of channels or samples.
+//! and its `.cfg` text (`dd/mm/yyyy,hh:mm:ss.ssssss`) both ways. Pure conversions: no file I/O, no
+//! knowledge of channels or samples.
 
 use crate::error::{Error, Result};
 

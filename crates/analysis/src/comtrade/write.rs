@@ -1,8 +1,6 @@
-//! Writing COMTRADE: the streaming [`ComtradeWriter`] (rows spooled, scaled and encoded into the
-//! `.dat` at `finish`, then the `.cfg`), the `.dat` record encodings and [`write_comtrade`].
-//!
-//! Does not read files back (see `read`); timestamps' text comes from `time`, the rows' storage from
-//! `spool`.
+//! Writing COMTRADE: the streaming [`ComtradeWriter`] (rows spooled, then scaled and encoded into
+//! the `.dat` at `finish`, and the `.cfg`), the `.dat` record encodings and [`write_comtrade`].
+//! Reads no files back; timestamps' text comes from `time`, the rows' storage from `spool`.
 
 use super::spool::{Spool, SPOOL_CHUNK_VALUES};
 use super::{dat_path, ComtradeOptions, DataFormat, Revision};

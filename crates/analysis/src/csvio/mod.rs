@@ -1,8 +1,6 @@
-//! CSV waveforms: a header row (`time,name1,name2,...`), then one row per sample, time (s) first.
-//!
-//! Lines starting with `#` are comments (golden files use them for their provenance header). The
-//! writer ([`CsvWriter`], module `stream`) spells numbers as `number` says (shortest round-trip
-//! text, [`NumberStyle`]), so a write/read cycle is exact; this module reads and writes whole files.
+//! CSV waveforms (header `time,name1,...`, one row per sample, time (s) first; `#` lines are
+//! comments): whole files by [`read_csv`] and [`write_csv`]; streaming in `stream`, number text in
+//! `number` (exact round trip). Knows nothing of simulations.
 
 mod number;
 mod stream;

@@ -1,7 +1,6 @@
-//! Number text of the CSV writer: shortest round-trip text (zmij) written into a byte buffer, in
-//! one of two [`NumberStyle`]s, and the formatting of a block of rows into CSV lines.
-//!
-//! Pure formatting: no I/O, no threads.
+//! Number text of the CSV writer: shortest round-trip text (zmij) in one of two [`NumberStyle`]s,
+//! written into a byte buffer, and a block of rows formatted as CSV lines. Pure formatting: no I/O,
+//! no threads.
 
 /// How the CSV writer spells a number. Both are exact (the text reads back as the same double) and
 /// spell non-finite values `nan`, `inf`, `-inf`; a positive exponent is written without `+` (`1e21`).

@@ -1,8 +1,6 @@
-//! The streaming CSV writer [`CsvWriter`]: rows collected in blocks, formatted by one or two
-//! formatting threads, written in block order by a writer thread (with early `fdatasync`s of a
-//! file), and renamed into place at the end (see [`crate::atomic`]).
-//!
-//! Knows nothing of where rows come from (no simulation types); numbers are spelled by `number`.
+//! The streaming [`CsvWriter`]: rows in blocks to one or two formatting threads, texts written in
+//! block order by a writer thread (early `fdatasync`s), renamed into place at the end. Knows nothing
+//! of where rows come from (no simulation types); spells no number itself (`number` does).
 
 use super::number::{format_rows, NumberStyle};
 use crate::atomic::AtomicFile;
