@@ -54,7 +54,9 @@ def csv_values(data):
 
 
 def files(d):
-    return {p.name: p.read_bytes() for p in sorted(pathlib.Path(d).iterdir()) if p.is_file()}
+    """Every file under `d` (subfolders too: `emt run` writes into `DIR/<case>/`), by relative path."""
+    d = pathlib.Path(d)
+    return {p.relative_to(d).as_posix(): p.read_bytes() for p in sorted(d.rglob("*")) if p.is_file()}
 
 
 def main():
@@ -83,14 +85,17 @@ def main():
             ca, ea = run(old, mk(a), ROOT)
             cb, eb = run(new, mk(b), ROOT)
             fa, fb = files(a), files(b)
-            if "summary.json" in fa and "summary.json" in fb:
-                ha = json.loads(fa["summary.json"]).get("waveform_hash")
-                hb = json.loads(fb["summary.json"]).get("waveform_hash")
-                if ha != hb:
-                    print(f"DIFF {name}: waveform_hash {ha} -> {hb}")
-                    bad += 1
-                # summary.json holds wall times: compare the rest only
-                fa.pop("summary.json"), fb.pop("summary.json")
+            for k in [k for k in fa if k.endswith("summary.json")]:
+                if k not in fb:
+                    continue
+                sa, sb = json.loads(fa.pop(k)), json.loads(fb.pop(k))
+                # summary.json holds wall times: every other key must be equal
+                for key in sorted(set(sa) | set(sb)):
+                    if "wall" in key or key in ("elapsed_s", "run_time_s"):
+                        continue
+                    if sa.get(key) != sb.get(key):
+                        print(f"DIFF {name}: {k}: {key} {sa.get(key)!r:.80} -> {sb.get(key)!r:.80}")
+                        bad += 1
             fa = {k: v for k, v in fa.items() if not k.endswith(".png") and not k.endswith(".svg")}
             fb = {k: v for k, v in fb.items() if not k.endswith(".png") and not k.endswith(".svg")}
             if ca != cb:
