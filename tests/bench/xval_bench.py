@@ -5,7 +5,7 @@ Each netlist runs three times in each of four set-ups, in turn, from a scratch d
   ngspice text  `ngspice -b` with the netlist's own .control block (`run`, then `wrdata` of the probes
                 with 12 digits: the same rows and columns emt writes);
   ngspice run   the same netlist with the `wrdata` line removed (simulation only, nothing written);
-  emt CSV       `emt sim -o x.csv` (the same probes, >= 10 significant digits, exact round trip);
+  emt CSV       `emt sim -o x.csv` (the same probes, shortest exact round-trip text);
   emt COMTRADE  `emt sim -o x.cfg` (binary .dat, 16-bit scaled samples: the cheap output path).
 The script prints the median wall times and the ratios text/text (ngspice text / emt CSV) and
 run/binary (ngspice run / emt COMTRADE), and the same for the CPU time (user + system, all threads),

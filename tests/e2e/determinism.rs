@@ -10,12 +10,15 @@ use crate::util::{emt, fnv1a, repo_root, run, scratch, FNV_OFFSET};
 use std::path::Path;
 
 /// (netlist file name, FNV-1a hash of header + sample bits, number of samples). Generated with
-/// `EMT_BLESS=1` on 2026-12-13 (x86_64 Linux; main at fdd0fc1 + emt-core's supernode elimination of
-/// floating voltage sources, which changed (d)'s last bits: its H-bridge DC source is floating).
+/// `EMT_BLESS=1` on 2026-12-17 (x86_64 Linux) when `emt sim` took the one CSV number format of
+/// emt-analysis (shortest round-trip text): the engine's values are unchanged, but the old
+/// ten-digit writer spelled a negative zero `0.000000000e0`, so it read back as +0.0; now it is
+/// `-0.0`. Checked field by field against the previous binary's CSV: in (a), (b) and (c) exactly three
+/// fields differ, all signed zeros in the t = 0 row; (d) has none and keeps its hash.
 const GOLDEN: &[(&str, u64, usize)] = &[
-    ("a_rl_load.cir", 0x2333e96ed88e9839, 1600008),
-    ("b_diode_bridge.cir", 0x273bba1dac9e03a4, 1200006),
-    ("c_rl_fault.cir", 0x2adc3be2bcbed29d, 1400007),
+    ("a_rl_load.cir", 0xdcd1222d3b963db9, 1600008),
+    ("b_diode_bridge.cir", 0x209c152ae614b324, 1200006),
+    ("c_rl_fault.cir", 0x37f97f5f6ffa581d, 1400007),
     ("d_hbridge_pwm.cir", 0xd30de673374ab28b, 1000005),
 ];
 

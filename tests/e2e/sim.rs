@@ -78,16 +78,20 @@ fn probes_header_signs_and_rows() {
         assert!((row[3] - 2.5e-3).abs() < 1e-12, "{row:?}");
         assert!((row[4] - 2.5).abs() < 1e-9, "{row:?}");
     }
-    // at least 10 significant digits on every value
+    // every value in the shortest text that reads back as the same double (emt-analysis's
+    // csvio tests check that text against ryu on random bit patterns): no padding zeros
+    assert!(
+        text.lines().nth(1).unwrap().starts_with("0.0,7.5,"),
+        "{}",
+        &text[..60]
+    );
     for line in text.lines().skip(1) {
         for f in line.split(',') {
-            let mant = f
-                .trim_start_matches('-')
-                .split('e')
-                .next()
-                .unwrap()
-                .replace('.', "");
-            assert!(mant.len() >= 10, "`{f}`");
+            let mant = f.split('e').next().unwrap();
+            assert!(
+                !mant.contains('.') || !mant.ends_with('0') || mant.ends_with(".0"),
+                "`{f}` is padded"
+            );
         }
     }
     assert!(

@@ -17,7 +17,7 @@ pub mod writer;
 pub use comtrade::{
     read_comtrade, write_comtrade, ComtradeOptions, ComtradeWriter, DataFormat, Revision, Timestamp,
 };
-pub use csvio::{format_number, read_csv, write_csv, CsvWriter, NumberStyle};
+pub use csvio::{format_number, read_csv, write_csv, CsvWriter};
 pub use error::{Error, Result};
 pub use metrics::{detect_events, sliding_rms, DurationClass, Event, EventKind, RmsSeries};
 pub use thd::{analyse, Harmonic, SpectrumBin, ThdConfig, ThdMode, ThdResult};

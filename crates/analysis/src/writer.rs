@@ -9,7 +9,7 @@
 
 use crate::background::Background;
 use crate::comtrade::{ComtradeOptions, ComtradeWriter};
-use crate::csvio::{CsvWriter, NumberStyle};
+use crate::csvio::CsvWriter;
 use crate::error::{Error, Result};
 use crate::waveform::Waveform;
 use std::path::Path;
@@ -85,13 +85,11 @@ impl FileFormat {
 pub struct WriterOptions {
     /// COMTRADE header fields and encoding.
     pub comtrade: ComtradeOptions,
-    /// How the CSV writer spells numbers.
-    pub csv_numbers: NumberStyle,
 }
 
 /// Open a streaming writer for `path`, choosing the format from its extension.
 /// `comtrade` gives the COMTRADE header fields and encoding (ignored for CSV); CSV numbers are
-/// written in the [`NumberStyle::Shortest`] style.
+/// spelled as [`crate::format_number`] spells them.
 pub fn create_writer(
     path: &Path,
     channels: &[ChannelSpec],
@@ -99,7 +97,6 @@ pub fn create_writer(
 ) -> Result<Box<dyn RowSink + Send>> {
     let opts = WriterOptions {
         comtrade: comtrade.clone(),
-        csv_numbers: NumberStyle::Shortest,
     };
     create_writer_with(path, channels, &opts)
 }
@@ -114,11 +111,7 @@ pub fn create_writer_with(
     match FileFormat::from_path(path)? {
         FileFormat::Csv => {
             let names: Vec<&str> = channels.iter().map(|c| c.name.as_str()).collect();
-            Ok(Box::new(CsvWriter::create_styled(
-                path,
-                &names,
-                opts.csv_numbers,
-            )?))
+            Ok(Box::new(CsvWriter::create(path, &names)?))
         }
         FileFormat::Comtrade => {
             let w = ComtradeWriter::create(path, channels, &opts.comtrade)?;

@@ -56,7 +56,7 @@ fn count(arg: &str, text: &str) -> Result<usize, Error> {
 /// Format a swept number so that it reads back to the same `f64`: the shortest round-trip text of
 /// the waveform CSV files (`emt_analysis::format_number`; `nan`, `inf`, `-inf`).
 pub fn format_number(v: f64) -> String {
-    emt_analysis::format_number(v, emt_analysis::NumberStyle::Shortest)
+    emt_analysis::format_number(v)
 }
 
 /// Parse `KEY=SPEC`.

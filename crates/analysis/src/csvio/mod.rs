@@ -5,7 +5,7 @@
 mod number;
 mod stream;
 
-pub use number::{format_number, NumberStyle};
+pub use number::format_number;
 pub use stream::CsvWriter;
 
 use crate::error::{io_err, Error, Result};

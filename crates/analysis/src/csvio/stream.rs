@@ -2,7 +2,7 @@
 //! block order by a writer thread (early `fdatasync`s), renamed into place at the end. Knows nothing
 //! of where rows come from (no simulation types); spells no number itself (`number` does).
 
-use super::number::{format_rows, NumberStyle};
+use super::number::format_rows;
 use crate::atomic::AtomicFile;
 use crate::error::{io_err, Error, Result};
 use crate::rowblocks::Blocks;
@@ -124,14 +124,9 @@ fn spawn<T: Send + 'static>(
 }
 
 impl CsvWriter {
-    /// Create `path` (under its temporary name) for rows of `names`, numbers in the
-    /// [`NumberStyle::Shortest`] style. Names must not contain newlines.
+    /// Create `path` (under its temporary name) for rows of `names`, numbers as
+    /// [`crate::format_number`] spells them. Names must not contain newlines.
     pub fn create(path: &Path, names: &[&str]) -> Result<Self> {
-        Self::create_styled(path, names, NumberStyle::Shortest)
-    }
-
-    /// [`CsvWriter::create`] with numbers in `style`.
-    pub fn create_styled(path: &Path, names: &[&str], style: NumberStyle) -> Result<Self> {
         let header = header(names)?;
         let f = AtomicFile::create(path).map_err(io_err(path))?;
         let synced = crate::atomic::temp_path(path);
@@ -141,7 +136,6 @@ impl CsvWriter {
             path,
             header,
             names.len(),
-            style,
             csv_formatters(),
             Some(&synced),
         )
@@ -149,23 +143,11 @@ impl CsvWriter {
 
     /// A writer to a stream (standard output): no temporary name; `finish` flushes, and
     /// `finish_partial` appends the note line and ignores its path.
-    pub fn to_stream(
-        out: Box<dyn Write + Send>,
-        names: &[&str],
-        style: NumberStyle,
-    ) -> Result<Self> {
+    pub fn to_stream(out: Box<dyn Write + Send>, names: &[&str]) -> Result<Self> {
         let header = header(names)?;
         let path = Path::new("standard output");
         let out = Output::Stream(out);
-        Self::start(
-            out,
-            path,
-            header,
-            names.len(),
-            style,
-            csv_formatters(),
-            None,
-        )
+        Self::start(out, path, header, names.len(), csv_formatters(), None)
     }
 
     /// Start the threads: `formatters` formatting threads (at least one), the writer thread, and
@@ -177,7 +159,6 @@ impl CsvWriter {
         path: &Path,
         header: Vec<u8>,
         n: usize,
-        style: NumberStyle,
         formatters: usize,
         synced: Option<&Path>,
     ) -> Result<Self> {
@@ -209,10 +190,10 @@ impl CsvWriter {
             let (spare_tx, spare_rx) = channel::<Vec<u8>>();
             let back = back_tx.clone();
             let f = move || {
-                let mut num = [zmij::Buffer::new(), zmij::Buffer::new()];
+                let mut num = zmij::Buffer::new();
                 for mut block in block_rx {
                     let mut text = spare_rx.try_recv().unwrap_or_default();
-                    let len = format_rows(&block, width, style, &mut text, &mut num);
+                    let len = format_rows(&block, width, &mut text, &mut num);
                     block.clear();
                     let _ = back.send(block);
                     if text_tx.send((text, len)).is_err() {
@@ -424,12 +405,7 @@ mod tests {
     /// the writer thread fails, instead of panicking or carrying on.
     #[test]
     fn a_full_disk_stops_the_rows_and_returns_the_error() {
-        let mut w = CsvWriter::to_stream(
-            Box::new(FullAfter(50_000)),
-            &["v(a)"],
-            NumberStyle::TenDigits,
-        )
-        .unwrap();
+        let mut w = CsvWriter::to_stream(Box::new(FullAfter(50_000)), &["v(a)"]).unwrap();
         let limit = 10_000_000u64;
         let mut k = 0u64;
         let e = loop {
@@ -478,40 +454,35 @@ mod tests {
             };
             [a, 1.0 / (k as f64 + 0.5), c]
         };
-        for style in [NumberStyle::TenDigits, NumberStyle::Shortest] {
-            let write = |formatters: usize| -> Vec<u8> {
-                let s = Shared::default();
-                let header = header(&labels).unwrap();
-                let out = Output::Stream(Box::new(s.clone()));
-                let p = Path::new("test");
-                let mut w = CsvWriter::start(out, p, header, 3, style, formatters, None).unwrap();
-                for k in 2..rows {
-                    w.write_row(k as f64 * 1e-6, &values(k)).unwrap();
-                }
-                w.finish().unwrap();
-                let b = s.0.lock().unwrap().clone();
-                b
-            };
-            let one = write(1);
-            let text = std::str::from_utf8(&one).unwrap();
-            let lines: Vec<&str> = text.lines().collect();
-            assert_eq!(lines[0], "time,v(a),\"i(\"\"x\"\",y)\",v(c)");
-            assert_eq!(lines.len(), 1 + rows - 2);
-            if style == NumberStyle::TenDigits {
-                assert!(lines[1].starts_with("2.000000000e-6,"), "{}", lines[1]);
+        let write = |formatters: usize| -> Vec<u8> {
+            let s = Shared::default();
+            let header = header(&labels).unwrap();
+            let out = Output::Stream(Box::new(s.clone()));
+            let p = Path::new("test");
+            let mut w = CsvWriter::start(out, p, header, 3, formatters, None).unwrap();
+            for k in 2..rows {
+                w.write_row(k as f64 * 1e-6, &values(k)).unwrap();
             }
-            for (k, l) in lines[1..].iter().enumerate() {
-                let t = (k + 2) as f64 * 1e-6;
-                let want: Vec<String> = [t]
-                    .iter()
-                    .chain(&values(k + 2))
-                    .map(|&v| super::super::number::format_number(v, style))
-                    .collect();
-                assert_eq!(*l, want.join(","), "row {k}");
-            }
-            assert_eq!(write(2), one);
-            assert_eq!(write(3), one);
+            w.finish().unwrap();
+            let b = s.0.lock().unwrap().clone();
+            b
+        };
+        let one = write(1);
+        let text = std::str::from_utf8(&one).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], "time,v(a),\"i(\"\"x\"\",y)\",v(c)");
+        assert_eq!(lines.len(), 1 + rows - 2);
+        for (k, l) in lines[1..].iter().enumerate() {
+            let t = (k + 2) as f64 * 1e-6;
+            let want: Vec<String> = [t]
+                .iter()
+                .chain(&values(k + 2))
+                .map(|&v| super::super::number::format_number(v))
+                .collect();
+            assert_eq!(*l, want.join(","), "row {k}");
         }
+        assert_eq!(write(2), one);
+        assert_eq!(write(3), one);
     }
 
     /// The rows of the shortest style are ryu's shortest text of every value (random bit patterns,

@@ -6,7 +6,7 @@
 use crate::exit::{CmdResult, Exit};
 use emt_analysis::atomic::partial_path;
 use emt_analysis::{
-    ChannelSpec, CsvWriter, Error as WriteError, FileFormat, NumberStyle, RowSink, WriterOptions,
+    ChannelSpec, CsvWriter, Error as WriteError, FileFormat, RowSink, WriterOptions,
 };
 use emt_core::{Controller, RunStats, SimError, SimOptions, Simulation, Sink, SinkError};
 use emt_netlist::{Netlist, NetlistError, ProbeWhat, Severity};
@@ -387,7 +387,7 @@ fn write_failed(path: &Path, why: &str) -> Exit {
 fn to_stdout(p: &mut Prepared, labels: &[String]) -> Result<Outcome, Exit> {
     let names: Vec<&str> = labels.iter().map(String::as_str).collect();
     let stdout = Box::new(BufWriter::with_capacity(1 << 16, std::io::stdout()));
-    let mut w = CsvWriter::to_stream(stdout, &names, NumberStyle::TenDigits)
+    let mut w = CsvWriter::to_stream(stdout, &names)
         .map_err(|e| Exit::failed(format!("standard output: {e}")))?;
     let mut o = p.run(&mut w);
     let ended = match o.failed.take() {
@@ -435,10 +435,7 @@ fn to_file(
             }
         })
         .collect();
-    let opts = WriterOptions {
-        csv_numbers: NumberStyle::TenDigits,
-        ..WriterOptions::default()
-    };
+    let opts = WriterOptions::default();
     let mut w = emt_analysis::create_writer_with(path, &specs, &opts).map_err(|e| {
         let e = why(&e, format);
         Exit::bad_input(format!("cannot create `{}`: {e}", path.display()))
