@@ -3,8 +3,7 @@
 //! sink does the writing.
 
 use crate::error::{Error, Result};
-use crate::rowblocks::Blocks;
-use crate::waveform::check_row;
+use crate::rowblocks::{feed, Blocks};
 use crate::writer::RowSink;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -102,18 +101,18 @@ impl Background {
 impl RowSink for Background {
     #[inline]
     fn write_row(&mut self, t: f64, values: &[f64]) -> Result<()> {
-        check_row(self.rows + 1, self.last_t, t, values, self.n)?;
-        let Some(b) = self.blocks.as_mut() else {
-            return Err(Error::BadSample {
-                row: self.rows + 1,
-                message: "write after the end of the rows".into(),
-            });
-        };
-        if self.stop.load(Ordering::Relaxed) || !b.push(t, values) {
+        let (rows, last_t) = (&mut self.rows, &mut self.last_t);
+        if !feed(
+            &mut self.blocks,
+            &self.stop,
+            rows,
+            last_t,
+            self.n,
+            t,
+            values,
+        )? {
             return Err(self.stopped());
         }
-        self.rows += 1;
-        self.last_t = Some(t);
         Ok(())
     }
 

@@ -2,6 +2,9 @@
 //! [`BLOCK_ROWS`] rows and hands them, in turn, to one or more receiving threads. No formatting and
 //! no files: only the hand-over (channels and recycled buffers).
 
+use crate::error::{Error, Result};
+use crate::waveform::check_row;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender};
 
 /// Rows per block handed to a receiving thread.
@@ -72,4 +75,32 @@ impl Blocks {
         let _ = self.send();
         self.tx.clear();
     }
+}
+
+/// The producer's side of a threaded writer's `write_row`: check the row (row number `rows + 1`,
+/// after `last_t`, `n` values), append it to `blocks` and count it. `Ok(false)` when `stop` is set
+/// or a receiver has stopped: the caller then reports its worker's error.
+#[inline]
+pub(crate) fn feed(
+    blocks: &mut Option<Blocks>,
+    stop: &AtomicBool,
+    rows: &mut usize,
+    last_t: &mut Option<f64>,
+    n: usize,
+    t: f64,
+    values: &[f64],
+) -> Result<bool> {
+    check_row(*rows + 1, *last_t, t, values, n)?;
+    let Some(b) = blocks.as_mut() else {
+        return Err(Error::BadSample {
+            row: *rows + 1,
+            message: "write after the end of the rows".into(),
+        });
+    };
+    if stop.load(Ordering::Relaxed) || !b.push(t, values) {
+        return Ok(false);
+    }
+    *rows += 1;
+    *last_t = Some(t);
+    Ok(true)
 }
