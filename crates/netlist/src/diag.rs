@@ -77,8 +77,12 @@ impl fmt::Display for Diagnostic {
 /// A collector of diagnostics: parsing goes on after an error so that all of them are reported.
 #[derive(Default, Debug, Clone)]
 pub(crate) struct Diagnostics {
-    /// Everything collected, in the order found.
+    /// Everything collected, in the order found (at most `MAX_DIAGNOSTICS`).
     pub items: Vec<Diagnostic>,
+    /// Diagnostics beyond `MAX_DIAGNOSTICS`, counted and dropped.
+    pub dropped: usize,
+    /// Whether an error was among the dropped ones.
+    pub dropped_error: bool,
 }
 
 impl Diagnostics {
@@ -103,6 +107,11 @@ impl Diagnostics {
             span: span.clone(),
             message,
         };
+        if self.items.len() >= crate::limits::MAX_DIAGNOSTICS {
+            self.dropped += 1;
+            self.dropped_error |= severity == Severity::Error;
+            return;
+        }
         // The same definition elaborated in several instances reports once.
         if !self.items.contains(&d) {
             self.items.push(d);
@@ -111,7 +120,7 @@ impl Diagnostics {
 
     /// Whether any error was recorded.
     pub fn has_errors(&self) -> bool {
-        self.items.iter().any(|d| d.severity == Severity::Error)
+        self.dropped_error || self.items.iter().any(|d| d.severity == Severity::Error)
     }
 
     /// The errors only.

@@ -2,6 +2,16 @@
 //! Knows no scopes or statements (the elaborator resolves names).
 
 use crate::lex::number_prefix;
+use crate::limits::{MAX_EXPR_DEPTH, MAX_EXPR_NODES};
+
+/// Built-in constants and their values: a name that is no parameter in scope (a parameter of that
+/// name wins, as in ngspice, with a warning where it is defined).
+pub(crate) const CONSTANTS: &[(&str, f64)] = &[("pi", std::f64::consts::PI)];
+
+/// The value of the built-in constant `name`, if it is one.
+pub(crate) fn constant(name: &str) -> Option<f64> {
+    CONSTANTS.iter().find(|c| c.0 == name).map(|c| c.1)
+}
 
 /// A parsed expression.
 #[derive(Clone, Debug, PartialEq)]
@@ -103,6 +113,11 @@ struct P<'a> {
     s: &'a str,
     /// Byte offset of the next character.
     i: usize,
+    /// Current nesting of `unary` calls (parentheses, calls, unary operators), at most
+    /// [`MAX_EXPR_DEPTH`].
+    depth: usize,
+    /// Operands and unary operators read so far, at most [`MAX_EXPR_NODES`].
+    nodes: usize,
 }
 
 impl<'a> P<'a> {
@@ -208,6 +223,24 @@ impl<'a> P<'a> {
     }
     // unary := ('-'|'+'|'!') unary | power
     fn unary(&mut self) -> Result<Expr, ExprError> {
+        // every recursion of the grammar passes here: bound its depth and the tree's size
+        if self.depth >= MAX_EXPR_DEPTH {
+            return self.err(format!(
+                "expression nested deeper than limit MAX_EXPR_DEPTH = {MAX_EXPR_DEPTH}"
+            ));
+        }
+        self.nodes += 1;
+        if self.nodes > MAX_EXPR_NODES {
+            return self.err(format!(
+                "expression longer than limit MAX_EXPR_NODES = {MAX_EXPR_NODES} operands"
+            ));
+        }
+        self.depth += 1;
+        let r = self.unary_inner();
+        self.depth -= 1;
+        r
+    }
+    fn unary_inner(&mut self) -> Result<Expr, ExprError> {
         match self.peek() {
             Some(b'-') => {
                 self.i += 1;
@@ -293,9 +326,6 @@ impl<'a> P<'a> {
                 }
                 return Ok(Expr::Call(f, args));
             }
-            if name == "pi" {
-                return Ok(Expr::Num(std::f64::consts::PI));
-            }
             return Ok(Expr::Var(name, start));
         }
         self.err(format!("unexpected `{}`", self.token_here()))
@@ -304,7 +334,12 @@ impl<'a> P<'a> {
 
 /// Parse an expression.
 pub(crate) fn parse(s: &str) -> Result<Expr, ExprError> {
-    let mut p = P { s, i: 0 };
+    let mut p = P {
+        s,
+        i: 0,
+        depth: 0,
+        nodes: 0,
+    };
     let e = p.expr()?;
     if p.peek().is_some() {
         return p.err(format!("unexpected `{}`", p.token_here()));
@@ -387,6 +422,7 @@ mod tests {
         e.eval(&mut |n, off| match n {
             "a" => Ok(2.0),
             "b_2" => Ok(3.0),
+            _ if constant(n).is_some() => Ok(constant(n).unwrap_or_default()),
             _ => Err(ExprError {
                 message: format!("unknown `{n}`"),
                 offset: off,

@@ -62,19 +62,39 @@ pub(crate) struct Line {
     pieces: Vec<(usize, Span)>,
 }
 
+/// A position in a logical line's pieces, moved forward only, so that the spans of all the tokens of
+/// a line cost time linear in its length (a line of 10^6 PWL points).
+#[derive(Default)]
+struct SpanCursor {
+    /// Index of the piece holding `pos`.
+    piece: usize,
+    /// A byte offset of the line's text (a char boundary).
+    pos: usize,
+    /// Characters from the start of that piece to `pos`.
+    chars: usize,
+}
+
 impl Line {
-    /// The span of byte `offset` of `text`.
-    pub fn span_at(&self, offset: usize) -> Span {
-        let mut best = &self.pieces[0];
-        for p in &self.pieces {
-            if p.0 <= offset {
-                best = p;
-            }
+    /// The span of byte `offset` of `text`, from `cur`, which is moved to `offset`; offsets asked in
+    /// increasing order. The same span as the last piece starting at or before `offset`, shifted by
+    /// the characters from that piece's start.
+    fn span_at(&self, cur: &mut SpanCursor, offset: usize) -> Span {
+        while cur.piece + 1 < self.pieces.len() && self.pieces[cur.piece + 1].0 <= offset {
+            cur.piece += 1;
+            cur.pos = self.pieces[cur.piece].0;
+            cur.chars = 0;
         }
-        let chars = self.text[best.0..offset.min(self.text.len())]
-            .chars()
-            .count();
-        best.1.shifted(chars)
+        let end = offset.min(self.text.len());
+        if end >= cur.pos {
+            cur.chars += self.text[cur.pos..end].chars().count();
+            cur.pos = end;
+        } else {
+            // not in increasing order: count again from the piece's start
+            cur.pos = self.pieces[cur.piece].0.min(end);
+            cur.chars = self.text[cur.pos..end].chars().count();
+            cur.pos = end;
+        }
+        self.pieces[cur.piece].1.shifted(cur.chars)
     }
 }
 
@@ -194,6 +214,7 @@ fn tokenize(line: &Line, diags: &mut Diagnostics) -> Vec<Token> {
     let mut toks = Vec::new();
     let mut i = 0;
     let mut comma = false;
+    let mut cur = SpanCursor::default();
     while i < b.len() {
         let c = b[i];
         let start = i;
@@ -228,7 +249,7 @@ fn tokenize(line: &Line, diags: &mut Diagnostics) -> Vec<Token> {
                 }
                 if j >= b.len() {
                     diags.error(
-                        &line.span_at(i),
+                        &line.span_at(&mut cur, i),
                         format!("unterminated expression `{}`", &s[i..]),
                     );
                     (TokKind::Expr, s[i + 1..].to_string(), b.len())
@@ -246,7 +267,7 @@ fn tokenize(line: &Line, diags: &mut Diagnostics) -> Vec<Token> {
                     Some(k) => (kind, s[i + 1..i + 1 + k].to_string(), i + 2 + k),
                     None => {
                         diags.error(
-                            &line.span_at(i),
+                            &line.span_at(&mut cur, i),
                             format!("unterminated quote `{}`", &s[i..]),
                         );
                         (kind, s[i + 1..].to_string(), b.len())
@@ -266,7 +287,7 @@ fn tokenize(line: &Line, diags: &mut Diagnostics) -> Vec<Token> {
         toks.push(Token {
             kind,
             text,
-            span: line.span_at(start),
+            span: line.span_at(&mut cur, start),
             range: (start, end),
             after_comma: comma,
         });

@@ -10,6 +10,7 @@ mod elab;
 mod error;
 mod expr;
 mod lex;
+pub mod limits;
 mod lower;
 mod parse;
 
@@ -63,6 +64,24 @@ pub fn load_str_with_params(
             d.span.col,
         )
     });
+    if diags.dropped > 0 {
+        let n = diags.dropped;
+        let last = diags.items.last().map(|d| d.span.clone());
+        let error = diags.dropped_error;
+        let d = Diagnostic {
+            severity: if error {
+                Severity::Error
+            } else {
+                Severity::Warning
+            },
+            span: last.unwrap_or(origin),
+            message: format!(
+                "{n} more diagnostic(s) not shown (limit MAX_DIAGNOSTICS = {})",
+                limits::MAX_DIAGNOSTICS
+            ),
+        };
+        diags.items.push(d);
+    }
     if diags.has_errors() {
         return Err(NetlistError::Invalid {
             diagnostics: diags.items,
@@ -84,7 +103,7 @@ pub fn load(path: &Path) -> Result<Loaded, NetlistError> {
 /// and `.if` conditions defined from it follow). A name that is not a top-level parameter is an error
 /// at the netlist's `file:1:1` naming the parameter and listing the netlist's top-level parameters.
 pub fn load_with_params(path: &Path, params: &[(&str, f64)]) -> Result<Loaded, NetlistError> {
-    let text = std::fs::read_to_string(path).map_err(|e| NetlistError::Io {
+    let text = parse::read_limited(path).map_err(|e| NetlistError::Io {
         path: path.display().to_string(),
         source: e,
     })?;

@@ -17,6 +17,32 @@ const D_PARAMS: &[&str] = &[
     "roff", "lm", "lp", "xm", "xp", "jsw", "ns", "rsw",
 ];
 
+/// Diode model parameters with a physical range: (name, must be strictly positive, the range in
+/// words). Others are not negative when listed with `false`.
+const D_RANGES: &[(&str, bool, &str)] = &[
+    (
+        "rs",
+        false,
+        "zero or positive (0 or absent: the default on-resistance 1 mOhm)",
+    ),
+    ("roff", true, "positive"),
+    ("vf", false, "zero or positive"),
+    ("is", false, "zero or positive"),
+    ("js", false, "zero or positive"),
+    ("n", true, "positive"),
+    ("cjo", false, "zero or positive"),
+    ("cj0", false, "zero or positive"),
+    ("cj", false, "zero or positive"),
+    ("vj", true, "positive"),
+    ("pb", true, "positive"),
+    ("tt", false, "zero or positive"),
+    ("bv", false, "zero or positive"),
+    ("vb", false, "zero or positive"),
+    ("ibv", false, "zero or positive"),
+    ("ib", false, "zero or positive"),
+    ("area", true, "positive"),
+];
+
 impl Elab<'_> {
     pub(super) fn model(
         &mut self,
@@ -64,6 +90,32 @@ impl Elab<'_> {
             }
         }
         out
+    }
+
+    /// Physical ranges of the diode model parameters (used and ignored alike): a value outside is
+    /// an error, not a silent substitute (`Rs=-1` was the default 1 mOhm). `false` when reported.
+    fn d_ranges_ok(&mut self, model: &ModelSyn, p: &HashMap<String, f64>) -> bool {
+        let mut ok = true;
+        for (n, v) in &model.params {
+            let Some(x) = p.get(&n.name).copied() else {
+                continue;
+            };
+            let Some((_, strict, what)) = D_RANGES.iter().find(|r| r.0 == n.name) else {
+                continue;
+            };
+            let bad = if *strict { x <= 0.0 } else { x < 0.0 };
+            if bad {
+                self.diags.error(
+                    &v.span,
+                    format!(
+                        "model `{}`: `{}` must be {what}, got {x}",
+                        model.name.name, n.name
+                    ),
+                );
+                ok = false;
+            }
+        }
+        ok
     }
 
     pub(super) fn positive(&mut self, v: Option<f64>, span: &Span, what: &str) -> Option<f64> {
@@ -160,6 +212,14 @@ impl Elab<'_> {
             return;
         }
         self.names.insert(name.clone(), sp.clone());
+        if e.name.name.contains('.') {
+            self.dotted.push(super::Dotted {
+                full: name.clone(),
+                prefix_len: scope.prefix.len(),
+                span: sp.clone(),
+                node: false,
+            });
+        }
         let kind = match &e.syn {
             ElemSyn::R { nodes: n, value: v } => {
                 let (a, b) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
@@ -281,6 +341,9 @@ impl Elab<'_> {
                     return;
                 };
                 let p = self.model_params(&model, &mscope, D_PARAMS);
+                if !self.d_ranges_ok(&model, &p) {
+                    return;
+                }
                 let ron = p.get("rs").copied().filter(|r| *r > 0.0).unwrap_or(1e-3);
                 let roff = p.get("roff").copied().unwrap_or(1e6);
                 let vf = p.get("vf").copied().unwrap_or(0.0);

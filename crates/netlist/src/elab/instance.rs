@@ -4,6 +4,7 @@
 
 use super::scope::{PState, Scope};
 use super::Elab;
+use crate::limits::MAX_INSTANCE_DEPTH;
 use crate::parse::{ElemStmt, Name, Stmt, Val};
 use std::collections::HashMap;
 use std::rc::Rc;
@@ -80,6 +81,16 @@ impl Elab<'_> {
                 .error(&sub.span, format!("unknown subcircuit `{}`", sub.name));
             return;
         };
+        if chain.len() >= MAX_INSTANCE_DEPTH {
+            self.diags.error(
+                &e.name.span,
+                format!(
+                    "instance `{name}`: subcircuit instances nested deeper than limit \
+                     MAX_INSTANCE_DEPTH = {MAX_INSTANCE_DEPTH}"
+                ),
+            );
+            return;
+        }
         if chain.contains(&def.name.name) {
             let path = chain
                 .iter()
@@ -93,6 +104,9 @@ impl Elab<'_> {
             );
             return;
         }
+        self.instances
+            .entry(name.to_string())
+            .or_insert_with(|| e.name.span.clone());
         if nodes.len() != def.ports.len() {
             self.diags.error(
                 &e.name.span,

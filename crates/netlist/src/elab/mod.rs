@@ -7,6 +7,7 @@ mod emt;
 mod instance;
 mod probe;
 mod scope;
+mod size;
 mod types;
 
 pub use types::*;
@@ -29,6 +30,24 @@ struct Elab<'d> {
     couplings: Vec<(usize, Span, Span)>,
     /// `.tran` TSTEP and TSTOP, s, for the SIN and PULSE defaults.
     tstop_hint: Option<(f64, f64)>,
+    /// Parameters being evaluated now, nested (bounded by `MAX_PARAM_DEPTH`).
+    param_depth: usize,
+    /// Full names of the instances expanded (`x1`, `x1.x2`), with where.
+    instances: HashMap<String, Span>,
+    /// Names written with a `.` (elements and nodes), checked against instance paths at the end.
+    dotted: Vec<Dotted>,
+}
+
+/// A name written with a `.` inside: it may collide with an instance's path.
+struct Dotted {
+    /// The full name (scope prefix included).
+    full: String,
+    /// Length of the scope prefix in `full`, bytes.
+    prefix_len: usize,
+    /// Where it is written.
+    span: Span,
+    /// A node (else an element, whose first letter is its type).
+    node: bool,
 }
 
 impl Elab<'_> {
@@ -40,8 +59,17 @@ impl Elab<'_> {
             return outer.clone();
         }
         let full = format!("{}{}", scope.prefix, n.name);
-        if self.out.nodes.insert(full.clone()) && scope.prefix.is_empty() {
+        let new = self.out.nodes.insert(full.clone());
+        if new && scope.prefix.is_empty() {
             self.out.top_nodes.push(full.clone());
+        }
+        if n.name.contains('.') {
+            self.dotted.push(Dotted {
+                full: full.clone(),
+                prefix_len: scope.prefix.len(),
+                span: n.span.clone(),
+                node: true,
+            });
         }
         full
     }
@@ -79,6 +107,9 @@ pub(crate) fn elaborate(
         names: HashMap::new(),
         couplings: Vec::new(),
         tstop_hint: None,
+        param_depth: 0,
+        instances: HashMap::new(),
+        dotted: Vec::new(),
     };
     let top = el.new_scope(
         &parsed.stmts,
@@ -90,9 +121,13 @@ pub(crate) fn elaborate(
     el.overrides(&top, overrides, origin);
     // .tran first: SIN and PULSE defaults depend on it
     el.tran(&parsed.stmts, &top);
+    if !el.size_ok(&parsed.stmts) {
+        return el.out;
+    }
     let mut chain = Vec::new();
     el.block(&parsed.stmts, &top, &mut chain);
     el.check_couplings();
+    el.check_paths();
     el.select_probes(&parsed.stmts);
     el.out
 }
@@ -179,6 +214,48 @@ impl Elab<'_> {
         }
     }
 
+    /// Warn about a name written with a `.` that is, or starts with, the path of an instance
+    /// (`x1.mid` at the top level is silently the node `mid` of instance `x1`; `Rx1.r1` beside
+    /// `x1.r1` reads as one of its elements). Warnings: ngspice reads both the same way.
+    fn check_paths(&mut self) {
+        for d in std::mem::take(&mut self.dotted) {
+            let written = &d.full[d.prefix_len..];
+            let prefix = &d.full[..d.prefix_len];
+            let letter = if d.node { 0 } else { 1 };
+            for (k, _) in written.match_indices('.') {
+                let mut cands = vec![format!("{prefix}{}", &written[..k])];
+                if letter == 1 && k > 1 {
+                    cands.push(format!("{prefix}{}", &written[1..k]));
+                }
+                if let Some((inst, at)) = cands
+                    .iter()
+                    .find_map(|c| self.instances.get(c).map(|at| (c.clone(), at.clone())))
+                {
+                    let (what, means) = if d.node {
+                        (
+                            "node",
+                            "it is that instance's internal node, one node with it",
+                        )
+                    } else {
+                        (
+                            "element",
+                            "it is a separate element that reads like one of that instance's",
+                        )
+                    };
+                    self.diags.warning(
+                        &d.span,
+                        format!(
+                            "{what} `{}` collides with the path of instance `{inst}` (at {at}): \
+                             {means} (as in ngspice); rename it if that is not meant",
+                            d.full
+                        ),
+                    );
+                    break;
+                }
+            }
+        }
+    }
+
     /// Couplings refer to inductors: report the ones that name something else or nothing.
     fn check_couplings(&mut self) {
         let kinds: HashMap<String, bool> = self
@@ -192,11 +269,29 @@ impl Elab<'_> {
                 )
             })
             .collect();
+        // a second coupling of the same pair would silently replace the first one
+        let mut pairs: HashMap<(String, String), (String, Span)> = HashMap::new();
         for (idx, s1, s2) in std::mem::take(&mut self.couplings) {
             let Some(e) = self.out.elements.get(idx) else {
                 continue;
             };
             if let ElementKind::Coupling { l1, l2, .. } = &e.kind {
+                let key = if l1 <= l2 {
+                    (l1.clone(), l2.clone())
+                } else {
+                    (l2.clone(), l1.clone())
+                };
+                if let Some((first, at)) = pairs.get(&key) {
+                    self.diags.error(
+                        &e.span,
+                        format!(
+                            "`{}` couples `{}` and `{}` again (`{first}` at {at} already does)",
+                            e.name, key.0, key.1
+                        ),
+                    );
+                } else {
+                    pairs.insert(key, (e.name.clone(), e.span.clone()));
+                }
                 for (l, sp) in [(l1.clone(), s1), (l2.clone(), s2)] {
                     match kinds.get(&l) {
                         Some(true) => {}

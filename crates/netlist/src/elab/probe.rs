@@ -54,9 +54,12 @@ impl Elab<'_> {
             }
         }
         if all {
+            // a set, not a search of the list: linear in the number of nodes
+            let mut seen: std::collections::HashSet<String> =
+                probes.iter().map(|p: &ProbeReq| p.label.clone()).collect();
             for n in self.out.top_nodes.clone() {
                 let label = format!("v({n})");
-                if !probes.iter().any(|p: &ProbeReq| p.label == label) {
+                if seen.insert(label.clone()) {
                     probes.push(ProbeReq {
                         label,
                         what: ProbeWhat::V(n, None),

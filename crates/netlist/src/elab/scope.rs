@@ -5,6 +5,7 @@
 use super::Elab;
 use crate::diag::Span;
 use crate::expr::ExprError;
+use crate::limits::MAX_PARAM_DEPTH;
 use crate::parse::{ModelSyn, Stmt, Subckt, Val, ValueKind};
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -91,7 +92,22 @@ impl Elab<'_> {
                 }))
             }
             PState::Pending(val) => {
+                if self.param_depth >= MAX_PARAM_DEPTH {
+                    scope
+                        .params
+                        .borrow_mut()
+                        .insert(name.to_string(), PState::Pending(val));
+                    return Err(EvalErr::Msg(ExprError {
+                        message: format!(
+                            "parameter `{name}`: chain of parameters defined from one another \
+                             longer than limit MAX_PARAM_DEPTH = {MAX_PARAM_DEPTH}"
+                        ),
+                        offset: 0,
+                    }));
+                }
+                self.param_depth += 1;
                 let r = self.eval(&val, scope);
+                self.param_depth -= 1;
                 let st = match r {
                     Some(v) => PState::Done(v),
                     None => PState::Failed,
@@ -111,6 +127,9 @@ impl Elab<'_> {
                 let mut err_pos: Option<(ExprError, bool)> = None;
                 let r = e.eval(&mut |n, off| {
                     let Some(sc) = find_param(scope, n) else {
+                        if let Some(c) = crate::expr::constant(n) {
+                            return Ok(c);
+                        }
                         return Err(ExprError {
                             message: format!("undefined parameter `{n}`"),
                             offset: off,

@@ -25,8 +25,25 @@ impl Parser<'_> {
         self.expr_val(&text, &rest[0].span)
     }
 
-    /// A `.if` block whose `.if` line is `line` (already consumed), up to and including its `.endif`.
+    /// A `.if` block whose `.if` line is `line` (already consumed), up to and including its `.endif`;
+    /// beyond the nesting limit the block is reported and skipped.
     pub(super) fn conditional(
+        &mut self,
+        lines: &[Line],
+        i: &mut usize,
+        line: &Line,
+        dir: &Path,
+    ) -> Option<Stmt> {
+        if !self.enter(&line.tokens[0].span) {
+            skip_block(lines, i, ".if", ".endif");
+            return None;
+        }
+        let r = self.conditional_body(lines, i, line, dir);
+        self.nesting -= 1;
+        r
+    }
+
+    fn conditional_body(
         &mut self,
         lines: &[Line],
         i: &mut usize,
@@ -76,7 +93,25 @@ impl Parser<'_> {
         ok.then_some(Stmt::If(branches))
     }
 
+    /// A `.subckt` definition whose first line is `line` (already consumed), up to and including its
+    /// `.ends`; beyond the nesting limit the definition is reported and skipped.
     pub(super) fn subckt(
+        &mut self,
+        lines: &[Line],
+        i: &mut usize,
+        line: &Line,
+        dir: &Path,
+    ) -> Option<Subckt> {
+        if !self.enter(&line.tokens[0].span) {
+            skip_block(lines, i, ".subckt", ".ends");
+            return None;
+        }
+        let r = self.subckt_body(lines, i, line, dir);
+        self.nesting -= 1;
+        r
+    }
+
+    fn subckt_body(
         &mut self,
         lines: &[Line],
         i: &mut usize,
@@ -113,6 +148,7 @@ impl Parser<'_> {
             k += 1;
         }
         let params = self.assignments(line, k, true);
+        self.no_constants(&params);
         let body = self.block(lines, i, Some(&name), dir);
         Some(Subckt {
             name,
@@ -120,5 +156,23 @@ impl Parser<'_> {
             params,
             body,
         })
+    }
+}
+
+/// Skip the lines of a block opened by `open` (already consumed) up to and including its matching
+/// `close`, without recursion (nested `open`s counted).
+fn skip_block(lines: &[Line], i: &mut usize, open: &str, close: &str) {
+    let mut depth = 1usize;
+    while let Some(l) = lines.get(*i) {
+        *i += 1;
+        let kw = l.tokens[0].lower();
+        if kw == open {
+            depth += 1;
+        } else if kw == close {
+            depth -= 1;
+            if depth == 0 {
+                return;
+            }
+        }
     }
 }

@@ -4,6 +4,7 @@
 use super::{parse_probe, ModelSyn, ModelType, Parser, ProbeSyn, ProbeWhat, TranSyn};
 use crate::diag::Span;
 use crate::lex::{Line, TokKind, Token};
+use crate::limits::MAX_PROBES;
 
 const KNOWN_OPTIONS: &[&str] = &[
     "method",
@@ -158,6 +159,15 @@ impl Parser<'_> {
             }
             k += 1;
         }
+        let room = MAX_PROBES.saturating_sub(self.probes);
+        if out.len() > room {
+            self.diags.error(
+                &out[room].span,
+                format!("more than limit MAX_PROBES = {MAX_PROBES} probes"),
+            );
+            out.truncate(room);
+        }
+        self.probes += out.len();
         (out, all)
     }
 

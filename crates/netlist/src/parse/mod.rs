@@ -15,6 +15,7 @@ pub(crate) use syntax::*;
 
 use crate::diag::Diagnostics;
 use crate::lex::{self, Line};
+use crate::limits::{MAX_FILE_BYTES, MAX_INCLUDES, MAX_NESTING};
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 use std::sync::Arc;
@@ -32,11 +33,41 @@ pub(crate) struct RealFiles;
 
 impl Files for RealFiles {
     fn read(&self, path: &Path) -> std::io::Result<String> {
-        std::fs::read_to_string(path)
+        read_limited(path)
     }
     fn canonical(&self, path: &Path) -> PathBuf {
         path.canonicalize().unwrap_or_else(|_| path.to_path_buf())
     }
+}
+
+/// Read a file as text, refusing one longer than [`MAX_FILE_BYTES`] while reading (an endless file
+/// such as `/dev/zero` fails after that many bytes, not when memory runs out).
+pub(crate) fn read_limited(path: &Path) -> std::io::Result<String> {
+    use std::io::Read;
+    let f = std::fs::File::open(path)?;
+    let too_big = || {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("file larger than limit MAX_FILE_BYTES = {MAX_FILE_BYTES} bytes (256 MiB)"),
+        )
+    };
+    if f.metadata()
+        .is_ok_and(|m| m.is_file() && m.len() > MAX_FILE_BYTES)
+    {
+        return Err(too_big());
+    }
+    let mut buf = Vec::new();
+    f.take(MAX_FILE_BYTES + 1).read_to_end(&mut buf)?;
+    if buf.len() as u64 > MAX_FILE_BYTES {
+        return Err(too_big());
+    }
+    // the same message as `std::fs::read_to_string`
+    String::from_utf8(buf).map_err(|_| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            "stream did not contain valid UTF-8",
+        )
+    })
 }
 
 /// The parser state.
@@ -49,6 +80,12 @@ pub(crate) struct Parser<'a> {
     stack: Vec<PathBuf>,
     /// Depth of `.if` blocks being read (a block returns at `.elseif`/`.else`/`.endif` when > 0).
     if_depth: usize,
+    /// Depth of `.include`, `.subckt` and `.if` nesting being read (bounded by [`MAX_NESTING`]).
+    nesting: usize,
+    /// Include files read so far (bounded by [`MAX_INCLUDES`]).
+    includes: usize,
+    /// Probes read so far on `.save`/`.probe`/`.print`/`.plot` lines (bounded by `MAX_PROBES`).
+    probes: usize,
 }
 
 impl<'a> Parser<'a> {
@@ -59,6 +96,9 @@ impl<'a> Parser<'a> {
             diags,
             stack: Vec::new(),
             if_depth: 0,
+            nesting: 0,
+            includes: 0,
+            probes: 0,
         }
     }
 
@@ -83,13 +123,66 @@ impl<'a> Parser<'a> {
             return;
         };
         let path = dir.join(&t.text);
-        let canon = self.files.canonical(&path);
+        if self.includes >= MAX_INCLUDES {
+            self.diags.error(
+                &t.span,
+                format!(
+                    "`.include {}`: more than limit MAX_INCLUDES = {MAX_INCLUDES} include files",
+                    t.text
+                ),
+            );
+            return;
+        }
+        if !self.enter(&t.span) {
+            return;
+        }
+        self.includes += 1;
+        self.include_file(t, &path, out);
+        self.nesting -= 1;
+    }
+
+    /// Warn about parameters named like a built-in constant (`pi`): the parameter wins in its scope
+    /// (as in ngspice), which was silently the other way round.
+    pub(super) fn no_constants(&mut self, list: &[(Name, Val)]) {
+        for (n, _) in list {
+            if let Some(c) = crate::expr::constant(&n.name) {
+                self.diags.warning(
+                    &n.span,
+                    format!(
+                        "parameter `{}` shadows the built-in constant `{}` = {c}: expressions in \
+                         its scope use the parameter (as ngspice)",
+                        n.name, n.name
+                    ),
+                );
+            }
+        }
+    }
+
+    /// Enter one level of `.include`/`.subckt`/`.if` nesting; `false` (reported at `at`) beyond
+    /// [`MAX_NESTING`]. The caller leaves it (`self.nesting -= 1`) when `true`.
+    pub(super) fn enter(&mut self, at: &crate::diag::Span) -> bool {
+        if self.nesting >= MAX_NESTING {
+            self.diags.error(
+                at,
+                format!(
+                    "`.include`, `.subckt` and `.if` nested deeper than limit MAX_NESTING = \
+                     {MAX_NESTING}"
+                ),
+            );
+            return false;
+        }
+        self.nesting += 1;
+        true
+    }
+
+    fn include_file(&mut self, t: &lex::Token, path: &Path, out: &mut Vec<Stmt>) {
+        let canon = self.files.canonical(path);
         if self.stack.contains(&canon) {
             self.diags
                 .error(&t.span, format!("recursive include of `{}`", t.text));
             return;
         }
-        let text = match self.files.read(&path) {
+        let text = match self.files.read(path) {
             Ok(s) => s,
             Err(e) => {
                 self.diags.error(
@@ -185,7 +278,11 @@ impl<'a> Parser<'a> {
                         }
                     }
                     ".include" | ".inc" => self.include(line, dir, &mut out),
-                    ".param" => out.push(Stmt::Param(self.assignments(line, 1, true))),
+                    ".param" => {
+                        let list = self.assignments(line, 1, true);
+                        self.no_constants(&list);
+                        out.push(Stmt::Param(list));
+                    }
                     ".model" => {
                         if let Some(m) = self.model(line) {
                             out.push(Stmt::Model(Rc::new(m)));

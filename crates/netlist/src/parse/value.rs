@@ -47,7 +47,7 @@ impl Parser<'_> {
                 let col = text[..e.offset.min(text.len())].chars().count();
                 self.diags.error(
                     &span.shifted(col),
-                    format!("in expression `{text}`: {}", e.message),
+                    format!("in expression `{}`: {}", shortened(text), e.message),
                 );
                 None
             }
@@ -137,4 +137,14 @@ impl Parser<'_> {
         let v: Vec<Name> = toks[1..=N].iter().map(|t| Self::name(t)).collect();
         v.try_into().ok()
     }
+}
+
+/// An expression's text for a message: whole when short, else its first 60 characters and `...` (a
+/// hostile expression may be megabytes long).
+fn shortened(text: &str) -> std::borrow::Cow<'_, str> {
+    if text.chars().count() <= 80 {
+        return text.into();
+    }
+    let head: String = text.chars().take(60).collect();
+    format!("{head}...").into()
 }
