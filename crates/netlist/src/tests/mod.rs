@@ -4,6 +4,7 @@
 mod diagnostics;
 mod elements;
 mod emt;
+mod limits;
 mod lower;
 mod params;
 mod probes;
