@@ -25,10 +25,15 @@ import sys
 import tempfile
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
+# one run's limit (a binary that hangs on an input is reported, not waited for)
+TIMEOUT_S = 120
 
 
 def run(emt, args, cwd):
-    p = subprocess.run([emt, *args], cwd=cwd, capture_output=True, timeout=600)
+    try:
+        p = subprocess.run([emt, *args], cwd=cwd, capture_output=True, timeout=TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        return f"timeout after {TIMEOUT_S} s", ""
     err = p.stderr.decode("utf-8", "replace")
     # wall times and rates vary from run to run
     err = re.sub(r"[0-9.]+(e[-+]?[0-9]+)? s wall", "<t> s wall", err)
