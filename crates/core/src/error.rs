@@ -86,7 +86,7 @@ pub enum SimError {
         /// Number of re-solves at this time point.
         count: u32,
     },
-    /// A node voltage or branch current became NaN or infinite.
+    /// A node voltage, branch current or recorded probe value became NaN or infinite.
     #[error("t = {t:.9e} s: non-finite value at {location}")]
     NonFinite {
         /// Simulated time, s.
@@ -113,7 +113,8 @@ pub enum SimError {
 }
 
 /// Where a non-finite value appeared ([`SimError::NonFinite`]); displayed as `node <name>`
-/// (with ` (elements <e1>, <e2>)` when elements touch it) or `element <name>`.
+/// (with ` (elements <e1>, <e2>)` when elements touch it), `element <name>` (a recorded current
+/// probe too), `probe v(<a>,<b>)` or `element <name> winding <k>`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum Location {
@@ -131,6 +132,20 @@ pub enum Location {
     },
     /// An inductive branch that belongs to no single element.
     InductiveBranch,
+    /// A recorded voltage probe v(a, b) (an overflowing difference of finite node voltages).
+    NodePair {
+        /// The first node's name.
+        a: String,
+        /// The second node's name.
+        b: String,
+    },
+    /// A recorded winding-current probe of a transformer.
+    Winding {
+        /// The transformer's name.
+        name: String,
+        /// The winding, 1-based.
+        winding: usize,
+    },
 }
 
 impl std::fmt::Display for Location {
@@ -142,6 +157,8 @@ impl std::fmt::Display for Location {
             }
             Location::Element { name } => write!(f, "element {name}"),
             Location::InductiveBranch => write!(f, "element an inductive branch"),
+            Location::NodePair { a, b } => write!(f, "probe v({a},{b})"),
+            Location::Winding { name, winding } => write!(f, "element {name} winding {winding}"),
         }
     }
 }

@@ -248,11 +248,22 @@ impl CoupledGroups {
                 z[j * mm + j] += g.r[j];
                 kt[j * mm + j] -= g.r[j];
             }
+            let bad = |what: &'static str, m: &[f64]| match m.iter().find(|v| !v.is_finite()) {
+                Some(&value) => Err(CoreError::InvalidValue {
+                    element: g.name.clone(),
+                    what,
+                    value,
+                }),
+                None => Ok(()),
+            };
+            bad("impedance matrix R + 2L/dt", &z)?;
+            bad("history matrix 2L/dt - R", &kt)?;
             let y = invert(mm, &z).ok_or_else(|| CoreError::InvalidValue {
                 element: g.name.clone(),
                 what: "inductance matrix (not positive definite)",
                 value: f64::NAN,
             })?;
+            bad("companion admittance matrix (R + 2L/dt)^-1", &y)?;
             gr.m.push(mm as u32);
             gr.off.push(gr.pa.len() as u32);
             gr.moff.push(gr.y.len() as u32);
@@ -265,8 +276,11 @@ impl CoupledGroups {
                     st.stamp(g.pb[j], g.pb[k], yv);
                 }
             }
-            gr.ykt.extend(matmul(mm, &y, &kt));
-            gr.ylh.extend(matmul(mm, &y, &lh));
+            let (ykt, ylh) = (matmul(mm, &y, &kt), matmul(mm, &y, &lh));
+            bad("history matrix Y (2L/dt - R)", &ykt)?;
+            bad("history matrix Y 2L/dt", &ylh)?;
+            gr.ykt.extend(ykt);
+            gr.ylh.extend(ylh);
             gr.y.extend(y);
             gr.pa.extend(&g.pa);
             gr.pb.extend(&g.pb);

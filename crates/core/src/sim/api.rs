@@ -4,6 +4,7 @@
 
 use std::time::Instant;
 
+use super::dense::all_finite;
 use super::probes::ProbePlan;
 use super::profile::{PhaseTimes, PH_CONTROL, PH_OTHER};
 use super::Engine;
@@ -305,10 +306,40 @@ impl Simulation {
         for (v, p) in self.pvals.iter_mut().zip(&self.plans) {
             *v = self.eng.plan_value(p);
         }
+        // one pass over the row: a non-finite probe value (an overflowing current or difference
+        // of finite node voltages) fails the run before the row reaches the sink
+        if !all_finite(&self.pvals) {
+            return Err(self.non_finite_probe());
+        }
         sink.record(self.eng.t, &self.pvals)
             .map_err(|e| SimError::Sink {
                 t: self.eng.t,
                 source: e,
             })
+    }
+}
+
+impl Simulation {
+    /// The error for the first non-finite value of the recorded row, naming its probe.
+    #[cold]
+    fn non_finite_probe(&self) -> SimError {
+        let i = self.pvals.iter().position(|v| !v.is_finite()).unwrap_or(0);
+        let node = |n: NodeId| self.circuit.node_names[n.index()].clone();
+        let element = |e: ElementId| self.circuit.elements[e.index()].name.clone();
+        let location = match self.probes[i] {
+            Probe::Voltage(a, b) => Location::NodePair {
+                a: node(a),
+                b: node(b),
+            },
+            Probe::Current(e) | Probe::SwitchState(e) => Location::Element { name: element(e) },
+            Probe::WindingCurrent(e, k) => Location::Winding {
+                name: element(e),
+                winding: k + 1,
+            },
+        };
+        SimError::NonFinite {
+            t: self.eng.t,
+            location,
+        }
     }
 }

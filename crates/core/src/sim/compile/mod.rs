@@ -2,6 +2,7 @@
 //! and R-L chains, numbering, the element families' stamps, incidence) and the initial state. The
 //! families compile their own elements; this module only calls them in a fixed order.
 
+mod check;
 pub(crate) mod incidence;
 mod numbering;
 mod sources;
@@ -357,6 +358,12 @@ impl Engine {
             st.conductance(a, ng as u32, AUTO_GROUND_G);
             st.edges.push((a, ng as u32));
         }
+        let fc = check::Families {
+            rl: &f.rl,
+            caps: &f.caps,
+            switches: &f.switches,
+        };
+        check::check_stamps(&fc, &f.elem, |ei| c.elements[ei].name.clone())?;
         let groups = CoupledGroups::compile(&f.specs, &mut st, dt)?;
         f.switches.finish(&mut st);
         let Stamped {
