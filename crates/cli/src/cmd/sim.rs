@@ -315,6 +315,20 @@ fn select_probes(args: &Args, nl: &Netlist) -> Result<Vec<(String, ProbeWhat)>, 
     }
 }
 
+/// A core build error with where it points: the element's file:line:col when it names one of the
+/// netlist's elements, else the netlist file.
+fn core_error_at(nl: &Netlist, file: &Path, e: &emt_core::CoreError) -> String {
+    let named = match e {
+        emt_core::CoreError::InvalidValue { element, .. }
+        | emt_core::CoreError::WrongElement { element, .. } => Some(element.as_str()),
+        _ => None,
+    };
+    match named.and_then(|n| nl.elements.iter().find(|x| x.name == n)) {
+        Some(el) => format!("{}: {e}", el.span),
+        None => format!("{}: {e}", file.display()),
+    }
+}
+
 /// Lower the netlist to a simulation with `probes` added and its controller.
 fn prepare(
     args: &Args,
@@ -354,7 +368,7 @@ fn prepare(
     let mut sim_opts = SimOptions::new(dt);
     sim_opts.profile = args.stats;
     let mut sim = Simulation::new(built.circuit, sim_opts)
-        .map_err(|e| Exit::bad_input(format!("{}: {e}", args.netlist.display())))?;
+        .map_err(|e| Exit::bad_input(core_error_at(nl, &args.netlist, &e)))?;
     for p in core_probes {
         sim.add_probe(p)
             .map_err(|e| Exit::bad_input(format!("{}: {e}", args.netlist.display())))?;
