@@ -146,6 +146,14 @@ pub fn load(file: &CaseFile) -> Result<DvrCase, Error> {
     Ok(case)
 }
 
+/// Smallest controller and detector time constant, s (`controller.lambda`, `meas_tau`, `dq_tau`,
+/// `detector.tau`): below it the discretised filters' coefficients are not finite.
+pub const MIN_TIME_CONSTANT_S: f64 = 1e-12;
+
+/// Most carrier periods per controller sample (`dvr.carrier_hz` times `controller.ts`): the PWM
+/// resolves every crossing inside a sample, so its work per sample grows with this ratio.
+pub const MAX_CARRIER_PERIODS_PER_SAMPLE: f64 = 10.0;
+
 fn validate(name: &str, c: &DvrCase) -> Result<(), Error> {
     let bad = |key: &'static str, value: f64, reason: &str| {
         Err(Error::DvrParam {
@@ -178,6 +186,35 @@ fn validate(name: &str, c: &DvrCase) -> Result<(), Error> {
         if !(v.is_finite() && v > 0.0) {
             return bad(k, v, "must be a positive number");
         }
+    }
+    for (k, v) in [
+        ("controller.lambda", c.controller.lambda),
+        ("controller.meas_tau", c.controller.meas_tau),
+        ("controller.dq_tau", c.controller.dq_tau),
+        ("detector.tau", c.detector.tau),
+    ] {
+        if v < MIN_TIME_CONSTANT_S {
+            return bad(k, v, "must be at least 1e-12 s (MIN_TIME_CONSTANT_S)");
+        }
+    }
+    let ts = c.controller.ts.max(c.sim.dt);
+    if c.dvr.carrier_hz * ts > MAX_CARRIER_PERIODS_PER_SAMPLE {
+        return bad(
+            "dvr.carrier_hz",
+            c.dvr.carrier_hz,
+            "more than 10 carrier periods per controller sample (controller.ts)",
+        );
+    }
+    if c.thd.cycles == 0 {
+        return bad("thd.cycles", 0.0, "must be at least 1");
+    }
+    let steps = (c.sim.t_stop / c.sim.dt).ceil();
+    if f64::from(c.sim.decimation) > steps {
+        return bad(
+            "sim.decimation",
+            f64::from(c.sim.decimation),
+            &format!("must be at most the number of steps, {steps}"),
+        );
     }
     if c.dvr.cells < 1 {
         return bad("dvr.cells", c.dvr.cells as f64, "needs at least one cell");

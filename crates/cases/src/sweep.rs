@@ -133,6 +133,9 @@ pub fn parse_param(arg: &str) -> Result<Param, Error> {
     })
 }
 
+/// Most runs of a sweep grid (the product of the parameters' value counts).
+pub const MAX_GRID_RUNS: usize = 1_000_000;
+
 /// The full grid: one entry per run, each a list of (key, value) in parameter order; the first parameter
 /// varies slowest. Duplicate keys are an error.
 pub fn grid(params: &[Param]) -> Result<Vec<Vec<(String, String)>>, Error> {
@@ -141,12 +144,18 @@ pub fn grid(params: &[Param]) -> Result<Vec<Vec<(String, String)>>, Error> {
             return Err(param_err(&p.key, "this key is swept twice"));
         }
     }
-    let total: usize = params.iter().map(|p| p.values.len()).product();
-    if total > 1_000_000 {
-        return Err(param_err(
-            &params[0].key,
-            format!("the grid has {total} runs, more than 1000000"),
-        ));
+    // Checked product, refused as soon as it passes the limit (so it can neither wrap nor overflow).
+    let mut total: usize = 1;
+    for p in params {
+        total = match total.checked_mul(p.values.len()) {
+            Some(t) if t <= MAX_GRID_RUNS => t,
+            _ => {
+                return Err(param_err(
+                    &p.key,
+                    format!("the grid has more than {MAX_GRID_RUNS} runs"),
+                ))
+            }
+        };
     }
     let mut runs = Vec::with_capacity(total);
     for mut i in 0..total {

@@ -125,6 +125,10 @@ fn cexp_delay(w: f64, delay: f64) -> Complex<f64> {
     }
 }
 
+/// Most points of the analysis frequency grid that the dead time's phase refinement (0.1 rad per step
+/// up to 1000 times the highest corner) may need; each point is evaluated several times.
+pub const MAX_FREQ_GRID_POINTS: f64 = 2e6;
+
 impl Response {
     fn check(&self) -> Result<(), ControlError> {
         let (tf, delay, what) = match self {
@@ -134,7 +138,21 @@ impl Response {
         if !tf.is_proper() {
             return Err(ControlError::tf(what, "must be proper for analysis"));
         }
-        crate::error::check_nonneg("delay", delay)
+        crate::error::check_nonneg("delay", delay)?;
+        if delay > 0.0 {
+            let hi = self.corner_freqs().iter().copied().fold(0.0, f64::max) * 1e3;
+            let points = hi * delay * 10.0;
+            if points.is_nan() || points > MAX_FREQ_GRID_POINTS {
+                return Err(ControlError::Numerical {
+                    what: "frequency grid".into(),
+                    reason: format!(
+                        "the dead time {delay} s needs {points:.3e} points (at most \
+                         {MAX_FREQ_GRID_POINTS:e}): dead time too long for the plant's bandwidth"
+                    ),
+                });
+            }
+        }
+        Ok(())
     }
 
     /// Loop transfer `L(jω)`.
@@ -531,6 +549,10 @@ fn rational_step(
 /// Step response of unity feedback around `l0(s) e^{-delay s}`: first-order-hold exact
 /// discretisation of `l0` on a grid that divides the delay, with left and right limits kept at the
 /// jumps (which occur only at multiples of the delay). Error O(h²) between jumps.
+/// Most samples of a delay-loop step response (two `f64` per sample: 160 MB at the limit). The grid has
+/// at least 200 samples per dead time, so this bounds the ratio of the run length to the dead time.
+pub const MAX_DELAY_STEP_SAMPLES: usize = 10_000_000;
+
 fn delay_loop_step(
     l0: &Tf,
     delay: f64,
@@ -539,7 +561,17 @@ fn delay_loop_step(
 ) -> Result<(Vec<f64>, Vec<f64>), ControlError> {
     let per_delay = ((n as f64 * delay / t_end).ceil() as usize).max(200);
     let h = delay / per_delay as f64;
-    let steps = (t_end / h).ceil() as usize;
+    let steps_f = (t_end / h).ceil();
+    if steps_f.is_nan() || steps_f > MAX_DELAY_STEP_SAMPLES as f64 {
+        return Err(ControlError::Numerical {
+            what: "step response".into(),
+            reason: format!(
+                "it needs {steps_f:.3e} samples (time constant / dead time ratio too large; at most \
+                 {MAX_DELAY_STEP_SAMPLES} samples, about 200 per dead time)"
+            ),
+        });
+    }
+    let steps = steps_f as usize;
     let ss = l0.state_space()?;
     let (phi, g0, g1) = ss.foh(h)?;
     let c = ss.c.row(0).transpose();

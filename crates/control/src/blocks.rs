@@ -172,6 +172,20 @@ impl TfBlock {
     /// Discretise `tf` with period `ts` (s) by `method`. The transfer function must be proper.
     pub fn new(tf: &Tf, ts: f64, method: Discretisation) -> Result<TfBlock, ControlError> {
         let ss = tf.discretise(ts, method)?;
+        let finite =
+            ss.a.iter()
+                .chain(ss.b.iter())
+                .chain(ss.c.iter())
+                .all(|v| v.is_finite());
+        if !(finite && ss.d.is_finite()) {
+            return Err(ControlError::Numerical {
+                what: "discretisation".into(),
+                reason: format!(
+                    "the discrete coefficients at ts = {ts} s are not finite (a time constant far \
+                     below the sample time?)"
+                ),
+            });
+        }
         let n = ss.b.len();
         Ok(TfBlock {
             ss,

@@ -112,6 +112,14 @@ pub enum ControlError {
         /// By how much (`a_i'x - b_i`).
         violation: f64,
     },
+    /// QP: a constraint blocks the step while as many constraints as variables are active.
+    #[error(
+        "the QP is degenerate: a further constraint blocks with {active} already active (conflicting bounds?)"
+    )]
+    QpDegenerate {
+        /// Active constraints (the number of variables).
+        active: usize,
+    },
     /// QP: no optimum within the iteration limit (cycling on a degenerate problem).
     #[error("the QP active-set method did not converge in {iterations} iterations")]
     QpIterationLimit {

@@ -14,6 +14,10 @@ use crate::tf::{Discretisation, Tf};
 use crate::ControlError;
 use nalgebra::Complex;
 
+/// Highest IMC filter order n and plant denominator degree: the analysis finds the roots of the closed
+/// loop (degree about n + deg G), and the eigenvalue iteration has no bound beyond that size.
+pub const MAX_FILTER_ORDER: usize = 20;
+
 /// The ideal-PID-times-filter form `Gc = kc (1 + 1/(ti s) + td s) / (tf s + 1)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PidEquivalent {
@@ -149,6 +153,16 @@ impl ImcDesign {
         let rel = plant.den.degree() as i64 - n_minus.degree() as i64;
         let need = rel.max(1) as usize;
         let n = order.unwrap_or(need);
+        if n > MAX_FILTER_ORDER || plant.den.degree() > MAX_FILTER_ORDER {
+            return Err(ControlError::param(
+                "order",
+                n as f64,
+                format!(
+                    "the filter order and the plant's degree must be at most {MAX_FILTER_ORDER} \
+                     (the closed loop's roots are computed)"
+                ),
+            ));
+        }
         if n < need {
             return Err(ControlError::param(
                 "order",

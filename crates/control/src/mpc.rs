@@ -37,7 +37,7 @@ mod tests;
 
 use condense::{constraint_rows, Prediction, Row};
 use config::config;
-pub use config::{MpcConfig, ObserverWeights, SoftOutputBounds};
+pub use config::{MpcConfig, ObserverWeights, SoftOutputBounds, MAX_HORIZON};
 pub use model::StateSpace;
 use nalgebra::{DMatrix, DVector};
 use observer::kalman_gain;

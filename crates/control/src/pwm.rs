@@ -141,12 +141,23 @@ pub struct CarrierPwm {
     next_min: f64,
 }
 
+/// Most carrier periods per sample period accepted by [`CarrierPwm::new`]: the crossings of every
+/// period inside a sample are resolved one by one.
+pub const MAX_PERIODS_PER_SAMPLE: f64 = 1000.0;
+
 impl CarrierPwm {
     /// Build a modulator of `kind` with carrier frequency `fc` (Hz); `ts` (s) is used only by the
     /// [`MultiBlock`] interface.
     pub fn new(kind: PwmKind, fc: f64, ts: f64) -> Result<CarrierPwm, ControlError> {
         check_pos("fc", fc)?;
         check_ts(ts)?;
+        if fc * ts > MAX_PERIODS_PER_SAMPLE {
+            return Err(ControlError::param(
+                "fc",
+                fc,
+                "more than 1000 carrier periods per sample (MAX_PERIODS_PER_SAMPLE)",
+            ));
+        }
         let full = |sign: f64, phase: f64| Comparator {
             sign,
             offset: -1.0,

@@ -189,6 +189,22 @@ impl Plant for ConicalTanks {
     }
 }
 
+/// Longest plant transport delay, integration steps (`fopdt.theta_s`, `nonlinear.delay_s` over
+/// `scenario.dt_s`): the delay line holds one `f64` per step, 80 MB at the limit.
+pub const MAX_DELAY_STEPS: usize = 10_000_000;
+
+/// A delay as a whole number of integration steps, at most [`MAX_DELAY_STEPS`].
+fn delay_steps(key: &str, t: f64, dt: f64) -> Result<usize, Error> {
+    let n = whole_steps(key, t, dt)?;
+    if n > MAX_DELAY_STEPS {
+        return Err(cfg_err(
+            key,
+            format!("{t} s is {n} integration steps; at most {MAX_DELAY_STEPS} are allowed"),
+        ));
+    }
+    Ok(n)
+}
+
 pub(super) fn whole_steps(key: &str, t: f64, dt: f64) -> Result<usize, Error> {
     let n = (t / dt).round();
     if !(t.is_finite() && t >= 0.0) || (n * dt - t).abs() > 1e-9 * t.max(1.0) {
@@ -209,7 +225,7 @@ pub(super) fn build_plant(case: &TankCase) -> Result<(Box<dyn Plant>, f64), Erro
             if !(f.tau_s > 0.0 && f.k.is_finite() && f.k != 0.0) {
                 return Err(cfg_err("fopdt", "need k != 0 and tau_s > 0"));
             }
-            let nd = whole_steps("fopdt.theta_s", f.theta_s, dt)?;
+            let nd = delay_steps("fopdt.theta_s", f.theta_s, dt)?;
             let p = FopdtPlant {
                 y: 0.0,
                 a: (-dt / f.tau_s).exp(),
@@ -252,7 +268,7 @@ pub(super) fn build_plant(case: &TankCase) -> Result<(Box<dyn Plant>, f64), Erro
                     "geometry and flow coefficients must be positive (q2 >= 0)",
                 ));
             }
-            let nd = whole_steps("nonlinear.delay_s", p.delay_s, dt)?;
+            let nd = delay_steps("nonlinear.delay_s", p.delay_s, dt)?;
             let h =
                 ConicalTanks::steady_state(&p, sc.valve_percent, [sc.level_cm, sc.level_cm * 1.75])
                     .ok_or_else(|| {

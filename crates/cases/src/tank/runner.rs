@@ -43,6 +43,10 @@ pub struct TankResult {
     pub designs: Designs,
 }
 
+/// Highest operating level and set point, cm (ten times the source's 70 cm tanks, far above any
+/// meaningful level; beyond it the MPC's QP is badly scaled).
+pub const MAX_LEVEL_CM: f64 = 1000.0;
+
 fn check_scenario(case: &TankCase) -> Result<(), Error> {
     let sc = &case.scenario;
     if !(sc.dt_s.is_finite() && sc.dt_s > 0.0) {
@@ -74,6 +78,29 @@ fn check_scenario(case: &TankCase) -> Result<(), Error> {
         return Err(cfg_err(
             "mpc.valve_max_percent",
             "the MPC valve bounds must lie within the physical travel",
+        ));
+    }
+    for (key, v) in [
+        ("scenario.level_cm", sc.level_cm),
+        ("scenario.setpoint_cm", sc.setpoint_cm),
+    ] {
+        if !(v.is_finite() && v > 0.0 && v <= MAX_LEVEL_CM) {
+            return Err(cfg_err(
+                key,
+                format!("{v} cm: must be a level above 0 and at most {MAX_LEVEL_CM} cm"),
+            ));
+        }
+    }
+    let soft = ms.level_soft_max_cm;
+    if (soft > 0.0 || !soft.is_finite())
+        && !(ms.level_soft_max_cm.is_finite() && ms.level_soft_max_cm > sc.setpoint_cm)
+    {
+        return Err(cfg_err(
+            "mpc.level_soft_max_cm",
+            format!(
+                "{} cm: must be 0 (none) or above scenario.setpoint_cm = {} cm",
+                ms.level_soft_max_cm, sc.setpoint_cm
+            ),
         ));
     }
     if (sc.setpoint_cm - sc.level_cm).abs() < 1e-9 {

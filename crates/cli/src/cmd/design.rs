@@ -119,7 +119,7 @@ pub fn run(d: Design) -> CmdResult {
                 ImcPidFormArg::Pid => ImcPidForm::Pid,
                 ImcPidFormArg::PidFilter => ImcPidForm::PidFilter,
             };
-            let r = design_imc_pid(f.k, f.tau, f.theta, a.lambda, form).map_err(bad)?;
+            let r = design_imc_pid(f.k, f.tau, f.theta, a.lambda, form).map_err(fopdt_bad)?;
             let title = format!(
                 "IMC-PID ({:?}) for {} e^(-{} s)/({} s + 1), lambda = {} s",
                 a.form,
@@ -136,7 +136,7 @@ pub fn run(d: Design) -> CmdResult {
                 CohenCoonFormArg::Pi => CohenCoonForm::Pi,
                 CohenCoonFormArg::Pid => CohenCoonForm::Pid,
             };
-            let r = design_cohen_coon(f.k, f.tau, f.theta, form).map_err(bad)?;
+            let r = design_cohen_coon(f.k, f.tau, f.theta, form).map_err(fopdt_bad)?;
             let title = format!(
                 "Cohen-Coon ({:?}) for {} e^(-{} s)/({} s + 1)",
                 a.form,
@@ -146,6 +146,14 @@ pub fn run(d: Design) -> CmdResult {
             );
             emit(&title, &r, f.json, Map::new())
         }
+    }
+}
+
+/// A design error of the FOPDT commands, naming `--tau`/`--theta` for a grid refused as too large.
+fn fopdt_bad(e: ControlError) -> Exit {
+    match e {
+        ControlError::Numerical { .. } => Exit::bad_input(format!("--tau/--theta: {e}")),
+        e => Exit::bad_input(e),
     }
 }
 
@@ -182,7 +190,8 @@ fn run_imc(a: ImcArgs) -> CmdResult {
         return Err(Exit::bad_input("--plant-den: the denominator is all zeros"));
     }
     let plant = Tf::new(&num, &den).map_err(bad)?;
-    let (d, r) = design_imc(&plant, a.delay, a.lambda, a.order).map_err(bad)?;
+    let (d, r) = design_imc(&plant, a.delay, a.lambda, a.order)
+        .map_err(|e| Exit::bad_input(format!("--order/--delay/--plant-den: {e}")))?;
     if let Some(p) = &a.bode {
         draw_bode(p, &r.response).map_err(Exit::failed)?;
     }

@@ -16,6 +16,10 @@ use std::process::ExitCode;
 use std::sync::Mutex;
 use std::time::Instant;
 
+/// Start of the partial table's first line, which records the sweep's `--set` values (space-separated)
+/// so that `--resume` refuses rows computed with other fixed values.
+const SET_MARK: &str = "# emt sweep --set: ";
+
 /// Arguments of `emt sweep`.
 #[derive(clap::Args, Debug)]
 #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
@@ -112,9 +116,36 @@ pub fn run(args: Args) -> CmdResult {
         .filter(|i| shard.is_none_or(|s| s.contains(*i)))
         .collect();
     let mut done: Vec<Option<RunRow>> = vec![None; grid.len()];
+    // The fixed overrides, recorded on the first line of the partial table and checked by --resume.
+    let fixed = args.set.join(" ");
     if args.resume {
         for p in [&final_path, &partial_path] {
-            if let Ok(text) = std::fs::read_to_string(p) {
+            let text = match std::fs::read_to_string(p) {
+                Ok(text) => Some(text),
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+                // Not UTF-8 or unreadable: refuse rather than silently rerun everything.
+                Err(e) => {
+                    return Err(Exit::bad_input(format!(
+                        "{}: cannot resume from this table: {e}",
+                        p.display()
+                    )))
+                }
+            };
+            if let Some(text) = text {
+                let text = match text.strip_prefix(SET_MARK) {
+                    Some(rest) => {
+                        let (line, table) = rest.split_once('\n').unwrap_or((rest, ""));
+                        if line != fixed {
+                            return Err(Exit::bad_input(format!(
+                                "{}: computed with --set `{line}`, not `{fixed}`: rerun without \
+                                 --resume (or with the same --set values)",
+                                p.display()
+                            )));
+                        }
+                        table.to_string()
+                    }
+                    None => text,
+                };
                 let rows = sweep::from_csv(&p.display().to_string(), &keys, &text)
                     .map_err(Exit::bad_input)?;
                 for r in rows {
@@ -164,7 +195,7 @@ pub fn run(args: Args) -> CmdResult {
             let rows: Vec<RunRow> = mine.iter().filter_map(|&j| st[j].clone()).collect();
             if let Err(e) = emt_analysis::atomic::write_atomic(
                 &partial_path,
-                sweep::to_csv(&keys, &rows).as_bytes(),
+                format!("{SET_MARK}{fixed}\n{}", sweep::to_csv(&keys, &rows)).as_bytes(),
             ) {
                 *write_error.lock().unwrap_or_else(|p| p.into_inner()) =
                     Some(format!("{}: {e}", partial_path.display()));
@@ -447,6 +478,21 @@ fn merge(dir: &Path) -> CmdResult {
         keys = Some(k);
     }
     let keys = keys.unwrap_or_default();
+    // Every run of the grid is in exactly one shard: a parameter point seen twice means a shard was
+    // copied under another name (its rows would be doubled and the real shard's missing).
+    let mut seen = std::collections::HashSet::new();
+    for ((_, _, p), t) in shards.iter().zip(&tables) {
+        for r in t {
+            if !seen.insert(r.params.clone()) {
+                return Err(Exit::bad_input(format!(
+                    "{}: the run {} = {:?} is also in another shard (the same shard twice?)",
+                    p.display(),
+                    keys.join(","),
+                    r.params
+                )));
+            }
+        }
+    }
     let total: usize = tables.iter().map(Vec::len).sum();
     // Shard k (1-based) holds grid runs k-1, k-1+n, ...: interleave them back into grid order.
     let mut rows = Vec::with_capacity(total);

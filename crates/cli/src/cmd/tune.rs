@@ -22,6 +22,12 @@ pub enum Index {
     Itae,
 }
 
+/// Largest swarm (`--particles`).
+pub const MAX_PARTICLES: usize = 10_000;
+/// Most swarm iterations (`--iterations`); with [`MAX_PARTICLES`] the simulation count stays far
+/// below 2^64.
+pub const MAX_ITERATIONS: usize = 100_000;
+
 /// Arguments of `emt tune`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -94,6 +100,18 @@ pub fn run(args: Args) -> CmdResult {
         return Err(Exit::bad_input(
             "--particles and --iterations must be at least 1",
         ));
+    }
+    if args.particles > MAX_PARTICLES {
+        return Err(Exit::bad_input(format!(
+            "--particles: {} is more than {MAX_PARTICLES}",
+            args.particles
+        )));
+    }
+    if args.iterations > MAX_ITERATIONS {
+        return Err(Exit::bad_input(format!(
+            "--iterations: {} is more than {MAX_ITERATIONS}",
+            args.iterations
+        )));
     }
     let (pool, jobs) = super::sweep::pool(args.jobs)?;
     let base = emt_cases::case::load(&args.case)

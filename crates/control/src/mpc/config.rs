@@ -60,6 +60,10 @@ pub struct MpcConfig {
     pub observer: ObserverWeights,
 }
 
+/// Longest prediction horizon P, samples: the condensed prediction matrix grows as P^2 (P = 1000 with one
+/// output and M = P: 8 MB, and the QP's work with it).
+pub const MAX_HORIZON: usize = 1000;
+
 impl MpcConfig {
     /// A single-input single-output configuration with no constraints.
     pub fn siso(prediction_horizon: usize, control_horizon: usize, move_weight: f64) -> Self {
@@ -94,6 +98,12 @@ impl MpcConfig {
         let (p, m) = (cfg.prediction_horizon, cfg.control_horizon);
         if p == 0 {
             return Err(config("prediction_horizon", "must be at least 1"));
+        }
+        if p > MAX_HORIZON {
+            return Err(config(
+                "prediction_horizon",
+                format!("must be at most {MAX_HORIZON} samples, got {p}"),
+            ));
         }
         if m == 0 || m > p {
             return Err(config(

@@ -269,6 +269,10 @@ impl DenseQp {
                 *xi += alpha * pi;
             }
             if blocking != usize::MAX {
+                if self.work.len() >= n {
+                    // n independent constraints already fix x: a further blocking one is degenerate.
+                    return Err(ControlError::QpDegenerate { active: n });
+                }
                 self.work.push(blocking);
                 self.in_work[blocking] = true;
             }
