@@ -372,6 +372,13 @@ fn sigint_stops_a_sweep_and_resume_finishes_it() {
         "an interrupted sweep has no final table"
     );
     let before = std::fs::read_to_string(&partial).unwrap();
+    // the first line records the fixed values (`# emt sweep --set: ...`), then the header and rows
+    assert!(before.starts_with("# emt sweep --set: "), "{before}");
+    let before: String = before
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| format!("{l}\n"))
+        .collect();
     let done = before.lines().count() - 1;
     assert!((1..6).contains(&done), "{done} runs done before SIGINT");
     assert!(temp_files(&dir).is_empty(), "{:?}", listing(&dir));
@@ -436,4 +443,57 @@ fn sigint_stops_a_tune_with_the_best_point_so_far() {
         "{err}"
     );
     assert!(listing(&dir).is_empty(), "{:?}", listing(&dir));
+}
+
+/// An output path that is the netlist or a file it includes is refused before anything is written
+/// (exit 2), for CSV and for COMTRADE's `.dat` beside the `.cfg`; the inputs are left as they were
+/// (issue 25: `emt sim net.csv -o net.csv` replaced the netlist with the waveforms and exited 0).
+#[test]
+fn an_output_that_is_an_input_is_refused_and_the_input_kept() {
+    let dir = scratch("faults-output-is-input");
+    let top = "output is input\n.include parts.csv\nV1 a 0 SIN(0 1 50)\n.tran 1u 100u\n.end\n";
+    let parts = "R1 a b 1\nL1 b 0 1m\n";
+    let write = || {
+        std::fs::write(dir.join("net.csv"), top).unwrap();
+        std::fs::write(dir.join("parts.csv"), parts).unwrap();
+        std::fs::write(dir.join("parts.dat"), parts).unwrap();
+    };
+    // the netlist itself, an included file, and a .dat that is an input (as parts.dat)
+    for (net, out) in [
+        ("net.csv", "net.csv"),
+        ("net.csv", "parts.csv"),
+        ("parts_top.csv", "parts.cfg"),
+    ] {
+        write();
+        if net == "parts_top.csv" {
+            std::fs::write(dir.join(net), top.replace("parts.csv", "parts.dat")).unwrap();
+        }
+        let mut c = emt();
+        c.current_dir(&dir).args(["sim", net, "-o", out]);
+        let o = run(c);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{net} -o {out}: {err}");
+        assert!(err.contains("is the input"), "{err}");
+        assert_eq!(
+            std::fs::read_to_string(dir.join("parts.csv")).unwrap(),
+            parts
+        );
+        assert_eq!(
+            std::fs::read_to_string(dir.join("parts.dat")).unwrap(),
+            parts
+        );
+        assert_eq!(
+            std::fs::read_to_string(dir.join(net)).unwrap(),
+            if net == "net.csv" {
+                top.to_string()
+            } else {
+                top.replace("parts.csv", "parts.dat")
+            }
+        );
+    }
+    // another output name in the same folder still works
+    let mut c = emt();
+    c.current_dir(&dir).args(["sim", "net.csv", "-o", "w.csv"]);
+    let o = run(c);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }

@@ -19,6 +19,12 @@ fn sweep(dir: &Path, params: &[&str], extra: &[&str]) -> Command {
 /// The table without the wall-time column (the only column allowed to differ between runs).
 fn table(path: &Path) -> Vec<String> {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    // a partial table starts with the `# emt sweep --set: ...` record of its fixed values
+    let text: String = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| format!("{l}\n"))
+        .collect();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().expect("header").split(',').collect();
     let wall = header

@@ -315,6 +315,44 @@ fn select_probes(args: &Args, nl: &Netlist) -> Result<Vec<(String, ProbeWhat)>, 
     }
 }
 
+/// Refuse (exit 2, before anything is written) an output that is the netlist or a file it includes:
+/// `emt sim net.cir -o net.cir` would otherwise replace the input with the waveforms.
+fn refuse_overwriting_inputs(
+    out: &Path,
+    format: FileFormat,
+    netlist: &Path,
+    nl: &Netlist,
+) -> Result<(), Exit> {
+    let mut outputs = vec![out.to_path_buf()];
+    if format == FileFormat::Comtrade {
+        outputs.push(emt_analysis::comtrade::dat_path(out));
+    }
+    let mut inputs: Vec<PathBuf> = vec![netlist.to_path_buf()];
+    for e in &nl.elements {
+        let f = Path::new(&*e.span.file);
+        if !inputs.iter().any(|p| p == f) {
+            inputs.push(f.to_path_buf());
+        }
+    }
+    let inputs: Vec<(PathBuf, PathBuf)> = inputs
+        .into_iter()
+        .filter_map(|p| std::fs::canonicalize(&p).ok().map(|c| (p, c)))
+        .collect();
+    for o in &outputs {
+        let Ok(co) = std::fs::canonicalize(o) else {
+            continue; // not there yet: it cannot be an input
+        };
+        if let Some((p, _)) = inputs.iter().find(|(_, c)| *c == co) {
+            return Err(Exit::bad_input(format!(
+                "output `{}` is the input `{}`: refusing to overwrite it",
+                o.display(),
+                p.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// A core build error with where it points: the element's file:line:col when it names one of the
 /// netlist's elements, else the netlist file.
 fn core_error_at(nl: &Netlist, file: &Path, e: &emt_core::CoreError) -> String {
@@ -504,6 +542,7 @@ pub fn run(args: Args) -> CmdResult {
                     path.display()
                 ))
             })?;
+            refuse_overwriting_inputs(path, format, &args.netlist, nl)?;
             to_file(&mut prepared, path, format, &probes)?
         }
     };
