@@ -42,7 +42,11 @@ impl Sizer {
     fn stmt<'a>(&mut self, s: &'a Stmt, env: &[Defs<'a>], depth: usize) -> Option<u64> {
         match s {
             Stmt::Elem(e) => match &e.syn {
-                ElemSyn::X { subckt, .. } => self.instance(&subckt.name, env, depth),
+                // the instance itself counts too: a tree of instances whose leaves are unknown
+                // (or too deep) would otherwise be expanded, node by node, without a limit
+                ElemSyn::X { subckt, .. } => {
+                    self.instance(&subckt.name, env, depth)?.checked_add(1)
+                }
                 _ => Some(1),
             },
             Stmt::If(branches) => {
@@ -110,7 +114,7 @@ impl Elab<'_> {
                         &span,
                         format!(
                             "the circuit expands to more than limit MAX_ELEMENTS = \
-                             {MAX_ELEMENTS} elements ({what})"
+                             {MAX_ELEMENTS} elements and instances ({what})"
                         ),
                     );
                     return false;
