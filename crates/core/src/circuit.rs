@@ -3,8 +3,8 @@
 use std::collections::HashMap;
 
 use crate::{
-    Connection, CoreError, DiodeModel, ElementId, NodeId, SwitchModel, ThreePhaseWinding,
-    VSwitchModel, Waveform, Winding,
+    Connection, CoreError, DiodeModel, ElementId, LineModel, NodeId, SwitchModel,
+    ThreePhaseWinding, VSwitchModel, Waveform, Winding,
 };
 
 /// What an element is; the parameters as given to the builder.
@@ -91,6 +91,14 @@ pub enum ElementKind {
         lm: f64,
         mid: NodeId,
     },
+    /// Distributed-parameter line (Bergeron model) of `model.conductors()` conductors: end 1's
+    /// conductors `ends[0]` against its reference node `refs[0]`, end 2's `ends[1]` against
+    /// `refs[1]` (conductor k of end 1 runs to conductor k of end 2).
+    Line {
+        ends: [Vec<NodeId>; 2],
+        refs: [NodeId; 2],
+        model: LineModel,
+    },
 }
 
 impl ElementKind {
@@ -133,6 +141,11 @@ impl ElementKind {
                 v.push(mid.index());
                 v
             }
+            Self::Line { ends, refs, .. } => ends
+                .iter()
+                .zip(refs)
+                .flat_map(|(e, r)| e.iter().flat_map(move |n| [n.index(), r.index()]))
+                .collect(),
             Self::Coupling { .. } => vec![],
         }
     }
@@ -577,6 +590,68 @@ impl Circuit {
                 emitter,
                 sw,
                 d,
+            },
+        )
+    }
+
+    /// Distributed-parameter line (Bergeron model, [`LineModel`]): conductor k runs from
+    /// `end1[k]` to `end2[k]`, each end's voltages taken against its reference node (`ref1`,
+    /// `ref2`: ground for an overhead line, a SPICE `T` line's second and fourth nodes). Every
+    /// mode needs `zc > 0`, `tau > 0`, `r >= 0` (finite), the transformation must be invertible,
+    /// and no conductor may be its end's reference (a shorted port). The travel times are checked
+    /// against the time step when the simulation is built (at least one step).
+    pub fn add_line(
+        &mut self,
+        name: &str,
+        (end1, ref1): (&[NodeId], NodeId),
+        (end2, ref2): (&[NodeId], NodeId),
+        model: LineModel,
+    ) -> Result<ElementId, CoreError> {
+        let n = model.conductors();
+        let wrong = |reason: String| CoreError::WrongElement {
+            element: name.to_string(),
+            reason,
+        };
+        if n == 0 || end1.len() != n || end2.len() != n || model.ti.len() != n * n {
+            return Err(wrong(format!(
+                "a line of {n} modes needs {n} conductors at each end and a {n} x {n} \
+                 transformation, got {} and {} conductors and {} entries",
+                end1.len(),
+                end2.len(),
+                model.ti.len()
+            )));
+        }
+        for &nd in end1.iter().chain(end2).chain([&ref1, &ref2]) {
+            self.check_node(nd)?;
+        }
+        for m in &model.modes {
+            check_pos(name, "surge impedance", m.zc)?;
+            check_pos(name, "travel time", m.tau)?;
+            check_nonneg(name, "series resistance", m.r)?;
+        }
+        for &t in &model.ti {
+            check_finite(name, "transformation entry", t)?;
+        }
+        if crate::sim::dense::invert(n, &model.ti).is_none() {
+            return Err(wrong("the modal transformation matrix is singular".into()));
+        }
+        for (e, (nodes, r)) in [(end1, ref1), (end2, ref2)].into_iter().enumerate() {
+            if let Some(k) = nodes.iter().position(|&nd| nd == r) {
+                return Err(wrong(format!(
+                    "port {} is shorted: conductor {} of end {} is its reference node `{}`",
+                    2 * e + 1,
+                    k + 1,
+                    e + 1,
+                    self.node_names[r.index()]
+                )));
+            }
+        }
+        self.push(
+            name,
+            ElementKind::Line {
+                ends: [end1.to_vec(), end2.to_vec()],
+                refs: [ref1, ref2],
+                model,
             },
         )
     }

@@ -54,6 +54,20 @@ pub enum CoreError {
         /// Names of the nodes (or branch unknowns) where the pivot vanished.
         nodes: Vec<String>,
     },
+    /// A line mode's travel time is shorter than one time step (a Bergeron line cannot
+    /// represent it).
+    #[error(
+        "line `{element}`: travel time {tau:e} s is shorter than the time step {dt:e} s; \
+         use a pi-section (or a smaller step)"
+    )]
+    LineTooShort {
+        /// Element name.
+        element: String,
+        /// The mode's travel time, s.
+        tau: f64,
+        /// The time step, s.
+        dt: f64,
+    },
     /// A simulation option is out of range.
     #[error("invalid option {what}: {reason}")]
     InvalidOption {

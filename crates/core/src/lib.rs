@@ -16,6 +16,9 @@ pub use circuit::{Circuit, ElementKind};
 pub use control::{ControlIo, Controller, NullSink, Sink, VecSink};
 pub use error::{CoreError, Location, SimError, SinkError};
 pub use ids::{ElementId, NodeId};
-pub use model::{Connection, DiodeModel, SwitchModel, ThreePhaseWinding, VSwitchModel, Winding};
+pub use model::{
+    Connection, DiodeModel, LineMode, LineModel, SwitchModel, ThreePhaseWinding, VSwitchModel,
+    Winding,
+};
 pub use sim::{Damping, PhaseTimes, Probe, RunStats, SimOptions, Simulation, PROFILE_SAMPLE};
 pub use waveform::Waveform;

@@ -102,11 +102,25 @@ fn step_loop_does_not_allocate() {
         .add_voltage_source("VF", k, kf, Waveform::Dc(12.0))
         .unwrap();
     c.add_resistor("RF", kf, g, 50.0).unwrap();
+    // a three-phase line (travel times not multiples of the step: interpolated buffer reads, also
+    // off the grid at the switching instants) from the rectifier's DC node to a resistive load
+    let ends: Vec<NodeId> = (0..3).map(|j| c.node(&format!("ln{j}"))).collect();
+    let model = LineModel::transposed_three_phase(
+        [0.03e-3, 0.9e-6, 12.7e-12],
+        [0.3e-3, 2.8e-6, 8.0e-12],
+        20e3,
+    );
+    c.add_line("TL", (&[k, k, kf], g), (&ends, g), model)
+        .unwrap();
+    for (j, &e) in ends.iter().enumerate() {
+        c.add_resistor(&format!("RLN{j}"), e, g, 100.0).unwrap();
+    }
     let mut sim = Simulation::new(c, SimOptions::new(5e-6)).unwrap();
     sim.add_probe(Probe::Current(vf)).unwrap();
     sim.add_probe(Probe::Voltage(a, b)).unwrap();
     sim.add_probe(Probe::Current(s[0])).unwrap();
     sim.add_probe(Probe::Voltage(k, g)).unwrap();
+    sim.add_probe(Probe::Voltage(ends[2], g)).unwrap();
     let mut ctl = Pwm([s[0], s[1], s[2], s[3]]);
     // warm-up: every switching state is visited and factorised
     sim.run(0.04, &mut [&mut ctl], &mut NullSink).unwrap();

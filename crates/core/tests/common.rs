@@ -58,6 +58,21 @@ impl C {
     pub fn polar(r: f64, th: f64) -> C {
         C(r * th.cos(), r * th.sin())
     }
+    /// The principal square root.
+    pub fn sqrt(self) -> C {
+        C::polar(self.abs().sqrt(), 0.5 * self.arg())
+    }
+    pub fn exp(self) -> C {
+        C::polar(self.0.exp(), self.1)
+    }
+    pub fn cosh(self) -> C {
+        let (a, b) = (self.exp(), C(-self.0, -self.1).exp());
+        C(0.5 * (a.0 + b.0), 0.5 * (a.1 + b.1))
+    }
+    pub fn sinh(self) -> C {
+        let (a, b) = (self.exp(), C(-self.0, -self.1).exp());
+        C(0.5 * (a.0 - b.0), 0.5 * (a.1 - b.1))
+    }
 }
 impl std::ops::Add for C {
     type Output = C;

@@ -5,6 +5,7 @@
 pub(crate) mod branch;
 pub(crate) mod capacitor;
 pub(crate) mod coupled;
+pub(crate) mod line;
 pub(crate) mod source;
 pub(crate) mod supernode;
 pub(crate) mod switch;
@@ -37,6 +38,9 @@ pub(crate) enum Cur {
     },
     /// Switching device `k` of [`switch::Switches`].
     Sw(u32),
+    /// Port `k` of the lines ([`line::Lines`]): the current into the line at a conductor, out at
+    /// its end's reference.
+    Line(u32),
 }
 
 /// What an element of the circuit compiled to (for probes, controllers and error messages).
@@ -75,6 +79,13 @@ pub(crate) enum ElemRef {
     },
     /// Switching device `k` (switch or diode).
     Switch(u32),
+    /// A line: its `ports` ports from `port0` in [`line::Lines`] (end 1's conductors, then end 2's).
+    Line {
+        /// First port.
+        port0: u32,
+        /// Number of ports (twice the conductors).
+        ports: u32,
+    },
     /// A transformer: winding 1's series branch `w1` (if `series`), the magnetising resistance
     /// `rm`, and its `m` ports from `grp_off` in the coupled groups.
     Transformer {

@@ -83,6 +83,9 @@ pub enum Probe {
     Current(ElementId),
     /// Current of winding k (0-based) of a transformer, A, into the dotted terminal.
     WindingCurrent(ElementId, usize),
+    /// Current of a line at terminal `k` (0-based: end 1's conductors, then end 2's), A, into the
+    /// line at the conductor (and out at the end's reference). `Current` of a line is terminal 0.
+    LineCurrent(ElementId, usize),
     /// 1 if the switch / diode / IGBT pair conducts, else 0.
     SwitchState(ElementId),
 }
@@ -113,6 +116,11 @@ pub struct RunStats {
     pub solve_critical_path: u64,
     /// Solves (grid steps, half steps of damping and re-solves after switching).
     pub solves: u64,
+    /// Independent subnetworks of the solved system (connected parts of the matrix over every
+    /// switching state; the lines' ends are such cuts: no matrix entries between them).
+    pub subnetworks: u64,
+    /// Unknowns of the largest subnetwork.
+    pub largest_subnetwork: u64,
     /// Where the time went (see [`PhaseTimes`]).
     pub phases: PhaseTimes,
 }
@@ -188,6 +196,16 @@ impl Simulation {
                     _ => Err(CoreError::WrongElement {
                         element: el.name.clone(),
                         reason: format!("no winding {} of a transformer", k + 1),
+                    }),
+                }
+            }
+            Probe::LineCurrent(e, k) => {
+                let el = element(e)?;
+                match &el.kind {
+                    ElementKind::Line { model, .. } if k < 2 * model.conductors() => Ok(()),
+                    _ => Err(CoreError::WrongElement {
+                        element: el.name.clone(),
+                        reason: format!("no terminal {} of a line", k + 1),
                     }),
                 }
             }
@@ -336,6 +354,7 @@ impl Simulation {
                 name: element(e),
                 winding: k + 1,
             },
+            Probe::LineCurrent(e, _) => Location::Element { name: element(e) },
         };
         SimError::NonFinite {
             t: self.eng.t,

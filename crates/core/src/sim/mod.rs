@@ -18,6 +18,7 @@ pub use profile::{PhaseTimes, PROFILE_SAMPLE};
 use crate::elements::branch::{Derived, RlBranches};
 use crate::elements::capacitor::Capacitors;
 use crate::elements::coupled::CoupledGroups;
+use crate::elements::line::Lines;
 use crate::elements::source::{CurrentSource, KnownNodes, MnaBranch, Sources};
 use crate::elements::supernode::Supernodes;
 use crate::elements::switch::Switches;
@@ -70,6 +71,8 @@ pub(crate) struct Engine {
     supernodes: Supernodes,
     /// Switches, diodes and IGBTs.
     switches: Switches,
+    /// Distributed-parameter lines.
+    lines: Lines,
     /// The incidence of the history currents on the solved rows.
     inc: Incidence,
     /// The matrix pattern, values and factorisation cache.

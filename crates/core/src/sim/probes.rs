@@ -44,6 +44,13 @@ impl Engine {
                 Some(ElemRef::KnownSrc { node, sign }) => {
                     ProbePlan::KnownSrc(self.known.pos[*node as usize], *sign)
                 }
+                Some(ElemRef::Line { port0, .. }) => ProbePlan::Current(Cur::Line(*port0), None),
+                _ => ProbePlan::Other(p),
+            },
+            Probe::LineCurrent(e, k) => match self.elem.get(e.index()) {
+                Some(ElemRef::Line { port0, ports }) if k < *ports as usize => {
+                    ProbePlan::Current(Cur::Line(port0 + k as u32), None)
+                }
                 _ => ProbePlan::Other(p),
             },
             _ => ProbePlan::Other(p),
@@ -107,6 +114,7 @@ impl Engine {
             Cur::Mna(k) => x[k as usize],
             Cur::Isrc { src } => self.sources.val[src as usize],
             Cur::Sw(k) => self.switches.current(x, k as usize),
+            Cur::Line(k) => self.lines.current(k as usize, &self.cur.ln_i),
         }
     }
 
@@ -143,6 +151,9 @@ impl Engine {
                 } else {
                     f64::NAN
                 }
+            }
+            Some(ElemRef::Line { port0, ports }) if port < *ports as usize => {
+                self.lines.current(*port0 as usize + port, &self.cur.ln_i)
             }
             _ => f64::NAN,
         }
@@ -188,7 +199,7 @@ impl Engine {
         match p {
             Probe::Voltage(a, b) => self.node_voltage(a) - self.node_voltage(b),
             Probe::Current(e) => self.element_current(e, 0),
-            Probe::WindingCurrent(e, k) => self.element_current(e, k),
+            Probe::WindingCurrent(e, k) | Probe::LineCurrent(e, k) => self.element_current(e, k),
             Probe::SwitchState(e) => f64::from(u8::from(self.switch_state(e))),
         }
     }

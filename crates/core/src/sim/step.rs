@@ -6,6 +6,7 @@ use super::dense::all_finite;
 use super::profile::{PH_ASSEMBLY, PH_SOLVE, PH_SWITCHING, PH_UPDATE};
 use super::state::State;
 use super::{Damping, Engine, Method};
+use crate::elements::line::At;
 use crate::elements::source::{inject_current_sources, inject_mna_sources};
 use crate::elements::{Cur, ElemRef};
 use crate::{Location, SimError};
@@ -22,6 +23,7 @@ impl Engine {
             grp_i,
             ih,
             ih_ok,
+            ..
         } = &mut self.cur;
         let (rl_ih, rest) = ih.split_at_mut(self.inc.ih_cap0);
         let (cap_ih, grp_ih) = rest.split_at_mut(self.inc.ih_grp0 - self.inc.ih_cap0);
@@ -31,8 +33,8 @@ impl Engine {
         *ih_ok = trap;
     }
 
-    /// One solve from `cur` (at time `self.t`-ish) to `t_to`, writing `next`.
-    fn solve(&mut self, t_to: f64, grid: Option<u64>, method: Method) {
+    /// One solve from `cur` (at time `t_cur`) to `t_to`, writing `next`.
+    fn solve(&mut self, t_cur: f64, t_to: f64, grid: Option<u64>, method: Method) {
         self.sources.eval(t_to, grid, self.dt);
         let trap = method == Method::Trap;
         // the history currents of the present state: made by the update phase that produced it
@@ -48,6 +50,7 @@ impl Engine {
         // injections; with none, they stay +0.0 and moving them to the root rows (below) is the
         // identity (the summed rows are never -0.0: each sum starts from +0.0)
         let member_inj = !self.isrc.is_empty() || !self.switches.vf_list.is_empty();
+        // (the lines inject into solved rows only: their members' rows are folded at compile)
         if member_inj {
             inj[nu..].fill(0.0);
         }
@@ -55,6 +58,19 @@ impl Engine {
         inject_current_sources(&self.isrc, val, inj);
         self.switches.inject_vf(inj);
         inject_mna_sources(&self.mna, val, inj);
+        if !self.lines.is_empty() {
+            let at = At {
+                t_to,
+                grid,
+                step: self.step,
+                t_step: self.t,
+                t_cur,
+                x: &self.cur.x,
+                ln_i: &self.cur.ln_i,
+                dt: self.dt,
+            };
+            self.lines.inject(&at, inj);
+        }
         // current-source and forward-voltage injections into supernode members go to the root rows
         if member_inj {
             self.supernodes.fold_rows(inj);
@@ -84,6 +100,7 @@ impl Engine {
         self.caps.update(xn, &ih[ih_cap0..ih_grp0], cap_out, cap_ih);
         self.groups
             .update(xn, &ih[ih_grp0..], &mut next.grp_i, grp_ih);
+        self.lines.update(xn, &mut next.ln_i);
         next.ih_ok = true;
         self.prof.lap(PH_UPDATE);
     }
@@ -111,6 +128,7 @@ impl Engine {
             let t_to = if on_grid { target } else { t_cur + h };
             self.prof.lap(PH_SWITCHING);
             self.solve(
+                t_cur,
                 t_to,
                 if on_grid { Some(self.step + 1) } else { None },
                 method,
@@ -185,6 +203,10 @@ impl Engine {
         self.prof.lap(PH_SWITCHING);
         self.step += 1;
         self.t = target;
+        if !self.lines.is_empty() {
+            self.lines
+                .record(self.step, &self.cur.x, &self.cur.ln_i, false);
+        }
         self.stats.steps += 1;
         if resolves > self.stats.max_resolves_in_step {
             self.stats.max_resolves_in_step = resolves;
@@ -199,6 +221,7 @@ impl Engine {
             && all_finite(&self.cur.rl_i)
             && all_finite(&self.cur.grp_i)
             && all_finite(&self.cur.cap_i)
+            && all_finite(&self.cur.ln_i)
         {
             return Ok(());
         }
@@ -210,11 +233,16 @@ impl Engine {
         } else {
             let i = self.cur.rl_i.iter().position(|v| !v.is_finite());
             let i2 = self.cur.grp_i.iter().position(|v| !v.is_finite());
+            // the line whose modes hold the first non-finite modal current
+            let i3 = (self.cur.ln_i.iter().position(|v| !v.is_finite()))
+                .map(|me| self.lines.mode_line(me / 2));
             self.elem
                 .iter()
                 .position(|e| {
                     matches!(e, ElemRef::Cur(Cur::Rl(k)) if Some(*k as usize) == i)
                         || matches!(e, ElemRef::Cur(Cur::Grp(k)) if Some(*k as usize) == i2)
+                        || matches!(e, ElemRef::Line { port0, .. }
+                            if i3.is_some() && i3 == Some(self.lines.line[*port0 as usize] as usize))
                 })
                 .map(|e| Location::Element {
                     name: self.elem_names[e].clone(),

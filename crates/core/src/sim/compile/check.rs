@@ -43,7 +43,7 @@ fn check_cur(f: &Families<'_>, c: Cur) -> Result<(), (&'static str, f64)> {
             finite("on conductance 1/Ron", f.switches.gon[k], true)?;
             finite("off conductance 1/Roff", f.switches.goff[k], false)
         }
-        Cur::Grp(_) | Cur::Mna(_) | Cur::Isrc { .. } => Ok(()),
+        Cur::Grp(_) | Cur::Mna(_) | Cur::Isrc { .. } | Cur::Line(_) => Ok(()),
     }
 }
 
@@ -66,7 +66,11 @@ pub(super) fn check_stamps(
                 let w = if *series { check_cur(f, *w1) } else { Ok(()) };
                 w.and_then(|()| rm.map_or(Ok(()), |r| check_cur(f, r)))
             }
-            ElemRef::None | ElemRef::KnownSrc { .. } | ElemRef::OffSrc { .. } => Ok(()),
+            // a line's conductances are checked by its compile
+            ElemRef::None
+            | ElemRef::KnownSrc { .. }
+            | ElemRef::OffSrc { .. }
+            | ElemRef::Line { .. } => Ok(()),
         };
         if let Err((what, value)) = r {
             return Err(CoreError::InvalidValue {

@@ -5,6 +5,7 @@
 use crate::elements::branch::RlBranches;
 use crate::elements::capacitor::Capacitors;
 use crate::elements::coupled::CoupledGroups;
+use crate::elements::line::Lines;
 use crate::elements::supernode::Member;
 use crate::elements::switch::Switches;
 use crate::elements::{Cur, ElemRef};
@@ -125,6 +126,8 @@ pub(crate) struct Families<'a> {
     pub groups: &'a CoupledGroups,
     /// Switching devices.
     pub switches: &'a Switches,
+    /// Lines.
+    pub lines: &'a Lines,
 }
 
 /// The terminals (MNA indices) of the branch currents of `elem` in element order (`src_nodes`
@@ -147,6 +150,7 @@ pub(crate) fn for_each_terminal(
                     Cur::Grp(k) => (groups.pa[k as usize], groups.pb[k as usize]),
                     Cur::Mna(_) | Cur::Isrc { .. } => src_nodes(ei),
                     Cur::Sw(k) => (sw.a[k as usize], sw.b[k as usize]),
+                    Cur::Line(k) => (f.lines.a[k as usize], f.lines.b[k as usize]),
                 };
                 add(a, *cu, 1.0);
                 add(b, *cu, -1.0);
@@ -183,6 +187,12 @@ pub(crate) fn for_each_terminal(
                     let k = grp_off + p;
                     add(groups.pa[k as usize], Cur::Grp(k), 1.0);
                     add(groups.pb[k as usize], Cur::Grp(k), -1.0);
+                }
+            }
+            ElemRef::Line { port0, ports } => {
+                for k in *port0..port0 + ports {
+                    add(f.lines.a[k as usize], Cur::Line(k), 1.0);
+                    add(f.lines.b[k as usize], Cur::Line(k), -1.0);
                 }
             }
             _ => {}

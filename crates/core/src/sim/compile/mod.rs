@@ -17,6 +17,7 @@ use crate::circuit::ElementKind;
 use crate::elements::branch::{compile_resistor, Derived, RlBranches};
 use crate::elements::capacitor::Capacitors;
 use crate::elements::coupled::{self, CoupledGroups, GroupSpec, TransformerSpec};
+use crate::elements::line::Lines;
 use crate::elements::source::{compile_mna_source, CurrentSource, KnownNodes, MnaBranch, Sources};
 use crate::elements::supernode::Supernodes;
 use crate::elements::switch::Switches;
@@ -36,6 +37,8 @@ struct Compiled {
     caps: Capacitors,
     /// Switching devices.
     switches: Switches,
+    /// Lines.
+    lines: Lines,
     /// MNA voltage sources.
     mna: Vec<MnaBranch>,
     /// Current sources.
@@ -85,13 +88,14 @@ fn compile_elements(
     (coupled, merged): (&[bool], &[bool]),
     st: &mut Stamper,
     dt: f64,
-) -> Compiled {
+) -> Result<Compiled, CoreError> {
     let elems = &c.elements;
     let m = |n: NodeId| num.node_map[n.index()];
     let mut f = Compiled {
         rl: RlBranches::default(),
         caps: Capacitors::default(),
         switches: Switches::default(),
+        lines: Lines::default(),
         mna: Vec::new(),
         isrc: Vec::new(),
         specs: Vec::new(),
@@ -166,9 +170,18 @@ fn compile_elements(
                 };
                 coupled::compile_transformer(t, m, (st, &mut f.rl, &mut f.specs), dt)
             }
+            ElementKind::Line { ends, refs, model } => {
+                let ports: Vec<(u32, u32)> = ends
+                    .iter()
+                    .zip(refs)
+                    .flat_map(|(e, r)| e.iter().map(move |n| (m(*n), m(*r))))
+                    .collect();
+                f.lines
+                    .compile(st, (&e.name, model), &ports, |i| num.solved_row(i), dt)?
+            }
         };
     }
-    f
+    Ok(f)
 }
 
 /// The merged chains as single branches (after the element pass), their members' `elem` entries
@@ -322,6 +335,23 @@ fn source_incidence(
     (known, supernodes)
 }
 
+/// The connected parts of the solved block of `p` (entries of every switching state): their
+/// number and the size of the largest.
+fn subnetworks(p: &crate::solver::Pattern) -> (u64, u64) {
+    let mut uf = crate::sim::dense::Uf::new(p.n);
+    for c in 0..p.n {
+        for &r in &p.row_idx[p.col_ptr[c]..p.col_ptr[c + 1]] {
+            uf.union(r, c);
+        }
+    }
+    let mut size = vec![0u64; p.n];
+    for i in 0..p.n {
+        size[uf.find(i)] += 1;
+    }
+    let count = size.iter().filter(|&&s| s > 0).count() as u64;
+    (count, size.iter().copied().max().unwrap_or(0))
+}
+
 impl Engine {
     /// Compile circuit `c` with options `opts`: the passes in order, then the initial state and a
     /// first factorisation (which catches singular circuits at build time).
@@ -344,7 +374,7 @@ impl Engine {
             (&cp.coupled, &cp.merged),
             &mut st,
             dt,
-        );
+        )?;
         let mut derived: Vec<Option<Derived>> = vec![None; c.node_names.len()];
         let chain_curs = compile_chains(
             &cp.chains,
@@ -376,6 +406,7 @@ impl Engine {
             caps: &f.caps,
             groups: &groups,
             switches: &f.switches,
+            lines: &f.lines,
         };
         let (known, supernodes) = source_incidence(
             c,
@@ -384,6 +415,7 @@ impl Engine {
             (&chain_curs, &auto_ground),
         );
         let inc = Incidence::new(nu, ng, &supernodes.members, (&f.rl, &f.caps, &groups));
+        let (subnetworks, largest_subnetwork) = subnetworks(&pattern);
         let ntot = ng + 1;
         let state = State {
             x: vec![0.0; ntot],
@@ -391,6 +423,7 @@ impl Engine {
             cap_i: vec![0.0; f.caps.len()],
             cap_v: f.caps.ic.clone(),
             grp_i: groups.ic.clone(),
+            ln_i: vec![0.0; f.lines.mode_ends()],
             ih: vec![0.0; f.rl.len() + f.caps.len() + groups.ports()],
             ih_ok: false,
         };
@@ -418,6 +451,7 @@ impl Engine {
             isrc: f.isrc,
             supernodes,
             switches: f.switches,
+            lines: f.lines,
             inc,
             next: state.clone(),
             tmp: state.clone(),
@@ -426,7 +460,11 @@ impl Engine {
             ysc: vec![0.0; nu],
             elem: f.elem,
             ctrl_err: None,
-            stats: RunStats::default(),
+            stats: RunStats {
+                subnetworks,
+                largest_subnetwork,
+                ..RunStats::default()
+            },
             prof: Prof::new(profile),
             started: false,
         };
@@ -439,6 +477,7 @@ impl Engine {
         self.sources.eval(0.0, Some(0), self.dt);
         self.known.set(&self.sources.val, &mut self.cur.x);
         self.supernodes.init(&self.sources.val, &mut self.cur.x);
+        self.lines.record(0, &self.cur.x, &self.cur.ln_i, true);
         self.ensure_factor()
             .map_err(|StepErr::Singular(nodes)| CoreError::Singular { nodes })?;
         self.choose_ordering();

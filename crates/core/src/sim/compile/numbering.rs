@@ -36,6 +36,19 @@ pub(crate) struct Numbering {
     pub off: Vec<Member>,
 }
 
+impl Numbering {
+    /// The solved row that a current into MNA index `i` goes to (a supernode member's root's),
+    /// `u32::MAX` when it has none (a known node, ground).
+    pub(crate) fn solved_row(&self, i: u32) -> u32 {
+        let r = self.off.iter().find(|o| o.node == i).map_or(i, |o| o.root);
+        if (r as usize) < self.nu {
+            r
+        } else {
+            u32::MAX
+        }
+    }
+}
+
 /// Number the nodes of `c` kept after chain elimination (`eliminated`) under placement `p`.
 pub(crate) fn number(c: &Circuit, p: &Placement, eliminated: &[bool]) -> Numbering {
     let nn_all = c.node_names.len();

@@ -43,6 +43,15 @@ pub(crate) fn auto_ground(c: &Circuit) -> Result<Vec<usize>, CoreError> {
                     mag_links.push((mid.index(), w.pos.index()));
                 }
             }
+            // each end conducts to its reference; the ends are coupled only through the waves
+            ElementKind::Line { ends, refs, .. } => {
+                for (e, r) in ends.iter().zip(refs) {
+                    edge_nodes.extend(e.iter().map(|n| (n.index(), r.index())));
+                }
+                for (a, b) in ends[0].iter().zip(&ends[1]) {
+                    mag_links.push((a.index(), b.index()));
+                }
+            }
             _ => {}
         }
     }

@@ -1,0 +1,352 @@
+//! Distributed-parameter lines, Bergeron model with the series resistance lumped as R/4, R/2, R/4
+//! (EMTP's constant-parameter line), multi-conductor through a constant real modal
+//! transformation. Each end of each mode is a conductance `1/Z` (`Z = Zc + R/4`) in parallel with
+//! a history current taken from ring buffers of the past wave quantities `w = v/Z + h i` of both
+//! ends, read one travel time back (linear interpolation between steps). No stamps between the two
+//! ends (the ends are independent subnetworks within a step); no I/O; the buffers are allocated at
+//! compile, so the step loop allocates nothing.
+
+use super::ElemRef;
+use crate::sim::compile::stamps::Stamper;
+use crate::{CoreError, LineModel};
+
+/// All lines, struct-of-arrays. Line `l` has `n[l]` conductors; its ports (a conductor at an
+/// end) are `port0[l]..port0[l] + 2 n[l]` (end 1's, then end 2's); its modes are
+/// `mode0[l]..mode0[l] + n[l]`; its transformation `Ti` is the `n x n` block of `ti` from `t0[l]`
+/// (row: conductor, column: mode). Mode `k`'s end `e` is entry `2 k + e` of the per-mode-end
+/// arrays (`ihm`, `State::ln_i`).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Lines {
+    /// Conductors per line.
+    pub n: Vec<u32>,
+    /// First port of each line.
+    pub port0: Vec<u32>,
+    /// First mode of each line.
+    pub mode0: Vec<u32>,
+    /// First entry of each line's transformation in `ti`.
+    pub t0: Vec<u32>,
+    /// Current transformations, row-major blocks.
+    pub ti: Vec<f64>,
+    /// Per port: the conductor's terminal (MNA index).
+    pub a: Vec<u32>,
+    /// Per port: the end's reference terminal (MNA index).
+    pub b: Vec<u32>,
+    /// Per port: the solved row of `a` (a supernode member's root), `u32::MAX` if not solved.
+    pub ra: Vec<u32>,
+    /// Per port: the solved row of `b`, `u32::MAX` if not solved.
+    pub rb: Vec<u32>,
+    /// Per port: its line.
+    pub line: Vec<u32>,
+    /// Per mode: `1/Z`, S.
+    pub g: Vec<f64>,
+    /// Per mode: `h = (Zc - R/4) / (Zc + R/4)`.
+    pub h: Vec<f64>,
+    /// Per mode: `(1 + h) / 2`, the weight of the far end's wave.
+    pub cf: Vec<f64>,
+    /// Per mode: `(1 - h) / 2`, the weight of the near end's wave.
+    pub cn: Vec<f64>,
+    /// Per mode: the travel time in steps, `tau / dt` (>= 1).
+    pub d: Vec<f64>,
+    /// Per mode: whole steps of the travel time.
+    pub nd: Vec<u64>,
+    /// Per mode: the fraction of a step beyond `nd` (0 when the travel time is a multiple of it).
+    pub frac: Vec<f64>,
+    /// Per mode: the travel time, s.
+    pub tau: Vec<f64>,
+    /// Per mode: ring length (entries of two values, end 1 and end 2).
+    pub cap: Vec<u64>,
+    /// Per mode: first value in `buf`.
+    pub boff: Vec<usize>,
+    /// Per mode-end: the wave value before the start (the initial state's).
+    pub w0: Vec<f64>,
+    /// The ring buffers of the past wave values `w` at the grid steps.
+    pub buf: Vec<f64>,
+    /// Per mode-end: the modal history current of the present solve (set by `inject`).
+    pub ihm: Vec<f64>,
+}
+
+/// The grid position of a solve and the present state, for reading the delayed waves.
+#[derive(Clone, Copy)]
+pub(crate) struct At<'a> {
+    /// The solve's target time, s.
+    pub t_to: f64,
+    /// Its grid step, when it is one.
+    pub grid: Option<u64>,
+    /// The last recorded grid step (the newest buffer entry).
+    pub step: u64,
+    /// Its time, s.
+    pub t_step: f64,
+    /// The time of the present state, s (>= `t_step`).
+    pub t_cur: f64,
+    /// The present state's solution.
+    pub x: &'a [f64],
+    /// The present state's modal end currents.
+    pub ln_i: &'a [f64],
+    /// The time step, s.
+    pub dt: f64,
+}
+
+impl Lines {
+    /// Number of mode-ends (the length of `State::ln_i`).
+    pub(crate) fn mode_ends(&self) -> usize {
+        2 * self.g.len()
+    }
+
+    /// The line of mode `m` (global).
+    pub(crate) fn mode_line(&self, m: usize) -> usize {
+        self.mode0.partition_point(|&m0| m0 as usize <= m) - 1
+    }
+
+    /// Whether there are no lines.
+    pub(crate) fn is_empty(&self) -> bool {
+        self.n.is_empty()
+    }
+
+    /// Compile a line of `model` between ports `ports` (conductor, reference; MNA indices; end
+    /// 1's, then end 2's) at step `dt`: its conductance stamps (`Ti diag(1/Z) Ti^T` at each end),
+    /// one topology edge per port, and its buffers. `row` maps an MNA index to its solved row
+    /// (`u32::MAX` when it has none). Errors: a travel time below one step, a non-finite `1/Z`.
+    pub(crate) fn compile(
+        &mut self,
+        st: &mut Stamper,
+        (name, model): (&str, &LineModel),
+        ports: &[(u32, u32)],
+        row: impl Fn(u32) -> u32,
+        dt: f64,
+    ) -> Result<ElemRef, CoreError> {
+        let n = model.conductors();
+        let li = self.n.len() as u32;
+        let port0 = self.a.len() as u32;
+        let mode0 = self.g.len() as u32;
+        let t0 = self.ti.len() as u32;
+        for m in &model.modes {
+            let d = m.tau / dt;
+            if d.is_nan() || d < 1.0 - 1e-9 {
+                return Err(CoreError::LineTooShort {
+                    element: name.to_string(),
+                    tau: m.tau,
+                    dt,
+                });
+            }
+            let z = m.zc + 0.25 * m.r;
+            let g = 1.0 / z;
+            if !(g.is_finite() && g > 0.0) {
+                return Err(CoreError::InvalidValue {
+                    element: name.to_string(),
+                    what: "conductance 1/(Zc + R/4)",
+                    value: g,
+                });
+            }
+            let h = (m.zc - 0.25 * m.r) / z;
+            // a travel time within 1e-9 steps of a whole number is that number (no interpolation)
+            let (nd, frac) = if (d - d.round()).abs() <= 1e-9 * d {
+                (d.round() as u64, 0.0)
+            } else {
+                (d.floor() as u64, d - d.floor())
+            };
+            self.g.push(g);
+            self.h.push(h);
+            self.cf.push(0.5 * (1.0 + h));
+            self.cn.push(0.5 * (1.0 - h));
+            self.d.push(nd as f64 + frac);
+            self.nd.push(nd);
+            self.frac.push(frac);
+            self.tau.push(m.tau);
+            // entries from step - nd - 1 to step are read; one more for the entry being written
+            let cap = nd + 3;
+            self.cap.push(cap);
+            self.boff.push(self.buf.len());
+            self.buf.extend(std::iter::repeat_n(0.0, 2 * cap as usize));
+            self.w0.extend([0.0, 0.0]);
+            self.ihm.extend([0.0, 0.0]);
+        }
+        self.ti.extend_from_slice(&model.ti);
+        for &(a, b) in ports {
+            self.a.push(a);
+            self.b.push(b);
+            self.ra.push(row(a));
+            self.rb.push(row(b));
+            self.line.push(li);
+            st.edges.push((a, b));
+        }
+        self.n.push(n as u32);
+        self.port0.push(port0);
+        self.mode0.push(mode0);
+        self.t0.push(t0);
+        // the conductance matrix of each end, Ti diag(g) Ti^T, between its conductors and references
+        let ti = &model.ti;
+        for e in 0..2 {
+            let ends = &ports[e * n..(e + 1) * n];
+            for (p, &(ap, bp)) in ends.iter().enumerate() {
+                for (q, &(aq, bq)) in ends.iter().enumerate() {
+                    let mut gpq = 0.0;
+                    for k in 0..n {
+                        gpq += ti[p * n + k] * self.g[mode0 as usize + k] * ti[q * n + k];
+                    }
+                    st.stamp(ap, aq, gpq);
+                    st.stamp(ap, bq, -gpq);
+                    st.stamp(bp, aq, -gpq);
+                    st.stamp(bp, bq, gpq);
+                }
+            }
+        }
+        Ok(ElemRef::Line {
+            port0,
+            ports: 2 * n as u32,
+        })
+    }
+
+    /// Mode `k`'s voltage at end `e` of line `l` in solution `x`: `sum_p Ti[p][k] (x[a_p] - x[b_p])`.
+    #[inline]
+    fn modal_voltage(&self, l: usize, k: usize, e: usize, x: &[f64]) -> f64 {
+        let n = self.n[l] as usize;
+        let (p0, t0) = (self.port0[l] as usize + e * n, self.t0[l] as usize);
+        let mut v = 0.0;
+        for p in 0..n {
+            let vp = x[self.a[p0 + p] as usize] - x[self.b[p0 + p] as usize];
+            v += self.ti[t0 + p * n + k] * vp;
+        }
+        v
+    }
+
+    /// The buffer entry of mode `m` (global), end `e`, at grid step `i` (the initial state's before 0).
+    #[inline]
+    fn at(&self, m: usize, e: usize, i: i64) -> f64 {
+        if i < 0 {
+            self.w0[2 * m + e]
+        } else {
+            let slot = (i as u64 % self.cap[m]) as usize;
+            self.buf[self.boff[m] + 2 * slot + e]
+        }
+    }
+
+    /// The wave values (end 1, end 2) of mode `m` (global, of line `l`, local mode `k`) one travel
+    /// time before `at.t_to`.
+    #[inline]
+    fn delayed(&self, (l, k, m): (usize, usize, usize), at: &At<'_>) -> [f64; 2] {
+        let mut w = [0.0; 2];
+        if let Some(n) = at.grid {
+            // a grid step: whole entries, interpolated by the constant fraction
+            let i = n as i64 - self.nd[m] as i64;
+            let f = self.frac[m];
+            for (e, w) in w.iter_mut().enumerate() {
+                *w = if f == 0.0 {
+                    self.at(m, e, i)
+                } else {
+                    self.at(m, e, i) * (1.0 - f) + self.at(m, e, i - 1) * f
+                };
+            }
+            return w;
+        }
+        // off the grid (after a switching instant or in a damping half step)
+        let s = at.t_to - self.tau[m];
+        let u = at.t_to / at.dt - self.d[m];
+        let i0 = u.floor() as i64;
+        if i0 >= at.step as i64 {
+            // between the newest entry and the present state
+            let span = at.t_cur - at.t_step;
+            let f = if span > 0.0 {
+                ((s - at.t_step) / span).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            for (e, w) in w.iter_mut().enumerate() {
+                let wb = self.at(m, e, at.step as i64);
+                let wc =
+                    self.g[m] * self.modal_voltage(l, k, e, at.x) + self.h[m] * at.ln_i[2 * m + e];
+                *w = wb + (wc - wb) * f;
+            }
+        } else {
+            let f = (u - i0 as f64).clamp(0.0, 1.0);
+            for (e, w) in w.iter_mut().enumerate() {
+                let (w0, w1) = (self.at(m, e, i0), self.at(m, e, i0 + 1));
+                *w = w0 + (w1 - w0) * f;
+            }
+        }
+        w
+    }
+
+    /// The history currents of a solve to `at.t_to` into the right-hand side `inj` (the current
+    /// into each conductor is `G v + I`, so `-I` goes to its row and `+I` to its reference's).
+    #[inline]
+    pub(crate) fn inject(&mut self, at: &At<'_>, inj: &mut [f64]) {
+        for l in 0..self.n.len() {
+            let n = self.n[l] as usize;
+            let m0 = self.mode0[l] as usize;
+            for k in 0..n {
+                let m = m0 + k;
+                let [w1, w2] = self.delayed((l, k, m), at);
+                self.ihm[2 * m] = -(self.cf[m] * w2 + self.cn[m] * w1);
+                self.ihm[2 * m + 1] = -(self.cf[m] * w1 + self.cn[m] * w2);
+            }
+            let (p0, t0) = (self.port0[l] as usize, self.t0[l] as usize);
+            for e in 0..2 {
+                for p in 0..n {
+                    let mut ip = 0.0;
+                    for k in 0..n {
+                        ip += self.ti[t0 + p * n + k] * self.ihm[2 * (m0 + k) + e];
+                    }
+                    let port = p0 + e * n + p;
+                    let (ra, rb) = (self.ra[port], self.rb[port]);
+                    if ra != u32::MAX {
+                        inj[ra as usize] -= ip;
+                    }
+                    if rb != u32::MAX {
+                        inj[rb as usize] += ip;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The modal end currents after a solve: `i = g v + ihm` from the solution `xn`.
+    #[inline]
+    pub(crate) fn update(&self, xn: &[f64], ln_i: &mut [f64]) {
+        for l in 0..self.n.len() {
+            let m0 = self.mode0[l] as usize;
+            for k in 0..self.n[l] as usize {
+                let m = m0 + k;
+                for e in 0..2 {
+                    let v = self.modal_voltage(l, k, e, xn);
+                    ln_i[2 * m + e] = self.g[m] * v + self.ihm[2 * m + e];
+                }
+            }
+        }
+    }
+
+    /// Record the wave values of the state (`x`, `ln_i`) at grid step `step` (the state before
+    /// the start too, when `initial`).
+    #[inline]
+    pub(crate) fn record(&mut self, step: u64, x: &[f64], ln_i: &[f64], initial: bool) {
+        for l in 0..self.n.len() {
+            let m0 = self.mode0[l] as usize;
+            for k in 0..self.n[l] as usize {
+                let m = m0 + k;
+                let slot = (step % self.cap[m]) as usize;
+                for e in 0..2 {
+                    let w =
+                        self.g[m] * self.modal_voltage(l, k, e, x) + self.h[m] * ln_i[2 * m + e];
+                    self.buf[self.boff[m] + 2 * slot + e] = w;
+                    if initial {
+                        self.w0[2 * m + e] = w;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The current into the line at port `port` (global), A: `sum_k Ti[p][k] i_mode[k]`.
+    #[inline]
+    pub(crate) fn current(&self, port: usize, ln_i: &[f64]) -> f64 {
+        let l = self.line[port] as usize;
+        let n = self.n[l] as usize;
+        let local = port - self.port0[l] as usize;
+        let (e, p) = (local / n, local % n);
+        let (m0, t0) = (self.mode0[l] as usize, self.t0[l] as usize);
+        let mut i = 0.0;
+        for k in 0..n {
+            i += self.ti[t0 + p * n + k] * ln_i[2 * (m0 + k) + e];
+        }
+        i
+    }
+}
