@@ -91,6 +91,15 @@ pub enum ElementKind {
         lm: f64,
         mid: NodeId,
     },
+    /// `m` magnetically and resistively coupled series branches `a[k] -> b[k]`:
+    /// `v = R i + L di/dt` with full `m x m` matrices (row-major; a pi-section of a
+    /// multi-conductor line).
+    CoupledRl {
+        a: Vec<NodeId>,
+        b: Vec<NodeId>,
+        r: Vec<f64>,
+        l: Vec<f64>,
+    },
     /// Distributed-parameter line (Bergeron model) of `model.conductors()` conductors: end 1's
     /// conductors `ends[0]` against its reference node `refs[0]`, end 2's `ends[1]` against
     /// `refs[1]` (conductor k of end 1 runs to conductor k of end 2).
@@ -141,6 +150,11 @@ impl ElementKind {
                 v.push(mid.index());
                 v
             }
+            Self::CoupledRl { a, b, .. } => a
+                .iter()
+                .zip(b)
+                .flat_map(|(a, b)| [a.index(), b.index()])
+                .collect(),
             Self::Line { ends, refs, .. } => ends
                 .iter()
                 .zip(refs)
@@ -590,6 +604,69 @@ impl Circuit {
                 emitter,
                 sw,
                 d,
+            },
+        )
+    }
+
+    /// `m` coupled series R-L branches `a[k] -> b[k]` with full symmetric `m x m` resistance
+    /// and inductance matrices (ohm, H; row-major): `L` positive definite, `R` with non-negative
+    /// diagonal. Its current is branch 1's; `Probe::WindingCurrent(e, k)` gives branch `k + 1`'s.
+    pub fn add_coupled_rl(
+        &mut self,
+        name: &str,
+        (a, b): (&[NodeId], &[NodeId]),
+        r: &[f64],
+        l: &[f64],
+    ) -> Result<ElementId, CoreError> {
+        let m = a.len();
+        let wrong = |reason: String| CoreError::WrongElement {
+            element: name.to_string(),
+            reason,
+        };
+        if m == 0 || b.len() != m || r.len() != m * m || l.len() != m * m {
+            return Err(wrong(format!(
+                "{m} coupled branches need {m} end nodes and {m} x {m} R and L matrices"
+            )));
+        }
+        for &nd in a.iter().chain(b) {
+            self.check_node(nd)?;
+        }
+        for (j, k) in (0..m).flat_map(|j| (0..m).map(move |k| (j, k))) {
+            check_finite(name, "resistance matrix entry", r[j * m + k])?;
+            check_finite(name, "inductance matrix entry", l[j * m + k])?;
+            if r[j * m + k] != r[k * m + j] || l[j * m + k] != l[k * m + j] {
+                return Err(wrong("the R and L matrices must be symmetric".into()));
+            }
+        }
+        for j in 0..m {
+            check_nonneg(name, "resistance", r[j * m + j])?;
+        }
+        // Cholesky: L positive definite
+        let mut ch = l.to_vec();
+        for j in 0..m {
+            for k in 0..j {
+                ch[j * m + j] -= ch[j * m + k] * ch[j * m + k];
+            }
+            if ch[j * m + j].is_nan() || ch[j * m + j] <= 0.0 {
+                return Err(wrong(
+                    "the inductance matrix is not positive definite".into(),
+                ));
+            }
+            ch[j * m + j] = ch[j * m + j].sqrt();
+            for i in j + 1..m {
+                for k in 0..j {
+                    ch[i * m + j] -= ch[i * m + k] * ch[j * m + k];
+                }
+                ch[i * m + j] /= ch[j * m + j];
+            }
+        }
+        self.push(
+            name,
+            ElementKind::CoupledRl {
+                a: a.to_vec(),
+                b: b.to_vec(),
+                r: r.to_vec(),
+                l: l.to_vec(),
             },
         )
     }

@@ -383,3 +383,41 @@ fn a_breaker_closing_between_steps_onto_a_line_converges_with_the_step() {
     assert!(eb < ea, "no convergence: {ea:e} then {eb:e}");
     assert!(eb < 0.02, "RMS error {eb:e} at 1 us");
 }
+
+#[test]
+fn coupled_rl_branches_have_mutual_resistance() {
+    // DC steady state of v = R i: branch 1 driven by 1 V, branch 2 shorted, R = [[2, 1], [1, 3]]:
+    // i = R^-1 (1, 0) = (3/5, -1/5)
+    let mut c = Circuit::new();
+    let (s, x) = (c.node("s"), c.node("x"));
+    c.add_voltage_source("V", s, G, Waveform::Dc(1.0)).unwrap();
+    let r = [2.0, 1.0, 1.0, 3.0];
+    let l = [1e-3, 0.4e-3, 0.4e-3, 2e-3];
+    let e = c.add_coupled_rl("Z", (&[s, x], &[G, G]), &r, &l).unwrap();
+    c.add_resistor("RX", x, G, 1e-9).unwrap();
+    let mut sim = Simulation::new(c, SimOptions::new(1e-5)).unwrap();
+    sim.add_probe(Probe::Current(e)).unwrap();
+    sim.add_probe(Probe::WindingCurrent(e, 1)).unwrap();
+    let mut sink = VecSink::new();
+    sim.run(0.1, &mut [], &mut sink).unwrap();
+    let (i1, i2) = (
+        *sink.values[0].last().unwrap(),
+        *sink.values[1].last().unwrap(),
+    );
+    assert!(
+        (i1 - 0.6).abs() < 1e-6 && (i2 + 0.2).abs() < 1e-6,
+        "i = ({i1}, {i2})"
+    );
+    // a matrix that is not positive definite is refused
+    let mut c = Circuit::new();
+    let (a, b) = (c.node("a"), c.node("b"));
+    let err = c
+        .add_coupled_rl(
+            "Z",
+            (&[a, b], &[G, G]),
+            &[1.0, 0.0, 0.0, 1.0],
+            &[1.0, 2.0, 2.0, 1.0],
+        )
+        .unwrap_err();
+    assert!(err.to_string().contains("positive definite"), "{err}");
+}

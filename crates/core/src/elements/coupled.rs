@@ -50,6 +50,9 @@ pub(crate) struct GroupSpec {
     l: Vec<f64>,
     /// Series resistance per port, ohm.
     r: Vec<f64>,
+    /// Mutual resistances (the full m x m matrix, row-major, of which the off-diagonal entries
+    /// are used), when there are any.
+    r_mutual: Option<Vec<f64>>,
     /// Initial port currents, A.
     ic: Vec<f64>,
     /// Name of the element named in errors.
@@ -247,6 +250,12 @@ impl CoupledGroups {
                 }
                 z[j * mm + j] += g.r[j];
                 kt[j * mm + j] -= g.r[j];
+                if let Some(rm) = &g.r_mutual {
+                    for k in (0..mm).filter(|&k| k != j) {
+                        z[j * mm + k] += rm[j * mm + k];
+                        kt[j * mm + k] -= rm[j * mm + k];
+                    }
+                }
             }
             let bad = |what: &'static str, m: &[f64]| match m.iter().find(|v| !v.is_finite()) {
                 Some(&value) => Err(CoreError::InvalidValue {
@@ -329,6 +338,7 @@ pub(crate) fn inductor_groups(
             pb: vec![],
             l: vec![0.0; mm * mm],
             r: vec![0.0; mm],
+            r_mutual: None,
             ic: vec![],
             name: elems[members[0]].name.clone(),
         };
@@ -436,6 +446,7 @@ pub(crate) fn compile_transformer(
         pb: vec![],
         l,
         r,
+        r_mutual: None,
         ic: vec![0.0; mm],
         name: name.to_string(),
     };
@@ -455,5 +466,34 @@ pub(crate) fn compile_transformer(
         grp_off: off,
         m: mm as u32,
         series,
+    }
+}
+
+/// Compile `m` coupled series R-L branches (`ElementKind::CoupledRl`) into a group spec after
+/// `groups`; returns its ports.
+pub(crate) fn compile_coupled_rl(
+    name: &str,
+    (pa, pb): (Vec<u32>, Vec<u32>),
+    (r, l): (&[f64], &[f64]),
+    st: &mut Stamper,
+    groups: &mut Vec<GroupSpec>,
+) -> ElemRef {
+    let mm = pa.len();
+    for (&a, &b) in pa.iter().zip(&pb) {
+        st.edges.push((a, b));
+    }
+    let off: u32 = groups.iter().map(|g| g.pa.len() as u32).sum();
+    groups.push(GroupSpec {
+        pa,
+        pb,
+        l: l.to_vec(),
+        r: (0..mm).map(|j| r[j * mm + j]).collect(),
+        r_mutual: Some(r.to_vec()),
+        ic: vec![0.0; mm],
+        name: name.to_string(),
+    });
+    ElemRef::Group {
+        grp_off: off,
+        m: mm as u32,
     }
 }

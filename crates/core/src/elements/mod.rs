@@ -79,6 +79,13 @@ pub(crate) enum ElemRef {
     },
     /// Switching device `k` (switch or diode).
     Switch(u32),
+    /// Coupled series R-L branches: `m` ports from `grp_off` in the coupled groups.
+    Group {
+        /// First port in the coupled groups.
+        grp_off: u32,
+        /// Number of ports.
+        m: u32,
+    },
     /// A line: its `ports` ports from `port0` in [`line::Lines`] (end 1's conductors, then end 2's).
     Line {
         /// First port.

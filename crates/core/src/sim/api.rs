@@ -193,6 +193,7 @@ impl Simulation {
                 let el = element(e)?;
                 match &el.kind {
                     ElementKind::Transformer { windings, .. } if k < windings.len() => Ok(()),
+                    ElementKind::CoupledRl { a, .. } if k < a.len() => Ok(()),
                     _ => Err(CoreError::WrongElement {
                         element: el.name.clone(),
                         reason: format!("no winding {} of a transformer", k + 1),

@@ -45,6 +45,9 @@ impl Engine {
                     ProbePlan::KnownSrc(self.known.pos[*node as usize], *sign)
                 }
                 Some(ElemRef::Line { port0, .. }) => ProbePlan::Current(Cur::Line(*port0), None),
+                Some(ElemRef::Group { grp_off, .. }) => {
+                    ProbePlan::Current(Cur::Grp(*grp_off), None)
+                }
                 _ => ProbePlan::Other(p),
             },
             Probe::LineCurrent(e, k) => match self.elem.get(e.index()) {
@@ -151,6 +154,9 @@ impl Engine {
                 } else {
                     f64::NAN
                 }
+            }
+            Some(ElemRef::Group { grp_off, m }) if port < *m as usize => {
+                self.cur.grp_i[*grp_off as usize + port]
             }
             Some(ElemRef::Line { port0, ports }) if port < *ports as usize => {
                 self.lines.current(*port0 as usize + port, &self.cur.ln_i)

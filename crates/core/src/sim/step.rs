@@ -241,6 +241,8 @@ impl Engine {
                 .position(|e| {
                     matches!(e, ElemRef::Cur(Cur::Rl(k)) if Some(*k as usize) == i)
                         || matches!(e, ElemRef::Cur(Cur::Grp(k)) if Some(*k as usize) == i2)
+                        || matches!(e, ElemRef::Group { grp_off, m }
+                            if i2.is_some_and(|p| (*grp_off as usize..(grp_off + m) as usize).contains(&p)))
                         || matches!(e, ElemRef::Line { port0, .. }
                             if i3.is_some() && i3 == Some(self.lines.line[*port0 as usize] as usize))
                 })

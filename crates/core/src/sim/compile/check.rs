@@ -70,6 +70,7 @@ pub(super) fn check_stamps(
             ElemRef::None
             | ElemRef::KnownSrc { .. }
             | ElemRef::OffSrc { .. }
+            | ElemRef::Group { .. }
             | ElemRef::Line { .. } => Ok(()),
         };
         if let Err((what, value)) = r {

@@ -189,6 +189,12 @@ pub(crate) fn for_each_terminal(
                     add(groups.pb[k as usize], Cur::Grp(k), -1.0);
                 }
             }
+            ElemRef::Group { grp_off, m } => {
+                for k in *grp_off..grp_off + m {
+                    add(groups.pa[k as usize], Cur::Grp(k), 1.0);
+                    add(groups.pb[k as usize], Cur::Grp(k), -1.0);
+                }
+            }
             ElemRef::Line { port0, ports } => {
                 for k in *port0..port0 + ports {
                     add(f.lines.a[k as usize], Cur::Line(k), 1.0);

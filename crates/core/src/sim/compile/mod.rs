@@ -170,6 +170,13 @@ fn compile_elements(
                 };
                 coupled::compile_transformer(t, m, (st, &mut f.rl, &mut f.specs), dt)
             }
+            ElementKind::CoupledRl { a, b, r, l } => {
+                let ports = (
+                    a.iter().map(|n| m(*n)).collect(),
+                    b.iter().map(|n| m(*n)).collect(),
+                );
+                coupled::compile_coupled_rl(&e.name, ports, (r, l), st, &mut f.specs)
+            }
             ElementKind::Line { ends, refs, model } => {
                 let ports: Vec<(u32, u32)> = ends
                     .iter()

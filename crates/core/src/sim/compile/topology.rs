@@ -43,6 +43,9 @@ pub(crate) fn auto_ground(c: &Circuit) -> Result<Vec<usize>, CoreError> {
                     mag_links.push((mid.index(), w.pos.index()));
                 }
             }
+            ElementKind::CoupledRl { a, b, .. } => {
+                edge_nodes.extend(a.iter().zip(b).map(|(a, b)| (a.index(), b.index())));
+            }
             // each end conducts to its reference; the ends are coupled only through the waves
             ElementKind::Line { ends, refs, .. } => {
                 for (e, r) in ends.iter().zip(refs) {
