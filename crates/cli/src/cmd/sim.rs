@@ -178,6 +178,11 @@ pub(crate) fn stats_table(s: &emt_core::RunStats, simulated_s: f64) -> String {
     );
     let _ = writeln!(
         o,
+        "  subnetworks: {} (independent parts of the matrix, e.g. cut by lines; the largest has {} unknowns)",
+        s.subnetworks, s.largest_subnetwork
+    );
+    let _ = writeln!(
+        o,
         "  switching states: {} factorisations, {} cache hits, {} cached",
         s.factorisations, s.cache_hits, s.cached_states
     );

@@ -54,7 +54,11 @@ impl Elab<'_> {
         while let Some(sc) = s {
             if let Some(m) = sc.models.get(&name.name) {
                 if m.mtype != want {
-                    let w = if want == ModelType::Sw { "SW" } else { "D" };
+                    let w = match want {
+                        ModelType::Sw => "SW",
+                        ModelType::D => "D",
+                        ModelType::Ltra => "LTRA",
+                    };
                     self.diags.error(
                         &name.span,
                         format!("model `{}` is not a {w} model", name.name),
@@ -365,6 +369,12 @@ impl Elab<'_> {
                     vf,
                 }
             }
+            ElemSyn::T { .. } | ElemSyn::O { .. } => {
+                let Some(k) = self.spice_line(&name, sp, &e.syn, scope) else {
+                    return;
+                };
+                k
+            }
             ElemSyn::X {
                 nodes,
                 subckt: sub,
@@ -385,17 +395,39 @@ impl Elab<'_> {
                 k
             }
         };
-        let parts: Vec<String> = match &kind {
-            ElementKind::Vsrc3 { .. } => vec!["a".into(), "b".into(), "c".into()],
-            ElementKind::Xfmr { windings, .. } => {
-                (1..=windings.len()).map(|k| k.to_string()).collect()
-            }
-            ElementKind::Xfmr3 { .. } => ["a", "b", "c", "a.1", "a.2", "b.1", "b.2", "c.1", "c.2"]
-                .iter()
-                .map(|s| s.to_string())
-                .collect(),
-            _ => vec![],
-        };
+        let parts = element_parts(&kind);
         self.add(name, sp, kind, &parts);
+    }
+}
+
+/// The current names of a line's terminals: `1` and `2` (the ends) for one conductor; the
+/// conductor letter and the end (`a1 b1 c1 a2 b2 c2`) for three; `<k>.<end>` otherwise.
+pub(crate) fn line_parts(n: usize) -> Vec<String> {
+    match n {
+        1 => vec!["1".into(), "2".into()],
+        3 => ["a1", "b1", "c1", "a2", "b2", "c2"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+        _ => (1..=2)
+            .flat_map(|e| (1..=n).map(move |k| format!("{k}.{e}")))
+            .collect(),
+    }
+}
+
+/// The current names of an element's parts (`i(vs.a)`, `i(t1.2)`, `i(tl.a1)`, `i(tl.z3)`).
+fn element_parts(kind: &ElementKind) -> Vec<String> {
+    match kind {
+        ElementKind::Vsrc3 { .. } => vec!["a".into(), "b".into(), "c".into()],
+        ElementKind::Xfmr { windings, .. } => (1..=windings.len()).map(|k| k.to_string()).collect(),
+        ElementKind::Xfmr3 { .. } => ["a", "b", "c", "a.1", "a.2", "b.1", "b.2", "c.1", "c.2"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+        ElementKind::Line { ends, pi: None, .. } => line_parts(ends[0].len()),
+        ElementKind::Line { pi: Some(p), .. } => {
+            (1..=p.sections).map(|k| format!("z{k}")).collect()
+        }
+        _ => vec![],
     }
 }

@@ -11,13 +11,13 @@ use emt_core::Waveform;
 use std::rc::Rc;
 
 /// One `.emt` line being elaborated: what every kind's reader needs.
-struct EmtLine<'a> {
+pub(super) struct EmtLine<'a> {
     /// Full element name (`x1.t1`).
-    name: &'a str,
+    pub name: &'a str,
     /// Where the element name was written.
-    sp: &'a Span,
+    pub sp: &'a Span,
     /// The nodes, full names, in the order written.
-    nodes: Vec<String>,
+    pub nodes: Vec<String>,
     /// `key=list` parameters as written.
     params: &'a [(Name, Vec<Token>)],
     /// Flags (words after the nodes).
@@ -28,7 +28,7 @@ struct EmtLine<'a> {
 
 impl EmtLine<'_> {
     /// The parameter `k` as written, if given.
-    fn get(&self, k: &str) -> Option<&(Name, Vec<Token>)> {
+    pub(super) fn get(&self, k: &str) -> Option<&(Name, Vec<Token>)> {
         self.params.iter().find(|(n, _)| n.name == k)
     }
 }
@@ -53,6 +53,15 @@ impl Elab<'_> {
             EmtKind::Switch => (&["ron", "roff"], &["closed"]),
             EmtKind::Igbt => (&["ctrl", "vt", "vh", "ron", "roff", "rd", "vfd"], &[]),
             EmtKind::Vext | EmtKind::Iext => (&["init"], &[]),
+            EmtKind::Line if nodes.len() == 2 => {
+                (&["r", "l", "c", "length", "model", "sections"], &[])
+            }
+            EmtKind::Line => (
+                &[
+                    "r1", "l1", "c1", "r0", "l0", "c0", "length", "model", "sections",
+                ],
+                &[],
+            ),
         };
         let mut ok = true;
         for (k, _) in params {
@@ -100,6 +109,7 @@ impl Elab<'_> {
             EmtKind::Switch => self.emt_switch(&a)?,
             EmtKind::Igbt => self.emt_igbt(&a)?,
             EmtKind::Vext | EmtKind::Iext => self.emt_ext(&a, kind)?,
+            EmtKind::Line => self.emt_line(&a)?,
         };
         ok.then_some(out)
     }
@@ -154,7 +164,7 @@ impl Elab<'_> {
     }
 
     /// The single number of parameter `k`, or the default `d` when not given (no default: an error).
-    fn emt_one(&mut self, a: &EmtLine, k: &str, d: Option<f64>) -> Option<f64> {
+    pub(super) fn emt_one(&mut self, a: &EmtLine, k: &str, d: Option<f64>) -> Option<f64> {
         let EmtLine { name, sp, .. } = *a;
         match self.emt_nums(a, k, Some(1))? {
             Some(v) => Some(v[0]),

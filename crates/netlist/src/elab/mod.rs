@@ -5,11 +5,13 @@
 mod element;
 mod emt;
 mod instance;
+mod line;
 mod probe;
 mod scope;
 mod size;
 mod types;
 
+pub(crate) use element::line_parts;
 pub use types::*;
 
 use crate::diag::{Diagnostics, Span};
@@ -36,6 +38,8 @@ struct Elab<'d> {
     instances: HashMap<String, Span>,
     /// Names written with a `.` (elements and nodes), checked against instance paths at the end.
     dotted: Vec<Dotted>,
+    /// Core elements that the pi-section lines add beyond their one netlist element each.
+    pi_elements: u64,
 }
 
 /// A name written with a `.` inside: it may collide with an instance's path.
@@ -110,6 +114,7 @@ pub(crate) fn elaborate(
         param_depth: 0,
         instances: HashMap::new(),
         dotted: Vec::new(),
+        pi_elements: 0,
     };
     let top = el.new_scope(
         &parsed.stmts,

@@ -47,6 +47,22 @@ pub struct Winding1 {
     pub l: f64,
 }
 
+/// The nominal pi-section cascade of a line (`.emt line ... model=pi`): per-metre phase matrices
+/// (`n x n`, row-major; `c` is the Maxwell capacitance matrix) over `length` m in `sections`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PiSections {
+    /// Number of sections.
+    pub sections: u32,
+    /// Series resistance matrix, ohm/m.
+    pub r: Vec<f64>,
+    /// Series inductance matrix, H/m.
+    pub l: Vec<f64>,
+    /// Shunt (Maxwell) capacitance matrix, F/m.
+    pub c: Vec<f64>,
+    /// Length, m.
+    pub length: f64,
+}
+
 /// A flat element: names and nodes are full hierarchical names, values in SI units.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ElementKind {
@@ -206,6 +222,18 @@ pub enum ElementKind {
         ron: f64,
         /// Off resistance, ohm.
         roff: f64,
+    },
+    /// Distributed-parameter line: SPICE `T`, `O` (LTRA) and `.emt line`; conductor k of end 1
+    /// runs to conductor k of end 2, each end's voltages taken against its reference node.
+    Line {
+        /// The conductors of end 1 and of end 2.
+        ends: [Vec<String>; 2],
+        /// The ends' reference nodes.
+        refs: [String; 2],
+        /// The modal data (Bergeron model).
+        model: emt_core::LineModel,
+        /// The pi-section cascade to build instead (`model=pi`).
+        pi: Option<PiSections>,
     },
     /// IGBT with anti-parallel diode.
     Igbt {

@@ -116,6 +116,7 @@ impl Lowering {
             ElementKind::Breaker { .. } | ElementKind::Switch { .. } | ElementKind::Igbt { .. } => {
                 self.switch(name, kind)?
             }
+            ElementKind::Line { .. } => self.line(name, kind)?,
         }
         Ok(())
     }

@@ -4,6 +4,7 @@
 
 mod control;
 mod element;
+mod line;
 
 pub use control::NetlistControl;
 
@@ -112,7 +113,10 @@ impl Built {
             ProbeWhat::I(e) => match self.currents.get(e) {
                 Some(&(id, None)) => Ok(Probe::Current(id)),
                 Some(&(id, Some(0))) => Ok(Probe::Current(id)),
-                Some(&(id, Some(k))) => Ok(Probe::WindingCurrent(id, k)),
+                Some(&(id, Some(k))) => match self.circuit.element_kind(id) {
+                    Some(emt_core::ElementKind::Line { .. }) => Ok(Probe::LineCurrent(id, k)),
+                    _ => Ok(Probe::WindingCurrent(id, k)),
+                },
                 None => Err(ProbeError::UnknownElement { element: e.clone() }),
             },
         }

@@ -28,6 +28,18 @@ const KNOWN_OPTIONS: &[&str] = &[
     "savecurrents",
 ];
 
+/// The flags of an ngspice LTRA model card (its convolution's numerical controls).
+const LTRA_FLAGS: &[&str] = &[
+    "nosteplimit",
+    "nocontrol",
+    "lininterp",
+    "mixedinterp",
+    "quadinterp",
+    "truncnr",
+    "truncdontcut",
+    "steplimit",
+];
+
 impl Parser<'_> {
     pub(super) fn model(&mut self, line: &Line) -> Option<ModelSyn> {
         let toks: Vec<&Token> = line
@@ -43,10 +55,14 @@ impl Parser<'_> {
         let mtype = match ty.lower().as_str() {
             "sw" => ModelType::Sw,
             "d" => ModelType::D,
+            "ltra" => ModelType::Ltra,
             _ => {
                 self.diags.error(
                     &ty.span,
-                    format!("model type `{}` is not supported (SW and D are)", ty.text),
+                    format!(
+                        "model type `{}` is not supported (SW, D and LTRA are)",
+                        ty.text
+                    ),
                 );
                 return None;
             }
@@ -71,6 +87,19 @@ impl Parser<'_> {
                         k += 2;
                     }
                 }
+            } else if mtype == ModelType::Ltra
+                && t.kind == TokKind::Word
+                && LTRA_FLAGS.contains(&t.lower().as_str())
+            {
+                // ngspice's numerical controls of its convolution: no meaning for a Bergeron line
+                self.diags.warning(
+                    &t.span,
+                    format!(
+                        "LTRA flag `{}` ignored (emt's Bergeron line has no convolution to control)",
+                        t.text
+                    ),
+                );
+                k += 1;
             } else {
                 self.diags.error(
                     &t.span,

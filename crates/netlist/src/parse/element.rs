@@ -1,7 +1,7 @@
 //! SPICE element lines (R, L, C, K, V, I, S, D, X) and source waveforms as written. Values stay
 //! unevaluated; the `.emt` lines are in `emt.rs`.
 
-use super::{ElemStmt, ElemSyn, Name, Parser, WaveSyn};
+use super::{ElemStmt, ElemSyn, Name, Parser, Val, WaveSyn};
 use crate::lex::{Line, TokKind, Token};
 
 impl Parser<'_> {
@@ -103,8 +103,31 @@ impl Parser<'_> {
                 }
             }
             'x' => self.instance(line, &toks, first)?,
-            'e' | 'f' | 'g' | 'h' | 'b' | 'j' | 'm' | 'q' | 't' | 'w' | 'u' | 'o' | 'a' | 'y'
-            | 'z' | 'p' | 'n' => {
+            't' => {
+                let n: [Name; 4] = self.nodes(&toks, first)?;
+                let params = self.key_values(&toks[5..])?;
+                ElemSyn::T { nodes: n, params }
+            }
+            'o' => {
+                let n: [Name; 4] = self.nodes(&toks, first)?;
+                let Some(m) = toks.get(5) else {
+                    self.diags.error(
+                        &first.span,
+                        format!("`{}` needs an LTRA model name", first.text),
+                    );
+                    return None;
+                };
+                if let Some(t) = toks.get(6) {
+                    self.diags
+                        .error(&t.span, format!("unexpected `{}`", t.text));
+                }
+                ElemSyn::O {
+                    nodes: n,
+                    model: Self::name(m),
+                }
+            }
+            'e' | 'f' | 'g' | 'h' | 'b' | 'j' | 'm' | 'q' | 'w' | 'u' | 'a' | 'y' | 'z' | 'p'
+            | 'n' => {
                 self.diags.error(
                     &first.span,
                     format!(
@@ -122,6 +145,55 @@ impl Parser<'_> {
             }
         };
         Some(ElemStmt { name, syn })
+    }
+
+    /// `key=value` pairs (keys lower-cased; a value list `IC=1,2` keeps its first value and is
+    /// reported by the elaborator); `None` after an error.
+    fn key_values(&mut self, toks: &[&Token]) -> Option<Vec<(Name, Val)>> {
+        let mut out: Vec<(Name, Val)> = Vec::new();
+        let mut k = 0;
+        let mut ok = true;
+        while k < toks.len() {
+            let t = toks[k];
+            if t.kind == TokKind::Word && toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq) {
+                match toks.get(k + 2) {
+                    Some(v) if Self::is_value(v) => {
+                        if out.iter().any(|(n, _)| n.name == t.lower()) {
+                            self.diags
+                                .error(&t.span, format!("`{}` given twice", t.text));
+                            ok = false;
+                        }
+                        if let Some(v) = self.value(v) {
+                            out.push((Self::name(t), v));
+                        } else {
+                            ok = false;
+                        }
+                        k += 3;
+                        // the rest of a comma list (`IC=v1,i1,v2,i2`)
+                        while toks
+                            .get(k)
+                            .is_some_and(|v| v.after_comma && Self::is_value(v))
+                        {
+                            k += 1;
+                        }
+                    }
+                    _ => {
+                        self.diags
+                            .error(&t.span, format!("`{}=` has no value", t.text));
+                        ok = false;
+                        k += 2;
+                    }
+                }
+            } else {
+                self.diags.error(
+                    &t.span,
+                    format!("expected `name=value`, found `{}`", t.text),
+                );
+                ok = false;
+                k += 1;
+            }
+        }
+        ok.then_some(out)
     }
 
     /// `R`, `L` or `C` (`letter`): two nodes, the value (or `r=`/`l=`/`c=`), `IC=` for L and C.

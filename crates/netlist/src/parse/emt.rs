@@ -15,6 +15,7 @@ impl EmtKind {
             "igbt" => EmtKind::Igbt,
             "vext" => EmtKind::Vext,
             "iext" => EmtKind::Iext,
+            "line" => EmtKind::Line,
             _ => return None,
         })
     }
@@ -25,6 +26,7 @@ impl EmtKind {
             EmtKind::Vsrc3 => &[4],
             EmtKind::Xfmr => &[4, 6],
             EmtKind::Xfmr3 => &[6],
+            EmtKind::Line => &[2, 6],
             EmtKind::Breaker | EmtKind::Switch | EmtKind::Igbt | EmtKind::Vext | EmtKind::Iext => {
                 &[2]
             }
@@ -38,12 +40,12 @@ impl Parser<'_> {
         let Some(kt) = toks.get(1) else {
             self.diags.error(
                 &line.span,
-                "`.emt` needs an element kind (vsrc3, xfmr, xfmr3, breaker, switch, igbt, vext, iext)",
+                "`.emt` needs an element kind (vsrc3, xfmr, xfmr3, breaker, switch, igbt, vext, iext, line)",
             );
             return None;
         };
         let Some(kind) = EmtKind::from_name(&kt.lower()) else {
-            self.diags.error(&kt.span, format!("unknown `.emt` element kind `{}` (vsrc3, xfmr, xfmr3, breaker, switch, igbt, vext, iext)", kt.text));
+            self.diags.error(&kt.span, format!("unknown `.emt` element kind `{}` (vsrc3, xfmr, xfmr3, breaker, switch, igbt, vext, iext, line)", kt.text));
             return None;
         };
         let Some(nt) = toks.get(2).filter(|t| t.kind == TokKind::Word) else {

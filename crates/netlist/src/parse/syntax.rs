@@ -67,6 +67,8 @@ pub(crate) enum EmtKind {
     Vext,
     /// `.emt iext`
     Iext,
+    /// `.emt line`
+    Line,
 }
 
 /// The element kinds as written.
@@ -129,6 +131,20 @@ pub(crate) enum ElemSyn {
         /// `ON` given.
         on: bool,
     },
+    /// `T n1 n2 n3 n4 Z0= TD= [F= NL=]`: a lossless line (ports n1-n2 and n3-n4).
+    T {
+        /// n1, n2, n3, n4.
+        nodes: [Name; 4],
+        /// `key=value` parameters, keys lower-cased.
+        params: Vec<(Name, Val)>,
+    },
+    /// `O n1 n2 n3 n4 model`: a lossy line of an LTRA model.
+    O {
+        /// n1, n2, n3, n4.
+        nodes: [Name; 4],
+        /// The LTRA model.
+        model: Name,
+    },
     /// `D anode cathode model`
     D {
         /// Anode, cathode.
@@ -187,6 +203,8 @@ pub(crate) enum ModelType {
     Sw,
     /// Diode.
     D,
+    /// Lossy transmission line (SPICE LTRA).
+    Ltra,
 }
 
 /// A `.model` card.

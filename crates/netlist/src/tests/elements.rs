@@ -203,7 +203,7 @@ fn model_errors() {
         .map(|d| format!("{}:{} {}", d.span.line, d.span.col, d.message))
         .collect();
     assert!(
-        msgs.contains(&"4:11 model type `NPN` is not supported (SW and D are)".to_string()),
+        msgs.contains(&"4:11 model type `NPN` is not supported (SW, D and LTRA are)".to_string()),
         "{msgs:?}"
     );
     assert!(

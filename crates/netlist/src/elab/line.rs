@@ -1,0 +1,363 @@
+//! Transmission lines: SPICE `T` (lossless, `Z0=`/`TD=` or `F=`/`NL=`), `O` with an LTRA model
+//! (`R= L= G=0 C= LEN=`) and `.emt line` (one conductor from per-metre data, or a transposed
+//! three-phase line from its sequence data; `model=pi sections=N` for the nominal pi-section
+//! cascade). Values evaluated and validated here; the modal data and phase matrices computed.
+
+use super::emt::EmtLine;
+use super::scope::Scope;
+use super::{Elab, ElementKind, PiSections};
+use crate::diag::Span;
+use crate::limits::MAX_ELEMENTS;
+use crate::parse::{ElemSyn, ModelType, Name, Val};
+use emt_core::{LineMode, LineModel};
+use std::rc::Rc;
+
+/// The most pi sections of one line (each is a few elements; the netlist's element limit
+/// applies to the total as well).
+pub(crate) const MAX_PI_SECTIONS: u32 = 10_000;
+
+/// The known numeric parameters of an LTRA model: the line's own, then ngspice's controls of its
+/// convolution (warned about and ignored).
+const LTRA_PARAMS: &[&str] = &[
+    "r",
+    "l",
+    "g",
+    "c",
+    "len",
+    "rel",
+    "abs",
+    "compactrel",
+    "compactabs",
+];
+
+impl Elab<'_> {
+    /// A SPICE `T` or `O` element (`syn`), its nodes in `scope`.
+    pub(super) fn spice_line(
+        &mut self,
+        name: &str,
+        sp: &Span,
+        syn: &ElemSyn,
+        scope: &Rc<Scope>,
+    ) -> Option<ElementKind> {
+        match syn {
+            ElemSyn::T { nodes, params } => {
+                let nodes = nodes.clone().map(|x| self.node(scope, &x));
+                self.spice_t(name, sp, nodes, params, scope)
+            }
+            ElemSyn::O { nodes, model } => {
+                let nodes = nodes.clone().map(|x| self.node(scope, &x));
+                self.spice_o(name, sp, nodes, model, scope)
+            }
+            _ => None,
+        }
+    }
+
+    /// SPICE `T n1 n2 n3 n4 Z0=z TD=t` (or `F=f [NL=nl]`, NL 0.25 by default, TD = NL/F).
+    fn spice_t(
+        &mut self,
+        name: &str,
+        sp: &Span,
+        nodes: [String; 4],
+        params: &[(Name, Val)],
+        scope: &Rc<Scope>,
+    ) -> Option<ElementKind> {
+        let get = |this: &mut Self, keys: &[&str]| -> Option<Option<f64>> {
+            match params.iter().find(|(n, _)| keys.contains(&n.name.as_str())) {
+                Some((_, v)) => this.eval(v, scope).map(Some),
+                None => Some(None),
+            }
+        };
+        let mut ok = true;
+        for (n, _) in params {
+            match n.name.as_str() {
+                "z0" | "zo" | "td" | "f" | "nl" => {}
+                "ic" => self.diags.warning(
+                    &n.span,
+                    format!("`IC=` of `{name}` ignored: emt starts every line at rest"),
+                ),
+                _ => {
+                    self.diags.error(
+                        &n.span,
+                        format!(
+                            "unknown parameter `{}` of line `{name}` (Z0, TD, F, NL, IC)",
+                            n.name
+                        ),
+                    );
+                    ok = false;
+                }
+            }
+        }
+        let z0 = get(self, &["z0", "zo"])?;
+        let td = get(self, &["td"])?;
+        let f = get(self, &["f"])?;
+        let nl = get(self, &["nl"])?;
+        let Some(z0) = z0 else {
+            self.diags.error(
+                sp,
+                format!("line `{name}` needs `Z0=` (its surge impedance)"),
+            );
+            return None;
+        };
+        let z0 = self.positive(Some(z0), sp, &format!("Z0 of `{name}`"))?;
+        let tau = match (td, f) {
+            (Some(td), _) => self.positive(Some(td), sp, &format!("TD of `{name}`"))?,
+            (None, Some(f)) => {
+                let f = self.positive(Some(f), sp, &format!("F of `{name}`"))?;
+                let nl = self.positive(Some(nl.unwrap_or(0.25)), sp, &format!("NL of `{name}`"))?;
+                nl / f
+            }
+            (None, None) => {
+                self.diags.error(
+                    sp,
+                    format!("line `{name}` needs `TD=` (its delay) or `F=` with `NL=`"),
+                );
+                return None;
+            }
+        };
+        let mode = LineMode {
+            zc: z0,
+            tau,
+            r: 0.0,
+        };
+        self.two_port(name, sp, nodes, LineModel::single(mode), ok)
+    }
+
+    /// SPICE `O n1 n2 n3 n4 model` with `.model NAME LTRA R= L= G= C= LEN=`: the Bergeron line
+    /// of the same data with its resistance lumped (G must be 0).
+    fn spice_o(
+        &mut self,
+        name: &str,
+        sp: &Span,
+        nodes: [String; 4],
+        m: &Name,
+        scope: &Rc<Scope>,
+    ) -> Option<ElementKind> {
+        let (model, mscope) = self.model(scope, m, ModelType::Ltra)?;
+        for (n, _) in &model.params {
+            if LTRA_PARAMS[5..].contains(&n.name.as_str()) {
+                self.diags.warning(
+                    &n.span,
+                    format!(
+                        "LTRA parameter `{}` ignored (a control of ngspice's convolution)",
+                        n.name
+                    ),
+                );
+            }
+        }
+        let p = self.model_params(&model, &mscope, &LTRA_PARAMS[..5]);
+        let msp = &model.name.span;
+        let mname = &model.name.name;
+        let g = p.get("g").copied().unwrap_or(0.0);
+        if g != 0.0 {
+            self.diags.error(
+                msp,
+                format!(
+                    "model `{mname}`: G = {g} is not supported (emt's lossy line, a Bergeron line \
+                     with lumped resistance, has no shunt conductance: G must be 0)"
+                ),
+            );
+            return None;
+        }
+        let need = |this: &mut Self, k: &str, zero_ok: bool| -> Option<f64> {
+            let Some(&v) = p.get(k) else {
+                if zero_ok {
+                    return Some(0.0);
+                }
+                this.diags.error(
+                    msp,
+                    format!("model `{mname}` needs `{}=`", k.to_ascii_uppercase()),
+                );
+                return None;
+            };
+            if v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0)) {
+                Some(v)
+            } else {
+                let range = if zero_ok {
+                    "zero or positive"
+                } else {
+                    "positive"
+                };
+                this.diags.error(
+                    msp,
+                    format!(
+                        "model `{mname}`: `{}` must be {range}, got {v}",
+                        k.to_ascii_uppercase()
+                    ),
+                );
+                None
+            }
+        };
+        let r = need(self, "r", true);
+        let l = need(self, "l", false);
+        let c = need(self, "c", false);
+        let len = need(self, "len", false);
+        let (r, l, c, len) = (r?, l?, c?, len?);
+        let mode = LineMode::from_per_metre(r, l, c, len);
+        self.two_port(name, sp, nodes, LineModel::single(mode), true)
+    }
+
+    /// A single-conductor line between ports n1-n2 and n3-n4 (a shorted port is an error).
+    fn two_port(
+        &mut self,
+        name: &str,
+        sp: &Span,
+        nodes: [String; 4],
+        model: LineModel,
+        ok: bool,
+    ) -> Option<ElementKind> {
+        for (k, (a, b)) in [(&nodes[0], &nodes[1]), (&nodes[2], &nodes[3])]
+            .into_iter()
+            .enumerate()
+        {
+            if a == b {
+                self.diags.error(
+                    sp,
+                    format!(
+                        "port {} of line `{name}` is shorted (both its nodes are `{a}`)",
+                        k + 1
+                    ),
+                );
+                return None;
+            }
+        }
+        let [a1, r1, a2, r2] = nodes;
+        ok.then_some(ElementKind::Line {
+            ends: [vec![a1], vec![a2]],
+            refs: [r1, r2],
+            model,
+            pi: None,
+        })
+    }
+
+    /// `.emt line NAME n1 n2 r= l= c= length=` or `.emt line NAME a1 b1 c1 a2 b2 c2 r1= l1= c1=
+    /// r0= l0= c0= length=` (SI units per metre), `[model=bergeron|pi sections=N]`.
+    pub(super) fn emt_line(&mut self, a: &EmtLine) -> Option<ElementKind> {
+        let EmtLine {
+            name,
+            sp,
+            ref nodes,
+            ..
+        } = *a;
+        let n = nodes.len() / 2;
+        let pi = match a.get("model").map(|(k, toks)| (k.span.clone(), toks)) {
+            None => false,
+            Some((_, toks)) if toks.len() == 1 && toks[0].is_word("bergeron") => false,
+            Some((_, toks)) if toks.len() == 1 && toks[0].is_word("pi") => true,
+            Some((span, _)) => {
+                self.diags
+                    .error(&span, format!("`model=` of `{name}` is `bergeron` or `pi`"));
+                return None;
+            }
+        };
+        let length = self.emt_one(a, "length", None);
+        let length = self.positive(length, sp, &format!("length of `{name}`"))?;
+        let per_m = |this: &mut Self, k: &str, zero_ok: bool| -> Option<f64> {
+            let v = this.emt_one(a, k, None)?;
+            if v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0)) {
+                Some(v)
+            } else {
+                let range = if zero_ok {
+                    "zero or positive"
+                } else {
+                    "positive"
+                };
+                this.diags.error(
+                    sp,
+                    format!("`{k}=` of line `{name}` must be {range} (per metre), got {v}"),
+                );
+                None
+            }
+        };
+        let (model, rm, lm, cm) = if n == 1 {
+            let r = per_m(self, "r", true);
+            let l = per_m(self, "l", false);
+            let c = per_m(self, "c", false);
+            let (r, l, c) = (r?, l?, c?);
+            let model = LineModel::single(LineMode::from_per_metre(r, l, c, length));
+            (model, vec![r], vec![l], vec![c])
+        } else {
+            let mut seq = [0.0; 6];
+            let mut bad = false;
+            for (k, key) in ["r1", "l1", "c1", "r0", "l0", "c0"].iter().enumerate() {
+                match per_m(self, key, k % 3 == 0) {
+                    Some(v) => seq[k] = v,
+                    None => bad = true,
+                }
+            }
+            if bad {
+                return None;
+            }
+            let (pos, zero) = ([seq[0], seq[1], seq[2]], [seq[3], seq[4], seq[5]]);
+            // the phase matrices of a transposed line: self (X0 + 2 X1)/3, mutual (X0 - X1)/3
+            let mat = |x1: f64, x0: f64| -> Vec<f64> {
+                let (s, m) = ((x0 + 2.0 * x1) / 3.0, (x0 - x1) / 3.0);
+                (0..9).map(|i| if i % 4 == 0 { s } else { m }).collect()
+            };
+            let model = LineModel::transposed_three_phase(pos, zero, length);
+            (
+                model,
+                mat(pos[0], zero[0]),
+                mat(pos[1], zero[1]),
+                mat(pos[2], zero[2]),
+            )
+        };
+        let pi = if pi {
+            let sections = self.emt_one(a, "sections", Some(10.0))?;
+            if !(sections >= 1.0 && sections <= MAX_PI_SECTIONS as f64 && sections.fract() == 0.0) {
+                self.diags.error(
+                    sp,
+                    format!(
+                        "`sections=` of `{name}` must be a whole number from 1 to \
+                         {MAX_PI_SECTIONS}, got {sections}"
+                    ),
+                );
+                return None;
+            }
+            // a negative phase-to-phase capacitance (c0 > c1) has no pi-section of capacitors
+            if n > 1 && cm[1] > 0.0 {
+                self.diags.error(
+                    sp,
+                    format!(
+                        "line `{name}`: c0 > c1 gives negative phase-to-phase capacitances; its \
+                         pi-sections cannot be built from capacitors (use model=bergeron)"
+                    ),
+                );
+                return None;
+            }
+            // each section: its series group, n capacitors to ground, n(n-1)/2 between conductors
+            let per = 1 + n as u64 + (n * (n - 1) / 2) as u64;
+            self.pi_elements += per * sections as u64;
+            if self.out.elements.len() as u64 + self.pi_elements > MAX_ELEMENTS {
+                self.diags.error(
+                    sp,
+                    format!(
+                        "the pi-sections of `{name}` take the circuit beyond limit MAX_ELEMENTS = \
+                         {MAX_ELEMENTS} elements"
+                    ),
+                );
+                return None;
+            }
+            Some(PiSections {
+                sections: sections as u32,
+                r: rm,
+                l: lm,
+                c: cm,
+                length,
+            })
+        } else {
+            if a.get("sections").is_some() {
+                self.diags.warning(
+                    sp,
+                    format!("`sections=` of `{name}` ignored: it applies to model=pi"),
+                );
+            }
+            None
+        };
+        Some(ElementKind::Line {
+            ends: [nodes[..n].to_vec(), nodes[n..].to_vec()],
+            refs: [String::from("0"), String::from("0")],
+            model,
+            pi,
+        })
+    }
+}
