@@ -715,10 +715,9 @@ impl Circuit {
         for (e, (nodes, r)) in [(end1, ref1), (end2, ref2)].into_iter().enumerate() {
             if let Some(k) = nodes.iter().position(|&nd| nd == r) {
                 return Err(wrong(format!(
-                    "port {} is shorted: conductor {} of end {} is its reference node `{}`",
-                    2 * e + 1,
-                    k + 1,
+                    "end {} is shorted: its conductor {} is its reference node `{}`",
                     e + 1,
+                    k + 1,
                     self.node_names[r.index()]
                 )));
             }

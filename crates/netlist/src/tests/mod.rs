@@ -5,6 +5,7 @@ mod diagnostics;
 mod elements;
 mod emt;
 mod limits;
+mod lines;
 mod lower;
 mod params;
 mod probes;

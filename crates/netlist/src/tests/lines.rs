@@ -1,0 +1,133 @@
+//! Transmission lines: SPICE `T` and `O`/LTRA, `.emt line` (one conductor, three-phase, pi),
+//! their probes and their bad input.
+
+use super::*;
+use emt_core::{LineMode, Probe};
+
+fn line_model(n: &Netlist, name: &str) -> (emt_core::LineModel, bool) {
+    match elem(n, name) {
+        ElementKind::Line { model, pi, .. } => (model.clone(), pi.is_some()),
+        k => panic!("{name} is {k:?}"),
+    }
+}
+
+#[test]
+fn spice_t_and_ltra_lines_read_as_ngspice_does() {
+    let l = ok("t
+T1 a 0 b 0 Z0=50 TD=1u
+T2 a 0 c 0 zo=75 f=1meg nl=0.5
+T3 a 0 d 0 Z0=100 F=10meg
+O1 a 0 e 0 lmod
+.model lmod LTRA R=0.03 L=0.9u C=12.7p LEN=300k nosteplimit
+R1 b 0 1
+R2 c 0 1
+R3 d 0 1
+R4 e 0 1
+");
+    let m = |name| line_model(&l.netlist, name).0.modes[0];
+    assert_eq!(
+        m("t1"),
+        LineMode {
+            zc: 50.0,
+            tau: 1e-6,
+            r: 0.0
+        }
+    );
+    // TD = NL / F, NL = 0.25 by default
+    assert!(close(m("t2").tau, 0.5e-6) && close(m("t2").zc, 75.0));
+    assert!(close(m("t3").tau, 0.025e-6));
+    let o = m("o1");
+    assert!(close(o.zc, (0.9e-6f64 / 12.7e-12).sqrt()));
+    assert!(close(o.tau, 300e3 * (0.9e-6f64 * 12.7e-12).sqrt()));
+    assert!(close(o.r, 0.03 * 300e3));
+    // the ignored LTRA flag is a warning
+    assert!(l
+        .diagnostics
+        .iter()
+        .any(|d| d.message.contains("LTRA flag `nosteplimit` ignored")));
+}
+
+#[test]
+fn emt_lines_and_their_probes() {
+    let l = ok("t
+V1 s 0 1
+.emt line L1 s b r=1e-5 l=1u c=10p length=1k
+.emt line L3 s s s x y z r1=3e-5 l1=0.9u c1=12p r0=3e-4 l0=3u c0=8p length=100k
+.emt line LP s s s u v w r1=3e-5 l1=0.9u c1=12p r0=3e-4 l0=3u c0=8p length=100k model=pi sections=4
+R1 b 0 1
+");
+    let (m3, pi3) = line_model(&l.netlist, "l3");
+    assert!(!pi3 && m3.modes.len() == 3);
+    // the ground mode has the zero-sequence data, the aerial modes the positive-sequence data
+    assert!(close(m3.modes[0].zc, (3e-6f64 / 8e-12).sqrt()));
+    assert!(close(m3.modes[1].zc, (0.9e-6f64 / 12e-12).sqrt()));
+    assert!(line_model(&l.netlist, "lp").1);
+    let b = build(&l.netlist).unwrap_or_else(|e| panic!("{e}"));
+    let id = |n: &str| b.element(n).unwrap_or_else(|| panic!("{n}"));
+    assert_eq!(
+        b.probe(&ProbeWhat::I("l1".into())),
+        Ok(Probe::Current(id("l1")))
+    );
+    assert_eq!(
+        b.probe(&ProbeWhat::I("l1.2".into())),
+        Ok(Probe::LineCurrent(id("l1"), 1))
+    );
+    assert_eq!(
+        b.probe(&ProbeWhat::I("l3.b2".into())),
+        Ok(Probe::LineCurrent(id("l3"), 4))
+    );
+    // the pi cascade: 4 series groups, inner nodes lp.n1.1 .. lp.n3.3
+    assert!(b.element("lp.z4").is_some() && b.element("lp.z5").is_none());
+    assert!(b.find_node("lp.n3.2").is_some());
+}
+
+#[test]
+fn bad_lines_are_errors_at_their_position() {
+    let e = errs(
+        "t
+T1 a 0 b b Z0=50 TD=1u
+T2 a 0 b 0 Z0=-50 TD=1u
+T3 a 0 b 0 TD=1u
+T4 a 0 b 0 Z0=50
+T5 a 0 b 0 Z0=50 TD=1u XX=3
+O1 a 0 b 0 gmod
+.model gmod LTRA R=1 L=1u G=1u C=1p LEN=10
+O2 a 0 b 0 nomod
+O3 a 0 b 0 lmod
+.model lmod LTRA R=1 C=1p LEN=10
+.emt line L1 a b r=0 l=1u c=1p length=0
+.emt line L2 a b r=0 l=1u c=1p length=1 model=foo
+.emt line L3 a b c x y z r1=0 l1=1u c1=1p r0=0 l0=-1u c0=1p length=1
+.emt line L4 a b c x y z r1=0 l1=1u c1=1p r0=0 l0=3u c0=2p length=1 model=pi
+.emt line L5 a b r=0 l=1u c=1p length=1 model=pi sections=0.5
+R1 a 0 1
+",
+    );
+    let msgs: Vec<String> = e
+        .iter()
+        .map(|d| format!("{}:{} {}", d.span.line, d.span.col, d.message))
+        .collect();
+    let has = |s: &str| msgs.iter().any(|m| m.contains(s));
+    assert!(has("2:1 port 2 of line `t1` is shorted"), "{msgs:?}");
+    assert!(has("3:1 Z0 of `t2` must be positive"), "{msgs:?}");
+    assert!(has("4:1 line `t3` needs `Z0=`"), "{msgs:?}");
+    assert!(has("5:1 line `t4` needs `TD=`"), "{msgs:?}");
+    assert!(has("6:24 unknown parameter `xx` of line `t5`"), "{msgs:?}");
+    assert!(
+        has("8:8 model `gmod`: G = 0.000001 is not supported"),
+        "{msgs:?}"
+    );
+    assert!(has("unknown model `nomod`"), "{msgs:?}");
+    assert!(has("model `lmod` needs `L=`"), "{msgs:?}");
+    assert!(has("12:11 length of `l1` must be positive"), "{msgs:?}");
+    assert!(has("`model=` of `l2` is `bergeron` or `pi`"), "{msgs:?}");
+    assert!(has("14:11 `l0=` of line `l3` must be positive"), "{msgs:?}");
+    assert!(
+        has("15:11 line `l4`: c0 > c1 gives negative phase-to-phase"),
+        "{msgs:?}"
+    );
+    assert!(
+        has("16:11 `sections=` of `l5` must be a whole number"),
+        "{msgs:?}"
+    );
+}
