@@ -166,3 +166,120 @@ impl LineModel {
         self.modes.len()
     }
 }
+
+/// Why phase matrices have no line model ([`LineModel::from_phase_matrices`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LineMatrixError {
+    /// A matrix of the wrong size.
+    #[error("{what} needs {n} x {n} = {} entries, got {got}", n * n)]
+    Size {
+        /// Which matrix.
+        what: &'static str,
+        /// Conductors.
+        n: usize,
+        /// Entries given.
+        got: usize,
+    },
+    /// Not symmetric, not finite or not positive definite.
+    #[error("{what} is not {why}")]
+    Matrix {
+        /// Which matrix.
+        what: &'static str,
+        /// "symmetric", "finite", "positive definite", ...
+        why: &'static str,
+    },
+}
+
+impl LineModel {
+    /// The constant-parameter line of `n` conductors from its per-metre phase matrices (`n x n`,
+    /// row-major: series resistance `r` ohm/m, inductance `l` H/m, Maxwell capacitance `c` F/m)
+    /// over `length` m. The real modal transformation is the lossless one (the eigenvectors of
+    /// `C L`, exact when R = 0 and for transposed lines); the modal resistances are the diagonal
+    /// of `Ti^T R Ti`. Also returns the largest neglected coupling of that matrix,
+    /// `max |Rm_jk| / sqrt(Rm_jj Rm_kk)` over `j != k` (0 when R is diagonal in the modes).
+    pub fn from_phase_matrices(
+        n: usize,
+        (r, l, c): (&[f64], &[f64], &[f64]),
+        length: f64,
+    ) -> Result<(LineModel, f64), LineMatrixError> {
+        use nalgebra::{DMatrix, SymmetricEigen};
+        let mat = |what: &'static str, v: &[f64]| -> Result<DMatrix<f64>, LineMatrixError> {
+            if v.len() != n * n {
+                return Err(LineMatrixError::Size {
+                    what,
+                    n,
+                    got: v.len(),
+                });
+            }
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(LineMatrixError::Matrix {
+                    what,
+                    why: "finite",
+                });
+            }
+            let m = DMatrix::from_row_slice(n, n, v);
+            if m != m.transpose() {
+                return Err(LineMatrixError::Matrix {
+                    what,
+                    why: "symmetric",
+                });
+            }
+            Ok(m)
+        };
+        let (rm, lm, cm) = (mat("r", r)?, mat("l", l)?, mat("c", c)?);
+        let pd = |what: &'static str, m: &DMatrix<f64>| {
+            m.clone().cholesky().ok_or(LineMatrixError::Matrix {
+                what,
+                why: "positive definite",
+            })
+        };
+        pd("l", &lm)?;
+        let lc = pd("c", &cm)?.l();
+        if (0..n).any(|k| rm[(k, k)] < 0.0) {
+            return Err(LineMatrixError::Matrix {
+                what: "r",
+                why: "non-negative on its diagonal",
+            });
+        }
+        // C L Ti = Ti diag(lambda) with Ti = Lc Q, Q the eigenvectors of Lc^T L Lc; then
+        // Ti^-1 C Ti^-T = I (modal capacitance 1) and Ti^T L Ti = diag(lambda)
+        let eig = SymmetricEigen::new(lc.transpose() * &lm * &lc);
+        let mut ti = &lc * &eig.eigenvectors;
+        let mut modes = Vec::with_capacity(n);
+        let rmod = ti.transpose() * &rm * &ti;
+        let mut worst = 0.0f64;
+        for j in 0..n {
+            for k in 0..n {
+                if j != k {
+                    let d = (rmod[(j, j)] * rmod[(k, k)]).sqrt();
+                    if rmod[(j, k)] != 0.0 {
+                        worst = worst.max(rmod[(j, k)].abs() / d);
+                    }
+                }
+            }
+        }
+        for k in 0..n {
+            let lam = eig.eigenvalues[k];
+            if !(lam.is_finite() && lam > 0.0) {
+                return Err(LineMatrixError::Matrix {
+                    what: "l",
+                    why: "positive definite with c (an eigenvalue of C L is not positive)",
+                });
+            }
+            // scale column k to a largest entry of 1: Zc and R scale by d^2 (i_m' = i_m / d)
+            let d = ti.column(k).amax();
+            ti.column_mut(k).scale_mut(1.0 / d);
+            let d2 = d * d;
+            modes.push(LineMode {
+                zc: lam.sqrt() / d2,
+                tau: length * lam.sqrt(),
+                r: rmod[(k, k)].max(0.0) * length / d2,
+            });
+        }
+        let ti_rows: Vec<f64> = (0..n)
+            .flat_map(|p| (0..n).map(move |k| (p, k)))
+            .map(|(p, k)| ti[(p, k)])
+            .collect();
+        Ok((LineModel { modes, ti: ti_rows }, worst))
+    }
+}

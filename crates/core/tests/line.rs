@@ -421,3 +421,73 @@ fn coupled_rl_branches_have_mutual_resistance() {
         .unwrap_err();
     assert!(err.to_string().contains("positive definite"), "{err}");
 }
+
+#[test]
+fn phase_matrices_of_a_transposed_line_give_its_sequence_model() {
+    // the matrix form of a transposed line (self (X0 + 2 X1)/3, mutual (X0 - X1)/3) must simulate
+    // as the Clarke model of its sequence data: the same far-end voltages, to rounding
+    let pos = [0.03e-3, 0.9e-6, 12.7e-12];
+    let zero = [0.3e-3, 2.8e-6, 8.0e-12];
+    let len = 100e3;
+    let mat = |x1: f64, x0: f64| -> Vec<f64> {
+        let (s, m) = ((x0 + 2.0 * x1) / 3.0, (x0 - x1) / 3.0);
+        (0..9).map(|i| if i % 4 == 0 { s } else { m }).collect()
+    };
+    let (r, l, c) = (
+        mat(pos[0], zero[0]),
+        mat(pos[1], zero[1]),
+        mat(pos[2], zero[2]),
+    );
+    let (from_mat, coupling) = LineModel::from_phase_matrices(3, (&r, &l, &c), len).unwrap();
+    assert!(
+        coupling < 1e-9,
+        "transposed: the modes decouple R too, got {coupling:e}"
+    );
+    let run = |model: LineModel| {
+        let mut ckt = Circuit::new();
+        let s: Vec<NodeId> = (0..3).map(|k| ckt.node(&format!("s{k}"))).collect();
+        let a: Vec<NodeId> = (0..3).map(|k| ckt.node(&format!("a{k}"))).collect();
+        let b: Vec<NodeId> = (0..3).map(|k| ckt.node(&format!("b{k}"))).collect();
+        for k in 0..3 {
+            let w = sine(1.0, 50.0, -120.0 * k as f64);
+            ckt.add_voltage_source(&format!("V{k}"), s[k], G, w)
+                .unwrap();
+            ckt.add_resistor(&format!("R{k}"), s[k], a[k], 10.0 + k as f64)
+                .unwrap();
+            ckt.add_resistor(&format!("RL{k}"), b[k], G, 1e4).unwrap();
+        }
+        ckt.add_line("L", (&a, G), (&b, G), model).unwrap();
+        let mut sim = Simulation::new(ckt, SimOptions::new(2e-6)).unwrap();
+        for &n in &b {
+            sim.add_probe(Probe::Voltage(n, G)).unwrap();
+        }
+        let mut sink = VecSink::new();
+        sim.run(20e-3, &mut [], &mut sink).unwrap();
+        sink.values
+    };
+    let va = run(from_mat);
+    let vb = run(LineModel::transposed_three_phase(pos, zero, len));
+    let worst = (0..3)
+        .flat_map(|k| va[k].iter().zip(&vb[k]).map(|(x, y)| (x - y).abs()))
+        .fold(0.0, f64::max);
+    let peak = vb[0].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    println!("matrix form vs sequence form: max difference {worst:.3e} V (peak {peak:.3} V)");
+    assert!(worst < 1e-9 * peak.max(1.0), "difference {worst:e}");
+    // bad matrices
+    let bad = LineModel::from_phase_matrices(
+        2,
+        (&[0.0; 4], &[1.0, 2.0, 2.0, 1.0], &[1.0, 0.0, 0.0, 1.0]),
+        1.0,
+    );
+    assert!(bad.unwrap_err().to_string().contains("positive definite"));
+    let asym = LineModel::from_phase_matrices(
+        2,
+        (
+            &[0.0, 1.0, 0.0, 0.0],
+            &[1.0, 0.0, 0.0, 1.0],
+            &[1.0, 0.0, 0.0, 1.0],
+        ),
+        1.0,
+    );
+    assert!(asym.unwrap_err().to_string().contains("symmetric"));
+}

@@ -19,7 +19,7 @@ pub(super) struct EmtLine<'a> {
     /// The nodes, full names, in the order written.
     pub nodes: Vec<String>,
     /// `key=list` parameters as written.
-    params: &'a [(Name, Vec<Token>)],
+    pub params: &'a [(Name, Vec<Token>)],
     /// Flags (words after the nodes).
     flags: &'a [Name],
     /// The scope the line is elaborated in.
@@ -53,15 +53,7 @@ impl Elab<'_> {
             EmtKind::Switch => (&["ron", "roff"], &["closed"]),
             EmtKind::Igbt => (&["ctrl", "vt", "vh", "ron", "roff", "rd", "vfd"], &[]),
             EmtKind::Vext | EmtKind::Iext => (&["init"], &[]),
-            EmtKind::Line if nodes.len() == 2 => {
-                (&["r", "l", "c", "length", "model", "sections"], &[])
-            }
-            EmtKind::Line => (
-                &[
-                    "r1", "l1", "c1", "r0", "l0", "c0", "length", "model", "sections",
-                ],
-                &[],
-            ),
+            EmtKind::Line => (super::line::LINE_KEYS, &[]),
         };
         let mut ok = true;
         for (k, _) in params {
@@ -116,7 +108,12 @@ impl Elab<'_> {
 
     /// The numbers of the list parameter `k` (`None` inside when not given), with the expected count;
     /// `None` when one is bad (reported).
-    fn emt_nums(&mut self, a: &EmtLine, k: &str, count: Option<usize>) -> Option<Option<Vec<f64>>> {
+    pub(super) fn emt_nums(
+        &mut self,
+        a: &EmtLine,
+        k: &str,
+        count: Option<usize>,
+    ) -> Option<Option<Vec<f64>>> {
         let EmtLine { name, scope, .. } = *a;
         let Some((kn, items)) = a.get(k) else {
             return Some(None);

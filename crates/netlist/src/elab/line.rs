@@ -16,6 +16,13 @@ use std::rc::Rc;
 /// applies to the total as well).
 pub(crate) const MAX_PI_SECTIONS: u32 = 10_000;
 
+/// The parameters of `.emt line`: one conductor's, the sequence data, the phase matrices (the
+/// first 12: the data forms), then length and model.
+pub(super) const LINE_KEYS: &[&str] = &[
+    "r", "l", "c", "r1", "l1", "c1", "r0", "l0", "c0", "rmat", "lmat", "cmat", "length", "model",
+    "sections",
+];
+
 /// The known numeric parameters of an LTRA model: the line's own, then ngspice's controls of its
 /// convolution (warned about and ignored).
 const LTRA_PARAMS: &[&str] = &[
@@ -251,56 +258,7 @@ impl Elab<'_> {
         };
         let length = self.emt_one(a, "length", None);
         let length = self.positive(length, sp, &format!("length of `{name}`"))?;
-        let per_m = |this: &mut Self, k: &str, zero_ok: bool| -> Option<f64> {
-            let v = this.emt_one(a, k, None)?;
-            if v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0)) {
-                Some(v)
-            } else {
-                let range = if zero_ok {
-                    "zero or positive"
-                } else {
-                    "positive"
-                };
-                this.diags.error(
-                    sp,
-                    format!("`{k}=` of line `{name}` must be {range} (per metre), got {v}"),
-                );
-                None
-            }
-        };
-        let (model, rm, lm, cm) = if n == 1 {
-            let r = per_m(self, "r", true);
-            let l = per_m(self, "l", false);
-            let c = per_m(self, "c", false);
-            let (r, l, c) = (r?, l?, c?);
-            let model = LineModel::single(LineMode::from_per_metre(r, l, c, length));
-            (model, vec![r], vec![l], vec![c])
-        } else {
-            let mut seq = [0.0; 6];
-            let mut bad = false;
-            for (k, key) in ["r1", "l1", "c1", "r0", "l0", "c0"].iter().enumerate() {
-                match per_m(self, key, k % 3 == 0) {
-                    Some(v) => seq[k] = v,
-                    None => bad = true,
-                }
-            }
-            if bad {
-                return None;
-            }
-            let (pos, zero) = ([seq[0], seq[1], seq[2]], [seq[3], seq[4], seq[5]]);
-            // the phase matrices of a transposed line: self (X0 + 2 X1)/3, mutual (X0 - X1)/3
-            let mat = |x1: f64, x0: f64| -> Vec<f64> {
-                let (s, m) = ((x0 + 2.0 * x1) / 3.0, (x0 - x1) / 3.0);
-                (0..9).map(|i| if i % 4 == 0 { s } else { m }).collect()
-            };
-            let model = LineModel::transposed_three_phase(pos, zero, length);
-            (
-                model,
-                mat(pos[0], zero[0]),
-                mat(pos[1], zero[1]),
-                mat(pos[2], zero[2]),
-            )
-        };
+        let (model, rm, lm, cm) = self.line_data(a, n, length)?;
         let pi = if pi {
             let sections = self.emt_one(a, "sections", Some(10.0))?;
             if !(sections >= 1.0 && sections <= MAX_PI_SECTIONS as f64 && sections.fract() == 0.0) {
@@ -314,12 +272,13 @@ impl Elab<'_> {
                 return None;
             }
             // a negative phase-to-phase capacitance (c0 > c1) has no pi-section of capacitors
-            if n > 1 && cm[1] > 0.0 {
+            if (0..n * n).any(|k| k % (n + 1) != 0 && cm[k] > 0.0) {
                 self.diags.error(
                     sp,
                     format!(
-                        "line `{name}`: c0 > c1 gives negative phase-to-phase capacitances; its \
-                         pi-sections cannot be built from capacitors (use model=bergeron)"
+                        "line `{name}`: c0 > c1 (a positive off-diagonal capacitance) gives \
+                         negative phase-to-phase capacitances; its pi-sections cannot be built \
+                         from capacitors (use model=bergeron)"
                     ),
                 );
                 return None;
@@ -359,5 +318,183 @@ impl Elab<'_> {
             model,
             pi,
         })
+    }
+
+    /// The modal data and per-metre phase matrices (r, l, c) of an `.emt line` of `n`
+    /// conductors: one conductor's `r= l= c=`, a transposed three-phase line's sequence data, or
+    /// the phase matrices `rmat= lmat= cmat=` (any `n`); keys of another form are errors.
+    #[allow(clippy::type_complexity)]
+    fn line_data(
+        &mut self,
+        a: &EmtLine,
+        n: usize,
+        length: f64,
+    ) -> Option<(LineModel, Vec<f64>, Vec<f64>, Vec<f64>)> {
+        let EmtLine { name, sp, .. } = *a;
+        let matrix = ["rmat", "lmat", "cmat"].iter().any(|k| a.get(k).is_some());
+        let per_m = |this: &mut Self, k: &str, zero_ok: bool| -> Option<f64> {
+            let v = this.emt_one(a, k, None)?;
+            if v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0)) {
+                Some(v)
+            } else {
+                let range = if zero_ok {
+                    "zero or positive"
+                } else {
+                    "positive"
+                };
+                this.diags.error(
+                    sp,
+                    format!("`{k}=` of line `{name}` must be {range} (per metre), got {v}"),
+                );
+                None
+            }
+        };
+        if !matrix && n != 1 && n != 3 {
+            self.diags.error(
+                sp,
+                format!(
+                    "line `{name}` of {n} conductors needs its phase matrices `rmat= lmat= cmat=`"
+                ),
+            );
+            return None;
+        }
+        let form: &[&str] = if matrix {
+            &["rmat", "lmat", "cmat"]
+        } else if n == 1 {
+            &["r", "l", "c"]
+        } else {
+            &["r1", "l1", "c1", "r0", "l0", "c0"]
+        };
+        let mut ok = true;
+        for (k, _) in a.params {
+            let kn = k.name.as_str();
+            if LINE_KEYS[..12].contains(&kn) && !form.contains(&kn) {
+                self.diags.error(
+                    &k.span,
+                    format!(
+                        "`{kn}=` does not apply to line `{name}` (its data are {})",
+                        form.join(" ")
+                    ),
+                );
+                ok = false;
+            }
+        }
+        if !ok {
+            return None;
+        }
+        if matrix {
+            return self.matrix_data(a, n, length);
+        }
+        let (model, rm, lm, cm) = if n == 1 {
+            let r = per_m(self, "r", true);
+            let l = per_m(self, "l", false);
+            let c = per_m(self, "c", false);
+            let (r, l, c) = (r?, l?, c?);
+            let model = LineModel::single(LineMode::from_per_metre(r, l, c, length));
+            (model, vec![r], vec![l], vec![c])
+        } else {
+            let mut seq = [0.0; 6];
+            let mut bad = false;
+            for (k, key) in ["r1", "l1", "c1", "r0", "l0", "c0"].iter().enumerate() {
+                match per_m(self, key, k % 3 == 0) {
+                    Some(v) => seq[k] = v,
+                    None => bad = true,
+                }
+            }
+            if bad {
+                return None;
+            }
+            let (pos, zero) = ([seq[0], seq[1], seq[2]], [seq[3], seq[4], seq[5]]);
+            // the phase matrices of a transposed line: self (X0 + 2 X1)/3, mutual (X0 - X1)/3
+            let mat = |x1: f64, x0: f64| -> Vec<f64> {
+                let (s, m) = ((x0 + 2.0 * x1) / 3.0, (x0 - x1) / 3.0);
+                (0..9).map(|i| if i % 4 == 0 { s } else { m }).collect()
+            };
+            let model = LineModel::transposed_three_phase(pos, zero, length);
+            (
+                model,
+                mat(pos[0], zero[0]),
+                mat(pos[1], zero[1]),
+                mat(pos[2], zero[2]),
+            )
+        };
+        Some((model, rm, lm, cm))
+    }
+
+    /// `rmat= lmat= cmat=`: `n x n` per-metre matrices, row-major or their lower triangle row by
+    /// row; `rmat` zero when absent. The modal transformation is the lossless one (see
+    /// `LineModel::from_phase_matrices`); a resistance coupling it leaves above 5 % is a warning.
+    #[allow(clippy::type_complexity)]
+    fn matrix_data(
+        &mut self,
+        a: &EmtLine,
+        n: usize,
+        length: f64,
+    ) -> Option<(LineModel, Vec<f64>, Vec<f64>, Vec<f64>)> {
+        let EmtLine { name, sp, .. } = *a;
+        let full = |this: &mut Self, k: &str| -> Option<Option<Vec<f64>>> {
+            let Some(v) = this.emt_nums(a, k, None)? else {
+                return Some(None);
+            };
+            if v.len() == n * n {
+                return Some(Some(v));
+            }
+            if v.len() == n * (n + 1) / 2 {
+                // the lower triangle, row by row
+                let mut m = vec![0.0; n * n];
+                let mut it = v.iter();
+                for j in 0..n {
+                    for k in 0..=j {
+                        let x = *it.next()?;
+                        m[j * n + k] = x;
+                        m[k * n + j] = x;
+                    }
+                }
+                return Some(Some(m));
+            }
+            this.diags.error(
+                sp,
+                format!(
+                    "`{k}=` of line `{name}` needs {} values ({n} x {n}) or {} (its lower \
+                     triangle), got {}",
+                    n * n,
+                    n * (n + 1) / 2,
+                    v.len()
+                ),
+            );
+            None
+        };
+        let r = full(self, "rmat");
+        let l = full(self, "lmat");
+        let c = full(self, "cmat");
+        let (r, l, c) = (r?, l?, c?);
+        let r = r.unwrap_or_else(|| vec![0.0; n * n]);
+        let (Some(l), Some(c)) = (l, c) else {
+            self.diags.error(
+                sp,
+                format!("line `{name}` needs both `lmat=` and `cmat=` (per metre)"),
+            );
+            return None;
+        };
+        match LineModel::from_phase_matrices(n, (&r, &l, &c), length) {
+            Ok((model, coupling)) => {
+                if coupling > 0.05 {
+                    self.diags.warning(
+                        sp,
+                        format!(
+                            "line `{name}`: the modes leave its resistance coupled by up to {:.1} % \
+                             (neglected by the constant-parameter model)",
+                            100.0 * coupling
+                        ),
+                    );
+                }
+                Some((model, r, l, c))
+            }
+            Err(e) => {
+                self.diags
+                    .error(sp, format!("line `{name}`: the matrix {e}"));
+                None
+            }
+        }
     }
 }

@@ -26,7 +26,8 @@ impl EmtKind {
             EmtKind::Vsrc3 => &[4],
             EmtKind::Xfmr => &[4, 6],
             EmtKind::Xfmr3 => &[6],
-            EmtKind::Line => &[2, 6],
+            // 1 to 12 conductors at each end
+            EmtKind::Line => &[2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24],
             EmtKind::Breaker | EmtKind::Switch | EmtKind::Igbt | EmtKind::Vext | EmtKind::Iext => {
                 &[2]
             }

@@ -123,11 +123,145 @@ R1 a 0 1
     assert!(has("`model=` of `l2` is `bergeron` or `pi`"), "{msgs:?}");
     assert!(has("14:11 `l0=` of line `l3` must be positive"), "{msgs:?}");
     assert!(
-        has("15:11 line `l4`: c0 > c1 gives negative phase-to-phase"),
+        has("15:11 line `l4`: c0 > c1 (a positive off-diagonal capacitance)"),
         "{msgs:?}"
     );
     assert!(
         has("16:11 `sections=` of `l5` must be a whole number"),
         "{msgs:?}"
+    );
+}
+
+#[test]
+fn phase_matrix_lines() {
+    // two conductors from full matrices and from their lower triangles: the same model
+    let l = ok("t
+V1 s 0 1
+.emt line LA s s x y rmat=3e-5,1e-5,1e-5,3e-5 lmat=1u,0.3u,0.3u,1.1u cmat=10p,-2p,-2p,11p length=10k
+.emt line LB s s u w rmat=3e-5,1e-5,3e-5 lmat=1u,0.3u,1.1u cmat=10p,-2p,11p length=10k model=pi sections=3
+.emt line LC s s p q lmat=1u,0.3u,1.1u cmat=10p,-2p,11p length=10k
+");
+    let (ma, _) = line_model(&l.netlist, "la");
+    assert_eq!(ma.modes.len(), 2);
+    assert!(ma
+        .modes
+        .iter()
+        .all(|m| m.zc > 0.0 && m.tau > 0.0 && m.r > 0.0));
+    let (mc, _) = line_model(&l.netlist, "lc");
+    assert!(mc.modes.iter().all(|m| m.r == 0.0));
+    assert!(line_model(&l.netlist, "lb").1);
+    let e = errs(
+        "t
+V1 s 0 1
+.emt line L1 s s x y rmat=1,2 lmat=1u,0,1u cmat=1p,0,1p length=1
+.emt line L2 s s x y lmat=1u,2u,1u cmat=1p,0,1p length=1
+.emt line L3 s s x y r=1 lmat=1u,0,1u cmat=1p,0,1p length=1
+.emt line L4 s s x y l=1u c=1p length=1
+.emt line L5 s s x y lmat=1u,0,1u length=1
+",
+    );
+    let msgs: Vec<String> = e
+        .iter()
+        .map(|d| format!("{}:{} {}", d.span.line, d.span.col, d.message))
+        .collect();
+    let has = |s: &str| msgs.iter().any(|m| m.contains(s));
+    assert!(
+        has("3:11 `rmat=` of line `l1` needs 4 values (2 x 2) or 3"),
+        "{msgs:?}"
+    );
+    assert!(
+        has("4:11 line `l2`: the matrix l is not positive definite"),
+        "{msgs:?}"
+    );
+    assert!(has("5:22 `r=` does not apply to line `l3`"), "{msgs:?}");
+    assert!(
+        has("6:11 line `l4` of 2 conductors needs its phase matrices"),
+        "{msgs:?}"
+    );
+    assert!(
+        has("7:11 line `l5` needs both `lmat=` and `cmat=`"),
+        "{msgs:?}"
+    );
+}
+
+/// Run `text` (a netlist) to `t_stop` at `dt`, recording `v(node)` of `nodes`.
+fn simulate(text: &str, nodes: &[&str], dt: f64, t_stop: f64) -> Vec<Vec<f64>> {
+    use emt_core::{NodeId, SimOptions, Simulation, VecSink};
+    let l = ok(text);
+    let b = build(&l.netlist).unwrap_or_else(|e| panic!("{e}"));
+    let ids: Vec<NodeId> = nodes.iter().map(|n| b.find_node(n).unwrap()).collect();
+    let mut sim = Simulation::new(b.circuit, SimOptions::new(dt)).unwrap_or_else(|e| panic!("{e}"));
+    for &n in &ids {
+        sim.add_probe(Probe::Voltage(n, NodeId::GROUND)).unwrap();
+    }
+    let mut sink = VecSink::new();
+    sim.run(t_stop, &mut [], &mut sink).unwrap();
+    sink.values
+}
+
+#[test]
+fn untransposed_line_matches_a_converged_pi_cascade() {
+    // a flat 150 km line (phase b in the middle) from its per-metre phase matrices, energised by
+    // a balanced source behind 1 ohm + 50 mH (a 10 GVA network), open at the far end: the
+    // Bergeron line (real lossless modal transformation, modal resistances from the diagonal)
+    // against pi cascades of 100 and 200 sections of the same matrices. (Behind a resistance
+    // alone the energisation is a step, and a lossless pi cascade overshoots a step by a margin
+    // that does not shrink with the section count: no reference for peaks.)
+    let data = "rmat=0.08m,0.05m,0.05m,0.05m,0.08m,0.05m,0.05m,0.05m,0.08m \
+        lmat=1.6u,0.75u,0.6u,0.75u,1.6u,0.75u,0.6u,0.75u,1.6u \
+        cmat=9.5p,-1.6p,-0.6p,-1.6p,9.8p,-1.6p,-0.6p,-1.6p,9.5p length=150k";
+    let net = |model: &str| {
+        format!(
+            "t
+.emt vsrc3 VS sa sb sc 0 vll=400k f=50 phase=30
+RA sa ma 1
+RB sb mb 1
+RC sc mc 1
+LA ma a1 50m
+LB mb b1 50m
+LC mc c1 50m
+.emt line L a1 b1 c1 a2 b2 c2 {data} {model}
+"
+        )
+    };
+    let (dt, t_stop) = (1e-6, 20e-3);
+    let far = ["a2", "b2", "c2"];
+    let berg = simulate(&net(""), &far, dt, t_stop);
+    let pi100 = simulate(&net("model=pi sections=100"), &far, dt, t_stop);
+    let pi200 = simulate(&net("model=pi sections=200"), &far, dt, t_stop);
+    let peak = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let rms_diff = |a: &[f64], b: &[f64]| {
+        let d: f64 = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>();
+        let r: f64 = b.iter().map(|y| y * y).sum::<f64>();
+        (d / r).sqrt()
+    };
+    let mut worst_peak = 0.0f64;
+    let mut worst_rms = 0.0f64;
+    for k in 0..3 {
+        let (pb, p200) = (peak(&berg[k]), peak(&pi200[k]));
+        let conv = (peak(&pi100[k]) - p200).abs() / p200;
+        let dpk = (pb - p200).abs() / p200;
+        let drms = rms_diff(&berg[k], &pi200[k]);
+        println!(
+            "phase {}: peak Bergeron {:.1} kV, pi200 {:.1} kV ({:+.2} %; pi100 to pi200 {:.2} %), RMS difference {:.2} %",
+            far[k],
+            pb / 1e3,
+            p200 / 1e3,
+            100.0 * (pb - p200) / p200,
+            100.0 * conv,
+            100.0 * drms
+        );
+        worst_peak = worst_peak.max(dpk);
+        worst_rms = worst_rms.max(drms);
+    }
+    assert!(
+        worst_peak < 0.03,
+        "peaks differ by {:.2} %",
+        100.0 * worst_peak
+    );
+    assert!(
+        worst_rms < 0.05,
+        "waveforms differ by {:.2} % RMS",
+        100.0 * worst_rms
     );
 }
