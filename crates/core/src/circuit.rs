@@ -3,7 +3,7 @@
 use std::collections::HashMap;
 
 use crate::{
-    Connection, CoreError, DiodeModel, ElementId, LineModel, NodeId, SwitchModel,
+    Connection, Controlled, CoreError, DiodeModel, ElementId, LineModel, NodeId, SwitchModel,
     ThreePhaseWinding, VSwitchModel, Waveform, Winding,
 };
 
@@ -91,6 +91,13 @@ pub enum ElementKind {
         lm: f64,
         mid: NodeId,
     },
+    /// Linear controlled source (SPICE E, F, G, H) between `pos` and `neg`.
+    Controlled {
+        pos: NodeId,
+        neg: NodeId,
+        by: Controlled,
+        gain: f64,
+    },
     /// `m` magnetically and resistively coupled series branches `a[k] -> b[k]`:
     /// `v = R i + L di/dt` with full `m x m` matrices (row-major; a pi-section of a
     /// multi-conductor line).
@@ -150,6 +157,12 @@ impl ElementKind {
                 v.push(mid.index());
                 v
             }
+            Self::Controlled { pos, neg, by, .. } => match by {
+                Controlled::Vcvs { cp, cn } | Controlled::Vccs { cp, cn } => {
+                    vec![pos.index(), neg.index(), cp.index(), cn.index()]
+                }
+                _ => vec![pos.index(), neg.index()],
+            },
             Self::CoupledRl { a, b, .. } => a
                 .iter()
                 .zip(b)
@@ -606,6 +619,51 @@ impl Circuit {
                 d,
             },
         )
+    }
+
+    /// A linear controlled source (SPICE E, F, G, H) from `pos` to `neg` (`by` says which, with
+    /// its control), `gain` finite. The controlling source of F and H must be an independent
+    /// voltage source of this circuit; it is then solved as an MNA branch (its current an unknown).
+    pub fn add_controlled_source(
+        &mut self,
+        name: &str,
+        (pos, neg): (NodeId, NodeId),
+        by: Controlled,
+        gain: f64,
+    ) -> Result<ElementId, CoreError> {
+        self.check_node(pos)?;
+        self.check_node(neg)?;
+        check_finite(name, "gain", gain)?;
+        match by {
+            Controlled::Vcvs { cp, cn } | Controlled::Vccs { cp, cn } => {
+                self.check_node(cp)?;
+                self.check_node(cn)?;
+            }
+            Controlled::Cccs { vsrc } | Controlled::Ccvs { vsrc } => {
+                match self.elements.get(vsrc.index()) {
+                    Some(Element {
+                        kind: ElementKind::VoltageSource { .. },
+                        ..
+                    }) => {}
+                    Some(e) => {
+                        return Err(CoreError::WrongElement {
+                            element: name.to_string(),
+                            reason: format!(
+                                "its controlling element `{}` is not an independent voltage source",
+                                e.name
+                            ),
+                        })
+                    }
+                    None => {
+                        return Err(CoreError::UnknownId {
+                            what: "element",
+                            index: vsrc.index(),
+                        })
+                    }
+                }
+            }
+        }
+        self.push(name, ElementKind::Controlled { pos, neg, by, gain })
     }
 
     /// `m` coupled series R-L branches `a[k] -> b[k]` with full symmetric `m x m` resistance

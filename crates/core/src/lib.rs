@@ -17,8 +17,8 @@ pub use control::{ControlIo, Controller, NullSink, Sink, VecSink};
 pub use error::{CoreError, Location, SimError, SinkError};
 pub use ids::{ElementId, NodeId};
 pub use model::{
-    Connection, DiodeModel, LineMatrixError, LineMode, LineModel, SwitchModel, ThreePhaseWinding,
-    VSwitchModel, Winding,
+    Connection, Controlled, DiodeModel, LineMatrixError, LineMode, LineModel, SwitchModel,
+    ThreePhaseWinding, VSwitchModel, Winding,
 };
 pub use sim::{Damping, PhaseTimes, Probe, RunStats, SimOptions, Simulation, PROFILE_SAMPLE};
 pub use waveform::Waveform;

@@ -283,3 +283,32 @@ impl LineModel {
         Ok((LineModel { modes, ti: ti_rows }, worst))
     }
 }
+
+/// What a linear controlled source (SPICE E, F, G, H) reads and what it is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Controlled {
+    /// E: voltage-controlled voltage source, `v(pos, neg) = gain v(cp, cn)`.
+    Vcvs {
+        /// Control node +.
+        cp: NodeId,
+        /// Control node -.
+        cn: NodeId,
+    },
+    /// G: voltage-controlled current source, `gain v(cp, cn)` (S) from pos through the source to neg.
+    Vccs {
+        /// Control node +.
+        cp: NodeId,
+        /// Control node -.
+        cn: NodeId,
+    },
+    /// F: current-controlled current source, `gain i(vsrc)` from pos through the source to neg.
+    Cccs {
+        /// The independent voltage source whose current controls it.
+        vsrc: crate::ElementId,
+    },
+    /// H: current-controlled voltage source, `v(pos, neg) = gain i(vsrc)` (ohm).
+    Ccvs {
+        /// The independent voltage source whose current controls it.
+        vsrc: crate::ElementId,
+    },
+}

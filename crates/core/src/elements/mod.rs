@@ -79,6 +79,18 @@ pub(crate) enum ElemRef {
     },
     /// Switching device `k` (switch or diode).
     Switch(u32),
+    /// A controlled current source (G, F) from `a` through the source to `b`: `gain` times `cur`
+    /// (G: a unit conductance across its control nodes; F: its controlling source's current).
+    Controlled {
+        /// Terminal a (MNA index).
+        a: u32,
+        /// Terminal b (MNA index).
+        b: u32,
+        /// The controlling quantity.
+        cur: Cur,
+        /// Its gain (S or A/A).
+        gain: f64,
+    },
     /// Coupled series R-L branches: `m` ports from `grp_off` in the coupled groups.
     Group {
         /// First port in the coupled groups.

@@ -272,3 +272,93 @@ pub(crate) fn inject_mna_sources(mna: &[MnaBranch], val: &[f64], inj: &mut [f64]
         inj[m.row as usize] = val[m.src as usize];
     }
 }
+
+/// Compile a linear controlled source between `(pos, neg)` (MNA indices): E and H as a branch
+/// unknown `br` (`v(pos) - v(neg) - gain * control = 0`, the control a voltage across `(cp, cn)` or
+/// the controlling source's branch current `ctl`), G and F as current stamps into the rows of
+/// `pos` and `neg`.
+pub(crate) fn compile_controlled(
+    st: &mut Stamper,
+    (pos, neg): (u32, u32),
+    by: ControlRef,
+    gain: f64,
+) -> ElemRef {
+    match by {
+        ControlRef::VoltageOut { br, cp, cn } | ControlRef::CurrentOut { br, cp, cn } => {
+            st.stamp(pos, br, 1.0);
+            st.stamp(neg, br, -1.0);
+            st.stamp(br, pos, 1.0);
+            st.stamp(br, neg, -1.0);
+            match by {
+                ControlRef::VoltageOut { .. } => {
+                    st.stamp(br, cp, -gain);
+                    st.stamp(br, cn, gain);
+                }
+                _ => st.stamp(br, cp, -gain),
+            }
+            st.edges.push((pos, neg));
+            ElemRef::Cur(Cur::Mna(br))
+        }
+        ControlRef::Vccs { cp, cn } => {
+            st.stamp(pos, cp, gain);
+            st.stamp(pos, cn, -gain);
+            st.stamp(neg, cp, -gain);
+            st.stamp(neg, cn, gain);
+            ElemRef::Controlled {
+                a: pos,
+                b: neg,
+                cur: Cur::Res {
+                    a: cp,
+                    b: cn,
+                    g: 1.0,
+                },
+                gain,
+            }
+        }
+        ControlRef::Cccs { ctl } => {
+            st.stamp(pos, ctl, gain);
+            st.stamp(neg, ctl, -gain);
+            ElemRef::Controlled {
+                a: pos,
+                b: neg,
+                cur: Cur::Mna(ctl),
+                gain,
+            }
+        }
+    }
+}
+
+/// A controlled source's output and control, resolved to MNA indices.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum ControlRef {
+    /// E: branch `br`, control voltage across `(cp, cn)`.
+    VoltageOut {
+        /// The branch current's index.
+        br: u32,
+        /// Control +.
+        cp: u32,
+        /// Control -.
+        cn: u32,
+    },
+    /// H: branch `br`, control current the branch unknown `cp` (`cn` unused).
+    CurrentOut {
+        /// The branch current's index.
+        br: u32,
+        /// The controlling source's branch current.
+        cp: u32,
+        /// Unused.
+        cn: u32,
+    },
+    /// G: control voltage across `(cp, cn)`.
+    Vccs {
+        /// Control +.
+        cp: u32,
+        /// Control -.
+        cn: u32,
+    },
+    /// F: control current the branch unknown `ctl`.
+    Cccs {
+        /// The controlling source's branch current.
+        ctl: u32,
+    },
+}

@@ -51,6 +51,8 @@ pub(crate) struct Engine {
     elem_names: Vec<String>,
     /// Solved unknowns (free nodes, then MNA branch currents).
     nu: usize,
+    /// Free nodes (the first unknowns).
+    nfree: usize,
     /// Index of ground in `x` (all MNA indices before it).
     ng: usize,
     /// R-L branches.

@@ -45,6 +45,9 @@ impl Engine {
                     ProbePlan::KnownSrc(self.known.pos[*node as usize], *sign)
                 }
                 Some(ElemRef::Line { port0, .. }) => ProbePlan::Current(Cur::Line(*port0), None),
+                Some(ElemRef::Controlled { cur, gain, .. }) => {
+                    ProbePlan::Current(*cur, Some(*gain))
+                }
                 Some(ElemRef::Group { grp_off, .. }) => {
                     ProbePlan::Current(Cur::Grp(*grp_off), None)
                 }
@@ -155,6 +158,7 @@ impl Engine {
                     f64::NAN
                 }
             }
+            Some(ElemRef::Controlled { cur, gain, .. }) => gain * self.cur_value(*cur),
             Some(ElemRef::Group { grp_off, m }) if port < *m as usize => {
                 self.cur.grp_i[*grp_off as usize + port]
             }

@@ -142,8 +142,8 @@ impl Engine {
 
     /// Whether MNA index `i` is a node (not an MNA branch current, not a supernode offset).
     fn is_node(&self, i: u32) -> bool {
-        let mna0 = (self.nu - self.mna.len()) as u32;
-        !((mna0..self.nu as u32).contains(&i) || self.supernodes.offvals.contains(&i))
+        // the branch currents (MNA sources', then E and H sources') follow the free nodes
+        !((self.nfree as u32..self.nu as u32).contains(&i) || self.supernodes.offvals.contains(&i))
     }
 
     /// Apply commands due at or before the current time (gate commands, breaker toggles) and make

@@ -71,6 +71,7 @@ pub(super) fn check_stamps(
             | ElemRef::KnownSrc { .. }
             | ElemRef::OffSrc { .. }
             | ElemRef::Group { .. }
+            | ElemRef::Controlled { .. }
             | ElemRef::Line { .. } => Ok(()),
         };
         if let Err((what, value)) = r {

@@ -189,6 +189,10 @@ pub(crate) fn for_each_terminal(
                     add(groups.pb[k as usize], Cur::Grp(k), -1.0);
                 }
             }
+            ElemRef::Controlled { a, b, cur, gain } => {
+                add(*a, *cur, *gain);
+                add(*b, *cur, -gain);
+            }
             ElemRef::Group { grp_off, m } => {
                 for k in *grp_off..grp_off + m {
                     add(groups.pa[k as usize], Cur::Grp(k), 1.0);

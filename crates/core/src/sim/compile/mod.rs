@@ -18,11 +18,14 @@ use crate::elements::branch::{compile_resistor, Derived, RlBranches};
 use crate::elements::capacitor::Capacitors;
 use crate::elements::coupled::{self, CoupledGroups, GroupSpec, TransformerSpec};
 use crate::elements::line::Lines;
-use crate::elements::source::{compile_mna_source, CurrentSource, KnownNodes, MnaBranch, Sources};
+use crate::elements::source::{
+    compile_controlled, compile_mna_source, ControlRef, CurrentSource, KnownNodes, MnaBranch,
+    Sources,
+};
 use crate::elements::supernode::Supernodes;
 use crate::elements::switch::Switches;
 use crate::elements::{Cur, ElemRef};
-use crate::{Circuit, CoreError, NodeId};
+use crate::{Circuit, Controlled, CoreError, NodeId};
 use incidence::{for_each_terminal, Families, Incidence};
 use numbering::Numbering;
 use sources::Placement;
@@ -170,6 +173,31 @@ fn compile_elements(
                 };
                 coupled::compile_transformer(t, m, (st, &mut f.rl, &mut f.specs), dt)
             }
+            ElementKind::Controlled { pos, neg, by, gain } => {
+                let br = |e: usize| {
+                    (num.nfree + p.mna_src.iter().position(|&k| k == e).unwrap_or(0)) as u32
+                };
+                let by = match *by {
+                    Controlled::Vcvs { cp, cn } => ControlRef::VoltageOut {
+                        br: num.ctrl_branch[&ei],
+                        cp: m(cp),
+                        cn: m(cn),
+                    },
+                    Controlled::Ccvs { vsrc } => ControlRef::CurrentOut {
+                        br: num.ctrl_branch[&ei],
+                        cp: br(vsrc.index()),
+                        cn: 0,
+                    },
+                    Controlled::Vccs { cp, cn } => ControlRef::Vccs {
+                        cp: m(cp),
+                        cn: m(cn),
+                    },
+                    Controlled::Cccs { vsrc } => ControlRef::Cccs {
+                        ctl: br(vsrc.index()),
+                    },
+                };
+                compile_controlled(st, (m(*pos), m(*neg)), by, *gain)
+            }
             ElementKind::CoupledRl { a, b, r, l } => {
                 let ports = (
                     a.iter().map(|n| m(*n)).collect(),
@@ -314,7 +342,8 @@ fn source_incidence(
         let m = |n: NodeId| num.node_map[n.index()];
         let src_nodes = |ei: usize| match &c.elements[ei].kind {
             ElementKind::VoltageSource { pos, neg, .. }
-            | ElementKind::CurrentSource { pos, neg, .. } => (m(*pos), m(*neg)),
+            | ElementKind::CurrentSource { pos, neg, .. }
+            | ElementKind::Controlled { pos, neg, .. } => (m(*pos), m(*neg)),
             _ => (0, 0),
         };
         for_each_terminal(elem, f, src_nodes, &mut add);
@@ -448,6 +477,7 @@ impl Engine {
             names: num.names,
             elem_names: c.elements.iter().map(|e| e.name.clone()).collect(),
             nu,
+            nfree: num.nfree,
             ng,
             rl: f.rl,
             caps: f.caps,

@@ -8,7 +8,7 @@ use super::sources::Placement;
 use crate::circuit::ElementKind;
 use crate::elements::source::KnownNode;
 use crate::elements::supernode::Member;
-use crate::{Circuit, Waveform};
+use crate::{Circuit, Controlled, Waveform};
 
 /// The numbering of the compiled network.
 pub(crate) struct Numbering {
@@ -34,6 +34,8 @@ pub(crate) struct Numbering {
     pub known_pos: Vec<u32>,
     /// The supernode members (parents first).
     pub off: Vec<Member>,
+    /// E and H source element -> its branch current's MNA index.
+    pub ctrl_branch: HashMap<usize, u32>,
 }
 
 impl Numbering {
@@ -66,6 +68,18 @@ pub(crate) fn number(c: &Circuit, p: &Placement, eliminated: &[bool]) -> Numberi
     let nfree = names.len();
     for &ei in &p.mna_src {
         names.push(format!("I({})", elems[ei].name));
+    }
+    // the E and H sources' branch currents
+    let mut ctrl_branch = HashMap::new();
+    for (ei, e) in elems.iter().enumerate() {
+        if let ElementKind::Controlled {
+            by: Controlled::Vcvs { .. } | Controlled::Ccvs { .. },
+            ..
+        } = &e.kind
+        {
+            ctrl_branch.insert(ei, names.len() as u32);
+            names.push(format!("I({})", e.name));
+        }
     }
     let nu = names.len();
     let mut known = Vec::new();
@@ -135,5 +149,6 @@ pub(crate) fn number(c: &Circuit, p: &Placement, eliminated: &[bool]) -> Numberi
         known,
         known_pos: kp,
         off,
+        ctrl_branch,
     }
 }

@@ -4,7 +4,7 @@
 
 use crate::circuit::ElementKind;
 use crate::sim::dense::Uf;
-use crate::{Circuit, CoreError, NodeId};
+use crate::{Circuit, Controlled, CoreError, NodeId};
 
 /// A supernode member before numbering: its node, its parent, its source element and the sign
 /// (+1 if the node is the source's positive terminal).
@@ -40,6 +40,17 @@ pub(crate) fn place(c: &Circuit, supernodes: bool) -> Result<Placement, CoreErro
     let mut mna_src: Vec<usize> = Vec::new();
     let mut uf = Uf::new(nn_all);
     let mut vs_members: Vec<usize> = Vec::new();
+    // the sources whose currents control F and H sources: MNA branches (their current an unknown)
+    let mut controls = vec![false; elems.len()];
+    for e in elems {
+        if let ElementKind::Controlled {
+            by: Controlled::Cccs { vsrc } | Controlled::Ccvs { vsrc },
+            ..
+        } = &e.kind
+        {
+            controls[vsrc.index()] = true;
+        }
+    }
     for (ei, e) in elems.iter().enumerate() {
         if let ElementKind::VoltageSource { pos, neg, .. } = &e.kind {
             if !uf.union(pos.index(), neg.index()) {
@@ -56,7 +67,9 @@ pub(crate) fn place(c: &Circuit, supernodes: bool) -> Result<Placement, CoreErro
                 return Err(CoreError::VoltageSourceLoop { elements: names });
             }
             vs_members.push(ei);
-            if *neg == NodeId::GROUND && known_of[pos.index()].is_none() {
+            if controls[ei] {
+                mna_src.push(ei);
+            } else if *neg == NodeId::GROUND && known_of[pos.index()].is_none() {
                 known_of[pos.index()] = Some((ei, 1.0));
             } else if *pos == NodeId::GROUND && known_of[neg.index()].is_none() {
                 known_of[neg.index()] = Some((ei, -1.0));
@@ -66,7 +79,7 @@ pub(crate) fn place(c: &Circuit, supernodes: bool) -> Result<Placement, CoreErro
         }
     }
     let tree = if supernodes {
-        supernode_tree(c, &mut uf, &mut mna_src)
+        supernode_tree(c, &mut uf, &mut mna_src, &controls)
     } else {
         Vec::new()
     };
@@ -85,7 +98,12 @@ pub(crate) fn place(c: &Circuit, supernodes: bool) -> Result<Placement, CoreErro
 /// Sources in components of the source graph without ground become supernodes (removed from
 /// `mna_src`): the component's lowest node is the root, every other node hangs off its parent by
 /// one source (breadth-first, sources in element order).
-fn supernode_tree(c: &Circuit, uf: &mut Uf, mna_src: &mut Vec<usize>) -> Vec<TreeEdge> {
+fn supernode_tree(
+    c: &Circuit,
+    uf: &mut Uf,
+    mna_src: &mut Vec<usize>,
+    controls: &[bool],
+) -> Vec<TreeEdge> {
     let elems = &c.elements;
     let nn_all = c.node_names.len();
     let mut off_tree = Vec::new();
@@ -94,7 +112,7 @@ fn supernode_tree(c: &Circuit, uf: &mut Uf, mna_src: &mut Vec<usize>) -> Vec<Tre
         .iter()
         .copied()
         .filter(|&ei| match &elems[ei].kind {
-            ElementKind::VoltageSource { pos, .. } => uf.find(pos.index()) != g0,
+            ElementKind::VoltageSource { pos, .. } => !controls[ei] && uf.find(pos.index()) != g0,
             _ => false,
         })
         .collect();

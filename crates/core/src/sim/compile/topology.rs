@@ -43,6 +43,13 @@ pub(crate) fn auto_ground(c: &Circuit) -> Result<Vec<usize>, CoreError> {
                     mag_links.push((mid.index(), w.pos.index()));
                 }
             }
+            // E and H outputs are voltage sources; G and F outputs and all controls conduct nothing
+            ElementKind::Controlled {
+                pos,
+                neg,
+                by: crate::Controlled::Vcvs { .. } | crate::Controlled::Ccvs { .. },
+                ..
+            } => edge_nodes.push((pos.index(), neg.index())),
             ElementKind::CoupledRl { a, b, .. } => {
                 edge_nodes.extend(a.iter().zip(b).map(|(a, b)| (a.index(), b.index())));
             }
