@@ -3,7 +3,7 @@
 //! sink does the writing.
 
 use crate::error::{Error, Result};
-use crate::rowblocks::{feed, Blocks};
+use crate::rowblocks::{block_rows, feed, Blocks};
 use crate::writer::RowSink;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -67,7 +67,7 @@ impl Background {
                 source,
             })?;
         Ok(Background {
-            blocks: Some(Blocks::new(width, vec![tx], back_rx)),
+            blocks: Some(Blocks::new(width, block_rows(width), vec![tx], back_rx)),
             worker: Some(worker),
             sink: None,
             stop,

@@ -1,14 +1,28 @@
 //! Rows in blocks for writer threads: the producer collects rows (time first) into blocks of
-//! [`BLOCK_ROWS`] rows and hands them, in turn, to one or more receiving threads. No formatting and
-//! no files: only the hand-over (channels and recycled buffers).
+//! [`block_rows`] rows (at most [`BLOCK_ROWS`], at most [`BLOCK_BYTES`] of values) and hands them, in
+//! turn, to one or more receiving threads. No formatting and no files: only the hand-over (channels
+//! and recycled buffers).
 
 use crate::error::{Error, Result};
 use crate::waveform::check_row;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender};
 
-/// Rows per block handed to a receiving thread.
+/// Most rows per block handed to a receiving thread.
 pub(crate) const BLOCK_ROWS: usize = 4096;
+
+/// Most bytes of values (`f64`) in one block: a row of `width` values gets
+/// `BLOCK_BYTES / (8 width)` rows per block (at most [`BLOCK_ROWS`], at least one), so that a wide
+/// row (10 000 probes) does not make each of the few blocks in flight hundreds of MB. Up to 256 values
+/// per row the block is [`BLOCK_ROWS`] rows, as before the bound. The bytes written do not depend on it.
+pub(crate) const BLOCK_BYTES: usize = 8 << 20;
+
+/// Rows per block for rows of `width` values: within [`BLOCK_BYTES`], at most [`BLOCK_ROWS`], at
+/// least 1.
+pub(crate) fn block_rows(width: usize) -> usize {
+    let row_bytes = width.max(1).saturating_mul(std::mem::size_of::<f64>());
+    (BLOCK_BYTES / row_bytes).clamp(1, BLOCK_ROWS)
+}
 
 /// The producing side: rows of `width` values (time first) collected in a block and sent, when full,
 /// to the receivers in turn (block k to receiver k mod n), so that receivers taking turns in the
@@ -17,8 +31,8 @@ pub(crate) const BLOCK_ROWS: usize = 4096;
 pub(crate) struct Blocks {
     /// The block being filled: whole rows, `width` values each.
     block: Vec<f64>,
-    /// Values per row (the time and the channels).
-    width: usize,
+    /// Values per full block: the row width (the time and the channels) times the block's rows.
+    cap: usize,
     /// The receivers, in turn; empty once closed.
     tx: Vec<SyncSender<Vec<f64>>>,
     /// Blocks sent so far.
@@ -28,15 +42,18 @@ pub(crate) struct Blocks {
 }
 
 impl Blocks {
-    /// Rows of `width` values sent to `tx` in turn; emptied blocks come back through `back`.
+    /// Rows of `width` values, `rows` per block (at least 1), sent to `tx` in turn; emptied blocks
+    /// come back through `back`.
     pub(crate) fn new(
         width: usize,
+        rows: usize,
         tx: Vec<SyncSender<Vec<f64>>>,
         back: Receiver<Vec<f64>>,
     ) -> Self {
+        let cap = width.saturating_mul(rows.max(1));
         Blocks {
-            block: Vec::with_capacity(width * BLOCK_ROWS),
-            width,
+            block: Vec::with_capacity(cap),
+            cap,
             tx,
             sent: 0,
             back,
@@ -49,7 +66,7 @@ impl Blocks {
     pub(crate) fn push(&mut self, t: f64, values: &[f64]) -> bool {
         self.block.push(t);
         self.block.extend_from_slice(values);
-        if self.block.len() >= self.width * BLOCK_ROWS {
+        if self.block.len() >= self.cap {
             return self.send();
         }
         true
@@ -63,7 +80,7 @@ impl Blocks {
         let next = self
             .back
             .try_recv()
-            .unwrap_or_else(|_| Vec::with_capacity(self.width * BLOCK_ROWS));
+            .unwrap_or_else(|_| Vec::with_capacity(self.cap));
         let full = std::mem::replace(&mut self.block, next);
         let k = self.sent % self.tx.len();
         self.sent += 1;
@@ -103,4 +120,29 @@ pub(crate) fn feed(
     *rows += 1;
     *last_t = Some(t);
     Ok(true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Narrow rows keep 4096-row blocks; wider ones get fewer rows, never more than
+    /// `BLOCK_BYTES` of values, never none.
+    #[test]
+    fn block_rows_stay_within_the_byte_budget() {
+        assert_eq!(block_rows(1), BLOCK_ROWS);
+        assert_eq!(block_rows(9), BLOCK_ROWS);
+        assert_eq!(block_rows(256), BLOCK_ROWS);
+        assert_eq!(block_rows(257), 4080);
+        assert_eq!(block_rows(10_001), 104);
+        assert_eq!(block_rows(BLOCK_BYTES / 8), 1);
+        assert_eq!(block_rows(BLOCK_BYTES), 1);
+        assert_eq!(block_rows(usize::MAX), 1);
+        assert_eq!(block_rows(0), BLOCK_ROWS);
+        for w in [1, 2, 100, 256, 257, 1000, 10_001, 100_000, 1 << 20, 1 << 21] {
+            let r = block_rows(w);
+            assert!((1..=BLOCK_ROWS).contains(&r), "{w}: {r}");
+            assert!(r == 1 || r * w * 8 <= BLOCK_BYTES, "{w}: {r} rows");
+        }
+    }
 }

@@ -5,7 +5,7 @@
 use super::number::format_rows;
 use crate::atomic::AtomicFile;
 use crate::error::{io_err, Error, Result};
-use crate::rowblocks::{feed, Blocks};
+use crate::rowblocks::{block_rows, feed, Blocks};
 use crate::writer::RowSink;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
@@ -135,7 +135,7 @@ impl CsvWriter {
             path,
             header,
             names.len(),
-            csv_formatters(),
+            (csv_formatters(), block_rows(names.len() + 1)),
             Some(&synced),
         )
     }
@@ -146,10 +146,12 @@ impl CsvWriter {
         let header = header(names)?;
         let path = Path::new("standard output");
         let out = Output::Stream(out);
-        Self::start(out, path, header, names.len(), csv_formatters(), None)
+        let threads = (csv_formatters(), block_rows(names.len() + 1));
+        Self::start(out, path, header, names.len(), threads, None)
     }
 
-    /// Start the threads: `formatters` formatting threads (at least one), the writer thread, and
+    /// Start the threads: `formatters` formatting threads (at least one) taking blocks of `rows`
+    /// rows (`threads` is the pair `(formatters, rows)`), the writer thread, and
     /// with `synced` (the path of the file `out` writes) a thread that asks the kernel every
     /// [`SYNC_EVERY`] bytes to write the file's data to disk while the rows go on; errors of these
     /// early syncs are left to the final one.
@@ -158,11 +160,11 @@ impl CsvWriter {
         path: &Path,
         header: Vec<u8>,
         n: usize,
-        formatters: usize,
+        threads: (usize, usize),
         synced: Option<&Path>,
     ) -> Result<Self> {
         let width = n + 1;
-        let formatters = formatters.max(1);
+        let (formatters, rows) = (threads.0.max(1), threads.1);
         let stop = Arc::new(AtomicBool::new(false));
         let (back_tx, back_rx) = channel::<Vec<f64>>();
         let mut helpers = Vec::new();
@@ -211,7 +213,7 @@ impl CsvWriter {
         })
         .map_err(io_err(path))?;
         Ok(CsvWriter {
-            blocks: Some(Blocks::new(width, block_txs, back_rx)),
+            blocks: Some(Blocks::new(width, rows, block_txs, back_rx)),
             threads: Some(Threads { writer, helpers }),
             out: None,
             stop,
@@ -422,8 +424,9 @@ mod tests {
         assert!(w.finish().is_err());
     }
 
-    /// One, two or three formatting threads write the same bytes: the rows in order, the header
-    /// first, over many blocks and a last partial one.
+    /// One, two or three formatting threads and any block size (one row, 7 rows, the bound's 4096)
+    /// write the same bytes: the rows in order, the header first, over many blocks and a last
+    /// partial one.
     #[test]
     fn the_file_does_not_depend_on_the_formatter_count() {
         let labels = ["v(a)", "i(\"x\",y)", "v(c)"];
@@ -453,12 +456,12 @@ mod tests {
             };
             [a, 1.0 / (k as f64 + 0.5), c]
         };
-        let write = |formatters: usize| -> Vec<u8> {
+        let write = |formatters: usize, block: usize| -> Vec<u8> {
             let s = Shared::default();
             let header = header(&labels).unwrap();
             let out = Output::Stream(Box::new(s.clone()));
             let p = Path::new("test");
-            let mut w = CsvWriter::start(out, p, header, 3, formatters, None).unwrap();
+            let mut w = CsvWriter::start(out, p, header, 3, (formatters, block), None).unwrap();
             for k in 2..rows {
                 w.write_row(k as f64 * 1e-6, &values(k)).unwrap();
             }
@@ -466,7 +469,8 @@ mod tests {
             let b = s.0.lock().unwrap().clone();
             b
         };
-        let one = write(1);
+        assert_eq!(block_rows(4), crate::rowblocks::BLOCK_ROWS);
+        let one = write(1, block_rows(4));
         let text = std::str::from_utf8(&one).unwrap();
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines[0], "time,v(a),\"i(\"\"x\"\",y)\",v(c)");
@@ -480,8 +484,12 @@ mod tests {
                 .collect();
             assert_eq!(*l, want.join(","), "row {k}");
         }
-        assert_eq!(write(2), one);
-        assert_eq!(write(3), one);
+        assert_eq!(write(2, block_rows(4)), one);
+        assert_eq!(write(3, block_rows(4)), one);
+        for block in [1, 7, 4095] {
+            assert_eq!(write(1, block), one, "{block} rows per block");
+            assert_eq!(write(2, block), one, "{block} rows per block");
+        }
     }
 
     /// The rows of the shortest style are ryu's shortest text of every value (random bit patterns,
