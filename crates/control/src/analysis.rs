@@ -140,7 +140,7 @@ impl Response {
         }
         crate::error::check_nonneg("delay", delay)?;
         if delay > 0.0 {
-            let hi = self.corner_freqs().iter().copied().fold(0.0, f64::max) * 1e3;
+            let hi = self.corner_freqs()?.iter().copied().fold(0.0, f64::max) * 1e3;
             let points = hi * delay * 10.0;
             if points.is_nan() || points > MAX_FREQ_GRID_POINTS {
                 return Err(ControlError::Numerical {
@@ -199,12 +199,12 @@ impl Response {
     }
 
     /// Characteristic frequencies (rad/s): magnitudes of the non-zero poles and zeros and 1/delay.
-    fn corner_freqs(&self) -> Vec<f64> {
+    fn corner_freqs(&self) -> Result<Vec<f64>, ControlError> {
         let tf = self.rational();
         let mut v: Vec<f64> = tf
-            .poles()
+            .poles()?
             .iter()
-            .chain(tf.zeros().iter())
+            .chain(tf.zeros()?.iter())
             .map(|z| z.norm())
             .filter(|&m| m > 0.0 && m.is_finite())
             .collect();
@@ -214,13 +214,13 @@ impl Response {
         if v.is_empty() {
             v.push(1.0);
         }
-        v
+        Ok(v)
     }
 
     /// A frequency grid (rad/s) covering three decades beyond the corner frequencies, log-spaced
     /// (400 points per decade) and refined so that the delay phase changes by < 0.1 rad per step.
-    pub fn freq_grid(&self) -> Vec<f64> {
-        let c = self.corner_freqs();
+    pub fn freq_grid(&self) -> Result<Vec<f64>, ControlError> {
+        let c = self.corner_freqs()?;
         let lo = c.iter().copied().fold(f64::INFINITY, f64::min) * 1e-3;
         let hi = c.iter().copied().fold(0.0, f64::max) * 1e3;
         let decades = (hi / lo).log10();
@@ -237,7 +237,7 @@ impl Response {
             }
             w = next;
         }
-        g
+        Ok(g)
     }
 
     /// Bode data of `L` on `ws` (phase unwrapped along the grid).
@@ -248,7 +248,7 @@ impl Response {
     /// Gain and phase margins of `L` (see [`Margins`]).
     pub fn margins(&self) -> Result<Margins, ControlError> {
         self.check()?;
-        let ws = self.freq_grid();
+        let ws = self.freq_grid()?;
         let l = |w: f64| self.loop_freq(w);
         let mag1 = |w: f64| l(w).norm().ln();
         let im = |w: f64| l(w).im;
@@ -304,14 +304,14 @@ impl Response {
     /// Peak of `|S(jω)|` (Ms) over ω >= 0 (ω = 0 is the DC limit `|1 - T(0)|`).
     pub fn ms(&self) -> Result<Peak, ControlError> {
         self.check()?;
-        let p = peak_of(|w| self.s_freq(w).norm(), &self.freq_grid());
+        let p = peak_of(|w| self.s_freq(w).norm(), &self.freq_grid()?);
         Ok(with_dc(p, (1.0 - self.final_value()).abs()))
     }
 
     /// Peak of `|T(jω)|` (Mt) over ω >= 0 (ω = 0 is the DC limit `|T(0)|`).
     pub fn mt(&self) -> Result<Peak, ControlError> {
         self.check()?;
-        let p = peak_of(|w| self.t_freq(w).norm(), &self.freq_grid());
+        let p = peak_of(|w| self.t_freq(w).norm(), &self.freq_grid()?);
         Ok(with_dc(p, self.final_value().abs()))
     }
 
@@ -361,7 +361,7 @@ impl Response {
         };
         let mut t_end = match &closed_rational {
             Some(t) => {
-                let poles = t.poles();
+                let poles = t.poles()?;
                 if let Some(p) = poles.iter().find(|p| p.re >= 0.0) {
                     return Err(ControlError::Numerical {
                         what: "step response".into(),
@@ -376,7 +376,7 @@ impl Response {
                 15.0 / sigma + 1.5 * self.delay()
             }
             None => {
-                let c = self.corner_freqs();
+                let c = self.corner_freqs()?;
                 let slow = c.iter().copied().fold(f64::INFINITY, f64::min);
                 20.0 * (1.0 / slow + self.delay())
             }

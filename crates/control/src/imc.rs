@@ -119,7 +119,17 @@ impl ImcDesign {
         if plant.num.is_zero() {
             return Err(ControlError::tf("plant", "numerator is zero"));
         }
-        for p in plant.poles() {
+        if plant.den.degree() > MAX_FILTER_ORDER {
+            return Err(ControlError::param(
+                "order",
+                plant.den.degree() as f64,
+                format!(
+                    "the filter order and the plant's degree must be at most {MAX_FILTER_ORDER} \
+                     (the closed loop's roots are computed)"
+                ),
+            ));
+        }
+        for p in plant.poles()? {
             if p.re >= -1e-12 * p.norm().max(1.0) {
                 return Err(ControlError::UnstablePlant {
                     re: p.re,
@@ -134,7 +144,7 @@ impl ImcDesign {
                 "has a zero at s = 0; IMC cannot give offset-free tracking",
             ));
         }
-        let zeros = plant.zeros();
+        let zeros = plant.zeros()?;
         let scale = zeros.iter().fold(1.0f64, |m, z| m.max(z.norm()));
         let (bad, good): (Vec<Complex<f64>>, Vec<Complex<f64>>) = zeros
             .iter()
@@ -362,7 +372,7 @@ mod tests {
     fn lc_filter_natural_frequency_and_damping() {
         // Thesis: L = 3 mH, R = 1 ohm, C = 20 uF; "zeta = 0.04 and wn = 4082.4 rad/s".
         let g = lc_filter_plant(3e-3, 1.0, 20e-6).unwrap();
-        let p = g.poles();
+        let p = g.poles().unwrap();
         let wn = p[0].norm();
         let zeta = -p[0].re / wn;
         assert!((wn - 4082.4829).abs() < 1e-3, "wn {wn}");

@@ -1,7 +1,16 @@
 //! Real polynomials in `s` with coefficients in descending powers, and their roots.
 
 use crate::ControlError;
+use nalgebra::linalg::Schur;
 use nalgebra::{Complex, DMatrix};
+
+/// Highest degree whose roots [`Poly::roots`] computes (a dense companion matrix of this size; the
+/// analyses need degrees of about 40: IMC filter order and plant degree are at most 20 each).
+pub const MAX_ROOTS_DEGREE: usize = 200;
+
+/// Most Schur (QR) iterations per degree in [`Poly::roots`]; a few per root is typical, so reaching
+/// this means the iteration does not converge.
+pub const MAX_ROOT_ITERATIONS_PER_DEGREE: usize = 100;
 
 /// A real polynomial `c[0] s^n + c[1] s^(n-1) + ... + c[n]` (descending powers, leading coefficient
 /// non-zero unless the polynomial is the zero polynomial `[0.0]`).
@@ -144,8 +153,24 @@ impl Poly {
         Some(Poly::from_vec(self.c[..self.c.len() - 1].to_vec()))
     }
 
-    /// Roots (eigenvalues of the companion matrix). Exact zero roots are returned exactly.
-    pub fn roots(&self) -> Vec<Complex<f64>> {
+    /// Roots (eigenvalues of the companion matrix). Exact zero roots are returned exactly. A
+    /// degree above [`MAX_ROOTS_DEGREE`] is refused, and the eigenvalue (Schur) iteration stops with
+    /// an error after [`MAX_ROOT_ITERATIONS_PER_DEGREE`] iterations per degree.
+    pub fn roots(&self) -> Result<Vec<Complex<f64>>, ControlError> {
+        self.roots_within(MAX_ROOT_ITERATIONS_PER_DEGREE)
+    }
+
+    /// [`Poly::roots`] with at most `per_degree` Schur iterations per degree.
+    fn roots_within(&self, per_degree: usize) -> Result<Vec<Complex<f64>>, ControlError> {
+        if self.degree() > MAX_ROOTS_DEGREE {
+            return Err(ControlError::Numerical {
+                what: "polynomial roots".into(),
+                reason: format!(
+                    "degree {} is above the limit MAX_ROOTS_DEGREE = {MAX_ROOTS_DEGREE}",
+                    self.degree()
+                ),
+            });
+        }
         let mut c = self.c.clone();
         let mut out = Vec::new();
         while c.len() > 1 && *c.last().expect("non-empty") == 0.0 {
@@ -154,11 +179,11 @@ impl Poly {
         }
         let n = c.len() - 1;
         if n == 0 {
-            return out;
+            return Ok(out);
         }
         if n == 1 {
             out.push(Complex::new(-c[1] / c[0], 0.0));
-            return out;
+            return Ok(out);
         }
         if n == 2 {
             let (a, b, cc) = (c[0], c[1], c[2]);
@@ -179,7 +204,7 @@ impl Poly {
                 out.push(Complex::new(re, im));
                 out.push(Complex::new(re, -im));
             }
-            return out;
+            return Ok(out);
         }
         let mut m = DMatrix::<f64>::zeros(n, n);
         for j in 0..n {
@@ -188,8 +213,17 @@ impl Poly {
         for i in 1..n {
             m[(i, i - 1)] = 1.0;
         }
-        out.extend(m.complex_eigenvalues().iter().copied());
-        out
+        // `complex_eigenvalues` iterates until convergence, without bound: cap the iterations
+        let cap = per_degree.saturating_mul(n).max(1);
+        let schur = Schur::try_new(m, f64::EPSILON, cap).ok_or_else(|| ControlError::Numerical {
+            what: "polynomial roots".into(),
+            reason: format!(
+                "the eigenvalue iteration of the degree-{n} companion matrix did not converge \
+                 within {cap} iterations (limit MAX_ROOT_ITERATIONS_PER_DEGREE = {per_degree} per degree)"
+            ),
+        })?;
+        out.extend(schur.complex_eigenvalues().iter().copied());
+        Ok(out)
     }
 
     /// Format as `a s^2 + b s + c` with 6 significant digits.
@@ -250,7 +284,7 @@ mod tests {
     #[test]
     fn arithmetic_and_roots() {
         let p = Poly::new(&[1.0, -3.0, 2.0]).unwrap(); // (s-1)(s-2)
-        let mut r: Vec<f64> = p.roots().iter().map(|z| z.re).collect();
+        let mut r: Vec<f64> = p.roots().unwrap().iter().map(|z| z.re).collect();
         r.sort_by(f64::total_cmp);
         assert!((r[0] - 1.0).abs() < 1e-12 && (r[1] - 2.0).abs() < 1e-12);
         let q = Poly::from_roots(&[
@@ -263,7 +297,7 @@ mod tests {
         for (a, b) in q.coeffs().iter().zip([1.0, 5.0, 11.0, 15.0]) {
             assert!((a - b).abs() < 1e-12);
         }
-        let mut rr = q.roots();
+        let mut rr = q.roots().unwrap();
         rr.sort_by(|a, b| a.im.total_cmp(&b.im));
         assert!((rr[0] - Complex::new(-1.0, -2.0)).norm() < 1e-9);
         assert!((rr[2] - Complex::new(-1.0, 2.0)).norm() < 1e-9);
@@ -281,5 +315,32 @@ mod tests {
                 .coeffs(),
             &[1.0, 2.0]
         );
+    }
+
+    /// The iteration cap ends a root search that does not converge with an error: one iteration
+    /// per degree cannot find the roots of a degree-6 polynomial, the default finds them; a degree
+    /// above the cap is refused before any matrix is built.
+    #[test]
+    fn root_iterations_and_degree_are_capped() {
+        let roots: Vec<Complex<f64>> = (1..=6).map(|k| Complex::new(-(k as f64), 0.0)).collect();
+        let p = Poly::from_roots(&roots);
+        let e = p.roots_within(0).unwrap_err().to_string();
+        assert!(
+            e.contains("did not converge within 1 iterations")
+                && e.contains("MAX_ROOT_ITERATIONS_PER_DEGREE"),
+            "{e}"
+        );
+        let mut r: Vec<f64> = p.roots().unwrap().iter().map(|z| z.re).collect();
+        r.sort_by(f64::total_cmp);
+        for (k, v) in r.iter().enumerate() {
+            assert!((v + (6 - k) as f64).abs() < 1e-6, "{r:?}");
+        }
+        let big = Poly::new(&vec![1.0; MAX_ROOTS_DEGREE + 2]).unwrap();
+        let e = big.roots().unwrap_err().to_string();
+        assert!(e.contains("MAX_ROOTS_DEGREE = 200"), "{e}");
+        assert!(Poly::new(&vec![1.0; MAX_ROOTS_DEGREE + 1])
+            .unwrap()
+            .roots()
+            .is_ok());
     }
 }

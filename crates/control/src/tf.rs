@@ -67,23 +67,23 @@ impl Tf {
         self.num.at_zero() / self.den.at_zero()
     }
 
-    /// Poles (roots of the denominator).
-    pub fn poles(&self) -> Vec<Complex<f64>> {
+    /// Poles (roots of the denominator; an error if [`Poly::roots`] fails).
+    pub fn poles(&self) -> Result<Vec<Complex<f64>>, ControlError> {
         self.den.roots()
     }
 
     /// Zeros (roots of the numerator; none for the zero numerator).
-    pub fn zeros(&self) -> Vec<Complex<f64>> {
+    pub fn zeros(&self) -> Result<Vec<Complex<f64>>, ControlError> {
         if self.num.is_zero() {
-            Vec::new()
+            Ok(Vec::new())
         } else {
             self.num.roots()
         }
     }
 
     /// True when every pole has a strictly negative real part (`tol` is an absolute margin, 1/s).
-    pub fn is_stable(&self, tol: f64) -> bool {
-        self.poles().iter().all(|p| p.re < -tol)
+    pub fn is_stable(&self, tol: f64) -> Result<bool, ControlError> {
+        Ok(self.poles()?.iter().all(|p| p.re < -tol))
     }
 
     /// Series connection `self * o`.

@@ -341,7 +341,7 @@ fn emit(title: &str, r: &DesignReport, as_json: bool, extra: Map<String, Value>)
 }
 
 fn draw_bode(path: &std::path::Path, resp: &Response) -> Result<(), String> {
-    let ws = resp.freq_grid();
+    let ws = resp.freq_grid().map_err(|e| e.to_string())?;
     let l = resp.bode(&ws);
     let s = emt_control::analysis::bode_of(|w| resp.s_freq(w), &ws);
     let t = emt_control::analysis::bode_of(|w| resp.t_freq(w), &ws);
