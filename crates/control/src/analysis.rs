@@ -550,7 +550,8 @@ fn rational_step(
 /// discretisation of `l0` on a grid that divides the delay, with left and right limits kept at the
 /// jumps (which occur only at multiples of the delay). Error O(h²) between jumps.
 /// Most samples of a delay-loop step response (two `f64` per sample: 160 MB at the limit). The grid has
-/// at least 200 samples per dead time, so this bounds the ratio of the run length to the dead time.
+/// at least 200 samples per dead time, so this bounds the ratio of the run length to the dead time;
+/// beyond it the step response is [`ControlError::Limit`] (the designs refuse the input).
 pub const MAX_DELAY_STEP_SAMPLES: usize = 10_000_000;
 
 fn delay_loop_step(
@@ -563,11 +564,12 @@ fn delay_loop_step(
     let h = delay / per_delay as f64;
     let steps_f = (t_end / h).ceil();
     if steps_f.is_nan() || steps_f > MAX_DELAY_STEP_SAMPLES as f64 {
-        return Err(ControlError::Numerical {
-            what: "step response".into(),
+        return Err(ControlError::Limit {
+            what: "closed-loop step response".into(),
             reason: format!(
-                "it needs {steps_f:.3e} samples (time constant / dead time ratio too large; at most \
-                 {MAX_DELAY_STEP_SAMPLES} samples, about 200 per dead time)"
+                "{t_end:.3e} s in steps of {h:.3e} s ({per_delay} per dead time) needs \
+                 {steps_f:.3e} samples, limit MAX_DELAY_STEP_SAMPLES = {MAX_DELAY_STEP_SAMPLES} \
+                 (time constant / dead time ratio too large)"
             ),
         });
     }

@@ -34,10 +34,13 @@ fn analyse(
     pid: Option<PidEquivalent>,
     response: Response,
 ) -> Result<DesignReport, ControlError> {
-    let step = response
-        .step_metrics()
-        .map(|(m, _, _)| m)
-        .map_err(|e| e.to_string());
+    // A step response beyond its sample limit is not a property of the loop (unlike an unstable or
+    // never-settling one): refuse the input rather than report the loop as not stable.
+    let step = match response.step_metrics() {
+        Ok((m, _, _)) => Ok(m),
+        Err(e @ ControlError::Limit { .. }) => return Err(e),
+        Err(e) => Err(e.to_string()),
+    };
     let margins = response.margins()?;
     let ms = response.ms()?;
     let mt = response.mt()?;

@@ -48,6 +48,15 @@ pub enum ControlError {
         /// Details.
         reason: String,
     },
+    /// A computation would exceed a stated size limit (samples of a step response...): the input
+    /// is refused rather than evaluated partially.
+    #[error("{what} beyond its limit: {reason}")]
+    Limit {
+        /// The computation.
+        what: String,
+        /// What it needs and the limit.
+        reason: String,
+    },
     /// MPC: the model matrices are inconsistent or not finite.
     #[error("MPC model: {0}")]
     MpcModel(String),

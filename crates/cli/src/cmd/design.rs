@@ -152,7 +152,9 @@ pub fn run(d: Design) -> CmdResult {
 /// A design error of the FOPDT commands, naming `--tau`/`--theta` for a grid refused as too large.
 fn fopdt_bad(e: ControlError) -> Exit {
     match e {
-        ControlError::Numerical { .. } => Exit::bad_input(format!("--tau/--theta: {e}")),
+        ControlError::Numerical { .. } | ControlError::Limit { .. } => {
+            Exit::bad_input(format!("--tau/--theta: {e}"))
+        }
         e => Exit::bad_input(e),
     }
 }
