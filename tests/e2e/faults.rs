@@ -387,7 +387,9 @@ fn sigint_stops_a_sweep_and_resume_finishes_it() {
     assert_eq!(o.status.code(), Some(0), "{err}");
     assert!(err.contains(&format!("{} to run", 6 - done)), "{err}");
     let after = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
-    assert_eq!(after.lines().count(), 7, "{after}");
+    // the finished table too starts with the --set record, then the header and the 6 rows
+    assert!(after.starts_with("# emt sweep --set: "), "{after}");
+    assert_eq!(after.lines().count(), 8, "{after}");
     // The rows finished before SIGINT are kept as they were.
     for row in before.lines().skip(1) {
         assert!(after.contains(row), "row `{row}` lost on resume");

@@ -1,5 +1,6 @@
 //! `emt sweep`: SPEC errors, an isolated failing run, jobs-1 vs jobs-N equality, shard + merge equality,
-//! `--resume` after a SIGKILL.
+//! duplicated, overlapping and mismatched shards refused, `--resume` over a finished table with other
+//! `--set` values refused, `--resume` after a SIGKILL.
 
 use crate::util::{emt, run, scratch, tune_lambda, SHORT};
 use std::path::Path;
@@ -154,6 +155,70 @@ fn shards_merge_to_the_unsharded_table() {
         table(&sharded.join("sweep.csv")),
         table(&whole.join("sweep.csv"))
     );
+    // The merged table carries the shards' --set record, as the unsharded one does.
+    let merged = std::fs::read_to_string(sharded.join("sweep.csv")).unwrap();
+    let record = merged.lines().next().unwrap().to_string();
+    assert!(
+        record.starts_with("# emt sweep --set: sim.t_stop=0.35 "),
+        "{record}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(whole.join("sweep.csv"))
+            .unwrap()
+            .lines()
+            .next(),
+        Some(record.as_str())
+    );
+    let shard =
+        |k: u32| std::fs::read_to_string(sharded.join(format!("shard-{k}-of-2.csv"))).unwrap();
+    let (s1, s2) = (shard(1), shard(2));
+    // a folder of shard texts merged: exit 2 with `needle` on standard error and no sweep.csv
+    let refused = |name: &str, texts: [&str; 2], needle: &str| {
+        let d = scratch(name);
+        for (k, t) in texts.iter().enumerate() {
+            std::fs::write(d.join(format!("shard-{}-of-2.csv", k + 1)), t).unwrap();
+        }
+        let mut m = emt();
+        m.args(["sweep", "merge"]).arg(&d);
+        let out = run(m);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(needle), "{name}: {err}");
+        assert!(!err.contains("panicked"), "{name}: {err}");
+        assert!(
+            !d.join("sweep.csv").exists(),
+            "{name}: a sweep.csv was written"
+        );
+    };
+    // The same shard twice (shard 1 copied as shard 2): its runs would be doubled, shard 2's lost.
+    refused(
+        "sweep-dup-shard",
+        [&s1, &s1],
+        "shard-2-of-2.csv: the run fault.resistance,controller.kind = [\"0.66\", \"pi\"] is also in \
+         another shard (the same shard twice?)",
+    );
+    // Overlapping shards: shard 2 holds one of its runs and one of shard 1's.
+    let rows1: Vec<&str> = s1.lines().collect();
+    let rows2: Vec<&str> = s2.lines().collect();
+    assert_eq!(
+        (rows1.len(), rows2.len()),
+        (4, 4),
+        "record, header, 2 runs each"
+    );
+    let overlap = format!("{}\n{}\n{}\n{}\n", rows2[0], rows2[1], rows2[2], rows1[3]);
+    refused(
+        "sweep-overlap-shard",
+        [&s1, &overlap],
+        "is also in another shard",
+    );
+    // Shards computed with other --set values are not one sweep.
+    let other = s2.replacen("sim.t_stop=0.35", "sim.t_stop=0.4", 1);
+    assert_ne!(other, s2);
+    refused(
+        "sweep-set-shard",
+        [&s1, &other],
+        "shard-2-of-2.csv: computed with --set `sim.t_stop=0.4 ",
+    );
     // A missing shard is refused.
     let lonely = scratch("sweep-lonely");
     std::fs::copy(
@@ -166,6 +231,68 @@ fn shards_merge_to_the_unsharded_table() {
     let out = run(m);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("need shards 1..2"));
+}
+
+#[test]
+fn resume_over_a_finished_table_checks_its_set_values() {
+    let dir = scratch("sweep-resume-finished");
+    let params = ["fault.resistance=0.66"];
+    let out = run(sweep(&dir, &params, &["--jobs", "1"]));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let path = dir.join("sweep.csv");
+    let before = std::fs::read_to_string(&path).unwrap();
+    assert!(
+        before.starts_with("# emt sweep --set: sim.t_stop=0.35 sim.dt=5e-6 "),
+        "{before}"
+    );
+    let kept = dir.join("before.csv");
+    std::fs::write(&kept, &before).unwrap();
+    // The same --set values: nothing to rerun, the same rows and record.
+    let out = run(sweep(&dir, &params, &["--jobs", "1", "--resume"]));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("1 runs in the grid, 1 in this sweep, 0 to run"),
+        "{err}"
+    );
+    assert_eq!(table(&path), table(&kept));
+    let before = std::fs::read_to_string(&path).unwrap();
+    assert_eq!(
+        before.lines().next(),
+        std::fs::read_to_string(&kept).unwrap().lines().next()
+    );
+    // Other --set values: refused, naming both, and the finished table is left as it was.
+    let out = run(sweep(
+        &dir,
+        &params,
+        &["--jobs", "1", "--resume", "--set", "sim.dt=4e-6"],
+    ));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("sweep.csv: computed with --set `sim.t_stop=0.35 ")
+            && err.contains("thd.cycles=5`, not `sim.t_stop=0.35 ")
+            && err.contains("thd.cycles=5 sim.dt=4e-6`")
+            && err.contains("rerun without --resume"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), before);
+    // A table without the record (an older emt's): its --set values are unknown, refused.
+    let (_, bare) = before.split_once('\n').unwrap();
+    std::fs::write(&path, bare).unwrap();
+    let out = run(sweep(&dir, &params, &["--jobs", "1", "--resume"]));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("sweep.csv: has no `# emt sweep --set:...` first line"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), bare);
 }
 
 #[test]

@@ -20,7 +20,8 @@ scripts/slurm-sweep.sh -n 2 -o "$work/slurm" --emt "$emt" --wait -- "${sweep_arg
 "$emt" sweep "${sweep_args[@]}" -o "$work/local" --jobs 2 >/dev/null || true
 strip() { python3 -c '
 import csv, sys
-rows = list(csv.reader(open(sys.argv[1])))
+# the first line of a sweep table is its `# emt sweep --set: ...` record
+rows = list(csv.reader(l for l in open(sys.argv[1]) if not l.startswith("#")))
 i = rows[0].index("wall_time_s")
 for r in rows: print(",".join(r[:i] + r[i+1:]))' "$1"; }
 if [ ! -s "$work/slurm/sweep.csv" ] || [ ! -s "$work/local/sweep.csv" ]; then
@@ -28,7 +29,7 @@ if [ ! -s "$work/slurm/sweep.csv" ] || [ ! -s "$work/local/sweep.csv" ]; then
   exit 1
 fi
 if diff <(strip "$work/slurm/sweep.csv") <(strip "$work/local/sweep.csv"); then
-  rows=$(($(wc -l < "$work/local/sweep.csv") - 1))
+  rows=$(($(grep -vc '^#' "$work/local/sweep.csv") - 1))
   errors=$(grep -c ',false,error,' "$work/local/sweep.csv" || true)
   if [ "$rows" -ne 6 ] || [ "$errors" -ne 2 ]; then
     echo "FAILED: expected 6 runs of which 2 fail (negative Rf), got $rows runs and $errors errors"

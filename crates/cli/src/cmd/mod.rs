@@ -2,6 +2,7 @@
 
 pub mod check;
 pub mod design;
+mod outdir;
 pub mod report;
 pub mod run;
 pub mod run_dvr;

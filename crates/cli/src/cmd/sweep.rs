@@ -16,9 +16,30 @@ use std::process::ExitCode;
 use std::sync::Mutex;
 use std::time::Instant;
 
-/// Start of the partial table's first line, which records the sweep's `--set` values (space-separated)
-/// so that `--resume` refuses rows computed with other fixed values.
+/// Start of the first line of every sweep table (partial, shard, final), which records the sweep's
+/// `--set` values (space-separated) so that `--resume` and `merge` refuse rows computed with other
+/// fixed values.
 const SET_MARK: &str = "# emt sweep --set: ";
+
+/// A table's `--set` record (`None`: the table has none, e.g. written by an older emt) and the CSV
+/// after it.
+fn split_record(text: &str) -> (Option<&str>, &str) {
+    match text.strip_prefix(SET_MARK) {
+        Some(rest) => {
+            let (line, table) = rest.split_once('\n').unwrap_or((rest, ""));
+            (Some(line), table)
+        }
+        None => (None, text),
+    }
+}
+
+/// The table text: the `--set` record line (if any), then the CSV.
+fn with_record(fixed: Option<&str>, csv: &str) -> String {
+    match fixed {
+        Some(f) => format!("{SET_MARK}{f}\n{csv}"),
+        None => csv.to_string(),
+    }
+}
 
 /// Arguments of `emt sweep`.
 #[derive(clap::Args, Debug)]
@@ -99,8 +120,7 @@ pub fn run(args: Args) -> CmdResult {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-sweep", base.name)));
-    std::fs::create_dir_all(&dir)
-        .map_err(|e| Exit::bad_input(format!("{}: cannot create folder: {e}", dir.display())))?;
+    super::outdir::refuse_non_folder("-o", &dir, &dir)?;
     let keys: Vec<String> = params.iter().map(|p| p.key.clone()).collect();
     let final_name = match shard {
         Some(s) => format!("shard-{}-of-{}.csv", s.k, s.n),
@@ -111,12 +131,16 @@ pub fn run(args: Args) -> CmdResult {
         "{}.partial.csv",
         final_name.trim_end_matches(".csv")
     ));
+    // every result name, checked before the first run (a folder there would fail only at the end)
+    super::outdir::refuse_folders("-o", &[&final_path, &partial_path, &dir.join("sweep.json")])?;
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| Exit::bad_input(format!("{}: cannot create folder: {e}", dir.display())))?;
 
     let mine: Vec<usize> = (0..grid.len())
         .filter(|i| shard.is_none_or(|s| s.contains(*i)))
         .collect();
     let mut done: Vec<Option<RunRow>> = vec![None; grid.len()];
-    // The fixed overrides, recorded on the first line of the partial table and checked by --resume.
+    // The fixed overrides, recorded on the first line of every table and checked by --resume.
     let fixed = args.set.join(" ");
     if args.resume {
         for p in [&final_path, &partial_path] {
@@ -132,21 +156,26 @@ pub fn run(args: Args) -> CmdResult {
                 }
             };
             if let Some(text) = text {
-                let text = match text.strip_prefix(SET_MARK) {
-                    Some(rest) => {
-                        let (line, table) = rest.split_once('\n').unwrap_or((rest, ""));
-                        if line != fixed {
-                            return Err(Exit::bad_input(format!(
-                                "{}: computed with --set `{line}`, not `{fixed}`: rerun without \
-                                 --resume (or with the same --set values)",
-                                p.display()
-                            )));
-                        }
-                        table.to_string()
+                let table = match split_record(&text) {
+                    (Some(line), table) if line == fixed => table,
+                    (Some(line), _) => {
+                        return Err(Exit::bad_input(format!(
+                            "{}: computed with --set `{line}`, not `{fixed}`: rerun without \
+                             --resume (or with the same --set values)",
+                            p.display()
+                        )))
                     }
-                    None => text,
+                    // no record: its rows may come from other fixed values, which cannot be told
+                    (None, _) => {
+                        return Err(Exit::bad_input(format!(
+                            "{}: has no `{}...` first line (written by an older emt), so its \
+                             --set values are unknown: rerun without --resume",
+                            p.display(),
+                            SET_MARK.trim_end()
+                        )))
+                    }
                 };
-                let rows = sweep::from_csv(&p.display().to_string(), &keys, &text)
+                let rows = sweep::from_csv(&p.display().to_string(), &keys, table)
                     .map_err(Exit::bad_input)?;
                 for r in rows {
                     if let Some(i) = grid
@@ -195,7 +224,7 @@ pub fn run(args: Args) -> CmdResult {
             let rows: Vec<RunRow> = mine.iter().filter_map(|&j| st[j].clone()).collect();
             if let Err(e) = emt_analysis::atomic::write_atomic(
                 &partial_path,
-                format!("{SET_MARK}{fixed}\n{}", sweep::to_csv(&keys, &rows)).as_bytes(),
+                with_record(Some(&fixed), &sweep::to_csv(&keys, &rows)).as_bytes(),
             ) {
                 *write_error.lock().unwrap_or_else(|p| p.into_inner()) =
                     Some(format!("{}: {e}", partial_path.display()));
@@ -221,7 +250,14 @@ pub fn run(args: Args) -> CmdResult {
         );
         return Ok(ExitCode::from(crate::interrupt::exit_code()));
     }
-    finish(&dir, &final_path, &keys, &rows, shard.is_none())?;
+    finish(
+        &dir,
+        &final_path,
+        Some(&fixed),
+        &keys,
+        &rows,
+        shard.is_none(),
+    )?;
     let _ = std::fs::remove_file(&partial_path);
     report(&final_path, &rows)
 }
@@ -297,18 +333,20 @@ fn run_one(base: &CaseFile, point: &[(String, String)]) -> RunRow {
     }
 }
 
-/// Write the final table (and for a whole sweep the JSON and the plots).
+/// Write the final table, its first line the `--set` record `fixed` (if known), and for a whole
+/// sweep the JSON and the plots.
 fn finish(
     dir: &Path,
     csv_path: &Path,
+    fixed: Option<&str>,
     keys: &[String],
     rows: &[RunRow],
     whole: bool,
 ) -> Result<(), Exit> {
     let fail =
         |p: &Path, e: std::io::Error| Exit::failed(format!("{}: cannot write: {e}", p.display()));
-    emt_analysis::atomic::write_atomic(csv_path, sweep::to_csv(keys, rows).as_bytes())
-        .map_err(|e| fail(csv_path, e))?;
+    let text = with_record(fixed, &sweep::to_csv(keys, rows));
+    emt_analysis::atomic::write_atomic(csv_path, text.as_bytes()).map_err(|e| fail(csv_path, e))?;
     if whole {
         let json = dir.join("sweep.json");
         emt_analysis::atomic::write_atomic(&json, sweep::to_json(keys, rows).as_bytes())
@@ -452,10 +490,28 @@ fn merge(dir: &Path) -> CmdResult {
         )));
     }
     let mut keys: Option<Vec<String>> = None;
+    // the shards' common --set record (`Some(None)`: they have none)
+    let mut fixed: Option<Option<String>> = None;
     let mut tables = Vec::new();
     for (_, _, p) in &shards {
-        let text = std::fs::read_to_string(p)
+        let whole = std::fs::read_to_string(p)
             .map_err(|e| Exit::bad_input(format!("{}: {e}", p.display())))?;
+        let (record, text) = split_record(&whole);
+        let record = record.map(str::to_string);
+        if let Some(prev) = fixed.as_ref().filter(|prev| **prev != record) {
+            let show = |r: &Option<String>| match r {
+                Some(r) => format!("--set `{r}`"),
+                None => "no --set record".to_string(),
+            };
+            return Err(Exit::bad_input(format!(
+                "{}: computed with {}, the other shards with {}: shards of one sweep share \
+                 their --set values",
+                p.display(),
+                show(&record),
+                show(prev)
+            )));
+        }
+        fixed = Some(record);
         let header: Vec<String> = text
             .lines()
             .next()
@@ -474,7 +530,7 @@ fn merge(dir: &Path) -> CmdResult {
                 p.display()
             )));
         }
-        tables.push(sweep::from_csv(&p.display().to_string(), &k, &text).map_err(Exit::bad_input)?);
+        tables.push(sweep::from_csv(&p.display().to_string(), &k, text).map_err(Exit::bad_input)?);
         keys = Some(k);
     }
     let keys = keys.unwrap_or_default();
@@ -506,6 +562,8 @@ fn merge(dir: &Path) -> CmdResult {
         rows.push(row.clone());
     }
     let path = dir.join("sweep.csv");
-    finish(dir, &path, &keys, &rows, true)?;
+    super::outdir::refuse_folders("sweep merge", &[&path, &dir.join("sweep.json")])?;
+    let fixed = fixed.flatten();
+    finish(dir, &path, fixed.as_deref(), &keys, &rows, true)?;
     report(&path, &rows)
 }
