@@ -1,5 +1,5 @@
 //! Robustness tests (issue 10, docs/robustness.md): the bad-input catalogue, determinism hashes, faults
-//! mid-run (atomic outputs, full disk, SIGINT), and
+//! mid-run (atomic outputs, full disk, SIGINT), output sizes and paths (`outputs.rs`), and
 //! regression tests for crashes found by fuzzing (`fuzz/`).
 
 #[path = "bad_inputs.rs"]
@@ -8,3 +8,5 @@ mod bad_inputs;
 mod determinism;
 #[path = "faults.rs"]
 mod faults;
+#[path = "outputs.rs"]
+mod outputs;

@@ -288,6 +288,14 @@ fn times(args: &Args, nl: &Netlist) -> Result<(f64, f64, f64), Exit> {
 /// node voltages.
 fn select_probes(args: &Args, nl: &Netlist) -> Result<Vec<(String, ProbeWhat)>, Exit> {
     if !args.probes.is_empty() {
+        // the command line's probes replace the netlist's and are bounded by the same limit
+        let max = emt_netlist::limits::MAX_PROBES;
+        if args.probes.len() > max {
+            return Err(Exit::bad_input(format!(
+                "--probe: {} probes given, more than limit MAX_PROBES = {max}",
+                args.probes.len()
+            )));
+        }
         let mut probes = Vec::new();
         let mut bad = Vec::new();
         for p in &args.probes {
@@ -542,6 +550,13 @@ pub fn run(args: Args) -> CmdResult {
                     path.display()
                 ))
             })?;
+            let mut files = vec![path.to_path_buf(), partial_path(path)];
+            if format == FileFormat::Comtrade {
+                for p in [path.to_path_buf(), partial_path(path)] {
+                    files.push(emt_analysis::comtrade::dat_path(&p));
+                }
+            }
+            super::outdir::refuse_folders("-o", &files)?;
             refuse_overwriting_inputs(path, format, &args.netlist, nl)?;
             to_file(&mut prepared, path, format, &probes)?
         }
