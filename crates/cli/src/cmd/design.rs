@@ -152,7 +152,9 @@ pub fn run(d: Design) -> CmdResult {
 /// A design error of the FOPDT commands, naming `--tau`/`--theta` for a grid refused as too large.
 fn fopdt_bad(e: ControlError) -> Exit {
     match e {
-        ControlError::Numerical { .. } => Exit::bad_input(format!("--tau/--theta: {e}")),
+        ControlError::Numerical { .. } | ControlError::Limit { .. } => {
+            Exit::bad_input(format!("--tau/--theta: {e}"))
+        }
         e => Exit::bad_input(e),
     }
 }
@@ -341,7 +343,7 @@ fn emit(title: &str, r: &DesignReport, as_json: bool, extra: Map<String, Value>)
 }
 
 fn draw_bode(path: &std::path::Path, resp: &Response) -> Result<(), String> {
-    let ws = resp.freq_grid();
+    let ws = resp.freq_grid().map_err(|e| e.to_string())?;
     let l = resp.bode(&ws);
     let s = emt_control::analysis::bode_of(|w| resp.s_freq(w), &ws);
     let t = emt_control::analysis::bode_of(|w| resp.t_freq(w), &ws);
