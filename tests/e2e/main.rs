@@ -3,6 +3,7 @@
 
 mod cases;
 mod cli;
+mod controlled;
 mod design;
 mod netlist_if;
 mod robust;

@@ -16,12 +16,12 @@ const THD_TOL_POINTS: f64 = 0.3;
 
 /// Columns of a whitespace (ngspice `wrdata` with `wr_singlescale` and `wr_vecnames`) or comma (emt CSV)
 /// separated table with a header line.
-struct Table {
-    names: Vec<String>,
-    cols: Vec<Vec<f64>>,
+pub(crate) struct Table {
+    pub(crate) names: Vec<String>,
+    pub(crate) cols: Vec<Vec<f64>>,
 }
 
-fn read_table(path: &Path, comma: bool) -> Table {
+pub(crate) fn read_table(path: &Path, comma: bool) -> Table {
     let text = std::fs::read_to_string(path)
         .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
     let mut lines = text.lines();
@@ -71,7 +71,7 @@ fn read_table(path: &Path, comma: bool) -> Table {
 }
 
 /// Linear interpolation of (t, x) at the sorted times `at`.
-fn resample(t: &[f64], x: &[f64], at: &[f64]) -> Vec<f64> {
+pub(crate) fn resample(t: &[f64], x: &[f64], at: &[f64]) -> Vec<f64> {
     let mut k = 0;
     at.iter()
         .map(|&ta| {

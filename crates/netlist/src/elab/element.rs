@@ -4,7 +4,7 @@
 use super::scope::Scope;
 use super::{Elab, ElementKind};
 use crate::diag::Span;
-use crate::parse::{ElemStmt, ElemSyn, ModelSyn, ModelType, Name, Val, WaveSyn};
+use crate::parse::{CtrlSyn, ElemStmt, ElemSyn, ModelSyn, ModelType, Name, Val, WaveSyn};
 use emt_core::Waveform;
 use std::collections::HashMap;
 use std::rc::Rc;
@@ -367,6 +367,32 @@ impl Elab<'_> {
                     ron,
                     roff,
                     vf,
+                }
+            }
+            ElemSyn::Ctrl {
+                letter,
+                nodes: n,
+                ctrl,
+                gain,
+            } => {
+                let (pos, neg) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
+                let Some(g) = self.eval(gain, scope) else {
+                    return;
+                };
+                let (ctrl_nodes, ctrl_source) = match ctrl {
+                    CtrlSyn::Nodes(c) => (
+                        Some((self.node(scope, &c[0]), self.node(scope, &c[1]))),
+                        None,
+                    ),
+                    CtrlSyn::Source(v) => (None, Some(format!("{}{}", scope.prefix, v.name))),
+                };
+                ElementKind::Controlled {
+                    kind: *letter,
+                    pos,
+                    neg,
+                    ctrl_nodes,
+                    ctrl_source,
+                    gain: g,
                 }
             }
             ElemSyn::T { .. } | ElemSyn::O { .. } => {

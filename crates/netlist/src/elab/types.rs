@@ -223,6 +223,21 @@ pub enum ElementKind {
         /// Off resistance, ohm.
         roff: f64,
     },
+    /// Linear controlled source (SPICE E, F, G, H).
+    Controlled {
+        /// `e` (VCVS), `f` (CCCS), `g` (VCCS) or `h` (CCVS).
+        kind: char,
+        /// Node +.
+        pos: String,
+        /// Node -.
+        neg: String,
+        /// The control nodes (E, G).
+        ctrl_nodes: Option<(String, String)>,
+        /// The controlling voltage source, full name (F, H).
+        ctrl_source: Option<String>,
+        /// Gain: V/V (E), S (G), A/A (F), ohm (H).
+        gain: f64,
+    },
     /// Distributed-parameter line: SPICE `T`, `O` (LTRA) and `.emt line`; conductor k of end 1
     /// runs to conductor k of end 2, each end's voltages taken against its reference node.
     Line {

@@ -6,8 +6,8 @@ use super::control::{Gate, NetlistControl};
 use super::{conn, LM_ABSENT};
 use crate::elab::ElementKind;
 use emt_core::{
-    Circuit, CoreError, DiodeModel, ElementId, SwitchModel, ThreePhaseWinding, VSwitchModel,
-    Winding,
+    Circuit, Controlled, CoreError, DiodeModel, ElementId, SwitchModel, ThreePhaseWinding,
+    VSwitchModel, Winding,
 };
 use std::collections::HashMap;
 
@@ -117,6 +117,8 @@ impl Lowering {
                 self.switch(name, kind)?
             }
             ElementKind::Line { .. } => self.line(name, kind)?,
+            // after every element (an F or H may name a source defined later): `controlled`
+            ElementKind::Controlled { .. } => {}
         }
         Ok(())
     }
@@ -270,6 +272,52 @@ impl Lowering {
             }
             _ => unreachable!("switch called for another kind"),
         }
+        Ok(())
+    }
+}
+
+impl Lowering {
+    /// A controlled source (after every other element, so that an F or H finds its source);
+    /// an unknown controlling source is an error naming it.
+    pub(super) fn controlled(&mut self, name: &str, kind: &ElementKind) -> Result<(), CoreError> {
+        let ElementKind::Controlled {
+            kind: letter,
+            pos,
+            neg,
+            ctrl_nodes,
+            ctrl_source,
+            gain,
+        } = kind
+        else {
+            return Ok(());
+        };
+        let (p, m) = (self.c.node(pos), self.c.node(neg));
+        let by = match (ctrl_nodes, ctrl_source) {
+            (Some((a, b)), _) => {
+                let (cp, cn) = (self.c.node(a), self.c.node(b));
+                if *letter == 'e' {
+                    Controlled::Vcvs { cp, cn }
+                } else {
+                    Controlled::Vccs { cp, cn }
+                }
+            }
+            (None, Some(v)) => {
+                let Some(&(vsrc, _)) = self.currents.get(v) else {
+                    return Err(CoreError::WrongElement {
+                        element: name.to_string(),
+                        reason: format!("its controlling voltage source `{v}` does not exist"),
+                    });
+                };
+                if *letter == 'f' {
+                    Controlled::Cccs { vsrc }
+                } else {
+                    Controlled::Ccvs { vsrc }
+                }
+            }
+            (None, None) => return Ok(()),
+        };
+        let id = self.c.add_controlled_source(name, (p, m), by, *gain)?;
+        self.currents.insert(name.into(), (id, None));
         Ok(())
     }
 }

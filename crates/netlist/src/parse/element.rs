@@ -1,7 +1,7 @@
 //! SPICE element lines (R, L, C, K, V, I, S, D, X) and source waveforms as written. Values stay
 //! unevaluated; the `.emt` lines are in `emt.rs`.
 
-use super::{ElemStmt, ElemSyn, Name, Parser, Val, WaveSyn};
+use super::{CtrlSyn, ElemStmt, ElemSyn, Name, Parser, Val, WaveSyn};
 use crate::lex::{Line, TokKind, Token};
 
 impl Parser<'_> {
@@ -103,6 +103,7 @@ impl Parser<'_> {
                 }
             }
             'x' => self.instance(line, &toks, first)?,
+            'e' | 'f' | 'g' | 'h' => self.controlled(&toks, first, letter)?,
             't' => {
                 let n: [Name; 4] = self.nodes(&toks, first)?;
                 let params = self.key_values(&toks[5..])?;
@@ -126,8 +127,7 @@ impl Parser<'_> {
                     model: Self::name(m),
                 }
             }
-            'e' | 'f' | 'g' | 'h' | 'b' | 'j' | 'm' | 'q' | 'w' | 'u' | 'a' | 'y' | 'z' | 'p'
-            | 'n' => {
+            'b' | 'j' | 'm' | 'q' | 'w' | 'u' | 'a' | 'y' | 'z' | 'p' | 'n' => {
                 self.diags.error(
                     &first.span,
                     format!(
@@ -145,6 +145,66 @@ impl Parser<'_> {
             }
         };
         Some(ElemStmt { name, syn })
+    }
+
+    /// `E|G n+ n- nc+ nc- gain`, `F|H n+ n- vname gain`; the behavioural forms (`VALUE=`,
+    /// `POLY`, `TABLE`, ...) are errors naming the form.
+    fn controlled(&mut self, toks: &[&Token], first: &Token, letter: char) -> Option<ElemSyn> {
+        let n: [Name; 2] = self.nodes(toks, first)?;
+        if let Some(t) = toks.get(3).filter(|t| {
+            let w = t.lower();
+            t.kind == TokKind::Word
+                && ["value", "poly", "table", "vol", "cur", "laplace", "freq"].contains(&w.as_str())
+        }) {
+            self.diags.error(
+                &t.span,
+                format!(
+                    "the `{}` form of `{}` is not supported (only linear controlled sources: \
+                     `{} n+ n- {} gain`)",
+                    t.text.to_ascii_uppercase(),
+                    first.text,
+                    letter.to_ascii_uppercase(),
+                    if matches!(letter, 'e' | 'g') {
+                        "nc+ nc-"
+                    } else {
+                        "vname"
+                    }
+                ),
+            );
+            return None;
+        }
+        let (ctrl, k) = if matches!(letter, 'e' | 'g') {
+            let c: [Name; 4] = self.nodes(toks, first)?;
+            let [_, _, cp, cn] = c;
+            (CtrlSyn::Nodes([cp, cn]), 5)
+        } else {
+            match toks.get(3).filter(|t| t.kind == TokKind::Word) {
+                Some(v) => (CtrlSyn::Source(Self::name(v)), 4),
+                None => {
+                    self.diags.error(
+                        &first.span,
+                        format!("`{}` needs its controlling voltage source", first.text),
+                    );
+                    return None;
+                }
+            }
+        };
+        let Some(g) = toks.get(k) else {
+            self.diags
+                .error(&first.span, format!("`{}` needs a gain", first.text));
+            return None;
+        };
+        let gain = self.value(g)?;
+        if let Some(t) = toks.get(k + 1) {
+            self.diags
+                .error(&t.span, format!("unexpected `{}`", t.text));
+        }
+        Some(ElemSyn::Ctrl {
+            letter,
+            nodes: n,
+            ctrl,
+            gain,
+        })
     }
 
     /// `key=value` pairs (keys lower-cased; a value list `IC=1,2` keeps its first value and is

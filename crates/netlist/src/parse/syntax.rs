@@ -145,6 +145,17 @@ pub(crate) enum ElemSyn {
         /// The LTRA model.
         model: Name,
     },
+    /// `E|G n+ n- nc+ nc- gain` or `F|H n+ n- vname gain`: a linear controlled source.
+    Ctrl {
+        /// `e`, `f`, `g` or `h`.
+        letter: char,
+        /// n+, n-.
+        nodes: [Name; 2],
+        /// The control: nodes (E, G) or a voltage source (F, H).
+        ctrl: CtrlSyn,
+        /// The gain.
+        gain: Val,
+    },
     /// `D anode cathode model`
     D {
         /// Anode, cathode.
@@ -172,6 +183,15 @@ pub(crate) enum ElemSyn {
         /// Words after the nodes.
         flags: Vec<Name>,
     },
+}
+
+/// What a controlled source reads.
+#[derive(Clone, Debug)]
+pub(crate) enum CtrlSyn {
+    /// The voltage between two nodes (E, G).
+    Nodes([Name; 2]),
+    /// The current of a voltage source (F, H).
+    Source(Name),
 }
 
 /// An element statement.

@@ -248,3 +248,78 @@ fn zero_and_negative_values_are_errors() {
     let e = errs("t\nR1 a 0 0\nL1 a 0 -1m\nC1 a 0 {1/0}\n");
     assert_eq!(e.len(), 3, "{e:?}");
 }
+
+#[test]
+fn controlled_sources() {
+    let l = ok("t
+V1 a 0 1
+E1 b 0 a 0 {2*5}
+G1 c 0 (a, 0) 1m
+F1 d 0 VAM 3
+H1 e 0 VAM 50
+VAM a x 0
+R1 x 0 1
+R2 b 0 1
+R3 c 0 1
+R4 d 0 1
+R5 e 0 1
+");
+    match elem(&l.netlist, "e1") {
+        ElementKind::Controlled {
+            kind,
+            ctrl_nodes,
+            gain,
+            ..
+        } => {
+            assert_eq!(*kind, 'e');
+            assert_eq!(ctrl_nodes.as_ref().unwrap().0, "a");
+            assert!(close(*gain, 10.0));
+        }
+        k => panic!("{k:?}"),
+    }
+    match elem(&l.netlist, "f1") {
+        ElementKind::Controlled { ctrl_source, .. } => {
+            assert_eq!(ctrl_source.as_deref(), Some("vam"))
+        }
+        k => panic!("{k:?}"),
+    }
+    assert!(build(&l.netlist).is_ok());
+    let e = errs(
+        "t
+V1 a 0 1
+E1 b 0 VALUE={v(a)*2}
+F1 c 0 VNONE 2
+H1 d 0 R1 2
+G1 e 0 a 0
+R1 a 0 1
+",
+    );
+    let msgs: Vec<String> = e
+        .iter()
+        .map(|d| format!("{}:{} {}", d.span.line, d.span.col, d.message))
+        .collect();
+    let has = |s: &str| msgs.iter().any(|m| m.contains(s));
+    assert!(
+        has("3:8 the `VALUE` form of `E1` is not supported"),
+        "{msgs:?}"
+    );
+    assert!(has("6:1 `G1` needs a gain"), "{msgs:?}");
+    // the lowering's errors: an unknown or wrong controlling element
+    let l = ok("t
+V1 a 0 1
+F1 c 0 VNONE 2
+H1 d 0 R1 2
+R1 a 0 1
+R2 c 0 1
+R3 d 0 1
+");
+    let err = build(&l.netlist).err().expect("refused").to_string();
+    assert!(
+        err.contains("3:1") && err.contains("`vnone` does not exist"),
+        "{err}"
+    );
+    assert!(
+        err.contains("4:1") && err.contains("not an independent voltage source"),
+        "{err}"
+    );
+}
