@@ -44,6 +44,38 @@ const D_RANGES: &[(&str, bool, &str)] = &[
 ];
 
 impl Elab<'_> {
+    /// A linear controlled source (`E`, `F`, `G`, `H`): nodes, gain, the control (nodes, or the
+    /// full name of the controlling voltage source, resolved when lowering).
+    fn controlled(&mut self, syn: &ElemSyn, scope: &Rc<Scope>) -> Option<ElementKind> {
+        let ElemSyn::Ctrl {
+            letter,
+            nodes: n,
+            ctrl,
+            gain,
+        } = syn
+        else {
+            return None;
+        };
+
+        let (pos, neg) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
+        let g = self.eval(gain, scope)?;
+        let (ctrl_nodes, ctrl_source) = match ctrl {
+            CtrlSyn::Nodes(c) => (
+                Some((self.node(scope, &c[0]), self.node(scope, &c[1]))),
+                None,
+            ),
+            CtrlSyn::Source(v) => (None, Some(format!("{}{}", scope.prefix, v.name))),
+        };
+        Some(ElementKind::Controlled {
+            kind: *letter,
+            pos,
+            neg,
+            ctrl_nodes,
+            ctrl_source,
+            gain: g,
+        })
+    }
+
     pub(super) fn model(
         &mut self,
         scope: &Rc<Scope>,
@@ -369,31 +401,11 @@ impl Elab<'_> {
                     vf,
                 }
             }
-            ElemSyn::Ctrl {
-                letter,
-                nodes: n,
-                ctrl,
-                gain,
-            } => {
-                let (pos, neg) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
-                let Some(g) = self.eval(gain, scope) else {
+            ElemSyn::Ctrl { .. } => {
+                let Some(k) = self.controlled(&e.syn, scope) else {
                     return;
                 };
-                let (ctrl_nodes, ctrl_source) = match ctrl {
-                    CtrlSyn::Nodes(c) => (
-                        Some((self.node(scope, &c[0]), self.node(scope, &c[1]))),
-                        None,
-                    ),
-                    CtrlSyn::Source(v) => (None, Some(format!("{}{}", scope.prefix, v.name))),
-                };
-                ElementKind::Controlled {
-                    kind: *letter,
-                    pos,
-                    neg,
-                    ctrl_nodes,
-                    ctrl_source,
-                    gain: g,
-                }
+                k
             }
             ElemSyn::T { .. } | ElemSyn::O { .. } => {
                 let Some(k) = self.spice_line(&name, sp, &e.syn, scope) else {

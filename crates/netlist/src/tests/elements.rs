@@ -313,7 +313,7 @@ R1 a 0 1
 R2 c 0 1
 R3 d 0 1
 ");
-    let err = build(&l.netlist).err().expect("refused").to_string();
+    let err = build(&l.netlist).expect_err("refused").to_string();
     assert!(
         err.contains("3:1") && err.contains("`vnone` does not exist"),
         "{err}"
