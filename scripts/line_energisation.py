@@ -4,7 +4,7 @@ receiving-end overvoltages in pu, Bergeron line against coupled pi-section casca
 section count, without and with closing resistors; optionally a figure of the receiving-end
 voltages. Prints the markdown tables of docs/validation.md ("Line energisation study").
 
-    python3 scripts/line_energisation.py [--sections 10,20,40,80,160,320,640,1280] [--dt 1u]
+    python3 scripts/line_energisation.py [--sections 10,20,40,80,160,320,640,1280,2560] [--dt 1u]
         [--emt target/release/emt] [--figure docs/img/lines/energisation_400kv.png]
 
 pu: the peak phase-to-ground voltage of the rated voltage, sqrt(2/3) * 400 kV = 326.6 kV.
@@ -90,10 +90,66 @@ def convergence(emt, tmp, sections, dt, pir):
     return tb, vb, runs
 
 
+def segmented(emt, tmp, ref, nf):
+    """The Bergeron line split into n equal segments (each with its R lumped R/4, R/2, R/4)
+    against the finest pi cascade `ref` (no closing resistors): the single line's difference
+    is the lumping of its resistance, halved by each doubling of n."""
+    src = INC.read_text()
+    old = next(x for x in src.splitlines() if x.startswith(".emt line L1") and "model=pi" not in x)
+    data = "r1={r1} l1={l1} c1={c1} r0={r0} l0={l0} c0={c0}"
+    print(f"\nBergeron line in n segments against pi {nf} (no closing resistors)")
+    print("| segments | peak a | peak b | peak c (pu) | max peak diff | RMS diff (worst phase) |")
+    print("|---|---|---|---|---|---|")
+    for n in (1, 2, 4, 8):
+        segs = []
+        for k in range(n):
+            a = [f"snd_{p}" if k == 0 else f"j{k}_{p}" for p in PHASES]
+            b = [f"rcv_{p}" if k == n - 1 else f"j{k + 1}_{p}" for p in PHASES]
+            segs.append(f".emt line L1s{k} {' '.join(a)} {' '.join(b)} {data} length={{km*1k/{n}}}")
+        inc = tmp / f"seg{n}.inc"
+        inc.write_text(src.replace(old, "\n".join(segs)))
+        net = tmp / f"seg{n}.cir"
+        net.write_text(f'segments\n.param usepi=0 nsec=1 pir=0\n.include "{inc}"\n.end\n')
+        out = tmp / f"seg{n}.csv"
+        cmd = [str(emt), "sim", str(net), "-o", str(out)]
+        for p in PHASES:
+            cmd += ["--probe", f"v(rcv_{p})"]
+        subprocess.run(cmd, check=True, stderr=subprocess.DEVNULL)
+        v = np.loadtxt(out, delimiter=",", skiprows=1)[:, 1:4]
+        pk = peaks(v)
+        dpk = np.abs(pk / peaks(ref) - 1).max() * 100
+        print(f"| {n} | {fmt(pk)} | {dpk:.2f} % | {rms_err(v, ref).max() * 100:.2f} % |")
+
+
+def steady_state(emt, tmp):
+    """The 50 Hz receiving-end amplitude 0.56-0.6 s after energisation (Bergeron line, no
+    resistors) against the phasor solution of the source behind the exact distributed line."""
+    net = tmp / "steady.cir"
+    net.write_text(f'steady state\n.param usepi=0 nsec=1 pir=0\n.include "{INC}"\n.end\n')
+    out = tmp / "steady.csv"
+    cmd = [str(emt), "sim", str(net), "--tstop", "0.6", "-o", str(out)]
+    cmd += ["--probe", "v(rcv_a)", "--probe", "v(snd_a)"]
+    subprocess.run(cmd, check=True, stderr=subprocess.DEVNULL)
+    d = np.loadtxt(out, delimiter=",", skiprows=1)
+    t, w = d[:, 0], 2 * np.pi * 50
+    m = (t >= 0.56 - 1e-9) & (t < 0.6 - 1e-9)  # two whole cycles
+    amp = [abs(2 * np.mean(d[m, k] * np.exp(-1j * w * t[m]))) / PU for k in (1, 2)]
+    # the netlist's data: line per metre, source 10 GVA at X/R 15 (uncoupled, so X0 = X1)
+    z, y, length = 0.03e-3 + 1j * w * 0.93e-6, 1j * w * 12.5e-12, 150e3
+    g, zc = np.sqrt(z * y), np.sqrt(z / y)
+    zin = zc / np.tanh(g * length)
+    zs = 400e3**2 / 10e9 / np.sqrt(1 + 15**2) * (1 + 15j)
+    vs = zin / (zs + zin)
+    vr = vs / np.cosh(g * length)
+    print("\nsteady state (phase a, pu): | end | emt (0.56-0.6 s, 50 Hz DFT) | phasor |")
+    print(f"| receiving | {amp[0]:.5f} | {abs(vr):.5f} |")
+    print(f"| sending | {amp[1]:.5f} | {abs(vs):.5f} |")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--emt", default=str(ROOT / "target" / "release" / "emt"))
-    ap.add_argument("--sections", default="10,20,40,80,160,320,640,1280")
+    ap.add_argument("--sections", default="10,20,40,80,160,320,640,1280,2560")
     ap.add_argument("--dt", default=None, help="time step (default: the netlist's 1 us)")
     ap.add_argument("--pir", default="0,1", help="closing-resistor variants to run")
     ap.add_argument("--figure", default=None, help="PNG of the receiving-end voltages")
@@ -104,6 +160,9 @@ def main():
         tmp = pathlib.Path(d)
         for pir in [int(x) for x in a.pir.split(",")]:
             results[pir] = convergence(a.emt, tmp, sections, a.dt, pir)
+        if 0 in results and a.dt is None:
+            segmented(a.emt, tmp, results[0][2][sections[-1]][1], sections[-1])
+        steady_state(a.emt, tmp)
     if a.figure:
         figure(a.figure, results, sections[-1])
     return 0
