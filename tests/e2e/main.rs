@@ -5,6 +5,7 @@ mod cases;
 mod cli;
 mod controlled;
 mod design;
+mod line_study;
 mod netlist_if;
 mod robust;
 mod sim;
