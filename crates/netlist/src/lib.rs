@@ -15,7 +15,7 @@ mod lower;
 mod parse;
 
 pub use diag::{Diagnostic, Severity, Span};
-pub use elab::{Conn, Element, ElementKind, Netlist, ProbeReq, Side3, Tran, Winding1};
+pub use elab::{Conn, Element, ElementKind, Netlist, PiSections, ProbeReq, Side3, Tran, Winding1};
 pub use error::{NetlistError, ProbeError};
 pub use lex::parse_number;
 pub use lower::{build, Built, NetlistControl};
@@ -46,10 +46,59 @@ pub fn load_str_with_params(
     files: &dyn parse::Files,
     params: &[(&str, f64)],
 ) -> Result<Loaded, NetlistError> {
+    let opts = LoadOptions {
+        params,
+        ..LoadOptions::default()
+    };
+    load_str_with(path, text, files, &opts)
+}
+
+/// How to read a netlist.
+#[derive(Debug, Clone, Copy)]
+pub struct LoadOptions<'a> {
+    /// Top-level parameter overrides (see [`load_with_params`]).
+    pub params: &'a [(&'a str, f64)],
+    /// Whether to take the netlist's own `.save`/`.probe`/`.print` selection (checking its names).
+    /// `false` when the caller gives its own probes (`emt sim --probe`): the netlist's selection
+    /// is then neither read nor a reason to refuse the netlist, and `Netlist::probes` is empty.
+    pub own_probes: bool,
+}
+
+impl Default for LoadOptions<'_> {
+    fn default() -> Self {
+        LoadOptions {
+            params: &[],
+            own_probes: true,
+        }
+    }
+}
+
+/// Read, parse and validate a netlist file with `opts`.
+pub fn load_with(path: &Path, opts: &LoadOptions<'_>) -> Result<Loaded, NetlistError> {
+    let text = parse::read_limited(path).map_err(|e| NetlistError::Io {
+        path: path.display().to_string(),
+        source: e,
+    })?;
+    load_str_with(path, &text, &parse::RealFiles, opts)
+}
+
+/// Parse and validate netlist text with `opts` (see [`load_str`]).
+pub fn load_str_with(
+    path: &Path,
+    text: &str,
+    files: &dyn parse::Files,
+    opts: &LoadOptions<'_>,
+) -> Result<Loaded, NetlistError> {
     let mut diags = Diagnostics::default();
     let parsed = parse::Parser::new(files, &mut diags).parse_top(path, text);
     let origin = Span::new(&std::sync::Arc::from(path.display().to_string()), 1, 1);
-    let netlist = elab::elaborate(&parsed, params, Some(&origin), &mut diags);
+    let netlist = elab::elaborate(
+        &parsed,
+        opts.params,
+        Some(&origin),
+        &mut diags,
+        opts.own_probes,
+    );
     // report in file order (files in order of first mention), then line and column
     let mut order: Vec<std::sync::Arc<str>> = Vec::new();
     for d in &diags.items {
@@ -103,11 +152,11 @@ pub fn load(path: &Path) -> Result<Loaded, NetlistError> {
 /// and `.if` conditions defined from it follow). A name that is not a top-level parameter is an error
 /// at the netlist's `file:1:1` naming the parameter and listing the netlist's top-level parameters.
 pub fn load_with_params(path: &Path, params: &[(&str, f64)]) -> Result<Loaded, NetlistError> {
-    let text = parse::read_limited(path).map_err(|e| NetlistError::Io {
-        path: path.display().to_string(),
-        source: e,
-    })?;
-    load_str_with_params(path, &text, &parse::RealFiles, params)
+    let opts = LoadOptions {
+        params,
+        ..LoadOptions::default()
+    };
+    load_with(path, &opts)
 }
 
 #[cfg(test)]

@@ -220,14 +220,19 @@ pub(crate) fn stats_table(s: &emt_core::RunStats, simulated_s: f64) -> String {
 }
 
 /// Load the netlist, printing its diagnostics; an empty file or a netlist with errors is bad input.
-fn load(path: &Path) -> Result<emt_netlist::Loaded, Exit> {
+/// With `own_probes` false (`--probe` given), the netlist's own output selection is skipped.
+fn load(path: &Path, own_probes: bool) -> Result<emt_netlist::Loaded, Exit> {
     if std::fs::metadata(path).is_ok_and(|m| m.is_file() && m.len() == 0) {
         return Err(Exit::bad_input(format!(
             "{}: the netlist is empty (a title line, elements and a `.tran` are expected)",
             path.display()
         )));
     }
-    let loaded = match emt_netlist::load(path) {
+    let opts = emt_netlist::LoadOptions {
+        own_probes,
+        ..Default::default()
+    };
+    let loaded = match emt_netlist::load_with(path, &opts) {
         Ok(l) => l,
         Err(NetlistError::Invalid { diagnostics }) => {
             for d in &diagnostics {
@@ -534,7 +539,7 @@ fn to_file(
 /// Run `emt sim`.
 pub fn run(args: Args) -> CmdResult {
     let started = Instant::now();
-    let loaded = load(&args.netlist)?;
+    let loaded = load(&args.netlist, args.probes.is_empty())?;
     let nl = &loaded.netlist;
     let times = times(&args, nl)?;
     let probes = select_probes(&args, nl)?;

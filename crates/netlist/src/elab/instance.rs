@@ -41,6 +41,11 @@ impl Elab<'_> {
                     }
                 }
                 Stmt::Elem(e) => self.element(e, scope, chain),
+                Stmt::Ic(list) if !chain.is_empty() => {
+                    if let Some((n, _)) = list.first() {
+                        self.diags.error(&n.span, "`.ic` inside a subcircuit");
+                    }
+                }
                 Stmt::Tran(t) if !scope.prefix.is_empty() || !chain.is_empty() => {
                     self.diags.error(&t.span, "`.tran` inside a subcircuit")
                 }

@@ -4,6 +4,7 @@
 
 mod element;
 mod emt;
+mod ic;
 mod instance;
 mod line;
 mod probe;
@@ -91,7 +92,8 @@ impl Elab<'_> {
     }
 }
 
-/// Elaborate a parsed netlist. Errors and warnings go to `diags`; the result is meaningful only when
+/// Elaborate a parsed netlist (its own `.save`/`.probe`/`.print` selection only with
+/// `own_probes`: a caller that gives its probes skips it, and the names it would refuse). Errors and warnings go to `diags`; the result is meaningful only when
 /// `diags` has no errors. Top-level parameter overrides: each `(name, value)` replaces the value of the
 /// top-level `.param name` (as if the line said `.param name=value`; parameters defined from it follow).
 /// A name that is not a top-level parameter is an error at `origin` (the top file's first line when
@@ -101,6 +103,7 @@ pub(crate) fn elaborate(
     overrides: &[(&str, f64)],
     origin: Option<&Span>,
     diags: &mut Diagnostics,
+    own_probes: bool,
 ) -> Netlist {
     let mut el = Elab {
         diags,
@@ -133,7 +136,10 @@ pub(crate) fn elaborate(
     el.block(&parsed.stmts, &top, &mut chain);
     el.check_couplings();
     el.check_paths();
-    el.select_probes(&parsed.stmts);
+    el.initial_voltages(&parsed.stmts, &top);
+    if own_probes {
+        el.select_probes(&parsed.stmts);
+    }
     el.out
 }
 

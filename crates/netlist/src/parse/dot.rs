@@ -1,7 +1,7 @@
 //! The simple directives: `.model`, `.tran`, `.save`/`.probe`/`.print` and `.options`. Each reads one
 //! line; the nested blocks (`.subckt`, `.if`, `.include`) are elsewhere.
 
-use super::{parse_probe, ModelSyn, ModelType, Parser, ProbeSyn, ProbeWhat, TranSyn};
+use super::{parse_probe, ModelSyn, ModelType, Name, Parser, ProbeSyn, ProbeWhat, TranSyn, Val};
 use crate::diag::Span;
 use crate::lex::{Line, TokKind, Token};
 use crate::limits::MAX_PROBES;
@@ -113,6 +113,33 @@ impl Parser<'_> {
             mtype,
             params,
         })
+    }
+
+    /// `.ic v(n1)=x1 v(n2)=x2 ...`.
+    pub(super) fn ic(&mut self, line: &Line) -> Vec<(Name, Val)> {
+        let t = &line.tokens;
+        let mut out = Vec::new();
+        let mut k = 1;
+        while k < t.len() {
+            let shape = t.get(k).is_some_and(|x| x.is_word("v"))
+                && t.get(k + 1).map(|x| x.kind) == Some(TokKind::LParen)
+                && t.get(k + 2).map(|x| x.kind) == Some(TokKind::Word)
+                && t.get(k + 3).map(|x| x.kind) == Some(TokKind::RParen)
+                && t.get(k + 4).map(|x| x.kind) == Some(TokKind::Eq)
+                && t.get(k + 5).is_some_and(Self::is_value);
+            if !shape {
+                self.diags.error(
+                    &t[k].span,
+                    format!("expected `v(node)=value` in `.ic`, found `{}`", t[k].text),
+                );
+                return out;
+            }
+            if let Some(v) = self.value(&t[k + 5]) {
+                out.push((Self::name(&t[k + 2]), v));
+            }
+            k += 6;
+        }
+        out
     }
 
     pub(super) fn tran(&mut self, line: &Line) -> TranSyn {

@@ -1,7 +1,7 @@
 //! SPICE element lines (R, L, C, K, V, I, S, D, X) and source waveforms as written. Values stay
 //! unevaluated; the `.emt` lines are in `emt.rs`.
 
-use super::{CtrlSyn, ElemStmt, ElemSyn, Name, Parser, Val, WaveSyn};
+use super::{CtrlSyn, ElemStmt, ElemSyn, Name, Parser, Val, ValueKind, WaveSyn};
 use crate::lex::{Line, TokKind, Token};
 
 impl Parser<'_> {
@@ -371,9 +371,14 @@ impl Parser<'_> {
         let mut dc = None;
         let mut tran = None;
         let mut ok = true;
+        let mut ac = None;
         while k < toks.len() {
             let t = toks[k];
-            let kw = t.lower();
+            // `sine` is ngspice's other spelling of `sin`
+            let kw = match t.lower().as_str() {
+                "sine" => "sin".to_string(),
+                w => w.to_string(),
+            };
             if t.kind == TokKind::Word && matches!(kw.as_str(), "sin" | "pulse" | "pwl") {
                 k += 1;
                 let mut args = Vec::new();
@@ -451,6 +456,7 @@ impl Parser<'_> {
                 continue;
             }
             if t.is_word("ac") {
+                ac = Some(t.span.clone());
                 self.diags.warning(
                     &t.span,
                     "`AC` specification ignored (no small-signal analysis in emt)",
@@ -482,6 +488,11 @@ impl Parser<'_> {
         match (tran, dc) {
             (Some(w), _) => Some(w),
             (None, Some(v)) => Some(WaveSyn::Dc(v)),
+            // an `AC`-only source is 0 in a transient analysis, as in ngspice
+            (None, None) if ac.is_some() => Some(WaveSyn::Dc(Val {
+                kind: ValueKind::Num(0.0),
+                span: ac.unwrap_or_else(|| elem.span.clone()),
+            })),
             (None, None) => {
                 self.diags
                     .error(&elem.span, format!("source `{}` has no value", elem.text));

@@ -223,7 +223,7 @@ impl<'a> Parser<'a> {
                             *i -= 1; // the caller reads the terminator
                             return out;
                         }
-                        ".param" | ".subckt" | ".model" | ".include" | ".inc" | ".tran"
+                        ".param" | ".subckt" | ".model" | ".include" | ".inc" | ".tran" | ".ic"
                         | ".save" | ".probe" | ".print" | ".plot" | ".ends" => {
                             self.diags.error(
                                 &first.span,
@@ -294,6 +294,7 @@ impl<'a> Parser<'a> {
                         out.push(Stmt::Save { probes, all });
                     }
                     ".options" | ".option" | ".opt" => self.options(line),
+                    ".ic" => out.push(Stmt::Ic(self.ic(line))),
                     ".emt" => {
                         if let Some(e) = self.emt(line) {
                             out.push(Stmt::Elem(Box::new(e)));

@@ -280,6 +280,8 @@ pub(crate) enum Stmt {
         /// Where `all` was written, if it was.
         all: Option<Span>,
     },
+    /// `.ic v(node)=value ...`: initial node voltages.
+    Ic(Vec<(Name, Val)>),
     /// `.if (cond) ... [.elseif (cond) ...]... [.else ...] .endif` (ngspice): the branches in order, each
     /// with its condition (`None` for `.else`); the first whose condition is non-zero is elaborated.
     If(Vec<(Option<Val>, Vec<Stmt>)>),
