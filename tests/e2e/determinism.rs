@@ -20,6 +20,11 @@ const GOLDEN: &[(&str, u64, usize)] = &[
     ("b_diode_bridge.cir", 0x209c152ae614b324, 1200006),
     ("c_rl_fault.cir", 0x37f97f5f6ffa581d, 1400007),
     ("d_hbridge_pwm.cir", 0xd30de673374ab28b, 1000005),
+    // the transmission-line netlists (issue 17), blessed when they were added
+    ("line_a_resistive.cir", 0x623d6c746930feb1, 16004),
+    ("line_b_rc.cir", 0xab2de5219823f353, 24004),
+    ("line_c_switched_rl.cir", 0x3a5b53dae4a1de40, 50005),
+    ("line_d_ltra.cir", 0x1a7db8882db55ab7, 40004),
 ];
 
 /// Simulate `netlist` with `threads` rayon threads; (hash, samples).

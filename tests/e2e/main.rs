@@ -4,6 +4,7 @@
 mod cases;
 mod cli;
 mod design;
+mod lines;
 mod netlist_if;
 mod robust;
 mod sim;

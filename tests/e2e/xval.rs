@@ -16,12 +16,12 @@ const THD_TOL_POINTS: f64 = 0.3;
 
 /// Columns of a whitespace (ngspice `wrdata` with `wr_singlescale` and `wr_vecnames`) or comma (emt CSV)
 /// separated table with a header line.
-struct Table {
-    names: Vec<String>,
-    cols: Vec<Vec<f64>>,
+pub(crate) struct Table {
+    pub names: Vec<String>,
+    pub cols: Vec<Vec<f64>>,
 }
 
-fn read_table(path: &Path, comma: bool) -> Table {
+pub(crate) fn read_table(path: &Path, comma: bool) -> Table {
     let text = std::fs::read_to_string(path)
         .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
     let mut lines = text.lines();
@@ -71,7 +71,7 @@ fn read_table(path: &Path, comma: bool) -> Table {
 }
 
 /// Linear interpolation of (t, x) at the sorted times `at`.
-fn resample(t: &[f64], x: &[f64], at: &[f64]) -> Vec<f64> {
+pub(crate) fn resample(t: &[f64], x: &[f64], at: &[f64]) -> Vec<f64> {
     let mut k = 0;
     at.iter()
         .map(|&ta| {
@@ -90,7 +90,7 @@ fn resample(t: &[f64], x: &[f64], at: &[f64]) -> Vec<f64> {
 
 /// Harmonic phasors (peak amplitude, phase in degrees of a cosine) of h*F0 for h = 1..=hmax, over the
 /// uniformly sampled window `x` starting at `t0`, `dt` apart, an integer number of cycles long.
-fn phasors(x: &[f64], t0: f64, dt: f64, hmax: usize) -> Vec<(f64, f64)> {
+pub(crate) fn phasors(x: &[f64], t0: f64, dt: f64, hmax: usize) -> Vec<(f64, f64)> {
     let n = x.len() as f64;
     (1..=hmax)
         .map(|h| {
@@ -119,8 +119,9 @@ struct Compare {
     thd_hmax: Option<usize>,
 }
 
-/// Run `netlist` in ngspice and emt and compare the listed signals; returns the failure messages.
-fn cross_validate(case: &str, netlist: &str, ng_file: &str, signals: &[Compare]) {
+/// Run `netlist` (in `netlists/xval/`) unchanged in `ngspice -b`, which writes `ng_file`, and in
+/// `emt sim`; returns (ngspice's table, emt's table), checked to have the same columns.
+pub(crate) fn run_both(case: &str, netlist: &str, ng_file: &str) -> (Table, Table) {
     require_tool(
         "ngspice",
         "install ngspice 39 (Debian/Ubuntu: `apt-get install ngspice`)",
@@ -157,6 +158,20 @@ fn cross_validate(case: &str, netlist: &str, ng_file: &str, signals: &[Compare])
         ngt.names,
         et.names
     );
+    (ngt, et)
+}
+
+/// The column of `signal` (spaces ignored) in `names`; panics naming `who` if there is none.
+pub(crate) fn column(names: &[String], signal: &str, who: &str) -> usize {
+    names
+        .iter()
+        .position(|n| n.replace(' ', "") == signal)
+        .unwrap_or_else(|| panic!("{who} has no column {signal} ({names:?})"))
+}
+
+/// Run `netlist` in ngspice and emt and compare the listed signals; panics with the failures.
+fn cross_validate(case: &str, netlist: &str, ng_file: &str, signals: &[Compare]) {
+    let (ngt, et) = run_both(case, netlist, ng_file);
     let t = &et.cols[0];
     let dt = t[1] - t[0];
     let tstop = *t.last().expect("rows");
@@ -171,14 +186,8 @@ fn cross_validate(case: &str, netlist: &str, ng_file: &str, signals: &[Compare])
     let mut failures = Vec::new();
     eprintln!("case ({case}) {netlist}: {cycles} cycles from {t0} s, dt {dt} s");
     for s in signals {
-        let col = |names: &[String], who: &str| -> usize {
-            names
-                .iter()
-                .position(|n| n.replace(' ', "") == s.signal)
-                .unwrap_or_else(|| panic!("{who} has no column {} ({names:?})", s.signal))
-        };
-        let ie = col(&et.names, "emt");
-        let ing = col(&ngt.names, "ngspice");
+        let ie = column(&et.names, s.signal, "emt");
+        let ing = column(&ngt.names, s.signal, "ngspice");
         let xe = &et.cols[ie][k0..k0 + m];
         let xn = resample(&ngt.cols[0], &ngt.cols[ing], &at);
         let hmax = s.thd_hmax.unwrap_or(1);
