@@ -6,6 +6,7 @@ mod cli;
 mod controlled;
 mod design;
 mod line_study;
+mod lines;
 mod netlist_if;
 mod robust;
 mod sim;
