@@ -10,6 +10,7 @@ use std::collections::HashMap;
 use std::rc::Rc;
 
 const SW_PARAMS: &[&str] = &["vt", "vh", "ron", "roff"];
+const VSWITCH_PARAMS: &[&str] = &["von", "voff", "ron", "roff"];
 const D_PARAMS: &[&str] = &[
     "is", "js", "n", "rs", "cjo", "cj0", "cj", "vj", "pb", "m", "mj", "tt", "bv", "vb", "ibv",
     "ib", "eg", "xti", "kf", "af", "fc", "tnom", "tref", "area", "cjsw", "cjp", "php", "mjsw",
@@ -44,6 +45,77 @@ const D_RANGES: &[(&str, bool, &str)] = &[
 ];
 
 impl Elab<'_> {
+    /// A SPICE `S` switch of an SW (or PSpice VSWITCH) model.
+    fn switch_element(&mut self, syn: &ElemSyn, scope: &Rc<Scope>) -> Option<ElementKind> {
+        let ElemSyn::S {
+            nodes: n,
+            model: m,
+            on,
+        } = syn
+        else {
+            return None;
+        };
+
+        let nodes: Vec<String> = n.iter().map(|x| self.node(scope, x)).collect();
+        let (model, mscope) = self.model(scope, m, ModelType::Sw)?;
+        let vswitch = model.mtype == ModelType::Vswitch;
+        let known = if vswitch { VSWITCH_PARAMS } else { SW_PARAMS };
+        let mut p = self.model_params(&model, &mscope, known);
+        if vswitch {
+            // PSpice: the resistance moves smoothly from ROFF at VOFF to RON at VON
+            // (defaults 1 V, 0 V, 1 ohm, 1 Mohm); emt switches ideally half way
+            let (von, voff) = (
+                p.get("von").copied().unwrap_or(1.0),
+                p.get("voff").copied().unwrap_or(0.0),
+            );
+            if !(von > voff) {
+                self.diags.error(
+                    &model.name.span,
+                    format!(
+                        "VSWITCH `{}`: VON = {von} not above VOFF = {voff} (a switch on \
+                         at low voltage) is not supported",
+                        model.name.name
+                    ),
+                );
+                return None;
+            }
+            self.diags.warning(
+                &model.name.span,
+                format!(
+                    "VSWITCH `{}`: its smooth transition from VOFF = {voff} to VON = {von} \
+                     is an ideal switch at {} V",
+                    model.name.name,
+                    0.5 * (von + voff)
+                ),
+            );
+            p.insert("vt".into(), 0.5 * (von + voff));
+            p.entry("roff".into()).or_insert(1e6);
+        }
+        let g = |k: &str, d: f64| p.get(k).copied().unwrap_or(d);
+        let (ron, roff) = (g("ron", 1.0), g("roff", 1e12));
+        if !(ron > 0.0 && roff > 0.0) || g("vh", 0.0) < 0.0 {
+            self.diags.error(
+                &model.name.span,
+                format!(
+                    "model `{}`: Ron and Roff must be positive and Vh not negative",
+                    model.name.name
+                ),
+            );
+            return None;
+        }
+        Some(ElementKind::VSwitch {
+            a: nodes[0].clone(),
+            b: nodes[1].clone(),
+            cp: nodes[2].clone(),
+            cn: nodes[3].clone(),
+            vt: g("vt", 0.0),
+            vh: g("vh", 0.0),
+            ron,
+            roff,
+            on: *on,
+        })
+    }
+
     /// A linear controlled source (`E`, `F`, `G`, `H`): nodes, gain, the control (nodes, or the
     /// full name of the controlling voltage source, resolved when lowering).
     fn controlled(&mut self, syn: &ElemSyn, scope: &Rc<Scope>) -> Option<ElementKind> {
@@ -85,11 +157,13 @@ impl Elab<'_> {
         let mut s = Some(scope.clone());
         while let Some(sc) = s {
             if let Some(m) = sc.models.get(&name.name) {
-                if m.mtype != want {
+                let sw = |t: ModelType| matches!(t, ModelType::Sw | ModelType::Vswitch);
+                if m.mtype != want && !(sw(m.mtype) && sw(want)) {
                     let w = match want {
                         ModelType::Sw => "SW",
                         ModelType::D => "D",
                         ModelType::Ltra => "LTRA",
+                        ModelType::Vswitch => "VSWITCH",
                     };
                     self.diags.error(
                         &name.span,
@@ -337,39 +411,11 @@ impl Elab<'_> {
                     }
                 }
             }
-            ElemSyn::S {
-                nodes: n,
-                model: m,
-                on,
-            } => {
-                let nodes: Vec<String> = n.iter().map(|x| self.node(scope, x)).collect();
-                let Some((model, mscope)) = self.model(scope, m, ModelType::Sw) else {
+            ElemSyn::S { .. } => {
+                let Some(k) = self.switch_element(&e.syn, scope) else {
                     return;
                 };
-                let p = self.model_params(&model, &mscope, SW_PARAMS);
-                let g = |k: &str, d: f64| p.get(k).copied().unwrap_or(d);
-                let (ron, roff) = (g("ron", 1.0), g("roff", 1e12));
-                if !(ron > 0.0 && roff > 0.0) || g("vh", 0.0) < 0.0 {
-                    self.diags.error(
-                        &model.name.span,
-                        format!(
-                            "model `{}`: Ron and Roff must be positive and Vh not negative",
-                            model.name.name
-                        ),
-                    );
-                    return;
-                }
-                ElementKind::VSwitch {
-                    a: nodes[0].clone(),
-                    b: nodes[1].clone(),
-                    cp: nodes[2].clone(),
-                    cn: nodes[3].clone(),
-                    vt: g("vt", 0.0),
-                    vh: g("vh", 0.0),
-                    ron,
-                    roff,
-                    on: *on,
-                }
+                k
             }
             ElemSyn::D { nodes: n, model: m } => {
                 let (anode, cathode) = (self.node(scope, &n[0]), self.node(scope, &n[1]));

@@ -56,11 +56,12 @@ impl Parser<'_> {
             "sw" => ModelType::Sw,
             "d" => ModelType::D,
             "ltra" => ModelType::Ltra,
+            "vswitch" => ModelType::Vswitch,
             _ => {
                 self.diags.error(
                     &ty.span,
                     format!(
-                        "model type `{}` is not supported (SW, D and LTRA are)",
+                        "model type `{}` is not supported (SW, VSWITCH, D and LTRA are)",
                         ty.text
                     ),
                 );

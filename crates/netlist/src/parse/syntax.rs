@@ -225,6 +225,8 @@ pub(crate) enum ModelType {
     D,
     /// Lossy transmission line (SPICE LTRA).
     Ltra,
+    /// PSpice's voltage-controlled switch (`VON`, `VOFF`, `RON`, `ROFF`), read as an SW switch.
+    Vswitch,
 }
 
 /// A `.model` card.

@@ -203,7 +203,9 @@ fn model_errors() {
         .map(|d| format!("{}:{} {}", d.span.line, d.span.col, d.message))
         .collect();
     assert!(
-        msgs.contains(&"4:11 model type `NPN` is not supported (SW, D and LTRA are)".to_string()),
+        msgs.contains(
+            &"4:11 model type `NPN` is not supported (SW, VSWITCH, D and LTRA are)".to_string()
+        ),
         "{msgs:?}"
     );
     assert!(
@@ -322,4 +324,85 @@ R3 d 0 1
         err.contains("4:1") && err.contains("not an independent voltage source"),
         "{err}"
     );
+}
+
+#[test]
+fn spice_spellings_ic_and_vswitch() {
+    let l = ok("t
+V1 a 0 sine(0 1 50)
+V2 b 0 AC 1
+R1 a b 1k
+C1 a 0 1u
+C2 a b 1u IC=3
+C3 b c 1u
+R2 c 0 1
+.model vs1 VSWITCH(von=2 voff=1 ron=0.1)
+S1 a c b 0 vs1
+.ic v(a)=5 v(b)=2
+.tran 1u 1m uic
+");
+    assert!(matches!(
+        elem(&l.netlist, "v1"),
+        ElementKind::Vsource {
+            wave: emt_core::Waveform::Sin { .. },
+            ..
+        }
+    ));
+    assert!(matches!(
+        elem(&l.netlist, "v2"),
+        ElementKind::Vsource {
+            wave: emt_core::Waveform::Dc(v),
+            ..
+        } if *v == 0.0
+    ));
+    let ic = |n: &str| match elem(&l.netlist, n) {
+        ElementKind::Capacitor { ic, .. } => *ic,
+        k => panic!("{k:?}"),
+    };
+    // .ic: C1 a-0 = 5, C2 keeps its own IC=3, C3 b-c = 2 - 0
+    assert_eq!(
+        (ic("c1"), ic("c2"), ic("c3")),
+        (Some(5.0), Some(3.0), Some(2.0))
+    );
+    match elem(&l.netlist, "s1") {
+        ElementKind::VSwitch {
+            vt, vh, ron, roff, ..
+        } => {
+            assert_eq!((*vt, *vh, *ron, *roff), (1.5, 0.0, 0.1, 1e6));
+        }
+        k => panic!("{k:?}"),
+    }
+    assert!(l
+        .diagnostics
+        .iter()
+        .any(|d| d.message.contains("ideal switch at 1.5 V")));
+    let e = errs(
+        "t
+V1 a 0 1
+R1 a 0 1
+.ic v(nowhere)=1 v(a)
+.model vs2 VSWITCH(von=0 voff=1)
+S1 a 0 a 0 vs2
+",
+    );
+    let msgs: Vec<String> = e
+        .iter()
+        .map(|d| format!("{}:{} {}", d.span.line, d.span.col, d.message))
+        .collect();
+    let has = |s: &str| msgs.iter().any(|m| m.contains(s));
+    assert!(has("4:18 expected `v(node)=value` in `.ic`"), "{msgs:?}");
+    assert!(has("4:7 unknown node `nowhere` in `.ic`"), "{msgs:?}");
+    assert!(has("VSWITCH `vs2`: VON = 0 not above VOFF = 1"), "{msgs:?}");
+}
+
+#[test]
+fn own_probes_can_be_skipped() {
+    let text = "t\nV1 a 0 1\nR1 a 0 1\n.print tran v(nowhere) i(r1)\n";
+    assert!(load_str(Path::new("t.cir"), text, &mem(&[])).is_err());
+    let opts = crate::LoadOptions {
+        own_probes: false,
+        ..Default::default()
+    };
+    let l = crate::load_str_with(Path::new("t.cir"), text, &mem(&[]), &opts).expect("loads");
+    assert!(l.netlist.probes.is_empty());
 }
