@@ -4,46 +4,16 @@
 //! agree within 0.2 % RMS (the RMS of the difference over the RMS of ngspice's waveform, on emt's
 //! time grid).
 
-use crate::util::{emt, repo_root, require_tool, run, scratch};
-use crate::xval::{read_table, resample};
-use std::process::Command;
+use crate::xval::{rms_error, run_both_in};
 
 const RMS_TOL: f64 = 0.2e-2;
 
 fn compare(netlist: &str, ng_file: &str) {
-    require_tool(
-        "ngspice",
-        "install ngspice 39 (Debian/Ubuntu: `apt-get install ngspice`)",
-    );
-    let dir = scratch(&format!("controlled_{ng_file}"));
-    let path = repo_root().join("netlists/controlled").join(netlist);
-    let mut ng = Command::new("ngspice");
-    ng.arg("-b").arg(&path).current_dir(&dir);
-    let out = run(ng);
-    let ng_path = dir.join(ng_file);
-    assert!(
-        out.status.success() && ng_path.exists(),
-        "ngspice wrote no {ng_file}:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let csv = dir.join("emt.csv");
-    let mut c = emt();
-    c.arg("sim").arg(&path).arg("-o").arg(&csv);
-    let out = run(c);
-    assert!(
-        out.status.success(),
-        "emt sim failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let (ngt, et) = (read_table(&ng_path, false), read_table(&csv, true));
+    let (ngt, et) = run_both_in("controlled", ng_file, netlist, ng_file);
     assert_eq!(ngt.names, et.names, "the same signals in the same order");
     let mut failures = Vec::new();
     for k in 1..et.names.len() {
-        let xn = resample(&ngt.cols[0], &ngt.cols[k], &et.cols[0]);
-        let xe = &et.cols[k];
-        let d: f64 = xe.iter().zip(&xn).map(|(a, b)| (a - b).powi(2)).sum();
-        let r: f64 = xn.iter().map(|b| b * b).sum();
-        let err = (d / r).sqrt();
+        let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
         eprintln!(
             "  {netlist} {:<10} RMS difference {:.3e} % of ngspice's RMS",
             et.names[k],

@@ -7,22 +7,11 @@
 //! lossy line through a netlist against the exact distributed-line phasor solution (0.3 %).
 
 use crate::util::{emt, repo_root, run, scratch};
-use crate::xval::{column, phasors, read_table, resample, run_both};
+use crate::xval::{column, phasors, read_table, rms_error, run_both};
 
 const T_TOL: f64 = 0.5e-2;
 const LTRA_TOL: f64 = 2e-2;
 const FERRANTI_TOL: f64 = 0.3e-2;
-
-/// Relative waveform error: RMS(emt - ngspice) / RMS(ngspice), ngspice resampled at emt's rows.
-fn rms_error(t: &[f64], xe: &[f64], tn: &[f64], xn: &[f64]) -> f64 {
-    let xn = resample(tn, xn, t);
-    let (mut d2, mut n2) = (0.0, 0.0);
-    for (e, n) in xe.iter().zip(&xn) {
-        d2 += (e - n) * (e - n);
-        n2 += n * n;
-    }
-    (d2 / n2).sqrt()
-}
 
 /// Run `netlist` in both simulators and check every signal's relative RMS error against `tol`.
 fn waveforms_agree(case: &str, netlist: &str, ng_file: &str, signals: &[&str], tol: f64) {

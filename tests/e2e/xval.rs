@@ -88,6 +88,17 @@ pub(crate) fn resample(t: &[f64], x: &[f64], at: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// Relative waveform error: RMS(emt - ngspice) / RMS(ngspice), ngspice resampled at emt's rows.
+pub(crate) fn rms_error(t: &[f64], xe: &[f64], tn: &[f64], xn: &[f64]) -> f64 {
+    let xn = resample(tn, xn, t);
+    let (mut d2, mut n2) = (0.0, 0.0);
+    for (e, n) in xe.iter().zip(&xn) {
+        d2 += (e - n) * (e - n);
+        n2 += n * n;
+    }
+    (d2 / n2).sqrt()
+}
+
 /// Harmonic phasors (peak amplitude, phase in degrees of a cosine) of h*F0 for h = 1..=hmax, over the
 /// uniformly sampled window `x` starting at `t0`, `dt` apart, an integer number of cycles long.
 pub(crate) fn phasors(x: &[f64], t0: f64, dt: f64, hmax: usize) -> Vec<(f64, f64)> {
@@ -122,12 +133,22 @@ struct Compare {
 /// Run `netlist` (in `netlists/xval/`) unchanged in `ngspice -b`, which writes `ng_file`, and in
 /// `emt sim`; returns (ngspice's table, emt's table), checked to have the same columns.
 pub(crate) fn run_both(case: &str, netlist: &str, ng_file: &str) -> (Table, Table) {
+    run_both_in("xval", case, netlist, ng_file)
+}
+
+/// [`run_both`] for a netlist in `netlists/<folder>/`.
+pub(crate) fn run_both_in(
+    folder: &str,
+    case: &str,
+    netlist: &str,
+    ng_file: &str,
+) -> (Table, Table) {
     require_tool(
         "ngspice",
         "install ngspice 39 (Debian/Ubuntu: `apt-get install ngspice`)",
     );
-    let dir = scratch(&format!("xval_{case}"));
-    let path = repo_root().join("netlists/xval").join(netlist);
+    let dir = scratch(&format!("{folder}_{case}"));
+    let path = repo_root().join("netlists").join(folder).join(netlist);
     // ngspice writes `ng_file` into its working directory
     let mut ng = Command::new("ngspice");
     ng.arg("-b").arg(&path).current_dir(&dir);

@@ -68,7 +68,7 @@ impl Elab<'_> {
                 p.get("von").copied().unwrap_or(1.0),
                 p.get("voff").copied().unwrap_or(0.0),
             );
-            if !(von > voff) {
+            if von.is_nan() || voff.is_nan() || von <= voff {
                 self.diags.error(
                     &model.name.span,
                     format!(
