@@ -121,3 +121,40 @@ fn bad_controlled_sources_are_refused() {
         .unwrap_err();
     assert!(e.to_string().contains("gain"), "{e}");
 }
+
+#[test]
+fn current_controlled_switch_follows_its_source_current() {
+    // i(VAM) = v(s)/1k = 10 mA sin(w t); W is on above 5 + 1 mA and off below 5 - 1 mA
+    let mut c = Circuit::new();
+    let (s, x, o) = (c.node("s"), c.node("x"), c.node("o"));
+    c.add_voltage_source("V1", s, G, sine(10.0)).unwrap();
+    let vam = c
+        .add_voltage_source("VAM", s, x, Waveform::Dc(0.0))
+        .unwrap();
+    c.add_resistor("R1", x, G, 1e3).unwrap();
+    let m = VSwitchModel {
+        vt: 5e-3,
+        vh: 1e-3,
+        ron: 1.0,
+        roff: 1e9,
+    };
+    let w = c.add_current_switch("W1", (s, o), vam, m, false).unwrap();
+    c.add_resistor("RO", o, G, 100.0).unwrap();
+    let out = run(c, &[Probe::Current(vam), Probe::SwitchState(w)]);
+    let (i, on) = (&out[0], &out[1]);
+    // every sample: on above 6 mA, off below 4 mA; between them it keeps its state
+    let mut changes = 0;
+    for k in 1..i.len() {
+        if i[k] > 6.0001e-3 {
+            assert_eq!(on[k], 1.0, "sample {k}: i = {} but off", i[k]);
+        }
+        if i[k] < 3.9999e-3 {
+            assert_eq!(on[k], 0.0, "sample {k}: i = {} but on", i[k]);
+        }
+        if on[k] != on[k - 1] {
+            changes += 1;
+        }
+    }
+    // two cycles of 50 Hz: on and off twice
+    assert_eq!(changes, 4);
+}

@@ -65,6 +65,15 @@ pub enum ElementKind {
         m: VSwitchModel,
         initially_on: bool,
     },
+    /// Current-controlled switch (SPICE W): on above `m.vt + m.vh`, off below `m.vt - m.vh` of the
+    /// current of voltage source `vsrc` (A; the model's `vt`/`vh` read as currents).
+    CurrentSwitch {
+        a: NodeId,
+        b: NodeId,
+        vsrc: ElementId,
+        m: VSwitchModel,
+        initially_on: bool,
+    },
     /// Gate-controlled ideal switch.
     GateSwitch {
         a: NodeId,
@@ -130,6 +139,7 @@ impl ElementKind {
             | Self::VoltageSource { pos: a, neg: b, .. }
             | Self::CurrentSource { pos: a, neg: b, .. }
             | Self::TimeSwitch { a, b, .. }
+            | Self::CurrentSwitch { a, b, .. }
             | Self::GateSwitch { a, b, .. }
             | Self::Diode {
                 anode: a,

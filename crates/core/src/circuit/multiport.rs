@@ -5,6 +5,56 @@ use super::{check_finite, check_nonneg, check_pos, Circuit, Element, ElementKind
 use crate::{Controlled, CoreError, ElementId, LineModel, NodeId};
 
 impl Circuit {
+    /// A current-controlled switch (SPICE W) between `a` and `b`: on when the current of the
+    /// independent voltage source `vsrc` exceeds `m.vt + m.vh`, off below `m.vt - m.vh` (the model's
+    /// thresholds read in amperes); `vsrc` is then solved as an MNA branch.
+    pub fn add_current_switch(
+        &mut self,
+        name: &str,
+        (a, b): (NodeId, NodeId),
+        vsrc: ElementId,
+        m: crate::VSwitchModel,
+        initially_on: bool,
+    ) -> Result<ElementId, CoreError> {
+        self.check_node(a)?;
+        self.check_node(b)?;
+        super::check_switch(name, m.ron, m.roff)?;
+        check_finite(name, "threshold current", m.vt)?;
+        check_nonneg(name, "hysteresis current", m.vh)?;
+        self.controlling_source(name, vsrc)?;
+        self.push(
+            name,
+            ElementKind::CurrentSwitch {
+                a,
+                b,
+                vsrc,
+                m,
+                initially_on,
+            },
+        )
+    }
+
+    /// `Ok` when `vsrc` is an independent voltage source of this circuit (the control of F, H, W).
+    fn controlling_source(&self, name: &str, vsrc: ElementId) -> Result<(), CoreError> {
+        match self.elements.get(vsrc.index()) {
+            Some(Element {
+                kind: ElementKind::VoltageSource { .. },
+                ..
+            }) => Ok(()),
+            Some(e) => Err(CoreError::WrongElement {
+                element: name.to_string(),
+                reason: format!(
+                    "its controlling element `{}` is not an independent voltage source",
+                    e.name
+                ),
+            }),
+            None => Err(CoreError::UnknownId {
+                what: "element",
+                index: vsrc.index(),
+            }),
+        }
+    }
+
     /// A linear controlled source (SPICE E, F, G, H) from `pos` to `neg` (`by` says which, with
     /// its control), `gain` finite. The controlling source of F and H must be an independent
     /// voltage source of this circuit; it is then solved as an MNA branch (its current an unknown).
@@ -24,27 +74,7 @@ impl Circuit {
                 self.check_node(cn)?;
             }
             Controlled::Cccs { vsrc } | Controlled::Ccvs { vsrc } => {
-                match self.elements.get(vsrc.index()) {
-                    Some(Element {
-                        kind: ElementKind::VoltageSource { .. },
-                        ..
-                    }) => {}
-                    Some(e) => {
-                        return Err(CoreError::WrongElement {
-                            element: name.to_string(),
-                            reason: format!(
-                                "its controlling element `{}` is not an independent voltage source",
-                                e.name
-                            ),
-                        })
-                    }
-                    None => {
-                        return Err(CoreError::UnknownId {
-                            what: "element",
-                            index: vsrc.index(),
-                        })
-                    }
-                }
+                self.controlling_source(name, vsrc)?;
             }
         }
         self.push(name, ElementKind::Controlled { pos, neg, by, gain })

@@ -5,7 +5,7 @@
 use super::ElemRef;
 use crate::circuit::ElementKind;
 use crate::sim::compile::stamps::Stamper;
-use crate::NodeId;
+use crate::{NodeId, VSwitchModel};
 
 /// What makes a device change state.
 #[derive(Debug, Clone)]
@@ -130,6 +130,25 @@ impl Switches {
         self.kind.push(kind);
         self.owner.push(owner as u32);
         k
+    }
+
+    /// A threshold switch of element `ei` between `a` and `b` whose control is `x[cp] - x[cn]`
+    /// (a current-controlled switch: `cp` its source's branch current, `cn` ground).
+    pub(crate) fn push_controlled(
+        &mut self,
+        ei: usize,
+        ab: (u32, u32),
+        sm: &VSwitchModel,
+        on: bool,
+        (cp, cn): (u32, u32),
+    ) -> u32 {
+        let kind = SwKind::VSwitch {
+            cp,
+            cn,
+            von: sm.vt + sm.vh,
+            voff: sm.vt - sm.vh,
+        };
+        self.push(ei, ab, (sm.ron, sm.roff, 0.0), on, kind)
     }
 
     /// Compile switching element `ei` (a switch, diode or IGBT/diode pair; `None` for other kinds),

@@ -45,6 +45,45 @@ const D_RANGES: &[(&str, bool, &str)] = &[
 ];
 
 impl Elab<'_> {
+    /// A SPICE `W` switch of a CSW model (`IT`, `IH`, `RON`, `ROFF`; ngspice's defaults 0, 0, 1 ohm,
+    /// 1e12 ohm); its controlling source resolved when lowering.
+    fn current_switch(&mut self, syn: &ElemSyn, scope: &Rc<Scope>) -> Option<ElementKind> {
+        let ElemSyn::W {
+            nodes: n,
+            vsrc,
+            model: m,
+            on,
+        } = syn
+        else {
+            return None;
+        };
+        let (a, b) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
+        let (model, mscope) = self.model(scope, m, ModelType::Csw)?;
+        let p = self.model_params(&model, &mscope, &["it", "ih", "ron", "roff"]);
+        let g = |k: &str, d: f64| p.get(k).copied().unwrap_or(d);
+        let (ron, roff, ih) = (g("ron", 1.0), g("roff", 1e12), g("ih", 0.0));
+        if !(ron > 0.0 && roff > 0.0 && ih >= 0.0) {
+            self.diags.error(
+                &model.name.span,
+                format!(
+                    "model `{}`: Ron and Roff must be positive and Ih not negative",
+                    model.name.name
+                ),
+            );
+            return None;
+        }
+        Some(ElementKind::CSwitch {
+            a,
+            b,
+            vsrc: format!("{}{}", scope.prefix, vsrc.name),
+            it: g("it", 0.0),
+            ih,
+            ron,
+            roff,
+            on: *on,
+        })
+    }
+
     /// A SPICE `S` switch of an SW (or PSpice VSWITCH) model.
     fn switch_element(&mut self, syn: &ElemSyn, scope: &Rc<Scope>) -> Option<ElementKind> {
         let ElemSyn::S {
@@ -164,6 +203,7 @@ impl Elab<'_> {
                         ModelType::D => "D",
                         ModelType::Ltra => "LTRA",
                         ModelType::Vswitch => "VSWITCH",
+                        ModelType::Csw => "CSW",
                     };
                     self.diags.error(
                         &name.span,
@@ -410,6 +450,12 @@ impl Elab<'_> {
                         init: None,
                     }
                 }
+            }
+            ElemSyn::W { .. } => {
+                let Some(k) = self.current_switch(&e.syn, scope) else {
+                    return;
+                };
+                k
             }
             ElemSyn::S { .. } => {
                 let Some(k) = self.switch_element(&e.syn, scope) else {

@@ -149,6 +149,25 @@ pub enum ElementKind {
         /// Initially on.
         on: bool,
     },
+    /// SPICE `W` current-controlled switch.
+    CSwitch {
+        /// Switch node a.
+        a: String,
+        /// Switch node b.
+        b: String,
+        /// The controlling voltage source, full name.
+        vsrc: String,
+        /// Threshold current, A.
+        it: f64,
+        /// Hysteresis current, A.
+        ih: f64,
+        /// On resistance, ohm.
+        ron: f64,
+        /// Off resistance, ohm.
+        roff: f64,
+        /// Initially on.
+        on: bool,
+    },
     /// Diode (EMT two-state model).
     Diode {
         /// Anode.

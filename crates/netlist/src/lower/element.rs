@@ -118,7 +118,7 @@ impl Lowering {
             }
             ElementKind::Line { .. } => self.line(name, kind)?,
             // after every element (an F or H may name a source defined later): `controlled`
-            ElementKind::Controlled { .. } => {}
+            ElementKind::Controlled { .. } | ElementKind::CSwitch { .. } => {}
         }
         Ok(())
     }
@@ -280,6 +280,29 @@ impl Lowering {
     /// A controlled source (after every other element, so that an F or H finds its source);
     /// an unknown controlling source is an error naming it.
     pub(super) fn controlled(&mut self, name: &str, kind: &ElementKind) -> Result<(), CoreError> {
+        if let ElementKind::CSwitch {
+            a,
+            b,
+            vsrc,
+            it,
+            ih,
+            ron,
+            roff,
+            on,
+        } = kind
+        {
+            let vs = self.source_id(name, vsrc)?;
+            let (a, b) = (self.c.node(a), self.c.node(b));
+            let m = VSwitchModel {
+                vt: *it,
+                vh: *ih,
+                ron: *ron,
+                roff: *roff,
+            };
+            let id = self.c.add_current_switch(name, (a, b), vs, m, *on)?;
+            self.currents.insert(name.into(), (id, None));
+            return Ok(());
+        }
         let ElementKind::Controlled {
             kind: letter,
             pos,
@@ -302,12 +325,7 @@ impl Lowering {
                 }
             }
             (None, Some(v)) => {
-                let Some(&(vsrc, _)) = self.currents.get(v) else {
-                    return Err(CoreError::WrongElement {
-                        element: name.to_string(),
-                        reason: format!("its controlling voltage source `{v}` does not exist"),
-                    });
-                };
+                let vsrc = self.source_id(name, v)?;
                 if *letter == 'f' {
                     Controlled::Cccs { vsrc }
                 } else {
@@ -319,5 +337,19 @@ impl Lowering {
         let id = self.c.add_controlled_source(name, (p, m), by, *gain)?;
         self.currents.insert(name.into(), (id, None));
         Ok(())
+    }
+}
+
+impl Lowering {
+    /// The element id of the controlling source `v` of element `name` (an error naming it when
+    /// it does not exist).
+    fn source_id(&self, name: &str, v: &str) -> Result<ElementId, CoreError> {
+        match self.currents.get(v) {
+            Some(&(id, _)) => Ok(id),
+            None => Err(CoreError::WrongElement {
+                element: name.to_string(),
+                reason: format!("its controlling voltage source `{v}` does not exist"),
+            }),
+        }
     }
 }

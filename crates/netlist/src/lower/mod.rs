@@ -66,7 +66,10 @@ pub fn build(netlist: &Netlist) -> Result<Built, NetlistError> {
     }
     // controlled sources after every other element: an F or H may name a later source
     for e in &netlist.elements {
-        if matches!(e.kind, ElementKind::Controlled { .. }) {
+        if matches!(
+            e.kind,
+            ElementKind::Controlled { .. } | ElementKind::CSwitch { .. }
+        ) {
             if let Err(err) = lw.controlled(&e.name, &e.kind) {
                 diags.push(Diagnostic {
                     severity: Severity::Error,

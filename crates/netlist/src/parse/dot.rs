@@ -57,11 +57,12 @@ impl Parser<'_> {
             "d" => ModelType::D,
             "ltra" => ModelType::Ltra,
             "vswitch" => ModelType::Vswitch,
+            "csw" => ModelType::Csw,
             _ => {
                 self.diags.error(
                     &ty.span,
                     format!(
-                        "model type `{}` is not supported (SW, VSWITCH, D and LTRA are)",
+                        "model type `{}` is not supported (SW, VSWITCH, CSW, D and LTRA are)",
                         ty.text
                     ),
                 );

@@ -127,7 +127,37 @@ impl Parser<'_> {
                     model: Self::name(m),
                 }
             }
-            'b' | 'j' | 'm' | 'q' | 'w' | 'u' | 'a' | 'y' | 'z' | 'p' | 'n' => {
+            'w' => {
+                let n: [Name; 2] = self.nodes(&toks, first)?;
+                let (Some(v), Some(m)) = (toks.get(3), toks.get(4)) else {
+                    self.diags.error(
+                        &first.span,
+                        format!(
+                            "`{}` needs its controlling voltage source and a model",
+                            first.text
+                        ),
+                    );
+                    return None;
+                };
+                let mut on = false;
+                for t in &toks[5..] {
+                    if t.is_word("on") {
+                        on = true;
+                    } else if !t.is_word("off") {
+                        self.diags.error(
+                            &t.span,
+                            format!("unexpected `{}` (ON or OFF expected)", t.text),
+                        );
+                    }
+                }
+                ElemSyn::W {
+                    nodes: n,
+                    vsrc: Self::name(v),
+                    model: Self::name(m),
+                    on,
+                }
+            }
+            'b' | 'j' | 'm' | 'q' | 'u' | 'a' | 'y' | 'z' | 'p' | 'n' => {
                 self.diags.error(
                     &first.span,
                     format!(

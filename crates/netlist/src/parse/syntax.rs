@@ -156,6 +156,17 @@ pub(crate) enum ElemSyn {
         /// The gain.
         gain: Val,
     },
+    /// `W n1 n2 vname model [ON|OFF]`: a current-controlled switch.
+    W {
+        /// n1, n2.
+        nodes: [Name; 2],
+        /// The controlling voltage source.
+        vsrc: Name,
+        /// The CSW model.
+        model: Name,
+        /// `ON` given.
+        on: bool,
+    },
     /// `D anode cathode model`
     D {
         /// Anode, cathode.
@@ -225,6 +236,8 @@ pub(crate) enum ModelType {
     D,
     /// Lossy transmission line (SPICE LTRA).
     Ltra,
+    /// Current-controlled switch (`IT`, `IH`, `RON`, `ROFF`).
+    Csw,
     /// PSpice's voltage-controlled switch (`VON`, `VOFF`, `RON`, `ROFF`), read as an SW switch.
     Vswitch,
 }

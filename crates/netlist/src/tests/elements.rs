@@ -204,7 +204,8 @@ fn model_errors() {
         .collect();
     assert!(
         msgs.contains(
-            &"4:11 model type `NPN` is not supported (SW, VSWITCH, D and LTRA are)".to_string()
+            &"4:11 model type `NPN` is not supported (SW, VSWITCH, CSW, D and LTRA are)"
+                .to_string()
         ),
         "{msgs:?}"
     );

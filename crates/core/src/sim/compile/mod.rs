@@ -150,6 +150,24 @@ fn compile_elements(
                 f.isrc.push(CurrentSource { a, b, src });
                 ElemRef::Cur(Cur::Isrc { src })
             }
+            ElementKind::CurrentSwitch {
+                a,
+                b,
+                vsrc,
+                m: sm,
+                initially_on,
+            } => {
+                let br = (num.nfree
+                    + p.mna_src
+                        .iter()
+                        .position(|&k| k == vsrc.index())
+                        .unwrap_or(0)) as u32;
+                let ctl = (br, num.ng as u32);
+                let k = f
+                    .switches
+                    .push_controlled(ei, (m(*a), m(*b)), sm, *initially_on, ctl);
+                ElemRef::Switch(k)
+            }
             ElementKind::TimeSwitch { .. }
             | ElementKind::VoltageSwitch { .. }
             | ElementKind::GateSwitch { .. }

@@ -50,6 +50,9 @@ pub(crate) fn place(c: &Circuit, supernodes: bool) -> Result<Placement, CoreErro
         {
             controls[vsrc.index()] = true;
         }
+        if let ElementKind::CurrentSwitch { vsrc, .. } = &e.kind {
+            controls[vsrc.index()] = true;
+        }
     }
     for (ei, e) in elems.iter().enumerate() {
         if let ElementKind::VoltageSource { pos, neg, .. } = &e.kind {

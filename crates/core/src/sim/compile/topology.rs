@@ -24,6 +24,7 @@ pub(crate) fn auto_ground(c: &Circuit) -> Result<Vec<usize>, CoreError> {
             | ElementKind::VoltageSource { pos: a, neg: b, .. }
             | ElementKind::TimeSwitch { a, b, .. }
             | ElementKind::VoltageSwitch { a, b, .. }
+            | ElementKind::CurrentSwitch { a, b, .. }
             | ElementKind::GateSwitch { a, b, .. }
             | ElementKind::Diode {
                 anode: a,
