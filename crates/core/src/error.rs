@@ -68,6 +68,20 @@ pub enum CoreError {
         /// The time step, s.
         dt: f64,
     },
+    /// The lines' history buffers (two values per mode and step of travel time) would exceed
+    /// their limit.
+    #[error(
+        "line `{element}`: its travel times of up to {steps:e} steps take the lines' history \
+         buffers beyond limit MAX_LINE_HISTORY = {limit} values (a larger step, or shorter lines)"
+    )]
+    LineTooLong {
+        /// Element name.
+        element: String,
+        /// Its longest travel time in steps.
+        steps: f64,
+        /// The limit, values.
+        limit: u64,
+    },
     /// A simulation option is out of range.
     #[error("invalid option {what}: {reason}")]
     InvalidOption {

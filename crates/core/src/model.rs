@@ -243,7 +243,16 @@ impl LineModel {
         }
         // C L Ti = Ti diag(lambda) with Ti = Lc Q, Q the eigenvectors of Lc^T L Lc; then
         // Ti^-1 C Ti^-T = I (modal capacitance 1) and Ti^T L Ti = diag(lambda)
-        let eig = SymmetricEigen::new(lc.transpose() * &lm * &lc);
+        let m = lc.transpose() * &lm * &lc;
+        let not_finite = LineMatrixError::Matrix {
+            what: "l",
+            why: "of a size whose products stay finite",
+        };
+        if m.iter().any(|x| !x.is_finite()) {
+            return Err(not_finite);
+        }
+        // a bounded iteration (nalgebra's default is unbounded)
+        let eig = SymmetricEigen::try_new(m, f64::EPSILON, 1000).ok_or(not_finite)?;
         let mut ti = &lc * &eig.eigenvectors;
         let mut modes = Vec::with_capacity(n);
         let rmod = ti.transpose() * &rm * &ti;

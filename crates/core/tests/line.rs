@@ -491,3 +491,28 @@ fn phase_matrices_of_a_transposed_line_give_its_sequence_model() {
     );
     assert!(asym.unwrap_err().to_string().contains("symmetric"));
 }
+
+#[test]
+fn phase_matrices_whose_products_overflow_are_refused() {
+    let big = [1e300, 0.0, 0.0, 1e300];
+    let r = LineModel::from_phase_matrices(2, (&[0.0; 4], &big, &big), 1.0);
+    assert!(r.is_err(), "{r:?}");
+}
+
+#[test]
+fn a_line_too_long_for_its_buffer_is_refused() {
+    let mut c = Circuit::new();
+    let (a, b) = (c.node("a"), c.node("b"));
+    c.add_voltage_source("V", a, G, Waveform::Dc(1.0)).unwrap();
+    let mode = LineMode {
+        zc: 50.0,
+        tau: 1.0,
+        r: 0.0,
+    };
+    c.add_line("T", (&[a], G), (&[b], G), LineModel::single(mode))
+        .unwrap();
+    let Err(e) = Simulation::new(c, SimOptions::new(1e-9)) else {
+        panic!("a 1e9-step line was accepted");
+    };
+    assert!(e.to_string().contains("MAX_LINE_HISTORY"), "{e}");
+}

@@ -377,7 +377,8 @@ fn core_error_at(nl: &Netlist, file: &Path, e: &emt_core::CoreError) -> String {
     let named = match e {
         emt_core::CoreError::InvalidValue { element, .. }
         | emt_core::CoreError::WrongElement { element, .. }
-        | emt_core::CoreError::LineTooShort { element, .. } => Some(element.as_str()),
+        | emt_core::CoreError::LineTooShort { element, .. }
+        | emt_core::CoreError::LineTooLong { element, .. } => Some(element.as_str()),
         _ => None,
     };
     match named.and_then(|n| nl.elements.iter().find(|x| x.name == n)) {

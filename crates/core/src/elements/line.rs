@@ -10,6 +10,10 @@ use super::ElemRef;
 use crate::sim::compile::stamps::Stamper;
 use crate::{CoreError, LineModel};
 
+/// The most values in all lines' history buffers together (two per mode and step of travel time;
+/// 800 MB at the limit).
+pub const MAX_LINE_HISTORY: u64 = 100_000_000;
+
 /// All lines, struct-of-arrays. Line `l` has `n[l]` conductors; its ports (a conductor at an
 /// end) are `port0[l]..port0[l] + 2 n[l]` (end 1's, then end 2's); its modes are
 /// `mode0[l]..mode0[l] + n[l]`; its transformation `Ti` is the `n x n` block of `ti` from `t0[l]`
@@ -126,6 +130,13 @@ impl Lines {
                     element: name.to_string(),
                     tau: m.tau,
                     dt,
+                });
+            }
+            if d + (self.buf.len() / 2) as f64 > (MAX_LINE_HISTORY / 2 - 3) as f64 {
+                return Err(CoreError::LineTooLong {
+                    element: name.to_string(),
+                    steps: d,
+                    limit: MAX_LINE_HISTORY,
                 });
             }
             let z = m.zc + 0.25 * m.r;
