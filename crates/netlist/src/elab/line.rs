@@ -176,23 +176,8 @@ impl Elab<'_> {
                 );
                 return None;
             };
-            if v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0)) {
-                Some(v)
-            } else {
-                let range = if zero_ok {
-                    "zero or positive"
-                } else {
-                    "positive"
-                };
-                this.diags.error(
-                    msp,
-                    format!(
-                        "model `{mname}`: `{}` must be {range}, got {v}",
-                        k.to_ascii_uppercase()
-                    ),
-                );
-                None
-            }
+            let what = format!("model `{mname}`: `{}`", k.to_ascii_uppercase());
+            this.in_range(msp, &what, v, zero_ok)
         };
         let r = need(self, "r", true);
         let l = need(self, "l", false);
@@ -334,20 +319,8 @@ impl Elab<'_> {
         let matrix = ["rmat", "lmat", "cmat"].iter().any(|k| a.get(k).is_some());
         let per_m = |this: &mut Self, k: &str, zero_ok: bool| -> Option<f64> {
             let v = this.emt_one(a, k, None)?;
-            if v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0)) {
-                Some(v)
-            } else {
-                let range = if zero_ok {
-                    "zero or positive"
-                } else {
-                    "positive"
-                };
-                this.diags.error(
-                    sp,
-                    format!("`{k}=` of line `{name}` must be {range} (per metre), got {v}"),
-                );
-                None
-            }
+            let what = format!("`{k}=` of line `{name}`");
+            this.in_range(sp, &what, v, zero_ok)
         };
         if !matrix && n != 1 && n != 3 {
             self.diags.error(
@@ -496,5 +469,21 @@ impl Elab<'_> {
                 None
             }
         }
+    }
+
+    /// `v` when it is finite and positive (or zero, with `zero_ok`); else an error at `span`
+    /// saying that `what` must be so.
+    fn in_range(&mut self, span: &Span, what: &str, v: f64, zero_ok: bool) -> Option<f64> {
+        if v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0)) {
+            return Some(v);
+        }
+        let range = if zero_ok {
+            "zero or positive"
+        } else {
+            "positive"
+        };
+        self.diags
+            .error(span, format!("{what} must be {range}, got {v}"));
+        None
     }
 }
