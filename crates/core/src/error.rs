@@ -68,6 +68,15 @@ pub enum CoreError {
         /// The time step, s.
         dt: f64,
     },
+    /// The phasor nodal matrix of a frequency scan is singular at a frequency.
+    #[error(
+        "the phasor nodal matrix is singular at {freq_hz} Hz: a node without a path to ground at \
+         that frequency (only current sources or ideal open switches), or a loop of voltage sources"
+    )]
+    SingularAt {
+        /// The frequency, Hz.
+        freq_hz: f64,
+    },
     /// A simulation option is out of range.
     #[error("invalid option {what}: {reason}")]
     InvalidOption {

@@ -8,6 +8,7 @@ mod elements;
 mod error;
 mod ids;
 mod model;
+pub mod scan;
 mod sim;
 mod solver;
 mod waveform;
