@@ -9,6 +9,7 @@ mod line_study;
 mod lines;
 mod netlist_if;
 mod robust;
+mod scan;
 mod sim;
 mod sweep;
 mod tank;

@@ -19,6 +19,8 @@ struct Cli {
 enum Command {
     /// Simulate a SPICE-style netlist and write waveforms (CSV or COMTRADE).
     Sim(cmd::sim::Args),
+    /// Frequency scan: the impedance seen at a port of a netlist's network over a frequency grid.
+    Scan(cmd::scan::Args),
     /// Design a controller from a plant model (IMC, IMC-PID, Cohen-Coon).
     #[command(subcommand)]
     Design(cmd::design::Design),
@@ -65,6 +67,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         None => cmd::report::run(),
         Some(Command::Sim(args)) => cmd::sim::run(args),
+        Some(Command::Scan(args)) => cmd::scan::run(args),
         Some(Command::Design(d)) => cmd::design::run(d),
         Some(Command::Thd(args)) => cmd::thd::run(args),
         Some(Command::Run(args)) => cmd::run::run(args),

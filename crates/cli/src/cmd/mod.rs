@@ -7,6 +7,7 @@ pub mod report;
 pub mod run;
 pub mod run_dvr;
 pub mod run_tank;
+pub mod scan;
 pub mod sim;
 pub mod sweep;
 pub mod thd;

@@ -221,7 +221,7 @@ pub(crate) fn stats_table(s: &emt_core::RunStats, simulated_s: f64) -> String {
 
 /// Load the netlist, printing its diagnostics; an empty file or a netlist with errors is bad input.
 /// With `own_probes` false (`--probe` given), the netlist's own output selection is skipped.
-fn load(path: &Path, own_probes: bool) -> Result<emt_netlist::Loaded, Exit> {
+pub(crate) fn load(path: &Path, own_probes: bool) -> Result<emt_netlist::Loaded, Exit> {
     if std::fs::metadata(path).is_ok_and(|m| m.is_file() && m.len() == 0) {
         return Err(Exit::bad_input(format!(
             "{}: the netlist is empty (a title line, elements and a `.tran` are expected)",
