@@ -3,7 +3,7 @@
 //! transformers' series branches) as unknowns; every element stamped from its `ElementKind`,
 //! independently of the time-domain compile.
 
-use nalgebra::{Complex, DMatrix};
+use nalgebra::Complex;
 
 use crate::{Circuit, Controlled, ElementKind, LineMode, NodeId};
 
@@ -52,7 +52,7 @@ impl Layout {
 
 /// The matrix being assembled.
 struct Stamp<'a> {
-    y: DMatrix<C>,
+    y: faer::Mat<C>,
     lay: &'a Layout,
 }
 
@@ -129,9 +129,9 @@ pub(super) fn mode_y(m: &LineMode, w: f64) -> (C, C) {
 }
 
 /// The complex nodal matrix at `w` rad/s.
-pub(super) fn matrix(c: &Circuit, lay: &Layout, w: f64) -> DMatrix<C> {
+pub(super) fn matrix(c: &Circuit, lay: &Layout, w: f64) -> faer::Mat<C> {
     let mut s = Stamp {
-        y: DMatrix::zeros(lay.dim, lay.dim),
+        y: faer::Mat::zeros(lay.dim, lay.dim),
         lay,
     };
     let jw = C::new(0.0, w);

@@ -4,7 +4,7 @@
 //! S switches as given, gate switches, IGBTs and diodes off: `Roff`), inductors, coupled groups,
 //! transformers and controlled sources exactly as in their equations, and lines as the exact
 //! distributed model of each mode (`docs/models.md`, "Frequency scan"). The matrix is dense
-//! (nalgebra's LU with partial pivoting): fine up to a few hundred nodes and branches per point.
+//! (faer's blocked LU with partial pivoting): fine up to a few hundred nodes and branches per point.
 
 mod assemble;
 
@@ -59,24 +59,24 @@ pub fn impedances(
     }
     check(c, outs, &[])?;
     let lay = Layout::new(c);
-    let mut rhs = nalgebra::DVector::<Complex<f64>>::zeros(lay.dim);
+    let mut rhs = faer::Mat::<Complex<f64>>::zeros(lay.dim, 1);
     if let Some(a) = lay.node(port.0) {
-        rhs[a] += 1.0;
+        rhs[(a, 0)] += 1.0;
     }
     if let Some(b) = lay.node(port.1) {
-        rhs[b] -= 1.0;
+        rhs[(b, 0)] -= 1.0;
     }
-    let at = |v: &nalgebra::DVector<Complex<f64>>, x: NodeId| {
-        lay.node(x).map_or(Complex::new(0.0, 0.0), |k| v[k])
-    };
+    let at = |v: &[Complex<f64>], x: NodeId| lay.node(x).map_or(Complex::new(0.0, 0.0), |k| v[k]);
     let mut res = Vec::with_capacity(freqs.len());
     for &f in freqs {
         let y = assemble::matrix(c, &lay, 2.0 * std::f64::consts::PI * f);
-        let v = y
-            .lu()
-            .solve(&rhs)
-            .filter(|v| v.iter().all(|x| x.re.is_finite() && x.im.is_finite()))
-            .ok_or(CoreError::SingularAt { freq_hz: f })?;
+        // faer's blocked dense LU (partial pivoting); an exactly singular matrix gives
+        // non-finite entries
+        let x = faer::linalg::solvers::Solve::solve(&y.partial_piv_lu(), &rhs);
+        let v: Vec<Complex<f64>> = (0..lay.dim).map(|i| x[(i, 0)]).collect();
+        if !v.iter().all(|x| x.re.is_finite() && x.im.is_finite()) {
+            return Err(CoreError::SingularAt { freq_hz: f });
+        }
         res.push(outs.iter().map(|&(a, b)| at(&v, a) - at(&v, b)).collect());
     }
     Ok(res)
