@@ -7,6 +7,7 @@ pub mod background;
 pub mod comtrade;
 pub mod csvio;
 pub mod error;
+pub mod meas;
 pub mod metrics;
 pub mod resample;
 mod rowblocks;
