@@ -15,7 +15,10 @@ mod lower;
 mod parse;
 
 pub use diag::{Diagnostic, Severity, Span};
-pub use elab::{Conn, Element, ElementKind, Netlist, PiSections, ProbeReq, Side3, Tran, Winding1};
+pub use elab::{
+    Conn, Element, ElementKind, Meas, MeasExpr, MeasKind, Netlist, PiSections, ProbeReq, Side3,
+    Tran, Winding1,
+};
 pub use error::{NetlistError, ProbeError};
 pub use lex::parse_number;
 pub use lower::{build, Built, NetlistControl};

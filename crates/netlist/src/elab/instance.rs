@@ -49,6 +49,9 @@ impl Elab<'_> {
                 Stmt::Tran(t) if !scope.prefix.is_empty() || !chain.is_empty() => {
                     self.diags.error(&t.span, "`.tran` inside a subcircuit")
                 }
+                Stmt::Meas(m) if !chain.is_empty() => {
+                    self.diags.error(&m.span, "`.meas` inside a subcircuit")
+                }
                 Stmt::Save { probes: p, .. } if !chain.is_empty() => {
                     if let Some(p) = p.first() {
                         self.diags

@@ -7,12 +7,14 @@ mod emt;
 mod ic;
 mod instance;
 mod line;
+mod meas;
 mod probe;
 mod scope;
 mod size;
 mod types;
 
 pub(crate) use element::line_parts;
+pub use meas::{Meas, MeasExpr, MeasKind};
 pub use types::*;
 
 use crate::diag::{Diagnostics, Span};
@@ -140,6 +142,7 @@ pub(crate) fn elaborate(
     if own_probes {
         el.select_probes(&parsed.stmts);
     }
+    el.measurements(&parsed.stmts, &top);
     el.out
 }
 

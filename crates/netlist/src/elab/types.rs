@@ -332,4 +332,6 @@ pub struct Netlist {
     pub nodes: HashSet<String>,
     /// Names that `i(...)` accepts: elements and their parts (`vs.a`, `t1.1`).
     pub current_names: HashSet<String>,
+    /// The `.meas tran` measurements in netlist order.
+    pub meas: Vec<super::meas::Meas>,
 }

@@ -6,10 +6,12 @@ mod blocks;
 mod dot;
 mod element;
 mod emt;
+mod meas;
 mod probe;
 mod syntax;
 mod value;
 
+pub(crate) use meas::MeasKindSyn;
 pub use probe::{parse_probe, ProbeWhat};
 pub(crate) use syntax::*;
 
@@ -224,7 +226,8 @@ impl<'a> Parser<'a> {
                             return out;
                         }
                         ".param" | ".subckt" | ".model" | ".include" | ".inc" | ".tran" | ".ic"
-                        | ".save" | ".probe" | ".print" | ".plot" | ".ends" => {
+                        | ".save" | ".probe" | ".print" | ".plot" | ".ends" | ".meas"
+                        | ".measure" => {
                             self.diags.error(
                                 &first.span,
                                 format!(
@@ -293,6 +296,11 @@ impl<'a> Parser<'a> {
                         let (probes, all) = self.probes(line);
                         out.push(Stmt::Save { probes, all });
                     }
+                    ".meas" | ".measure" => {
+                        if let Some(m) = self.meas(line) {
+                            out.push(Stmt::Meas(Box::new(m)));
+                        }
+                    }
                     ".options" | ".option" | ".opt" => self.options(line),
                     ".ic" => out.push(Stmt::Ic(self.ic(line))),
                     ".emt" => {
@@ -300,11 +308,12 @@ impl<'a> Parser<'a> {
                             out.push(Stmt::Elem(Box::new(e)));
                         }
                     }
-                    ".op" | ".ac" | ".dc" | ".four" | ".fourier" | ".meas" | ".measure"
-                    | ".temp" | ".width" => self.diags.warning(
-                        &first.span,
-                        format!("`{kw}` is not supported by emt and is ignored"),
-                    ),
+                    ".op" | ".ac" | ".dc" | ".four" | ".fourier" | ".temp" | ".width" => {
+                        self.diags.warning(
+                            &first.span,
+                            format!("`{kw}` is not supported by emt and is ignored"),
+                        )
+                    }
                     ".endc" => self.diags.error(&first.span, "`.endc` without `.control`"),
                     _ => self.diags.error(
                         &first.span,

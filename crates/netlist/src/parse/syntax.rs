@@ -262,6 +262,17 @@ pub(crate) struct ProbeSyn {
     pub span: Span,
 }
 
+/// A `.meas tran` line as written.
+#[derive(Clone, Debug)]
+pub(crate) struct MeasSyn {
+    /// The result's name.
+    pub name: Name,
+    /// Where the line starts.
+    pub span: Span,
+    /// What it computes.
+    pub kind: super::meas::MeasKindSyn,
+}
+
 /// A statement.
 #[derive(Clone, Debug)]
 pub(crate) enum Stmt {
@@ -282,6 +293,8 @@ pub(crate) enum Stmt {
         /// Where `all` was written, if it was.
         all: Option<Span>,
     },
+    /// `.meas tran NAME ...`.
+    Meas(Box<MeasSyn>),
     /// `.ic v(node)=value ...`: initial node voltages.
     Ic(Vec<(Name, Val)>),
     /// `.if (cond) ... [.elseif (cond) ...]... [.else ...] .endif` (ngspice): the branches in order, each

@@ -7,6 +7,7 @@ mod emt;
 mod limits;
 mod lines;
 mod lower;
+mod meas;
 mod params;
 mod probes;
 mod subckt;

@@ -1,0 +1,145 @@
+//! `.meas tran` lines checked against the circuit: their probes must exist, their names be new, and a
+//! `PARAM=` expression name earlier measurements or top-level parameters (whose values it keeps).
+
+use super::{Elab, ProbeReq};
+use crate::diag::Span;
+use crate::expr::Expr;
+use crate::parse::{MeasKindSyn, Stmt, Val, ValueKind};
+use emt_analysis::meas::Kind;
+use std::collections::HashMap;
+use std::rc::Rc;
+
+/// A validated `.meas tran` measurement.
+#[derive(Clone, Debug)]
+pub struct Meas {
+    /// The result's name (lower-cased, as ngspice prints it).
+    pub name: String,
+    /// Where the line is.
+    pub span: Span,
+    /// What it computes.
+    pub kind: MeasKind,
+}
+
+/// What a measurement computes.
+#[derive(Clone, Debug)]
+pub enum MeasKind {
+    /// A measurement of probes (evaluated by `emt_analysis::meas::Measurer`).
+    Probe(Kind<ProbeReq>),
+    /// `PARAM='expr'` of earlier results and top-level parameters.
+    Param(MeasExpr),
+}
+
+/// A `PARAM=` expression with the values of the top-level parameters it names.
+#[derive(Clone, Debug)]
+pub struct MeasExpr {
+    expr: Expr,
+    params: HashMap<String, f64>,
+}
+
+impl MeasExpr {
+    /// Evaluate with `result` giving earlier measurements' values (`None`: that one failed).
+    pub fn eval(&self, result: &dyn Fn(&str) -> Option<Option<f64>>) -> Result<f64, String> {
+        self.expr
+            .eval(&mut |n, off| {
+                let message = match result(n) {
+                    Some(Some(v)) => return Ok(v),
+                    Some(None) => format!("measurement `{n}` has no value"),
+                    None => match self.params.get(n) {
+                        Some(v) => return Ok(*v),
+                        None => format!("unknown name `{n}`"),
+                    },
+                };
+                Err(crate::expr::ExprError {
+                    message,
+                    offset: off,
+                })
+            })
+            .map_err(|e| e.message)
+    }
+}
+
+/// The variables of an expression.
+fn vars<'e>(e: &'e Expr, out: &mut Vec<&'e str>) {
+    match e {
+        Expr::Num(_) => {}
+        Expr::Var(n, _) => out.push(n),
+        Expr::Neg(a) | Expr::Not(a) => vars(a, out),
+        Expr::Bin(_, a, b) => {
+            vars(a, out);
+            vars(b, out);
+        }
+        Expr::Call(_, args) => args.iter().for_each(|a| vars(a, out)),
+    }
+}
+
+impl Elab<'_> {
+    /// The top-level `.meas tran` lines into `out.meas`.
+    pub(super) fn measurements(&mut self, stmts: &[Stmt], top: &Rc<super::scope::Scope>) {
+        let mut seen: HashMap<String, Span> = HashMap::new();
+        for s in stmts {
+            let Stmt::Meas(m) = s else { continue };
+            if let Some(first) = seen.get(&m.name.name) {
+                self.diags.error(
+                    &m.name.span,
+                    format!(
+                        "`.meas` result `{}` is already defined at {first}",
+                        m.name.name
+                    ),
+                );
+                continue;
+            }
+            let kind = match &m.kind {
+                MeasKindSyn::Kind(k) => {
+                    let mut ok = true;
+                    for p in k.signals() {
+                        if let Err(e) = self.out.check_probe(&p.what) {
+                            self.diags.error(&p.span, e.to_string());
+                            ok = false;
+                        }
+                    }
+                    if !ok {
+                        continue;
+                    }
+                    MeasKind::Probe(k.map(&mut |p| ProbeReq {
+                        label: p.label.clone(),
+                        what: p.what.clone(),
+                    }))
+                }
+                MeasKindSyn::Param(e) => {
+                    let mut names = Vec::new();
+                    vars(e, &mut names);
+                    let mut params = HashMap::new();
+                    let mut ok = true;
+                    for n in names {
+                        if seen.contains_key(n) || params.contains_key(n) {
+                            continue;
+                        }
+                        let v = Val {
+                            kind: ValueKind::Expr(Expr::Var(n.to_string(), 0)),
+                            span: m.name.span.clone(),
+                        };
+                        match self.eval(&v, top) {
+                            Some(x) => {
+                                params.insert(n.to_string(), x);
+                            }
+                            None => ok = false,
+                        }
+                    }
+                    if !ok {
+                        continue;
+                    }
+                    MeasKind::Param(MeasExpr {
+                        expr: e.clone(),
+                        params,
+                    })
+                }
+            };
+            seen.insert(m.name.name.clone(), m.name.span.clone());
+            self.out.meas.push(Meas {
+                name: m.name.name.clone(),
+                span: m.span.clone(),
+                kind,
+            });
+        }
+    }
+}
