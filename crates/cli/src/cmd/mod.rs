@@ -2,6 +2,7 @@
 
 pub mod check;
 pub mod design;
+mod meas;
 mod outdir;
 pub mod report;
 pub mod run;

@@ -40,6 +40,10 @@ pub struct Args {
     /// Print the step loop's statistics and profile by phase to standard error.
     #[arg(long)]
     pub stats: bool,
+    /// Write the `.meas tran` results to this JSON file (`{"name": value, ...}`, `null` for a
+    /// measurement without a value); they are printed on standard error in any case.
+    #[arg(long, value_name = "FILE.json")]
+    pub meas_out: Option<PathBuf>,
 }
 
 fn seconds(s: &str, what: &str) -> Result<f64, Exit> {
@@ -66,12 +70,21 @@ struct Recording<'a> {
     interrupted: bool,
     /// The output's first error (the run stopped there).
     failed: Option<WriteError>,
+    /// The output columns: the first values of a row (the others are read by the measurements).
+    columns: usize,
+    /// The `.meas` evaluator, given every recorded row from TSTART on.
+    meas: Option<&'a mut emt_analysis::meas::Measurer>,
 }
 
 impl Sink for Recording<'_> {
     fn record(&mut self, t: f64, values: &[f64]) -> Result<bool, SinkError> {
+        if t >= self.tstart {
+            if let Some(m) = self.meas.as_mut() {
+                m.step(t, values);
+            }
+        }
         let go_on = t < self.tstart
-            || match self.out.write_row(t, values) {
+            || match self.out.write_row(t, &values[..self.columns]) {
                 Ok(()) => true,
                 Err(e) => {
                     self.failed = Some(e);
@@ -118,6 +131,10 @@ struct Prepared {
     tstop: f64,
     /// The first time written, s (`.tran` TSTART).
     tstart: f64,
+    /// The output columns (the first probes; the others are for the measurements).
+    columns: usize,
+    /// The `.meas` evaluator.
+    meas: Option<emt_analysis::meas::Measurer>,
 }
 
 impl Prepared {
@@ -133,6 +150,8 @@ impl Prepared {
             last_t: None,
             interrupted: false,
             failed: None,
+            columns: self.columns,
+            meas: self.meas.as_mut(),
         };
         let tstop = self.tstop;
         let result = self.sim.run(tstop, &mut controllers, &mut w);
@@ -393,6 +412,12 @@ fn prepare(
     probes: &[(String, ProbeWhat)],
     (tstop, dt, tstart): (f64, f64, f64),
 ) -> Result<Prepared, Exit> {
+    // the measurements' probes that are not output columns are recorded as hidden columns
+    let columns = probes.len();
+    let mut all = probes.to_vec();
+    let plan = super::meas::Plan::new(nl, &mut all);
+    let meas = plan.measurer(all.iter().map(|p| p.0.clone()).collect());
+    let probes = &all[..];
     let built = match emt_netlist::build(nl) {
         Ok(b) => b,
         Err(NetlistError::Invalid { diagnostics }) => {
@@ -435,6 +460,8 @@ fn prepare(
         control,
         tstop,
         tstart,
+        columns,
+        meas,
     })
 }
 
@@ -605,6 +632,11 @@ pub fn run(args: Args) -> CmdResult {
     );
     if args.stats {
         eprint!("{}", stats_table(&stats, prepared.tstop));
+    }
+    let results = super::meas::results(nl, prepared.meas.as_ref());
+    super::meas::print(nl, &results);
+    if let Some(path) = &args.meas_out {
+        super::meas::write(path, &results)?;
     }
     Ok(ExitCode::SUCCESS)
 }
