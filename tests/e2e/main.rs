@@ -7,6 +7,7 @@ mod controlled;
 mod design;
 mod line_study;
 mod lines;
+mod meas;
 mod netlist_if;
 mod robust;
 mod sim;
