@@ -31,5 +31,8 @@ pub const MAX_ELEMENTS: u64 = 1_000_000;
 /// Most probes (`.save`/`.probe`/`.print`/`.plot` entries, all lines together).
 pub const MAX_PROBES: usize = 10_000;
 
+/// Most `.meas tran` lines (each is evaluated at every step).
+pub const MAX_MEAS: usize = 10_000;
+
 /// Most diagnostics kept for one netlist (beyond it they are counted, not stored).
 pub const MAX_DIAGNOSTICS: usize = 1000;

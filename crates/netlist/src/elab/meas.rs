@@ -78,6 +78,14 @@ impl Elab<'_> {
         let mut seen: HashMap<String, Span> = HashMap::new();
         for s in stmts {
             let Stmt::Meas(m) = s else { continue };
+            if self.out.meas.len() >= crate::limits::MAX_MEAS {
+                let max = crate::limits::MAX_MEAS;
+                self.diags.error(
+                    &m.span,
+                    format!("more than limit MAX_MEAS = {max} `.meas` lines"),
+                );
+                return;
+            }
             if let Some(first) = seen.get(&m.name.name) {
                 self.diags.error(
                     &m.name.span,

@@ -205,6 +205,7 @@ impl Parser<'_> {
 
 /// What a `.meas` line computes, as written.
 #[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)] // one per `.meas` line
 pub(crate) enum MeasKindSyn {
     /// A measurement of probes.
     Kind(Kind<ProbeSyn>),

@@ -182,3 +182,20 @@ fn other_analyses_are_warned_about_and_ignored() {
         "{w:?}"
     );
 }
+
+#[test]
+fn too_many_measurements_are_refused() {
+    let max = crate::limits::MAX_MEAS;
+    let mut t = String::from(CIRCUIT);
+    for k in 0..=max {
+        t.push_str(&format!(".meas tran m{k} max v(out)\n"));
+    }
+    let e = errs(&t);
+    assert_eq!(e.len(), 1);
+    assert!(
+        e[0].message.contains("MAX_MEAS = 10000"),
+        "{}",
+        e[0].message
+    );
+    assert_eq!(e[0].span.line, 7 + max as u32);
+}
