@@ -198,10 +198,7 @@ fn switch_and_diode_models() {
 #[test]
 fn model_errors() {
     let e = errs("t\n.model sw1 SW(Ron=1)\n.model d1 D(rs=1)\n.model q1 NPN(bf=100)\nS1 a 0 c 0 d1\nD1 a 0 nomodel\nD2 a 0 sw1\n.model sw1 sw(ron=2)\n");
-    let msgs: Vec<String> = e
-        .iter()
-        .map(|d| format!("{}:{} {}", d.span.line, d.span.col, d.message))
-        .collect();
+    let msgs = located(&e);
     assert!(
         msgs.contains(
             &"4:11 model type `NPN` is not supported (SW, VSWITCH, CSW, D and LTRA are)"
@@ -297,10 +294,7 @@ G1 e 0 a 0
 R1 a 0 1
 ",
     );
-    let msgs: Vec<String> = e
-        .iter()
-        .map(|d| format!("{}:{} {}", d.span.line, d.span.col, d.message))
-        .collect();
+    let msgs = located(&e);
     let has = |s: &str| msgs.iter().any(|m| m.contains(s));
     assert!(
         has("3:8 the `VALUE` form of `E1` is not supported"),
@@ -386,10 +380,7 @@ R1 a 0 1
 S1 a 0 a 0 vs2
 ",
     );
-    let msgs: Vec<String> = e
-        .iter()
-        .map(|d| format!("{}:{} {}", d.span.line, d.span.col, d.message))
-        .collect();
+    let msgs = located(&e);
     let has = |s: &str| msgs.iter().any(|m| m.contains(s));
     assert!(has("4:18 expected `v(node)=value` in `.ic`"), "{msgs:?}");
     assert!(has("4:7 unknown node `nowhere` in `.ic`"), "{msgs:?}");

@@ -103,10 +103,7 @@ O3 a 0 b 0 lmod
 R1 a 0 1
 ",
     );
-    let msgs: Vec<String> = e
-        .iter()
-        .map(|d| format!("{}:{} {}", d.span.line, d.span.col, d.message))
-        .collect();
+    let msgs = located(&e);
     let has = |s: &str| msgs.iter().any(|m| m.contains(s));
     assert!(has("2:1 port 2 of line `t1` is shorted"), "{msgs:?}");
     assert!(has("3:1 Z0 of `t2` must be positive"), "{msgs:?}");
@@ -160,10 +157,7 @@ V1 s 0 1
 .emt line L5 s s x y lmat=1u,0,1u length=1
 ",
     );
-    let msgs: Vec<String> = e
-        .iter()
-        .map(|d| format!("{}:{} {}", d.span.line, d.span.col, d.message))
-        .collect();
+    let msgs = located(&e);
     let has = |s: &str| msgs.iter().any(|m| m.contains(s));
     assert!(
         has("3:11 `rmat=` of line `l1` needs 4 values (2 x 2) or 3"),

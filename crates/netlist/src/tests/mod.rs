@@ -73,6 +73,13 @@ fn errs_files(path: &str, text: &str, files: &MemFiles) -> Vec<Diagnostic> {
     }
 }
 
+/// Each diagnostic as `line:col message`.
+fn located(e: &[Diagnostic]) -> Vec<String> {
+    e.iter()
+        .map(|d| format!("{}:{} {}", d.span.line, d.span.col, d.message))
+        .collect()
+}
+
 fn elem<'a>(n: &'a Netlist, name: &str) -> &'a ElementKind {
     &n.elements
         .iter()
