@@ -247,12 +247,18 @@ pub(crate) fn compile_mna_source(
     br: u32,
     src: u32,
 ) -> ElemRef {
+    branch_stamps(st, (pos, neg), br);
+    mna.push(MnaBranch { row: br, src });
+    ElemRef::Cur(Cur::Mna(br))
+}
+
+/// The stamps of a voltage branch `br` between `pos` and `neg`: its current into the two rows and
+/// `v(pos) - v(neg)` in its own row (the right-hand side or the control terms are the caller's).
+fn branch_stamps(st: &mut Stamper, (pos, neg): (u32, u32), br: u32) {
     st.stamp(pos, br, 1.0);
     st.stamp(neg, br, -1.0);
     st.stamp(br, pos, 1.0);
     st.stamp(br, neg, -1.0);
-    mna.push(MnaBranch { row: br, src });
-    ElemRef::Cur(Cur::Mna(br))
 }
 
 /// The current sources' injections into their terminals' rows.
@@ -284,18 +290,16 @@ pub(crate) fn compile_controlled(
     gain: f64,
 ) -> ElemRef {
     match by {
-        ControlRef::VoltageOut { br, cp, cn } | ControlRef::CurrentOut { br, cp, cn } => {
-            st.stamp(pos, br, 1.0);
-            st.stamp(neg, br, -1.0);
-            st.stamp(br, pos, 1.0);
-            st.stamp(br, neg, -1.0);
-            match by {
-                ControlRef::VoltageOut { .. } => {
-                    st.stamp(br, cp, -gain);
-                    st.stamp(br, cn, gain);
-                }
-                _ => st.stamp(br, cp, -gain),
-            }
+        ControlRef::VoltageOut { br, cp, cn } => {
+            branch_stamps(st, (pos, neg), br);
+            st.stamp(br, cp, -gain);
+            st.stamp(br, cn, gain);
+            st.edges.push((pos, neg));
+            ElemRef::Cur(Cur::Mna(br))
+        }
+        ControlRef::CurrentOut { br, ctl } => {
+            branch_stamps(st, (pos, neg), br);
+            st.stamp(br, ctl, -gain);
             st.edges.push((pos, neg));
             ElemRef::Cur(Cur::Mna(br))
         }
@@ -340,14 +344,12 @@ pub(crate) enum ControlRef {
         /// Control -.
         cn: u32,
     },
-    /// H: branch `br`, control current the branch unknown `cp` (`cn` unused).
+    /// H: branch `br`, control current the branch unknown `ctl`.
     CurrentOut {
         /// The branch current's index.
         br: u32,
         /// The controlling source's branch current.
-        cp: u32,
-        /// Unused.
-        cn: u32,
+        ctl: u32,
     },
     /// G: control voltage across `(cp, cn)`.
     Vccs {

@@ -25,7 +25,7 @@ use crate::elements::source::{
 use crate::elements::supernode::Supernodes;
 use crate::elements::switch::Switches;
 use crate::elements::{Cur, ElemRef};
-use crate::{Circuit, Controlled, CoreError, NodeId};
+use crate::{Circuit, Controlled, CoreError, ElementId, NodeId};
 use incidence::{for_each_terminal, Families, Incidence};
 use numbering::Numbering;
 use sources::Placement;
@@ -105,6 +105,11 @@ fn compile_elements(
         elem: vec![ElemRef::None; elems.len()],
     };
     f.specs = coupled::inductor_groups(c, coupled, m, &mut f.elem);
+    // the branch-current unknown of the voltage source that controls an F, H or W (an MNA source
+    // by placement)
+    let branch_of = |e: ElementId| {
+        (num.nfree + p.mna_src.iter().position(|&k| k == e.index()).unwrap_or(0)) as u32
+    };
     for (ei, e) in elems.iter().enumerate() {
         if merged[ei] {
             continue;
@@ -157,12 +162,7 @@ fn compile_elements(
                 m: sm,
                 initially_on,
             } => {
-                let br = (num.nfree
-                    + p.mna_src
-                        .iter()
-                        .position(|&k| k == vsrc.index())
-                        .unwrap_or(0)) as u32;
-                let ctl = (br, num.ng as u32);
+                let ctl = (branch_of(*vsrc), num.ng as u32);
                 let k = f
                     .switches
                     .push_controlled(ei, (m(*a), m(*b)), sm, *initially_on, ctl);
@@ -192,9 +192,6 @@ fn compile_elements(
                 coupled::compile_transformer(t, m, (st, &mut f.rl, &mut f.specs), dt)
             }
             ElementKind::Controlled { pos, neg, by, gain } => {
-                let br = |e: usize| {
-                    (num.nfree + p.mna_src.iter().position(|&k| k == e).unwrap_or(0)) as u32
-                };
                 let by = match *by {
                     Controlled::Vcvs { cp, cn } => ControlRef::VoltageOut {
                         br: num.ctrl_branch[&ei],
@@ -203,15 +200,14 @@ fn compile_elements(
                     },
                     Controlled::Ccvs { vsrc } => ControlRef::CurrentOut {
                         br: num.ctrl_branch[&ei],
-                        cp: br(vsrc.index()),
-                        cn: 0,
+                        ctl: branch_of(vsrc),
                     },
                     Controlled::Vccs { cp, cn } => ControlRef::Vccs {
                         cp: m(cp),
                         cn: m(cn),
                     },
                     Controlled::Cccs { vsrc } => ControlRef::Cccs {
-                        ctl: br(vsrc.index()),
+                        ctl: branch_of(vsrc),
                     },
                 };
                 compile_controlled(st, (m(*pos), m(*neg)), by, *gain)
