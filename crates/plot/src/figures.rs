@@ -473,13 +473,31 @@ pub fn spectrum(path: &Path, fig: &SpectrumFigure) -> Result<()> {
     render!(path, fig.size, draw_spectrum(fig))
 }
 
+/// The frequency axis of a Bode plot: what the curves' `freq` values are.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FreqUnit {
+    /// Angular frequency, rad/s (control-loop plots).
+    RadPerSec,
+    /// Frequency, Hz (network scans).
+    Hz,
+}
+
+impl FreqUnit {
+    fn axis_label(self) -> &'static str {
+        match self {
+            FreqUnit::RadPerSec => "Frequency (rad/s)",
+            FreqUnit::Hz => "Frequency (Hz)",
+        }
+    }
+}
+
 /// One curve of a Bode plot.
 #[derive(Debug, Clone, Copy)]
 pub struct BodeCurve<'a> {
     /// Legend label.
     pub label: &'a str,
-    /// Angular frequencies, rad/s (> 0, increasing).
-    pub omega: &'a [f64],
+    /// Frequencies in the plot's [`FreqUnit`] (> 0, increasing).
+    pub freq: &'a [f64],
     /// Magnitude, dB.
     pub mag_db: &'a [f64],
     /// Phase, degrees.
@@ -489,6 +507,7 @@ pub struct BodeCurve<'a> {
 fn draw_bode<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
+    unit: FreqUnit,
     curves: &[BodeCurve],
 ) -> DrawResult {
     root.fill(&WHITE).map_err(e2s)?;
@@ -498,7 +517,7 @@ fn draw_bode<DB: DrawingBackend>(
         root.titled(title, (FONT, 22)).map_err(e2s)?
     };
     let (wlo, whi) =
-        finite_range(curves.iter().flat_map(|c| c.omega.iter())).ok_or("no frequencies")?;
+        finite_range(curves.iter().flat_map(|c| c.freq.iter())).ok_or("no frequencies")?;
     let h = area.dim_in_pixel().1 as i32;
     let (top, bottom) = area.split_vertically(h / 2);
     for (panel, part) in [(0, top), (1, bottom)] {
@@ -530,13 +549,13 @@ fn draw_bode<DB: DrawingBackend>(
         .axis_desc_style((FONT, 15))
         .x_label_formatter(&|w| format!("{w:.0e}"));
         if panel == 1 {
-            mesh.x_desc("Frequency (rad/s)");
+            mesh.x_desc(unit.axis_label());
         }
         mesh.draw().map_err(e2s)?;
         for (i, c) in curves.iter().enumerate() {
             let col = color(i);
             let pts = c
-                .omega
+                .freq
                 .iter()
                 .zip(data(panel, c))
                 .filter(|(w, v)| **w > 0.0 && v.is_finite())
@@ -565,7 +584,7 @@ fn draw_bode<DB: DrawingBackend>(
 }
 
 /// Draw a Bode plot (magnitude dB over phase deg, log frequency axis in rad/s), 900 x 700 pixels.
-pub fn bode(path: &Path, title: &str, curves: &[BodeCurve]) -> Result<()> {
+pub fn bode(path: &Path, title: &str, unit: FreqUnit, curves: &[BodeCurve]) -> Result<()> {
     let bad = |m: String| {
         Err(Error::BadData {
             figure: title.to_string(),
@@ -576,23 +595,20 @@ pub fn bode(path: &Path, title: &str, curves: &[BodeCurve]) -> Result<()> {
         return bad("no curves".into());
     }
     for c in curves {
-        if c.omega.len() < 2
-            || c.mag_db.len() != c.omega.len()
-            || c.phase_deg.len() != c.omega.len()
-        {
+        if c.freq.len() < 2 || c.mag_db.len() != c.freq.len() || c.phase_deg.len() != c.freq.len() {
             return bad(format!(
                 "curve `{}`: {} frequencies, {} magnitudes, {} phases",
                 c.label,
-                c.omega.len(),
+                c.freq.len(),
                 c.mag_db.len(),
                 c.phase_deg.len()
             ));
         }
-        if c.omega.iter().any(|w| w.is_nan() || *w <= 0.0) {
+        if c.freq.iter().any(|w| w.is_nan() || *w <= 0.0) {
             return bad(format!("curve `{}`: frequencies must be positive", c.label));
         }
     }
-    render!(path, (900, 700), draw_bode(title, curves))
+    render!(path, (900, 700), draw_bode(title, unit, curves))
 }
 
 /// One series of an x-y figure.
@@ -853,11 +869,17 @@ mod tests {
         let p = tmp("bode.png");
         let c = BodeCurve {
             label: "G(s)",
-            omega: &w,
+            freq: &w,
             mag_db: &mag,
             phase_deg: &ph,
         };
-        bode(&p, "Loop", &[c, BodeCurve { label: "T(s)", ..c }]).unwrap();
+        bode(
+            &p,
+            "Loop",
+            FreqUnit::RadPerSec,
+            &[c, BodeCurve { label: "T(s)", ..c }],
+        )
+        .unwrap();
         let img = gray(&p);
         assert!(dark(&img, 350, 550, 0, 26) > 40);
         let p = tmp("xy.svg");

@@ -27,7 +27,7 @@ mod figures;
 mod font;
 
 pub use figures::{
-    bode, spectrum, three_phase, waveforms, xy, BodeCurve, Panel, SpectrumFigure, Trace,
+    bode, spectrum, three_phase, waveforms, xy, BodeCurve, FreqUnit, Panel, SpectrumFigure, Trace,
     WaveformFigure, XyFigure, XySeries,
 };
 

@@ -359,19 +359,19 @@ fn draw_bode(path: &std::path::Path, resp: &Response) -> Result<(), String> {
     let curves = [
         emt_plot::BodeCurve {
             label: "L = Gc G",
-            omega: &ws,
+            freq: &ws,
             mag_db: &lm,
             phase_deg: &lp,
         },
         emt_plot::BodeCurve {
             label: "S = 1/(1+L)",
-            omega: &ws,
+            freq: &ws,
             mag_db: &sm,
             phase_deg: &sp,
         },
         emt_plot::BodeCurve {
             label: "T = L/(1+L)",
-            omega: &ws,
+            freq: &ws,
             mag_db: &tm,
             phase_deg: &tp,
         },
@@ -379,6 +379,7 @@ fn draw_bode(path: &std::path::Path, resp: &Response) -> Result<(), String> {
     emt_plot::bode(
         path,
         "IMC loop, sensitivity and complementary sensitivity",
+        emt_plot::FreqUnit::RadPerSec,
         &curves,
     )
     .map_err(|e| format!("cannot draw {}: {e}", path.display()))

@@ -173,17 +173,13 @@ pub fn run(a: Args) -> CmdResult {
 }
 
 fn plot(p: &std::path::Path, a: &Args, freqs: &[f64], z: &[Vec<Complex<f64>>]) -> Result<(), Exit> {
-    let omega: Vec<f64> = freqs
-        .iter()
-        .map(|f| 2.0 * std::f64::consts::PI * f)
-        .collect();
     let db = |k: usize| -> Vec<f64> { z.iter().map(|zs| 20.0 * zs[k].norm().log10()).collect() };
     let deg = |k: usize| -> Vec<f64> { z.iter().map(|zs| zs[k].arg().to_degrees()).collect() };
     let (m0, d0) = (db(0), deg(0));
     let label0 = format!("Z({})", a.port);
     let mut curves = vec![emt_plot::BodeCurve {
         label: &label0,
-        omega: &omega,
+        freq: freqs,
         mag_db: &m0,
         phase_deg: &d0,
     }];
@@ -192,11 +188,11 @@ fn plot(p: &std::path::Path, a: &Args, freqs: &[f64], z: &[Vec<Complex<f64>>]) -
     if a.transfer.is_some() {
         curves.push(emt_plot::BodeCurve {
             label: &label1,
-            omega: &omega,
+            freq: freqs,
             mag_db: &m1,
             phase_deg: &d1,
         });
     }
-    let title = format!("{}: impedance (dB ohm) against rad/s", a.netlist.display());
-    emt_plot::bode(p, &title, &curves).map_err(Exit::failed)
+    let title = format!("{}: impedance (dB ohm)", a.netlist.display());
+    emt_plot::bode(p, &title, emt_plot::FreqUnit::Hz, &curves).map_err(Exit::failed)
 }
