@@ -3,7 +3,7 @@
 //! sink does the writing.
 
 use crate::error::{Error, Result};
-use crate::rowblocks::{block_rows, feed, Blocks};
+use crate::rowblocks::{block_rows, Blocks, Producer};
 use crate::writer::RowSink;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -18,20 +18,12 @@ type Worker = JoinHandle<(Box<dyn RowSink + Send>, Option<Error>)>;
 /// failing `write_row` of the wrapped sink stops the worker: the next [`RowSink::write_row`] (or
 /// `end_rows`, `finish`) returns its error, and the wrapped sink is then dropped (no file is left).
 pub struct Background {
-    /// The producing side; `None` once the rows are ended.
-    blocks: Option<Blocks>,
+    /// The producing side (closed once the rows are ended).
+    producer: Producer,
     /// The worker; `None` once joined.
     worker: Option<Worker>,
     /// The wrapped sink once the worker has ended without error, until `finish`.
     sink: Option<Box<dyn RowSink + Send>>,
-    /// Set by the worker on an error.
-    stop: Arc<AtomicBool>,
-    /// Channels per row.
-    n: usize,
-    /// Rows passed on so far.
-    rows: usize,
-    /// The last row's time, s.
-    last_t: Option<f64>,
 }
 
 impl Background {
@@ -66,14 +58,11 @@ impl Background {
                 path: "(row sink thread)".into(),
                 source,
             })?;
+        let blocks = Blocks::new(width, block_rows(width), vec![tx], back_rx);
         Ok(Background {
-            blocks: Some(Blocks::new(width, block_rows(width), vec![tx], back_rx)),
+            producer: Producer::new(blocks, stop, n),
             worker: Some(worker),
             sink: None,
-            stop,
-            n,
-            rows: 0,
-            last_t: None,
         })
     }
 
@@ -82,7 +71,7 @@ impl Background {
         match self.end_rows() {
             Err(e) => e,
             Ok(()) => Error::BadSample {
-                row: self.rows + 1,
+                row: self.producer.rows() + 1,
                 message: "the row sink thread stopped".into(),
             },
         }
@@ -101,32 +90,21 @@ impl Background {
 impl RowSink for Background {
     #[inline]
     fn write_row(&mut self, t: f64, values: &[f64]) -> Result<()> {
-        let (rows, last_t) = (&mut self.rows, &mut self.last_t);
-        if !feed(
-            &mut self.blocks,
-            &self.stop,
-            rows,
-            last_t,
-            self.n,
-            t,
-            values,
-        )? {
+        if !self.producer.push(t, values)? {
             return Err(self.stopped());
         }
         Ok(())
     }
 
     fn end_rows(&mut self) -> Result<()> {
-        let Some(mut b) = self.blocks.take() else {
+        if !self.producer.close() {
             return Ok(());
-        };
-        b.close();
-        drop(b);
+        }
         let Some(w) = self.worker.take() else {
             return Ok(());
         };
         let (mut sink, err) = w.join().map_err(|_| Error::BadSample {
-            row: self.rows,
+            row: self.producer.rows(),
             message: "the row sink thread panicked".into(),
         })?;
         if let Some(e) = err {

@@ -7,6 +7,7 @@ use crate::error::{Error, Result};
 use crate::waveform::check_row;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender};
+use std::sync::Arc;
 
 /// Most rows per block handed to a receiving thread.
 pub(crate) const BLOCK_ROWS: usize = 4096;
@@ -94,32 +95,69 @@ impl Blocks {
     }
 }
 
-/// The producer's side of a threaded writer's `write_row`: check the row (row number `rows + 1`,
-/// after `last_t`, `n` values), append it to `blocks` and count it. `Ok(false)` when `stop` is set
-/// or a receiver has stopped: the caller then reports its worker's error.
-#[inline]
-pub(crate) fn feed(
-    blocks: &mut Option<Blocks>,
-    stop: &AtomicBool,
-    rows: &mut usize,
-    last_t: &mut Option<f64>,
+/// The producer's side of a threaded writer (the CSV writer, [`crate::Background`]): checks each
+/// row (its number, its time after the last, its width), appends it to the blocks and counts it.
+/// The receiving threads set `stop` when they fail.
+pub(crate) struct Producer {
+    /// The blocks being filled; `None` once closed.
+    blocks: Option<Blocks>,
+    /// Set by a receiving thread on an error.
+    stop: Arc<AtomicBool>,
+    /// Channels per row.
     n: usize,
-    t: f64,
-    values: &[f64],
-) -> Result<bool> {
-    check_row(*rows + 1, *last_t, t, values, n)?;
-    let Some(b) = blocks.as_mut() else {
-        return Err(Error::BadSample {
-            row: *rows + 1,
-            message: "write after the end of the rows".into(),
-        });
-    };
-    if stop.load(Ordering::Relaxed) || !b.push(t, values) {
-        return Ok(false);
+    /// Rows passed on so far.
+    rows: usize,
+    /// The last row's time, s.
+    last_t: Option<f64>,
+}
+
+impl Producer {
+    /// Rows of `n` channels into `blocks`; `stop` is the receivers' error flag.
+    pub(crate) fn new(blocks: Blocks, stop: Arc<AtomicBool>, n: usize) -> Self {
+        Producer {
+            blocks: Some(blocks),
+            stop,
+            n,
+            rows: 0,
+            last_t: None,
+        }
     }
-    *rows += 1;
-    *last_t = Some(t);
-    Ok(true)
+
+    /// Check and append one row. `Ok(false)` when `stop` is set or a receiver has stopped: the
+    /// caller then reports its worker's error.
+    #[inline]
+    pub(crate) fn push(&mut self, t: f64, values: &[f64]) -> Result<bool> {
+        check_row(self.rows + 1, self.last_t, t, values, self.n)?;
+        let Some(b) = self.blocks.as_mut() else {
+            return Err(Error::BadSample {
+                row: self.rows + 1,
+                message: "write after the end of the rows".into(),
+            });
+        };
+        if self.stop.load(Ordering::Relaxed) || !b.push(t, values) {
+            return Ok(false);
+        }
+        self.rows += 1;
+        self.last_t = Some(t);
+        Ok(true)
+    }
+
+    /// Send the last block and close the channels (the receivers end once they have drained
+    /// them); `false` if already closed.
+    pub(crate) fn close(&mut self) -> bool {
+        match self.blocks.take() {
+            Some(mut b) => {
+                b.close();
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Rows passed on so far.
+    pub(crate) fn rows(&self) -> usize {
+        self.rows
+    }
 }
 
 #[cfg(test)]

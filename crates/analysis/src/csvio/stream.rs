@@ -5,7 +5,7 @@
 use super::number::format_rows;
 use crate::atomic::AtomicFile;
 use crate::error::{io_err, Error, Result};
-use crate::rowblocks::{block_rows, feed, Blocks};
+use crate::rowblocks::{block_rows, Blocks, Producer};
 use crate::writer::RowSink;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
@@ -74,22 +74,14 @@ struct Threads {
 /// `finish` leaves no file. A write error stops the writer: the next `write_row` (or `end_rows`,
 /// `finish`) returns it.
 pub struct CsvWriter {
-    /// The producing side; `None` once the rows are ended.
-    blocks: Option<Blocks>,
+    /// The producing side (closed once the rows are ended).
+    producer: Producer,
     /// The running threads; `None` once joined.
     threads: Option<Threads>,
     /// The output once the threads have ended without error, until `finish`.
     out: Option<Output>,
-    /// Set by the writer thread on a write error.
-    stop: Arc<AtomicBool>,
     /// The file (for error messages; `standard output` for a stream).
     path: PathBuf,
-    /// Channels per row.
-    n: usize,
-    /// Rows written so far.
-    rows: usize,
-    /// The last row's time, s.
-    last_t: Option<f64>,
 }
 
 /// The header line `time,<names...>\n`; a name with a comma or a quote is quoted.
@@ -213,14 +205,10 @@ impl CsvWriter {
         })
         .map_err(io_err(path))?;
         Ok(CsvWriter {
-            blocks: Some(Blocks::new(width, rows, block_txs, back_rx)),
+            producer: Producer::new(Blocks::new(width, rows, block_txs, back_rx), stop, n),
             threads: Some(Threads { writer, helpers }),
             out: None,
-            stop,
             path: path.to_path_buf(),
-            n,
-            rows: 0,
-            last_t: None,
         })
     }
 
@@ -286,27 +274,16 @@ fn write_texts(
 impl RowSink for CsvWriter {
     #[inline]
     fn write_row(&mut self, t: f64, values: &[f64]) -> Result<()> {
-        let (rows, last_t) = (&mut self.rows, &mut self.last_t);
-        if !feed(
-            &mut self.blocks,
-            &self.stop,
-            rows,
-            last_t,
-            self.n,
-            t,
-            values,
-        )? {
+        if !self.producer.push(t, values)? {
             return Err(self.stopped());
         }
         Ok(())
     }
 
     fn end_rows(&mut self) -> Result<()> {
-        let Some(mut b) = self.blocks.take() else {
+        if !self.producer.close() {
             return Ok(());
-        };
-        b.close();
-        drop(b);
+        }
         let Some(th) = self.threads.take() else {
             return Ok(());
         };
