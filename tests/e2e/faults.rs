@@ -295,10 +295,10 @@ fn sigint_stops_sim_with_a_readable_partial_comtrade_record() {
     let dir = scratch("faults-sigint-cfg");
     let cfg = dir.join("w.cfg");
     let mut child = sim(&cfg, "30").stderr(Stdio::piped()).spawn().unwrap();
-    // The samples are spooled under the hidden temporary name until the end.
-    let spool = temp_of(&dir, "w.dat", child.id()).with_extension("spool");
-    // 1.2 MB of 16-byte rows: more than 70 ms, so that one 50 Hz cycle can be analysed.
-    wait_for_bytes(&spool, 1_200_000, &mut child);
+    // The FLOAT32 records are streamed into the `.dat` under its hidden temporary name.
+    let dat = temp_of(&dir, "w.dat", child.id());
+    // 1.2 MB of 12-byte records: 100 ms, so that one 50 Hz cycle can be analysed.
+    wait_for_bytes(&dat, 1_200_000, &mut child);
     sigint(&child);
     let (code, err) = wait_with_limit(child, Duration::from_secs(60));
     assert_eq!(code, Some(130), "{err}");
@@ -323,7 +323,7 @@ fn sigint_stops_sim_with_a_readable_partial_comtrade_record() {
         "the partial COMTRADE record does not read back: {}",
         String::from_utf8_lossy(&o.stderr)
     );
-    // BINARY .dat (the default): 4 + 4 + 2 bytes per sample of one channel.
+    // FLOAT32 .dat (emt sim's): 4 + 4 + 4 bytes per sample of one channel.
     let n: usize = text
         .lines()
         .nth(5)
@@ -338,7 +338,7 @@ fn sigint_stops_sim_with_a_readable_partial_comtrade_record() {
     let dat = std::fs::metadata(dir.join("w.partial.dat")).unwrap().len();
     assert_eq!(
         dat,
-        10 * n as u64,
+        12 * n as u64,
         "the .dat does not hold the {n} samples the .cfg declares"
     );
 }

@@ -14,6 +14,10 @@
 //! IMAX = 99 998 (ASCII), 32 767 (BINARY), 2 147 483 647 (BINARY32); FLOAT32 stores `f32` with a = 1.
 //! Non-finite values are written as the standard's "missing" code and read back as NaN.
 //!
+//! FLOAT32 needs no range: given the record's expected duration ([`ComtradeOptions::span`]) the
+//! writer streams, encoding each row as it comes and writing the `.dat` 1 MiB at a time, so that
+//! `finish` only writes the `.cfg` and renames (a run ends when its last row is written).
+//!
 //! Times: if the steps are uniform (relative spread below 1e-6) the `.cfg` declares one sample
 //! rate (`nrates = 1`); otherwise `nrates = 0` and the per-sample timestamps are critical. Timestamps
 //! count from the first sample in units of `timemult` microseconds, `timemult` being the smallest
@@ -106,6 +110,12 @@ pub struct ComtradeOptions {
     pub line_frequency: f64,
     /// The calendar time of t = 0 s (the trigger timestamp).
     pub start: Timestamp,
+    /// The record's expected duration, s (a simulation's stop time minus its first row's time).
+    /// With it a FLOAT32 record is streamed: each row is encoded and written while the rows come
+    /// (no spool, nothing left to encode at `finish`), the timestamp unit fixed from this span;
+    /// a row whose timestamp would not fit the unit is an error. Without it, or for the integer
+    /// encodings (which need every sample's range), the rows are spooled.
+    pub span: Option<f64>,
 }
 
 impl Default for ComtradeOptions {
@@ -117,6 +127,7 @@ impl Default for ComtradeOptions {
             format: DataFormat::Binary,
             line_frequency: 50.0,
             start: Timestamp::default(),
+            span: None,
         }
     }
 }

@@ -378,3 +378,84 @@ fn calendar_conversions() {
     assert!((back.second - 0.25).abs() < 1e-9);
     assert_eq!(Timestamp::default().to_unix(), 946_684_800.0);
 }
+
+/// A FLOAT32 record streamed with its exact span (the rows encoded as they come, the `.dat`
+/// written 1 MiB at a time) is byte for byte the spooled one; with a longer declared span only the
+/// timestamp unit differs (10 ns for 100 times the span) and the read-back times are within half a
+/// unit; a row beyond what the unit can
+/// count is an error naming its row.
+#[test]
+fn a_streamed_float32_record_equals_the_spooled_one() {
+    // 60 000 rows of 3 channels: 1.2 MB of records, more than one streamed chunk
+    let mut w = Waveform::with_channels(&["Va", "Ib", "Vdc"], &["V", "A", "V"]);
+    for k in 0..60_000u32 {
+        let t = f64::from(k) * 1e-6 * (1.0 + 0.25 * f64::from(k % 7) / 7.0);
+        let t = if k == 0 {
+            0.0
+        } else {
+            t.max(w.time[k as usize - 1] + 1e-7)
+        };
+        let x = 2.0 * std::f64::consts::PI * 50.0 * t;
+        w.push(t, &[8980.0 * x.sin(), 120.0 * x.cos(), f64::from(k)])
+            .unwrap();
+    }
+    let specs: Vec<ChannelSpec> = w
+        .channels
+        .iter()
+        .map(|c| ChannelSpec::new(c.name.clone(), c.unit.clone()))
+        .collect();
+    let span = w.time[w.time.len() - 1];
+    let write = |name: &str, span: Option<f64>| {
+        let p = tmp(name);
+        let opts = ComtradeOptions {
+            format: DataFormat::Float32,
+            span,
+            ..Default::default()
+        };
+        let mut cw = ComtradeWriter::create(&p, &specs, &opts).unwrap();
+        assert_eq!(cw.spool.is_none(), span.is_some());
+        crate::writer::write_all(&mut cw, &w).unwrap();
+        cw.finish().unwrap();
+        assert!(!cw.spool_path.exists());
+        p
+    };
+    let spooled = write("stream_spooled.cfg", None);
+    let streamed = write("stream_exact.cfg", Some(span));
+    for f in [|p: &PathBuf| p.clone(), |p: &PathBuf| dat_path(p)] {
+        assert_eq!(
+            std::fs::read(f(&spooled)).unwrap(),
+            std::fs::read(f(&streamed)).unwrap()
+        );
+    }
+    let longer = write("stream_longer.cfg", Some(span * 100.0));
+    let (a, b) = (
+        read_comtrade(&spooled).unwrap(),
+        read_comtrade(&longer).unwrap(),
+    );
+    assert_ne!(read_cfg(&spooled).unwrap(), read_cfg(&longer).unwrap());
+    assert_eq!(a.channels, b.channels);
+    for (x, y) in a.time.iter().zip(&b.time) {
+        assert!((x - y).abs() <= 5e-9 + 1e-15, "{x} {y}");
+    }
+    // a 1 ms span: 1 ns ticks, so u32::MAX ticks is 4.29 s
+    let p = tmp("stream_beyond.cfg");
+    let opts = ComtradeOptions {
+        format: DataFormat::Float32,
+        span: Some(1e-3),
+        ..Default::default()
+    };
+    let mut cw = ComtradeWriter::create(&p, &specs[..1], &opts).unwrap();
+    cw.write_row(0.0, &[1.0]).unwrap();
+    cw.write_row(4.0, &[1.0]).unwrap();
+    let e = cw.write_row(5.0, &[1.0]).expect_err("beyond the span");
+    assert!(e.to_string().contains("row 3"), "{e}");
+    assert!(e.to_string().contains("declared span"), "{e}");
+    for bad in [f64::NAN, -1.0, f64::INFINITY] {
+        let opts = ComtradeOptions {
+            format: DataFormat::Float32,
+            span: Some(bad),
+            ..Default::default()
+        };
+        assert!(ComtradeWriter::create(&p, &specs, &opts).is_err());
+    }
+}

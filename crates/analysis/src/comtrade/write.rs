@@ -32,11 +32,45 @@ pub(crate) fn quantise(x: f64, a: f64, b: f64, imax: f64) -> i64 {
     round_i64(y).clamp(-imax, imax)
 }
 
+/// Bytes of encoded records collected before a streamed `.dat` is written to.
+const STREAM_CHUNK: usize = 1 << 20;
+
+/// The timestamp unit for a record of `span` seconds: `timemult` (its `.cfg` text and value, µs),
+/// the smallest power of ten from 1e-3 that keeps the last timestamp below 4e9.
+fn timemult(span: f64) -> (String, f64) {
+    let mut k = -3i32;
+    while span * 1e6 / 10f64.powi(k) >= 4e9 {
+        k += 1;
+    }
+    let text = if k >= 0 {
+        format!("1{}", "0".repeat(k as usize))
+    } else {
+        format!("0.{}1", "0".repeat((-k - 1) as usize))
+    };
+    let value = text.parse().expect("timemult literal");
+    (text, value)
+}
+
+/// A streamed FLOAT32 record's state: the timestamp unit fixed at creation, the encoded records
+/// not yet written, and one row's scratch (time, then the values).
+struct Streamed {
+    timemult: (String, f64),
+    buf: Vec<u8>,
+    row: Vec<f64>,
+    /// FLOAT32's scaling (a = 1, b = 0), for the shared encoder.
+    ones: Vec<f64>,
+    zeros: Vec<f64>,
+}
+
 /// A streaming COMTRADE writer (see the module docs for the spool and the scaling).
 pub struct ComtradeWriter {
     cfg_path: PathBuf,
     pub(super) spool_path: PathBuf,
+    /// The spool of raw rows (integer encodings, or FLOAT32 without a span); `None` when streamed
+    /// or once finished.
     pub(super) spool: Option<Spool>,
+    /// A FLOAT32 record written as the rows come.
+    stream: Option<Streamed>,
     /// The `.dat`, under its temporary name from the start (so that an unwritable folder is an error
     /// at creation), filled by `finish`.
     dat: Option<AtomicFile>,
@@ -95,10 +129,26 @@ impl ComtradeWriter {
         let spool_path = crate::atomic::temp_path(&dat_path(cfg_path)).with_extension("spool");
         let n = channels.len();
         let dat = AtomicFile::create(&dat_path(cfg_path)).map_err(io_err(cfg_path))?;
+        let stream = match opts.span {
+            Some(span) if opts.format == DataFormat::Float32 => {
+                if span.is_nan() || span < 0.0 || span.is_infinite() {
+                    return Err(bad("span", format!("{span} s must be finite and >= 0")));
+                }
+                Some(Streamed {
+                    timemult: timemult(span),
+                    buf: Vec::with_capacity(STREAM_CHUNK + 8 + 4 * n),
+                    row: Vec::with_capacity(n + 1),
+                    ones: vec![1.0; n],
+                    zeros: vec![0.0; n],
+                })
+            }
+            _ => None,
+        };
         Ok(ComtradeWriter {
             cfg_path: cfg_path.to_path_buf(),
             spool_path,
-            spool: Some(Spool::new()),
+            spool: stream.is_none().then(Spool::new),
+            stream,
             dat: Some(dat),
             channels: channels.to_vec(),
             opts: opts.clone(),
@@ -113,7 +163,7 @@ impl ComtradeWriter {
     }
 
     fn finish_inner(&mut self) -> Result<()> {
-        let (Some(mut spool), Some(mut out)) = (self.spool.take(), self.dat.take()) else {
+        let Some(mut out) = self.dat.take() else {
             return Err(Error::InvalidParameter {
                 name: "finish",
                 message: "called twice".into(),
@@ -146,79 +196,27 @@ impl ComtradeWriter {
         // Time encoding.
         let span = self.last_t.unwrap_or(self.first_t) - self.first_t;
         let uniform = self.rows >= 2 && (self.max_step - self.min_step) <= 1e-6 * self.max_step;
-        let mut k = -3i32;
-        while span * 1e6 / 10f64.powi(k) >= 4e9 {
-            k += 1;
-        }
-        let timemult_str = if k >= 0 {
-            format!("1{}", "0".repeat(k as usize))
-        } else {
-            format!("0.{}1", "0".repeat((-k - 1) as usize))
-        };
-        let timemult: f64 = timemult_str.parse().expect("timemult literal");
-        let tick = 1e-6 * timemult;
-
-        // Encode the .dat from the spool, a block of rows at a time, each written with one call
-        // by a writer thread while the next block is encoded. Both files are written under
-        // temporary names, then the `.dat` and last the `.cfg` are renamed into place
-        // (crate::atomic): a reader that finds the `.cfg` finds a complete pair.
         let dat = dat_path(&self.cfg_path);
-        let enc = Encoding {
-            fmt,
-            a: &a,
-            b: &b,
-            imax,
-            first_t: self.first_t,
-            tick,
-        };
-        let enc = &enc;
-        let width = n + 1;
-        let block = (SPOOL_CHUNK_VALUES / width).max(1) * width;
-        let cfg_path = &self.cfg_path;
-        let mut out = std::thread::scope(|s| -> Result<AtomicFile> {
-            let (tx, rx) = sync_channel::<Vec<u8>>(4);
-            let (back_tx, back_rx) = channel::<Vec<u8>>();
-            let writer = s.spawn(move || -> std::io::Result<AtomicFile> {
-                let mut err = None;
-                for buf in rx {
-                    if err.is_none() {
-                        err = out.write_all(&buf).err();
-                    }
-                    let _ = back_tx.send(buf);
-                }
-                match err {
-                    None => out.flush().map(|()| out),
-                    Some(e) => Err(e),
-                }
-            });
-            let mut row = 0u64;
-            let encode_send = |rows: &[f64], row: &mut u64| {
-                let mut buf = back_rx.try_recv().unwrap_or_default();
-                buf.clear();
-                *row = enc.block(&mut buf, *row, rows);
-                // a send fails only if the writer is gone: its join below gives the reason
-                let _ = tx.send(buf);
-            };
-            spool.for_each_file_block(
-                block,
-                |rows| {
-                    encode_send(rows, &mut row);
-                    Ok(())
-                },
-                |e| io_err(cfg_path)(e),
-            )?;
-            for rows in spool.mem.chunks(block) {
-                encode_send(rows, &mut row);
+        let timemult_str = match self.stream.take() {
+            Some(st) => {
+                out.write_all(&st.buf).map_err(io_err(&dat))?;
+                st.timemult.0
             }
-            drop(tx);
-            writer
-                .join()
-                .unwrap_or_else(|_| Err(std::io::Error::other("the .dat writer thread panicked")))
-                .map_err(io_err(&dat))
-        })?;
+            None => {
+                let (text, value) = timemult(span);
+                let enc = Encoding {
+                    fmt,
+                    a: &a,
+                    b: &b,
+                    imax,
+                    first_t: self.first_t,
+                    tick: 1e-6 * value,
+                };
+                out = self.encode_spool(out, &enc)?;
+                text
+            }
+        };
         out.flush().map_err(io_err(&dat))?;
-        drop(spool);
-        let _ = std::fs::remove_file(&self.spool_path);
 
         // The .cfg.
         let o = &self.opts;
@@ -282,20 +280,124 @@ impl ComtradeWriter {
         }
         Ok(())
     }
+
+    /// Encode the `.dat` from the spool, a block of rows at a time, each written with one call by a
+    /// writer thread while the next block is encoded; removes the spool. Both files are written
+    /// under temporary names, then the `.dat` and last the `.cfg` are renamed into place
+    /// (crate::atomic): a reader that finds the `.cfg` finds a complete pair.
+    fn encode_spool(&mut self, mut out: AtomicFile, enc: &Encoding) -> Result<AtomicFile> {
+        let Some(mut spool) = self.spool.take() else {
+            return Err(Error::InvalidParameter {
+                name: "finish",
+                message: "called twice".into(),
+            });
+        };
+        let dat = dat_path(&self.cfg_path);
+        let width = self.channels.len() + 1;
+        let block = (SPOOL_CHUNK_VALUES / width).max(1) * width;
+        let cfg_path = &self.cfg_path;
+        let out = std::thread::scope(|s| -> Result<AtomicFile> {
+            let (tx, rx) = sync_channel::<Vec<u8>>(4);
+            let (back_tx, back_rx) = channel::<Vec<u8>>();
+            let writer = s.spawn(move || -> std::io::Result<AtomicFile> {
+                let mut err = None;
+                for buf in rx {
+                    if err.is_none() {
+                        err = out.write_all(&buf).err();
+                    }
+                    let _ = back_tx.send(buf);
+                }
+                match err {
+                    None => out.flush().map(|()| out),
+                    Some(e) => Err(e),
+                }
+            });
+            let mut row = 0u64;
+            let encode_send = |rows: &[f64], row: &mut u64| {
+                let mut buf = back_rx.try_recv().unwrap_or_default();
+                buf.clear();
+                *row = enc.block(&mut buf, *row, rows);
+                // a send fails only if the writer is gone: its join below gives the reason
+                let _ = tx.send(buf);
+            };
+            spool.for_each_file_block(
+                block,
+                |rows| {
+                    encode_send(rows, &mut row);
+                    Ok(())
+                },
+                |e| io_err(cfg_path)(e),
+            )?;
+            for rows in spool.mem.chunks(block) {
+                encode_send(rows, &mut row);
+            }
+            drop(tx);
+            writer
+                .join()
+                .unwrap_or_else(|_| Err(std::io::Error::other("the .dat writer thread panicked")))
+                .map_err(io_err(&dat))
+        })?;
+        drop(spool);
+        let _ = std::fs::remove_file(&self.spool_path);
+        Ok(out)
+    }
+
+    /// Encode one row into a streamed record's buffer, and write the buffer when it is full.
+    fn stream_row(&mut self, t: f64, values: &[f64]) -> Result<()> {
+        let Some(st) = self.stream.as_mut() else {
+            return Ok(());
+        };
+        let first_t = if self.rows == 0 { t } else { self.first_t };
+        let tick = 1e-6 * st.timemult.1;
+        if (t - first_t) / tick > f64::from(u32::MAX) {
+            return Err(Error::BadSample {
+                row: self.rows + 1,
+                message: format!(
+                    "t = {t} s is beyond the record's declared span ({} us timestamp unit)",
+                    st.timemult.0
+                ),
+            });
+        }
+        st.row.clear();
+        st.row.push(t);
+        st.row.extend_from_slice(values);
+        let enc = Encoding {
+            fmt: DataFormat::Float32,
+            a: &st.ones,
+            b: &st.zeros,
+            imax: 0.0,
+            first_t,
+            tick,
+        };
+        enc.block(&mut st.buf, self.rows as u64, &st.row);
+        if st.buf.len() >= STREAM_CHUNK {
+            let dat = dat_path(&self.cfg_path);
+            let out = self.dat.as_mut().ok_or_else(|| Error::BadSample {
+                row: self.rows + 1,
+                message: "write after finish".into(),
+            })?;
+            out.write_all(&st.buf).map_err(io_err(&dat))?;
+            st.buf.clear();
+        }
+        Ok(())
+    }
 }
 
 impl RowSink for ComtradeWriter {
     fn write_row(&mut self, t: f64, values: &[f64]) -> Result<()> {
         check_row(self.rows + 1, self.last_t, t, values, self.channels.len())?;
-        let Some(spool) = self.spool.as_mut() else {
+        if self.dat.is_none() {
             return Err(Error::BadSample {
                 row: self.rows + 1,
                 message: "write after finish".into(),
             });
-        };
-        spool
-            .push(t, values, &self.spool_path)
-            .map_err(io_err(&self.cfg_path))?;
+        }
+        match self.spool.as_mut() {
+            Some(spool) => spool
+                .push(t, values, &self.spool_path)
+                .map_err(io_err(&self.cfg_path))?,
+            None => self.stream_row(t, values)?,
+        }
         for (i, &v) in values.iter().enumerate() {
             if v.is_finite() {
                 self.lo[i] = self.lo[i].min(v);

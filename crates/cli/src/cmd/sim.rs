@@ -534,7 +534,12 @@ fn to_file(
             }
         })
         .collect();
-    let opts = WriterOptions::default();
+    let mut opts = WriterOptions::default();
+    // COMTRADE as FLOAT32, streamed: each row is encoded as it comes, so the run ends when its last
+    // row is written (the 16-bit encoding needs every sample's range first). The declared span has
+    // a margin for a last step that lands just past the stop time.
+    opts.comtrade.format = emt_analysis::comtrade::DataFormat::Float32;
+    opts.comtrade.span = Some((p.tstop - p.tstart.max(0.0)) * (1.0 + 1e-6));
     let mut w = emt_analysis::create_writer_with(path, &specs, &opts).map_err(|e| {
         let e = why(&e, format);
         Exit::bad_input(format!("cannot create `{}`: {e}", path.display()))
