@@ -91,6 +91,14 @@ pub enum CoreError {
         /// The frequency, Hz.
         freq_hz: f64,
     },
+    /// The circuit cannot start in its periodic steady state (`--init steady`).
+    #[error("cannot start in the steady state: element `{element}`: {reason}")]
+    SteadyState {
+        /// The element that prevents it.
+        element: String,
+        /// Why.
+        reason: String,
+    },
     /// A simulation option is out of range.
     #[error("invalid option {what}: {reason}")]
     InvalidOption {

@@ -44,6 +44,20 @@ pub struct Args {
     /// measurement without a value); they are printed on standard error in any case.
     #[arg(long, value_name = "FILE.json")]
     pub meas_out: Option<PathBuf>,
+    /// The start: `rest` (the elements' initial conditions, zero unless given: SPICE's UIC) or
+    /// `steady` (the periodic steady state of the sources: the phasor solution of each source
+    /// frequency, DC as 0 Hz; switches in their initial state, diodes off).
+    #[arg(long, value_enum, default_value_t = Init::Rest)]
+    pub init: Init,
+}
+
+/// How `emt sim` starts (`--init`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Init {
+    /// From the elements' initial conditions (zero unless given).
+    Rest,
+    /// From the periodic steady state of the sources.
+    Steady,
 }
 
 fn seconds(s: &str, what: &str) -> Result<f64, Exit> {
@@ -397,7 +411,8 @@ fn core_error_at(nl: &Netlist, file: &Path, e: &emt_core::CoreError) -> String {
         emt_core::CoreError::InvalidValue { element, .. }
         | emt_core::CoreError::WrongElement { element, .. }
         | emt_core::CoreError::LineTooShort { element, .. }
-        | emt_core::CoreError::LineTooLong { element, .. } => Some(element.as_str()),
+        | emt_core::CoreError::LineTooLong { element, .. }
+        | emt_core::CoreError::SteadyState { element, .. } => Some(element.as_str()),
         _ => None,
     };
     match named.and_then(|n| nl.elements.iter().find(|x| x.name == n)) {
@@ -577,6 +592,15 @@ pub fn run(args: Args) -> CmdResult {
     let times = times(&args, nl)?;
     let probes = select_probes(&args, nl)?;
     let mut prepared = prepare(&args, nl, &probes, times)?;
+    if args.init == Init::Steady {
+        prepared
+            .sim
+            .start_steady()
+            .map_err(|e| Exit::bad_input(core_error_at(nl, &args.netlist, &e)))?;
+        eprintln!(
+            "note: --init steady: the run starts in the periodic steady state of the sources"
+        );
+    }
     let labels: Vec<String> = probes.iter().map(|p| p.0.clone()).collect();
     let out = args.output.as_deref().filter(|p| *p != Path::new("-"));
     if let Err(e) = crate::interrupt::install() {

@@ -63,6 +63,9 @@ pub(crate) struct Lines {
     pub boff: Vec<usize>,
     /// Per mode-end: the wave value before the start (the initial state's).
     pub w0: Vec<f64>,
+    /// Whether the buffers hold the waves of the steps before the start too (a steady start,
+    /// [`Lines::prefill_mode`]); else those read as `w0`.
+    pub prefilled: bool,
     /// The ring buffers of the past wave values `w` at the grid steps.
     pub buf: Vec<f64>,
     /// Per mode-end: the modal history current of the present solve (set by `inject`).
@@ -223,12 +226,39 @@ impl Lines {
     /// The buffer entry of mode `m` (global), end `e`, at grid step `i` (the initial state's before 0).
     #[inline]
     fn at(&self, m: usize, e: usize, i: i64) -> f64 {
-        if i < 0 {
+        if i < 0 && !self.prefilled {
             self.w0[2 * m + e]
         } else {
-            let slot = (i as u64 % self.cap[m]) as usize;
+            let slot = i.rem_euclid(self.cap[m] as i64) as usize;
             self.buf[self.boff[m] + 2 * slot + e]
         }
+    }
+
+    /// The line and local mode of the first port `port0` of a line and its mode `k`: the global
+    /// mode index.
+    pub(crate) fn mode_of(&self, port0: u32, k: usize) -> usize {
+        let l = self.line[port0 as usize] as usize;
+        self.mode0[l] as usize + k
+    }
+
+    /// Fill mode `m`'s buffer with the waves of the grid steps `1 - cap ..= 0` (times `i dt`) of a
+    /// known past, `vi(e, t)` giving end `e`'s modal voltage and current at time `t`; the reads
+    /// before the start then use them instead of `w0`.
+    pub(crate) fn prefill_mode(
+        &mut self,
+        m: usize,
+        dt: f64,
+        vi: impl Fn(usize, f64) -> (f64, f64),
+    ) {
+        let cap = self.cap[m] as i64;
+        for i in 1 - cap..=0 {
+            let slot = i.rem_euclid(cap) as usize;
+            for e in 0..2 {
+                let (v, c) = vi(e, i as f64 * dt);
+                self.buf[self.boff[m] + 2 * slot + e] = self.g[m] * v + self.h[m] * c;
+            }
+        }
+        self.prefilled = true;
     }
 
     /// The wave values (end 1, end 2) of mode `m` (global, of line `l`, local mode `k`) one travel

@@ -44,6 +44,11 @@ impl Layout {
         Layout { first, dim }
     }
 
+    /// The first branch unknown of element `ei`.
+    pub(super) fn first(&self, ei: usize) -> usize {
+        self.first[ei]
+    }
+
     /// The matrix row of node `x` (`None` for ground).
     pub(super) fn node(&self, x: NodeId) -> Option<usize> {
         x.index().checked_sub(1)
@@ -103,7 +108,7 @@ impl Stamp<'_> {
 /// the exact distributed line of series impedance `r + j w zc tau` and shunt admittance
 /// `j w tau / zc` in total, `theta = sqrt(Z Y)`, `Zw = Z / theta`, `y11 = coth(theta) / Zw`,
 /// `y12 = -1 / (Zw sinh(theta))`.
-pub(super) fn mode_y(m: &LineMode, w: f64) -> (C, C) {
+pub(crate) fn mode_y(m: &LineMode, w: f64) -> (C, C) {
     let (theta, zw) = if m.r == 0.0 {
         (C::new(0.0, w * m.tau), C::new(m.zc, 0.0))
     } else {

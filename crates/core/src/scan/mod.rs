@@ -6,9 +6,11 @@
 //! distributed model of each mode (`docs/models.md`, "Frequency scan"). The matrix is dense
 //! (faer's blocked LU with partial pivoting): fine up to a few hundred nodes and branches per point.
 
-mod assemble;
+pub(crate) mod assemble;
+mod steady;
 
 pub use nalgebra::Complex;
+pub use steady::SteadyState;
 
 use crate::{Circuit, CoreError, NodeId};
 use assemble::Layout;

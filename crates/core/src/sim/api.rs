@@ -153,6 +153,21 @@ impl Simulation {
         })
     }
 
+    /// Start from the circuit's periodic steady state instead of from rest: the phasor solution of
+    /// every source frequency (DC as 0 Hz), superposed, written into the state at t = 0
+    /// (inductor, coupled-port and line currents, capacitor voltages, node voltages, the lines'
+    /// past waves). Call before the first step. Switches stay in their initial state; the diodes
+    /// must be off in that state.
+    ///
+    /// # Errors
+    /// [`CoreError::SteadyState`] naming the element that prevents it (a PULSE or PWL source, a
+    /// delayed or damped SIN, a diode the steady state would forward-bias),
+    /// [`CoreError::SingularAt`], or a simulation that has already advanced.
+    pub fn start_steady(&mut self) -> Result<(), CoreError> {
+        let ss = crate::scan::SteadyState::solve(&self.circuit)?;
+        self.eng.start_steady(&self.circuit, &ss)
+    }
+
     /// The circuit this simulation was built from.
     pub fn circuit(&self) -> &Circuit {
         &self.circuit

@@ -6,6 +6,7 @@ mod api;
 pub(crate) mod compile;
 mod control_io;
 pub(crate) mod dense;
+pub(crate) mod init;
 mod probes;
 mod profile;
 mod state;
