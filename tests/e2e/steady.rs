@@ -47,3 +47,31 @@ fn init_steady_starts_the_tank_periodic() {
     // from rest the natural response is still there in the first cycle
     assert!(out[1].0 > 1e-2, "{:?}", out[1]);
 }
+
+/// The DVR test system of `netlists/dvr` with the DVR idle (bypass closed by the netlist's own
+/// controller at t = 0, which the steady start takes into account; IGBTs off, their diodes
+/// reverse-biased by the DC links), pre-fault: the PCC and load voltages of cycle 1 equal cycle 4.
+#[test]
+fn init_steady_starts_the_dvr_test_system_periodic() {
+    let d = scratch("steady_dvr");
+    let csv = d.join("dvr.csv");
+    let mut c = emt();
+    c.args(["sim", "netlists/dvr/system.cir", "--init", "steady"])
+        .args(["--tstop", "80m", "-o"])
+        .arg(&csv);
+    let o = run(c);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows = read_csv(&csv);
+    let n = 20_000; // 1 us steps
+    let worst = (1..rows[0].len())
+        .map(|c| {
+            let peak = rows.iter().fold(0.0f64, |m, r| m.max(r[c].abs()));
+            (0..n)
+                .map(|k| (rows[k][c] - rows[3 * n + k][c]).abs())
+                .fold(0.0, f64::max)
+                / peak
+        })
+        .fold(0.0, f64::max);
+    println!("DVR test system, --init steady: cycle 1 vs 4 {worst:.3e} of the peak");
+    assert!(worst < 1e-4, "{worst:.3e}");
+}

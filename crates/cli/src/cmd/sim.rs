@@ -593,9 +593,14 @@ pub fn run(args: Args) -> CmdResult {
     let probes = select_probes(&args, nl)?;
     let mut prepared = prepare(&args, nl, &probes, times)?;
     if args.init == Init::Steady {
+        // as the netlist's own controller sets them at t = 0
+        let (closed, inits) = match &prepared.control {
+            Some(c) => (c.closed_at_start().to_vec(), c.initial_values().to_vec()),
+            None => (Vec::new(), Vec::new()),
+        };
         prepared
             .sim
-            .start_steady()
+            .start_steady_with(&closed, &inits)
             .map_err(|e| Exit::bad_input(core_error_at(nl, &args.netlist, &e)))?;
         eprintln!(
             "note: --init steady: the run starts in the periodic steady state of the sources"

@@ -133,8 +133,10 @@ pub(crate) fn mode_y(m: &LineMode, w: f64) -> (C, C) {
     (coth / zw, -csch / zw)
 }
 
-/// The complex nodal matrix at `w` rad/s.
-pub(super) fn matrix(c: &Circuit, lay: &Layout, w: f64) -> faer::Mat<C> {
+/// The complex nodal matrix at `w` rad/s; the gate switches and IGBTs whose element index is
+/// `true` in `closed` (shorter: not at all) conduct (`Ron`), the others are off.
+pub(super) fn matrix(c: &Circuit, lay: &Layout, w: f64, closed: &[bool]) -> faer::Mat<C> {
+    let on = |ei: usize| closed.get(ei).copied().unwrap_or(false);
     let mut s = Stamp {
         y: faer::Mat::zeros(lay.dim, lay.dim),
         lay,
@@ -182,7 +184,9 @@ pub(super) fn matrix(c: &Circuit, lay: &Layout, w: f64) -> faer::Mat<C> {
                 initially_on,
                 ..
             } => s.resistor(*a, *b, if *initially_on { m.ron } else { m.roff }),
-            ElementKind::GateSwitch { a, b, m } => s.resistor(*a, *b, m.roff),
+            ElementKind::GateSwitch { a, b, m } => {
+                s.resistor(*a, *b, if on(ei) { m.ron } else { m.roff });
+            }
             ElementKind::Diode { anode, cathode, m } => s.resistor(*anode, *cathode, m.roff),
             ElementKind::IgbtDiode {
                 collector,
@@ -190,7 +194,7 @@ pub(super) fn matrix(c: &Circuit, lay: &Layout, w: f64) -> faer::Mat<C> {
                 sw,
                 d,
             } => {
-                s.resistor(*collector, *emitter, sw.roff);
+                s.resistor(*collector, *emitter, if on(ei) { sw.ron } else { sw.roff });
                 s.resistor(*collector, *emitter, d.roff);
             }
             ElementKind::Transformer {

@@ -71,7 +71,7 @@ pub fn impedances(
     let at = |v: &[Complex<f64>], x: NodeId| lay.node(x).map_or(Complex::new(0.0, 0.0), |k| v[k]);
     let mut res = Vec::with_capacity(freqs.len());
     for &f in freqs {
-        let y = assemble::matrix(c, &lay, 2.0 * std::f64::consts::PI * f);
+        let y = assemble::matrix(c, &lay, 2.0 * std::f64::consts::PI * f, &[]);
         // faer's blocked dense LU (partial pivoting); an exactly singular matrix gives
         // non-finite entries
         let x = faer::linalg::solvers::Solve::solve(&y.partial_piv_lu(), &rhs);

@@ -74,13 +74,38 @@ impl SteadyState {
     /// delay or damping) or DC, or a diode that the steady state forward-biases (the scan's
     /// diodes are off); [`CoreError::SingularAt`] for a matrix singular at one of the frequencies.
     pub fn solve(c: &Circuit) -> Result<SteadyState, CoreError> {
+        Self::solve_with(c, &[], &[])
+    }
+
+    /// [`SteadyState::solve`] with the gate switches and IGBTs of `closed` conducting and the
+    /// controller-set sources of `external` at those constant values (what a controller sets at
+    /// t = 0, e.g. a netlist's `.emt switch ... closed` and `.emt vext ... init=`).
+    ///
+    /// # Errors
+    /// As [`SteadyState::solve`].
+    pub fn solve_with(
+        c: &Circuit,
+        closed: &[crate::ElementId],
+        external: &[(crate::ElementId, f64)],
+    ) -> Result<SteadyState, CoreError> {
         let lay = Layout::new(c);
+        let mut on = vec![false; c.elements.len()];
+        for id in closed {
+            if let Some(x) = on.get_mut(id.index()) {
+                *x = true;
+            }
+        }
         // the frequencies (Hz) present, in order of first appearance, and each source's share
         let mut freqs: Vec<f64> = Vec::new();
         let mut inj: Vec<(usize, f64, C)> = Vec::new(); // (element, Hz, phasor)
         for (ei, e) in c.elements.iter().enumerate() {
             match &e.kind {
                 ElementKind::VoltageSource { w, .. } | ElementKind::CurrentSource { w, .. } => {
+                    let set = external.iter().find(|(id, _)| id.index() == ei);
+                    let w = match (w, set) {
+                        (Waveform::External, Some(&(_, v))) => &Waveform::Dc(v),
+                        _ => w,
+                    };
                     for (f, x) in phasors(w).map_err(|r| refuse(c, ei, r))? {
                         if !freqs.contains(&f) {
                             freqs.push(f);
@@ -94,7 +119,7 @@ impl SteadyState {
         let mut parts = Vec::with_capacity(freqs.len());
         for &f in &freqs {
             let w = 2.0 * std::f64::consts::PI * f;
-            let mut y = assemble::matrix(c, &lay, w);
+            let mut y = assemble::matrix(c, &lay, w, &on);
             if f == 0.0 {
                 for n in 1..c.node_count() {
                     let k = n - 1;

@@ -164,7 +164,21 @@ impl Simulation {
     /// delayed or damped SIN, a diode the steady state would forward-bias),
     /// [`CoreError::SingularAt`], or a simulation that has already advanced.
     pub fn start_steady(&mut self) -> Result<(), CoreError> {
-        let ss = crate::scan::SteadyState::solve(&self.circuit)?;
+        self.start_steady_with(&[], &[])
+    }
+
+    /// [`Simulation::start_steady`] with the gate switches and IGBTs of `closed` conducting and the
+    /// controller-set sources of `external` at those values: what the controllers will set at
+    /// t = 0 (they must then set exactly that, or the run starts with a switching event).
+    ///
+    /// # Errors
+    /// As [`Simulation::start_steady`].
+    pub fn start_steady_with(
+        &mut self,
+        closed: &[ElementId],
+        external: &[(ElementId, f64)],
+    ) -> Result<(), CoreError> {
+        let ss = crate::scan::SteadyState::solve_with(&self.circuit, closed, external)?;
         self.eng.start_steady(&self.circuit, &ss)
     }
 

@@ -43,6 +43,18 @@ impl NetlistControl {
     }
 }
 
+impl NetlistControl {
+    /// The gate switches it closes at t = 0 (`.emt switch ... closed`).
+    pub fn closed_at_start(&self) -> &[ElementId] {
+        &self.closed
+    }
+
+    /// The controller-set sources and the values it gives them at t = 0 (`init=`).
+    pub fn initial_values(&self) -> &[(ElementId, f64)] {
+        &self.inits
+    }
+}
+
 impl Controller for NetlistControl {
     fn update(&mut self, _t: f64, io: &mut ControlIo<'_>) {
         if !self.started {
