@@ -13,6 +13,7 @@ mod lex;
 pub mod limits;
 mod lower;
 mod parse;
+pub mod setup;
 
 pub use diag::{Diagnostic, Severity, Span};
 pub use elab::{

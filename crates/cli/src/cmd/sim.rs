@@ -8,7 +8,8 @@ use emt_analysis::atomic::partial_path;
 use emt_analysis::{
     ChannelSpec, CsvWriter, Error as WriteError, FileFormat, RowSink, WriterOptions,
 };
-use emt_core::{Controller, RunStats, SimError, SimOptions, Simulation, Sink, SinkError};
+use emt_core::{RunStats, SimError, SimOptions, Sink, SinkError};
+use emt_netlist::setup::{self, Prepared, SetupError, Times};
 use emt_netlist::{Netlist, NetlistError, ProbeWhat, Severity};
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
@@ -55,48 +56,26 @@ fn seconds(s: &str, what: &str) -> Result<f64, Exit> {
     }
 }
 
-/// The CSV text: header `time,probe...`, then one row per step from TSTART, numbers with at least 10
-/// Passes the rows from TSTART on to the output, stops the run at the first recorded step after
-/// Ctrl-C (`crate::interrupt`), after passing that step on, or when the output fails (the error is
-/// kept for the report), and remembers the last recorded time.
+/// The output of a run: passes the rows (from TSTART on, `emt_netlist::setup::Prepared::run`) to
+/// the writer, stops the run at the first step after Ctrl-C (`crate::interrupt`), after passing that
+/// step on, or when the output fails (the error is kept for the report), and remembers the last
+/// simulated time.
 struct Recording<'a> {
     /// The output writer.
     out: &'a mut dyn RowSink,
-    /// Rows before this time (s) are not written.
-    tstart: f64,
-    /// The last recorded time, s.
-    last_t: Option<f64>,
-    /// Stopped by Ctrl-C.
-    interrupted: bool,
     /// The output's first error (the run stopped there).
     failed: Option<WriteError>,
-    /// The output columns: the first values of a row (the others are read by the measurements).
-    columns: usize,
-    /// The `.meas` evaluator, given every recorded row from TSTART on.
-    meas: Option<&'a mut emt_analysis::meas::Measurer>,
 }
 
 impl Sink for Recording<'_> {
     fn record(&mut self, t: f64, values: &[f64]) -> Result<bool, SinkError> {
-        if t >= self.tstart {
-            if let Some(m) = self.meas.as_mut() {
-                m.step(t, values);
+        match self.out.write_row(t, values) {
+            Ok(()) => Ok(true),
+            Err(e) => {
+                self.failed = Some(e);
+                Ok(false)
             }
         }
-        let go_on = t < self.tstart
-            || match self.out.write_row(t, &values[..self.columns]) {
-                Ok(()) => true,
-                Err(e) => {
-                    self.failed = Some(e);
-                    false
-                }
-            };
-        self.last_t = Some(t);
-        if crate::interrupt::requested() {
-            self.interrupted = true;
-            return Ok(false);
-        }
-        Ok(go_on)
     }
 }
 
@@ -121,56 +100,31 @@ struct Outcome {
     failed: Option<WriteError>,
 }
 
-/// A simulation ready to run: the simulation with its probes, its controller and its times.
-struct Prepared {
-    /// The simulation, probes added.
-    sim: Simulation,
-    /// The netlist's own controller, when it has something to do.
-    control: Option<emt_netlist::NetlistControl>,
-    /// Stop time, s.
-    tstop: f64,
-    /// The first time written, s (`.tran` TSTART).
-    tstart: f64,
-    /// The output columns (the first probes; the others are for the measurements).
-    columns: usize,
-    /// The `.meas` evaluator.
-    meas: Option<emt_analysis::meas::Measurer>,
-}
-
-impl Prepared {
-    /// Run to the stop time, the rows from TSTART to `out`.
-    fn run(&mut self, out: &mut dyn RowSink) -> Outcome {
-        let mut controllers: Vec<&mut dyn Controller> = Vec::new();
-        if let Some(c) = self.control.as_mut() {
-            controllers.push(c);
-        }
-        let mut w = Recording {
-            out,
-            tstart: self.tstart,
-            last_t: None,
-            interrupted: false,
-            failed: None,
-            columns: self.columns,
-            meas: self.meas.as_mut(),
-        };
-        let tstop = self.tstop;
-        let result = self.sim.run(tstop, &mut controllers, &mut w);
-        let reached = w
-            .last_t
-            .map_or_else(|| "no step".to_string(), |t| format!("t = {t} s"));
-        let ending = match &result {
-            Ok(_) if w.interrupted => Ending::Interrupted(format!(
-                "interrupted ({}) at {reached} of {tstop} s",
-                crate::interrupt::reason()
-            )),
-            Ok(_) => Ending::Complete,
-            Err(e) => Ending::Failed(format!("simulation failed after {reached}: {e}")),
-        };
-        Outcome {
-            result,
-            ending,
-            failed: w.failed,
-        }
+/// Run `p` to its stop time, the rows from TSTART to `out`.
+fn run_to(p: &mut Prepared, out: &mut dyn RowSink) -> Outcome {
+    let mut w = Recording { out, failed: None };
+    let mut last_t = None;
+    let mut interrupted = false;
+    let mut go = |t: f64| {
+        last_t = Some(t);
+        interrupted = crate::interrupt::requested();
+        !interrupted
+    };
+    let result = p.run(&mut w, &mut go);
+    let tstop = p.times.tstop;
+    let reached = last_t.map_or_else(|| "no step".to_string(), |t| format!("t = {t} s"));
+    let ending = match &result {
+        Ok(_) if interrupted => Ending::Interrupted(format!(
+            "interrupted ({}) at {reached} of {tstop} s",
+            crate::interrupt::reason()
+        )),
+        Ok(_) => Ending::Complete,
+        Err(e) => Ending::Failed(format!("simulation failed after {reached}: {e}")),
+    };
+    Outcome {
+        result,
+        ending,
+        failed: w.failed,
     }
 }
 
@@ -276,80 +230,43 @@ pub(crate) fn load(path: &Path, own_probes: bool) -> Result<emt_netlist::Loaded,
 
 /// The stop time, the time step and TSTART (s): the command line's, else the netlist's `.tran`;
 /// a run longer than `--max-steps` is refused.
-fn times(args: &Args, nl: &Netlist) -> Result<(f64, f64, f64), Exit> {
-    let tran = nl.tran.as_ref();
-    let tstop = match (&args.tstop, tran) {
-        (Some(s), _) => seconds(s, "tstop")?,
-        (None, Some(t)) => t.tstop,
-        (None, None) => {
-            return Err(Exit::bad_input(format!(
-                "{}: no `.tran` in the netlist and no --tstop",
-                args.netlist.display()
-            )))
-        }
-    };
-    let dt = match (&args.dt, tran) {
-        (Some(s), _) => seconds(s, "dt")?,
-        (None, Some(t)) => t.dt(),
-        (None, None) => {
-            return Err(Exit::bad_input(format!(
-                "{}: no `.tran` in the netlist and no --dt",
-                args.netlist.display()
-            )))
-        }
-    };
-    let tstart = tran.map_or(0.0, |t| t.tstart);
-    if dt > tstop {
-        return Err(Exit::bad_input(format!(
-            "time step {dt} s is longer than the stop time {tstop} s"
-        )));
-    }
+fn times(args: &Args, nl: &Netlist) -> Result<Times, Exit> {
+    let tstop = args
+        .tstop
+        .as_deref()
+        .map(|s| seconds(s, "tstop"))
+        .transpose()?;
+    let dt = args.dt.as_deref().map(|s| seconds(s, "dt")).transpose()?;
+    let t = setup::times(nl, tstop, dt).map_err(|e| match e {
+        SetupError::NoTran { what } => Exit::bad_input(format!(
+            "{}: no `.tran` in the netlist and no --{what}",
+            args.netlist.display()
+        )),
+        e => Exit::bad_input(e),
+    })?;
     crate::exit::check_steps(
         &args.netlist.display().to_string(),
-        tstop,
-        dt,
+        t.tstop,
+        t.dt,
         args.max_steps,
     )?;
-    Ok((tstop, dt, tstart))
+    Ok(t)
 }
 
 /// The probes (label, what): the command line's, else the netlist's selection, else all top-level
 /// node voltages.
 fn select_probes(args: &Args, nl: &Netlist) -> Result<Vec<(String, ProbeWhat)>, Exit> {
-    if !args.probes.is_empty() {
-        // the command line's probes replace the netlist's and are bounded by the same limit
-        let max = emt_netlist::limits::MAX_PROBES;
-        if args.probes.len() > max {
-            return Err(Exit::bad_input(format!(
-                "--probe: {} probes given, more than limit MAX_PROBES = {max}",
-                args.probes.len()
-            )));
-        }
-        let mut probes = Vec::new();
-        let mut bad = Vec::new();
-        for p in &args.probes {
-            match emt_netlist::parse_probe(p).and_then(|w| nl.check_probe(&w).map(|_| w)) {
-                Ok(w) => probes.push((p.to_ascii_lowercase(), w)),
-                Err(e) => bad.push(format!("--probe `{p}`: {e}")),
-            }
-        }
-        if !bad.is_empty() {
-            return Err(Exit::bad_input(bad.join("\n")));
-        }
-        Ok(probes)
-    } else if !nl.probes.is_empty() {
-        Ok(nl
-            .probes
-            .iter()
-            .map(|p| (p.label.clone(), p.what.clone()))
-            .collect())
-    } else {
-        Ok(nl
-            .top_nodes
-            .iter()
-            .map(|n| (format!("v({n})"), ProbeWhat::V(n.clone(), None)))
-            .collect())
-    }
+    setup::select_probes(nl, &args.probes).map_err(|e| match e {
+        SetupError::TooManyProbes { .. } => Exit::bad_input(format!("--probe: {e}")),
+        SetupError::BadProbes { probes } => Exit::bad_input(
+            probes
+                .iter()
+                .map(|(p, e)| format!("--probe `{p}`: {e}"))
+                .collect::<Vec<_>>()
+                .join("\n"),
+        ),
+        e => Exit::bad_input(e),
+    })
 }
 
 /// Refuse (exit 2, before anything is written) an output that is the netlist or a file it includes:
@@ -390,80 +307,33 @@ fn refuse_overwriting_inputs(
     Ok(())
 }
 
-/// A core build error with where it points: the element's file:line:col when it names one of the
-/// netlist's elements, else the netlist file.
-fn core_error_at(nl: &Netlist, file: &Path, e: &emt_core::CoreError) -> String {
-    let named = match e {
-        emt_core::CoreError::InvalidValue { element, .. }
-        | emt_core::CoreError::WrongElement { element, .. }
-        | emt_core::CoreError::LineTooShort { element, .. }
-        | emt_core::CoreError::LineTooLong { element, .. } => Some(element.as_str()),
-        _ => None,
-    };
-    match named.and_then(|n| nl.elements.iter().find(|x| x.name == n)) {
-        Some(el) => format!("{}: {e}", el.span),
-        None => format!("{}: {e}", file.display()),
-    }
-}
-
-/// Lower the netlist to a simulation with `probes` added and its controller.
+/// Lower the netlist to a simulation with `probes` added and its controller (the lowering's
+/// diagnostics and the warnings printed).
 fn prepare(
     args: &Args,
     nl: &Netlist,
     probes: &[(String, ProbeWhat)],
-    (tstop, dt, tstart): (f64, f64, f64),
+    times: Times,
 ) -> Result<Prepared, Exit> {
-    // the measurements' probes that are not output columns are recorded as hidden columns
-    let columns = probes.len();
-    let mut all = probes.to_vec();
-    let plan = super::meas::Plan::new(nl, &mut all);
-    let meas = plan.measurer(all.iter().map(|p| p.0.clone()).collect());
-    let probes = &all[..];
-    let built = match emt_netlist::build(nl) {
-        Ok(b) => b,
-        Err(NetlistError::Invalid { diagnostics }) => {
+    let mut opts = SimOptions::new(times.dt);
+    opts.profile = args.stats;
+    let p = setup::prepare(nl, &args.netlist, probes, times, opts).map_err(|e| match e {
+        SetupError::Netlist(NetlistError::Invalid { diagnostics }) => {
             for d in &diagnostics {
                 eprintln!("{d}");
             }
-            return Err(Exit::bad_input(format!(
+            Exit::bad_input(format!(
                 "{} error(s) in {}",
                 diagnostics.len(),
                 args.netlist.display()
-            )));
+            ))
         }
-        Err(e) => return Err(Exit::bad_input(e)),
-    };
-    let mut core_probes = Vec::with_capacity(probes.len());
-    for (label, w) in probes {
-        core_probes.push(
-            built
-                .probe(w)
-                .map_err(|e| Exit::bad_input(format!("probe `{label}`: {e}")))?,
-        );
+        e => Exit::bad_input(e),
+    })?;
+    for w in &p.warnings {
+        eprintln!("warning: {w}");
     }
-    let control = built.control.clone();
-    let control = control.is_needed().then_some(control);
-    for e in &nl.elements {
-        if let emt_netlist::ElementKind::Igbt { ctrl: None, .. } = e.kind {
-            eprintln!("warning: {}: IGBT `{}` has no `ctrl=` and no controller drives it in `emt sim`: it stays off", e.span, e.name);
-        }
-    }
-    let mut sim_opts = SimOptions::new(dt);
-    sim_opts.profile = args.stats;
-    let mut sim = Simulation::new(built.circuit, sim_opts)
-        .map_err(|e| Exit::bad_input(core_error_at(nl, &args.netlist, &e)))?;
-    for p in core_probes {
-        sim.add_probe(p)
-            .map_err(|e| Exit::bad_input(format!("{}: {e}", args.netlist.display())))?;
-    }
-    Ok(Prepared {
-        sim,
-        control,
-        tstop,
-        tstart,
-        columns,
-        meas,
-    })
+    Ok(p)
 }
 
 /// The text of a writer's error in the messages of `emt sim`: for CSV the I/O error alone (the
@@ -488,7 +358,7 @@ fn to_stdout(p: &mut Prepared, labels: &[String]) -> Result<Outcome, Exit> {
     let stdout = Box::new(BufWriter::with_capacity(1 << 16, std::io::stdout()));
     let mut w = CsvWriter::to_stream(stdout, &names)
         .map_err(|e| Exit::failed(format!("standard output: {e}")))?;
-    let mut o = p.run(&mut w);
+    let mut o = run_to(p, &mut w);
     let ended = match o.failed.take() {
         Some(e) => Err(e),
         None => w.end_rows(),
@@ -539,7 +409,7 @@ fn to_file(
         let e = why(&e, format);
         Exit::bad_input(format!("cannot create `{}`: {e}", path.display()))
     })?;
-    let mut o = p.run(w.as_mut());
+    let mut o = run_to(p, w.as_mut());
     let ended = match o.failed.take() {
         Some(e) => Err(e),
         None => w.end_rows(),
@@ -632,9 +502,9 @@ pub fn run(args: Args) -> CmdResult {
         started.elapsed().as_secs_f64()
     );
     if args.stats {
-        eprint!("{}", stats_table(&stats, prepared.tstop));
+        eprint!("{}", stats_table(&stats, prepared.times.tstop));
     }
-    let results = super::meas::results(nl, prepared.meas.as_ref());
+    let results = prepared.meas_results(nl);
     super::meas::print(nl, &results);
     if let Some(path) = &args.meas_out {
         super::meas::write(path, &results)?;
