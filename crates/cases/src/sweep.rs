@@ -284,6 +284,57 @@ pub fn with_point(
     base.clone().with_overrides(&sets)
 }
 
+/// One isolated run of the grid point `point` of a sweep of `base`: its metrics, or its error (a
+/// panic included) as a message. A sweep keeps metrics, never waveforms. `go` is polled during the
+/// run (about every 10 ms of simulated time); its `false` stops the run there (the metrics are then
+/// those of a partial run, `passed` false: for a caller that drops the row, e.g. on Ctrl-C).
+pub fn run_point(
+    base: &crate::case::CaseFile,
+    point: &[(String, String)],
+    go: &dyn Fn() -> bool,
+) -> RunRow {
+    let params: Vec<String> = point.iter().map(|(_, v)| v.clone()).collect();
+    let t0 = std::time::Instant::now();
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(
+        || -> Result<RunMetrics, String> {
+            let file = with_point(base, point).map_err(|e| e.to_string())?;
+            let case = crate::dvr::load(&file).map_err(|e| e.to_string())?;
+            // a sweep keeps metrics, never waveforms: hold at most a couple of rows in memory
+            let opts = crate::dvr::RunOptions {
+                progress: &mut |_| go(),
+                stream: &mut [],
+                keep_rows: 2,
+                profile: false,
+            };
+            let out = crate::dvr::run_with(&file.name, &case, opts).map_err(|e| e.to_string())?;
+            let s = out.summary;
+            Ok(RunMetrics {
+                thd_percent: s.thd_percent,
+                fundamental_pu: s.fundamental_pu,
+                load_voltage_pu: s.load_voltage_pu,
+                pcc_voltage_pu: s.pcc_voltage_pu,
+                response_time_ms: s.response_time_ms,
+                passed: s.passed,
+            })
+        },
+    ))
+    .unwrap_or_else(|p| {
+        let msg = p
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()));
+        Err(format!(
+            "internal error (panic): {}",
+            msg.unwrap_or_default()
+        ))
+    });
+    RunRow {
+        params,
+        outcome,
+        wall_time_s: t0.elapsed().as_secs_f64(),
+    }
+}
+
 /// The metric columns of a sweep table, after the parameter columns, in this order.
 pub const METRIC_COLUMNS: [&str; 9] = [
     "thd_percent",

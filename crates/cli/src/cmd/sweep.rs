@@ -7,14 +7,12 @@
 //! so a killed sweep resumes with `--resume` from what it had finished. Only metrics are kept per run.
 
 use crate::exit::{CmdResult, Exit};
-use emt_cases::case::CaseFile;
-use emt_cases::sweep::{self, Param, RunMetrics, RunRow, Shard};
+use emt_cases::sweep::{self, Param, RunRow, Shard};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Mutex;
-use std::time::Instant;
 
 /// Start of the first line of every sweep table (partial, shard, final), which records the sweep's
 /// `--set` values (space-separated) so that `--resume` and `merge` refuse rows computed with other
@@ -216,7 +214,8 @@ pub fn run(args: Args) -> CmdResult {
             if crate::interrupt::requested() {
                 return;
             }
-            let row = run_one(&base, &grid[i]);
+            // a running point finishes (and is recorded) after Ctrl-C
+            let row = sweep::run_point(&base, &grid[i], &|| true);
             // the table is written under the lock: two workers finishing together would otherwise
             // share the temporary file (one rename then fails) or put an older table over a newer one
             let mut st = state.lock().unwrap_or_else(|p| p.into_inner());
@@ -286,51 +285,6 @@ pub(crate) fn progress_bar(len: usize, unit: &str) -> ProgressBar {
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar
-}
-
-/// One isolated run: its metrics, or its error (a panic included) as a message.
-fn run_one(base: &CaseFile, point: &[(String, String)]) -> RunRow {
-    let params: Vec<String> = point.iter().map(|(_, v)| v.clone()).collect();
-    let t0 = Instant::now();
-    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(
-        || -> Result<RunMetrics, String> {
-            let file = sweep::with_point(base, point).map_err(|e| e.to_string())?;
-            let case = emt_cases::dvr::load(&file).map_err(|e| e.to_string())?;
-            // a sweep keeps metrics, never waveforms: hold at most a couple of rows in memory
-            let opts = emt_cases::dvr::RunOptions {
-                progress: &mut |_| true,
-                stream: &mut [],
-                keep_rows: 2,
-                profile: false,
-            };
-            let out =
-                emt_cases::dvr::run_with(&file.name, &case, opts).map_err(|e| e.to_string())?;
-            let s = out.summary;
-            Ok(RunMetrics {
-                thd_percent: s.thd_percent,
-                fundamental_pu: s.fundamental_pu,
-                load_voltage_pu: s.load_voltage_pu,
-                pcc_voltage_pu: s.pcc_voltage_pu,
-                response_time_ms: s.response_time_ms,
-                passed: s.passed,
-            })
-        },
-    ))
-    .unwrap_or_else(|p| {
-        let msg = p
-            .downcast_ref::<String>()
-            .cloned()
-            .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()));
-        Err(format!(
-            "internal error (panic): {}",
-            msg.unwrap_or_default()
-        ))
-    });
-    RunRow {
-        params,
-        outcome,
-        wall_time_s: t0.elapsed().as_secs_f64(),
-    }
 }
 
 /// Write the final table, its first line the `--set` record `fixed` (if known), and for a whole
