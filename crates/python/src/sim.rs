@@ -40,6 +40,16 @@ fn read(
     setup::load(src, &opts).map_err(|e| from_netlist(py, &e))
 }
 
+/// The loading warnings (notes, e.g. a skipped `.control` block, are left out).
+fn warnings_of(loaded: &Loaded) -> Vec<String> {
+    loaded
+        .diagnostics
+        .iter()
+        .filter(|d| d.severity == emt_netlist::Severity::Warning)
+        .map(|d| d.to_string())
+        .collect()
+}
+
 /// The recorded rows: the time and one vector per output column.
 struct Columns {
     time: Vec<f64>,
@@ -97,7 +107,7 @@ pub fn simulate<'py>(
     let tstop = positive("tstop", tstop)?;
     let dt = positive("dt", dt)?;
     let mut loaded = read(py, source, is_text, &params, probes.is_empty())?;
-    let mut warnings: Vec<String> = loaded.diagnostics.iter().map(|d| d.to_string()).collect();
+    let mut warnings = warnings_of(&loaded);
     let nl = &mut loaded.netlist;
     setup::set_initial_voltages(nl, &init).map_err(|e| from_setup(py, &e))?;
     let times = setup::times(nl, tstop, dt).map_err(|e| from_setup(py, &e))?;
@@ -186,7 +196,7 @@ pub fn load<'py>(
     }
     let probes: Vec<&str> = nl.probes.iter().map(|p| p.label.as_str()).collect();
     d.set_item("probes", probes)?;
-    let warnings: Vec<String> = loaded.diagnostics.iter().map(|d| d.to_string()).collect();
+    let warnings = warnings_of(&loaded);
     d.set_item("warnings", warnings)?;
     Ok(d)
 }
