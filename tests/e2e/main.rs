@@ -12,6 +12,7 @@ mod netlist_if;
 mod robust;
 mod scan;
 mod sim;
+mod spice;
 mod sweep;
 mod tank;
 mod thd;

@@ -97,6 +97,36 @@ pub(crate) struct Switches {
     pub next_due: f64,
     /// Devices with a forward voltage (an injection while on).
     pub vf_list: Vec<u32>,
+    /// Per device with an event after the last [`Switches::find_events`]: how far its present state
+    /// is from agreeing with the new solution (relative, see [`violation`]).
+    viol: Vec<f64>,
+    /// Per device, the violation of the state it left at its last change (see
+    /// [`Switches::record_left`]).
+    left: Vec<f64>,
+    /// The switching key before the application before the last one, and before the last one (see
+    /// [`Switches::cycled`]).
+    key0: Vec<u64>,
+    /// See `key0`.
+    key1: Vec<u64>,
+    /// Devices held in their state for the rest of the grid step (a resolved cycle): their events
+    /// are not searched.
+    held: Vec<bool>,
+    /// The devices with `held` set.
+    held_list: Vec<u32>,
+}
+
+/// The largest relative violation of a device state (see [`violation`]) that still counts as
+/// agreeing with its current or voltage when devices cycle between two switching states at one
+/// instant: both states then sit on the boundary within rounding, and the better one is kept.
+pub(crate) const CYCLE_TOL: f64 = 1e-6;
+
+/// How far a device state is from agreeing with the solution: the amount `d` (V, a diode's voltage
+/// beyond its forward voltage in the wrong direction, or a switch's control beyond its threshold;
+/// for an on diode its current over its on-conductance) relative to `1 V + |va| + |vb|`, the
+/// terminal (or control) voltages.
+#[inline]
+fn violation(d: f64, va: f64, vb: f64) -> f64 {
+    d.max(0.0) / (1.0 + va.abs() + vb.abs())
 }
 
 impl Switches {
@@ -266,6 +296,12 @@ impl Switches {
             .filter(|&k| !matches!(self.kind[k as usize], SwKind::Diode | SwKind::Gate { .. }))
             .collect();
         self.ev = Vec::with_capacity(nsw);
+        self.viol = vec![0.0; nsw];
+        self.left = vec![0.0; nsw];
+        self.key0 = vec![u64::MAX; self.key.len()];
+        self.key1 = vec![u64::MAX; self.key.len()];
+        self.held = vec![false; nsw];
+        self.held_list = Vec::with_capacity(nsw);
         self.next_due = f64::NEG_INFINITY;
         for k in 0..nsw {
             self.set_key_bit(k);
@@ -347,7 +383,13 @@ impl Switches {
     ) -> f64 {
         let mut amin = f64::INFINITY;
         self.ev.clear();
-        let mut push = |alpha: &mut [f64], ev: &mut Vec<u32>, k: u32, mut a: f64| {
+        let held = (!self.held_list.is_empty()).then_some(&self.held[..]);
+        let mut push = |(alpha, viol): (&mut [f64], &mut [f64]),
+                        ev: &mut Vec<u32>,
+                        k: u32,
+                        mut a: f64,
+                        v: f64| {
+            viol[k as usize] = v;
             if !interpolation {
                 // without interpolation every change acts at the end of the step
                 a = if a <= 1.0 { 1.0 } else { a };
@@ -360,6 +402,9 @@ impl Switches {
         };
         for d in &self.diodes {
             let k = d.k;
+            if held.is_some_and(|h| h[k as usize]) {
+                continue;
+            }
             let (sa, sb) = (d.a as usize, d.b as usize);
             let (v0, v1) = (x0[sa] - x0[sb], x1[sa] - x1[sb]);
             let vf = d.vf;
@@ -368,13 +413,15 @@ impl Switches {
                 let (i0, i1) = (g * (v0 - vf), g * (v1 - vf));
                 if i1 < 0.0 {
                     let a = if i0 <= 0.0 { 0.0 } else { i0 / (i0 - i1) };
-                    push(&mut self.alpha, &mut self.ev, k, a);
+                    let v = violation(vf - v1, x1[sa], x1[sb]);
+                    push((&mut self.alpha, &mut self.viol), &mut self.ev, k, a, v);
                 }
             } else {
                 let (q0, q1) = (v0 - vf, v1 - vf);
                 if q1 > 0.0 {
                     let a = if q0 >= 0.0 { 0.0 } else { q0 / (q0 - q1) };
-                    push(&mut self.alpha, &mut self.ev, k, a);
+                    let v = violation(q1, x1[sa], x1[sb]);
+                    push((&mut self.alpha, &mut self.viol), &mut self.ev, k, a, v);
                 }
             }
         }
@@ -387,14 +434,18 @@ impl Switches {
                 {
                     any = true;
                     let a = ((te - t_cur) / h).max(0.0);
-                    push(&mut self.alpha, &mut self.ev, k, a);
+                    push((&mut self.alpha, &mut self.viol), &mut self.ev, k, a, 0.0);
                 }
             }
             self.gates_pending = any;
         }
         for &k in &self.others {
             let ku = k as usize;
+            if held.is_some_and(|h| h[ku]) {
+                continue;
+            }
             let mut a = f64::INFINITY;
+            let mut v = 0.0;
             let on = self.on[ku];
             match &self.kind[ku] {
                 SwKind::VSwitch { cp, cn, von, voff } => {
@@ -404,6 +455,8 @@ impl Switches {
                     let (d0, d1) = (q0 - th, q1 - th);
                     let crossed = if on { d1 < 0.0 } else { d1 > 0.0 };
                     if crossed {
+                        let (c0, c1) = (x1[*cp as usize], x1[*cn as usize]);
+                        v = violation(if on { -d1 } else { d1 }, c0, c1);
                         a = if (on && d0 <= 0.0) || (!on && d0 >= 0.0) {
                             0.0
                         } else {
@@ -436,7 +489,7 @@ impl Switches {
                 SwKind::Diode | SwKind::Gate { .. } => {}
             }
             if a.is_finite() {
-                push(&mut self.alpha, &mut self.ev, k, a);
+                push((&mut self.alpha, &mut self.viol), &mut self.ev, k, a, v);
             }
         }
         amin
@@ -475,6 +528,85 @@ impl Switches {
             }
         }
         (changed, last)
+    }
+
+    /// Before [`Switches::apply_events`]: remember the switching states of the last two
+    /// applications (for [`Switches::cycled`]).
+    #[inline]
+    pub(crate) fn begin_apply(&mut self) {
+        std::mem::swap(&mut self.key0, &mut self.key1);
+        self.key1.copy_from_slice(&self.key);
+    }
+
+    /// Whether the last application returned to the switching state before the one it left (a
+    /// cycle of two states).
+    #[inline]
+    pub(crate) fn cycled(&self) -> bool {
+        self.key == self.key0
+    }
+
+    /// After an application that did not cycle: remember the violations of the states the devices
+    /// changed (within `amax`) left.
+    #[inline]
+    pub(crate) fn record_left(&mut self, amax: f64) {
+        for &k in &self.ev {
+            let k = k as usize;
+            if self.alpha[k] <= amax {
+                self.left[k] = self.viol[k];
+            }
+        }
+    }
+
+    /// Settle a cycle of two switching states (see [`Switches::cycled`]) between which the devices
+    /// within `amax` flipped: keep the state whose devices agree better with their solution (the
+    /// sum of their violations, see [`violation`]), held there for the rest of the grid step
+    /// (their events are not searched, see [`Switches::release`]). Returns whether the state
+    /// changed (back to the later one), and a device of the cycle (the highest-numbered) if
+    /// neither state agrees within [`CYCLE_TOL`]: a genuinely oscillating switch.
+    pub(crate) fn settle_cycle(&mut self, amax: f64) -> (bool, Option<usize>) {
+        let (mut now, mut back) = (0.0, 0.0);
+        let (mut now_max, mut back_max) = (0.0f64, 0.0f64);
+        let mut last = None;
+        for &k in &self.ev {
+            let k = k as usize;
+            if self.alpha[k] <= amax {
+                // the present (just re-entered) state is the earlier one, `left` its violations
+                now += self.left[k];
+                back += self.viol[k];
+                now_max = now_max.max(self.left[k]);
+                back_max = back_max.max(self.viol[k]);
+                last = Some(k);
+            }
+        }
+        let oscillating = if now_max.min(back_max) > CYCLE_TOL {
+            last
+        } else {
+            None
+        };
+        let keep_later = back < now;
+        for i in 0..self.ev.len() {
+            let k = self.ev[i] as usize;
+            if self.alpha[k] <= amax {
+                if keep_later {
+                    let on = self.on[k];
+                    self.toggle(k, !on);
+                }
+                if !self.held[k] {
+                    self.held[k] = true;
+                    self.held_list.push(k as u32);
+                }
+            }
+        }
+        (keep_later, oscillating)
+    }
+
+    /// At the start of a grid step: release the held devices.
+    #[inline]
+    pub(crate) fn release(&mut self) {
+        for &k in &self.held_list {
+            self.held[k as usize] = false;
+        }
+        self.held_list.clear();
     }
 
     /// Apply commands due at or before `t` (s; gate commands, breaker toggles) within `eps` (s);

@@ -107,6 +107,9 @@ pub struct RunStats {
     pub interpolated_events: u64,
     /// Largest number of re-solves within one step.
     pub max_resolves_in_step: u32,
+    /// Cycles of two switching states at one instant settled by keeping the state that agrees
+    /// better (devices on their boundary within rounding; see `docs/models.md`, switching).
+    pub settled_cycles: u64,
     /// Solved unknowns of the nodal system (free nodes and source branch currents).
     pub unknowns: u64,
     /// Nonzeros of L + U of the active factorisation (diagonal included).

@@ -115,9 +115,15 @@ impl Engine {
         if self.apply_due(false).map_err(|e| e.at(self.t))? && self.opts.damping == Damping::Cda {
             self.damp_left = 2;
         }
+        if !self.switches.is_empty() {
+            self.switches.release();
+        }
         let mut t_cur = self.t;
         let mut resolves = 0u32;
         let mut last_dev = usize::MAX;
+        // the solve method of the last application's events, if it changed states without moving
+        // in time (a repeated switching state then repeats forever: a cycle to settle)
+        let mut still: Option<Method> = None;
         loop {
             let (h, method) = if self.damp_left > 0 {
                 (dt * 0.5, Method::BeHalf)
@@ -153,7 +159,8 @@ impl Engine {
                     });
                 }
                 let tol = amin + 1e-9;
-                if amin > 1e-12 {
+                let moved = amin > 1e-12;
+                if moved {
                     // move to the event instant
                     let f = amin;
                     std::mem::swap(&mut self.tmp, &mut self.cur);
@@ -163,10 +170,35 @@ impl Engine {
                         self.stats.interpolated_events += 1;
                     }
                 }
-                let (changed, dev) = self.switches.apply_events(tol);
+                self.switches.begin_apply();
+                let (mut changed, dev) = self.switches.apply_events(tol);
                 if dev != usize::MAX {
                     last_dev = dev;
                 }
+                let next_method = if changed && self.opts.damping == Damping::Cda {
+                    Method::BeHalf
+                } else if self.damp_left > 0 {
+                    Method::BeHalf
+                } else {
+                    Method::Trap
+                };
+                if !moved && still == Some(next_method) && self.switches.cycled() {
+                    // back to the switching state of two applications ago, from the same state
+                    // with the same method: without settling it would repeat until the bound
+                    let (back, osc) = self.switches.settle_cycle(tol);
+                    if let Some(k) = osc {
+                        return Err(SimError::Chatter {
+                            t: t_cur,
+                            element: self.elem_names[self.switches.owner[k] as usize].clone(),
+                            count: resolves,
+                        });
+                    }
+                    self.stats.settled_cycles += 1;
+                    changed = back;
+                } else {
+                    self.switches.record_left(tol);
+                }
+                still = if moved { None } else { Some(method) };
                 if changed {
                     self.ensure_factor().map_err(|e| e.at(t_cur))?;
                     if self.opts.damping == Damping::Cda {
@@ -196,6 +228,7 @@ impl Engine {
             }
             std::mem::swap(&mut self.cur, &mut self.next);
             t_cur = t_to;
+            still = None;
             if method == Method::BeHalf {
                 self.damp_left -= 1;
             }

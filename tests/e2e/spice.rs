@@ -1,0 +1,146 @@
+//! SPICE fidelity (issue 18): valid diode networks never fail with switching chatter. The netlists
+//! in `netlists/spice/` run unchanged in `ngspice -b` (sharp-knee diodes, `N=0.1`) and in `emt sim`
+//! (the two-state diode with the same forward drop, `vf=78m`) at several steps, among them the
+//! steps at which the event handling used to report chatter; a switch that genuinely oscillates
+//! still fails, naming itself and the time.
+
+use crate::util::{emt, repo_root, require_tool, run, scratch};
+use crate::xval::{read_table, rms_error, Table};
+use std::path::Path;
+use std::process::Command;
+
+/// ngspice's table of `netlist` (in `netlists/spice/`), which its `.control` block writes to `ng_file`.
+fn ngspice(netlist: &str, ng_file: &str) -> Table {
+    require_tool(
+        "ngspice",
+        "install ngspice 39 (Debian/Ubuntu: `apt-get install ngspice`)",
+    );
+    let dir = scratch(&format!("spice_ng_{netlist}"));
+    let mut ng = Command::new("ngspice");
+    ng.arg("-b")
+        .arg(repo_root().join("netlists/spice").join(netlist))
+        .current_dir(&dir);
+    let out = run(ng);
+    let p = dir.join(ng_file);
+    assert!(
+        out.status.success() && p.exists(),
+        "ngspice wrote no {ng_file}: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    read_table(&p, false)
+}
+
+/// emt's table of `netlist` run with `args`.
+fn emt_sim(netlist: &Path, args: &[&str], tag: &str) -> Table {
+    let dir = scratch(&format!("spice_emt_{tag}"));
+    let csv = dir.join("emt.csv");
+    let mut c = emt();
+    c.arg("sim").arg(netlist).args(args).arg("-o").arg(&csv);
+    let out = run(c);
+    assert!(
+        out.status.success(),
+        "emt sim {} {args:?} failed: {}",
+        netlist.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    read_table(&csv, true)
+}
+
+/// Run `netlist` in emt at each step of `dts` and compare every column with ngspice's; `tol` is the
+/// RMS tolerance (relative to ngspice's RMS) per column, in the columns' order.
+fn compare_at_steps(netlist: &str, ng_file: &str, dts: &[&str], tol: &[f64]) {
+    let ngt = ngspice(netlist, ng_file);
+    let path = repo_root().join("netlists/spice").join(netlist);
+    let mut failures = Vec::new();
+    for dt in dts {
+        let et = emt_sim(&path, &["--dt", dt], &format!("{netlist}_{dt}"));
+        assert_eq!(ngt.names, et.names, "the same signals in the same order");
+        for k in 1..et.names.len() {
+            let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
+            eprintln!(
+                "  {netlist} dt {dt} {:<8} RMS difference {:.3} % of ngspice's RMS",
+                et.names[k],
+                100.0 * err
+            );
+            if err.is_nan() || err > tol[k - 1] {
+                failures.push(format!("dt {dt} {}: {:.3} % RMS", et.names[k], 100.0 * err));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{netlist}: {}", failures.join(", "));
+}
+
+// The tolerances: the voltages within 0.3 % RMS (measured 0.10-0.17 %), the source current within
+// 4 % (measured 1.5-2.9 %): ngspice's exponential knee (N = 0.1) rounds the conduction pulses
+// that the two-state diode starts and ends sharply (the drop moves by +-6 mV between 10 mA and 1 A).
+
+#[test]
+fn a_bridge_rectifier_with_a_capacitor_runs_at_every_step() {
+    compare_at_steps(
+        "bridge_cap.cir",
+        "sp_bridge.txt",
+        &["1u", "1.25u", "100n"],
+        &[0.3e-2, 4e-2],
+    );
+}
+
+#[test]
+fn a_cockcroft_walton_multiplier_runs_at_every_step() {
+    compare_at_steps(
+        "cw_multiplier.cir",
+        "sp_cw.txt",
+        &["10u", "1u", "100n"],
+        &[0.3e-2, 0.3e-2, 4e-2],
+    );
+}
+
+#[test]
+fn a_bridge_whose_diodes_graze_zero_current_runs() {
+    // ideal diodes (vf = 0, 1 MOhm off) and a floating DC side: the conduction of D1 and D4 ends at
+    // the instant the capacitor's decay matches the source's slope; at a 100 ns step D1 used to
+    // toggle at that instant until "switching chatter, `d1` toggled 65 times" (t = 5.9819 ms).
+    // Both of its states agree with the solution within rounding there; the finer step agrees with
+    // the coarser one.
+    let dir = scratch("spice_graze");
+    let net = dir.join("graze.cir");
+    std::fs::write(
+        &net,
+        "bridge with ideal diodes\nV1 a 0 SIN(0 10 50)\nD1 a p DX\nD2 0 p DX\nD3 n a DX\n\
+         D4 n 0 DX\nC1 p n 100u\nRl p n 100\n.model DX D(vf=0 rs=1m roff=1meg)\n\
+         .tran 1u 20m 0 1u uic\n.probe v(p,n)\n.end\n",
+    )
+    .expect("write netlist");
+    let fine = emt_sim(&net, &["--dt", "100n"], "graze_fine");
+    let coarse = emt_sim(&net, &["--dt", "1u"], "graze_coarse");
+    let err = rms_error(
+        &fine.cols[0],
+        &fine.cols[1],
+        &coarse.cols[0],
+        &coarse.cols[1],
+    );
+    eprintln!("  graze: 100 ns against 1 us: {:.4} % RMS", 100.0 * err);
+    assert!(err < 1e-3, "100 ns against 1 us: {:.4} % RMS", 100.0 * err);
+}
+
+#[test]
+fn a_switch_that_opens_its_own_control_is_reported() {
+    // S1 closes when v(o) > 5 V, which its own closing pulls to 10 mV: no state agrees with the
+    // solution, a genuine oscillation, reported with the switch's name and the time
+    let dir = scratch("spice_osc");
+    let net = dir.join("osc.cir");
+    std::fs::write(
+        &net,
+        "self-opening switch\nV1 s 0 DC 10\nR1 s o 1k\nS1 o 0 o 0 smod\n\
+         .model smod sw(vt=5 vh=0 ron=1 roff=1meg)\n.tran 1u 1m 0 1u uic\n.end\n",
+    )
+    .expect("write netlist");
+    let mut c = emt();
+    c.arg("sim").arg(&net).arg("-o").arg(dir.join("o.csv"));
+    let out = run(c);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("switching chatter, `s1`") && err.contains("t = "),
+        "{err}"
+    );
+}
