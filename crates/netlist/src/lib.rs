@@ -13,6 +13,7 @@ mod lex;
 pub mod limits;
 mod lower;
 mod parse;
+mod step;
 
 pub use diag::{Diagnostic, Severity, Span};
 pub use elab::{
@@ -23,6 +24,7 @@ pub use error::{NetlistError, ProbeError};
 pub use lex::parse_number;
 pub use lower::{build, Built, NetlistControl};
 pub use parse::{parse_probe, Files, ProbeWhat};
+pub use step::{choose_step, StepChoice, MAX_STEPS_PER_TSTEP};
 
 use diag::Diagnostics;
 

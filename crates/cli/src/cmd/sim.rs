@@ -274,9 +274,11 @@ pub(crate) fn load(path: &Path, own_probes: bool) -> Result<emt_netlist::Loaded,
     Ok(loaded)
 }
 
-/// The stop time, the time step and TSTART (s): the command line's, else the netlist's `.tran`;
-/// a run longer than `--max-steps` is refused.
-fn times(args: &Args, nl: &Netlist) -> Result<(f64, f64, f64), Exit> {
+/// The stop time, the time step and TSTART (s) and the steps per output row: the command line's,
+/// else the netlist's `.tran` (TMAX as the step; without it TSTEP is the print interval and the step
+/// is chosen from the network, `emt_netlist::choose_step`, said on stderr when it is finer); a run
+/// longer than `--max-steps` is refused.
+fn times(args: &Args, nl: &Netlist) -> Result<(f64, f64, f64, u64), Exit> {
     let tran = nl.tran.as_ref();
     let tstop = match (&args.tstop, tran) {
         (Some(s), _) => seconds(s, "tstop")?,
@@ -288,8 +290,27 @@ fn times(args: &Args, nl: &Netlist) -> Result<(f64, f64, f64), Exit> {
             )))
         }
     };
+    let mut every = 1;
     let dt = match (&args.dt, tran) {
         (Some(s), _) => seconds(s, "dt")?,
+        (None, Some(t)) if t.tmax.is_none_or(|m| m <= 0.0) && t.tstep <= tstop => {
+            let c = emt_netlist::choose_step(nl, t);
+            // no finer than the step limit allows
+            let fit = (args.max_steps * t.tstep / tstop).floor().max(1.0) as u64;
+            every = c.every.min(fit);
+            let dt = t.tstep / every as f64;
+            if every > 1 {
+                eprintln!(
+                    "note: {}: `.tran` TSTEP {} s is the print interval: step {dt:.6e} s ({} steps per row) for {}{}",
+                    args.netlist.display(),
+                    t.tstep,
+                    every,
+                    c.reason,
+                    if every < c.every { ", limited by --max-steps" } else { "" }
+                );
+            }
+            dt
+        }
         (None, Some(t)) => t.dt(),
         (None, None) => {
             return Err(Exit::bad_input(format!(
@@ -310,7 +331,7 @@ fn times(args: &Args, nl: &Netlist) -> Result<(f64, f64, f64), Exit> {
         dt,
         args.max_steps,
     )?;
-    Ok((tstop, dt, tstart))
+    Ok((tstop, dt, tstart, every))
 }
 
 /// The probes (label, what): the command line's, else the netlist's selection, else all top-level
@@ -411,7 +432,7 @@ fn prepare(
     args: &Args,
     nl: &Netlist,
     probes: &[(String, ProbeWhat)],
-    (tstop, dt, tstart): (f64, f64, f64),
+    (tstop, dt, tstart, every): (f64, f64, f64, u64),
 ) -> Result<Prepared, Exit> {
     // the measurements' probes that are not output columns are recorded as hidden columns
     let columns = probes.len();
@@ -450,6 +471,7 @@ fn prepare(
     }
     let mut sim_opts = SimOptions::new(dt);
     sim_opts.profile = args.stats;
+    sim_opts.record_every = every as u32;
     let mut sim = Simulation::new(built.circuit, sim_opts)
         .map_err(|e| Exit::bad_input(core_error_at(nl, &args.netlist, &e)))?;
     for p in core_probes {

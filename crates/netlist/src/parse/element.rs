@@ -157,7 +157,17 @@ impl Parser<'_> {
                     on,
                 }
             }
-            'b' | 'j' | 'm' | 'q' | 'u' | 'a' | 'y' | 'z' | 'p' | 'n' => {
+            'a' => {
+                self.diags.error(
+                    &first.span,
+                    format!(
+                        "`{}` is an XSPICE code-model instance (`A` element): not supported by emt",
+                        first.text
+                    ),
+                );
+                return None;
+            }
+            'b' | 'j' | 'm' | 'q' | 'u' | 'y' | 'z' | 'p' | 'n' => {
                 self.diags.error(
                     &first.span,
                     format!(
@@ -471,6 +481,24 @@ impl Parser<'_> {
                 }
                 tran = Some(w);
                 continue;
+            }
+            if t.kind == TokKind::Word {
+                let feature = match kw.as_str() {
+                    "am" => Some("amplitude-modulated source `AM`"),
+                    "sffm" => Some("frequency-modulated source `SFFM`"),
+                    "exp" => Some("exponential source `EXP`"),
+                    "trnoise" => Some("transient noise source `TRNOISE`"),
+                    "trrandom" => Some("random source `TRRANDOM`"),
+                    "pat" => Some("pattern source `PAT`"),
+                    _ => None,
+                };
+                if let Some(f) = feature {
+                    self.diags.error(
+                        &t.span,
+                        format!("the ngspice {f} of `{}` is not supported by emt (SIN, PULSE, PWL and DC are)", elem.text),
+                    );
+                    return None;
+                }
             }
             if t.is_word("dc") {
                 match toks.get(k + 1) {

@@ -398,3 +398,23 @@ fn own_probes_can_be_skipped() {
     let l = crate::load_str_with(Path::new("t.cir"), text, &mem(&[]), &opts).expect("loads");
     assert!(l.netlist.probes.is_empty());
 }
+
+#[test]
+fn a_coarse_tstep_without_tmax_gets_a_step_from_the_network() {
+    // the L-C resonance (1.59 kHz, period 628 us) needs 628 us / 200 = 3.14 us: 50 us / 16
+    let n = ok("t\nV1 in 0 SIN(0 1 1k)\nR1 in a 10\nL1 a b 10m\nC1 b 0 1u\n.tran 50u 10m uic\n")
+        .netlist;
+    let t = n.tran.clone().unwrap();
+    let c = crate::choose_step(&n, &t);
+    assert_eq!((c.every, c.dt), (16, 50e-6 / 16.0));
+    assert!(c.reason.contains("resonance of l1 and c1"), "{}", c.reason);
+    // the source alone (1 kHz: 5 us) on a resistor: 50 us / 10
+    let n = ok("t\nV1 in 0 SIN(0 1 1k)\nR1 in 0 10\n.tran 50u 10m uic\n").netlist;
+    let c = crate::choose_step(&n, n.tran.as_ref().unwrap());
+    assert_eq!(c.every, 10);
+    assert!(c.reason.contains("source v1"), "{}", c.reason);
+    // a TSTEP already fine enough is the step
+    let n = ok("t\nV1 in 0 SIN(0 1 50)\nR1 in a 1k\nC1 a 0 1u\n.tran 1u 10m uic\n").netlist;
+    let c = crate::choose_step(&n, n.tran.as_ref().unwrap());
+    assert_eq!((c.every, c.dt), (1, 1e-6));
+}
