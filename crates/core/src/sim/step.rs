@@ -175,9 +175,8 @@ impl Engine {
                 if dev != usize::MAX {
                     last_dev = dev;
                 }
-                let next_method = if changed && self.opts.damping == Damping::Cda {
-                    Method::BeHalf
-                } else if self.damp_left > 0 {
+                let damped = changed && self.opts.damping == Damping::Cda;
+                let next_method = if damped || self.damp_left > 0 {
                     Method::BeHalf
                 } else {
                     Method::Trap
