@@ -41,7 +41,7 @@ pub type CmdResult = Result<ExitCode, Exit>;
 
 /// Default for `--max-steps`: a run needing more network steps than this is refused up front
 /// (1e9 steps is 1000 s of simulated time at 1 us).
-pub const DEFAULT_MAX_STEPS: f64 = 1e9;
+pub const DEFAULT_MAX_STEPS: f64 = emt_netlist::setup::DEFAULT_MAX_STEPS;
 
 /// Refuse, before anything is allocated or simulated, a run of `t_stop / dt` steps above `max_steps`;
 /// `what` names the input (file) and the keys the user should change.

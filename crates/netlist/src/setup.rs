@@ -99,7 +99,7 @@ pub fn load(source: Source<'_>, opts: &LoadOptions<'_>) -> Result<Loaded, Netlis
 }
 
 /// The times of a run, s.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Times {
     /// Stop time, s.
     pub tstop: f64,
@@ -107,19 +107,51 @@ pub struct Times {
     pub dt: f64,
     /// The first time output, s (`.tran` TSTART; 0 without `.tran`).
     pub tstart: f64,
+    /// Steps per output row: 1, unless the step was chosen finer than a `.tran` TSTEP that is a
+    /// print interval (no TMAX, no given step).
+    pub every: u64,
+    /// Why the step is finer than TSTEP, for the caller to say (`None` when it is not).
+    pub note: Option<String>,
 }
 
-/// The stop time and step: the given ones, else the netlist's `.tran` (`dt`: TMAX, else TSTEP).
-/// Given values must be positive and finite (the caller parses them).
-pub fn times(nl: &Netlist, tstop: Option<f64>, dt: Option<f64>) -> Result<Times, SetupError> {
+/// The default limit of steps in one run (`emt sim --max-steps`, Python's `simulate`).
+pub const DEFAULT_MAX_STEPS: f64 = 1e9;
+
+/// The stop time and step: the given ones, else the netlist's `.tran`: TMAX as the step; without
+/// TMAX, TSTEP is SPICE's print interval and the step is [`crate::choose_step`]'s integer fraction
+/// of it (the output every TSTEP), no finer than `max_steps` steps over the run allow. Given values
+/// must be positive and finite (the caller parses them).
+pub fn times(
+    nl: &Netlist,
+    tstop: Option<f64>,
+    dt: Option<f64>,
+    max_steps: f64,
+) -> Result<Times, SetupError> {
     let tran = nl.tran.as_ref();
     let tstop = match (tstop, tran) {
         (Some(s), _) => s,
         (None, Some(t)) => t.tstop,
         (None, None) => return Err(SetupError::NoTran { what: "tstop" }),
     };
+    let (mut every, mut note) = (1, None);
     let dt = match (dt, tran) {
         (Some(s), _) => s,
+        (None, Some(t)) if t.tmax.is_none_or(|m| m <= 0.0) && t.tstep <= tstop => {
+            let c = crate::choose_step(nl, t);
+            // no finer than the step limit allows
+            let fit = (max_steps * t.tstep / tstop).floor().max(1.0) as u64;
+            every = c.every.min(fit);
+            let dt = t.tstep / every as f64;
+            if every > 1 {
+                note = Some(format!(
+                    "`.tran` TSTEP {} s is the print interval: step {dt:.6e} s ({every} steps per row) for {}{}",
+                    t.tstep,
+                    c.reason,
+                    if every < c.every { ", limited by --max-steps" } else { "" }
+                ));
+            }
+            dt
+        }
         (None, Some(t)) => t.dt(),
         (None, None) => return Err(SetupError::NoTran { what: "dt" }),
     };
@@ -127,7 +159,13 @@ pub fn times(nl: &Netlist, tstop: Option<f64>, dt: Option<f64>) -> Result<Times,
     if dt > tstop {
         return Err(SetupError::StepAboveStop { dt, tstop });
     }
-    Ok(Times { tstop, dt, tstart })
+    Ok(Times {
+        tstop,
+        dt,
+        tstart,
+        every,
+        note,
+    })
 }
 
 /// The probes (label, what): `requested` (probe texts, labels lower-cased) when not empty, else the
@@ -271,13 +309,14 @@ fn core_error(nl: &Netlist, file: &Path, source: CoreError) -> SetupError {
 
 /// Lower `nl` (read from `file`) to a simulation with `probes` as its output columns, the
 /// measurements' probes after them, and the netlist's controller; `opts` are the simulation's
-/// options (`opts.dt` is used as given: pass `times.dt`).
+/// options (`opts.dt` is used as given: pass `times.dt`; `opts.record_every` becomes
+/// `times.every`).
 pub fn prepare(
     nl: &Netlist,
     file: &Path,
     probes: &[(String, ProbeWhat)],
     times: Times,
-    opts: SimOptions,
+    mut opts: SimOptions,
 ) -> Result<Prepared, SetupError> {
     let columns = probes.len();
     let mut all = probes.to_vec();
@@ -305,6 +344,7 @@ pub fn prepare(
             )
         })
         .collect();
+    opts.record_every = u32::try_from(times.every).unwrap_or(u32::MAX);
     let mut sim = Simulation::new(built.circuit, opts).map_err(|e| core_error(nl, file, e))?;
     for p in core_probes {
         sim.add_probe(p).map_err(|source| SetupError::Core {

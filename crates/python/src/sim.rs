@@ -110,7 +110,8 @@ pub fn simulate<'py>(
     let mut warnings = warnings_of(&loaded);
     let nl = &mut loaded.netlist;
     setup::set_initial_voltages(nl, &init).map_err(|e| from_setup(py, &e))?;
-    let times = setup::times(nl, tstop, dt).map_err(|e| from_setup(py, &e))?;
+    let times =
+        setup::times(nl, tstop, dt, setup::DEFAULT_MAX_STEPS).map_err(|e| from_setup(py, &e))?;
     let selected = setup::select_probes(nl, &probes).map_err(|e| from_setup(py, &e))?;
     let file = Path::new(if is_text { "<string>" } else { source });
     let mut p = setup::prepare(nl, file, &selected, times, SimOptions::new(times.dt))

@@ -160,8 +160,8 @@ pub(crate) fn stats_table(s: &emt_core::RunStats, simulated_s: f64) -> String {
     );
     let _ = writeln!(
         o,
-        "  network: {} unknowns, {} nonzeros in L+U (critical path {}); {} solves, {} re-solves (max {} in a step), {} interpolated events",
-        s.unknowns, s.lu_nonzeros, s.solve_critical_path, s.solves, s.resolves, s.max_resolves_in_step, s.interpolated_events
+        "  network: {} unknowns, {} nonzeros in L+U (critical path {}); {} solves, {} re-solves (max {} in a step), {} interpolated events, {} settled switching cycles",
+        s.unknowns, s.lu_nonzeros, s.solve_critical_path, s.solves, s.resolves, s.max_resolves_in_step, s.interpolated_events, s.settled_cycles
     );
     let _ = writeln!(
         o,
@@ -242,8 +242,10 @@ pub(crate) fn load(path: &Path, own_probes: bool) -> Result<emt_netlist::Loaded,
     Ok(loaded)
 }
 
-/// The stop time, the time step and TSTART (s): the command line's, else the netlist's `.tran`;
-/// a run longer than `--max-steps` is refused.
+/// The stop time, the time step, TSTART (s) and the steps per output row: the command line's, else
+/// the netlist's `.tran` (TMAX as the step; without it TSTEP is the print interval and the step is
+/// chosen from the network, `emt_netlist::choose_step`, said on stderr when it is finer); a run
+/// longer than `--max-steps` is refused.
 fn times(args: &Args, nl: &Netlist) -> Result<Times, Exit> {
     let tstop = args
         .tstop
@@ -251,13 +253,16 @@ fn times(args: &Args, nl: &Netlist) -> Result<Times, Exit> {
         .map(|s| seconds(s, "tstop"))
         .transpose()?;
     let dt = args.dt.as_deref().map(|s| seconds(s, "dt")).transpose()?;
-    let t = setup::times(nl, tstop, dt).map_err(|e| match e {
+    let t = setup::times(nl, tstop, dt, args.max_steps).map_err(|e| match e {
         SetupError::NoTran { what } => Exit::bad_input(format!(
             "{}: no `.tran` in the netlist and no --{what}",
             args.netlist.display()
         )),
         e => Exit::bad_input(e),
     })?;
+    if let Some(note) = &t.note {
+        eprintln!("note: {}: {note}", args.netlist.display());
+    }
     crate::exit::check_steps(
         &args.netlist.display().to_string(),
         t.tstop,
