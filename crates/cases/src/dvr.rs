@@ -229,6 +229,18 @@ fn validate(name: &str, c: &DvrCase) -> Result<(), Error> {
     if !(c.controller.m > 0.0 && c.controller.m <= 1.0) {
         return bad("controller.m", c.controller.m, "must be in (0, 1]");
     }
+    let beta = c.controller.ff_angle_deg;
+    if !(beta > 0.0 && beta < 180.0) {
+        return bad(
+            "controller.ff_angle_deg",
+            beta,
+            "must be between 0 and 180 degrees (exclusive)",
+        );
+    }
+    let ki = c.controller.magnitude_ki;
+    if !(ki.is_finite() && ki >= 0.0) {
+        return bad("controller.magnitude_ki", ki, "must be a number >= 0");
+    }
     if !(c.fault.end > c.fault.start && c.fault.start > 0.0) {
         return bad("fault.end", c.fault.end, "must be after fault.start > 0");
     }

@@ -13,10 +13,14 @@ use super::params::{ControllerKind, DvrCase, Scheme};
 use emt_control::blocks::{LowPass, TfBlock};
 use emt_control::pid::{AntiWindup, Pid, PidGains, PidOptions};
 use emt_control::pwm::{CarrierPwm, Edge, PwmKind, SineRef};
-use emt_control::signal::{abc_to_dq0, Pll, PllParams};
+use emt_control::signal::{abc_to_dq0, dq0_to_abc, Pll, PllParams};
 use emt_control::{Block, ControlError};
 use emt_core::{ControlIo, Controller, ElementId, NodeId};
 use std::f64::consts::{FRAC_PI_2, PI};
+
+/// Below this PCC magnitude (pu) its phase is not measured (an interruption): the feed-forward uses
+/// the pre-disturbance phase instead (as the reference scheme does).
+pub const PHASE_MIN_PU: f64 = 0.1;
 
 /// The designed gains, for the report.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -59,6 +63,15 @@ pub struct DvrController {
     /// Volts of line-side injection per unit of modulation index.
     v_per_m: f64,
     m: f64,
+    /// Delta scheme: PCC feed-forward on (see `ControllerSection::feedforward`).
+    feedforward: bool,
+    /// Feed-forward angle of the injection ahead of the PCC phasor, rad.
+    beta: f64,
+    /// Outer magnitude loop: integral gain (1/s) and its state (the magnitude target less 1, pu).
+    mag_ki: f64,
+    mag_x: f64,
+    /// The PCC phase the feed-forward used at the last sample (rad, PLL frame).
+    phi_hold: f64,
     rv: f64,
     /// Control sample period, s (a whole number of network steps).
     ts: f64,
@@ -120,7 +133,11 @@ impl DvrController {
             r: d.rf + c.virtual_r,
             c: d.cf,
         };
+        let beta = c.ff_angle_deg.to_radians();
         let (lo, hi) = match c.scheme {
+            // with the feed-forward the controller's delta is a correction of the angle beta ahead of
+            // the PCC, kept so that the total stays in (0, pi), where |V| falls as delta grows
+            Scheme::Delta if c.feedforward => (-beta, PI - beta),
             Scheme::Delta => (0.0, PI),
             Scheme::Reference => (-1.5, 1.5),
         };
@@ -201,6 +218,11 @@ impl DvrController {
             v_nom: net.v_nom_pk,
             v_per_m: d.ratio * d.vdc,
             m: c.m,
+            feedforward: c.feedforward,
+            beta,
+            mag_ki: c.magnitude_ki,
+            mag_x: 0.0,
+            phi_hold: 0.0,
             rv: c.virtual_r,
             ts,
             dt,
@@ -343,6 +365,11 @@ impl DvrController {
                 io.set_gate(ph.bypass, false, None);
             }
             match self.scheme {
+                Scheme::Delta if self.feedforward => {
+                    // the feed-forward gives 1 pu from the first sample: no preload
+                    self.ctl[0].reset();
+                    self.mag_x = 0.0;
+                }
                 Scheme::Delta => {
                     // bumpless start: the angle that gives 1 pu with the measured PCC phasor
                     let p = pd.hypot(pq).max(1e-6);
@@ -375,7 +402,21 @@ impl DvrController {
 
         // Injection reference per phase, pu of the nominal phase peak: amplitude and phase at `ts`.
         let mut vref = [(0.0, 0.0); 3];
+        // per-phase feed-forward (delta scheme with feed-forward): the PCC's departure from its
+        // positive-sequence estimate (steps at the breakers' pole openings, unbalance, zero sequence),
+        // pu, added to each phase's injection so that the load does not see it
+        let mut corr = [0.0; 3];
         match self.scheme {
+            Scheme::Delta if self.feedforward => {
+                let (a, phase) = self.feedforward_ref(pdf, pqf, lmag);
+                let est = dq0_to_abc(pdf, pqf, 0.0, th);
+                for k in 0..3 {
+                    corr[k] = est[k] - vp[k];
+                }
+                for (k, v) in vref.iter_mut().enumerate() {
+                    *v = (a, theta + phase - k as f64 * 2.0 * PI / 3.0);
+                }
+            }
             Scheme::Delta => {
                 // |V| falls as delta grows on (0, pi): the controller acts on |V| - 1
                 let delta = self.ctl[0].step(lmag - 1.0);
@@ -408,6 +449,7 @@ impl DvrController {
         // PWM references (and the bypass hand-back at the injected voltage's zero crossing when
         // releasing).
         if self.releasing {
+            corr = [0.0; 3];
             // the disturbance is over: stop injecting at once (the damped filter discharges within a
             // millisecond) and hand each phase to its bypass at its injected voltage's zero crossing
             vref = [(0.0, 0.0); 3];
@@ -438,7 +480,7 @@ impl DvrController {
                 w,
                 t0: ts,
                 phase,
-                offset: -self.rv * i_f / self.v_per_m,
+                offset: (corr[k] * vn - self.rv * i_f) / self.v_per_m,
                 ramp: (-self.rv * di / self.v_per_m).clamp(-ramp_max, ramp_max),
             };
             // the comparators that differ for the new reference switch now (at the step's start:
@@ -454,6 +496,33 @@ impl DvrController {
                 c.reset();
             }
         }
+    }
+
+    /// The delta scheme's injection with the PCC feed-forward, from the PCC phasor `(pd, pq)` (pu, PLL
+    /// frame, 0.1 ms filter) and the filtered load magnitude `lmag` (pu): the amplitude (pu) and the
+    /// angle in the PLL frame (rad).
+    ///
+    /// With the injection at `phi + beta + delta` (phi the PCC phase, delta the controller's output) and
+    /// the magnitude target `1 + x` (x the outer integral loop), the amplitude solving
+    /// `|P + A e^{j beta}| = 1 + x` is `A = -p cos(beta) + sqrt((1 + x)^2 - p^2 sin^2(beta))`: it falls to
+    /// zero as the PCC returns to 1 pu, and the angle follows the PCC phase, so the injection tracks the
+    /// recovery instead of adding a fixed phasor to it. The controller corrects what the feed-forward
+    /// misses (the drops), with the thesis's sign (|V| falls as delta grows on (0, pi)); where the PCC has
+    /// collapsed (interruption) delta has no authority and the outer loop sets the magnitude.
+    fn feedforward_ref(&mut self, pd: f64, pq: f64, lmag: f64) -> (f64, f64) {
+        let p = pd.hypot(pq);
+        // the PCC phase, or the pre-disturbance phase (0 in the frozen PLL frame) where the PCC has
+        // collapsed and its phase is noise
+        self.phi_hold = if p >= PHASE_MIN_PU { pq.atan2(pd) } else { 0.0 };
+        let cap = self.capability_pu();
+        let target = 1.0 + self.mag_x;
+        let s = p * self.beta.sin();
+        let a = (-p * self.beta.cos() + (target * target - s * s).max(0.0).sqrt()).clamp(0.0, cap);
+        let delta = self.ctl[0].step(lmag - 1.0);
+        self.last_u = delta;
+        // outer magnitude loop, clamped so that the target stays within the capability
+        self.mag_x = (self.mag_x + self.mag_ki * self.ts * (1.0 - lmag)).clamp(-0.2, cap - 1.0);
+        (a, self.phi_hold + self.beta + delta)
     }
 
     /// Every network step: advance each injecting phase's modulator over `(t, t + dt]` and set its legs,

@@ -302,8 +302,19 @@ pub struct ControllerSection {
     pub ki: Option<f64>,
     /// PI tuning: the largest integral gain whose nominal loop keeps the maximum sensitivity below this.
     pub pi_ms: f64,
-    /// Delta scheme: amplitude of the reference sinusoids, as a fraction of the inverter's linear range.
+    /// Delta scheme: amplitude of the reference sinusoids, as a fraction of the inverter's linear range
+    /// (with `feedforward`, the largest amplitude the feed-forward may ask for is the full range).
     pub m: f64,
+    /// Delta scheme: feed the measured PCC phasor forward (default): the injection's amplitude is the
+    /// one that gives the magnitude target with the injection at `ff_angle_deg` ahead of the PCC
+    /// phasor, and its angle follows the PCC phase, the controller's delta correcting both; `false` is
+    /// the thesis's fixed amplitude `m` (the injection then does not follow the PCC's recovery).
+    pub feedforward: bool,
+    /// Delta scheme with `feedforward`: the injection's angle ahead of the PCC phasor, degrees (0 < x < 180).
+    pub ff_angle_deg: f64,
+    /// Delta scheme with `feedforward`: gain of the outer integral loop on the magnitude target, 1/s
+    /// (holds the load at 1 pu where delta has no authority: interruptions); 0 disables it.
+    pub magnitude_ki: f64,
     /// Active damping: virtual series resistance in the filter-inductor branch, ohm (0 disables it).
     pub virtual_r: f64,
     /// Time constant of the voltage-magnitude measurement filter (delta scheme), s.
@@ -329,6 +340,9 @@ impl Default for ControllerSection {
             ki: None,
             pi_ms: 1.4,
             m: 0.9,
+            feedforward: true,
+            ff_angle_deg: 20.0,
+            magnitude_ki: 100.0,
             virtual_r: 11.0,
             meas_tau: 1e-3,
             dq_tau: 1e-4,
