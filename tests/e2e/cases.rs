@@ -17,11 +17,14 @@ use std::path::Path;
 /// (x86_64 Linux, release build, main at 92398b7: the DVR controller's fixed 10 us sample period with
 /// continuous-time PWM references (8f4e078), which changes every DVR waveform, and emt-core's
 /// supernode elimination of the cells' floating DC sources (92398b7), which changes the last bits).
+/// Regenerated 2026-12-17 on branch dvr (issue 21): the delta scheme's PCC feed-forward and outer
+/// magnitude loop change every DVR case's controller and so its waveforms (taken from the IMC runs of
+/// the default `emt` job, which are `emt run cases/<case>.toml`).
 const GOLDEN: &[(&str, &str)] = &[
-    ("case1_sag_rl", "0x823e2f4d379edcc2"),
-    ("case2_sag_rectifier", "0xe10972236f0ac207"),
-    ("case3_interruption_rl", "0x4e6c86f53c271661"),
-    ("case4_interruption_rectifier", "0x0aac856d689a1583"),
+    ("case1_sag_rl", "0x1bb7f59b787eda0b"),
+    ("case2_sag_rectifier", "0x3a1579e16faf2d4f"),
+    ("case3_interruption_rl", "0x54d3bf845921976d"),
+    ("case4_interruption_rectifier", "0x511b9bea3a32caf8"),
 ];
 
 /// The summary's waveform hash against the golden table (printed instead under `EMT_BLESS`).

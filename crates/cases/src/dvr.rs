@@ -8,6 +8,7 @@
 
 pub mod controller;
 pub mod design;
+pub mod itic;
 pub mod metrics;
 pub mod network;
 pub mod params;
@@ -34,6 +35,10 @@ pub struct Criterion {
     pub value: Option<f64>,
     /// Whether it is met.
     pub passed: bool,
+    /// `itic`: the event that sets the worst margin (absent for the other criteria, or when the load
+    /// never left the band).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub event: Option<itic::Event>,
 }
 
 /// `summary.json`.
@@ -58,6 +63,9 @@ pub struct Summary {
     pub pcc_voltage_pu: f64,
     /// From fault inception until the load-voltage space vector re-enters 0.9-1.1 pu for good, ms.
     pub response_time_ms: Option<f64>,
+    /// Every excursion of the load voltage outside 0.9-1.1 pu after the start-up (space vector and
+    /// per-phase Urms(1/2)), checked against the ITI (CBEMA) curve ([`itic`]).
+    pub itic_events: Vec<itic::Event>,
     /// The acceptance criteria.
     pub criteria: Vec<Criterion>,
     /// All criteria met.
@@ -327,6 +335,17 @@ struct Recorder<'p> {
     stopped_at: Option<f64>,
     /// [`waveform_hash`] of the decimated rows so far.
     hash: u64,
+    /// ITIC: the space-vector magnitude (every step) and the per-phase Urms(1/2) trackers.
+    itic_sv: itic::Tracker,
+    itic_ph: [itic::Tracker; 3],
+    /// Urms(1/2): steps per half cycle, the steps counted in this half, and the sums of squares of the
+    /// previous and the current half cycle per phase (V^2).
+    half: u64,
+    half_count: u64,
+    sq_prev: [f64; 3],
+    sq_cur: [f64; 3],
+    /// Half cycles accumulated since the start-up.
+    halves: u64,
 }
 
 /// The [`SinkError`] of a waveform writer's error (the same message).
@@ -337,8 +356,37 @@ fn sink_error(e: emt_analysis::Error) -> SinkError {
     }
 }
 
+impl Recorder<'_> {
+    /// ITIC tracking of the load voltage after the start-up.
+    fn track_itic(&mut self, t: f64, v: &[f64]) {
+        if t < controller::START_UP_S {
+            return;
+        }
+        let mag = emt_control::signal::space_vector_magnitude(v[0], v[1], v[2]) / self.v_nom;
+        self.itic_sv.push(t, mag);
+        for k in 0..3 {
+            self.sq_cur[k] += v[k] * v[k];
+        }
+        self.half_count += 1;
+        if self.half_count == self.half {
+            self.halves += 1;
+            if self.halves >= 2 {
+                let base = self.v_nom * std::f64::consts::FRAC_1_SQRT_2;
+                for k in 0..3 {
+                    let rms = ((self.sq_prev[k] + self.sq_cur[k]) / (2 * self.half) as f64).sqrt();
+                    self.itic_ph[k].push(t, rms / base);
+                }
+            }
+            self.sq_prev = self.sq_cur;
+            self.sq_cur = [0.0; 3];
+            self.half_count = 0;
+        }
+    }
+}
+
 impl Sink for Recorder<'_> {
     fn record(&mut self, t: f64, v: &[f64]) -> Result<bool, SinkError> {
+        self.track_itic(t, v);
         // response time: load-voltage space-vector magnitude vs the 0.9-1.1 pu band during the fault
         if t >= self.fault.0 && t <= self.fault.1 {
             let mag = emt_control::signal::space_vector_magnitude(v[0], v[1], v[2]) / self.v_nom;
@@ -436,6 +484,13 @@ impl<'p> Recorder<'p> {
             next_progress: 0.0,
             stopped_at: None,
             hash: FNV_OFFSET,
+            itic_sv: itic::Tracker::new("sv", case.sim.dt, 1 << 16),
+            itic_ph: PHASES.map(|p| itic::Tracker::new(p, 0.5 / f0, 256)),
+            half: ((0.5 / (f0 * case.sim.dt)).round() as u64).max(1),
+            half_count: 0,
+            sq_prev: [0.0; 3],
+            sq_cur: [0.0; 3],
+            halves: 0,
         };
         // the THD window's samples are known in advance: no growth inside the step loop
         let win_samples = ((win.1 - win.0) / case.sim.dt).ceil() as usize + 2;
@@ -637,7 +692,13 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
     } else {
         None
     };
-    let criteria = criteria(case, thd_max, load_min, response);
+    rec.itic_sv.finish();
+    let mut itic_events = std::mem::take(&mut rec.itic_sv.events);
+    for tr in &mut rec.itic_ph {
+        tr.finish();
+        itic_events.append(&mut tr.events);
+    }
+    let criteria = criteria(case, thd_max, load_min, response, &itic_events);
     let passed = complete && criteria.iter().all(|c| c.passed);
     let summary = Summary {
         complete,
@@ -650,6 +711,7 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
         load_voltage_pu: load_min,
         pcc_voltage_pu: pcc_min,
         response_time_ms: response,
+        itic_events,
         criteria,
         passed,
         steps: stats.steps,
@@ -675,7 +737,13 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
 
 /// The case's acceptance criteria evaluated on the largest THD `thd_max` (%), the smallest load-voltage
 /// fundamental `load_min` (pu) and the response time `response` (ms, `None`: never recovered).
-fn criteria(case: &DvrCase, thd_max: f64, load_min: f64, response: Option<f64>) -> Vec<Criterion> {
+fn criteria(
+    case: &DvrCase,
+    thd_max: f64,
+    load_min: f64,
+    response: Option<f64>,
+    events: &[itic::Event],
+) -> Vec<Criterion> {
     let mut criteria = Vec::new();
     if let Some(cr) = &case.criteria {
         if let Some(l) = cr.thd_percent_max {
@@ -684,6 +752,7 @@ fn criteria(case: &DvrCase, thd_max: f64, load_min: f64, response: Option<f64>) 
                 limit: l,
                 value: Some(thd_max),
                 passed: thd_max < l,
+                event: None,
             });
         }
         if let Some(l) = cr.load_voltage_pu_min {
@@ -692,6 +761,7 @@ fn criteria(case: &DvrCase, thd_max: f64, load_min: f64, response: Option<f64>) 
                 limit: l,
                 value: Some(load_min),
                 passed: load_min >= l,
+                event: None,
             });
         }
         if let Some(l) = cr.response_time_ms_max {
@@ -700,6 +770,19 @@ fn criteria(case: &DvrCase, thd_max: f64, load_min: f64, response: Option<f64>) 
                 limit: l,
                 value: response,
                 passed: response.is_some_and(|r| r < l),
+                event: None,
+            });
+        }
+        if cr.itic {
+            // the worst margin (pu, positive inside the curve); no excursion at all: inside
+            let w = itic::worst(events);
+            let margin = w.map_or(f64::INFINITY, |e| e.margin_pu);
+            criteria.push(Criterion {
+                name: "itic".into(),
+                limit: 0.0,
+                value: w.map(|e| e.margin_pu),
+                passed: margin >= 0.0,
+                event: w.cloned(),
             });
         }
     }

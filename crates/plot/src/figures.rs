@@ -909,3 +909,6 @@ mod tests {
         assert_eq!(sig4(0.999_999), "1.000");
     }
 }
+
+mod curve;
+pub use curve::{curve, heatmap, CurveFigure, HeatmapFigure};

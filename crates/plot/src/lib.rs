@@ -27,8 +27,8 @@ mod figures;
 mod font;
 
 pub use figures::{
-    bode, spectrum, three_phase, waveforms, xy, BodeCurve, Panel, SpectrumFigure, Trace,
-    WaveformFigure, XyFigure, XySeries,
+    bode, curve, heatmap, spectrum, three_phase, waveforms, xy, BodeCurve, CurveFigure,
+    HeatmapFigure, Panel, SpectrumFigure, Trace, WaveformFigure, XyFigure, XySeries,
 };
 
 use std::path::{Path, PathBuf};

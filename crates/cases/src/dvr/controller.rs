@@ -18,6 +18,10 @@ use emt_control::{Block, ControlError};
 use emt_core::{ControlIo, Controller, ElementId, NodeId};
 use std::f64::consts::{FRAC_PI_2, PI};
 
+/// The start-up: the detector is disarmed for the first this many seconds of energisation (from zero
+/// state), and the ITIC check starts after it.
+pub const START_UP_S: f64 = 0.05;
+
 /// Below this PCC magnitude (pu) its phase is not measured (an interruption): the feed-forward uses
 /// the pre-disturbance phase instead (as the reference scheme does).
 pub const PHASE_MIN_PU: f64 = 0.1;
@@ -354,7 +358,7 @@ impl DvrController {
         let lqf = self.load_q.step(lq);
 
         // Sag detector with release hold; ignores the first cycle (energisation from zero).
-        let armed = t > 0.05;
+        let armed = t > START_UP_S;
         if !self.active && armed && pmag < self.threshold {
             self.active = true;
             self.releasing = false;

@@ -404,6 +404,14 @@ pub struct CriteriaSection {
     pub load_voltage_pu_min: Option<f64>,
     /// Response time below this, ms.
     pub response_time_ms_max: Option<f64>,
+    /// Every excursion of the load voltage after the start-up inside the ITI (CBEMA) curve (default
+    /// true; see `crate::dvr::itic`).
+    #[serde(default = "yes")]
+    pub itic: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 /// The thesis's published figures for a case.

@@ -100,6 +100,9 @@ pub fn run(args: Args) -> CmdResult {
                 cr.limit,
                 if cr.passed { "pass" } else { "FAIL" }
             );
+            if let Some(e) = &cr.event {
+                println!("    {}", super::run_dvr::itic_event_text(e));
+            }
             if !cr.passed {
                 failed += 1;
             }

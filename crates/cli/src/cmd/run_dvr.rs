@@ -134,6 +134,66 @@ pub fn simulate_to(
     Ok(out)
 }
 
+/// `itic.png`: each load-voltage excursion as the (duration, magnitude) point that sets its margin,
+/// on the ITI (CBEMA) curve.
+fn itic_figure(out: &DvrOutcome, p: &Path, title: &str) -> Result<(), Exit> {
+    use emt_cases::dvr::itic;
+    let (x0, x1) = (1e-5, 100.0);
+    // the envelopes as polylines: the sloped piece, then the steps (vertical at each breakpoint)
+    let mut upper = vec![(x0, itic::UPPER[0].1), itic::UPPER[0], itic::UPPER[1]];
+    let mut prev = itic::UPPER[1].0;
+    for &(d, v) in &itic::UPPER[2..] {
+        upper.push((prev, v));
+        prev = d.min(x1);
+        upper.push((prev, v));
+    }
+    let mut lower = Vec::new();
+    let mut prev = x0;
+    for &(d, v) in &itic::LOWER {
+        lower.push((prev, v));
+        prev = d.min(x1);
+        lower.push((prev, v));
+    }
+    let pts = |sv: bool| -> Vec<(f64, f64)> {
+        out.summary
+            .itic_events
+            .iter()
+            .filter(|e| (e.signal == "sv") == sv)
+            .map(|e| (e.point_duration_s, e.point_pu))
+            .collect()
+    };
+    let fig = emt_plot::CurveFigure {
+        title: title.into(),
+        envelopes: vec![&upper, &lower],
+        points: vec![
+            ("space vector (every step)", pts(true)),
+            ("phases a, b, c (Urms(1/2))", pts(false)),
+        ],
+        x_range: (x0, x1),
+        y_range: (0.0, 2.0),
+        x_label: "duration (s)".into(),
+        y_label: "load voltage (pu)".into(),
+        size: (900, 600),
+    };
+    emt_plot::curve(p, &fig).map_err(|e| io_err(p, e))
+}
+
+/// One line describing the ITIC event that sets the margin.
+pub fn itic_event_text(e: &emt_cases::dvr::itic::Event) -> String {
+    format!(
+        "worst ITIC event: {} {:?} from {:.4} s lasting {:.2} ms (extreme {:.3} pu); {:.3} pu held for {:.2} ms, margin {:+.3} pu",
+        e.signal,
+        e.kind,
+        e.start_s,
+        e.duration_s * 1e3,
+        e.extreme_pu,
+        e.point_pu,
+        e.point_duration_s * 1e3,
+        e.margin_pu
+    )
+    .to_lowercase()
+}
+
 fn io_err(path: &Path, e: impl std::fmt::Display) -> Exit {
     Exit::failed(format!("{}: {e}", path.display()))
 }
@@ -208,6 +268,11 @@ fn write_results(out: &DvrOutcome, dir: &Path, waveforms: bool) -> Result<(), Ex
         };
         emt_plot::spectrum(&p, &fig).map_err(|e| io_err(&p, e))?;
     }
+    itic_figure(
+        out,
+        &dir.join("itic.png"),
+        &title("load voltage against the ITI (CBEMA) curve"),
+    )?;
     let (pa, ia) = (pu("v(pcc_a)")?, pu("v(inj_a)")?);
     let p = dir.join("phase_a.png");
     let fig = WaveformFigure {
@@ -327,6 +392,9 @@ pub fn print_summary(out: &DvrOutcome) {
             c.limit,
             if c.passed { "pass" } else { "FAIL" }
         );
+        if let Some(e) = &c.event {
+            println!("    {}", itic_event_text(e));
+        }
     }
     let sim_s = out.case.sim.t_stop;
     println!(
