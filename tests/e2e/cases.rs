@@ -131,6 +131,19 @@ fn assert_criteria(case: &str, s: &Value) {
         "{case}: response time {r:?} ms, limit {t_max} ms"
     );
     assert_eq!(s["passed"], Value::Bool(true), "{case}: {s}");
+    // the ITI curve: the criterion is there, met, with its worst event
+    let itic = s["criteria"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == "itic")
+        .unwrap_or_else(|| panic!("{case}: no itic criterion"));
+    assert_eq!(itic["passed"], Value::Bool(true), "{case}: {itic}");
+    assert!(
+        itic["value"].as_f64().is_some_and(|m| m >= 0.0),
+        "{case}: {itic}"
+    );
+    assert!(itic["event"]["signal"].is_string(), "{case}: {itic}");
 }
 
 #[test]
@@ -151,6 +164,7 @@ fn case1_sag_rl_meets_its_criteria() {
             "controller",
             "criteria",
             "fundamental_pu",
+            "itic_events",
             "load_voltage_pu",
             "passed",
             "pcc_voltage_pu",
