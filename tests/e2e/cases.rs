@@ -17,11 +17,14 @@ use std::path::Path;
 /// (x86_64 Linux, release build, main at 92398b7: the DVR controller's fixed 10 us sample period with
 /// continuous-time PWM references (8f4e078), which changes every DVR waveform, and emt-core's
 /// supernode elimination of the cells' floating DC sources (92398b7), which changes the last bits).
+/// Regenerated 2026-12-17 on branch dvr (issue 21): the delta scheme's PCC feed-forward and outer
+/// magnitude loop change every DVR case's controller and so its waveforms (taken from the IMC runs of
+/// the default `emt` job, which are `emt run cases/<case>.toml`).
 const GOLDEN: &[(&str, &str)] = &[
-    ("case1_sag_rl", "0x823e2f4d379edcc2"),
-    ("case2_sag_rectifier", "0xe10972236f0ac207"),
-    ("case3_interruption_rl", "0x4e6c86f53c271661"),
-    ("case4_interruption_rectifier", "0x0aac856d689a1583"),
+    ("case1_sag_rl", "0x1bb7f59b787eda0b"),
+    ("case2_sag_rectifier", "0x3a1579e16faf2d4f"),
+    ("case3_interruption_rl", "0x54d3bf845921976d"),
+    ("case4_interruption_rectifier", "0x511b9bea3a32caf8"),
 ];
 
 /// The summary's waveform hash against the golden table (printed instead under `EMT_BLESS`).
@@ -128,6 +131,19 @@ fn assert_criteria(case: &str, s: &Value) {
         "{case}: response time {r:?} ms, limit {t_max} ms"
     );
     assert_eq!(s["passed"], Value::Bool(true), "{case}: {s}");
+    // the ITI curve: the criterion is there, met, with its worst event
+    let itic = s["criteria"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == "itic")
+        .unwrap_or_else(|| panic!("{case}: no itic criterion"));
+    assert_eq!(itic["passed"], Value::Bool(true), "{case}: {itic}");
+    assert!(
+        itic["value"].as_f64().is_some_and(|m| m >= 0.0),
+        "{case}: {itic}"
+    );
+    assert!(itic["event"]["signal"].is_string(), "{case}: {itic}");
 }
 
 #[test]
@@ -148,6 +164,7 @@ fn case1_sag_rl_meets_its_criteria() {
             "controller",
             "criteria",
             "fundamental_pu",
+            "itic_events",
             "load_voltage_pu",
             "passed",
             "pcc_voltage_pu",
