@@ -123,6 +123,21 @@ pub enum SimError {
         /// Number of re-solves at this time point.
         count: u32,
     },
+    /// The Newton iteration of a solve with nonlinear devices did not converge.
+    #[error(
+        "t = {t:.9e} s: Newton iteration did not converge at element `{element}` after \
+         {iterations} iterations (last voltage change {dv:e} V)"
+    )]
+    NoConvergence {
+        /// Simulated time, s (the start of the failing solve).
+        t: f64,
+        /// The device with the largest voltage change in the last iteration.
+        element: String,
+        /// Iterations made.
+        iterations: u32,
+        /// Its last voltage change, V (NaN: a singular port system).
+        dv: f64,
+    },
     /// A node voltage, branch current or recorded probe value became NaN or infinite.
     #[error("t = {t:.9e} s: non-finite value at {location}")]
     NonFinite {

@@ -8,6 +8,7 @@ mod elements;
 mod error;
 mod ids;
 mod model;
+mod nonlinear;
 pub mod scan;
 mod sim;
 mod solver;
@@ -21,5 +22,6 @@ pub use model::{
     Connection, Controlled, DiodeModel, LineMatrixError, LineMode, LineModel, SwitchModel,
     ThreePhaseWinding, VSwitchModel, Winding,
 };
+pub use nonlinear::{ArresterLaw, NlDevice, SpiceDiode, VT_27C};
 pub use sim::{Damping, PhaseTimes, Probe, RunStats, SimOptions, Simulation, PROFILE_SAMPLE};
 pub use waveform::Waveform;

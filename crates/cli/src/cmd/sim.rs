@@ -205,6 +205,15 @@ pub(crate) fn stats_table(s: &emt_core::RunStats, simulated_s: f64) -> String {
         "  switching states: {} factorisations, {} cache hits, {} cached",
         s.factorisations, s.cache_hits, s.cached_states
     );
+    if s.newton_iterations > 0 {
+        let _ = writeln!(
+            o,
+            "  Newton (nonlinear devices): {} iterations, {:.2} per solve (max {} in a solve)",
+            s.newton_iterations,
+            s.newton_iterations as f64 / s.solves.max(1) as f64,
+            s.max_newton_iterations
+        );
+    }
     let phases = [
         ("assembly (sources, history injections)", p.assembly_ns),
         ("triangular solve", p.solve_ns),

@@ -1,12 +1,13 @@
 //! The programmatic circuit builder: nodes, elements and their parameters, validated as they are added.
 
 mod multiport;
+mod nonlinear;
 
 use std::collections::HashMap;
 
 use crate::{
-    Connection, Controlled, CoreError, DiodeModel, ElementId, LineModel, NodeId, SwitchModel,
-    ThreePhaseWinding, VSwitchModel, Waveform, Winding,
+    Connection, Controlled, CoreError, DiodeModel, ElementId, LineModel, NlDevice, NodeId,
+    SwitchModel, ThreePhaseWinding, VSwitchModel, Waveform, Winding,
 };
 
 /// What an element is; the parameters as given to the builder.
@@ -126,6 +127,9 @@ pub enum ElementKind {
         refs: [NodeId; 2],
         model: LineModel,
     },
+    /// A nonlinear two-terminal device (current from `a` to `b`), solved by the Newton iteration
+    /// of the step.
+    Nonlinear { a: NodeId, b: NodeId, dev: NlDevice },
 }
 
 impl ElementKind {
@@ -141,6 +145,7 @@ impl ElementKind {
             | Self::TimeSwitch { a, b, .. }
             | Self::CurrentSwitch { a, b, .. }
             | Self::GateSwitch { a, b, .. }
+            | Self::Nonlinear { a, b, .. }
             | Self::Diode {
                 anode: a,
                 cathode: b,

@@ -179,6 +179,11 @@ pub(super) fn matrix(c: &Circuit, lay: &Layout, w: f64) -> faer::Mat<C> {
             } => s.resistor(*a, *b, if *initially_on { m.ron } else { m.roff }),
             ElementKind::GateSwitch { a, b, m } => s.resistor(*a, *b, m.roff),
             ElementKind::Diode { anode, cathode, m } => s.resistor(*anode, *cathode, m.roff),
+            // a nonlinear device: its small-signal conductance at zero voltage
+            ElementKind::Nonlinear { a, b, dev } => {
+                let g = crate::elements::nonlinear::Law::new(dev).0.eval(0.0).1;
+                s.admittance(*a, *b, C::new(g, 0.0));
+            }
             ElementKind::IgbtDiode {
                 collector,
                 emitter,

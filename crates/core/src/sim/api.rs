@@ -88,6 +88,9 @@ pub enum Probe {
     LineCurrent(ElementId, usize),
     /// 1 if the switch / diode / IGBT pair conducts, else 0.
     SwitchState(ElementId),
+    /// Energy absorbed by a nonlinear device (a surge arrester) since t = 0, J: the trapezoidal
+    /// integral of `v i` over the solves.
+    Energy(ElementId),
 }
 
 /// Run statistics (cumulative over all `run` calls).
@@ -121,6 +124,10 @@ pub struct RunStats {
     pub subnetworks: u64,
     /// Unknowns of the largest subnetwork.
     pub largest_subnetwork: u64,
+    /// Newton iterations over all solves (0 without nonlinear devices).
+    pub newton_iterations: u64,
+    /// Largest number of Newton iterations of one solve.
+    pub max_newton_iterations: u32,
     /// Where the time went (see [`PhaseTimes`]).
     pub phases: PhaseTimes,
 }
@@ -197,6 +204,16 @@ impl Simulation {
                     _ => Err(CoreError::WrongElement {
                         element: el.name.clone(),
                         reason: format!("no winding {} of a transformer", k + 1),
+                    }),
+                }
+            }
+            Probe::Energy(e) => {
+                let el = element(e)?;
+                match &el.kind {
+                    ElementKind::Nonlinear { .. } => Ok(()),
+                    _ => Err(CoreError::WrongElement {
+                        element: el.name.clone(),
+                        reason: "no energy: not a nonlinear device".into(),
                     }),
                 }
             }
@@ -355,7 +372,7 @@ impl Simulation {
                 name: element(e),
                 winding: k + 1,
             },
-            Probe::LineCurrent(e, _) => Location::Element { name: element(e) },
+            Probe::LineCurrent(e, _) | Probe::Energy(e) => Location::Element { name: element(e) },
         };
         SimError::NonFinite {
             t: self.eng.t,

@@ -6,6 +6,7 @@ mod api;
 pub(crate) mod compile;
 mod control_io;
 pub(crate) mod dense;
+mod newton;
 mod probes;
 mod profile;
 mod state;
@@ -75,6 +76,8 @@ pub(crate) struct Engine {
     switches: Switches,
     /// Distributed-parameter lines.
     lines: Lines,
+    /// Nonlinear devices and their Newton iteration.
+    nl: newton::Newton,
     /// The incidence of the history currents on the solved rows.
     inc: Incidence,
     /// The matrix pattern, values and factorisation cache.

@@ -121,6 +121,7 @@ impl Engine {
             Cur::Isrc { src } => self.sources.val[src as usize],
             Cur::Sw(k) => self.switches.current(x, k as usize),
             Cur::Line(k) => self.lines.current(k as usize, &self.cur.ln_i),
+            Cur::Nl(k) => self.cur.nl_i[k as usize],
         }
     }
 
@@ -211,6 +212,10 @@ impl Engine {
             Probe::Current(e) => self.element_current(e, 0),
             Probe::WindingCurrent(e, k) | Probe::LineCurrent(e, k) => self.element_current(e, k),
             Probe::SwitchState(e) => f64::from(u8::from(self.switch_state(e))),
+            Probe::Energy(e) => match self.elem.get(e.index()) {
+                Some(ElemRef::Cur(Cur::Nl(k))) => self.cur.nl_e[*k as usize],
+                _ => f64::NAN,
+            },
         }
     }
 }

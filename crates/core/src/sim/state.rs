@@ -16,6 +16,10 @@ pub(crate) struct State {
     pub grp_i: Vec<f64>,
     /// Line modal end currents, A (mode `k`, end `e` at `2 k + e`; see `elements::line`).
     pub ln_i: Vec<f64>,
+    /// Nonlinear device voltages (V), currents (A) and absorbed energies (J).
+    pub nl_v: Vec<f64>,
+    pub nl_i: Vec<f64>,
+    pub nl_e: Vec<f64>,
     /// History currents of this state for the next trapezoidal step (R-L branches, then capacitors,
     /// then coupled groups; see `Engine::solve`), valid when `ih_ok`: the update phase that makes a
     /// state computes them while its branch voltages are at hand, so the next step only reads them.
@@ -40,6 +44,9 @@ impl State {
         l(&mut self.cap_v, &a.cap_v, &b.cap_v, f);
         l(&mut self.grp_i, &a.grp_i, &b.grp_i, f);
         l(&mut self.ln_i, &a.ln_i, &b.ln_i, f);
+        l(&mut self.nl_v, &a.nl_v, &b.nl_v, f);
+        l(&mut self.nl_i, &a.nl_i, &b.nl_i, f);
+        l(&mut self.nl_e, &a.nl_e, &b.nl_e, f);
         self.ih_ok = false;
     }
 }

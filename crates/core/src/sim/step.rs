@@ -88,6 +88,9 @@ impl Engine {
         self.prof.lap(PH_SOLVE);
         self.stats.solves += 1;
         self.supernodes.set_voltages(xn);
+        if !self.nl.dev.is_empty() {
+            self.newton(t_cur, t_to);
+        }
         // the branch states at `t_to`, and their history currents for the next trapezoidal step
         // (the expressions of `history` on the same values, so the bits are the same)
         let (ih, next) = (&self.cur.ih, &mut self.next);
@@ -133,6 +136,9 @@ impl Engine {
                 if on_grid { Some(self.step + 1) } else { None },
                 method,
             );
+            if let Some(e) = self.nl.failed.take() {
+                return Err(self.newton_error(t_cur, e));
+            }
             let amin = if self.switches.is_empty() {
                 f64::INFINITY
             } else {

@@ -11,7 +11,7 @@ use std::rc::Rc;
 
 const SW_PARAMS: &[&str] = &["vt", "vh", "ron", "roff"];
 const VSWITCH_PARAMS: &[&str] = &["von", "voff", "ron", "roff"];
-const D_PARAMS: &[&str] = &[
+pub(super) const D_PARAMS: &[&str] = &[
     "is", "js", "n", "rs", "cjo", "cj0", "cj", "vj", "pb", "m", "mj", "tt", "bv", "vb", "ibv",
     "ib", "eg", "xti", "kf", "af", "fc", "tnom", "tref", "area", "cjsw", "cjp", "php", "mjsw",
     "ikf", "ik", "ikr", "isr", "nr", "nbv", "ibvl", "nbvl", "trs", "tbv", "tcv", "level", "vf",
@@ -472,25 +472,33 @@ impl Elab<'_> {
                 if !self.d_ranges_ok(&model, &p) {
                     return;
                 }
-                let ron = p.get("rs").copied().filter(|r| *r > 0.0).unwrap_or(1e-3);
-                let roff = p.get("roff").copied().unwrap_or(1e6);
-                let vf = p.get("vf").copied().unwrap_or(0.0);
-                if roff.is_nan() || roff <= ron || vf < 0.0 {
-                    self.diags.error(
-                        &model.name.span,
-                        format!(
-                            "model `{}`: roff must exceed Rs and vf must not be negative",
-                            model.name.name
-                        ),
-                    );
-                    return;
-                }
-                ElementKind::Diode {
-                    anode,
-                    cathode,
-                    ron,
-                    roff,
-                    vf,
+                if !p.contains_key("vf") && !p.contains_key("roff") {
+                    // no EMT parameter: SPICE's exponential law, through the Newton iteration
+                    match self.spice_diode(&model, &p, (anode, cathode)) {
+                        Some(k) => k,
+                        None => return,
+                    }
+                } else {
+                    let ron = p.get("rs").copied().filter(|r| *r > 0.0).unwrap_or(1e-3);
+                    let roff = p.get("roff").copied().unwrap_or(1e6);
+                    let vf = p.get("vf").copied().unwrap_or(0.0);
+                    if roff.is_nan() || roff <= ron || vf < 0.0 {
+                        self.diags.error(
+                            &model.name.span,
+                            format!(
+                                "model `{}`: roff must exceed Rs and vf must not be negative",
+                                model.name.name
+                            ),
+                        );
+                        return;
+                    }
+                    ElementKind::Diode {
+                        anode,
+                        cathode,
+                        ron,
+                        roff,
+                        vf,
+                    }
                 }
             }
             ElemSyn::Ctrl { .. } => {

@@ -8,6 +8,7 @@ mod ic;
 mod instance;
 mod line;
 mod meas;
+mod nonlinear;
 mod probe;
 mod scope;
 mod size;

@@ -181,6 +181,24 @@ pub enum ElementKind {
         /// Forward voltage, V.
         vf: f64,
     },
+    /// Diode with SPICE's static law (a `.model D` without `vf=`/`roff=`).
+    SpiceDiode {
+        /// Anode.
+        anode: String,
+        /// Cathode.
+        cathode: String,
+        /// The law.
+        d: emt_core::SpiceDiode,
+    },
+    /// Surge arrester (`.emt mov`).
+    Mov {
+        /// Terminal 1.
+        a: String,
+        /// Terminal 2.
+        b: String,
+        /// The V-I law.
+        law: emt_core::ArresterLaw,
+    },
     /// Three-phase source.
     Vsrc3 {
         /// Phase nodes a, b, c.

@@ -110,6 +110,16 @@ impl Lowering {
                 )?;
                 self.currents.insert(name.into(), (id, None));
             }
+            ElementKind::SpiceDiode { anode, cathode, d } => {
+                let (a, k) = (self.c.node(anode), self.c.node(cathode));
+                let id = self.c.add_spice_diode(name, a, k, *d)?;
+                self.currents.insert(name.into(), (id, None));
+            }
+            ElementKind::Mov { a, b, law } => {
+                let (a, b) = (self.c.node(a), self.c.node(b));
+                let id = self.c.add_arrester(name, (a, b), law.clone())?;
+                self.currents.insert(name.into(), (id, None));
+            }
             ElementKind::Vsrc3 { .. } | ElementKind::Xfmr { .. } | ElementKind::Xfmr3 { .. } => {
                 self.polyphase(name, kind)?
             }

@@ -43,7 +43,7 @@ fn check_cur(f: &Families<'_>, c: Cur) -> Result<(), (&'static str, f64)> {
             finite("on conductance 1/Ron", f.switches.gon[k], true)?;
             finite("off conductance 1/Roff", f.switches.goff[k], false)
         }
-        Cur::Grp(_) | Cur::Mna(_) | Cur::Isrc { .. } | Cur::Line(_) => Ok(()),
+        Cur::Grp(_) | Cur::Mna(_) | Cur::Isrc { .. } | Cur::Line(_) | Cur::Nl(_) => Ok(()),
     }
 }
 

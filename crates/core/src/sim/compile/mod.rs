@@ -18,6 +18,7 @@ use crate::elements::branch::{compile_resistor, Derived, RlBranches};
 use crate::elements::capacitor::Capacitors;
 use crate::elements::coupled::{self, CoupledGroups, GroupSpec, TransformerSpec};
 use crate::elements::line::Lines;
+use crate::elements::nonlinear::Nonlinear;
 use crate::elements::source::{
     compile_controlled, compile_mna_source, ControlRef, CurrentSource, KnownNodes, MnaBranch,
     Sources,
@@ -42,6 +43,8 @@ struct Compiled {
     switches: Switches,
     /// Lines.
     lines: Lines,
+    /// Nonlinear devices.
+    nl: Nonlinear,
     /// MNA voltage sources.
     mna: Vec<MnaBranch>,
     /// Current sources.
@@ -99,6 +102,7 @@ fn compile_elements(
         caps: Capacitors::default(),
         switches: Switches::default(),
         lines: Lines::default(),
+        nl: Nonlinear::default(),
         mna: Vec::new(),
         isrc: Vec::new(),
         specs: Vec::new(),
@@ -227,6 +231,9 @@ fn compile_elements(
                     .collect();
                 f.lines
                     .compile(st, (&e.name, model), &ports, |i| num.solved_row(i), dt)?
+            }
+            ElementKind::Nonlinear { a, b, dev } => {
+                ElemRef::Cur(Cur::Nl(f.nl.compile(st, ei, (m(*a), m(*b)), dev)))
             }
         };
     }
@@ -457,6 +464,7 @@ impl Engine {
             groups: &groups,
             switches: &f.switches,
             lines: &f.lines,
+            nl: &f.nl,
         };
         let (known, supernodes) = source_incidence(
             c,
@@ -474,10 +482,14 @@ impl Engine {
             cap_v: f.caps.ic.clone(),
             grp_i: groups.ic.clone(),
             ln_i: vec![0.0; f.lines.mode_ends()],
+            nl_v: vec![0.0; f.nl.len()],
+            nl_i: vec![0.0; f.nl.len()],
+            nl_e: vec![0.0; f.nl.len()],
             ih: vec![0.0; f.rl.len() + f.caps.len() + groups.ports()],
             ih_ok: false,
         };
         let nwords = f.switches.key.len();
+        let nl = super::newton::Newton::new(f.nl, ntot, nwords);
         let mut eng = Engine {
             t: 0.0,
             dt,
@@ -503,6 +515,7 @@ impl Engine {
             supernodes,
             switches: f.switches,
             lines: f.lines,
+            nl,
             inc,
             next: state.clone(),
             tmp: state.clone(),

@@ -26,6 +26,7 @@ pub(crate) fn auto_ground(c: &Circuit) -> Result<Vec<usize>, CoreError> {
             | ElementKind::VoltageSwitch { a, b, .. }
             | ElementKind::CurrentSwitch { a, b, .. }
             | ElementKind::GateSwitch { a, b, .. }
+            | ElementKind::Nonlinear { a, b, .. }
             | ElementKind::Diode {
                 anode: a,
                 cathode: b,

@@ -1,0 +1,99 @@
+//! The builder methods of the nonlinear devices (SPICE diode, surge arrester), validated as they
+//! are added.
+
+use super::{check_pos, Circuit, ElementKind};
+use crate::{ArresterLaw, CoreError, ElementId, NlDevice, NodeId, SpiceDiode};
+
+impl Circuit {
+    /// A SPICE diode from `anode` to `cathode` (its current positive from anode to cathode),
+    /// solved by the Newton iteration of the step. A series resistance `d.rs > 0` becomes a
+    /// resistor `<name>#rs` from the anode to an internal node `<name>#rs`, and the junction runs
+    /// from there; the returned element is the junction (its current is the diode's).
+    pub fn add_spice_diode(
+        &mut self,
+        name: &str,
+        anode: NodeId,
+        cathode: NodeId,
+        d: SpiceDiode,
+    ) -> Result<ElementId, CoreError> {
+        self.check_node(anode)?;
+        self.check_node(cathode)?;
+        check_pos(name, "saturation current IS", d.is)?;
+        check_pos(name, "emission coefficient N", d.n)?;
+        check_pos(name, "breakdown emission coefficient NBV", d.nbv)?;
+        check_pos(name, "breakdown current IBV", d.ibv)?;
+        if let Some(bv) = d.bv {
+            check_pos(name, "breakdown voltage BV", bv)?;
+        }
+        if !(d.rs.is_finite() && d.rs >= 0.0) {
+            return Err(CoreError::InvalidValue {
+                element: name.to_string(),
+                what: "series resistance RS",
+                value: d.rs,
+            });
+        }
+        let a = if d.rs > 0.0 {
+            let inner = format!("{name}#rs");
+            if self.find_node(&inner).is_some() {
+                return Err(CoreError::DuplicateName { name: inner });
+            }
+            let n = self.node(&inner);
+            self.add_resistor(&inner, anode, n, d.rs)?;
+            n
+        } else {
+            anode
+        };
+        self.push(
+            name,
+            ElementKind::Nonlinear {
+                a,
+                b: cathode,
+                dev: NlDevice::Junction(d),
+            },
+        )
+    }
+
+    /// A surge arrester (metal-oxide varistor) between `a` and `b` with V-I law `law`, solved by
+    /// the Newton iteration of the step; its absorbed energy is [`crate::Probe::Energy`].
+    pub fn add_arrester(
+        &mut self,
+        name: &str,
+        (a, b): (NodeId, NodeId),
+        law: ArresterLaw,
+    ) -> Result<ElementId, CoreError> {
+        self.check_node(a)?;
+        self.check_node(b)?;
+        match &law {
+            ArresterLaw::Power { vref, iref, alpha } => {
+                check_pos(name, "vref", *vref)?;
+                check_pos(name, "iref", *iref)?;
+                check_pos(name, "alpha", *alpha)?;
+            }
+            ArresterLaw::Table(pts) => {
+                let bad = |value: f64| CoreError::InvalidValue {
+                    element: name.to_string(),
+                    what: "V-I table (two or more points, v and i positive and increasing)",
+                    value,
+                };
+                if pts.len() < 2 {
+                    return Err(bad(pts.len() as f64));
+                }
+                for (k, &(v, i)) in pts.iter().enumerate() {
+                    check_pos(name, "table voltage", v)?;
+                    check_pos(name, "table current", i)?;
+                    if k > 0 && (v <= pts[k - 1].0 || i <= pts[k - 1].1) {
+                        return Err(bad(v));
+                    }
+                }
+            }
+        }
+        self.push(
+            name,
+            ElementKind::Nonlinear {
+                a,
+                b,
+                dev: NlDevice::Arrester(law),
+            },
+        )
+    }
+}

@@ -1,0 +1,290 @@
+//! The nonlinear two-terminal devices (SPICE junction diodes, surge arresters): their laws
+//! `i(v)` with the derivative, the voltage limiting of one Newton update (SPICE's `pnjlim` for
+//! junctions, the same rule on `log |v|` for arresters), and their compile (a constant
+//! conductance `g0` in the matrix, the rest of the current compensated by the Newton iteration of
+//! `sim/newton.rs`). No I/O; knows no other family.
+
+use crate::sim::compile::stamps::Stamper;
+use crate::{ArresterLaw, NlDevice, SpiceDiode, VT_27C};
+
+/// SPICE's `gmin` across every junction, S.
+pub(crate) const GMIN: f64 = 1e-12;
+
+/// The constant conductance a junction puts into the matrix (its current beyond it is compensated;
+/// the choice affects only the conditioning), S.
+const G0_JUNCTION: f64 = 1e-3;
+
+/// One device's law with its precomputed constants.
+#[derive(Debug, Clone)]
+pub(crate) enum Law {
+    /// A SPICE junction (ngspice `dioload.c` at 27 °C).
+    Junction {
+        /// Saturation current, A.
+        is: f64,
+        /// `N Vt`, V.
+        vte: f64,
+        /// `NBV Vt`, V.
+        vtebrk: f64,
+        /// The breakdown voltage matched to `IBV` (ngspice `DIOtBrkdwnV`), V; infinite without `BV`.
+        tbv: f64,
+        /// `Vcrit = N Vt ln(N Vt / (sqrt 2 Is))`, V.
+        vcrit: f64,
+    },
+    /// `i = iref sgn(v) |v / vref|^alpha`.
+    Power {
+        /// Reference voltage, V.
+        vref: f64,
+        /// Reference current, A.
+        iref: f64,
+        /// Exponent.
+        alpha: f64,
+    },
+    /// Log-log interpolated V-I points (`ln v`, `ln i`, the slope of the segment from each point;
+    /// the last slope continues, the first continues down to 0).
+    Table {
+        /// `ln v` of the points.
+        lv: Vec<f64>,
+        /// `ln i` of the points.
+        li: Vec<f64>,
+        /// The segments' slopes `d ln i / d ln v` (one fewer than the points).
+        s: Vec<f64>,
+    },
+}
+
+/// ngspice's breakdown voltage matched to `ibv` at `bv` (`diotemp.c`, `CKTreltol` 1e-3).
+fn matched_breakdown(d: &SpiceDiode, bv: f64) -> f64 {
+    let vt = VT_27C;
+    let nbv = d.nbv;
+    let cbv = d.ibv;
+    if cbv < d.is * bv / vt {
+        // ngspice raises the breakdown current to `is bv / vt` and keeps `bv`
+        return bv;
+    }
+    let tol = 1e-3 * cbv;
+    let mut xbv = bv - nbv * vt * (1.0 + cbv / d.is).ln();
+    for _ in 0..25 {
+        xbv = bv - nbv * vt * (cbv / d.is + 1.0 - xbv / vt).ln();
+        let xcbv = d.is * (((bv - xbv) / (nbv * vt)).exp() - 1.0 + xbv / vt);
+        if (xcbv - cbv).abs() <= tol {
+            break;
+        }
+    }
+    xbv
+}
+
+/// SPICE's `pnjlim`: limit the new junction voltage `vnew` against the previous `vold`
+/// (`vt` the emission voltage, `vcrit` the critical voltage); returns it and whether it was limited.
+pub(crate) fn pnjlim(vnew: f64, vold: f64, vt: f64, vcrit: f64) -> (f64, bool) {
+    if vnew > vcrit && (vnew - vold).abs() > vt + vt {
+        if vold > 0.0 {
+            let arg = 1.0 + (vnew - vold) / vt;
+            if arg > 0.0 {
+                (vold + vt * arg.ln(), true)
+            } else {
+                (vcrit, true)
+            }
+        } else {
+            (vt * (vnew / vt).ln(), true)
+        }
+    } else if vnew < 0.0 {
+        let arg = if vold > 0.0 {
+            -vold - 1.0
+        } else {
+            2.0 * vold - 1.0
+        };
+        if vnew < arg {
+            (arg, true)
+        } else {
+            (vnew, false)
+        }
+    } else {
+        (vnew, false)
+    }
+}
+
+impl Law {
+    /// The law of device `dev`, and its matrix conductance `g0`.
+    pub(crate) fn new(dev: &NlDevice) -> (Law, f64) {
+        match dev {
+            NlDevice::Junction(d) => {
+                let vte = d.n * VT_27C;
+                let tbv = d.bv.map_or(f64::INFINITY, |bv| matched_breakdown(d, bv));
+                let vcrit = vte * (vte / (std::f64::consts::SQRT_2 * d.is)).ln();
+                let law = Law::Junction {
+                    is: d.is,
+                    vte,
+                    vtebrk: d.nbv * VT_27C,
+                    tbv,
+                    vcrit,
+                };
+                (law, G0_JUNCTION)
+            }
+            NlDevice::Arrester(ArresterLaw::Power { vref, iref, alpha }) => (
+                Law::Power {
+                    vref: *vref,
+                    iref: *iref,
+                    alpha: *alpha,
+                },
+                iref / vref,
+            ),
+            NlDevice::Arrester(ArresterLaw::Table(pts)) => {
+                let lv: Vec<f64> = pts.iter().map(|p| p.0.ln()).collect();
+                let li: Vec<f64> = pts.iter().map(|p| p.1.ln()).collect();
+                let s = (1..pts.len())
+                    .map(|k| (li[k] - li[k - 1]) / (lv[k] - lv[k - 1]))
+                    .collect();
+                let g0 = pts[0].1 / pts[0].0;
+                (Law::Table { lv, li, s }, g0)
+            }
+        }
+    }
+
+    /// The current (a -> b, A) and its derivative (S) at voltage `v`.
+    #[inline]
+    pub(crate) fn eval(&self, v: f64) -> (f64, f64) {
+        match self {
+            Law::Junction {
+                is,
+                vte,
+                vtebrk,
+                tbv,
+                ..
+            } => {
+                let (cd, gd) = if v >= -3.0 * vte {
+                    let e = (v / vte).exp();
+                    (is * (e - 1.0), is * e / vte)
+                } else if v >= -tbv {
+                    let a = 3.0 * vte / (v * std::f64::consts::E);
+                    let a = a * a * a;
+                    (-is * (1.0 + a), is * 3.0 * a / v)
+                } else {
+                    let e = (-(tbv + v) / vtebrk).exp();
+                    (-is * e, is * e / vtebrk)
+                };
+                (cd + GMIN * v, gd + GMIN)
+            }
+            Law::Power { vref, iref, alpha } => {
+                let r = v.abs() / vref;
+                if r == 0.0 {
+                    return (0.0, if *alpha <= 1.0 { iref / vref } else { 0.0 });
+                }
+                let p = r.powf(alpha - 1.0);
+                (iref * r * p * v.signum(), iref * alpha * p / vref)
+            }
+            Law::Table { lv, li, s } => {
+                let av = v.abs();
+                if av == 0.0 {
+                    return (
+                        0.0,
+                        if s[0] <= 1.0 {
+                            li[0].exp() / lv[0].exp()
+                        } else {
+                            0.0
+                        },
+                    );
+                }
+                let w = av.ln();
+                // the segment: the last point at or below w (the first below the table)
+                let k = lv[1..lv.len() - 1].iter().take_while(|&&x| x <= w).count();
+                let sk = s[k];
+                let i = (li[k] + sk * (w - lv[k])).exp();
+                (i * v.signum(), sk * i / av)
+            }
+        }
+    }
+
+    /// The limited update from `vold` to `vnew`, and whether it was limited.
+    #[inline]
+    pub(crate) fn limit(&self, vnew: f64, vold: f64) -> (f64, bool) {
+        match self {
+            Law::Junction {
+                vte,
+                vtebrk,
+                tbv,
+                vcrit,
+                ..
+            } => {
+                if tbv.is_finite() && vnew < (-tbv + 10.0 * vtebrk).min(0.0) {
+                    let (t, lim) = pnjlim(-(vnew + tbv), -(vold + tbv), *vtebrk, *vcrit);
+                    (-(t + tbv), lim)
+                } else {
+                    pnjlim(vnew, vold, *vte, *vcrit)
+                }
+            }
+            Law::Power { vref, alpha, .. } => log_limit(vnew, vold, *vref, *alpha),
+            Law::Table { lv, s, .. } => {
+                let smax = s.iter().fold(1.0f64, |m, &x| m.max(x));
+                log_limit(vnew, vold, lv[0].exp(), smax)
+            }
+        }
+    }
+}
+
+/// `pnjlim` on `ln |v|` for a law `i ~ |v|^alpha` (a growth of `ln i` by at most about
+/// `ln(1 + alpha d)` for a step `d` of `ln |v|` beyond `2 / alpha`), from a knee `vk` up; a change
+/// of sign beyond the knee stops at the knee.
+fn log_limit(vnew: f64, vold: f64, vk: f64, alpha: f64) -> (f64, bool) {
+    let (an, ao) = (vnew.abs(), vold.abs());
+    if an <= vk || an <= ao {
+        return (vnew, false);
+    }
+    if vnew * vold <= 0.0 {
+        return (vk * vnew.signum(), true);
+    }
+    let d = an.ln() - ao.max(vk).ln();
+    if d <= 2.0 / alpha {
+        return (vnew, false);
+    }
+    let w = ao.max(vk).ln() + (1.0 + alpha * d).ln() / alpha;
+    (w.exp() * vnew.signum(), true)
+}
+
+/// The nonlinear devices, struct-of-arrays.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Nonlinear {
+    /// Terminal a (MNA index).
+    pub a: Vec<u32>,
+    /// Terminal b (MNA index).
+    pub b: Vec<u32>,
+    /// The conductance each puts into the matrix, S.
+    pub g0: Vec<f64>,
+    /// The laws.
+    pub law: Vec<Law>,
+    /// The circuit element of each device.
+    pub owner: Vec<u32>,
+}
+
+impl Nonlinear {
+    /// Number of devices.
+    #[inline]
+    pub(crate) fn len(&self) -> usize {
+        self.a.len()
+    }
+
+    /// No devices.
+    #[inline]
+    pub(crate) fn is_empty(&self) -> bool {
+        self.a.is_empty()
+    }
+
+    /// Compile device `dev` of element `ei` between `a` and `b`: its constant conductance and
+    /// topology edge; returns its index.
+    pub(crate) fn compile(
+        &mut self,
+        st: &mut Stamper,
+        ei: usize,
+        (a, b): (u32, u32),
+        dev: &NlDevice,
+    ) -> u32 {
+        let (law, g0) = Law::new(dev);
+        st.conductance(a, b, g0);
+        st.edges.push((a, b));
+        let k = self.a.len() as u32;
+        self.a.push(a);
+        self.b.push(b);
+        self.g0.push(g0);
+        self.law.push(law);
+        self.owner.push(ei as u32);
+        k
+    }
+}

@@ -1,0 +1,70 @@
+//! Parameters of the nonlinear two-terminal devices solved by the Newton iteration of the step
+//! (`sim/newton.rs`): the SPICE junction diode and the surge arrester. Plain data; the device
+//! equations are in `elements/nonlinear.rs` and `docs/models.md`.
+
+/// Thermal voltage kT/q at ngspice's default temperature 27 °C (300.15 K), with ngspice's
+/// constants (`CONSTboltz` 1.38064852e-23 J/K, `CHARGE` 1.6021766208e-19 C), V.
+pub const VT_27C: f64 = 1.38064852e-23 / 1.6021766208e-19 * 300.15;
+
+/// The static law of a SPICE diode (ngspice's `D` model at `TEMP` = `TNOM` = 27 °C): forward and
+/// reverse `Is (exp(v / (N Vt)) - 1)` (below `-3 N Vt` ngspice's cubic reverse law), breakdown
+/// `-Is exp(-(v + BV') / (NBV Vt))` below `-BV'`, `BV'` matched to `IBV` at `BV` as ngspice does;
+/// `gmin` (1e-12 S) across the junction. The series resistance `Rs` is a separate resistor to an
+/// internal node (`Circuit::add_spice_diode`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpiceDiode {
+    /// Saturation current `IS` times the area factor, A.
+    pub is: f64,
+    /// Emission coefficient `N`.
+    pub n: f64,
+    /// Series resistance `RS` divided by the area factor, ohm (0: none).
+    pub rs: f64,
+    /// Reverse breakdown voltage `BV`, V (`None`: no breakdown).
+    pub bv: Option<f64>,
+    /// Current at the breakdown voltage `IBV` (times the area factor), A.
+    pub ibv: f64,
+    /// Breakdown emission coefficient `NBV` (ngspice's default: `N`).
+    pub nbv: f64,
+}
+
+impl Default for SpiceDiode {
+    /// ngspice's defaults: `IS` 1e-14 A, `N` 1, no `RS`, no breakdown, `IBV` 1e-3 A, `NBV` = `N`.
+    fn default() -> Self {
+        SpiceDiode {
+            is: 1e-14,
+            n: 1.0,
+            rs: 0.0,
+            bv: None,
+            ibv: 1e-3,
+            nbv: 1.0,
+        }
+    }
+}
+
+/// The V-I law of a surge arrester (metal-oxide varistor), odd-symmetric in `v`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ArresterLaw {
+    /// `i = iref sgn(v) |v / vref|^alpha`.
+    Power {
+        /// Reference voltage, V.
+        vref: f64,
+        /// Current at the reference voltage, A.
+        iref: f64,
+        /// Exponent.
+        alpha: f64,
+    },
+    /// V-I points `(v, i)` with `v` and `i` positive and increasing, interpolated linearly in
+    /// `log v` - `log i`; beyond the last point its last slope continues, below the first point the
+    /// first segment's slope (a power law through the first two points) continues to 0.
+    Table(Vec<(f64, f64)>),
+}
+
+/// A nonlinear two-terminal device of the circuit (current from terminal a to terminal b).
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum NlDevice {
+    /// The junction of a SPICE diode (anode a, cathode b; `rs` is the builder's separate resistor).
+    Junction(SpiceDiode),
+    /// A surge arrester.
+    Arrester(ArresterLaw),
+}

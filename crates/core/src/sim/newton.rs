@@ -1,0 +1,309 @@
+//! The Newton-Raphson iteration of a solve with nonlinear devices, by compensation: the linear
+//! network (each device as its constant conductance `g0`) is solved as for every other network;
+//! its response to a unit current through each device, `Z` (one column per device, all MNA
+//! indices), is computed once per switching state from the cached factorisation; the devices'
+//! remaining currents `u = i(v) - g0 v` then solve the small dense system of the devices' ports,
+//!
+//!     v = v0 + W u,    u_j = i_j(v*_j) - g0_j v*_j + (g_j(v*_j) - g0_j) (v_j - v*_j),
+//!
+//! (`W` the port rows of `Z`) by Newton's method with SPICE's junction limiting, and the solution
+//! is `x = x0 + Z u`. Every iterate is the full-system Newton iterate of SPICE's companion
+//! linearisation (the linear part is eliminated exactly), without a factorisation per iteration.
+//! Used only when the circuit has nonlinear devices; allocates nothing after the first solve.
+
+use super::Engine;
+use crate::elements::nonlinear::Nonlinear;
+use crate::elements::supernode::Supernodes;
+use crate::solver::Factor;
+use crate::SimError;
+
+/// Relative tolerance of the device voltages and currents between iterates (SPICE's `RELTOL` is
+/// 1e-3; tighter, since the quadratic convergence makes the last digits cheap).
+pub(crate) const RELTOL: f64 = 1e-6;
+/// Absolute voltage tolerance, V (SPICE's `VNTOL` 1e-6).
+pub(crate) const VNTOL: f64 = 1e-9;
+/// Absolute current tolerance, A (SPICE's `ABSTOL`).
+pub(crate) const ABSTOL: f64 = 1e-12;
+/// SPICE's default tolerances (`RELTOL` 1e-3, `VNTOL` 1e-6 V), accepted when the iteration makes
+/// no more progress (its changes at the rounding floor of an ill-conditioned port system).
+pub(crate) const FLOOR_RELTOL: f64 = 1e-3;
+/// See [`FLOOR_RELTOL`], V.
+pub(crate) const FLOOR_VNTOL: f64 = 1e-6;
+/// Iterations of one solve before it fails ([`SimError::NoConvergence`]).
+pub(crate) const MAX_ITER: u32 = 100;
+
+/// The nonlinear devices and the work of their iteration.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Newton {
+    /// The devices.
+    pub dev: Nonlinear,
+    /// `Z`: device `k`'s column at `k * ntot` (the MNA response to a unit current a -> b through it).
+    z: Vec<f64>,
+    /// `W`, row-major `m x m`: `W[j][k] = Z_k[a_j] - Z_k[b_j]`.
+    w: Vec<f64>,
+    /// The switching key `z` was computed for, when `z_ok`.
+    key: Vec<u64>,
+    /// Whether `z` and `w` hold the active factorisation's response.
+    z_ok: bool,
+    /// A column's right-hand side (all MNA indices).
+    col: Vec<f64>,
+    /// The Jacobian `I - D W` (row-major) and right-hand side, then the solution `u`.
+    jac: Vec<f64>,
+    u: Vec<f64>,
+    /// Port voltages of the linear solution, the linearisation point, the new iterate.
+    v0: Vec<f64>,
+    vs: Vec<f64>,
+    vn: Vec<f64>,
+    /// Current and conductance at the linearisation point.
+    is: Vec<f64>,
+    gs: Vec<f64>,
+    /// The linearised device currents at the new iterate.
+    ih: Vec<f64>,
+    /// The run's first failure: (device, iterations, last voltage change).
+    pub failed: Option<(usize, u32, f64)>,
+}
+
+/// Solve `a x = b` in place (`a` row-major `m x m`, destroyed; `b` becomes `x`) by Gaussian
+/// elimination with partial pivoting; false when a pivot vanishes.
+fn dense_solve(m: usize, a: &mut [f64], b: &mut [f64]) -> bool {
+    for c in 0..m {
+        let mut p = c;
+        for r in c + 1..m {
+            if a[r * m + c].abs() > a[p * m + c].abs() {
+                p = r;
+            }
+        }
+        let piv = a[p * m + c];
+        if piv == 0.0 || !piv.is_finite() {
+            return false;
+        }
+        if p != c {
+            for k in 0..m {
+                a.swap(c * m + k, p * m + k);
+            }
+            b.swap(c, p);
+        }
+        for r in c + 1..m {
+            let f = a[r * m + c] / piv;
+            if f != 0.0 {
+                for k in c..m {
+                    a[r * m + k] -= f * a[c * m + k];
+                }
+                b[r] -= f * b[c];
+            }
+        }
+    }
+    for c in (0..m).rev() {
+        let mut s = b[c];
+        for k in c + 1..m {
+            s -= a[c * m + k] * b[k];
+        }
+        b[c] = s / a[c * m + c];
+    }
+    true
+}
+
+impl Newton {
+    /// The devices `dev` with their work buffers for `ntot` MNA indices and switching keys of
+    /// `nwords` words.
+    pub(crate) fn new(dev: Nonlinear, ntot: usize, nwords: usize) -> Newton {
+        let mut s = Newton {
+            dev,
+            ..Default::default()
+        };
+        s.prepare(ntot, nwords);
+        s
+    }
+
+    fn prepare(&mut self, ntot: usize, nwords: usize) {
+        let m = self.dev.len();
+        self.z = vec![0.0; m * ntot];
+        self.w = vec![0.0; m * m];
+        self.key = vec![u64::MAX; nwords];
+        self.col = vec![0.0; ntot];
+        self.jac = vec![0.0; m * m];
+        for v in [
+            &mut self.u,
+            &mut self.v0,
+            &mut self.vs,
+            &mut self.vn,
+            &mut self.is,
+            &mut self.gs,
+            &mut self.ih,
+        ] {
+            *v = vec![0.0; m];
+        }
+    }
+
+    /// `Z` and `W` of factorisation `f` (switching key `key`) unless they are current.
+    fn refresh(
+        &mut self,
+        f: &Factor,
+        key: &[u64],
+        (nu, sn): (usize, &Supernodes),
+        ysc: &mut [f64],
+    ) {
+        if self.z_ok && self.key == key {
+            return;
+        }
+        let ntot = self.col.len();
+        let ng = ntot - 1;
+        let m = self.dev.len();
+        for k in 0..m {
+            self.col.fill(0.0);
+            let (a, b) = (self.dev.a[k] as usize, self.dev.b[k] as usize);
+            if a < ng {
+                self.col[a] -= 1.0;
+            }
+            if b < ng {
+                self.col[b] += 1.0;
+            }
+            sn.fold_rows(&mut self.col);
+            let z = &mut self.z[k * ntot..(k + 1) * ntot];
+            z.fill(0.0);
+            f.solve(&self.col[..nu], ysc, &mut z[..nu]);
+            sn.set_voltages(z);
+        }
+        for j in 0..m {
+            let (a, b) = (self.dev.a[j] as usize, self.dev.b[j] as usize);
+            for k in 0..m {
+                let z = &self.z[k * ntot..(k + 1) * ntot];
+                self.w[j * m + k] = z[a] - z[b];
+            }
+        }
+        self.key.copy_from_slice(key);
+        self.z_ok = true;
+    }
+
+    /// Iterate from the device voltages `guess` to the solution; `x` holds the linear solution
+    /// and becomes the full one; the devices' voltages and currents go to `v_out`, `i_out`.
+    /// Returns the iterations, or the failing device with the iterations and its last change.
+    fn iterate(
+        &mut self,
+        x: &mut [f64],
+        guess: &[f64],
+        (v_out, i_out): (&mut [f64], &mut [f64]),
+    ) -> Result<u32, (usize, u32, f64)> {
+        let m = self.dev.len();
+        let ntot = self.col.len();
+        for j in 0..m {
+            self.v0[j] = x[self.dev.a[j] as usize] - x[self.dev.b[j] as usize];
+            self.vs[j] = guess[j];
+        }
+        let mut worst = (0usize, 0.0f64);
+        for it in 1..=MAX_ITER {
+            for j in 0..m {
+                let (i, g) = self.dev.law[j].eval(self.vs[j]);
+                self.is[j] = i;
+                self.gs[j] = g;
+                let d = g - self.dev.g0[j];
+                for k in 0..m {
+                    self.jac[j * m + k] = -d * self.w[j * m + k];
+                }
+                self.jac[j * m + j] += 1.0;
+                self.u[j] = i - g * self.vs[j] + d * self.v0[j];
+            }
+            if !dense_solve(m, &mut self.jac, &mut self.u) {
+                return Err((worst.0, it, f64::NAN));
+            }
+            let mut conv = true;
+            let mut floor = true;
+            let prev = worst.1;
+            worst = (0, 0.0);
+            for j in 0..m {
+                let mut v = self.v0[j];
+                for k in 0..m {
+                    v += self.w[j * m + k] * self.u[k];
+                }
+                self.vn[j] = v;
+                let vs = self.vs[j];
+                let dv = (v - vs).abs();
+                if !dv.is_finite() {
+                    return Err((j, it, dv));
+                }
+                if dv > worst.1 {
+                    worst = (j, dv);
+                }
+                let ok_v = dv <= RELTOL * v.abs().max(vs.abs()) + VNTOL;
+                // the current of the linearised device against the law at the new iterate
+                let ihat = self.is[j] + self.gs[j] * (v - vs);
+                self.ih[j] = ihat;
+                let (inew, _) = self.dev.law[j].eval(v);
+                let ok_i = (inew - ihat).abs() <= RELTOL * inew.abs().max(ihat.abs()) + ABSTOL;
+                let (vl, limited) = self.dev.law[j].limit(v, vs);
+                conv &= ok_v && ok_i && !limited;
+                let ok_floor = dv <= FLOOR_RELTOL * v.abs().max(vs.abs()) + FLOOR_VNTOL;
+                floor &= ok_floor && ok_i && !limited;
+                self.vs[j] = vl;
+            }
+            // at the rounding floor of an ill-conditioned port system (e.g. an island behind
+            // reverse-biased junctions only): no progress, but within SPICE's own tolerances
+            conv |= floor && it >= 3 && worst.1 >= 0.5 * prev;
+            if conv {
+                for j in 0..m {
+                    // KCL-consistent: the linearised device at the solution
+                    v_out[j] = self.vn[j];
+                    i_out[j] = self.ih[j];
+                }
+                for k in 0..m {
+                    let uk = self.u[k];
+                    let z = &self.z[k * ntot..(k + 1) * ntot];
+                    for (xi, zi) in x.iter_mut().zip(z) {
+                        *xi += zi * uk;
+                    }
+                }
+                return Ok(it);
+            }
+        }
+        Err((worst.0, MAX_ITER, worst.1))
+    }
+}
+
+impl Engine {
+    /// The Newton iteration of the present solve (`next.x` holds the linear solution): devices'
+    /// voltages, currents and absorbed energies into `next`; a failure is recorded in
+    /// `nl.failed` (the step loop reports it).
+    pub(super) fn newton(&mut self, t_cur: f64, t_to: f64) {
+        let f = &self.fact.cache.factors[self.fact.active];
+        let key = &self.fact.active_key;
+        self.nl
+            .refresh(f, key, (self.nu, &self.supernodes), &mut self.ysc);
+        let next = &mut self.next;
+        let r = self.nl.iterate(
+            &mut next.x,
+            &self.cur.nl_v,
+            (&mut next.nl_v[..], &mut next.nl_i[..]),
+        );
+        match r {
+            Ok(it) => {
+                self.stats.newton_iterations += it as u64;
+                self.stats.max_newton_iterations = self.stats.max_newton_iterations.max(it);
+                let h = t_to - t_cur;
+                let cur = &self.cur;
+                for j in 0..next.nl_e.len() {
+                    let p = cur.nl_v[j] * cur.nl_i[j] + next.nl_v[j] * next.nl_i[j];
+                    next.nl_e[j] = cur.nl_e[j] + 0.5 * h * p;
+                }
+            }
+            Err(e) => {
+                if self.nl.failed.is_none() {
+                    self.nl.failed = Some(e);
+                }
+            }
+        }
+    }
+
+    /// The error of a failed Newton iteration at `t`.
+    pub(super) fn newton_error(
+        &self,
+        t: f64,
+        (dev, iterations, dv): (usize, u32, f64),
+    ) -> SimError {
+        SimError::NoConvergence {
+            t,
+            element: self.elem_names[self.nl.dev.owner[dev] as usize].clone(),
+            iterations,
+            dv,
+        }
+    }
+}
