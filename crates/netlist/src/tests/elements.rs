@@ -183,14 +183,20 @@ fn switch_and_diode_models() {
             vf: 0.7
         }
     );
+    // without emt's vf= / roff=: SPICE's law (ngspice's defaults for what is not given)
     assert_eq!(
         *elem(&n, "d2"),
-        ElementKind::Diode {
+        ElementKind::SpiceDiode {
             anode: "b".into(),
             cathode: "0".into(),
-            ron: 1e-3,
-            roff: 1e6,
-            vf: 0.0
+            d: emt_core::SpiceDiode {
+                is: 1e-12,
+                n: 1.0,
+                rs: 0.0,
+                bv: None,
+                ibv: 1e-3,
+                nbv: 1.0
+            }
         }
     );
 }

@@ -257,11 +257,23 @@ fn silent_substitutions_are_errors() {
         has(&e, "`n` must be positive") && has(&e, "`cjo` must be zero"),
         "{e:?}"
     );
-    // Rs = 0 (the SPICE default) is still the 1 mOhm on-resistance
+    // Rs = 0 (the SPICE default) is still the 1 mOhm on-resistance of the two-state diode
+    let l = ok(&format!(
+        "t\n.model dd D(Rs=0 vf=0)\nD1 a b dd\nR2 b 0 1\n{TAIL}"
+    ));
+    assert!(matches!(elem(&l.netlist, "d1"), ElementKind::Diode { ron, .. } if *ron == 1e-3));
+    // and no series resistance of SPICE's diode
     let l = ok(&format!(
         "t\n.model dd D(Rs=0)\nD1 a b dd\nR2 b 0 1\n{TAIL}"
     ));
-    assert!(matches!(elem(&l.netlist, "d1"), ElementKind::Diode { ron, .. } if *ron == 1e-3));
+    assert!(matches!(elem(&l.netlist, "d1"), ElementKind::SpiceDiode { d, .. } if d.rs == 0.0));
+    // a given parameter emt does not model is a warning, never silent
+    let l = ok(&format!(
+        "t\n.model dd D(cjo=10p ikf=1 tt=0)\nD1 a b dd\nR2 b 0 1\n{TAIL}"
+    ));
+    assert!(warned(&l, "`cjo` ignored: junction and diffusion charge"));
+    assert!(warned(&l, "`ikf` ignored: not modelled"));
+    assert!(!warned(&l, "`tt` ignored"));
 }
 
 #[cfg(unix)]

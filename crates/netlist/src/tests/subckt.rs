@@ -177,12 +177,13 @@ fn includes_relative_and_recursive() {
     );
     assert_eq!(
         *elem(&l.netlist, "d1"),
-        ElementKind::Diode {
+        ElementKind::SpiceDiode {
             anode: "b".into(),
             cathode: "0".into(),
-            ron: 3e-3,
-            roff: 1e6,
-            vf: 0.0
+            d: emt_core::SpiceDiode {
+                rs: 3e-3,
+                ..Default::default()
+            }
         }
     );
     let e = errs_files(
