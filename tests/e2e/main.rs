@@ -9,6 +9,7 @@ mod line_study;
 mod lines;
 mod meas;
 mod netlist_if;
+mod nonlinear;
 mod robust;
 mod scan;
 mod sim;

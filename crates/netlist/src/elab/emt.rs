@@ -54,6 +54,7 @@ impl Elab<'_> {
             EmtKind::Igbt => (&["ctrl", "vt", "vh", "ron", "roff", "rd", "vfd"], &[]),
             EmtKind::Vext | EmtKind::Iext => (&["init"], &[]),
             EmtKind::Line => (super::line::LINE_KEYS, &[]),
+            EmtKind::Mov => (&["vref", "iref", "alpha", "table"], &[]),
         };
         let mut ok = true;
         for (k, _) in params {
@@ -102,6 +103,7 @@ impl Elab<'_> {
             EmtKind::Igbt => self.emt_igbt(&a)?,
             EmtKind::Vext | EmtKind::Iext => self.emt_ext(&a, kind)?,
             EmtKind::Line => self.emt_line(&a)?,
+            EmtKind::Mov => self.emt_mov(&a)?,
         };
         ok.then_some(out)
     }

@@ -84,6 +84,9 @@ impl Elab<'_> {
 
     fn add(&mut self, name: String, span: &Span, kind: ElementKind, parts: &[String]) {
         self.out.current_names.insert(name.clone());
+        if matches!(kind, ElementKind::Mov { .. }) {
+            self.out.movs.insert(name.clone());
+        }
         for p in parts {
             self.out.current_names.insert(format!("{name}.{p}"));
         }

@@ -2,6 +2,7 @@
 //! solved by the Newton iteration of the step) with a warning for every given parameter that
 //! would change the result but is not modelled; `.emt mov` surge arresters.
 
+use super::emt::EmtLine;
 use super::{Elab, ElementKind};
 use crate::parse::ModelSyn;
 use std::collections::HashMap;
@@ -74,5 +75,73 @@ impl Elab<'_> {
             return None;
         }
         Some(ElementKind::SpiceDiode { anode, cathode, d })
+    }
+}
+
+impl Elab<'_> {
+    /// `.emt mov NAME n1 n2 vref=V iref=A alpha=Q` or `table=(v1 i1 v2 i2 ...)`.
+    pub(super) fn emt_mov(&mut self, a: &EmtLine) -> Option<ElementKind> {
+        let one = |this: &mut Self, k: &str| -> Option<Option<f64>> {
+            Some(this.emt_nums(a, k, Some(1))?.map(|v| v[0]))
+        };
+        let table = self.emt_nums(a, "table", None)?;
+        let (vref, iref, alpha) = (one(self, "vref")?, one(self, "iref")?, one(self, "alpha")?);
+        let law = match (table, vref, iref, alpha) {
+            (Some(t), None, None, None) => {
+                if t.len() < 4 || t.len() % 2 != 0 {
+                    self.diags.error(
+                        a.sp,
+                        format!(
+                            "`.emt mov {}`: `table=` needs pairs `v i`, two or more",
+                            a.name
+                        ),
+                    );
+                    return None;
+                }
+                let pts: Vec<(f64, f64)> = t.chunks(2).map(|c| (c[0], c[1])).collect();
+                let ok = pts.iter().enumerate().all(|(k, &(v, i))| {
+                    v > 0.0 && i > 0.0 && (k == 0 || (v > pts[k - 1].0 && i > pts[k - 1].1))
+                });
+                if !ok {
+                    self.diags.error(
+                        a.sp,
+                        format!(
+                            "`.emt mov {}`: the table's voltages and currents must be positive and increasing",
+                            a.name
+                        ),
+                    );
+                    return None;
+                }
+                emt_core::ArresterLaw::Table(pts)
+            }
+            (None, Some(vref), Some(iref), Some(alpha)) => {
+                if !(vref > 0.0 && iref > 0.0 && alpha > 0.0) {
+                    self.diags.error(
+                        a.sp,
+                        format!(
+                            "`.emt mov {}`: vref, iref and alpha must be positive",
+                            a.name
+                        ),
+                    );
+                    return None;
+                }
+                emt_core::ArresterLaw::Power { vref, iref, alpha }
+            }
+            _ => {
+                self.diags.error(
+                    a.sp,
+                    format!(
+                        "`.emt mov {}` needs either vref=, iref= and alpha= or table=(v1 i1 v2 i2 ...)",
+                        a.name
+                    ),
+                );
+                return None;
+            }
+        };
+        Some(ElementKind::Mov {
+            a: a.nodes[0].clone(),
+            b: a.nodes[1].clone(),
+            law,
+        })
     }
 }

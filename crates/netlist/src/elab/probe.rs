@@ -18,6 +18,13 @@ impl Netlist {
                 }
                 Ok(())
             }
+            ProbeWhat::E(e) => {
+                if self.movs.contains(e) {
+                    Ok(())
+                } else {
+                    Err(ProbeError::UnknownElement { element: e.clone() })
+                }
+            }
             ProbeWhat::I(e) => {
                 if self.current_names.contains(e) {
                     Ok(())

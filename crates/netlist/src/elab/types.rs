@@ -369,6 +369,8 @@ pub struct Netlist {
     pub nodes: HashSet<String>,
     /// Names that `i(...)` accepts: elements and their parts (`vs.a`, `t1.1`).
     pub current_names: HashSet<String>,
+    /// Names that `e(...)` accepts: the surge arresters.
+    pub movs: HashSet<String>,
     /// The `.meas tran` measurements in netlist order.
     pub meas: Vec<super::meas::Meas>,
 }

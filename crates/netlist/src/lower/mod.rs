@@ -125,6 +125,10 @@ impl Built {
                 };
                 Ok(Probe::Voltage(a, b))
             }
+            ProbeWhat::E(e) => match self.currents.get(e) {
+                Some(&(id, _)) => Ok(Probe::Energy(id)),
+                None => Err(ProbeError::UnknownElement { element: e.clone() }),
+            },
             ProbeWhat::I(e) => match self.currents.get(e) {
                 Some(&(id, None)) => Ok(Probe::Current(id)),
                 Some(&(id, Some(0))) => Ok(Probe::Current(id)),

@@ -16,6 +16,7 @@ impl EmtKind {
             "vext" => EmtKind::Vext,
             "iext" => EmtKind::Iext,
             "line" => EmtKind::Line,
+            "mov" => EmtKind::Mov,
             _ => return None,
         })
     }
@@ -28,9 +29,12 @@ impl EmtKind {
             EmtKind::Xfmr3 => &[6],
             // 1 to 12 conductors at each end
             EmtKind::Line => &[2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24],
-            EmtKind::Breaker | EmtKind::Switch | EmtKind::Igbt | EmtKind::Vext | EmtKind::Iext => {
-                &[2]
-            }
+            EmtKind::Breaker
+            | EmtKind::Switch
+            | EmtKind::Igbt
+            | EmtKind::Vext
+            | EmtKind::Iext
+            | EmtKind::Mov => &[2],
         }
     }
 }
@@ -41,12 +45,12 @@ impl Parser<'_> {
         let Some(kt) = toks.get(1) else {
             self.diags.error(
                 &line.span,
-                "`.emt` needs an element kind (vsrc3, xfmr, xfmr3, breaker, switch, igbt, vext, iext, line)",
+                "`.emt` needs an element kind (vsrc3, xfmr, xfmr3, breaker, switch, igbt, vext, iext, line, mov)",
             );
             return None;
         };
         let Some(kind) = EmtKind::from_name(&kt.lower()) else {
-            self.diags.error(&kt.span, format!("unknown `.emt` element kind `{}` (vsrc3, xfmr, xfmr3, breaker, switch, igbt, vext, iext, line)", kt.text));
+            self.diags.error(&kt.span, format!("unknown `.emt` element kind `{}` (vsrc3, xfmr, xfmr3, breaker, switch, igbt, vext, iext, line, mov)", kt.text));
             return None;
         };
         let Some(nt) = toks.get(2).filter(|t| t.kind == TokKind::Word) else {

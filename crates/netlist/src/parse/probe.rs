@@ -10,6 +10,8 @@ pub enum ProbeWhat {
     V(String, Option<String>),
     /// `i(name)`.
     I(String),
+    /// `e(name)`: the energy absorbed by a surge arrester, J.
+    E(String),
 }
 
 /// Parse a probe expression `v(a)`, `v(a,b)`, `i(x)` (case-insensitive; whitespace allowed).
@@ -38,6 +40,7 @@ pub fn parse_probe(s: &str) -> Result<ProbeWhat, ProbeError> {
         ("v", 1) => Ok(ProbeWhat::V(args[0].into(), None)),
         ("v", 2) => Ok(ProbeWhat::V(args[0].into(), Some(args[1].into()))),
         ("i", 1) => Ok(ProbeWhat::I(args[0].into())),
+        ("e", 1) => Ok(ProbeWhat::E(args[0].into())),
         _ => Err(bad()),
     }
 }

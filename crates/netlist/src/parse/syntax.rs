@@ -69,6 +69,8 @@ pub(crate) enum EmtKind {
     Iext,
     /// `.emt line`
     Line,
+    /// `.emt mov` (surge arrester)
+    Mov,
 }
 
 /// The element kinds as written.

@@ -1,0 +1,117 @@
+//! SPICE diodes through the Newton iteration (issue 18) against ngspice: the netlists in
+//! `netlists/nonlinear/` (a half-wave rectifier with an RC load, a clipper of two back-to-back
+//! zeners with BV = 10 V, a bridge rectifier with a capacitor filter) run unchanged in
+//! `ngspice -b` and in `emt sim`; every recorded signal must agree within 1 % RMS (the RMS of the
+//! difference over the RMS of ngspice's waveform, on emt's time grid), the issue's target.
+
+use crate::xval::{rms_error, run_both_in};
+
+const RMS_TOL: f64 = 1e-2;
+
+fn compare(netlist: &str, ng_file: &str) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let (ngt, et) = run_both_in("nonlinear", ng_file, netlist, ng_file);
+    assert_eq!(ngt.names, et.names, "the same signals in the same order");
+    let mut failures = Vec::new();
+    for k in 1..et.names.len() {
+        let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
+        eprintln!(
+            "  {netlist} {:<10} RMS difference {:.3e} % of ngspice's RMS",
+            et.names[k],
+            100.0 * err
+        );
+        if err.is_nan() || err > RMS_TOL {
+            failures.push(format!("{}: {:.4} % RMS", et.names[k], 100.0 * err));
+        }
+    }
+    assert!(failures.is_empty(), "{netlist}: {}", failures.join(", "));
+    (et.cols[0].clone(), et.cols[1..].to_vec())
+}
+
+#[test]
+fn spice_diode_half_wave_rectifier_matches_ngspice() {
+    let (_, cols) = compare("halfwave.cir", "nl_half.txt");
+    // a real forward drop: the capacitor charges to below the 10 V peak by the diode's drop
+    let peak = cols[0].iter().fold(0.0f64, |m, &v| m.max(v));
+    assert!(peak > 8.5 && peak < 9.5, "v(out) peak {peak}");
+}
+
+#[test]
+fn zener_clipper_clips_near_bv_plus_a_forward_drop() {
+    let (_, cols) = compare("zener_clipper.cir", "nl_zener.txt");
+    let (lo, hi) = cols[0]
+        .iter()
+        .fold((0.0f64, 0.0f64), |(l, h), &v| (l.min(v), h.max(v)));
+    assert!(
+        hi > 10.5 && hi < 11.0 && lo < -10.5 && lo > -11.0,
+        "{lo} .. {hi}"
+    );
+}
+
+#[test]
+fn spice_diode_bridge_with_capacitor_matches_ngspice() {
+    compare("bridge.cir", "nl_bridge.txt");
+}
+
+#[test]
+fn arrester_clamps_a_capacitor_bank_like_ngspice_with_a_b_source() {
+    // emt runs `.emt mov` (arrester_bank.cir); ngspice the same law as a B current source
+    // (arrester_bank_ng.cir): 0.5 % RMS and the peaks within 0.3 % (the issue's targets), the
+    // absorbed energy e(m1) against ngspice's v i integrated by the trapezoidal rule on its grid
+    use crate::util::{emt, repo_root, require_tool, run, scratch};
+    use crate::xval::read_table;
+    require_tool("ngspice", "install ngspice 39");
+    let dir = scratch("nonlinear_mov");
+    let folder = repo_root().join("netlists").join("nonlinear");
+    let mut ng = std::process::Command::new("ngspice");
+    ng.arg("-b")
+        .arg(folder.join("arrester_bank_ng.cir"))
+        .current_dir(&dir);
+    let out = run(ng);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let csv = dir.join("emt.csv");
+    let mut c = emt();
+    c.arg("sim")
+        .arg(folder.join("arrester_bank.cir"))
+        .arg("-o")
+        .arg(&csv);
+    let out = run(c);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (ngt, et) = (
+        read_table(&dir.join("nl_mov.txt"), false),
+        read_table(&csv, true),
+    );
+    assert_eq!(et.names, ["time", "v(b)", "i(m1)", "e(m1)"]);
+    let peak = |x: &[f64]| x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for k in 1..=2 {
+        let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
+        let (pe, pn) = (peak(&et.cols[k]), peak(&ngt.cols[k]));
+        eprintln!(
+            "  {}: RMS difference {:.3e} %, peak {pe} (ngspice {pn})",
+            et.names[k],
+            100.0 * err
+        );
+        assert!(err <= 0.5e-2, "{}: {:.4} % RMS", et.names[k], 100.0 * err);
+        assert!(
+            (pe - pn).abs() <= 3e-3 * pn,
+            "{}: peak {pe} vs {pn}",
+            et.names[k]
+        );
+    }
+    // the arrester conducts: its peak current is far above iref = 1 A
+    assert!(peak(&et.cols[2]) > 50.0);
+    let (t, v, i) = (&ngt.cols[0], &ngt.cols[1], &ngt.cols[2]);
+    let e_ng: f64 = (1..t.len())
+        .map(|k| 0.5 * (v[k] * i[k] + v[k - 1] * i[k - 1]) * (t[k] - t[k - 1]))
+        .sum();
+    let e_emt = *et.cols[3].last().expect("rows");
+    eprintln!("  absorbed energy: emt {e_emt} J, ngspice {e_ng} J");
+    assert!((e_emt - e_ng).abs() <= 3e-3 * e_ng, "{e_emt} vs {e_ng}");
+}
