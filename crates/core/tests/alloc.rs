@@ -144,4 +144,53 @@ fn step_loop_does_not_allocate() {
         "new states after warm-up"
     );
     assert_eq!(n1 - n0, 0, "the step loop allocated");
+    nonlinear_step_loop_does_not_allocate();
+}
+
+/// The Newton path: a SPICE-diode bridge with a capacitor and a surge arrester on the DC side.
+fn nonlinear_step_loop_does_not_allocate() {
+    let g = NodeId::GROUND;
+    let mut c = Circuit::new();
+    let (s, a, p, n) = (c.node("s"), c.node("a"), c.node("p"), c.node("n"));
+    let sine = Waveform::Sin {
+        vo: 0.0,
+        va: 40.0,
+        freq: 50.0,
+        td: 0.0,
+        theta: 0.0,
+        phase_deg: 0.0,
+    };
+    c.add_voltage_source("V1", s, g, sine).unwrap();
+    c.add_resistor("RS", s, a, 1.0).unwrap();
+    let d = SpiceDiode {
+        is: 1e-9,
+        n: 1.9,
+        rs: 0.02,
+        ..Default::default()
+    };
+    for (k, (x, y)) in [(a, p), (n, a), (g, p), (n, g)].into_iter().enumerate() {
+        c.add_spice_diode(&format!("D{k}"), x, y, d).unwrap();
+    }
+    c.add_capacitor("CL", p, n, 220e-6, None).unwrap();
+    c.add_resistor("RL", p, n, 500.0).unwrap();
+    let law = ArresterLaw::Power {
+        vref: 30.0,
+        iref: 1.0,
+        alpha: 25.0,
+    };
+    let m = c.add_arrester("M1", (p, n), law).unwrap();
+    let mut sim = Simulation::new(c, SimOptions::new(5e-6)).unwrap();
+    sim.add_probe(Probe::Voltage(p, n)).unwrap();
+    sim.add_probe(Probe::Energy(m)).unwrap();
+    sim.run(0.02, &mut [], &mut NullSink).unwrap();
+    let n0 = count();
+    let st = sim.run(0.06, &mut [], &mut NullSink).unwrap();
+    let n1 = count();
+    println!(
+        "allocations during 8000 steps with {} Newton iterations: {}",
+        st.newton_iterations,
+        n1 - n0
+    );
+    assert!(st.newton_iterations > 8000);
+    assert_eq!(n1 - n0, 0, "the Newton step loop allocated");
 }
