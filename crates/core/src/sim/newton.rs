@@ -240,11 +240,9 @@ impl Newton {
             // reverse-biased junctions only): no progress, but within SPICE's own tolerances
             conv |= floor && it >= 3 && worst.1 >= 0.5 * prev;
             if conv {
-                for j in 0..m {
-                    // KCL-consistent: the linearised device at the solution
-                    v_out[j] = self.vn[j];
-                    i_out[j] = self.ih[j];
-                }
+                // KCL-consistent: the linearised device at the solution
+                v_out.copy_from_slice(&self.vn);
+                i_out.copy_from_slice(&self.ih);
                 for k in 0..m {
                     let uk = self.u[k];
                     let z = &self.z[k * ntot..(k + 1) * ntot];

@@ -79,7 +79,7 @@ impl Elab<'_> {
 }
 
 impl Elab<'_> {
-    /// `.emt mov NAME n1 n2 vref=V iref=A alpha=Q` or `table=(v1 i1 v2 i2 ...)`.
+    /// `.emt mov NAME n1 n2 vref=V iref=A alpha=Q` or `table=v1,i1,v2,i2,...`.
     pub(super) fn emt_mov(&mut self, a: &EmtLine) -> Option<ElementKind> {
         let one = |this: &mut Self, k: &str| -> Option<Option<f64>> {
             Some(this.emt_nums(a, k, Some(1))?.map(|v| v[0]))
@@ -131,7 +131,7 @@ impl Elab<'_> {
                 self.diags.error(
                     a.sp,
                     format!(
-                        "`.emt mov {}` needs either vref=, iref= and alpha= or table=(v1 i1 v2 i2 ...)",
+                        "`.emt mov {}` needs either vref=, iref= and alpha= or table=v1,i1,v2,i2,...",
                         a.name
                     ),
                 );
