@@ -188,6 +188,11 @@ pub(super) fn matrix(c: &Circuit, lay: &Layout, w: f64, closed: &[bool]) -> faer
                 s.resistor(*a, *b, if on(ei) { m.ron } else { m.roff });
             }
             ElementKind::Diode { anode, cathode, m } => s.resistor(*anode, *cathode, m.roff),
+            // a nonlinear device: its small-signal conductance at zero voltage
+            ElementKind::Nonlinear { a, b, dev } => {
+                let g = crate::elements::nonlinear::Law::new(dev).0.eval(0.0).1;
+                s.admittance(*a, *b, C::new(g, 0.0));
+            }
             ElementKind::IgbtDiode {
                 collector,
                 emitter,

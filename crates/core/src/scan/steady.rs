@@ -113,6 +113,13 @@ impl SteadyState {
                         inj.push((ei, f, x));
                     }
                 }
+                ElementKind::Nonlinear { .. } => {
+                    return Err(refuse(
+                        c,
+                        ei,
+                        "a nonlinear device (SPICE diode, arrester) has no phasor steady state; start from rest",
+                    ))
+                }
                 _ => {}
             }
         }

@@ -7,6 +7,7 @@ pub(crate) mod compile;
 mod control_io;
 pub(crate) mod dense;
 pub(crate) mod init;
+mod newton;
 mod probes;
 mod profile;
 mod state;
@@ -76,6 +77,8 @@ pub(crate) struct Engine {
     switches: Switches,
     /// Distributed-parameter lines.
     lines: Lines,
+    /// Nonlinear devices and their Newton iteration.
+    nl: newton::Newton,
     /// The incidence of the history currents on the solved rows.
     inc: Incidence,
     /// The matrix pattern, values and factorisation cache.

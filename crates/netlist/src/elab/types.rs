@@ -181,6 +181,24 @@ pub enum ElementKind {
         /// Forward voltage, V.
         vf: f64,
     },
+    /// Diode with SPICE's static law (a `.model D` without `vf=`/`roff=`).
+    SpiceDiode {
+        /// Anode.
+        anode: String,
+        /// Cathode.
+        cathode: String,
+        /// The law.
+        d: emt_core::SpiceDiode,
+    },
+    /// Surge arrester (`.emt mov`).
+    Mov {
+        /// Terminal 1.
+        a: String,
+        /// Terminal 2.
+        b: String,
+        /// The V-I law.
+        law: emt_core::ArresterLaw,
+    },
     /// Three-phase source.
     Vsrc3 {
         /// Phase nodes a, b, c.
@@ -351,6 +369,8 @@ pub struct Netlist {
     pub nodes: HashSet<String>,
     /// Names that `i(...)` accepts: elements and their parts (`vs.a`, `t1.1`).
     pub current_names: HashSet<String>,
+    /// Names that `e(...)` accepts: the surge arresters.
+    pub movs: HashSet<String>,
     /// The `.meas tran` measurements in netlist order.
     pub meas: Vec<super::meas::Meas>,
 }
