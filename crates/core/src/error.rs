@@ -14,6 +14,15 @@ pub enum CoreError {
         /// The offending value.
         value: f64,
     },
+    /// A saturable inductor's flux-current curve is unusable (too few points, not monotone, a zero
+    /// slope, not through the origin, not finite, too many points).
+    #[error("element `{element}`: flux-current curve: {reason}")]
+    SaturationCurve {
+        /// Element name.
+        element: String,
+        /// What is wrong with the curve.
+        reason: String,
+    },
     /// Two elements with the same name.
     #[error("duplicate element name `{name}`")]
     DuplicateName {

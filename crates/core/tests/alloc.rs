@@ -1,5 +1,6 @@
 //! The step loop allocates nothing: a counting global allocator (dhat, testing mode) around a switching run (H-bridge of
-//! IGBT/diode pairs with PWM from a controller, a diode rectifier, a transformer) after warm-up.
+//! IGBT/diode pairs with PWM from a controller, a diode rectifier, a transformer, a saturable inductor)
+//! after warm-up.
 
 use emt_core::*;
 use std::f64::consts::PI;
@@ -96,6 +97,11 @@ fn step_loop_does_not_allocate() {
     c.add_diode("D1", l, k, dm).unwrap();
     c.add_capacitor("CF", k, g, 1e-3, None).unwrap();
     c.add_resistor("RD", k, g, 20.0).unwrap();
+    // a saturable inductor on the secondary through a resistor, passing its knee every half cycle
+    let q = c.node("q");
+    c.add_resistor("RQ", l, q, 2.0).unwrap();
+    let knee = [(0.5, 0.4), (5.0, 0.5), (50.0, 0.6)];
+    c.add_saturable_inductor("LQ", q, g, &knee, 0.0).unwrap();
     // a floating source (a supernode: k carries kf at 12 V), its current recovered by KCL when probed
     let kf = c.node("kf");
     let vf = c

@@ -126,6 +126,15 @@ pub enum ElementKind {
         refs: [NodeId; 2],
         model: LineModel,
     },
+    /// Saturable inductor a->b: the flux-current curve `curve` (checked, origin first; points
+    /// `(current A, flux linkage Wb-turns)` for `i >= 0`, odd-symmetric, last slope continued) and
+    /// the initial flux linkage `phi0` (Wb-turns; the initial current is the curve's there).
+    SaturableInductor {
+        a: NodeId,
+        b: NodeId,
+        curve: Vec<(f64, f64)>,
+        phi0: f64,
+    },
 }
 
 impl ElementKind {
@@ -135,6 +144,7 @@ impl ElementKind {
         match self {
             Self::Resistor { a, b, .. }
             | Self::Inductor { a, b, .. }
+            | Self::SaturableInductor { a, b, .. }
             | Self::Capacitor { a, b, .. }
             | Self::VoltageSource { pos: a, neg: b, .. }
             | Self::CurrentSource { pos: a, neg: b, .. }
@@ -390,6 +400,25 @@ impl Circuit {
                 ic: ic_amp,
             },
         )
+    }
+
+    /// Saturable inductor between `a` and `b`: the flux-current curve `points` (`(current A, flux
+    /// linkage Wb-turns)` for `i >= 0`, the origin given or implied; odd-symmetric, the last slope
+    /// continued) and the initial flux linkage `phi0` (Wb-turns). A curve with fewer than two
+    /// points, not monotone or with a zero slope is a [`CoreError::SaturationCurve`].
+    pub fn add_saturable_inductor(
+        &mut self,
+        name: &str,
+        a: NodeId,
+        b: NodeId,
+        points: &[(f64, f64)],
+        phi0: f64,
+    ) -> Result<ElementId, CoreError> {
+        self.check_node(a)?;
+        self.check_node(b)?;
+        let curve = crate::elements::saturable::check_curve(name, points)?;
+        check_finite(name, "initial flux linkage phi0", phi0)?;
+        self.push(name, ElementKind::SaturableInductor { a, b, curve, phi0 })
     }
 
     /// Capacitor of `farad` F; `ic_volt` is the initial voltage v(a)-v(b) (V), zero if `None`.

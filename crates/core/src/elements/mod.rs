@@ -6,6 +6,7 @@ pub(crate) mod branch;
 pub(crate) mod capacitor;
 pub(crate) mod coupled;
 pub(crate) mod line;
+pub(crate) mod saturable;
 pub(crate) mod source;
 pub(crate) mod supernode;
 pub(crate) mod switch;
@@ -41,6 +42,8 @@ pub(crate) enum Cur {
     /// Port `k` of the lines ([`line::Lines`]): the current into the line at a conductor, out at
     /// its end's reference.
     Line(u32),
+    /// Saturable inductor `k` of [`saturable::Saturables`].
+    Sat(u32),
 }
 
 /// What an element of the circuit compiled to (for probes, controllers and error messages).

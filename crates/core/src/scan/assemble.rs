@@ -21,7 +21,9 @@ pub(super) struct Layout {
 /// How many branch-current unknowns element `k` adds.
 fn branches(k: &ElementKind) -> usize {
     match k {
-        ElementKind::Inductor { .. } | ElementKind::VoltageSource { .. } => 1,
+        ElementKind::Inductor { .. }
+        | ElementKind::SaturableInductor { .. }
+        | ElementKind::VoltageSource { .. } => 1,
         ElementKind::Controlled {
             by: Controlled::Vcvs { .. } | Controlled::Ccvs { .. },
             ..
@@ -143,6 +145,13 @@ pub(super) fn matrix(c: &Circuit, lay: &Layout, w: f64) -> faer::Mat<C> {
             ElementKind::Inductor { a, b, henry, .. } => {
                 s.branch(k, *a, *b);
                 s.y[(k, k)] -= jw * *henry;
+            }
+            // a saturable inductor at the incremental inductance of its initial segment
+            ElementKind::SaturableInductor { a, b, curve, phi0 } => {
+                let seg = crate::elements::saturable::segments(curve);
+                let (k0, _) = crate::elements::saturable::at_flux(&seg, *phi0);
+                s.branch(k, *a, *b);
+                s.y[(k, k)] -= jw * seg[k0].l;
             }
             ElementKind::Coupling { l1, l2, k: kc } => {
                 let (k1, k2) = (lay.first[l1.index()], lay.first[l2.index()]);

@@ -88,6 +88,8 @@ pub enum Probe {
     LineCurrent(ElementId, usize),
     /// 1 if the switch / diode / IGBT pair conducts, else 0.
     SwitchState(ElementId),
+    /// Flux linkage of a saturable inductor, Wb-turns (V s): the curve's flux at its current.
+    Flux(ElementId),
 }
 
 /// Run statistics (cumulative over all `run` calls).
@@ -207,6 +209,16 @@ impl Simulation {
                     _ => Err(CoreError::WrongElement {
                         element: el.name.clone(),
                         reason: format!("no terminal {} of a line", k + 1),
+                    }),
+                }
+            }
+            Probe::Flux(e) => {
+                let el = element(e)?;
+                match &el.kind {
+                    ElementKind::SaturableInductor { .. } => Ok(()),
+                    _ => Err(CoreError::WrongElement {
+                        element: el.name.clone(),
+                        reason: "a flux probe needs a saturable inductor".into(),
                     }),
                 }
             }
@@ -355,7 +367,7 @@ impl Simulation {
                 name: element(e),
                 winding: k + 1,
             },
-            Probe::LineCurrent(e, _) => Location::Element { name: element(e) },
+            Probe::LineCurrent(e, _) | Probe::Flux(e) => Location::Element { name: element(e) },
         };
         SimError::NonFinite {
             t: self.eng.t,

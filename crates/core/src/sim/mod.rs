@@ -19,6 +19,7 @@ use crate::elements::branch::{Derived, RlBranches};
 use crate::elements::capacitor::Capacitors;
 use crate::elements::coupled::CoupledGroups;
 use crate::elements::line::Lines;
+use crate::elements::saturable::Saturables;
 use crate::elements::source::{CurrentSource, KnownNodes, MnaBranch, Sources};
 use crate::elements::supernode::Supernodes;
 use crate::elements::switch::Switches;
@@ -75,6 +76,8 @@ pub(crate) struct Engine {
     switches: Switches,
     /// Distributed-parameter lines.
     lines: Lines,
+    /// Saturable inductors.
+    sat: Saturables,
     /// The incidence of the history currents on the solved rows.
     inc: Incidence,
     /// The matrix pattern, values and factorisation cache.

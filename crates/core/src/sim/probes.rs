@@ -121,6 +121,7 @@ impl Engine {
             Cur::Isrc { src } => self.sources.val[src as usize],
             Cur::Sw(k) => self.switches.current(x, k as usize),
             Cur::Line(k) => self.lines.current(k as usize, &self.cur.ln_i),
+            Cur::Sat(k) => self.cur.sat_i[k as usize],
         }
     }
 
@@ -211,6 +212,13 @@ impl Engine {
             Probe::Current(e) => self.element_current(e, 0),
             Probe::WindingCurrent(e, k) | Probe::LineCurrent(e, k) => self.element_current(e, k),
             Probe::SwitchState(e) => f64::from(u8::from(self.switch_state(e))),
+            Probe::Flux(e) => match self.elem.get(e.index()) {
+                Some(ElemRef::Cur(Cur::Sat(k))) => {
+                    let k = *k as usize;
+                    self.sat.flux(k, self.cur.sat_i[k])
+                }
+                _ => f64::NAN,
+            },
         }
     }
 }

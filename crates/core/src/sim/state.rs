@@ -16,6 +16,10 @@ pub(crate) struct State {
     pub grp_i: Vec<f64>,
     /// Line modal end currents, A (mode `k`, end `e` at `2 k + e`; see `elements::line`).
     pub ln_i: Vec<f64>,
+    /// Saturable-inductor currents, A.
+    pub sat_i: Vec<f64>,
+    /// Saturable-inductor voltages, V.
+    pub sat_v: Vec<f64>,
     /// History currents of this state for the next trapezoidal step (R-L branches, then capacitors,
     /// then coupled groups; see `Engine::solve`), valid when `ih_ok`: the update phase that makes a
     /// state computes them while its branch voltages are at hand, so the next step only reads them.
@@ -40,6 +44,8 @@ impl State {
         l(&mut self.cap_v, &a.cap_v, &b.cap_v, f);
         l(&mut self.grp_i, &a.grp_i, &b.grp_i, f);
         l(&mut self.ln_i, &a.ln_i, &b.ln_i, f);
+        l(&mut self.sat_i, &a.sat_i, &b.sat_i, f);
+        l(&mut self.sat_v, &a.sat_v, &b.sat_v, f);
         self.ih_ok = false;
     }
 }

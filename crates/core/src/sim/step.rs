@@ -57,6 +57,10 @@ impl Engine {
         let val = &self.sources.val;
         inject_current_sources(&self.isrc, val, inj);
         self.switches.inject_vf(inj);
+        if !self.sat.is_empty() {
+            let iv = (&self.cur.sat_i[..], &self.cur.sat_v[..]);
+            self.sat.inject(iv, trap, inj);
+        }
         inject_mna_sources(&self.mna, val, inj);
         if !self.lines.is_empty() {
             let at = At {
@@ -101,6 +105,11 @@ impl Engine {
         self.groups
             .update(xn, &ih[ih_grp0..], &mut next.grp_i, grp_ih);
         self.lines.update(xn, &mut next.ln_i);
+        if !self.sat.is_empty() {
+            let iv = (&self.cur.sat_i[..], &self.cur.sat_v[..]);
+            let out = (&mut next.sat_i[..], &mut next.sat_v[..]);
+            self.sat.update(xn, iv, trap, out);
+        }
         next.ih_ok = true;
         self.prof.lap(PH_UPDATE);
     }
@@ -117,7 +126,8 @@ impl Engine {
         }
         let mut t_cur = self.t;
         let mut resolves = 0u32;
-        let mut last_dev = usize::MAX;
+        // the element of the last device (switch or saturable inductor) that changed state
+        let mut last_elem = usize::MAX;
         loop {
             let (h, method) = if self.damp_left > 0 {
                 (dt * 0.5, Method::BeHalf)
@@ -133,22 +143,30 @@ impl Engine {
                 if on_grid { Some(self.step + 1) } else { None },
                 method,
             );
-            let amin = if self.switches.is_empty() {
+            let mut amin = if self.switches.is_empty() {
                 f64::INFINITY
             } else {
                 let xs = (&self.cur.x[..], &self.next.x[..]);
                 self.switches
                     .find_events(xs, t_cur, h, self.opts.interpolation)
             };
+            if !self.sat.is_empty() {
+                let is = (&self.cur.sat_i[..], &self.next.sat_i[..]);
+                amin = amin.min(self.sat.find_events(is, self.opts.interpolation));
+            }
             let t_ev = t_cur + amin * h;
             if amin <= 1.0 && t_ev <= target + eps {
                 resolves += 1;
                 self.stats.resolves += 1;
                 if resolves > self.opts.max_resolves {
-                    let dev = if last_dev == usize::MAX { 0 } else { last_dev };
+                    let e = if last_elem == usize::MAX {
+                        self.switches.owner.first().copied().unwrap_or(0) as usize
+                    } else {
+                        last_elem
+                    };
                     return Err(SimError::Chatter {
                         t: t_ev,
-                        element: self.elem_names[self.switches.owner[dev] as usize].clone(),
+                        element: self.elem_names[e].clone(),
                         count: resolves,
                     });
                 }
@@ -165,14 +183,24 @@ impl Engine {
                 }
                 let (changed, dev) = self.switches.apply_events(tol);
                 if dev != usize::MAX {
-                    last_dev = dev;
+                    last_elem = self.switches.owner[dev] as usize;
                 }
-                if changed {
+                // a segment change of a saturable inductor: a new conductance, no damping (its
+                // current and voltage stay continuous)
+                let (seg_changed, sat_elem) = if self.sat.is_empty() {
+                    (false, usize::MAX)
+                } else {
+                    self.sat.apply_events(tol)
+                };
+                if sat_elem != usize::MAX {
+                    last_elem = sat_elem;
+                }
+                if changed || seg_changed {
                     self.ensure_factor().map_err(|e| e.at(t_cur))?;
-                    if self.opts.damping == Damping::Cda {
+                    if changed && self.opts.damping == Damping::Cda {
                         self.damp_left = 2;
                     }
-                } else if amin <= 1e-12 && !changed {
+                } else if amin <= 1e-12 {
                     // a non-switching event (e.g. arming); avoid an endless loop
                     continue;
                 }
@@ -222,6 +250,7 @@ impl Engine {
             && all_finite(&self.cur.grp_i)
             && all_finite(&self.cur.cap_i)
             && all_finite(&self.cur.ln_i)
+            && all_finite(&self.cur.sat_i)
         {
             return Ok(());
         }
@@ -236,11 +265,13 @@ impl Engine {
             // the line whose modes hold the first non-finite modal current
             let i3 = (self.cur.ln_i.iter().position(|v| !v.is_finite()))
                 .map(|me| self.lines.mode_line(me / 2));
+            let i4 = self.cur.sat_i.iter().position(|v| !v.is_finite());
             self.elem
                 .iter()
                 .position(|e| {
                     matches!(e, ElemRef::Cur(Cur::Rl(k)) if Some(*k as usize) == i)
                         || matches!(e, ElemRef::Cur(Cur::Grp(k)) if Some(*k as usize) == i2)
+                        || matches!(e, ElemRef::Cur(Cur::Sat(k)) if Some(*k as usize) == i4)
                         || matches!(e, ElemRef::Group { grp_off, m }
                             if i2.is_some_and(|p| (*grp_off as usize..(grp_off + m) as usize).contains(&p)))
                         || matches!(e, ElemRef::Line { port0, .. }

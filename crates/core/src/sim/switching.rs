@@ -26,6 +26,9 @@ pub(crate) struct Factorisation {
     pub active: usize,
     /// The key of the active factorisation.
     pub active_key: Vec<u64>,
+    /// The present switching state's key: the switches' words, then one word per saturable
+    /// inductor (its segment); made by `ensure_factor`.
+    pub key: Vec<u64>,
 }
 
 impl Factorisation {
@@ -45,6 +48,7 @@ impl Factorisation {
             cache: FactorCache::new(cache_size),
             active: usize::MAX,
             active_key: vec![u64::MAX; nwords],
+            key: vec![0; nwords],
         }
     }
 
@@ -73,18 +77,22 @@ impl Engine {
         if 4 * f.solve_cost() < 3 * cur {
             fa.pattern = alt;
             fa.cache = FactorCache::new(self.opts.cache_size);
-            fa.active = fa.cache.insert(&self.switches.key, f);
+            fa.active = fa.cache.insert(&fa.key, f);
         }
     }
 
     /// Make the factorisation of the current switching state active (cache lookup or new factorisation).
     pub(super) fn ensure_factor(&mut self) -> Result<(), StepErr> {
-        if self.switches.key == self.fact.active_key {
+        let fa = &mut self.fact;
+        let nsw = self.switches.key.len();
+        fa.key[..nsw].copy_from_slice(&self.switches.key);
+        self.sat.write_key(&mut fa.key[nsw..]);
+        if fa.key == fa.active_key {
             return Ok(());
         }
-        if let Some(i) = self.fact.cache.get(&self.switches.key) {
-            self.fact.active = i;
-            self.fact.active_key.copy_from_slice(&self.switches.key);
+        if let Some(i) = fa.cache.get(&fa.key) {
+            fa.active = i;
+            fa.active_key.copy_from_slice(&fa.key);
             self.stats.cache_hits += 1;
             return Ok(());
         }
@@ -113,6 +121,7 @@ impl Engine {
                 uf.union(sw.a[k] as usize, sw.b[k] as usize);
             }
         }
+        // (the saturable inductors always conduct: their edges are in `edges`)
         // known nodes are tied to ground through their sources
         for k in &self.known.list {
             uf.union(k.node as usize, self.ng);
@@ -132,10 +141,11 @@ impl Engine {
         let fa = &mut self.fact;
         fa.vals.copy_from_slice(&fa.base_vals);
         self.switches.stamp_values(&mut fa.vals);
+        self.sat.stamp_values(&mut fa.vals);
         let f = Factor::new(&fa.pattern, &fa.vals)
             .map_err(|FactorError::Singular(i)| StepErr::Singular(vec![self.names[i].clone()]))?;
-        fa.active = fa.cache.insert(&self.switches.key, f);
-        fa.active_key.copy_from_slice(&self.switches.key);
+        fa.active = fa.cache.insert(&fa.key, f);
+        fa.active_key.copy_from_slice(&fa.key);
         self.stats.factorisations += 1;
         Ok(())
     }

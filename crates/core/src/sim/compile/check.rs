@@ -4,6 +4,7 @@
 
 use crate::elements::branch::RlBranches;
 use crate::elements::capacitor::Capacitors;
+use crate::elements::saturable::Saturables;
 use crate::elements::switch::Switches;
 use crate::elements::{Cur, ElemRef};
 use crate::CoreError;
@@ -16,6 +17,8 @@ pub(super) struct Families<'a> {
     pub caps: &'a Capacitors,
     /// Switching devices.
     pub switches: &'a Switches,
+    /// Saturable inductors.
+    pub sat: &'a Saturables,
 }
 
 /// `Err((what, value))` unless `v` is finite and (if `nonzero`) not zero.
@@ -43,6 +46,11 @@ fn check_cur(f: &Families<'_>, c: Cur) -> Result<(), (&'static str, f64)> {
             finite("on conductance 1/Ron", f.switches.gon[k], true)?;
             finite("off conductance 1/Roff", f.switches.goff[k], false)
         }
+        Cur::Sat(k) => finite(
+            "companion conductance dt/(2 L) of a segment",
+            f.sat.max_conductance(k as usize),
+            true,
+        ),
         Cur::Grp(_) | Cur::Mna(_) | Cur::Isrc { .. } | Cur::Line(_) => Ok(()),
     }
 }

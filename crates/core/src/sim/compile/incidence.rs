@@ -6,6 +6,7 @@ use crate::elements::branch::RlBranches;
 use crate::elements::capacitor::Capacitors;
 use crate::elements::coupled::CoupledGroups;
 use crate::elements::line::Lines;
+use crate::elements::saturable::Saturables;
 use crate::elements::supernode::Member;
 use crate::elements::switch::Switches;
 use crate::elements::{Cur, ElemRef};
@@ -128,6 +129,8 @@ pub(crate) struct Families<'a> {
     pub switches: &'a Switches,
     /// Lines.
     pub lines: &'a Lines,
+    /// Saturable inductors.
+    pub sat: &'a Saturables,
 }
 
 /// The terminals (MNA indices) of the branch currents of `elem` in element order (`src_nodes`
@@ -151,6 +154,7 @@ pub(crate) fn for_each_terminal(
                     Cur::Mna(_) | Cur::Isrc { .. } => src_nodes(ei),
                     Cur::Sw(k) => (sw.a[k as usize], sw.b[k as usize]),
                     Cur::Line(k) => (f.lines.a[k as usize], f.lines.b[k as usize]),
+                    Cur::Sat(k) => (f.sat.a[k as usize], f.sat.b[k as usize]),
                 };
                 add(a, *cu, 1.0);
                 add(b, *cu, -1.0);

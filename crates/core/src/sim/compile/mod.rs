@@ -18,6 +18,7 @@ use crate::elements::branch::{compile_resistor, Derived, RlBranches};
 use crate::elements::capacitor::Capacitors;
 use crate::elements::coupled::{self, CoupledGroups, GroupSpec, TransformerSpec};
 use crate::elements::line::Lines;
+use crate::elements::saturable::Saturables;
 use crate::elements::source::{
     compile_controlled, compile_mna_source, ControlRef, CurrentSource, KnownNodes, MnaBranch,
     Sources,
@@ -42,6 +43,8 @@ struct Compiled {
     switches: Switches,
     /// Lines.
     lines: Lines,
+    /// Saturable inductors.
+    sat: Saturables,
     /// MNA voltage sources.
     mna: Vec<MnaBranch>,
     /// Current sources.
@@ -99,6 +102,7 @@ fn compile_elements(
         caps: Capacitors::default(),
         switches: Switches::default(),
         lines: Lines::default(),
+        sat: Saturables::default(),
         mna: Vec::new(),
         isrc: Vec::new(),
         specs: Vec::new(),
@@ -227,6 +231,11 @@ fn compile_elements(
                     .collect();
                 f.lines
                     .compile(st, (&e.name, model), &ports, |i| num.solved_row(i), dt)?
+            }
+            ElementKind::SaturableInductor { a, b, curve, phi0 } => {
+                let ab = (ei, (m(*a), m(*b)));
+                f.sat
+                    .compile(st, ab, (curve, *phi0), |i| num.solved_row(i), dt)
             }
         };
     }
@@ -442,10 +451,12 @@ impl Engine {
             rl: &f.rl,
             caps: &f.caps,
             switches: &f.switches,
+            sat: &f.sat,
         };
         check::check_stamps(&fc, &f.elem, |ei| c.elements[ei].name.clone())?;
         let groups = CoupledGroups::compile(&f.specs, &mut st, dt)?;
         f.switches.finish(&mut st);
+        f.sat.finish();
         let Stamped {
             pattern,
             base_vals,
@@ -457,6 +468,7 @@ impl Engine {
             groups: &groups,
             switches: &f.switches,
             lines: &f.lines,
+            sat: &f.sat,
         };
         let (known, supernodes) = source_incidence(
             c,
@@ -474,10 +486,12 @@ impl Engine {
             cap_v: f.caps.ic.clone(),
             grp_i: groups.ic.clone(),
             ln_i: vec![0.0; f.lines.mode_ends()],
+            sat_i: f.sat.i0.clone(),
+            sat_v: vec![0.0; f.sat.len()],
             ih: vec![0.0; f.rl.len() + f.caps.len() + groups.ports()],
             ih_ok: false,
         };
-        let nwords = f.switches.key.len();
+        let nwords = f.switches.key.len() + f.sat.len();
         let mut eng = Engine {
             t: 0.0,
             dt,
@@ -503,6 +517,7 @@ impl Engine {
             supernodes,
             switches: f.switches,
             lines: f.lines,
+            sat: f.sat,
             inc,
             next: state.clone(),
             tmp: state.clone(),

@@ -20,6 +20,7 @@ pub(crate) fn auto_ground(c: &Circuit) -> Result<Vec<usize>, CoreError> {
         match &e.kind {
             ElementKind::Resistor { a, b, .. }
             | ElementKind::Inductor { a, b, .. }
+            | ElementKind::SaturableInductor { a, b, .. }
             | ElementKind::Capacitor { a, b, .. }
             | ElementKind::VoltageSource { pos: a, neg: b, .. }
             | ElementKind::TimeSwitch { a, b, .. }
