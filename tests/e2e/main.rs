@@ -10,6 +10,7 @@ mod lines;
 mod meas;
 mod netlist_if;
 mod robust;
+mod saturable;
 mod scan;
 mod sim;
 mod sweep;

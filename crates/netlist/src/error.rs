@@ -39,7 +39,7 @@ fn render(d: &[Diagnostic]) -> String {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ProbeError {
-    /// The text is not `v(node)`, `v(node1,node2)` or `i(element)`.
+    /// The text is not `v(node)`, `v(node1,node2)` or `i(element)` (or `phi(element)`).
     #[error("bad probe `{text}`: expected v(node), v(node1,node2) or i(element)")]
     Syntax {
         /// The probe as given.
@@ -55,6 +55,14 @@ pub enum ProbeError {
     #[error("unknown element `{element}` in probe")]
     UnknownElement {
         /// The element's (or part's) full name.
+        element: String,
+    },
+    /// A flux probe names something that is not a saturable inductor.
+    #[error(
+        "`phi({element})`: not a saturable inductor (an `.emt nlind`, or a transformer's core `NAME.sat` with `sat=`)"
+    )]
+    NoFlux {
+        /// The name in the probe.
         element: String,
     },
 }

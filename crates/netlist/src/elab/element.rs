@@ -549,11 +549,22 @@ pub(crate) fn line_parts(n: usize) -> Vec<String> {
 fn element_parts(kind: &ElementKind) -> Vec<String> {
     match kind {
         ElementKind::Vsrc3 { .. } => vec!["a".into(), "b".into(), "c".into()],
-        ElementKind::Xfmr { windings, .. } => (1..=windings.len()).map(|k| k.to_string()).collect(),
-        ElementKind::Xfmr3 { .. } => ["a", "b", "c", "a.1", "a.2", "b.1", "b.2", "c.1", "c.2"]
-            .iter()
-            .map(|s| s.to_string())
+        ElementKind::Xfmr { windings, sat, .. } => (1..=windings.len())
+            .map(|k| k.to_string())
+            .chain(sat.as_ref().map(|_| "sat".to_string()))
             .collect(),
+        ElementKind::Xfmr3 { sat, .. } => {
+            let sats: &[&str] = if sat.is_some() {
+                &["a.sat", "b.sat", "c.sat"]
+            } else {
+                &[]
+            };
+            ["a", "b", "c", "a.1", "a.2", "b.1", "b.2", "c.1", "c.2"]
+                .iter()
+                .chain(sats)
+                .map(|s| s.to_string())
+                .collect()
+        }
         ElementKind::Line { ends, pi: None, .. } => line_parts(ends[0].len()),
         ElementKind::Line { pi: Some(p), .. } => {
             (1..=p.sections).map(|k| format!("z{k}")).collect()

@@ -47,8 +47,9 @@ impl Elab<'_> {
     ) -> Option<ElementKind> {
         let (keys, flag_names): (&[&str], &[&str]) = match kind {
             EmtKind::Vsrc3 => (&["vll", "f", "phase"], &[]),
-            EmtKind::Xfmr => (&["v", "r", "l", "rm", "lm"], &[]),
-            EmtKind::Xfmr3 => (&["conn", "vll", "r", "l", "rm", "lm"], &[]),
+            EmtKind::Xfmr => (&["v", "r", "l", "rm", "lm", "sat", "phi0"], &[]),
+            EmtKind::Xfmr3 => (&["conn", "vll", "r", "l", "rm", "lm", "sat", "phi0"], &[]),
+            EmtKind::Nlind => (&["table", "phi0"], &[]),
             EmtKind::Breaker => (&["t", "ron", "roff"], &["closed", "izero"]),
             EmtKind::Switch => (&["ron", "roff"], &["closed"]),
             EmtKind::Igbt => (&["ctrl", "vt", "vh", "ron", "roff", "rd", "vfd"], &[]),
@@ -102,6 +103,7 @@ impl Elab<'_> {
             EmtKind::Igbt => self.emt_igbt(&a)?,
             EmtKind::Vext | EmtKind::Iext => self.emt_ext(&a, kind)?,
             EmtKind::Line => self.emt_line(&a)?,
+            EmtKind::Nlind => self.emt_nlind(&a)?,
         };
         ok.then_some(out)
     }
@@ -206,7 +208,9 @@ impl Elab<'_> {
         let l = self.emt_nums(a, "l", Some(nw));
         let rm = self.emt_one(a, "rm", Some(f64::INFINITY));
         let lm = self.emt_one(a, "lm", Some(f64::INFINITY));
-        let (Some(v), Some(r), Some(l), Some(rm), Some(lm)) = (v, r, l, rm, lm) else {
+        let sat = self.emt_sat(a, 1);
+        let (Some(v), Some(r), Some(l), Some(rm), Some(lm), Some(sat)) = (v, r, l, rm, lm, sat)
+        else {
             return None;
         };
         let Some(v) = v else {
@@ -240,7 +244,12 @@ impl Elab<'_> {
                 l: l[k],
             })
             .collect();
-        Some(ElementKind::Xfmr { windings, rm, lm })
+        Some(ElementKind::Xfmr {
+            windings,
+            rm,
+            lm,
+            sat,
+        })
     }
 
     /// `.emt xfmr3`: a three-phase two-winding transformer bank with its connections.
@@ -256,6 +265,7 @@ impl Elab<'_> {
         let l = self.emt_nums(a, "l", Some(2));
         let rm = self.emt_one(a, "rm", Some(f64::INFINITY));
         let lm = self.emt_one(a, "lm", Some(f64::INFINITY));
+        let sat = self.emt_sat(a, 3);
         let conn = match a.get("conn") {
             None => {
                 self.diags.error(
@@ -287,8 +297,8 @@ impl Elab<'_> {
                 (c.len() == 2).then_some(c)
             }
         };
-        let (Some(vll), Some(r), Some(l), Some(rm), Some(lm), Some(conn)) =
-            (vll, r, l, rm, lm, conn)
+        let (Some(vll), Some(r), Some(l), Some(rm), Some(lm), Some(conn), Some(sat)) =
+            (vll, r, l, rm, lm, conn, sat)
         else {
             return None;
         };
@@ -330,6 +340,7 @@ impl Elab<'_> {
             sides: [side(0), side(1)],
             rm,
             lm,
+            sat,
         })
     }
 

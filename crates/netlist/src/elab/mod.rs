@@ -9,6 +9,7 @@ mod instance;
 mod line;
 mod meas;
 mod probe;
+mod saturable;
 mod scope;
 mod size;
 mod types;

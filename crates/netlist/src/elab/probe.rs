@@ -1,7 +1,7 @@
 //! Probe checks: whether a probe's nodes and elements exist in the flat netlist, and the probe
 //! selection of `.save`/`.probe`/`.print` (with `all`). Does not touch the elements themselves.
 
-use super::{Elab, Netlist, ProbeReq};
+use super::{Elab, ElementKind, Netlist, ProbeReq};
 use crate::error::ProbeError;
 use crate::parse::{ProbeWhat, Stmt};
 
@@ -25,7 +25,30 @@ impl Netlist {
                     Err(ProbeError::UnknownElement { element: e.clone() })
                 }
             }
+            ProbeWhat::Phi(e) => {
+                if self.is_flux_name(e) {
+                    Ok(())
+                } else {
+                    Err(ProbeError::NoFlux { element: e.clone() })
+                }
+            }
         }
+    }
+
+    /// Whether `e` names a saturable inductor: an `.emt nlind`, or the saturable core of a
+    /// transformer (`t1.sat`, `tx.a.sat`).
+    fn is_flux_name(&self, e: &str) -> bool {
+        let base = e.strip_suffix(".sat");
+        self.elements.iter().any(|el| match &el.kind {
+            ElementKind::Nlind { .. } => el.name == e,
+            ElementKind::Xfmr { sat: Some(_), .. } => base == Some(el.name.as_str()),
+            ElementKind::Xfmr3 { sat: Some(_), .. } => base.is_some_and(|b| {
+                ["a", "b", "c"]
+                    .iter()
+                    .any(|ph| b == format!("{}.{ph}", el.name))
+            }),
+            _ => false,
+        })
     }
 }
 

@@ -202,6 +202,8 @@ pub enum ElementKind {
         rm: f64,
         /// Magnetising inductance, H (infinite: absent).
         lm: f64,
+        /// Saturable magnetising branch (`sat=`), in parallel with `lm`.
+        sat: Option<SatSpec>,
     },
     /// Three-phase transformer bank.
     Xfmr3 {
@@ -211,6 +213,19 @@ pub enum ElementKind {
         rm: f64,
         /// Magnetising inductance, H (infinite: absent).
         lm: f64,
+        /// Saturable magnetising branch of each unit (`sat=`), in parallel with `lm`.
+        sat: Option<SatSpec>,
+    },
+    /// Saturable inductor (`.emt nlind`).
+    Nlind {
+        /// Node a.
+        a: String,
+        /// Node b.
+        b: String,
+        /// The flux-current curve for i >= 0: (current A, flux linkage Wb-turns), as written.
+        curve: Vec<(f64, f64)>,
+        /// Initial (residual) flux linkage, Wb-turns.
+        phi0: f64,
     },
     /// Time-controlled breaker.
     Breaker {
@@ -353,4 +368,14 @@ pub struct Netlist {
     pub current_names: HashSet<String>,
     /// The `.meas tran` measurements in netlist order.
     pub meas: Vec<super::meas::Meas>,
+}
+
+/// A transformer's saturable magnetising branch: the curve of winding 1 (current A, flux linkage
+/// Wb-turns, for i >= 0) and the initial flux linkage of each unit (one value, or one per phase).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SatSpec {
+    /// The flux-current curve, as written.
+    pub curve: Vec<(f64, f64)>,
+    /// Initial flux linkage per unit, Wb-turns.
+    pub phi0: Vec<f64>,
 }

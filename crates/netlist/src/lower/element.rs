@@ -35,6 +35,11 @@ impl Lowering {
                 let id = self.c.add_inductor(name, a, b, *henry, *ic)?;
                 self.currents.insert(name.into(), (id, None));
             }
+            ElementKind::Nlind { a, b, curve, phi0 } => {
+                let (a, b) = (self.c.node(a), self.c.node(b));
+                let id = self.c.add_saturable_inductor(name, a, b, curve, *phi0)?;
+                self.currents.insert(name.into(), (id, None));
+            }
             ElementKind::Capacitor { a, b, farad, ic } => {
                 let (a, b) = (self.c.node(a), self.c.node(b));
                 let id = self.c.add_capacitor(name, a, b, *farad, *ic)?;
@@ -146,7 +151,12 @@ impl Lowering {
                     self.currents.insert(format!("{name}.{ph}"), (*id, None));
                 }
             }
-            ElementKind::Xfmr { windings, rm, lm } => {
+            ElementKind::Xfmr {
+                windings,
+                rm,
+                lm,
+                sat,
+            } => {
                 let ws: Vec<Winding> = windings
                     .iter()
                     .map(|w| Winding {
@@ -164,8 +174,11 @@ impl Lowering {
                     self.currents
                         .insert(format!("{name}.{}", k + 1), (id, Some(k)));
                 }
+                if let Some(s) = sat {
+                    self.saturable_core(name, id, &s.curve, s.phi0[0])?;
+                }
             }
-            ElementKind::Xfmr3 { sides, rm, lm } => {
+            ElementKind::Xfmr3 { sides, rm, lm, sat } => {
                 let ss: Vec<ThreePhaseWinding> = sides
                     .iter()
                     .map(|s| ThreePhaseWinding {
@@ -182,16 +195,56 @@ impl Lowering {
                     .collect();
                 let lm = if lm.is_finite() { *lm } else { LM_ABSENT };
                 let ids = self.c.add_three_phase_transformer(name, &ss, *rm, lm)?;
-                for (id, ph) in ids.iter().zip(["a", "b", "c"]) {
+                for (k, (id, ph)) in ids.iter().zip(["a", "b", "c"]).enumerate() {
                     self.currents.insert(format!("{name}.{ph}"), (*id, Some(0)));
                     for k in 0..ss.len() {
                         self.currents
                             .insert(format!("{name}.{ph}.{}", k + 1), (*id, Some(k)));
                     }
+                    if let Some(s) = sat {
+                        let unit = format!("{name}.{ph}");
+                        self.saturable_core(&unit, *id, &s.curve, s.phi0[k])?;
+                    }
                 }
             }
             _ => unreachable!("polyphase called for another kind"),
         }
+        Ok(())
+    }
+
+    /// The saturable core `<unit>.sat` of transformer (unit) `id`: a saturable inductor across its
+    /// magnetising branch (behind winding 1's series impedance, in parallel with `lm`), the curve
+    /// in winding 1's amperes and flux linkage.
+    fn saturable_core(
+        &mut self,
+        unit: &str,
+        id: ElementId,
+        curve: &[(f64, f64)],
+        phi0: f64,
+    ) -> Result<(), CoreError> {
+        let Some(emt_core::ElementKind::Transformer { windings, mid, .. }) =
+            self.c.element_kind(id)
+        else {
+            return Err(CoreError::WrongElement {
+                element: unit.to_string(),
+                reason: "not a transformer".into(),
+            });
+        };
+        let (w1, mid) = (windings[0], *mid);
+        if mid == w1.pos {
+            // without a series branch, i(unit.1) would not include the core's current
+            return Err(CoreError::WrongElement {
+                element: unit.to_string(),
+                reason: "`sat=` needs a series resistance or leakage inductance on winding 1 \
+                         (the saturable core sits behind it)"
+                    .into(),
+            });
+        }
+        let name = format!("{unit}.sat");
+        let sid = self
+            .c
+            .add_saturable_inductor(&name, mid, w1.neg, curve, phi0)?;
+        self.currents.insert(name, (sid, None));
         Ok(())
     }
 

@@ -134,6 +134,13 @@ impl Built {
                 },
                 None => Err(ProbeError::UnknownElement { element: e.clone() }),
             },
+            ProbeWhat::Phi(e) => match self.currents.get(e) {
+                Some(&(id, None)) => match self.circuit.element_kind(id) {
+                    Some(emt_core::ElementKind::SaturableInductor { .. }) => Ok(Probe::Flux(id)),
+                    _ => Err(ProbeError::NoFlux { element: e.clone() }),
+                },
+                _ => Err(ProbeError::NoFlux { element: e.clone() }),
+            },
         }
     }
 

@@ -16,6 +16,7 @@ impl EmtKind {
             "vext" => EmtKind::Vext,
             "iext" => EmtKind::Iext,
             "line" => EmtKind::Line,
+            "nlind" => EmtKind::Nlind,
             _ => return None,
         })
     }
@@ -28,9 +29,12 @@ impl EmtKind {
             EmtKind::Xfmr3 => &[6],
             // 1 to 12 conductors at each end
             EmtKind::Line => &[2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24],
-            EmtKind::Breaker | EmtKind::Switch | EmtKind::Igbt | EmtKind::Vext | EmtKind::Iext => {
-                &[2]
-            }
+            EmtKind::Breaker
+            | EmtKind::Switch
+            | EmtKind::Igbt
+            | EmtKind::Vext
+            | EmtKind::Iext
+            | EmtKind::Nlind => &[2],
         }
     }
 }
@@ -41,12 +45,12 @@ impl Parser<'_> {
         let Some(kt) = toks.get(1) else {
             self.diags.error(
                 &line.span,
-                "`.emt` needs an element kind (vsrc3, xfmr, xfmr3, breaker, switch, igbt, vext, iext, line)",
+                "`.emt` needs an element kind (vsrc3, xfmr, xfmr3, breaker, switch, igbt, vext, iext, line, nlind)",
             );
             return None;
         };
         let Some(kind) = EmtKind::from_name(&kt.lower()) else {
-            self.diags.error(&kt.span, format!("unknown `.emt` element kind `{}` (vsrc3, xfmr, xfmr3, breaker, switch, igbt, vext, iext, line)", kt.text));
+            self.diags.error(&kt.span, format!("unknown `.emt` element kind `{}` (vsrc3, xfmr, xfmr3, breaker, switch, igbt, vext, iext, line, nlind)", kt.text));
             return None;
         };
         let Some(nt) = toks.get(2).filter(|t| t.kind == TokKind::Word) else {
@@ -64,7 +68,25 @@ impl Parser<'_> {
             if t.kind == TokKind::Word && toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq) {
                 let mut items = Vec::new();
                 k += 2;
-                if let Some(v) = toks
+                if toks.get(k).map(|x| x.kind) == Some(TokKind::LParen) {
+                    // a parenthesised list `key=(a b c ...)`, separated by spaces or commas
+                    let open = toks[k];
+                    k += 1;
+                    while let Some(v) = toks
+                        .get(k)
+                        .filter(|v| matches!(v.kind, TokKind::Word | TokKind::Expr))
+                    {
+                        items.push((*v).clone());
+                        k += 1;
+                    }
+                    if toks.get(k).map(|x| x.kind) == Some(TokKind::RParen) {
+                        k += 1;
+                    } else {
+                        let at = toks.get(k).map_or(&open.span, |x| &x.span);
+                        self.diags
+                            .error(at, format!("`{}=(` is not closed by `)`", t.text));
+                    }
+                } else if let Some(v) = toks
                     .get(k)
                     .filter(|v| matches!(v.kind, TokKind::Word | TokKind::Expr))
                 {

@@ -1,4 +1,4 @@
-//! Probe expressions `v(a)`, `v(a,b)`, `i(x)`: what a probe measures and its parser. Checks syntax
+//! Probe expressions `v(a)`, `v(a,b)`, `i(x)`, `phi(x)`: what a probe measures and its parser. Checks syntax
 //! only: whether the node or element exists is the elaborator's (and the lowering's) business.
 
 use crate::error::ProbeError;
@@ -10,6 +10,9 @@ pub enum ProbeWhat {
     V(String, Option<String>),
     /// `i(name)`.
     I(String),
+    /// `phi(name)`: the flux linkage of a saturable inductor (`.emt nlind`, or a transformer's
+    /// saturable core `t1.sat`), Wb-turns.
+    Phi(String),
 }
 
 /// Parse a probe expression `v(a)`, `v(a,b)`, `i(x)` (case-insensitive; whitespace allowed).
@@ -38,6 +41,7 @@ pub fn parse_probe(s: &str) -> Result<ProbeWhat, ProbeError> {
         ("v", 1) => Ok(ProbeWhat::V(args[0].into(), None)),
         ("v", 2) => Ok(ProbeWhat::V(args[0].into(), Some(args[1].into()))),
         ("i", 1) => Ok(ProbeWhat::I(args[0].into())),
+        ("phi", 1) => Ok(ProbeWhat::Phi(args[0].into())),
         _ => Err(bad()),
     }
 }

@@ -69,6 +69,8 @@ pub(crate) enum EmtKind {
     Iext,
     /// `.emt line`
     Line,
+    /// `.emt nlind` (saturable inductor)
+    Nlind,
 }
 
 /// The element kinds as written.

@@ -31,7 +31,9 @@ R1 s2 0 1
         }
     );
     match elem(&n, "t1") {
-        ElementKind::Xfmr { windings, rm, lm } => {
+        ElementKind::Xfmr {
+            windings, rm, lm, ..
+        } => {
             assert_eq!(windings.len(), 2);
             assert_eq!(
                 windings[1],
@@ -55,7 +57,7 @@ R1 s2 0 1
         k => panic!("{k:?}"),
     }
     match elem(&n, "tx") {
-        ElementKind::Xfmr3 { sides, rm, lm } => {
+        ElementKind::Xfmr3 { sides, rm, lm, .. } => {
             assert_eq!(
                 (sides[0].conn, sides[1].conn),
                 (elab::Conn::D, elab::Conn::Yg)
