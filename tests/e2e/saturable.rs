@@ -3,9 +3,11 @@
 //! the same flux-current curve (`tests/reference/saturable_ode.py`, scipy's DOP853 segment by
 //! segment with the knees as events, rtol 1e-12), without and with residual flux: the current's
 //! peak in the first and in the last (tenth) cycle within 1 % (the target), and the whole
-//! waveform within 0.1 % of the first peak. Also the netlist errors of `.emt nlind` and `sat=`.
+//! waveform within 0.1 % of the first peak; ngspice on the same curve (a flux integrator and a `B`
+//! source, `inrush_ngspice.cir`) as a second reference. Also the netlist errors of `.emt nlind`
+//! and `sat=`.
 
-use crate::util::{emt, repo_root, run, scratch};
+use crate::util::{emt, repo_root, require_tool, run, scratch};
 use crate::xval::{column, read_table, Table};
 use std::process::Command;
 
@@ -141,6 +143,43 @@ fn inrush_with_residual_flux_matches_the_ode_solution() {
     compare(0.2, "saturable_inrush_residual");
 }
 
+#[test]
+fn ngspice_with_the_curve_as_a_b_source_agrees() {
+    require_tool(
+        "ngspice",
+        "install ngspice 39 (Debian/Ubuntu: `apt-get install ngspice`)",
+    );
+    let dir = scratch("saturable_ngspice");
+    let path = repo_root().join("netlists/saturable/inrush_ngspice.cir");
+    let mut ng = Command::new("ngspice");
+    ng.arg("-b").arg(&path).current_dir(&dir);
+    let out = run(ng);
+    let ng_path = dir.join("ng_inrush.txt");
+    assert!(
+        out.status.success() && ng_path.exists(),
+        "ngspice failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let n = read_table(&ng_path, false);
+    let e = simulate(0.0, &dir);
+    let (ie, i_ng) = (
+        column(&e.names, "i(lsat)", "emt"),
+        column(&n.names, "i(v1)", "ngspice"),
+    );
+    // the source current is minus the inductor's
+    let ing: Vec<f64> = n.cols[i_ng].iter().map(|x| -x).collect();
+    for (c0, c1) in [(0.0, 0.02), (0.18, 0.2)] {
+        let pe = peak(&e.cols[0], &e.cols[ie], c0, c1);
+        let pn = peak(&n.cols[0], &ing, c0, c1);
+        let err = (pe - pn) / pn;
+        eprintln!(
+            "  cycle [{c0}, {c1}) s: emt {pe:.6} A, ngspice {pn:.6} A, {:.2e} %",
+            100.0 * err
+        );
+        assert!(err.abs() < 0.01, "peak {pe} A against ngspice {pn} A");
+    }
+}
+
 /// `emt sim` of `text` (as a file in a scratch folder): its exit code and standard error.
 fn sim_text(name: &str, text: &str) -> (Option<i32>, String) {
     let dir = scratch(name);
@@ -196,4 +235,57 @@ fn bad_curves_and_probes_are_errors_with_positions() {
     let (code, err) = sim_text("saturable_bad_probe", &text);
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("not a saturable inductor"), "{err}");
+}
+
+#[test]
+fn the_t2_energisation_study_runs_and_shows_an_inrush() {
+    // netlists/studies/t2_inrush.cir for 0.2 s (docs/inrush.md has the 2 s study): the residual
+    // flux at t = 0, a unipolar inrush in phase a (its positive peaks far above its negative
+    // ones), and a PCC sag in phase a that recovers
+    let dir = scratch("saturable_t2_study");
+    let csv = dir.join("t2.csv");
+    let mut c = emt();
+    c.arg("sim")
+        .arg(repo_root().join("netlists/studies/t2_inrush.cir"))
+        .args(["--tstop", "0.2", "-o"])
+        .arg(&csv);
+    for p in ["i(xl1.ra)", "v(pcc_a)", "phi(t2.a.sat)"] {
+        c.args(["--probe", p]);
+    }
+    let out = run(c);
+    assert!(
+        out.status.success(),
+        "emt sim failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let tb = read_table(&csv, true);
+    let (t, ia, va, fa) = (&tb.cols[0], &tb.cols[1], &tb.cols[2], &tb.cols[3]);
+    let fb = 2f64.sqrt() * 115e3 / (2.0 * std::f64::consts::PI * 50.0);
+    assert!(
+        (fa[0] / fb - 0.8).abs() < 1e-12,
+        "residual flux {} pu",
+        fa[0] / fb
+    );
+    let ipu = 2f64.sqrt() * 15e6 / (3f64.sqrt() * 115e3);
+    let first = |s: f64| {
+        ia.iter()
+            .zip(t)
+            .filter(|(_, &t)| t < 0.02)
+            .fold(0.0f64, |m, (&i, _)| m.max(s * i))
+    };
+    let (pos, neg) = (first(1.0) / ipu, first(-1.0) / ipu);
+    eprintln!("  T2 inrush, phase a, first cycle: +{pos:.3} pu, -{neg:.3} pu");
+    assert!(pos > 2.0 && pos > 5.0 * neg, "+{pos} / -{neg} pu");
+    let rms = |t0: f64| {
+        let v: Vec<f64> = va
+            .iter()
+            .zip(t)
+            .filter(|(_, &t)| t >= t0 && t < t0 + 0.02)
+            .map(|(v, _)| *v)
+            .collect();
+        (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt() / (11e3 / 3f64.sqrt())
+    };
+    let (v0, v1) = (rms(0.0), rms(0.18));
+    eprintln!("  PCC phase a one-cycle RMS: {v0:.4} pu (first cycle), {v1:.4} pu (at 0.18 s)");
+    assert!(v0 < 0.9 && v1 > v0 + 0.05, "{v0} -> {v1}");
 }
