@@ -30,7 +30,7 @@ pub(crate) fn check_curve(name: &str, pts: &[(f64, f64)]) -> Result<Vec<(f64, f6
     }
     let mut c: Vec<(f64, f64)> = Vec::with_capacity(pts.len() + 1);
     match pts.first() {
-        Some(&(i, phi)) if i == 0.0 => {
+        Some(&(0.0, phi)) => {
             if phi != 0.0 {
                 return Err(bad(format!(
                     "the curve is odd-symmetric and must pass through the origin, got (0, {phi})"
