@@ -11,6 +11,7 @@ mod meas;
 mod netlist_if;
 mod nonlinear;
 mod robust;
+mod saturable;
 mod scan;
 mod sim;
 mod spice;

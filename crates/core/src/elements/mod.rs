@@ -7,6 +7,7 @@ pub(crate) mod capacitor;
 pub(crate) mod coupled;
 pub(crate) mod line;
 pub(crate) mod nonlinear;
+pub(crate) mod saturable;
 pub(crate) mod source;
 pub(crate) mod supernode;
 pub(crate) mod switch;
@@ -44,6 +45,8 @@ pub(crate) enum Cur {
     Line(u32),
     /// Nonlinear device `k` of [`nonlinear::Nonlinear`].
     Nl(u32),
+    /// Saturable inductor `k` of [`saturable::Saturables`].
+    Sat(u32),
 }
 
 /// What an element of the circuit compiled to (for probes, controllers and error messages).

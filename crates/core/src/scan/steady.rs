@@ -113,6 +113,13 @@ impl SteadyState {
                         inj.push((ei, f, x));
                     }
                 }
+                ElementKind::SaturableInductor { .. } => {
+                    return Err(refuse(
+                        c,
+                        ei,
+                        "a saturable inductor has no phasor steady state (its segments switch); start from rest",
+                    ))
+                }
                 ElementKind::Nonlinear { .. } => {
                     return Err(refuse(
                         c,

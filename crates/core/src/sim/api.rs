@@ -91,6 +91,8 @@ pub enum Probe {
     /// Energy absorbed by a nonlinear device (a surge arrester) since t = 0, J: the trapezoidal
     /// integral of `v i` over the solves.
     Energy(ElementId),
+    /// Flux linkage of a saturable inductor, Wb-turns (V s): the curve's flux at its current.
+    Flux(ElementId),
 }
 
 /// Run statistics (cumulative over all `run` calls).
@@ -259,6 +261,16 @@ impl Simulation {
                     }),
                 }
             }
+            Probe::Flux(e) => {
+                let el = element(e)?;
+                match &el.kind {
+                    ElementKind::SaturableInductor { .. } => Ok(()),
+                    _ => Err(CoreError::WrongElement {
+                        element: el.name.clone(),
+                        reason: "a flux probe needs a saturable inductor".into(),
+                    }),
+                }
+            }
         }
     }
 
@@ -404,7 +416,9 @@ impl Simulation {
                 name: element(e),
                 winding: k + 1,
             },
-            Probe::LineCurrent(e, _) | Probe::Energy(e) => Location::Element { name: element(e) },
+            Probe::LineCurrent(e, _) | Probe::Energy(e) | Probe::Flux(e) => {
+                Location::Element { name: element(e) }
+            }
         };
         SimError::NonFinite {
             t: self.eng.t,

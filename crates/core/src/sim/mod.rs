@@ -21,6 +21,7 @@ use crate::elements::branch::{Derived, RlBranches};
 use crate::elements::capacitor::Capacitors;
 use crate::elements::coupled::CoupledGroups;
 use crate::elements::line::Lines;
+use crate::elements::saturable::Saturables;
 use crate::elements::source::{CurrentSource, KnownNodes, MnaBranch, Sources};
 use crate::elements::supernode::Supernodes;
 use crate::elements::switch::Switches;
@@ -79,6 +80,8 @@ pub(crate) struct Engine {
     lines: Lines,
     /// Nonlinear devices and their Newton iteration.
     nl: newton::Newton,
+    /// Saturable inductors.
+    sat: Saturables,
     /// The incidence of the history currents on the solved rows.
     inc: Incidence,
     /// The matrix pattern, values and factorisation cache.

@@ -122,6 +122,7 @@ impl Engine {
             Cur::Sw(k) => self.switches.current(x, k as usize),
             Cur::Line(k) => self.lines.current(k as usize, &self.cur.ln_i),
             Cur::Nl(k) => self.cur.nl_i[k as usize],
+            Cur::Sat(k) => self.cur.sat_i[k as usize],
         }
     }
 
@@ -214,6 +215,13 @@ impl Engine {
             Probe::SwitchState(e) => f64::from(u8::from(self.switch_state(e))),
             Probe::Energy(e) => match self.elem.get(e.index()) {
                 Some(ElemRef::Cur(Cur::Nl(k))) => self.cur.nl_e[*k as usize],
+                _ => f64::NAN,
+            },
+            Probe::Flux(e) => match self.elem.get(e.index()) {
+                Some(ElemRef::Cur(Cur::Sat(k))) => {
+                    let k = *k as usize;
+                    self.sat.flux(k, self.cur.sat_i[k])
+                }
                 _ => f64::NAN,
             },
         }

@@ -20,6 +20,10 @@ pub(crate) struct State {
     pub nl_v: Vec<f64>,
     pub nl_i: Vec<f64>,
     pub nl_e: Vec<f64>,
+    /// Saturable-inductor currents, A.
+    pub sat_i: Vec<f64>,
+    /// Saturable-inductor voltages, V.
+    pub sat_v: Vec<f64>,
     /// History currents of this state for the next trapezoidal step (R-L branches, then capacitors,
     /// then coupled groups; see `Engine::solve`), valid when `ih_ok`: the update phase that makes a
     /// state computes them while its branch voltages are at hand, so the next step only reads them.
@@ -47,6 +51,8 @@ impl State {
         l(&mut self.nl_v, &a.nl_v, &b.nl_v, f);
         l(&mut self.nl_i, &a.nl_i, &b.nl_i, f);
         l(&mut self.nl_e, &a.nl_e, &b.nl_e, f);
+        l(&mut self.sat_i, &a.sat_i, &b.sat_i, f);
+        l(&mut self.sat_v, &a.sat_v, &b.sat_v, f);
         self.ih_ok = false;
     }
 }

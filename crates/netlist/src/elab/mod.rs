@@ -10,6 +10,7 @@ mod line;
 mod meas;
 mod nonlinear;
 mod probe;
+mod saturable;
 mod scope;
 mod size;
 mod types;

@@ -17,6 +17,7 @@ impl EmtKind {
             "iext" => EmtKind::Iext,
             "line" => EmtKind::Line,
             "mov" => EmtKind::Mov,
+            "nlind" => EmtKind::Nlind,
             _ => return None,
         })
     }
@@ -34,7 +35,8 @@ impl EmtKind {
             | EmtKind::Igbt
             | EmtKind::Vext
             | EmtKind::Iext
-            | EmtKind::Mov => &[2],
+            | EmtKind::Mov
+            | EmtKind::Nlind => &[2],
         }
     }
 }
@@ -45,12 +47,12 @@ impl Parser<'_> {
         let Some(kt) = toks.get(1) else {
             self.diags.error(
                 &line.span,
-                "`.emt` needs an element kind (vsrc3, xfmr, xfmr3, breaker, switch, igbt, vext, iext, line, mov)",
+                "`.emt` needs an element kind (vsrc3, xfmr, xfmr3, breaker, switch, igbt, vext, iext, line, mov, nlind)",
             );
             return None;
         };
         let Some(kind) = EmtKind::from_name(&kt.lower()) else {
-            self.diags.error(&kt.span, format!("unknown `.emt` element kind `{}` (vsrc3, xfmr, xfmr3, breaker, switch, igbt, vext, iext, line, mov)", kt.text));
+            self.diags.error(&kt.span, format!("unknown `.emt` element kind `{}` (vsrc3, xfmr, xfmr3, breaker, switch, igbt, vext, iext, line, mov, nlind)", kt.text));
             return None;
         };
         let Some(nt) = toks.get(2).filter(|t| t.kind == TokKind::Word) else {
@@ -68,7 +70,25 @@ impl Parser<'_> {
             if t.kind == TokKind::Word && toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq) {
                 let mut items = Vec::new();
                 k += 2;
-                if let Some(v) = toks
+                if toks.get(k).map(|x| x.kind) == Some(TokKind::LParen) {
+                    // a parenthesised list `key=(a b c ...)`, separated by spaces or commas
+                    let open = toks[k];
+                    k += 1;
+                    while let Some(v) = toks
+                        .get(k)
+                        .filter(|v| matches!(v.kind, TokKind::Word | TokKind::Expr))
+                    {
+                        items.push((*v).clone());
+                        k += 1;
+                    }
+                    if toks.get(k).map(|x| x.kind) == Some(TokKind::RParen) {
+                        k += 1;
+                    } else {
+                        let at = toks.get(k).map_or(&open.span, |x| &x.span);
+                        self.diags
+                            .error(at, format!("`{}=(` is not closed by `)`", t.text));
+                    }
+                } else if let Some(v) = toks
                     .get(k)
                     .filter(|v| matches!(v.kind, TokKind::Word | TokKind::Expr))
                 {

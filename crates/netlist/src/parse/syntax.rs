@@ -71,6 +71,8 @@ pub(crate) enum EmtKind {
     Line,
     /// `.emt mov` (surge arrester)
     Mov,
+    /// `.emt nlind` (saturable inductor)
+    Nlind,
 }
 
 /// The element kinds as written.

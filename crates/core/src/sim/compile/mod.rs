@@ -19,6 +19,7 @@ use crate::elements::capacitor::Capacitors;
 use crate::elements::coupled::{self, CoupledGroups, GroupSpec, TransformerSpec};
 use crate::elements::line::Lines;
 use crate::elements::nonlinear::Nonlinear;
+use crate::elements::saturable::Saturables;
 use crate::elements::source::{
     compile_controlled, compile_mna_source, ControlRef, CurrentSource, KnownNodes, MnaBranch,
     Sources,
@@ -45,6 +46,8 @@ struct Compiled {
     lines: Lines,
     /// Nonlinear devices.
     nl: Nonlinear,
+    /// Saturable inductors.
+    sat: Saturables,
     /// MNA voltage sources.
     mna: Vec<MnaBranch>,
     /// Current sources.
@@ -103,6 +106,7 @@ fn compile_elements(
         switches: Switches::default(),
         lines: Lines::default(),
         nl: Nonlinear::default(),
+        sat: Saturables::default(),
         mna: Vec::new(),
         isrc: Vec::new(),
         specs: Vec::new(),
@@ -234,6 +238,11 @@ fn compile_elements(
             }
             ElementKind::Nonlinear { a, b, dev } => {
                 ElemRef::Cur(Cur::Nl(f.nl.compile(st, ei, (m(*a), m(*b)), dev)))
+            }
+            ElementKind::SaturableInductor { a, b, curve, phi0 } => {
+                let ab = (ei, (m(*a), m(*b)));
+                f.sat
+                    .compile(st, ab, (curve, *phi0), |i| num.solved_row(i), dt)
             }
         };
     }
@@ -449,10 +458,12 @@ impl Engine {
             rl: &f.rl,
             caps: &f.caps,
             switches: &f.switches,
+            sat: &f.sat,
         };
         check::check_stamps(&fc, &f.elem, |ei| c.elements[ei].name.clone())?;
         let groups = CoupledGroups::compile(&f.specs, &mut st, dt)?;
         f.switches.finish(&mut st);
+        f.sat.finish();
         let Stamped {
             pattern,
             base_vals,
@@ -465,6 +476,7 @@ impl Engine {
             switches: &f.switches,
             lines: &f.lines,
             nl: &f.nl,
+            sat: &f.sat,
         };
         let (known, supernodes) = source_incidence(
             c,
@@ -485,10 +497,13 @@ impl Engine {
             nl_v: vec![0.0; f.nl.len()],
             nl_i: vec![0.0; f.nl.len()],
             nl_e: vec![0.0; f.nl.len()],
+            sat_i: f.sat.i0.clone(),
+            sat_v: vec![0.0; f.sat.len()],
             ih: vec![0.0; f.rl.len() + f.caps.len() + groups.ports()],
             ih_ok: false,
         };
-        let nwords = f.switches.key.len();
+        // the factorisation's key: the switches' words, then one word per saturable inductor
+        let nwords = f.switches.key.len() + f.sat.len();
         let nl = super::newton::Newton::new(f.nl, ntot, nwords);
         let mut eng = Engine {
             t: 0.0,
@@ -516,6 +531,7 @@ impl Engine {
             switches: f.switches,
             lines: f.lines,
             nl,
+            sat: f.sat,
             inc,
             next: state.clone(),
             tmp: state.clone(),
