@@ -5,6 +5,7 @@ mod cases;
 mod cli;
 mod controlled;
 mod design;
+mod grid;
 mod line_study;
 mod lines;
 mod meas;

@@ -1,7 +1,7 @@
 //! Interfaces to the outside of the core: the output [`Sink`], the [`Controller`] trait and the
 //! [`ControlIo`] view a controller gets each control period.
 
-use crate::sim::Engine;
+use crate::sim::{Engine, Partition};
 use crate::{ElementId, NodeId, SinkError};
 
 /// Receives `(t, probe values in add_probe order)` every recorded step (see
@@ -64,38 +64,76 @@ pub trait Controller {
 
 /// The controller's view of the network at the current time point.
 pub struct ControlIo<'a> {
-    pub(crate) eng: &'a mut Engine,
+    pub(crate) net: Net<'a>,
+}
+
+/// The network a controller sees: one engine, or the parts of a split network.
+pub(crate) enum Net<'a> {
+    One(&'a mut Engine),
+    Many(&'a mut Partition),
+}
+
+impl<'a> ControlIo<'a> {
+    /// The view of one engine.
+    pub(crate) fn one(eng: &'a mut Engine) -> Self {
+        ControlIo { net: Net::One(eng) }
+    }
+    /// The view of a split network.
+    pub(crate) fn many(p: &'a mut Partition) -> Self {
+        ControlIo { net: Net::Many(p) }
+    }
 }
 
 impl ControlIo<'_> {
     /// Simulated time, s.
     pub fn time(&self) -> f64 {
-        self.eng.t
+        match &self.net {
+            Net::One(e) => e.t,
+            Net::Many(p) => p.t(),
+        }
     }
     /// Network time step, s.
     pub fn dt(&self) -> f64 {
-        self.eng.dt
+        match &self.net {
+            Net::One(e) => e.dt,
+            Net::Many(p) => p.engines[0].dt,
+        }
     }
     /// Voltage v(a) - v(b), V.
     pub fn voltage(&self, a: NodeId, b: NodeId) -> f64 {
-        self.eng.node_voltage(a) - self.eng.node_voltage(b)
+        match &self.net {
+            Net::One(e) => e.node_voltage(a) - e.node_voltage(b),
+            Net::Many(p) => p.node_voltage(a) - p.node_voltage(b),
+        }
     }
     /// Current of element `e` (A, in the element's reference direction; winding 1 for a transformer).
     pub fn current(&self, e: ElementId) -> f64 {
-        self.eng.element_current(e, 0)
+        match &self.net {
+            Net::One(eng) => eng.element_current(e, 0),
+            Net::Many(p) => p.element_current(e),
+        }
     }
     /// Conduction state of a switch, diode or IGBT/diode pair (true = on).
     pub fn switch_state(&self, e: ElementId) -> bool {
-        self.eng.switch_state(e)
+        match &self.net {
+            Net::One(eng) => eng.switch_state(e),
+            Net::Many(p) => p.switch_state(e),
+        }
     }
     /// Set the gate of a gate switch or IGBT/diode pair. With `edge_time` (s) inside the next step the
     /// switching instant is placed there exactly (interpolated switching); otherwise it acts at the start
     /// of the next step.
     pub fn set_gate(&mut self, e: ElementId, on: bool, edge_time: Option<f64>) {
-        self.eng.set_gate(e, on, edge_time);
+        match &mut self.net {
+            Net::One(eng) => eng.set_gate(e, on, edge_time),
+            Net::Many(p) => p.set_gate(e, on, edge_time),
+        }
     }
     /// Set the value (V or A) of a source with an [`crate::Waveform::External`] waveform from the next step.
     pub fn set_source(&mut self, e: ElementId, value: f64) {
-        self.eng.set_source(e, value);
+        match &mut self.net {
+            Net::One(eng) => eng.set_source(e, value),
+            Net::Many(p) => p.set_source(e, value),
+        }
     }
 }

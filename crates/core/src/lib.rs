@@ -21,5 +21,8 @@ pub use model::{
     Connection, Controlled, DiodeModel, LineMatrixError, LineMode, LineModel, SwitchModel,
     ThreePhaseWinding, VSwitchModel, Winding,
 };
-pub use sim::{Damping, PhaseTimes, Probe, RunStats, SimOptions, Simulation, PROFILE_SAMPLE};
+pub use sim::{
+    Damping, PhaseTimes, Probe, RunStats, SimOptions, Simulation, SplitMode, PARALLEL_MIN_UNKNOWNS,
+    PROFILE_SAMPLE, SPLIT_NODES,
+};
 pub use waveform::Waveform;

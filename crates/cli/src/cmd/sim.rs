@@ -44,6 +44,48 @@ pub struct Args {
     /// measurement without a value); they are printed on standard error in any case.
     #[arg(long, value_name = "FILE.json")]
     pub meas_out: Option<PathBuf>,
+    /// Threads for the subnetworks of a network split at its lines (default: all cores; 1: one
+    /// after the other). The results are the same bits on any thread count.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Split the network at its lines into subnetworks: `auto` (engines of at least 64 nodes,
+    /// the parts between lines grouped in node order; one engine when that leaves one), `never`
+    /// (one engine), `always` (every part its own engine), or N (engines of at least N nodes).
+    #[arg(long, value_name = "WHEN", default_value = "auto")]
+    pub split: String,
+}
+
+/// The `--split` value.
+fn split_mode(s: &str) -> Result<emt_core::SplitMode, Exit> {
+    match s {
+        "auto" => Ok(emt_core::SplitMode::Auto),
+        "never" => Ok(emt_core::SplitMode::Never),
+        "always" => Ok(emt_core::SplitMode::Always),
+        _ => match s.parse::<usize>() {
+            Ok(n) if n > 0 => Ok(emt_core::SplitMode::MinNodes(n)),
+            _ => Err(Exit::bad_input(format!(
+                "--split `{s}`: expected auto, never, always or a node count (> 0)"
+            ))),
+        },
+    }
+}
+
+/// `--threads N` (default all cores) as the size of the process's rayon pool, on which the
+/// subnetworks of a split network run; whether they run in parallel (N > 1). `--threads 0` is
+/// bad input. The pool is started once per process (a second call keeps the first size).
+pub(crate) fn global_threads(threads: Option<usize>) -> Result<bool, Exit> {
+    let n = match threads {
+        Some(0) => return Err(Exit::bad_input("--threads 0: need at least 1")),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    if n > 1 {
+        // an error means the pool exists already (its size stays): not a failure
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global();
+    }
+    Ok(n > 1)
 }
 
 fn seconds(s: &str, what: &str) -> Result<f64, Exit> {
@@ -200,6 +242,13 @@ pub(crate) fn stats_table(s: &emt_core::RunStats, simulated_s: f64) -> String {
         "  subnetworks: {} (independent parts of the matrix, e.g. cut by lines; the largest has {} unknowns)",
         s.subnetworks, s.largest_subnetwork
     );
+    if s.parts > 0 {
+        let _ = writeln!(
+            o,
+            "  split at lines: {} engines, each its own matrix, switching events and interpolation",
+            s.parts
+        );
+    }
     let _ = writeln!(
         o,
         "  switching states: {} factorisations, {} cache hits, {} cached",
@@ -448,8 +497,11 @@ fn prepare(
             eprintln!("warning: {}: IGBT `{}` has no `ctrl=` and no controller drives it in `emt sim`: it stays off", e.span, e.name);
         }
     }
+    let parallel = global_threads(args.threads)?;
     let mut sim_opts = SimOptions::new(dt);
     sim_opts.profile = args.stats;
+    sim_opts.parallel = parallel;
+    sim_opts.split = split_mode(&args.split)?;
     let mut sim = Simulation::new(built.circuit, sim_opts)
         .map_err(|e| Exit::bad_input(core_error_at(nl, &args.netlist, &e)))?;
     for p in core_probes {

@@ -1,6 +1,7 @@
 //! The programmatic circuit builder: nodes, elements and their parameters, validated as they are added.
 
 mod multiport;
+pub(crate) mod split;
 
 use std::collections::HashMap;
 

@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use super::dense::all_finite;
-use super::probes::ProbePlan;
+use super::partition::{Net, Partition, Plan, SplitMode};
 use super::profile::{PhaseTimes, PH_CONTROL, PH_OTHER};
 use super::Engine;
 use crate::{
@@ -50,6 +50,13 @@ pub struct SimOptions {
     /// Time the phases of about one step in [`PROFILE_SAMPLE`] for [`RunStats::phases`] (`--stats`).
     /// Off by default: the clock reads cost about 5 ns per step, a tenth of a small circuit's step.
     pub profile: bool,
+    /// Whether to split the network at its lines into subnetworks, each its own engine
+    /// (`docs/models.md`, Subnetworks). The results do not depend on [`SimOptions::parallel`].
+    pub split: SplitMode,
+    /// Advance the subnetworks of a split network on the rayon pool the run is called in (when
+    /// their unknowns add up to [`PARALLEL_MIN_UNKNOWNS`]); false: one after the other. The
+    /// results are the same bits either way.
+    pub parallel: bool,
 }
 
 impl SimOptions {
@@ -66,6 +73,8 @@ impl SimOptions {
             merge_series: true,
             supernodes: true,
             profile: false,
+            split: SplitMode::Auto,
+            parallel: false,
         }
     }
 }
@@ -121,6 +130,8 @@ pub struct RunStats {
     pub subnetworks: u64,
     /// Unknowns of the largest subnetwork.
     pub largest_subnetwork: u64,
+    /// Engines the network was split into at its lines (0: not split, one engine).
+    pub parts: u64,
     /// Where the time went (see [`PhaseTimes`]).
     pub phases: PhaseTimes,
 }
@@ -128,11 +139,11 @@ pub struct RunStats {
 /// A prepared simulation of a circuit.
 pub struct Simulation {
     /// The compiled network and its run state.
-    pub(super) eng: Engine,
+    pub(super) eng: Net,
     /// The probes, in column order.
     probes: Vec<Probe>,
     /// How each probe is evaluated.
-    plans: Vec<ProbePlan>,
+    plans: Vec<Plan>,
     /// The probe values of the recorded step (the sink's slice).
     pvals: Vec<f64>,
     /// The circuit the simulation was built from.
@@ -143,7 +154,11 @@ impl Simulation {
     /// Compile `circuit` for time step `opts.dt`. Fails on floating nodes, voltage-source loops and a
     /// singular initial matrix, naming the nodes or elements.
     pub fn new(circuit: Circuit, opts: SimOptions) -> Result<Simulation, CoreError> {
-        let eng = Engine::build(&circuit, opts)?;
+        let split = (opts.split.min_nodes()).and_then(|n| circuit.split(opts.dt, n));
+        let eng = match split {
+            Some(s) => Net::Many(Box::new(Partition::build(&circuit, s, opts)?)),
+            None => Net::One(Box::new(Engine::build(&circuit, opts)?)),
+        };
         Ok(Simulation {
             eng,
             probes: Vec::new(),
@@ -163,7 +178,10 @@ impl Simulation {
     /// transformer's windings is [`CoreError::WrongElement`].
     pub fn add_probe(&mut self, p: Probe) -> Result<usize, CoreError> {
         self.check_probe(p)?;
-        let plan = self.eng.plan(p);
+        let plan = match &self.eng {
+            Net::One(e) => Plan::One(e.plan(p)),
+            Net::Many(m) => Plan::Many(m.plan(p)),
+        };
         self.probes.push(p);
         self.plans.push(plan);
         self.pvals.push(0.0);
@@ -215,34 +233,54 @@ impl Simulation {
 
     /// Current simulated time, s.
     pub fn time(&self) -> f64 {
-        self.eng.t
+        match &self.eng {
+            Net::One(e) => e.t,
+            Net::Many(m) => m.t(),
+        }
     }
 
     /// Statistics so far.
     pub fn stats(&self) -> RunStats {
-        let mut s = self.eng.stats;
-        let f = &self.eng.fact;
+        let eng = match &self.eng {
+            Net::One(e) => e,
+            Net::Many(m) => {
+                let mut s = m.stats();
+                s.phases.run_ns = m.run_ns;
+                return s;
+            }
+        };
+        let mut s = eng.stats;
+        let f = &eng.fact;
         s.cached_states = f.cache.len() as u64;
-        s.unknowns = self.eng.nu as u64;
+        s.unknowns = eng.nu as u64;
         s.lu_nonzeros = f.cache.factors[f.active].nonzeros() as u64;
         s.solve_critical_path = f.cache.factors[f.active].critical_path() as u64;
-        self.eng.prof.fill(s.steps, &mut s.phases);
+        eng.prof.fill(s.steps, &mut s.phases);
         s
     }
 
     /// Voltage of node `n` at the current time point, V.
     pub fn node_voltage(&self, n: NodeId) -> f64 {
-        self.eng.node_voltage(n)
+        match &self.eng {
+            Net::One(e) => e.node_voltage(n),
+            Net::Many(m) => m.node_voltage(n),
+        }
     }
 
     /// Current of element `e` at the current time point, A (see [`Probe::Current`]).
     pub fn element_current(&self, e: ElementId) -> f64 {
-        self.eng.element_current(e, 0)
+        match &self.eng {
+            Net::One(eng) => eng.element_current(e, 0),
+            Net::Many(m) => m.element_current(e),
+        }
     }
 
     /// Evaluate one probe at the current time point.
     pub fn probe_value(&self, p: Probe) -> f64 {
-        self.eng.probe(p)
+        match &self.eng {
+            Net::One(e) => e.probe(p),
+            Net::Many(m) => m.probe(p),
+        }
     }
 
     /// Run from the current time to `t_stop` (s, rounded to the step grid). At the first call the state
@@ -254,9 +292,18 @@ impl Simulation {
         sink: &mut dyn Sink,
     ) -> Result<RunStats, SimError> {
         let t0 = Instant::now();
-        let r = self.run_inner(t_stop, controllers, sink);
-        self.eng.prof.on = false;
-        self.eng.stats.phases.run_ns += t0.elapsed().as_nanos() as u64;
+        let r = match &mut self.eng {
+            Net::One(_) => self.run_inner(t_stop, controllers, sink),
+            Net::Many(_) => self.run_many(t_stop, controllers, sink),
+        };
+        let ns = t0.elapsed().as_nanos() as u64;
+        match &mut self.eng {
+            Net::One(e) => {
+                e.prof.on = false;
+                e.stats.phases.run_ns += ns;
+            }
+            Net::Many(m) => m.run_ns += ns,
+        }
         r.map(|()| self.stats())
     }
 
@@ -266,28 +313,66 @@ impl Simulation {
         controllers: &mut [&mut dyn Controller],
         sink: &mut dyn Sink,
     ) -> Result<(), SimError> {
-        let n_end = (t_stop / self.eng.dt).round().max(0.0) as u64;
-        let k = self.eng.opts.record_every.max(1) as u64;
-        if !self.eng.started {
-            self.eng.started = true;
-            self.eng.apply_due(true).map_err(|e| e.at(0.0))?;
-            self.eng.call_controllers(controllers, true)?;
+        let n_end = (t_stop / self.eng.one().dt).round().max(0.0) as u64;
+        let k = self.eng.one().opts.record_every.max(1) as u64;
+        if !self.eng.one().started {
+            let eng = self.eng.one();
+            eng.started = true;
+            eng.apply_due(true).map_err(|e| e.at(0.0))?;
+            eng.call_controllers(controllers, true)?;
             if !self.record(sink)? {
                 return Ok(());
             }
         }
-        while self.eng.step < n_end {
-            self.eng.prof.begin_step();
-            self.eng.advance()?;
-            self.eng.check_finite().map_err(|e| self.name_elements(e))?;
-            self.eng.prof.lap(PH_OTHER);
-            self.eng.call_controllers(controllers, false)?;
-            self.eng.prof.lap(PH_CONTROL);
-            if self.eng.step % k == 0 && !self.record(sink)? {
-                self.eng.prof.end_step();
+        while self.eng.one().step < n_end {
+            let eng = self.eng.one();
+            eng.prof.begin_step();
+            eng.advance()?;
+            if let Err(e) = eng.check_finite() {
+                return Err(self.name_elements(e));
+            }
+            let eng = self.eng.one();
+            eng.prof.lap(PH_OTHER);
+            eng.call_controllers(controllers, false)?;
+            eng.prof.lap(PH_CONTROL);
+            if eng.step % k == 0 && !self.record(sink)? {
+                self.eng.one().prof.end_step();
                 break;
             }
-            self.eng.prof.end_step();
+            self.eng.one().prof.end_step();
+        }
+        Ok(())
+    }
+
+    /// `run_inner` of a split network: every part one grid step, then the controllers and the
+    /// sink.
+    fn run_many(
+        &mut self,
+        t_stop: f64,
+        controllers: &mut [&mut dyn Controller],
+        sink: &mut dyn Sink,
+    ) -> Result<(), SimError> {
+        let m = self.eng.many();
+        let n_end = (t_stop / m.engines[0].dt).round().max(0.0) as u64;
+        let k = m.engines[0].opts.record_every.max(1) as u64;
+        if !m.started {
+            m.started = true;
+            m.start()?;
+            m.call_controllers(controllers, true)?;
+            if !self.record(sink)? {
+                return Ok(());
+            }
+        }
+        while self.eng.many().step() < n_end {
+            let m = self.eng.many();
+            if let Err(e) = m.advance() {
+                return Err(self.name_elements(e));
+            }
+            let m = self.eng.many();
+            m.call_controllers(controllers, false)?;
+            if m.step() % k == 0 && !self.record(sink)? {
+                break;
+            }
         }
         Ok(())
     }
@@ -325,16 +410,14 @@ impl Simulation {
         for (v, p) in self.pvals.iter_mut().zip(&self.plans) {
             *v = self.eng.plan_value(p);
         }
+        let t = self.time();
         // one pass over the row: a non-finite probe value (an overflowing current or difference
         // of finite node voltages) fails the run before the row reaches the sink
         if !all_finite(&self.pvals) {
             return Err(self.non_finite_probe());
         }
-        sink.record(self.eng.t, &self.pvals)
-            .map_err(|e| SimError::Sink {
-                t: self.eng.t,
-                source: e,
-            })
+        sink.record(t, &self.pvals)
+            .map_err(|e| SimError::Sink { t, source: e })
     }
 }
 
@@ -358,7 +441,7 @@ impl Simulation {
             Probe::LineCurrent(e, _) => Location::Element { name: element(e) },
         };
         SimError::NonFinite {
-            t: self.eng.t,
+            t: self.time(),
             location,
         }
     }

@@ -28,7 +28,7 @@ impl Engine {
             let p = c.period_steps().max(1) as u64;
             if first || self.step % p == 0 {
                 let t = self.t;
-                let mut io = ControlIo { eng: self };
+                let mut io = ControlIo::one(self);
                 c.update(t, &mut io);
             }
         }

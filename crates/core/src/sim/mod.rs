@@ -6,6 +6,7 @@ mod api;
 pub(crate) mod compile;
 mod control_io;
 pub(crate) mod dense;
+mod partition;
 mod probes;
 mod profile;
 mod state;
@@ -13,6 +14,8 @@ mod step;
 mod switching;
 
 pub use api::{Damping, Probe, RunStats, SimOptions, Simulation};
+pub(crate) use partition::Partition;
+pub use partition::{SplitMode, PARALLEL_MIN_UNKNOWNS, SPLIT_NODES};
 pub use profile::{PhaseTimes, PROFILE_SAMPLE};
 
 use crate::elements::branch::{Derived, RlBranches};

@@ -7,7 +7,7 @@ pub(crate) mod incidence;
 mod numbering;
 mod sources;
 pub(crate) mod stamps;
-mod topology;
+pub(crate) mod topology;
 
 use super::profile::Prof;
 use super::state::State;

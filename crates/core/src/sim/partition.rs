@@ -1,0 +1,471 @@
+//! Subnetworks (issue 20): a circuit split at its lines (`Circuit::split`) runs as one [`Engine`]
+//! per part, each with its own pattern, ordering, factorisation cache, switching events and
+//! interpolation. Every grid step advances all parts (on the caller's rayon pool when
+//! [`SimOptions::parallel`] and the network is large enough, else in order), then exchanges the
+//! cut lines' waves of the step: each part writes its own end's wave into the other part's copy of
+//! the line's ring buffer. A part reads a cut line's history at least [`CUT_MIN_STEPS`] back, so
+//! only from finished grid steps, also when it interpolates a switching instant of its own
+//! (`docs/models.md`, Subnetworks). No I/O; no threads of its own.
+
+use rayon::prelude::*;
+
+use super::probes::ProbePlan;
+use super::{Engine, Probe, RunStats, SimOptions};
+use crate::circuit::split::{CutLine, Split, CUT_MIN_STEPS};
+use crate::elements::ElemRef;
+use crate::{Circuit, ControlIo, Controller, CoreError, ElementId, NodeId, SimError};
+
+/// The nodes an engine of a split network has at least (the parts between lines are grouped in
+/// node order until they have this many): below it an engine's fixed cost per step outweighs its
+/// solve (measured, `docs/performance.md`, Subnetworks).
+pub const SPLIT_NODES: usize = 64;
+
+/// Run the parts in parallel only when their solved unknowns add up to at least this many
+/// (below it the dispatch costs more than it saves: measured, `docs/performance.md`).
+pub const PARALLEL_MIN_UNKNOWNS: u64 = 300;
+
+/// Whether and how finely to split a circuit into subnetworks at its lines.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum SplitMode {
+    /// Engines of at least [`SPLIT_NODES`] nodes (one engine when that leaves one).
+    Auto,
+    /// Never: one engine.
+    Never,
+    /// Every part between lines its own engine.
+    Always,
+    /// Engines of at least this many nodes.
+    MinNodes(usize),
+}
+
+impl SplitMode {
+    /// The least nodes of an engine, `None` for no split.
+    pub(crate) fn min_nodes(self) -> Option<usize> {
+        match self {
+            SplitMode::Auto => Some(SPLIT_NODES),
+            SplitMode::Never => None,
+            SplitMode::Always => Some(1),
+            SplitMode::MinNodes(n) => Some(n.max(1)),
+        }
+    }
+}
+
+/// One mode of a cut line: where its waves live in the two parts' buffers.
+#[derive(Debug, Clone, Copy)]
+struct Link {
+    /// The part of end 1 and of end 2.
+    parts: [u32; 2],
+    /// The mode (global index) in each part's lines.
+    mode: [u32; 2],
+}
+
+/// The parts of a split network and the lines between them.
+#[derive(Debug)]
+pub(crate) struct Partition {
+    /// One engine per part.
+    pub engines: Vec<Engine>,
+    /// The split (node and element maps, cut lines).
+    split: Split,
+    /// The cut lines' modes.
+    links: Vec<Link>,
+    /// Each part's error of the present step.
+    errs: Vec<Option<SimError>>,
+    /// Run the parts on the rayon pool.
+    parallel: bool,
+    /// The first controller error of the present control call.
+    ctrl_err: Option<SimError>,
+    /// Whether the first `run` has recorded t = 0.
+    pub started: bool,
+    /// Wall time of the `run` calls, ns.
+    pub run_ns: u64,
+}
+
+/// A simulation's network: one engine, or the parts of a split network.
+#[derive(Debug)]
+pub(crate) enum Net {
+    One(Box<Engine>),
+    Many(Box<Partition>),
+}
+
+/// How a probe is evaluated in either kind of network.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Plan {
+    One(ProbePlan),
+    Many(MultiPlan),
+}
+
+impl Net {
+    /// The one engine (only called on the path of an unsplit network).
+    #[inline]
+    pub(crate) fn one(&mut self) -> &mut Engine {
+        match self {
+            Net::One(e) => e,
+            Net::Many(_) => unreachable!("the one-engine path of a split network"),
+        }
+    }
+
+    /// The parts (only called on the path of a split network).
+    #[inline]
+    pub(crate) fn many(&mut self) -> &mut Partition {
+        match self {
+            Net::Many(m) => m,
+            Net::One(_) => unreachable!("the split path of a one-engine network"),
+        }
+    }
+
+    /// The value of a planned probe.
+    #[inline]
+    pub(crate) fn plan_value(&self, p: &Plan) -> f64 {
+        match (self, p) {
+            (Net::One(e), Plan::One(q)) => e.plan_value(q),
+            (Net::Many(m), Plan::Many(q)) => m.plan_value(q),
+            _ => f64::NAN,
+        }
+    }
+}
+
+/// How a probe of a split network is evaluated.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum MultiPlan {
+    /// In one part.
+    One(u32, ProbePlan),
+    /// A voltage between nodes of two parts: the first node's voltage minus the second's.
+    Diff(u32, ProbePlan, u32, ProbePlan),
+}
+
+/// The mode of line `id` (of `eng`) at local mode `k`.
+fn line_mode(eng: &Engine, id: ElementId, k: usize) -> u32 {
+    match eng.elem[id.index()] {
+        ElemRef::Line { port0, .. } => {
+            let l = eng.lines.line[port0 as usize] as usize;
+            eng.lines.mode0[l] + k as u32
+        }
+        _ => unreachable!("a cut line compiles to a line"),
+    }
+}
+
+impl Partition {
+    /// Compile every part of `split` (of `c`) with `opts` and exchange the initial waves.
+    pub(crate) fn build(c: &Circuit, split: Split, opts: SimOptions) -> Result<Self, CoreError> {
+        // the whole circuit's floating nodes and islands, as one engine would report them
+        super::compile::topology::auto_ground(c)?;
+        let mut o = opts.clone();
+        o.profile = false;
+        let engines = (split.parts.iter())
+            .map(|p| Engine::build(p, o.clone()))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut links = Vec::new();
+        for &CutLine { elem, end1, end2 } in &split.cuts {
+            let crate::ElementKind::Line { model, .. } = &c.elements[elem.index()].kind else {
+                unreachable!("only lines are cut")
+            };
+            for k in 0..model.modes.len() {
+                links.push(Link {
+                    parts: [end1.0, end2.0],
+                    mode: [
+                        line_mode(&engines[end1.0 as usize], end1.1, k),
+                        line_mode(&engines[end2.0 as usize], end2.1, k),
+                    ],
+                });
+            }
+        }
+        let nu: u64 = engines.iter().map(|e| e.nu as u64).sum();
+        let mut p = Partition {
+            errs: (0..engines.len()).map(|_| None).collect(),
+            engines,
+            split,
+            links,
+            parallel: opts.parallel && nu >= PARALLEL_MIN_UNKNOWNS,
+            ctrl_err: None,
+            started: false,
+            run_ns: 0,
+        };
+        p.exchange(0, true);
+        Ok(p)
+    }
+
+    /// Copy each cut line's end waves of grid step `step` (and the initial ones) into the other
+    /// part's buffer: end 1's from its part into end 2's, and back.
+    fn exchange(&mut self, step: u64, initial: bool) {
+        let engines = &mut self.engines;
+        for l in &self.links {
+            let [pa, pb] = l.parts.map(|p| p as usize);
+            let [ma, mb] = l.mode.map(|m| m as usize);
+            let cap = engines[pa].lines.cap[ma];
+            debug_assert_eq!(cap, engines[pb].lines.cap[mb]);
+            let slot = (step % cap) as usize;
+            let ia = engines[pa].lines.boff[ma] + 2 * slot;
+            let ib = engines[pb].lines.boff[mb] + 2 * slot;
+            let w1 = engines[pa].lines.buf[ia];
+            let w2 = engines[pb].lines.buf[ib + 1];
+            engines[pa].lines.buf[ia + 1] = w2;
+            engines[pb].lines.buf[ib] = w1;
+            if initial {
+                let w1 = engines[pa].lines.w0[2 * ma];
+                let w2 = engines[pb].lines.w0[2 * mb + 1];
+                engines[pa].lines.w0[2 * ma + 1] = w2;
+                engines[pb].lines.w0[2 * mb] = w1;
+            }
+        }
+    }
+
+    /// The present time, s.
+    pub(crate) fn t(&self) -> f64 {
+        self.engines[0].t
+    }
+
+    /// Grid steps taken.
+    pub(crate) fn step(&self) -> u64 {
+        self.engines[0].step
+    }
+
+    /// Settle the initial states of every part (due commands at t = 0).
+    pub(crate) fn start(&mut self) -> Result<(), SimError> {
+        for e in &mut self.engines {
+            e.started = true;
+            e.apply_due(true).map_err(|er| er.at(0.0))?;
+        }
+        Ok(())
+    }
+
+    /// Advance every part one grid step, then exchange the cut lines' waves. A failure is the
+    /// earliest one (the lowest part at equal times), so it does not depend on the thread count.
+    pub(crate) fn advance(&mut self) -> Result<(), SimError> {
+        let one = |(e, err): (&mut Engine, &mut Option<SimError>)| {
+            if let Err(x) = e.advance().and_then(|()| e.check_finite()) {
+                *err = Some(x);
+            }
+        };
+        if self.parallel {
+            let per = self
+                .engines
+                .len()
+                .div_ceil(rayon::current_num_threads().max(1));
+            (self.engines.par_iter_mut().zip(self.errs.par_iter_mut()))
+                .with_min_len(per.max(1))
+                .for_each(one);
+        } else {
+            self.engines
+                .iter_mut()
+                .zip(self.errs.iter_mut())
+                .for_each(one);
+        }
+        if self.errs.iter().any(Option::is_some) {
+            return Err(self.first_error());
+        }
+        let step = self.step();
+        self.exchange(step, false);
+        Ok(())
+    }
+
+    /// The earliest error of the step (cold path: takes them all).
+    #[cold]
+    fn first_error(&mut self) -> SimError {
+        let mut best: Option<SimError> = None;
+        for e in self.errs.iter_mut().filter_map(Option::take) {
+            let t = |e: &SimError| match e {
+                SimError::Singular { t, .. }
+                | SimError::Chatter { t, .. }
+                | SimError::NonFinite { t, .. }
+                | SimError::Control { t, .. }
+                | SimError::Sink { t, .. } => *t,
+                #[allow(unreachable_patterns)]
+                _ => f64::INFINITY,
+            };
+            if best.as_ref().is_none_or(|b| t(&e) < t(b)) {
+                best = Some(e);
+            }
+        }
+        best.expect("an error was recorded")
+    }
+
+    /// The evaluation plan of probe `p` (an id of the whole circuit, checked by the caller).
+    pub(crate) fn plan(&self, p: Probe) -> MultiPlan {
+        let node = |n: NodeId| self.split.node[n.index()];
+        let one = |(k, q): (u32, Probe)| MultiPlan::One(k, self.engines[k as usize].plan(q));
+        match p {
+            Probe::Voltage(a, b) => {
+                let ((pa, a), (pb, b)) = (node(a), node(b));
+                if pa == pb || b == NodeId::GROUND {
+                    one((pa, Probe::Voltage(a, b)))
+                } else if a == NodeId::GROUND {
+                    one((pb, Probe::Voltage(a, b)))
+                } else {
+                    let g = NodeId::GROUND;
+                    let ea = &self.engines[pa as usize];
+                    let eb = &self.engines[pb as usize];
+                    MultiPlan::Diff(
+                        pa,
+                        ea.plan(Probe::Voltage(a, g)),
+                        pb,
+                        eb.plan(Probe::Voltage(b, g)),
+                    )
+                }
+            }
+            Probe::Current(e) => {
+                let (part, id) = self.elem_of(e, 0);
+                one((part, Probe::Current(id)))
+            }
+            Probe::LineCurrent(e, k) => {
+                let (part, id) = self.elem_of(e, k);
+                one((part, Probe::LineCurrent(id, k)))
+            }
+            Probe::WindingCurrent(e, k) => {
+                let (part, id) = self.split.elem[e.index()];
+                one((part, Probe::WindingCurrent(id, k)))
+            }
+            Probe::SwitchState(e) => {
+                let (part, id) = self.split.elem[e.index()];
+                one((part, Probe::SwitchState(id)))
+            }
+        }
+    }
+
+    /// The part and id of element `e`'s terminal `k` (a cut line's end 2 is in its own part).
+    fn elem_of(&self, e: ElementId, k: usize) -> (u32, ElementId) {
+        match self.split.cuts.binary_search_by_key(&e, |c| c.elem) {
+            Ok(i) => {
+                let c = &self.split.cuts[i];
+                let n = self.engines[c.end1.0 as usize].lines.n
+                    [line_index(&self.engines[c.end1.0 as usize], c.end1.1)]
+                    as usize;
+                if k < n {
+                    c.end1
+                } else {
+                    c.end2
+                }
+            }
+            Err(_) => self.split.elem[e.index()],
+        }
+    }
+
+    /// The value of a planned probe.
+    #[inline]
+    pub(crate) fn plan_value(&self, p: &MultiPlan) -> f64 {
+        match p {
+            MultiPlan::One(k, q) => self.engines[*k as usize].plan_value(q),
+            MultiPlan::Diff(ka, qa, kb, qb) => {
+                self.engines[*ka as usize].plan_value(qa)
+                    - self.engines[*kb as usize].plan_value(qb)
+            }
+        }
+    }
+
+    /// The value of probe `p` now.
+    pub(crate) fn probe(&self, p: Probe) -> f64 {
+        self.plan_value(&self.plan(p))
+    }
+
+    /// The statistics of all parts: counts summed, the largest part's figures as maxima.
+    pub(crate) fn stats(&self) -> RunStats {
+        let mut s = RunStats::default();
+        for e in &self.engines {
+            let f = &e.fact;
+            let st = &e.stats;
+            s.resolves += st.resolves;
+            s.factorisations += st.factorisations;
+            s.cache_hits += st.cache_hits;
+            s.cached_states += f.cache.len() as u64;
+            s.interpolated_events += st.interpolated_events;
+            s.max_resolves_in_step = s.max_resolves_in_step.max(st.max_resolves_in_step);
+            s.unknowns += e.nu as u64;
+            s.lu_nonzeros += f.cache.factors[f.active].nonzeros() as u64;
+            let cp = f.cache.factors[f.active].critical_path() as u64;
+            s.solve_critical_path = s.solve_critical_path.max(cp);
+            s.solves += st.solves;
+            s.subnetworks += st.subnetworks;
+            s.largest_subnetwork = s.largest_subnetwork.max(st.largest_subnetwork);
+            s.phases.factorise_ns += st.phases.factorise_ns;
+        }
+        s.steps = self.engines[0].stats.steps;
+        s.parts = self.engines.len() as u64;
+        s
+    }
+
+    /// Call the controllers due at this step (all when `first`); the first controller error
+    /// fails the run.
+    pub(crate) fn call_controllers(
+        &mut self,
+        controllers: &mut [&mut dyn Controller],
+        first: bool,
+    ) -> Result<(), SimError> {
+        let step = self.step();
+        for c in controllers.iter_mut() {
+            let p = c.period_steps().max(1) as u64;
+            if first || step % p == 0 {
+                let t = self.t();
+                let mut io = ControlIo::many(self);
+                c.update(t, &mut io);
+            }
+        }
+        match self.ctrl_err.take() {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+
+    /// Move a part's new controller error to the network's (the first one kept).
+    fn take_ctrl_err(&mut self, part: u32) {
+        if let Some(super::ControlError { t, message }) =
+            self.engines[part as usize].ctrl_err.take()
+        {
+            if self.ctrl_err.is_none() {
+                self.ctrl_err = Some(SimError::Control { t, message });
+            }
+        }
+    }
+
+    /// Voltage of node `n`, V.
+    pub(crate) fn node_voltage(&self, n: NodeId) -> f64 {
+        match self.split.node.get(n.index()) {
+            Some(&(p, m)) => self.engines[p as usize].node_voltage(m),
+            None => f64::NAN,
+        }
+    }
+
+    /// Current of element `e`, A (terminal 0 of a line).
+    pub(crate) fn element_current(&self, e: ElementId) -> f64 {
+        match self.split.elem.get(e.index()) {
+            Some(&(p, m)) => self.engines[p as usize].element_current(m, 0),
+            None => f64::NAN,
+        }
+    }
+
+    /// Whether switch `e` conducts.
+    pub(crate) fn switch_state(&self, e: ElementId) -> bool {
+        match self.split.elem.get(e.index()) {
+            Some(&(p, m)) => self.engines[p as usize].switch_state(m),
+            None => false,
+        }
+    }
+
+    /// A gate command for element `e` (see `Engine::set_gate`).
+    pub(crate) fn set_gate(&mut self, e: ElementId, on: bool, edge_time: Option<f64>) {
+        let (p, m) = self.lookup(e);
+        self.engines[p as usize].set_gate(m, on, edge_time);
+        self.take_ctrl_err(p);
+    }
+
+    /// The value of an External source `e` (see `Engine::set_source`).
+    pub(crate) fn set_source(&mut self, e: ElementId, value: f64) {
+        let (p, m) = self.lookup(e);
+        self.engines[p as usize].set_source(m, value);
+        self.take_ctrl_err(p);
+    }
+
+    /// The part and id of `e`; an id not of the circuit goes to part 0 unchanged (it is not of
+    /// that part either, which reports it under its own index).
+    fn lookup(&self, e: ElementId) -> (u32, ElementId) {
+        (self.split.elem.get(e.index()).copied()).unwrap_or((0, e))
+    }
+}
+
+/// The line index of line element `id` in `eng`.
+fn line_index(eng: &Engine, id: ElementId) -> usize {
+    match eng.elem[id.index()] {
+        ElemRef::Line { port0, .. } => eng.lines.line[port0 as usize] as usize,
+        _ => unreachable!("a cut line compiles to a line"),
+    }
+}
+
+const _: () = assert!(CUT_MIN_STEPS >= 2.0);

@@ -1,0 +1,203 @@
+//! Subnetworks (issue 20): a network split at its lines into one engine per part gives the
+//! results of the one-engine solution (bit for bit without switching events; with an event, the
+//! parts away from it no longer take the event's interpolation and damping steps, so they differ
+//! by the interpolation error of those steps), and the same bits serial and on a rayon pool.
+
+use emt_core::*;
+
+const G: NodeId = NodeId::GROUND;
+
+/// A ring of `n` three-phase buses: star R-L loads and delta capacitors at every bus, a
+/// three-phase source behind R-L at every third, links alternating between a transposed
+/// three-phase line, three single-phase lines and (every fifth) a short R-L link; a phase-a fault
+/// through 1 ohm at bus 1 closing at `t_fault` (a time switch, between grid points). Probes:
+/// every bus voltage, v(b0a, b2a) across parts, and both ends' currents of the first line.
+fn grid(n: usize, t_fault: f64, opts: SimOptions) -> Simulation {
+    let mut c = Circuit::new();
+    let ph = ["a", "b", "c"];
+    let bus: Vec<[NodeId; 3]> = (0..n)
+        .map(|i| ph.map(|p| c.node(&format!("b{i}{p}"))))
+        .collect();
+    for (i, b) in bus.iter().enumerate() {
+        for (k, p) in ph.iter().enumerate() {
+            let m = c.node(&format!("l{i}{p}"));
+            c.add_resistor(&format!("rl{i}{p}"), b[k], m, 200.0 + i as f64)
+                .unwrap();
+            c.add_inductor(&format!("ll{i}{p}"), m, G, 0.2, None)
+                .unwrap();
+            let q = bus[i][(k + 1) % 3];
+            c.add_capacitor(&format!("cd{i}{p}"), b[k], q, 10e-9, None)
+                .unwrap();
+            if i % 3 == 0 {
+                let s = c.node(&format!("s{i}{p}"));
+                let m2 = c.node(&format!("m{i}{p}"));
+                let w = Waveform::Sin {
+                    vo: 0.0,
+                    va: 10e3,
+                    freq: 50.0,
+                    td: 0.0,
+                    theta: 0.0,
+                    phase_deg: -120.0 * k as f64 + 90.0,
+                };
+                c.add_voltage_source(&format!("vs{i}{p}"), s, G, w).unwrap();
+                c.add_resistor(&format!("rs{i}{p}"), s, m2, 0.5).unwrap();
+                c.add_inductor(&format!("ls{i}{p}"), m2, b[k], 10e-3, None)
+                    .unwrap();
+            }
+        }
+    }
+    for i in 0..n {
+        let j = (i + 1) % n;
+        let (a, b) = (bus[i], bus[j]);
+        let tau = 150e-6 + 37e-6 * (i % 7) as f64 + 0.3e-6;
+        if i % 5 == 4 {
+            for k in 0..3 {
+                let x = c.node(&format!("x{i}{k}"));
+                c.add_resistor(&format!("rx{i}{k}"), a[k], x, 0.3).unwrap();
+                c.add_inductor(&format!("lx{i}{k}"), x, b[k], 3e-3, None)
+                    .unwrap();
+            }
+        } else if i % 2 == 0 {
+            let len = tau / (1.0e-6f64 * 12e-12).sqrt();
+            let m = LineModel::transposed_three_phase(
+                [0.03e-3, 1.0e-6, 12e-12],
+                [0.3e-3, 3.0e-6, 8e-12],
+                len,
+            );
+            c.add_line(&format!("t{i}"), (&a, G), (&b, G), m).unwrap();
+        } else {
+            for k in 0..3 {
+                let m = LineModel::single(LineMode {
+                    zc: 350.0,
+                    tau,
+                    r: 0.0,
+                });
+                c.add_line(&format!("t{i}_{k}"), (&[a[k]], G), (&[b[k]], G), m)
+                    .unwrap();
+            }
+        }
+    }
+    let f = c.node("f");
+    c.add_resistor("rf", f, G, 1.0).unwrap();
+    let sw = SwitchModel::default();
+    c.add_time_switch("sf", bus[1][0], f, sw, false, vec![t_fault], false)
+        .unwrap();
+    let line0 = c.find_element("t0").unwrap();
+    let mut sim = Simulation::new(c, opts).unwrap();
+    for b in &bus {
+        for &x in b {
+            sim.add_probe(Probe::Voltage(x, G)).unwrap();
+        }
+    }
+    sim.add_probe(Probe::Voltage(bus[0][0], bus[2][0])).unwrap();
+    sim.add_probe(Probe::LineCurrent(line0, 0)).unwrap();
+    sim.add_probe(Probe::LineCurrent(line0, 4)).unwrap();
+    sim
+}
+
+fn opts(split: SplitMode, parallel: bool) -> SimOptions {
+    let mut o = SimOptions::new(1e-6);
+    o.split = split;
+    o.parallel = parallel;
+    o
+}
+
+fn run(mut sim: Simulation, t: f64) -> (VecSink, RunStats) {
+    let mut sink = VecSink::new();
+    let st = sim.run(t, &mut [], &mut sink).unwrap();
+    (sink, st)
+}
+
+/// Largest difference over all values, relative to the largest magnitude of its column.
+fn max_rel_diff(a: &VecSink, b: &VecSink) -> f64 {
+    assert_eq!(a.t, b.t);
+    let mut worst = 0.0f64;
+    for (x, y) in a.values.iter().zip(&b.values) {
+        let peak = x.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-30);
+        for (u, v) in x.iter().zip(y) {
+            worst = worst.max((u - v).abs() / peak);
+        }
+    }
+    worst
+}
+
+fn bits(s: &VecSink) -> Vec<u64> {
+    s.values.iter().flatten().map(|v| v.to_bits()).collect()
+}
+
+#[test]
+fn split_network_without_events_matches_one_engine() {
+    let (one, s1) = run(grid(12, 1.0, opts(SplitMode::Never, false)), 6e-3);
+    let (many, s2) = run(grid(12, 1.0, opts(SplitMode::Always, false)), 6e-3);
+    assert_eq!(s1.parts, 0);
+    assert!(s2.parts >= 6, "{} parts", s2.parts);
+    assert_eq!(s1.unknowns, s2.unknowns);
+    let d = max_rel_diff(&one, &many);
+    eprintln!(
+        "12-bus ring, no events, 6 ms: {} parts, largest relative difference {d:.3e}, bit-identical: {}",
+        s2.parts,
+        bits(&one) == bits(&many)
+    );
+    assert!(d <= 1e-12, "split differs from one engine by {d:e}");
+}
+
+#[test]
+fn split_network_with_a_fault_agrees_with_one_engine() {
+    let (one, _) = run(grid(12, 2.5004e-3, opts(SplitMode::Never, false)), 6e-3);
+    let (many, st) = run(grid(12, 2.5004e-3, opts(SplitMode::Always, false)), 6e-3);
+    assert!(st.interpolated_events >= 1);
+    let d = max_rel_diff(&one, &many);
+    eprintln!("12-bus ring, fault at 2.5004 ms: largest difference {d:.3e} of the column peaks");
+    // the one engine steps every part through the fault's interpolation and damping half steps;
+    // that changes the far parts by the interpolation error of a 1 us step, not more
+    assert!(d > 0.0 && d < 2e-3, "split and one engine differ by {d:e}");
+}
+
+#[test]
+fn split_network_is_bit_identical_serial_and_parallel() {
+    let (serial, _) = run(grid(110, 2.5004e-3, opts(SplitMode::Always, false)), 3e-3);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let (par, st) = pool.install(|| run(grid(110, 2.5004e-3, opts(SplitMode::Always, true)), 3e-3));
+    assert!(
+        st.unknowns >= PARALLEL_MIN_UNKNOWNS,
+        "{} unknowns",
+        st.unknowns
+    );
+    assert_eq!(bits(&serial), bits(&par));
+}
+
+#[test]
+fn a_line_shorter_than_two_steps_is_not_a_cut() {
+    let mut c = Circuit::new();
+    let (s, a, b) = (c.node("s"), c.node("a"), c.node("b"));
+    c.add_voltage_source("v", s, G, Waveform::Dc(1.0)).unwrap();
+    c.add_resistor("r", s, a, 50.0).unwrap();
+    c.add_resistor("rl", b, G, 50.0).unwrap();
+    let m = |tau| {
+        LineModel::single(LineMode {
+            zc: 50.0,
+            tau,
+            r: 0.0,
+        })
+    };
+    c.add_line("t", (&[a], G), (&[b], G), m(1.5e-6)).unwrap();
+    let (_, st) = run(
+        Simulation::new(c.clone(), opts(SplitMode::Always, false)).unwrap(),
+        1e-5,
+    );
+    assert_eq!(st.parts, 0, "a 1.5-step line must stay inside one engine");
+    let mut c2 = Circuit::new();
+    let (s, a, b) = (c2.node("s"), c2.node("a"), c2.node("b"));
+    c2.add_voltage_source("v", s, G, Waveform::Dc(1.0)).unwrap();
+    c2.add_resistor("r", s, a, 50.0).unwrap();
+    c2.add_resistor("rl", b, G, 50.0).unwrap();
+    c2.add_line("t", (&[a], G), (&[b], G), m(2.0e-6)).unwrap();
+    let (_, st) = run(
+        Simulation::new(c2, opts(SplitMode::Always, false)).unwrap(),
+        1e-5,
+    );
+    assert_eq!(st.parts, 2);
+}
