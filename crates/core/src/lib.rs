@@ -23,5 +23,8 @@ pub use model::{
     ThreePhaseWinding, VSwitchModel, Winding,
 };
 pub use nonlinear::{ArresterLaw, NlDevice, SpiceDiode, VT_27C};
-pub use sim::{Damping, PhaseTimes, Probe, RunStats, SimOptions, Simulation, PROFILE_SAMPLE};
+pub use sim::{
+    Damping, PhaseTimes, Probe, RunStats, SimOptions, Simulation, SplitMode, PARALLEL_MIN_UNKNOWNS,
+    PROFILE_SAMPLE, SPLIT_NODES,
+};
 pub use waveform::Waveform;

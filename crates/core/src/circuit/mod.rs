@@ -2,6 +2,7 @@
 
 mod multiport;
 mod nonlinear;
+pub(crate) mod split;
 
 use std::collections::HashMap;
 

@@ -8,6 +8,7 @@ mod control_io;
 pub(crate) mod dense;
 pub(crate) mod init;
 mod newton;
+mod partition;
 mod probes;
 mod profile;
 mod state;
@@ -15,6 +16,8 @@ mod step;
 mod switching;
 
 pub use api::{Damping, Probe, RunStats, SimOptions, Simulation};
+pub(crate) use partition::Partition;
+pub use partition::{SplitMode, PARALLEL_MIN_UNKNOWNS, SPLIT_NODES};
 pub use profile::{PhaseTimes, PROFILE_SAMPLE};
 
 use crate::elements::branch::{Derived, RlBranches};
