@@ -903,7 +903,7 @@ mod tests {
             Err(Error::UnknownFormat { .. })
         ));
         assert!(matches!(
-            bode(&tmp("b.png"), "x", &[]),
+            bode(&tmp("b.png"), "x", FreqUnit::Hz, &[]),
             Err(Error::BadData { .. })
         ));
     }

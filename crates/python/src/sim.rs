@@ -114,8 +114,15 @@ pub fn simulate<'py>(
         setup::times(nl, tstop, dt, setup::DEFAULT_MAX_STEPS).map_err(|e| from_setup(py, &e))?;
     let selected = setup::select_probes(nl, &probes).map_err(|e| from_setup(py, &e))?;
     let file = Path::new(if is_text { "<string>" } else { source });
-    let mut p = setup::prepare(nl, file, &selected, times, SimOptions::new(times.dt))
-        .map_err(|e| from_setup(py, &e))?;
+    let mut p = setup::prepare(
+        nl,
+        file,
+        &selected,
+        times.clone(),
+        SimOptions::new(times.dt),
+    )
+    .map_err(|e| from_setup(py, &e))?;
+    warnings.extend(times.note.clone());
     warnings.append(&mut p.warnings);
     let rows = ((times.tstop - times.tstart) / times.dt).ceil() + 2.0;
     let reserve = if rows.is_finite() && rows > 0.0 {
