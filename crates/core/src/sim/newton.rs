@@ -4,7 +4,9 @@
 //! indices), is computed once per switching state from the cached factorisation; the devices'
 //! remaining currents `u = i(v) - g0 v` then solve the small dense system of the devices' ports,
 //!
-//!     v = v0 + W u,    u_j = i_j(v*_j) - g0_j v*_j + (g_j(v*_j) - g0_j) (v_j - v*_j),
+//! ```text
+//! v = v0 + W u,    u_j = i_j(v*_j) - g0_j v*_j + (g_j(v*_j) - g0_j) (v_j - v*_j),
+//! ```
 //!
 //! (`W` the port rows of `Z`) by Newton's method with SPICE's junction limiting, and the solution
 //! is `x = x0 + Z u`. Every iterate is the full-system Newton iterate of SPICE's companion
