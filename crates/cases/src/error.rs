@@ -197,6 +197,26 @@ pub enum Error {
         /// What is wrong.
         message: String,
     },
+    /// `--samples`/`--seed` that do not fit the parameters.
+    #[error("--samples: {message}")]
+    SweepSamples {
+        /// What is wrong.
+        message: String,
+    },
+    /// A swept netlist cannot be read, is invalid, or rejects a parameter (positions inside).
+    #[error("{source}")]
+    SweepNetlistInvalid {
+        /// The netlist front end's error (every diagnostic, file:line:col).
+        source: emt_netlist::NetlistError,
+    },
+    /// A swept netlist cannot be run or measured (no `.tran`, no `.meas`, a build or run error).
+    #[error("{}: {message}", path.display())]
+    SweepNetlist {
+        /// The netlist file.
+        path: PathBuf,
+        /// What is wrong (the element, time or measurement named).
+        message: String,
+    },
     /// A result table that does not fit the sweep (resume, merge).
     #[error("{file}: {message}")]
     SweepTable {

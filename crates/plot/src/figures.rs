@@ -16,13 +16,13 @@ const COLORS: [RGBColor; 6] = [
     RGBColor(140, 86, 75),
 ];
 const WINDOW_RED: RGBColor = RGBColor(220, 20, 20);
-const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 
-fn color(i: usize) -> RGBColor {
+pub(crate) fn color(i: usize) -> RGBColor {
     COLORS[i % COLORS.len()]
 }
 
-type DrawResult = std::result::Result<(), String>;
+pub(crate) type DrawResult = std::result::Result<(), String>;
 
 fn e2s<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
@@ -108,7 +108,7 @@ fn decimate(time: &[f64], values: &[f64], cols: usize) -> Vec<(f64, f64)> {
 }
 
 /// Smallest and largest value of magnitude at most [`AXIS_MAX`] (NaN and infinities skipped).
-fn finite_range<'a>(it: impl IntoIterator<Item = &'a f64>) -> Option<(f64, f64)> {
+pub(crate) fn finite_range<'a>(it: impl IntoIterator<Item = &'a f64>) -> Option<(f64, f64)> {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for &v in it {
         // beyond +-AXIS_MAX a range's width or padding would overflow (plotters then never ends
@@ -125,7 +125,7 @@ fn finite_range<'a>(it: impl IntoIterator<Item = &'a f64>) -> Option<(f64, f64)>
 const AXIS_MAX: f64 = 1e300;
 
 /// Pad a data range by 5 % each side (or +-1 / +-5 % for a flat line).
-fn padded((lo, hi): (f64, f64)) -> (f64, f64) {
+pub(crate) fn padded((lo, hi): (f64, f64)) -> (f64, f64) {
     if hi > lo {
         let p = 0.05 * (hi - lo);
         (lo - p, hi + p)

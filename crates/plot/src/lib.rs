@@ -1,5 +1,5 @@
 //! emt-plot: figures drawn with plotters, as PNG or SVG (chosen by the file extension):
-//! stacked (three-phase) waveform panels, the powergui-style FFT figure, Bode plots, x-y curves.
+//! stacked (three-phase) waveform panels, the powergui-style FFT figure, Bode plots, x-y curves, distributions (histogram and cumulative distribution).
 //!
 //! Text uses DejaVu Sans embedded in the binary (`fonts/`, licence beside it), so figures render
 //! the same on a machine without system fonts.
@@ -23,9 +23,11 @@
 //! # std::fs::remove_file(&path).unwrap();
 //! ```
 
+mod distribution;
 mod figures;
 mod font;
 
+pub use distribution::{distribution, DistributionFigure};
 pub use figures::{
     bode, spectrum, three_phase, waveforms, xy, BodeCurve, Panel, SpectrumFigure, Trace,
     WaveformFigure, XyFigure, XySeries,

@@ -1,72 +1,13 @@
 //! The `.meas tran` measurements of `emt sim`: the probes they read (added as hidden columns when not
 //! in the output), the results printed as ngspice does (`name = value`, on standard error) and the
 //! `--meas-out` JSON file (`{"name": value, ...}`, `null` for a measurement that has no value).
-//! The numerics are `emt_analysis::meas`.
+//! The plan and the results are `emt_cases::measure`'s, the numerics `emt_analysis::meas`.
 
 use crate::exit::Exit;
-use emt_analysis::meas::{Kind, Measurer};
-use emt_netlist::{MeasKind, Netlist, ProbeWhat};
+use emt_netlist::Netlist;
 use std::path::Path;
 
-/// The measurements of a netlist, their signals as column indices.
-pub(crate) struct Plan {
-    /// The probe measurements, in the order of `Netlist::meas` without the `PARAM=` ones.
-    kinds: Vec<Kind<usize>>,
-}
-
-impl Plan {
-    /// The plan for `nl`'s measurements; `probes` (the output columns) is extended with the probes
-    /// the measurements read that are not columns already.
-    pub(crate) fn new(nl: &Netlist, probes: &mut Vec<(String, ProbeWhat)>) -> Plan {
-        let mut kinds = Vec::new();
-        for m in &nl.meas {
-            if let MeasKind::Probe(k) = &m.kind {
-                kinds.push(k.map(
-                    &mut |p| match probes.iter().position(|(_, w)| *w == p.what) {
-                        Some(i) => i,
-                        None => {
-                            probes.push((p.label.clone(), p.what.clone()));
-                            probes.len() - 1
-                        }
-                    },
-                ));
-            }
-        }
-        Plan { kinds }
-    }
-
-    /// The streaming evaluator (`labels`: every column's label), `None` without measurements.
-    pub(crate) fn measurer(&self, labels: Vec<String>) -> Option<Measurer> {
-        (!self.kinds.is_empty()).then(|| Measurer::new(&self.kinds, labels))
-    }
-}
-
-/// Every measurement's result in netlist order (`PARAM=` ones evaluated from the earlier ones).
-pub(crate) fn results(nl: &Netlist, m: Option<&Measurer>) -> Vec<(String, Result<f64, String>)> {
-    let mut probe = m.map(Measurer::results).unwrap_or_default().into_iter();
-    let mut out: Vec<(String, Result<f64, String>)> = Vec::new();
-    for meas in &nl.meas {
-        let r = match &meas.kind {
-            MeasKind::Probe(_) => probe
-                .next()
-                .unwrap_or_else(|| Err("internal: no result".into())),
-            MeasKind::Param(e) => e.eval(&|n| {
-                out.iter()
-                    .find(|(name, _)| name == n)
-                    .map(|(_, r)| r.as_ref().ok().copied())
-            }),
-        };
-        let r = r.and_then(|v| {
-            if v.is_finite() {
-                Ok(v)
-            } else {
-                Err(format!("the value is {v}"))
-            }
-        });
-        out.push((meas.name.clone(), r));
-    }
-    out
-}
+pub(crate) use emt_cases::measure::{results, Plan};
 
 /// Print the results on standard error: `name = value`, or where the measurement is and why it has
 /// no value.

@@ -11,5 +11,8 @@ pub mod run_tank;
 pub mod scan;
 pub mod sim;
 pub mod sweep;
+mod sweep_merge;
+mod sweep_plots;
+mod sweep_runner;
 pub mod thd;
 pub mod tune;

@@ -1,20 +1,22 @@
-//! `emt sweep CASE --param KEY=SPEC... [--jobs N] [-o DIR] [--shard K/N] [--resume]` and
-//! `emt sweep merge DIR`: a full-grid parameter sweep of a DVR case on every core.
+//! `emt sweep FILE --param KEY=SPEC... [--samples N --seed S] [--jobs N] [-o DIR] [--shard K/N]
+//! [--resume]` and `emt sweep merge DIR`: a parameter sweep of a DVR case (`.toml`, over its keys) or
+//! of any netlist (over its top-level `.param`s, keeping its `.meas tran` results) on every core;
+//! grid parameters form a full grid, random ones (`uniform:`, `normal:`, `choice:`) are sampled
+//! `--samples` times at each grid point.
 //!
-//! Every run is isolated (its own network, controllers and buffers; a panic is caught and recorded), so a
-//! failing run becomes a `status=error` row and the others go on. Rows are kept in grid order whatever the
-//! completion order, and the table is rewritten atomically after each finished run (`sweep.partial.csv`),
-//! so a killed sweep resumes with `--resume` from what it had finished. Only metrics are kept per run.
+//! Every run is isolated (`sweep_runner`), so a failing run becomes a `status=error` row and the
+//! others go on. Rows are kept in table order whatever the completion order, and the table is
+//! rewritten atomically after each finished run (`sweep.partial.csv`), so a killed sweep resumes
+//! with `--resume` from what it had finished. Only metrics or measurements are kept per run.
 
 use crate::exit::{CmdResult, Exit};
-use emt_cases::case::CaseFile;
-use emt_cases::sweep::{self, Param, RunMetrics, RunRow, Shard};
+use super::sweep_runner::{NetlistSweep, Runner};
+use emt_cases::sweep::{self, Columns, Layout, Param, Row, Sampling, Shard};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Mutex;
-use std::time::Instant;
 
 /// Start of the first line of every sweep table (partial, shard, final), which records the sweep's
 /// `--set` values (space-separated) so that `--resume` and `merge` refuse rows computed with other
@@ -22,8 +24,8 @@ use std::time::Instant;
 const SET_MARK: &str = "# emt sweep --set: ";
 
 /// A table's `--set` record (`None`: the table has none, e.g. written by an older emt) and the CSV
-/// after it.
-fn split_record(text: &str) -> (Option<&str>, &str) {
+/// after it (its layout line first, if any).
+pub(crate) fn split_record(text: &str) -> (Option<&str>, &str) {
     match text.strip_prefix(SET_MARK) {
         Some(rest) => {
             let (line, table) = rest.split_once('\n').unwrap_or((rest, ""));
@@ -33,12 +35,17 @@ fn split_record(text: &str) -> (Option<&str>, &str) {
     }
 }
 
-/// The table text: the `--set` record line (if any), then the CSV.
-fn with_record(fixed: Option<&str>, csv: &str) -> String {
-    match fixed {
-        Some(f) => format!("{SET_MARK}{f}\n{csv}"),
-        None => csv.to_string(),
+/// The table text: the `--set` record line (if any), the layout line (if any), then the CSV.
+pub(crate) fn with_record(fixed: Option<&str>, layout: Option<&Layout>, csv: &str) -> String {
+    let mut s = String::new();
+    if let Some(f) = fixed {
+        s.push_str(&format!("{SET_MARK}{f}\n"));
     }
+    if let Some(l) = layout {
+        s.push_str(&format!("{}{}\n", sweep::LAYOUT_MARK, l.text()));
+    }
+    s.push_str(csv);
+    s
 }
 
 /// Arguments of `emt sweep`.
@@ -47,15 +54,29 @@ fn with_record(fixed: Option<&str>, csv: &str) -> String {
 pub struct Args {
     #[command(subcommand)]
     sub: Option<Sub>,
-    /// The case file to sweep, e.g. `cases/case1_sag_rl.toml`.
-    #[arg(required = true)]
+    /// What to sweep: a DVR case file (`.toml`, e.g. `cases/case1_sag_rl.toml`) or a netlist with
+    /// `.meas tran` lines (any other extension).
+    #[arg(required = true, value_name = "CASE|NETLIST")]
     case: Option<PathBuf>,
-    /// A swept parameter: `KEY=start:stop:count`, `KEY=log:start:stop:count` or `KEY=a,b,c` (repeatable; several form a full grid).
+    /// A swept parameter (a case key or a netlist's top-level `.param`): grid `KEY=start:stop:count`,
+    /// `KEY=log:start:stop:count`, `KEY=a,b,c`, or random `KEY=uniform:LOW:HIGH`,
+    /// `KEY=normal:MEAN:SD[:LOW:HIGH]`, `KEY=choice:a,b,c` (repeatable; grid parameters form a full
+    /// grid, random ones are sampled --samples times at each grid point).
     #[arg(long = "param", value_name = "KEY=SPEC", required = true)]
     params: Vec<String>,
-    /// A fixed override applied to every run, as in `emt run --set` (repeatable).
+    /// A fixed override applied to every run, as in `emt run --set` (a netlist: `NAME=VALUE` of a
+    /// top-level `.param`; repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+    /// Random samples per grid point (needed by, and only by, random SPECs).
+    #[arg(long, value_name = "N")]
+    samples: Option<usize>,
+    /// Seed of the random samples (default 0): sample i depends only on the seed and i.
+    #[arg(long, value_name = "S", requires = "samples")]
+    seed: Option<u64>,
+    /// Netlist sweeps: refuse runs needing more time steps than this.
+    #[arg(long, value_name = "N", default_value_t = crate::exit::DEFAULT_MAX_STEPS)]
+    max_steps: f64,
     /// Parallel runs (default: all cores).
     #[arg(long, value_name = "N")]
     jobs: Option<usize>,
@@ -79,22 +100,67 @@ enum Sub {
     },
 }
 
+/// The sweep's kind and name: a case (`.toml`) or a netlist.
+fn runner(args: &Args, path: &Path, runs: &sweep::Runs) -> Result<(Runner, String), Exit> {
+    let is_case = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+    if !is_case {
+        let stem = path
+            .file_stem()
+            .map_or("netlist".into(), |s| s.to_string_lossy().into_owned());
+        let first = runs.point(0);
+        let n = NetlistSweep::new(path, &args.set, &first, args.max_steps)?;
+        return Ok((Runner::Netlist(n), stem));
+    }
+    let base = emt_cases::case::load(path)
+        .and_then(|c| c.with_overrides(&args.set))
+        .map_err(Exit::bad_input)?;
+    if base.study != "dvr" {
+        return Err(Exit::bad_input(format!(
+            "{}: emt sweep runs `study = \"dvr\"` cases, this one is `{}`",
+            path.display(),
+            base.study
+        )));
+    }
+    // A key or value that no run can accept is bad input: check the first point before starting.
+    let first = sweep::with_point(&base, &runs.point(0)).map_err(Exit::bad_input)?;
+    emt_cases::dvr::load(&first).map_err(Exit::bad_input)?;
+    let name = base.name.clone();
+    Ok((Runner::Case(base), name))
+}
+
 /// Run `emt sweep`.
 pub fn run(args: Args) -> CmdResult {
     if let Some(Sub::Merge { dir }) = args.sub {
-        return merge(&dir);
+        return super::sweep_merge::merge(&dir);
     }
-    let case_path = args
+    let path = args
         .case
         .clone()
-        .ok_or_else(|| Exit::bad_input("emt sweep needs a CASE"))?;
+        .ok_or_else(|| Exit::bad_input("emt sweep needs a CASE or NETLIST"))?;
+    let is_case = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
     let params: Vec<Param> = args
         .params
         .iter()
-        .map(|p| sweep::parse_param(p))
+        .map(|p| {
+            let p = sweep::parse_param(p)?;
+            // netlist parameters are numbers (SPICE suffixes allowed in lists)
+            if is_case {
+                Ok(p)
+            } else {
+                p.numeric(|s| emt_netlist::parse_number(s.trim()))
+            }
+        })
         .collect::<Result<_, _>>()
         .map_err(Exit::bad_input)?;
-    let grid = sweep::grid(&params).map_err(Exit::bad_input)?;
+    let sampling = args.samples.map(|samples| Sampling {
+        samples,
+        seed: args.seed.unwrap_or(0),
+    });
+    let runs = sweep::runs(&params, sampling).map_err(Exit::bad_input)?;
     let shard = args
         .shard
         .as_deref()
@@ -102,26 +168,20 @@ pub fn run(args: Args) -> CmdResult {
         .transpose()
         .map_err(Exit::bad_input)?;
     let (pool, jobs) = pool(args.jobs)?;
-    let base = emt_cases::case::load(&case_path)
-        .and_then(|c| c.with_overrides(&args.set))
-        .map_err(Exit::bad_input)?;
-    if base.study != "dvr" {
-        return Err(Exit::bad_input(format!(
-            "{}: emt sweep runs `study = \"dvr\"` cases, this one is `{}`",
-            case_path.display(),
-            base.study
-        )));
-    }
-    // A key or value that no run can accept is bad input: check the first grid point before starting.
-    let first = sweep::with_point(&base, &grid[0]).map_err(Exit::bad_input)?;
-    emt_cases::dvr::load(&first).map_err(Exit::bad_input)?;
+    let (runner, name) = runner(&args, &path, &runs)?;
+    let cols = Columns {
+        params: runs.columns.clone(),
+        values: runner.value_columns(),
+    };
+    // the layout line: written for netlist and random sweeps (a DVR grid table keeps the old form)
+    let layout = (matches!(runner, Runner::Netlist(_)) || sampling.is_some())
+        .then(|| runs.layout.clone());
 
     let dir = args
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-sweep", base.name)));
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("{name}-sweep")));
     super::outdir::refuse_non_folder("-o", &dir, &dir)?;
-    let keys: Vec<String> = params.iter().map(|p| p.key.clone()).collect();
     let final_name = match shard {
         Some(s) => format!("shard-{}-of-{}.csv", s.k, s.n),
         None => "sweep.csv".to_string(),
@@ -136,56 +196,16 @@ pub fn run(args: Args) -> CmdResult {
     std::fs::create_dir_all(&dir)
         .map_err(|e| Exit::bad_input(format!("{}: cannot create folder: {e}", dir.display())))?;
 
-    let mine: Vec<usize> = (0..grid.len())
+    let total = runs.points.len();
+    let mine: Vec<usize> = (0..total)
         .filter(|i| shard.is_none_or(|s| s.contains(*i)))
         .collect();
-    let mut done: Vec<Option<RunRow>> = vec![None; grid.len()];
+    let mut done: Vec<Option<Row>> = vec![None; total];
     // The fixed overrides, recorded on the first line of every table and checked by --resume.
     let fixed = args.set.join(" ");
     if args.resume {
         for p in [&final_path, &partial_path] {
-            let text = match std::fs::read_to_string(p) {
-                Ok(text) => Some(text),
-                Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
-                // Not UTF-8 or unreadable: refuse rather than silently rerun everything.
-                Err(e) => {
-                    return Err(Exit::bad_input(format!(
-                        "{}: cannot resume from this table: {e}",
-                        p.display()
-                    )))
-                }
-            };
-            if let Some(text) = text {
-                let table = match split_record(&text) {
-                    (Some(line), table) if line == fixed => table,
-                    (Some(line), _) => {
-                        return Err(Exit::bad_input(format!(
-                            "{}: computed with --set `{line}`, not `{fixed}`: rerun without \
-                             --resume (or with the same --set values)",
-                            p.display()
-                        )))
-                    }
-                    // no record: its rows may come from other fixed values, which cannot be told
-                    (None, _) => {
-                        return Err(Exit::bad_input(format!(
-                            "{}: has no `{}...` first line (written by an older emt), so its \
-                             --set values are unknown: rerun without --resume",
-                            p.display(),
-                            SET_MARK.trim_end()
-                        )))
-                    }
-                };
-                let rows = sweep::from_csv(&p.display().to_string(), &keys, table)
-                    .map_err(Exit::bad_input)?;
-                for r in rows {
-                    if let Some(i) = grid
-                        .iter()
-                        .position(|g| g.iter().map(|(_, v)| v).eq(r.params.iter()))
-                    {
-                        done[i] = Some(r);
-                    }
-                }
-            }
+            resume_from(p, &fixed, layout.as_ref(), &cols, &runs, &mut done)?;
         }
     }
     let todo: Vec<usize> = mine
@@ -194,9 +214,9 @@ pub fn run(args: Args) -> CmdResult {
         .filter(|&i| done[i].is_none())
         .collect();
     eprintln!(
-        "sweep {}: {} runs in the grid, {} in this {}, {} to run on {} job(s) -> {}",
-        base.name,
-        grid.len(),
+        "sweep {}: {} runs in the sweep, {} in this {}, {} to run on {} job(s) -> {}",
+        name,
+        total,
         mine.len(),
         shard.map_or("sweep".to_string(), |s| format!("shard {s}")),
         todo.len(),
@@ -216,16 +236,14 @@ pub fn run(args: Args) -> CmdResult {
             if crate::interrupt::requested() {
                 return;
             }
-            let row = run_one(&base, &grid[i]);
+            let row = runner.run(&runs.point(i), runs.points[i].clone());
             // the table is written under the lock: two workers finishing together would otherwise
             // share the temporary file (one rename then fails) or put an older table over a newer one
             let mut st = state.lock().unwrap_or_else(|p| p.into_inner());
             st[i] = Some(row);
-            let rows: Vec<RunRow> = mine.iter().filter_map(|&j| st[j].clone()).collect();
-            if let Err(e) = emt_analysis::atomic::write_atomic(
-                &partial_path,
-                with_record(Some(&fixed), &sweep::to_csv(&keys, &rows)).as_bytes(),
-            ) {
+            let rows: Vec<Row> = mine.iter().filter_map(|&j| st[j].clone()).collect();
+            let text = with_record(Some(&fixed), layout.as_ref(), &sweep::to_csv(&cols, &rows));
+            if let Err(e) = emt_analysis::atomic::write_atomic(&partial_path, text.as_bytes()) {
                 *write_error.lock().unwrap_or_else(|p| p.into_inner()) =
                     Some(format!("{}: {e}", partial_path.display()));
             }
@@ -238,7 +256,7 @@ pub fn run(args: Args) -> CmdResult {
         return Err(Exit::failed(format!("cannot write the sweep table: {e}")));
     }
     let done = state.into_inner().unwrap_or_else(|p| p.into_inner());
-    let rows: Vec<RunRow> = mine.iter().filter_map(|&i| done[i].clone()).collect();
+    let rows: Vec<Row> = mine.iter().filter_map(|&i| done[i].clone()).collect();
     if crate::interrupt::requested() && rows.len() < mine.len() {
         eprintln!(
             "emt sweep: interrupted ({}): {} of {} runs of this {} are done and recorded in {}; run the same command with --resume to continue",
@@ -250,16 +268,84 @@ pub fn run(args: Args) -> CmdResult {
         );
         return Ok(ExitCode::from(crate::interrupt::exit_code()));
     }
-    finish(
-        &dir,
-        &final_path,
-        Some(&fixed),
-        &keys,
-        &rows,
-        shard.is_none(),
-    )?;
+    let table = Table {
+        fixed: Some(&fixed),
+        layout: layout.as_ref(),
+        cols: &cols,
+        full: &runs.layout,
+    };
+    finish(&dir, &final_path, &table, &rows, shard.is_none())?;
     let _ = std::fs::remove_file(&partial_path);
-    report(&final_path, &rows)
+    report(&final_path, &cols, &rows)
+}
+
+/// Take the finished rows of the table at `p` (if there is one) into `done`; a table of another
+/// sweep (other `--set` values, layout or columns) is refused.
+fn resume_from(
+    p: &Path,
+    fixed: &str,
+    layout: Option<&Layout>,
+    cols: &Columns,
+    runs: &sweep::Runs,
+    done: &mut [Option<Row>],
+) -> Result<(), Exit> {
+    let text = match std::fs::read_to_string(p) {
+        Ok(text) => text,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        // Not UTF-8 or unreadable: refuse rather than silently rerun everything.
+        Err(e) => {
+            return Err(Exit::bad_input(format!(
+                "{}: cannot resume from this table: {e}",
+                p.display()
+            )))
+        }
+    };
+    let table = match split_record(&text) {
+        (Some(line), table) if line == fixed => table,
+        (Some(line), _) => {
+            return Err(Exit::bad_input(format!(
+                "{}: computed with --set `{line}`, not `{fixed}`: rerun without \
+                 --resume (or with the same --set values)",
+                p.display()
+            )))
+        }
+        // no record: its rows may come from other fixed values, which cannot be told
+        (None, _) => {
+            return Err(Exit::bad_input(format!(
+                "{}: has no `{}...` first line (written by an older emt), so its \
+                 --set values are unknown: rerun without --resume",
+                p.display(),
+                SET_MARK.trim_end()
+            )))
+        }
+    };
+    let (have, table) = sweep::split_layout(table);
+    let want = layout.map(Layout::text);
+    if have != want.as_deref() {
+        return Err(Exit::bad_input(format!(
+            "{}: computed with layout `{}`, this sweep's is `{}` (other --samples, --seed or \
+             parameters): rerun without --resume",
+            p.display(),
+            have.unwrap_or("a DVR grid"),
+            want.as_deref().unwrap_or("a DVR grid")
+        )));
+    }
+    let (c, rows) = sweep::from_csv(&p.display().to_string(), cols.params.len(), table)
+        .map_err(Exit::bad_input)?;
+    if c != *cols {
+        return Err(Exit::bad_input(format!(
+            "{}: header `{}` does not match this sweep's `{}`",
+            p.display(),
+            c.header().join(","),
+            cols.header().join(",")
+        )));
+    }
+    for r in rows {
+        if let Some(i) = runs.points.iter().position(|g| *g == r.params) {
+            done[i] = Some(r);
+        }
+    }
+    Ok(())
 }
 
 /// The rayon pool for `--jobs` (default: all cores) and its size; `--jobs 0` is bad input.
@@ -288,282 +374,62 @@ pub(crate) fn progress_bar(len: usize, unit: &str) -> ProgressBar {
     bar
 }
 
-/// One isolated run: its metrics, or its error (a panic included) as a message.
-fn run_one(base: &CaseFile, point: &[(String, String)]) -> RunRow {
-    let params: Vec<String> = point.iter().map(|(_, v)| v.clone()).collect();
-    let t0 = Instant::now();
-    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(
-        || -> Result<RunMetrics, String> {
-            let file = sweep::with_point(base, point).map_err(|e| e.to_string())?;
-            let case = emt_cases::dvr::load(&file).map_err(|e| e.to_string())?;
-            // a sweep keeps metrics, never waveforms: hold at most a couple of rows in memory
-            let opts = emt_cases::dvr::RunOptions {
-                progress: &mut |_| true,
-                stream: &mut [],
-                keep_rows: 2,
-                profile: false,
-            };
-            let out =
-                emt_cases::dvr::run_with(&file.name, &case, opts).map_err(|e| e.to_string())?;
-            let s = out.summary;
-            Ok(RunMetrics {
-                thd_percent: s.thd_percent,
-                fundamental_pu: s.fundamental_pu,
-                load_voltage_pu: s.load_voltage_pu,
-                pcc_voltage_pu: s.pcc_voltage_pu,
-                response_time_ms: s.response_time_ms,
-                passed: s.passed,
-            })
-        },
-    ))
-    .unwrap_or_else(|p| {
-        let msg = p
-            .downcast_ref::<String>()
-            .cloned()
-            .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()));
-        Err(format!(
-            "internal error (panic): {}",
-            msg.unwrap_or_default()
-        ))
-    });
-    RunRow {
-        params,
-        outcome,
-        wall_time_s: t0.elapsed().as_secs_f64(),
-    }
+/// What a final table is written with: its record lines and columns, and the sweep's layout (for the
+/// JSON's statistics and the figures).
+pub(crate) struct Table<'a> {
+    /// The `--set` record (if known).
+    pub fixed: Option<&'a str>,
+    /// The layout line (netlist and random sweeps).
+    pub layout: Option<&'a Layout>,
+    /// The columns.
+    pub cols: &'a Columns,
+    /// The layout (also for a DVR grid sweep, which writes no layout line).
+    pub full: &'a Layout,
 }
 
-/// Write the final table, its first line the `--set` record `fixed` (if known), and for a whole
-/// sweep the JSON and the plots.
-fn finish(
+/// Write the final table and for a whole sweep the JSON and the plots.
+pub(crate) fn finish(
     dir: &Path,
     csv_path: &Path,
-    fixed: Option<&str>,
-    keys: &[String],
-    rows: &[RunRow],
+    t: &Table,
+    rows: &[Row],
     whole: bool,
 ) -> Result<(), Exit> {
     let fail =
         |p: &Path, e: std::io::Error| Exit::failed(format!("{}: cannot write: {e}", p.display()));
-    let text = with_record(fixed, &sweep::to_csv(keys, rows));
+    let text = with_record(t.fixed, t.layout, &sweep::to_csv(t.cols, rows));
     emt_analysis::atomic::write_atomic(csv_path, text.as_bytes()).map_err(|e| fail(csv_path, e))?;
     if whole {
         let json = dir.join("sweep.json");
-        emt_analysis::atomic::write_atomic(&json, sweep::to_json(keys, rows).as_bytes())
+        emt_analysis::atomic::write_atomic(&json, sweep::to_json(t.cols, t.full, rows).as_bytes())
             .map_err(|e| fail(&json, e))?;
-        plots(dir, keys, rows);
+        super::sweep_plots::plots(dir, t.cols, t.full, rows);
     }
     Ok(())
 }
 
-/// THD and voltages against each numeric swept parameter (one PNG per parameter). With several
-/// parameters, each figure shows the runs in grid order against that parameter's value.
-fn plots(dir: &Path, keys: &[String], rows: &[RunRow]) {
-    for (j, key) in keys.iter().enumerate() {
-        let mut x = Vec::new();
-        let (mut thd, mut vl, mut vp) = (Vec::new(), Vec::new(), Vec::new());
-        for r in rows {
-            let (Ok(m), Ok(v)) = (&r.outcome, r.params[j].parse::<f64>()) else {
-                continue;
-            };
-            x.push(v);
-            thd.push(m.thd_percent);
-            vl.push(m.load_voltage_pu);
-            vp.push(m.pcc_voltage_pu);
-        }
-        if x.len() < 2 {
-            continue;
-        }
-        let log_x = x.iter().all(|&v| v > 0.0)
-            && x.iter().cloned().fold(0.0, f64::max)
-                / x.iter().cloned().fold(f64::INFINITY, f64::min)
-                > 100.0;
-        let figs = [
-            (
-                "thd",
-                "load-voltage THD (%)",
-                vec![emt_plot::XySeries {
-                    label: "THD, worst phase",
-                    x: &x,
-                    y: &thd,
-                }],
-            ),
-            (
-                "voltage",
-                "fundamental (pu)",
-                vec![
-                    emt_plot::XySeries {
-                        label: "load voltage",
-                        x: &x,
-                        y: &vl,
-                    },
-                    emt_plot::XySeries {
-                        label: "PCC voltage",
-                        x: &x,
-                        y: &vp,
-                    },
-                ],
-            ),
-        ];
-        for (what, y_label, series) in figs {
-            let path = dir.join(format!("sweep_{what}_{}.png", key.replace('.', "_")));
-            let fig = emt_plot::XyFigure {
-                title: format!("{y_label} against {key}"),
-                x_label: key.clone(),
-                y_label: y_label.to_string(),
-                series,
-                log_x,
-                size: (900, 600),
-            };
-            if let Err(e) = emt_plot::xy(&path, &fig) {
-                eprintln!("warning: {}: plot not written: {e}", path.display());
-            }
-        }
-    }
-}
-
 /// Print a short table and return exit 1 if any run failed.
-fn report(path: &Path, rows: &[RunRow]) -> CmdResult {
-    let failed: Vec<&RunRow> = rows.iter().filter(|r| r.outcome.is_err()).collect();
-    let passed = rows
-        .iter()
-        .filter(|r| matches!(&r.outcome, Ok(m) if m.passed))
-        .count();
+pub(crate) fn report(path: &Path, cols: &Columns, rows: &[Row]) -> CmdResult {
+    let failed: Vec<&Row> = rows.iter().filter(|r| !r.ok).collect();
+    let passed = cols.values.iter().position(|c| c == "passed").map(|j| {
+        rows.iter()
+            .filter(|r| r.ok && r.values.get(j) == Some(&sweep::Cell::Bool(true)))
+            .count()
+    });
     println!(
-        "{} runs: {} ok ({} meeting every criterion), {} failed; table in {}",
+        "{} runs: {} ok{}, {} failed; table in {}",
         rows.len(),
         rows.len() - failed.len(),
-        passed,
+        passed.map_or(String::new(), |p| format!(" ({p} meeting every criterion)")),
         failed.len(),
         path.display()
     );
     for r in &failed {
-        if let Err(e) = &r.outcome {
-            println!("  failed [{}]: {e}", r.params.join(", "));
-        }
+        println!("  failed [{}]: {}", r.params.join(", "), r.error);
     }
     Ok(if failed.is_empty() {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
     })
-}
-
-/// `emt sweep merge DIR`.
-fn merge(dir: &Path) -> CmdResult {
-    let entries =
-        std::fs::read_dir(dir).map_err(|e| Exit::bad_input(format!("{}: {e}", dir.display())))?;
-    let mut shards: Vec<(usize, usize, PathBuf)> = Vec::new();
-    for e in entries.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        let Some(rest) = name
-            .strip_prefix("shard-")
-            .and_then(|r| r.strip_suffix(".csv"))
-        else {
-            continue;
-        };
-        let Some((k, n)) = rest.split_once("-of-") else {
-            continue;
-        };
-        if let (Ok(k), Ok(n)) = (k.parse::<usize>(), n.parse::<usize>()) {
-            shards.push((k, n, e.path()));
-        }
-    }
-    let Some(&(_, n, _)) = shards.first() else {
-        return Err(Exit::bad_input(format!(
-            "{}: no shard-K-of-N.csv files",
-            dir.display()
-        )));
-    };
-    if shards.iter().any(|s| s.1 != n) {
-        return Err(Exit::bad_input(format!(
-            "{}: shard files of different N",
-            dir.display()
-        )));
-    }
-    shards.sort();
-    let have: Vec<usize> = shards.iter().map(|s| s.0).collect();
-    if have != (1..=n).collect::<Vec<_>>() {
-        return Err(Exit::bad_input(format!(
-            "{}: need shards 1..{n} of {n}, found {have:?}",
-            dir.display()
-        )));
-    }
-    let mut keys: Option<Vec<String>> = None;
-    // the shards' common --set record (`Some(None)`: they have none)
-    let mut fixed: Option<Option<String>> = None;
-    let mut tables = Vec::new();
-    for (_, _, p) in &shards {
-        let whole = std::fs::read_to_string(p)
-            .map_err(|e| Exit::bad_input(format!("{}: {e}", p.display())))?;
-        let (record, text) = split_record(&whole);
-        let record = record.map(str::to_string);
-        if let Some(prev) = fixed.as_ref().filter(|prev| **prev != record) {
-            let show = |r: &Option<String>| match r {
-                Some(r) => format!("--set `{r}`"),
-                None => "no --set record".to_string(),
-            };
-            return Err(Exit::bad_input(format!(
-                "{}: computed with {}, the other shards with {}: shards of one sweep share \
-                 their --set values",
-                p.display(),
-                show(&record),
-                show(prev)
-            )));
-        }
-        fixed = Some(record);
-        let header: Vec<String> = text
-            .lines()
-            .next()
-            .unwrap_or("")
-            .split(',')
-            .map(String::from)
-            .collect();
-        let np = header
-            .iter()
-            .position(|h| h == sweep::METRIC_COLUMNS[0])
-            .ok_or_else(|| Exit::bad_input(format!("{}: not a sweep table", p.display())))?;
-        let k = header[..np].to_vec();
-        if keys.as_ref().is_some_and(|prev| *prev != k) {
-            return Err(Exit::bad_input(format!(
-                "{}: parameters differ from the other shards",
-                p.display()
-            )));
-        }
-        tables.push(sweep::from_csv(&p.display().to_string(), &k, text).map_err(Exit::bad_input)?);
-        keys = Some(k);
-    }
-    let keys = keys.unwrap_or_default();
-    // Every run of the grid is in exactly one shard: a parameter point seen twice means a shard was
-    // copied under another name (its rows would be doubled and the real shard's missing).
-    let mut seen = std::collections::HashSet::new();
-    for ((_, _, p), t) in shards.iter().zip(&tables) {
-        for r in t {
-            if !seen.insert(r.params.clone()) {
-                return Err(Exit::bad_input(format!(
-                    "{}: the run {} = {:?} is also in another shard (the same shard twice?)",
-                    p.display(),
-                    keys.join(","),
-                    r.params
-                )));
-            }
-        }
-    }
-    let total: usize = tables.iter().map(Vec::len).sum();
-    // Shard k (1-based) holds grid runs k-1, k-1+n, ...: interleave them back into grid order.
-    let mut rows = Vec::with_capacity(total);
-    for i in 0..total {
-        let row = tables[i % n].get(i / n).ok_or_else(|| {
-            Exit::bad_input(format!(
-                "{}: shard sizes do not fit one grid",
-                dir.display()
-            ))
-        })?;
-        rows.push(row.clone());
-    }
-    let path = dir.join("sweep.csv");
-    super::outdir::refuse_folders("sweep merge", &[&path, &dir.join("sweep.json")])?;
-    let fixed = fixed.flatten();
-    finish(dir, &path, fixed.as_deref(), &keys, &rows, true)?;
-    report(&path, &rows)
 }
