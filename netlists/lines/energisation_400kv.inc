@@ -13,9 +13,12 @@
 * X/R = 15, as an uncoupled R-L per phase (so X0 = X1 = 16 ohm, L = 50.8 mH)
 .param vll=400k f=50 ssc=10g xr=15
 .param zs={vll^2/ssc} rs={zs/sqrt(1+xr^2)} ls={rs*xr/(2*pi*f)}
-* Pole closing instants (s): a at 5.0 ms (v_a at its positive peak), c at 7.5 ms (v_c at -0.97 pu),
-* b at 10.0 ms (v_b at +0.87 pu): a 5 ms spread, each pole near its own peak (a severe case)
-.param ta=5m tb=10m tc=7.5m
+* Pole closing instants (s): a at ta = 5.0 ms (v_a at its positive peak), c at 7.5 ms (v_c at
+* -0.97 pu), b at 10.0 ms (v_b at +0.87 pu): a 5 ms spread, each pole near its own peak (a severe
+* case). Poles b and c close dtb and dtc after pole a (the statistical study of
+* netlists/studies/ draws ta, dtb and dtc; 5m + 5m and 5m + 2.5m are exactly 10m and 7.5m)
+.param ta=5m dtb=5m dtc=2.5m
+.param tb={ta+dtb} tc={ta+dtc}
 * Pre-insertion: rpir ohm in series with an auxiliary contact closing at the pole's instant,
 * bypassed by the main contact tins later
 .param rpir=400 tins=8m

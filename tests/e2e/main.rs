@@ -13,6 +13,7 @@ mod robust;
 mod scan;
 mod sim;
 mod sweep;
+mod sweep_netlist;
 mod tank;
 mod thd;
 mod util;

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The Slurm round trip (issue 8): start a single-node Slurm on localhost, submit a 2-shard sweep through
 # scripts/slurm-sweep.sh, run the same sweep locally, and check that the merged table equals the local one
-# in every column except wall_time_s. Needs root (it installs and starts munge, slurmctld and slurmd).
+# in every column except wall_time_s; then the same for a 3-shard Monte-Carlo netlist sweep (issue 23). Needs root (it installs and starts munge, slurmctld and slurmd).
 # Usage: tests/slurm/roundtrip.sh [path/to/emt]     (default target/release/emt, built if missing)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -36,8 +36,27 @@ if diff <(strip "$work/slurm/sweep.csv") <(strip "$work/local/sweep.csv"); then
     exit 1
   fi
   echo "slurm round trip: the merged 2-shard table equals the local sweep ($rows runs)"
-  echo "1 passed, 0 failed"
 else
   echo "FAILED: the merged Slurm table differs from the local sweep"
   exit 1
 fi
+# The same for a Monte-Carlo netlist sweep (issue 23): a three-phase RL load over random resistance,
+# inductance and frequency, 3 shards; the merged table and its statistics equal the local sweep's.
+net_args=(netlists/sweeps/rl3_load.cir --param "rl=uniform:1:10" --param "ll=normal:10e-3:2e-3:6e-3:12e-3"
+  --param "f=choice:50,60" --samples 9 --seed 2)
+scripts/slurm-sweep.sh -n 3 -o "$work/slurm-net" --emt "$emt" --wait -- "${net_args[@]}" || {
+  echo "FAILED: the Slurm netlist sweep did not complete"; cat "$work"/slurm-net/slurm/*.log; exit 1; }
+"$emt" sweep "${net_args[@]}" -o "$work/local-net" --jobs 2 >/dev/null
+if ! diff <(strip "$work/slurm-net/sweep.csv") <(strip "$work/local-net/sweep.csv"); then
+  echo "FAILED: the merged Slurm netlist table differs from the local sweep"
+  exit 1
+fi
+stats() { python3 -c 'import json, sys; print(json.dumps(json.load(open(sys.argv[1]))["statistics"]))' "$1"; }
+if [ "$(stats "$work/slurm-net/sweep.json")" != "$(stats "$work/local-net/sweep.json")" ]; then
+  echo "FAILED: the statistics of the merged netlist sweep differ from the local ones"
+  exit 1
+fi
+rows=$(($(grep -vc '^#' "$work/local-net/sweep.csv") - 1))
+[ "$rows" -eq 9 ] || { echo "FAILED: expected 9 netlist runs, got $rows"; exit 1; }
+echo "slurm round trip: the merged 3-shard Monte-Carlo netlist table equals the local sweep ($rows runs)"
+echo "2 passed, 0 failed"

@@ -242,10 +242,15 @@ pub(crate) fn grid_limited(
         total = match total.checked_mul(values.len()) {
             Some(t) if t <= limit => t,
             _ => {
+                let what = if limit == MAX_GRID_RUNS {
+                    "the grid"
+                } else {
+                    "the grid times --samples"
+                };
                 return Err(param_err(
                     key,
-                    format!("the sweep has more than {MAX_GRID_RUNS} runs"),
-                ))
+                    format!("{what} has more than {MAX_GRID_RUNS} runs"),
+                ));
             }
         };
     }

@@ -214,9 +214,10 @@ pub fn run(args: Args) -> CmdResult {
         .filter(|&i| done[i].is_none())
         .collect();
     eprintln!(
-        "sweep {}: {} runs in the sweep, {} in this {}, {} to run on {} job(s) -> {}",
+        "sweep {}: {} runs in the {}, {} in this {}, {} to run on {} job(s) -> {}",
         name,
         total,
+        if sampling.is_some() { "sweep" } else { "grid" },
         mine.len(),
         shard.map_or("sweep".to_string(), |s| format!("shard {s}")),
         todo.len(),
