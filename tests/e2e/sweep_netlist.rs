@@ -70,12 +70,7 @@ fn exact_amplitude(rl: f64, ll: f64, f: f64) -> f64 {
 #[test]
 fn rl_load_sweep_matches_the_phasor_amplitude_and_isolates_a_failing_run() {
     let dir = scratch("nsweep-rl");
-    let out = run(sweep(
-        RL,
-        &dir,
-        &["rl=0.5,1,-1,2,5,10"],
-        &["--jobs", "2"],
-    ));
+    let out = run(sweep(RL, &dir, &["rl=0.5,1,-1,2,5,10"], &["--jobs", "2"]));
     assert_eq!(out.status.code(), Some(1), "one run fails: {}", ok(&out));
     let (h, rows) = read(&dir.join("sweep.csv"));
     assert_eq!(
@@ -89,7 +84,10 @@ fn rl_load_sweep_matches_the_phasor_amplitude_and_isolates_a_failing_run() {
         let rl: f64 = r[0].parse().unwrap();
         if rl < 0.0 {
             assert_eq!(r[col(&h, "status")], "error", "{r:?}");
-            assert!(r[col(&h, "error")].contains("ra"), "names the element: {r:?}");
+            assert!(
+                r[col(&h, "error")].contains("ra"),
+                "names the element: {r:?}"
+            );
             assert!(r[1..5].iter().all(String::is_empty), "{r:?}");
             continue;
         }
@@ -145,8 +143,16 @@ fn monte_carlo_tables_are_reproducible_and_inside_their_bounds() {
     assert_eq!(out.status.code(), Some(0), "{}", ok(&out));
 
     let t1 = without_wall(&d1.join("sweep.csv"));
-    assert_eq!(t1, without_wall(&d2.join("sweep.csv")), "--jobs 1 and 2 differ");
-    assert_eq!(t1, without_wall(&ds.join("sweep.csv")), "merged shards differ");
+    assert_eq!(
+        t1,
+        without_wall(&d2.join("sweep.csv")),
+        "--jobs 1 and 2 differ"
+    );
+    assert_eq!(
+        t1,
+        without_wall(&ds.join("sweep.csv")),
+        "merged shards differ"
+    );
     let t3 = without_wall(&d3.join("sweep.csv"));
     assert_eq!(t3.len(), 16);
     assert!(
@@ -193,7 +199,10 @@ fn monte_carlo_tables_are_reproducible_and_inside_their_bounds() {
     let q02 = ia[0] + 0.3 * (ia[1] - ia[0]);
     for (k, want) in [("mean", mean), ("q98", q98), ("q02", q02), ("max", ia[15])] {
         let got = st[k].as_f64().unwrap();
-        assert!((got - want).abs() <= 1e-12 * want.abs(), "{k}: {got} vs {want}");
+        assert!(
+            (got - want).abs() <= 1e-12 * want.abs(),
+            "{k}: {got} vs {want}"
+        );
     }
     assert_eq!(st["n"], 16);
     assert!(d1.join("dist_ia.png").exists());
@@ -218,17 +227,31 @@ fn a_case_sweep_samples_too() {
     let mut c = sweep(
         "cases/case1_sag_rl.toml",
         &dir,
-        &["fault.resistance=uniform:0.3:0.9", "controller.kind=choice:pi,imc"],
+        &[
+            "fault.resistance=uniform:0.3:0.9",
+            "controller.kind=choice:pi,imc",
+        ],
         &["--samples", "2", "--seed", "11", "--jobs", "2"],
     );
     c.args(SHORT);
     let out = run(c);
     assert_eq!(out.status.code(), Some(0), "{}", ok(&out));
     let (h, rows) = read(&dir.join("sweep.csv"));
-    assert_eq!(h[..4], ["sample", "fault.resistance", "controller.kind", "thd_percent"]);
+    assert_eq!(
+        h[..4],
+        [
+            "sample",
+            "fault.resistance",
+            "controller.kind",
+            "thd_percent"
+        ]
+    );
     for r in &rows {
         let rf: f64 = r[1].parse().unwrap();
-        assert!((0.3..0.9).contains(&rf) && (r[2] == "pi" || r[2] == "imc"), "{r:?}");
+        assert!(
+            (0.3..0.9).contains(&rf) && (r[2] == "pi" || r[2] == "imc"),
+            "{r:?}"
+        );
         assert_eq!(r[col(&h, "status")], "ok");
     }
     assert!(dir.join("dist_thd_percent.png").exists());
@@ -239,11 +262,19 @@ fn bad_netlist_sweeps_are_exit_2_naming_the_problem() {
     let dir = scratch("nsweep-bad");
     for (params, extra, needle) in [
         (&["rload=1,2"][..], &[][..], "rload"),
-        (&["rl=uniform:2:1"], &["--samples", "2"], "--param rl=uniform:2:1"),
+        (
+            &["rl=uniform:2:1"],
+            &["--samples", "2"],
+            "--param rl=uniform:2:1",
+        ),
         (&["rl=normal:1:0"], &["--samples", "2"], "SD > 0"),
         (&["rl=uniform:1:2"], &[], "needs --samples"),
         (&["rl=1,2"], &["--samples", "2"], "no random parameter"),
-        (&["rl=choice:a,b"], &["--samples", "2"], "`a` is not a number"),
+        (
+            &["rl=choice:a,b"],
+            &["--samples", "2"],
+            "`a` is not a number",
+        ),
         (&["rl=1,2"], &["--set", "ll=x"], "--set ll=x"),
         (&["rl=1,2"], &["--seed", "3"], "--samples"),
     ] {

@@ -78,7 +78,10 @@ fn draw_distribution<DB: DrawingBackend>(
         .map_err(|e| e.to_string())?;
     h.draw_series(counts.iter().enumerate().map(|(k, &c)| {
         let a = blo + width * k as f64;
-        Rectangle::new([(a, 0.0), (a + width, c as f64)], color(0).mix(0.6).filled())
+        Rectangle::new(
+            [(a, 0.0), (a + width, c as f64)],
+            color(0).mix(0.6).filled(),
+        )
     }))
     .map_err(|e| e.to_string())?;
     for (i, (_, m)) in fig.marks.iter().enumerate() {
@@ -129,7 +132,12 @@ fn draw_distribution<DB: DrawingBackend>(
 
 /// Draw a distribution figure to `path` (.png or .svg), atomically.
 pub fn distribution(path: &Path, fig: &DistributionFigure) -> Result<()> {
-    let mut x: Vec<f64> = fig.values.iter().copied().filter(|v| v.is_finite()).collect();
+    let mut x: Vec<f64> = fig
+        .values
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .collect();
     if x.is_empty() {
         return Err(Error::BadData {
             figure: fig.title.clone(),
@@ -189,14 +197,24 @@ mod tests {
             title: "vmax distribution".into(),
             x_label: "vmax".into(),
             values: &values,
-            marks: vec![("2 % quantile".into(), -0.99), ("98 % quantile".into(), 0.99)],
+            marks: vec![
+                ("2 % quantile".into(), -0.99),
+                ("98 % quantile".into(), 0.99),
+            ],
             bins: 0,
             size: (1000, 450),
         };
         distribution(&p, &fig).unwrap();
         let svg = std::fs::read_to_string(&p).unwrap();
         assert!(svg.contains("vmax distribution") && svg.contains("98 % quantile"));
-        assert!(distribution(&p, &DistributionFigure { values: &[f64::NAN], ..fig }).is_err());
+        assert!(distribution(
+            &p,
+            &DistributionFigure {
+                values: &[f64::NAN],
+                ..fig
+            }
+        )
+        .is_err());
         std::fs::remove_dir_all(&d).unwrap();
     }
 }

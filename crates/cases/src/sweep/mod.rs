@@ -81,9 +81,7 @@ pub fn runs(params: &[Param], sampling: Option<Sampling>) -> Result<Runs, Error>
                 "no random parameter (uniform:, normal: or choice:) to sample",
             ))
         }
-        (Some(s), Some(_)) if s.samples == 0 => {
-            return Err(samples_err("need at least 1 sample"))
-        }
+        (Some(s), Some(_)) if s.samples == 0 => return Err(samples_err("need at least 1 sample")),
         (s, _) => s,
     };
     if let (Some(_), Some(p)) = (sampling, params.iter().find(|p| p.key == SAMPLE_COLUMN)) {
@@ -129,7 +127,11 @@ pub fn runs(params: &[Param], sampling: Option<Sampling>) -> Result<Runs, Error>
             let (mut gv, mut rv) = (g.iter(), drawn.iter());
             let mut row = vec![i.to_string()];
             for p in params {
-                let v = if p.is_random() { rv.next() } else { gv.next().map(|x| &x.1) };
+                let v = if p.is_random() {
+                    rv.next()
+                } else {
+                    gv.next().map(|x| &x.1)
+                };
                 row.push(v.cloned().unwrap_or_default());
             }
             points.push(row);
@@ -220,7 +222,10 @@ mod tests {
             .iter()
             .map(|a| parse_param(a).unwrap())
             .collect();
-        let s = Sampling { samples: 3, seed: 5 };
+        let s = Sampling {
+            samples: 3,
+            seed: 5,
+        };
         let r = runs(&p, Some(s)).unwrap();
         assert_eq!(r.columns, ["sample", "rf", "ta", "k"]);
         assert_eq!(r.points.len(), 6);
@@ -234,17 +239,36 @@ mod tests {
         }
         assert_eq!(r.point(4)[0], ("rf".to_string(), "2".to_string()));
         assert_eq!(r, runs(&p, Some(s)).unwrap());
-        assert_ne!(r, runs(&p, Some(Sampling { samples: 3, seed: 6 })).unwrap());
+        assert_ne!(
+            r,
+            runs(
+                &p,
+                Some(Sampling {
+                    samples: 3,
+                    seed: 6
+                })
+            )
+            .unwrap()
+        );
         // more samples: the first ones do not change
-        let more = runs(&p, Some(Sampling { samples: 4, seed: 5 })).unwrap();
+        let more = runs(
+            &p,
+            Some(Sampling {
+                samples: 4,
+                seed: 5,
+            }),
+        )
+        .unwrap();
         assert_eq!(more.points[..3], r.points[..3]);
-        assert!(runs(&p, None).unwrap_err().to_string().contains("--samples"));
+        assert!(runs(&p, None)
+            .unwrap_err()
+            .to_string()
+            .contains("--samples"));
         let g = [parse_param("rf=1,2").unwrap()];
         assert!(runs(&g, Some(s)).is_err());
         assert_eq!(runs(&g, None).unwrap().layout.text(), "params=1");
     }
 }
-
 
 /// The case with one grid point's values applied as `--set` overrides.
 pub fn with_point(
@@ -368,13 +392,22 @@ mod table_tests {
         assert_eq!(v[1]["thd_percent"], serde_json::Value::Null);
         let random = Layout {
             params: 2,
-            sampling: Some((Sampling { samples: 2, seed: 1 }, vec![])),
+            sampling: Some((
+                Sampling {
+                    samples: 2,
+                    seed: 1,
+                },
+                vec![],
+            )),
         };
         let v: serde_json::Value =
             serde_json::from_str(&to_json(&cols(), &random, &rows())).unwrap();
         assert_eq!(v["rows"][0]["thd_percent"], 1.2345678901234);
         let st = &v["statistics"][0];
-        assert_eq!((st["measurement"].as_str(), st["n"].as_u64()), (Some("thd_percent"), Some(1)));
+        assert_eq!(
+            (st["measurement"].as_str(), st["n"].as_u64()),
+            (Some("thd_percent"), Some(1))
+        );
         assert_eq!(st["missing"], 1);
         assert_eq!(st["q98"], 1.2345678901234);
     }

@@ -57,7 +57,12 @@ impl Dist {
     }
 
     /// A normal distribution, checked (`arg` names it in errors).
-    pub fn normal(arg: &str, mean: f64, sd: f64, bounds: Option<(f64, f64)>) -> Result<Dist, Error> {
+    pub fn normal(
+        arg: &str,
+        mean: f64,
+        sd: f64,
+        bounds: Option<(f64, f64)>,
+    ) -> Result<Dist, Error> {
         if sd <= 0.0 {
             return Err(param_err(arg, "normal needs SD > 0"));
         }
@@ -165,7 +170,10 @@ mod tests {
         // the median of the truncated normal on [1, 2]: Phi^-1((Phi(1) + Phi(2)) / 2) = 1.3826...
         let m: f64 = t.at(0.5).parse().unwrap();
         let want = phi_inv((phi(1.0) + phi(2.0)) / 2.0);
-        assert!((m - want).abs() < 1e-12 && (m - 1.38267).abs() < 1e-4, "{m}");
+        assert!(
+            (m - want).abs() < 1e-12 && (m - 1.38267).abs() < 1e-4,
+            "{m}"
+        );
         for k in 1..1000 {
             let u = k as f64 / 1000.0;
             let x: f64 = t.at(u).parse().unwrap();

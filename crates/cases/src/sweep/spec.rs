@@ -302,17 +302,21 @@ mod tests {
             })
         );
         assert!(parse_param("d=normal:0:1e-3").unwrap().is_random());
-        assert!(parse_param("d=normal:0:1e-3:-3e-3:3e-3").unwrap().is_random());
+        assert!(parse_param("d=normal:0:1e-3:-3e-3:3e-3")
+            .unwrap()
+            .is_random());
         let p = parse_param("k=choice:pi,imc").unwrap();
         assert_eq!(
             p.spec,
             Spec::Random(Dist::Choice(vec!["pi".into(), "imc".into()]))
         );
-        let n = parse_param("r=1k,2.5").unwrap().numeric(|s| emt_netlist::parse_number(s));
+        let n = parse_param("r=1k,2.5")
+            .unwrap()
+            .numeric(emt_netlist::parse_number);
         assert_eq!(values(&n.unwrap()), ["1000.0", "2.5"]);
         let e = parse_param("r=1,x")
             .unwrap()
-            .numeric(|s| emt_netlist::parse_number(s));
+            .numeric(emt_netlist::parse_number);
         assert!(e.unwrap_err().to_string().contains("`x` is not a number"));
     }
 

@@ -220,7 +220,10 @@ pub fn to_json(cols: &Columns, layout: &Layout, rows: &[Row]) -> String {
             let mut o = serde_json::Map::new();
             o.insert("samples".into(), s.samples.into());
             o.insert("seed".into(), s.seed.into());
-            o.insert("quantile_definition".into(), stats::QUANTILE_DEFINITION.into());
+            o.insert(
+                "quantile_definition".into(),
+                stats::QUANTILE_DEFINITION.into(),
+            );
             o.insert("rows".into(), serde_json::Value::Array(list));
             let groups = stats::summarise(cols, grid, rows);
             let st: Vec<serde_json::Value> = groups
@@ -302,12 +305,11 @@ pub fn from_csv(file: &str, params: usize, text: &str) -> Result<(Columns, Vec<R
         let line = i + 2;
         let f = |j: usize| rec.get(j).unwrap_or("");
         let mut values = Vec::with_capacity(nv);
-        for j in params..params + nv {
+        for (j, name) in header.iter().enumerate().skip(params).take(nv) {
             values.push(parse_cell(f(j)).ok_or_else(|| {
                 err(format!(
-                    "line {line}: `{}` in column {} is not a number",
-                    f(j),
-                    header[j]
+                    "line {line}: `{}` in column {name} is not a number",
+                    f(j)
                 ))
             })?);
         }

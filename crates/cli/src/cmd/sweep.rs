@@ -9,8 +9,8 @@
 //! rewritten atomically after each finished run (`sweep.partial.csv`), so a killed sweep resumes
 //! with `--resume` from what it had finished. Only metrics or measurements are kept per run.
 
-use crate::exit::{CmdResult, Exit};
 use super::sweep_runner::{NetlistSweep, Runner};
+use crate::exit::{CmdResult, Exit};
 use emt_cases::sweep::{self, Columns, Layout, Param, Row, Sampling, Shard};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -174,8 +174,8 @@ pub fn run(args: Args) -> CmdResult {
         values: runner.value_columns(),
     };
     // the layout line: written for netlist and random sweeps (a DVR grid table keeps the old form)
-    let layout = (matches!(runner, Runner::Netlist(_)) || sampling.is_some())
-        .then(|| runs.layout.clone());
+    let layout =
+        (matches!(runner, Runner::Netlist(_)) || sampling.is_some()).then(|| runs.layout.clone());
 
     let dir = args
         .out

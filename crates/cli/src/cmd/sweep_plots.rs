@@ -176,10 +176,7 @@ fn distributions(dir: &Path, cols: &Columns, grid: &[String], rows: &[Row]) {
         let fig = emt_plot::DistributionFigure {
             title: format!(
                 "{}{at}: {} runs, mean {:.4}, sd {:.3}",
-                g.column,
-                s.n,
-                s.mean,
-                s.sd
+                g.column, s.n, s.mean, s.sd
             ),
             x_label: g.column.clone(),
             values: &g.values,

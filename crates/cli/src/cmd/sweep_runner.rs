@@ -4,7 +4,7 @@
 
 use crate::exit::Exit;
 use emt_cases::case::CaseFile;
-use emt_cases::sweep::{self, Cell, RunMetrics, Row};
+use emt_cases::sweep::{self, Cell, Row, RunMetrics};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -41,9 +41,8 @@ fn fixed_params(set: &[String]) -> Result<Vec<(String, f64)>, Exit> {
             let (k, v) = a
                 .split_once('=')
                 .ok_or_else(|| Exit::bad_input(format!("--set {a}: expected NAME=VALUE")))?;
-            let v = spice_number(v).ok_or_else(|| {
-                Exit::bad_input(format!("--set {a}: `{v}` is not a number"))
-            })?;
+            let v = spice_number(v)
+                .ok_or_else(|| Exit::bad_input(format!("--set {a}: `{v}` is not a number")))?;
             Ok((k.trim().to_string(), v))
         })
         .collect()
@@ -154,7 +153,10 @@ impl Runner {
     /// The value columns of the table.
     pub(crate) fn value_columns(&self) -> Vec<String> {
         match self {
-            Runner::Case(_) => sweep::METRIC_COLUMNS.iter().map(|c| c.to_string()).collect(),
+            Runner::Case(_) => sweep::METRIC_COLUMNS
+                .iter()
+                .map(|c| c.to_string())
+                .collect(),
             Runner::Netlist(n) => n.names.clone(),
         }
     }
