@@ -95,9 +95,10 @@ impl Dist {
                     Some((lo, hi)) => {
                         let (za, zb) = ((lo - mean) / sd, (hi - mean) / sd);
                         if za > 0.0 {
-                            // right tail: work with the mirrored distribution (precision of 1 - p)
-                            let (qa, qb) = (phi(-zb), phi(-za));
-                            -phi_inv(qa + u * (qb - qa))
+                            // right tail: work with the upper tail probabilities (the precision of
+                            // 1 - p), u still increasing with the value
+                            let (qa, qb) = (phi(-za), phi(-zb));
+                            -phi_inv(qa - u * (qa - qb))
                         } else {
                             let (pa, pb) = (phi(za), phi(zb));
                             phi_inv(pa + u * (pb - pa))
@@ -167,11 +168,12 @@ mod tests {
         assert!((v - (10.0 + 2.0 * 1.959963984540054)).abs() < 1e-12, "{v}");
         assert_eq!(n.at(0.5), "10.0");
         let t = Dist::normal("x", 0.0, 1.0, Some((1.0, 2.0))).unwrap();
-        // the median of the truncated normal on [1, 2]: Phi^-1((Phi(1) + Phi(2)) / 2) = 1.3826...
+        // the median of the truncated normal on [1, 2]: Phi^-1((Phi(1) + Phi(2)) / 2) = 1.33644
+        // (scipy.stats.truncnorm.median(1, 2) = 1.336440347745247)
         let m: f64 = t.at(0.5).parse().unwrap();
         let want = phi_inv((phi(1.0) + phi(2.0)) / 2.0);
         assert!(
-            (m - want).abs() < 1e-12 && (m - 1.38267).abs() < 1e-4,
+            (m - want).abs() < 1e-12 && (m - 1.336440347745247).abs() < 1e-9,
             "{m}"
         );
         for k in 1..1000 {
@@ -181,8 +183,9 @@ mod tests {
         }
         // far right tail: mirrored, still inside
         let r = Dist::normal("x", 0.0, 1.0, Some((6.0, 7.0))).unwrap();
-        let x: f64 = r.at(0.5).parse().unwrap();
-        assert!(x > 6.0 && x < 6.3, "{x}");
+        let x: f64 = r.at(0.25).parse().unwrap();
+        // scipy.stats.truncnorm.ppf(0.25, 6, 7) = 6.046471793973996
+        assert!((x - 6.046471793973996).abs() < 1e-9, "{x}");
     }
 
     #[test]
