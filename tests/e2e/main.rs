@@ -18,6 +18,7 @@ mod sim;
 mod spice;
 mod steady;
 mod sweep;
+mod sweep_netlist;
 mod tank;
 mod thd;
 mod util;

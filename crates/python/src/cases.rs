@@ -213,18 +213,24 @@ pub fn sweep(
         .map(|p| sweeps::parse_param(p))
         .collect::<Result<_, _>>()
         .map_err(|e| from_case(py, &e))?;
-    let grid = sweeps::grid(&params).map_err(|e| from_case(py, &e))?;
+    let runs = sweeps::runs(&params, None).map_err(|e| from_case(py, &e))?;
     let base = self::case_file(case_file, &set, "sweep")?;
-    // a key or value that no run can accept is bad input: check the first grid point first
-    let first = sweeps::with_point(&base, &grid[0]).map_err(|e| from_case(py, &e))?;
+    // a key or value that no run can accept is bad input: check the first run first
+    let first = sweeps::with_point(&base, &runs.point(0)).map_err(|e| from_case(py, &e))?;
     dvr::load(&first).map_err(|e| from_case(py, &e))?;
     let work = |i: usize, stop: &AtomicBool| {
-        sweeps::run_point(&base, &grid[i], &|| !stop.load(Ordering::Relaxed))
+        let point = runs.point(i);
+        sweeps::case_row(&base, &point, runs.points[i].clone(), &|| {
+            !stop.load(Ordering::Relaxed)
+        })
     };
-    let rows: Vec<sweeps::RunRow> = in_pool(py, jobs, grid.len(), &work)?
+    let rows: Vec<sweeps::Row> = in_pool(py, jobs, runs.points.len(), &work)?
         .into_iter()
         .flatten()
         .collect();
-    let keys: Vec<String> = params.iter().map(|p| p.key.clone()).collect();
-    Ok(sweeps::to_json(&keys, &rows))
+    let cols = sweeps::Columns {
+        params: runs.columns.clone(),
+        values: sweeps::METRIC_COLUMNS.iter().map(|c| c.to_string()).collect(),
+    };
+    Ok(sweeps::to_json(&cols, &runs.layout, &rows))
 }
