@@ -230,7 +230,10 @@ pub fn sweep(
         .collect();
     let cols = sweeps::Columns {
         params: runs.columns.clone(),
-        values: sweeps::METRIC_COLUMNS.iter().map(|c| c.to_string()).collect(),
+        values: sweeps::METRIC_COLUMNS
+            .iter()
+            .map(|c| c.to_string())
+            .collect(),
     };
     Ok(sweeps::to_json(&cols, &runs.layout, &rows))
 }

@@ -364,19 +364,18 @@ pub fn case_row(
     go: &dyn Fn() -> bool,
 ) -> Row {
     let t0 = std::time::Instant::now();
-    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        run_case(base, point, go)
-    }))
-    .unwrap_or_else(|p| {
-        let msg = p
-            .downcast_ref::<String>()
-            .cloned()
-            .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()));
-        Err(format!(
-            "internal error (panic): {}",
-            msg.unwrap_or_default()
-        ))
-    });
+    let outcome =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_case(base, point, go)))
+            .unwrap_or_else(|p| {
+                let msg = p
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()));
+                Err(format!(
+                    "internal error (panic): {}",
+                    msg.unwrap_or_default()
+                ))
+            });
     let (ok, values, error) = match outcome {
         Ok(m) => (true, m.cells(), String::new()),
         Err(e) => (false, RunMetrics::failed_cells(), e),
