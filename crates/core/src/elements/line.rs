@@ -70,6 +70,9 @@ pub(crate) struct Lines {
     pub buf: Vec<f64>,
     /// Per mode-end: the modal history current of the present solve (set by `inject`).
     pub ihm: Vec<f64>,
+    /// Per line: the ends it steps, `0..2`, or one end (`0..1`, `1..2`) for a line cut between
+    /// subnetworks, whose far end's waves the other part writes (`Lines::near_end_only`).
+    pub ends: Vec<(u8, u8)>,
 }
 
 /// The grid position of a solve and the present state, for reading the delayed waves.
@@ -107,6 +110,22 @@ impl Lines {
     /// Whether there are no lines.
     pub(crate) fn is_empty(&self) -> bool {
         self.n.is_empty()
+    }
+
+    /// The ends line `l` steps.
+    #[inline]
+    fn ends_of(&self, l: usize) -> std::ops::Range<usize> {
+        let (lo, hi) = self.ends[l];
+        lo as usize..hi as usize
+    }
+
+    /// Step only end `e` (0 or 1) of line `l` from now on: a line cut between subnetworks, whose
+    /// other end's nodes are grounded in this part and whose other end's waves the other part
+    /// writes into this part's buffer (`sim::partition`). Its far end's history current, modal
+    /// current and recorded waves are then not computed here (they would be discarded).
+    pub(crate) fn near_end_only(&mut self, l: usize, e: usize) {
+        debug_assert!(e < 2);
+        self.ends[l] = (e as u8, e as u8 + 1);
     }
 
     /// Compile a line of `model` between ports `ports` (conductor, reference; MNA indices; end
@@ -184,6 +203,7 @@ impl Lines {
             st.edges.push((a, b));
         }
         self.n.push(n as u32);
+        self.ends.push((0, 2));
         self.port0.push(port0);
         self.mode0.push(mode0);
         self.t0.push(t0);
@@ -314,6 +334,7 @@ impl Lines {
         for l in 0..self.n.len() {
             let n = self.n[l] as usize;
             let m0 = self.mode0[l] as usize;
+            let ends = self.ends_of(l);
             for k in 0..n {
                 let m = m0 + k;
                 let [w1, w2] = self.delayed((l, k, m), at);
@@ -321,7 +342,7 @@ impl Lines {
                 self.ihm[2 * m + 1] = -(self.cf[m] * w1 + self.cn[m] * w2);
             }
             let (p0, t0) = (self.port0[l] as usize, self.t0[l] as usize);
-            for e in 0..2 {
+            for e in ends {
                 for p in 0..n {
                     let mut ip = 0.0;
                     for k in 0..n {
@@ -347,7 +368,7 @@ impl Lines {
             let m0 = self.mode0[l] as usize;
             for k in 0..self.n[l] as usize {
                 let m = m0 + k;
-                for e in 0..2 {
+                for e in self.ends_of(l) {
                     let v = self.modal_voltage(l, k, e, xn);
                     ln_i[2 * m + e] = self.g[m] * v + self.ihm[2 * m + e];
                 }
@@ -364,7 +385,7 @@ impl Lines {
             for k in 0..self.n[l] as usize {
                 let m = m0 + k;
                 let slot = (step % self.cap[m]) as usize;
-                for e in 0..2 {
+                for e in self.ends_of(l) {
                     let w =
                         self.g[m] * self.modal_voltage(l, k, e, x) + self.h[m] * ln_i[2 * m + e];
                     self.buf[self.boff[m] + 2 * slot + e] = w;

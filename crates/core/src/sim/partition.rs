@@ -151,9 +151,18 @@ impl Partition {
         super::compile::topology::auto_ground(c)?;
         let mut o = opts.clone();
         o.profile = false;
-        let engines = (split.parts.iter())
+        let mut engines = (split.parts.iter())
             .map(|p| Engine::build(p, o.clone()))
             .collect::<Result<Vec<_>, _>>()?;
+        // each part steps only its own end of a cut line (the other end's waves come from
+        // `exchange`), so a cut line costs what it costs in one engine
+        for c in &split.cuts {
+            for (e, (part, id)) in [c.end1, c.end2].into_iter().enumerate() {
+                let eng = &mut engines[part as usize];
+                let l = line_index(eng, id);
+                eng.lines.near_end_only(l, e);
+            }
+        }
         let mut links = Vec::new();
         for &CutLine { elem, end1, end2 } in &split.cuts {
             let crate::ElementKind::Line { model, .. } = &c.elements[elem.index()].kind else {
