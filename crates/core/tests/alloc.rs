@@ -1,6 +1,7 @@
 //! The step loop allocates nothing: a counting global allocator (dhat, testing mode) around a switching run (H-bridge of
 //! IGBT/diode pairs with PWM from a controller, a diode rectifier, a transformer, a saturable inductor)
-//! after warm-up.
+//! after warm-up; the Newton path; and a network split at its lines (issue 20), serial and on a
+//! two-thread rayon pool.
 
 use emt_core::*;
 use std::f64::consts::PI;
@@ -151,6 +152,7 @@ fn step_loop_does_not_allocate() {
     );
     assert_eq!(n1 - n0, 0, "the step loop allocated");
     nonlinear_step_loop_does_not_allocate();
+    split_step_loop_does_not_allocate();
 }
 
 /// The Newton path: a SPICE-diode bridge with a capacitor and a surge arrester on the DC side.
@@ -199,4 +201,78 @@ fn nonlinear_step_loop_does_not_allocate() {
     );
     assert!(st.newton_iterations > 8000);
     assert_eq!(n1 - n0, 0, "the Newton step loop allocated");
+}
+
+/// A ring of 320 buses split at its lines into engines of 16 nodes: a diode rectifier in one part
+/// switches every cycle, a line travel time off the grid (interpolated reads, also off the
+/// grid at the diodes' instants); serial and on a rayon pool of two threads.
+fn split_step_loop_does_not_allocate() {
+    for parallel in [false, true] {
+        let g = NodeId::GROUND;
+        let mut c = Circuit::new();
+        // enough unknowns for the parts to run on the pool (PARALLEL_MIN_UNKNOWNS)
+        let n = 320;
+        let bus: Vec<NodeId> = (0..n).map(|i| c.node(&format!("b{i}"))).collect();
+        let sine = Waveform::Sin {
+            vo: 0.0,
+            va: 10e3,
+            freq: 1000.0,
+            td: 0.0,
+            theta: 0.0,
+            phase_deg: 0.0,
+        };
+        let s = c.node("s");
+        c.add_voltage_source("VS", s, g, sine).unwrap();
+        c.add_resistor("RS", s, bus[0], 5.0).unwrap();
+        for (i, &b) in bus.iter().enumerate() {
+            c.add_resistor(&format!("RL{i}"), b, g, 500.0).unwrap();
+            c.add_capacitor(&format!("C{i}"), b, g, 20e-9, None).unwrap();
+            let tau = 150e-6 + 37e-6 * (i % 7) as f64 + 0.3e-6;
+            let m = LineModel::single(LineMode {
+                zc: 350.0,
+                tau,
+                r: 1.0,
+            });
+            let j = bus[(i + 1) % n];
+            c.add_line(&format!("T{i}"), (&[b], g), (&[j], g), m).unwrap();
+        }
+        let dm = DiodeModel {
+            ron: 1e-3,
+            roff: 1e6,
+            vf: 0.8,
+        };
+        let k = c.node("k");
+        c.add_diode("D1", bus[4], k, dm).unwrap();
+        c.add_capacitor("CK", k, g, 10e-6, None).unwrap();
+        c.add_resistor("RK", k, g, 200.0).unwrap();
+        let mut o = SimOptions::new(1e-6);
+        o.split = SplitMode::MinNodes(16);
+        o.parallel = parallel;
+        let mut sim = Simulation::new(c, o).unwrap();
+        sim.add_probe(Probe::Voltage(bus[4], g)).unwrap();
+        sim.add_probe(Probe::Voltage(bus[0], bus[5])).unwrap();
+        sim.add_probe(Probe::Current(ElementId(0))).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let (before, st, n0, n1) = pool.install(|| {
+            sim.run(0.005, &mut [], &mut NullSink).unwrap();
+            let before = sim.stats();
+            let n0 = count();
+            let st = sim.run(0.01, &mut [], &mut NullSink).unwrap();
+            (before, st, n0, count())
+        });
+        println!(
+            "split into {} parts (parallel: {parallel}): allocations during 5000 steps with {} \
+             switching re-solves: {}",
+            st.parts,
+            st.resolves - before.resolves,
+            n1 - n0
+        );
+        assert!(st.parts >= 4, "not split: {} parts", st.parts);
+        assert!(st.unknowns >= PARALLEL_MIN_UNKNOWNS, "{} unknowns", st.unknowns);
+        assert!(st.resolves > before.resolves, "the window must switch");
+        assert_eq!(n1 - n0, 0, "the split step loop allocated");
+    }
 }
