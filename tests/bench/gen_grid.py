@@ -9,11 +9,24 @@ N three-phase buses (nodes b<i>a, b<i>b, b<i>c) on a ring with chords:
   loads   every bus: 300 ohm + 0.3 H per phase to ground, 20 nF per phase to ground and 10 nF
           between phases (which couples a bus's phases into one subnetwork);
   sources every 5th bus: 10 kV peak (phase) 50 Hz three-phase sine behind 0.5 ohm + 10 mH;
-  fault   bus N/3, phase a, to ground through 0.5 ohm by a voltage-controlled switch `SF`
-          closing at --tfault (its control a PULSE source).
+  fault   bus N/3, phase a, to ground through 2 mH + 0.5 ohm (the fault loop: about 2 km of
+          feeder to the fault and the arc) by a voltage-controlled switch `SF` closing at
+          --tfault: its control a PWL ramp from 0 at tfault - 1 us to 0.61 at tfault (on above
+          Vt + Vh = 0.6), so ngspice closes it at its breakpoint tfault and emt, which finds the
+          crossing by linear interpolation across the step, 16 ns before.
 The run starts from zero (`uic`) at a 1 us step. The probes are the faulted bus's three phases,
-bus 0's phase a and bus N/2's phase b, and the fault node f1 (0.5 ohm times the fault current); a `.control` block (which emt skips)
-makes ngspice write them with 12 digits to grid.txt.
+bus 0's phase a and bus N/2's phase b, and the fault node f1 (0.5 ohm times the fault current); a
+`.control` block (which emt skips) makes ngspice write them with 12 digits to grid.txt.
+
+Why this fault (measured, issue 20, docs/performance.md): a fault of 0.5 ohm alone discharges the
+bus capacitance (about 40 nF) with a time constant of 20 ns, which a 1 us EMT step cannot represent:
+ngspice resolves it with steps of a few ns, emt takes it within one step (interpolated instant, CDA
+half steps) and its first grid sample after the instant is the linear interpolation across it
+(699 V where ngspice has 5.6 V), one sample that made 1.3 % of v(b6a)'s RMS and 2.1 % of v(f1)'s,
+while the waveforms after it agreed to 0.02 % and 0.23 %. With the fault loop's inductance the
+discharge is a 18 kHz ring (56 steps a period) that both resolve. A PULSE control with a 1 us rise
+closes on the grid alike; a ramp shorter than a step would not (emt would see it as a ramp over the
+step and close up to a step late), hence the ramp ending at the instant.
 
 Usage: python3 tests/bench/gen_grid.py N [-o FILE] [--tstop S] [--tfault S]
 """
@@ -66,9 +79,10 @@ def grid(n, tstop, tfault):
             else:
                 w.append(f"RX{k}{p} b{i}{p} x{k}{p} 0.3")
                 w.append(f"LX{k}{p} x{k}{p} b{j}{p} 3m")
-    w.append(f"SF b{fb}a f1 cf 0 SWF")
+    w.append(f"SF b{fb}a xf cf 0 SWF")
+    w.append("LF xf f1 2m")
     w.append("RF f1 0 0.5")
-    w.append(f"VCF cf 0 PULSE(0 1 {tfault!r} 1u 1u 1 2)")
+    w.append(f"VCF cf 0 PWL(0 0 {tfault - 1e-6:.9g} 0 {tfault:.9g} 0.61 {tfault + 1e-6:.9g} 1)")
     w.append(".model SWF SW(Vt=0.5 Vh=0.1 Ron=1m Roff=1meg)")
     w.append(f".tran 1u {tstop!r} 0 1u uic")
     w.append(".save " + " ".join(probes))

@@ -1,8 +1,9 @@
 //! The generated benchmark grid of issue 20 end to end (`netlists/grid/`, made by
 //! `tests/bench/gen_grid.py`): the 20-bus grid, split at its lines into subnetworks, against
-//! ngspice on the same plain-SPICE netlist (4 ms, the fault at 1.5 ms): every probe's RMS error
-//! relative to ngspice's RMS within 1 %; and the 100-bus grid (whose parts run in parallel) gives
-//! the same bytes with `--threads 1` and `--threads 2`.
+//! ngspice on the same plain-SPICE netlist (4 ms, the fault at 1.5 ms through 2 mH + 0.5 ohm, a
+//! transient a 1 us step resolves: see the generator's docstring for why not 0.5 ohm alone): every
+//! probe's RMS error relative to ngspice's RMS within 1 %; and the 100-bus grid (whose parts run in
+//! parallel) gives the same bytes with `--threads 1` and `--threads 2`.
 
 use crate::util::{emt, repo_root, run, scratch};
 use crate::xval::{column, rms_error, run_both_in};
