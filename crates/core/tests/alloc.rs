@@ -226,7 +226,8 @@ fn split_step_loop_does_not_allocate() {
         c.add_resistor("RS", s, bus[0], 5.0).unwrap();
         for (i, &b) in bus.iter().enumerate() {
             c.add_resistor(&format!("RL{i}"), b, g, 500.0).unwrap();
-            c.add_capacitor(&format!("C{i}"), b, g, 20e-9, None).unwrap();
+            c.add_capacitor(&format!("C{i}"), b, g, 20e-9, None)
+                .unwrap();
             let tau = 150e-6 + 37e-6 * (i % 7) as f64 + 0.3e-6;
             let m = LineModel::single(LineMode {
                 zc: 350.0,
@@ -234,7 +235,8 @@ fn split_step_loop_does_not_allocate() {
                 r: 1.0,
             });
             let j = bus[(i + 1) % n];
-            c.add_line(&format!("T{i}"), (&[b], g), (&[j], g), m).unwrap();
+            c.add_line(&format!("T{i}"), (&[b], g), (&[j], g), m)
+                .unwrap();
         }
         let dm = DiodeModel {
             ron: 1e-3,
@@ -271,7 +273,11 @@ fn split_step_loop_does_not_allocate() {
             n1 - n0
         );
         assert!(st.parts >= 4, "not split: {} parts", st.parts);
-        assert!(st.unknowns >= PARALLEL_MIN_UNKNOWNS, "{} unknowns", st.unknowns);
+        assert!(
+            st.unknowns >= PARALLEL_MIN_UNKNOWNS,
+            "{} unknowns",
+            st.unknowns
+        );
         assert!(st.resolves > before.resolves, "the window must switch");
         assert_eq!(n1 - n0, 0, "the split step loop allocated");
     }
