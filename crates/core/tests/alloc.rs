@@ -222,7 +222,7 @@ fn split_step_loop_does_not_allocate() {
             phase_deg: 0.0,
         };
         let s = c.node("s");
-        c.add_voltage_source("VS", s, g, sine).unwrap();
+        let vs = c.add_voltage_source("VS", s, g, sine).unwrap();
         c.add_resistor("RS", s, bus[0], 5.0).unwrap();
         for (i, &b) in bus.iter().enumerate() {
             c.add_resistor(&format!("RL{i}"), b, g, 500.0).unwrap();
@@ -253,7 +253,7 @@ fn split_step_loop_does_not_allocate() {
         let mut sim = Simulation::new(c, o).unwrap();
         sim.add_probe(Probe::Voltage(bus[4], g)).unwrap();
         sim.add_probe(Probe::Voltage(bus[0], bus[5])).unwrap();
-        sim.add_probe(Probe::Current(ElementId(0))).unwrap();
+        sim.add_probe(Probe::Current(vs)).unwrap();
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(2)
             .build()
