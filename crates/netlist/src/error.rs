@@ -40,7 +40,7 @@ fn render(d: &[Diagnostic]) -> String {
 #[non_exhaustive]
 pub enum ProbeError {
     /// The text is not `v(node)`, `v(node1,node2)` or `i(element)` (or `phi(element)`).
-    #[error("bad probe `{text}`: expected v(node), v(node1,node2) or i(element)")]
+    #[error("bad probe `{text}`: expected v(node), v(node1,node2), i(element), or sums, differences, products and quotients of them and constants")]
     Syntax {
         /// The probe as given.
         text: String,
@@ -64,5 +64,12 @@ pub enum ProbeError {
     NoFlux {
         /// The name in the probe.
         element: String,
+    },
+    /// A probe expression where only a simple probe can be used (the lowered circuit measures
+    /// simple probes; the output layer evaluates expressions of them).
+    #[error("`{text}`: a probe expression, where only v(), i(), e() or phi() can be used")]
+    NotSimple {
+        /// The expression's label.
+        text: String,
     },
 }

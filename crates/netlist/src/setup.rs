@@ -6,7 +6,7 @@
 //! warnings are returned as text.
 
 use crate::{parse, parse_probe, LoadOptions, Loaded, MeasKind, Netlist, NetlistError, ProbeError};
-use crate::{ElementKind, NetlistControl, ProbeWhat};
+use crate::{ElementKind, ExprOp, NetlistControl, ProbeWhat};
 use emt_analysis::meas::{Kind, Measurer};
 use emt_core::{
     Controller, CoreError, RunStats, SimError, SimOptions, Simulation, Sink, SinkError,
@@ -268,6 +268,9 @@ pub struct Prepared {
     pub meas: Option<Measurer>,
     /// Warnings for the caller to show (an IGBT that no controller drives).
     pub warnings: Vec<String>,
+    /// The columns computed per row when some are probe expressions (`None`: the probes are the
+    /// columns).
+    calc: Option<Calc>,
 }
 
 impl Prepared {
@@ -324,8 +327,9 @@ pub fn prepare(
     let meas = (!kinds.is_empty())
         .then(|| Measurer::new(&kinds, all.iter().map(|p| p.0.clone()).collect()));
     let built = crate::build(nl)?;
-    let mut core_probes = Vec::with_capacity(all.len());
-    for (label, w) in &all {
+    let (leaves, calc) = compile_columns(&all);
+    let mut core_probes = Vec::with_capacity(leaves.len());
+    for (label, w) in &leaves {
         core_probes.push(built.probe(w).map_err(|source| SetupError::Probe {
             label: label.clone(),
             source,
@@ -359,7 +363,127 @@ pub fn prepare(
         columns,
         meas,
         warnings,
+        calc,
     })
+}
+
+/// One computed column: a probe's value, or a probe expression's postfix program over the
+/// probes' values.
+#[derive(Debug, Clone)]
+enum Col {
+    Probe(usize),
+    Expr(Vec<Op>),
+}
+
+/// A probe expression's operation, its probes as indices into the simulation's probe values.
+#[derive(Debug, Clone, Copy)]
+enum Op {
+    Probe(usize),
+    Num(f64),
+    Neg,
+    Add,
+    Sub,
+    Mul,
+    Div,
+}
+
+/// The columns computed from the simulation's probe values when some are probe expressions:
+/// one per output and measurement column, with the row and stack buffers of their evaluation.
+#[derive(Debug, Clone)]
+struct Calc {
+    cols: Vec<Col>,
+    row: Vec<f64>,
+    stack: Vec<f64>,
+}
+
+impl Calc {
+    /// Evaluate every column from the probe values `v` into the row.
+    fn eval(&mut self, v: &[f64]) {
+        for (out, c) in self.row.iter_mut().zip(&self.cols) {
+            *out = match c {
+                Col::Probe(k) => v[*k],
+                Col::Expr(ops) => {
+                    let st = &mut self.stack;
+                    let mut n = 0;
+                    for op in ops {
+                        match *op {
+                            Op::Probe(k) => {
+                                st[n] = v[k];
+                                n += 1;
+                            }
+                            Op::Num(x) => {
+                                st[n] = x;
+                                n += 1;
+                            }
+                            Op::Neg => st[n - 1] = -st[n - 1],
+                            Op::Add | Op::Sub | Op::Mul | Op::Div => {
+                                let (a, b) = (st[n - 2], st[n - 1]);
+                                n -= 1;
+                                st[n - 1] = match *op {
+                                    Op::Add => a + b,
+                                    Op::Sub => a - b,
+                                    Op::Mul => a * b,
+                                    _ => a / b,
+                                };
+                            }
+                        }
+                    }
+                    st[0]
+                }
+            };
+        }
+    }
+}
+
+/// The simulation's probes for the columns `all` (label, simple probe) and, when some columns are
+/// probe expressions, how to compute the columns from them. Without expressions the probes are the
+/// columns, one to one; with them, the simple columns keep their place and the expressions' leaves
+/// not among them follow.
+fn compile_columns(all: &[(String, ProbeWhat)]) -> (Vec<(String, ProbeWhat)>, Option<Calc>) {
+    let mut leaves: Vec<(String, ProbeWhat)> = Vec::with_capacity(all.len());
+    let mut cols = Vec::with_capacity(all.len());
+    for (label, w) in all {
+        if !matches!(w, ProbeWhat::Expr(_)) {
+            cols.push(Col::Probe(leaves.len()));
+            leaves.push((label.clone(), w.clone()));
+        } else {
+            cols.push(Col::Probe(usize::MAX));
+        }
+    }
+    let mut depth = 1;
+    for (c, (label, w)) in cols.iter_mut().zip(all) {
+        let ProbeWhat::Expr(x) = w else { continue };
+        depth = depth.max(x.depth());
+        let mut ops = Vec::with_capacity(x.ops.len());
+        for o in &x.ops {
+            ops.push(match o {
+                ExprOp::Probe(p) => {
+                    let k = match leaves.iter().position(|(_, q)| q == p) {
+                        Some(k) => k,
+                        None => {
+                            leaves.push((label.clone(), p.clone()));
+                            leaves.len() - 1
+                        }
+                    };
+                    Op::Probe(k)
+                }
+                ExprOp::Num(b) => Op::Num(f64::from_bits(*b)),
+                ExprOp::Neg => Op::Neg,
+                ExprOp::Add => Op::Add,
+                ExprOp::Sub => Op::Sub,
+                ExprOp::Mul => Op::Mul,
+                ExprOp::Div => Op::Div,
+            });
+        }
+        *c = Col::Expr(ops);
+    }
+    let any = cols.iter().any(|c| matches!(c, Col::Expr(_)));
+    let calc = any.then(|| Calc {
+        row: vec![0.0; cols.len()],
+        cols,
+        stack: vec![0.0; depth],
+    });
+    (leaves, calc)
 }
 
 /// The probe measurements of `nl` (in the order of `Netlist::meas` without the `PARAM=` ones),
@@ -391,12 +515,20 @@ struct Rows<'a> {
     tstart: f64,
     columns: usize,
     meas: Option<&'a mut Measurer>,
+    calc: Option<&'a mut Calc>,
 }
 
 impl Sink for Rows<'_> {
     fn record(&mut self, t: f64, values: &[f64]) -> Result<bool, SinkError> {
         let mut go_on = true;
         if t >= self.tstart {
+            let values = match self.calc.as_mut() {
+                Some(c) => {
+                    c.eval(values);
+                    &c.row[..]
+                }
+                None => values,
+            };
             if let Some(m) = self.meas.as_mut() {
                 m.step(t, values);
             }
@@ -426,6 +558,7 @@ impl Prepared {
             tstart: self.times.tstart,
             columns: self.columns,
             meas: self.meas.as_mut(),
+            calc: self.calc.as_mut(),
         };
         self.sim.run(self.times.tstop, &mut controllers, &mut rows)
     }

@@ -472,10 +472,10 @@ fn to_file(
     let specs: Vec<ChannelSpec> = probes
         .iter()
         .map(|(l, w)| {
-            let unit = if matches!(w, ProbeWhat::V(..)) {
-                "V"
-            } else {
-                "A"
+            let unit = match w {
+                ProbeWhat::V(..) => "V",
+                ProbeWhat::Expr(_) => "",
+                _ => "A",
             };
             match format {
                 FileFormat::Csv => ChannelSpec::new(l.clone(), unit),

@@ -389,7 +389,22 @@ impl Simulation {
             eng.started = true;
             eng.apply_due(true).map_err(|e| e.at(0.0))?;
             eng.call_controllers(controllers, true)?;
-            if !self.record(sink)? {
+            // the t = 0 row from the initial conditions (UIC), the state itself unchanged
+            let x0 = if eng.has_initial_conditions() {
+                eng.initial_row()
+            } else {
+                None
+            };
+            let go_on = match x0 {
+                Some(mut x) => {
+                    self.eng.one().swap_x(&mut x);
+                    let r = self.record(sink);
+                    self.eng.one().swap_x(&mut x);
+                    r?
+                }
+                None => self.record(sink)?,
+            };
+            if !go_on {
                 return Ok(());
             }
         }

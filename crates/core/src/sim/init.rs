@@ -21,6 +21,7 @@ impl Engine {
                 reason: "the simulation has already advanced".into(),
             });
         }
+        self.steady_started = true;
         for (n, &k) in self.node_map.iter().enumerate().skip(1) {
             // an inner node of a merged chain is derived from its ends and the chain's current
             let derived = matches!(self.derived.get(n), Some(Some(_)));

@@ -6,6 +6,7 @@ mod api;
 pub(crate) mod compile;
 mod control_io;
 pub(crate) mod dense;
+mod ic_row;
 pub(crate) mod init;
 mod newton;
 mod partition;
@@ -111,6 +112,8 @@ pub(crate) struct Engine {
     prof: Prof,
     /// Whether the first `run` has recorded t = 0.
     started: bool,
+    /// Whether the state was set by the steady start (its t = 0 row is already consistent).
+    steady_started: bool,
 }
 
 /// The integration rule of one solve.

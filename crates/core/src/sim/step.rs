@@ -34,7 +34,7 @@ impl Engine {
     }
 
     /// One solve from `cur` (at time `t_cur`) to `t_to`, writing `next`.
-    fn solve(&mut self, t_cur: f64, t_to: f64, grid: Option<u64>, method: Method) {
+    pub(super) fn solve(&mut self, t_cur: f64, t_to: f64, grid: Option<u64>, method: Method) {
         self.sources.eval(t_to, grid, self.dt);
         let trap = method == Method::Trap;
         // the history currents of the present state: made by the update phase that produced it

@@ -39,6 +39,7 @@ impl Netlist {
                     Err(ProbeError::NoFlux { element: e.clone() })
                 }
             }
+            ProbeWhat::Expr(x) => x.leaves().try_for_each(|w| self.check_probe(w)),
         }
     }
 

@@ -145,6 +145,9 @@ impl Built {
                 },
                 _ => Err(ProbeError::NoFlux { element: e.clone() }),
             },
+            ProbeWhat::Expr(_) => Err(ProbeError::NotSimple {
+                text: format!("{what:?}"),
+            }),
         }
     }
 

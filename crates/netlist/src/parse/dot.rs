@@ -180,20 +180,32 @@ impl Parser<'_> {
         }
         while k < toks.len() {
             let t = &toks[k];
-            if t.is_word("all") {
+            if t.is_word("all") || t.is_word("allv") {
                 all = Some(t.span.clone());
                 k += 1;
                 continue;
             }
-            if t.kind == TokKind::Word && toks.get(k + 1).map(|x| x.kind) == Some(TokKind::LParen) {
-                let close = (k + 2..toks.len()).find(|&j| toks[j].kind == TokKind::RParen);
-                let Some(close) = close else {
+            if t.is_word("alli") || t.is_word("allp") {
+                // ngspice's every device current / power: name the ones wanted with i(...)
+                self.diags.warning(
+                    &t.span,
+                    format!("`{}` (every device current or power) is not written: give i(element) probes", t.text),
+                );
+                k += 1;
+                continue;
+            }
+            // an item: up to white space outside parentheses that no operator joins (`v(a) - v(b)`)
+            let limit = toks[toks.len() - 1].range.1;
+            let end = item_end(&line.text, t.range.0, limit);
+            let text = &line.text[t.range.0..end];
+            let single = end <= t.range.1;
+            if !(single && t.kind == TokKind::Word && !text.contains('(')) {
+                if text.matches('(').count() != text.matches(')').count() {
                     self.diags
                         .error(&t.span, format!("probe `{}(` has no `)`", t.text));
                     return (out, all);
-                };
-                let text = line.text[t.range.0..toks[close].range.1].to_string();
-                match parse_probe(&text) {
+                }
+                match parse_probe(text) {
                     Ok(what) => out.push(ProbeSyn {
                         label: text.to_ascii_lowercase(),
                         what,
@@ -201,7 +213,8 @@ impl Parser<'_> {
                     }),
                     Err(e) => self.diags.error(&t.span, e.to_string()),
                 }
-                k = close + 1;
+                let next = (k + 1..toks.len()).find(|&j| toks[j].range.0 >= end);
+                k = next.unwrap_or(toks.len());
                 continue;
             }
             if t.kind == TokKind::Word && !t.text.contains(['@', '[', '#']) {
@@ -260,4 +273,36 @@ impl Parser<'_> {
             };
         }
     }
+}
+
+/// The end (byte offset, at most `limit`) of the probe item of `text` starting at `start`: the
+/// first white space outside parentheses that is not next to a binary operator.
+fn item_end(text: &str, start: usize, limit: usize) -> usize {
+    let b = &text.as_bytes()[..limit.min(text.len())];
+    let op = |c: u8| matches!(c, b'+' | b'-' | b'*' | b'/');
+    let (mut i, mut depth, mut last) = (start, 0i32, 0u8);
+    while i < b.len() {
+        let c = b[i];
+        match c {
+            b'(' => depth += 1,
+            b')' => depth -= 1,
+            c if c.is_ascii_whitespace() && depth <= 0 => {
+                let mut j = i;
+                while j < b.len() && b[j].is_ascii_whitespace() {
+                    j += 1;
+                }
+                if j < b.len() && (op(last) || op(b[j])) {
+                    i = j;
+                    continue;
+                }
+                return i;
+            }
+            _ => {}
+        }
+        if !c.is_ascii_whitespace() {
+            last = c;
+        }
+        i += 1;
+    }
+    b.len()
 }

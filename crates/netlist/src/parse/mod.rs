@@ -8,11 +8,13 @@ mod element;
 mod emt;
 mod meas;
 mod probe;
+mod probe_expr;
 mod syntax;
 mod value;
 
 pub(crate) use meas::MeasKindSyn;
 pub use probe::{parse_probe, ProbeWhat};
+pub use probe_expr::{ExprOp, ProbeExpr};
 pub(crate) use syntax::*;
 
 use crate::diag::Diagnostics;

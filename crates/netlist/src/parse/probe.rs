@@ -1,6 +1,7 @@
 //! Probe expressions `v(a)`, `v(a,b)`, `i(x)`, `phi(x)`: what a probe measures and its parser. Checks syntax
 //! only: whether the node or element exists is the elaborator's (and the lowering's) business.
 
+use super::probe_expr::{parse_expr, ProbeExpr};
 use crate::error::ProbeError;
 
 /// What a probe measures.
@@ -15,10 +16,33 @@ pub enum ProbeWhat {
     /// `phi(name)`: the flux linkage of a saturable inductor (`.emt nlind`, or a transformer's
     /// saturable core `t1.sat`), Wb-turns.
     Phi(String),
+    /// A sum, difference, product or quotient of probes and constants (`v(a)-v(b)`, `2*i(r1)`),
+    /// evaluated per output row from its leaf probes.
+    Expr(ProbeExpr),
 }
 
-/// Parse a probe expression `v(a)`, `v(a,b)`, `i(x)` (case-insensitive; whitespace allowed).
+/// Parse a probe `v(a)`, `v(a,b)`, `i(x)`, `e(x)`, `phi(x)`, or an expression of them and
+/// constants with `+ - * /` and parentheses (case-insensitive; whitespace allowed).
 pub fn parse_probe(s: &str) -> Result<ProbeWhat, ProbeError> {
+    let t: String = s
+        .chars()
+        .filter(|c| !c.is_whitespace())
+        .collect::<String>()
+        .to_ascii_lowercase();
+    match parse_simple(&t) {
+        Ok(w) => Ok(w),
+        Err(e) => {
+            if t.contains(['+', '-', '*', '/']) || t.starts_with('(') {
+                parse_expr(&t, s).map(ProbeWhat::Expr)
+            } else {
+                Err(e)
+            }
+        }
+    }
+}
+
+/// Parse one simple probe (no operators): `v(a)`, `v(a,b)`, `i(x)`, `e(x)`, `phi(x)`.
+pub(super) fn parse_simple(s: &str) -> Result<ProbeWhat, ProbeError> {
     let t: String = s
         .chars()
         .filter(|c| !c.is_whitespace())

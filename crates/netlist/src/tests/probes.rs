@@ -36,7 +36,7 @@ fn probe_expression_parser() {
 fn probe_errors_are_typed_and_keep_their_messages() {
     assert_eq!(
         parse_probe("va").unwrap_err().to_string(),
-        "bad probe `va`: expected v(node), v(node1,node2) or i(element)"
+        "bad probe `va`: expected v(node), v(node1,node2), i(element), or sums, differences, products and quotients of them and constants"
     );
     let n = ok("t\nR1 a 0 1\n").netlist;
     let e = n.check_probe(&ProbeWhat::V("a".into(), Some("b".into())));
@@ -51,4 +51,149 @@ fn probe_errors_are_typed_and_keep_their_messages() {
             element: "r2".into()
         }
     );
+}
+
+#[test]
+fn probe_expressions_parse_to_postfix_programs() {
+    let v = |n: &str| ExprOp::Probe(ProbeWhat::V(n.into(), None));
+    let num = |x: f64| ExprOp::Num(x.to_bits());
+    let expr = |s: &str| match parse_probe(s) {
+        Ok(ProbeWhat::Expr(e)) => e.ops,
+        other => panic!("{s}: {other:?}"),
+    };
+    assert_eq!(expr("V(2)+0.2"), [v("2"), num(0.2), ExprOp::Add]);
+    assert_eq!(expr("v(a) - v(b)"), [v("a"), v("b"), ExprOp::Sub]);
+    assert_eq!(expr("2*v(x)"), [num(2.0), v("x"), ExprOp::Mul]);
+    assert_eq!(
+        expr("v(out)*i(vin)"),
+        [
+            v("out"),
+            ExprOp::Probe(ProbeWhat::I("vin".into())),
+            ExprOp::Mul
+        ]
+    );
+    // precedence, unary minus, parentheses, SPICE suffixes
+    assert_eq!(
+        expr("-v(a)+v(b)*1k"),
+        [
+            v("a"),
+            ExprOp::Neg,
+            v("b"),
+            num(1e3),
+            ExprOp::Mul,
+            ExprOp::Add
+        ]
+    );
+    assert_eq!(
+        expr("(v(a)+v(b))/2"),
+        [v("a"), v("b"), ExprOp::Add, num(2.0), ExprOp::Div]
+    );
+    for bad in [
+        "v(a)+",
+        "2+3",
+        "v(a)+x",
+        "v(a)*(v(b)",
+        "v(a)++",
+        "v(a)+v(b,c,d)",
+    ] {
+        assert!(parse_probe(bad).is_err(), "{bad}");
+    }
+}
+
+#[test]
+fn probe_expressions_on_print_lines_keep_their_text_as_label() {
+    let n = ok("t\nV1 in 0 1\nR1 in out 1\nR2 out 0 1\n.print tran v(in) - v(out) V(OUT)+0.2 2*i(r1) out\n.tran 1u 1m\n").netlist;
+    let labels: Vec<&str> = n.probes.iter().map(|p| p.label.as_str()).collect();
+    assert_eq!(labels, ["v(in) - v(out)", "v(out)+0.2", "2*i(r1)", "out"]);
+    // a leaf the circuit does not have is named
+    let e = errs("t\nR1 a 0 1\n.print tran v(a)-v(zz)\n");
+    assert!(
+        e.iter().any(|d| d.message.contains("unknown node `zz`")),
+        "{e:?}"
+    );
+}
+
+/// Every row of a run of `text` (probes `probes`, else the netlist's).
+fn rows(text: &str, probes: &[&str]) -> (Vec<String>, Vec<(f64, Vec<f64>)>) {
+    use crate::setup;
+    struct Keep(Vec<(f64, Vec<f64>)>);
+    impl emt_core::Sink for Keep {
+        fn record(&mut self, t: f64, v: &[f64]) -> Result<bool, emt_core::SinkError> {
+            self.0.push((t, v.to_vec()));
+            Ok(true)
+        }
+    }
+    let name = std::path::Path::new("t.cir");
+    let src = setup::Source::Text { name, text };
+    let loaded = setup::load(src, &LoadOptions::default()).unwrap();
+    let nl = &loaded.netlist;
+    let req: Vec<String> = probes.iter().map(|p| p.to_string()).collect();
+    let sel = setup::select_probes(nl, &req).unwrap();
+    let times = setup::times(nl, None, None, setup::DEFAULT_MAX_STEPS).unwrap();
+    let opts = emt_core::SimOptions::new(times.dt);
+    let mut p = setup::prepare(nl, name, &sel, times, opts).unwrap();
+    let mut k = Keep(Vec::new());
+    p.run(&mut k, &mut |_| true).unwrap();
+    (sel.into_iter().map(|s| s.0).collect(), k.0)
+}
+
+#[test]
+fn probe_expression_columns_are_computed_from_their_probes_every_row() {
+    let net = "t\nV1 in 0 sin(0 10 50)\nR1 in out 3\nC1 out 0 100u\nL1 out 0 10m\n.tran 50u 40m\n";
+    let (labels, r) = rows(
+        net,
+        &[
+            "v(in)",
+            "v(out)",
+            "i(l1)",
+            "V(in)-v(out)",
+            "v(out)*i(l1)",
+            "2*v(out)+0.5",
+            "-i(l1)/4",
+        ],
+    );
+    assert_eq!(labels[3], "v(in)-v(out)");
+    assert!(r.len() > 100);
+    for (t, v) in &r {
+        assert_eq!(v[3], v[0] - v[1], "t = {t}");
+        assert_eq!(v[4], v[1] * v[2], "t = {t}");
+        assert_eq!(v[5], 2.0 * v[1] + 0.5, "t = {t}");
+        assert_eq!(v[6], -v[2] / 4.0, "t = {t}");
+    }
+    // the same simple columns with and without expressions beside them: bit-identical
+    let (_, plain) = rows(net, &["v(in)", "v(out)", "i(l1)"]);
+    for ((_, a), (_, b)) in plain.iter().zip(&r) {
+        assert_eq!(a[..], b[..3]);
+    }
+    // an expression whose probes are not columns of their own
+    let (_, only) = rows(net, &["v(in)-v(out)"]);
+    for ((_, a), (_, b)) in only.iter().zip(&r) {
+        assert_eq!(a[0], b[3]);
+    }
+}
+
+#[test]
+fn the_first_row_holds_the_initial_conditions() {
+    // UIC: c1 at 6 V, l1 at 2 mA through r3 (0.2 V), c2 at 0 V; v(in) is the source's
+    let net = "t\nv1 in 0 dc 10\nr1 in out 1k\nc1 out 0 1u ic=6\nr2 out mid 1k\nc2 mid 0 1u\nl1 mid x 1m ic=2m\nr3 x 0 100\n.tran 10u 1m uic\n";
+    let (_, r) = rows(net, &["v(in)", "v(out)", "v(mid)", "v(x)", "i(l1)"]);
+    let (t, v) = &r[0];
+    assert_eq!(*t, 0.0);
+    let want = [10.0, 6.0, 0.0, 0.2, 2e-3];
+    for (k, (got, want)) in v.iter().zip(want).enumerate() {
+        assert!((got - want).abs() < 1e-9, "column {k}: {got} vs {want}");
+    }
+    // .ic v(n)= on a node with a capacitor to ground
+    let (_, r) = rows(
+        "t\nr1 a 0 1k\nc1 a 0 1u\n.ic v(a)=5\n.tran 10u 1m uic\n",
+        &["v(a)"],
+    );
+    assert!((r[0].1[0] - 5.0).abs() < 1e-9, "{:?}", r[0]);
+    assert!(r[1].1[0] < 5.0 && r[1].1[0] > 4.9, "{:?}", r[1]);
+    // a network at rest keeps its first row as before (all zero but the sources)
+    let (_, r) = rows(
+        "t\nv1 in 0 dc 10\nr1 in out 1k\nc1 out 0 1u\n.tran 10u 1m\n",
+        &["v(in)", "v(out)"],
+    );
+    assert_eq!(r[0].1, [10.0, 0.0]);
 }

@@ -547,6 +547,7 @@ impl Engine {
             },
             prof: Prof::new(profile),
             started: false,
+            steady_started: false,
         };
         eng.init()?;
         Ok(eng)
