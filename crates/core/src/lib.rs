@@ -2,6 +2,7 @@
 //! diodes, transformers, a cached sparse LU, controllers and output sinks). No I/O. See
 //! `docs/architecture.md` and `docs/models.md`.
 
+pub mod behav;
 mod circuit;
 mod control;
 mod elements;
@@ -22,7 +23,7 @@ pub use model::{
     Connection, Controlled, DiodeModel, LineMatrixError, LineMode, LineModel, SwitchModel,
     ThreePhaseWinding, VSwitchModel, Winding,
 };
-pub use nonlinear::{ArresterLaw, NlDevice, SpiceDiode, VT_27C};
+pub use nonlinear::{ArresterLaw, BehavLaw, NlDevice, SpiceDiode, VT_27C};
 pub use sim::{
     Damping, PhaseTimes, Probe, RunStats, SimOptions, Simulation, SplitMode, PARALLEL_MIN_UNKNOWNS,
     PROFILE_SAMPLE, SPLIT_NODES,

@@ -67,4 +67,16 @@ pub enum NlDevice {
     Junction(SpiceDiode),
     /// A surge arrester.
     Arrester(ArresterLaw),
+    /// A behavioural current source (SPICE `B ... I={expr}`): current a -> b through it.
+    Behavioural(BehavLaw),
+}
+
+/// The law of a behavioural current source: `expr` over the inputs `time` (input 0, s) and the
+/// voltages `v(p) - v(q)` of `sense` (input `k` is `sense[k - 1]`, V).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BehavLaw {
+    /// The compiled expression (`1 + sense.len()` inputs).
+    pub expr: crate::behav::Expr,
+    /// The sensed node pairs.
+    pub sense: Vec<(crate::NodeId, crate::NodeId)>,
 }

@@ -28,6 +28,13 @@ pub(crate) enum Expr {
     Bin(Op, Box<Expr>, Box<Expr>),
     /// A function call.
     Call(Func, Vec<Expr>),
+    /// `c ? a : b` or `if(c, a, b)`: `a` when `c` is non-zero, else `b`.
+    Cond(Box<Expr>, Box<Expr>, Box<Expr>),
+    /// `v(n)` or `v(n, m)` (lower-cased node names) at byte offset: a node voltage, only in a
+    /// B source's expression.
+    Volt(String, Option<String>, usize),
+    /// `i(name)` at byte offset: a source's current, only in a B source's expression.
+    Curr(String, usize),
 }
 
 /// Binary operators.
@@ -80,6 +87,14 @@ pub(crate) enum Func {
     Min,
     /// larger of two
     Max,
+    /// tangent (radians)
+    Tan,
+    /// sign (-1, 0, 1)
+    Sgn,
+    /// `pow(x, y)`: in a B source `|x|^y` as ngspice; in a `.param` `x^y`
+    Pow,
+    /// `pwr(x, y)`: `sgn(x) |x|^y`
+    Pwr,
 }
 
 impl Func {
@@ -93,6 +108,10 @@ impl Func {
             "abs" => (Func::Abs, 1),
             "min" => (Func::Min, 2),
             "max" => (Func::Max, 2),
+            "tan" => (Func::Tan, 1),
+            "sgn" | "sign" => (Func::Sgn, 1),
+            "pow" => (Func::Pow, 2),
+            "pwr" => (Func::Pwr, 2),
             _ => return None,
         })
     }
@@ -156,6 +175,20 @@ impl<'a> P<'a> {
 
     // expr := and ('||' and)*
     fn expr(&mut self) -> Result<Expr, ExprError> {
+        let c = self.or()?;
+        if self.peek() != Some(b'?') {
+            return Ok(c);
+        }
+        self.i += 1;
+        let a = self.expr()?;
+        if self.peek() != Some(b':') {
+            return self.err("missing `:` of `? :`");
+        }
+        self.i += 1;
+        let b = self.expr()?;
+        Ok(Expr::Cond(Box::new(c), Box::new(a), Box::new(b)))
+    }
+    fn or(&mut self) -> Result<Expr, ExprError> {
         let mut lhs = self.and()?;
         while self.peek() == Some(b'|') && self.s.as_bytes().get(self.i + 1) == Some(&b'|') {
             self.i += 2;
@@ -302,6 +335,29 @@ impl<'a> P<'a> {
                 self.i += 1;
             }
             let name = self.s[start..self.i].to_ascii_lowercase();
+            if self.peek() == Some(b'(') && (name == "v" || name == "i") {
+                return self.probe_call(&name, start);
+            }
+            if self.peek() == Some(b'(') && name == "if" {
+                self.i += 1;
+                let mut args = vec![self.expr()?];
+                while self.peek() == Some(b',') {
+                    self.i += 1;
+                    args.push(self.expr()?);
+                }
+                if self.peek() != Some(b')') {
+                    return self.err("missing `)` after function arguments");
+                }
+                self.i += 1;
+                if args.len() != 3 {
+                    self.i = start;
+                    return self.err(format!("`if` takes 3 argument(s), got {}", args.len()));
+                }
+                let b = Box::new(args.pop().expect("3"));
+                let a = Box::new(args.pop().expect("2"));
+                let c = Box::new(args.pop().expect("1"));
+                return Ok(Expr::Cond(c, a, b));
+            }
             if self.peek() == Some(b'(') {
                 let Some((f, arity)) = Func::from_name(&name) else {
                     self.i = start;
@@ -329,6 +385,47 @@ impl<'a> P<'a> {
             return Ok(Expr::Var(name, start));
         }
         self.err(format!("unexpected `{}`", self.token_here()))
+    }
+    /// `v(n)`, `v(n, m)`, `i(name)` after the name (at `start`): names up to `,` or `)`.
+    fn probe_call(&mut self, what: &str, start: usize) -> Result<Expr, ExprError> {
+        self.i += 1; // `(`
+        let mut names = Vec::new();
+        loop {
+            self.ws();
+            let b = self.s.as_bytes();
+            let from = self.i;
+            while self.i < b.len() && !matches!(b[self.i], b',' | b')') && !b[self.i].is_ascii_whitespace()
+            {
+                self.i += 1;
+            }
+            if self.i == from {
+                return self.err(format!("`{what}(...)` needs a name here"));
+            }
+            names.push(self.s[from..self.i].to_ascii_lowercase());
+            match self.peek() {
+                Some(b',') => self.i += 1,
+                Some(b')') => {
+                    self.i += 1;
+                    break;
+                }
+                _ => return self.err(format!("missing `)` of `{what}(...)`")),
+            }
+        }
+        let max = if what == "v" { 2 } else { 1 };
+        if names.len() > max {
+            self.i = start;
+            return self.err(format!(
+                "`{what}(...)` takes at most {max} name(s), got {}",
+                names.len()
+            ));
+        }
+        let mut it = names.into_iter();
+        let first = it.next().expect("one name");
+        Ok(if what == "v" {
+            Expr::Volt(first, it.next(), start)
+        } else {
+            Expr::Curr(first, start)
+        })
     }
 }
 
@@ -397,7 +494,33 @@ impl Expr {
                     Func::Abs => x.abs(),
                     Func::Min => x.min(args[1].eval(lookup)?),
                     Func::Max => x.max(args[1].eval(lookup)?),
+                    Func::Tan => x.tan(),
+                    Func::Sgn => {
+                        if x > 0.0 {
+                            1.0
+                        } else if x < 0.0 {
+                            -1.0
+                        } else {
+                            0.0
+                        }
+                    }
+                    Func::Pow => x.powf(args[1].eval(lookup)?),
+                    Func::Pwr => x.signum() * x.abs().powf(args[1].eval(lookup)?),
                 }
+            }
+            Expr::Cond(c, a, b) => {
+                if c.eval(lookup)? != 0.0 {
+                    a.eval(lookup)?
+                } else {
+                    b.eval(lookup)?
+                }
+            }
+            Expr::Volt(_, _, off) | Expr::Curr(_, off) => {
+                return Err(ExprError {
+                    message: "`v(...)` and `i(...)` are allowed only in a B source's expression"
+                        .into(),
+                    offset: *off,
+                })
             }
         })
     }

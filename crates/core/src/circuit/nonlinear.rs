@@ -2,7 +2,7 @@
 //! are added.
 
 use super::{check_pos, Circuit, ElementKind};
-use crate::{ArresterLaw, CoreError, ElementId, NlDevice, NodeId, SpiceDiode};
+use crate::{ArresterLaw, BehavLaw, CoreError, ElementId, NlDevice, NodeId, SpiceDiode};
 
 impl Circuit {
     /// A SPICE diode from `anode` to `cathode` (its current positive from anode to cathode),
@@ -93,6 +93,41 @@ impl Circuit {
                 a,
                 b,
                 dev: NlDevice::Arrester(law),
+            },
+        )
+    }
+}
+
+impl Circuit {
+    /// A behavioural current source from `a` to `b` (SPICE `B ... I={expr}`: its current flows
+    /// from `a` through it to `b`) with law `law` (input 0 of its expression the time, input `k`
+    /// the voltage of `law.sense[k - 1]`), solved by the Newton iteration of the step with its
+    /// partial derivatives over the sensed voltages.
+    pub fn add_behavioural_current(
+        &mut self,
+        name: &str,
+        (a, b): (NodeId, NodeId),
+        law: BehavLaw,
+    ) -> Result<ElementId, CoreError> {
+        self.check_node(a)?;
+        self.check_node(b)?;
+        for &(p, q) in &law.sense {
+            self.check_node(p)?;
+            self.check_node(q)?;
+        }
+        if law.expr.inputs() != law.sense.len() + 1 {
+            return Err(CoreError::InvalidValue {
+                element: name.to_string(),
+                what: "behavioural expression inputs (time and one per sensed voltage)",
+                value: law.expr.inputs() as f64,
+            });
+        }
+        self.push(
+            name,
+            ElementKind::Nonlinear {
+                a,
+                b,
+                dev: NlDevice::Behavioural(law),
             },
         )
     }

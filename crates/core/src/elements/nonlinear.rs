@@ -49,6 +49,15 @@ pub(crate) enum Law {
         /// The segments' slopes `d ln i / d ln v` (one fewer than the points).
         s: Vec<f64>,
     },
+    /// A behavioural current source: its expression over `time` and the voltages `x[p] - x[q]`
+    /// of `sense` (MNA indices, filled by [`Nonlinear::compile`]); solved by the multi-port rows
+    /// of the Newton iteration, not by [`Law::eval`] of its own voltage.
+    Behav {
+        /// The expression (input 0 the time, input `k` the sensed voltage `k - 1`).
+        expr: crate::behav::Expr,
+        /// The sensed MNA index pairs.
+        sense: Vec<(u32, u32)>,
+    },
 }
 
 /// ngspice's breakdown voltage matched to `ibv` at `bv` (`diotemp.c`, `CKTreltol` 1e-3).
@@ -136,6 +145,14 @@ impl Law {
                 let g0 = pts[0].1 / pts[0].0;
                 (Law::Table { lv, li, s }, g0)
             }
+            // no conductance: its current does not follow its own voltage
+            NlDevice::Behavioural(b) => (
+                Law::Behav {
+                    expr: b.expr.clone(),
+                    sense: Vec::new(),
+                },
+                0.0,
+            ),
         }
     }
 
@@ -190,6 +207,8 @@ impl Law {
                 let i = (li[k] + sk * (w - lv[k])).exp();
                 (i * v.signum(), sk * i / av)
             }
+            // not a function of its own voltage (the Newton rows evaluate the expression)
+            Law::Behav { .. } => (0.0, 0.0),
         }
     }
 
@@ -216,6 +235,7 @@ impl Law {
                 let smax = s.iter().fold(1.0f64, |m, &x| m.max(x));
                 log_limit(vnew, vold, lv[0].exp(), smax)
             }
+            Law::Behav { .. } => (vnew, false),
         }
     }
 }
@@ -275,10 +295,15 @@ impl Nonlinear {
         ei: usize,
         (a, b): (u32, u32),
         dev: &NlDevice,
+        map: &dyn Fn(crate::NodeId) -> u32,
     ) -> u32 {
-        let (law, g0) = Law::new(dev);
-        st.conductance(a, b, g0);
-        st.edges.push((a, b));
+        let (mut law, g0) = Law::new(dev);
+        if let (Law::Behav { sense, .. }, NlDevice::Behavioural(b)) = (&mut law, dev) {
+            *sense = b.sense.iter().map(|&(p, q)| (map(p), map(q))).collect();
+        } else {
+            st.conductance(a, b, g0);
+            st.edges.push((a, b));
+        }
         let k = self.a.len() as u32;
         self.a.push(a);
         self.b.push(b);

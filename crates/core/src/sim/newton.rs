@@ -12,7 +12,7 @@
 //! Used only when the circuit has nonlinear devices; allocates nothing after the first solve.
 
 use super::Engine;
-use crate::elements::nonlinear::Nonlinear;
+use crate::elements::nonlinear::{Law, Nonlinear};
 use crate::elements::supernode::Supernodes;
 use crate::solver::Factor;
 use crate::SimError;
@@ -61,6 +61,22 @@ pub(crate) struct Newton {
     ih: Vec<f64>,
     /// The run's first failure: (device, iterations, last voltage change).
     pub failed: Option<(usize, u32, f64)>,
+    /// Behavioural sources (multi-port rows): device `j`'s sensed voltages are
+    /// `soff[j]..soff[j + 1]` (empty for a two-terminal device) of the MNA pairs `sab`.
+    soff: Vec<usize>,
+    sab: Vec<(u32, u32)>,
+    /// `S`, row-major `ns x m`: `S[l][k] = Z_k[p_l] - Z_k[q_l]`.
+    s: Vec<f64>,
+    /// Sensed voltages of the linear solution, at the linearisation point, the new iterate;
+    /// the partial derivatives of the source's current at the linearisation point.
+    y0: Vec<f64>,
+    ys: Vec<f64>,
+    yn: Vec<f64>,
+    jy: Vec<f64>,
+    /// An expression's inputs, partials and stack.
+    xin: Vec<f64>,
+    grad: Vec<f64>,
+    stack: Vec<f64>,
 }
 
 /// Solve `a x = b` in place (`a` row-major `m x m`, destroyed; `b` becomes `x`) by Gaussian
@@ -112,7 +128,31 @@ impl Newton {
             ..Default::default()
         };
         s.prepare(ntot, nwords);
+        s.prepare_behav();
         s
+    }
+
+    /// The sensed-voltage tables of the behavioural sources (all empty without them).
+    fn prepare_behav(&mut self) {
+        let m = self.dev.len();
+        self.soff = vec![0; m + 1];
+        let (mut nin, mut nst) = (0, 0);
+        for j in 0..m {
+            if let Law::Behav { expr, sense } = &self.dev.law[j] {
+                self.sab.extend_from_slice(sense);
+                nin = nin.max(expr.inputs());
+                nst = nst.max(expr.stack_len());
+            }
+            self.soff[j + 1] = self.sab.len();
+        }
+        let ns = self.sab.len();
+        self.s = vec![0.0; ns * m];
+        for v in [&mut self.y0, &mut self.ys, &mut self.yn, &mut self.jy] {
+            *v = vec![0.0; ns];
+        }
+        self.xin = vec![0.0; nin];
+        self.grad = vec![0.0; nin];
+        self.stack = vec![0.0; nst];
     }
 
     fn prepare(&mut self, ntot: usize, nwords: usize) {
@@ -171,17 +211,25 @@ impl Newton {
                 self.w[j * m + k] = z[a] - z[b];
             }
         }
+        for (l, &(p, q)) in self.sab.iter().enumerate() {
+            for k in 0..m {
+                let z = &self.z[k * ntot..(k + 1) * ntot];
+                self.s[l * m + k] = z[p as usize] - z[q as usize];
+            }
+        }
         self.key.copy_from_slice(key);
         self.z_ok = true;
     }
 
-    /// Iterate from the device voltages `guess` to the solution; `x` holds the linear solution
-    /// and becomes the full one; the devices' voltages and currents go to `v_out`, `i_out`.
-    /// Returns the iterations, or the failing device with the iterations and its last change.
+    /// Iterate from the device voltages `guess` (with the currents `guess_i` of the same solve)
+    /// to the solution at time `t`; `x` holds the linear solution and becomes the full one; the
+    /// devices' voltages and currents go to `v_out`, `i_out`. Returns the iterations, or the
+    /// failing device with the iterations and its last change.
     fn iterate(
         &mut self,
         x: &mut [f64],
-        guess: &[f64],
+        t: f64,
+        (guess, guess_i): (&[f64], &[f64]),
         (v_out, i_out): (&mut [f64], &mut [f64]),
     ) -> Result<u32, (usize, u32, f64)> {
         let m = self.dev.len();
@@ -190,9 +238,42 @@ impl Newton {
             self.v0[j] = x[self.dev.a[j] as usize] - x[self.dev.b[j] as usize];
             self.vs[j] = guess[j];
         }
+        // sensed voltages: this solve's linear response to the previous solve's device currents
+        for (l, &(p, q)) in self.sab.iter().enumerate() {
+            let mut y = x[p as usize] - x[q as usize];
+            for k in 0..m {
+                y += self.s[l * m + k] * (guess_i[k] - self.dev.g0[k] * guess[k]);
+            }
+            self.y0[l] = x[p as usize] - x[q as usize];
+            self.ys[l] = y;
+        }
         let mut worst = (0usize, 0.0f64);
         for it in 1..=MAX_ITER {
             for j in 0..m {
+                if let Law::Behav { expr, .. } = &self.dev.law[j] {
+                    let (l0, l1) = (self.soff[j], self.soff[j + 1]);
+                    let n = 1 + l1 - l0;
+                    self.xin[0] = t;
+                    self.xin[1..n].copy_from_slice(&self.ys[l0..l1]);
+                    let f = expr.eval_grad(&self.xin[..n], &mut self.stack, &mut self.grad[..n]);
+                    self.is[j] = f;
+                    self.jy[l0..l1].copy_from_slice(&self.grad[1..n]);
+                    let row = &mut self.jac[j * m..(j + 1) * m];
+                    row.fill(0.0);
+                    let mut rhs = f;
+                    for l in l0..l1 {
+                        let g = self.jy[l];
+                        if g != 0.0 {
+                            for k in 0..m {
+                                row[k] -= g * self.s[l * m + k];
+                            }
+                            rhs += g * (self.y0[l] - self.ys[l]);
+                        }
+                    }
+                    row[j] += 1.0;
+                    self.u[j] = rhs;
+                    continue;
+                }
                 let (i, g) = self.dev.law[j].eval(self.vs[j]);
                 self.is[j] = i;
                 self.gs[j] = g;
@@ -216,6 +297,17 @@ impl Newton {
                     v += self.w[j * m + k] * self.u[k];
                 }
                 self.vn[j] = v;
+                if matches!(self.dev.law[j], Law::Behav { .. }) {
+                    let (dv, ok, ok_floor) =
+                        self.behav_update(j, t).map_err(|(j, _, d)| (j, it, d))?;
+                    if dv > worst.1 {
+                        worst = (j, dv);
+                    }
+                    conv &= ok;
+                    floor &= ok_floor;
+                    self.vs[j] = v;
+                    continue;
+                }
                 let vs = self.vs[j];
                 let dv = (v - vs).abs();
                 if !dv.is_finite() {
@@ -255,6 +347,61 @@ impl Newton {
         }
         Err((worst.0, MAX_ITER, worst.1))
     }
+
+    /// The update of behavioural source `j` after a port solve: its sensed voltages at the new
+    /// iterate (a step whose expression is not finite there is halved, up to 60 times, and the
+    /// iteration goes on), its linearised current; returns the largest sensed-voltage change and
+    /// whether it converged at the tight and at the floor tolerances; `Err` when no finite
+    /// point is found.
+    fn behav_update(&mut self, j: usize, t: f64) -> Result<(f64, bool, bool), (usize, u32, f64)> {
+        let m = self.dev.len();
+        let Law::Behav { expr, .. } = &self.dev.law[j] else {
+            return Ok((0.0, true, true));
+        };
+        let (l0, l1) = (self.soff[j], self.soff[j + 1]);
+        let n = 1 + l1 - l0;
+        let (mut dmax, mut ok_v, mut ok_f) = (0.0f64, true, true);
+        let mut ihat = self.is[j];
+        for l in l0..l1 {
+            let mut y = self.y0[l];
+            for k in 0..m {
+                y += self.s[l * m + k] * self.u[k];
+            }
+            self.yn[l] = y;
+            let (ys, dy) = (self.ys[l], (y - self.ys[l]).abs());
+            if !dy.is_finite() {
+                return Err((j, 0, dy));
+            }
+            dmax = dmax.max(dy);
+            ok_v &= dy <= RELTOL * y.abs().max(ys.abs()) + VNTOL;
+            ok_f &= dy <= FLOOR_RELTOL * y.abs().max(ys.abs()) + FLOOR_VNTOL;
+            ihat += self.jy[l] * (y - ys);
+        }
+        self.ih[j] = ihat;
+        self.xin[0] = t;
+        self.xin[1..n].copy_from_slice(&self.yn[l0..l1]);
+        let mut inew = expr.eval_grad(&self.xin[..n], &mut self.stack, &mut self.grad[..n]);
+        let mut halved = 0;
+        while !inew.is_finite() && halved < 60 {
+            for l in l0..l1 {
+                self.yn[l] = 0.5 * (self.yn[l] + self.ys[l]);
+            }
+            self.xin[1..n].copy_from_slice(&self.yn[l0..l1]);
+            inew = expr.eval_grad(&self.xin[..n], &mut self.stack, &mut self.grad[..n]);
+            halved += 1;
+        }
+        if !inew.is_finite() {
+            return Err((j, 0, dmax));
+        }
+        let ok_i = (inew - ihat).abs() <= RELTOL * inew.abs().max(ihat.abs()) + ABSTOL;
+        self.ys[l0..l1].copy_from_slice(&self.yn[l0..l1]);
+        let limited = halved > 0;
+        Ok((
+            dmax,
+            ok_v && ok_i && !limited,
+            ok_f && ok_i && !limited,
+        ))
+    }
 }
 
 impl Engine {
@@ -269,7 +416,8 @@ impl Engine {
         let next = &mut self.next;
         let r = self.nl.iterate(
             &mut next.x,
-            &self.cur.nl_v,
+            t_to,
+            (&self.cur.nl_v, &self.cur.nl_i),
             (&mut next.nl_v[..], &mut next.nl_i[..]),
         );
         match r {

@@ -463,6 +463,12 @@ impl Elab<'_> {
                 };
                 k
             }
+            ElemSyn::B { nodes: n, value } => {
+                let Some(k) = self.behavioural(n, value, scope) else {
+                    return;
+                };
+                k
+            }
             ElemSyn::D { nodes: n, model: m } => {
                 let (anode, cathode) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
                 let Some((model, mscope)) = self.model(scope, m, ModelType::D) else {

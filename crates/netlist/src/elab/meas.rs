@@ -69,6 +69,12 @@ fn vars<'e>(e: &'e Expr, out: &mut Vec<&'e str>) {
             vars(b, out);
         }
         Expr::Call(_, args) => args.iter().for_each(|a| vars(a, out)),
+        Expr::Cond(c, a, b) => {
+            vars(c, out);
+            vars(a, out);
+            vars(b, out);
+        }
+        Expr::Volt(..) | Expr::Curr(..) => {}
     }
 }
 

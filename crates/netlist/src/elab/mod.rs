@@ -8,6 +8,7 @@ mod ic;
 mod instance;
 mod line;
 mod meas;
+mod behav;
 mod nonlinear;
 mod probe;
 mod saturable;
@@ -45,6 +46,8 @@ struct Elab<'d> {
     dotted: Vec<Dotted>,
     /// Core elements that the pi-section lines add beyond their one netlist element each.
     pi_elements: u64,
+    /// Nodes read by B sources' `v(...)`, checked once all elements exist: (full name, where).
+    sensed: Vec<(String, Span)>,
 }
 
 /// A name written with a `.` inside: it may collide with an instance's path.
@@ -125,6 +128,7 @@ pub(crate) fn elaborate(
         instances: HashMap::new(),
         dotted: Vec::new(),
         pi_elements: 0,
+        sensed: Vec::new(),
     };
     let top = el.new_scope(
         &parsed.stmts,
@@ -143,6 +147,7 @@ pub(crate) fn elaborate(
     el.block(&parsed.stmts, &top, &mut chain);
     el.check_couplings();
     el.check_paths();
+    el.check_sensed();
     el.initial_voltages(&parsed.stmts, &top);
     if own_probes {
         el.select_probes(&parsed.stmts);

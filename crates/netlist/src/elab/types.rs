@@ -190,6 +190,17 @@ pub enum ElementKind {
         /// The law.
         d: emt_core::SpiceDiode,
     },
+    /// Behavioural current source (`B n+ n- I={expr}`): current from `pos` through it to `neg`.
+    Behav {
+        /// Node +.
+        pos: String,
+        /// Node -.
+        neg: String,
+        /// The expression's program: input 0 the time, input `k` the voltage of `sense[k - 1]`.
+        ops: Vec<emt_core::behav::Op>,
+        /// The sensed node pairs (full names; "0" is ground).
+        sense: Vec<(String, String)>,
+    },
     /// Surge arrester (`.emt mov`).
     Mov {
         /// Terminal 1.

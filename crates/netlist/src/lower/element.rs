@@ -120,6 +120,28 @@ impl Lowering {
                 let id = self.c.add_spice_diode(name, a, k, *d)?;
                 self.currents.insert(name.into(), (id, None));
             }
+            ElementKind::Behav {
+                pos,
+                neg,
+                ops,
+                sense,
+            } => {
+                let (a, b) = (self.c.node(pos), self.c.node(neg));
+                let sense: Vec<_> = sense
+                    .iter()
+                    .map(|(p, q)| (self.c.node(p), self.c.node(q)))
+                    .collect();
+                let expr = emt_core::behav::Expr::new(ops.clone(), sense.len() + 1).map_err(|_| {
+                    CoreError::InvalidValue {
+                        element: name.to_string(),
+                        what: "behavioural expression program",
+                        value: ops.len() as f64,
+                    }
+                })?;
+                let law = emt_core::BehavLaw { expr, sense };
+                let id = self.c.add_behavioural_current(name, (a, b), law)?;
+                self.currents.insert(name.into(), (id, None));
+            }
             ElementKind::Mov { a, b, law } => {
                 let (a, b) = (self.c.node(a), self.c.node(b));
                 let id = self.c.add_arrester(name, (a, b), law.clone())?;

@@ -167,7 +167,8 @@ impl Parser<'_> {
                 );
                 return None;
             }
-            'b' | 'j' | 'm' | 'q' | 'u' | 'y' | 'z' | 'p' | 'n' => {
+            'b' => self.behavioural(line, &toks, first)?,
+            'j' | 'm' | 'q' | 'u' | 'y' | 'z' | 'p' | 'n' => {
                 self.diags.error(
                     &first.span,
                     format!(
@@ -185,6 +186,62 @@ impl Parser<'_> {
             }
         };
         Some(ElemStmt { name, syn })
+    }
+
+    /// `B n+ n- I={expr}` (`I=expr` unbraced too); `V=` is an error naming the feature, as are
+    /// both, neither, and any other parameter.
+    fn behavioural(&mut self, line: &Line, toks: &[&Token], first: &Token) -> Option<ElemSyn> {
+        let n: [Name; 2] = self.nodes(toks, first)?;
+        if line.tokens.len() < 4 {
+            self.diags.error(
+                &first.span,
+                format!("`{}` needs `I={{expression}}`", first.text),
+            );
+            return None;
+        }
+        let list = self.assignments(line, 3, true);
+        let (mut cur, mut volt) = (None, None);
+        for (name, val) in list {
+            match name.name.as_str() {
+                "i" => cur = Some((name, val)),
+                "v" => volt = Some(name),
+                _ => {
+                    self.diags.error(
+                        &name.span,
+                        format!(
+                            "unknown parameter `{}` of B source `{}` (emt reads `I=`)",
+                            name.name, first.text
+                        ),
+                    );
+                    return None;
+                }
+            }
+        }
+        if let (Some(v), Some(_)) = (&volt, &cur) {
+            self.diags.error(
+                &v.span,
+                format!("B source `{}` has both `V=` and `I=` (one of them)", first.text),
+            );
+            return None;
+        }
+        if let Some(v) = volt {
+            self.diags.error(
+                &v.span,
+                format!(
+                    "`V=` of B source `{}`: a behavioural voltage source is not supported by emt (`I=` is)",
+                    first.text
+                ),
+            );
+            return None;
+        }
+        let Some((_, value)) = cur else {
+            self.diags.error(
+                &first.span,
+                format!("`{}` needs `I={{expression}}`", first.text),
+            );
+            return None;
+        };
+        Some(ElemSyn::B { nodes: n, value })
     }
 
     /// `E|G n+ n- nc+ nc- gain`, `F|H n+ n- vname gain`; the behavioural forms (`VALUE=`,

@@ -171,6 +171,13 @@ pub(crate) enum ElemSyn {
         /// `ON` given.
         on: bool,
     },
+    /// `B n+ n- I={expr}`: a behavioural current source.
+    B {
+        /// n+, n-.
+        nodes: [Name; 2],
+        /// The current expression, A.
+        value: Val,
+    },
     /// `D anode cathode model`
     D {
         /// Anode, cathode.

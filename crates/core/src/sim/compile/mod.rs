@@ -237,7 +237,7 @@ fn compile_elements(
                     .compile(st, (&e.name, model), &ports, |i| num.solved_row(i), dt)?
             }
             ElementKind::Nonlinear { a, b, dev } => {
-                ElemRef::Cur(Cur::Nl(f.nl.compile(st, ei, (m(*a), m(*b)), dev)))
+                ElemRef::Cur(Cur::Nl(f.nl.compile(st, ei, (m(*a), m(*b)), dev, &m)))
             }
             ElementKind::SaturableInductor { a, b, curve, phi0 } => {
                 let ab = (ei, (m(*a), m(*b)));

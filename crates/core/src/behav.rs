@@ -1,0 +1,437 @@
+//! Behavioural expressions (SPICE `B` sources): a flat postfix program over numbered inputs,
+//! evaluated with its partial derivatives by forward-mode dual numbers into caller-given buffers
+//! (no allocation). The netlist compiles its parsed `{...}` text into an [`Expr`]; the Newton
+//! iteration of the step (`sim/newton.rs`) evaluates it. Functions and operators mean what they
+//! mean in ngspice's B source: `^`, `**` and `pow(x, y)` are `|x|^y`, `pwr(x, y)` is
+//! `sgn(x) |x|^y`, comparisons and logic give 1 or 0, `if(c, a, b)` and `c ? a : b` select.
+
+use thiserror::Error;
+
+/// One instruction of an [`Expr`] program (a stack machine: operands are popped, the result pushed).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum Op {
+    /// Push a constant.
+    Const(f64),
+    /// Push input `k`.
+    Input(u32),
+    /// `-a`
+    Neg,
+    /// `!a` (1 if `a` is 0, else 0)
+    Not,
+    /// `a + b`
+    Add,
+    /// `a - b`
+    Sub,
+    /// `a * b`
+    Mul,
+    /// `a / b`
+    Div,
+    /// `|a|^b` (ngspice's `^`, `**`, `pow`)
+    Pow,
+    /// `sgn(a) |a|^b` (ngspice's `pwr`)
+    Pwr,
+    /// `a < b`
+    Lt,
+    /// `a <= b`
+    Le,
+    /// `a > b`
+    Gt,
+    /// `a >= b`
+    Ge,
+    /// `a == b`
+    Eq,
+    /// `a != b`
+    Ne,
+    /// `a && b`
+    And,
+    /// `a || b`
+    Or,
+    /// `sin a`
+    Sin,
+    /// `cos a`
+    Cos,
+    /// `tan a`
+    Tan,
+    /// `exp a`
+    Exp,
+    /// natural logarithm (ngspice's `ln` and `log`)
+    Ln,
+    /// `sqrt a`
+    Sqrt,
+    /// `|a|`
+    Abs,
+    /// sign of `a` (-1, 0, 1)
+    Sgn,
+    /// `min(a, b)`
+    Min,
+    /// `max(a, b)`
+    Max,
+    /// `c ? a : b` (pops `c`, `a`, `b` pushed in that order)
+    Select,
+}
+
+impl Op {
+    /// Operands popped.
+    fn arity(self) -> usize {
+        match self {
+            Op::Const(_) | Op::Input(_) => 0,
+            Op::Neg
+            | Op::Not
+            | Op::Sin
+            | Op::Cos
+            | Op::Tan
+            | Op::Exp
+            | Op::Ln
+            | Op::Sqrt
+            | Op::Abs
+            | Op::Sgn => 1,
+            Op::Select => 3,
+            _ => 2,
+        }
+    }
+}
+
+/// A malformed program.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum BehavError {
+    /// An instruction pops more operands than the stack holds, or the program does not leave
+    /// exactly one value.
+    #[error("behavioural expression program is not a single well-formed postfix expression")]
+    Malformed,
+    /// An input index at or beyond the number of inputs.
+    #[error("behavioural expression reads input {index} of {inputs}")]
+    Input {
+        /// The index.
+        index: u32,
+        /// The number of inputs.
+        inputs: usize,
+    },
+}
+
+/// A compiled expression over `inputs` numbered values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Expr {
+    ops: Vec<Op>,
+    inputs: usize,
+    depth: usize,
+}
+
+fn truth(b: bool) -> f64 {
+    if b {
+        1.0
+    } else {
+        0.0
+    }
+}
+
+/// `a * x + b * y` skipping a zero partial (so that `0 * inf` stays 0, e.g. `d|x|^y / dy` at 0).
+#[inline]
+fn lin(a: f64, x: f64, b: f64, y: f64) -> f64 {
+    let mut g = 0.0;
+    if x != 0.0 {
+        g += a * x;
+    }
+    if y != 0.0 {
+        g += b * y;
+    }
+    g
+}
+
+impl Expr {
+    /// The program `ops` over `inputs` inputs, checked.
+    pub fn new(ops: Vec<Op>, inputs: usize) -> Result<Expr, BehavError> {
+        let mut d = 0usize;
+        let mut depth = 0usize;
+        for op in &ops {
+            if let Op::Input(k) = op {
+                if *k as usize >= inputs {
+                    return Err(BehavError::Input { index: *k, inputs });
+                }
+            }
+            let a = op.arity();
+            if d < a {
+                return Err(BehavError::Malformed);
+            }
+            d = d - a + 1;
+            depth = depth.max(d);
+        }
+        if d != 1 {
+            return Err(BehavError::Malformed);
+        }
+        Ok(Expr { ops, inputs, depth })
+    }
+
+    /// Number of inputs.
+    pub fn inputs(&self) -> usize {
+        self.inputs
+    }
+
+    /// Whether input `k` is read.
+    pub fn reads(&self, k: usize) -> bool {
+        self.ops.iter().any(|o| *o == Op::Input(k as u32))
+    }
+
+    /// Stack length [`Expr::eval_grad`] needs.
+    pub fn stack_len(&self) -> usize {
+        self.depth * (self.inputs + 1)
+    }
+
+    /// The value at inputs `x`.
+    pub fn eval(&self, x: &[f64]) -> f64 {
+        let mut st = vec![0.0; self.stack_len()];
+        let mut g = vec![0.0; self.inputs];
+        self.eval_grad(x, &mut st, &mut g)
+    }
+
+    /// The value at inputs `x` with its partial derivatives into `grad` (`inputs` long);
+    /// `stack` at least [`Expr::stack_len`] long. Allocates nothing.
+    pub fn eval_grad(&self, x: &[f64], stack: &mut [f64], grad: &mut [f64]) -> f64 {
+        let w = self.inputs + 1;
+        let mut sp = 0usize; // slots in use
+        for op in &self.ops {
+            let a = op.arity();
+            let base = (sp - a) * w;
+            match *op {
+                Op::Const(c) => {
+                    let s = &mut stack[base..base + w];
+                    s.fill(0.0);
+                    s[0] = c;
+                }
+                Op::Input(k) => {
+                    let s = &mut stack[base..base + w];
+                    s.fill(0.0);
+                    s[0] = x[k as usize];
+                    s[1 + k as usize] = 1.0;
+                }
+                _ if a == 1 => {
+                    let s = &mut stack[base..base + w];
+                    let v = s[0];
+                    let (f, d) = match *op {
+                        Op::Neg => (-v, -1.0),
+                        Op::Not => (truth(v == 0.0), 0.0),
+                        Op::Sin => (v.sin(), v.cos()),
+                        Op::Cos => (v.cos(), -v.sin()),
+                        Op::Tan => {
+                            let t = v.tan();
+                            (t, 1.0 + t * t)
+                        }
+                        Op::Exp => {
+                            let e = v.exp();
+                            (e, e)
+                        }
+                        Op::Ln => (v.ln(), 1.0 / v),
+                        Op::Sqrt => {
+                            let r = v.sqrt();
+                            (r, 0.5 / r)
+                        }
+                        Op::Abs => (v.abs(), if v < 0.0 { -1.0 } else { 1.0 }),
+                        Op::Sgn => (sgn(v), 0.0),
+                        _ => unreachable!("unary"),
+                    };
+                    s[0] = f;
+                    for g in &mut s[1..] {
+                        *g = if *g != 0.0 { *g * d } else { 0.0 };
+                    }
+                }
+                Op::Select => {
+                    let (c, rest) = stack[base..base + 3 * w].split_at_mut(w);
+                    let (ta, tb) = rest.split_at_mut(w);
+                    let src: &[f64] = if c[0] != 0.0 { ta } else { tb };
+                    c.copy_from_slice(src);
+                }
+                _ => {
+                    let (l, r) = stack[base..base + 2 * w].split_at_mut(w);
+                    let (u, v) = (l[0], r[0]);
+                    // value and partials d/du, d/dv
+                    let (f, du, dv) = match *op {
+                        Op::Add => (u + v, 1.0, 1.0),
+                        Op::Sub => (u - v, 1.0, -1.0),
+                        Op::Mul => (u * v, v, u),
+                        Op::Div => (u / v, 1.0 / v, -u / (v * v)),
+                        Op::Pow | Op::Pwr => {
+                            let au = u.abs();
+                            let p = au.powf(v);
+                            let s = if *op == Op::Pwr { sgn(u) } else { 1.0 };
+                            // d/du: v |u|^(v-1) sgn(u) (times s); at u = 0 only v >= 1 is finite
+                            let dpu = if au == 0.0 {
+                                if v > 1.0 {
+                                    0.0
+                                } else if v == 1.0 {
+                                    1.0
+                                } else {
+                                    f64::INFINITY
+                                }
+                            } else {
+                                v * p / au * sgn(u)
+                            };
+                            (s * p, s * dpu, s * p * au.ln())
+                        }
+                        Op::Min => {
+                            if u <= v {
+                                (u, 1.0, 0.0)
+                            } else {
+                                (v, 0.0, 1.0)
+                            }
+                        }
+                        Op::Max => {
+                            if u >= v {
+                                (u, 1.0, 0.0)
+                            } else {
+                                (v, 0.0, 1.0)
+                            }
+                        }
+                        Op::Lt => (truth(u < v), 0.0, 0.0),
+                        Op::Le => (truth(u <= v), 0.0, 0.0),
+                        Op::Gt => (truth(u > v), 0.0, 0.0),
+                        Op::Ge => (truth(u >= v), 0.0, 0.0),
+                        Op::Eq => (truth(u == v), 0.0, 0.0),
+                        Op::Ne => (truth(u != v), 0.0, 0.0),
+                        Op::And => (truth(u != 0.0 && v != 0.0), 0.0, 0.0),
+                        Op::Or => (truth(u != 0.0 || v != 0.0), 0.0, 0.0),
+                        _ => unreachable!("binary"),
+                    };
+                    l[0] = f;
+                    for k in 1..w {
+                        l[k] = lin(du, l[k], dv, r[k]);
+                    }
+                }
+            }
+            sp = sp - a + 1;
+        }
+        grad.copy_from_slice(&stack[1..w]);
+        stack[0]
+    }
+}
+
+/// -1, 0 or 1 (ngspice's `sgn`).
+fn sgn(v: f64) -> f64 {
+    if v > 0.0 {
+        1.0
+    } else if v < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn prog(ops: Vec<Op>, n: usize) -> Expr {
+        Expr::new(ops, n).unwrap()
+    }
+
+    /// Central differences against the dual-number partials.
+    fn check_grad(e: &Expr, x: &[f64]) {
+        let mut st = vec![0.0; e.stack_len()];
+        let mut g = vec![0.0; e.inputs()];
+        e.eval_grad(x, &mut st, &mut g);
+        for k in 0..x.len() {
+            let h = 1e-6 * x[k].abs().max(1.0);
+            let mut xp = x.to_vec();
+            let mut xm = x.to_vec();
+            xp[k] += h;
+            xm[k] -= h;
+            let fd = (e.eval(&xp) - e.eval(&xm)) / (2.0 * h);
+            assert!(
+                (fd - g[k]).abs() <= 1e-6 * fd.abs().max(1.0),
+                "input {k}: {fd} vs {}",
+                g[k]
+            );
+        }
+    }
+
+    #[test]
+    fn values_and_partials() {
+        use Op::*;
+        // 1e-14 * (exp(x0 / 0.02585) - 1)
+        let d = prog(
+            vec![
+                Const(1e-14),
+                Input(0),
+                Const(0.02585),
+                Div,
+                Exp,
+                Const(1.0),
+                Sub,
+                Mul,
+            ],
+            1,
+        );
+        let v = d.eval(&[0.6]);
+        assert!((v - 1e-14 * ((0.6f64 / 0.02585).exp() - 1.0)).abs() < 1e-20);
+        check_grad(&d, &[0.6]);
+        // x0 * x1 / 1000 + sin(x0) * pow(x1, 2.5) - pwr(x0, 3)
+        let m = prog(
+            vec![
+                Input(0),
+                Input(1),
+                Mul,
+                Const(1000.0),
+                Div,
+                Input(0),
+                Sin,
+                Input(1),
+                Const(2.5),
+                Pow,
+                Mul,
+                Add,
+                Input(0),
+                Const(3.0),
+                Pwr,
+                Sub,
+            ],
+            2,
+        );
+        check_grad(&m, &[0.3, -1.7]);
+        check_grad(&m, &[-2.0, 4.0]);
+        assert_eq!(prog(vec![Const(-2.0), Const(3.0), Pow], 0).eval(&[]), 8.0);
+        assert_eq!(prog(vec![Const(-2.0), Const(3.0), Pwr], 0).eval(&[]), -8.0);
+        // x0 > 1 ? 2 x0 : min(x0, 0.5)
+        let s = prog(
+            vec![
+                Input(0),
+                Const(1.0),
+                Gt,
+                Const(2.0),
+                Input(0),
+                Mul,
+                Input(0),
+                Const(0.5),
+                Min,
+                Select,
+            ],
+            1,
+        );
+        assert_eq!(s.eval(&[3.0]), 6.0);
+        assert_eq!(s.eval(&[0.2]), 0.2);
+        assert_eq!(s.eval(&[0.7]), 0.5);
+        check_grad(&s, &[3.0]);
+        check_grad(&s, &[0.2]);
+        // |x|^2 at 0: finite partials
+        let p = prog(vec![Input(0), Const(2.0), Pow], 1);
+        let mut st = vec![0.0; p.stack_len()];
+        let mut g = [9.0];
+        assert_eq!(p.eval_grad(&[0.0], &mut st, &mut g), 0.0);
+        assert_eq!(g[0], 0.0);
+    }
+
+    #[test]
+    fn malformed_programs_are_refused() {
+        assert_eq!(Expr::new(vec![Op::Add], 0), Err(BehavError::Malformed));
+        assert_eq!(
+            Expr::new(vec![Op::Const(1.0), Op::Const(2.0)], 0),
+            Err(BehavError::Malformed)
+        );
+        assert_eq!(
+            Expr::new(vec![Op::Input(2)], 2),
+            Err(BehavError::Input {
+                index: 2,
+                inputs: 2
+            })
+        );
+    }
+}
