@@ -1,6 +1,7 @@
 //! End-to-end tests: run the `emt` binary over the fixtures in `netlists/`, `cases/` and `tests/`.
 //! One module per subcommand or study; shared helpers in `util`.
 
+mod behavioural;
 mod cases;
 mod cli;
 mod controlled;

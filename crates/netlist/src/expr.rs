@@ -394,7 +394,9 @@ impl<'a> P<'a> {
             self.ws();
             let b = self.s.as_bytes();
             let from = self.i;
-            while self.i < b.len() && !matches!(b[self.i], b',' | b')') && !b[self.i].is_ascii_whitespace()
+            while self.i < b.len()
+                && !matches!(b[self.i], b',' | b')')
+                && !b[self.i].is_ascii_whitespace()
             {
                 self.i += 1;
             }

@@ -396,11 +396,7 @@ impl Newton {
         let ok_i = (inew - ihat).abs() <= RELTOL * inew.abs().max(ihat.abs()) + ABSTOL;
         self.ys[l0..l1].copy_from_slice(&self.yn[l0..l1]);
         let limited = halved > 0;
-        Ok((
-            dmax,
-            ok_v && ok_i && !limited,
-            ok_f && ok_i && !limited,
-        ))
+        Ok((dmax, ok_v && ok_i && !limited, ok_f && ok_i && !limited))
     }
 }
 

@@ -2,13 +2,13 @@
 //! their scopes, expands subcircuit instances (hierarchical names `x1.r3`), resolves models, checks names
 //! and probes. Every error is collected. This module holds the pass's state and its top-level order.
 
+mod behav;
 mod element;
 mod emt;
 mod ic;
 mod instance;
 mod line;
 mod meas;
-mod behav;
 mod nonlinear;
 mod probe;
 mod saturable;

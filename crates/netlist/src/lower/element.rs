@@ -131,13 +131,14 @@ impl Lowering {
                     .iter()
                     .map(|(p, q)| (self.c.node(p), self.c.node(q)))
                     .collect();
-                let expr = emt_core::behav::Expr::new(ops.clone(), sense.len() + 1).map_err(|_| {
-                    CoreError::InvalidValue {
-                        element: name.to_string(),
-                        what: "behavioural expression program",
-                        value: ops.len() as f64,
-                    }
-                })?;
+                let expr =
+                    emt_core::behav::Expr::new(ops.clone(), sense.len() + 1).map_err(|_| {
+                        CoreError::InvalidValue {
+                            element: name.to_string(),
+                            what: "behavioural expression program",
+                            value: ops.len() as f64,
+                        }
+                    })?;
                 let law = emt_core::BehavLaw { expr, sense };
                 let id = self.c.add_behavioural_current(name, (a, b), law)?;
                 self.currents.insert(name.into(), (id, None));

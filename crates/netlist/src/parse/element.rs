@@ -220,7 +220,10 @@ impl Parser<'_> {
         if let (Some(v), Some(_)) = (&volt, &cur) {
             self.diags.error(
                 &v.span,
-                format!("B source `{}` has both `V=` and `I=` (one of them)", first.text),
+                format!(
+                    "B source `{}` has both `V=` and `I=` (one of them)",
+                    first.text
+                ),
             );
             return None;
         }
@@ -235,6 +238,13 @@ impl Parser<'_> {
             return None;
         }
         let Some((_, value)) = cur else {
+            let written = line
+                .tokens
+                .windows(2)
+                .any(|w| w[0].is_word("i") && w[1].kind == TokKind::Eq);
+            if written {
+                return None; // its expression's error is reported
+            }
             self.diags.error(
                 &first.span,
                 format!("`{}` needs `I={{expression}}`", first.text),

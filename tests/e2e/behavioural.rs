@@ -1,0 +1,68 @@
+//! Behavioural current sources (`B n+ n- I={expr}`, issue 18) against ngspice: the netlists in
+//! `netlists/behavioural/` (a junction law written as a B source, a multiplier with a quadratic
+//! B-source load, a B source of `time`, a soft limiter with `? :`) run unchanged in `ngspice -b`
+//! and `emt sim`; every recorded signal within 0.2 % RMS (the RMS of the difference over the RMS of
+//! ngspice's waveform, on emt's time grid). The limiter written with `if()` (ngspice 39 has no
+//! `if` in B sources) must give emt's `? :` result exactly.
+
+use crate::util::{emt, repo_root, run, scratch};
+use crate::xval::{read_table, rms_error, run_both_in};
+
+const RMS_TOL: f64 = 2e-3;
+
+fn compare(netlist: &str, ng_file: &str) -> Vec<Vec<f64>> {
+    let (ngt, et) = run_both_in("behavioural", ng_file, netlist, ng_file);
+    assert_eq!(ngt.names, et.names, "the same signals in the same order");
+    let mut failures = Vec::new();
+    for k in 1..et.names.len() {
+        let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
+        eprintln!(
+            "  {netlist} {:<8} RMS difference {:.3e} % of ngspice's RMS",
+            et.names[k],
+            100.0 * err
+        );
+        if err.is_nan() || err > RMS_TOL {
+            failures.push(format!("{}: {:.4} % RMS", et.names[k], 100.0 * err));
+        }
+    }
+    assert!(failures.is_empty(), "{netlist}: {}", failures.join(", "));
+    et.cols
+}
+
+#[test]
+fn b_source_diode_law_matches_ngspice() {
+    let cols = compare("bdiode.cir", "b_diode.txt");
+    // clamped at a forward drop of about 0.6 V by the exponential law
+    let hi = cols[1].iter().fold(0.0f64, |m, &v| m.max(v));
+    assert!(hi > 0.5 && hi < 0.75, "v(a) peak {hi}");
+}
+
+#[test]
+fn b_source_multiplier_matches_ngspice() {
+    compare("bmixer.cir", "b_mixer.txt");
+}
+
+#[test]
+fn b_source_of_time_matches_ngspice() {
+    compare("btime.cir", "b_time.txt");
+}
+
+#[test]
+fn b_source_soft_limiter_matches_ngspice_and_if_equals_the_ternary() {
+    let cols = compare("blimiter.cir", "b_limiter.txt");
+    let dir = scratch("behavioural_if");
+    let csv = dir.join("if.csv");
+    let mut c = emt();
+    c.arg("sim")
+        .arg(repo_root().join("netlists/behavioural/blimiter_if.cir"))
+        .arg("-o")
+        .arg(&csv);
+    let out = run(c);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let t = read_table(&csv);
+    assert_eq!(t.cols, cols, "if(c, a, b) and c ? a : b give the same run");
+}
