@@ -63,6 +63,6 @@ fn b_source_soft_limiter_matches_ngspice_and_if_equals_the_ternary() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let t = read_table(&csv);
+    let t = read_table(&csv, true);
     assert_eq!(t.cols, cols, "if(c, a, b) and c ? a : b give the same run");
 }

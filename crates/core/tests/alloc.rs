@@ -185,6 +185,27 @@ fn nonlinear_step_loop_does_not_allocate() {
         alpha: 25.0,
     };
     let m = c.add_arrester("M1", (p, n), law).unwrap();
+    // a behavioural source: (v(p) - v(n)) * v(a) / 1e4 + 1e-3 sin(2 pi 50 t), p -> n
+    use emt_core::behav::{Expr, Op};
+    let ops = vec![
+        Op::Input(1),
+        Op::Input(2),
+        Op::Mul,
+        Op::Const(1e4),
+        Op::Div,
+        Op::Const(1e-3),
+        Op::Input(0),
+        Op::Const(2.0 * PI * 50.0),
+        Op::Mul,
+        Op::Sin,
+        Op::Mul,
+        Op::Add,
+    ];
+    let law = BehavLaw {
+        expr: Expr::new(ops, 3).unwrap(),
+        sense: vec![(p, n), (a, g)],
+    };
+    c.add_behavioural_current("B1", (p, n), law).unwrap();
     let mut sim = Simulation::new(c, SimOptions::new(5e-6)).unwrap();
     sim.add_probe(Probe::Voltage(p, n)).unwrap();
     sim.add_probe(Probe::Energy(m)).unwrap();

@@ -146,6 +146,18 @@ impl ElementKind {
     /// The element's terminal nodes (circuit indices) in terminal order; a transformer lists each
     /// winding's terminals and then its magnetising node twice; a coupling has none.
     pub(crate) fn nodes(&self) -> Vec<usize> {
+        if let Self::Nonlinear {
+            a,
+            b,
+            dev: crate::NlDevice::Behavioural(law),
+        } = self
+        {
+            let mut v = vec![a.index(), b.index()];
+            for (p, q) in &law.sense {
+                v.extend([p.index(), q.index()]);
+            }
+            return v;
+        }
         match self {
             Self::Resistor { a, b, .. }
             | Self::Inductor { a, b, .. }

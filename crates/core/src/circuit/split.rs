@@ -225,10 +225,19 @@ fn remap(k: &ElementKind, node: &[(u32, NodeId)], elem: &[(u32, ElementId)]) -> 
             emitter: b,
             ..
         }
-        | ElementKind::Nonlinear { a, b, .. }
         | ElementKind::SaturableInductor { a, b, .. } => {
             n(a);
             n(b);
+        }
+        ElementKind::Nonlinear { a, b, dev } => {
+            n(a);
+            n(b);
+            if let crate::NlDevice::Behavioural(law) = dev {
+                for (p, q) in &mut law.sense {
+                    n(p);
+                    n(q);
+                }
+            }
         }
         ElementKind::CurrentSwitch { a, b, vsrc, .. } => {
             n(a);

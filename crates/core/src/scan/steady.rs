@@ -124,7 +124,7 @@ impl SteadyState {
                     return Err(refuse(
                         c,
                         ei,
-                        "a nonlinear device (SPICE diode, arrester) has no phasor steady state; start from rest",
+                        "a nonlinear device (SPICE diode, arrester, B source) has no phasor steady state; start from rest",
                     ))
                 }
                 _ => {}
