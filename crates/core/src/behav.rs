@@ -170,7 +170,7 @@ impl Expr {
 
     /// Whether input `k` is read.
     pub fn reads(&self, k: usize) -> bool {
-        self.ops.iter().any(|o| *o == Op::Input(k as u32))
+        self.ops.contains(&Op::Input(k as u32))
     }
 
     /// Stack length [`Expr::eval_grad`] needs.

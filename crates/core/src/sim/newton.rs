@@ -264,8 +264,8 @@ impl Newton {
                     for l in l0..l1 {
                         let g = self.jy[l];
                         if g != 0.0 {
-                            for k in 0..m {
-                                row[k] -= g * self.s[l * m + k];
+                            for (r, sk) in row.iter_mut().zip(&self.s[l * m..(l + 1) * m]) {
+                                *r -= g * sk;
                             }
                             rhs += g * (self.y0[l] - self.ys[l]);
                         }
