@@ -355,6 +355,21 @@ pub fn run_case(
     })
 }
 
+/// Run `f` in isolation: a panic becomes the error `internal error (panic): <message>` (one run of
+/// a sweep never takes the others with it).
+pub fn isolated<T>(f: impl FnOnce() -> Result<T, String>) -> Result<T, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|p| {
+        let msg = p
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()));
+        Err(format!(
+            "internal error (panic): {}",
+            msg.unwrap_or_default()
+        ))
+    })
+}
+
 /// [`run_case`] as a table row (`params`: the row's parameter cells), a panic caught as the row's
 /// error: one isolated run of a case sweep.
 pub fn case_row(
@@ -364,18 +379,7 @@ pub fn case_row(
     go: &dyn Fn() -> bool,
 ) -> Row {
     let t0 = std::time::Instant::now();
-    let outcome =
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_case(base, point, go)))
-            .unwrap_or_else(|p| {
-                let msg = p
-                    .downcast_ref::<String>()
-                    .cloned()
-                    .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()));
-                Err(format!(
-                    "internal error (panic): {}",
-                    msg.unwrap_or_default()
-                ))
-            });
+    let outcome = isolated(|| run_case(base, point, go));
     let (ok, values, error) = match outcome {
         Ok(m) => (true, m.cells(), String::new()),
         Err(e) => (false, RunMetrics::failed_cells(), e),

@@ -164,21 +164,11 @@ impl Runner {
     /// One isolated run at `point` (the parameters' values; `params`: the row's parameter cells).
     pub(crate) fn run(&self, point: &[(String, String)], params: Vec<String>) -> Row {
         let t0 = Instant::now();
-        let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match self {
+        let outcome = sweep::isolated(|| match self {
             Runner::Case(base) => {
                 sweep::run_case(base, point, &|| true).map(|m| (m.cells(), String::new()))
             }
             Runner::Netlist(n) => n.run(point),
-        }))
-        .unwrap_or_else(|p| {
-            let msg = p
-                .downcast_ref::<String>()
-                .cloned()
-                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()));
-            Err(format!(
-                "internal error (panic): {}",
-                msg.unwrap_or_default()
-            ))
         });
         let (ok, values, error) = match outcome {
             Ok((cells, notes)) => (true, cells, notes),
