@@ -6,27 +6,12 @@
 //! `if` in B sources) must give emt's `? :` result exactly.
 
 use crate::util::{emt, repo_root, run, scratch};
-use crate::xval::{read_table, rms_error, run_both_in};
+use crate::xval::{agrees_with_ngspice, read_table};
 
 const RMS_TOL: f64 = 2e-3;
 
 fn compare(netlist: &str, ng_file: &str) -> Vec<Vec<f64>> {
-    let (ngt, et) = run_both_in("behavioural", ng_file, netlist, ng_file);
-    assert_eq!(ngt.names, et.names, "the same signals in the same order");
-    let mut failures = Vec::new();
-    for k in 1..et.names.len() {
-        let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
-        eprintln!(
-            "  {netlist} {:<8} RMS difference {:.3e} % of ngspice's RMS",
-            et.names[k],
-            100.0 * err
-        );
-        if err.is_nan() || err > RMS_TOL {
-            failures.push(format!("{}: {:.4} % RMS", et.names[k], 100.0 * err));
-        }
-    }
-    assert!(failures.is_empty(), "{netlist}: {}", failures.join(", "));
-    et.cols
+    agrees_with_ngspice("behavioural", netlist, ng_file, RMS_TOL).cols
 }
 
 #[test]

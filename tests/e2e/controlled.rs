@@ -4,26 +4,12 @@
 //! agree within 0.2 % RMS (the RMS of the difference over the RMS of ngspice's waveform, on emt's
 //! time grid).
 
-use crate::xval::{rms_error, run_both_in};
+use crate::xval::{agrees_with_ngspice, rms_error, run_both_in};
 
 const RMS_TOL: f64 = 0.2e-2;
 
 fn compare(netlist: &str, ng_file: &str) {
-    let (ngt, et) = run_both_in("controlled", ng_file, netlist, ng_file);
-    assert_eq!(ngt.names, et.names, "the same signals in the same order");
-    let mut failures = Vec::new();
-    for k in 1..et.names.len() {
-        let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
-        eprintln!(
-            "  {netlist} {:<10} RMS difference {:.3e} % of ngspice's RMS",
-            et.names[k],
-            100.0 * err
-        );
-        if err.is_nan() || err > RMS_TOL {
-            failures.push(format!("{}: {:.4} % RMS", et.names[k], 100.0 * err));
-        }
-    }
-    assert!(failures.is_empty(), "{netlist}: {}", failures.join(", "));
+    agrees_with_ngspice("controlled", netlist, ng_file, RMS_TOL);
 }
 
 #[test]

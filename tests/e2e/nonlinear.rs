@@ -4,27 +4,14 @@
 //! `ngspice -b` and in `emt sim`; every recorded signal must agree within 1 % RMS (the RMS of the
 //! difference over the RMS of ngspice's waveform, on emt's time grid), the target.
 
-use crate::xval::{rms_error, run_both_in};
+use crate::xval::{agrees_with_ngspice, rms_error};
 
 const RMS_TOL: f64 = 1e-2;
 
 fn compare(netlist: &str, ng_file: &str) -> (Vec<f64>, Vec<Vec<f64>>) {
-    let (ngt, et) = run_both_in("nonlinear", ng_file, netlist, ng_file);
-    assert_eq!(ngt.names, et.names, "the same signals in the same order");
-    let mut failures = Vec::new();
-    for k in 1..et.names.len() {
-        let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
-        eprintln!(
-            "  {netlist} {:<10} RMS difference {:.3e} % of ngspice's RMS",
-            et.names[k],
-            100.0 * err
-        );
-        if err.is_nan() || err > RMS_TOL {
-            failures.push(format!("{}: {:.4} % RMS", et.names[k], 100.0 * err));
-        }
-    }
-    assert!(failures.is_empty(), "{netlist}: {}", failures.join(", "));
-    (et.cols[0].clone(), et.cols[1..].to_vec())
+    let mut cols = agrees_with_ngspice("nonlinear", netlist, ng_file, RMS_TOL).cols;
+    let t = cols.remove(0);
+    (t, cols)
 }
 
 #[test]

@@ -182,6 +182,28 @@ pub(crate) fn run_both_in(
     (ngt, et)
 }
 
+/// Run `netlists/<folder>/<netlist>` in ngspice and emt ([`run_both_in`]), and require every signal
+/// (the same ones in the same order) within `tol` RMS of ngspice's, relative to its RMS, printing
+/// each difference; emt's table.
+pub(crate) fn agrees_with_ngspice(folder: &str, netlist: &str, ng_file: &str, tol: f64) -> Table {
+    let (ngt, et) = run_both_in(folder, ng_file, netlist, ng_file);
+    assert_eq!(ngt.names, et.names, "the same signals in the same order");
+    let mut failures = Vec::new();
+    for k in 1..et.names.len() {
+        let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
+        eprintln!(
+            "  {netlist} {:<10} RMS difference {:.3e} % of ngspice's RMS",
+            et.names[k],
+            100.0 * err
+        );
+        if err.is_nan() || err > tol {
+            failures.push(format!("{}: {:.4} % RMS", et.names[k], 100.0 * err));
+        }
+    }
+    assert!(failures.is_empty(), "{netlist}: {}", failures.join(", "));
+    et
+}
+
 /// The column of `signal` (spaces ignored) in `names`; panics naming `who` if there is none.
 pub(crate) fn column(names: &[String], signal: &str, who: &str) -> usize {
     names
