@@ -339,16 +339,7 @@ impl<'a> P<'a> {
                 return self.probe_call(&name, start);
             }
             if self.peek() == Some(b'(') && name == "if" {
-                self.i += 1;
-                let mut args = vec![self.expr()?];
-                while self.peek() == Some(b',') {
-                    self.i += 1;
-                    args.push(self.expr()?);
-                }
-                if self.peek() != Some(b')') {
-                    return self.err("missing `)` after function arguments");
-                }
-                self.i += 1;
+                let mut args = self.call_args()?;
                 if args.len() != 3 {
                     self.i = start;
                     return self.err(format!("`if` takes 3 argument(s), got {}", args.len()));
@@ -363,16 +354,7 @@ impl<'a> P<'a> {
                     self.i = start;
                     return self.err(format!("unknown function `{name}`"));
                 };
-                self.i += 1;
-                let mut args = vec![self.expr()?];
-                while self.peek() == Some(b',') {
-                    self.i += 1;
-                    args.push(self.expr()?);
-                }
-                if self.peek() != Some(b')') {
-                    return self.err("missing `)` after function arguments");
-                }
-                self.i += 1;
+                let args = self.call_args()?;
                 if args.len() != arity {
                     self.i = start;
                     return self.err(format!(
@@ -386,6 +368,21 @@ impl<'a> P<'a> {
         }
         self.err(format!("unexpected `{}`", self.token_here()))
     }
+    /// A function's arguments after its name: `(`, expressions separated by `,`, `)`.
+    fn call_args(&mut self) -> Result<Vec<Expr>, ExprError> {
+        self.i += 1; // `(`
+        let mut args = vec![self.expr()?];
+        while self.peek() == Some(b',') {
+            self.i += 1;
+            args.push(self.expr()?);
+        }
+        if self.peek() != Some(b')') {
+            return self.err("missing `)` after function arguments");
+        }
+        self.i += 1;
+        Ok(args)
+    }
+
     /// `v(n)`, `v(n, m)`, `i(name)` after the name (at `start`): names up to `,` or `)`.
     fn probe_call(&mut self, what: &str, start: usize) -> Result<Expr, ExprError> {
         self.i += 1; // `(`
