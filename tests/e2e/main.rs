@@ -16,6 +16,7 @@ mod robust;
 mod saturable;
 mod scan;
 mod sim;
+mod snapshot;
 mod spice;
 mod steady;
 mod sweep;

@@ -1,5 +1,6 @@
 //! emt-analysis: waveform analysis (FFT/THD in the MATLAB powergui way and the IEEE 519 harmonic
-//! way, RMS, IEEE 1159 events) and waveform files (CSV, COMTRADE), ours or imported.
+//! way, RMS, IEEE 1159 events), waveform files (CSV, COMTRADE), ours or imported, and state files
+//! (snapshots of a run).
 //! Does no printing; writers stream through [`RowSink`] and may run threads of their own.
 
 pub mod atomic;
@@ -11,6 +12,7 @@ pub mod meas;
 pub mod metrics;
 pub mod resample;
 mod rowblocks;
+pub mod state_file;
 pub mod thd;
 pub mod waveform;
 pub mod writer;

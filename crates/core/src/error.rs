@@ -108,6 +108,12 @@ pub enum CoreError {
         /// Why.
         reason: String,
     },
+    /// A snapshot does not fit the network it is loaded into.
+    #[error("cannot load the snapshot: {reason}")]
+    Snapshot {
+        /// Why.
+        reason: String,
+    },
     /// A simulation option is out of range.
     #[error("invalid option {what}: {reason}")]
     InvalidOption {

@@ -25,7 +25,7 @@ pub use model::{
 };
 pub use nonlinear::{ArresterLaw, BehavLaw, NlDevice, SpiceDiode, VT_27C};
 pub use sim::{
-    Damping, PhaseTimes, Probe, RunStats, SimOptions, Simulation, SplitMode, PARALLEL_MIN_UNKNOWNS,
-    PROFILE_SAMPLE, SPLIT_NODES,
+    Damping, PhaseTimes, Probe, RunStats, Section, SimOptions, Simulation, Snapshot, SplitMode,
+    PARALLEL_MIN_UNKNOWNS, PROFILE_SAMPLE, SPLIT_NODES,
 };
 pub use waveform::Waveform;

@@ -14,6 +14,7 @@ pub mod limits;
 mod lower;
 mod parse;
 pub mod setup;
+pub mod snapshot;
 mod step;
 
 pub use diag::{Diagnostic, Severity, Span};

@@ -66,6 +66,14 @@ pub enum SetupError {
         /// The core's error.
         source: CoreError,
     },
+    /// A state file (`--load-state`) that this run cannot continue from.
+    #[error("{file}: cannot continue from this state: {reason}")]
+    State {
+        /// The state file.
+        file: String,
+        /// Why.
+        reason: String,
+    },
     /// An initial node voltage that cannot be applied.
     #[error("initial voltage of node `{node}`: {reason}")]
     Initial {
@@ -548,6 +556,17 @@ impl Prepared {
         out: &mut dyn Sink,
         go: &mut dyn FnMut(f64) -> bool,
     ) -> Result<RunStats, SimError> {
+        self.run_until(self.times.tstop, out, go)
+    }
+
+    /// [`Prepared::run`] to `t_end` (s, rounded to the step grid, at most the stop time): a run
+    /// continued by later calls is the same run (a snapshot is taken between two calls).
+    pub fn run_until(
+        &mut self,
+        t_end: f64,
+        out: &mut dyn Sink,
+        go: &mut dyn FnMut(f64) -> bool,
+    ) -> Result<RunStats, SimError> {
         let mut controllers: Vec<&mut dyn Controller> = Vec::new();
         if let Some(c) = self.control.as_mut() {
             controllers.push(c);
@@ -560,7 +579,8 @@ impl Prepared {
             meas: self.meas.as_mut(),
             calc: self.calc.as_mut(),
         };
-        self.sim.run(self.times.tstop, &mut controllers, &mut rows)
+        self.sim
+            .run(t_end.min(self.times.tstop), &mut controllers, &mut rows)
     }
 
     /// Every measurement's result in netlist order (`PARAM=` ones evaluated from the earlier

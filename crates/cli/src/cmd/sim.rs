@@ -59,6 +59,27 @@ pub struct Args {
     /// (one engine), `always` (every part its own engine), or N (engines of at least N nodes).
     #[arg(long, value_name = "WHEN", default_value = "auto")]
     pub split: String,
+    /// Save the complete run state (network and netlist controller) at `--at` to this state file
+    /// (JSON, docs/netlist.md "Snapshots"); the run goes on to its stop time.
+    #[arg(long, value_name = "FILE", requires = "at")]
+    pub save_state: Option<PathBuf>,
+    /// The time of `--save-state`, s (SPICE suffixes allowed; rounded to the step grid).
+    #[arg(long, value_name = "S", requires = "save_state")]
+    pub at: Option<String>,
+    /// Continue from a state file saved by `--save-state` from this netlist (element values may
+    /// differ; the same step): the output starts at the state's time.
+    #[arg(long, value_name = "FILE", conflicts_with = "init")]
+    pub load_state: Option<PathBuf>,
+}
+
+/// Where and when `--save-state` saves.
+struct SaveAt {
+    /// Time, s.
+    at: f64,
+    /// The state file.
+    path: PathBuf,
+    /// The netlist, as given (the file's `source`).
+    source: String,
 }
 
 /// How `emt sim` starts (`--init`).
@@ -157,7 +178,7 @@ struct Outcome {
 }
 
 /// Run `p` to its stop time, the rows from TSTART to `out`.
-fn run_to(p: &mut Prepared, out: &mut dyn RowSink) -> Outcome {
+fn run_to(p: &mut Prepared, out: &mut dyn RowSink, save: Option<&SaveAt>) -> Outcome {
     let mut w = Recording { out, failed: None };
     let mut last_t = None;
     let mut interrupted = false;
@@ -166,10 +187,32 @@ fn run_to(p: &mut Prepared, out: &mut dyn RowSink) -> Outcome {
         interrupted = crate::interrupt::requested();
         !interrupted
     };
-    let result = p.run(&mut w, &mut go);
+    let mut save_failed = None;
+    let result = match save {
+        None => p.run(&mut w, &mut go),
+        Some(s) => match p.run_until(s.at, &mut w, &mut go) {
+            Ok(stats) if crate::interrupt::requested() || w.failed.is_some() => Ok(stats),
+            Ok(stats) => match p.save_state(&s.source).write(&s.path) {
+                Ok(()) => {
+                    eprintln!(
+                        "emt sim: state at t = {} s saved to {}",
+                        p.sim.time(),
+                        s.path.display()
+                    );
+                    p.run(&mut w, &mut go)
+                }
+                Err(e) => {
+                    save_failed = Some(format!("--save-state: {e}"));
+                    Ok(stats)
+                }
+            },
+            Err(e) => Err(e),
+        },
+    };
     let tstop = p.times.tstop;
     let reached = last_t.map_or_else(|| "no step".to_string(), |t| format!("t = {t} s"));
     let ending = match &result {
+        _ if save_failed.is_some() => Ending::Failed(save_failed.unwrap_or_default()),
         Ok(_) if interrupted => Ending::Interrupted(format!(
             "interrupted ({}) at {reached} of {tstop} s",
             crate::interrupt::reason()
@@ -432,12 +475,12 @@ fn write_failed(path: &Path, why: &str) -> Exit {
 }
 
 /// Run with CSV on standard output; a closed pipe (`| head`) ends the output quietly.
-fn to_stdout(p: &mut Prepared, labels: &[String]) -> Result<Outcome, Exit> {
+fn to_stdout(p: &mut Prepared, labels: &[String], save: Option<&SaveAt>) -> Result<Outcome, Exit> {
     let names: Vec<&str> = labels.iter().map(String::as_str).collect();
     let stdout = Box::new(BufWriter::with_capacity(1 << 16, std::io::stdout()));
     let mut w = CsvWriter::to_stream(stdout, &names)
         .map_err(|e| Exit::failed(format!("standard output: {e}")))?;
-    let mut o = run_to(p, &mut w);
+    let mut o = run_to(p, &mut w, save);
     let ended = match o.failed.take() {
         Some(e) => Err(e),
         None => w.end_rows(),
@@ -468,6 +511,7 @@ fn to_file(
     path: &Path,
     format: FileFormat,
     probes: &[(String, ProbeWhat)],
+    save: Option<&SaveAt>,
 ) -> Result<(Outcome, PathBuf), Exit> {
     let specs: Vec<ChannelSpec> = probes
         .iter()
@@ -493,7 +537,7 @@ fn to_file(
         let e = why(&e, format);
         Exit::bad_input(format!("cannot create `{}`: {e}", path.display()))
     })?;
-    let mut o = run_to(p, w.as_mut());
+    let mut o = run_to(p, w.as_mut(), save);
     let ended = match o.failed.take() {
         Some(e) => Err(e),
         None => w.end_rows(),
@@ -518,6 +562,38 @@ fn to_file(
     Ok((o, written))
 }
 
+/// Continue from the state file `path` (`--load-state`).
+fn load_state(p: &mut Prepared, path: &Path) -> Result<(), Exit> {
+    let f = emt_analysis::state_file::StateFile::read(path).map_err(Exit::bad_input)?;
+    p.load_state(&f, path).map_err(Exit::bad_input)?;
+    eprintln!(
+        "note: --load-state: continuing from t = {} s (step {}); the output and the `.meas` \
+         results start there",
+        f.time, f.step
+    );
+    Ok(())
+}
+
+/// The `--save-state` request, checked against the run's times.
+fn save_at(args: &Args, p: &Prepared) -> Result<Option<SaveAt>, Exit> {
+    let (Some(path), Some(at)) = (&args.save_state, &args.at) else {
+        return Ok(None);
+    };
+    let at = seconds(at, "at")?;
+    let (from, tstop) = (p.sim.time(), p.times.tstop);
+    if at <= from || at > tstop {
+        return Err(Exit::bad_input(format!(
+            "--at {at} s: not inside the run ({from} s .. {tstop} s]"
+        )));
+    }
+    super::outdir::refuse_folders("--save-state", std::slice::from_ref(path))?;
+    Ok(Some(SaveAt {
+        at,
+        path: path.clone(),
+        source: args.netlist.display().to_string(),
+    }))
+}
+
 /// Run `emt sim`.
 pub fn run(args: Args) -> CmdResult {
     let started = Instant::now();
@@ -534,6 +610,10 @@ pub fn run(args: Args) -> CmdResult {
             "note: --init steady: the run starts in the periodic steady state of the sources"
         );
     }
+    if let Some(path) = &args.load_state {
+        load_state(&mut prepared, path)?;
+    }
+    let save = save_at(&args, &prepared)?;
     let labels: Vec<String> = probes.iter().map(|p| p.0.clone()).collect();
     let out = args.output.as_deref().filter(|p| *p != Path::new("-"));
     if let Err(e) = crate::interrupt::install() {
@@ -541,7 +621,7 @@ pub fn run(args: Args) -> CmdResult {
     }
     let (outcome, written) = match out {
         None => (
-            to_stdout(&mut prepared, &labels)?,
+            to_stdout(&mut prepared, &labels, save.as_ref())?,
             PathBuf::from("standard output"),
         ),
         Some(path) => {
@@ -559,7 +639,7 @@ pub fn run(args: Args) -> CmdResult {
             }
             super::outdir::refuse_folders("-o", &files)?;
             refuse_overwriting_inputs(path, format, &args.netlist, nl)?;
-            to_file(&mut prepared, path, format, &probes)?
+            to_file(&mut prepared, path, format, &probes, save.as_ref())?
         }
     };
     let stats = match (outcome.result, outcome.ending) {
@@ -581,8 +661,12 @@ pub fn run(args: Args) -> CmdResult {
                 args.netlist.display()
             )));
         }
-        (Ok(_), Ending::Failed(_)) => {
-            return Err(Exit::failed("internal: inconsistent run ending"))
+        (Ok(_), Ending::Failed(note)) => {
+            eprintln!(
+                "emt sim: the waveforms up to there are in {} (marked incomplete)",
+                written.display()
+            );
+            return Err(Exit::failed(note));
         }
     };
     eprintln!(

@@ -412,3 +412,19 @@ impl Lines {
         i
     }
 }
+
+impl Lines {
+    /// The run state for a snapshot (`sim::snapshot`): the ring buffers of the past waves and
+    /// whether they hold the steps before the start.
+    pub(crate) fn visit_state(&mut self, v: &mut dyn crate::sim::snapshot::Visitor) {
+        let params: Vec<f64> = (0..self.g.len())
+            .flat_map(|m| [self.g[m], self.h[m], self.nd[m] as f64, self.frac[m]])
+            .collect();
+        v.fixed("lines.params", &params);
+        let mut flags = [self.prefilled];
+        v.bools("lines.prefilled", &mut flags);
+        self.prefilled = flags[0];
+        v.f64s("lines.buf", &mut self.buf);
+        v.f64s("lines.ihm", &mut self.ihm);
+    }
+}

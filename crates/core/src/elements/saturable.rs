@@ -340,3 +340,15 @@ impl Saturables {
         (last != usize::MAX, last)
     }
 }
+
+impl Saturables {
+    /// The run state for a snapshot (`sim::snapshot`): each inductor's present segment.
+    pub(crate) fn visit_state(&mut self, v: &mut dyn crate::sim::snapshot::Visitor) {
+        let curves: Vec<f64> = (self.seg_tab.iter())
+            .flat_map(|s| [s.lo, s.hi, s.i_ref, s.phi_ref, s.l])
+            .chain(self.seg0.iter().map(|&k| k as f64))
+            .collect();
+        v.fixed("saturables.curves", &curves);
+        crate::sim::snapshot::visit_u32s(v, "saturables.segment", &mut self.seg);
+    }
+}

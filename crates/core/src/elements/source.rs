@@ -364,3 +364,24 @@ pub(crate) enum ControlRef {
         ctl: u32,
     },
 }
+
+impl Sources {
+    /// The run state for a snapshot (`sim::snapshot`): the values of the last evaluation (the
+    /// controller-set ones among them) and the sine groups' rotations.
+    pub(crate) fn visit_state(&mut self, v: &mut dyn crate::sim::snapshot::Visitor) {
+        let params: Vec<f64> = (self.sin_groups.iter())
+            .flat_map(|g| [g.freq, g.td, g.theta, g.rot_c, g.rot_s])
+            .collect();
+        v.fixed("sources.sin_params", &params);
+        v.f64s("sources.val", &mut self.val);
+        let mut grid: Vec<u64> = self.sin_groups.iter().map(|g| g.grid).collect();
+        v.u64s("sources.sin_grid", &mut grid);
+        let mut sc: Vec<f64> = self.sin_groups.iter().flat_map(|g| [g.s, g.c]).collect();
+        v.f64s("sources.sin_sc", &mut sc);
+        for ((g, n), p) in self.sin_groups.iter_mut().zip(grid).zip(sc.chunks_exact(2)) {
+            g.grid = n;
+            g.s = p[0];
+            g.c = p[1];
+        }
+    }
+}

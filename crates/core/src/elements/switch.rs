@@ -675,3 +675,44 @@ impl Switches {
         }
     }
 }
+
+impl Switches {
+    /// The run state for a snapshot (`sim::snapshot`): conduction states and key, the pending
+    /// commands (breaker schedule positions, gate commands) and the cycle bookkeeping.
+    pub(crate) fn visit_state(&mut self, v: &mut dyn crate::sim::snapshot::Visitor) {
+        v.bools("switches.on", &mut self.on);
+        v.u64s("switches.key", &mut self.key);
+        // per device: [schedule position | gate command pending, its state, its time bits]
+        let mut cmd: Vec<u64> = Vec::with_capacity(3 * self.kind.len());
+        for k in &self.kind {
+            match k {
+                SwKind::Time { next, .. } => cmd.extend([*next as u64, 0, 0]),
+                SwKind::Gate { pending } => match pending {
+                    Some((on, t)) => cmd.extend([1, *on as u64, t.to_bits()]),
+                    None => cmd.extend([0, 0, 0]),
+                },
+                SwKind::VSwitch { .. } | SwKind::Diode => cmd.extend([0, 0, 0]),
+            }
+        }
+        v.u64s("switches.commands", &mut cmd);
+        for (k, c) in self.kind.iter_mut().zip(cmd.chunks_exact(3)) {
+            match k {
+                SwKind::Time { next, .. } => *next = c[0] as usize,
+                SwKind::Gate { pending } => {
+                    *pending = (c[0] != 0).then(|| (c[1] != 0, f64::from_bits(c[2])));
+                }
+                SwKind::VSwitch { .. } | SwKind::Diode => {}
+            }
+        }
+        let mut flags = [self.gates_pending];
+        v.bools("switches.gates_pending", &mut flags);
+        self.gates_pending = flags[0];
+        v.f64s(
+            "switches.next_due",
+            std::slice::from_mut(&mut self.next_due),
+        );
+        v.f64s("switches.left", &mut self.left);
+        v.u64s("switches.key0", &mut self.key0);
+        v.u64s("switches.key1", &mut self.key1);
+    }
+}

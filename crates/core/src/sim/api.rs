@@ -160,6 +160,8 @@ pub struct Simulation {
     pvals: Vec<f64>,
     /// The circuit the simulation was built from.
     circuit: Circuit,
+    /// Loaded from a snapshot and not yet run: the next `run` records the loaded time point first.
+    pub(super) resumed: bool,
 }
 
 impl Simulation {
@@ -177,6 +179,7 @@ impl Simulation {
             plans: Vec::new(),
             pvals: Vec::new(),
             circuit,
+            resumed: false,
         })
     }
 
@@ -361,6 +364,12 @@ impl Simulation {
         sink: &mut dyn Sink,
     ) -> Result<RunStats, SimError> {
         let t0 = Instant::now();
+        if std::mem::take(&mut self.resumed) && self.on_record_grid() {
+            // the loaded time point, as the saved run recorded it
+            if !self.record(sink)? {
+                return Ok(self.stats());
+            }
+        }
         let r = match &mut self.eng {
             Net::One(_) => self.run_inner(t_stop, controllers, sink),
             Net::Many(_) => self.run_many(t_stop, controllers, sink),
@@ -459,6 +468,15 @@ impl Simulation {
             }
         }
         Ok(())
+    }
+
+    /// Whether the present step is one the sink receives ([`SimOptions::record_every`]).
+    fn on_record_grid(&self) -> bool {
+        let (step, k) = match &self.eng {
+            Net::One(e) => (e.step, e.opts.record_every),
+            Net::Many(m) => (m.step(), m.engines[0].opts.record_every),
+        };
+        step % k.max(1) as u64 == 0
     }
 
     /// Add the elements touching a non-finite node to the error.

@@ -12,6 +12,7 @@ mod newton;
 mod partition;
 mod probes;
 mod profile;
+pub(crate) mod snapshot;
 mod state;
 mod step;
 mod switching;
@@ -20,6 +21,7 @@ pub use api::{Damping, Probe, RunStats, SimOptions, Simulation};
 pub(crate) use partition::Partition;
 pub use partition::{SplitMode, PARALLEL_MIN_UNKNOWNS, SPLIT_NODES};
 pub use profile::{PhaseTimes, PROFILE_SAMPLE};
+pub use snapshot::{Section, Snapshot};
 
 use crate::elements::branch::{Derived, RlBranches};
 use crate::elements::capacitor::Capacitors;

@@ -122,6 +122,12 @@ fn dense_solve(m: usize, a: &mut [f64], b: &mut [f64]) -> bool {
 }
 
 impl Newton {
+    /// Forget the response columns (after a snapshot load): the next solve recomputes them from
+    /// the active factorisation.
+    pub(crate) fn invalidate(&mut self) {
+        self.z_ok = false;
+    }
+
     /// The devices `dev` with their work buffers for `ntot` MNA indices and switching keys of
     /// `nwords` words.
     pub(crate) fn new(dev: Nonlinear, ntot: usize, nwords: usize) -> Newton {

@@ -49,6 +49,25 @@ impl NetlistControl {
         &self.closed
     }
 
+    /// Its run state for a snapshot: whether it has started, then each gate's state.
+    pub fn state(&self) -> Vec<bool> {
+        std::iter::once(self.started)
+            .chain(self.gates.iter().map(|g| g.on))
+            .collect()
+    }
+
+    /// Restore [`NetlistControl::state`]; false when `s` is not a state of this controller.
+    pub fn set_state(&mut self, s: &[bool]) -> bool {
+        if s.len() != 1 + self.gates.len() {
+            return false;
+        }
+        self.started = s[0];
+        for (g, &on) in self.gates.iter_mut().zip(&s[1..]) {
+            g.on = on;
+        }
+        true
+    }
+
     /// The controller-set sources and the values it gives them at t = 0 (`init=`).
     pub fn initial_values(&self) -> &[(ElementId, f64)] {
         &self.inits

@@ -1,0 +1,159 @@
+//! Snapshots end to end: `emt sim --save-state FILE --at T` then `--load-state FILE` continues the
+//! run bit for bit (the resumed output equals the uninterrupted run's rows from T on, as text),
+//! for a netlist of each element family that keeps run state (diodes, netlist-gated IGBTs,
+//! lines, a saturable inductor, an arrester in the Newton iteration, a Cockcroft-Walton multiplier,
+//! a network split at its lines); and a state that does not fit is refused with exit code 2.
+
+use std::path::Path;
+
+use crate::util::{emt, run, scratch};
+
+/// Run `emt sim netlist extra... -o out` plus `more`; the exit code and stderr.
+fn sim(netlist: &str, extra: &[&str], out: &Path, more: &[&str]) -> (i32, String) {
+    let mut c = emt();
+    c.args(["sim", netlist])
+        .args(extra)
+        .arg("-o")
+        .arg(out)
+        .args(more);
+    let o = run(c);
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn lines(p: &Path) -> Vec<String> {
+    std::fs::read_to_string(p)
+        .expect("csv")
+        .lines()
+        .map(str::to_owned)
+        .collect()
+}
+
+/// Save in the middle, resume, compare; returns the number of resumed rows.
+fn continues_bit_for_bit(netlist: &str, extra: &[&str]) -> usize {
+    let stem = Path::new(netlist).file_stem().unwrap().to_string_lossy();
+    let d = scratch(&format!("snapshot_{stem}_{}", extra.len()));
+    let (full, saved, resumed) = (d.join("full.csv"), d.join("saved.csv"), d.join("b.csv"));
+    let state = d.join("state.json");
+    let (code, err) = sim(netlist, extra, &full, &[]);
+    assert_eq!(code, 0, "{netlist}: {err}");
+    let all = lines(&full);
+    // the time of the middle row, as written
+    let mid = all[all.len() / 2].split(',').next().unwrap().to_string();
+    let st = state.to_str().unwrap();
+    let (code, err) = sim(netlist, extra, &saved, &["--save-state", st, "--at", &mid]);
+    assert_eq!(code, 0, "{netlist}: {err}");
+    assert!(err.contains("saved to"), "{err}");
+    assert_eq!(lines(&saved), all, "{netlist}: saving changed the run");
+    let (code, err) = sim(netlist, extra, &resumed, &["--load-state", st]);
+    assert_eq!(code, 0, "{netlist}: {err}");
+    let b = lines(&resumed);
+    assert_eq!(b[0], all[0], "{netlist}: header");
+    let from = all.len() - (b.len() - 1);
+    assert_eq!(all[from].split(',').next().unwrap(), mid, "{netlist}");
+    assert!(b.len() > 100, "{netlist}: only {} rows resumed", b.len());
+    for (k, (x, y)) in all[from..].iter().zip(&b[1..]).enumerate() {
+        assert_eq!(x, y, "{netlist}: resumed row {k} differs");
+    }
+    b.len() - 1
+}
+
+#[test]
+fn a_resumed_run_equals_the_uninterrupted_one() {
+    for (netlist, extra) in [
+        ("netlists/xval/b_diode_bridge.cir", &[][..]),
+        ("netlists/xval/d_hbridge_pwm.cir", &[]),
+        ("netlists/lines/ferranti_300km.cir", &[]),
+        ("netlists/saturable/inrush.cir", &[]),
+        ("netlists/nonlinear/arrester_bank.cir", &[]),
+        ("netlists/spice/cw_multiplier.cir", &[]),
+        ("netlists/grid/grid20.cir", &["--split", "always"]),
+    ] {
+        continues_bit_for_bit(netlist, extra);
+    }
+}
+
+#[test]
+fn a_state_that_does_not_fit_is_refused() {
+    let d = scratch("snapshot_refused");
+    let state = d.join("s.json");
+    let st = state.to_str().unwrap();
+    let bridge = "netlists/xval/b_diode_bridge.cir";
+    let (code, err) = sim(
+        bridge,
+        &[],
+        &d.join("a.csv"),
+        &["--save-state", st, "--at", "50m"],
+    );
+    assert_eq!(code, 0, "{err}");
+    // another network
+    let (code, err) = sim(
+        "netlists/xval/a_rl_load.cir",
+        &[],
+        &d.join("b.csv"),
+        &["--load-state", st],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("cannot continue from this state"), "{err}");
+    // another step
+    let (code, err) = sim(
+        bridge,
+        &["--dt", "2u"],
+        &d.join("c.csv"),
+        &["--load-state", st],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("another step"), "{err}");
+    // another source frequency (the sines' rotation would be wrong)
+    let text = std::fs::read_to_string(crate::util::repo_root().join(bridge)).unwrap();
+    let f60 = d.join("b60.cir");
+    std::fs::write(&f60, text.replace(" 50 0 0", " 60 0 0")).unwrap();
+    let (code, err) = sim(
+        f60.to_str().unwrap(),
+        &[],
+        &d.join("e.csv"),
+        &["--load-state", st],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("sine source's frequency"), "{err}");
+    // another resistance: a variant, continued
+    let rs = d.join("rs.cir");
+    std::fs::write(&rs, text.replace(" rs=0.5 ", " rs=0.7 ")).unwrap();
+    let (code, err) = sim(
+        rs.to_str().unwrap(),
+        &[],
+        &d.join("f.csv"),
+        &["--load-state", st],
+    );
+    assert_eq!(code, 0, "{err}");
+    let (code, err) = sim(bridge, &[], &d.join("f0.csv"), &["--load-state", st]);
+    assert_eq!(code, 0, "{err}");
+    let (varied, same) = (lines(&d.join("f.csv")), lines(&d.join("f0.csv")));
+    assert_eq!(varied[..2], same[..2], "the snapshot's own row");
+    assert_ne!(varied, same, "the resistance took no effect");
+    // not a state file
+    std::fs::write(d.join("bad.json"), "{\"format\": \"emt-state\"").unwrap();
+    let bad = d.join("bad.json");
+    let (code, err) = sim(
+        bridge,
+        &[],
+        &d.join("g.csv"),
+        &["--load-state", bad.to_str().unwrap()],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("bad.json:") && err.contains("not an emt state file"),
+        "{err}"
+    );
+    // a time outside the run
+    let (code, err) = sim(
+        bridge,
+        &[],
+        &d.join("h.csv"),
+        &["--save-state", st, "--at", "5"],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("not inside the run"), "{err}");
+}
