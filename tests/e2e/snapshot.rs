@@ -157,3 +157,91 @@ fn a_state_that_does_not_fit_is_refused() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("not inside the run"), "{err}");
 }
+
+/// `summary.json` of a case run as JSON.
+fn summary(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("case1_sag_rl/summary.json")).expect("summary");
+    serde_json::from_str(&text).expect("json")
+}
+
+/// Run the short case 1 with `more` settings into `out`; the exit code and stderr.
+fn case1(out: &Path, more: &[String]) -> (i32, String) {
+    let mut c = emt();
+    c.args(["run", "cases/case1_sag_rl.toml"])
+        .args(crate::util::SHORT);
+    for m in more {
+        c.args(["--set", m]);
+    }
+    c.arg("-o").arg(out);
+    let o = run(c);
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_dvr_case_saved_in_mid_sag_ends_with_the_same_summary() {
+    let d = scratch("snapshot_case1");
+    let state = d.join("mid.json");
+    let st = state.display().to_string();
+    let (code, err) = case1(&d.join("full"), &[]);
+    assert_eq!(code, 0, "{err}");
+    // the sag is 0.1 .. 0.3 s in the short case; save in its middle
+    let save = [format!("sim.save_state={st}"), "sim.save_at=0.2".into()];
+    let (code, err) = case1(&d.join("saved"), &save);
+    assert_eq!(code, 0, "{err}");
+    let (code, err) = case1(&d.join("resumed"), &[format!("sim.load_state={st}")]);
+    assert_eq!(code, 0, "{err}");
+    let (full, saved, resumed) = (
+        summary(&d.join("full")),
+        summary(&d.join("saved")),
+        summary(&d.join("resumed")),
+    );
+    for (k, v) in full.as_object().unwrap() {
+        if k == "wall_time_s" || k == "steps" {
+            continue;
+        }
+        assert_eq!(&saved[k], v, "saving changed `{k}`");
+        assert_eq!(&resumed[k], v, "the resumed run's `{k}` differs");
+    }
+    // the resumed run took only the steps after the snapshot
+    assert_eq!(resumed["steps"].as_u64().unwrap(), 30_000);
+    // the same controller only: another kind would continue from a state it did not make
+    let (code, err) = case1(
+        &d.join("pi"),
+        &[format!("sim.load_state={st}"), "controller.kind=pi".into()],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("controller settings differ") && err.contains("controller.kind"),
+        "{err}"
+    );
+}
+
+#[test]
+fn one_prefault_state_serves_a_sweep_of_fault_resistances() {
+    // the fault branch is open before the fault: a run resumed from a pre-fault state with another
+    // fault resistance is the full run with that resistance
+    let d = scratch("snapshot_prefault");
+    let st = d.join("pre.json").display().to_string();
+    let save = [format!("sim.save_state={st}"), "sim.save_at=0.09".into()];
+    let (code, err) = case1(&d.join("pre"), &save);
+    assert_eq!(code, 0, "{err}");
+    for r in ["0.3", "2"] {
+        let set = format!("fault.resistance={r}");
+        let (code, err) = case1(&d.join(format!("full{r}")), std::slice::from_ref(&set));
+        assert_eq!(code, 0, "{err}");
+        let (code, err) = case1(
+            &d.join(format!("res{r}")),
+            &[set, format!("sim.load_state={st}")],
+        );
+        assert_eq!(code, 0, "{err}");
+        let (a, b) = (
+            summary(&d.join(format!("full{r}"))),
+            summary(&d.join(format!("res{r}"))),
+        );
+        assert_eq!(a["waveform_hash"], b["waveform_hash"], "R = {r}");
+        assert_eq!(a["thd_percent"], b["thd_percent"], "R = {r}");
+    }
+}

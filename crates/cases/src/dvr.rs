@@ -12,6 +12,7 @@ pub mod itic;
 pub mod metrics;
 pub mod network;
 pub mod params;
+mod snapshot;
 
 use crate::case::CaseFile;
 use crate::Error;
@@ -194,6 +195,18 @@ fn validate(name: &str, c: &DvrCase) -> Result<(), Error> {
         if !(v.is_finite() && v > 0.0) {
             return bad(k, v, "must be a positive number");
         }
+    }
+    match (&c.sim.save_state, c.sim.save_at) {
+        (Some(_), None) => return bad("sim.save_at", f64::NAN, "is needed with sim.save_state"),
+        (None, Some(at)) => return bad("sim.save_at", at, "needs sim.save_state (the file)"),
+        (Some(_), Some(at)) if !(at > 0.0 && at < c.sim.t_stop) => {
+            return bad(
+                "sim.save_at",
+                at,
+                "must be inside the run (0 .. sim.t_stop)",
+            )
+        }
+        _ => {}
     }
     for (k, v) in [
         ("controller.lambda", c.controller.lambda),
@@ -611,14 +624,16 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
         run.progress,
     );
     let t0 = Instant::now();
-    let stats = {
-        let mut ctls: [&mut dyn emt_core::Controller; 2] = [&mut net_ctl, &mut ctl];
-        sim.run(case.sim.t_stop, &mut ctls, &mut rec)
-            .map_err(|source| Error::DvrSim {
-                case: name.into(),
-                source,
-            })?
-    };
+    let stats = snapshot::run(
+        name,
+        case,
+        snapshot::Parts {
+            sim: &mut sim,
+            net_ctl: &mut net_ctl,
+            ctl: &mut ctl,
+            rec: &mut rec,
+        },
+    )?;
     let wall = t0.elapsed().as_secs_f64();
     let complete = rec.stopped_at.is_none();
     if complete {

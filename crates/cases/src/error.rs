@@ -102,6 +102,17 @@ pub enum Error {
         /// The core's error.
         source: emt_core::SimError,
     },
+    /// A state file (`sim.load_state`, `sim.save_state`) that cannot be read, written or
+    /// continued from.
+    #[error("{case}: state file {file}: {reason}")]
+    State {
+        /// Case name.
+        case: String,
+        /// The state file.
+        file: String,
+        /// Why.
+        reason: String,
+    },
     /// The THD analysis failed.
     #[error("{case}: THD of {signal}: {source}")]
     DvrThd {

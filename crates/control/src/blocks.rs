@@ -372,6 +372,18 @@ impl Block for Integrator {
     }
 }
 
+impl crate::state::Stateful for TfBlock {
+    fn save_state(&self, out: &mut Vec<f64>) {
+        out.extend(self.x.iter());
+    }
+    fn load_state(
+        &mut self,
+        r: &mut crate::state::StateReader<'_>,
+    ) -> Result<(), crate::state::StateError> {
+        r.fill(self.x.as_mut_slice())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

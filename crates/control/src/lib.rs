@@ -18,6 +18,7 @@ pub mod pso;
 pub mod pwm;
 pub mod signal;
 pub mod spec;
+pub mod state;
 pub mod tf;
 pub mod tuning;
 

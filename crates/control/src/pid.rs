@@ -269,6 +269,31 @@ impl Block for Pid {
     }
 }
 
+impl crate::state::Stateful for Pid {
+    fn save_state(&self, out: &mut Vec<f64>) {
+        out.extend([
+            self.i,
+            self.d,
+            self.e_prev,
+            self.enabled as u8 as f64,
+            self.manual,
+            self.last_u,
+        ]);
+    }
+    fn load_state(
+        &mut self,
+        r: &mut crate::state::StateReader<'_>,
+    ) -> Result<(), crate::state::StateError> {
+        self.i = r.f64()?;
+        self.d = r.f64()?;
+        self.e_prev = r.f64()?;
+        self.enabled = r.bool()?;
+        self.manual = r.f64()?;
+        self.last_u = r.f64()?;
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -467,6 +467,49 @@ impl MultiBlock for CarrierPwm {
     }
 }
 
+impl crate::state::Stateful for CarrierPwm {
+    fn save_state(&self, out: &mut Vec<f64>) {
+        out.extend(self.gates.iter().map(|&g| g as u8 as f64));
+        let s = &self.sref;
+        out.extend([
+            self.t_prev,
+            self.r_prev,
+            s.amp,
+            s.w,
+            s.t0,
+            s.phase,
+            s.offset,
+            s.ramp,
+        ]);
+        out.extend([self.horizon, self.next_min]);
+        out.extend(&self.next);
+    }
+    fn load_state(
+        &mut self,
+        r: &mut crate::state::StateReader<'_>,
+    ) -> Result<(), crate::state::StateError> {
+        for g in &mut self.gates {
+            *g = r.bool()?;
+        }
+        self.t_prev = r.f64()?;
+        self.r_prev = r.f64()?;
+        let mut s = [0.0; 6];
+        r.fill(&mut s)?;
+        let [amp, w, t0, phase, offset, ramp] = s;
+        self.sref = SineRef {
+            amp,
+            w,
+            t0,
+            phase,
+            offset,
+            ramp,
+        };
+        self.horizon = r.f64()?;
+        self.next_min = r.f64()?;
+        r.fill(&mut self.next)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

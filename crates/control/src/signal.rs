@@ -411,6 +411,23 @@ impl MultiBlock for InverseParkBlock {
     }
 }
 
+impl crate::state::Stateful for Pll {
+    fn save_state(&self, out: &mut Vec<f64>) {
+        out.extend([self.theta, self.integ, self.omega]);
+        crate::state::put_opt(out, self.v_ref);
+    }
+    fn load_state(
+        &mut self,
+        r: &mut crate::state::StateReader<'_>,
+    ) -> Result<(), crate::state::StateError> {
+        self.theta = r.f64()?;
+        self.integ = r.f64()?;
+        self.omega = r.f64()?;
+        self.v_ref = r.opt()?;
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

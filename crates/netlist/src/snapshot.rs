@@ -122,12 +122,14 @@ impl Prepared {
                 ))
             }
         }
-        self.sim.load_state(&from_file(f)).map_err(|e| match e {
-            emt_core::CoreError::Snapshot { reason } => bad(reason),
-            e => SetupError::Core {
-                at: file.display().to_string(),
-                source: e,
-            },
-        })
+        self.sim
+            .load_state(&from_file(f), true)
+            .map_err(|e| match e {
+                emt_core::CoreError::Snapshot { reason } => bad(reason),
+                e => SetupError::Core {
+                    at: file.display().to_string(),
+                    source: e,
+                },
+            })
     }
 }

@@ -14,6 +14,7 @@ use emt_control::blocks::{LowPass, TfBlock};
 use emt_control::pid::{AntiWindup, Pid, PidGains, PidOptions};
 use emt_control::pwm::{CarrierPwm, Edge, PwmKind, SineRef};
 use emt_control::signal::{abc_to_dq0, dq0_to_abc, Pll, PllParams};
+use emt_control::state::{put_opt, StateError, StateReader, Stateful};
 use emt_control::{Block, ControlError};
 use emt_core::{ControlIo, Controller, ElementId, NodeId};
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -564,5 +565,94 @@ impl DvrController {
                 }
             }
         }
+    }
+}
+
+impl Stateful for DvrController {
+    /// The run state (snapshots): the cells' leg states and bypasses, the loops' and filters'
+    /// states, the PLL, the modulators, the detector and its events; not the settings.
+    fn save_state(&self, out: &mut Vec<f64>) {
+        for ph in &self.phases {
+            out.extend(ph.state.iter().flatten().map(|&b| b as u8 as f64));
+            out.push(ph.bypass_closed as u8 as f64);
+        }
+        out.extend([self.mag_x, self.phi_hold, self.last_u]);
+        out.extend(self.i_prev);
+        out.extend(self.restarted.map(|b| b as u8 as f64));
+        self.pll.save_state(out);
+        for b in self.filters() {
+            b.save_state(out);
+        }
+        for c in &self.ctl {
+            c.save_state(out);
+        }
+        for p in &self.pwm {
+            p.save_state(out);
+        }
+        put_opt(out, self.above_since);
+        out.extend([self.active, self.releasing].map(|b| b as u8 as f64));
+        out.push(self.events.len() as f64);
+        out.extend(self.events.iter().flat_map(|&(t, a)| [t, a as u8 as f64]));
+    }
+
+    fn load_state(&mut self, r: &mut StateReader<'_>) -> Result<(), StateError> {
+        for ph in &mut self.phases {
+            for s in ph.state.iter_mut().flatten() {
+                *s = r.bool()?;
+            }
+            ph.bypass_closed = r.bool()?;
+        }
+        self.mag_x = r.f64()?;
+        self.phi_hold = r.f64()?;
+        self.last_u = r.f64()?;
+        r.fill(&mut self.i_prev)?;
+        for s in &mut self.restarted {
+            *s = r.bool()?;
+        }
+        self.pll.load_state(r)?;
+        for b in self.filters_mut() {
+            b.load_state(r)?;
+        }
+        for c in &mut self.ctl {
+            c.load_state(r)?;
+        }
+        for p in &mut self.pwm {
+            p.load_state(r)?;
+        }
+        self.above_since = r.opt()?;
+        self.active = r.bool()?;
+        self.releasing = r.bool()?;
+        let n = r.count(1 << 20)?;
+        self.events.clear();
+        for _ in 0..n {
+            let t = r.f64()?;
+            self.events.push((t, r.bool()?));
+        }
+        Ok(())
+    }
+}
+
+impl DvrController {
+    /// The measurement filters, in a fixed order.
+    fn filters(&self) -> [&TfBlock; 6] {
+        [
+            &self.pcc_mag,
+            &self.load_mag,
+            &self.pcc_d,
+            &self.pcc_q,
+            &self.load_d,
+            &self.load_q,
+        ]
+    }
+
+    fn filters_mut(&mut self) -> [&mut TfBlock; 6] {
+        [
+            &mut self.pcc_mag,
+            &mut self.load_mag,
+            &mut self.pcc_d,
+            &mut self.pcc_q,
+            &mut self.load_d,
+            &mut self.load_q,
+        ]
     }
 }

@@ -16,7 +16,7 @@
 //! excursion is the smallest (envelope - level) over those durations, in pu (positive: inside the
 //! curve), and its point on the ITIC figure is the (D, level) pair that sets it.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
 /// Upper envelope breakpoints (duration s, pu): log-log straight from the first to the second, then
@@ -60,7 +60,7 @@ pub fn lower_limit(d: f64) -> f64 {
 }
 
 /// Swell (above the band) or sag (below it).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Kind {
     /// Above 1.1 pu.
@@ -70,7 +70,7 @@ pub enum Kind {
 }
 
 /// One excursion of a magnitude outside the band, checked against the curve.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Event {
     /// `"sv"` (space-vector magnitude, every step) or `"a"`, `"b"`, `"c"` (per-phase one-cycle RMS
     /// refreshed every half cycle, IEC 61000-4-30's Urms(1/2)).
@@ -90,7 +90,13 @@ pub struct Event {
     /// Envelope minus level (swell) or level minus envelope (sag) at that point, pu: positive inside;
     /// infinite (`null` in JSON) for a sag shorter than 20 ms, which no level of the curve limits (its
     /// point is then its whole duration and its extreme).
+    #[serde(deserialize_with = "infinite_if_null")]
     pub margin_pu: f64,
+}
+
+/// `margin_pu` read back: `null` is the infinite margin it was written from.
+fn infinite_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
 }
 
 /// Durations (s) at which an excursion is checked: just past each step of the envelopes, and a log
@@ -186,7 +192,7 @@ pub fn check(signal: &str, kind: Kind, start_s: f64, dt: f64, x: &[f64]) -> Even
 }
 
 /// Splits a sampled magnitude into excursions outside the band, one sample at a time.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Tracker {
     signal: String,
     dt: f64,

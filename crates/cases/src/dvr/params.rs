@@ -64,6 +64,17 @@ pub struct SimSection {
     pub decimation: u32,
     /// Extra probes written to the waveform files: `v(node)`, `v(n1,n2)` or `i(element)`.
     pub probes: Vec<String>,
+    /// Save the run state at `save_at` to this state file (relative to the working folder; see
+    /// `docs/cases.md`, snapshots).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub save_state: Option<String>,
+    /// The time of `save_state`, s (rounded to the step grid).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub save_at: Option<f64>,
+    /// Continue from this state file (saved by `save_state` from this case, other settings may
+    /// differ where the state allows) instead of starting at t = 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub load_state: Option<String>,
 }
 
 impl Default for SimSection {
@@ -73,6 +84,9 @@ impl Default for SimSection {
             t_stop: 1.1,
             decimation: 20,
             probes: Vec::new(),
+            save_state: None,
+            save_at: None,
+            load_state: None,
         }
     }
 }

@@ -246,15 +246,16 @@ impl Simulation {
 
     /// Continue from `snap`, saved by [`Simulation::save_state`] from a simulation of the same
     /// circuit (the same elements, nodes and step; element values may differ, and then take effect
-    /// from the snapshot's time). The next [`Simulation::run`] records the snapshot's time point
-    /// first (without calling the controllers again: they must be restored to the same time) and
-    /// then continues.
+    /// from the snapshot's time). With `record_first`, the next [`Simulation::run`] hands the
+    /// snapshot's time point to its sink first (a new output starts there; when it is a recorded
+    /// step); without, the sink's own state is restored too and already holds it. The controllers
+    /// are not called again at that time: they must be restored to it.
     ///
     /// # Errors
     /// [`CoreError::Snapshot`] when the snapshot does not fit this network (naming the first
     /// section that differs), or when this simulation has already advanced;
     /// [`CoreError::Singular`] when the loaded switching state's matrix is singular.
-    pub fn load_state(&mut self, snap: &Snapshot) -> Result<(), CoreError> {
+    pub fn load_state(&mut self, snap: &Snapshot, record_first: bool) -> Result<(), CoreError> {
         let bad = |reason: String| CoreError::Snapshot { reason };
         if self.step() != 0 {
             return Err(bad("this simulation has already advanced".into()));
@@ -309,7 +310,7 @@ impl Simulation {
         if let Net::Many(m) = &mut self.eng {
             m.started = true;
         }
-        self.resumed = true;
+        self.resumed = record_first;
         Ok(())
     }
 
