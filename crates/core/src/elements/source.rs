@@ -26,6 +26,8 @@ pub(crate) struct SinGroup {
     s: f64,
     /// cos of the argument at step `grid`.
     c: f64,
+    /// (sin, cos, damping factor) at the time of the last evaluation, for the group's sources.
+    now: (f64, f64, f64),
 }
 
 impl SinGroup {
@@ -131,6 +133,7 @@ impl Sources {
                                 grid: u64::MAX - 1,
                                 s: 0.0,
                                 c: 1.0,
+                                now: (0.0, 1.0, 1.0),
                             });
                             sin_groups.len() - 1
                         }
@@ -173,8 +176,9 @@ impl Sources {
         for &k in &self.generic {
             self.val[k as usize] = self.w[k as usize].eval(t);
         }
-        for s in &self.sin {
-            let grp = &mut self.sin_groups[s.group as usize];
+        // each group's argument and damping once (the values each of its sources used to get
+        // from it: the first advanced the rotation, the others read the step's cached values)
+        for grp in &mut self.sin_groups {
             let (sn, cs) = grp.at(t, grid, dt);
             let tt = t - grp.td;
             let damp = if grp.theta != 0.0 && tt > 0.0 {
@@ -182,6 +186,10 @@ impl Sources {
             } else {
                 1.0
             };
+            grp.now = (sn, cs, damp);
+        }
+        for s in &self.sin {
+            let (sn, cs, damp) = self.sin_groups[s.group as usize].now;
             self.val[s.src as usize] = s.vo + s.va * damp * (sn * s.cos_ph + cs * s.sin_ph);
         }
     }

@@ -5,6 +5,7 @@
 use std::time::Instant;
 
 use super::dense::all_finite;
+use super::gather::Gather;
 use super::partition::{Net, Partition, Plan, SplitMode};
 use super::profile::{PhaseTimes, PH_CONTROL, PH_OTHER};
 use super::Engine;
@@ -156,6 +157,8 @@ pub struct Simulation {
     probes: Vec<Probe>,
     /// How each probe is evaluated.
     plans: Vec<Plan>,
+    /// The probes of a one-engine network compiled into one program (`gather`).
+    gather: Gather,
     /// The probe values of the recorded step (the sink's slice).
     pvals: Vec<f64>,
     /// The circuit the simulation was built from.
@@ -175,6 +178,7 @@ impl Simulation {
             eng,
             probes: Vec::new(),
             plans: Vec::new(),
+            gather: Gather::default(),
             pvals: Vec::new(),
             circuit,
         })
@@ -228,7 +232,11 @@ impl Simulation {
     pub fn add_probe(&mut self, p: Probe) -> Result<usize, CoreError> {
         self.check_probe(p)?;
         let plan = match &self.eng {
-            Net::One(e) => Plan::One(e.plan(p)),
+            Net::One(e) => {
+                let q = e.plan(p);
+                self.gather.push(e, q);
+                Plan::One(q)
+            }
             Net::Many(m) => Plan::Many(m.plan(p)),
         };
         self.probes.push(p);
@@ -491,8 +499,13 @@ impl Simulation {
     }
 
     fn record(&mut self, sink: &mut dyn Sink) -> Result<bool, SimError> {
-        for (v, p) in self.pvals.iter_mut().zip(&self.plans) {
-            *v = self.eng.plan_value(p);
+        match &self.eng {
+            Net::One(e) => e.gather(&self.gather, &mut self.pvals),
+            Net::Many(_) => {
+                for (v, p) in self.pvals.iter_mut().zip(&self.plans) {
+                    *v = self.eng.plan_value(p);
+                }
+            }
         }
         let t = self.time();
         // one pass over the row: a non-finite probe value (an overflowing current or difference

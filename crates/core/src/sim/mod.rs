@@ -6,6 +6,7 @@ mod api;
 pub(crate) mod compile;
 mod control_io;
 pub(crate) mod dense;
+mod gather;
 mod ic_row;
 pub(crate) mod init;
 mod newton;
@@ -90,12 +91,13 @@ pub(crate) struct Engine {
     inc: Incidence,
     /// The matrix pattern, values and factorisation cache.
     fact: Factorisation,
-    /// The state at `t`.
-    cur: State,
+    /// The state at `t` (boxed, as are the two others: a step swaps the pointers, not the
+    /// states' dozen vector headers).
+    cur: Box<State>,
     /// The state at the end of the present solve.
-    next: State,
+    next: Box<State>,
     /// Scratch state for interpolation.
-    tmp: State,
+    tmp: Box<State>,
     /// Right-hand side (all MNA indices), A.
     inj: Vec<f64>,
     /// Scratch of the triangular solves.

@@ -110,7 +110,7 @@ impl Engine {
     }
 
     #[inline]
-    fn cur_value(&self, c: Cur) -> f64 {
+    pub(super) fn cur_value(&self, c: Cur) -> f64 {
         let x = &self.cur.x;
         match c {
             Cur::Res { a, b, g } => g * (x[a as usize] - x[b as usize]),

@@ -24,7 +24,7 @@ impl Engine {
             ih,
             ih_ok,
             ..
-        } = &mut self.cur;
+        } = &mut *self.cur;
         let (rl_ih, rest) = ih.split_at_mut(self.inc.ih_cap0);
         let (cap_ih, grp_ih) = rest.split_at_mut(self.inc.ih_grp0 - self.inc.ih_cap0);
         self.rl.history(x, rl_i, rl_ih, trap);
@@ -102,12 +102,19 @@ impl Engine {
         let xn = &next.x;
         let (rl_ih, rest) = next.ih.split_at_mut(ih_cap0);
         let (cap_ih, grp_ih) = rest.split_at_mut(ih_grp0 - ih_cap0);
+        // (only the families the network has: no pass over an empty one)
         self.rl.update(xn, &ih[..ih_cap0], &mut next.rl_i, rl_ih);
-        let cap_out = (&mut next.cap_v[..], &mut next.cap_i[..]);
-        self.caps.update(xn, &ih[ih_cap0..ih_grp0], cap_out, cap_ih);
-        self.groups
-            .update(xn, &ih[ih_grp0..], &mut next.grp_i, grp_ih);
-        self.lines.update(xn, &mut next.ln_i);
+        if ih_grp0 > ih_cap0 {
+            let cap_out = (&mut next.cap_v[..], &mut next.cap_i[..]);
+            self.caps.update(xn, &ih[ih_cap0..ih_grp0], cap_out, cap_ih);
+        }
+        if !grp_ih.is_empty() {
+            self.groups
+                .update(xn, &ih[ih_grp0..], &mut next.grp_i, grp_ih);
+        }
+        if !self.lines.is_empty() {
+            self.lines.update(xn, &mut next.ln_i);
+        }
         if !self.sat.is_empty() {
             let iv = (&self.cur.sat_i[..], &self.cur.sat_v[..]);
             let out = (&mut next.sat_i[..], &mut next.sat_v[..]);
