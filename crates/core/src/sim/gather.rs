@@ -57,21 +57,16 @@ impl Gather {
                     _ => Op::Chain(dk, b),
                 }
             }
-            ProbePlan::KnownSrc(k, sign)
-                if matches!(eng.known.inc[k as usize][..], [(Cur::Rl(_), _)]) =>
-            {
-                let [(Cur::Rl(j), sg)] = eng.known.inc[k as usize][..] else {
-                    unreachable!("matched above")
-                };
-                Op::KnownRl(j, sg, sign)
-            }
             ProbePlan::Current(Cur::Rl(k), None) => Op::Rl(k),
             ProbePlan::Current(Cur::Rl(k), Some(sign)) => Op::RlSigned(k, sign),
-            ProbePlan::KnownSrc(k, sign) => {
-                let s0 = self.terms.len() as u32;
-                self.terms.extend_from_slice(&eng.known.inc[k as usize]);
-                Op::Known(s0, self.terms.len() as u32, sign)
-            }
+            ProbePlan::KnownSrc(k, sign) => match eng.known.inc[k as usize][..] {
+                [(Cur::Rl(j), sg)] => Op::KnownRl(j, sg, sign),
+                ref terms => {
+                    let s0 = self.terms.len() as u32;
+                    self.terms.extend_from_slice(terms);
+                    Op::Known(s0, self.terms.len() as u32, sign)
+                }
+            },
             p => {
                 self.plans.push(p);
                 Op::Plan(self.plans.len() as u32 - 1)
