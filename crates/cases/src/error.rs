@@ -217,6 +217,14 @@ pub enum Error {
         /// What is wrong (the element, time or measurement named).
         message: String,
     },
+    /// A case of another study than `dvr` given to a sweep.
+    #[error("{}: emt sweep runs `study = \"dvr\"` cases, this one is `{study}`", path.display())]
+    SweepStudy {
+        /// The case file.
+        path: PathBuf,
+        /// Its study.
+        study: String,
+    },
     /// A result table that does not fit the sweep (resume, merge).
     #[error("{file}: {message}")]
     SweepTable {

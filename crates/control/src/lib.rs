@@ -9,6 +9,7 @@ pub mod analysis;
 pub mod block;
 pub mod blocks;
 pub mod design;
+pub mod design_summary;
 pub mod error;
 pub mod imc;
 pub mod mpc;

@@ -11,6 +11,7 @@
 //! the same run whatever the shard, job count or completion order.
 
 mod random;
+pub mod runner;
 mod spec;
 mod stats;
 mod table;

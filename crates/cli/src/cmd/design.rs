@@ -4,10 +4,11 @@
 use crate::exit::{CmdResult, Exit};
 use emt_control::analysis::Response;
 use emt_control::design::{design_cohen_coon, design_imc, design_imc_pid, DesignReport};
+use emt_control::design_summary::DesignSummary;
+use emt_control::imc::ImcDesign;
 use emt_control::poly::format_sig;
 use emt_control::tuning::{CohenCoonForm, ImcPidForm};
 use emt_control::{ControlError, Tf};
-use serde_json::{json, Map, Value};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -128,7 +129,7 @@ pub fn run(d: Design) -> CmdResult {
                 format_sig(f.tau),
                 format_sig(a.lambda)
             );
-            emit(&title, &r, f.json, Map::new())
+            emit(&title, &r, f.json, None)
         }
         Design::CohenCoon(a) => {
             let f = &a.fopdt;
@@ -144,7 +145,7 @@ pub fn run(d: Design) -> CmdResult {
                 format_sig(f.theta),
                 format_sig(f.tau)
             );
-            emit(&title, &r, f.json, Map::new())
+            emit(&title, &r, f.json, None)
         }
     }
 }
@@ -197,12 +198,6 @@ fn run_imc(a: ImcArgs) -> CmdResult {
     if let Some(p) = &a.bode {
         draw_bode(p, &r.response).map_err(Exit::failed)?;
     }
-    let mut extra = Map::new();
-    extra.insert("lambda_s".into(), json!(d.lambda));
-    extra.insert("order".into(), json!(d.order));
-    extra.insert("delay_s".into(), json!(d.delay));
-    extra.insert("q_num".into(), json!(d.q.num.coeffs()));
-    extra.insert("q_den".into(), json!(d.q.den.coeffs()));
     let title = format!(
         "IMC for G(s) = {}{}, lambda = {} s, filter order {}",
         plant.pretty(),
@@ -214,72 +209,14 @@ fn run_imc(a: ImcArgs) -> CmdResult {
         format_sig(d.lambda),
         d.order
     );
-    emit(&title, &r, a.json, extra)
+    emit(&title, &r, a.json, Some(&d))
 }
 
-fn num_or_null(x: Option<f64>) -> Value {
-    match x {
-        Some(v) if v.is_finite() => json!(v),
-        _ => Value::Null,
-    }
-}
-
-fn emit(title: &str, r: &DesignReport, as_json: bool, extra: Map<String, Value>) -> CmdResult {
-    let step = r.step.as_ref().ok();
+fn emit(title: &str, r: &DesignReport, as_json: bool, imc: Option<&ImcDesign>) -> CmdResult {
     let m = &r.margins;
     if as_json {
-        let mut o = Map::new();
-        o.insert(
-            "rise_time_s".into(),
-            num_or_null(step.and_then(|s| s.rise_time)),
-        );
-        o.insert(
-            "settling_time_s".into(),
-            num_or_null(step.and_then(|s| s.settling_time)),
-        );
-        o.insert(
-            "overshoot_percent".into(),
-            num_or_null(step.map(|s| s.overshoot_percent)),
-        );
-        o.insert(
-            "peak_time_s".into(),
-            num_or_null(step.and_then(|s| s.peak_time)),
-        );
-        o.insert("gain_margin_db".into(), num_or_null(m.gain_margin_db()));
-        o.insert("phase_margin_deg".into(), num_or_null(m.phase_margin_deg));
-        o.insert("gain_crossover_rad_s".into(), num_or_null(m.gain_crossover));
-        o.insert(
-            "phase_crossover_rad_s".into(),
-            num_or_null(m.phase_crossover),
-        );
-        o.insert("ms_db".into(), json!(r.ms.db()));
-        o.insert("mt_db".into(), json!(r.mt.db()));
-        o.insert("ms_rad_s".into(), json!(r.ms.w));
-        o.insert("mt_rad_s".into(), json!(r.mt.w));
-        o.insert(
-            "controller_num".into(),
-            r.controller
-                .as_ref()
-                .map_or(Value::Null, |c| json!(c.num.coeffs())),
-        );
-        o.insert(
-            "controller_den".into(),
-            r.controller
-                .as_ref()
-                .map_or(Value::Null, |c| json!(c.den.coeffs())),
-        );
-        if let Some(p) = r.pid {
-            o.insert("kc".into(), json!(p.kc));
-            o.insert("tau_i_s".into(), json!(p.ti));
-            o.insert("tau_d_s".into(), json!(p.td));
-            o.insert("tau_f_s".into(), json!(p.tf));
-        }
-        o.insert("closed_loop_stable".into(), json!(r.step.is_ok()));
-        if let Err(e) = &r.step {
-            o.insert("step_error".into(), json!(e));
-        }
-        o.extend(extra);
-        println!("{}", Value::Object(o));
+        let o = serde_json::to_value(DesignSummary::of(r, imc)).map_err(Exit::failed)?;
+        println!("{o}");
         return Ok(ExitCode::SUCCESS);
     }
     println!("{title}");

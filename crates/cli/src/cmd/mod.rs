@@ -13,6 +13,5 @@ pub mod sim;
 pub mod sweep;
 mod sweep_merge;
 mod sweep_plots;
-mod sweep_runner;
 pub mod thd;
 pub mod tune;

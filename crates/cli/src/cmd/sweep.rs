@@ -4,13 +4,13 @@
 //! grid parameters form a full grid, random ones (`uniform:`, `normal:`, `choice:`) are sampled
 //! `--samples` times at each grid point.
 //!
-//! Every run is isolated (`sweep_runner`), so a failing run becomes a `status=error` row and the
+//! Every run is isolated (`emt_cases::sweep::runner`), so a failing run becomes a `status=error` row and the
 //! others go on. Rows are kept in table order whatever the completion order, and the table is
 //! rewritten atomically after each finished run (`sweep.partial.csv`), so a killed sweep resumes
 //! with `--resume` from what it had finished. Only metrics or measurements are kept per run.
 
-use super::sweep_runner::{NetlistSweep, Runner};
 use crate::exit::{CmdResult, Exit};
+use emt_cases::sweep::runner::Runner;
 use emt_cases::sweep::{self, Columns, Layout, Param, Row, Sampling, Shard};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -100,34 +100,18 @@ enum Sub {
     },
 }
 
-/// The sweep's kind and name: a case (`.toml`) or a netlist.
+/// The sweep's kind and name (`emt_cases::sweep::runner`); a netlist's warnings are printed and a
+/// run of too many steps refused up front.
 fn runner(args: &Args, path: &Path, runs: &sweep::Runs) -> Result<(Runner, String), Exit> {
-    let is_case = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
-    if !is_case {
-        let stem = path
-            .file_stem()
-            .map_or("netlist".into(), |s| s.to_string_lossy().into_owned());
-        let first = runs.point(0);
-        let n = NetlistSweep::new(path, &args.set, &first, args.max_steps)?;
-        return Ok((Runner::Netlist(n), stem));
-    }
-    let base = emt_cases::case::load(path)
-        .and_then(|c| c.with_overrides(&args.set))
+    let (r, name) = sweep::runner::runner(path, &args.set, &runs.point(0), args.max_steps)
         .map_err(Exit::bad_input)?;
-    if base.study != "dvr" {
-        return Err(Exit::bad_input(format!(
-            "{}: emt sweep runs `study = \"dvr\"` cases, this one is `{}`",
-            path.display(),
-            base.study
-        )));
+    if let Runner::Netlist(n) = &r {
+        for d in &n.diagnostics {
+            eprintln!("{d}");
+        }
+        crate::exit::check_steps(&path.display().to_string(), n.tran.0, n.tran.1, n.max_steps)?;
     }
-    // A key or value that no run can accept is bad input: check the first point before starting.
-    let first = sweep::with_point(&base, &runs.point(0)).map_err(Exit::bad_input)?;
-    emt_cases::dvr::load(&first).map_err(Exit::bad_input)?;
-    let name = base.name.clone();
-    Ok((Runner::Case(base), name))
+    Ok((r, name))
 }
 
 /// Run `emt sweep`.
@@ -139,23 +123,7 @@ pub fn run(args: Args) -> CmdResult {
         .case
         .clone()
         .ok_or_else(|| Exit::bad_input("emt sweep needs a CASE or NETLIST"))?;
-    let is_case = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
-    let params: Vec<Param> = args
-        .params
-        .iter()
-        .map(|p| {
-            let p = sweep::parse_param(p)?;
-            // netlist parameters are numbers (SPICE suffixes allowed in lists)
-            if is_case {
-                Ok(p)
-            } else {
-                p.numeric(|s| emt_netlist::parse_number(s.trim()))
-            }
-        })
-        .collect::<Result<_, _>>()
-        .map_err(Exit::bad_input)?;
+    let params: Vec<Param> = sweep::runner::params(&path, &args.params).map_err(Exit::bad_input)?;
     let sampling = args.samples.map(|samples| Sampling {
         samples,
         seed: args.seed.unwrap_or(0),
@@ -237,7 +205,7 @@ pub fn run(args: Args) -> CmdResult {
             if crate::interrupt::requested() {
                 return;
             }
-            let row = runner.run(&runs.point(i), runs.points[i].clone());
+            let row = runner.run(&runs.point(i), runs.points[i].clone(), &|| true);
             // the table is written under the lock: two workers finishing together would otherwise
             // share the temporary file (one rename then fails) or put an older table over a newer one
             let mut st = state.lock().unwrap_or_else(|p| p.into_inner());
