@@ -1,14 +1,14 @@
-//! `run_case`, `check` and `sweep`: DVR case files through `emt_cases` (the runners `emt run`,
-//! `emt check` and `emt sweep` use). Runs go with the GIL released; parallel runs go to a rayon
-//! pool while the calling thread polls Python for Ctrl-C (then no new run starts and the running
-//! ones stop at their next progress report).
+//! `run_case` and `check`: case files through `emt_cases` (the runners `emt run` and `emt check`
+//! use) and their result files through `emt_report` (the files `emt run` writes). Runs go with the
+//! GIL released; parallel runs go to a rayon pool while the calling thread polls Python for Ctrl-C
+//! (then no new run starts and the running ones stop at their next progress report).
 
 use crate::errors::{from_case, from_panic};
 use crate::poll::Poll;
-use emt_analysis::{write_waveform, ComtradeOptions};
+use emt_analysis::RowSink;
 use emt_cases::case::CaseFile;
 use emt_cases::dvr::{self, DvrOutcome};
-use emt_cases::sweep as sweeps;
+use emt_cases::tank::{self, TankCase};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -17,25 +17,81 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-/// A case file with its `set` overrides; only DVR cases.
-fn case_file(path: &str, set: &[String], what: &str) -> PyResult<CaseFile> {
+/// A case file with its `set` overrides.
+pub(crate) fn case_file(path: &str, set: &[String]) -> PyResult<CaseFile> {
     Python::attach(|py| {
-        let c = emt_cases::case::load(Path::new(path))
+        emt_cases::case::load(Path::new(path))
             .and_then(|c| c.with_overrides(set))
-            .map_err(|e| from_case(py, &e))?;
-        if c.study != "dvr" {
-            return Err(crate::errors::CaseError::new_err(format!(
-                "{path}: {what} runs `study = \"dvr\"` cases, this one is `{}` (use `emt run`)",
-                c.study
-            )));
-        }
-        Ok(c)
+            .map_err(|e| from_case(py, &e))
     })
 }
 
-/// Run one DVR case; with `outdir`, write `summary.json` and the waveforms (`waveforms.csv`,
-/// COMTRADE `waveforms.cfg`/`.dat`) to `outdir/<case>/` as `emt run` does (no figures). Returns a
-/// dict: `summary` (the `summary.json` text), `names`, `time`, `columns` (every decimated row).
+/// A case file with its `set` overrides; only DVR cases (`what` names the function).
+fn dvr_file(path: &str, set: &[String], what: &str) -> PyResult<CaseFile> {
+    let c = case_file(path, set)?;
+    if c.study != "dvr" {
+        return Err(crate::errors::CaseError::new_err(format!(
+            "{path}: {what} runs `study = \"dvr\"` cases, this one is `{}` (use `run_case`)",
+            c.study
+        )));
+    }
+    Ok(c)
+}
+
+/// A result file that cannot be written: `OSError`; the run's own error as [`from_case`].
+fn from_report(py: Python<'_>, e: &emt_report::Error) -> PyErr {
+    match e {
+        emt_report::Error::Case(e) => from_case(py, e),
+        e => pyo3::exceptions::PyOSError::new_err(e.to_string()),
+    }
+}
+
+/// Every decimated row of a run, in memory (the waveforms returned when the files get the rows).
+struct Collect {
+    time: Vec<f64>,
+    columns: Vec<Vec<f64>>,
+}
+
+impl RowSink for Collect {
+    fn write_row(&mut self, t: f64, values: &[f64]) -> emt_analysis::Result<()> {
+        self.time.push(t);
+        for (c, v) in self.columns.iter_mut().zip(values) {
+            c.push(*v);
+        }
+        Ok(())
+    }
+    fn finish(&mut self) -> emt_analysis::Result<()> {
+        Ok(())
+    }
+    fn finish_partial(&mut self, _: &Path, _: &str) -> emt_analysis::Result<()> {
+        Ok(())
+    }
+}
+
+/// The dict of a run: `summary` (the `summary.json` text), `names`, `time`, `columns`.
+fn result_dict<'py>(
+    py: Python<'py>,
+    summary: String,
+    names: Vec<String>,
+    time: Vec<f64>,
+    columns: Vec<Vec<f64>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("summary", summary)?;
+    d.set_item("names", names)?;
+    let cols: Vec<_> = columns
+        .into_iter()
+        .map(|c| PyArray1::from_vec(py, c))
+        .collect();
+    d.set_item("columns", cols)?;
+    d.set_item("time", PyArray1::from_vec(py, time))?;
+    Ok(d)
+}
+
+/// Run one case (`study = "dvr"` or `"tank"`); with `outdir`, write the files `emt run` writes to
+/// `outdir/<case>/` (`emt_report`: summary, waveforms or traces, figures). Returns a dict:
+/// `summary` (the `summary.json` text), `names`, `time`, `columns` (every decimated row of a DVR
+/// case; the levels and valve positions on the integration grid of a tank case).
 #[pyfunction]
 #[pyo3(signature = (case_file, set, outdir, progress))]
 pub fn run_case<'py>(
@@ -45,12 +101,47 @@ pub fn run_case<'py>(
     outdir: Option<String>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let file = self::case_file(case_file, &set, "run_case")?;
-    let case = dvr::load(&file).map_err(|e| from_case(py, &e))?;
+    let file = self::case_file(case_file, &set)?;
+    let dir = outdir.map(|d| Path::new(&d).join(&file.name));
+    match file.study.as_str() {
+        "dvr" => run_dvr(py, &file, dir.as_deref(), progress),
+        "tank" => run_tank(py, &file, dir.as_deref()),
+        other => Err(crate::errors::CaseError::new_err(format!(
+            "{case_file}: unknown study `{other}` (expected `dvr` or `tank`)"
+        ))),
+    }
+}
+
+fn run_dvr<'py>(
+    py: Python<'py>,
+    file: &CaseFile,
+    dir: Option<&Path>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let case = dvr::load(file).map_err(|e| from_case(py, &e))?;
     let mut poll = Poll::new(progress, case.sim.t_stop);
+    let specs = dvr::channels(&case);
+    let mut all = Collect {
+        time: Vec::new(),
+        columns: vec![Vec::new(); specs.len()],
+    };
     let result = py.detach(|| {
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            dvr::run_with(
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match dir {
+            // as `emt run`: the waveform files get every row as it is made, the figures a
+            // thinned copy; `all` keeps every row for the caller
+            Some(dir) => emt_report::dvr::run_to_dir(
+                &file.name,
+                &case,
+                dir,
+                emt_report::dvr::DirRun {
+                    progress: &mut |t| poll.tick(t),
+                    extra: &mut [&mut all],
+                    profile: false,
+                    reason: &|| "Ctrl-C".to_string(),
+                },
+            )
+            .and_then(|out| emt_report::dvr::write_results(&out, dir, false).map(|()| out)),
+            None => dvr::run_with(
                 &file.name,
                 &case,
                 dvr::RunOptions {
@@ -60,57 +151,63 @@ pub fn run_case<'py>(
                     profile: false,
                 },
             )
+            .map_err(emt_report::Error::from),
         }))
     });
     let out: DvrOutcome = match result {
         Err(panic) => return Err(from_panic(py, panic)),
-        Ok(r) => r.map_err(|e| from_case(py, &e))?,
+        Ok(r) => r.map_err(|e| from_report(py, &e))?,
     };
     poll.finish(case.sim.t_stop)?;
-    let summary = serde_json::to_string_pretty(&out.summary)
-        .map_err(|e| crate::errors::bad_arg(e.to_string()))?
-        + "\n";
-    if let Some(dir) = outdir {
-        write_files(&Path::new(&dir).join(&file.name), &out, &summary)?;
+    let summary = emt_report::dvr::summary_json(&out).map_err(|e| from_report(py, &e))?;
+    let names: Vec<String> = specs.into_iter().map(|c| c.name).collect();
+    if dir.is_some() {
+        return result_dict(py, summary, names, all.time, all.columns);
     }
-    let d = PyDict::new(py);
-    d.set_item("summary", summary)?;
     let w = out.waveforms;
-    let names: Vec<&str> = w.channels.iter().map(|c| c.name.as_str()).collect();
-    d.set_item("names", names)?;
-    let cols: Vec<_> = w
-        .channels
-        .iter()
-        .map(|c| PyArray1::from_slice(py, &c.values))
-        .collect();
-    d.set_item("columns", cols)?;
-    d.set_item("time", PyArray1::from_vec(py, w.time))?;
-    Ok(d)
+    let cols = w.channels.into_iter().map(|c| c.values).collect();
+    result_dict(py, summary, names, w.time, cols)
 }
 
-/// `summary.json` and the waveform files in `dir` (each written atomically).
-fn write_files(dir: &Path, out: &DvrOutcome, summary: &str) -> PyResult<()> {
-    let io = |p: &Path, e: &dyn std::fmt::Display| {
-        pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", p.display()))
+fn run_tank<'py>(
+    py: Python<'py>,
+    file: &CaseFile,
+    dir: Option<&Path>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let c = TankCase::from_case(file).map_err(|e| from_case(py, &e))?;
+    let result = py.detach(|| {
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let r = tank::run(&c)?;
+            if let Some(dir) = dir {
+                emt_report::tank::write_results(dir, file, &c, &r)?;
+            }
+            Ok::<_, emt_report::Error>(r)
+        }))
+    });
+    let r = match result {
+        Err(panic) => return Err(from_panic(py, panic)),
+        Ok(r) => r.map_err(|e| from_report(py, &e))?,
     };
-    std::fs::create_dir_all(dir).map_err(|e| io(dir, &e))?;
-    let p = dir.join("summary.json");
-    emt_analysis::atomic::write_atomic(&p, summary.as_bytes()).map_err(|e| io(&p, &e))?;
-    let opts = ComtradeOptions {
-        station: format!("emt {}", out.summary.case),
-        ..ComtradeOptions::default()
-    };
-    for name in ["waveforms.csv", "waveforms.cfg"] {
-        let p = dir.join(name);
-        write_waveform(&p, &out.waveforms, &opts).map_err(|e| io(&p, &e))?;
+    let summary = serde_json::to_string_pretty(&emt_report::tank::summary(file, &c, &r))
+        .map_err(|e| crate::errors::bad_arg(e.to_string()))?
+        + "\n";
+    let mut names = Vec::new();
+    let mut cols = Vec::new();
+    for run in &r.runs {
+        names.push(format!("level_{}_cm", run.controller));
+        cols.push(run.level_cm.clone());
     }
-    Ok(())
+    for run in &r.runs {
+        names.push(format!("valve_{}_percent", run.controller));
+        cols.push(run.valve_percent.clone());
+    }
+    result_dict(py, summary, names, r.time, cols)
 }
 
 /// Run `work(i, stop)` for `i` in `0..n` on a pool of `jobs` threads (default: every core) while
 /// this thread polls Python for signals; a run not started when `stop` is set returns `None`.
 /// A signal's exception (`KeyboardInterrupt`) is raised once the workers have stopped.
-fn in_pool<T: Send>(
+pub(crate) fn in_pool<T: Send>(
     py: Python<'_>,
     jobs: Option<usize>,
     n: usize,
@@ -161,7 +258,7 @@ pub fn check(
 ) -> PyResult<Vec<String>> {
     let files: Vec<CaseFile> = cases
         .iter()
-        .map(|c| case_file(c, &set, "check"))
+        .map(|c| dvr_file(c, &set, "check"))
         .collect::<PyResult<_>>()?;
     // every case is validated before any runs
     let loaded: Vec<dvr::DvrCase> = files
@@ -195,45 +292,4 @@ pub fn check(
         );
     }
     Ok(out)
-}
-
-/// A full-grid sweep of a DVR case (`params`: `KEY=SPEC` as `emt sweep --param`); returns the
-/// `sweep.json` text of `emt sweep` (rows in grid order).
-#[pyfunction]
-#[pyo3(signature = (case_file, params, set, jobs))]
-pub fn sweep(
-    py: Python<'_>,
-    case_file: &str,
-    params: Vec<String>,
-    set: Vec<String>,
-    jobs: Option<usize>,
-) -> PyResult<String> {
-    let params: Vec<sweeps::Param> = params
-        .iter()
-        .map(|p| sweeps::parse_param(p))
-        .collect::<Result<_, _>>()
-        .map_err(|e| from_case(py, &e))?;
-    let runs = sweeps::runs(&params, None).map_err(|e| from_case(py, &e))?;
-    let base = self::case_file(case_file, &set, "sweep")?;
-    // a key or value that no run can accept is bad input: check the first run first
-    let first = sweeps::with_point(&base, &runs.point(0)).map_err(|e| from_case(py, &e))?;
-    dvr::load(&first).map_err(|e| from_case(py, &e))?;
-    let work = |i: usize, stop: &AtomicBool| {
-        let point = runs.point(i);
-        sweeps::case_row(&base, &point, runs.points[i].clone(), &|| {
-            !stop.load(Ordering::Relaxed)
-        })
-    };
-    let rows: Vec<sweeps::Row> = in_pool(py, jobs, runs.points.len(), &work)?
-        .into_iter()
-        .flatten()
-        .collect();
-    let cols = sweeps::Columns {
-        params: runs.columns.clone(),
-        values: sweeps::METRIC_COLUMNS
-            .iter()
-            .map(|c| c.to_string())
-            .collect(),
-    };
-    Ok(sweeps::to_json(&cols, &runs.layout, &rows))
 }

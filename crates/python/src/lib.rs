@@ -8,9 +8,11 @@ use pyo3::prelude::*;
 
 mod analysis;
 mod cases;
+mod design;
 mod errors;
 mod poll;
 mod sim;
+mod sweep;
 
 #[pymodule]
 fn _emt(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -19,8 +21,11 @@ fn _emt(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::load, m)?)?;
     m.add_function(wrap_pyfunction!(cases::run_case, m)?)?;
     m.add_function(wrap_pyfunction!(cases::check, m)?)?;
-    m.add_function(wrap_pyfunction!(cases::sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::thd, m)?)?;
+    m.add_function(wrap_pyfunction!(design::design_imc, m)?)?;
+    m.add_function(wrap_pyfunction!(design::design_imc_pid, m)?)?;
+    m.add_function(wrap_pyfunction!(design::design_cohen_coon, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

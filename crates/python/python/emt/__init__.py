@@ -27,7 +27,11 @@ __all__ = [
     "run_case",
     "check",
     "sweep",
+    "SweepTable",
     "thd",
+    "design_imc",
+    "design_imc_pid",
+    "design_cohen_coon",
 ]
 __version__ = _emt.__version__
 
@@ -201,12 +205,18 @@ def run_case(
     *,
     progress: Progress = None,
 ) -> Dict[str, Any]:
-    """Run a DVR case file as ``emt run`` does; returns the ``summary.json`` content (a dict, with
-    ``waveform_hash``) and, under ``"waveforms"``, the decimated waveforms as a ``Result``.
+    """Run a case file (``study = "dvr"`` or ``"tank"``) as ``emt run`` does; returns the
+    ``summary.json`` content (a dict; a DVR case's has ``waveform_hash``) and, under
+    ``"waveforms"``, a ``Result``: a DVR case's decimated waveforms, a tank case's levels
+    (``level_pid_cm``, ...) and valve positions (``valve_pid_percent``, ...) on its integration grid.
 
     set: overrides as ``emt run --set``: ``{"fault.resistance": 0.66}`` or ``["controller.kind=pi"]``.
-    outdir: also write ``summary.json``, ``waveforms.csv`` and ``waveforms.cfg``/``.dat`` to
-        ``outdir/<case>/`` (no figures; ``emt run`` draws those).
+    outdir: also write the files ``emt run -o OUTDIR`` writes to ``OUTDIR/<case>/`` (the same
+        code): a DVR case's ``summary.json``, ``waveforms.csv``, ``waveforms.cfg``/``.dat`` and
+        figures (``load_voltage.png``, ``spectrum.png``, ``itic.png``, ``phase_a.png``,
+        ``inverter_dc.png``); a tank case's ``summary.json``, ``traces.csv``, ``levels.png``,
+        ``valves.png``.
+    progress: ``progress(t, t_stop)`` during a DVR run (a tank run reports nothing).
     """
     r = _emt.run_case(
         os.fspath(case_file),
@@ -254,26 +264,71 @@ def _spec(v: Any) -> str:
     return str(v)
 
 
+class SweepTable(list):
+    """The rows of a sweep (a list of dicts, one per run in table order: the parameter columns, the
+    value columns, ``status``, ``error``, ``wall_time_s``). A random sweep also has ``samples``,
+    ``seed`` and ``statistics`` (per grid point and value column: n, missing, mean, sd, q02, q98,
+    min, max), as in ``sweep.json``; a grid sweep has None there."""
+
+    samples: Optional[int] = None
+    seed: Optional[int] = None
+    statistics: Optional[List[Dict[str, Any]]] = None
+    quantile_definition: Optional[str] = None
+
+    def to_pandas(self):
+        """The rows as a DataFrame (needs pandas)."""
+        import pandas as pd
+
+        return pd.DataFrame(list(self))
+
+
 def sweep(
-    case_file: PathLike,
+    case_or_netlist: PathLike,
     params: Mapping[str, Any],
     set: Union[None, Mapping[str, Any], Sequence[str]] = None,
     jobs: Optional[int] = None,
+    samples: Optional[int] = None,
+    seed: Optional[int] = None,
+    *,
     as_frame: bool = False,
+    max_steps: Optional[float] = None,
 ):
-    """A full-grid sweep of a DVR case as ``emt sweep`` does; the rows of ``sweep.json`` in grid
-    order (the first parameter varies slowest), as a list of dicts or (``as_frame``) a DataFrame.
+    """A sweep as ``emt sweep`` does (the same runs and rows): of a DVR case (a ``.toml`` file,
+    over its dotted keys) or of a netlist (any other file, over its top-level ``.param``s, keeping
+    its ``.meas tran`` results). Returns a ``SweepTable`` (the rows of ``sweep.json``; grid
+    parameters form a full grid, the first varying slowest) or (``as_frame``) a DataFrame.
 
-    params: {key: spec}, spec as ``--param KEY=SPEC``: ``"0.2:1.0:5"``, ``"log:1e-3:1:4"``, or a
-        list of values ``[0.5, 1.0]``.
+    params: {key: spec}, spec as ``--param KEY=SPEC``: grid ``"0.2:1.0:5"``, ``"log:1e-3:1:4"`` or
+        a list of values ``[0.5, 1.0]``; random ``"uniform:LOW:HIGH"``,
+        ``"normal:MEAN:SD[:LOW:HIGH]"``, ``"choice:a,b,c"``.
+    set: fixed overrides of every run, as ``--set`` (a netlist: ``{"name": value}``).
+    samples, seed: random samples per grid point and their seed (default 0), as
+        ``--samples``/``--seed``: sample i depends only on the seed and i.
+    max_steps: a netlist run of more steps is an error row (default as ``emt sweep``).
     """
     specs = [f"{k}={_spec(v)}" for k, v in params.items()]
-    rows = json.loads(_emt.sweep(os.fspath(case_file), specs, _sets(set), jobs))
+    text, warns = _emt.sweep(
+        os.fspath(case_or_netlist),
+        specs,
+        _sets(set),
+        None if jobs is None else int(jobs),
+        None if samples is None else int(samples),
+        None if seed is None else int(seed),
+        None if max_steps is None else float(max_steps),
+    )
+    _warn(warns)
+    data = json.loads(text)
+    if isinstance(data, dict):
+        table = SweepTable(data["rows"])
+        table.samples = data["samples"]
+        table.seed = data["seed"]
+        table.statistics = data["statistics"]
+        table.quantile_definition = data["quantile_definition"]
+    else:
+        table = SweepTable(data)
     if as_frame:
-        import pandas as pd
-
-        return pd.DataFrame(rows)
-    return rows
+        return table.to_pandas()
+    return table
 
 
 def thd(
@@ -305,3 +360,59 @@ def thd(
         None if max_freq is None else float(max_freq),
         int(max_order),
     )
+
+
+def _coeffs(c, what: str) -> List[float]:
+    """Coefficients as a list of floats: a sequence, or a text "1 333.33 1.6667e7" as ``emt design``
+    takes them (spaces and/or commas)."""
+    if isinstance(c, str):
+        parts = [t for t in c.replace(",", " ").split() if t]
+        try:
+            return [float(t) for t in parts]
+        except ValueError as e:
+            raise ValueError(f"{what}: {e}") from None
+    if isinstance(c, (int, float)):
+        return [float(c)]
+    return [float(x) for x in c]
+
+
+def design_imc(
+    plant_num,
+    plant_den,
+    lambda_: float,
+    *,
+    delay: float = 0.0,
+    order: Optional[int] = None,
+) -> Dict[str, Any]:
+    """IMC for ``G(s) e^(-delay s)`` as ``emt design imc`` does; returns the object of
+    ``emt design imc --json`` (step metrics, margins, Ms/Mt, controller and q(s) coefficients).
+
+    plant_num, plant_den: coefficients in descending powers of s (a list, or a text as
+        ``--plant-num``); lambda_: the filter time constant, s; order: the filter order (default:
+        the smallest that makes q(s) proper). Raises ValueError for a design that cannot be made.
+    """
+    return json.loads(
+        _emt.design_imc(
+            _coeffs(plant_num, "plant_num"),
+            _coeffs(plant_den, "plant_den"),
+            float(delay),
+            float(lambda_),
+            None if order is None else int(order),
+        )
+    )
+
+
+def design_imc_pid(
+    k: float, tau: float, theta: float, lambda_: float, form: str = "pid"
+) -> Dict[str, Any]:
+    """IMC-PID for ``k e^(-theta s)/(tau s + 1)`` as ``emt design imc-pid`` does (the object of its
+    ``--json``); form "pi", "pid" or "pid-filter"."""
+    return json.loads(
+        _emt.design_imc_pid(float(k), float(tau), float(theta), float(lambda_), str(form))
+    )
+
+
+def design_cohen_coon(k: float, tau: float, theta: float, form: str = "pid") -> Dict[str, Any]:
+    """Cohen-Coon for ``k e^(-theta s)/(tau s + 1)`` as ``emt design cohen-coon`` does (the object
+    of its ``--json``); form "pi" or "pid"."""
+    return json.loads(_emt.design_cohen_coon(float(k), float(tau), float(theta), str(form)))
