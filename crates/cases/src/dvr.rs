@@ -8,6 +8,7 @@
 
 pub mod controller;
 pub mod design;
+pub mod harmonics;
 pub mod itic;
 pub mod metrics;
 pub mod network;
@@ -115,6 +116,8 @@ pub struct DvrOutcome {
     pub events: Vec<(f64, bool)>,
     /// The designed controller gains.
     pub gains: Gains,
+    /// The checked selective harmonic compensation (`controller.harmonics`), when set.
+    pub harmonics: Option<harmonics::HarmonicDesign>,
     /// Engine statistics.
     pub stats: RunStats,
     /// Nominal phase peak, V.
@@ -567,6 +570,26 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
         case: name.into(),
         source,
     })?;
+    let plant = design::LcPlant {
+        l: net.stage.lf,
+        r: net.stage.rf + case.controller.virtual_r,
+        c: net.stage.cf,
+    };
+    let harmonic_design = harmonics::design(
+        name,
+        &case.controller,
+        &plant,
+        net.stage.f,
+        ctl.sample_period(),
+    )?;
+    if let Some(d) = &harmonic_design {
+        ctl = ctl
+            .with_harmonics(d)
+            .map_err(|source| Error::DvrController {
+                case: name.into(),
+                source,
+            })?;
+    }
     let extra: Vec<Probe> = case
         .sim
         .probes
@@ -729,6 +752,7 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
         window,
         events: std::mem::take(&mut ctl.events),
         gains: ctl.gains,
+        harmonics: harmonic_design,
         stats,
         v_nom_pk: v_nom,
         case: case.clone(),

@@ -86,6 +86,16 @@ pub enum Error {
         /// The block's error.
         source: emt_control::ControlError,
     },
+    /// The selective harmonic compensation's loop is unstable or has too small margins.
+    #[error("{case}: `controller.harmonics` = {orders}: {reason}")]
+    DvrHarmonicDesign {
+        /// Case name.
+        case: String,
+        /// The orders as given.
+        orders: String,
+        /// The margins found and what to change.
+        reason: String,
+    },
     /// Building the network failed.
     #[error("{case}: building the test system: {source}")]
     DvrBuild {

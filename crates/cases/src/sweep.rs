@@ -314,6 +314,9 @@ pub fn run_point(
                 load_voltage_pu: s.load_voltage_pu,
                 pcc_voltage_pu: s.pcc_voltage_pu,
                 response_time_ms: s.response_time_ms,
+                itic_margin_pu: crate::dvr::itic::worst(&s.itic_events)
+                    .map(|e| e.margin_pu)
+                    .filter(|m| m.is_finite()),
                 passed: s.passed,
             })
         },
@@ -336,12 +339,13 @@ pub fn run_point(
 }
 
 /// The metric columns of a sweep table, after the parameter columns, in this order.
-pub const METRIC_COLUMNS: [&str; 9] = [
+pub const METRIC_COLUMNS: [&str; 10] = [
     "thd_percent",
     "fundamental_pu",
     "load_voltage_pu",
     "pcc_voltage_pu",
     "response_time_ms",
+    "itic_margin_pu",
     "passed",
     "status",
     "error",
@@ -361,6 +365,10 @@ pub struct RunMetrics {
     pub pcc_voltage_pu: f64,
     /// Response time, ms (`None` when the voltage never recovers).
     pub response_time_ms: Option<f64>,
+    /// The worst ITI (CBEMA) margin of the load voltage's excursions after the start-up, pu (negative:
+    /// outside the curve); `None` when no excursion is one the curve limits (none, or only sags
+    /// shorter than 20 ms).
+    pub itic_margin_pu: Option<f64>,
     /// Whether every acceptance criterion passed.
     pub passed: bool,
 }
@@ -405,12 +413,13 @@ pub fn to_csv(keys: &[String], rows: &[RunRow]) -> String {
                 format_number(m.load_voltage_pu),
                 format_number(m.pcc_voltage_pu),
                 opt_num(m.response_time_ms),
+                opt_num(m.itic_margin_pu),
                 m.passed.to_string(),
                 "ok".into(),
                 String::new(),
             ]),
             Err(e) => rec.extend(
-                ["", "", "", "", "", "false", "error"]
+                ["", "", "", "", "", "", "false", "error"]
                     .map(String::from)
                     .into_iter()
                     .chain([e.clone()]),
@@ -453,6 +462,10 @@ pub fn to_json(keys: &[String], rows: &[RunRow]) -> String {
                         "response_time_ms".into(),
                         m.response_time_ms.map_or(serde_json::Value::Null, num),
                     );
+                    o.insert(
+                        "itic_margin_pu".into(),
+                        m.itic_margin_pu.map_or(serde_json::Value::Null, num),
+                    );
                     o.insert("passed".into(), m.passed.into());
                     o.insert("status".into(), "ok".into());
                     o.insert("error".into(), serde_json::Value::Null);
@@ -464,6 +477,7 @@ pub fn to_json(keys: &[String], rows: &[RunRow]) -> String {
                         "load_voltage_pu",
                         "pcc_voltage_pu",
                         "response_time_ms",
+                        "itic_margin_pu",
                     ] {
                         o.insert(k.into(), serde_json::Value::Null);
                     }
@@ -519,16 +533,24 @@ pub fn from_csv(file: &str, keys: &[String], text: &str) -> Result<Vec<RunRow>, 
                 ))
             })
         };
-        let outcome = match f(6) {
+        let opt = |j: usize| -> Result<Option<f64>, Error> {
+            if f(j).is_empty() {
+                Ok(None)
+            } else {
+                num(j).map(Some)
+            }
+        };
+        let outcome = match f(7) {
             "ok" => Ok(RunMetrics {
                 thd_percent: num(0)?,
                 fundamental_pu: num(1)?,
                 load_voltage_pu: num(2)?,
                 pcc_voltage_pu: num(3)?,
-                response_time_ms: if f(4).is_empty() { None } else { Some(num(4)?) },
-                passed: f(5) == "true",
+                response_time_ms: opt(4)?,
+                itic_margin_pu: opt(5)?,
+                passed: f(6) == "true",
             }),
-            "error" => Err(f(7).to_string()),
+            "error" => Err(f(8).to_string()),
             other => return Err(err(format!("line {line}: unknown status `{other}`"))),
         };
         rows.push(RunRow {
@@ -536,7 +558,7 @@ pub fn from_csv(file: &str, keys: &[String], text: &str) -> Result<Vec<RunRow>, 
                 .map(|j| rec.get(j).unwrap_or("").to_string())
                 .collect(),
             outcome,
-            wall_time_s: num(8)?,
+            wall_time_s: num(9)?,
         });
     }
     Ok(rows)
@@ -556,6 +578,7 @@ mod table_tests {
                     load_voltage_pu: 0.99,
                     pcc_voltage_pu: 0.51,
                     response_time_ms: Some(2.5),
+                    itic_margin_pu: Some(-0.125),
                     passed: true,
                 }),
                 wall_time_s: 1.5,
@@ -575,7 +598,7 @@ mod table_tests {
             "controller.kind".to_string(),
         ];
         let text = to_csv(&keys, &rows());
-        assert!(text.starts_with("fault.resistance,controller.kind,thd_percent,fundamental_pu,load_voltage_pu,pcc_voltage_pu,response_time_ms,passed,status,error,wall_time_s\n"), "{text}");
+        assert!(text.starts_with("fault.resistance,controller.kind,thd_percent,fundamental_pu,load_voltage_pu,pcc_voltage_pu,response_time_ms,itic_margin_pu,passed,status,error,wall_time_s\n"), "{text}");
         let back = from_csv("sweep.csv", &keys, &text).unwrap();
         assert_eq!(back, rows());
         assert_eq!(to_csv(&keys, &back), text);

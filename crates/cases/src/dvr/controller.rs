@@ -8,6 +8,7 @@
 //! step (the core places it by switching interpolation).
 
 use super::design::{imc, tune_pi, LcPlant};
+use super::harmonics::{HarmonicComp, HarmonicDesign};
 use super::network::DvrNetwork;
 use super::params::{ControllerKind, DvrCase, Scheme};
 use emt_control::blocks::{LowPass, TfBlock};
@@ -103,6 +104,8 @@ pub struct DvrController {
     pwm: Vec<CarrierPwm>,
     /// Edge buffer of one phase's step (capacity kept: no allocation per step).
     edges: Vec<Edge>,
+    /// Selective harmonic compensation (`controller.harmonics`), when set.
+    harm: Option<HarmonicComp>,
     threshold: f64,
     release: f64,
     release_hold: f64,
@@ -243,6 +246,7 @@ impl DvrController {
             ctl: [mk.clone(), mk],
             pwm,
             edges: Vec::with_capacity(64),
+            harm: None,
             threshold: case.detector.threshold,
             release: case.detector.release,
             release_hold: case.detector.release_hold,
@@ -253,6 +257,17 @@ impl DvrController {
             gains,
             last_u: 0.0,
         })
+    }
+
+    /// Add the selective harmonic compensation of a checked design (see [`super::harmonics`]).
+    pub fn with_harmonics(mut self, d: &HarmonicDesign) -> Result<Self, ControlError> {
+        self.harm = Some(HarmonicComp::new(d, self.ts)?);
+        Ok(self)
+    }
+
+    /// The control sample period, s (a whole number of network steps).
+    pub fn sample_period(&self) -> f64 {
+        self.ts
     }
 
     /// Whether the DVR is injecting.
@@ -356,6 +371,8 @@ impl DvrController {
         let pqf = self.pcc_q.step(pq);
         let ldf = self.load_d.step(ld);
         let lqf = self.load_q.step(lq);
+        // the load's fundamental per phase (pu), for the harmonic compensation's error
+        let fund = self.harm.as_mut().map(|h| h.fundamental(ld, lq, th));
 
         // Sag detector with release hold; ignores the first cycle (energisation from zero).
         let armed = t > START_UP_S;
@@ -387,6 +404,9 @@ impl DvrController {
                     self.ctl[0].reset();
                     self.ctl[1].reset();
                 }
+            }
+            if let Some(h) = &mut self.harm {
+                h.reset();
             }
         }
         if self.active && !self.releasing {
@@ -450,6 +470,14 @@ impl DvrController {
             }
         }
 
+        // selective harmonic compensation: the resonant terms on each phase's departure from the load's
+        // fundamental, added to its injection
+        if let (Some(h), Some(f)) = (&mut self.harm, fund) {
+            let u = h.step([f[0] - vl[0], f[1] - vl[1], f[2] - vl[2]]);
+            for k in 0..3 {
+                corr[k] += u[k];
+            }
+        }
         // PWM references (and the bypass hand-back at the injected voltage's zero crossing when
         // releasing).
         if self.releasing {

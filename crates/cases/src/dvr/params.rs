@@ -317,6 +317,15 @@ pub struct ControllerSection {
     pub magnitude_ki: f64,
     /// Active damping: virtual series resistance in the filter-inductor branch, ohm (0 disables it).
     pub virtual_r: f64,
+    /// Selective harmonic compensation: the harmonic orders (each 2 or more) that get a resonant term
+    /// on each phase's load-voltage error, added to the modulation reference (empty, the default: none;
+    /// `--set controller.harmonics=5,7,11,13` or a TOML array). See `crate::dvr::harmonics`.
+    #[serde(deserialize_with = "orders")]
+    pub harmonics: Vec<u32>,
+    /// Gain of each resonant term at its harmonic (the loop gain there is this times the plant's).
+    pub harmonic_gain: f64,
+    /// Half-bandwidth of each resonant term, rad/s.
+    pub harmonic_wc: f64,
     /// Time constant of the voltage-magnitude measurement filter (delta scheme), s.
     pub meas_tau: f64,
     /// Time constant of the dq measurement filters (reference scheme), s.
@@ -344,11 +353,40 @@ impl Default for ControllerSection {
             ff_angle_deg: 20.0,
             magnitude_ki: 100.0,
             virtual_r: 11.0,
+            harmonics: Vec::new(),
+            harmonic_gain: 20.0,
+            harmonic_wc: 7.0,
             meas_tau: 1e-3,
             dq_tau: 1e-4,
             pll_hz: 20.0,
             ts: 1e-5,
         }
+    }
+}
+
+/// Harmonic orders as a TOML array of integers or a comma-separated string (`"5,7,11,13"`, what a
+/// `--set controller.harmonics=5,7,11,13` gives).
+fn orders<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<u32>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Orders {
+        List(Vec<u32>),
+        Text(String),
+    }
+    match Orders::deserialize(d)? {
+        Orders::List(v) => Ok(v),
+        Orders::Text(t) => t
+            .split(',')
+            .map(str::trim)
+            .filter(|x| !x.is_empty())
+            .map(|x| {
+                x.parse::<u32>().map_err(|_| {
+                    serde::de::Error::custom(format!(
+                        "harmonic order `{x}` is not a whole number (expected e.g. \"5,7,11,13\")"
+                    ))
+                })
+            })
+            .collect(),
     }
 }
 

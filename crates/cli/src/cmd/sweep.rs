@@ -306,8 +306,66 @@ fn finish(
         emt_analysis::atomic::write_atomic(&json, sweep::to_json(keys, rows).as_bytes())
             .map_err(|e| fail(&json, e))?;
         plots(dir, keys, rows);
+        if keys.len() == 2 {
+            heatmap(dir, keys, rows);
+        }
     }
     Ok(())
+}
+
+/// With exactly two numeric swept parameters: the worst ITIC margin per grid point as a heat map
+/// (`sweep_itic_margin.png`; x the first parameter, y the second; grey: no excursion the curve limits,
+/// or a failed run).
+fn heatmap(dir: &Path, keys: &[String], rows: &[RunRow]) {
+    let mut xs: Vec<f64> = Vec::new();
+    let mut ys: Vec<f64> = Vec::new();
+    let mut cells = Vec::new();
+    for r in rows {
+        let (Ok(x), Ok(y)) = (r.params[0].parse::<f64>(), r.params[1].parse::<f64>()) else {
+            return;
+        };
+        for (v, list) in [(x, &mut xs), (y, &mut ys)] {
+            if !list.contains(&v) {
+                list.push(v);
+            }
+        }
+        let z = r
+            .outcome
+            .as_ref()
+            .ok()
+            .and_then(|m| m.itic_margin_pu)
+            .unwrap_or(f64::NAN);
+        cells.push((x, y, z));
+    }
+    if xs.is_empty() {
+        return;
+    }
+    let mut z = vec![vec![f64::NAN; xs.len()]; ys.len()];
+    for (x, y, v) in cells {
+        let (Some(i), Some(j)) = (
+            ys.iter().position(|&a| a == y),
+            xs.iter().position(|&a| a == x),
+        ) else {
+            continue;
+        };
+        z[i][j] = v;
+    }
+    let path = dir.join("sweep_itic_margin.png");
+    let fig = emt_plot::HeatmapFigure {
+        title: format!("worst ITIC margin over {} and {}", keys[0], keys[1]),
+        x: &xs,
+        x_label: keys[0].clone(),
+        y: &ys,
+        y_label: keys[1].clone(),
+        z: &z,
+        z_label: "worst ITIC margin of the load voltage, pu (grey: no excursion the curve limits)"
+            .into(),
+        threshold: 0.0,
+        size: (900, 700),
+    };
+    if let Err(e) = emt_plot::heatmap(&path, &fig) {
+        eprintln!("warning: {}: plot not written: {e}", path.display());
+    }
 }
 
 /// THD and voltages against each numeric swept parameter (one PNG per parameter). With several
