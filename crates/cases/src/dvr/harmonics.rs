@@ -93,7 +93,9 @@ pub fn design(
             return Err(bad(
                 "controller.harmonics",
                 shown,
-                format!("order {h}: each order must be 2 or more (the fundamental is the main loop's)"),
+                format!(
+                    "order {h}: each order must be 2 or more (the fundamental is the main loop's)"
+                ),
             ));
         }
         if h as f64 * f0 * ts > MAX_FRACTION_OF_FS {
@@ -121,7 +123,11 @@ pub fn design(
         ("controller.harmonic_wc", c.harmonic_wc),
     ] {
         if v.is_nan() || v <= 0.0 || v.is_infinite() {
-            return Err(bad(key, v.to_string(), "must be positive and finite".into()));
+            return Err(bad(
+                key,
+                v.to_string(),
+                "must be positive and finite".into(),
+            ));
         }
     }
     let delay = ts;
@@ -271,5 +277,129 @@ impl HarmonicComp {
                 b.reset();
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use emt_control::signal::abc_to_dq0;
+
+    const PLANT: LcPlant = LcPlant {
+        l: 3e-3,
+        r: 12.0,
+        c: 20e-6,
+    };
+
+    fn section(orders: &[u32]) -> ControllerSection {
+        ControllerSection {
+            harmonics: orders.to_vec(),
+            ..ControllerSection::default()
+        }
+    }
+
+    /// Closed loop of the discretised terms around the discretised LC plant with a balanced
+    /// fundamental and a 5th and 7th harmonic added at the output: returns the largest harmonic
+    /// amplitude (pu) over the last cycle of phase a's output before and after `t_on` s of compensation.
+    fn closed_loop(orders: &[u32], t_on: f64) -> (f64, f64) {
+        let ts = 1e-5;
+        let w0 = 2.0 * PI * 50.0;
+        let d = design("t", &section(orders), &PLANT, 50.0, ts)
+            .unwrap()
+            .unwrap();
+        let mut comp = HarmonicComp::new(&d, ts).unwrap();
+        let gp = Tf::new(&[1.0], &[PLANT.l * PLANT.c, PLANT.r * PLANT.c, 1.0]).unwrap();
+        let mut plant: Vec<TfBlock> = (0..3)
+            .map(|_| TfBlock::new(&gp, ts, Discretisation::Tustin).unwrap())
+            .collect();
+        let n_cycle = (0.02 / ts).round() as usize;
+        let n = ((0.1 + t_on) / ts) as usize;
+        let mut u = [0.0; 3];
+        let mut last = vec![0.0; n];
+        for j in 0..n {
+            let t = j as f64 * ts;
+            let mut y = [0.0; 3];
+            for k in 0..3 {
+                let ph = -(k as f64) * 2.0 * PI / 3.0;
+                let dist = (w0 * t + ph).sin()
+                    + 0.03 * (5.0 * (w0 * t + ph)).sin()
+                    + 0.02 * (7.0 * (w0 * t + ph)).sin();
+                y[k] = plant[k].step(u[k]) + dist;
+            }
+            last[j] = y[0];
+            // the sine-referenced fundamental at angle w0 t is the cosine-referenced frame at w0 t - pi/2
+            let th = w0 * t - PI / 2.0;
+            let [ld, lq, _] = abc_to_dq0(y[0], y[1], y[2], th);
+            let f = comp.fundamental(ld, lq, th);
+            u = if t >= 0.1 {
+                comp.step([f[0] - y[0], f[1] - y[1], f[2] - y[2]])
+            } else {
+                [0.0; 3]
+            };
+        }
+        let amp = |from: usize| {
+            let x = &last[from..from + n_cycle];
+            [5.0, 7.0]
+                .iter()
+                .map(|&h| {
+                    let (mut s, mut c) = (0.0, 0.0);
+                    for (i, v) in x.iter().enumerate() {
+                        let a = h * w0 * (from + i) as f64 * ts;
+                        s += v * a.sin();
+                        c += v * a.cos();
+                    }
+                    2.0 * s.hypot(c) / n_cycle as f64
+                })
+                .fold(0.0, f64::max)
+        };
+        (
+            amp(0.1f64.div_euclid(ts) as usize - n_cycle),
+            amp(n - n_cycle),
+        )
+    }
+
+    #[test]
+    fn resonant_terms_remove_the_harmonics_in_closed_loop() {
+        let (before, after) = closed_loop(&[5, 7, 11, 13], 0.1);
+        assert!((before - 0.03).abs() < 1e-3, "{before}");
+        // the continuous analysis: the 5th (the larger disturbance) is reduced by |1 / (1 + L)| at 5 w0
+        // (about 1 / (1 + k |Gp|) = 0.1 with the default gain); the discretised loop after 0.1 s (about
+        // 7 time constants of the resonators' envelope) must agree within 30 %
+        let w5 = 5.0 * 2.0 * PI * 50.0;
+        let d = design("t", &section(&[5, 7, 11, 13]), &PLANT, 50.0, 1e-5)
+            .unwrap()
+            .unwrap();
+        let l: nalgebra::Complex<f64> = d
+            .terms
+            .iter()
+            .map(|t| t.freq(w5))
+            .sum::<nalgebra::Complex<f64>>()
+            * PLANT.freq(w5)
+            * nalgebra::Complex::from_polar(1.0, -w5 * d.delay);
+        let s5 = (1.0 / (1.0 + l)).norm();
+        assert!(s5 < 0.15, "{s5}");
+        let ratio = after / before;
+        assert!(
+            (ratio / s5 - 1.0).abs() < 0.3,
+            "simulated {ratio}, analysis {s5}"
+        );
+    }
+
+    #[test]
+    fn the_design_is_checked() {
+        let d = design("t", &section(&[5, 7, 11, 13]), &PLANT, 50.0, 1e-5)
+            .unwrap()
+            .unwrap();
+        let gm = d.margins.gain_margin.unwrap();
+        assert!(gm >= MIN_GAIN_MARGIN, "{:?}", d.margins);
+        let mut c = section(&[5, 7, 11, 13]);
+        c.harmonic_gain = 500.0;
+        let e = design("t", &c, &PLANT, 50.0, 1e-5).unwrap_err().to_string();
+        assert!(e.contains("gain margin"), "{e}");
+        assert!(design("t", &section(&[1]), &PLANT, 50.0, 1e-5).is_err());
+        assert!(design("t", &section(&[5, 5]), &PLANT, 50.0, 1e-5).is_err());
+        assert!(design("t", &section(&[]), &PLANT, 50.0, 1e-5)
+            .unwrap()
+            .is_none());
     }
 }

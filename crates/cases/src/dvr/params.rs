@@ -354,7 +354,7 @@ impl Default for ControllerSection {
             magnitude_ki: 100.0,
             virtual_r: 11.0,
             harmonics: Vec::new(),
-            harmonic_gain: 20.0,
+            harmonic_gain: 8.0,
             harmonic_wc: 7.0,
             meas_tau: 1e-3,
             dq_tau: 1e-4,
@@ -370,10 +370,12 @@ fn orders<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<u32>, D::Error> 
     #[derive(Deserialize)]
     #[serde(untagged)]
     enum Orders {
+        One(u32),
         List(Vec<u32>),
         Text(String),
     }
     match Orders::deserialize(d)? {
+        Orders::One(h) => Ok(vec![h]),
         Orders::List(v) => Ok(v),
         Orders::Text(t) => t
             .split(',')

@@ -115,7 +115,10 @@ pub fn run() -> CmdResult {
     // response (no outputs written): the thesis's comparison of the response times
     let sags: Vec<PathBuf> = paths
         .iter()
-        .filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().contains("sag")))
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().contains("sag"))
+        })
         .cloned()
         .collect();
     for kind in ["imc", "pi"] {

@@ -423,12 +423,12 @@ pub fn run(case: &CaseFile, args: &Args) -> CmdResult {
             h.orders,
             m.phase_margin_deg
                 .map_or("none".into(), |p| format!("{p:.1} deg")),
-            m.gain_crossover
-                .map_or("-".into(), |w| format!("{:.0} Hz", w / (2.0 * std::f64::consts::PI))),
-            m.gain_margin.map_or("infinite".into(), |g| format!(
-                "{:.1} dB",
-                20.0 * g.log10()
+            m.gain_crossover.map_or("-".into(), |w| format!(
+                "{:.0} Hz",
+                w / (2.0 * std::f64::consts::PI)
             )),
+            m.gain_margin
+                .map_or("infinite".into(), |g| format!("{:.1} dB", 20.0 * g.log10())),
         );
     }
     if args.stats {

@@ -352,14 +352,13 @@ fn heatmap(dir: &Path, keys: &[String], rows: &[RunRow]) {
     }
     let path = dir.join("sweep_itic_margin.png");
     let fig = emt_plot::HeatmapFigure {
-        title: format!("worst ITIC margin over {} and {}", keys[0], keys[1]),
+        title: "worst ITIC margin".into(),
         x: &xs,
         x_label: keys[0].clone(),
         y: &ys,
         y_label: keys[1].clone(),
         z: &z,
-        z_label: "worst ITIC margin of the load voltage, pu (grey: no excursion the curve limits)"
-            .into(),
+        z_label: "pu, load voltage; grey: no excursion the curve limits".into(),
         threshold: 0.0,
         size: (900, 700),
     };

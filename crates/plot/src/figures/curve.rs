@@ -160,8 +160,9 @@ fn draw_heatmap<DB: DrawingBackend>(
         .disable_mesh()
         .x_desc(fig.x_label.as_str())
         .y_desc(fig.y_label.as_str())
-        .x_labels(nx + 1)
-        .y_labels(ny + 1)
+        // label points every half cell: the formatter names the cells' centres
+        .x_labels(2 * nx + 1)
+        .y_labels(2 * ny + 1)
         .x_label_formatter(&|v| {
             let i = v.floor() as usize;
             if (v - v.floor() - 0.5).abs() < 0.26 && i < xs.len() {
