@@ -405,9 +405,7 @@ impl DvrController {
                     self.ctl[1].reset();
                 }
             }
-            if let Some(h) = &mut self.harm {
-                h.reset();
-            }
+            self.harm.iter_mut().for_each(HarmonicComp::reset);
         }
         if self.active && !self.releasing {
             if pmag > self.release {
@@ -470,13 +468,9 @@ impl DvrController {
             }
         }
 
-        // selective harmonic compensation: the resonant terms on each phase's departure from the load's
-        // fundamental, added to its injection
+        // selective harmonic compensation on each phase's departure from the load's fundamental
         if let (Some(h), Some(f)) = (&mut self.harm, fund) {
-            let u = h.step([f[0] - vl[0], f[1] - vl[1], f[2] - vl[2]]);
-            for k in 0..3 {
-                corr[k] += u[k];
-            }
+            h.correct(f, &vl, &mut corr);
         }
         // PWM references (and the bypass hand-back at the injected voltage's zero crossing when
         // releasing).

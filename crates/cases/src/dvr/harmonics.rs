@@ -270,6 +270,14 @@ impl HarmonicComp {
         u.map(|x| x.clamp(-LIMIT_PU, LIMIT_PU))
     }
 
+    /// [`Self::step`] on the errors `fund - vl` (pu), its output added to `corr` (pu).
+    pub fn correct(&mut self, fund: [f64; 3], vl: &[f64; 3], corr: &mut [f64; 3]) {
+        let u = self.step([fund[0] - vl[0], fund[1] - vl[1], fund[2] - vl[2]]);
+        for k in 0..3 {
+            corr[k] += u[k];
+        }
+    }
+
     /// Clear the resonant terms (at the start of an injection).
     pub fn reset(&mut self) {
         for t in &mut self.terms {
