@@ -1,7 +1,9 @@
 //! The default job (`emt` with no arguments): the thesis reproduction report. Runs the four DVR cases of
 //! `cases/` with the IMC (each case's default) and with the PI controller, prints our figures beside the
 //! thesis's (THD, fundamental, load voltage, response time), and writes every run's outputs under
-//! `out/<case>/` (IMC) and `out/<case>_pi/`, plus `out/report.md` and `out/report.json`.
+//! `out/<case>/` (IMC) and `out/<case>_pi/`, plus `out/report.md` and `out/report.json`. The sags are
+//! also run (shortened, no outputs) with the thesis's control law (no PCC feed-forward) for the
+//! thesis's IMC-against-PI comparison of the response times.
 
 use super::check::{default_cases, load_all};
 use super::run_dvr::{simulate, write_outputs};
