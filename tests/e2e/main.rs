@@ -1,6 +1,7 @@
 //! End-to-end tests: run the `emt` binary over the fixtures in `netlists/`, `cases/` and `tests/`.
 //! One module per subcommand or study; shared helpers in `util`.
 
+mod behavioural;
 mod cases;
 mod cli;
 mod controlled;
@@ -18,6 +19,7 @@ mod sim;
 mod spice;
 mod steady;
 mod sweep;
+mod sweep_netlist;
 mod tank;
 mod thd;
 mod util;
