@@ -441,7 +441,11 @@ impl DvrController {
             }
             Scheme::Delta => {
                 // |V| falls as delta grows on (0, pi): the controller acts on |V| - 1
-                let delta = self.ctl[0].step(lmag - 1.0);
+                let delta = if self.hold_delta(pdf.hypot(pqf)) {
+                    self.last_u
+                } else {
+                    self.ctl[0].step(lmag - 1.0)
+                };
                 self.last_u = delta;
                 let a = self.m * self.capability_pu();
                 for (k, v) in vref.iter_mut().enumerate() {
@@ -524,6 +528,18 @@ impl DvrController {
         }
     }
 
+    /// Whether the delta scheme holds its controller's output at the PCC magnitude `p` (pu): with the
+    /// selective harmonic compensation, where the PCC has collapsed (below [`PHASE_MIN_PU`], an
+    /// interruption). There delta has no authority over the load's magnitude (there is no PCC phasor
+    /// to turn the injection against), so it only turns the load's phase; the compensation's
+    /// fundamental estimate (a half-cycle average) lags that turning, the terms take the lag for a
+    /// disturbance, and with the IMC's gain the two close a loop around the fundamental that the
+    /// design check on the LC filter does not see (measured in case 3: a 25 Hz modulation growing from
+    /// 0.4 s, 39 % THD over the whole run). Without the compensation nothing changes (bit-identical).
+    fn hold_delta(&self, p: f64) -> bool {
+        self.harm.is_some() && p < PHASE_MIN_PU
+    }
+
     /// The delta scheme's injection with the PCC feed-forward, from the PCC phasor `(pd, pq)` (pu, PLL
     /// frame, 0.1 ms filter) and the filtered load magnitude `lmag` (pu): the amplitude (pu) and the
     /// angle in the PLL frame (rad).
@@ -544,7 +560,11 @@ impl DvrController {
         let target = 1.0 + self.mag_x;
         let s = p * self.beta.sin();
         let a = (-p * self.beta.cos() + (target * target - s * s).max(0.0).sqrt()).clamp(0.0, cap);
-        let delta = self.ctl[0].step(lmag - 1.0);
+        let delta = if self.hold_delta(p) {
+            self.last_u
+        } else {
+            self.ctl[0].step(lmag - 1.0)
+        };
         self.last_u = delta;
         // outer magnitude loop, clamped so that the target stays within the capability
         self.mag_x = (self.mag_x + self.mag_ki * self.ts * (1.0 - lmag)).clamp(-0.2, cap - 1.0);

@@ -217,6 +217,9 @@ pub struct HarmonicComp {
     ring: Vec<[f64; 2]>,
     idx: usize,
     sum: [f64; 2],
+    /// Samples since the start of the injection ([`Self::reset`]): the error is faded in over the
+    /// second averaging window after it (see [`Self::step`]).
+    since: usize,
 }
 
 impl HarmonicComp {
@@ -243,6 +246,7 @@ impl HarmonicComp {
             ring: vec![[0.0; 2]; n],
             idx: 0,
             sum: [0.0; 2],
+            since: 0,
         })
     }
 
@@ -260,7 +264,18 @@ impl HarmonicComp {
 
     /// One sample while injecting: the errors (fundamental less load voltage, pu) to the correction
     /// added to each phase's injection (pu).
+    ///
+    /// The errors are faded in: zero over the first averaging window (half a cycle) after the start
+    /// of the injection, while the fundamental estimate still holds the voltage before it and the
+    /// start transient, then weighted linearly from 0 to 1 over the second. Without this the terms take
+    /// the estimate's error at the start as a disturbance to cancel, and undo it as the transient
+    /// leaves the window (measured: a 1.13 pu swell 10 ms after the start, case 3, which set the
+    /// response time to 10.5 ms).
     pub fn step(&mut self, e: [f64; 3]) -> [f64; 3] {
+        let n = self.ring.len();
+        let w = (self.since.saturating_sub(n) as f64 / n as f64).min(1.0);
+        self.since = self.since.saturating_add(1);
+        let e = e.map(|x| w * x);
         let mut u = [0.0; 3];
         for t in &mut self.terms {
             for k in 0..3 {
@@ -278,8 +293,9 @@ impl HarmonicComp {
         }
     }
 
-    /// Clear the resonant terms (at the start of an injection).
+    /// Clear the resonant terms (at the start of an injection) and start the fade-in of the errors.
     pub fn reset(&mut self) {
+        self.since = 0;
         for t in &mut self.terms {
             for b in t.iter_mut() {
                 b.reset();
