@@ -208,6 +208,14 @@ fn validate(name: &str, c: &DvrCase) -> Result<(), Error> {
             return bad(k, v, "must be at least 1e-12 s (MIN_TIME_CONSTANT_S)");
         }
     }
+    let step = c.detector.release_step_pu;
+    if !(step.is_finite() && step >= 0.0) {
+        return bad(
+            "detector.release_step_pu",
+            step,
+            "must be 0 (off) or a positive number",
+        );
+    }
     let ts = c.controller.ts.max(c.sim.dt);
     if c.dvr.carrier_hz * ts > MAX_CARRIER_PERIODS_PER_SAMPLE {
         return bad(

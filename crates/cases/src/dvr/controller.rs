@@ -109,6 +109,16 @@ pub struct DvrController {
     threshold: f64,
     release: f64,
     release_hold: f64,
+    /// `detector.release_step_pu` (0: off), the PCC phase voltages at the last sample (pu) and the
+    /// time the injection started (s).
+    release_step: f64,
+    vp_prev: [f64; 3],
+    /// Released on a recovery step: no new start until the PCC magnitude has been above `release` for
+    /// `release_hold` (the other poles still open one by one, and the magnitude is below the threshold
+    /// until they have); the time it went above.
+    step_released: bool,
+    recovered_since: Option<f64>,
+    started_at: f64,
     above_since: Option<f64>,
     active: bool,
     releasing: bool,
@@ -250,6 +260,11 @@ impl DvrController {
             threshold: case.detector.threshold,
             release: case.detector.release,
             release_hold: case.detector.release_hold,
+            release_step: case.detector.release_step_pu,
+            vp_prev: [0.0; 3],
+            step_released: false,
+            recovered_since: None,
+            started_at: 0.0,
             above_since: None,
             active: false,
             releasing: false,
@@ -376,10 +391,19 @@ impl DvrController {
 
         // Sag detector with release hold; ignores the first cycle (energisation from zero).
         let armed = t > START_UP_S;
-        if !self.active && armed && pmag < self.threshold {
+        if self.step_released {
+            if pmag > self.release {
+                let since = *self.recovered_since.get_or_insert(t);
+                self.step_released = t - since < self.release_hold;
+            } else {
+                self.recovered_since = None;
+            }
+        }
+        if !self.active && armed && !self.step_released && pmag < self.threshold {
             self.active = true;
             self.releasing = false;
             self.above_since = None;
+            self.started_at = t;
             self.events.push((t, true));
             for ph in &mut self.phases {
                 ph.bypass_closed = false;
@@ -407,6 +431,13 @@ impl DvrController {
             }
             self.harm.iter_mut().for_each(HarmonicComp::reset);
         }
+        if self.active && !self.releasing && self.recovery_step(t, &vp) {
+            self.releasing = true;
+            self.step_released = true;
+            self.recovered_since = None;
+            self.events.push((t, false));
+        }
+        self.vp_prev = vp;
         if self.active && !self.releasing {
             if pmag > self.release {
                 let since = *self.above_since.get_or_insert(t);
@@ -526,6 +557,16 @@ impl DvrController {
                 c.reset();
             }
         }
+    }
+
+    /// Release on the measured recovery (`detector.release_step_pu`): whether one PCC phase voltage
+    /// `vp` (pu) stepped by at least the threshold since the last sample, a cycle or more after the
+    /// injection started (so the fault's own inception transient does not count). At 50 Hz a 1 pu
+    /// sinusoid moves 0.003 pu in a 10 us sample: a step of tenths of a pu is a breaker pole opening.
+    fn recovery_step(&self, t: f64, vp: &[f64; 3]) -> bool {
+        self.release_step > 0.0
+            && t - self.started_at >= 2.0 * PI / self.pll.omega()
+            && (0..3).any(|k| (vp[k] - self.vp_prev[k]).abs() >= self.release_step)
     }
 
     /// Whether the delta scheme holds its controller's output at the PCC magnitude `p` (pu): with the

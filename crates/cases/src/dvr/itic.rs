@@ -2,10 +2,20 @@
 //!
 //! The curve is the Information Technology Industry Council's "ITI (CBEMA) Curve" (application note,
 //! ITIC 2000): the voltage (pu of nominal) a piece of equipment tolerates for a given duration. Upper
-//! envelope: 5 pu falling (log-log straight) to 2 pu between 0.1 ms and 1 ms, 1.4 pu to 3 ms, 1.2 pu to
-//! 0.5 s, 1.1 pu beyond. Lower envelope: any voltage (even zero) for up to 20 ms, 0.7 pu to 0.5 s, 0.8
-//! pu to 10 s, 0.9 pu beyond. The 0.9-1.1 pu band is the steady-state range: an *excursion* is a
-//! maximal stretch of samples outside it.
+//! envelope: 5 pu falling to 2 pu between 0.1 ms and 1 ms (a straight line on the curve's own axes,
+//! logarithmic duration and linear percent), 1.4 pu to 3 ms, 1.2 pu to 0.5 s, 1.1 pu beyond. Lower
+//! envelope: any voltage (even zero) for up to 20 ms, 0.7 pu to 0.5 s, 0.8 pu to 10 s, 0.9 pu beyond.
+//!
+//! Checked against two published reproductions of the 2000 curve (Kusko and Thompson, *Power Quality
+//! in Electrical Systems*, Fig. 8.2; Fluke, *Power Quality Troubleshooting* application note, the
+//! voltage-tolerance envelope figure): their levels (500, 200, 140, 120, 110 % above; 90, 80, 70, 0 %
+//! below) and durations (1 ms, 3 ms, 20 ms, 0.5 s, 10 s) are the ones here. Both are figures, and the
+//! text available of them does not give the duration at which the 500 % line starts to fall: 0.1 ms
+//! is kept, not confirmed. The sloped piece is straight on the figure's semi-logarithmic axes (it was
+//! interpolated log-log here before, 0.34 pu lower at mid-slope).
+//!
+//! The 0.9-1.1 pu band is the steady-state range: an *excursion* is a maximal stretch of samples
+//! outside it.
 //!
 //! An excursion's magnitude varies over its duration, so it is checked at every level: for a swell,
 //! the longest time the magnitude stays at or above a level V must be shorter than the duration the
@@ -19,7 +29,7 @@
 use serde::Serialize;
 use std::collections::VecDeque;
 
-/// Upper envelope breakpoints (duration s, pu): log-log straight from the first to the second, then
+/// Upper envelope breakpoints (duration s, pu): linear in log(duration) from the first to the second, then
 /// steps (each value holds up to and including its duration; beyond the last, 1.1 pu).
 pub const UPPER: [(f64, f64); 5] = [
     (1e-4, 5.0),
@@ -42,7 +52,7 @@ pub fn upper_limit(d: f64) -> f64 {
     if d <= d0 {
         v0
     } else if d <= d1 {
-        v0 * (v1 / v0).powf((d / d0).log10() / (d1 / d0).log10())
+        v0 + (v1 - v0) * (d / d0).log10() / (d1 / d0).log10()
     } else {
         UPPER[2..]
             .iter()
@@ -256,7 +266,8 @@ mod tests {
     fn envelopes_at_their_published_points() {
         assert_eq!(upper_limit(5e-5), 5.0);
         assert!((upper_limit(1e-3) - 2.0).abs() < 1e-12);
-        assert!((upper_limit(3.1623e-4) - 5.0 * 0.4f64.sqrt()).abs() < 1e-4);
+        // half a decade down the sloped piece: half way from 5 to 2 pu (straight on the figure's axes)
+        assert!((upper_limit(10f64.powf(-3.5)) - 3.5).abs() < 1e-12);
         assert_eq!(upper_limit(2e-3), 1.4);
         assert_eq!(upper_limit(0.1), 1.2);
         assert_eq!(upper_limit(0.6), 1.1);

@@ -402,6 +402,11 @@ pub struct DetectorSection {
     pub release: f64,
     /// See `release`, s.
     pub release_hold: f64,
+    /// Release on the measured recovery: while injecting (and at least one cycle after the start), a
+    /// step of at least this much (pu of the nominal phase peak) in one PCC phase voltage between two
+    /// control samples (a breaker pole opening) releases the DVR at once, before the magnitude has
+    /// been above `release` for `release_hold`. 0 (default) is off.
+    pub release_step_pu: f64,
     /// Time constant of the PCC magnitude filter, s.
     pub tau: f64,
 }
@@ -412,6 +417,7 @@ impl Default for DetectorSection {
             threshold: 0.9,
             release: 0.95,
             release_hold: 2e-3,
+            release_step_pu: 0.0,
             tau: 0.3e-3,
         }
     }
