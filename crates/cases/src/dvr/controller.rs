@@ -391,14 +391,7 @@ impl DvrController {
 
         // Sag detector with release hold; ignores the first cycle (energisation from zero).
         let armed = t > START_UP_S;
-        if self.step_released {
-            if pmag > self.release {
-                let since = *self.recovered_since.get_or_insert(t);
-                self.step_released = t - since < self.release_hold;
-            } else {
-                self.recovered_since = None;
-            }
-        }
+        self.lockout(t, pmag);
         if !self.active && armed && !self.step_released && pmag < self.threshold {
             self.active = true;
             self.releasing = false;
@@ -409,46 +402,9 @@ impl DvrController {
                 ph.bypass_closed = false;
                 io.set_gate(ph.bypass, false, None);
             }
-            match self.scheme {
-                Scheme::Delta if self.feedforward => {
-                    // the feed-forward gives 1 pu from the first sample: no preload
-                    self.ctl[0].reset();
-                    self.mag_x = 0.0;
-                }
-                Scheme::Delta => {
-                    // bumpless start: the angle that gives 1 pu with the measured PCC phasor
-                    let p = pd.hypot(pq).max(1e-6);
-                    let phi = pq.atan2(pd);
-                    let vi = self.m * self.capability_pu();
-                    let arg = ((1.0 - p * p - vi * vi) / (2.0 * p * vi)).clamp(-1.0, 1.0);
-                    let d0 = (phi + arg.acos()).clamp(0.0, PI);
-                    self.ctl[0].preload(d0, lmag - 1.0);
-                }
-                Scheme::Reference => {
-                    self.ctl[0].reset();
-                    self.ctl[1].reset();
-                }
-            }
-            self.harm.iter_mut().for_each(HarmonicComp::reset);
+            self.start_controllers(pd, pq, lmag);
         }
-        if self.active && !self.releasing && self.recovery_step(t, &vp) {
-            self.releasing = true;
-            self.step_released = true;
-            self.recovered_since = None;
-            self.events.push((t, false));
-        }
-        self.vp_prev = vp;
-        if self.active && !self.releasing {
-            if pmag > self.release {
-                let since = *self.above_since.get_or_insert(t);
-                if t - since >= self.release_hold {
-                    self.releasing = true;
-                    self.events.push((t, false));
-                }
-            } else {
-                self.above_since = None;
-            }
-        }
+        self.release_checks(t, pmag, &vp);
         if !self.active {
             return;
         }
@@ -555,6 +511,67 @@ impl DvrController {
             self.releasing = false;
             for c in &mut self.ctl {
                 c.reset();
+            }
+        }
+    }
+
+    /// At a start: the controllers' states (`pd`, `pq`: the PCC phasor, `lmag` the load magnitude, pu).
+    fn start_controllers(&mut self, pd: f64, pq: f64, lmag: f64) {
+        match self.scheme {
+            Scheme::Delta if self.feedforward => {
+                // the feed-forward gives 1 pu from the first sample: no preload
+                self.ctl[0].reset();
+                self.mag_x = 0.0;
+            }
+            Scheme::Delta => {
+                // bumpless start: the angle that gives 1 pu with the measured PCC phasor
+                let p = pd.hypot(pq).max(1e-6);
+                let phi = pq.atan2(pd);
+                let vi = self.m * self.capability_pu();
+                let arg = ((1.0 - p * p - vi * vi) / (2.0 * p * vi)).clamp(-1.0, 1.0);
+                let d0 = (phi + arg.acos()).clamp(0.0, PI);
+                self.ctl[0].preload(d0, lmag - 1.0);
+            }
+            Scheme::Reference => {
+                self.ctl[0].reset();
+                self.ctl[1].reset();
+            }
+        }
+        self.harm.iter_mut().for_each(HarmonicComp::reset);
+    }
+
+    /// The release conditions while injecting: a recovery step (`detector.release_step_pu`), or the
+    /// PCC magnitude `pmag` (pu) above `release` for `release_hold`; `vp` the PCC phase voltages (pu).
+    fn release_checks(&mut self, t: f64, pmag: f64, vp: &[f64; 3]) {
+        if self.active && !self.releasing && self.recovery_step(t, vp) {
+            self.releasing = true;
+            self.step_released = true;
+            self.recovered_since = None;
+            self.events.push((t, false));
+        }
+        self.vp_prev = *vp;
+        if self.active && !self.releasing {
+            if pmag > self.release {
+                let since = *self.above_since.get_or_insert(t);
+                if t - since >= self.release_hold {
+                    self.releasing = true;
+                    self.events.push((t, false));
+                }
+            } else {
+                self.above_since = None;
+            }
+        }
+    }
+
+    /// After a release on a recovery step: no new start until the PCC magnitude `pmag` (pu) has been
+    /// above `release` for `release_hold`.
+    fn lockout(&mut self, t: f64, pmag: f64) {
+        if self.step_released {
+            if pmag > self.release {
+                let since = *self.recovered_since.get_or_insert(t);
+                self.step_released = t - since < self.release_hold;
+            } else {
+                self.recovered_since = None;
             }
         }
     }
