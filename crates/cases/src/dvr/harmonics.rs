@@ -410,6 +410,29 @@ mod tests {
     }
 
     #[test]
+    fn the_error_is_faded_in_after_a_start() {
+        let d = design("t", &section(&[5, 7]), &PLANT, 50.0, 1e-5)
+            .unwrap()
+            .unwrap();
+        let mut comp = HarmonicComp::new(&d, 1e-5).unwrap();
+        let n = comp.ring.len();
+        assert_eq!(n, 1000); // half a cycle at 50 Hz in 10 us samples
+        let e = [0.1, -0.05, -0.05];
+        for _ in 0..2 {
+            // the first window (and the first sample of the second, weight 0): no output at all
+            for _ in 0..=n {
+                assert_eq!(comp.step(e), [0.0; 3]);
+            }
+            let mut last = [0.0; 3];
+            for _ in 0..n {
+                last = comp.step(e);
+            }
+            assert!(last[0].abs() > 1e-6, "{last:?}");
+            comp.reset();
+        }
+    }
+
+    #[test]
     fn the_design_is_checked() {
         let d = design("t", &section(&[5, 7, 11, 13]), &PLANT, 50.0, 1e-5)
             .unwrap()
