@@ -8,6 +8,7 @@
 //! step (the core places it by switching interpolation).
 
 use super::design::{imc, tune_pi, LcPlant};
+use super::harmonics::{HarmonicComp, HarmonicDesign};
 use super::network::DvrNetwork;
 use super::params::{ControllerKind, DvrCase, Scheme};
 use emt_control::blocks::{LowPass, TfBlock};
@@ -104,9 +105,21 @@ pub struct DvrController {
     pwm: Vec<CarrierPwm>,
     /// Edge buffer of one phase's step (capacity kept: no allocation per step).
     edges: Vec<Edge>,
+    /// Selective harmonic compensation (`controller.harmonics`), when set.
+    harm: Option<HarmonicComp>,
     threshold: f64,
     release: f64,
     release_hold: f64,
+    /// `detector.release_step_pu` (0: off), the PCC phase voltages at the last sample (pu) and the
+    /// time the injection started (s).
+    release_step: f64,
+    vp_prev: [f64; 3],
+    /// Released on a recovery step: no new start until the PCC magnitude has been above `release` for
+    /// `release_hold` (the other poles still open one by one, and the magnitude is below the threshold
+    /// until they have); the time it went above.
+    step_released: bool,
+    recovered_since: Option<f64>,
+    started_at: f64,
     above_since: Option<f64>,
     active: bool,
     releasing: bool,
@@ -244,9 +257,15 @@ impl DvrController {
             ctl: [mk.clone(), mk],
             pwm,
             edges: Vec::with_capacity(64),
+            harm: None,
             threshold: case.detector.threshold,
             release: case.detector.release,
             release_hold: case.detector.release_hold,
+            release_step: case.detector.release_step_pu,
+            vp_prev: [0.0; 3],
+            step_released: false,
+            recovered_since: None,
+            started_at: 0.0,
             above_since: None,
             active: false,
             releasing: false,
@@ -254,6 +273,17 @@ impl DvrController {
             gains,
             last_u: 0.0,
         })
+    }
+
+    /// Add the selective harmonic compensation of a checked design (see [`super::harmonics`]).
+    pub fn with_harmonics(mut self, d: &HarmonicDesign) -> Result<Self, ControlError> {
+        self.harm = Some(HarmonicComp::new(d, self.ts)?);
+        Ok(self)
+    }
+
+    /// The control sample period, s (a whole number of network steps).
+    pub fn sample_period(&self) -> f64 {
+        self.ts
     }
 
     /// Whether the DVR is injecting.
@@ -357,50 +387,25 @@ impl DvrController {
         let pqf = self.pcc_q.step(pq);
         let ldf = self.load_d.step(ld);
         let lqf = self.load_q.step(lq);
+        // the load's fundamental per phase (pu), for the harmonic compensation's error
+        let fund = self.harm.as_mut().map(|h| h.fundamental(ld, lq, th));
 
         // Sag detector with release hold; ignores the first cycle (energisation from zero).
         let armed = t > START_UP_S;
-        if !self.active && armed && pmag < self.threshold {
+        self.lockout(t, pmag);
+        if !self.active && armed && !self.step_released && pmag < self.threshold {
             self.active = true;
             self.releasing = false;
             self.above_since = None;
+            self.started_at = t;
             self.events.push((t, true));
             for ph in &mut self.phases {
                 ph.bypass_closed = false;
                 io.set_gate(ph.bypass, false, None);
             }
-            match self.scheme {
-                Scheme::Delta if self.feedforward => {
-                    // the feed-forward gives 1 pu from the first sample: no preload
-                    self.ctl[0].reset();
-                    self.mag_x = 0.0;
-                }
-                Scheme::Delta => {
-                    // bumpless start: the angle that gives 1 pu with the measured PCC phasor
-                    let p = pd.hypot(pq).max(1e-6);
-                    let phi = pq.atan2(pd);
-                    let vi = self.m * self.capability_pu();
-                    let arg = ((1.0 - p * p - vi * vi) / (2.0 * p * vi)).clamp(-1.0, 1.0);
-                    let d0 = (phi + arg.acos()).clamp(0.0, PI);
-                    self.ctl[0].preload(d0, lmag - 1.0);
-                }
-                Scheme::Reference => {
-                    self.ctl[0].reset();
-                    self.ctl[1].reset();
-                }
-            }
+            self.start_controllers(pd, pq, lmag);
         }
-        if self.active && !self.releasing {
-            if pmag > self.release {
-                let since = *self.above_since.get_or_insert(t);
-                if t - since >= self.release_hold {
-                    self.releasing = true;
-                    self.events.push((t, false));
-                }
-            } else {
-                self.above_since = None;
-            }
-        }
+        self.release_checks(t, pmag, &vp);
         if !self.active {
             return;
         }
@@ -424,7 +429,11 @@ impl DvrController {
             }
             Scheme::Delta => {
                 // |V| falls as delta grows on (0, pi): the controller acts on |V| - 1
-                let delta = self.ctl[0].step(lmag - 1.0);
+                let delta = if self.hold_delta(pdf.hypot(pqf)) {
+                    self.last_u
+                } else {
+                    self.ctl[0].step(lmag - 1.0)
+                };
                 self.last_u = delta;
                 let a = self.m * self.capability_pu();
                 for (k, v) in vref.iter_mut().enumerate() {
@@ -451,6 +460,10 @@ impl DvrController {
             }
         }
 
+        // selective harmonic compensation on each phase's departure from the load's fundamental
+        if let (Some(h), Some(f)) = (&mut self.harm, fund) {
+            h.correct(f, &vl, &mut corr);
+        }
         // PWM references (and the bypass hand-back at the injected voltage's zero crossing when
         // releasing).
         if self.releasing {
@@ -503,6 +516,89 @@ impl DvrController {
         }
     }
 
+    /// At a start: the controllers' states (`pd`, `pq`: the PCC phasor, `lmag` the load magnitude, pu).
+    fn start_controllers(&mut self, pd: f64, pq: f64, lmag: f64) {
+        match self.scheme {
+            Scheme::Delta if self.feedforward => {
+                // the feed-forward gives 1 pu from the first sample: no preload
+                self.ctl[0].reset();
+                self.mag_x = 0.0;
+            }
+            Scheme::Delta => {
+                // bumpless start: the angle that gives 1 pu with the measured PCC phasor
+                let p = pd.hypot(pq).max(1e-6);
+                let phi = pq.atan2(pd);
+                let vi = self.m * self.capability_pu();
+                let arg = ((1.0 - p * p - vi * vi) / (2.0 * p * vi)).clamp(-1.0, 1.0);
+                let d0 = (phi + arg.acos()).clamp(0.0, PI);
+                self.ctl[0].preload(d0, lmag - 1.0);
+            }
+            Scheme::Reference => {
+                self.ctl[0].reset();
+                self.ctl[1].reset();
+            }
+        }
+        self.harm.iter_mut().for_each(HarmonicComp::reset);
+    }
+
+    /// The release conditions while injecting: a recovery step (`detector.release_step_pu`), or the
+    /// PCC magnitude `pmag` (pu) above `release` for `release_hold`; `vp` the PCC phase voltages (pu).
+    fn release_checks(&mut self, t: f64, pmag: f64, vp: &[f64; 3]) {
+        if self.active && !self.releasing && self.recovery_step(t, vp) {
+            self.releasing = true;
+            self.step_released = true;
+            self.recovered_since = None;
+            self.events.push((t, false));
+        }
+        self.vp_prev = *vp;
+        if self.active && !self.releasing {
+            if pmag > self.release {
+                let since = *self.above_since.get_or_insert(t);
+                if t - since >= self.release_hold {
+                    self.releasing = true;
+                    self.events.push((t, false));
+                }
+            } else {
+                self.above_since = None;
+            }
+        }
+    }
+
+    /// After a release on a recovery step: no new start until the PCC magnitude `pmag` (pu) has been
+    /// above `release` for `release_hold`.
+    fn lockout(&mut self, t: f64, pmag: f64) {
+        if self.step_released {
+            if pmag > self.release {
+                let since = *self.recovered_since.get_or_insert(t);
+                self.step_released = t - since < self.release_hold;
+            } else {
+                self.recovered_since = None;
+            }
+        }
+    }
+
+    /// Release on the measured recovery (`detector.release_step_pu`): whether one PCC phase voltage
+    /// `vp` (pu) stepped by at least the threshold since the last sample, a cycle or more after the
+    /// injection started (so the fault's own inception transient does not count). At 50 Hz a 1 pu
+    /// sinusoid moves 0.003 pu in a 10 us sample: a step of tenths of a pu is a breaker pole opening.
+    fn recovery_step(&self, t: f64, vp: &[f64; 3]) -> bool {
+        self.release_step > 0.0
+            && t - self.started_at >= 2.0 * PI / self.pll.omega()
+            && (0..3).any(|k| (vp[k] - self.vp_prev[k]).abs() >= self.release_step)
+    }
+
+    /// Whether the delta scheme holds its controller's output at the PCC magnitude `p` (pu): with the
+    /// selective harmonic compensation, where the PCC has collapsed (below [`PHASE_MIN_PU`], an
+    /// interruption). There delta has no authority over the load's magnitude (there is no PCC phasor
+    /// to turn the injection against), so it only turns the load's phase; the compensation's
+    /// fundamental estimate (a half-cycle average) lags that turning, the terms take the lag for a
+    /// disturbance, and with the IMC's gain the two close a loop around the fundamental that the
+    /// design check on the LC filter does not see (measured in case 3: a 25 Hz modulation growing from
+    /// 0.4 s, 39 % THD over the whole run). Without the compensation nothing changes (bit-identical).
+    fn hold_delta(&self, p: f64) -> bool {
+        self.harm.is_some() && p < PHASE_MIN_PU
+    }
+
     /// The delta scheme's injection with the PCC feed-forward, from the PCC phasor `(pd, pq)` (pu, PLL
     /// frame, 0.1 ms filter) and the filtered load magnitude `lmag` (pu): the amplitude (pu) and the
     /// angle in the PLL frame (rad).
@@ -523,7 +619,11 @@ impl DvrController {
         let target = 1.0 + self.mag_x;
         let s = p * self.beta.sin();
         let a = (-p * self.beta.cos() + (target * target - s * s).max(0.0).sqrt()).clamp(0.0, cap);
-        let delta = self.ctl[0].step(lmag - 1.0);
+        let delta = if self.hold_delta(p) {
+            self.last_u
+        } else {
+            self.ctl[0].step(lmag - 1.0)
+        };
         self.last_u = delta;
         // outer magnitude loop, clamped so that the target stays within the capability
         self.mag_x = (self.mag_x + self.mag_ki * self.ts * (1.0 - lmag)).clamp(-0.2, cap - 1.0);

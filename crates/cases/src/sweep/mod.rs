@@ -281,12 +281,13 @@ pub fn with_point(
 }
 
 /// The value columns of a DVR sweep table, after the parameter columns, in this order.
-pub const METRIC_COLUMNS: [&str; 6] = [
+pub const METRIC_COLUMNS: [&str; 7] = [
     "thd_percent",
     "fundamental_pu",
     "load_voltage_pu",
     "pcc_voltage_pu",
     "response_time_ms",
+    "itic_margin_pu",
     "passed",
 ];
 
@@ -303,6 +304,10 @@ pub struct RunMetrics {
     pub pcc_voltage_pu: f64,
     /// Response time, ms (`None` when the voltage never recovers).
     pub response_time_ms: Option<f64>,
+    /// The worst ITI (CBEMA) margin of the load voltage's excursions after the start-up, pu (negative:
+    /// outside the curve); `None` when no excursion is one the curve limits (none, or only sags
+    /// shorter than 20 ms).
+    pub itic_margin_pu: Option<f64>,
     /// Whether every acceptance criterion passed.
     pub passed: bool,
 }
@@ -316,6 +321,7 @@ impl RunMetrics {
             Cell::Num(self.load_voltage_pu),
             Cell::Num(self.pcc_voltage_pu),
             self.response_time_ms.map_or(Cell::Empty, Cell::Num),
+            self.itic_margin_pu.map_or(Cell::Empty, Cell::Num),
             Cell::Bool(self.passed),
         ]
     }
@@ -352,6 +358,9 @@ pub fn run_case(
         load_voltage_pu: s.load_voltage_pu,
         pcc_voltage_pu: s.pcc_voltage_pu,
         response_time_ms: s.response_time_ms,
+        itic_margin_pu: crate::dvr::itic::worst(&s.itic_events)
+            .map(|e| e.margin_pu)
+            .filter(|m| m.is_finite()),
         passed: s.passed,
     })
 }
@@ -415,6 +424,7 @@ mod table_tests {
                     load_voltage_pu: 0.99,
                     pcc_voltage_pu: 0.51,
                     response_time_ms: Some(2.5),
+                    itic_margin_pu: Some(-0.125),
                     passed: true,
                 }
                 .cells(),
@@ -435,8 +445,8 @@ mod table_tests {
     #[test]
     fn csv_round_trip_is_exact() {
         let text = to_csv(&cols(), &rows());
-        assert!(text.starts_with("fault.resistance,controller.kind,thd_percent,fundamental_pu,load_voltage_pu,pcc_voltage_pu,response_time_ms,passed,status,error,wall_time_s\n"), "{text}");
-        assert!(text.contains("\n0.001,pi,,,,,,false,error,"), "{text}");
+        assert!(text.starts_with("fault.resistance,controller.kind,thd_percent,fundamental_pu,load_voltage_pu,pcc_voltage_pu,response_time_ms,itic_margin_pu,passed,status,error,wall_time_s\n"), "{text}");
+        assert!(text.contains("\n0.001,pi,,,,,,,false,error,"), "{text}");
         let (c, back) = from_csv("sweep.csv", 2, &text).unwrap();
         assert_eq!((c, &back), (cols(), &rows()));
         assert_eq!(to_csv(&cols(), &back), text);

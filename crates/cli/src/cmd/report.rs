@@ -1,7 +1,9 @@
 //! The default job (`emt` with no arguments): the thesis reproduction report. Runs the four DVR cases of
 //! `cases/` with the IMC (each case's default) and with the PI controller, prints our figures beside the
 //! thesis's (THD, fundamental, load voltage, response time), and writes every run's outputs under
-//! `out/<case>/` (IMC) and `out/<case>_pi/`, plus `out/report.md` and `out/report.json`.
+//! `out/<case>/` (IMC) and `out/<case>_pi/`, plus `out/report.md` and `out/report.json`. The sags are
+//! also run (shortened, no outputs) with the thesis's control law (no PCC feed-forward) for the
+//! thesis's IMC-against-PI comparison of the response times.
 
 use super::check::{default_cases, load_all};
 use super::run_dvr::{simulate, write_outputs};
@@ -38,6 +40,57 @@ fn margins(s: &emt_cases::dvr::Summary) -> String {
     format!("comparison: {}", parts.join(", "))
 }
 
+/// The overrides of the thesis-law runs: the feed-forward off (the thesis's fixed-amplitude delta
+/// scheme) and the run shortened to the sag's response (a 2-cycle THD window from 0.34 s).
+const THESIS_LAW: [&str; 3] = [
+    "controller.feedforward=false",
+    "sim.t_stop=0.4",
+    "thd.cycles=2",
+];
+
+/// The sags' response times with the default control law and with the thesis's (no feed-forward),
+/// IMC beside PI.
+fn thesis_law_table(md: &mut String, outs: &[DvrOutcome], law: &[DvrOutcome]) {
+    if law.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "\nResponse times of the sags, ms: the default delta scheme feeds the PCC phasor forward, so both \
+         controllers respond alike; the thesis's finding (the IMC faster than the PI) is a property of its \
+         control law, the fixed-amplitude delta scheme (`--set controller.feedforward=false`; runs shortened \
+         to 0.4 s: {}).\n",
+        THESIS_LAW.join(" ")
+    );
+    let _ = writeln!(
+        md,
+        "| case | IMC default | PI default | IMC thesis's law | PI thesis's law | thesis (IMC) |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    let find = |set: &[DvrOutcome], case: &str, ctl: &str| {
+        set.iter()
+            .find(|o| o.summary.case == case && o.summary.controller == ctl)
+            .map(|o| opt(o.summary.response_time_ms, 2))
+            .unwrap_or_else(|| "-".into())
+    };
+    for o in law.iter().filter(|o| o.summary.controller == "imc") {
+        let case = o.summary.case.as_str();
+        let _ = writeln!(
+            md,
+            "| {case} | {} | {} | {} | {} | {} |",
+            find(outs, case, "imc"),
+            find(outs, case, "pi"),
+            find(law, case, "imc"),
+            find(law, case, "pi"),
+            o.case
+                .thesis
+                .as_ref()
+                .and_then(|t| t.response_time_ms)
+                .map_or("-".into(), |r| format!("< {r}")),
+        );
+    }
+}
+
 fn opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("-".to_string(), |x| format!("{x:.digits$}"))
 }
@@ -57,18 +110,38 @@ pub fn run() -> CmdResult {
     let mut jobs = Vec::new();
     for kind in ["imc", "pi"] {
         for c in load_all(&paths, &[format!("controller.kind={kind}")])? {
-            jobs.push((kind, c));
+            jobs.push((kind, false, c));
+        }
+    }
+    // the thesis's control law (no feed-forward) on the sags, IMC and PI, shortened to the sag's
+    // response (no outputs written): the thesis's comparison of the response times
+    let sags: Vec<PathBuf> = paths
+        .iter()
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().contains("sag"))
+        })
+        .cloned()
+        .collect();
+    for kind in ["imc", "pi"] {
+        let mut sets = vec![format!("controller.kind={kind}")];
+        sets.extend(THESIS_LAW.iter().map(|s| s.to_string()));
+        for c in load_all(&sags, &sets)? {
+            jobs.push((kind, true, c));
         }
     }
     println!(
-        "emt reproduction report: {} DVR cases x IMC and PI ({} runs, two at a time)",
+        "emt reproduction report: {} DVR cases x IMC and PI, and the sags with the thesis's control law ({} runs, two at a time)",
         paths.len(),
         jobs.len()
     );
     let results: Vec<Result<DvrOutcome, Exit>> = jobs
         .par_iter()
-        .map(|(kind, c)| {
+        .map(|(kind, thesis_law, c)| {
             let out = simulate(c, false, crate::exit::DEFAULT_MAX_STEPS)?;
+            if *thesis_law {
+                return Ok(out);
+            }
             let dir = if *kind == "imc" {
                 c.name.clone()
             } else {
@@ -79,8 +152,13 @@ pub fn run() -> CmdResult {
         })
         .collect();
     let mut outs = Vec::new();
-    for r in results {
-        outs.push(r?);
+    let mut law = Vec::new();
+    for (r, job) in results.into_iter().zip(&jobs) {
+        if job.1 {
+            law.push(r?);
+        } else {
+            outs.push(r?);
+        }
     }
     let mut md = String::new();
     let _ = writeln!(md, "# Thesis reproduction report (generated by `emt`)\n");
@@ -145,6 +223,7 @@ pub fn run() -> CmdResult {
             s.wall_time_s / o.case.sim.t_stop
         );
     }
+    thesis_law_table(&mut md, &outs, &law);
     let _ = writeln!(
         md,
         "\nWall times were measured with two runs in parallel on a shared machine; `emt run` alone gives the single-run figure."

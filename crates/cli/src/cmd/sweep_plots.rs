@@ -1,7 +1,8 @@
 //! The figures of `emt sweep`: for a grid sweep each value against each numeric swept parameter
 //! (`sweep_<value>_<param>.png`; a DVR sweep draws THD and the voltages), for a random sweep the
 //! distribution of each measurement (`dist_<value>.png`, per grid point `dist_<value>_<k>.png`:
-//! histogram and cumulative distribution with the 2 % and 98 % quantiles).
+//! histogram and cumulative distribution with the 2 % and 98 % quantiles); a DVR sweep of two
+//! numeric parameters also draws the worst ITIC margin as a heat map (`sweep_itic_margin.png`).
 
 use emt_cases::sweep::{self, Cell, Columns, Layout, Row};
 use std::path::Path;
@@ -23,7 +24,12 @@ fn warn(path: &Path, e: emt_plot::Error) {
 pub(crate) fn plots(dir: &Path, cols: &Columns, layout: &Layout, rows: &[Row]) {
     match &layout.sampling {
         Some((_, grid)) => distributions(dir, cols, grid, rows),
-        None if cols.values == sweep::METRIC_COLUMNS => dvr(dir, cols, rows),
+        None if cols.values == sweep::METRIC_COLUMNS => {
+            dvr(dir, cols, rows);
+            if cols.params.len() == 2 {
+                heatmap(dir, cols, rows);
+            }
+        }
         None => against_params(dir, cols, rows),
     }
 }
@@ -96,6 +102,61 @@ fn dvr(dir: &Path, cols: &Columns, rows: &[Row]) {
                 warn(&path, e);
             }
         }
+    }
+}
+
+/// With exactly two numeric swept parameters: the worst ITIC margin per grid point as a heat map
+/// (`sweep_itic_margin.png`; x the first parameter, y the second; grey: no excursion the curve limits,
+/// or a failed run).
+fn heatmap(dir: &Path, cols: &Columns, rows: &[Row]) {
+    let Some(col) = cols.values.iter().position(|c| c == "itic_margin_pu") else {
+        return;
+    };
+    let mut xs: Vec<f64> = Vec::new();
+    let mut ys: Vec<f64> = Vec::new();
+    let mut cells = Vec::new();
+    for r in rows {
+        let (Ok(x), Ok(y)) = (r.params[0].parse::<f64>(), r.params[1].parse::<f64>()) else {
+            return;
+        };
+        for (v, list) in [(x, &mut xs), (y, &mut ys)] {
+            if !list.contains(&v) {
+                list.push(v);
+            }
+        }
+        let z = match (r.ok, r.values.get(col)) {
+            (true, Some(Cell::Num(m))) => *m,
+            _ => f64::NAN,
+        };
+        cells.push((x, y, z));
+    }
+    if xs.is_empty() {
+        return;
+    }
+    let mut z = vec![vec![f64::NAN; xs.len()]; ys.len()];
+    for (x, y, v) in cells {
+        let (Some(i), Some(j)) = (
+            ys.iter().position(|&a| a == y),
+            xs.iter().position(|&a| a == x),
+        ) else {
+            continue;
+        };
+        z[i][j] = v;
+    }
+    let path = dir.join("sweep_itic_margin.png");
+    let fig = emt_plot::HeatmapFigure {
+        title: "worst ITIC margin".into(),
+        x: &xs,
+        x_label: cols.params[0].clone(),
+        y: &ys,
+        y_label: cols.params[1].clone(),
+        z: &z,
+        z_label: "pu, load voltage; grey: no excursion the curve limits".into(),
+        threshold: 0.0,
+        size: (900, 700),
+    };
+    if let Err(e) = emt_plot::heatmap(&path, &fig) {
+        warn(&path, e);
     }
 }
 
