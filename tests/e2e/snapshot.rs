@@ -182,41 +182,58 @@ fn case1(out: &Path, more: &[String]) -> (i32, String) {
 
 #[test]
 fn a_dvr_case_saved_in_mid_sag_ends_with_the_same_summary() {
-    let d = scratch("snapshot_case1");
-    let state = d.join("mid.json");
-    let st = state.display().to_string();
-    let (code, err) = case1(&d.join("full"), &[]);
-    assert_eq!(code, 0, "{err}");
-    // the sag is 0.1 .. 0.3 s in the short case; save in its middle
-    let save = [format!("sim.save_state={st}"), "sim.save_at=0.2".into()];
-    let (code, err) = case1(&d.join("saved"), &save);
-    assert_eq!(code, 0, "{err}");
-    let (code, err) = case1(&d.join("resumed"), &[format!("sim.load_state={st}")]);
-    assert_eq!(code, 0, "{err}");
-    let (full, saved, resumed) = (
-        summary(&d.join("full")),
-        summary(&d.join("saved")),
-        summary(&d.join("resumed")),
-    );
-    for (k, v) in full.as_object().unwrap() {
-        if k == "wall_time_s" || k == "steps" {
-            continue;
+    // the default controller, and one with every optional state (harmonic compensation, the
+    // release on a PCC step)
+    let extra: [&[&str]; 2] = [
+        &[],
+        &[
+            "controller.harmonics=5,7,11,13",
+            "detector.release_step_pu=0.3",
+        ],
+    ];
+    for (n, more) in extra.iter().enumerate() {
+        let more: Vec<String> = more.iter().map(|s| s.to_string()).collect();
+        let d = scratch(&format!("snapshot_case1_{n}"));
+        let state = d.join("mid.json");
+        let st = state.display().to_string();
+        let (code, err) = case1(&d.join("full"), &more);
+        assert_eq!(code, 0, "{err}");
+        // the sag is 0.1 .. 0.3 s in the short case; save in its middle
+        let mut save = more.clone();
+        save.extend([format!("sim.save_state={st}"), "sim.save_at=0.2".into()]);
+        let (code, err) = case1(&d.join("saved"), &save);
+        assert_eq!(code, 0, "{err}");
+        let mut load = more.clone();
+        load.push(format!("sim.load_state={st}"));
+        let (code, err) = case1(&d.join("resumed"), &load);
+        assert_eq!(code, 0, "{err}");
+        let (full, saved, resumed) = (
+            summary(&d.join("full")),
+            summary(&d.join("saved")),
+            summary(&d.join("resumed")),
+        );
+        for (k, v) in full.as_object().unwrap() {
+            if k == "wall_time_s" || k == "steps" {
+                continue;
+            }
+            assert_eq!(&saved[k], v, "{more:?}: saving changed `{k}`");
+            assert_eq!(&resumed[k], v, "{more:?}: the resumed run's `{k}` differs");
         }
-        assert_eq!(&saved[k], v, "saving changed `{k}`");
-        assert_eq!(&resumed[k], v, "the resumed run's `{k}` differs");
+        // the resumed run took only the steps after the snapshot
+        assert_eq!(resumed["steps"].as_u64().unwrap(), 30_000);
+        if n == 0 {
+            // the same controller only: another kind would continue from a state it did not make
+            let (code, err) = case1(
+                &d.join("pi"),
+                &[format!("sim.load_state={st}"), "controller.kind=pi".into()],
+            );
+            assert_eq!(code, 2, "{err}");
+            assert!(
+                err.contains("controller settings differ") && err.contains("controller.kind"),
+                "{err}"
+            );
+        }
     }
-    // the resumed run took only the steps after the snapshot
-    assert_eq!(resumed["steps"].as_u64().unwrap(), 30_000);
-    // the same controller only: another kind would continue from a state it did not make
-    let (code, err) = case1(
-        &d.join("pi"),
-        &[format!("sim.load_state={st}"), "controller.kind=pi".into()],
-    );
-    assert_eq!(code, 2, "{err}");
-    assert!(
-        err.contains("controller settings differ") && err.contains("controller.kind"),
-        "{err}"
-    );
 }
 
 #[test]

@@ -304,6 +304,36 @@ impl HarmonicComp {
     }
 }
 
+impl emt_control::state::Stateful for HarmonicComp {
+    fn save_state(&self, out: &mut Vec<f64>) {
+        for t in &self.terms {
+            for b in t {
+                b.save_state(out);
+            }
+        }
+        out.extend(self.ring.iter().flatten());
+        out.extend([self.idx as f64, self.since as f64]);
+        out.extend(self.sum);
+    }
+
+    fn load_state(
+        &mut self,
+        r: &mut emt_control::state::StateReader<'_>,
+    ) -> Result<(), emt_control::state::StateError> {
+        for t in &mut self.terms {
+            for b in t.iter_mut() {
+                b.load_state(r)?;
+            }
+        }
+        for x in self.ring.iter_mut() {
+            r.fill(x)?;
+        }
+        self.idx = r.count(self.ring.len() - 1)?;
+        self.since = r.count(usize::MAX >> 12)?;
+        r.fill(&mut self.sum)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
