@@ -1,9 +1,11 @@
-//! Behavioural current sources (`B n+ n- I={expr}`, issue 18) against ngspice: the netlists in
-//! `netlists/behavioural/` (a junction law written as a B source, a multiplier with a quadratic
-//! B-source load, a B source of `time`, a soft limiter with `? :`) run unchanged in `ngspice -b`
-//! and `emt sim`; every recorded signal within 0.2 % RMS (the RMS of the difference over the RMS of
-//! ngspice's waveform, on emt's time grid). The limiter written with `if()` (ngspice 39 has no
-//! `if` in B sources) must give emt's `? :` result exactly.
+//! Behavioural sources (`B n+ n- I={expr}` and `V={expr}`, `i(vname)` as a control, issue 18)
+//! against ngspice: the netlists in `netlists/behavioural/` (a junction law written as a B source,
+//! a multiplier with a quadratic B-source load, a B source of `time`, a soft limiter with `? :`;
+//! the voltage forms: a clipping amplifier, a floating multiplier with a self-reading square-law
+//! source, a function of time; B sources reading voltage-source currents) run unchanged in
+//! `ngspice -b` and `emt sim`; every recorded signal within 0.2 % RMS (the RMS of the difference
+//! over the RMS of ngspice's waveform, on emt's time grid). The limiter written with `if()`
+//! (ngspice 39 has no `if` in B sources) must give emt's `? :` result exactly.
 
 use crate::util::{emt, repo_root, run, scratch};
 use crate::xval::{agrees_with_ngspice, read_table};
@@ -50,4 +52,27 @@ fn b_source_soft_limiter_matches_ngspice_and_if_equals_the_ternary() {
     );
     let t = read_table(&csv, true);
     assert_eq!(t.cols, cols, "if(c, a, b) and c ? a : b give the same run");
+}
+
+#[test]
+fn b_voltage_limiter_matches_ngspice() {
+    let cols = compare("bvlimiter.cir", "bv_limiter.txt");
+    // v(lim) clips at 1.5 V exactly (the input reaches about 2.7 V after the gain of 2)
+    let hi = cols[2].iter().fold(0.0f64, |m, &v| m.max(v));
+    assert!((hi - 1.5).abs() < 1e-9, "v(lim) peak {hi}");
+}
+
+#[test]
+fn b_voltage_multiplier_matches_ngspice() {
+    compare("bvmixer.cir", "bv_mixer.txt");
+}
+
+#[test]
+fn b_voltage_of_time_matches_ngspice() {
+    compare("bvtime.cir", "bv_time.txt");
+}
+
+#[test]
+fn b_sources_reading_source_currents_match_ngspice() {
+    compare("bisense.cir", "b_isense.txt");
 }

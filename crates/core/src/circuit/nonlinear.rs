@@ -111,6 +111,58 @@ impl Circuit {
     ) -> Result<ElementId, CoreError> {
         self.check_node(a)?;
         self.check_node(b)?;
+        self.check_behav_law(name, &law)?;
+        self.push(
+            name,
+            ElementKind::Nonlinear {
+                a,
+                b,
+                dev: NlDevice::Behavioural(law),
+            },
+        )
+    }
+}
+
+impl Circuit {
+    /// A behavioural voltage source from `a` to `b` (SPICE `B ... V={expr}`: `v(a) - v(b)` is the
+    /// expression; its current, the returned element's, flows from `a` through it to `b`) with
+    /// law `law` (inputs as in [`Circuit::add_behavioural_current`]). It is the exact composite
+    /// of three elements: the expression as a behavioural current into an internal node
+    /// `<name>#v` through a 1 ohm resistor `<name>#r` to ground (so `v(<name>#v)` is the
+    /// expression's value, solved by the Newton iteration with its partial derivatives), and a
+    /// unit-gain VCVS `<name>` from `a` to `b` controlled by that node, whose branch current is
+    /// an MNA unknown. The behavioural current is `<name>#b`.
+    pub fn add_behavioural_voltage(
+        &mut self,
+        name: &str,
+        (a, b): (NodeId, NodeId),
+        law: BehavLaw,
+    ) -> Result<ElementId, CoreError> {
+        self.check_node(a)?;
+        self.check_node(b)?;
+        self.check_behav_law(name, &law)?;
+        let inner = format!("{name}#v");
+        if self.find_node(&inner).is_some() {
+            return Err(CoreError::DuplicateName { name: inner });
+        }
+        let x = self.node(&inner);
+        self.add_resistor(&format!("{name}#r"), x, NodeId::GROUND, 1.0)?;
+        self.add_behavioural_current(&format!("{name}#b"), (NodeId::GROUND, x), law)?;
+        self.add_controlled_source(
+            name,
+            (a, b),
+            crate::Controlled::Vcvs {
+                cp: x,
+                cn: NodeId::GROUND,
+            },
+            1.0,
+        )
+    }
+}
+
+impl Circuit {
+    /// The sensed nodes of `law` exist and its expression reads time and one input per pair.
+    fn check_behav_law(&self, name: &str, law: &BehavLaw) -> Result<(), CoreError> {
         for &(p, q) in &law.sense {
             self.check_node(p)?;
             self.check_node(q)?;
@@ -122,13 +174,6 @@ impl Circuit {
                 value: law.expr.inputs() as f64,
             });
         }
-        self.push(
-            name,
-            ElementKind::Nonlinear {
-                a,
-                b,
-                dev: NlDevice::Behavioural(law),
-            },
-        )
+        Ok(())
     }
 }

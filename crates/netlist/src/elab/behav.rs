@@ -1,7 +1,9 @@
-//! `B n+ n- I={expr}`: the behavioural current source's expression compiled to an
+//! `B n+ n- I={expr}` / `V={expr}`: the behavioural source's expression compiled to an
 //! `emt_core::behav` program. `.param`s and constants become numbers here, `time` is input 0,
 //! each distinct `v(n)` / `v(n, m)` one further input (its nodes checked once every element
-//! exists); `i(...)` is an error naming the feature.
+//! exists); each distinct `i(vname)` one further input, the voltage of a hidden node
+//! `<bname>#i<k>` driven by a unit-gain CCVS (`H`) `<bname>#i<k>` controlled by `vname`, so that
+//! the source's current (an MNA unknown) linearises like a voltage.
 
 use super::scope::Scope;
 use super::{Elab, ElementKind};
@@ -14,29 +16,46 @@ use std::rc::Rc;
 /// The sensed node pairs of one expression while it is compiled.
 type Sense = Vec<(String, String)>;
 
+/// The hidden unit-gain CCVS elements (name, kind) that make `i(vname)` a sensed voltage.
+pub(super) type Sensors = Vec<(String, ElementKind)>;
+
+/// An expression being compiled: the B source's name, its sensed pairs and current sensors.
+struct Compiling<'a> {
+    bname: &'a str,
+    sense: Sense,
+    sensors: Sensors,
+}
+
 impl Elab<'_> {
-    /// The B source `nodes` with current `value`.
+    /// The B source `name` between `nodes` with expression `value` (its current, or with
+    /// `voltage` its voltage), and the hidden current sensors its `i(...)` need.
     pub(super) fn behavioural(
         &mut self,
-        nodes: &[Name; 2],
-        value: &Val,
+        name: &str,
+        (nodes, value, voltage): (&[Name; 2], &Val, bool),
         scope: &Rc<Scope>,
-    ) -> Option<ElementKind> {
+    ) -> Option<(ElementKind, Sensors)> {
         let (pos, neg) = (self.node(scope, &nodes[0]), self.node(scope, &nodes[1]));
         let mut ops = Vec::new();
-        let mut sense = Sense::new();
+        let mut cx = Compiling {
+            bname: name,
+            sense: Sense::new(),
+            sensors: Sensors::new(),
+        };
         match &value.kind {
             ValueKind::Num(x) => ops.push(Op::Const(*x)),
             ValueKind::Expr(e) => {
-                self.behav_ops(e, (&value.span, scope), &mut ops, &mut sense)?;
+                self.behav_ops(e, (&value.span, scope), &mut ops, &mut cx)?;
             }
         }
-        Some(ElementKind::Behav {
+        let kind = ElementKind::Behav {
             pos,
             neg,
             ops,
-            sense,
-        })
+            sense: cx.sense,
+            voltage,
+        };
+        Some((kind, cx.sensors))
     }
 
     /// Postfix code of `e` into `ops`; `None` after an error (reported).
@@ -45,7 +64,7 @@ impl Elab<'_> {
         e: &Expr,
         (span, scope): (&Span, &Rc<Scope>),
         ops: &mut Vec<Op>,
-        sense: &mut Sense,
+        cx: &mut Compiling,
     ) -> Option<()> {
         let at = (span, scope);
         match e {
@@ -60,16 +79,16 @@ impl Elab<'_> {
                 ops.push(Op::Const(self.eval(&v, scope)?));
             }
             Expr::Neg(a) => {
-                self.behav_ops(a, at, ops, sense)?;
+                self.behav_ops(a, at, ops, cx)?;
                 ops.push(Op::Neg);
             }
             Expr::Not(a) => {
-                self.behav_ops(a, at, ops, sense)?;
+                self.behav_ops(a, at, ops, cx)?;
                 ops.push(Op::Not);
             }
             Expr::Bin(op, a, b) => {
-                self.behav_ops(a, at, ops, sense)?;
-                self.behav_ops(b, at, ops, sense)?;
+                self.behav_ops(a, at, ops, cx)?;
+                self.behav_ops(b, at, ops, cx)?;
                 ops.push(match op {
                     B::Add => Op::Add,
                     B::Sub => Op::Sub,
@@ -88,7 +107,7 @@ impl Elab<'_> {
             }
             Expr::Call(f, args) => {
                 for a in args {
-                    self.behav_ops(a, at, ops, sense)?;
+                    self.behav_ops(a, at, ops, cx)?;
                 }
                 ops.push(match f {
                     Func::Sqrt => Op::Sqrt,
@@ -106,9 +125,9 @@ impl Elab<'_> {
                 });
             }
             Expr::Cond(c, a, b) => {
-                self.behav_ops(c, at, ops, sense)?;
-                self.behav_ops(a, at, ops, sense)?;
-                self.behav_ops(b, at, ops, sense)?;
+                self.behav_ops(c, at, ops, cx)?;
+                self.behav_ops(a, at, ops, cx)?;
+                self.behav_ops(b, at, ops, cx)?;
                 ops.push(Op::Select);
             }
             Expr::Volt(p, q, off) => {
@@ -118,25 +137,32 @@ impl Elab<'_> {
                     Some(q) => self.sensed_node(scope, q, &here),
                     None => "0".to_string(),
                 };
-                let pair = (p, q);
-                let k = match sense.iter().position(|s| *s == pair) {
-                    Some(k) => k,
-                    None => {
-                        sense.push(pair);
-                        sense.len() - 1
-                    }
-                };
-                ops.push(Op::Input(k as u32 + 1));
+                ops.push(Op::Input(cx.input((p, q))));
             }
             Expr::Curr(n, off) => {
-                self.diags.error(
-                    &span.shifted(*off),
-                    format!(
-                        "`i({n})` in a B source's expression: a source's current as a control is \
-                         not supported by emt (`v(...)`, `time` and parameters are)"
-                    ),
-                );
-                return None;
+                let src = format!("{}{}", scope.prefix, n);
+                self.sensed_src.push((src.clone(), span.shifted(*off)));
+                let k = match cx.sensors.iter().position(|(_, e)| {
+                    matches!(e, ElementKind::Controlled { ctrl_source: Some(s), .. } if *s == src)
+                }) {
+                    Some(k) => k,
+                    None => {
+                        let hidden = format!("{}#i{}", cx.bname, cx.sensors.len() + 1);
+                        self.out.nodes.insert(hidden.clone());
+                        let h = ElementKind::Controlled {
+                            kind: 'h',
+                            pos: hidden.clone(),
+                            neg: "0".into(),
+                            ctrl_nodes: None,
+                            ctrl_source: Some(src),
+                            gain: 1.0,
+                        };
+                        cx.sensors.push((hidden, h));
+                        cx.sensors.len() - 1
+                    }
+                };
+                let node = cx.sensors[k].0.clone();
+                ops.push(Op::Input(cx.input((node, "0".into()))));
             }
         }
         Some(())
@@ -155,13 +181,45 @@ impl Elab<'_> {
         full
     }
 
-    /// Every node a `v(...)` reads exists (an element connects to it).
+    /// Every node a `v(...)` reads exists (an element connects to it), and every `i(...)`
+    /// names an independent voltage source.
     pub(super) fn check_sensed(&mut self) {
+        for (n, at) in std::mem::take(&mut self.sensed_src) {
+            let e = self.out.elements.iter().find(|e| e.name == n);
+            match e.map(|e| &e.kind) {
+                Some(ElementKind::Vsource { .. }) => {}
+                Some(_) => self.diags.error(
+                    &at,
+                    format!(
+                        "`i({n})` in a B source: `{n}` is not an independent voltage source \
+                         (a B source reads the current of a `V` element)"
+                    ),
+                ),
+                None => self.diags.error(
+                    &at,
+                    format!("unknown voltage source `{n}` in `i(...)` of a B source"),
+                ),
+            }
+        }
         for (n, at) in std::mem::take(&mut self.sensed) {
             if !self.out.nodes.contains(&n) {
                 self.diags
                     .error(&at, format!("unknown node `{n}` in `v(...)` of a B source"));
             }
         }
+    }
+}
+
+impl Compiling<'_> {
+    /// The input number of the sensed pair `pair` (a new input when it is new).
+    fn input(&mut self, pair: (String, String)) -> u32 {
+        let k = match self.sense.iter().position(|s| *s == pair) {
+            Some(k) => k,
+            None => {
+                self.sense.push(pair);
+                self.sense.len() - 1
+            }
+        };
+        k as u32 + 1
     }
 }

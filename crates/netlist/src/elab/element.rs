@@ -370,6 +370,8 @@ impl Elab<'_> {
                 node: false,
             });
         }
+        // the hidden elements of a B source's `i(...)` (after the source)
+        let mut extra = Vec::new();
         let kind = match &e.syn {
             ElemSyn::R { nodes: n, value: v } => {
                 let (a, b) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
@@ -463,10 +465,16 @@ impl Elab<'_> {
                 };
                 k
             }
-            ElemSyn::B { nodes: n, value } => {
-                let Some(k) = self.behavioural(n, value, scope) else {
+            ElemSyn::B {
+                nodes: n,
+                value,
+                voltage,
+            } => {
+                let Some((k, sensors)) = self.behavioural(&name, (n, value, *voltage), scope)
+                else {
                     return;
                 };
+                extra = sensors;
                 k
             }
             ElemSyn::D { nodes: n, model: m } => {
@@ -541,6 +549,9 @@ impl Elab<'_> {
         };
         let parts = element_parts(&kind);
         self.add(name, sp, kind, &parts);
+        for (hidden, k) in extra {
+            self.add(hidden, sp, k, &[]);
+        }
     }
 }
 

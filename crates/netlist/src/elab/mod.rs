@@ -48,6 +48,8 @@ struct Elab<'d> {
     pi_elements: u64,
     /// Nodes read by B sources' `v(...)`, checked once all elements exist: (full name, where).
     sensed: Vec<(String, Span)>,
+    /// The voltage sources an `i(...)` of a B source reads (full names), with its position.
+    sensed_src: Vec<(String, Span)>,
 }
 
 /// A name written with a `.` inside: it may collide with an instance's path.
@@ -129,6 +131,7 @@ pub(crate) fn elaborate(
         dotted: Vec::new(),
         pi_elements: 0,
         sensed: Vec::new(),
+        sensed_src: Vec::new(),
     };
     let top = el.new_scope(
         &parsed.stmts,

@@ -190,7 +190,8 @@ pub enum ElementKind {
         /// The law.
         d: emt_core::SpiceDiode,
     },
-    /// Behavioural current source (`B n+ n- I={expr}`): current from `pos` through it to `neg`.
+    /// Behavioural source (`B n+ n- I={expr}`: current from `pos` through it to `neg`; with
+    /// `voltage`, `B n+ n- V={expr}`: the voltage `v(pos) - v(neg)`).
     Behav {
         /// Node +.
         pos: String,
@@ -200,6 +201,8 @@ pub enum ElementKind {
         ops: Vec<emt_core::behav::Op>,
         /// The sensed node pairs (full names; "0" is ground).
         sense: Vec<(String, String)>,
+        /// A voltage source (`V=`), not a current source.
+        voltage: bool,
     },
     /// Surge arrester (`.emt mov`).
     Mov {

@@ -125,6 +125,7 @@ impl Lowering {
                 neg,
                 ops,
                 sense,
+                voltage,
             } => {
                 let (a, b) = (self.c.node(pos), self.c.node(neg));
                 let sense: Vec<_> = sense
@@ -140,7 +141,11 @@ impl Lowering {
                         }
                     })?;
                 let law = emt_core::BehavLaw { expr, sense };
-                let id = self.c.add_behavioural_current(name, (a, b), law)?;
+                let id = if *voltage {
+                    self.c.add_behavioural_voltage(name, (a, b), law)?
+                } else {
+                    self.c.add_behavioural_current(name, (a, b), law)?
+                };
                 self.currents.insert(name.into(), (id, None));
             }
             ElementKind::Mov { a, b, law } => {

@@ -188,14 +188,14 @@ impl Parser<'_> {
         Some(ElemStmt { name, syn })
     }
 
-    /// `B n+ n- I={expr}` (`I=expr` unbraced too); `V=` is an error naming the feature, as are
-    /// both, neither, and any other parameter.
+    /// `B n+ n- I={expr}` or `B n+ n- V={expr}` (unbraced too); both, neither, and any other
+    /// parameter are errors.
     fn behavioural(&mut self, line: &Line, toks: &[&Token], first: &Token) -> Option<ElemSyn> {
         let n: [Name; 2] = self.nodes(toks, first)?;
         if line.tokens.len() < 4 {
             self.diags.error(
                 &first.span,
-                format!("`{}` needs `I={{expression}}`", first.text),
+                format!("`{}` needs `I={{expression}}` or `V={{expression}}`", first.text),
             );
             return None;
         }
@@ -204,12 +204,12 @@ impl Parser<'_> {
         for (name, val) in list {
             match name.name.as_str() {
                 "i" => cur = Some((name, val)),
-                "v" => volt = Some(name),
+                "v" => volt = Some((name, val)),
                 _ => {
                     self.diags.error(
                         &name.span,
                         format!(
-                            "unknown parameter `{}` of B source `{}` (emt reads `I=`)",
+                            "unknown parameter `{}` of B source `{}` (emt reads `I=` or `V=`)",
                             name.name, first.text
                         ),
                     );
@@ -217,7 +217,7 @@ impl Parser<'_> {
                 }
             }
         }
-        if let (Some(v), Some(_)) = (&volt, &cur) {
+        if let (Some((v, _)), Some(_)) = (&volt, &cur) {
             self.diags.error(
                 &v.span,
                 format!(
@@ -227,31 +227,25 @@ impl Parser<'_> {
             );
             return None;
         }
-        if let Some(v) = volt {
-            self.diags.error(
-                &v.span,
-                format!(
-                    "`V=` of B source `{}`: a behavioural voltage source is not supported by emt (`I=` is)",
-                    first.text
-                ),
-            );
-            return None;
-        }
-        let Some((_, value)) = cur else {
-            let written = line
-                .tokens
-                .windows(2)
-                .any(|w| w[0].is_word("i") && w[1].kind == TokKind::Eq);
+        let voltage = volt.is_some();
+        let Some((_, value)) = cur.or(volt) else {
+            let written = line.tokens.windows(2).any(|w| {
+                (w[0].is_word("i") || w[0].is_word("v")) && w[1].kind == TokKind::Eq
+            });
             if written {
                 return None; // its expression's error is reported
             }
             self.diags.error(
                 &first.span,
-                format!("`{}` needs `I={{expression}}`", first.text),
+                format!("`{}` needs `I={{expression}}` or `V={{expression}}`", first.text),
             );
             return None;
         };
-        Some(ElemSyn::B { nodes: n, value })
+        Some(ElemSyn::B {
+            nodes: n,
+            value,
+            voltage,
+        })
     }
 
     /// `E|G n+ n- nc+ nc- gain`, `F|H n+ n- vname gain`; the behavioural forms (`VALUE=`,

@@ -171,12 +171,14 @@ pub(crate) enum ElemSyn {
         /// `ON` given.
         on: bool,
     },
-    /// `B n+ n- I={expr}`: a behavioural current source.
+    /// `B n+ n- I={expr}` or `B n+ n- V={expr}`: a behavioural current or voltage source.
     B {
         /// n+, n-.
         nodes: [Name; 2],
-        /// The current expression, A.
+        /// The expression: the current, A, or with `voltage` the voltage `v(n+) - v(n-)`, V.
         value: Val,
+        /// `V=` (a voltage source), not `I=`.
+        voltage: bool,
     },
     /// `D anode cathode model`
     D {
