@@ -137,6 +137,8 @@ pub(crate) fn lex(file: &Arc<str>, text: &str, has_title: bool, diags: &mut Diag
     // (text, pieces) of logical lines before tokenising.
     let mut raw: Vec<(String, Vec<(usize, Span)>)> = Vec::new();
     let mut control: Option<Span> = None;
+    // the first `tran` command of a `.control` block: (as a `.tran` line, its position)
+    let mut control_tran: Option<(String, Span)> = None;
     for (idx, phys) in text.lines().enumerate() {
         let lineno = idx as u32 + 1;
         let phys = phys.strip_suffix('\r').unwrap_or(phys);
@@ -153,6 +155,11 @@ pub(crate) fn lex(file: &Arc<str>, text: &str, has_title: bool, diags: &mut Diag
             if first_word == ".endc" {
                 diags.note(start, "`.control` block skipped (ngspice script)");
                 control = None;
+            } else if first_word == "tran" && has_title && control_tran.is_none() {
+                // ngspice runs it; used as the `.tran` line when the netlist has none
+                let body = strip_comment(trimmed).trim_end();
+                let sp = Span::new(file, lineno, col0.saturating_sub(1).max(1));
+                control_tran = Some((format!(".{body}"), sp));
             }
             continue;
         }
@@ -189,6 +196,19 @@ pub(crate) fn lex(file: &Arc<str>, text: &str, has_title: bool, diags: &mut Diag
     }
     if let Some(start) = control {
         diags.error(&start, "`.control` block without `.endc`");
+    }
+    if let Some((text, sp)) = control_tran {
+        let has_tran = raw.iter().any(|(t, _)| {
+            let w = t.split_whitespace().next().unwrap_or("");
+            w.eq_ignore_ascii_case(".tran")
+        });
+        if !has_tran {
+            diags.note(
+                &sp,
+                "the `tran` command of the `.control` block is the transient analysis (the netlist has no `.tran` line)",
+            );
+            raw.push((text, vec![(0, sp)]));
+        }
     }
     for (text, pieces) in raw {
         let mut line = Line {
@@ -457,6 +477,16 @@ mod tests {
         assert_eq!(toks[6].span.col, 14);
         let e = &l.lines[1].tokens;
         assert!(e[5].after_comma && !e[4].after_comma);
+    }
+
+    #[test]
+    fn control_tran_is_the_tran_line_when_there_is_none() {
+        let (l, d) = lx("t\nR1 a 0 1\n.control\n  tran 1us 10ms ; go\nplot v(a)\n.endc\n");
+        assert_eq!(l.lines.last().unwrap().text, ".tran 1us 10ms");
+        assert!(d.items.iter().any(|i| i.message.contains("`tran` command")));
+        let (l, _) = lx("t\n.tran 1u 1m\n.control\ntran 1us 10ms\n.endc\n");
+        assert_eq!(l.lines.len(), 1);
+        assert_eq!(l.lines[0].text, ".tran 1u 1m");
     }
 
     #[test]
