@@ -76,6 +76,8 @@ def read_raw(path):
                 parts = l2.split()
                 if not parts:
                     continue
+                if l2[0].isalpha():
+                    break  # the header of a further plot (e.g. a `.pss` after the `.tran`)
                 vals.append(float(parts[-1].split(",")[0]))
             rows = np.array(vals[: (len(vals) // n) * n]).reshape(-1, n)
             break
@@ -155,7 +157,7 @@ def main():
     ap.add_argument("--markdown", action="store_true")
     a = ap.parse_args()
     emt = os.path.abspath(a.emt)
-    files = sorted(f for f in os.listdir(NETLISTS) if re.search(r"\.(cir|sp|net|spice)$", f))
+    files = sorted(f for f in os.listdir(NETLISTS) if re.search(r"\.(cir|sp|net|spice|spi)$", f))
     rows = []
     for name in files:
         path = os.path.join(NETLISTS, name)
