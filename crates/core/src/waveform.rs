@@ -90,7 +90,10 @@ impl Waveform {
                     return *v1;
                 }
                 let mut tt = t - td;
-                if per.is_finite() && *per > 0.0 {
+                // ngspice wraps only after the period (`time > PER`): the same at `tt = per`
+                // unless the pulse is longer than its period, whose first period then holds there
+                let overlong = tt == *per && tr + pw + tf > *per;
+                if per.is_finite() && *per > 0.0 && !overlong {
                     tt -= (tt / per).floor() * per;
                 }
                 if tt < *tr {
@@ -252,6 +255,21 @@ mod tests {
         assert!((w.eval(4.0) - 2.5).abs() < 1e-12);
         assert_eq!(w.eval(6.0), 0.0);
         assert!((w.eval(11.5) - 2.5).abs() < 1e-12);
+        assert_eq!(w.eval(11.0), 0.0, "a new period starts at td + per");
+        // SPICE's defaults for `pulse(0 1)`, TSTEP 0.1, TSTOP 7: tr = tf = 0.1, pw = per = 7;
+        // ngspice holds v2 at t = per (its first period has not ended) and wraps after it
+        let d = Waveform::Pulse {
+            v1: 0.0,
+            v2: 1.0,
+            td: 0.0,
+            tr: 0.1,
+            tf: 0.1,
+            pw: 7.0,
+            per: 7.0,
+        };
+        assert_eq!(d.eval(7.0), 1.0);
+        assert_eq!(d.eval(6.9), 1.0);
+        assert!(d.eval(7.05) < 1.0);
     }
 
     #[test]
