@@ -371,7 +371,11 @@ pub(crate) fn number_prefix(s: &str) -> Option<(f64, &str)> {
     let rest = &s[i..];
     let lower = rest.to_ascii_lowercase();
     // scale as a power of ten, applied in the decimal literal so that `10u` is exactly the double 1e-5
-    let (pow10, mil) = if lower.starts_with("meg") {
+    // the micro sign (U+00B5) or Greek mu (U+03BC), as ngspice reads them
+    let micro = rest.strip_prefix('\u{b5}').or_else(|| rest.strip_prefix('\u{3bc}'));
+    let (pow10, mil) = if micro.is_some() {
+        (-6, false)
+    } else if lower.starts_with("meg") {
         (6, false)
     } else if lower.starts_with("mil") {
         (0, true)
@@ -396,6 +400,7 @@ pub(crate) fn number_prefix(s: &str) -> Option<(f64, &str)> {
     if mil {
         value *= 25.4e-6;
     }
+    let rest = micro.unwrap_or(rest);
     let letters = rest.bytes().take_while(|c| c.is_ascii_alphabetic()).count();
     Some((value, &rest[letters..]))
 }
@@ -417,6 +422,8 @@ mod tests {
             ("1e3", 1e3),
             ("1E-3", 1e-3),
             ("10uF", 10e-6),
+            ("2\u{b5}", 2e-6),
+            ("20\u{3bc}F", 20e-6),
             ("1kOhm", 1e3),
             ("1mH", 1e-3),
             ("1M", 1e-3),
