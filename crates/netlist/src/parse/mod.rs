@@ -263,10 +263,11 @@ impl<'a> Parser<'a> {
                             Some(n) => {
                                 if let Some(t) = line.tokens.get(1) {
                                     if t.lower() != n.name {
-                                        self.diags.error(
+                                        // ngspice ignores the name after `.ends`
+                                        self.diags.warning(
                                             &t.span,
                                             format!(
-                                                "`.ends {}` closes subcircuit `{}`",
+                                                "`.ends {}` closes subcircuit `{}` (the name after `.ends` is ignored, as in ngspice)",
                                                 t.text, n.name
                                             ),
                                         );
@@ -310,7 +311,8 @@ impl<'a> Parser<'a> {
                             out.push(Stmt::Elem(Box::new(e)));
                         }
                     }
-                    ".op" | ".ac" | ".dc" | ".four" | ".fourier" | ".temp" | ".width" => {
+                    ".op" | ".ac" | ".dc" | ".four" | ".fourier" | ".temp" | ".width" | ".pss"
+                    | ".noise" | ".tf" | ".sens" | ".pz" | ".disto" => {
                         self.diags.warning(
                             &first.span,
                             format!("`{kw}` is not supported by emt and is ignored"),
