@@ -323,9 +323,17 @@ impl Elab<'_> {
                     per: g(6, tstop),
                 }
             }
-            WaveSyn::Pwl(a, r) => {
+            WaveSyn::Pwl(a, r, td) => {
                 let v = vals(a, self)?;
-                let points: Vec<(f64, f64)> = v.chunks(2).map(|c| (c[0], c[1])).collect();
+                // `td=` delays the whole waveform (its repetition too), as in ngspice
+                let delay = match td {
+                    Some(d) => self.eval(d, scope)?,
+                    None => 0.0,
+                };
+                let points: Vec<(f64, f64)> = v
+                    .chunks(2)
+                    .map(|c| (if td.is_some() { c[0] + delay } else { c[0] }, c[1]))
+                    .collect();
                 for w in points.windows(2) {
                     if w[1].0 < w[0].0 {
                         self.diags.error(
@@ -339,6 +347,7 @@ impl Elab<'_> {
                     }
                 }
                 let repeat_from = match r {
+                    Some(r) if td.is_some() => Some(self.eval(r, scope)? + delay),
                     Some(r) => Some(self.eval(r, scope)?),
                     None => None,
                 };

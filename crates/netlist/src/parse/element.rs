@@ -507,7 +507,7 @@ impl Parser<'_> {
                     );
                     ok = false;
                 }
-                let mut r = None;
+                let (mut r, mut td) = (None, None);
                 if kw == "pwl" {
                     if args.len() % 2 == 1 {
                         self.diags
@@ -520,6 +520,7 @@ impl Parser<'_> {
                         let key = toks[k];
                         match (key.lower().as_str(), toks.get(k + 2)) {
                             ("r", Some(v)) => r = self.value(v),
+                            ("td", Some(v)) => td = self.value(v),
                             _ => {
                                 self.diags.error(
                                     &key.span,
@@ -534,7 +535,7 @@ impl Parser<'_> {
                 let w = match kw.as_str() {
                     "sin" => WaveSyn::Sin(args),
                     "pulse" => WaveSyn::Pulse(args),
-                    _ => WaveSyn::Pwl(args, r),
+                    _ => WaveSyn::Pwl(args, r, td),
                 };
                 if tran.is_some() {
                     self.diags

@@ -44,8 +44,8 @@ pub(crate) enum WaveSyn {
     Sin(Vec<Val>),
     /// `PULSE(...)` arguments.
     Pulse(Vec<Val>),
-    /// `PWL(...)` arguments and `r=`.
-    Pwl(Vec<Val>, Option<Val>),
+    /// `PWL(...)` arguments, `r=` and `td=`.
+    Pwl(Vec<Val>, Option<Val>, Option<Val>),
 }
 
 /// The kinds of `.emt` elements.
