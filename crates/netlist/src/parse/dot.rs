@@ -200,6 +200,17 @@ impl Parser<'_> {
             let text = &line.text[t.range.0..end];
             let single = end <= t.range.1;
             if !(single && t.kind == TokKind::Word && !text.contains('(')) {
+                let low = text.to_ascii_lowercase();
+                if low.starts_with("p(") && low.ends_with(')') && low.matches('(').count() == 1 {
+                    // ngspice's device power, as `allp` above
+                    self.diags.warning(
+                        &t.span,
+                        format!("`{text}` (a device's power) is not written: emt writes v(), i() and expressions of them"),
+                    );
+                    let next = (k + 1..toks.len()).find(|&j| toks[j].range.0 >= end);
+                    k = next.unwrap_or(toks.len());
+                    continue;
+                }
                 if text.matches('(').count() != text.matches(')').count() {
                     self.diags
                         .error(&t.span, format!("probe `{}(` has no `)`", t.text));
