@@ -99,6 +99,11 @@ def run_ngspice(deck, tmp):
     if not os.path.exists(raw):
         err = [l for l in (p.stdout + p.stderr).splitlines() if "rror" in l]
         return None, (err[0] if err else "no output")
+    # a run that stopped on the way (e.g. "Timestep too small") leaves a partial raw file
+    aborted = [l for l in (p.stdout + p.stderr).splitlines()
+               if "aborted" in l or "too small" in l]
+    if p.returncode != 0 and aborted:
+        return None, "failed: " + aborted[0].strip()
     names, vals = read_raw(raw)
     if len(vals) == 0 or not names or names[0] != "time":
         return None, "no transient output"
