@@ -95,6 +95,8 @@ pub(crate) enum Func {
     Pow,
     /// `pwr(x, y)`: `sgn(x) |x|^y`
     Pwr,
+    /// `ddt(x)`: the time derivative (B sources only)
+    Ddt,
 }
 
 impl Func {
@@ -112,6 +114,7 @@ impl Func {
             "sgn" | "sign" => (Func::Sgn, 1),
             "pow" => (Func::Pow, 2),
             "pwr" => (Func::Pwr, 2),
+            "ddt" => (Func::Ddt, 1),
             _ => return None,
         })
     }
@@ -505,6 +508,13 @@ impl Expr {
                     }
                     Func::Pow => x.powf(args[1].eval(lookup)?),
                     Func::Pwr => x.signum() * x.abs().powf(args[1].eval(lookup)?),
+                    Func::Ddt => {
+                        return Err(ExprError {
+                            message: "`ddt(...)` is allowed only in a B source's expression"
+                                .into(),
+                            offset: 0,
+                        })
+                    }
                 }
             }
             Expr::Cond(c, a, b) => {

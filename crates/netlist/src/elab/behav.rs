@@ -105,6 +105,15 @@ impl Elab<'_> {
                     B::Or => Op::Or,
                 });
             }
+            Expr::Call(Func::Ddt, _) => {
+                // a trapezoidal derivative (a capacitor's current) rings at every corner of a
+                // source, where ngspice's breakpoints restart its integration: not offered
+                self.diags.error(
+                    span,
+                    "`ddt(...)` in a B source: a time derivative is not supported by emt",
+                );
+                return None;
+            }
             Expr::Call(f, args) => {
                 for a in args {
                     self.behav_ops(a, at, ops, cx)?;
@@ -122,6 +131,7 @@ impl Elab<'_> {
                     Func::Max => Op::Max,
                     Func::Pow => Op::Pow,
                     Func::Pwr => Op::Pwr,
+                    Func::Ddt => unreachable!("ddt is refused above"),
                 });
             }
             Expr::Cond(c, a, b) => {
@@ -142,30 +152,36 @@ impl Elab<'_> {
             Expr::Curr(n, off) => {
                 let src = format!("{}{}", scope.prefix, n);
                 self.sensed_src.push((src.clone(), span.shifted(*off)));
-                let k = match cx.sensors.iter().position(|(_, e)| {
-                    matches!(e, ElementKind::Controlled { ctrl_source: Some(s), .. } if *s == src)
-                }) {
-                    Some(k) => k,
-                    None => {
-                        let hidden = format!("{}#i{}", cx.bname, cx.sensors.len() + 1);
-                        self.out.nodes.insert(hidden.clone());
-                        let h = ElementKind::Controlled {
-                            kind: 'h',
-                            pos: hidden.clone(),
-                            neg: "0".into(),
-                            ctrl_nodes: None,
-                            ctrl_source: Some(src),
-                            gain: 1.0,
-                        };
-                        cx.sensors.push((hidden, h));
-                        cx.sensors.len() - 1
-                    }
-                };
-                let node = cx.sensors[k].0.clone();
-                ops.push(Op::Input(cx.input((node, "0".into()))));
+                ops.push(Op::Input(self.current_input(src, cx)));
             }
         }
         Some(())
+    }
+
+    /// The input that reads the current of voltage source `src` (full name): the node of a
+    /// hidden unit CCVS, one per source and B source.
+    fn current_input(&mut self, src: String, cx: &mut Compiling) -> u32 {
+        let k = match cx.sensors.iter().position(|(_, e)| {
+            matches!(e, ElementKind::Controlled { ctrl_source: Some(s), .. } if *s == src)
+        }) {
+            Some(k) => k,
+            None => {
+                let hidden = format!("{}#i{}", cx.bname, cx.sensors.len() + 1);
+                self.out.nodes.insert(hidden.clone());
+                let h = ElementKind::Controlled {
+                    kind: 'h',
+                    pos: hidden.clone(),
+                    neg: "0".into(),
+                    ctrl_nodes: None,
+                    ctrl_source: Some(src),
+                    gain: 1.0,
+                };
+                cx.sensors.push((hidden, h));
+                cx.sensors.len() - 1
+            }
+        };
+        let node = cx.sensors[k].0.clone();
+        cx.input((node, "0".into()))
     }
 
     /// The full name of node `n` read by `v(...)` in `scope`, to be checked at the end.
