@@ -76,3 +76,55 @@ fn b_voltage_of_time_matches_ngspice() {
 fn b_sources_reading_source_currents_match_ngspice() {
     compare("bisense.cir", "b_isense.txt");
 }
+
+/// ngspice's formulas for `AM(vo vmo vma fm fc td phasem phasec)` and
+/// `SFFM(vo va fc mdi fm td phasem phasec)` (vsrcload.c; 0 until `td`).
+fn am(t: f64, p: [f64; 8]) -> f64 {
+    use std::f64::consts::PI;
+    let tt = t - p[5];
+    if tt <= 0.0 {
+        return 0.0;
+    }
+    p[0] + (p[1] + p[2] * (2.0 * PI * p[3] * tt + p[6] * PI / 180.0).sin())
+        * (2.0 * PI * p[4] * tt + p[7] * PI / 180.0).sin()
+}
+
+fn sffm(t: f64, p: [f64; 8]) -> f64 {
+    use std::f64::consts::PI;
+    let tt = t - p[5];
+    if tt <= 0.0 {
+        return 0.0;
+    }
+    let m = p[3] * (2.0 * PI * p[4] * tt + p[6] * PI / 180.0).sin();
+    p[0] + p[1] * (2.0 * PI * p[2] * tt + p[7] * PI / 180.0 + m).sin()
+}
+
+#[test]
+fn am_and_sffm_sources_follow_ngspice_formulas() {
+    let dir = scratch("behavioural_modulated");
+    let csv = dir.join("m.csv");
+    let mut c = emt();
+    c.arg("sim")
+        .arg(repo_root().join("netlists/behavioural/modulated.cir"))
+        .arg("-o")
+        .arg(&csv);
+    let out = run(c);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let t = read_table(&csv, true);
+    let a1 = [0.5, 2.0, 1.8, 1e3, 20e3, 1e-3, 30.0, 45.0];
+    let s2 = [0.1, 2.0, 5e3, 0.5, 1e3, 0.5e-3, 10.0, 20.0];
+    let a3 = [0.0, 1e-3, 0.5e-3, 500.0, 10e3, 0.0, 0.0, 0.0];
+    let mut worst = 0.0f64;
+    for (k, &tk) in t.cols[0].iter().enumerate() {
+        worst = worst
+            .max((t.cols[1][k] - am(tk, a1)).abs())
+            .max((t.cols[2][k] - sffm(tk, s2)).abs())
+            .max((t.cols[3][k] - 1e3 * am(tk, a3)).abs());
+    }
+    assert!(t.cols[0].len() > 700, "rows {}", t.cols[0].len());
+    assert!(worst < 1e-9, "largest difference {worst} V");
+}

@@ -287,6 +287,11 @@ impl Elab<'_> {
         let (tstep, tstop) = self.tstop_hint.unwrap_or((0.0, 0.0));
         Some(match w {
             WaveSyn::Dc(v) => Waveform::Dc(self.eval(v, scope)?),
+            WaveSyn::Am(_) | WaveSyn::Sffm(_) => {
+                self.diags
+                    .error(span, "`AM` and `SFFM` are waveforms of V and I elements only");
+                return None;
+            }
             WaveSyn::Sin(a) => {
                 let v = vals(a, self)?;
                 let g = |i: usize, d: f64| v.get(i).copied().unwrap_or(d);
@@ -443,6 +448,15 @@ impl Elab<'_> {
             }
             ElemSyn::V { nodes: n, wave: w } | ElemSyn::I { nodes: n, wave: w } => {
                 let (pos, neg) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
+                let is_v = matches!(e.syn, ElemSyn::V { .. });
+                match self.modulated((&name, is_v), (&pos, &neg), w, (scope, sp)) {
+                    None => return,
+                    Some(Some(k)) => {
+                        self.add(name, sp, k, &[]);
+                        return;
+                    }
+                    Some(None) => {}
+                }
                 let Some(wave) = self.wave(w, scope, sp) else {
                     return;
                 };

@@ -9,6 +9,7 @@ mod ic;
 mod instance;
 mod line;
 mod meas;
+mod modulated;
 mod nonlinear;
 mod probe;
 mod saturable;

@@ -480,7 +480,9 @@ impl Parser<'_> {
                 "sine" => "sin".to_string(),
                 w => w.to_string(),
             };
-            if t.kind == TokKind::Word && matches!(kw.as_str(), "sin" | "pulse" | "pwl") {
+            if t.kind == TokKind::Word
+                && matches!(kw.as_str(), "sin" | "pulse" | "pwl" | "am" | "sffm")
+            {
                 k += 1;
                 let mut args = Vec::new();
                 while k < toks.len() && Self::is_value(toks[k]) {
@@ -493,6 +495,7 @@ impl Parser<'_> {
                 let (lo, hi) = match kw.as_str() {
                     "sin" => (2, 6),
                     "pulse" => (2, 7),
+                    "am" | "sffm" => (2, 8),
                     _ => (2, usize::MAX),
                 };
                 if args.len() < lo || args.len() > hi {
@@ -501,7 +504,7 @@ impl Parser<'_> {
                         format!(
                             "`{}` takes {lo} to {} values, got {}",
                             t.text,
-                            hi.min(7),
+                            if hi == usize::MAX { "any number of".to_string() } else { hi.to_string() },
                             args.len()
                         ),
                     );
@@ -535,6 +538,8 @@ impl Parser<'_> {
                 let w = match kw.as_str() {
                     "sin" => WaveSyn::Sin(args),
                     "pulse" => WaveSyn::Pulse(args),
+                    "am" => WaveSyn::Am(args),
+                    "sffm" => WaveSyn::Sffm(args),
                     _ => WaveSyn::Pwl(args, r, td),
                 };
                 if tran.is_some() {
@@ -546,8 +551,6 @@ impl Parser<'_> {
             }
             if t.kind == TokKind::Word {
                 let feature = match kw.as_str() {
-                    "am" => Some("amplitude-modulated source `AM`"),
-                    "sffm" => Some("frequency-modulated source `SFFM`"),
                     "exp" => Some("exponential source `EXP`"),
                     "trnoise" => Some("transient noise source `TRNOISE`"),
                     "trrandom" => Some("random source `TRRANDOM`"),
@@ -557,7 +560,7 @@ impl Parser<'_> {
                 if let Some(f) = feature {
                     self.diags.error(
                         &t.span,
-                        format!("the ngspice {f} of `{}` is not supported by emt (SIN, PULSE, PWL and DC are)", elem.text),
+                        format!("the ngspice {f} of `{}` is not supported by emt (SIN, PULSE, PWL, AM, SFFM and DC are)", elem.text),
                     );
                     return None;
                 }

@@ -44,6 +44,10 @@ pub(crate) enum WaveSyn {
     Sin(Vec<Val>),
     /// `PULSE(...)` arguments.
     Pulse(Vec<Val>),
+    /// ngspice's `AM(vo vmo vma fm fc td phasem phasec)` arguments.
+    Am(Vec<Val>),
+    /// ngspice's `SFFM(vo va fc mdi fm td phasem phasec)` arguments.
+    Sffm(Vec<Val>),
     /// `PWL(...)` arguments, `r=` and `td=`.
     Pwl(Vec<Val>, Option<Val>, Option<Val>),
 }

@@ -1,0 +1,104 @@
+//! ngspice's modulated sources `AM(...)` and `SFFM(...)` of a `V` or `I` element, which emt's
+//! waveforms do not hold: each becomes a behavioural source of `time` (`B ... V=` or `I=`) whose
+//! program is ngspice's formula (`vsrcload.c`), defaults and limits included. Solved by the
+//! Newton iteration in one iteration per solve (no sensed voltages), exactly `f(t)`.
+
+use super::{Elab, ElementKind};
+use crate::diag::Span;
+use crate::parse::{Val, WaveSyn};
+use emt_core::behav::Op;
+use std::f64::consts::PI;
+use std::rc::Rc;
+
+use super::scope::Scope;
+
+/// `t - td` onto the stack.
+fn shifted_time(ops: &mut Vec<Op>, td: f64) {
+    ops.extend([Op::Input(0), Op::Const(td), Op::Sub]);
+}
+
+/// `sin(w (t - td) + phase)` onto the stack.
+fn sine(ops: &mut Vec<Op>, w: f64, td: f64, phase: f64) {
+    ops.push(Op::Const(w));
+    shifted_time(ops, td);
+    ops.extend([Op::Mul, Op::Const(phase), Op::Add, Op::Sin]);
+}
+
+impl Elab<'_> {
+    /// The behavioural source of `V`/`I` element `name` with modulated waveform `w` between
+    /// `pos` and `neg`; `None` for any other waveform (or after an error, reported).
+    pub(super) fn modulated(
+        &mut self,
+        (name, voltage): (&str, bool),
+        (pos, neg): (&str, &str),
+        w: &WaveSyn,
+        (scope, span): (&Rc<Scope>, &Span),
+    ) -> Option<Option<ElementKind>> {
+        let (args, am): (&[Val], bool) = match w {
+            WaveSyn::Am(a) => (a, true),
+            WaveSyn::Sffm(a) => (a, false),
+            _ => return Some(None),
+        };
+        let mut v = Vec::with_capacity(args.len());
+        for a in args {
+            v.push(self.eval(a, scope)?);
+        }
+        let (_, tstop) = self.tstop_hint.unwrap_or((0.0, 0.0));
+        let g = |i: usize, d: f64| v.get(i).copied().unwrap_or(d);
+        if v.len() < 5 && tstop <= 0.0 {
+            self.diags.error(
+                span,
+                format!("`{name}`: a modulated source without its frequencies needs `.tran` (defaults from TSTOP)"),
+            );
+            return None;
+        }
+        let (vo, td) = (v[0], g(5, 0.0));
+        let (pm, pc) = (g(6, 0.0) * PI / 180.0, g(7, 0.0) * PI / 180.0);
+        let mut ops = Vec::new();
+        // (t - td <= 0) ? 0 : value
+        shifted_time(&mut ops, td);
+        ops.extend([Op::Const(0.0), Op::Le, Op::Const(0.0)]);
+        if am {
+            // vo + (vmo + vma sin(2 pi fm t + pm)) sin(2 pi fc t + pc)
+            let (vmo, vma) = (v[1], g(2, 1.0));
+            let fm = g(3, 5.0 / tstop);
+            let fc = g(4, 500.0 / tstop);
+            ops.extend([Op::Const(vo), Op::Const(vmo), Op::Const(vma)]);
+            sine(&mut ops, 2.0 * PI * fm, td, pm);
+            ops.extend([Op::Mul, Op::Add]);
+            sine(&mut ops, 2.0 * PI * fc, td, pc);
+            ops.extend([Op::Mul, Op::Add]);
+        } else {
+            // vo + va sin(2 pi fc t + pc + mdi sin(2 pi fm t + pm)), mdi limited to [0, fc/fm]
+            let va = v[1];
+            let fc = g(2, 5.0 / tstop);
+            let fm = match v.get(4) {
+                Some(f) if *f != 0.0 => *f,
+                _ => 500.0 / tstop,
+            };
+            let mut mdi = g(3, 90.0);
+            if mdi > fc / fm || mdi < 0.0 {
+                let lim = if mdi < 0.0 { 0.0 } else { fc / fm };
+                self.diags.warning(
+                    span,
+                    format!("`{name}`: SFFM modulation index {mdi} limited to {lim} (0 to FC/FM, as ngspice)"),
+                );
+                mdi = lim;
+            }
+            ops.extend([Op::Const(vo), Op::Const(va)]);
+            ops.push(Op::Const(2.0 * PI * fc));
+            shifted_time(&mut ops, td);
+            ops.extend([Op::Mul, Op::Const(pc), Op::Add, Op::Const(mdi)]);
+            sine(&mut ops, 2.0 * PI * fm, td, pm);
+            ops.extend([Op::Mul, Op::Add, Op::Sin, Op::Mul, Op::Add]);
+        }
+        ops.push(Op::Select);
+        Some(Some(ElementKind::Behav {
+            pos: pos.to_string(),
+            neg: neg.to_string(),
+            ops,
+            sense: Vec::new(),
+            voltage,
+        }))
+    }
+}
