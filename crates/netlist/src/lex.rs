@@ -170,6 +170,17 @@ pub(crate) fn lex(file: &Arc<str>, text: &str, has_title: bool, diags: &mut Diag
         if trimmed.is_empty() || trimmed.starts_with('*') {
             continue;
         }
+        if trimmed.starts_with(['=', '[', ']', '?', '(', ')', '&', '%', '$', '"', '!', ':', ',', ';', '\u{c}']) {
+            // ngspice replaces such a line with a comment, with a warning
+            diags.warning(
+                &Span::new(file, lineno, col0),
+                format!(
+                    "line starting with `{}` read as a comment (as ngspice does)",
+                    trimmed.chars().next().unwrap_or(' ')
+                ),
+            );
+            continue;
+        }
         if first_word == ".end" {
             break;
         }
@@ -494,6 +505,14 @@ mod tests {
         let (l, _) = lx("t\n.tran 1u 1m\n.control\ntran 1us 10ms\n.endc\n");
         assert_eq!(l.lines.len(), 1);
         assert_eq!(l.lines[0].text, ".tran 1u 1m");
+    }
+
+    #[test]
+    fn lines_with_unusual_leading_characters_are_comments() {
+        let (l, d) = lx("t\nR1 a 0 1\n:\n, x\nR2 a 0 1\n");
+        assert_eq!(l.lines.len(), 2);
+        assert_eq!(d.items.len(), 2);
+        assert!(d.items[0].message.contains("read as a comment"));
     }
 
     #[test]
