@@ -510,8 +510,7 @@ impl Expr {
                     Func::Pwr => x.signum() * x.abs().powf(args[1].eval(lookup)?),
                     Func::Ddt => {
                         return Err(ExprError {
-                            message: "`ddt(...)` is allowed only in a B source's expression"
-                                .into(),
+                            message: "`ddt(...)` is allowed only in a B source's expression".into(),
                             offset: 0,
                         })
                     }

@@ -170,7 +170,9 @@ pub(crate) fn lex(file: &Arc<str>, text: &str, has_title: bool, diags: &mut Diag
         if trimmed.is_empty() || trimmed.starts_with('*') {
             continue;
         }
-        if trimmed.starts_with(['=', '[', ']', '?', '(', ')', '&', '%', '$', '"', '!', ':', ',', ';', '\u{c}']) {
+        if trimmed.starts_with([
+            '=', '[', ']', '?', '(', ')', '&', '%', '$', '"', '!', ':', ',', ';', '\u{c}',
+        ]) {
             // ngspice replaces such a line with a comment, with a warning
             diags.warning(
                 &Span::new(file, lineno, col0),
@@ -383,7 +385,9 @@ pub(crate) fn number_prefix(s: &str) -> Option<(f64, &str)> {
     let lower = rest.to_ascii_lowercase();
     // scale as a power of ten, applied in the decimal literal so that `10u` is exactly the double 1e-5
     // the micro sign (U+00B5) or Greek mu (U+03BC), as ngspice reads them
-    let micro = rest.strip_prefix('\u{b5}').or_else(|| rest.strip_prefix('\u{3bc}'));
+    let micro = rest
+        .strip_prefix('\u{b5}')
+        .or_else(|| rest.strip_prefix('\u{3bc}'));
     let (pow10, mil) = if micro.is_some() {
         (-6, false)
     } else if lower.starts_with("meg") {

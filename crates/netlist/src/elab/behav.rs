@@ -161,9 +161,9 @@ impl Elab<'_> {
     /// The input that reads the current of voltage source `src` (full name): the node of a
     /// hidden unit CCVS, one per source and B source.
     fn current_input(&mut self, src: String, cx: &mut Compiling) -> u32 {
-        let k = match cx.sensors.iter().position(|(_, e)| {
-            matches!(e, ElementKind::Controlled { ctrl_source: Some(s), .. } if *s == src)
-        }) {
+        let k = match cx.sensors.iter().position(
+            |(_, e)| matches!(e, ElementKind::Controlled { ctrl_source: Some(s), .. } if *s == src),
+        ) {
             Some(k) => k,
             None => {
                 let hidden = format!("{}#i{}", cx.bname, cx.sensors.len() + 1);

@@ -288,8 +288,10 @@ impl Elab<'_> {
         Some(match w {
             WaveSyn::Dc(v) => Waveform::Dc(self.eval(v, scope)?),
             WaveSyn::Am(_) | WaveSyn::Sffm(_) => {
-                self.diags
-                    .error(span, "`AM` and `SFFM` are waveforms of V and I elements only");
+                self.diags.error(
+                    span,
+                    "`AM` and `SFFM` are waveforms of V and I elements only",
+                );
                 return None;
             }
             WaveSyn::Sin(a) => {
@@ -360,6 +362,36 @@ impl Elab<'_> {
                     points,
                     repeat_from,
                 }
+            }
+        })
+    }
+
+    /// An independent `V` (`is_v`) or `I` source `name` between `n` with waveform `w`; an `AM`
+    /// or `SFFM` waveform makes it a behavioural source of `time` (`modulated.rs`).
+    fn independent(
+        &mut self,
+        name: &str,
+        (n, w, is_v): (&[Name; 2], &WaveSyn, bool),
+        (scope, sp): (&Rc<Scope>, &Span),
+    ) -> Option<ElementKind> {
+        let (pos, neg) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
+        if let Some(k) = self.modulated((name, is_v), (&pos, &neg), w, (scope, sp))? {
+            return Some(k);
+        }
+        let wave = self.wave(w, scope, sp)?;
+        Some(if is_v {
+            ElementKind::Vsource {
+                pos,
+                neg,
+                wave,
+                init: None,
+            }
+        } else {
+            ElementKind::Isource {
+                pos,
+                neg,
+                wave,
+                init: None,
             }
         })
     }
@@ -447,34 +479,11 @@ impl Elab<'_> {
                 }
             }
             ElemSyn::V { nodes: n, wave: w } | ElemSyn::I { nodes: n, wave: w } => {
-                let (pos, neg) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
                 let is_v = matches!(e.syn, ElemSyn::V { .. });
-                match self.modulated((&name, is_v), (&pos, &neg), w, (scope, sp)) {
-                    None => return,
-                    Some(Some(k)) => {
-                        self.add(name, sp, k, &[]);
-                        return;
-                    }
-                    Some(None) => {}
-                }
-                let Some(wave) = self.wave(w, scope, sp) else {
+                let Some(k) = self.independent(&name, (n, w, is_v), (scope, sp)) else {
                     return;
                 };
-                if matches!(e.syn, ElemSyn::V { .. }) {
-                    ElementKind::Vsource {
-                        pos,
-                        neg,
-                        wave,
-                        init: None,
-                    }
-                } else {
-                    ElementKind::Isource {
-                        pos,
-                        neg,
-                        wave,
-                        init: None,
-                    }
-                }
+                k
             }
             ElemSyn::W { .. } => {
                 let Some(k) = self.current_switch(&e.syn, scope) else {

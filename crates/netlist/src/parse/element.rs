@@ -195,7 +195,10 @@ impl Parser<'_> {
         if line.tokens.len() < 4 {
             self.diags.error(
                 &first.span,
-                format!("`{}` needs `I={{expression}}` or `V={{expression}}`", first.text),
+                format!(
+                    "`{}` needs `I={{expression}}` or `V={{expression}}`",
+                    first.text
+                ),
             );
             return None;
         }
@@ -229,15 +232,19 @@ impl Parser<'_> {
         }
         let voltage = volt.is_some();
         let Some((_, value)) = cur.or(volt) else {
-            let written = line.tokens.windows(2).any(|w| {
-                (w[0].is_word("i") || w[0].is_word("v")) && w[1].kind == TokKind::Eq
-            });
+            let written = line
+                .tokens
+                .windows(2)
+                .any(|w| (w[0].is_word("i") || w[0].is_word("v")) && w[1].kind == TokKind::Eq);
             if written {
                 return None; // its expression's error is reported
             }
             self.diags.error(
                 &first.span,
-                format!("`{}` needs `I={{expression}}` or `V={{expression}}`", first.text),
+                format!(
+                    "`{}` needs `I={{expression}}` or `V={{expression}}`",
+                    first.text
+                ),
             );
             return None;
         };
@@ -504,7 +511,11 @@ impl Parser<'_> {
                         format!(
                             "`{}` takes {lo} to {} values, got {}",
                             t.text,
-                            if hi == usize::MAX { "any number of".to_string() } else { hi.to_string() },
+                            if hi == usize::MAX {
+                                "any number of".to_string()
+                            } else {
+                                hi.to_string()
+                            },
                             args.len()
                         ),
                     );

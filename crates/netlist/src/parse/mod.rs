@@ -312,12 +312,10 @@ impl<'a> Parser<'a> {
                         }
                     }
                     ".op" | ".ac" | ".dc" | ".four" | ".fourier" | ".temp" | ".width" | ".pss"
-                    | ".noise" | ".tf" | ".sens" | ".pz" | ".disto" => {
-                        self.diags.warning(
-                            &first.span,
-                            format!("`{kw}` is not supported by emt and is ignored"),
-                        )
-                    }
+                    | ".noise" | ".tf" | ".sens" | ".pz" | ".disto" => self.diags.warning(
+                        &first.span,
+                        format!("`{kw}` is not supported by emt and is ignored"),
+                    ),
                     ".endc" => self.diags.error(&first.span, "`.endc` without `.control`"),
                     _ => self.diags.error(
                         &first.span,
