@@ -1,9 +1,11 @@
-//! Behavioural current sources (`B n+ n- I={expr}`, issue 18) against ngspice: the netlists in
-//! `netlists/behavioural/` (a junction law written as a B source, a multiplier with a quadratic
-//! B-source load, a B source of `time`, a soft limiter with `? :`) run unchanged in `ngspice -b`
-//! and `emt sim`; every recorded signal within 0.2 % RMS (the RMS of the difference over the RMS of
-//! ngspice's waveform, on emt's time grid). The limiter written with `if()` (ngspice 39 has no
-//! `if` in B sources) must give emt's `? :` result exactly.
+//! Behavioural sources (`B n+ n- I={expr}` and `V={expr}`, `i(vname)` as a control, issue 18)
+//! against ngspice: the netlists in `netlists/behavioural/` (a junction law written as a B source,
+//! a multiplier with a quadratic B-source load, a B source of `time`, a soft limiter with `? :`;
+//! the voltage forms: a clipping amplifier, a floating multiplier with a self-reading square-law
+//! source, a function of time; B sources reading voltage-source currents) run unchanged in
+//! `ngspice -b` and `emt sim`; every recorded signal within 0.2 % RMS (the RMS of the difference
+//! over the RMS of ngspice's waveform, on emt's time grid). The limiter written with `if()`
+//! (ngspice 39 has no `if` in B sources) must give emt's `? :` result exactly.
 
 use crate::util::{emt, repo_root, run, scratch};
 use crate::xval::{agrees_with_ngspice, read_table};
@@ -50,4 +52,79 @@ fn b_source_soft_limiter_matches_ngspice_and_if_equals_the_ternary() {
     );
     let t = read_table(&csv, true);
     assert_eq!(t.cols, cols, "if(c, a, b) and c ? a : b give the same run");
+}
+
+#[test]
+fn b_voltage_limiter_matches_ngspice() {
+    let cols = compare("bvlimiter.cir", "bv_limiter.txt");
+    // v(lim) clips at 1.5 V exactly (the input reaches about 2.7 V after the gain of 2)
+    let hi = cols[2].iter().fold(0.0f64, |m, &v| m.max(v));
+    assert!((hi - 1.5).abs() < 1e-9, "v(lim) peak {hi}");
+}
+
+#[test]
+fn b_voltage_multiplier_matches_ngspice() {
+    compare("bvmixer.cir", "bv_mixer.txt");
+}
+
+#[test]
+fn b_voltage_of_time_matches_ngspice() {
+    compare("bvtime.cir", "bv_time.txt");
+}
+
+#[test]
+fn b_sources_reading_source_currents_match_ngspice() {
+    compare("bisense.cir", "b_isense.txt");
+}
+
+/// ngspice's formulas for `AM(vo vmo vma fm fc td phasem phasec)` and
+/// `SFFM(vo va fc mdi fm td phasem phasec)` (vsrcload.c; 0 until `td`).
+fn am(t: f64, p: [f64; 8]) -> f64 {
+    use std::f64::consts::PI;
+    let tt = t - p[5];
+    if tt <= 0.0 {
+        return 0.0;
+    }
+    p[0] + (p[1] + p[2] * (2.0 * PI * p[3] * tt + p[6] * PI / 180.0).sin())
+        * (2.0 * PI * p[4] * tt + p[7] * PI / 180.0).sin()
+}
+
+fn sffm(t: f64, p: [f64; 8]) -> f64 {
+    use std::f64::consts::PI;
+    let tt = t - p[5];
+    if tt <= 0.0 {
+        return 0.0;
+    }
+    let m = p[3] * (2.0 * PI * p[4] * tt + p[6] * PI / 180.0).sin();
+    p[0] + p[1] * (2.0 * PI * p[2] * tt + p[7] * PI / 180.0 + m).sin()
+}
+
+#[test]
+fn am_and_sffm_sources_follow_ngspice_formulas() {
+    let dir = scratch("behavioural_modulated");
+    let csv = dir.join("m.csv");
+    let mut c = emt();
+    c.arg("sim")
+        .arg(repo_root().join("netlists/behavioural/modulated.cir"))
+        .arg("-o")
+        .arg(&csv);
+    let out = run(c);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let t = read_table(&csv, true);
+    let a1 = [0.5, 2.0, 1.8, 1e3, 20e3, 1e-3, 30.0, 45.0];
+    let s2 = [0.1, 2.0, 5e3, 0.5, 1e3, 0.5e-3, 10.0, 20.0];
+    let a3 = [0.0, 1e-3, 0.5e-3, 500.0, 10e3, 0.0, 0.0, 0.0];
+    let mut worst = 0.0f64;
+    for (k, &tk) in t.cols[0].iter().enumerate() {
+        worst = worst
+            .max((t.cols[1][k] - am(tk, a1)).abs())
+            .max((t.cols[2][k] - sffm(tk, s2)).abs())
+            .max((t.cols[3][k] - 1e3 * am(tk, a3)).abs());
+    }
+    assert!(t.cols[0].len() > 700, "rows {}", t.cols[0].len());
+    assert!(worst < 1e-9, "largest difference {worst} V");
 }

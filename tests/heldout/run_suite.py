@@ -76,6 +76,8 @@ def read_raw(path):
                 parts = l2.split()
                 if not parts:
                     continue
+                if l2[0].isalpha():
+                    break  # the header of a further plot (e.g. a `.pss` after the `.tran`)
                 vals.append(float(parts[-1].split(",")[0]))
             rows = np.array(vals[: (len(vals) // n) * n]).reshape(-1, n)
             break
@@ -97,6 +99,11 @@ def run_ngspice(deck, tmp):
     if not os.path.exists(raw):
         err = [l for l in (p.stdout + p.stderr).splitlines() if "rror" in l]
         return None, (err[0] if err else "no output")
+    # a run that stopped on the way (e.g. "Timestep too small") leaves a partial raw file
+    aborted = [l for l in (p.stdout + p.stderr).splitlines()
+               if "aborted" in l or "too small" in l]
+    if p.returncode != 0 and aborted:
+        return None, "failed: " + aborted[0].strip()
     names, vals = read_raw(raw)
     if len(vals) == 0 or not names or names[0] != "time":
         return None, "no transient output"
@@ -155,7 +162,7 @@ def main():
     ap.add_argument("--markdown", action="store_true")
     a = ap.parse_args()
     emt = os.path.abspath(a.emt)
-    files = sorted(f for f in os.listdir(NETLISTS) if re.search(r"\.(cir|sp|net|spice)$", f))
+    files = sorted(f for f in os.listdir(NETLISTS) if re.search(r"\.(cir|sp|net|spice|spi)$", f))
     rows = []
     for name in files:
         path = os.path.join(NETLISTS, name)

@@ -137,6 +137,8 @@ pub(crate) fn lex(file: &Arc<str>, text: &str, has_title: bool, diags: &mut Diag
     // (text, pieces) of logical lines before tokenising.
     let mut raw: Vec<(String, Vec<(usize, Span)>)> = Vec::new();
     let mut control: Option<Span> = None;
+    // the first `tran` command of a `.control` block: (as a `.tran` line, its position)
+    let mut control_tran: Option<(String, Span)> = None;
     for (idx, phys) in text.lines().enumerate() {
         let lineno = idx as u32 + 1;
         let phys = phys.strip_suffix('\r').unwrap_or(phys);
@@ -153,6 +155,11 @@ pub(crate) fn lex(file: &Arc<str>, text: &str, has_title: bool, diags: &mut Diag
             if first_word == ".endc" {
                 diags.note(start, "`.control` block skipped (ngspice script)");
                 control = None;
+            } else if first_word == "tran" && has_title && control_tran.is_none() {
+                // ngspice runs it; used as the `.tran` line when the netlist has none
+                let body = strip_comment(trimmed).trim_end();
+                let sp = Span::new(file, lineno, col0.saturating_sub(1).max(1));
+                control_tran = Some((format!(".{body}"), sp));
             }
             continue;
         }
@@ -161,6 +168,19 @@ pub(crate) fn lex(file: &Arc<str>, text: &str, has_title: bool, diags: &mut Diag
             continue;
         }
         if trimmed.is_empty() || trimmed.starts_with('*') {
+            continue;
+        }
+        if trimmed.starts_with([
+            '=', '[', ']', '?', '(', ')', '&', '%', '$', '"', '!', ':', ',', ';', '\u{c}',
+        ]) {
+            // ngspice replaces such a line with a comment, with a warning
+            diags.warning(
+                &Span::new(file, lineno, col0),
+                format!(
+                    "line starting with `{}` read as a comment (as ngspice does)",
+                    trimmed.chars().next().unwrap_or(' ')
+                ),
+            );
             continue;
         }
         if first_word == ".end" {
@@ -189,6 +209,19 @@ pub(crate) fn lex(file: &Arc<str>, text: &str, has_title: bool, diags: &mut Diag
     }
     if let Some(start) = control {
         diags.error(&start, "`.control` block without `.endc`");
+    }
+    if let Some((text, sp)) = control_tran {
+        let has_tran = raw.iter().any(|(t, _)| {
+            let w = t.split_whitespace().next().unwrap_or("");
+            w.eq_ignore_ascii_case(".tran")
+        });
+        if !has_tran {
+            diags.note(
+                &sp,
+                "the `tran` command of the `.control` block is the transient analysis (the netlist has no `.tran` line)",
+            );
+            raw.push((text, vec![(0, sp)]));
+        }
     }
     for (text, pieces) in raw {
         let mut line = Line {
@@ -351,7 +384,13 @@ pub(crate) fn number_prefix(s: &str) -> Option<(f64, &str)> {
     let rest = &s[i..];
     let lower = rest.to_ascii_lowercase();
     // scale as a power of ten, applied in the decimal literal so that `10u` is exactly the double 1e-5
-    let (pow10, mil) = if lower.starts_with("meg") {
+    // the micro sign (U+00B5) or Greek mu (U+03BC), as ngspice reads them
+    let micro = rest
+        .strip_prefix('\u{b5}')
+        .or_else(|| rest.strip_prefix('\u{3bc}'));
+    let (pow10, mil) = if micro.is_some() {
+        (-6, false)
+    } else if lower.starts_with("meg") {
         (6, false)
     } else if lower.starts_with("mil") {
         (0, true)
@@ -376,6 +415,7 @@ pub(crate) fn number_prefix(s: &str) -> Option<(f64, &str)> {
     if mil {
         value *= 25.4e-6;
     }
+    let rest = micro.unwrap_or(rest);
     let letters = rest.bytes().take_while(|c| c.is_ascii_alphabetic()).count();
     Some((value, &rest[letters..]))
 }
@@ -397,6 +437,8 @@ mod tests {
             ("1e3", 1e3),
             ("1E-3", 1e-3),
             ("10uF", 10e-6),
+            ("2\u{b5}", 2e-6),
+            ("20\u{3bc}F", 20e-6),
             ("1kOhm", 1e3),
             ("1mH", 1e-3),
             ("1M", 1e-3),
@@ -457,6 +499,24 @@ mod tests {
         assert_eq!(toks[6].span.col, 14);
         let e = &l.lines[1].tokens;
         assert!(e[5].after_comma && !e[4].after_comma);
+    }
+
+    #[test]
+    fn control_tran_is_the_tran_line_when_there_is_none() {
+        let (l, d) = lx("t\nR1 a 0 1\n.control\n  tran 1us 10ms ; go\nplot v(a)\n.endc\n");
+        assert_eq!(l.lines.last().unwrap().text, ".tran 1us 10ms");
+        assert!(d.items.iter().any(|i| i.message.contains("`tran` command")));
+        let (l, _) = lx("t\n.tran 1u 1m\n.control\ntran 1us 10ms\n.endc\n");
+        assert_eq!(l.lines.len(), 1);
+        assert_eq!(l.lines[0].text, ".tran 1u 1m");
+    }
+
+    #[test]
+    fn lines_with_unusual_leading_characters_are_comments() {
+        let (l, d) = lx("t\nR1 a 0 1\n:\n, x\nR2 a 0 1\n");
+        assert_eq!(l.lines.len(), 2);
+        assert_eq!(d.items.len(), 2);
+        assert!(d.items[0].message.contains("read as a comment"));
     }
 
     #[test]

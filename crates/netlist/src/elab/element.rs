@@ -287,6 +287,13 @@ impl Elab<'_> {
         let (tstep, tstop) = self.tstop_hint.unwrap_or((0.0, 0.0));
         Some(match w {
             WaveSyn::Dc(v) => Waveform::Dc(self.eval(v, scope)?),
+            WaveSyn::Am(_) | WaveSyn::Sffm(_) => {
+                self.diags.error(
+                    span,
+                    "`AM` and `SFFM` are waveforms of V and I elements only",
+                );
+                return None;
+            }
             WaveSyn::Sin(a) => {
                 let v = vals(a, self)?;
                 let g = |i: usize, d: f64| v.get(i).copied().unwrap_or(d);
@@ -323,9 +330,17 @@ impl Elab<'_> {
                     per: g(6, tstop),
                 }
             }
-            WaveSyn::Pwl(a, r) => {
+            WaveSyn::Pwl(a, r, td) => {
                 let v = vals(a, self)?;
-                let points: Vec<(f64, f64)> = v.chunks(2).map(|c| (c[0], c[1])).collect();
+                // `td=` delays the whole waveform (its repetition too), as in ngspice
+                let delay = match td {
+                    Some(d) => self.eval(d, scope)?,
+                    None => 0.0,
+                };
+                let points: Vec<(f64, f64)> = v
+                    .chunks(2)
+                    .map(|c| (if td.is_some() { c[0] + delay } else { c[0] }, c[1]))
+                    .collect();
                 for w in points.windows(2) {
                     if w[1].0 < w[0].0 {
                         self.diags.error(
@@ -339,6 +354,7 @@ impl Elab<'_> {
                     }
                 }
                 let repeat_from = match r {
+                    Some(r) if td.is_some() => Some(self.eval(r, scope)? + delay),
                     Some(r) => Some(self.eval(r, scope)?),
                     None => None,
                 };
@@ -346,6 +362,36 @@ impl Elab<'_> {
                     points,
                     repeat_from,
                 }
+            }
+        })
+    }
+
+    /// An independent `V` (`is_v`) or `I` source `name` between `n` with waveform `w`; an `AM`
+    /// or `SFFM` waveform makes it a behavioural source of `time` (`modulated.rs`).
+    fn independent(
+        &mut self,
+        name: &str,
+        (n, w, is_v): (&[Name; 2], &WaveSyn, bool),
+        (scope, sp): (&Rc<Scope>, &Span),
+    ) -> Option<ElementKind> {
+        let (pos, neg) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
+        if let Some(k) = self.modulated((name, is_v), (&pos, &neg), w, (scope, sp))? {
+            return Some(k);
+        }
+        let wave = self.wave(w, scope, sp)?;
+        Some(if is_v {
+            ElementKind::Vsource {
+                pos,
+                neg,
+                wave,
+                init: None,
+            }
+        } else {
+            ElementKind::Isource {
+                pos,
+                neg,
+                wave,
+                init: None,
             }
         })
     }
@@ -370,6 +416,8 @@ impl Elab<'_> {
                 node: false,
             });
         }
+        // the hidden elements of a B source's `i(...)` (after the source)
+        let mut extra = Vec::new();
         let kind = match &e.syn {
             ElemSyn::R { nodes: n, value: v } => {
                 let (a, b) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
@@ -431,25 +479,11 @@ impl Elab<'_> {
                 }
             }
             ElemSyn::V { nodes: n, wave: w } | ElemSyn::I { nodes: n, wave: w } => {
-                let (pos, neg) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
-                let Some(wave) = self.wave(w, scope, sp) else {
+                let is_v = matches!(e.syn, ElemSyn::V { .. });
+                let Some(k) = self.independent(&name, (n, w, is_v), (scope, sp)) else {
                     return;
                 };
-                if matches!(e.syn, ElemSyn::V { .. }) {
-                    ElementKind::Vsource {
-                        pos,
-                        neg,
-                        wave,
-                        init: None,
-                    }
-                } else {
-                    ElementKind::Isource {
-                        pos,
-                        neg,
-                        wave,
-                        init: None,
-                    }
-                }
+                k
             }
             ElemSyn::W { .. } => {
                 let Some(k) = self.current_switch(&e.syn, scope) else {
@@ -463,10 +497,16 @@ impl Elab<'_> {
                 };
                 k
             }
-            ElemSyn::B { nodes: n, value } => {
-                let Some(k) = self.behavioural(n, value, scope) else {
+            ElemSyn::B {
+                nodes: n,
+                value,
+                voltage,
+            } => {
+                let Some((k, sensors)) = self.behavioural(&name, (n, value, *voltage), scope)
+                else {
                     return;
                 };
+                extra = sensors;
                 k
             }
             ElemSyn::D { nodes: n, model: m } => {
@@ -541,6 +581,9 @@ impl Elab<'_> {
         };
         let parts = element_parts(&kind);
         self.add(name, sp, kind, &parts);
+        for (hidden, k) in extra {
+            self.add(hidden, sp, k, &[]);
+        }
     }
 }
 

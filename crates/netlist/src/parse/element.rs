@@ -188,14 +188,17 @@ impl Parser<'_> {
         Some(ElemStmt { name, syn })
     }
 
-    /// `B n+ n- I={expr}` (`I=expr` unbraced too); `V=` is an error naming the feature, as are
-    /// both, neither, and any other parameter.
+    /// `B n+ n- I={expr}` or `B n+ n- V={expr}` (unbraced too); both, neither, and any other
+    /// parameter are errors.
     fn behavioural(&mut self, line: &Line, toks: &[&Token], first: &Token) -> Option<ElemSyn> {
         let n: [Name; 2] = self.nodes(toks, first)?;
         if line.tokens.len() < 4 {
             self.diags.error(
                 &first.span,
-                format!("`{}` needs `I={{expression}}`", first.text),
+                format!(
+                    "`{}` needs `I={{expression}}` or `V={{expression}}`",
+                    first.text
+                ),
             );
             return None;
         }
@@ -204,12 +207,12 @@ impl Parser<'_> {
         for (name, val) in list {
             match name.name.as_str() {
                 "i" => cur = Some((name, val)),
-                "v" => volt = Some(name),
+                "v" => volt = Some((name, val)),
                 _ => {
                     self.diags.error(
                         &name.span,
                         format!(
-                            "unknown parameter `{}` of B source `{}` (emt reads `I=`)",
+                            "unknown parameter `{}` of B source `{}` (emt reads `I=` or `V=`)",
                             name.name, first.text
                         ),
                     );
@@ -217,7 +220,7 @@ impl Parser<'_> {
                 }
             }
         }
-        if let (Some(v), Some(_)) = (&volt, &cur) {
+        if let (Some((v, _)), Some(_)) = (&volt, &cur) {
             self.diags.error(
                 &v.span,
                 format!(
@@ -227,31 +230,29 @@ impl Parser<'_> {
             );
             return None;
         }
-        if let Some(v) = volt {
-            self.diags.error(
-                &v.span,
-                format!(
-                    "`V=` of B source `{}`: a behavioural voltage source is not supported by emt (`I=` is)",
-                    first.text
-                ),
-            );
-            return None;
-        }
-        let Some((_, value)) = cur else {
+        let voltage = volt.is_some();
+        let Some((_, value)) = cur.or(volt) else {
             let written = line
                 .tokens
                 .windows(2)
-                .any(|w| w[0].is_word("i") && w[1].kind == TokKind::Eq);
+                .any(|w| (w[0].is_word("i") || w[0].is_word("v")) && w[1].kind == TokKind::Eq);
             if written {
                 return None; // its expression's error is reported
             }
             self.diags.error(
                 &first.span,
-                format!("`{}` needs `I={{expression}}`", first.text),
+                format!(
+                    "`{}` needs `I={{expression}}` or `V={{expression}}`",
+                    first.text
+                ),
             );
             return None;
         };
-        Some(ElemSyn::B { nodes: n, value })
+        Some(ElemSyn::B {
+            nodes: n,
+            value,
+            voltage,
+        })
     }
 
     /// `E|G n+ n- nc+ nc- gain`, `F|H n+ n- vname gain`; the behavioural forms (`VALUE=`,
@@ -486,7 +487,9 @@ impl Parser<'_> {
                 "sine" => "sin".to_string(),
                 w => w.to_string(),
             };
-            if t.kind == TokKind::Word && matches!(kw.as_str(), "sin" | "pulse" | "pwl") {
+            if t.kind == TokKind::Word
+                && matches!(kw.as_str(), "sin" | "pulse" | "pwl" | "am" | "sffm")
+            {
                 k += 1;
                 let mut args = Vec::new();
                 while k < toks.len() && Self::is_value(toks[k]) {
@@ -499,6 +502,7 @@ impl Parser<'_> {
                 let (lo, hi) = match kw.as_str() {
                     "sin" => (2, 6),
                     "pulse" => (2, 7),
+                    "am" | "sffm" => (2, 8),
                     _ => (2, usize::MAX),
                 };
                 if args.len() < lo || args.len() > hi {
@@ -507,13 +511,17 @@ impl Parser<'_> {
                         format!(
                             "`{}` takes {lo} to {} values, got {}",
                             t.text,
-                            hi.min(7),
+                            if hi == usize::MAX {
+                                "any number of".to_string()
+                            } else {
+                                hi.to_string()
+                            },
                             args.len()
                         ),
                     );
                     ok = false;
                 }
-                let mut r = None;
+                let (mut r, mut td) = (None, None);
                 if kw == "pwl" {
                     if args.len() % 2 == 1 {
                         self.diags
@@ -526,6 +534,7 @@ impl Parser<'_> {
                         let key = toks[k];
                         match (key.lower().as_str(), toks.get(k + 2)) {
                             ("r", Some(v)) => r = self.value(v),
+                            ("td", Some(v)) => td = self.value(v),
                             _ => {
                                 self.diags.error(
                                     &key.span,
@@ -540,7 +549,9 @@ impl Parser<'_> {
                 let w = match kw.as_str() {
                     "sin" => WaveSyn::Sin(args),
                     "pulse" => WaveSyn::Pulse(args),
-                    _ => WaveSyn::Pwl(args, r),
+                    "am" => WaveSyn::Am(args),
+                    "sffm" => WaveSyn::Sffm(args),
+                    _ => WaveSyn::Pwl(args, r, td),
                 };
                 if tran.is_some() {
                     self.diags
@@ -551,8 +562,6 @@ impl Parser<'_> {
             }
             if t.kind == TokKind::Word {
                 let feature = match kw.as_str() {
-                    "am" => Some("amplitude-modulated source `AM`"),
-                    "sffm" => Some("frequency-modulated source `SFFM`"),
                     "exp" => Some("exponential source `EXP`"),
                     "trnoise" => Some("transient noise source `TRNOISE`"),
                     "trrandom" => Some("random source `TRRANDOM`"),
@@ -562,7 +571,7 @@ impl Parser<'_> {
                 if let Some(f) = feature {
                     self.diags.error(
                         &t.span,
-                        format!("the ngspice {f} of `{}` is not supported by emt (SIN, PULSE, PWL and DC are)", elem.text),
+                        format!("the ngspice {f} of `{}` is not supported by emt (SIN, PULSE, PWL, AM, SFFM and DC are)", elem.text),
                     );
                     return None;
                 }

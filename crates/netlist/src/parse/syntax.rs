@@ -44,8 +44,12 @@ pub(crate) enum WaveSyn {
     Sin(Vec<Val>),
     /// `PULSE(...)` arguments.
     Pulse(Vec<Val>),
-    /// `PWL(...)` arguments and `r=`.
-    Pwl(Vec<Val>, Option<Val>),
+    /// ngspice's `AM(vo vmo vma fm fc td phasem phasec)` arguments.
+    Am(Vec<Val>),
+    /// ngspice's `SFFM(vo va fc mdi fm td phasem phasec)` arguments.
+    Sffm(Vec<Val>),
+    /// `PWL(...)` arguments, `r=` and `td=`.
+    Pwl(Vec<Val>, Option<Val>, Option<Val>),
 }
 
 /// The kinds of `.emt` elements.
@@ -171,12 +175,14 @@ pub(crate) enum ElemSyn {
         /// `ON` given.
         on: bool,
     },
-    /// `B n+ n- I={expr}`: a behavioural current source.
+    /// `B n+ n- I={expr}` or `B n+ n- V={expr}`: a behavioural current or voltage source.
     B {
         /// n+, n-.
         nodes: [Name; 2],
-        /// The current expression, A.
+        /// The expression: the current, A, or with `voltage` the voltage `v(n+) - v(n-)`, V.
         value: Val,
+        /// `V=` (a voltage source), not `I=`.
+        voltage: bool,
     },
     /// `D anode cathode model`
     D {
