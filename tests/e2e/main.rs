@@ -5,6 +5,7 @@ mod behavioural;
 mod cases;
 mod cli;
 mod controlled;
+mod dc_op;
 mod design;
 mod grid;
 mod line_study;

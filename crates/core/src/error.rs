@@ -108,6 +108,15 @@ pub enum CoreError {
         /// Why.
         reason: String,
     },
+    /// The DC operating point (the start of a `.tran` without `UIC`, `--init op`) cannot be
+    /// found.
+    #[error("no DC operating point: `{name}`: {reason}")]
+    OperatingPoint {
+        /// The node(s) or element that prevents it.
+        name: String,
+        /// Why.
+        reason: String,
+    },
     /// A simulation option is out of range.
     #[error("invalid option {what}: {reason}")]
     InvalidOption {

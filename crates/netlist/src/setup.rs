@@ -5,6 +5,9 @@
 //! controller, and the run that hands the output rows from TSTART on to a sink. Prints nothing:
 //! warnings are returned as text.
 
+mod start;
+pub use start::{Init, Started};
+
 use crate::{parse, parse_probe, LoadOptions, Loaded, MeasKind, Netlist, NetlistError, ProbeError};
 use crate::{ElementKind, ExprOp, NetlistControl, ProbeWhat};
 use emt_analysis::meas::{Kind, Measurer};
@@ -300,7 +303,8 @@ fn core_error(nl: &Netlist, file: &Path, source: CoreError) -> SetupError {
         | CoreError::WrongElement { element, .. }
         | CoreError::LineTooShort { element, .. }
         | CoreError::LineTooLong { element, .. }
-        | CoreError::SteadyState { element, .. } => Some(element.as_str()),
+        | CoreError::SteadyState { element, .. }
+        | CoreError::OperatingPoint { name: element, .. } => Some(element.as_str()),
         _ => None,
     };
     let at = match named.and_then(|n| nl.elements.iter().find(|x| x.name == n)) {

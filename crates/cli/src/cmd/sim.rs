@@ -45,10 +45,13 @@ pub struct Args {
     /// measurement without a value); they are printed on standard error in any case.
     #[arg(long, value_name = "FILE.json")]
     pub meas_out: Option<PathBuf>,
-    /// The start: `rest` (the elements' initial conditions, zero unless given: SPICE's UIC) or
-    /// `steady` (the periodic steady state of the sources: the phasor solution of each source
-    /// frequency, DC as 0 Hz; switches in their initial state, diodes off).
-    #[arg(long, value_enum, default_value_t = Init::Rest)]
+    /// The start: `auto` (what SPICE means: `op` for a `.tran` without UIC, else `rest`), `rest`
+    /// (the elements' initial conditions, zero unless given: SPICE's UIC), `op` (the DC operating
+    /// point: sources at t = 0, capacitors open, inductors shorted, diodes and switches in a
+    /// consistent state, nonlinear devices by Newton) or `steady` (the periodic steady state of
+    /// the sources: the phasor solution of each source frequency, DC as 0 Hz; switches in their
+    /// initial state, diodes off).
+    #[arg(long, value_enum, default_value_t = Init::Auto)]
     pub init: Init,
     /// Threads for the subnetworks of a network split at its lines (default: all cores; 1: one
     /// after the other). The results are the same bits on any thread count.
@@ -64,10 +67,26 @@ pub struct Args {
 /// How `emt sim` starts (`--init`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Init {
+    /// What SPICE means: the DC operating point for a `.tran` without UIC, else from rest.
+    Auto,
     /// From the elements' initial conditions (zero unless given).
     Rest,
     /// From the periodic steady state of the sources.
     Steady,
+    /// From the DC operating point.
+    Op,
+}
+
+impl Init {
+    /// The library's start.
+    fn setup(self) -> setup::Init {
+        match self {
+            Init::Auto => setup::Init::Auto,
+            Init::Rest => setup::Init::Rest,
+            Init::Steady => setup::Init::Steady,
+            Init::Op => setup::Init::Op,
+        }
+    }
 }
 
 /// The `--split` value.
@@ -396,6 +415,10 @@ fn prepare(
     opts.profile = args.stats;
     opts.parallel = global_threads(args.threads)?;
     opts.split = split_mode(&args.split)?;
+    // the steady and DC starts are written into one engine: `auto` splitting then gives one
+    if args.split == "auto" && args.init.setup().resolve(nl) != setup::Init::Rest {
+        opts.split = emt_core::SplitMode::Never;
+    }
     let p = setup::prepare(nl, &args.netlist, probes, times, opts).map_err(|e| match e {
         SetupError::Netlist(NetlistError::Invalid { diagnostics }) => {
             for d in &diagnostics {
@@ -526,13 +549,31 @@ pub fn run(args: Args) -> CmdResult {
     let times = times(&args, nl)?;
     let probes = select_probes(&args, nl)?;
     let mut prepared = prepare(&args, nl, &probes, times)?;
-    if args.init == Init::Steady {
-        prepared
-            .start_steady(nl, &args.netlist)
-            .map_err(Exit::bad_input)?;
-        eprintln!(
+    let start = prepared
+        .start(nl, &args.netlist, args.init.setup())
+        .map_err(Exit::bad_input)?;
+    match start {
+        setup::Started::Steady => eprintln!(
             "note: --init steady: the run starts in the periodic steady state of the sources"
-        );
+        ),
+        setup::Started::Op(st) => eprintln!(
+            "note: the run starts from the DC operating point ({}; {} Newton iteration(s), {} \
+             conduction-state pass(es){}, {} two-state diode(s) conducting)",
+            if args.init == Init::Op {
+                "--init op"
+            } else {
+                "`.tran` without UIC"
+            },
+            st.newton_iterations,
+            st.state_passes,
+            if st.source_stepping {
+                ", source stepping"
+            } else {
+                ""
+            },
+            st.diodes_on
+        ),
+        setup::Started::Rest => {}
     }
     let labels: Vec<String> = probes.iter().map(|p| p.0.clone()).collect();
     let out = args.output.as_deref().filter(|p| *p != Path::new("-"));

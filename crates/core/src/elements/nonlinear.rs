@@ -287,6 +287,21 @@ impl Nonlinear {
         self.a.is_empty()
     }
 
+    /// Device `k`'s current (a -> b, A) at its voltage `v` (V) and the MNA values `x` at t = 0
+    /// (a behavioural source's sensed voltages).
+    pub(crate) fn current_at(&self, k: usize, v: f64, x: &[f64]) -> f64 {
+        match &self.law[k] {
+            Law::Behav { expr, sense } => {
+                let mut xin = vec![0.0; 1 + sense.len()];
+                for (l, &(p, q)) in sense.iter().enumerate() {
+                    xin[1 + l] = x[p as usize] - x[q as usize];
+                }
+                expr.eval(&xin)
+            }
+            law => law.eval(v).0,
+        }
+    }
+
     /// Compile device `dev` of element `ei` between `a` and `b`: its constant conductance and
     /// topology edge; returns its index.
     pub(crate) fn compile(

@@ -217,6 +217,19 @@ impl Saturables {
         self.ev = Vec::with_capacity(self.len());
     }
 
+    /// Put inductor `k` on the segment holding current `i` (A) before the first step (the DC
+    /// operating-point start).
+    pub(crate) fn start_at_current(&mut self, k: usize, i: f64) {
+        let s0 = self.seg0[k] as usize;
+        let s1 = self.seg0.get(k + 1).map_or(self.seg_tab.len(), |&x| x as usize);
+        let j = self.seg_tab[s0..s1]
+            .iter()
+            .position(|g| i <= g.hi)
+            .unwrap_or(s1 - s0 - 1);
+        self.seg[k] = (s0 + j) as u32;
+        self.i0[k] = i;
+    }
+
     /// The largest companion conductance of inductor `k`'s segments (for the compile check), S.
     pub(crate) fn max_conductance(&self, k: usize) -> f64 {
         let s0 = self.seg0[k] as usize;

@@ -361,6 +361,11 @@ impl Switches {
         }
     }
 
+    /// Set device `k`'s state before the first step (the DC operating-point start).
+    pub(crate) fn set_state(&mut self, k: usize, on: bool) {
+        self.toggle(k, on);
+    }
+
     fn toggle(&mut self, k: usize, on: bool) -> bool {
         if self.on[k] == on {
             return false;

@@ -111,6 +111,11 @@ impl Stamp<'_> {
 /// `j w tau / zc` in total, `theta = sqrt(Z Y)`, `Zw = Z / theta`, `y11 = coth(theta) / Zw`,
 /// `y12 = -1 / (Zw sinh(theta))`.
 pub(crate) fn mode_y(m: &LineMode, w: f64) -> (C, C) {
+    if w == 0.0 && m.r > 0.0 {
+        // DC on a lossy mode: its series resistance, no shunt (below, theta = 0 would divide by 0)
+        let g = 1.0 / m.r;
+        return (C::new(g, 0.0), C::new(-g, 0.0));
+    }
     let (theta, zw) = if m.r == 0.0 {
         (C::new(0.0, w * m.tau), C::new(m.zc, 0.0))
     } else {

@@ -7,8 +7,10 @@
 //! (faer's blocked LU with partial pivoting): fine up to a few hundred nodes and branches per point.
 
 pub(crate) mod assemble;
+mod dc_op;
 mod steady;
 
+pub use dc_op::{OpStats, OperatingPoint};
 pub use nalgebra::Complex;
 pub use steady::SteadyState;
 

@@ -171,6 +171,15 @@ impl SteadyState {
         Ok(ss)
     }
 
+    /// A DC-only state: the 0 Hz solution `v` (real values) of the layout `lay` (the DC operating
+    /// point, `dc_op`).
+    pub(super) fn dc(lay: Layout, v: Vec<C>) -> SteadyState {
+        SteadyState {
+            lay,
+            parts: vec![(0.0, v)],
+        }
+    }
+
     /// The solutions: (angular frequency, rad/s; the unknowns' phasors).
     pub(crate) fn parts(&self) -> impl Iterator<Item = (f64, &[C])> {
         self.parts.iter().map(|(w, v)| (*w, v.as_slice()))

@@ -222,6 +222,11 @@ impl Simulation {
         &self.circuit
     }
 
+    /// The network (mutable) and the circuit it was built from.
+    pub(super) fn net_and_circuit(&mut self) -> (&mut Net, &Circuit) {
+        (&mut self.eng, &self.circuit)
+    }
+
     /// Add a recorded quantity; returns its column index in the sink's value slice. A node or
     /// element id not of this circuit is [`CoreError::UnknownId`]; a winding number not of a
     /// transformer's windings is [`CoreError::WrongElement`].

@@ -5,6 +5,7 @@
 mod api;
 pub(crate) mod compile;
 mod control_io;
+mod dc_op;
 pub(crate) mod dense;
 mod ic_row;
 pub(crate) mod init;

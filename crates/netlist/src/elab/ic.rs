@@ -22,6 +22,8 @@ impl Elab<'_> {
                 }
                 if let Some(x) = self.eval(val, top) {
                     v0.insert(n.name.clone(), x);
+                    self.out.ic.retain(|(m, _)| *m != n.name);
+                    self.out.ic.push((n.name.clone(), x));
                 }
             }
         }

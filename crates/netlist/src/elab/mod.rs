@@ -229,9 +229,6 @@ impl Elab<'_> {
                     );
                     continue;
                 }
-                if !tran.uic {
-                    self.diags.warning(&t.span, "`.tran` without UIC: ngspice starts from a DC operating point, emt from the initial conditions (as ngspice with UIC)");
-                }
                 self.tstop_hint = Some((tran.tstep, tran.tstop));
                 self.out.tran = Some(tran);
             }

@@ -399,6 +399,9 @@ pub struct Netlist {
     pub movs: HashSet<String>,
     /// The `.meas tran` measurements in netlist order.
     pub meas: Vec<super::meas::Meas>,
+    /// The top level's `.ic` node voltages (node, V) in order: the capacitors' initial voltages
+    /// with `UIC`; held during the DC operating point without it (as ngspice).
+    pub ic: Vec<(String, f64)>,
 }
 
 /// A transformer's saturable magnetising branch: the curve of winding 1 (current A, flux linkage

@@ -73,12 +73,16 @@ fn tran_fields_and_emt_step() {
 }
 
 #[test]
-fn tran_without_uic_warns() {
+fn tran_without_uic_starts_from_the_operating_point() {
+    // emt now starts such a run from the DC operating point, as ngspice: no warning any more
     let l = ok("t\nR1 a 0 1\n.tran 5u 1m\n");
-    assert!(l
-        .diagnostics
-        .iter()
-        .any(|d| d.severity == Severity::Warning && d.message.contains("UIC")));
+    assert!(!l.diagnostics.iter().any(|d| d.message.contains("UIC")));
+    assert!(!l.netlist.tran.as_ref().unwrap().uic);
+    let n = &l.netlist;
+    assert_eq!(crate::setup::Init::Auto.resolve(n), crate::setup::Init::Op);
+    let u = ok("t\nR1 a 0 1\n.tran 5u 1m uic\n").netlist;
+    assert_eq!(crate::setup::Init::Auto.resolve(&u), crate::setup::Init::Rest);
+    assert_eq!(crate::setup::Init::Steady.resolve(n), crate::setup::Init::Steady);
 }
 
 #[test]

@@ -1,0 +1,99 @@
+//! The DC operating-point start (SPICE's start of a `.tran` without `UIC`): the operating point
+//! ([`OperatingPoint`], `scan/dc_op.rs`) written into the state at t = 0 as the steady start
+//! writes a 0 Hz steady state (inductor, winding and line currents, capacitor voltages, node
+//! voltages, the lines' past waves), and in addition the conduction states of the diodes and
+//! threshold switches, the saturable inductors' segments and currents, and the nonlinear devices'
+//! voltages and currents (the first step's Newton guess).
+
+use super::api::Simulation;
+use super::partition::Net;
+use super::Engine;
+use crate::elements::{Cur, ElemRef};
+use crate::scan::{OpStats, OperatingPoint};
+use crate::{Circuit, CoreError, ElementId, ElementKind, NodeId};
+
+impl Engine {
+    /// Write the operating point `op` of `c` (the circuit this engine was built from) into the
+    /// state at t = 0. Call before the first step.
+    pub(crate) fn start_op(&mut self, c: &Circuit, op: &OperatingPoint) -> Result<(), CoreError> {
+        self.start_steady(c, &op.ss)?;
+        for (ei, e) in c.elements.iter().enumerate() {
+            match (&e.kind, &self.elem[ei]) {
+                (
+                    ElementKind::Diode { .. }
+                    | ElementKind::VoltageSwitch { .. }
+                    | ElementKind::CurrentSwitch { .. },
+                    ElemRef::Switch(k),
+                ) => {
+                    let on = op.diode_on[ei] || op.switch_on[ei];
+                    self.switches.set_state(*k as usize, on);
+                }
+                (ElementKind::IgbtDiode { .. }, ElemRef::Igbt { d, .. }) => {
+                    self.switches.set_state(*d as usize, op.diode_on[ei]);
+                }
+                (ElementKind::SaturableInductor { .. }, ElemRef::Cur(Cur::Sat(k))) => {
+                    let i = op.ss.branch_current(ei, 0, 0.0);
+                    let k = *k as usize;
+                    self.sat.start_at_current(k, i);
+                    self.cur.sat_i[k] = i;
+                    self.cur.sat_v[k] = 0.0;
+                }
+                (ElementKind::Nonlinear { a, b, .. }, ElemRef::Cur(Cur::Nl(k))) => {
+                    let k = *k as usize;
+                    let v = op.ss.voltage(*a, 0.0) - op.ss.voltage(*b, 0.0);
+                    self.cur.nl_v[k] = v;
+                    self.cur.nl_i[k] = self.nl.dev.current_at(k, v, &self.cur.x);
+                }
+                _ => {}
+            }
+        }
+        self.cur.ih_ok = false;
+        self.ensure_factor()
+            .map_err(|super::StepErr::Singular(nodes)| CoreError::Singular { nodes })
+    }
+}
+
+impl Simulation {
+    /// Start from the DC operating point (SPICE's start of a `.tran` without `UIC`): every
+    /// source at its t = 0 value, capacitors open, inductors and windings shorted, the diodes and
+    /// threshold switches in a consistent conduction state, the nonlinear devices solved by
+    /// Newton's method; written into the state at t = 0. Call before the first step.
+    ///
+    /// `closed`: the gate switches and IGBTs conducting at t = 0; `external`: the
+    /// controller-set sources' values at t = 0; `forced`: node voltages held during the solution
+    /// (ngspice's `.ic` without `UIC`), then released.
+    ///
+    /// # Errors
+    /// [`CoreError::OperatingPoint`] naming the node or element that prevents it,
+    /// [`CoreError::Singular`], or a simulation that has already advanced or is split at its
+    /// lines.
+    pub fn start_op_with(
+        &mut self,
+        closed: &[ElementId],
+        external: &[(ElementId, f64)],
+        forced: &[(NodeId, f64)],
+    ) -> Result<OpStats, CoreError> {
+        let (net, c) = self.net_and_circuit();
+        let op = OperatingPoint::solve(c, closed, external, forced)?;
+        match net {
+            Net::One(e) => e.start_op(c, &op)?,
+            Net::Many(_) => {
+                return Err(CoreError::InvalidOption {
+                    what: "DC operating-point start",
+                    reason: "not done yet for a network split at its lines (use one engine: \
+                             SplitMode::Never, `emt sim --split never`)"
+                        .into(),
+                })
+            }
+        }
+        Ok(op.stats)
+    }
+
+    /// [`Simulation::start_op_with`] without controllers or forced nodes.
+    ///
+    /// # Errors
+    /// As [`Simulation::start_op_with`].
+    pub fn start_op(&mut self) -> Result<OpStats, CoreError> {
+        self.start_op_with(&[], &[], &[])
+    }
+}
