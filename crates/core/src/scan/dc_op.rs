@@ -287,8 +287,8 @@ fn charge_rows(c: &Circuit, a: &mut faer::Mat<f64>, iso: &[usize]) -> Result<(),
                     return Err(refuse(
                         name(n.index()),
                         format!(
-                            "current source `{}` feeds a node without a DC path to ground: \
-                             no DC operating point; add a resistance or use UIC (`--init rest`)",
+                            "current source `{}` feeds a node without a DC path to ground; \
+                             add a resistance or use UIC (`--init rest`)",
                             e.name
                         ),
                     ));
