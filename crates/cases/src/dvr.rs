@@ -263,6 +263,14 @@ fn validate(name: &str, c: &DvrCase) -> Result<(), Error> {
     if t_end > c.sim.t_stop {
         return bad("sim.t_stop", c.sim.t_stop, "ends before the THD window");
     }
+    if c.sim.init != "rest" && c.sim.init != "steady" {
+        return Err(Error::DvrParam {
+            case: name.into(),
+            key: "sim.init",
+            value: c.sim.init.clone(),
+            reason: "expected \"rest\" or \"steady\"".into(),
+        });
+    }
     if c.thd.mode != "powergui" && c.thd.mode != "harmonic" {
         return Err(Error::DvrParam {
             case: name.into(),
@@ -598,6 +606,16 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
             case: name.into(),
             source,
         })?;
+    }
+    if case.sim.init == "steady" {
+        // the DVR idle: the netlist controller's bypass switches closed, no gate on
+        let closed = net_ctl.closed_at_start().to_vec();
+        let inits = net_ctl.initial_values().to_vec();
+        sim.start_steady_with(&closed, &inits)
+            .map_err(|source| Error::DvrBuild {
+                case: name.into(),
+                source,
+            })?;
     }
     let f0 = net.stage.f;
     let layout = Layout { n_fixed, has_dc };

@@ -64,6 +64,16 @@ pub struct SimSection {
     pub decimation: u32,
     /// Extra probes written to the waveform files: `v(node)`, `v(n1,n2)` or `i(element)`.
     pub probes: Vec<String>,
+    /// How the run starts: `"rest"` (from zero: the thesis's start-up transient; the default) or
+    /// `"steady"` (the periodic steady state of the network with the DVR idle: the bypass
+    /// switches closed, the inverters' IGBTs off; `emt_core::Simulation::start_steady_with`).
+    #[serde(skip_serializing_if = "is_rest")]
+    pub init: String,
+}
+
+/// Whether `init` is the default start (left out of the serialised case, which is then as before).
+fn is_rest(init: &str) -> bool {
+    init == "rest"
 }
 
 impl Default for SimSection {
@@ -73,6 +83,7 @@ impl Default for SimSection {
             t_stop: 1.1,
             decimation: 20,
             probes: Vec::new(),
+            init: "rest".into(),
         }
     }
 }

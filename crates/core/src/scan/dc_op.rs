@@ -300,6 +300,18 @@ fn charge_rows(c: &Circuit, a: &mut faer::Mat<f64>, iso: &[usize]) -> Result<(),
     Ok(())
 }
 
+/// The name of unknown `k` of the layout: a node, or `i(element)` for a branch current.
+fn unknown_name(c: &Circuit, lay: &Layout, k: usize) -> String {
+    if k + 1 < c.node_count() {
+        return c.node_name(NodeId(k as u32 + 1)).to_string();
+    }
+    let owner = (0..c.elements.len())
+        .rev()
+        .find(|&ei| lay.first(ei) <= k)
+        .map_or("?", |ei| c.elements[ei].name.as_str());
+    format!("i({owner})")
+}
+
 impl OperatingPoint {
     /// The DC operating point of `c` with the gate switches and IGBTs of `closed` conducting,
     /// the controller-set sources of `external` at those values and the nodes of `forced` held
@@ -523,7 +535,17 @@ impl Problem<'_> {
             let b = faer::Mat::<f64>::from_fn(lay.dim, 1, |i, _| s.b[i]);
             let sol = faer::linalg::solvers::Solve::solve(&s.a.partial_piv_lu(), &b);
             let xn: Vec<f64> = (0..lay.dim).map(|i| sol[(i, 0)]).collect();
-            if !xn.iter().all(|v| v.is_finite()) {
+            if let Some(k) = xn.iter().position(|v| !v.is_finite()) {
+                // a regular matrix solves the scaled-down sources finitely: the point overflows
+                let small = faer::Mat::<f64>::from_fn(lay.dim, 1, |i, _| s.b[i] * 2f64.powi(-900));
+                let y = faer::linalg::solvers::Solve::solve(&s.a.partial_piv_lu(), &small);
+                if (0..lay.dim).all(|i| y[(i, 0)].is_finite()) && s.b.iter().all(|v| v.is_finite()) {
+                    return Err(refuse(
+                        unknown_name(self.c, lay, k),
+                        "the DC operating point overflows (a value beyond 1.8e308); check the \
+                         source values and resistances",
+                    ));
+                }
                 return Ok(xn); // singular: the caller names the nodes
             }
             if self.nls.is_empty() {
