@@ -45,9 +45,16 @@ fn compare(netlist: &str, ng_file: &str) -> f64 {
     let csv = dir.join("rest.csv");
     let mut c = emt();
     let path = repo_root().join("netlists/dcop").join(netlist);
-    c.arg("sim").arg(&path).args(["--init", "rest", "-o"]).arg(&csv);
+    c.arg("sim")
+        .arg(&path)
+        .args(["--init", "rest", "-o"])
+        .arg(&csv);
     let out = run(c);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let rt = read_table(&csv, true);
     (1..rt.names.len())
         .map(|k| (rt.cols[k][0] - ngt.cols[k][0]).abs() / rms(&ngt.cols[k]))
@@ -93,7 +100,11 @@ fn init_op_on_a_uic_netlist_and_a_bad_init_value() {
         .arg(&path)
         .args(["--init", "op", "--tstop", "1m", "-o", "-"]);
     let out = run(c);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("DC operating point (--init op"), "{err}");
     let mut c = emt();

@@ -2,6 +2,7 @@
 //! One module per subcommand or study; shared helpers in `util`.
 
 mod behavioural;
+mod case_init;
 mod cases;
 mod cli;
 mod controlled;

@@ -33,8 +33,7 @@ fn an_rlc_network_with_dc_bias_starts_and_stays_at_its_dc_solution() {
     // V1 5 V - R1 1k - b; C1 b-0 1u, R2 b-0 1k, L1 b-c 10m, R3 c-0 500: v(b) = 5 (1k||500)/(1k + 1k||500)
     let mut c = Circuit::new();
     let (a, b, cc) = (c.node("a"), c.node("b"), c.node("c"));
-    c.add_voltage_source("V1", a, G, Waveform::Dc(5.0))
-        .unwrap();
+    c.add_voltage_source("V1", a, G, Waveform::Dc(5.0)).unwrap();
     c.add_resistor("R1", a, b, 1e3).unwrap();
     c.add_capacitor("C1", b, G, 1e-6, None).unwrap();
     c.add_resistor("R2", b, G, 1e3).unwrap();
@@ -42,11 +41,19 @@ fn an_rlc_network_with_dc_bias_starts_and_stays_at_its_dc_solution() {
     c.add_resistor("R3", cc, G, 500.0).unwrap();
     let rp = 1e3 * 500.0 / 1500.0;
     let vb = 5.0 * rp / (1e3 + rp);
-    let probes = [Probe::Voltage(b, G), Probe::Current(l1), Probe::Voltage(cc, G)];
+    let probes = [
+        Probe::Voltage(b, G),
+        Probe::Current(l1),
+        Probe::Voltage(cc, G),
+    ];
     let (s, st) = run_op(c, &probes, 1e-6, 2000);
     assert_eq!(st.newton_iterations, 1);
     assert!(worst(&s, 0, vb) < 1e-9 * vb, "v(b) {:?}", &s.values[0][..3]);
-    assert!(worst(&s, 1, vb / 500.0) < 1e-9, "i(L1) {:?}", &s.values[1][..3]);
+    assert!(
+        worst(&s, 1, vb / 500.0) < 1e-9,
+        "i(L1) {:?}",
+        &s.values[1][..3]
+    );
     assert!(worst(&s, 2, vb) < 1e-9 * vb);
 }
 
@@ -84,11 +91,11 @@ fn a_spice_diode_bias_point_is_the_newton_solution_of_its_law() {
     // V1 5 V - R1 1k - D1 (IS 1e-14, N 1) - ground: 5 = 1000 i + v, i = junction(v)
     let mut c = Circuit::new();
     let (a, k) = (c.node("a"), c.node("k"));
-    c.add_voltage_source("V1", a, G, Waveform::Dc(5.0))
-        .unwrap();
+    c.add_voltage_source("V1", a, G, Waveform::Dc(5.0)).unwrap();
     c.add_resistor("R1", a, k, 1e3).unwrap();
     c.add_capacitor("C1", k, G, 1e-6, None).unwrap();
-    c.add_spice_diode("D1", k, G, SpiceDiode::default()).unwrap();
+    c.add_spice_diode("D1", k, G, SpiceDiode::default())
+        .unwrap();
     let (mut lo, mut hi) = (0.0, 1.0);
     for _ in 0..200 {
         let m = 0.5 * (lo + hi);
@@ -135,8 +142,7 @@ fn a_capacitor_only_node_takes_its_capacitive_divider_and_a_fed_one_is_an_error(
     // C1 / (C1 + C2) = 0.25 V (ngspice's transient-op fallback gives the same)
     let mut c = Circuit::new();
     let (a, m) = (c.node("a"), c.node("mid"));
-    c.add_voltage_source("V1", a, G, Waveform::Dc(1.0))
-        .unwrap();
+    c.add_voltage_source("V1", a, G, Waveform::Dc(1.0)).unwrap();
     c.add_capacitor("C1", a, m, 1e-6, None).unwrap();
     c.add_capacitor("C2", m, G, 3e-6, None).unwrap();
     let mut fed = c.clone();

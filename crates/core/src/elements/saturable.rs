@@ -221,7 +221,10 @@ impl Saturables {
     /// operating-point start).
     pub(crate) fn start_at_current(&mut self, k: usize, i: f64) {
         let s0 = self.seg0[k] as usize;
-        let s1 = self.seg0.get(k + 1).map_or(self.seg_tab.len(), |&x| x as usize);
+        let s1 = self
+            .seg0
+            .get(k + 1)
+            .map_or(self.seg_tab.len(), |&x| x as usize);
         let j = self.seg_tab[s0..s1]
             .iter()
             .position(|g| i <= g.hi)

@@ -63,8 +63,17 @@ enum Ctl {
     Diode,
     /// A switch on above `von`, off below `voff`, in between as it is: the control `v(p) - v(q)`
     /// or (`Branch`) a source's current.
-    Volt { p: NodeId, q: NodeId, von: f64, voff: f64 },
-    Branch { k: usize, von: f64, voff: f64 },
+    Volt {
+        p: NodeId,
+        q: NodeId,
+        von: f64,
+        voff: f64,
+    },
+    Branch {
+        k: usize,
+        von: f64,
+        voff: f64,
+    },
 }
 
 /// A nonlinear device: element, terminals, law, the matrix conductance the scan gave it.
@@ -271,7 +280,9 @@ fn charge_rows(c: &Circuit, a: &mut faer::Mat<f64>, iso: &[usize]) -> Result<(),
     let name = |n: usize| c.node_name(NodeId(n as u32)).to_string();
     for e in &c.elements {
         match &e.kind {
-            ElementKind::Capacitor { a: p, b: q, farad, .. } => {
+            ElementKind::Capacitor {
+                a: p, b: q, farad, ..
+            } => {
                 for (x, y) in [(*p, *q), (*q, *p)] {
                     if iso.contains(&x.index()) {
                         let k = x.index() - 1;
@@ -539,7 +550,8 @@ impl Problem<'_> {
                 // a regular matrix solves the scaled-down sources finitely: the point overflows
                 let small = faer::Mat::<f64>::from_fn(lay.dim, 1, |i, _| s.b[i] * 2f64.powi(-900));
                 let y = faer::linalg::solvers::Solve::solve(&s.a.partial_piv_lu(), &small);
-                if (0..lay.dim).all(|i| y[(i, 0)].is_finite()) && s.b.iter().all(|v| v.is_finite()) {
+                if (0..lay.dim).all(|i| y[(i, 0)].is_finite()) && s.b.iter().all(|v| v.is_finite())
+                {
                     return Err(refuse(
                         unknown_name(self.c, lay, k),
                         "the DC operating point overflows (a value beyond 1.8e308); check the \

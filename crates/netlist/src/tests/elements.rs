@@ -81,8 +81,14 @@ fn tran_without_uic_starts_from_the_operating_point() {
     let n = &l.netlist;
     assert_eq!(crate::setup::Init::Auto.resolve(n), crate::setup::Init::Op);
     let u = ok("t\nR1 a 0 1\n.tran 5u 1m uic\n").netlist;
-    assert_eq!(crate::setup::Init::Auto.resolve(&u), crate::setup::Init::Rest);
-    assert_eq!(crate::setup::Init::Steady.resolve(n), crate::setup::Init::Steady);
+    assert_eq!(
+        crate::setup::Init::Auto.resolve(&u),
+        crate::setup::Init::Rest
+    );
+    assert_eq!(
+        crate::setup::Init::Steady.resolve(n),
+        crate::setup::Init::Steady
+    );
 }
 
 #[test]
