@@ -31,6 +31,7 @@ impl emt_core::Sink for Discard {
 
 /// Run the netlist `nl` (read from `path`) over its `.tran` and return its measurements. A netlist
 /// without `.tran` or `.meas tran`, or one that needs more than `max_steps` steps, is an error.
+/// It starts as `emt sim` does by default (the DC operating point for a `.tran` without UIC).
 pub fn run(path: &Path, nl: &Netlist, max_steps: f64) -> Result<Vec<MeasResult>, Error> {
     let fail = |message: String| Error::SweepNetlist {
         path: path.to_path_buf(),
@@ -52,8 +53,14 @@ pub fn run(path: &Path, nl: &Netlist, max_steps: f64) -> Result<Vec<MeasResult>,
             times.tstop, times.dt
         )));
     }
-    let opts = emt_core::SimOptions::new(times.dt);
+    let mut opts = emt_core::SimOptions::new(times.dt);
+    // as `emt sim`: a `.tran` without UIC starts from the DC operating point, in one engine
+    let init = setup::Init::Auto;
+    if init.resolve(nl) != setup::Init::Rest {
+        opts.split = emt_core::SplitMode::Never;
+    }
     let mut p = setup::prepare(nl, path, &[], times, opts).map_err(|e| fail(e.to_string()))?;
+    p.start(nl, path, init).map_err(|e| fail(e.to_string()))?;
     p.run(&mut Discard, &mut |_| true)
         .map_err(|e| fail(format!("simulation failed: {e}")))?;
     Ok(p.meas_results(nl))
