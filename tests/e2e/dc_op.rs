@@ -112,3 +112,8 @@ fn init_op_on_a_uic_netlist_and_a_bad_init_value() {
     let out = run(c);
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn ic_without_uic_holds_the_node_during_the_operating_point() {
+    assert!(compare("ic_hold.cir", "dc_ic.txt") > 0.1);
+}
