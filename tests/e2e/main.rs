@@ -2,9 +2,11 @@
 //! One module per subcommand or study; shared helpers in `util`.
 
 mod behavioural;
+mod case_init;
 mod cases;
 mod cli;
 mod controlled;
+mod dc_op;
 mod design;
 mod grid;
 mod line_study;

@@ -75,6 +75,16 @@ pub struct SimSection {
     /// differ where the state allows) instead of starting at t = 0.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub load_state: Option<String>,
+    /// How the run starts: `"rest"` (from zero: the thesis's start-up transient; the default) or
+    /// `"steady"` (the periodic steady state of the network with the DVR idle: the bypass
+    /// switches closed, the inverters' IGBTs off; `emt_core::Simulation::start_steady_with`).
+    #[serde(skip_serializing_if = "is_rest")]
+    pub init: String,
+}
+
+/// Whether `init` is the default start (left out of the serialised case, which is then as before).
+fn is_rest(init: &str) -> bool {
+    init == "rest"
 }
 
 impl Default for SimSection {
@@ -87,6 +97,7 @@ impl Default for SimSection {
             save_state: None,
             save_at: None,
             load_state: None,
+            init: "rest".into(),
         }
     }
 }
