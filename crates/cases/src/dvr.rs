@@ -589,13 +589,9 @@ pub fn channels(case: &DvrCase) -> Vec<ChannelSpec> {
     out
 }
 
-/// Run a DVR case with a stoppable progress callback, streaming the decimated rows to `opts.stream`
-/// and keeping only a thinned copy in memory: the metrics need only the full-rate THD window (kept) and
-/// the response time (tracked on the fly), so the memory does not grow with the run's length.
-pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOutcome, Error> {
-    validate(name, case)?;
-    let net = network::load(name, case)?;
-    let mut ctl = DvrController::new(case, &net).map_err(|source| Error::DvrController {
+/// The case's DVR controller, with its harmonic compensation when `controller.harmonics` asks.
+fn build_controller(name: &str, case: &DvrCase, net: &DvrNetwork) -> Result<DvrController, Error> {
+    let ctl = DvrController::new(case, net).map_err(|source| Error::DvrController {
         case: name.into(),
         source,
     })?;
@@ -611,14 +607,24 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
         net.stage.f,
         ctl.sample_period(),
     )?;
-    if let Some(d) = &harmonic_design {
-        ctl = ctl
+    match &harmonic_design {
+        Some(d) => ctl
             .with_harmonics(d)
             .map_err(|source| Error::DvrController {
                 case: name.into(),
                 source,
-            })?;
+            }),
+        None => Ok(ctl),
     }
+}
+
+/// Run a DVR case with a stoppable progress callback, streaming the decimated rows to `opts.stream`
+/// and keeping only a thinned copy in memory: the metrics need only the full-rate THD window (kept) and
+/// the response time (tracked on the fly), so the memory does not grow with the run's length.
+pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOutcome, Error> {
+    validate(name, case)?;
+    let net = network::load(name, case)?;
+    let mut ctl = build_controller(name, case, &net)?;
     let extra: Vec<Probe> = case
         .sim
         .probes
@@ -651,7 +657,7 @@ pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOu
             source,
         })?;
     }
-    if case.sim.init == "steady" {
+    if case.sim.init == "steady" && case.sim.load_state.is_none() {
         // the DVR idle: the netlist controller's bypass switches closed, no gate on
         let closed = net_ctl.closed_at_start().to_vec();
         let inits = net_ctl.initial_values().to_vec();
