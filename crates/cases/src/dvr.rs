@@ -590,7 +590,11 @@ pub fn channels(case: &DvrCase) -> Vec<ChannelSpec> {
 }
 
 /// The case's DVR controller, with its harmonic compensation when `controller.harmonics` asks.
-fn build_controller(name: &str, case: &DvrCase, net: &DvrNetwork) -> Result<DvrController, Error> {
+fn build_controller(
+    name: &str,
+    case: &DvrCase,
+    net: &DvrNetwork,
+) -> Result<(DvrController, Option<harmonics::HarmonicDesign>), Error> {
     let ctl = DvrController::new(case, net).map_err(|source| Error::DvrController {
         case: name.into(),
         source,
@@ -607,15 +611,16 @@ fn build_controller(name: &str, case: &DvrCase, net: &DvrNetwork) -> Result<DvrC
         net.stage.f,
         ctl.sample_period(),
     )?;
-    match &harmonic_design {
+    let ctl = match &harmonic_design {
         Some(d) => ctl
             .with_harmonics(d)
             .map_err(|source| Error::DvrController {
                 case: name.into(),
                 source,
-            }),
-        None => Ok(ctl),
-    }
+            })?,
+        None => ctl,
+    };
+    Ok((ctl, harmonic_design))
 }
 
 /// Run a DVR case with a stoppable progress callback, streaming the decimated rows to `opts.stream`
@@ -624,7 +629,7 @@ fn build_controller(name: &str, case: &DvrCase, net: &DvrNetwork) -> Result<DvrC
 pub fn run_with(name: &str, case: &DvrCase, run: RunOptions<'_>) -> Result<DvrOutcome, Error> {
     validate(name, case)?;
     let net = network::load(name, case)?;
-    let mut ctl = build_controller(name, case, &net)?;
+    let (mut ctl, harmonic_design) = build_controller(name, case, &net)?;
     let extra: Vec<Probe> = case
         .sim
         .probes
