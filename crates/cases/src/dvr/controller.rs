@@ -691,6 +691,12 @@ impl Stateful for DvrController {
         }
         put_opt(out, self.above_since);
         out.extend([self.active, self.releasing].map(|b| b as u8 as f64));
+        out.extend(self.vp_prev);
+        out.extend([self.step_released as u8 as f64, self.started_at]);
+        put_opt(out, self.recovered_since);
+        if let Some(h) = &self.harm {
+            h.save_state(out);
+        }
         out.push(self.events.len() as f64);
         out.extend(self.events.iter().flat_map(|&(t, a)| [t, a as u8 as f64]));
     }
@@ -722,6 +728,13 @@ impl Stateful for DvrController {
         self.above_since = r.opt()?;
         self.active = r.bool()?;
         self.releasing = r.bool()?;
+        r.fill(&mut self.vp_prev)?;
+        self.step_released = r.bool()?;
+        self.started_at = r.f64()?;
+        self.recovered_since = r.opt()?;
+        if let Some(h) = &mut self.harm {
+            h.load_state(r)?;
+        }
         let n = r.count(1 << 20)?;
         self.events.clear();
         for _ in 0..n {
