@@ -114,14 +114,19 @@ pub fn simulate<'py>(
         setup::times(nl, tstop, dt, setup::DEFAULT_MAX_STEPS).map_err(|e| from_setup(py, &e))?;
     let selected = setup::select_probes(nl, &probes).map_err(|e| from_setup(py, &e))?;
     let file = Path::new(if is_text { "<string>" } else { source });
-    let mut p = setup::prepare(
-        nl,
-        file,
-        &selected,
-        times.clone(),
-        SimOptions::new(times.dt),
-    )
-    .map_err(|e| from_setup(py, &e))?;
+    // the start `emt sim` gives the netlist (`--init auto`): the DC operating point for a `.tran`
+    // without UIC; given initial voltages are UIC's
+    let start = match init.is_empty() {
+        true => setup::Init::Auto.resolve(nl),
+        false => setup::Init::Rest,
+    };
+    let mut opts = SimOptions::new(times.dt);
+    if start != setup::Init::Rest {
+        opts.split = emt_core::SplitMode::Never;
+    }
+    let mut p =
+        setup::prepare(nl, file, &selected, times.clone(), opts).map_err(|e| from_setup(py, &e))?;
+    p.start(nl, file, start).map_err(|e| from_setup(py, &e))?;
     warnings.extend(times.note.clone());
     warnings.append(&mut p.warnings);
     let rows = ((times.tstop - times.tstart) / times.dt).ceil() + 2.0;

@@ -126,7 +126,9 @@ def simulate(
         else every top-level node voltage.
     tstop, dt: stop time and step, s (default: the ``.tran`` line).
     params: top-level ``.param`` overrides, ``{"rload": 10.0}``.
-    init: initial node voltages, V, as ``.ic`` lines (UIC): ``{"out": 1.0}``.
+    init: initial node voltages, V, as ``.ic`` lines (UIC): ``{"out": 1.0}``. Without them the
+        run starts as ``emt sim`` starts it: from the DC operating point for a ``.tran`` without
+        UIC, else from the elements' initial conditions.
     progress: called as ``progress(t, tstop)`` about every 50 ms of wall time and at the end.
 
     Raises NetlistError (bad netlist or settings), SimulationError (failed run, with ``.time`` and
