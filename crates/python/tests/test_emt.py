@@ -56,6 +56,24 @@ def test_simulate_gives_the_bits_of_emt_sim(tmp_path):
     assert r.stats["steps"] == 20000 and r.stats["factorisations"] >= 1
 
 
+def test_a_tran_without_uic_starts_from_the_operating_point_as_in_the_cli(tmp_path):
+    # the RC of netlists/dcop: its DC operating point is not rest, so a zero start would differ
+    net = ROOT / "netlists" / "dcop" / "rc_step.cir"
+    out = tmp_path / "op.csv"
+    p = cli("sim", net, "-o", out)
+    assert p.returncode == 0, p.stderr
+    assert "DC operating point" in p.stderr
+    names, rows = read_csv(out)
+    r = emt.simulate(net)
+    assert ["time"] + r.names == names
+    for k, n in enumerate(r.names):
+        assert np.array_equal(r[n], rows[:, k + 1]), n
+    rest = cli("sim", net, "--init", "rest", "-o", tmp_path / "rest.csv")
+    assert rest.returncode == 0, rest.stderr
+    _, rows0 = read_csv(tmp_path / "rest.csv")
+    assert not np.array_equal(rows0, rows), "the operating point equals rest: not a test"
+
+
 def test_probes_dt_params_and_tstart_as_the_cli(tmp_path):
     out = tmp_path / "b.csv"
     p = cli("sim", RL, "--tstop", "5m", "--dt", "2u", "--probe", "i(rla)", "--probe", "v(la,lb)", "-o", out)
