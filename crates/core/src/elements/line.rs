@@ -424,6 +424,8 @@ impl Lines {
         let mut flags = [self.prefilled];
         v.bools("lines.prefilled", &mut flags);
         self.prefilled = flags[0];
+        // the waves at t = 0 (read for the steps before the start while the buffers are young)
+        v.f64s("lines.w0", &mut self.w0);
         v.f64s("lines.buf", &mut self.buf);
         v.f64s("lines.ihm", &mut self.ihm);
     }
