@@ -380,29 +380,6 @@ pub fn isolated<T>(f: impl FnOnce() -> Result<T, String>) -> Result<T, String> {
     })
 }
 
-/// [`run_case`] as a table row (`params`: the row's parameter cells), a panic caught as the row's
-/// error: one isolated run of a case sweep.
-pub fn case_row(
-    base: &crate::case::CaseFile,
-    point: &[(String, String)],
-    params: Vec<String>,
-    go: &dyn Fn() -> bool,
-) -> Row {
-    let t0 = std::time::Instant::now();
-    let outcome = isolated(|| run_case(base, point, go));
-    let (ok, values, error) = match outcome {
-        Ok(m) => (true, m.cells(), String::new()),
-        Err(e) => (false, RunMetrics::failed_cells(), e),
-    };
-    Row {
-        params,
-        values,
-        ok,
-        error,
-        wall_time_s: t0.elapsed().as_secs_f64(),
-    }
-}
-
 #[cfg(test)]
 mod table_tests {
     use super::*;
