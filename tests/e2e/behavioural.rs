@@ -7,8 +7,8 @@
 //! over the RMS of ngspice's waveform, on emt's time grid). The limiter written with `if()`
 //! (ngspice 39 has no `if` in B sources) must give emt's `? :` result exactly.
 
-use crate::util::{emt, repo_root, run, scratch};
-use crate::xval::{agrees_with_ngspice, read_table};
+use crate::util::{repo_root, scratch};
+use crate::xval::{agrees_with_ngspice, sim_table};
 
 const RMS_TOL: f64 = 2e-3;
 
@@ -38,19 +38,8 @@ fn b_source_of_time_matches_ngspice() {
 fn b_source_soft_limiter_matches_ngspice_and_if_equals_the_ternary() {
     let cols = compare("blimiter.cir", "b_limiter.txt");
     let dir = scratch("behavioural_if");
-    let csv = dir.join("if.csv");
-    let mut c = emt();
-    c.arg("sim")
-        .arg(repo_root().join("netlists/behavioural/blimiter_if.cir"))
-        .arg("-o")
-        .arg(&csv);
-    let out = run(c);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let t = read_table(&csv, true);
+    let net = repo_root().join("netlists/behavioural/blimiter_if.cir");
+    let t = sim_table(&net, &[], &dir.join("if.csv"));
     assert_eq!(t.cols, cols, "if(c, a, b) and c ? a : b give the same run");
 }
 
@@ -102,19 +91,8 @@ fn sffm(t: f64, p: [f64; 8]) -> f64 {
 #[test]
 fn am_and_sffm_sources_follow_ngspice_formulas() {
     let dir = scratch("behavioural_modulated");
-    let csv = dir.join("m.csv");
-    let mut c = emt();
-    c.arg("sim")
-        .arg(repo_root().join("netlists/behavioural/modulated.cir"))
-        .arg("-o")
-        .arg(&csv);
-    let out = run(c);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let t = read_table(&csv, true);
+    let net = repo_root().join("netlists/behavioural/modulated.cir");
+    let t = sim_table(&net, &[], &dir.join("m.csv"));
     let a1 = [0.5, 2.0, 1.8, 1e3, 20e3, 1e-3, 30.0, 45.0];
     let s2 = [0.1, 2.0, 5e3, 0.5, 1e3, 0.5e-3, 10.0, 20.0];
     let a3 = [0.0, 1e-3, 0.5e-3, 500.0, 10e3, 0.0, 0.0, 0.0];

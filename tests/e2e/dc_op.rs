@@ -7,7 +7,7 @@
 //! The same netlist from rest (`--init rest`, today's start) must not: the check can fail.
 
 use crate::util::{emt, repo_root, run, scratch};
-use crate::xval::{read_table, rms_error, run_both_in};
+use crate::xval::{rms_error, run_both_in, sim_table};
 
 const TOL: f64 = 1e-3;
 
@@ -42,20 +42,8 @@ fn compare(netlist: &str, ng_file: &str) -> f64 {
     assert!(failures.is_empty(), "{netlist}: {}", failures.join(", "));
     // the rest start of the same netlist
     let dir = scratch(&format!("dcop_rest_{ng_file}"));
-    let csv = dir.join("rest.csv");
-    let mut c = emt();
     let path = repo_root().join("netlists/dcop").join(netlist);
-    c.arg("sim")
-        .arg(&path)
-        .args(["--init", "rest", "-o"])
-        .arg(&csv);
-    let out = run(c);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let rt = read_table(&csv, true);
+    let rt = sim_table(&path, &["--init", "rest"], &dir.join("rest.csv"));
     (1..rt.names.len())
         .map(|k| (rt.cols[k][0] - ngt.cols[k][0]).abs() / rms(&ngt.cols[k]))
         .fold(0.0, f64::max)

@@ -44,8 +44,8 @@ fn arrester_clamps_a_capacitor_bank_like_ngspice_with_a_b_source() {
     // emt runs `.emt mov` (arrester_bank.cir); ngspice the same law as a B current source
     // (arrester_bank_ng.cir): 0.5 % RMS and the peaks within 0.3 % (the targets), the
     // absorbed energy e(m1) against ngspice's v i integrated by the trapezoidal rule on its grid
-    use crate::util::{emt, repo_root, require_tool, run, scratch};
-    use crate::xval::read_table;
+    use crate::util::{repo_root, require_tool, run, scratch};
+    use crate::xval::{read_table, sim_table};
     require_tool("ngspice", "install ngspice 39");
     let dir = scratch("nonlinear_mov");
     let folder = repo_root().join("netlists").join("nonlinear");
@@ -59,22 +59,8 @@ fn arrester_clamps_a_capacitor_bank_like_ngspice_with_a_b_source() {
         "{}",
         String::from_utf8_lossy(&out.stdout)
     );
-    let csv = dir.join("emt.csv");
-    let mut c = emt();
-    c.arg("sim")
-        .arg(folder.join("arrester_bank.cir"))
-        .arg("-o")
-        .arg(&csv);
-    let out = run(c);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let (ngt, et) = (
-        read_table(&dir.join("nl_mov.txt"), false),
-        read_table(&csv, true),
-    );
+    let et = sim_table(&folder.join("arrester_bank.cir"), &[], &dir.join("emt.csv"));
+    let ngt = read_table(&dir.join("nl_mov.txt"), false);
     assert_eq!(et.names, ["time", "v(b)", "i(m1)", "e(m1)"]);
     let peak = |x: &[f64]| x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     for k in 1..=2 {

@@ -130,6 +130,20 @@ struct Compare {
     thd_hmax: Option<usize>,
 }
 
+/// `emt sim netlist args... -o csv`, required to succeed; its table.
+pub(crate) fn sim_table(netlist: &Path, args: &[&str], csv: &Path) -> Table {
+    let mut c = emt();
+    c.arg("sim").arg(netlist).args(args).arg("-o").arg(csv);
+    let out = run(c);
+    assert!(
+        out.status.success(),
+        "emt sim {} failed: {}",
+        netlist.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    read_table(csv, true)
+}
+
 /// Run `netlist` (in `netlists/xval/`) unchanged in `ngspice -b`, which writes `ng_file`, and in
 /// `emt sim`; returns (ngspice's table, emt's table), checked to have the same columns.
 pub(crate) fn run_both(case: &str, netlist: &str, ng_file: &str) -> (Table, Table) {
@@ -160,18 +174,8 @@ pub(crate) fn run_both_in(
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
-    let csv = dir.join("emt.csv");
-    let mut c = emt();
-    c.arg("sim").arg(&path).arg("-o").arg(&csv);
-    let out = run(c);
-    assert!(
-        out.status.success(),
-        "emt sim failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-
+    let et = sim_table(&path, &[], &dir.join("emt.csv"));
     let ngt = read_table(&ng_path, false);
-    let et = read_table(&csv, true);
     assert_eq!(
         ngt.names.len(),
         et.names.len(),
