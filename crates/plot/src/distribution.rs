@@ -145,35 +145,7 @@ pub fn distribution(path: &Path, fig: &DistributionFigure) -> Result<()> {
         });
     }
     x.sort_by(f64::total_cmp);
-    font::ensure();
-    let wrap = |message: String| Error::Draw {
-        path: path.to_path_buf(),
-        message,
-    };
-    let format = ImageFormat::from_path(path)?;
-    let tmp = emt_analysis::atomic::temp_path(path);
-    let drawn = (|| -> DrawResult {
-        match format {
-            ImageFormat::Png => {
-                let root = BitMapBackend::new(&tmp, fig.size).into_drawing_area();
-                draw_distribution(&root, fig, &x)?;
-                root.present().map_err(|e| e.to_string())?;
-            }
-            ImageFormat::Svg => {
-                let root = SVGBackend::new(&tmp, fig.size).into_drawing_area();
-                draw_distribution(&root, fig, &x)?;
-                root.present().map_err(|e| e.to_string())?;
-            }
-        }
-        Ok(())
-    })();
-    match drawn {
-        Ok(()) => emt_analysis::atomic::commit(&tmp, path).map_err(|e| wrap(e.to_string())),
-        Err(m) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(wrap(m))
-        }
-    }
+    crate::figures::render!(path, fig.size, draw_distribution(fig, &x))
 }
 
 #[cfg(test)]

@@ -62,6 +62,7 @@ macro_rules! render {
         }
     }};
 }
+pub(crate) use render;
 
 /// Reduce a long trace to at most about `4 * cols` points, keeping each column's min and max,
 /// so that a million-sample waveform draws quickly and still shows its envelope.
