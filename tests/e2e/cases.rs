@@ -20,11 +20,16 @@ use std::path::Path;
 /// Regenerated 2026-12-17 on branch dvr (issue 21): the delta scheme's PCC feed-forward and outer
 /// magnitude loop change every DVR case's controller and so its waveforms (taken from the IMC runs of
 /// the default `emt` job, which are `emt run cases/<case>.toml`).
+/// Regenerated 2026-12-17 on branch dvr4 (issue 21) with `EMT_BLESS=1`: `detector.release_step_pu`
+/// is 0.3 by default (was 0, off), which changes every case's waveforms from the first breaker pole
+/// opening at the fault's end (nothing before it); each new value equals the hash of the old binary
+/// run with `--set detector.release_step_pu=0.3` (was 0x1bb7f59b787eda0b, 0x3a1579e16faf2d4f,
+/// 0x54d3bf845921976d, 0x511b9bea3a32caf8).
 const GOLDEN: &[(&str, &str)] = &[
-    ("case1_sag_rl", "0x1bb7f59b787eda0b"),
-    ("case2_sag_rectifier", "0x3a1579e16faf2d4f"),
-    ("case3_interruption_rl", "0x54d3bf845921976d"),
-    ("case4_interruption_rectifier", "0x511b9bea3a32caf8"),
+    ("case1_sag_rl", "0x3c768d95b4f2951b"),
+    ("case2_sag_rectifier", "0x745d407983afa4d6"),
+    ("case3_interruption_rl", "0x4ce6ef29ef59a9d9"),
+    ("case4_interruption_rectifier", "0x02b8288d9e94abe3"),
 ];
 
 /// The summary's waveform hash against the golden table (printed instead under `EMT_BLESS`).

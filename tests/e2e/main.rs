@@ -14,6 +14,7 @@ mod lines;
 mod meas;
 mod netlist_if;
 mod nonlinear;
+mod ride_through;
 mod robust;
 mod saturable;
 mod scan;

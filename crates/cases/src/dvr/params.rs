@@ -430,7 +430,8 @@ pub struct DetectorSection {
     /// Release on the measured recovery: while injecting (and at least one cycle after the start), a
     /// step of at least this much (pu of the nominal phase peak) in one PCC phase voltage between two
     /// control samples (a breaker pole opening) releases the DVR at once, before the magnitude has
-    /// been above `release` for `release_hold`. 0 (default) is off.
+    /// been above `release` for `release_hold`. Default 0.3 (issue 21: it keeps the clearing swell of
+    /// the sag cases below 1.25 pu); 0 is off (the release on the magnitude alone).
     pub release_step_pu: f64,
     /// Time constant of the PCC magnitude filter, s.
     pub tau: f64,
@@ -442,7 +443,7 @@ impl Default for DetectorSection {
             threshold: 0.9,
             release: 0.95,
             release_hold: 2e-3,
-            release_step_pu: 0.0,
+            release_step_pu: 0.3,
             tau: 0.3e-3,
         }
     }
