@@ -42,8 +42,7 @@ fn rc_step_response() {
 #[test]
 fn phase_profile_only_when_asked_and_results_unchanged() {
     // the same run with and without SimOptions::profile: bit-identical samples; the estimated phases
-    // are 0 without it, and with it about one step in PROFILE_SAMPLE is timed, the scaled phases adding
-    // up to the order of the measured loop (they are sampled estimates, so not exactly)
+    // are 0 without it, and with it about one step in PROFILE_SAMPLE is timed
     let run = |profile: bool| {
         let (c, b, _) = rc_circuit();
         let mut o = SimOptions::new(1e-6);
@@ -82,12 +81,8 @@ fn phase_profile_only_when_asked_and_results_unchanged() {
         p.sampled_steps,
         on.steps
     );
+    // the phases are measured (non-zero); how their scaled sum compares with the loop's wall time
+    // depends on the machine's load (a preempted sampled step counts PROFILE_SAMPLE times), so it
+    // is not asserted: tests assert no wall-clock figures
     assert!(p.assembly_ns > 0 && p.solve_ns > 0);
-    let sum =
-        p.assembly_ns + p.solve_ns + p.update_ns + p.switching_ns + p.controllers_ns + p.output_ns;
-    assert!(
-        sum > p.run_ns / 4 && sum < 2 * p.run_ns,
-        "phases {sum} ns vs loop {} ns",
-        p.run_ns
-    );
 }
