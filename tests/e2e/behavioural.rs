@@ -106,3 +106,42 @@ fn am_and_sffm_sources_follow_ngspice_formulas() {
     assert!(t.cols[0].len() > 700, "rows {}", t.cols[0].len());
     assert!(worst < 1e-9, "largest difference {worst} V");
 }
+
+#[test]
+fn ddt_of_a_capacitor_voltage_a_nonlinear_charge_and_a_ramp_match_ngspice() {
+    let cols = compare("bddt.cir", "b_ddt.txt");
+    // v(e) = 0.01 ddt(v(r)) of the PWL ramps: 1, 0, -2 and 0, exact on the grid away from the
+    // corners (the backward difference of a straight segment)
+    let (t, e) = (&cols[0], &cols[5]);
+    for (want, a, b) in [(1.0, 1e-3, 9e-3), (0.0, 11e-3, 19e-3), (-2.0, 21e-3, 29e-3)] {
+        for (k, &tk) in t.iter().enumerate() {
+            if tk > a && tk < b {
+                assert!((e[k] - want).abs() < 1e-9, "v(e) = {} at {tk}", e[k]);
+            }
+        }
+    }
+}
+
+#[test]
+fn ddt_as_a_capacitor_inside_the_newton_iteration_matches_the_rc_solution() {
+    // I = C ddt(v(a)) through R from a 1 V 50 Hz sine: v(a) = |H| sin(w t + arg H) + A e^(-t/tau)
+    let dir = scratch("behavioural_ddt_cap");
+    let net = repo_root().join("netlists/behavioural/bddt_cap.cir");
+    let tab = sim_table(&net, &[], &dir.join("cap.csv"));
+    let (w, tau) = (2.0 * std::f64::consts::PI * 50.0, 2e-3);
+    let (re, im) = (1.0 / (1.0 + (w * tau).powi(2)), -w * tau / (1.0 + (w * tau).powi(2)));
+    let (mag, ph) = ((re * re + im * im).sqrt(), im.atan2(re));
+    let a0 = -mag * ph.sin();
+    let (mut se, mut sr) = (0.0, 0.0);
+    for (k, &t) in tab.cols[0].iter().enumerate() {
+        let want = mag * (w * t + ph).sin() + a0 * (-t / tau).exp();
+        se += (tab.cols[2][k] - want).powi(2);
+        sr += want * want;
+        // the B source's current is the resistor's (KCL at a)
+        let ir = (tab.cols[1][k] - tab.cols[2][k]) / 1e3;
+        assert!((tab.cols[3][k] - ir).abs() < 1e-9, "i(b1) at {t}");
+    }
+    let err = (se / sr).sqrt();
+    eprintln!("  B capacitor v(a): {:.3e} % RMS from the RC solution", 100.0 * err);
+    assert!(err < 5e-4, "v(a) {:.4} % RMS", 100.0 * err);
+}

@@ -69,6 +69,8 @@ fn a_resumed_run_equals_the_uninterrupted_one() {
         ("netlists/saturable/inrush.cir", &[]),
         ("netlists/nonlinear/arrester_bank.cir", &[]),
         ("netlists/spice/cw_multiplier.cir", &[]),
+        ("netlists/behavioural/bddt_cap.cir", &[]),
+        ("netlists/behavioural/bddt.cir", &[]),
         ("netlists/grid/grid20.cir", &["--split", "always"]),
     ] {
         continues_bit_for_bit(netlist, extra);

@@ -32,6 +32,10 @@ pub enum Stat {
     Rms,
     /// Trapezoidal integral.
     Integ,
+    /// The time of the largest sample (ngspice's `MAX_AT`; the first one if it repeats).
+    MaxAt,
+    /// The time of the smallest sample (`MIN_AT`).
+    MinAt,
 }
 
 impl Stat {
@@ -44,6 +48,8 @@ impl Stat {
             Stat::Avg => "AVG",
             Stat::Rms => "RMS",
             Stat::Integ => "INTEG",
+            Stat::MaxAt => "MAX_AT",
+            Stat::MinAt => "MIN_AT",
         }
     }
 }
@@ -326,6 +332,9 @@ struct StatState {
     end: f64,
     max: f64,
     min: f64,
+    /// The times of `max` and `min`.
+    max_t: f64,
+    min_t: f64,
     /// Integral of x (x^2 for RMS) so far.
     sum: f64,
     done: bool,
@@ -371,6 +380,8 @@ impl StatState {
                 self.start = Some(t0);
                 self.max = v;
                 self.min = v;
+                self.max_t = t;
+                self.min_t = t;
                 if t0 < t {
                     self.sum += 0.5 * (sq(y0) + sq(v)) * (t - t0);
                 }
@@ -378,6 +389,12 @@ impl StatState {
             Some(_) => {
                 let (pt, pv) = prev.unwrap_or((t, v));
                 self.sum += 0.5 * (sq(pv) + sq(v)) * (t - pt);
+                if v > self.max {
+                    self.max_t = t;
+                }
+                if v < self.min {
+                    self.min_t = t;
+                }
                 self.max = self.max.max(v);
                 self.min = self.min.min(v);
             }
@@ -398,6 +415,8 @@ impl StatState {
             Stat::Min => Ok(self.min),
             Stat::Pp => Ok(self.max - self.min),
             Stat::Integ => Ok(self.sum),
+            Stat::MaxAt => Ok(self.max_t),
+            Stat::MinAt => Ok(self.min_t),
             Stat::Avg | Stat::Rms if span <= 0.0 => Err(format!(
                 "the window holds one sample (at {start} s): no time to average over"
             )),
@@ -487,6 +506,8 @@ impl Measurer {
                     end: 0.0,
                     max: f64::NAN,
                     min: f64::NAN,
+                    max_t: f64::NAN,
+                    min_t: f64::NAN,
                     sum: 0.0,
                     done: false,
                 }),

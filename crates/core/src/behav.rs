@@ -4,6 +4,10 @@
 //! iteration of the step (`sim/newton.rs`) evaluates it. Functions and operators mean what they
 //! mean in ngspice's B source: `^`, `**` and `pow(x, y)` are `|x|^y`, `pwr(x, y)` is
 //! `sgn(x) |x|^y`, comparisons and logic give 1 or 0, `if(c, a, b)` and `c ? a : b` select.
+//! `ddt(x)` ([`Op::Ddt`]) is the backward difference of `x` over the step being solved,
+//! `(x - x_prev) / h`, with the partials `(1 / h) dx/d(input)`; `x_prev` is the argument's
+//! value at the previous accepted point, kept per occurrence by the caller ([`DdtIo`]); at DC
+//! (no step) it is 0 with zero partials.
 
 use thiserror::Error;
 
@@ -69,6 +73,33 @@ pub enum Op {
     Max,
     /// `c ? a : b` (pops `c`, `a`, `b` pushed in that order)
     Select,
+    /// `ddt(a)`, occurrence `k` of the expression (its own past value): see [`DdtIo`].
+    Ddt(u32),
+}
+
+/// The time-derivative state of an expression's `ddt()` occurrences for one evaluation:
+/// `prev[k]` the argument of occurrence `k` at the previous accepted point, `arg[k]` receives
+/// its argument at this evaluation (skipped when `arg` is shorter), `inv_h` is `1 / h` of the
+/// step solved, 0 at DC (every `ddt` is then 0 with zero partials).
+#[derive(Debug)]
+pub struct DdtIo<'a> {
+    /// Arguments at the previous accepted point.
+    pub prev: &'a [f64],
+    /// This evaluation's arguments (out).
+    pub arg: &'a mut [f64],
+    /// `1 / h`, 1/s; 0 at DC.
+    pub inv_h: f64,
+}
+
+impl DdtIo<'_> {
+    /// The DC evaluation: every `ddt` is 0, no argument recorded.
+    pub fn dc() -> DdtIo<'static> {
+        DdtIo {
+            prev: &[],
+            arg: &mut [],
+            inv_h: 0.0,
+        }
+    }
 }
 
 impl Op {
@@ -85,7 +116,8 @@ impl Op {
             | Op::Ln
             | Op::Sqrt
             | Op::Abs
-            | Op::Sgn => 1,
+            | Op::Sgn
+            | Op::Ddt(_) => 1,
             Op::Select => 3,
             _ => 2,
         }
@@ -116,6 +148,7 @@ pub struct Expr {
     ops: Vec<Op>,
     inputs: usize,
     depth: usize,
+    ddts: usize,
 }
 
 fn truth(b: bool) -> f64 {
@@ -144,7 +177,11 @@ impl Expr {
     pub fn new(ops: Vec<Op>, inputs: usize) -> Result<Expr, BehavError> {
         let mut d = 0usize;
         let mut depth = 0usize;
+        let mut ddts = 0usize;
         for op in &ops {
+            if let Op::Ddt(k) = op {
+                ddts = ddts.max(*k as usize + 1);
+            }
             if let Op::Input(k) = op {
                 if *k as usize >= inputs {
                     return Err(BehavError::Input { index: *k, inputs });
@@ -160,7 +197,17 @@ impl Expr {
         if d != 1 {
             return Err(BehavError::Malformed);
         }
-        Ok(Expr { ops, inputs, depth })
+        Ok(Expr {
+            ops,
+            inputs,
+            depth,
+            ddts,
+        })
+    }
+
+    /// Number of `ddt()` occurrences (one more than the largest [`Op::Ddt`] index).
+    pub fn ddts(&self) -> usize {
+        self.ddts
     }
 
     /// Number of inputs.
@@ -186,8 +233,20 @@ impl Expr {
     }
 
     /// The value at inputs `x` with its partial derivatives into `grad` (`inputs` long);
-    /// `stack` at least [`Expr::stack_len`] long. Allocates nothing.
+    /// `stack` at least [`Expr::stack_len`] long; every `ddt` at DC (0). Allocates nothing.
     pub fn eval_grad(&self, x: &[f64], stack: &mut [f64], grad: &mut [f64]) -> f64 {
+        self.eval_grad_ddt(x, stack, grad, &mut DdtIo::dc())
+    }
+
+    /// [`Expr::eval_grad`] with the `ddt()` state `dd` (`prev` at least [`Expr::ddts`] long
+    /// unless `inv_h` is 0). Allocates nothing.
+    pub fn eval_grad_ddt(
+        &self,
+        x: &[f64],
+        stack: &mut [f64],
+        grad: &mut [f64],
+        dd: &mut DdtIo,
+    ) -> f64 {
         let w = self.inputs + 1;
         let mut sp = 0usize; // slots in use
         for op in &self.ops {
@@ -228,6 +287,18 @@ impl Expr {
                         }
                         Op::Abs => (v.abs(), if v < 0.0 { -1.0 } else { 1.0 }),
                         Op::Sgn => (sgn(v), 0.0),
+                        Op::Ddt(k) => {
+                            let k = k as usize;
+                            if let Some(a) = dd.arg.get_mut(k) {
+                                *a = v;
+                            }
+                            if dd.inv_h == 0.0 {
+                                s.fill(0.0);
+                                sp = sp - a + 1;
+                                continue;
+                            }
+                            ((v - dd.prev[k]) * dd.inv_h, dd.inv_h)
+                        }
                         _ => unreachable!("unary"),
                     };
                     s[0] = f;
@@ -417,6 +488,43 @@ mod tests {
         let mut g = [9.0];
         assert_eq!(p.eval_grad(&[0.0], &mut st, &mut g), 0.0);
         assert_eq!(g[0], 0.0);
+    }
+
+    #[test]
+    fn ddt_is_the_backward_difference_with_its_partials_and_zero_at_dc() {
+        use Op::*;
+        // 3 * ddt(x0 * x1) + ddt(time)
+        let e = prog(
+            vec![
+                Const(3.0),
+                Input(1),
+                Input(2),
+                Mul,
+                Ddt(0),
+                Mul,
+                Input(0),
+                Ddt(1),
+                Add,
+            ],
+            3,
+        );
+        assert_eq!(e.ddts(), 2);
+        let mut st = vec![0.0; e.stack_len()];
+        let mut g = vec![0.0; 3];
+        let mut arg = [0.0; 2];
+        let x = [2e-3, 1.5, -4.0];
+        let mut dd = DdtIo {
+            prev: &[-5.0, 1e-3],
+            arg: &mut arg,
+            inv_h: 1e3,
+        };
+        let v = e.eval_grad_ddt(&x, &mut st, &mut g, &mut dd);
+        assert_eq!(v, 3.0 * (-6.0 + 5.0) * 1e3 + (2e-3 - 1e-3) * 1e3);
+        assert_eq!(arg, [-6.0, 2e-3]);
+        assert_eq!(g, [1e3, 3.0 * -4.0 * 1e3, 3.0 * 1.5 * 1e3]);
+        // at DC: 0 with zero partials, whatever the inputs
+        assert_eq!(e.eval_grad(&x, &mut st, &mut g), 0.0);
+        assert_eq!(g, [0.0; 3]);
     }
 
     #[test]

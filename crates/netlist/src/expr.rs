@@ -1,6 +1,7 @@
 //! `{expression}` values: parsing to a small tree and evaluation through a caller-given name lookup.
 //! Knows no scopes or statements (the elaborator resolves names).
 
+use crate::func::Funcs;
 use crate::lex::number_prefix;
 use crate::limits::{MAX_EXPR_DEPTH, MAX_EXPR_NODES};
 
@@ -120,6 +121,11 @@ impl Func {
     }
 }
 
+/// Whether `name` is a built-in function.
+pub(crate) fn builtin(name: &str) -> bool {
+    Func::from_name(name).is_some()
+}
+
 /// A parse error: message and byte offset in the expression text.
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct ExprError {
@@ -140,6 +146,8 @@ struct P<'a> {
     depth: usize,
     /// Operands and unary operators read so far, at most [`MAX_EXPR_NODES`].
     nodes: usize,
+    /// The user functions (`.func`) a call may name.
+    funcs: &'a Funcs,
 }
 
 impl<'a> P<'a> {
@@ -352,12 +360,37 @@ impl<'a> P<'a> {
                 let c = Box::new(args.pop().expect("1"));
                 return Ok(Expr::Cond(c, a, b));
             }
+            if self.peek() == Some(b'(') && self.funcs.get(&name).is_some() {
+                let args = self.call_args()?;
+                return match self.funcs.call(&name, &args, start) {
+                    Some(Ok(e)) => {
+                        self.nodes += crate::func::size(&e);
+                        if self.nodes > MAX_EXPR_NODES {
+                            self.i = start;
+                            return self.err(format!(
+                                "expression longer than limit MAX_EXPR_NODES = {MAX_EXPR_NODES} \
+                                 operands (with its `.func` calls expanded)"
+                            ));
+                        }
+                        Ok(e)
+                    }
+                    Some(Err(m)) => {
+                        self.i = start;
+                        self.err(m)
+                    }
+                    None => unreachable!("checked above"),
+                };
+            }
             if self.peek() == Some(b'(') {
                 let Some((f, arity)) = Func::from_name(&name) else {
                     self.i = start;
                     return self.err(format!("unknown function `{name}`"));
                 };
-                let args = self.call_args()?;
+                let mut args = self.call_args()?;
+                if matches!(f, Func::Min | Func::Max) && args.len() == 1 {
+                    // ngspice's `max(x)` / `min(x)` of one value: the value
+                    return Ok(args.pop().expect("one"));
+                }
                 if args.len() != arity {
                     self.i = start;
                     return self.err(format!(
@@ -431,13 +464,19 @@ impl<'a> P<'a> {
     }
 }
 
-/// Parse an expression.
+/// Parse an expression (no user functions).
 pub(crate) fn parse(s: &str) -> Result<Expr, ExprError> {
+    parse_with(s, &Funcs::default())
+}
+
+/// Parse an expression whose calls may name the user functions `funcs`.
+pub(crate) fn parse_with(s: &str, funcs: &Funcs) -> Result<Expr, ExprError> {
     let mut p = P {
         s,
         i: 0,
         depth: 0,
         nodes: 0,
+        funcs,
     };
     let e = p.expr()?;
     if p.peek().is_some() {

@@ -9,6 +9,7 @@ mod diag;
 mod elab;
 mod error;
 mod expr;
+mod func;
 mod lex;
 pub mod limits;
 mod lower;

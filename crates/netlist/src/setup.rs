@@ -603,7 +603,9 @@ impl Prepared {
                     .next()
                     .unwrap_or_else(|| Err("internal: no result".into())),
                 MeasKind::Param(e) => e.eval(&|n| {
+                    // the last result of that name so far (a name may be defined again)
                     out.iter()
+                        .rev()
                         .find(|(name, _)| name == n)
                         .map(|(_, r)| r.as_ref().ok().copied())
                 }),

@@ -196,3 +196,22 @@ fn signals_and_map() {
     let m = k.map(&mut |s| if *s == "a" { 0usize } else { 1 });
     assert_eq!(m.signals(), vec![&0, &1]);
 }
+
+#[test]
+fn max_at_and_min_at_are_the_first_times_of_the_extremes() {
+    // x = 0 1 2 1 0 1 2 1 0 at t = 0..8: the maximum 2 first at t = 2, the minimum 0 at t = 0
+    // (over the whole run) and at t = 4 (from t = 3 to 7)
+    let kinds = [
+        stat(Stat::MaxAt, 0.0, None),
+        stat(Stat::MinAt, 0.0, None),
+        stat(Stat::MaxAt, 3.0, Some(7.0)),
+        stat(Stat::MinAt, 3.0, Some(7.0)),
+        stat(Stat::MaxAt, 9.0, None),
+    ];
+    let r = run(&kinds, &triangle());
+    close(&r[0], 2.0);
+    close(&r[1], 0.0);
+    close(&r[2], 6.0);
+    close(&r[3], 4.0);
+    assert!(r[4].is_err());
+}

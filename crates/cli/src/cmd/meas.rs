@@ -18,10 +18,13 @@ pub(crate) fn print(nl: &Netlist, results: &[(String, Result<f64, String>)]) {
     }
 }
 
-/// The JSON text `{"name": value, ...}` (netlist order; `null` for no value).
+/// The JSON text `{"name": value, ...}` (netlist order; `null` for no value; a name defined
+/// again keeps its last value, at its last place).
 pub(crate) fn json(results: &[(String, Result<f64, String>)]) -> String {
     let mut s = String::from("{");
-    for (k, (name, r)) in results.iter().enumerate() {
+    let last = |k: usize, name: &String| !results[k + 1..].iter().any(|(n, _)| n == name);
+    let kept = results.iter().enumerate().filter(|(k, (n, _))| last(*k, n));
+    for (k, (_, (name, r))) in kept.enumerate() {
         let key = serde_json::Value::String(name.clone());
         let val = match r {
             Ok(v) => serde_json::Value::from(*v),
@@ -55,5 +58,11 @@ mod tests {
         let v: serde_json::Value = serde_json::from_str(&s).unwrap();
         assert_eq!(v["a"], 1.5);
         assert_eq!(json(&[]), "{}\n");
+        let again = vec![
+            ("t".to_string(), Ok(1.0)),
+            ("u".to_string(), Ok(2.0)),
+            ("t".to_string(), Ok(3.0)),
+        ];
+        assert_eq!(json(&again), "{\n  \"u\": 2.0,\n  \"t\": 3.0\n}\n");
     }
 }

@@ -275,6 +275,17 @@ pub(crate) struct Nonlinear {
 }
 
 impl Nonlinear {
+    /// Number of `ddt()` occurrences over the behavioural sources (in device order).
+    pub(crate) fn ddts(&self) -> usize {
+        self.law
+            .iter()
+            .map(|l| match l {
+                Law::Behav { expr, .. } => expr.ddts(),
+                _ => 0,
+            })
+            .sum()
+    }
+
     /// Number of devices.
     #[inline]
     pub(crate) fn len(&self) -> usize {

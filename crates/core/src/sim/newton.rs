@@ -14,6 +14,7 @@
 //! Used only when the circuit has nonlinear devices; allocates nothing after the first solve.
 
 use super::Engine;
+use crate::behav::DdtIo;
 use crate::elements::nonlinear::{Law, Nonlinear};
 use crate::elements::supernode::Supernodes;
 use crate::solver::Factor;
@@ -75,6 +76,8 @@ pub(crate) struct Newton {
     ys: Vec<f64>,
     yn: Vec<f64>,
     jy: Vec<f64>,
+    /// Device `j`'s `ddt()` occurrences are `ddt_off[j]..ddt_off[j + 1]` of the state's `dd_x`.
+    pub ddt_off: Vec<usize>,
     /// An expression's inputs, partials and stack.
     xin: Vec<f64>,
     grad: Vec<f64>,
@@ -144,12 +147,15 @@ impl Newton {
     fn prepare_behav(&mut self) {
         let m = self.dev.len();
         self.soff = vec![0; m + 1];
+        self.ddt_off = vec![0; m + 1];
         let (mut nin, mut nst) = (0, 0);
         for j in 0..m {
+            self.ddt_off[j + 1] = self.ddt_off[j];
             if let Law::Behav { expr, sense } = &self.dev.law[j] {
                 self.sab.extend_from_slice(sense);
                 nin = nin.max(expr.inputs());
                 nst = nst.max(expr.stack_len());
+                self.ddt_off[j + 1] += expr.ddts();
             }
             self.soff[j + 1] = self.sab.len();
         }
@@ -231,15 +237,18 @@ impl Newton {
 
     /// Iterate from the device voltages `guess` (with the currents `guess_i` of the same solve)
     /// to the solution at time `t`; `x` holds the linear solution and becomes the full one; the
-    /// devices' voltages and currents go to `v_out`, `i_out`. Returns the iterations, or the
-    /// failing device with the iterations and its last change.
+    /// devices' voltages and currents go to `v_out`, `i_out`. `dd`: the `ddt()` arguments at the
+    /// previous point, this solve's (out, at the solution), and `1 / h` of the solve. Returns the
+    /// iterations, or the failing device with the iterations and its last change.
     fn iterate(
         &mut self,
         x: &mut [f64],
         t: f64,
         (guess, guess_i): (&[f64], &[f64]),
         (v_out, i_out): (&mut [f64], &mut [f64]),
+        dd: (&[f64], &mut [f64], f64),
     ) -> Result<u32, (usize, u32, f64)> {
+        let (dd_prev, dd_out, inv_h) = dd;
         let m = self.dev.len();
         let ntot = self.col.len();
         for j in 0..m {
@@ -263,7 +272,14 @@ impl Newton {
                     let n = 1 + l1 - l0;
                     self.xin[0] = t;
                     self.xin[1..n].copy_from_slice(&self.ys[l0..l1]);
-                    let f = expr.eval_grad(&self.xin[..n], &mut self.stack, &mut self.grad[..n]);
+                    let (d0, d1) = (self.ddt_off[j], self.ddt_off[j + 1]);
+                    let mut io = DdtIo {
+                        prev: &dd_prev[d0..d1],
+                        arg: &mut dd_out[d0..d1],
+                        inv_h,
+                    };
+                    let xs = &self.xin[..n];
+                    let f = expr.eval_grad_ddt(xs, &mut self.stack, &mut self.grad[..n], &mut io);
                     self.is[j] = f;
                     self.jy[l0..l1].copy_from_slice(&self.grad[1..n]);
                     let row = &mut self.jac[j * m..(j + 1) * m];
@@ -306,8 +322,14 @@ impl Newton {
                 }
                 self.vn[j] = v;
                 if matches!(self.dev.law[j], Law::Behav { .. }) {
-                    let (dv, ok, ok_floor) =
-                        self.behav_update(j, t).map_err(|(j, _, d)| (j, it, d))?;
+                    let (d0, d1) = (self.ddt_off[j], self.ddt_off[j + 1]);
+                    let mut io = DdtIo {
+                        prev: &dd_prev[d0..d1],
+                        arg: &mut dd_out[d0..d1],
+                        inv_h,
+                    };
+                    let (dv, ok, ok_floor) = (self.behav_update(j, t, &mut io))
+                        .map_err(|(j, _, d)| (j, it, d))?;
                     if dv > worst.1 {
                         worst = (j, dv);
                     }
@@ -360,8 +382,13 @@ impl Newton {
     /// iterate (a step whose expression is not finite there is halved, up to 60 times, and the
     /// iteration goes on), its linearised current; returns the largest sensed-voltage change and
     /// whether it converged at the tight and at the floor tolerances; `Err` when no finite
-    /// point is found.
-    fn behav_update(&mut self, j: usize, t: f64) -> Result<(f64, bool, bool), (usize, u32, f64)> {
+    /// point is found. `dd`: the source's `ddt()` state (its arguments at the new iterate out).
+    fn behav_update(
+        &mut self,
+        j: usize,
+        t: f64,
+        dd: &mut DdtIo,
+    ) -> Result<(f64, bool, bool), (usize, u32, f64)> {
         let m = self.dev.len();
         let Law::Behav { expr, .. } = &self.dev.law[j] else {
             return Ok((0.0, true, true));
@@ -388,14 +415,16 @@ impl Newton {
         self.ih[j] = ihat;
         self.xin[0] = t;
         self.xin[1..n].copy_from_slice(&self.yn[l0..l1]);
-        let mut inew = expr.eval_grad(&self.xin[..n], &mut self.stack, &mut self.grad[..n]);
+        let (xs, g) = (&self.xin[..n], &mut self.grad[..n]);
+        let mut inew = expr.eval_grad_ddt(xs, &mut self.stack, g, dd);
         let mut halved = 0;
         while !inew.is_finite() && halved < 60 {
             for l in l0..l1 {
                 self.yn[l] = 0.5 * (self.yn[l] + self.ys[l]);
             }
             self.xin[1..n].copy_from_slice(&self.yn[l0..l1]);
-            inew = expr.eval_grad(&self.xin[..n], &mut self.stack, &mut self.grad[..n]);
+            let (xs, g) = (&self.xin[..n], &mut self.grad[..n]);
+            inew = expr.eval_grad_ddt(xs, &mut self.stack, g, dd);
             halved += 1;
         }
         if !inew.is_finite() {
@@ -408,6 +437,35 @@ impl Newton {
     }
 }
 
+impl Newton {
+    /// The `ddt()` arguments of every behavioural source at the MNA values `x` (time 0) into
+    /// `out` (the state's `dd_x`).
+    pub(crate) fn ddt_args(&mut self, x: &[f64], out: &mut [f64]) {
+        for j in 0..self.dev.len() {
+            let (d0, d1) = (self.ddt_off[j], self.ddt_off[j + 1]);
+            let Law::Behav { expr, .. } = &self.dev.law[j] else {
+                continue;
+            };
+            if d0 == d1 {
+                continue;
+            }
+            let (l0, l1) = (self.soff[j], self.soff[j + 1]);
+            let n = 1 + l1 - l0;
+            self.xin[0] = 0.0;
+            for (l, &(p, q)) in self.sab[l0..l1].iter().enumerate() {
+                self.xin[1 + l] = x[p as usize] - x[q as usize];
+            }
+            let mut io = DdtIo {
+                prev: &[],
+                arg: &mut out[d0..d1],
+                inv_h: 0.0,
+            };
+            let (xs, g) = (&self.xin[..n], &mut self.grad[..n]);
+            expr.eval_grad_ddt(xs, &mut self.stack, g, &mut io);
+        }
+    }
+}
+
 impl Engine {
     /// The Newton iteration of the present solve (`next.x` holds the linear solution): devices'
     /// voltages, currents and absorbed energies into `next`; a failure is recorded in
@@ -417,18 +475,24 @@ impl Engine {
         let key = &self.fact.active_key;
         self.nl
             .refresh(f, key, (self.nu, &self.supernodes), &mut self.ysc);
+        if t_cur == 0.0 && self.step == 0 && !self.cur.dd_x.is_empty() {
+            // the `ddt()` arguments at the start (whatever set the state at t = 0)
+            self.nl.ddt_args(&self.cur.x, &mut self.cur.dd_x);
+        }
         let next = &mut self.next;
+        let h = t_to - t_cur;
+        let inv_h = if h > 0.0 { 1.0 / h } else { 0.0 };
         let r = self.nl.iterate(
             &mut next.x,
             t_to,
             (&self.cur.nl_v, &self.cur.nl_i),
             (&mut next.nl_v[..], &mut next.nl_i[..]),
+            (&self.cur.dd_x, &mut next.dd_x, inv_h),
         );
         match r {
             Ok(it) => {
                 self.stats.newton_iterations += it as u64;
                 self.stats.max_newton_iterations = self.stats.max_newton_iterations.max(it);
-                let h = t_to - t_cur;
                 let cur = &self.cur;
                 for j in 0..next.nl_e.len() {
                     let p = cur.nl_v[j] * cur.nl_i[j] + next.nl_v[j] * next.nl_i[j];

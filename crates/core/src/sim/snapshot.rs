@@ -183,6 +183,10 @@ impl State {
         v.f64s("state.nl_e", &mut self.nl_e);
         v.f64s("state.sat_i", &mut self.sat_i);
         v.f64s("state.sat_v", &mut self.sat_v);
+        if !self.dd_x.is_empty() {
+            // (only with `ddt()`: the saved states of other networks keep their fields)
+            v.f64s("state.dd_x", &mut self.dd_x);
+        }
         // the history currents `ih` are recomputed from the state by the next step (the same
         // bits), so that a variant with other element values starts from its own histories
     }

@@ -24,6 +24,9 @@ pub(crate) struct State {
     pub sat_i: Vec<f64>,
     /// Saturable-inductor voltages, V.
     pub sat_v: Vec<f64>,
+    /// The arguments of the behavioural sources' `ddt()` occurrences at this point (their
+    /// previous values for the next solve; `Newton::ddt_off`).
+    pub dd_x: Vec<f64>,
     /// History currents of this state for the next trapezoidal step (R-L branches, then capacitors,
     /// then coupled groups; see `Engine::solve`), valid when `ih_ok`: the update phase that makes a
     /// state computes them while its branch voltages are at hand, so the next step only reads them.
@@ -53,6 +56,7 @@ impl State {
         l(&mut self.nl_e, &a.nl_e, &b.nl_e, f);
         l(&mut self.sat_i, &a.sat_i, &b.sat_i, f);
         l(&mut self.sat_v, &a.sat_v, &b.sat_v, f);
+        l(&mut self.dd_x, &a.dd_x, &b.dd_x, f);
         self.ih_ok = false;
     }
 }

@@ -24,6 +24,8 @@ struct Compiling<'a> {
     bname: &'a str,
     sense: Sense,
     sensors: Sensors,
+    /// `ddt()` occurrences so far.
+    ddts: u32,
 }
 
 impl Elab<'_> {
@@ -41,6 +43,7 @@ impl Elab<'_> {
             bname: name,
             sense: Sense::new(),
             sensors: Sensors::new(),
+            ddts: 0,
         };
         match &value.kind {
             ValueKind::Num(x) => ops.push(Op::Const(*x)),
@@ -105,14 +108,13 @@ impl Elab<'_> {
                     B::Or => Op::Or,
                 });
             }
-            Expr::Call(Func::Ddt, _) => {
-                // a trapezoidal derivative (a capacitor's current) rings at every corner of a
-                // source, where ngspice's breakpoints restart its integration: not offered
-                self.diags.error(
-                    span,
-                    "`ddt(...)` in a B source: a time derivative is not supported by emt",
-                );
-                return None;
+            Expr::Call(Func::Ddt, args) => {
+                // the backward difference over the step (`emt_core::behav`, docs/models.md)
+                for a in args {
+                    self.behav_ops(a, at, ops, cx)?;
+                }
+                ops.push(Op::Ddt(cx.ddts));
+                cx.ddts += 1;
             }
             Expr::Call(f, args) => {
                 for a in args {
@@ -131,7 +133,7 @@ impl Elab<'_> {
                     Func::Max => Op::Max,
                     Func::Pow => Op::Pow,
                     Func::Pwr => Op::Pwr,
-                    Func::Ddt => unreachable!("ddt is refused above"),
+                    Func::Ddt => unreachable!("ddt is compiled above"),
                 });
             }
             Expr::Cond(c, a, b) => {

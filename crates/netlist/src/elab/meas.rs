@@ -1,5 +1,6 @@
-//! `.meas tran` lines checked against the circuit: their probes must exist, their names be new, and a
-//! `PARAM=` expression name earlier measurements or top-level parameters (whose values it keeps).
+//! `.meas tran` lines checked against the circuit: their probes must exist, and a `PARAM=`
+//! expression name earlier measurements or top-level parameters (whose values it keeps). A name
+//! defined again is a warning (ngspice evaluates both; later references read the last).
 
 use super::{Elab, ProbeReq};
 use crate::diag::Span;
@@ -93,14 +94,16 @@ impl Elab<'_> {
                 return;
             }
             if let Some(first) = seen.get(&m.name.name) {
-                self.diags.error(
+                // ngspice evaluates and prints every one; a later `PARAM=` reads the last
+                self.diags.warning(
                     &m.name.span,
                     format!(
-                        "`.meas` result `{}` is already defined at {first}",
+                        "`.meas` result `{}` is defined again (first at {first}): both are \
+                         evaluated and printed (and are sweep columns); a later `PARAM=` and \
+                         `--meas-out` read this one",
                         m.name.name
                     ),
                 );
-                continue;
             }
             let kind = match &m.kind {
                 MeasKindSyn::Kind(k) => {

@@ -1,7 +1,8 @@
-//! `.meas`/`.measure` lines in ngspice's syntax: `.meas tran NAME MAX|MIN|PP|AVG|RMS|INTEG probe
-//! [FROM=] [TO=]`, `FIND probe AT=t`, `FIND probe WHEN probe=val [TD=] [FROM=] [TO=]
-//! [RISE|FALL|CROSS=n|LAST]`, `WHEN probe=val ...`, `TRIG probe VAL=v ... | AT=t  TARG ...`,
-//! `PARAM='expr'`. Other analyses (`ac`, `dc`, `op`, ...) are warned about and ignored. Checks syntax
+//! `.meas`/`.measure` lines in ngspice's syntax: `.meas tran NAME
+//! MAX|MIN|PP|AVG|RMS|INTEG|MAX_AT|MIN_AT probe [FROM=] [TO=]`, `FIND probe AT=t`, `FIND probe
+//! WHEN probe=val [TD=] [FROM=] [TO=] [RISE|FALL|CROSS=n|LAST]`, `WHEN probe=val ...` (also
+//! `probe=probe`: their difference crossing 0), `TRIG probe VAL=v ... | AT=t  TARG ...`,
+//! `PARAM='expr'`; a probe may be ngspice's `par('expression')` of probes. Other analyses (`ac`, `dc`, `op`, ...) are warned about and ignored. Checks syntax
 //! only: whether the probes exist is the elaborator's.
 
 use super::{parse_probe, MeasSyn, Parser, ProbeSyn};
@@ -13,8 +14,6 @@ use emt_analysis::meas::{Cond, Edge, Kind, Nth, Stat, Trig};
 const UNSUPPORTED: &[&str] = &[
     "deriv",
     "derivative",
-    "min_at",
-    "max_at",
     "err",
     "err1",
     "err2",
@@ -99,7 +98,7 @@ impl Parser<'_> {
         };
         c.k += 1;
         let Some(kw) = c.peek() else {
-            return Err((c.here(), format!("`.meas tran {}` needs a measurement (MAX, MIN, PP, AVG, RMS, INTEG, FIND, WHEN, TRIG, PARAM)", name.name)));
+            return Err((c.here(), format!("`.meas tran {}` needs a measurement (MAX, MIN, PP, AVG, RMS, INTEG, MAX_AT, MIN_AT, FIND, WHEN, TRIG, PARAM)", name.name)));
         };
         let lower = kw.lower();
         let stat = match lower.as_str() {
@@ -109,6 +108,8 @@ impl Parser<'_> {
             "avg" => Some(Stat::Avg),
             "rms" => Some(Stat::Rms),
             "integ" | "integral" => Some(Stat::Integ),
+            "max_at" => Some(Stat::MaxAt),
+            "min_at" => Some(Stat::MinAt),
             _ => None,
         };
         let kind = if let Some(stat) = stat {
@@ -159,7 +160,7 @@ impl Parser<'_> {
             let e = c.peek_at(2).filter(|_| t.is_some());
             match e {
                 Some(e) if e.kind == TokKind::Expr || e.kind == TokKind::Word => {
-                    let expr = crate::expr::parse(&e.text).map_err(|m| {
+                    let expr = crate::expr::parse_with(&e.text, &self.funcs).map_err(|m| {
                         (
                             e.span.clone(),
                             format!("`PARAM=` expression: {}", m.message),
@@ -175,7 +176,7 @@ impl Parser<'_> {
                 kw.span.clone(),
                 format!(
                     "measurement type `{}` is not supported by emt (MAX, MIN, PP, AVG, RMS, INTEG, \
-                     FIND, WHEN, TRIG/TARG and PARAM are)",
+                     MAX_AT, MIN_AT, FIND, WHEN, TRIG/TARG and PARAM are)",
                     kw.text
                 ),
             ));
@@ -183,8 +184,8 @@ impl Parser<'_> {
             return Err((
                 kw.span.clone(),
                 format!(
-                    "unknown measurement type `{}` (MAX, MIN, PP, AVG, RMS, INTEG, FIND, WHEN, \
-                     TRIG/TARG and PARAM are supported)",
+                    "unknown measurement type `{}` (MAX, MIN, PP, AVG, RMS, INTEG, MAX_AT, MIN_AT, \
+                     FIND, WHEN, TRIG/TARG and PARAM are supported)",
                     kw.text
                 ),
             ));
@@ -213,9 +214,27 @@ pub(crate) enum MeasKindSyn {
     Param(crate::expr::Expr),
 }
 
-/// A probe `v(a)`, `v(a,b)`, `i(x)` at the cursor.
+/// A probe `v(a)`, `v(a,b)`, `i(x)` at the cursor, or ngspice's `par('expression')` of probes
+/// (a probe expression, `v(2)*v(1)`).
 fn probe(c: &mut Cur<'_>) -> Result<ProbeSyn, Fail> {
     let toks = &c.line.tokens;
+    if let (Some(t), Some(lp), Some(e), Some(rp)) =
+        (c.peek(), c.peek_at(1), c.peek_at(2), c.peek_at(3))
+    {
+        if t.is_word("par")
+            && lp.kind == TokKind::LParen
+            && e.kind == TokKind::Expr
+            && rp.kind == TokKind::RParen
+        {
+            let what = parse_probe(&e.text).map_err(|er| (e.span.clone(), er.to_string()))?;
+            c.k += 4;
+            return Ok(ProbeSyn {
+                label: format!("par({})", e.text.to_ascii_lowercase()),
+                what,
+                span: t.span.clone(),
+            });
+        }
+    }
     let Some(t) = c.peek() else {
         return Err((
             c.here(),
@@ -345,6 +364,27 @@ fn condition(c: &mut Cur<'_>) -> Result<Cond<ProbeSyn>, Fail> {
     let Some(vt) = c.peek_at(1) else {
         return Err((c.here(), "`=` has no value".into()));
     };
+    if vt.kind == TokKind::Word && c.peek_at(2).map(|t| t.kind) == Some(TokKind::LParen) {
+        // `probe1=probe2`: where their difference crosses 0 (as ngspice)
+        c.k += 1;
+        let other = probe(c)?;
+        let text = format!("({})-({})", signal.label, other.label);
+        let what = parse_probe(&text).map_err(|e| (other.span.clone(), e.to_string()))?;
+        let o = options(c, &["td", "from", "to", "rise", "fall", "cross"])?;
+        let (edge, nth) = o.edge.unwrap_or((Edge::Cross, Nth::N(1)));
+        return Ok(Cond {
+            signal: ProbeSyn {
+                label: format!("{}={}", signal.label, other.label),
+                what,
+                span: signal.span,
+            },
+            val: 0.0,
+            edge,
+            nth,
+            from: o.from.max(o.td),
+            to: o.to,
+        });
+    }
     let val = match lex::parse_number(&vt.text) {
         Some(v) if vt.kind == TokKind::Word && v.is_finite() => v,
         _ => {

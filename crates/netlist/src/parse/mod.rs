@@ -6,6 +6,7 @@ mod blocks;
 mod dot;
 mod element;
 mod emt;
+mod func;
 mod meas;
 mod probe;
 mod probe_expr;
@@ -90,6 +91,8 @@ pub(crate) struct Parser<'a> {
     includes: usize,
     /// Probes read so far on `.save`/`.probe`/`.print`/`.plot` lines (bounded by `MAX_PROBES`).
     probes: usize,
+    /// The user functions (`.func`) defined so far.
+    funcs: crate::func::Funcs,
 }
 
 impl<'a> Parser<'a> {
@@ -103,6 +106,7 @@ impl<'a> Parser<'a> {
             nesting: 0,
             includes: 0,
             probes: 0,
+            funcs: crate::func::Funcs::default(),
         }
     }
 
@@ -305,6 +309,7 @@ impl<'a> Parser<'a> {
                         }
                     }
                     ".options" | ".option" | ".opt" => self.options(line),
+                    ".func" => self.func(line),
                     ".ic" => out.push(Stmt::Ic(self.ic(line))),
                     ".emt" => {
                         if let Some(e) = self.emt(line) {

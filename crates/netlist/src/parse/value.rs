@@ -38,7 +38,7 @@ impl Parser<'_> {
     }
 
     pub(super) fn expr_val(&mut self, text: &str, span: &Span) -> Option<Val> {
-        match expr::parse(text) {
+        match expr::parse_with(text, &self.funcs) {
             Ok(e) => Some(Val {
                 kind: ValueKind::Expr(e),
                 span: span.clone(),

@@ -145,18 +145,10 @@ fn errors_name_the_place() {
     assert!(e[0].message.contains("only one of"));
     let e = errs(&format!("{CIRCUIT}.meas tran a max v(out) td=1m\n"));
     assert!(e[0].message.contains("unexpected `td`"), "{}", e[0].message);
-    let e = errs(&format!(
-        "{CIRCUIT}.meas tran a max v(out)\n.meas tran A min v(out)\n"
-    ));
-    assert!(
-        e[0].message.contains("already defined at t.cir:7:12"),
-        "{}",
-        e[0].message
-    );
     let e = errs(&format!("{CIRCUIT}.meas tran a param='nothing+1'\n"));
     assert!(e[0].message.contains("nothing"), "{}", e[0].message);
     let e = errs(&format!(
-        "{CIRCUIT}.meas tran a find v(out) when v(out)=v(in)\n"
+        "{CIRCUIT}.meas tran a find v(out) when v(out)=k\n"
     ));
     assert!(e[0].message.contains("needs a number"), "{}", e[0].message);
     let e = errs(&format!("{CIRCUIT}.meas tran a trig v(out) val=1 targ\n"));
@@ -198,4 +190,43 @@ fn too_many_measurements_are_refused() {
         e[0].message
     );
     assert_eq!(e[0].span.line, 7 + max as u32);
+}
+
+#[test]
+fn a_name_defined_again_is_a_warning_and_both_are_kept() {
+    let l = ok(&format!(
+        "{CIRCUIT}.meas tran a max v(out)\n.meas tran A min v(out)\n"
+    ));
+    let names: Vec<&str> = l.netlist.meas.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["a", "a"]);
+    let w: Vec<&Diagnostic> = (l.diagnostics.iter())
+        .filter(|d| d.severity == Severity::Warning)
+        .collect();
+    assert!(
+        w.iter()
+            .any(|d| d.message.contains("defined again (first at t.cir:7:12)")),
+        "{w:?}"
+    );
+}
+
+#[test]
+fn max_at_min_at_probe_equalities_and_par_expressions() {
+    let m = meas(
+        ".meas tran tm max_at v(out) from=1m to=30m\n.meas tran tn MIN_AT v(in)\n\
+         .meas tran te when v(out)=v(in) fall=last\n.meas tran y find par('v(out)*v(in)') at=2m\n",
+    );
+    let k = |i: usize| match &m[i].kind {
+        MeasKind::Probe(k) => k.clone(),
+        MeasKind::Param(_) => panic!("param"),
+    };
+    assert!(matches!(k(0), Kind::Stat { stat: Stat::MaxAt, from, to: Some(to), .. }
+        if from == 1e-3 && to == 30e-3));
+    assert!(matches!(k(1), Kind::Stat { stat: Stat::MinAt, .. }));
+    let Kind::When(c) = k(2) else { panic!("when") };
+    assert_eq!((c.val, c.edge, c.nth), (0.0, Edge::Fall, Nth::Last));
+    assert_eq!(c.signal.label, "v(out)=v(in)");
+    assert!(matches!(c.signal.what, ProbeWhat::Expr(_)));
+    let Kind::FindAt { signal, at } = k(3) else { panic!("find") };
+    assert_eq!((signal.label.as_str(), at), ("par(v(out)*v(in))", 2e-3));
+    assert!(matches!(signal.what, ProbeWhat::Expr(_)));
 }

@@ -499,6 +499,7 @@ impl Engine {
             nl_e: vec![0.0; f.nl.len()],
             sat_i: f.sat.i0.clone(),
             sat_v: vec![0.0; f.sat.len()],
+            dd_x: vec![0.0; f.nl.ddts()],
             ih: vec![0.0; f.rl.len() + f.caps.len() + groups.ports()],
             ih_ok: false,
         };
