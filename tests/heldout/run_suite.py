@@ -4,8 +4,11 @@ ngspice and in emt. Reports per netlist whether ngspice runs it (a transient ana
 accepts it or refuses it (its first error, and whether the refused feature is outside EMT's scope),
 and the % RMS difference on the node voltages both write (ngspice interpolated onto emt's rows).
 
-Usage: python3 tests/heldout/run_suite.py [--emt target/release/emt] [--markdown]
-Needs ngspice on PATH. Deterministic (no randomness, fixed file order); not in CI.
+Usage: python3 tests/heldout/run_suite.py [--emt target/release/emt] [--markdown] [--refine N]
+With --refine N, every accepted netlist is compared a second time against ngspice run with its
+time step limited to TSTEP/N (TMAX, when that gives at most MAX_REFINED_POINTS points): a check
+of whether ngspice's own result, the reference, has converged. The targets are counted on the
+netlists as written (the first comparison). Needs ngspice on PATH. Deterministic (no randomness, fixed file order); not in CI.
 """
 
 import argparse
@@ -28,6 +31,44 @@ OUT_OF_SCOPE = [
     (r"element type `[YUP]`|TXL|CPL", "lossy/coupled RLGC lines (Y/TXL, U, P/CPL)"),
     (r"transient noise|TRNOISE|TRRANDOM", "noise sources"),
 ]
+
+
+SUFFIX = {"t": 1e12, "g": 1e9, "meg": 1e6, "k": 1e3, "mil": 25.4e-6, "m": 1e-3, "u": 1e-6,
+          "n": 1e-9, "p": 1e-12, "f": 1e-15}
+MAX_REFINED_POINTS = 400_000
+
+
+def spice_number(tok):
+    """A SPICE number with its scale suffix (units after it ignored); None if it is none."""
+    m = re.match(r"([+-]?(?:\d+\.?\d*|\.\d+)(?:e[+-]?\d+)?)([a-z]*)", tok.lower())
+    if not m:
+        return None
+    x, tail = float(m.group(1)), m.group(2)
+    for suf in ("meg", "mil"):
+        if tail.startswith(suf):
+            return x * SUFFIX[suf]
+    return x * SUFFIX.get(tail[:1], 1.0) if tail else x
+
+
+def refined(deck, div):
+    """`deck` with its `.tran` step limited to TSTEP/div (TMAX; the smaller with a given TMAX),
+    or None when that gives more than MAX_REFINED_POINTS points."""
+    out = []
+    for line in deck.splitlines():
+        toks = line.split()
+        if toks and toks[0].lower() == ".tran":
+            nums = [t for t in toks[1:] if t.lower() != "uic"]
+            tstep, tstop = spice_number(nums[0]), spice_number(nums[1])
+            tstart = spice_number(nums[2]) if len(nums) > 2 else 0.0
+            tmax = tstep / div
+            if len(nums) > 3:
+                tmax = min(tmax, spice_number(nums[3]))
+            if (tstop - tstart) / tmax > MAX_REFINED_POINTS:
+                return None
+            uic = " uic" if any(t.lower() == "uic" for t in toks) else ""
+            line = f".tran {nums[0]} {nums[1]} {tstart!r} {tmax!r}{uic}"
+        out.append(line)
+    return "\n".join(out) + "\n"
 
 
 def ngspice_deck(text):
@@ -160,6 +201,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--emt", default=os.path.join(HERE, "..", "..", "target", "release", "emt"))
     ap.add_argument("--markdown", action="store_true")
+    ap.add_argument("--refine", type=int, default=0,
+                    help="also compare against ngspice with TMAX = TSTEP/N")
     a = ap.parse_args()
     emt = os.path.abspath(a.emt)
     files = sorted(f for f in os.listdir(NETLISTS) if re.search(r"\.(cir|sp|net|spice|spi)$", f))
@@ -190,20 +233,28 @@ def main():
             row.update(emt="accepted", scope="-",
                        rms="-" if c is None else f"{c[0]:.3g} ({c[1]}, {c[2]} probes)")
             row["err"] = None if c is None else c[0]
+            if a.refine and c is not None:
+                fine = refined(deck, a.refine)
+                ngf = run_ngspice(fine, tmp)[0] if fine else None
+                cf = compare(ngf, em) if ngf else None
+                row["fine"] = "-" if cf is None else f"{cf[0]:.3g} ({cf[1]})"
             rows.append(row)
     ran = [r for r in rows if r["ngspice"] == "ok"]
     acc = [r for r in ran if r["emt"] == "accepted"]
     oos = [r for r in ran if r["emt"].startswith("refused") and r["scope"] != "in scope"]
     agree = [r for r in acc if r.get("err") is not None and r["err"] <= 1.0]
     compared = [r for r in acc if r.get("err") is not None]
+    fine = f" | ngspice at TMAX = TSTEP/{a.refine}" if a.refine else ""
     if a.markdown:
-        print("| netlist | ngspice | emt | refused feature outside EMT's scope | worst % RMS (probe) |")
-        print("|---|---|---|---|---|")
+        print(f"| netlist | ngspice | emt | refused feature outside EMT's scope | worst % RMS (probe){fine} |")
+        print("|---|---|---|---|---|" + ("---|" if a.refine else ""))
         for r in rows:
-            print(f"| {r['name']} | {r['ngspice']} | {r['emt'].replace('|', '/')} | {r['scope']} | {r['rms']} |")
+            extra = f" | {r.get('fine', '-')}" if a.refine else ""
+            print(f"| {r['name']} | {r['ngspice']} | {r['emt'].replace('|', '/')} | {r['scope']} | {r['rms']}{extra} |")
     else:
         for r in rows:
-            print(f"{r['name']}: ngspice {r['ngspice']}; emt {r['emt']}; scope {r['scope']}; rms {r['rms']}")
+            extra = f"; against ngspice at TMAX = TSTEP/{a.refine}: {r.get('fine', '-')}" if a.refine else ""
+            print(f"{r['name']}: ngspice {r['ngspice']}; emt {r['emt']}; scope {r['scope']}; rms {r['rms']}{extra}")
     print()
     n = max(len(ran), 1)
     print(f"ngspice runs {len(ran)} of {len(rows)}; of those emt accepts {len(acc)} and refuses "

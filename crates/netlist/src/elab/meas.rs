@@ -151,7 +151,8 @@ impl Elab<'_> {
                     })
                 }
             };
-            seen.insert(m.name.name.clone(), m.name.span.clone());
+            seen.entry(m.name.name.clone())
+                .or_insert_with(|| m.name.span.clone());
             self.out.meas.push(Meas {
                 name: m.name.name.clone(),
                 span: m.span.clone(),
