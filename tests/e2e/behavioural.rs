@@ -129,7 +129,10 @@ fn ddt_as_a_capacitor_inside_the_newton_iteration_matches_the_rc_solution() {
     let net = repo_root().join("netlists/behavioural/bddt_cap.cir");
     let tab = sim_table(&net, &[], &dir.join("cap.csv"));
     let (w, tau) = (2.0 * std::f64::consts::PI * 50.0, 2e-3);
-    let (re, im) = (1.0 / (1.0 + (w * tau).powi(2)), -w * tau / (1.0 + (w * tau).powi(2)));
+    let (re, im) = (
+        1.0 / (1.0 + (w * tau).powi(2)),
+        -w * tau / (1.0 + (w * tau).powi(2)),
+    );
     let (mag, ph) = ((re * re + im * im).sqrt(), im.atan2(re));
     let a0 = -mag * ph.sin();
     let (mut se, mut sr) = (0.0, 0.0);
@@ -142,6 +145,9 @@ fn ddt_as_a_capacitor_inside_the_newton_iteration_matches_the_rc_solution() {
         assert!((tab.cols[3][k] - ir).abs() < 1e-9, "i(b1) at {t}");
     }
     let err = (se / sr).sqrt();
-    eprintln!("  B capacitor v(a): {:.3e} % RMS from the RC solution", 100.0 * err);
+    eprintln!(
+        "  B capacitor v(a): {:.3e} % RMS from the RC solution",
+        100.0 * err
+    );
     assert!(err < 5e-4, "v(a) {:.4} % RMS", 100.0 * err);
 }

@@ -70,10 +70,9 @@ fn subst(e: &Expr, params: &[String], args: &[Expr], at: usize) -> Expr {
         Expr::Neg(a) => Expr::Neg(b(a)),
         Expr::Not(a) => Expr::Not(b(a)),
         Expr::Bin(op, x, y) => Expr::Bin(*op, b(x), b(y)),
-        Expr::Call(f, xs) => Expr::Call(
-            *f,
-            xs.iter().map(|x| subst(x, params, args, at)).collect(),
-        ),
+        Expr::Call(f, xs) => {
+            Expr::Call(*f, xs.iter().map(|x| subst(x, params, args, at)).collect())
+        }
         Expr::Cond(c, x, y) => Expr::Cond(b(c), b(x), b(y)),
         Expr::Volt(p, q, _) => Expr::Volt(p.clone(), q.clone(), at),
         Expr::Curr(n, _) => Expr::Curr(n.clone(), at),
@@ -94,7 +93,12 @@ impl Funcs {
     /// The call of `name` with `args` at offset `at`, expanded; `Err` with the message for a
     /// wrong number of arguments or an expansion beyond `MAX_EXPR_NODES`; `None` when `name`
     /// is no user function.
-    pub(crate) fn call(&self, name: &str, args: &[Expr], at: usize) -> Option<Result<Expr, String>> {
+    pub(crate) fn call(
+        &self,
+        name: &str,
+        args: &[Expr],
+        at: usize,
+    ) -> Option<Result<Expr, String>> {
         let f = self.map.get(name)?;
         if args.len() != f.params.len() {
             return Some(Err(format!(
@@ -155,8 +159,15 @@ mod tests {
         let e = parse_with("half(3)", &fs).unwrap();
         assert_eq!(e.eval(&mut |_, _| unreachable!()).unwrap(), 3.0 * 3.0);
         let bad = parse_with("icap(1, 2)", &fs).unwrap_err();
-        assert!(bad.message.contains("takes 4 argument(s), got 2"), "{}", bad.message);
-        assert!(parse("icap(1,2,3,4)").is_err(), "unknown without the definition");
+        assert!(
+            bad.message.contains("takes 4 argument(s), got 2"),
+            "{}",
+            bad.message
+        );
+        assert!(
+            parse("icap(1,2,3,4)").is_err(),
+            "unknown without the definition"
+        );
     }
 
     #[test]

@@ -328,8 +328,8 @@ impl Newton {
                         arg: &mut dd_out[d0..d1],
                         inv_h,
                     };
-                    let (dv, ok, ok_floor) = (self.behav_update(j, t, &mut io))
-                        .map_err(|(j, _, d)| (j, it, d))?;
+                    let (dv, ok, ok_floor) =
+                        (self.behav_update(j, t, &mut io)).map_err(|(j, _, d)| (j, it, d))?;
                     if dv > worst.1 {
                         worst = (j, dv);
                     }

@@ -25,12 +25,16 @@ impl Parser<'_> {
         };
         let name = rest[..open].trim().to_ascii_lowercase();
         let ok_name = |s: &str| {
-            s.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+            s.chars()
+                .next()
+                .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
                 && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
         };
         if close < open || !ok_name(&name) {
-            self.diags
-                .error(&nt.span, format!("bad `.func` name `{}`", rest[..open].trim()));
+            self.diags.error(
+                &nt.span,
+                format!("bad `.func` name `{}`", rest[..open].trim()),
+            );
             return;
         }
         let mut params = Vec::new();

@@ -219,14 +219,24 @@ fn max_at_min_at_probe_equalities_and_par_expressions() {
         MeasKind::Probe(k) => k.clone(),
         MeasKind::Param(_) => panic!("param"),
     };
-    assert!(matches!(k(0), Kind::Stat { stat: Stat::MaxAt, from, to: Some(to), .. }
-        if from == 1e-3 && to == 30e-3));
-    assert!(matches!(k(1), Kind::Stat { stat: Stat::MinAt, .. }));
+    assert!(
+        matches!(k(0), Kind::Stat { stat: Stat::MaxAt, from, to: Some(to), .. }
+        if from == 1e-3 && to == 30e-3)
+    );
+    assert!(matches!(
+        k(1),
+        Kind::Stat {
+            stat: Stat::MinAt,
+            ..
+        }
+    ));
     let Kind::When(c) = k(2) else { panic!("when") };
     assert_eq!((c.val, c.edge, c.nth), (0.0, Edge::Fall, Nth::Last));
     assert_eq!(c.signal.label, "v(out)=v(in)");
     assert!(matches!(c.signal.what, ProbeWhat::Expr(_)));
-    let Kind::FindAt { signal, at } = k(3) else { panic!("find") };
+    let Kind::FindAt { signal, at } = k(3) else {
+        panic!("find")
+    };
     assert_eq!((signal.label.as_str(), at), ("par(v(out)*v(in))", 2e-3));
     assert!(matches!(signal.what, ProbeWhat::Expr(_)));
 }

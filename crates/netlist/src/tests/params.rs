@@ -157,10 +157,12 @@ fn top_level_parameter_overrides() {
 
 #[test]
 fn user_functions_in_params_values_and_b_sources() {
-    let n = ok("t\n.func icap(a,b,c,d) '2*a*sqrt(b*c*d)'\n.func twice(x) = {2*x}\n\
+    let n = ok(
+        "t\n.func icap(a,b,c,d) '2*a*sqrt(b*c*d)'\n.func twice(x) = {2*x}\n\
                 .param cap_val = 'max(icap(1,2,3,4))'\nR1 a 0 {twice(icap(1, 2, 3, 4)) + k}\n\
                 .param k=1\nC1 a 0 'cap_val'\nV1 in 0 1\nB1 b 0 V={twice(v(in))}\nR2 b 0 1\n\
-                .tran 1u 1m uic\n")
+                .tran 1u 1m uic\n",
+    )
     .netlist;
     let c = 2.0 * (24.0f64).sqrt();
     match elem(&n, "r1") {
@@ -185,18 +187,35 @@ fn user_functions_in_params_values_and_b_sources() {
 fn user_function_errors_name_the_function() {
     let e = errs("t\n.func f(x) {2*x}\nR1 a 0 {f(1, 2)}\n.tran 1u 1m uic\n");
     assert!(
-        e[0].message.contains("`f` (a `.func`) takes 1 argument(s), got 2"),
+        e[0].message
+            .contains("`f` (a `.func`) takes 1 argument(s), got 2"),
         "{}",
         e[0].message
     );
     assert_eq!((e[0].span.line, e[0].span.col), (3, 9));
     let e = errs("t\n.func sin(x) {2*x}\nR1 a 0 1\n.tran 1u 1m uic\n");
-    assert!(e[0].message.contains("is a built-in function"), "{}", e[0].message);
+    assert!(
+        e[0].message.contains("is a built-in function"),
+        "{}",
+        e[0].message
+    );
     let e = errs("t\n.func g(x, x) {x}\nR1 a 0 1\n.tran 1u 1m uic\n");
-    assert!(e[0].message.contains("repeated parameter name `x`"), "{}", e[0].message);
+    assert!(
+        e[0].message.contains("repeated parameter name `x`"),
+        "{}",
+        e[0].message
+    );
     let e = errs("t\n.func h(x) {x +* 2}\nR1 a 0 1\n.tran 1u 1m uic\n");
-    assert!(e[0].message.contains("in `.func h` body"), "{}", e[0].message);
+    assert!(
+        e[0].message.contains("in `.func h` body"),
+        "{}",
+        e[0].message
+    );
     // a function is known from its line on
     let e = errs("t\nR1 a 0 {later(1)}\n.func later(x) {x}\n.tran 1u 1m uic\n");
-    assert!(e[0].message.contains("unknown function `later`"), "{}", e[0].message);
+    assert!(
+        e[0].message.contains("unknown function `later`"),
+        "{}",
+        e[0].message
+    );
 }
