@@ -655,8 +655,12 @@ mod tests {
         assert_eq!(e.offset, 4);
         let e = parse("foo(1)").unwrap_err();
         assert!(e.message.contains("foo"));
-        let e = parse("max(1)").unwrap_err();
+        let e = parse("max(1, 2, 3)").unwrap_err();
         assert!(e.message.contains("2 argument"));
+        // one value: that value (ngspice's `max(x)`)
+        assert_eq!(parse("max(1)").unwrap(), Expr::Num(1.0));
+        let e = parse("sqrt(1, 2)").unwrap_err();
+        assert!(e.message.contains("1 argument"));
         let e = parse("(1+2").unwrap_err();
         assert!(e.message.contains(")"));
         let e = parse("1 2").unwrap_err();

@@ -157,7 +157,9 @@ mod tests {
             },
         );
         let e = parse_with("half(3)", &fs).unwrap();
-        assert_eq!(e.eval(&mut |_, _| unreachable!()).unwrap(), 3.0 * 3.0);
+        // icap(3, 3, 1, 1) / 2 = 2 * 3 * sqrt(3) / 2
+        let want = 2.0 * 3.0 * (3.0f64 * 1.0 * 1.0).sqrt() / 2.0;
+        assert_eq!(e.eval(&mut |_, _| unreachable!()).unwrap(), want);
         let bad = parse_with("icap(1, 2)", &fs).unwrap_err();
         assert!(
             bad.message.contains("takes 4 argument(s), got 2"),
