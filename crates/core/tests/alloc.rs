@@ -155,7 +155,8 @@ fn step_loop_does_not_allocate() {
     split_step_loop_does_not_allocate();
 }
 
-/// The Newton path: a SPICE-diode bridge with a capacitor and a surge arrester on the DC side.
+/// The Newton path: a SPICE-diode bridge with a capacitor, a surge arrester and two behavioural
+/// sources (one of them a `ddt()` capacitor) on the DC side.
 fn nonlinear_step_loop_does_not_allocate() {
     let g = NodeId::GROUND;
     let mut c = Circuit::new();
@@ -208,6 +209,12 @@ fn nonlinear_step_loop_does_not_allocate() {
         sense: vec![(p, n), (a, g)],
     };
     c.add_behavioural_current("B1", (p, n), law).unwrap();
+    // a capacitor written with ddt(): 1 uF ddt(v(p) - v(n)), p -> n
+    let law = BehavLaw {
+        expr: Expr::new(vec![Op::Const(1e-6), Op::Input(1), Op::Ddt(0), Op::Mul], 2).unwrap(),
+        sense: vec![(p, n)],
+    };
+    c.add_behavioural_current("B2", (p, n), law).unwrap();
     let mut sim = Simulation::new(c, SimOptions::new(5e-6)).unwrap();
     sim.add_probe(Probe::Voltage(p, n)).unwrap();
     sim.add_probe(Probe::Energy(m)).unwrap();
