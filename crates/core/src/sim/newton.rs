@@ -77,7 +77,7 @@ pub(crate) struct Newton {
     yn: Vec<f64>,
     jy: Vec<f64>,
     /// Device `j`'s `ddt()` occurrences are `ddt_off[j]..ddt_off[j + 1]` of the state's `dd_x`.
-    pub ddt_off: Vec<usize>,
+    ddt_off: Vec<usize>,
     /// An expression's inputs, partials and stack.
     xin: Vec<f64>,
     grad: Vec<f64>,
