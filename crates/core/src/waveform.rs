@@ -190,16 +190,19 @@ impl Waveform {
 fn pwl_eval(p: &[(f64, f64)], repeat_from: Option<f64>, t: f64) -> f64 {
     let (t_last, v_last) = p[p.len() - 1];
     let mut t = t;
-    if t > t_last {
+    if t >= t_last {
         match repeat_from {
-            Some(r) => {
+            // as ngspice: a repeat starts at its period's end, so an instant on the jump (within a
+            // few ulps, ngspice's `AlmostEqualUlps`) takes the repeated section's first value
+            Some(r) if t_last > r => {
                 let len = t_last - r;
-                t = r + (t - t_last) % len;
-                if t <= r {
-                    t = t_last.min(r + len);
+                let mut m = (t - t_last) % len;
+                if len - m <= 4.0 * f64::EPSILON * t.abs() {
+                    m = 0.0;
                 }
+                t = r + m;
             }
-            None => return v_last,
+            _ => return v_last,
         }
     }
     if t <= p[0].0 {
@@ -282,6 +285,12 @@ mod tests {
         assert!((w.eval(1.5) - 0.5).abs() < 1e-12);
         // after t=2 the section 1..2 repeats: t=2.25 -> 1.25 -> 0.75
         assert!((w.eval(2.25) - 0.75).abs() < 1e-12);
+        // on a period's end the repeat has started (ngspice: the section's first value), also
+        // for an instant a few ulps short of it
+        assert_eq!(w.eval(2.0), 1.0);
+        assert_eq!(w.eval(3.0), 1.0);
+        assert_eq!(w.eval(3.0 - f64::EPSILON), 1.0);
+        assert!((w.eval(2.999) - 0.001).abs() < 1e-9);
         let once = Waveform::Pwl {
             points: vec![(0.0, 0.0), (1.0, 1.0)],
             repeat_from: None,
