@@ -40,6 +40,38 @@ fn jw(f: f64) -> C {
     C::new(0.0, 2.0 * PI * f)
 }
 
+/// The scan by the sparse LU, checked against the dense LU at every point and output (relative
+/// 1e-9 of the larger magnitude): the exact-impedance checks below then hold for both.
+fn impedances(
+    c: &Circuit,
+    port: (NodeId, NodeId),
+    outs: &[(NodeId, NodeId)],
+    f: &[f64],
+) -> Result<Vec<Vec<C>>, CoreError> {
+    let dense = scan::impedances_with(c, port, outs, f, &[], scan::Solver::Dense)?;
+    let sparse = scan::impedances_with(c, port, outs, f, &[], scan::Solver::Sparse)?;
+    for (i, (d, s)) in dense.iter().zip(&sparse).enumerate() {
+        for (zd, zs) in d.iter().zip(s) {
+            let rel = (zd - zs).norm() / zd.norm().max(zs.norm());
+            assert!(rel <= 1e-9, "point {i}: dense {zd} sparse {zs} ({rel:e})");
+        }
+    }
+    Ok(sparse)
+}
+
+fn driving_point(c: &Circuit, port: (NodeId, NodeId), f: &[f64]) -> Result<Vec<C>, CoreError> {
+    Ok(impedances(c, port, &[port], f)?.into_iter().map(|z| z[0]).collect())
+}
+
+fn transfer(
+    c: &Circuit,
+    port: (NodeId, NodeId),
+    out: (NodeId, NodeId),
+    f: &[f64],
+) -> Result<Vec<C>, CoreError> {
+    Ok(impedances(c, port, &[out], f)?.into_iter().map(|z| z[0]).collect())
+}
+
 #[test]
 fn rlc_tank_matches_the_exact_impedance() {
     // port n1: (R + L) || C || Rp || (Rs to a grounded voltage source, shorted in the scan);
@@ -55,7 +87,7 @@ fn rlc_tank_matches_the_exact_impedance() {
         .unwrap();
     c.add_current_source("i", n1, G, Waveform::Dc(1.0)).unwrap();
     let f = scan::grid(10.0, 100e3, 2001, true);
-    let z = scan::driving_point(&c, (n1, G), &f).unwrap();
+    let z = driving_point(&c, (n1, G), &f).unwrap();
     let exact = |i: usize| {
         let w = jw(f[i]);
         1.0 / (1.0 / (0.5 + w * 1e-3) + w * 10e-6 + 1.0 / 2e3 + 1.0 / 800.0)
@@ -67,9 +99,9 @@ fn rlc_tank_matches_the_exact_impedance() {
     assert_eq!(res.len(), 1, "{res:?}");
     assert!(res[0].parallel && (res[0].freq_hz / 1591.55 - 1.0).abs() < 0.01);
     // the same port reversed is the same impedance; a transfer to m is the divider
-    let zr = scan::driving_point(&c, (G, n1), &f[..3]).unwrap();
+    let zr = driving_point(&c, (G, n1), &f[..3]).unwrap();
     assert!((zr[0] - z[0]).norm() < 1e-12 * z[0].norm());
-    let zt = scan::transfer(&c, (n1, G), (m, G), &f[..3]).unwrap();
+    let zt = transfer(&c, (n1, G), (m, G), &f[..3]).unwrap();
     let div = jw(f[0]) * 1e-3 / (0.5 + jw(f[0]) * 1e-3);
     assert!((zt[0] - z[0] * div).norm() < 1e-9 * z[0].norm());
 }
@@ -87,7 +119,7 @@ fn lossless_open_line_is_minus_j_z0_cot() {
     c.add_line("t", (&[a], G), (&[b], G), LineModel::single(mode))
         .unwrap();
     let f = scan::grid(10.0, 1000.0, 1981, false); // 0.5 Hz steps
-    let z = scan::driving_point(&c, (a, G), &f).unwrap();
+    let z = driving_point(&c, (a, G), &f).unwrap();
     let mut worst = 0.0f64;
     for (fi, zi) in f.iter().zip(&z) {
         let exact = C::new(0.0, -z0 / (2.0 * PI * fi * td).tan());
@@ -107,7 +139,7 @@ fn lossless_open_line_is_minus_j_z0_cot() {
     let first_parallel = res.iter().find(|r| r.parallel).unwrap();
     assert_eq!(first_parallel.freq_hz, 1.0 / (2.0 * td));
     // the far end: V2 / I1 = -j Z0 / sin(w td)
-    let zt = scan::transfer(&c, (a, G), (b, G), &[100.0]).unwrap();
+    let zt = transfer(&c, (a, G), (b, G), &[100.0]).unwrap();
     let exact = C::new(0.0, -z0 / (2.0 * PI * 100.0 * td).sin());
     assert!((zt[0] - exact).norm() < 1e-9 * exact.norm());
 }
@@ -127,7 +159,7 @@ fn lossy_line_is_zc_coth_gamma_len() {
     )
     .unwrap();
     let f = scan::grid(1.0, 20e3, 400, true);
-    let z = scan::driving_point(&c, (a, rf), &f).unwrap();
+    let z = driving_point(&c, (a, rf), &f).unwrap();
     let exact = |i: usize| {
         let w = jw(f[i]);
         let (zs, ys) = (r + w * l, w * cc);
@@ -148,7 +180,7 @@ fn coupled_inductors_and_transformer() {
     c.add_coupling("k", i1, i2, k).unwrap();
     c.add_resistor("rl", s, G, rl).unwrap();
     let f = scan::grid(10.0, 10e3, 50, true);
-    let z = scan::driving_point(&c, (p, G), &f).unwrap();
+    let z = driving_point(&c, (p, G), &f).unwrap();
     let m = k * (l1 * l2).sqrt();
     let exact = |i: usize| {
         let w = jw(f[i]);
@@ -177,7 +209,7 @@ fn coupled_inductors_and_transformer() {
     c.add_transformer("t", &[w1, w2], rm, lm).unwrap();
     c.add_resistor("rl", s, sn, 2.0).unwrap();
     c.add_resistor("rn", sn, G, 1.0).unwrap();
-    let z = scan::driving_point(&c, (p, G), &f).unwrap();
+    let z = driving_point(&c, (p, G), &f).unwrap();
     let a2 = 16.0; // (1000/250)^2
     let exact = |i: usize| {
         let w = jw(f[i]);
@@ -209,7 +241,7 @@ fn transposed_line_per_sequence() {
             .unwrap();
     }
     let f = scan::grid(5.0, 5e3, 60, true);
-    let z = scan::driving_point(&c, (a[0], G), &f).unwrap();
+    let z = driving_point(&c, (a[0], G), &f).unwrap();
     let exact = |i: usize| {
         let w = jw(f[i]);
         let (zs, ys) = (zero[0] + w * zero[1], w * zero[2]);
@@ -229,7 +261,7 @@ fn controlled_sources() {
     c.add_resistor("r", n, G, 10.0).unwrap();
     c.add_controlled_source("g", (n, G), Controlled::Vccs { cp: n, cn: G }, 0.4)
         .unwrap();
-    let z = scan::driving_point(&c, (n, G), &f).unwrap();
+    let z = driving_point(&c, (n, G), &f).unwrap();
     assert!((z[0] - 2.0).norm() < 1e-12, "{}", z[0]);
     // E: v(o) = 3 v(n); port n sees R; transfer to o is 3 R
     let mut c = Circuit::new();
@@ -238,7 +270,7 @@ fn controlled_sources() {
     c.add_resistor("ro", o, G, 1.0).unwrap();
     c.add_controlled_source("e", (o, G), Controlled::Vcvs { cp: n, cn: G }, 3.0)
         .unwrap();
-    let zt = scan::transfer(&c, (n, G), (o, G), &f).unwrap();
+    let zt = transfer(&c, (n, G), (o, G), &f).unwrap();
     assert!((zt[0] - 30.0).norm() < 1e-12, "{}", zt[0]);
     // F and H read the current of a sensing source (shorted): 1 A into n through rs to v to
     // ground; F puts 2 i into node n (from ground through the source to n) -> Z = R / (1 + 2);
@@ -252,7 +284,7 @@ fn controlled_sources() {
     c.add_resistor("ro", o, G, 1.0).unwrap();
     c.add_controlled_source("h", (o, G), Controlled::Ccvs { vsrc: v }, 5.0)
         .unwrap();
-    let zz = scan::impedances(&c, (n, G), &[(n, G), (o, G)], &f).unwrap();
+    let zz = impedances(&c, (n, G), &[(n, G), (o, G)], &f).unwrap();
     eprintln!("F/H: {:?}", zz[0]);
     assert!((zz[0][0] - 2.0).norm() < 1e-12, "{:?}", zz[0]);
     let i_rs = zz[0][0] / 6.0;
@@ -281,9 +313,22 @@ fn errors() {
         scan::driving_point(&Circuit::new(), (a, G), &[50.0]),
         Err(CoreError::UnknownId { .. })
     ));
-    // b hangs on a current source only
+    // b hangs on a current source only: singular in either solver
+    for solver in [scan::Solver::Auto, scan::Solver::Dense, scan::Solver::Sparse] {
+        assert!(matches!(
+            scan::impedances_with(&c, (a, G), &[(a, G)], &[50.0], &[], solver),
+            Err(CoreError::SingularAt { freq_hz }) if freq_hz == 50.0
+        ));
+    }
+    // a closed element not of the circuit (the fourth element of another)
+    let mut other = Circuit::new();
+    let x = other.node("x");
+    for k in 0..3 {
+        other.add_resistor(&format!("r{k}"), x, G, 1.0).unwrap();
+    }
+    let far = other.add_resistor("r3", x, G, 1.0).unwrap();
     assert!(matches!(
-        scan::driving_point(&c, (a, G), &[50.0]),
-        Err(CoreError::SingularAt { freq_hz }) if freq_hz == 50.0
+        scan::impedances_with(&c, (a, G), &[(a, G)], &[50.0], &[far], scan::Solver::Auto),
+        Err(CoreError::UnknownId { what: "element", .. })
     ));
 }

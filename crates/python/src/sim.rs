@@ -120,10 +120,7 @@ pub fn simulate<'py>(
         true => setup::Init::Auto.resolve(nl),
         false => setup::Init::Rest,
     };
-    let mut opts = SimOptions::new(times.dt);
-    if start != setup::Init::Rest {
-        opts.split = emt_core::SplitMode::Never;
-    }
+    let opts = SimOptions::new(times.dt);
     let mut p =
         setup::prepare(nl, file, &selected, times.clone(), opts).map_err(|e| from_setup(py, &e))?;
     p.start(nl, file, start).map_err(|e| from_setup(py, &e))?;

@@ -9,6 +9,7 @@ pub mod run;
 pub mod run_dvr;
 pub mod run_tank;
 pub mod scan;
+pub mod scan_state;
 pub mod sim;
 pub mod sweep;
 mod sweep_merge;

@@ -1,5 +1,6 @@
-//! `emt scan`: the driving-point (and optionally a transfer) impedance of a netlist's network
-//! over a frequency grid (`emt_core::scan`): CSV, the resonances on stderr, a Bode-style figure.
+//! `emt scan`: the driving-point (and optionally a transfer) impedance of a netlist's or a DVR
+//! case's network over a frequency grid (`emt_core::scan`): CSV, the resonances on stderr, a
+//! Bode-style figure. The switch state: `scan_state.rs`.
 
 use crate::exit::{CmdResult, Exit};
 use emt_analysis::format_number;
@@ -15,9 +16,29 @@ const MAX_POINTS: usize = 1_000_000;
 /// Arguments of `emt scan`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Netlist file (`.cir`); its sources and `.tran` are not needed (voltage sources are
-    /// shorts, current sources open, switches and diodes in their initial state).
+    /// Netlist file (`.cir`; its sources and `.tran` are not needed: voltage sources are shorts,
+    /// current sources open, switches and diodes in their initial state: `.emt switch ...
+    /// closed` closed, the other gate switches and the IGBTs off, diodes off), or a DVR case file
+    /// (`.toml`, with --dvr).
     pub netlist: PathBuf,
+    /// For a DVR case file (required there): the DVR's switch state. `idle`: bypass closed, IGBTs
+    /// off. `zero`: bypass open, every H-bridge cell outputting zero (lower IGBTs on), so the LC
+    /// filter and the injection transformer are in circuit.
+    #[arg(long, value_enum)]
+    pub dvr: Option<super::scan_state::DvrState>,
+    /// Also close these gate switches or IGBTs (comma-separated element names as lowered, e.g.
+    /// `xda.byp` or `xd?.x*.qal`; `*` and `?` wildcards).
+    #[arg(long, value_name = "NAMES")]
+    pub on: Option<String>,
+    /// Open these gate switches or IGBTs (as --on; applied after it).
+    #[arg(long, value_name = "NAMES")]
+    pub off: Option<String>,
+    /// Override a DVR case's parameter by its dotted key, as in `emt run` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// The LU of each point: `auto` (dense for tiny networks, sparse above), `dense`, `sparse`.
+    #[arg(long, value_enum, default_value_t = SolverArg::Auto)]
+    pub solver: SolverArg,
     /// The port: NODE (against ground) or NODE,NODE2.
     #[arg(long)]
     pub port: String,
@@ -43,6 +64,14 @@ pub struct Args {
     /// zt_mag_ohm,zt_deg,zt_re_ohm,zt_im_ohm).
     #[arg(long, value_name = "OUT[,OUT2]")]
     pub transfer: Option<String>,
+}
+
+/// The `--solver` values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SolverArg {
+    Auto,
+    Dense,
+    Sparse,
 }
 
 /// `NODE` or `NODE,NODE2` of the circuit (names as in the netlist, case-insensitive).
@@ -104,28 +133,33 @@ pub fn run(a: Args) -> CmdResult {
     if let Some(p) = &a.plot {
         emt_plot::ImageFormat::from_path(p).map_err(Exit::bad_input)?;
     }
-    let loaded = super::sim::load(&a.netlist, true)?;
-    let built = emt_netlist::build(&loaded.netlist).map_err(|e| match e {
-        emt_netlist::NetlistError::Invalid { diagnostics } => {
-            for d in &diagnostics {
-                eprintln!("{d}");
-            }
-            Exit::bad_input(format!(
-                "{} error(s) in {}",
-                diagnostics.len(),
-                a.netlist.display()
-            ))
+    let is_case = a.netlist.extension().is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+    let mut net = if is_case {
+        super::scan_state::case(&a.netlist, &a.set, a.dvr)?
+    } else {
+        if !a.set.is_empty() {
+            return Err(Exit::bad_input(
+                "--set: only for a DVR case file; a netlist's parameters are its `.param`s"
+                    .to_string(),
+            ));
         }
-        e => Exit::bad_input(e),
-    })?;
-    let c = &built.circuit;
+        super::scan_state::netlist(&a.netlist, a.dvr)?
+    };
+    super::scan_state::apply_on_off(&mut net, a.on.as_deref(), a.off.as_deref())?;
+    let c = &net.circuit;
     let port = pair(c, "--port", &a.port)?;
     let mut outs = vec![port];
     if let Some(t) = &a.transfer {
         outs.push(pair(c, "--transfer", t)?);
     }
     let freqs = scan::grid(a.from, a.to, a.points, a.log);
-    let z = scan::impedances(c, port, &outs, &freqs).map_err(Exit::failed)?;
+    let solver = match a.solver {
+        SolverArg::Auto => scan::Solver::Auto,
+        SolverArg::Dense => scan::Solver::Dense,
+        SolverArg::Sparse => scan::Solver::Sparse,
+    };
+    let z =
+        scan::impedances_with(c, port, &outs, &freqs, &net.closed, solver).map_err(Exit::failed)?;
     let mut csv = String::from("freq_hz,z_mag_ohm,z_deg,z_re_ohm,z_im_ohm");
     if a.transfer.is_some() {
         csv.push_str(",zt_mag_ohm,zt_deg,zt_re_ohm,zt_im_ohm");
@@ -142,6 +176,7 @@ pub fn run(a: Args) -> CmdResult {
         .map_err(|e| Exit::failed(format!("{}: {e}", a.output.display())))?;
     let zp: Vec<Complex<f64>> = z.iter().map(|zs| zs[0]).collect();
     let res = scan::resonances(&freqs, &zp);
+    eprintln!("switch state: {}", net.state);
     eprintln!(
         "scan of {} at port {}: {} points, {} Hz .. {} Hz{}; {} resonance(s) (local extrema of |Z| on the grid):",
         a.netlist.display(),

@@ -458,10 +458,6 @@ fn prepare(
     opts.profile = args.stats;
     opts.parallel = global_threads(args.threads)?;
     opts.split = split_mode(&args.split)?;
-    // the steady and DC starts are written into one engine: `auto` splitting then gives one
-    if args.split == "auto" && args.init.setup().resolve(nl) != setup::Init::Rest {
-        opts.split = emt_core::SplitMode::Never;
-    }
     let p = setup::prepare(nl, &args.netlist, probes, times, opts).map_err(|e| match e {
         SetupError::Netlist(NetlistError::Invalid { diagnostics }) => {
             for d in &diagnostics {

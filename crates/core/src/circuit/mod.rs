@@ -336,6 +336,11 @@ impl Circuit {
         self.elements.len()
     }
 
+    /// The ids of every element, in insertion order.
+    pub fn element_ids(&self) -> impl Iterator<Item = ElementId> + '_ {
+        (0..self.elements.len() as u32).map(ElementId)
+    }
+
     /// The element called `name`, if it exists.
     pub fn find_element(&self, name: &str) -> Option<ElementId> {
         self.element_index.get(name).copied()

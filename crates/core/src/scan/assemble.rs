@@ -57,17 +57,23 @@ impl Layout {
     }
 }
 
-/// The matrix being assembled.
+/// The matrix being assembled: its entries `(row, column, value)` in stamping order (an entry
+/// may repeat; the matrix entry is the sum, added in this order).
 struct Stamp<'a> {
-    y: faer::Mat<C>,
+    t: &'a mut Vec<(u32, u32, C)>,
     lay: &'a Layout,
 }
 
 impl Stamp<'_> {
     fn add(&mut self, r: Option<usize>, c: Option<usize>, v: C) {
         if let (Some(r), Some(c)) = (r, c) {
-            self.y[(r, c)] += v;
+            self.t.push((r as u32, c as u32, v));
         }
+    }
+
+    /// Add `v` at (r, c), both unknowns.
+    fn at(&mut self, r: usize, c: usize, v: C) {
+        self.t.push((r as u32, c as u32, v));
     }
 
     /// Admittance `y` from port (pa, pb) voltage to port (qa, qb) current.
@@ -140,14 +146,25 @@ pub(crate) fn mode_y(m: &LineMode, w: f64) -> (C, C) {
     (coth / zw, -csch / zw)
 }
 
-/// The complex nodal matrix at `w` rad/s; the gate switches and IGBTs whose element index is
-/// `true` in `closed` (shorter: not at all) conduct (`Ron`), the others are off.
+/// The complex nodal matrix at `w` rad/s, dense (the entries of [`entries`] summed in order).
 pub(super) fn matrix(c: &Circuit, lay: &Layout, w: f64, closed: &[bool]) -> faer::Mat<C> {
+    let mut t = Vec::new();
+    entries(c, lay, w, closed, &mut t);
+    let mut y = faer::Mat::<C>::zeros(lay.dim, lay.dim);
+    for &(r, k, v) in &t {
+        y[(r as usize, k as usize)] += v;
+    }
+    y
+}
+
+/// The entries of the complex nodal matrix at `w` rad/s into `t` (cleared first), in stamping
+/// order; the gate switches and IGBTs whose element index is `true` in `closed` (shorter: not at
+/// all) conduct (`Ron`), the others are off. Their positions depend only on the circuit (not on
+/// `w` or `closed`), except that a line stamps at 0 Hz as at any other frequency.
+pub(super) fn entries(c: &Circuit, lay: &Layout, w: f64, closed: &[bool], t: &mut Vec<(u32, u32, C)>) {
+    t.clear();
     let on = |ei: usize| closed.get(ei).copied().unwrap_or(false);
-    let mut s = Stamp {
-        y: faer::Mat::zeros(lay.dim, lay.dim),
-        lay,
-    };
+    let mut s = Stamp { t, lay };
     let jw = C::new(0.0, w);
     for (ei, e) in c.elements.iter().enumerate() {
         let k = lay.first[ei];
@@ -156,14 +173,14 @@ pub(super) fn matrix(c: &Circuit, lay: &Layout, w: f64, closed: &[bool]) -> faer
             ElementKind::Capacitor { a, b, farad, .. } => s.admittance(*a, *b, jw * *farad),
             ElementKind::Inductor { a, b, henry, .. } => {
                 s.branch(k, *a, *b);
-                s.y[(k, k)] -= jw * *henry;
+                s.at(k, k, -(jw * *henry));
             }
             // a saturable inductor at the incremental inductance of its initial segment
             ElementKind::SaturableInductor { a, b, curve, phi0 } => {
                 let seg = crate::elements::saturable::segments(curve);
                 let (k0, _) = crate::elements::saturable::at_flux(&seg, *phi0);
                 s.branch(k, *a, *b);
-                s.y[(k, k)] -= jw * seg[k0].l;
+                s.at(k, k, -(jw * seg[k0].l));
             }
             ElementKind::Coupling { l1, l2, k: kc } => {
                 let (k1, k2) = (lay.first[l1.index()], lay.first[l2.index()]);
@@ -172,8 +189,8 @@ pub(super) fn matrix(c: &Circuit, lay: &Layout, w: f64, closed: &[bool]) -> faer
                     _ => 0.0,
                 };
                 let m = jw * (kc * (henry(*l1) * henry(*l2)).sqrt());
-                s.y[(k1, k2)] -= m;
-                s.y[(k2, k1)] -= m;
+                s.at(k1, k2, -m);
+                s.at(k2, k1, -m);
             }
             ElementKind::VoltageSource { pos, neg, .. } => s.branch(k, *pos, *neg),
             ElementKind::CurrentSource { .. } => {}
@@ -233,7 +250,7 @@ pub(super) fn matrix(c: &Circuit, lay: &Layout, w: f64, closed: &[bool]) -> faer
                     }
                     Controlled::Ccvs { vsrc } => {
                         s.branch(k, *pos, *neg);
-                        s.y[(k, lay.first[vsrc.index()])] -= g;
+                        s.at(k, lay.first[vsrc.index()], -g);
                     }
                     Controlled::Vccs { cp, cn } => s.port((*pos, *neg), (*cp, *cn), g),
                     Controlled::Cccs { vsrc } => {
@@ -248,7 +265,7 @@ pub(super) fn matrix(c: &Circuit, lay: &Layout, w: f64, closed: &[bool]) -> faer
                 for j in 0..m {
                     s.branch(k + j, a[j], b[j]);
                     for q in 0..m {
-                        s.y[(k + j, k + q)] -= C::new(r[j * m + q], 0.0) + jw * l[j * m + q];
+                        s.at(k + j, k + q, -(C::new(r[j * m + q], 0.0) + jw * l[j * m + q]));
                     }
                 }
             }
@@ -273,7 +290,6 @@ pub(super) fn matrix(c: &Circuit, lay: &Layout, w: f64, closed: &[bool]) -> faer
             }
         }
     }
-    s.y
 }
 
 /// A transformer: winding 1's series branch `R1 + j w L_leak1` (pos1 -> mid), Rm across
@@ -287,10 +303,10 @@ fn transformer(
 ) {
     let w1 = windings[0];
     if mid == w1.pos {
-        s.y[(k, k)] = C::new(1.0, 0.0); // no series branch: its unknown is a dummy zero
+        s.at(k, k, C::new(1.0, 0.0)); // no series branch: its unknown is a dummy zero
     } else {
         s.branch(k, w1.pos, mid);
-        s.y[(k, k)] -= C::new(w1.r, 0.0) + jw * w1.l_leak;
+        s.at(k, k, -(C::new(w1.r, 0.0) + jw * w1.l_leak));
     }
     s.resistor(mid, w1.neg, rm);
     let u: Vec<f64> = windings.iter().map(|w| w1.v_rated / w.v_rated).collect();
@@ -302,10 +318,10 @@ fn transformer(
         };
         s.branch(k + 1 + j, a, b);
         for q in 0..windings.len() {
-            s.y[(k + 1 + j, k + 1 + q)] -= jw * (lm / (u[j] * u[q]));
+            s.at(k + 1 + j, k + 1 + q, -(jw * (lm / (u[j] * u[q]))));
         }
         if j > 0 {
-            s.y[(k + 1 + j, k + 1 + j)] -= C::new(wj.r, 0.0) + jw * wj.l_leak;
+            s.at(k + 1 + j, k + 1 + j, -(C::new(wj.r, 0.0) + jw * wj.l_leak));
         }
     }
 }

@@ -3,18 +3,20 @@
 //! 0), current sources open, switches and diodes in their initial state (time switches and
 //! S switches as given, gate switches, IGBTs and diodes off: `Roff`), inductors, coupled groups,
 //! transformers and controlled sources exactly as in their equations, and lines as the exact
-//! distributed model of each mode (`docs/models.md`, "Frequency scan"). The matrix is dense
-//! (faer's blocked LU with partial pivoting): fine up to a few hundred nodes and branches per point.
+//! distributed model of each mode (`docs/models.md`, "Frequency scan"). A small matrix is solved
+//! dense (faer's blocked LU with partial pivoting), a larger one sparse (`sparse.rs`: the
+//! symbolic LU once per scan, the numeric one per point).
 
 pub(crate) mod assemble;
 mod dc_op;
+mod sparse;
 mod steady;
 
 pub use dc_op::{OpStats, OperatingPoint};
 pub use nalgebra::Complex;
 pub use steady::SteadyState;
 
-use crate::{Circuit, CoreError, NodeId};
+use crate::{Circuit, CoreError, ElementId, NodeId};
 use assemble::Layout;
 
 /// Check the frequencies (finite, > 0) and a pair of nodes.
@@ -38,10 +40,28 @@ fn check(c: &Circuit, ports: &[(NodeId, NodeId)], freqs: &[f64]) -> Result<(), C
     Ok(())
 }
 
+/// How the scan solves each frequency point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum Solver {
+    /// Dense up to [`DENSE_MAX_UNKNOWNS`] unknowns, sparse above.
+    #[default]
+    Auto,
+    /// faer's dense LU with partial pivoting at every point, one step of iterative refinement.
+    Dense,
+    /// faer's sparse LU: the symbolic factorisation once, the numeric one per point (partial
+    /// pivoting), one step of iterative refinement.
+    Sparse,
+}
+
+/// The most unknowns (nodes and branch currents) [`Solver::Auto`] solves dense: below it the
+/// dense LU costs fewer instructions than the sparse one (measured, `docs/validation.md`).
+pub const DENSE_MAX_UNKNOWNS: usize = 12;
+
 /// For each frequency of `freqs` (Hz), the voltages `v(o1) - v(o2)` of each pair of `outs` per
 /// ampere injected into `port.0` and drawn from `port.1` (through the network outside): the
 /// driving-point impedance when an output pair is the port itself, a transfer impedance
-/// otherwise. Result: `[frequency][output]`, ohm.
+/// otherwise. Result: `[frequency][output]`, ohm. Gate switches and IGBTs are off.
 ///
 /// # Errors
 /// A frequency that is not finite and positive, a node that is not in the circuit, a port of
@@ -54,6 +74,22 @@ pub fn impedances(
     outs: &[(NodeId, NodeId)],
     freqs: &[f64],
 ) -> Result<Vec<Vec<Complex<f64>>>, CoreError> {
+    impedances_with(c, port, outs, freqs, &[], Solver::Auto)
+}
+
+/// [`impedances`] with the gate switches and IGBTs of `closed` conducting (`Ron`; the others
+/// off), solved by `solver`.
+///
+/// # Errors
+/// As [`impedances`], and an element of `closed` that is not in the circuit.
+pub fn impedances_with(
+    c: &Circuit,
+    port: (NodeId, NodeId),
+    outs: &[(NodeId, NodeId)],
+    freqs: &[f64],
+    closed: &[ElementId],
+    solver: Solver,
+) -> Result<Vec<Vec<Complex<f64>>>, CoreError> {
     check(c, &[port], freqs)?;
     if port.0 == port.1 {
         return Err(CoreError::InvalidOption {
@@ -62,26 +98,65 @@ pub fn impedances(
         });
     }
     check(c, outs, &[])?;
+    let mut on = vec![false; c.elements.len()];
+    for id in closed {
+        match on.get_mut(id.index()) {
+            Some(x) => *x = true,
+            None => {
+                return Err(CoreError::UnknownId {
+                    what: "element",
+                    index: id.index(),
+                })
+            }
+        }
+    }
     let lay = Layout::new(c);
-    let mut rhs = faer::Mat::<Complex<f64>>::zeros(lay.dim, 1);
+    let mut rhs0 = faer::Mat::<Complex<f64>>::zeros(lay.dim, 1);
     if let Some(a) = lay.node(port.0) {
-        rhs[(a, 0)] += 1.0;
+        rhs0[(a, 0)] += 1.0;
     }
     if let Some(b) = lay.node(port.1) {
-        rhs[(b, 0)] -= 1.0;
+        rhs0[(b, 0)] -= 1.0;
     }
-    let at = |v: &[Complex<f64>], x: NodeId| lay.node(x).map_or(Complex::new(0.0, 0.0), |k| v[k]);
+    let at = |x: &faer::Mat<Complex<f64>>, n: NodeId| {
+        lay.node(n).map_or(Complex::new(0.0, 0.0), |k| x[(k, 0)])
+    };
+    let dense = match solver {
+        Solver::Auto => lay.dim <= DENSE_MAX_UNKNOWNS,
+        Solver::Dense => true,
+        Solver::Sparse => false,
+    };
+    let mut entries = Vec::new();
+    let mut lu: Option<sparse::SparseLu> = None;
+    let mut x = rhs0.clone();
     let mut res = Vec::with_capacity(freqs.len());
     for &f in freqs {
-        let y = assemble::matrix(c, &lay, 2.0 * std::f64::consts::PI * f, &[]);
-        // faer's blocked dense LU (partial pivoting); an exactly singular matrix gives
-        // non-finite entries
-        let x = faer::linalg::solvers::Solve::solve(&y.partial_piv_lu(), &rhs);
-        let v: Vec<Complex<f64>> = (0..lay.dim).map(|i| x[(i, 0)]).collect();
-        if !v.iter().all(|x| x.re.is_finite() && x.im.is_finite()) {
+        let w = 2.0 * std::f64::consts::PI * f;
+        let mut ok = true;
+        if dense {
+            let y = assemble::matrix(c, &lay, w, &on);
+            // faer's blocked dense LU (partial pivoting; an exactly singular matrix gives
+            // non-finite entries) and one step of iterative refinement, as the sparse path
+            let lu = y.partial_piv_lu();
+            x = faer::linalg::solvers::Solve::solve(&lu, &rhs0);
+            let r = &rhs0 - &y * &x;
+            x += faer::linalg::solvers::Solve::solve(&lu, &r);
+        } else {
+            assemble::entries(c, &lay, w, &on, &mut entries);
+            if !lu.as_ref().is_some_and(|l| l.fits(&entries)) {
+                lu = sparse::SparseLu::new(lay.dim, &entries);
+            }
+            x.as_mut().copy_from(rhs0.as_ref());
+            ok = match lu.as_mut() {
+                Some(l) => l.solve(&entries, &mut x),
+                None => false,
+            };
+        }
+        let finite = (0..lay.dim).all(|i| x[(i, 0)].re.is_finite() && x[(i, 0)].im.is_finite());
+        if !(ok && finite) {
             return Err(CoreError::SingularAt { freq_hz: f });
         }
-        res.push(outs.iter().map(|&(a, b)| at(&v, a) - at(&v, b)).collect());
+        res.push(outs.iter().map(|&(a, b)| at(&x, a) - at(&x, b)).collect());
     }
     Ok(res)
 }

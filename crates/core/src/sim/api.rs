@@ -214,13 +214,15 @@ impl Simulation {
     ) -> Result<(), CoreError> {
         let ss = crate::scan::SteadyState::solve_with(&self.circuit, closed, external)?;
         match &mut self.eng {
-            Net::One(e) => e.start_steady(&self.circuit, &ss),
-            Net::Many(_) => Err(CoreError::InvalidOption {
-                what: "steady start",
-                reason: "not done yet for a network split at its lines (use one engine: \
-                         SplitMode::Never, `emt sim --split never`)"
-                    .into(),
-            }),
+            Net::One(e) => e.start_steady(&super::init::InWhole::identity(&self.circuit), &ss),
+            // the whole network's steady state, each part's share written into its engine
+            Net::Many(m) => {
+                let maps = m.in_whole(&self.circuit);
+                for (e, map) in m.engines.iter_mut().zip(&maps) {
+                    e.start_steady(map, &ss)?;
+                }
+                Ok(())
+            }
         }
     }
 

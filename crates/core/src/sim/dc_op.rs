@@ -6,33 +6,35 @@
 //! voltages and currents (the first step's Newton guess).
 
 use super::api::Simulation;
+use super::init::InWhole;
 use super::partition::Net;
 use super::Engine;
 use crate::elements::{Cur, ElemRef};
 use crate::scan::{OpStats, OperatingPoint};
-use crate::{Circuit, CoreError, ElementId, ElementKind, NodeId};
+use crate::{CoreError, ElementId, ElementKind, NodeId};
 
 impl Engine {
-    /// Write the operating point `op` of `c` (the circuit this engine was built from) into the
-    /// state at t = 0. Call before the first step.
-    pub(crate) fn start_op(&mut self, c: &Circuit, op: &OperatingPoint) -> Result<(), CoreError> {
-        self.start_steady(c, &op.ss)?;
-        for (ei, e) in c.elements.iter().enumerate() {
-            match (&e.kind, &self.elem[ei]) {
+    /// Write the operating point `op` of `map.whole` into the state at t = 0 of this engine
+    /// (built from the whole or from a part of it, as `map` says). Call before the first step.
+    pub(crate) fn start_op(&mut self, map: &InWhole<'_>, op: &OperatingPoint) -> Result<(), CoreError> {
+        self.start_steady(map, &op.ss)?;
+        for ei in 0..self.elem.len() {
+            let we = map.elem[ei].index();
+            match (&map.whole.elements[we].kind, &self.elem[ei]) {
                 (
                     ElementKind::Diode { .. }
                     | ElementKind::VoltageSwitch { .. }
                     | ElementKind::CurrentSwitch { .. },
                     ElemRef::Switch(k),
                 ) => {
-                    let on = op.diode_on[ei] || op.switch_on[ei];
+                    let on = op.diode_on[we] || op.switch_on[we];
                     self.switches.set_state(*k as usize, on);
                 }
                 (ElementKind::IgbtDiode { .. }, ElemRef::Igbt { d, .. }) => {
-                    self.switches.set_state(*d as usize, op.diode_on[ei]);
+                    self.switches.set_state(*d as usize, op.diode_on[we]);
                 }
                 (ElementKind::SaturableInductor { .. }, ElemRef::Cur(Cur::Sat(k))) => {
-                    let i = op.ss.branch_current(ei, 0, 0.0);
+                    let i = op.ss.branch_current(we, 0, 0.0);
                     let k = *k as usize;
                     self.sat.start_at_current(k, i);
                     self.cur.sat_i[k] = i;
@@ -65,8 +67,9 @@ impl Simulation {
     ///
     /// # Errors
     /// [`CoreError::OperatingPoint`] naming the node or element that prevents it,
-    /// [`CoreError::Singular`], or a simulation that has already advanced or is split at its
-    /// lines.
+    /// [`CoreError::Singular`], or a simulation that has already advanced. A network split at
+    /// its lines gets the whole network's operating point, each part its share (node voltages,
+    /// element states, both ends' waves of each cut line).
     pub fn start_op_with(
         &mut self,
         closed: &[ElementId],
@@ -76,14 +79,13 @@ impl Simulation {
         let (net, c) = self.net_and_circuit();
         let op = OperatingPoint::solve(c, closed, external, forced)?;
         match net {
-            Net::One(e) => e.start_op(c, &op)?,
-            Net::Many(_) => {
-                return Err(CoreError::InvalidOption {
-                    what: "DC operating-point start",
-                    reason: "not done yet for a network split at its lines (use one engine: \
-                             SplitMode::Never, `emt sim --split never`)"
-                        .into(),
-                })
+            Net::One(e) => e.start_op(&InWhole::identity(c), &op)?,
+            // the whole network's operating point, each part's share written into its engine
+            Net::Many(m) => {
+                let maps = m.in_whole(c);
+                for (e, map) in m.engines.iter_mut().zip(&maps) {
+                    e.start_op(map, &op)?;
+                }
             }
         }
         Ok(op.stats)

@@ -7,14 +7,49 @@
 use super::Engine;
 use crate::elements::{Cur, ElemRef};
 use crate::scan::{assemble::mode_y, Complex, SteadyState};
-use crate::{Circuit, CoreError, ElementKind, NodeId};
+use crate::{Circuit, CoreError, ElementId, ElementKind, NodeId};
 
 type C = Complex<f64>;
 
+/// The circuit an engine was built from as a piece of the whole circuit a start was solved on:
+/// the whole circuit itself, or a part of a network split at its lines (`circuit/split.rs`),
+/// whose nodes and elements are the whole's under other numbers. A cut line is the whole line
+/// in the parts of both its ends (each part's copy with the far end grounded), so a part's line
+/// is started from both ends' whole solution, as the unsplit line is.
+pub(crate) struct InWhole<'a> {
+    /// The whole circuit (the one the steady state or operating point is of).
+    pub whole: &'a Circuit,
+    /// Per node of the engine's circuit: the whole circuit's node.
+    pub node: Vec<NodeId>,
+    /// Per element of the engine's circuit: the whole circuit's element.
+    pub elem: Vec<ElementId>,
+}
+
+impl<'a> InWhole<'a> {
+    /// The whole circuit as the engine's own.
+    pub(crate) fn identity(c: &'a Circuit) -> InWhole<'a> {
+        InWhole {
+            whole: c,
+            node: (0..c.node_count() as u32).map(NodeId).collect(),
+            elem: c.element_ids().collect(),
+        }
+    }
+
+    /// Engine element `ei`: the whole circuit's index and kind.
+    fn element(&self, ei: usize) -> (usize, &'a ElementKind) {
+        let w = self.elem[ei].index();
+        (w, &self.whole.elements[w].kind)
+    }
+}
+
 impl Engine {
-    /// Write the steady state `ss` of `c` (the circuit this engine was built from) into the state
-    /// at t = 0. Call before the first step.
-    pub(crate) fn start_steady(&mut self, c: &Circuit, ss: &SteadyState) -> Result<(), CoreError> {
+    /// Write the steady state `ss` of `map.whole` into the state at t = 0 of this engine (built
+    /// from the whole or from a part of it, as `map` says). Call before the first step.
+    pub(crate) fn start_steady(
+        &mut self,
+        map: &InWhole<'_>,
+        ss: &SteadyState,
+    ) -> Result<(), CoreError> {
         if self.step != 0 || self.t != 0.0 {
             return Err(CoreError::InvalidOption {
                 what: "steady start",
@@ -26,13 +61,14 @@ impl Engine {
             // an inner node of a merged chain is derived from its ends and the chain's current
             let derived = matches!(self.derived.get(n), Some(Some(_)));
             if !derived && (k as usize) < self.cur.x.len() {
-                self.cur.x[k as usize] = ss.voltage(NodeId(n as u32), 0.0);
+                self.cur.x[k as usize] = ss.voltage(map.node[n], 0.0);
             }
         }
-        for (ei, e) in c.elements.iter().enumerate() {
-            match (&e.kind, &self.elem[ei]) {
+        for ei in 0..self.elem.len() {
+            let (we, kind) = map.element(ei);
+            match (kind, &self.elem[ei]) {
                 (ElementKind::Inductor { .. }, r) => {
-                    let i = ss.branch_current(ei, 0, 0.0);
+                    let i = ss.branch_current(we, 0, 0.0);
                     match *r {
                         ElemRef::Cur(Cur::Rl(k)) => self.cur.rl_i[k as usize] = i,
                         ElemRef::Chain {
@@ -51,7 +87,7 @@ impl Engine {
                 }
                 (ElementKind::CoupledRl { .. }, ElemRef::Group { grp_off, m }) => {
                     for j in 0..*m as usize {
-                        self.cur.grp_i[*grp_off as usize + j] = ss.branch_current(ei, j, 0.0);
+                        self.cur.grp_i[*grp_off as usize + j] = ss.branch_current(we, j, 0.0);
                     }
                 }
                 (
@@ -66,11 +102,11 @@ impl Engine {
                 ) => {
                     if *series {
                         if let Cur::Rl(k) = w1 {
-                            self.cur.rl_i[*k as usize] = ss.branch_current(ei, 0, 0.0);
+                            self.cur.rl_i[*k as usize] = ss.branch_current(we, 0, 0.0);
                         }
                     }
                     for j in 0..*m as usize {
-                        self.cur.grp_i[*grp_off as usize + j] = ss.branch_current(ei, 1 + j, 0.0);
+                        self.cur.grp_i[*grp_off as usize + j] = ss.branch_current(we, 1 + j, 0.0);
                     }
                 }
                 (ElementKind::Line { ends, refs, model }, ElemRef::Line { port0, .. }) => {

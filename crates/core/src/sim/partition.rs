@@ -218,6 +218,28 @@ impl Partition {
         }
     }
 
+    /// Each part's nodes and elements as the whole circuit's (`whole`, the circuit split).
+    pub(crate) fn in_whole<'a>(&self, whole: &'a Circuit) -> Vec<super::init::InWhole<'a>> {
+        let mut maps: Vec<super::init::InWhole<'a>> = (self.split.parts.iter())
+            .map(|p| super::init::InWhole {
+                whole,
+                node: vec![NodeId::GROUND; p.node_count()],
+                elem: vec![ElementId(0); p.element_count()],
+            })
+            .collect();
+        for (n, &(p, id)) in self.split.node.iter().enumerate().skip(1) {
+            maps[p as usize].node[id.index()] = NodeId(n as u32);
+        }
+        for (e, &(p, id)) in self.split.elem.iter().enumerate() {
+            maps[p as usize].elem[id.index()] = ElementId(e as u32);
+        }
+        // a cut line's copy in the part of its end 2
+        for c in &self.split.cuts {
+            maps[c.end2.0 as usize].elem[c.end2.1.index()] = c.elem;
+        }
+        maps
+    }
+
     /// The present time, s.
     pub(crate) fn t(&self) -> f64 {
         self.engines[0].t
