@@ -17,6 +17,7 @@ mod nonlinear;
 mod robust;
 mod saturable;
 mod scan;
+mod scan_dvr;
 mod sim;
 mod snapshot;
 mod spice;

@@ -224,7 +224,8 @@ fn steady(s: &mut Simulation) -> Result<(), CoreError> {
 fn split_network_from_the_operating_point_is_the_one_engine_run() {
     // the whole network's DC operating point (sources at their t = 0 values: the phase-shifted
     // sines are cosines, so every inductor, line and capacitor starts charged) written into the
-    // parts; without switching events the parts then step as the one engine, bit for bit
+    // parts; without switching events the parts then step as the one engine, to round-off (as
+    // from rest: the engines' column orders differ from the one engine's)
     for (name, start) in [("operating point", op as fn(&mut Simulation) -> _), ("steady", steady)] {
         let (one, s1) = run_from(grid(12, 1.0, opts(SplitMode::Never, false)), start, 4e-3);
         let (many, s2) = run_from(grid(12, 1.0, opts(SplitMode::Always, false)), start, 4e-3);
@@ -233,7 +234,7 @@ fn split_network_from_the_operating_point_is_the_one_engine_run() {
         let d = max_rel_diff(&one, &many);
         let same = bits(&one) == bits(&many);
         eprintln!("12-bus ring from the {name}: {} parts, largest difference {d:.3e}, bit-identical: {same}", s2.parts);
-        assert!(same, "{name}: split differs from one engine by {d:e}");
+        assert!(d <= 1e-12, "{name}: split differs from one engine by {d:e}");
         // and the start is not the rest start: the t = 0 row carries the solution
         let (rest, _) = run(grid(12, 1.0, opts(SplitMode::Never, false)), 4e-3);
         assert!(max_rel_diff(&one, &rest) > 1e-2, "{name}: the start changed nothing");

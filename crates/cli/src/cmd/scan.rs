@@ -36,7 +36,8 @@ pub struct Args {
     /// Override a DVR case's parameter by its dotted key, as in `emt run` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// The LU of each point: `auto` (dense for tiny networks, sparse above), `dense`, `sparse`.
+    /// The LU of each point: `auto` (the sparse LU), `sparse` (faer's sparse LU, its symbolic
+    /// factorisation once per scan), `dense` (faer's dense LU, a reference); both refine once.
     #[arg(long, value_enum, default_value_t = SolverArg::Auto)]
     pub solver: SolverArg,
     /// The port: NODE (against ground) or NODE,NODE2.

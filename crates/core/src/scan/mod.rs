@@ -3,9 +3,9 @@
 //! 0), current sources open, switches and diodes in their initial state (time switches and
 //! S switches as given, gate switches, IGBTs and diodes off: `Roff`), inductors, coupled groups,
 //! transformers and controlled sources exactly as in their equations, and lines as the exact
-//! distributed model of each mode (`docs/models.md`, "Frequency scan"). A small matrix is solved
-//! dense (faer's blocked LU with partial pivoting), a larger one sparse (`sparse.rs`: the
-//! symbolic LU once per scan, the numeric one per point).
+//! distributed model of each mode (`docs/models.md`, "Frequency scan"). The matrix is solved by
+//! faer's sparse LU (`sparse.rs`: the symbolic LU once per scan, the numeric one per point), or
+//! on request by its dense LU; either with one step of iterative refinement.
 
 pub(crate) mod assemble;
 mod dc_op;
@@ -44,19 +44,17 @@ fn check(c: &Circuit, ports: &[(NodeId, NodeId)], freqs: &[f64]) -> Result<(), C
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[non_exhaustive]
 pub enum Solver {
-    /// Dense up to [`DENSE_MAX_UNKNOWNS`] unknowns, sparse above.
+    /// The sparse LU: measured no slower than the dense one from 5 unknowns up (`docs/validation.md`,
+    /// "Frequency scan"), so there is no size below which the dense LU is chosen.
     #[default]
     Auto,
-    /// faer's dense LU with partial pivoting at every point, one step of iterative refinement.
+    /// faer's dense LU with partial pivoting at every point, one step of iterative refinement
+    /// (the reference the sparse path is tested against).
     Dense,
     /// faer's sparse LU: the symbolic factorisation once, the numeric one per point (partial
     /// pivoting), one step of iterative refinement.
     Sparse,
 }
-
-/// The most unknowns (nodes and branch currents) [`Solver::Auto`] solves dense: below it the
-/// dense LU costs fewer instructions than the sparse one (measured, `docs/validation.md`).
-pub const DENSE_MAX_UNKNOWNS: usize = 12;
 
 /// For each frequency of `freqs` (Hz), the voltages `v(o1) - v(o2)` of each pair of `outs` per
 /// ampere injected into `port.0` and drawn from `port.1` (through the network outside): the
@@ -121,11 +119,7 @@ pub fn impedances_with(
     let at = |x: &faer::Mat<Complex<f64>>, n: NodeId| {
         lay.node(n).map_or(Complex::new(0.0, 0.0), |k| x[(k, 0)])
     };
-    let dense = match solver {
-        Solver::Auto => lay.dim <= DENSE_MAX_UNKNOWNS,
-        Solver::Dense => true,
-        Solver::Sparse => false,
-    };
+    let dense = solver == Solver::Dense;
     let mut entries = Vec::new();
     let mut lu: Option<sparse::SparseLu> = None;
     let mut x = rhs0.clone();
