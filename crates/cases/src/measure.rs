@@ -53,12 +53,9 @@ pub fn run(path: &Path, nl: &Netlist, max_steps: f64) -> Result<Vec<MeasResult>,
             times.tstop, times.dt
         )));
     }
-    let mut opts = emt_core::SimOptions::new(times.dt);
-    // as `emt sim`: a `.tran` without UIC starts from the DC operating point, in one engine
+    let opts = emt_core::SimOptions::new(times.dt);
+    // as `emt sim`: a `.tran` without UIC starts from the DC operating point
     let init = setup::Init::Auto;
-    if init.resolve(nl) != setup::Init::Rest {
-        opts.split = emt_core::SplitMode::Never;
-    }
     let mut p = setup::prepare(nl, path, &[], times, opts).map_err(|e| fail(e.to_string()))?;
     p.start(nl, path, init).map_err(|e| fail(e.to_string()))?;
     p.run(&mut Discard, &mut |_| true)

@@ -48,15 +48,33 @@ fn impedances(
     outs: &[(NodeId, NodeId)],
     f: &[f64],
 ) -> Result<Vec<Vec<C>>, CoreError> {
-    let dense = scan::impedances_with(c, port, outs, f, &[], scan::Solver::Dense)?;
-    let sparse = scan::impedances_with(c, port, outs, f, &[], scan::Solver::Sparse)?;
+    let (dense, sparse) = both(c, port, outs, f)?;
     for (i, (d, s)) in dense.iter().zip(&sparse).enumerate() {
         for (zd, zs) in d.iter().zip(s) {
-            let rel = (zd - zs).norm() / zd.norm().max(zs.norm());
+            let rel = agreement(*zd, *zs);
             assert!(rel <= 1e-9, "point {i}: dense {zd} sparse {zs} ({rel:e})");
         }
     }
     Ok(sparse)
+}
+
+/// The scan by the dense and by the sparse LU.
+type Both = (Vec<Vec<C>>, Vec<Vec<C>>);
+fn both(
+    c: &Circuit,
+    port: (NodeId, NodeId),
+    outs: &[(NodeId, NodeId)],
+    f: &[f64],
+) -> Result<Both, CoreError> {
+    Ok((
+        scan::impedances_with(c, port, outs, f, &[], scan::Solver::Dense)?,
+        scan::impedances_with(c, port, outs, f, &[], scan::Solver::Sparse)?,
+    ))
+}
+
+/// Relative difference of two solutions of one point.
+fn agreement(zd: C, zs: C) -> f64 {
+    (zd - zs).norm() / zd.norm().max(zs.norm())
 }
 
 fn driving_point(c: &Circuit, port: (NodeId, NodeId), f: &[f64]) -> Result<Vec<C>, CoreError> {
@@ -119,15 +137,21 @@ fn lossless_open_line_is_minus_j_z0_cot() {
     c.add_line("t", (&[a], G), (&[b], G), LineModel::single(mode))
         .unwrap();
     let f = scan::grid(10.0, 1000.0, 1981, false); // 0.5 Hz steps
-    let z = driving_point(&c, (a, G), &f).unwrap();
+    let (zd, zs) = both(&c, (a, G), &[(a, G)], &f).unwrap();
+    let z: Vec<C> = zs.iter().map(|z| z[0]).collect();
     let mut worst = 0.0f64;
-    for (fi, zi) in f.iter().zip(&z) {
+    for ((fi, zi), zdi) in f.iter().zip(&z).zip(&zd) {
         let exact = C::new(0.0, -z0 / (2.0 * PI * fi * td).tan());
+        let rel = agreement(zdi[0], *zi);
         if exact.norm() > 1e6 * z0 {
-            // the pole at w td = pi: the scan gives ~1e6 Z0 (a loss of 1e-6 neper)
+            // the pole at w td = pi: the scan gives ~1e6 Z0 (a loss of 1e-6 neper); the matrix
+            // is singular there but for that loss, so the two LUs agree only to its conditioning
+            // (measured 2.1e-6 relative at 500 Hz)
             assert!(zi.norm() > 0.9e6 * z0, "{fi} Hz: {zi}");
+            assert!(rel < 1e-5, "{fi} Hz: dense {} sparse {zi} ({rel:e})", zdi[0]);
             continue;
         }
+        assert!(rel <= 1e-9, "{fi} Hz: dense {} sparse {zi} ({rel:e})", zdi[0]);
         let e = (zi - exact).norm() / exact.norm().max(z0);
         worst = worst.max(e);
         assert!(e < 1e-9, "{fi} Hz: {zi} vs {exact}");

@@ -44,7 +44,7 @@ fn check(c: &Circuit, ports: &[(NodeId, NodeId)], freqs: &[f64]) -> Result<(), C
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[non_exhaustive]
 pub enum Solver {
-    /// The sparse LU: measured no slower than the dense one from 5 unknowns up (`docs/validation.md`,
+    /// The sparse LU: measured no slower than the dense one from 6 unknowns up (`docs/validation.md`,
     /// "Frequency scan"), so there is no size below which the dense LU is chosen.
     #[default]
     Auto,
