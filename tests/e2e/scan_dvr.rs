@@ -59,10 +59,7 @@ fn dvr_unit(f: f64) -> Z {
     let w = 2.0 * PI * f;
     let leg = 1.0 / (1.0 / ron + 1.0 / roff + 2.0 / roff);
     let zcells = 3.0 * 2.0 * leg;
-    let z2 = mul(
-        (a * a, 0.0),
-        (rpu * zl + zcells, w * 0.5 * xpu * zl / w0),
-    );
+    let z2 = mul((a * a, 0.0), (rpu * zl + zcells, w * 0.5 * xpu * zl / w0));
     let ym = add(
         add((1.0 / (mpu * zh), 0.0), inv((0.0, w * mpu * zh / w0))),
         inv(z2),
@@ -123,7 +120,11 @@ fn dvr_unit_with_its_filter_in_circuit_matches_the_exact_impedance() {
 fn dvr_case_scan_in_both_states_sparse_equals_dense() {
     let d = scratch("scan_dvr_case");
     let grid = ["--from", "10", "--to", "5000", "--points", "300", "--log"];
-    for (state, port) in [("idle", "pcc_a"), ("zero", "pcc_a"), ("zero", "pcc_a,load_a")] {
+    for (state, port) in [
+        ("idle", "pcc_a"),
+        ("zero", "pcc_a"),
+        ("zero", "pcc_a,load_a"),
+    ] {
         let mut z = Vec::new();
         for solver in ["dense", "sparse"] {
             let csv = d.join(format!("{state}_{solver}.csv"));
@@ -151,7 +152,10 @@ fn dvr_case_scan_in_both_states_sparse_equals_dense() {
             worst = worst.max(rel);
         }
         eprintln!("DVR case, {state} at {port}: sparse vs dense {worst:.2e}");
-        assert!(worst <= 1e-9, "{state} at {port}: sparse vs dense {worst:e}");
+        assert!(
+            worst <= 1e-9,
+            "{state} at {port}: sparse vs dense {worst:e}"
+        );
     }
 }
 
@@ -159,14 +163,31 @@ fn dvr_case_scan_in_both_states_sparse_equals_dense() {
 fn scan_switch_state_errors() {
     let d = scratch("scan_state_errors");
     let csv = d.join("x.csv");
-    let grid = ["--port", "pcc_a", "--from", "10", "--to", "100", "--points", "3"];
+    let grid = [
+        "--port", "pcc_a", "--from", "10", "--to", "100", "--points", "3",
+    ];
     let cases: &[(&[&str], &str)] = &[
         (&["cases/case1_sag_rl.toml"], "needs the DVR's switch state"),
-        (&["netlists/dvr/system.cir", "--dvr", "zero"], "only for a DVR case file"),
-        (&["netlists/dvr/system.cir", "--on", "nosuch*"], "--on `nosuch*`: no element"),
-        (&["netlists/dvr/system.cir", "--off", "xda.lf"], "is not a gate switch"),
-        (&["netlists/dvr/system.cir", "--set", "dvr.lf=1m"], "--set: only for a DVR case"),
-        (&["cases/tank.toml", "--dvr", "idle"], "not study = \"tank\""),
+        (
+            &["netlists/dvr/system.cir", "--dvr", "zero"],
+            "only for a DVR case file",
+        ),
+        (
+            &["netlists/dvr/system.cir", "--on", "nosuch*"],
+            "--on `nosuch*`: no element",
+        ),
+        (
+            &["netlists/dvr/system.cir", "--off", "xda.lf"],
+            "is not a gate switch",
+        ),
+        (
+            &["netlists/dvr/system.cir", "--set", "dvr.lf=1m"],
+            "--set: only for a DVR case",
+        ),
+        (
+            &["cases/tank.toml", "--dvr", "idle"],
+            "not study = \"tank\"",
+        ),
     ];
     for (args, want) in cases {
         let mut a = args.to_vec();
@@ -190,10 +211,12 @@ fn split_network_from_the_operating_point_equals_one_engine() {
     for split in ["auto", "never"] {
         let csv = d.join(format!("{split}.csv"));
         let mut c = emt();
-        c.args(["sim", "--init", "op", "--split", split, "--tstop", "4m", "--stats"])
-            .arg("-o")
-            .arg(&csv)
-            .arg(&path);
+        c.args([
+            "sim", "--init", "op", "--split", split, "--tstop", "4m", "--stats",
+        ])
+        .arg("-o")
+        .arg(&csv)
+        .arg(&path);
         let out = run(c);
         let err = String::from_utf8_lossy(&out.stderr).to_string();
         assert!(out.status.success(), "{err}");

@@ -226,7 +226,10 @@ fn split_network_from_the_operating_point_is_the_one_engine_run() {
     // sines are cosines, so every inductor, line and capacitor starts charged) written into the
     // parts; without switching events the parts then step as the one engine, to round-off (as
     // from rest: the engines' column orders differ from the one engine's)
-    for (name, start) in [("operating point", op as fn(&mut Simulation) -> _), ("steady", steady)] {
+    for (name, start) in [
+        ("operating point", op as fn(&mut Simulation) -> _),
+        ("steady", steady),
+    ] {
         let (one, s1) = run_from(grid(12, 1.0, opts(SplitMode::Never, false)), start, 4e-3);
         let (many, s2) = run_from(grid(12, 1.0, opts(SplitMode::Always, false)), start, 4e-3);
         assert_eq!(s1.parts, 0);
@@ -237,12 +240,21 @@ fn split_network_from_the_operating_point_is_the_one_engine_run() {
         assert!(d <= 1e-12, "{name}: split differs from one engine by {d:e}");
         // and the start is not the rest start: the t = 0 row carries the solution
         let (rest, _) = run(grid(12, 1.0, opts(SplitMode::Never, false)), 4e-3);
-        assert!(max_rel_diff(&one, &rest) > 1e-2, "{name}: the start changed nothing");
+        assert!(
+            max_rel_diff(&one, &rest) > 1e-2,
+            "{name}: the start changed nothing"
+        );
     }
     // with a fault: the split run agrees with the one engine as from rest
     let (one, _) = run_from(grid(12, 2.5004e-3, opts(SplitMode::Never, false)), op, 4e-3);
-    let (many, _) = run_from(grid(12, 2.5004e-3, opts(SplitMode::Always, false)), op, 4e-3);
+    let (many, _) = run_from(
+        grid(12, 2.5004e-3, opts(SplitMode::Always, false)),
+        op,
+        4e-3,
+    );
     let d = max_rel_diff(&one, &many);
-    eprintln!("12-bus ring from the operating point, fault at 2.5004 ms: largest difference {d:.3e}");
+    eprintln!(
+        "12-bus ring from the operating point, fault at 2.5004 ms: largest difference {d:.3e}"
+    );
     assert!(d < 2e-3, "split and one engine differ by {d:e}");
 }

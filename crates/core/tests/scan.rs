@@ -78,7 +78,10 @@ fn agreement(zd: C, zs: C) -> f64 {
 }
 
 fn driving_point(c: &Circuit, port: (NodeId, NodeId), f: &[f64]) -> Result<Vec<C>, CoreError> {
-    Ok(impedances(c, port, &[port], f)?.into_iter().map(|z| z[0]).collect())
+    Ok(impedances(c, port, &[port], f)?
+        .into_iter()
+        .map(|z| z[0])
+        .collect())
 }
 
 fn transfer(
@@ -87,7 +90,10 @@ fn transfer(
     out: (NodeId, NodeId),
     f: &[f64],
 ) -> Result<Vec<C>, CoreError> {
-    Ok(impedances(c, port, &[out], f)?.into_iter().map(|z| z[0]).collect())
+    Ok(impedances(c, port, &[out], f)?
+        .into_iter()
+        .map(|z| z[0])
+        .collect())
 }
 
 #[test]
@@ -148,10 +154,18 @@ fn lossless_open_line_is_minus_j_z0_cot() {
             // is singular there but for that loss, so the two LUs agree only to its conditioning
             // (measured 2.1e-6 relative at 500 Hz)
             assert!(zi.norm() > 0.9e6 * z0, "{fi} Hz: {zi}");
-            assert!(rel < 1e-5, "{fi} Hz: dense {} sparse {zi} ({rel:e})", zdi[0]);
+            assert!(
+                rel < 1e-5,
+                "{fi} Hz: dense {} sparse {zi} ({rel:e})",
+                zdi[0]
+            );
             continue;
         }
-        assert!(rel <= 1e-9, "{fi} Hz: dense {} sparse {zi} ({rel:e})", zdi[0]);
+        assert!(
+            rel <= 1e-9,
+            "{fi} Hz: dense {} sparse {zi} ({rel:e})",
+            zdi[0]
+        );
         let e = (zi - exact).norm() / exact.norm().max(z0);
         worst = worst.max(e);
         assert!(e < 1e-9, "{fi} Hz: {zi} vs {exact}");
@@ -338,7 +352,11 @@ fn errors() {
         Err(CoreError::UnknownId { .. })
     ));
     // b hangs on a current source only: singular in either solver
-    for solver in [scan::Solver::Auto, scan::Solver::Dense, scan::Solver::Sparse] {
+    for solver in [
+        scan::Solver::Auto,
+        scan::Solver::Dense,
+        scan::Solver::Sparse,
+    ] {
         assert!(matches!(
             scan::impedances_with(&c, (a, G), &[(a, G)], &[50.0], &[], solver),
             Err(CoreError::SingularAt { freq_hz }) if freq_hz == 50.0
@@ -353,6 +371,9 @@ fn errors() {
     let far = other.add_resistor("r3", x, G, 1.0).unwrap();
     assert!(matches!(
         scan::impedances_with(&c, (a, G), &[(a, G)], &[50.0], &[far], scan::Solver::Auto),
-        Err(CoreError::UnknownId { what: "element", .. })
+        Err(CoreError::UnknownId {
+            what: "element",
+            ..
+        })
     ));
 }

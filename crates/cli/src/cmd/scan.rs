@@ -134,7 +134,10 @@ pub fn run(a: Args) -> CmdResult {
     if let Some(p) = &a.plot {
         emt_plot::ImageFormat::from_path(p).map_err(Exit::bad_input)?;
     }
-    let is_case = a.netlist.extension().is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+    let is_case = a
+        .netlist
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
     let mut net = if is_case {
         super::scan_state::case(&a.netlist, &a.set, a.dvr)?
     } else {

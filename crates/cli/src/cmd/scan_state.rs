@@ -85,11 +85,7 @@ fn named(c: &Circuit, flag: &str, list: &str) -> Result<Vec<ElementId>, Exit> {
 }
 
 /// Apply `--on` and `--off` to `closed` (sorted, unique afterwards).
-pub fn apply_on_off(
-    s: &mut Scanned,
-    on: Option<&str>,
-    off: Option<&str>,
-) -> Result<(), Exit> {
+pub fn apply_on_off(s: &mut Scanned, on: Option<&str>, off: Option<&str>) -> Result<(), Exit> {
     if let Some(l) = on {
         let ids = named(&s.circuit, "--on", l)?;
         s.closed.extend(ids);

@@ -161,7 +161,13 @@ pub(super) fn matrix(c: &Circuit, lay: &Layout, w: f64, closed: &[bool]) -> faer
 /// order; the gate switches and IGBTs whose element index is `true` in `closed` (shorter: not at
 /// all) conduct (`Ron`), the others are off. Their positions depend only on the circuit (not on
 /// `w` or `closed`), except that a line stamps at 0 Hz as at any other frequency.
-pub(super) fn entries(c: &Circuit, lay: &Layout, w: f64, closed: &[bool], t: &mut Vec<(u32, u32, C)>) {
+pub(super) fn entries(
+    c: &Circuit,
+    lay: &Layout,
+    w: f64,
+    closed: &[bool],
+    t: &mut Vec<(u32, u32, C)>,
+) {
     t.clear();
     let on = |ei: usize| closed.get(ei).copied().unwrap_or(false);
     let mut s = Stamp { t, lay };
@@ -265,7 +271,11 @@ pub(super) fn entries(c: &Circuit, lay: &Layout, w: f64, closed: &[bool], t: &mu
                 for j in 0..m {
                     s.branch(k + j, a[j], b[j]);
                     for q in 0..m {
-                        s.at(k + j, k + q, -(C::new(r[j * m + q], 0.0) + jw * l[j * m + q]));
+                        s.at(
+                            k + j,
+                            k + q,
+                            -(C::new(r[j * m + q], 0.0) + jw * l[j * m + q]),
+                        );
                     }
                 }
             }

@@ -97,7 +97,12 @@ impl SparseLu {
         // one step of iterative refinement: the residual of the right-hand side `b` (kept in
         // `res`) with the stamped entries, solved with the same factors and added
         self.res.as_mut().copy_from(rhs.as_ref());
-        lu.solve_in_place_with_conj(Conj::No, rhs.as_mut(), Par::Seq, MemStack::new(&mut self.mem));
+        lu.solve_in_place_with_conj(
+            Conj::No,
+            rhs.as_mut(),
+            Par::Seq,
+            MemStack::new(&mut self.mem),
+        );
         for &(r, c, v) in t {
             self.res[(r as usize, 0)] -= v * rhs[(c as usize, 0)];
         }

@@ -16,7 +16,11 @@ use crate::{CoreError, ElementId, ElementKind, NodeId};
 impl Engine {
     /// Write the operating point `op` of `map.whole` into the state at t = 0 of this engine
     /// (built from the whole or from a part of it, as `map` says). Call before the first step.
-    pub(crate) fn start_op(&mut self, map: &InWhole<'_>, op: &OperatingPoint) -> Result<(), CoreError> {
+    pub(crate) fn start_op(
+        &mut self,
+        map: &InWhole<'_>,
+        op: &OperatingPoint,
+    ) -> Result<(), CoreError> {
         self.start_steady(map, &op.ss)?;
         for ei in 0..self.elem.len() {
             let we = map.elem[ei].index();
