@@ -104,7 +104,7 @@ fn dvr_unit_with_its_filter_in_circuit_matches_the_exact_impedance() {
     eprintln!("DVR unit, filter in circuit: largest relative error {worst:.2e}");
     // the one resonance: the filter capacitor with Lf and the transformer's leakage referred to
     // the line side (1.027 mH), 1/(2 pi sqrt((Lf + Lleak) Cf)) = 560.80 Hz, within a grid step
-    // (0.63 %) of the reported maximum; not the 650 Hz of Lf and Cf alone
+    // of the reported maximum (the log grid's ratio, 1.57 %); not the 650 Hz of Lf and Cf alone
     let lleak = 0.002 * (11e3f64 / 3f64.sqrt()).powi(2) / 0.25e6 / (2.0 * PI * 50.0);
     let f0 = 1.0 / (2.0 * PI * ((3e-3 + lleak) * 20e-6).sqrt());
     assert!((f0 - 560.80).abs() < 0.01, "{f0}");
@@ -112,7 +112,9 @@ fn dvr_unit_with_its_filter_in_circuit_matches_the_exact_impedance() {
         .find(|l| l.contains("maximum (parallel resonance)"))
         .unwrap_or_else(|| panic!("no resonance: {err}"));
     let fr: f64 = line.split_whitespace().next().unwrap().parse().unwrap();
-    assert!((fr / f0 - 1.0).abs() < 0.0063, "{fr} Hz vs {f0} Hz");
+    let step = 500f64.powf(1.0 / 399.0) - 1.0;
+    assert!((fr / f0 - 1.0).abs() < step, "{fr} Hz vs {f0} Hz");
+    assert!((fr / 649.75 - 1.0).abs() > 0.1, "{fr} Hz");
     assert!(err.contains("1 resonance(s)"), "{err}");
 }
 
