@@ -18,6 +18,7 @@ mod ride_through;
 mod robust;
 mod saturable;
 mod scan;
+mod scan_dvr;
 mod sim;
 mod snapshot;
 mod spice;
