@@ -26,6 +26,6 @@ pub use model::{
 pub use nonlinear::{ArresterLaw, BehavLaw, NlDevice, SpiceDiode, VT_27C};
 pub use sim::{
     Damping, PhaseTimes, Probe, RunStats, Section, SimOptions, Simulation, Snapshot, SplitMode,
-    PARALLEL_MIN_UNKNOWNS, PROFILE_SAMPLE, SPLIT_NODES,
+    PARALLEL_MIN_UNKNOWNS, PROFILE_SAMPLE, SPLIT_ENGINES, SPLIT_NODES,
 };
 pub use waveform::Waveform;

@@ -57,8 +57,9 @@ pub struct Args {
     /// after the other). The results are the same bits on any thread count.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
-    /// Split the network at its lines into subnetworks: `auto` (engines of at least 64 nodes,
-    /// the parts between lines grouped in node order; one engine when that leaves one), `never`
+    /// Split the network at its lines into subnetworks: `auto` (at most 8 engines of about equal
+    /// node counts and at least 64 nodes, the parts between lines grouped in node order; one
+    /// engine when that leaves one), `never`
     /// (one engine), `always` (every part its own engine), or N (engines of at least N nodes).
     #[arg(long, value_name = "WHEN", default_value = "auto")]
     pub split: String,

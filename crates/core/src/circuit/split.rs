@@ -37,6 +37,54 @@ pub(crate) struct Split {
 /// the other part has finished (see `docs/models.md`, Subnetworks).
 pub(crate) const CUT_MIN_STEPS: f64 = 2.0;
 
+/// How the parts between lines (in the order of their first node) are grouped into engines.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Grouping {
+    /// Consecutive parts until each group has at least this many nodes (the last may be smaller).
+    MinNodes(usize),
+    /// At most `engines` groups of consecutive parts with about equal node counts, each of at
+    /// least `min_nodes` nodes (fewer groups when the circuit is too small for that many).
+    Balanced {
+        /// The most groups.
+        engines: usize,
+        /// The fewest nodes of a group.
+        min_nodes: usize,
+    },
+}
+
+impl Grouping {
+    /// The group of each part, from part sizes `size` (nodes) in order: 0, 1, ... nondecreasing.
+    fn groups(self, size: &[usize]) -> Vec<u32> {
+        let mut group = vec![0u32; size.len()];
+        let (mut g, mut acc) = (0u32, 0usize);
+        match self {
+            Grouping::MinNodes(min_nodes) => {
+                for (gp, &sz) in group.iter_mut().zip(size) {
+                    if acc >= min_nodes.max(1) {
+                        g += 1;
+                        acc = 0;
+                    }
+                    *gp = g;
+                    acc += sz;
+                }
+            }
+            Grouping::Balanced { engines, min_nodes } => {
+                // group j ends where the running node count first reaches (j + 1) total / k
+                let total: usize = size.iter().sum();
+                let k = (total / min_nodes.max(1)).clamp(1, engines.max(1));
+                for (gp, &sz) in group.iter_mut().zip(size) {
+                    if (g as usize) + 1 < k && acc * k >= (g as usize + 1) * total {
+                        g += 1;
+                    }
+                    *gp = g;
+                    acc += sz;
+                }
+            }
+        }
+        group
+    }
+}
+
 /// Whether line `model` at step `dt` travels at least [`CUT_MIN_STEPS`] in every mode (a travel
 /// time within 1e-9 steps of a whole number counts as that number, as the line's compile does).
 fn is_cut(model: &crate::LineModel, dt: f64) -> bool {
@@ -53,9 +101,8 @@ fn is_cut(model: &crate::LineModel, dt: f64) -> bool {
 
 impl Circuit {
     /// Split at the lines that are cuts at step `dt`, the parts (in the order of their first
-    /// node) grouped into engines of at least `min_nodes` nodes each (the last may be smaller);
-    /// `None` when that leaves one engine.
-    pub(crate) fn split(&self, dt: f64, min_nodes: usize) -> Option<Split> {
+    /// node) grouped into engines as `grouping` says; `None` when that leaves one engine.
+    pub(crate) fn split(&self, dt: f64, grouping: Grouping) -> Option<Split> {
         let nn = self.node_names.len();
         let mut uf = Uf::new(nn);
         let mut join = |ns: &[usize]| {
@@ -103,25 +150,15 @@ impl Circuit {
             let k = part_of_root.len() as u32;
             *np = *part_of_root.entry(r).or_insert(k);
         }
-        // consecutive parts grouped until each group has `min_nodes` nodes
         let mut size = vec![0usize; part_of_root.len()];
         for &p in &node_part[1..] {
             size[p as usize] += 1;
         }
-        let mut group = vec![0u32; size.len()];
-        let (mut g, mut acc) = (0u32, 0usize);
-        for (gp, &sz) in group.iter_mut().zip(&size) {
-            if acc >= min_nodes.max(1) {
-                g += 1;
-                acc = 0;
-            }
-            *gp = g;
-            acc += sz;
-        }
+        let group = grouping.groups(&size);
         for np in node_part.iter_mut().skip(1) {
             *np = group[*np as usize];
         }
-        let nparts = g as usize + 1;
+        let nparts = group.last().map_or(0, |&g| g as usize + 1);
         if nparts < 2 {
             return None;
         }
@@ -285,4 +322,51 @@ fn remap(k: &ElementKind, node: &[(u32, NodeId)], elem: &[(u32, ElementId)]) -> 
         }
     }
     k
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Grouping;
+
+    #[test]
+    fn balanced_groups_have_about_equal_node_counts() {
+        let size = [3usize; 10];
+        let g = Grouping::Balanced {
+            engines: 4,
+            min_nodes: 1,
+        }
+        .groups(&size);
+        assert_eq!(g, [0, 0, 0, 1, 1, 2, 2, 2, 3, 3]);
+        // uneven parts: the boundaries follow the running node count
+        let g = Grouping::Balanced {
+            engines: 2,
+            min_nodes: 1,
+        }
+        .groups(&[10, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1]);
+        assert_eq!(g, [0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1]);
+    }
+
+    #[test]
+    fn balanced_groups_keep_the_least_nodes() {
+        // 30 nodes in engines of at least 16: one group (no split)
+        let one = Grouping::Balanced {
+            engines: 8,
+            min_nodes: 16,
+        }
+        .groups(&[3; 10]);
+        assert!(one.iter().all(|&g| g == 0));
+        // 30 nodes in engines of at least 10: three groups of 9-12 nodes
+        let three = Grouping::Balanced {
+            engines: 8,
+            min_nodes: 10,
+        }
+        .groups(&[3; 10]);
+        assert_eq!(three, [0, 0, 0, 0, 1, 1, 1, 2, 2, 2]);
+    }
+
+    #[test]
+    fn min_nodes_groups_consecutive_parts() {
+        let g = Grouping::MinNodes(5).groups(&[3, 3, 3, 1, 1, 1, 1, 4]);
+        assert_eq!(g, [0, 0, 1, 1, 1, 2, 2, 2]);
+    }
 }

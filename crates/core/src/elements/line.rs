@@ -6,6 +6,7 @@
 //! ends (the ends are independent subnetworks within a step); no I/O; the buffers are allocated at
 //! compile, so the step loop allocates nothing.
 
+use super::waves::Waves;
 use super::ElemRef;
 use crate::sim::compile::stamps::Stamper;
 use crate::{CoreError, LineModel};
@@ -61,13 +62,17 @@ pub(crate) struct Lines {
     pub cap: Vec<u64>,
     /// Per mode: first value in `buf`.
     pub boff: Vec<usize>,
+    /// The values the compiled modes' rings take together (`buf` is allocated by `finish`).
+    pub buf_len: usize,
     /// Per mode-end: the wave value before the start (the initial state's).
     pub w0: Vec<f64>,
     /// Whether the buffers hold the waves of the steps before the start too (a steady start,
     /// [`Lines::prefill_mode`]); else those read as `w0`.
     pub prefilled: bool,
-    /// The ring buffers of the past wave values `w` at the grid steps.
-    pub buf: Vec<f64>,
+    /// The ring buffers of the past wave values `w` at the grid steps: mode `m`'s entry `slot`
+    /// is `buf[boff[m] + 2 slot + e]` for end `e`. In a split network one store shared by all
+    /// engines, a cut line's ring in it once (`sim::partition`).
+    pub buf: Waves,
     /// Per mode-end: the modal history current of the present solve (set by `inject`).
     pub ihm: Vec<f64>,
     /// Per line: the ends it steps, `0..2`, or one end (`0..1`, `1..2`) for a line cut between
@@ -154,7 +159,7 @@ impl Lines {
                     dt,
                 });
             }
-            if d + (self.buf.len() / 2) as f64 > (MAX_LINE_HISTORY / 2 - 3) as f64 {
+            if d + (self.buf_len / 2) as f64 > (MAX_LINE_HISTORY / 2 - 3) as f64 {
                 return Err(CoreError::LineTooLong {
                     element: name.to_string(),
                     steps: d,
@@ -188,8 +193,8 @@ impl Lines {
             // entries from step - nd - 1 to step are read; one more for the entry being written
             let cap = nd + 3;
             self.cap.push(cap);
-            self.boff.push(self.buf.len());
-            self.buf.extend(std::iter::repeat_n(0.0, 2 * cap as usize));
+            self.boff.push(self.buf_len);
+            self.buf_len += 2 * cap as usize;
             self.w0.extend([0.0, 0.0]);
             self.ihm.extend([0.0, 0.0]);
         }
@@ -230,6 +235,11 @@ impl Lines {
         })
     }
 
+    /// Allocate the ring buffers of the compiled lines (zeros), after the last `compile`.
+    pub(crate) fn finish(&mut self) {
+        self.buf = Waves::zeros(self.buf_len);
+    }
+
     /// Mode `k`'s voltage at end `e` of line `l` in solution `x`: `sum_p Ti[p][k] (x[a_p] - x[b_p])`.
     #[inline]
     fn modal_voltage(&self, l: usize, k: usize, e: usize, x: &[f64]) -> f64 {
@@ -250,7 +260,7 @@ impl Lines {
             self.w0[2 * m + e]
         } else {
             let slot = i.rem_euclid(self.cap[m] as i64) as usize;
-            self.buf[self.boff[m] + 2 * slot + e]
+            self.buf.get(self.boff[m] + 2 * slot + e)
         }
     }
 
@@ -275,7 +285,7 @@ impl Lines {
             let slot = i.rem_euclid(cap) as usize;
             for e in 0..2 {
                 let (v, c) = vi(e, i as f64 * dt);
-                self.buf[self.boff[m] + 2 * slot + e] = self.g[m] * v + self.h[m] * c;
+                (self.buf).set(self.boff[m] + 2 * slot + e, self.g[m] * v + self.h[m] * c);
             }
         }
         self.prefilled = true;
@@ -388,7 +398,7 @@ impl Lines {
                 for e in self.ends_of(l) {
                     let w =
                         self.g[m] * self.modal_voltage(l, k, e, x) + self.h[m] * ln_i[2 * m + e];
-                    self.buf[self.boff[m] + 2 * slot + e] = w;
+                    self.buf.set(self.boff[m] + 2 * slot + e, w);
                     if initial {
                         self.w0[2 * m + e] = w;
                     }
@@ -426,7 +436,18 @@ impl Lines {
         self.prefilled = flags[0];
         // the waves at t = 0 (read for the steps before the start while the buffers are young)
         v.f64s("lines.w0", &mut self.w0);
-        v.f64s("lines.buf", &mut self.buf);
+        // the rings of this engine's modes, in mode order (one engine: the whole store)
+        let ring = |m: usize| self.boff[m]..self.boff[m] + 2 * self.cap[m] as usize;
+        let mut buf: Vec<f64> = (0..self.g.len())
+            .flat_map(|m| ring(m).map(|i| self.buf.get(i)))
+            .collect();
+        v.f64s("lines.buf", &mut buf);
+        let mut vals = buf.into_iter();
+        for m in 0..self.g.len() {
+            for i in ring(m) {
+                self.buf.set(i, vals.next().unwrap_or(0.0));
+            }
+        }
         v.f64s("lines.ihm", &mut self.ihm);
     }
 }

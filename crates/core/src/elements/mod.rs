@@ -11,6 +11,7 @@ pub(crate) mod saturable;
 pub(crate) mod source;
 pub(crate) mod supernode;
 pub(crate) mod switch;
+pub(crate) mod waves;
 
 /// An elementary branch current (a -> b), used to evaluate element and source currents: an index
 /// into the family that holds it.

@@ -171,7 +171,7 @@ impl Simulation {
     /// Compile `circuit` for time step `opts.dt`. Fails on floating nodes, voltage-source loops and a
     /// singular initial matrix, naming the nodes or elements.
     pub fn new(circuit: Circuit, opts: SimOptions) -> Result<Simulation, CoreError> {
-        let split = (opts.split.min_nodes()).and_then(|n| circuit.split(opts.dt, n));
+        let split = (opts.split.grouping()).and_then(|g| circuit.split(opts.dt, g));
         let eng = match split {
             Some(s) => Net::Many(Box::new(Partition::build(&circuit, s, opts)?)),
             None => Net::One(Box::new(Engine::build(&circuit, opts)?)),

@@ -21,7 +21,7 @@ mod switching;
 
 pub use api::{Damping, Probe, RunStats, SimOptions, Simulation};
 pub(crate) use partition::Partition;
-pub use partition::{SplitMode, PARALLEL_MIN_UNKNOWNS, SPLIT_NODES};
+pub use partition::{SplitMode, PARALLEL_MIN_UNKNOWNS, SPLIT_ENGINES, SPLIT_NODES};
 pub use profile::{PhaseTimes, PROFILE_SAMPLE};
 pub use snapshot::{Section, Snapshot};
 

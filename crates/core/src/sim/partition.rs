@@ -1,24 +1,31 @@
 //! Subnetworks (issue 20): a circuit split at its lines (`Circuit::split`) runs as one [`Engine`]
 //! per part, each with its own pattern, ordering, factorisation cache, switching events and
 //! interpolation. Every grid step advances all parts (on the caller's rayon pool when
-//! [`SimOptions::parallel`] and the network is large enough, else in order), then exchanges the
-//! cut lines' waves of the step: each part writes its own end's wave into the other part's copy of
-//! the line's ring buffer. A part reads a cut line's history at least [`CUT_MIN_STEPS`] back, so
-//! only from finished grid steps, also when it interpolates a switching instant of its own
-//! (`docs/models.md`, Subnetworks). No I/O; no threads of its own.
+//! [`SimOptions::parallel`] and the network is large enough, else in order). The lines' ring
+//! buffers of all parts are one store (`elements::waves`), a cut line's ring in it once: each part
+//! writes its own end's wave of the step there, and reads a cut line's history at least
+//! [`CUT_MIN_STEPS`] back, so only from finished grid steps, also when it interpolates a switching
+//! instant of its own (`docs/models.md`, Subnetworks). No I/O; no threads of its own.
 
 use rayon::prelude::*;
 
 use super::probes::ProbePlan;
 use super::{Engine, Probe, RunStats, SimOptions};
-use crate::circuit::split::{CutLine, Split, CUT_MIN_STEPS};
+use crate::circuit::split::{CutLine, Grouping, Split, CUT_MIN_STEPS};
+use crate::elements::waves::Waves;
 use crate::elements::ElemRef;
 use crate::{Circuit, ControlIo, Controller, CoreError, ElementId, NodeId, SimError};
 
-/// The nodes an engine of a split network has at least (the parts between lines are grouped in
-/// node order until they have this many): below it an engine's fixed cost per step outweighs its
-/// solve (measured, `docs/performance.md`, Subnetworks).
+/// The nodes an engine of a split network has at least: below it an engine's fixed cost per step
+/// outweighs its solve (measured, `docs/performance.md`, Subnetworks).
 pub const SPLIT_NODES: usize = 64;
+
+/// The most engines of an automatic split ([`SplitMode::Auto`]): the parts between lines are
+/// grouped in node order into this many engines of about equal node counts. Every cut line costs
+/// memory traffic that a line inside an engine does not (measured, `docs/performance.md`,
+/// Subnetworks), so a few large engines beat many small ones on any thread count; the count does
+/// not depend on the threads, so that the results do not either.
+pub const SPLIT_ENGINES: usize = 8;
 
 /// Run the parts in parallel only when their solved unknowns add up to at least this many
 /// (below it the dispatch costs more than it saves: measured, `docs/performance.md`).
@@ -28,7 +35,8 @@ pub const PARALLEL_MIN_UNKNOWNS: u64 = 300;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum SplitMode {
-    /// Engines of at least [`SPLIT_NODES`] nodes (one engine when that leaves one).
+    /// At most [`SPLIT_ENGINES`] engines of about equal node counts, each of at least
+    /// [`SPLIT_NODES`] nodes (one engine when that leaves one).
     Auto,
     /// Never: one engine.
     Never,
@@ -39,13 +47,16 @@ pub enum SplitMode {
 }
 
 impl SplitMode {
-    /// The least nodes of an engine, `None` for no split.
-    pub(crate) fn min_nodes(self) -> Option<usize> {
+    /// How the parts are grouped into engines, `None` for no split.
+    pub(crate) fn grouping(self) -> Option<Grouping> {
         match self {
-            SplitMode::Auto => Some(SPLIT_NODES),
+            SplitMode::Auto => Some(Grouping::Balanced {
+                engines: SPLIT_ENGINES,
+                min_nodes: SPLIT_NODES,
+            }),
             SplitMode::Never => None,
-            SplitMode::Always => Some(1),
-            SplitMode::MinNodes(n) => Some(n.max(1)),
+            SplitMode::Always => Some(Grouping::MinNodes(1)),
+            SplitMode::MinNodes(n) => Some(Grouping::MinNodes(n.max(1))),
         }
     }
 }
@@ -178,6 +189,7 @@ impl Partition {
                 });
             }
         }
+        share_rings(&mut engines, &links);
         let nu: u64 = engines.iter().map(|e| e.nu as u64).sum();
         let mut p = Partition {
             errs: (0..engines.len()).map(|_| None).collect(),
@@ -189,32 +201,21 @@ impl Partition {
             started: false,
             run_ns: 0,
         };
-        p.exchange(0, true);
+        p.exchange_initial();
         Ok(p)
     }
 
-    /// Copy each cut line's end waves of grid step `step` (and the initial ones) into the other
-    /// part's buffer: end 1's from its part into end 2's, and back.
-    fn exchange(&mut self, step: u64, initial: bool) {
+    /// Copy each cut line's initial end waves (read for the steps before the start) into the
+    /// other part: end 1's from its part into end 2's, and back.
+    fn exchange_initial(&mut self) {
         let engines = &mut self.engines;
         for l in &self.links {
             let [pa, pb] = l.parts.map(|p| p as usize);
             let [ma, mb] = l.mode.map(|m| m as usize);
-            let cap = engines[pa].lines.cap[ma];
-            debug_assert_eq!(cap, engines[pb].lines.cap[mb]);
-            let slot = (step % cap) as usize;
-            let ia = engines[pa].lines.boff[ma] + 2 * slot;
-            let ib = engines[pb].lines.boff[mb] + 2 * slot;
-            let w1 = engines[pa].lines.buf[ia];
-            let w2 = engines[pb].lines.buf[ib + 1];
-            engines[pa].lines.buf[ia + 1] = w2;
-            engines[pb].lines.buf[ib] = w1;
-            if initial {
-                let w1 = engines[pa].lines.w0[2 * ma];
-                let w2 = engines[pb].lines.w0[2 * mb + 1];
-                engines[pa].lines.w0[2 * ma + 1] = w2;
-                engines[pb].lines.w0[2 * mb] = w1;
-            }
+            let w1 = engines[pa].lines.w0[2 * ma];
+            let w2 = engines[pb].lines.w0[2 * mb + 1];
+            engines[pa].lines.w0[2 * ma + 1] = w2;
+            engines[pb].lines.w0[2 * mb] = w1;
         }
     }
 
@@ -237,8 +238,9 @@ impl Partition {
         Ok(())
     }
 
-    /// Advance every part one grid step, then exchange the cut lines' waves. A failure is the
-    /// earliest one (the lowest part at equal times), so it does not depend on the thread count.
+    /// Advance every part one grid step (the cut lines' waves go through their shared rings). A
+    /// failure is the earliest one (the lowest part at equal times), so it does not depend on the
+    /// thread count.
     pub(crate) fn advance(&mut self) -> Result<(), SimError> {
         let one = |(e, err): (&mut Engine, &mut Option<SimError>)| {
             if let Err(x) = e.advance().and_then(|()| e.check_finite()) {
@@ -262,8 +264,6 @@ impl Partition {
         if self.errs.iter().any(Option::is_some) {
             return Err(self.first_error());
         }
-        let step = self.step();
-        self.exchange(step, false);
         Ok(())
     }
 
@@ -474,6 +474,56 @@ impl Partition {
     /// that part either, which reports it under its own index).
     fn lookup(&self, e: ElementId) -> (u32, ElementId) {
         (self.split.elem.get(e.index()).copied()).unwrap_or((0, e))
+    }
+}
+
+/// Put the ring buffers of all engines' lines into one store, in engine order and each engine's
+/// modes in order, a cut line's ring once (where its first engine has it), with the values the
+/// engines hold (each the waves of the ends it steps), and point every engine at it.
+fn share_rings(engines: &mut [Engine], links: &[Link]) {
+    // per engine and mode: the cut link it is an end of
+    let mut link_of: Vec<Vec<Option<usize>>> =
+        (engines.iter()).map(|e| vec![None; e.lines.g.len()]).collect();
+    for (k, l) in links.iter().enumerate() {
+        for e in 0..2 {
+            link_of[l.parts[e] as usize][l.mode[e] as usize] = Some(k);
+        }
+    }
+    let mut link_off: Vec<Option<usize>> = vec![None; links.len()];
+    let mut boffs: Vec<Vec<usize>> = Vec::with_capacity(engines.len());
+    let mut len = 0usize;
+    for (eng, links_here) in engines.iter().zip(&link_of) {
+        let mut b = Vec::with_capacity(links_here.len());
+        for (m, link) in links_here.iter().enumerate() {
+            let fresh = |len: &mut usize| {
+                let at = *len;
+                *len += 2 * eng.lines.cap[m] as usize;
+                at
+            };
+            b.push(match *link {
+                Some(k) => *link_off[k].get_or_insert_with(|| fresh(&mut len)),
+                None => fresh(&mut len),
+            });
+        }
+        boffs.push(b);
+    }
+    let store = Waves::zeros(len);
+    for (eng, boff) in engines.iter_mut().zip(boffs) {
+        let lines = &mut eng.lines;
+        for l in 0..lines.n.len() {
+            let (lo, hi) = lines.ends[l];
+            for m in lines.mode0[l] as usize..(lines.mode0[l] + lines.n[l]) as usize {
+                for slot in 0..lines.cap[m] as usize {
+                    for e in lo as usize..hi as usize {
+                        let v = lines.buf.get(lines.boff[m] + 2 * slot + e);
+                        store.set(boff[m] + 2 * slot + e, v);
+                    }
+                }
+            }
+        }
+        lines.boff = boff;
+        lines.buf_len = store.len();
+        lines.buf = store.share();
     }
 }
 

@@ -464,6 +464,7 @@ impl Engine {
         let groups = CoupledGroups::compile(&f.specs, &mut st, dt)?;
         f.switches.finish(&mut st);
         f.sat.finish();
+        f.lines.finish();
         let Stamped {
             pattern,
             base_vals,
