@@ -45,6 +45,10 @@ impl Waves {
 impl Clone for Waves {
     /// A store of its own with the same values.
     fn clone(&self) -> Self {
-        Waves((self.0.iter()).map(|v| AtomicU64::new(v.load(Relaxed))).collect())
+        Waves(
+            (self.0.iter())
+                .map(|v| AtomicU64::new(v.load(Relaxed)))
+                .collect(),
+        )
     }
 }

@@ -482,8 +482,9 @@ impl Partition {
 /// engines hold (each the waves of the ends it steps), and point every engine at it.
 fn share_rings(engines: &mut [Engine], links: &[Link]) {
     // per engine and mode: the cut link it is an end of
-    let mut link_of: Vec<Vec<Option<usize>>> =
-        (engines.iter()).map(|e| vec![None; e.lines.g.len()]).collect();
+    let mut link_of: Vec<Vec<Option<usize>>> = (engines.iter())
+        .map(|e| vec![None; e.lines.g.len()])
+        .collect();
     for (k, l) in links.iter().enumerate() {
         for e in 0..2 {
             link_of[l.parts[e] as usize][l.mode[e] as usize] = Some(k);
