@@ -511,14 +511,12 @@ fn share_rings(engines: &mut [Engine], links: &[Link]) {
     let store = Waves::zeros(len);
     for (eng, boff) in engines.iter_mut().zip(boffs) {
         let lines = &mut eng.lines;
-        for l in 0..lines.n.len() {
-            let (lo, hi) = lines.ends[l];
-            for m in lines.mode0[l] as usize..(lines.mode0[l] + lines.n[l]) as usize {
-                for slot in 0..lines.cap[m] as usize {
-                    for e in lo as usize..hi as usize {
-                        let v = lines.buf.get(lines.boff[m] + 2 * slot + e);
-                        store.set(boff[m] + 2 * slot + e, v);
-                    }
+        for (m, &to) in boff.iter().enumerate() {
+            let (lo, hi) = lines.ends[lines.mode_line(m)];
+            for slot in 0..lines.cap[m] as usize {
+                for e in lo as usize..hi as usize {
+                    let v = lines.buf.get(lines.boff[m] + 2 * slot + e);
+                    store.set(to + 2 * slot + e, v);
                 }
             }
         }
