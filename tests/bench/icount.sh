@@ -10,7 +10,7 @@ dir=$(mktemp -d)
 valgrind --tool=callgrind --callgrind-out-file="$dir/cg.out" "$bin" sim "$net" --tstop "$t" \
   -o "$dir/x.cfg" "$@" >/dev/null 2>&1
 total=$(callgrind_annotate "$dir/cg.out" 2>/dev/null | awk '/PROGRAM TOTALS/ {gsub(",","",$1); print $1}')
-run=$(callgrind_annotate --inclusive=yes "$dir/cg.out" 2>/dev/null \
+run=$(callgrind_annotate --inclusive=yes --threshold=100 "$dir/cg.out" 2>/dev/null \
   | grep "emt_core::sim::api::Simulation::run \[" | head -1 | awk '{gsub(",","",$1); print $1}')
 echo "run $run total $total"
 rm -rf "$dir"

@@ -96,6 +96,13 @@ impl RowSink for Background {
         Ok(())
     }
 
+    fn write_rows(&mut self, n: usize, rows: &[f64]) -> Result<()> {
+        if !self.producer.push_rows(n, rows)? {
+            return Err(self.stopped());
+        }
+        Ok(())
+    }
+
     fn end_rows(&mut self) -> Result<()> {
         if !self.producer.close() {
             return Ok(());

@@ -73,6 +73,28 @@ impl Blocks {
         true
     }
 
+    /// Append whole rows (`width` values each); `false` when a full block could not be sent
+    /// because its receiver has stopped. The blocks are the ones row-by-row [`Blocks::push`]
+    /// makes.
+    #[inline]
+    pub(crate) fn extend(&mut self, mut rows: &[f64]) -> bool {
+        while !rows.is_empty() {
+            // whole rows (a block holds whole rows: `cap` is a multiple of the width)
+            let room = if self.block.len() < self.cap {
+                self.cap - self.block.len()
+            } else {
+                rows.len()
+            };
+            let (now, rest) = rows.split_at(room.min(rows.len()));
+            self.block.extend_from_slice(now);
+            rows = rest;
+            if self.block.len() >= self.cap && !self.send() {
+                return false;
+            }
+        }
+        true
+    }
+
     /// Send the block filled so far (if any) to the next receiver; `false` if it has stopped.
     fn send(&mut self) -> bool {
         if self.block.is_empty() || self.tx.is_empty() {
@@ -140,6 +162,48 @@ impl Producer {
         self.rows += 1;
         self.last_t = Some(t);
         Ok(true)
+    }
+
+    /// Check and append whole rows (`n + 1` values each: the time, then the channels), as
+    /// [`Producer::push`] of each would: the rows before the first bad one are appended, that
+    /// one's error returned. `Ok(false)` when `stop` is set or a receiver has stopped.
+    pub(crate) fn push_rows(&mut self, n: usize, rows: &[f64]) -> Result<bool> {
+        let w = n + 1;
+        if n != self.n || self.blocks.is_none() {
+            // (the width's or the closed writer's error, from the row-by-row check)
+            for r in rows.chunks_exact(w) {
+                if !self.push(r[0], &r[1..])? {
+                    return Ok(false);
+                }
+            }
+            return Ok(true);
+        }
+        // the rows whose times are finite and increasing
+        let mut good = 0;
+        let mut last = self.last_t;
+        for r in rows.chunks_exact(w) {
+            let t = r[0];
+            if !t.is_finite() || last.is_some_and(|p| t <= p) {
+                break;
+            }
+            last = Some(t);
+            good += 1;
+        }
+        if good > 0 {
+            let Some(b) = self.blocks.as_mut() else {
+                return Ok(true);
+            };
+            if self.stop.load(Ordering::Relaxed) || !b.extend(&rows[..good * w]) {
+                return Ok(false);
+            }
+            self.rows += good;
+            self.last_t = last;
+        }
+        match rows.chunks_exact(w).nth(good) {
+            // its error (`push` checks it again)
+            Some(r) => self.push(r[0], &r[1..]),
+            None => Ok(true),
+        }
     }
 
     /// Send the last block and close the channels (the receivers end once they have drained

@@ -18,6 +18,15 @@ use std::path::Path;
 pub trait RowSink {
     /// Append one sample row. Times must strictly increase; `values.len()` must equal the channel count.
     fn write_row(&mut self, t: f64, values: &[f64]) -> Result<()>;
+    /// Append whole rows: `rows` holds rows of `n + 1` values, the time then `n` values each. The
+    /// same rows as [`RowSink::write_row`] one by one (which the default does, up to the first
+    /// error), the same bytes written; a threaded writer copies them into its blocks at once.
+    fn write_rows(&mut self, n: usize, rows: &[f64]) -> Result<()> {
+        for r in rows.chunks_exact(n + 1) {
+            self.write_row(r[0], &r[1..])?;
+        }
+        Ok(())
+    }
     /// No more rows: wait until the rows given so far are written (not yet synced or renamed) and
     /// return the first write error of a writer that writes on another thread. Optional before
     /// `finish` or `finish_partial` (which call it); a sink that writes as it goes has nothing to do.

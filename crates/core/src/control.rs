@@ -6,9 +6,52 @@ use crate::{ElementId, NodeId, SinkError};
 
 /// Receives `(t, probe values in add_probe order)` every recorded step (see
 /// [`crate::SimOptions::record_every`]); returning `Ok(false)` stops the run.
+///
+/// A sink may take its rows in blocks ([`Sink::block_rows`] above 1): the run then gathers the
+/// rows of up to that many recorded steps into one buffer and hands them over together through
+/// [`Sink::record_rows`], after those steps were run, and whatever remains when the run ends (at
+/// its stop time, at an error, or when the sink stops it). A block sink receives the same rows in
+/// the same order as [`Sink::record`] would; a failing run hands over every row before the failing
+/// step first. A block sink that stops the run stops it at the end of the block: the rows of the
+/// block after the one it stopped at are not recorded, and the run's time is the block's last.
 pub trait Sink {
     /// Record one time point; `t` in s, values in V / A / 0-1 as the probes define.
     fn record(&mut self, t: f64, values: &[f64]) -> Result<bool, SinkError>;
+
+    /// Most rows the sink takes in one [`Sink::record_rows`] call; 1 (the default): row by row
+    /// through [`Sink::record`]. The run bounds it by the row width (at most
+    /// [`MAX_BLOCK_BYTES`] of values per block).
+    fn block_rows(&self) -> usize {
+        1
+    }
+
+    /// Record whole rows: `rows` holds rows of `n + 1` values each, the time (s) then the `n` probe
+    /// values, in time order. `Ok(false)` stops the run (no further rows); an error names the time
+    /// of the row it failed at. The default passes the rows to [`Sink::record`] one by one, up to
+    /// the first that stops the run or fails.
+    fn record_rows(&mut self, n: usize, rows: &[f64]) -> Result<bool, RowsError> {
+        for r in rows.chunks_exact(n + 1) {
+            match self.record(r[0], &r[1..]) {
+                Ok(true) => {}
+                Ok(false) => return Ok(false),
+                Err(source) => return Err(RowsError { t: r[0], source }),
+            }
+        }
+        Ok(true)
+    }
+}
+
+/// Most bytes of values in one block of rows handed to a block sink ([`Sink::block_rows`]): wide
+/// rows get fewer rows per block (at least one).
+pub const MAX_BLOCK_BYTES: usize = 64 << 10;
+
+/// The error of [`Sink::record_rows`]: the sink's error at the row of time `t` (s).
+#[derive(Debug)]
+pub struct RowsError {
+    /// Time of the row the sink failed at, s.
+    pub t: f64,
+    /// The sink's error.
+    pub source: SinkError,
 }
 
 /// A sink that keeps everything in memory: `t[k]` and `values[probe][k]`.

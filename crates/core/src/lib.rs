@@ -16,7 +16,7 @@ mod solver;
 mod waveform;
 
 pub use circuit::{Circuit, ElementKind};
-pub use control::{ControlIo, Controller, NullSink, Sink, VecSink};
+pub use control::{ControlIo, Controller, NullSink, RowsError, Sink, VecSink, MAX_BLOCK_BYTES};
 pub use error::{CoreError, Location, SimError, SinkError};
 pub use ids::{ElementId, NodeId};
 pub use model::{

@@ -12,7 +12,7 @@ use crate::{parse, parse_probe, LoadOptions, Loaded, MeasKind, Netlist, NetlistE
 use crate::{ElementKind, ExprOp, NetlistControl, ProbeWhat};
 use emt_analysis::meas::{Kind, Measurer};
 use emt_core::{
-    Controller, CoreError, RunStats, SimError, SimOptions, Simulation, Sink, SinkError,
+    Controller, CoreError, RowsError, RunStats, SimError, SimOptions, Simulation, Sink, SinkError,
 };
 use std::path::Path;
 
@@ -547,6 +547,50 @@ impl Sink for Rows<'_> {
             go_on = self.out.record(t, &values[..self.columns])?;
         }
         Ok((self.go)(t) && go_on)
+    }
+
+    /// Blocks when the output takes them and no probe expression is computed from the row.
+    fn block_rows(&self) -> usize {
+        if self.calc.is_none() {
+            self.out.block_rows()
+        } else {
+            1
+        }
+    }
+
+    /// As [`Rows::record`] row by row, the output's rows (from TSTART up to the row whose `go`
+    /// stops the run) passed on in one block.
+    fn record_rows(&mut self, n: usize, rows: &[f64]) -> Result<bool, RowsError> {
+        let w = n + 1;
+        if self.calc.is_some() || n != self.columns {
+            for r in rows.chunks_exact(w) {
+                match self.record(r[0], &r[1..]) {
+                    Ok(true) => {}
+                    Ok(false) => return Ok(false),
+                    Err(source) => return Err(RowsError { t: r[0], source }),
+                }
+            }
+            return Ok(true);
+        }
+        let (mut first, mut end, mut go_on) = (None, rows.len(), true);
+        for (i, r) in rows.chunks_exact(w).enumerate() {
+            let t = r[0];
+            if t >= self.tstart {
+                first.get_or_insert(i);
+                if let Some(m) = self.meas.as_mut() {
+                    m.step(t, &r[1..]);
+                }
+            }
+            if !(self.go)(t) {
+                (end, go_on) = ((i + 1) * w, false);
+                break;
+            }
+        }
+        let passed = match first {
+            Some(i) => self.out.record_rows(n, &rows[i * w..end])?,
+            None => true,
+        };
+        Ok(go_on && passed)
     }
 }
 

@@ -8,7 +8,7 @@ use emt_analysis::atomic::partial_path;
 use emt_analysis::{
     ChannelSpec, CsvWriter, Error as WriteError, FileFormat, RowSink, WriterOptions,
 };
-use emt_core::{RunStats, SimError, SimOptions, Sink, SinkError};
+use emt_core::{RowsError, RunStats, SimError, SimOptions, Sink, SinkError};
 use emt_netlist::setup::{self, Prepared, SetupError, Times};
 use emt_netlist::{Netlist, NetlistError, ProbeWhat, Severity};
 use std::io::BufWriter;
@@ -173,7 +173,25 @@ impl Sink for Recording<'_> {
             }
         }
     }
+
+    /// Blocks of rows (issue 24): one call per block instead of one per row down to the writer.
+    fn block_rows(&self) -> usize {
+        ROW_BLOCK
+    }
+
+    fn record_rows(&mut self, n: usize, rows: &[f64]) -> Result<bool, RowsError> {
+        match self.out.write_rows(n, rows) {
+            Ok(()) => Ok(true),
+            Err(e) => {
+                self.failed = Some(e);
+                Ok(false)
+            }
+        }
+    }
 }
+
+/// Rows per block handed from the step loop to the output writer.
+const ROW_BLOCK: usize = 256;
 
 /// How a run ended, for the output files.
 enum Ending {

@@ -8,6 +8,7 @@ use super::dense::all_finite;
 use super::gather::Gather;
 use super::partition::{Net, Partition, Plan, SplitMode};
 use super::profile::{PhaseTimes, PH_CONTROL, PH_OTHER};
+use super::rows::RowBlock;
 use super::Engine;
 use crate::{
     Circuit, Controller, CoreError, ElementId, ElementKind, Location, NodeId, SimError, Sink,
@@ -161,6 +162,8 @@ pub struct Simulation {
     gather: Gather,
     /// The probe values of the recorded step (the sink's slice).
     pvals: Vec<f64>,
+    /// The rows not yet handed to a block sink.
+    block: RowBlock,
     /// The circuit the simulation was built from.
     circuit: Circuit,
     /// Loaded from a snapshot and not yet run: the next `run` records the loaded time point first.
@@ -182,6 +185,7 @@ impl Simulation {
             plans: Vec::new(),
             gather: Gather::default(),
             pvals: Vec::new(),
+            block: RowBlock::default(),
             circuit,
             resumed: false,
         })
@@ -377,15 +381,14 @@ impl Simulation {
         sink: &mut dyn Sink,
     ) -> Result<RunStats, SimError> {
         let t0 = Instant::now();
-        if std::mem::take(&mut self.resumed) && self.on_record_grid() {
-            // the loaded time point, as the saved run recorded it
-            if !self.record(sink)? {
-                return Ok(self.stats());
-            }
-        }
-        let r = match &mut self.eng {
-            Net::One(_) => self.run_inner(t_stop, controllers, sink),
-            Net::Many(_) => self.run_many(t_stop, controllers, sink),
+        self.block.set_up(self.probes.len(), sink.block_rows());
+        let r = self.run_rows(t_stop, controllers, sink);
+        // the rows still in the block: before any error of the run (an earlier time), so a sink
+        // that fails or stops on one of them ends the run there
+        let r = match self.flush(sink) {
+            Err(e) => Err(e),
+            Ok(false) => Ok(()),
+            Ok(true) => r,
         };
         let ns = t0.elapsed().as_nanos() as u64;
         match &mut self.eng {
@@ -396,6 +399,25 @@ impl Simulation {
             Net::Many(m) => m.run_ns += ns,
         }
         r.map(|()| self.stats())
+    }
+
+    /// The recorded rows of `run` from the present time to `t_stop`, without the last block.
+    fn run_rows(
+        &mut self,
+        t_stop: f64,
+        controllers: &mut [&mut dyn Controller],
+        sink: &mut dyn Sink,
+    ) -> Result<(), SimError> {
+        if std::mem::take(&mut self.resumed) && self.on_record_grid() {
+            // the loaded time point, as the saved run recorded it
+            if !self.record(sink)? {
+                return Ok(());
+            }
+        }
+        match &mut self.eng {
+            Net::One(_) => self.run_inner(t_stop, controllers, sink),
+            Net::Many(_) => self.run_many(t_stop, controllers, sink),
+        }
     }
 
     fn run_inner(
@@ -521,7 +543,11 @@ impl Simulation {
         }
     }
 
+    /// Record the present time point: to the sink, or into the block (handed over when full).
     fn record(&mut self, sink: &mut dyn Sink) -> Result<bool, SimError> {
+        if self.block.on() {
+            return self.record_in_block(sink);
+        }
         match &self.eng {
             Net::One(e) => e.gather(&self.gather, &mut self.pvals),
             Net::Many(_) => {
@@ -534,18 +560,56 @@ impl Simulation {
         // one pass over the row: a non-finite probe value (an overflowing current or difference
         // of finite node voltages) fails the run before the row reaches the sink
         if !all_finite(&self.pvals) {
-            return Err(self.non_finite_probe());
+            let i = self.pvals.iter().position(|v| !v.is_finite());
+            return Err(self.non_finite_probe(i.unwrap_or(0)));
         }
         sink.record(t, &self.pvals)
             .map_err(|e| SimError::Sink { t, source: e })
     }
+
+    /// [`Simulation::record`] of a block sink: the row into the block, the block to the sink when
+    /// full. The same values, checked the same way, as the row the sink would get.
+    #[inline]
+    fn record_in_block(&mut self, sink: &mut dyn Sink) -> Result<bool, SimError> {
+        let t = self.time();
+        let row = self.block.next_row();
+        row[0] = t;
+        match &self.eng {
+            Net::One(e) => e.gather(&self.gather, &mut row[1..]),
+            Net::Many(_) => {
+                for (v, p) in row[1..].iter_mut().zip(&self.plans) {
+                    *v = self.eng.plan_value(p);
+                }
+            }
+        }
+        if !all_finite(&row[1..]) {
+            // (not kept: the rows before it are handed over when the run ends)
+            let i = row[1..].iter().position(|v| !v.is_finite());
+            return Err(self.non_finite_probe(i.unwrap_or(0)));
+        }
+        if self.block.keep() {
+            return self.flush(sink);
+        }
+        Ok(true)
+    }
+
+    /// Hand the rows of the block to the sink; whether to go on.
+    fn flush(&mut self, sink: &mut dyn Sink) -> Result<bool, SimError> {
+        if !self.block.pending() {
+            return Ok(true);
+        }
+        let (n, rows) = self.block.take();
+        sink.record_rows(n, rows).map_err(|e| SimError::Sink {
+            t: e.t,
+            source: e.source,
+        })
+    }
 }
 
 impl Simulation {
-    /// The error for the first non-finite value of the recorded row, naming its probe.
+    /// The error for the non-finite value of probe `i` in the recorded row, naming the probe.
     #[cold]
-    fn non_finite_probe(&self) -> SimError {
-        let i = self.pvals.iter().position(|v| !v.is_finite()).unwrap_or(0);
+    fn non_finite_probe(&self, i: usize) -> SimError {
         let node = |n: NodeId| self.circuit.node_names[n.index()].clone();
         let element = |e: ElementId| self.circuit.elements[e.index()].name.clone();
         let location = match self.probes[i] {

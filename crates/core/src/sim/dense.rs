@@ -88,6 +88,14 @@ pub(crate) fn matmul(m: usize, a: &[f64], b: &[f64]) -> Vec<f64> {
 /// accumulators keep the loop free of a serial dependency chain (it vectorises).
 #[inline]
 pub(crate) fn all_finite(v: &[f64]) -> bool {
+    if v.len() < 8 {
+        // (short rows and families: one accumulator, nothing to sum after it)
+        let mut r = 0.0;
+        for &x in v {
+            r += x * 0.0;
+        }
+        return r == 0.0;
+    }
     let mut acc = [0.0f64; 8];
     let mut it = v.chunks_exact(8);
     for c in &mut it {

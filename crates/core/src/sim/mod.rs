@@ -10,10 +10,12 @@ pub(crate) mod dense;
 mod gather;
 mod ic_row;
 pub(crate) mod init;
+pub(crate) mod kernel;
 mod newton;
 mod partition;
 mod probes;
 mod profile;
+mod rows;
 pub(crate) mod snapshot;
 mod state;
 mod step;
@@ -37,6 +39,7 @@ use crate::elements::ElemRef;
 use crate::SimError;
 use compile::incidence::Incidence;
 use control_io::ControlError;
+use kernel::Kernel;
 use profile::Prof;
 use state::State;
 use switching::Factorisation;
@@ -119,6 +122,8 @@ pub(crate) struct Engine {
     started: bool,
     /// Whether the state was set by the steady start (its t = 0 row is already consistent).
     steady_started: bool,
+    /// The passes of a step this network needs.
+    kern: Kernel,
 }
 
 /// The integration rule of one solve.

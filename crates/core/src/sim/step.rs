@@ -14,7 +14,7 @@ use crate::{Location, SimError};
 impl Engine {
     /// The history currents of the present state into `cur.ih`: trapezoidal (`trap`) or backward
     /// Euler at half a step (the same conductances); only the former are valid for reuse.
-    fn history(&mut self, trap: bool) {
+    pub(super) fn history(&mut self, trap: bool) {
         let State {
             x,
             rl_i,
@@ -128,6 +128,10 @@ impl Engine {
     /// step from the run loop in another module, into which it was inlined when they shared one).
     #[inline]
     pub(super) fn advance(&mut self) -> Result<(), SimError> {
+        if self.kern.plain && self.damp_left == 0 {
+            self.advance_plain();
+            return Ok(());
+        }
         let dt = self.dt;
         let target = (self.step + 1) as f64 * dt;
         let eps = 1e-9 * dt;
@@ -290,12 +294,14 @@ impl Engine {
     /// Fail with the first non-finite node voltage or inductive current of the present state.
     #[inline]
     pub(super) fn check_finite(&self) -> Result<(), SimError> {
+        // (only the families the network has)
+        let k = self.kern;
         if all_finite(&self.cur.x)
-            && all_finite(&self.cur.rl_i)
-            && all_finite(&self.cur.grp_i)
-            && all_finite(&self.cur.cap_i)
-            && all_finite(&self.cur.ln_i)
-            && all_finite(&self.cur.sat_i)
+            && (!k.rl || all_finite(&self.cur.rl_i))
+            && (!k.groups || all_finite(&self.cur.grp_i))
+            && (!k.caps || all_finite(&self.cur.cap_i))
+            && (!k.lines || all_finite(&self.cur.ln_i))
+            && (!k.sat || all_finite(&self.cur.sat_i))
         {
             return Ok(());
         }

@@ -9,6 +9,7 @@ mod sources;
 pub(crate) mod stamps;
 pub(crate) mod topology;
 
+use super::kernel::Kernel;
 use super::profile::Prof;
 use super::state::State;
 use super::switching::Factorisation;
@@ -548,7 +549,9 @@ impl Engine {
             prof: Prof::new(profile),
             started: false,
             steady_started: false,
+            kern: Kernel::default(),
         };
+        eng.kern = Kernel::of(&eng);
         eng.init()?;
         Ok(eng)
     }
