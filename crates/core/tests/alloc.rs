@@ -151,8 +151,86 @@ fn step_loop_does_not_allocate() {
         "new states after warm-up"
     );
     assert_eq!(n1 - n0, 0, "the step loop allocated");
+    // the same network into a block sink (rows gathered in the run's buffer)
+    let mut blk = BlockSum(0.0);
+    sim.run(0.11, &mut [&mut ctl], &mut blk).unwrap();
+    let n0 = count();
+    sim.run(0.14, &mut [&mut ctl], &mut blk).unwrap();
+    let n1 = count();
+    println!(
+        "allocations during 6000 steps into a block sink: {}",
+        n1 - n0
+    );
+    assert!(blk.0 != 0.0);
+    assert_eq!(n1 - n0, 0, "the step loop allocated (block sink)");
+    plain_step_loop_does_not_allocate();
     nonlinear_step_loop_does_not_allocate();
     split_step_loop_does_not_allocate();
+}
+
+/// A block sink that sums what it gets (allocates nothing).
+struct BlockSum(f64);
+impl Sink for BlockSum {
+    fn record(&mut self, _t: f64, _values: &[f64]) -> Result<bool, SinkError> {
+        unreachable!("rows come in blocks")
+    }
+    fn block_rows(&self) -> usize {
+        256
+    }
+    fn record_rows(&mut self, _n: usize, rows: &[f64]) -> Result<bool, RowsError> {
+        self.0 += rows.iter().sum::<f64>();
+        Ok(true)
+    }
+}
+
+/// The plain step (sources, R, L, C, a transformer; nothing switches) into a block sink.
+fn plain_step_loop_does_not_allocate() {
+    let g = NodeId::GROUND;
+    let mut c = Circuit::new();
+    let (s, a, b, h, l) = (
+        c.node("s"),
+        c.node("a"),
+        c.node("b"),
+        c.node("h"),
+        c.node("l"),
+    );
+    let sine = Waveform::Sin {
+        vo: 0.0,
+        va: 100.0,
+        freq: 50.0,
+        td: 0.0,
+        theta: 0.0,
+        phase_deg: 0.0,
+    };
+    c.add_voltage_source("V1", s, g, sine).unwrap();
+    c.add_resistor("R1", s, a, 1.0).unwrap();
+    c.add_inductor("L1", a, b, 1e-3, None).unwrap();
+    c.add_capacitor("C1", b, g, 10e-6, None).unwrap();
+    c.add_resistor("R2", b, h, 1.0).unwrap();
+    let w = |pos, v| Winding {
+        pos,
+        neg: g,
+        v_rated: v,
+        r: 0.01,
+        l_leak: 1e-4,
+    };
+    c.add_transformer("T1", &[w(h, 100.0), w(l, 50.0)], 1e5, 10.0)
+        .unwrap();
+    c.add_resistor("RL", l, g, 10.0).unwrap();
+    let mut sim = Simulation::new(c, SimOptions::new(5e-6)).unwrap();
+    sim.add_probe(Probe::Voltage(b, g)).unwrap();
+    sim.add_probe(Probe::Voltage(l, g)).unwrap();
+    let mut blk = BlockSum(0.0);
+    sim.run(0.01, &mut [], &mut blk).unwrap();
+    let n0 = count();
+    sim.run(0.05, &mut [], &mut blk).unwrap();
+    let n1 = count();
+    println!(
+        "allocations during 8000 plain steps into a block sink: {}",
+        n1 - n0
+    );
+    assert!(blk.0.is_finite() && blk.0 != 0.0);
+    assert_eq!(n1 - n0, 0, "the plain step loop allocated");
 }
 
 /// The Newton path: a SPICE-diode bridge with a capacitor and a surge arrester on the DC side.

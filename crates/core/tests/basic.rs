@@ -82,7 +82,7 @@ fn phase_profile_only_when_asked_and_results_unchanged() {
         p.sampled_steps,
         on.steps
     );
-    assert!(p.assembly_ns > 0 && p.solve_ns > 0);
+    assert!(p.assembly_ns > 0 && p.solve_ns > 0, "{p:?}");
     let sum =
         p.assembly_ns + p.solve_ns + p.update_ns + p.switching_ns + p.controllers_ns + p.output_ns;
     assert!(

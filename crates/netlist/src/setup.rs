@@ -559,7 +559,8 @@ impl Sink for Rows<'_> {
     }
 
     /// As [`Rows::record`] row by row, the output's rows (from TSTART up to the row whose `go`
-    /// stops the run) passed on in one block.
+    /// stops the run) passed on in one block; when the whole block is output and nothing is
+    /// measured, `go` is called once for it, with its last row's time.
     fn record_rows(&mut self, n: usize, rows: &[f64]) -> Result<bool, RowsError> {
         let w = n + 1;
         if self.calc.is_some() || n != self.columns {
@@ -571,6 +572,12 @@ impl Sink for Rows<'_> {
                 }
             }
             return Ok(true);
+        }
+        let last = rows.len().saturating_sub(w);
+        if self.meas.is_none() && rows.first().is_some_and(|&t| t >= self.tstart) {
+            // every row passed on, nothing measured: `go` once, with the block's last time
+            let passed = self.out.record_rows(n, rows)?;
+            return Ok((self.go)(rows[last]) && passed);
         }
         let (mut first, mut end, mut go_on) = (None, rows.len(), true);
         for (i, r) in rows.chunks_exact(w).enumerate() {
@@ -598,7 +605,9 @@ impl Prepared {
     /// Run to the stop time: `out` receives the output columns of every step from TSTART on (its
     /// `false` stops the run after that row), `go` is called with the time of every step, before
     /// TSTART too, after the row was passed on (its `false` stops the run there: polling for stop
-    /// requests).
+    /// requests). An `out` that takes blocks of rows ([`Sink::block_rows`]) gets them a block at
+    /// a time, and `go` is then called once per block of output rows without measurements, with
+    /// its last time (a stop takes effect at the end of a block).
     pub fn run(
         &mut self,
         out: &mut dyn Sink,

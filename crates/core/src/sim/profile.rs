@@ -63,6 +63,10 @@ pub(crate) struct Prof {
     acc: [u64; NPH],
     /// Laps of the current sampled step, committed at its end unless it was an outlier.
     step_acc: [u64; NPH],
+    /// Laps counted per phase (kept ones), each charged one clock read too many.
+    laps: [u64; NPH],
+    /// Laps per phase of the current sampled step.
+    step_laps: [u64; NPH],
     /// xorshift64 state of the sampling.
     rng: u64,
     /// Sampled steps kept.
@@ -90,6 +94,8 @@ impl Prof {
             last: None,
             acc: [0; NPH],
             step_acc: [0; NPH],
+            laps: [0; NPH],
+            step_laps: [0; NPH],
             rng: 0x9E37_79B9_7F4A_7C15,
             sampled: 0,
             dropped: 0,
@@ -111,6 +117,7 @@ impl Prof {
         self.on = x % PROFILE_SAMPLE == 0;
         if self.on {
             self.step_acc = [0; NPH];
+            self.step_laps = [0; NPH];
             self.last = Some(Instant::now());
         }
     }
@@ -121,8 +128,11 @@ impl Prof {
         if self.on {
             let now = Instant::now();
             if let Some(l) = self.last {
+                // (the clock's cost is taken off the phase's sum of laps, not off each lap: a
+                // phase shorter than a clock read is not rounded to 0 every time)
                 let ns = now.saturating_duration_since(l).as_nanos() as u64;
-                self.step_acc[phase] += ns.saturating_sub(self.overhead);
+                self.step_acc[phase] += ns;
+                self.step_laps[phase] += 1;
             }
             self.last = Some(now);
         }
@@ -155,6 +165,9 @@ impl Prof {
         for (a, s) in self.acc.iter_mut().zip(&self.step_acc) {
             *a += s;
         }
+        for (a, s) in self.laps.iter_mut().zip(&self.step_laps) {
+            *a += s;
+        }
         self.sampled += 1;
     }
 
@@ -167,12 +180,13 @@ impl Prof {
                 (ns as f64 * steps as f64 / self.sampled as f64).round() as u64
             }
         };
-        p.assembly_ns = scale(self.acc[PH_ASSEMBLY]);
-        p.solve_ns = scale(self.acc[PH_SOLVE]);
-        p.update_ns = scale(self.acc[PH_UPDATE]);
-        p.switching_ns = scale(self.acc[PH_SWITCHING]);
-        p.controllers_ns = scale(self.acc[PH_CONTROL]);
-        p.output_ns = scale(self.acc[PH_OUTPUT]);
+        let net = |ph: usize| scale(self.acc[ph].saturating_sub(self.laps[ph] * self.overhead));
+        p.assembly_ns = net(PH_ASSEMBLY);
+        p.solve_ns = net(PH_SOLVE);
+        p.update_ns = net(PH_UPDATE);
+        p.switching_ns = net(PH_SWITCHING);
+        p.controllers_ns = net(PH_CONTROL);
+        p.output_ns = net(PH_OUTPUT);
         p.sampled_steps = self.sampled;
         p.dropped_samples = self.dropped;
     }
