@@ -9,8 +9,11 @@ bin=$1; net=$2; t=$3; shift 3
 dir=$(mktemp -d)
 valgrind --tool=callgrind --callgrind-out-file="$dir/cg.out" "$bin" sim "$net" --tstop "$t" \
   -o "$dir/x.cfg" "$@" >/dev/null 2>&1
+# (annotated from the temporary folder: in a source checkout callgrind_annotate names some of a
+# function's entries by relative paths, splitting its inclusive count)
+cd "$dir"
 total=$(callgrind_annotate "$dir/cg.out" 2>/dev/null | awk '/PROGRAM TOTALS/ {gsub(",","",$1); print $1}')
 run=$(callgrind_annotate --inclusive=yes --threshold=100 "$dir/cg.out" 2>/dev/null \
   | grep "emt_core::sim::api::Simulation::run \[" | head -1 | awk '{gsub(",","",$1); print $1}')
 echo "run $run total $total"
-rm -rf "$dir"
+cd / && rm -rf "$dir"

@@ -1,9 +1,10 @@
 //! The recorded probe row (the compiled probe program of a one-engine network, `sim/gather.rs`)
 //! carries the same bits as `Simulation::probe_value`, which evaluates each probe through its own
 //! look-ups: every kind of compiled probe (node difference, merged chain's inner node, R-L
-//! branch current, a grounded source's KCL current of one chain and of several branches) and some
-//! that go through the generic plan (capacitor and resistor currents), at every step of a run with
-//! damped sines of two frequencies (two rotation groups, two sources sharing one).
+//! branch current, a grounded source's KCL current of one chain, of one resistor and of several
+//! branches) and some that go through the generic plan (capacitor and resistor currents), at
+//! every step of a run with damped sines of two frequencies (two rotation groups, two sources
+//! sharing one).
 
 use emt_core::*;
 
@@ -31,6 +32,7 @@ fn recorded_row_equals_probe_values_bit_for_bit() {
         n(&mut c, "nl"),
     );
     let (lb, lc, cx) = (n(&mut c, "lb"), n(&mut c, "lc"), n(&mut c, "cx"));
+    let sd = n(&mut c, "sd");
     let vsa = c
         .add_voltage_source("VSA", sa, g, sin(9e3, 50.0, 0.0, 0.0))
         .unwrap();
@@ -53,6 +55,11 @@ fn recorded_row_equals_probe_values_bit_for_bit() {
     c.add_resistor("RCX", cx, g, 50.0).unwrap();
     c.add_resistor("RLB", lb, nl, 10.0).unwrap();
     c.add_resistor("RLC", lc, nl, 10.0).unwrap();
+    // a source node feeding one resistor (a KCL sum of one resistor current)
+    let vsd = c
+        .add_voltage_source("VSD", sd, g, sin(5e3, 50.0, 0.0, 60.0))
+        .unwrap();
+    c.add_resistor("RD", sd, nl, 30.0).unwrap();
     let dt = 1e-6;
     let mut sim = Simulation::new(c, SimOptions::new(dt)).unwrap();
     let probes = [
@@ -64,6 +71,7 @@ fn recorded_row_equals_probe_values_bit_for_bit() {
         Probe::Current(vsa),
         Probe::Current(vsb),
         Probe::Current(vsc),
+        Probe::Current(vsd),
         Probe::Current(lla),
         Probe::Current(rpb),
         Probe::Current(cpc),

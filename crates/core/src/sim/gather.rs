@@ -27,6 +27,8 @@ enum Op {
     Known(u32, u32, f64),
     /// The same when its only term is `sg * rl_i[k]` (a source feeding one merged chain).
     KnownRl(u32, f64, f64),
+    /// The same when its only term is a resistor's current `sg * g (x[a] - x[b])`.
+    KnownRes(u32, u32, f64, f64, f64),
     /// Any other probe: `plans[k]`.
     Plan(u32),
 }
@@ -61,6 +63,7 @@ impl Gather {
             ProbePlan::Current(Cur::Rl(k), Some(sign)) => Op::RlSigned(k, sign),
             ProbePlan::KnownSrc(k, sign) => match eng.known.inc[k as usize][..] {
                 [(Cur::Rl(j), sg)] => Op::KnownRl(j, sg, sign),
+                [(Cur::Res { a, b, g }, sg)] => Op::KnownRes(a, b, g, sg, sign),
                 ref terms => {
                     let s0 = self.terms.len() as u32;
                     self.terms.extend_from_slice(terms);
@@ -98,6 +101,10 @@ impl Engine {
                 }
                 // the one-term sum of `Op::Known` as `Iterator::sum` forms it (from -0.0)
                 Op::KnownRl(k, sg, sign) => -sign * (-0.0 + sg * rl_i[k as usize]),
+                // (`cur_value` of `Cur::Res`)
+                Op::KnownRes(a, b, g, sg, sign) => {
+                    -sign * (-0.0 + sg * (g * (x[a as usize] - x[b as usize])))
+                }
                 Op::Known(s0, s1, sign) => {
                     let terms = &g.terms[s0 as usize..s1 as usize];
                     let s: f64 = terms.iter().map(|&(c, sg)| sg * self.cur_value(c)).sum();
