@@ -228,6 +228,59 @@ impl Producer {
 mod tests {
     use super::*;
 
+    /// A producer of rows of `n` channels, blocks of `rows` rows, and the receiving end.
+    fn producer(n: usize, rows: usize) -> (Producer, std::sync::mpsc::Receiver<Vec<f64>>) {
+        let (tx, rx) = std::sync::mpsc::sync_channel(64);
+        let (_back_tx, back_rx) = std::sync::mpsc::channel();
+        let blocks = Blocks::new(n + 1, rows, vec![tx], back_rx);
+        (
+            Producer::new(blocks, Arc::new(AtomicBool::new(false)), n),
+            rx,
+        )
+    }
+
+    /// `push_rows` makes the blocks that `push` of each row makes, and fails at the same row with
+    /// the same error, the rows before it passed on.
+    #[test]
+    fn rows_in_blocks_make_the_blocks_of_rows_one_by_one() {
+        let n = 3;
+        let rows: Vec<f64> = (0..50)
+            .flat_map(|k| {
+                let t = if k == 41 { 0.5 } else { k as f64 };
+                [t, k as f64, -(k as f64), 0.25 * k as f64]
+            })
+            .collect();
+        let (mut one, rx1) = producer(n, 7);
+        let mut e1 = None;
+        for r in rows.chunks_exact(n + 1) {
+            if let Err(e) = one.push(r[0], &r[1..]) {
+                e1 = Some(e.to_string());
+                break;
+            }
+        }
+        let (mut blk, rx2) = producer(n, 7);
+        let mut e2 = None;
+        for part in rows.chunks(9 * (n + 1)) {
+            if let Err(e) = blk.push_rows(n, part) {
+                e2 = Some(e.to_string());
+                break;
+            }
+        }
+        assert!(
+            e1.as_deref().is_some_and(|e| e.contains("row 42")),
+            "{e1:?}"
+        );
+        assert_eq!(e1, e2);
+        assert_eq!(one.rows(), 41);
+        assert_eq!(blk.rows(), 41);
+        one.close();
+        blk.close();
+        let b1: Vec<Vec<f64>> = rx1.iter().collect();
+        let b2: Vec<Vec<f64>> = rx2.iter().collect();
+        assert_eq!(b1.len(), 6);
+        assert_eq!(b1, b2);
+    }
+
     /// Narrow rows keep 4096-row blocks; wider ones get fewer rows, never more than
     /// `BLOCK_BYTES` of values, never none.
     #[test]
