@@ -73,6 +73,28 @@ impl Blocks {
         true
     }
 
+    /// Append whole rows (`width` values each); `false` when a full block could not be sent
+    /// because its receiver has stopped. The blocks are the ones row-by-row [`Blocks::push`]
+    /// makes.
+    #[inline]
+    pub(crate) fn extend(&mut self, mut rows: &[f64]) -> bool {
+        while !rows.is_empty() {
+            // whole rows (a block holds whole rows: `cap` is a multiple of the width)
+            let room = if self.block.len() < self.cap {
+                self.cap - self.block.len()
+            } else {
+                rows.len()
+            };
+            let (now, rest) = rows.split_at(room.min(rows.len()));
+            self.block.extend_from_slice(now);
+            rows = rest;
+            if self.block.len() >= self.cap && !self.send() {
+                return false;
+            }
+        }
+        true
+    }
+
     /// Send the block filled so far (if any) to the next receiver; `false` if it has stopped.
     fn send(&mut self) -> bool {
         if self.block.is_empty() || self.tx.is_empty() {
@@ -142,6 +164,48 @@ impl Producer {
         Ok(true)
     }
 
+    /// Check and append whole rows (`n + 1` values each: the time, then the channels), as
+    /// [`Producer::push`] of each would: the rows before the first bad one are appended, that
+    /// one's error returned. `Ok(false)` when `stop` is set or a receiver has stopped.
+    pub(crate) fn push_rows(&mut self, n: usize, rows: &[f64]) -> Result<bool> {
+        let w = n + 1;
+        if n != self.n || self.blocks.is_none() {
+            // (the width's or the closed writer's error, from the row-by-row check)
+            for r in rows.chunks_exact(w) {
+                if !self.push(r[0], &r[1..])? {
+                    return Ok(false);
+                }
+            }
+            return Ok(true);
+        }
+        // the rows whose times are finite and increasing
+        let mut good = 0;
+        let mut last = self.last_t;
+        for r in rows.chunks_exact(w) {
+            let t = r[0];
+            if !t.is_finite() || last.is_some_and(|p| t <= p) {
+                break;
+            }
+            last = Some(t);
+            good += 1;
+        }
+        if good > 0 {
+            let Some(b) = self.blocks.as_mut() else {
+                return Ok(true);
+            };
+            if self.stop.load(Ordering::Relaxed) || !b.extend(&rows[..good * w]) {
+                return Ok(false);
+            }
+            self.rows += good;
+            self.last_t = last;
+        }
+        match rows.chunks_exact(w).nth(good) {
+            // its error (`push` checks it again)
+            Some(r) => self.push(r[0], &r[1..]),
+            None => Ok(true),
+        }
+    }
+
     /// Send the last block and close the channels (the receivers end once they have drained
     /// them); `false` if already closed.
     pub(crate) fn close(&mut self) -> bool {
@@ -163,6 +227,59 @@ impl Producer {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A producer of rows of `n` channels, blocks of `rows` rows, and the receiving end.
+    fn producer(n: usize, rows: usize) -> (Producer, std::sync::mpsc::Receiver<Vec<f64>>) {
+        let (tx, rx) = std::sync::mpsc::sync_channel(64);
+        let (_back_tx, back_rx) = std::sync::mpsc::channel();
+        let blocks = Blocks::new(n + 1, rows, vec![tx], back_rx);
+        (
+            Producer::new(blocks, Arc::new(AtomicBool::new(false)), n),
+            rx,
+        )
+    }
+
+    /// `push_rows` makes the blocks that `push` of each row makes, and fails at the same row with
+    /// the same error, the rows before it passed on.
+    #[test]
+    fn rows_in_blocks_make_the_blocks_of_rows_one_by_one() {
+        let n = 3;
+        let rows: Vec<f64> = (0..50)
+            .flat_map(|k| {
+                let t = if k == 41 { 0.5 } else { k as f64 };
+                [t, k as f64, -(k as f64), 0.25 * k as f64]
+            })
+            .collect();
+        let (mut one, rx1) = producer(n, 7);
+        let mut e1 = None;
+        for r in rows.chunks_exact(n + 1) {
+            if let Err(e) = one.push(r[0], &r[1..]) {
+                e1 = Some(e.to_string());
+                break;
+            }
+        }
+        let (mut blk, rx2) = producer(n, 7);
+        let mut e2 = None;
+        for part in rows.chunks(9 * (n + 1)) {
+            if let Err(e) = blk.push_rows(n, part) {
+                e2 = Some(e.to_string());
+                break;
+            }
+        }
+        assert!(
+            e1.as_deref().is_some_and(|e| e.contains("row 42")),
+            "{e1:?}"
+        );
+        assert_eq!(e1, e2);
+        assert_eq!(one.rows(), 41);
+        assert_eq!(blk.rows(), 41);
+        one.close();
+        blk.close();
+        let b1: Vec<Vec<f64>> = rx1.iter().collect();
+        let b2: Vec<Vec<f64>> = rx2.iter().collect();
+        assert_eq!(b1.len(), 6);
+        assert_eq!(b1, b2);
+    }
 
     /// Narrow rows keep 4096-row blocks; wider ones get fewer rows, never more than
     /// `BLOCK_BYTES` of values, never none.

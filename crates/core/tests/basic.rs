@@ -84,5 +84,5 @@ fn phase_profile_only_when_asked_and_results_unchanged() {
     // the phases are measured (non-zero); how their scaled sum compares with the loop's wall time
     // depends on the machine's load (a preempted sampled step counts PROFILE_SAMPLE times), so it
     // is not asserted: tests assert no wall-clock figures
-    assert!(p.assembly_ns > 0 && p.solve_ns > 0);
+    assert!(p.assembly_ns > 0 && p.solve_ns > 0, "{p:?}");
 }

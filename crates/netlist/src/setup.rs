@@ -12,7 +12,7 @@ use crate::{parse, parse_probe, LoadOptions, Loaded, MeasKind, Netlist, NetlistE
 use crate::{ElementKind, ExprOp, NetlistControl, ProbeWhat};
 use emt_analysis::meas::{Kind, Measurer};
 use emt_core::{
-    Controller, CoreError, RunStats, SimError, SimOptions, Simulation, Sink, SinkError,
+    Controller, CoreError, RowsError, RunStats, SimError, SimOptions, Simulation, Sink, SinkError,
 };
 use std::path::Path;
 
@@ -548,13 +548,66 @@ impl Sink for Rows<'_> {
         }
         Ok((self.go)(t) && go_on)
     }
+
+    /// Blocks when the output takes them and no probe expression is computed from the row.
+    fn block_rows(&self) -> usize {
+        if self.calc.is_none() {
+            self.out.block_rows()
+        } else {
+            1
+        }
+    }
+
+    /// As [`Rows::record`] row by row, the output's rows (from TSTART up to the row whose `go`
+    /// stops the run) passed on in one block; when the whole block is output and nothing is
+    /// measured, `go` is called once for it, with its last row's time.
+    fn record_rows(&mut self, n: usize, rows: &[f64]) -> Result<bool, RowsError> {
+        let w = n + 1;
+        if self.calc.is_some() || n != self.columns {
+            for r in rows.chunks_exact(w) {
+                match self.record(r[0], &r[1..]) {
+                    Ok(true) => {}
+                    Ok(false) => return Ok(false),
+                    Err(source) => return Err(RowsError { t: r[0], source }),
+                }
+            }
+            return Ok(true);
+        }
+        let last = rows.len().saturating_sub(w);
+        if self.meas.is_none() && rows.first().is_some_and(|&t| t >= self.tstart) {
+            // every row passed on, nothing measured: `go` once, with the block's last time
+            let passed = self.out.record_rows(n, rows)?;
+            return Ok((self.go)(rows[last]) && passed);
+        }
+        let (mut first, mut end, mut go_on) = (None, rows.len(), true);
+        for (i, r) in rows.chunks_exact(w).enumerate() {
+            let t = r[0];
+            if t >= self.tstart {
+                first.get_or_insert(i);
+                if let Some(m) = self.meas.as_mut() {
+                    m.step(t, &r[1..]);
+                }
+            }
+            if !(self.go)(t) {
+                (end, go_on) = ((i + 1) * w, false);
+                break;
+            }
+        }
+        let passed = match first {
+            Some(i) => self.out.record_rows(n, &rows[i * w..end])?,
+            None => true,
+        };
+        Ok(go_on && passed)
+    }
 }
 
 impl Prepared {
     /// Run to the stop time: `out` receives the output columns of every step from TSTART on (its
     /// `false` stops the run after that row), `go` is called with the time of every step, before
     /// TSTART too, after the row was passed on (its `false` stops the run there: polling for stop
-    /// requests).
+    /// requests). An `out` that takes blocks of rows ([`Sink::block_rows`]) gets them a block at
+    /// a time, and `go` is then called once per block of output rows without measurements, with
+    /// its last time (a stop takes effect at the end of a block).
     pub fn run(
         &mut self,
         out: &mut dyn Sink,
