@@ -190,13 +190,15 @@ impl Waveform {
 fn pwl_eval(p: &[(f64, f64)], repeat_from: Option<f64>, t: f64) -> f64 {
     let (t_last, v_last) = p[p.len() - 1];
     let mut t = t;
-    if t >= t_last {
+    // an instant within a few ulps of the period's end is on it (`t - td` rounds either way)
+    let on_end = |t: f64| (t - t_last).abs() <= 4.0 * f64::EPSILON * t_last.abs();
+    if t >= t_last || (repeat_from.is_some() && on_end(t)) {
         match repeat_from {
             // as ngspice: a repeat starts at its period's end, so an instant on the jump (within a
             // few ulps, ngspice's `AlmostEqualUlps`) takes the repeated section's first value
             Some(r) if t_last > r => {
                 let len = t_last - r;
-                let mut m = (t - t_last) % len;
+                let mut m = (t - t_last).max(0.0) % len;
                 if len - m <= 4.0 * f64::EPSILON * t.abs() {
                     m = 0.0;
                 }
@@ -290,6 +292,7 @@ mod tests {
         assert_eq!(w.eval(2.0), 1.0);
         assert_eq!(w.eval(3.0), 1.0);
         assert_eq!(w.eval(3.0 - f64::EPSILON), 1.0);
+        assert_eq!(w.eval(2.0 - 2.0 * f64::EPSILON), 1.0);
         assert!((w.eval(2.999) - 0.001).abs() < 1e-9);
         let once = Waveform::Pwl {
             points: vec![(0.0, 0.0), (1.0, 1.0)],
