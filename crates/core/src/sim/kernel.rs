@@ -5,7 +5,7 @@
 //! of the families present. The passes it runs are the general step's ([`Engine::solve`],
 //! [`Engine::advance`]) in the same order on the same values, so the results are the same bits.
 
-use super::profile::{PH_ASSEMBLY, PH_SOLVE, PH_SWITCHING, PH_UPDATE};
+use super::profile::{PH_SWITCHING, PH_UPDATE};
 use super::Engine;
 use crate::elements::source::inject_mna_sources;
 
@@ -83,23 +83,7 @@ impl Engine {
         if k.mna {
             inject_mna_sources(&self.mna, val, inj);
         }
-        let xn = &mut self.next.x;
-        self.known.set(val, xn);
-        xn[self.ng] = 0.0;
-        if k.members {
-            self.supernodes.set_offsets(val, xn);
-        }
-        let f = self.fact.active();
-        for &(r, c, v) in &f.uk {
-            inj[r as usize] -= v * xn[c as usize];
-        }
-        self.prof.lap(PH_ASSEMBLY);
-        f.solve(&inj[..self.nu], &mut self.ysc, &mut xn[..self.nu]);
-        self.prof.lap(PH_SOLVE);
-        self.stats.solves += 1;
-        if k.members {
-            self.supernodes.set_voltages(xn);
-        }
+        self.solve_rows(k.members);
         let (ih, next) = (&self.cur.ih, &mut self.next);
         let (ih_cap0, ih_grp0) = (self.inc.ih_cap0, self.inc.ih_grp0);
         let xn = &next.x;

@@ -12,6 +12,35 @@ use crate::elements::{Cur, ElemRef};
 use crate::{Location, SimError};
 
 impl Engine {
+    /// The solve of the assembled rows `inj` into `next.x`: the known node values (sources to
+    /// ground, ground) and, with `members`, the supernode members' offsets; the known columns'
+    /// terms moved to the rows; the factorisation's solve; with `members`, the members' voltages
+    /// from their roots'. Shared by the general step and the plain kernel, so both are the same
+    /// operations on the same values (`members` false only where there are none).
+    #[inline]
+    pub(super) fn solve_rows(&mut self, members: bool) {
+        let (val, inj) = (&self.sources.val, &mut self.inj);
+        let xn = &mut self.next.x;
+        self.known.set(val, xn);
+        xn[self.ng] = 0.0;
+        if members {
+            self.supernodes.set_offsets(val, xn);
+        }
+        let f = self.fact.active();
+        for &(r, c, v) in &f.uk {
+            inj[r as usize] -= v * xn[c as usize];
+        }
+        self.prof.lap(PH_ASSEMBLY);
+        f.solve(&inj[..self.nu], &mut self.ysc, &mut xn[..self.nu]);
+        self.prof.lap(PH_SOLVE);
+        self.stats.solves += 1;
+        if members {
+            self.supernodes.set_voltages(xn);
+        }
+    }
+}
+
+impl Engine {
     /// The history currents of the present state into `cur.ih`: trapezoidal (`trap`) or backward
     /// Euler at half a step (the same conductances); only the former are valid for reuse.
     pub(super) fn history(&mut self, trap: bool) {
@@ -79,19 +108,7 @@ impl Engine {
         if member_inj {
             self.supernodes.fold_rows(inj);
         }
-        let xn = &mut self.next.x;
-        self.known.set(val, xn);
-        xn[self.ng] = 0.0;
-        self.supernodes.set_offsets(val, xn);
-        let f = self.fact.active();
-        for &(r, c, v) in &f.uk {
-            inj[r as usize] -= v * xn[c as usize];
-        }
-        self.prof.lap(PH_ASSEMBLY);
-        f.solve(&inj[..self.nu], &mut self.ysc, &mut xn[..self.nu]);
-        self.prof.lap(PH_SOLVE);
-        self.stats.solves += 1;
-        self.supernodes.set_voltages(xn);
+        self.solve_rows(true);
         if !self.nl.dev.is_empty() {
             self.newton(t_cur, t_to);
         }
