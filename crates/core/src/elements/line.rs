@@ -256,11 +256,35 @@ impl Lines {
     /// The buffer entry of mode `m` (global), end `e`, at grid step `i` (the initial state's before 0).
     #[inline]
     fn at(&self, m: usize, e: usize, i: i64) -> f64 {
-        if i < 0 && !self.prefilled {
-            self.w0[2 * m + e]
-        } else {
-            let slot = i.rem_euclid(self.cap[m] as i64) as usize;
-            self.buf.get(self.boff[m] + 2 * slot + e)
+        self.entry(m, e, self.slot(m, i))
+    }
+
+    /// The ring slot of mode `m`'s grid step `i`; `None` before the start unless prefilled (the
+    /// initial state's `w0` then).
+    #[inline]
+    fn slot(&self, m: usize, i: i64) -> Option<usize> {
+        (i >= 0 || self.prefilled).then(|| i.rem_euclid(self.cap[m] as i64) as usize)
+    }
+
+    /// The slot of grid step `i - 1` from step `i`'s `slot` (no second division).
+    #[inline]
+    fn slot_before(&self, m: usize, i: i64, slot: Option<usize>) -> Option<usize> {
+        match slot {
+            Some(s) if i >= 1 || self.prefilled => Some(if s == 0 {
+                self.cap[m] as usize - 1
+            } else {
+                s - 1
+            }),
+            _ => None,
+        }
+    }
+
+    /// Mode `m`'s entry of end `e` in `slot` (`None`: the initial state's).
+    #[inline]
+    fn entry(&self, m: usize, e: usize, slot: Option<usize>) -> f64 {
+        match slot {
+            Some(s) => self.buf.get(self.boff[m] + 2 * s + e),
+            None => self.w0[2 * m + e],
         }
     }
 
@@ -298,14 +322,19 @@ impl Lines {
         let mut w = [0.0; 2];
         if let Some(n) = at.grid {
             // a grid step: whole entries, interpolated by the constant fraction
+            // (the slots found once for both ends: a ring index is a division)
             let i = n as i64 - self.nd[m] as i64;
             let f = self.frac[m];
-            for (e, w) in w.iter_mut().enumerate() {
-                *w = if f == 0.0 {
-                    self.at(m, e, i)
-                } else {
-                    self.at(m, e, i) * (1.0 - f) + self.at(m, e, i - 1) * f
-                };
+            let s = self.slot(m, i);
+            if f == 0.0 {
+                for (e, w) in w.iter_mut().enumerate() {
+                    *w = self.entry(m, e, s);
+                }
+            } else {
+                let sb = self.slot_before(m, i, s);
+                for (e, w) in w.iter_mut().enumerate() {
+                    *w = self.entry(m, e, s) * (1.0 - f) + self.entry(m, e, sb) * f;
+                }
             }
             return w;
         }
