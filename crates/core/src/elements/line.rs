@@ -370,16 +370,22 @@ impl Lines {
     /// into each conductor is `G v + I`, so `-I` goes to its row and `+I` to its reference's).
     #[inline]
     pub(crate) fn inject(&mut self, at: &At<'_>, inj: &mut [f64]) {
+        // Two passes: first every mode's delayed waves (short independent iterations, so the
+        // processor has many of the rings' cache misses in flight at once: a ring's entry was
+        // written one travel time ago, megabytes of other rings back), then the ports.
         for l in 0..self.n.len() {
-            let n = self.n[l] as usize;
             let m0 = self.mode0[l] as usize;
-            let ends = self.ends_of(l);
-            for k in 0..n {
+            for k in 0..self.n[l] as usize {
                 let m = m0 + k;
                 let [w1, w2] = self.delayed((l, k, m), at);
                 self.ihm[2 * m] = -(self.cf[m] * w2 + self.cn[m] * w1);
                 self.ihm[2 * m + 1] = -(self.cf[m] * w1 + self.cn[m] * w2);
             }
+        }
+        for l in 0..self.n.len() {
+            let n = self.n[l] as usize;
+            let m0 = self.mode0[l] as usize;
+            let ends = self.ends_of(l);
             let (p0, t0) = (self.port0[l] as usize, self.t0[l] as usize);
             for e in ends {
                 for p in 0..n {
