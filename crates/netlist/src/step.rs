@@ -18,6 +18,11 @@ const PER_RESONANCE: f64 = 200.0;
 const PER_TIME_CONSTANT: f64 = 20.0;
 /// Steps per rise or fall time, pulse width and PWL segment.
 const PER_EDGE: f64 = 5.0;
+/// Steps per modal travel time of a Bergeron line (`T`, `O`, `.emt line`): the travel time is
+/// read between step points (linear interpolation), which smooths a wavefront over a step; a
+/// 10th of the shortest travel time brings the 4-line LTRA deck of the held-out suite to 0.86 %
+/// of a converged ngspice, where a 3rd leaves 2.5 % (docs/validation.md).
+const PER_TRAVEL_TIME: f64 = 10.0;
 
 /// The chosen step.
 #[derive(Clone, Debug, PartialEq)]
@@ -36,7 +41,9 @@ pub struct StepChoice {
 /// SIN source's frequency; a 5th of every PULSE rise, fall and width (non-zero) and a 100th of its
 /// period; a 5th of every PWL segment; a 20th of every R-C time constant and L/R time constant formed
 /// by a capacitor or inductor with a resistor at one of its nodes (the smallest such R for C, the
-/// largest for L); a 200th of the period `2 pi sqrt(L C)` of every inductor and capacitor sharing a node.
+/// largest for L); a 200th of the period `2 pi sqrt(L C)` of every inductor and capacitor sharing a
+/// node; a 10th of the shortest modal travel time of every Bergeron line, and for a line built as `N`
+/// pi sections a 200th of a section's L-C period `2 pi tau / N` (its shortest mode's `tau`).
 pub fn choose_step(nl: &Netlist, tran: &Tran) -> StepChoice {
     let mut need = f64::INFINITY;
     let mut reason = String::new();
@@ -102,6 +109,7 @@ pub fn choose_step(nl: &Netlist, tran: &Tran) -> StepChoice {
                     }
                 }
             }
+            ElementKind::Line { model, pi, .. } => line_needs(model, pi.as_ref(), name, &mut take),
             _ => {}
         }
     }
@@ -118,6 +126,35 @@ pub fn choose_step(nl: &Netlist, tran: &Tran) -> StepChoice {
         dt: tstep / n as f64,
         every: n,
         reason,
+    }
+}
+
+/// The step a line needs (its shortest mode), to `take` with its reason.
+fn line_needs(
+    model: &emt_core::LineModel,
+    pi: Option<&crate::elab::PiSections>,
+    name: &str,
+    take: &mut impl FnMut(f64, &dyn Fn() -> String),
+) {
+    let tau = model
+        .modes
+        .iter()
+        .map(|m| m.tau)
+        .fold(f64::INFINITY, f64::min);
+    match pi {
+        None => take(tau / PER_TRAVEL_TIME, &|| {
+            format!("the travel time of line {name} ({tau:.3e} s, its fastest mode)")
+        }),
+        Some(p) => {
+            let per = std::f64::consts::TAU * tau / p.sections.max(1) as f64;
+            take(per / PER_RESONANCE, &|| {
+                format!(
+                    "the section resonance of line {name} ({} pi sections, {:.4e} Hz)",
+                    p.sections,
+                    1.0 / per
+                )
+            })
+        }
     }
 }
 

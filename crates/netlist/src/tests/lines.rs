@@ -259,3 +259,34 @@ LC mc c1 50m
         100.0 * worst_rms
     );
 }
+
+#[test]
+fn the_automatic_step_takes_a_tenth_of_the_shortest_travel_time() {
+    use crate::setup;
+    // a 1 ns TSTEP with no TMAX over a 1 ns line: 0.1 ns, said with the line's name
+    let text = "t\nV1 a 0 PULSE(0 1 0 10n 10n 1u 2u)\nR1 a b 50\nT1 b 0 c 0 Z0=50 TD=1n\n\
+                R2 c 0 50\n";
+    let n = ok(&format!("{text}.tran 1n 20n\n")).netlist;
+    let c = crate::choose_step(&n, n.tran.as_ref().unwrap());
+    assert_eq!((c.every, c.dt), (10, 1e-9 / 10.0));
+    assert!(c.reason.contains("travel time of line t1"), "{}", c.reason);
+    let t = setup::times(&n, None, None, setup::DEFAULT_MAX_STEPS).unwrap();
+    assert!(t.note.unwrap().contains("travel time of line t1"));
+    // TMAX and --dt still fix the step
+    let n = ok(&format!("{text}.tran 1n 20n 0 1n\n")).netlist;
+    let t = setup::times(&n, None, None, setup::DEFAULT_MAX_STEPS).unwrap();
+    assert_eq!((t.dt, t.every), (1e-9, 1));
+    let t = setup::times(&n, None, Some(0.5e-9), setup::DEFAULT_MAX_STEPS).unwrap();
+    assert_eq!(t.dt, 0.5e-9);
+    // the shortest mode of a three-phase line sets it (the aerial mode, 100 us against 147 us)
+    let n = ok(
+        "t\nV1 a 0 SIN(0 1 50)\n.emt line L1 a b c d e f r1=0 l1=1u c1=11.1p r0=0 l0=3u \
+                c0=8p length=30k\nR1 d 0 1k\nR2 e 0 1k\nR3 f 0 1k\nR4 b 0 1k\nR5 c 0 1k\n\
+                .tran 100u 1m\n",
+    )
+    .netlist;
+    let (m, _) = line_model(&n, "l1");
+    let tau = m.modes.iter().map(|m| m.tau).fold(f64::INFINITY, f64::min);
+    let c = crate::choose_step(&n, n.tran.as_ref().unwrap());
+    assert!(c.dt <= tau / 10.0 && c.dt > tau / 11.0, "{} {tau}", c.dt);
+}
