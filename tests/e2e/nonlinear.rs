@@ -44,14 +44,27 @@ fn arrester_clamps_a_capacitor_bank_like_ngspice_with_a_b_source() {
     // emt runs `.emt mov` (arrester_bank.cir); ngspice the same law as a B current source
     // (arrester_bank_ng.cir): 0.5 % RMS and the peaks within 0.3 % (the targets), the
     // absorbed energy e(m1) against ngspice's v i integrated by the trapezoidal rule on its grid
+    arrester_matches_ngspice("arrester_bank", "nl_mov.txt");
+}
+
+#[test]
+fn table_arrester_clamps_a_capacitor_bank_like_ngspice_with_a_pwl_b_source() {
+    // the table form (four V-I points, log-log): ngspice runs `exp(pwl(ln|v|, ...))` as a B
+    // source (arrester_table_ng.cir); the same targets as the power law
+    arrester_matches_ngspice("arrester_table", "nl_movtab.txt");
+}
+
+/// `netlists/nonlinear/<stem>.cir` in emt against `<stem>_ng.cir` in ngspice (writing `ng_out`):
+/// v(b) and i(m1) within 0.5 % RMS, their peaks within 0.3 %, the absorbed energy within 0.3 %.
+fn arrester_matches_ngspice(stem: &str, ng_out: &str) {
     use crate::util::{repo_root, require_tool, run, scratch};
     use crate::xval::{read_table, sim_table};
     require_tool("ngspice", "install ngspice 39");
-    let dir = scratch("nonlinear_mov");
+    let dir = scratch(&format!("nonlinear_{stem}"));
     let folder = repo_root().join("netlists").join("nonlinear");
     let mut ng = std::process::Command::new("ngspice");
     ng.arg("-b")
-        .arg(folder.join("arrester_bank_ng.cir"))
+        .arg(folder.join(format!("{stem}_ng.cir")))
         .current_dir(&dir);
     let out = run(ng);
     assert!(
@@ -59,8 +72,12 @@ fn arrester_clamps_a_capacitor_bank_like_ngspice_with_a_b_source() {
         "{}",
         String::from_utf8_lossy(&out.stdout)
     );
-    let et = sim_table(&folder.join("arrester_bank.cir"), &[], &dir.join("emt.csv"));
-    let ngt = read_table(&dir.join("nl_mov.txt"), false);
+    let et = sim_table(
+        &folder.join(format!("{stem}.cir")),
+        &[],
+        &dir.join("emt.csv"),
+    );
+    let ngt = read_table(&dir.join(ng_out), false);
     assert_eq!(et.names, ["time", "v(b)", "i(m1)", "e(m1)"]);
     let peak = |x: &[f64]| x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     for k in 1..=2 {
@@ -87,4 +104,26 @@ fn arrester_clamps_a_capacitor_bank_like_ngspice_with_a_b_source() {
     let e_emt = *et.cols[3].last().expect("rows");
     eprintln!("  absorbed energy: emt {e_emt} J, ngspice {e_ng} J");
     assert!((e_emt - e_ng).abs() <= 3e-3 * e_ng, "{e_emt} vs {e_ng}");
+}
+
+#[test]
+fn diode_charge_parameters_are_warned_and_a_100khz_rectifier_still_agrees() {
+    // CJO and TT are not modelled: each is a warning naming it (never silent); at 100 kHz with
+    // CJO = 4 pF behind 50 ohm the charge is 0.13 % of ngspice's i(v1), within the 1 % target
+    compare("rect_100k_charge.cir", "nl_rect100k.txt");
+    let path = crate::util::repo_root().join("netlists/nonlinear/reverse_recovery.cir");
+    let mut c = crate::util::emt();
+    c.arg("sim")
+        .arg(&path)
+        .arg("-o")
+        .arg(crate::util::scratch("nl_rr").join("e.csv"));
+    let out = crate::util::run(c);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    for p in ["cjo", "tt"] {
+        assert!(
+            err.contains(&format!("`{p}` ignored: junction and diffusion charge")),
+            "{err}"
+        );
+    }
 }

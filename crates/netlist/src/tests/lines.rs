@@ -289,4 +289,17 @@ fn the_automatic_step_takes_a_tenth_of_the_shortest_travel_time() {
     let tau = m.modes.iter().map(|m| m.tau).fold(f64::INFINITY, f64::min);
     let c = crate::choose_step(&n, n.tran.as_ref().unwrap());
     assert!(c.dt <= tau / 10.0 && c.dt > tau / 11.0, "{} {tau}", c.dt);
+    // built as 4 pi sections: a 200th of a section's period 2 pi tau / 4 (tau / 127, 0.787 us)
+    let n = ok(
+        "t\nV1 a 0 SIN(0 1 50)\n.emt line L1 a b r=0 l=1u c=11.1p length=30k model=pi \
+                sections=4\nR1 b 0 1k\n.tran 100u 1m\n",
+    )
+    .netlist;
+    let c = crate::choose_step(&n, n.tran.as_ref().unwrap());
+    assert!(
+        c.reason.contains("section resonance of line l1"),
+        "{}",
+        c.reason
+    );
+    assert_eq!(c.every, 128);
 }
