@@ -5,6 +5,7 @@ accepts it or refuses it (its first error, and whether the refused feature is ou
 and the % RMS difference on the node voltages both write (ngspice interpolated onto emt's rows).
 
 Usage: python3 tests/heldout/run_suite.py [--emt target/release/emt] [--markdown] [--refine N]
+       [--only SUBSTRING]
 With --refine N, every accepted netlist is compared a second time against ngspice run with its
 time step limited to TSTEP/N (TMAX, when that gives at most MAX_REFINED_POINTS points): a check
 of whether ngspice's own result, the reference, has converged. The targets are counted on the
@@ -203,9 +204,11 @@ def main():
     ap.add_argument("--markdown", action="store_true")
     ap.add_argument("--refine", type=int, default=0,
                     help="also compare against ngspice with TMAX = TSTEP/N")
+    ap.add_argument("--only", default="", help="run only the netlists whose name contains this")
     a = ap.parse_args()
     emt = os.path.abspath(a.emt)
-    files = sorted(f for f in os.listdir(NETLISTS) if re.search(r"\.(cir|sp|net|spice|spi)$", f))
+    files = sorted(f for f in os.listdir(NETLISTS)
+                   if re.search(r"\.(cir|sp|net|spice|spi)$", f) and a.only in f)
     rows = []
     for name in files:
         path = os.path.join(NETLISTS, name)

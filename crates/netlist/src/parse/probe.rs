@@ -22,13 +22,19 @@ pub enum ProbeWhat {
 }
 
 /// Parse a probe `v(a)`, `v(a,b)`, `i(x)`, `e(x)`, `phi(x)`, or an expression of them and
-/// constants with `+ - * /` and parentheses (case-insensitive; whitespace allowed).
+/// constants with `+ - * /` and parentheses (case-insensitive; whitespace allowed). One pair of
+/// braces around the whole, as Xyce and ngspice write an expression in `.print` (`{v(2)+0.2}`),
+/// is the same expression.
 pub fn parse_probe(s: &str) -> Result<ProbeWhat, ProbeError> {
     let t: String = s
         .chars()
         .filter(|c| !c.is_whitespace())
         .collect::<String>()
         .to_ascii_lowercase();
+    let t = match t.strip_prefix('{').and_then(|r| r.strip_suffix('}')) {
+        Some(inner) => inner.to_string(),
+        None => t,
+    };
     match parse_simple(&t) {
         Ok(w) => Ok(w),
         Err(e) => {

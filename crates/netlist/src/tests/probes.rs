@@ -62,6 +62,13 @@ fn probe_expressions_parse_to_postfix_programs() {
         other => panic!("{s}: {other:?}"),
     };
     assert_eq!(expr("V(2)+0.2"), [v("2"), num(0.2), ExprOp::Add]);
+    // braced, as Xyce's and ngspice's `.print` write expressions
+    assert_eq!(expr("{V(2)+0.2}"), [v("2"), num(0.2), ExprOp::Add]);
+    assert_eq!(expr("{ i(v1) - 1.0 }"), expr("i(v1)-1.0"));
+    assert_eq!(parse_probe("{v(a)}"), Ok(ProbeWhat::V("a".into(), None)));
+    for bad in ["{v(a)", "v(a)}", "{{v(a)}}", "{}"] {
+        assert!(parse_probe(bad).is_err(), "{bad}");
+    }
     assert_eq!(expr("v(a) - v(b)"), [v("a"), v("b"), ExprOp::Sub]);
     assert_eq!(expr("2*v(x)"), [num(2.0), v("x"), ExprOp::Mul]);
     assert_eq!(
@@ -170,6 +177,17 @@ fn probe_expression_columns_are_computed_from_their_probes_every_row() {
     for ((_, a), (_, b)) in only.iter().zip(&r) {
         assert_eq!(a[0], b[3]);
     }
+    // braced, as Xyce's `.print tran v(1) {v(1)+0.2}`: the same column
+    let (_, braced) = rows(net, &["{V(in) - v(out)}"]);
+    for ((_, a), (_, b)) in braced.iter().zip(&r) {
+        assert_eq!(a[0], b[3]);
+    }
+    let n = ok("t\nV1 1 0 1\nR1 1 0 1\n.print tran v(1) {v(1)+0.2}\n.tran 1u 1m\n").netlist;
+    assert!(
+        matches!(n.probes[1].what, ProbeWhat::Expr(_)),
+        "{:?}",
+        n.probes
+    );
 }
 
 #[test]
