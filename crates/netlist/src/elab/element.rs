@@ -320,14 +320,26 @@ impl Elab<'_> {
             WaveSyn::Pulse(a) => {
                 let v = vals(a, self)?;
                 let g = |i: usize, d: f64| v.get(i).copied().unwrap_or(d);
+                // as in SPICE (ngspice's `vsrcload.c`), a rise, fall, width or period written as
+                // 0 takes its default too: TSTEP, TSTEP, TSTOP, TSTOP (said, as it replaces a value)
+                let mut spice_default = |i: usize, d: f64, what: &str| match v.get(i) {
+                    Some(&x) if x == 0.0 && d > 0.0 => {
+                        self.diags.warning(
+                            span,
+                            format!("`PULSE` {what} 0 is {d:e} s, as in SPICE (the .tran default)"),
+                        );
+                        d
+                    }
+                    _ => g(i, d),
+                };
                 Waveform::Pulse {
                     v1: v[0],
                     v2: v[1],
                     td: g(2, 0.0),
-                    tr: g(3, tstep),
-                    tf: g(4, tstep),
-                    pw: g(5, tstop),
-                    per: g(6, tstop),
+                    tr: spice_default(3, tstep, "rise time"),
+                    tf: spice_default(4, tstep, "fall time"),
+                    pw: spice_default(5, tstop, "width"),
+                    per: spice_default(6, tstop, "period"),
                 }
             }
             WaveSyn::Pwl(a, r, td) => {

@@ -12,6 +12,7 @@ mod meas;
 mod modulated;
 mod nonlinear;
 mod probe;
+pub(crate) use probe::xyce_hierarchy;
 mod saturable;
 mod scope;
 mod size;

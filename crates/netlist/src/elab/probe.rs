@@ -26,7 +26,8 @@ impl Netlist {
                 }
             }
             ProbeWhat::I(e) => {
-                if self.current_names.contains(e) {
+                if self.current_names.contains(e) || self.current_names.contains(&xyce_hierarchy(e))
+                {
                     Ok(())
                 } else {
                     Err(ProbeError::UnknownElement { element: e.clone() })
@@ -100,4 +101,10 @@ impl Elab<'_> {
         }
         self.out.probes = probes;
     }
+}
+
+/// An element name written with Xyce's hierarchy separator (`i(xks1:l1)`) as emt and ngspice
+/// name it (`xks1.l1`): the name a probe falls back to when its own is unknown.
+pub(crate) fn xyce_hierarchy(e: &str) -> String {
+    e.replace(':', ".")
 }

@@ -129,7 +129,11 @@ impl Built {
                 Some(&(id, _)) => Ok(Probe::Energy(id)),
                 None => Err(ProbeError::UnknownElement { element: e.clone() }),
             },
-            ProbeWhat::I(e) => match self.currents.get(e) {
+            ProbeWhat::I(e) => match self
+                .currents
+                .get(e)
+                .or_else(|| self.currents.get(&crate::elab::xyce_hierarchy(e)))
+            {
                 Some(&(id, None)) => Ok(Probe::Current(id)),
                 Some(&(id, Some(0))) => Ok(Probe::Current(id)),
                 Some(&(id, Some(k))) => match self.circuit.element_kind(id) {

@@ -134,6 +134,28 @@ fn waveforms_with_spice_defaults() {
         }
         k => panic!("{k:?}"),
     }
+    // written as 0, the rise, fall, width and period take SPICE's defaults too (ngspice's
+    // `vsrcload.c`: `TR != 0 ? TR : TSTEP`), each said in a warning; a zero delay stays 0
+    let l = ok("t\nV1 a 0 pulse(0 10 0 0 0 10 0)\nR1 a 0 1\n.tran 10m 10\n");
+    match elem(&l.netlist, "v1") {
+        ElementKind::Vsource {
+            wave:
+                Waveform::Pulse {
+                    td,
+                    tr,
+                    tf,
+                    pw,
+                    per,
+                    ..
+                },
+            ..
+        } => assert_eq!((*td, *tr, *tf, *pw, *per), (0.0, 0.01, 0.01, 10.0, 10.0)),
+        k => panic!("{k:?}"),
+    }
+    let said: Vec<&str> = l.diagnostics.iter().map(|d| d.message.as_str()).collect();
+    assert_eq!(said.len(), 3, "{said:?}");
+    assert!(said[0].contains("rise time 0 is 1e-2 s"), "{said:?}");
+    assert!(said[2].contains("period 0 is 1e1 s"), "{said:?}");
     assert_eq!(
         *elem(&n, "v4"),
         ElementKind::Vsource {

@@ -188,6 +188,13 @@ fn probe_expression_columns_are_computed_from_their_probes_every_row() {
         "{:?}",
         n.probes
     );
+    // Xyce's hierarchy separator: `i(x1:r1)` is the current of `x1.r1`, the same column
+    let net = "t\nV1 in 0 sin(0 10 50)\nX1 in 0 s\n.subckt s a b\nR1 a b 3\n.ends\n.tran 1m 20m\n";
+    let (_, a) = rows(net, &["i(x1.r1)", "i(X1:R1)"]);
+    assert!(a.iter().all(|(_, v)| v[0] == v[1]) && a.iter().any(|(_, v)| v[0] != 0.0));
+    let n = ok(net).netlist;
+    assert!(n.check_probe(&ProbeWhat::I("x1:r1".into())).is_ok());
+    assert!(n.check_probe(&ProbeWhat::I("x1:r2".into())).is_err());
 }
 
 #[test]
