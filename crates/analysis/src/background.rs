@@ -40,13 +40,11 @@ impl Background {
                 let mut sink = sink;
                 let mut err = None;
                 for mut block in rx {
+                    // the whole block in one call (the rows before a failing one are written)
                     if err.is_none() {
-                        for row in block.chunks_exact(width) {
-                            if let Err(e) = sink.write_row(row[0], &row[1..]) {
-                                err = Some(e);
-                                stop_w.store(true, Ordering::Relaxed);
-                                break;
-                            }
+                        if let Err(e) = sink.write_rows(n, &block) {
+                            err = Some(e);
+                            stop_w.store(true, Ordering::Relaxed);
                         }
                     }
                     block.clear();

@@ -383,6 +383,56 @@ impl ComtradeWriter {
     }
 }
 
+impl ComtradeWriter {
+    /// [`RowSink::write_row`] of each of `rows` (checked: finite increasing times within the
+    /// span, `first_t` the record's first time) into a streamed record, in one pass: the records
+    /// encoded as one block, then the ranges and steps in row order, as row by row.
+    fn stream_rows(&mut self, first_t: f64, rows: &[f64]) -> Result<()> {
+        let Some(st) = self.stream.as_mut() else {
+            return Ok(());
+        };
+        let n = self.channels.len();
+        let enc = Encoding {
+            fmt: DataFormat::Float32,
+            a: &st.ones,
+            b: &st.zeros,
+            imax: 0.0,
+            first_t,
+            tick: 1e-6 * st.timemult.1,
+        };
+        enc.block(&mut st.buf, self.rows as u64, rows);
+        let (lo, hi) = (&mut self.lo[..n], &mut self.hi[..n]);
+        for r in rows.chunks_exact(n + 1) {
+            for ((lo, hi), &v) in lo.iter_mut().zip(hi.iter_mut()).zip(&r[1..]) {
+                if v.is_finite() {
+                    *lo = lo.min(v);
+                    *hi = hi.max(v);
+                }
+            }
+            let t = r[0];
+            match self.last_t {
+                None => self.first_t = t,
+                Some(p) => {
+                    let h = t - p;
+                    self.min_step = self.min_step.min(h);
+                    self.max_step = self.max_step.max(h);
+                }
+            }
+            self.last_t = Some(t);
+        }
+        self.rows += rows.len() / (n + 1);
+        if st.buf.len() >= STREAM_CHUNK {
+            let dat = dat_path(&self.cfg_path);
+            let Some(out) = self.dat.as_mut() else {
+                return Ok(());
+            };
+            out.write_all(&st.buf).map_err(io_err(&dat))?;
+            st.buf.clear();
+        }
+        Ok(())
+    }
+}
+
 impl RowSink for ComtradeWriter {
     fn write_row(&mut self, t: f64, values: &[f64]) -> Result<()> {
         check_row(self.rows + 1, self.last_t, t, values, self.channels.len())?;
@@ -414,6 +464,45 @@ impl RowSink for ComtradeWriter {
         }
         self.last_t = Some(t);
         self.rows += 1;
+        Ok(())
+    }
+
+    /// A streamed FLOAT32 record takes the block at once: the rows before the first one that
+    /// [`RowSink::write_row`] would refuse are encoded in one pass, with the same bytes and the
+    /// same ranges, then that row gives its error. Any other record takes them row by row.
+    fn write_rows(&mut self, n: usize, rows: &[f64]) -> Result<()> {
+        let w = n + 1;
+        let good = match self.stream.as_ref() {
+            Some(st) if n == self.channels.len() && self.dat.is_some() => {
+                let tick = 1e-6 * st.timemult.1;
+                let first_t = match (self.rows, rows.first()) {
+                    (0, Some(&t)) => t,
+                    _ => self.first_t,
+                };
+                // the rows whose times are finite, increasing and within the declared span
+                let mut last = self.last_t;
+                let mut good = 0;
+                for r in rows.chunks_exact(w) {
+                    let t = r[0];
+                    if !t.is_finite()
+                        || last.is_some_and(|p| t <= p)
+                        || (t - first_t) / tick > f64::from(u32::MAX)
+                    {
+                        break;
+                    }
+                    last = Some(t);
+                    good += 1;
+                }
+                if good > 0 {
+                    self.stream_rows(first_t, &rows[..good * w])?;
+                }
+                good
+            }
+            _ => 0,
+        };
+        for r in rows.chunks_exact(w).skip(good) {
+            self.write_row(r[0], &r[1..])?;
+        }
         Ok(())
     }
 
