@@ -459,3 +459,76 @@ fn a_streamed_float32_record_equals_the_spooled_one() {
         assert!(ComtradeWriter::create(&p, &specs, &opts).is_err());
     }
 }
+
+/// A streamed FLOAT32 record given its rows in blocks of uneven sizes (`write_rows`) is byte for
+/// byte the one given them row by row, a non-finite value included; a block with a refused row
+/// (a time going back, then one beyond the span) writes the rows before it, returns that row's
+/// error, and the record completed after it equals the row-by-row one stopped at the same row.
+#[test]
+fn streamed_blocks_of_rows_write_the_bytes_of_rows_one_by_one() {
+    let specs = [ChannelSpec::new("Va", "V"), ChannelSpec::new("Ib", "A")];
+    let opts = ComtradeOptions {
+        format: DataFormat::Float32,
+        span: Some(0.05),
+        ..Default::default()
+    };
+    let mut rows = Vec::new();
+    for k in 0..20_000u32 {
+        let t = f64::from(k) * 1e-6;
+        let x = 2.0 * std::f64::consts::PI * 50.0 * t;
+        let ib = if k == 777 { f64::NAN } else { -120.0 * x.cos() };
+        rows.extend_from_slice(&[t, 8980.0 * x.sin(), ib]);
+    }
+    // `bad`: the row index from which the rows are replaced by a refused one
+    let write = |name: &str, blocks: bool, bad: Option<(usize, f64)>| {
+        let p = tmp(name);
+        let mut cw = ComtradeWriter::create(&p, &specs, &opts).unwrap();
+        let mut rows = rows.clone();
+        if let Some((i, t)) = bad {
+            rows[3 * i] = t;
+        }
+        let mut err = None;
+        if blocks {
+            let mut rest = &rows[..];
+            for n in [1usize, 255, 1000, 7, 4096].iter().cycle() {
+                let (b, r) = rest.split_at((3 * n).min(rest.len()));
+                if let Err(e) = cw.write_rows(2, b) {
+                    err = Some(e.to_string());
+                    break;
+                }
+                rest = r;
+                if rest.is_empty() {
+                    break;
+                }
+            }
+        } else {
+            for r in rows.chunks_exact(3) {
+                if let Err(e) = cw.write_row(r[0], &r[1..]) {
+                    err = Some(e.to_string());
+                    break;
+                }
+            }
+        }
+        cw.finish().unwrap();
+        (
+            std::fs::read(&p).unwrap(),
+            std::fs::read(dat_path(&p)).unwrap(),
+            err,
+        )
+    };
+    let one = write("blocks_rows.cfg", false, None);
+    assert_eq!(one, write("blocks_blocks.cfg", true, None));
+    assert!(one.0.len() > 100 && one.1.len() == 20_000 * 16);
+    for (i, t) in [(5000, 1e-3), (12_345, 10.0)] {
+        let a = write("blocks_bad_rows.cfg", false, Some((i, t)));
+        let b = write("blocks_bad_blocks.cfg", true, Some((i, t)));
+        assert!(
+            a.2.as_ref()
+                .is_some_and(|e| e.contains(&format!("row {}", i + 1))),
+            "{:?}",
+            a.2
+        );
+        assert_eq!(a, b);
+        assert_eq!(b.1.len(), i * 16);
+    }
+}

@@ -454,6 +454,9 @@ impl Simulation {
                 return Ok(());
             }
         }
+        // steps to the next recorded one (`step % k == 0`), counted down instead of divided
+        let mut left = k - self.eng.one().step % k;
+        let control = !controllers.is_empty();
         while self.eng.one().step < n_end {
             let eng = self.eng.one();
             eng.prof.begin_step();
@@ -463,11 +466,24 @@ impl Simulation {
             }
             let eng = self.eng.one();
             eng.prof.lap(PH_OTHER);
-            eng.call_controllers(controllers, false)?;
+            if control {
+                eng.call_controllers(controllers, false)?;
+            }
             eng.prof.lap(PH_CONTROL);
-            if eng.step % k == 0 && !self.record(sink)? {
-                self.eng.one().prof.end_step();
-                break;
+            left -= 1;
+            debug_assert_eq!(left == 0, eng.step % k == 0);
+            if left == 0 {
+                left = k;
+                // (a block sink's row inlined here: no call per recorded step)
+                let go_on = if self.block.on() {
+                    self.record_in_block(sink)?
+                } else {
+                    self.record(sink)?
+                };
+                if !go_on {
+                    self.eng.one().prof.end_step();
+                    break;
+                }
             }
             self.eng.one().prof.end_step();
         }
