@@ -11,7 +11,10 @@ Set-ups, run in turn (alternated) `--runs` times each; the table has their media
   DPsim         `sim.run()` without a logger (import and set-up excluded, as DPsim's own timings are);
   DPsim log     the same with a logger of the three load voltages (DPsim writes a CSV);
   emt COMTRADE  the whole `emt sim -o x.cfg` process (parse, compile, run, write the three load voltages);
-  emt CSV       the whole `emt sim -o x.csv` process.
+  emt CSV       the whole `emt sim -o x.csv` process;
+  ngspice run   `ngspice -b` on the same netlist with a `.control` block that only runs it (the
+                three load voltages kept in memory, nothing written: `ngspice_netlist`);
+  ngspice text  the same, then `wrdata` of the three load voltages to a text file.
 It also checks that both simulators computed the same thing: the RMS difference of the load voltage
 of phase a against DPsim's logged one (after t = 0), relative to its RMS (printed; it is not a
 pass/fail; DPsim logs 6 decimals). On the line network the first cycles differ by a few tenths of a
@@ -19,7 +22,9 @@ per cent (DPsim's PiLine starts its inner states from its own initialisation and
 shunts by default in some versions); the steady state agrees to about 5e-6 (measured over 0.3 s).
 
 Targets of issue 24: emt at least 10x DPsim without output on rl3 (compare "DPsim" with
-"emt COMTRADE", the emt process writing its output against DPsim writing nothing).
+"emt COMTRADE", the emt process writing its output against DPsim writing nothing), and 60x ngspice
+on rl3 (the "ng run/cfg" column: ngspice writing nothing against the emt process writing
+COMTRADE; "ng text/CSV" is both writing text). `--no-ngspice` leaves ngspice out.
 
 DPsim comes from PyPI (`pip install dpsim`, a 58 MB wheel); the script runs it in this Python, so
 install it into a venv and run the script with that venv's python:
@@ -63,6 +68,17 @@ def emt_netlist(net, tstop):
     out.append(".save v(la) v(lb) v(lc)")
     out.append(".end")
     return "\n".join(out) + "\n"
+
+
+def ngspice_netlist(net, tstop, write=None):
+    """`emt_netlist` for `ngspice -b`: a `.control` block that runs it (batch mode runs nothing
+    without one or a `.print`), then, with `write`, writes the three load voltages there."""
+    lines = emt_netlist(net, tstop).splitlines()[:-1]
+    lines += [".control", "run"]
+    if write:
+        lines += ["set wr_singlescale", "option numdgt=12", f"wrdata {write} v(la) v(lb) v(lc)"]
+    lines += ["quit 0", ".endc", ".end"]  # (without `quit` batch mode ends with status 1)
+    return "\n".join(lines) + "\n"
 
 
 def dpsim_run(dpsimpy, net, tstop, log_dir=None):
@@ -128,16 +144,19 @@ def main():
     ap = parser(__doc__)
     ap.add_argument("--tstop", type=float, default=1.0, help="simulated time, s (default 1)")
     ap.add_argument("--nets", default="rl3,line")
+    ap.add_argument("--no-ngspice", action="store_true", help="leave ngspice out")
     a = ap.parse_args()
     a.emt = os.path.abspath(a.emt)
-    check_tools(a.emt, ngspice=False)
+    ng = not a.no_ngspice
+    check_tools(a.emt, ngspice=ng)
     try:
         import dpsimpy
     except ImportError:
         sys.exit("DPsim is needed in this Python: python3 -m venv /tmp/dpv && /tmp/dpv/bin/pip install dpsim numpy")
     banner(a.runs)
     print(f"{'net':<5} {'DPsim':>7} {'DPsim log':>9} {'emt cfg':>8} {'emt CSV':>8} | {'DPsim/cfg':>9}"
-          f" {'log/CSV':>8} | {'emt cpu cfg':>11} | v(la) rel RMS diff: all, last 20 ms")
+          f" {'log/CSV':>8} | {'emt cpu cfg':>11} | {'ng run':>7} {'ng text':>7} | {'ng run/cfg':>10}"
+          f" {'ng text/CSV':>11} | v(la) rel RMS diff: all, last 20 ms")
     with tempfile.TemporaryDirectory() as tmp:
         cwd = os.getcwd()
         os.chdir(tmp)  # DPsim writes logs/ into the working directory
@@ -146,7 +165,11 @@ def main():
                 path = os.path.join(tmp, f"{net}.cir")
                 with open(path, "w") as f:
                     f.write(emt_netlist(net, a.tstop))
-                t = {"dp": [], "dplog": [], "cfg": [], "csv": [], "cpu": []}
+                ng_run, ng_text = (os.path.join(tmp, f"ng_{k}_{net}.cir") for k in ("run", "text"))
+                for p, w in ((ng_run, None), (ng_text, os.path.join(tmp, "ng.txt"))):
+                    with open(p, "w") as f:
+                        f.write(ngspice_netlist(net, a.tstop, w))
+                t = {"dp": [], "dplog": [], "cfg": [], "csv": [], "cpu": [], "ngr": [], "ngt": []}
                 for _ in range(a.runs):
                     t["dp"].append(dpsim_run(dpsimpy, net, a.tstop))
                     t["dplog"].append(dpsim_run(dpsimpy, net, a.tstop, log_dir=tmp))
@@ -155,11 +178,15 @@ def main():
                     t["cpu"].append(c)
                     w, _ = timed([a.emt, "sim", path, "-o", "x.csv"], tmp)
                     t["csv"].append(w)
-                md = {k: statistics.median(v) for k, v in t.items()}
+                    if ng:
+                        t["ngr"].append(timed(["ngspice", "-b", ng_run], tmp)[0])
+                        t["ngt"].append(timed(["ngspice", "-b", ng_text], tmp)[0])
+                md = {k: statistics.median(v) if v else float("nan") for k, v in t.items()}
                 diff = rel_rms_diff(os.path.join(tmp, "x.csv"), os.path.join(tmp, "logs", f"emtbench_{net}.csv"))
                 print(f"{net:<5} {md['dp']:7.3f} {md['dplog']:9.3f} {md['cfg']:8.3f} {md['csv']:8.3f} |"
                       f" {md['dp'] / md['cfg']:8.1f}x {md['dplog'] / md['csv']:7.1f}x | {md['cpu']:11.3f} |"
-                      f" {diff[0]:.2e} {diff[1]:.2e}")
+                      f" {md['ngr']:7.3f} {md['ngt']:7.3f} | {md['ngr'] / md['cfg']:9.1f}x"
+                      f" {md['ngt'] / md['csv']:10.1f}x | {diff[0]:.2e} {diff[1]:.2e}")
         finally:
             os.chdir(cwd)
 
