@@ -100,7 +100,7 @@ impl Gather {
 impl Engine {
     /// The values of the compiled probes `g` at the current time point into `out` (one per probe,
     /// in the order they were pushed; each kind's loop writes its columns).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn gather(&self, g: &Gather, out: &mut [f64]) {
         let (x, rl_i) = (&self.cur.x[..], &self.cur.rl_i[..]);
         for p in &g.chain_rl {
