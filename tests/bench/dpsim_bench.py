@@ -171,15 +171,25 @@ def main():
                         f.write(ngspice_netlist(net, a.tstop, w))
                 t = {"dp": [], "dplog": [], "cfg": [], "csv": [], "cpu": [], "ngr": [], "ngt": []}
                 for _ in range(a.runs):
+                    # os.sync() before each timed run (outside its timing): every run starts with
+                    # no other run's dirty pages in the write-back queue (emt syncs its result
+                    # files before renaming them into place, and would otherwise wait behind the
+                    # previous run's logs)
+                    os.sync()
                     t["dp"].append(dpsim_run(dpsimpy, net, a.tstop))
+                    os.sync()
                     t["dplog"].append(dpsim_run(dpsimpy, net, a.tstop, log_dir=tmp))
+                    os.sync()
                     w, c = timed([a.emt, "sim", path, "-o", "x.cfg"], tmp)
                     t["cfg"].append(w)
                     t["cpu"].append(c)
+                    os.sync()
                     w, _ = timed([a.emt, "sim", path, "-o", "x.csv"], tmp)
                     t["csv"].append(w)
                     if ng:
+                        os.sync()
                         t["ngr"].append(timed(["ngspice", "-b", ng_run], tmp)[0])
+                        os.sync()
                         t["ngt"].append(timed(["ngspice", "-b", ng_text], tmp)[0])
                 md = {k: statistics.median(v) if v else float("nan") for k, v in t.items()}
                 diff = rel_rms_diff(os.path.join(tmp, "x.csv"), os.path.join(tmp, "logs", f"emtbench_{net}.csv"))
