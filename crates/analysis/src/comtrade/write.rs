@@ -384,6 +384,28 @@ impl ComtradeWriter {
 }
 
 impl ComtradeWriter {
+    /// A written row's channel ranges (finite values only) and the time steps' bounds.
+    #[inline]
+    fn note(&mut self, t: f64, values: &[f64]) {
+        let n = values.len();
+        let (lo, hi) = (&mut self.lo[..n], &mut self.hi[..n]);
+        for ((lo, hi), &v) in lo.iter_mut().zip(hi.iter_mut()).zip(values) {
+            if v.is_finite() {
+                *lo = lo.min(v);
+                *hi = hi.max(v);
+            }
+        }
+        match self.last_t {
+            None => self.first_t = t,
+            Some(p) => {
+                let h = t - p;
+                self.min_step = self.min_step.min(h);
+                self.max_step = self.max_step.max(h);
+            }
+        }
+        self.last_t = Some(t);
+    }
+
     /// [`RowSink::write_row`] of each of `rows` (checked: finite increasing times within the
     /// span, `first_t` the record's first time) into a streamed record, in one pass: the records
     /// encoded as one block, then the ranges and steps in row order, as row by row.
@@ -401,34 +423,17 @@ impl ComtradeWriter {
             tick: 1e-6 * st.timemult.1,
         };
         enc.block(&mut st.buf, self.rows as u64, rows);
-        let (lo, hi) = (&mut self.lo[..n], &mut self.hi[..n]);
+        if st.buf.len() >= STREAM_CHUNK {
+            if let Some(out) = self.dat.as_mut() {
+                out.write_all(&st.buf)
+                    .map_err(io_err(&dat_path(&self.cfg_path)))?;
+                st.buf.clear();
+            }
+        }
         for r in rows.chunks_exact(n + 1) {
-            for ((lo, hi), &v) in lo.iter_mut().zip(hi.iter_mut()).zip(&r[1..]) {
-                if v.is_finite() {
-                    *lo = lo.min(v);
-                    *hi = hi.max(v);
-                }
-            }
-            let t = r[0];
-            match self.last_t {
-                None => self.first_t = t,
-                Some(p) => {
-                    let h = t - p;
-                    self.min_step = self.min_step.min(h);
-                    self.max_step = self.max_step.max(h);
-                }
-            }
-            self.last_t = Some(t);
+            self.note(r[0], &r[1..]);
         }
         self.rows += rows.len() / (n + 1);
-        if st.buf.len() >= STREAM_CHUNK {
-            let dat = dat_path(&self.cfg_path);
-            let Some(out) = self.dat.as_mut() else {
-                return Ok(());
-            };
-            out.write_all(&st.buf).map_err(io_err(&dat))?;
-            st.buf.clear();
-        }
         Ok(())
     }
 }
@@ -448,21 +453,7 @@ impl RowSink for ComtradeWriter {
                 .map_err(io_err(&self.cfg_path))?,
             None => self.stream_row(t, values)?,
         }
-        for (i, &v) in values.iter().enumerate() {
-            if v.is_finite() {
-                self.lo[i] = self.lo[i].min(v);
-                self.hi[i] = self.hi[i].max(v);
-            }
-        }
-        match self.last_t {
-            None => self.first_t = t,
-            Some(p) => {
-                let h = t - p;
-                self.min_step = self.min_step.min(h);
-                self.max_step = self.max_step.max(h);
-            }
-        }
-        self.last_t = Some(t);
+        self.note(t, values);
         self.rows += 1;
         Ok(())
     }
