@@ -20,8 +20,8 @@ const PER_TIME_CONSTANT: f64 = 20.0;
 const PER_EDGE: f64 = 5.0;
 /// Steps per modal travel time of a Bergeron line (`T`, `O`, `.emt line`): the travel time is
 /// read between step points (linear interpolation), which smooths a wavefront over a step; a
-/// 10th of the shortest travel time brings the 4-line LTRA deck of the held-out suite to 0.86 %
-/// of a converged ngspice, where a 3rd leaves 2.5 % (docs/validation.md).
+/// 10th of the shortest travel time brings the 4-line LTRA deck of the held-out suite to 1.12 %
+/// of ngspice at 5 ps (0.46 % of emt at 0.5 ps), where a 3rd leaves 3.3 % (docs/validation.md).
 const PER_TRAVEL_TIME: f64 = 10.0;
 
 /// The chosen step.

@@ -566,14 +566,7 @@ impl Simulation {
         if self.block.on() {
             return self.record_in_block(sink);
         }
-        match &self.eng {
-            Net::One(e) => e.gather(&self.gather, &mut self.pvals),
-            Net::Many(_) => {
-                for (v, p) in self.pvals.iter_mut().zip(&self.plans) {
-                    *v = self.eng.plan_value(p);
-                }
-            }
-        }
+        gather_row(&self.eng, &self.gather, &self.plans, &mut self.pvals);
         let t = self.time();
         // one pass over the row: a non-finite probe value (an overflowing current or difference
         // of finite node voltages) fails the run before the row reaches the sink
@@ -592,14 +585,7 @@ impl Simulation {
         let t = self.time();
         let row = self.block.next_row();
         row[0] = t;
-        match &self.eng {
-            Net::One(e) => e.gather(&self.gather, &mut row[1..]),
-            Net::Many(_) => {
-                for (v, p) in row[1..].iter_mut().zip(&self.plans) {
-                    *v = self.eng.plan_value(p);
-                }
-            }
-        }
+        gather_row(&self.eng, &self.gather, &self.plans, &mut row[1..]);
         if !all_finite(&row[1..]) {
             // (not kept: the rows before it are handed over when the run ends)
             let i = row[1..].iter().position(|v| !v.is_finite());
@@ -647,6 +633,20 @@ impl Simulation {
         SimError::NonFinite {
             t: self.time(),
             location,
+        }
+    }
+}
+
+/// The probes' values into `out`: one engine's compiled gather, or each probe's plan over the
+/// engines of a split network (shared by the row and the block paths of `record`).
+#[inline]
+fn gather_row(eng: &Net, gather: &Gather, plans: &[Plan], out: &mut [f64]) {
+    match eng {
+        Net::One(e) => e.gather(gather, out),
+        Net::Many(_) => {
+            for (v, p) in out.iter_mut().zip(plans) {
+                *v = eng.plan_value(p);
+            }
         }
     }
 }
