@@ -69,6 +69,8 @@ fn a_resumed_run_equals_the_uninterrupted_one() {
         ("netlists/saturable/inrush.cir", &[]),
         ("netlists/nonlinear/arrester_bank.cir", &[]),
         ("netlists/spice/cw_multiplier.cir", &[]),
+        // saved at 2.5 ms, on a corner of `I1` (its corners are damped: issue 18)
+        ("netlists/spice/forced_corners.cir", &[]),
         ("netlists/behavioural/bddt_cap.cir", &[]),
         ("netlists/behavioural/bddt.cir", &[]),
         ("netlists/grid/grid20.cir", &["--split", "always"]),

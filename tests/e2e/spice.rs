@@ -2,7 +2,8 @@
 //! in `netlists/spice/` run unchanged in `ngspice -b` (sharp-knee diodes, `N=0.1`) and in `emt sim`
 //! (the two-state diode with the same forward drop, `vf=78m`) at several steps, among them the
 //! steps at which the event handling used to report chatter; a switch that genuinely oscillates
-//! still fails, naming itself and the time.
+//! still fails, naming itself and the time. Corners of source waveforms into storage elements the
+//! sources force are damped, as ngspice restarts its integration at breakpoints.
 
 use crate::util::{emt, repo_root, require_tool, run, scratch};
 use crate::xval::{read_table, rms_error, Table};
@@ -91,6 +92,21 @@ fn a_cockcroft_walton_multiplier_runs_at_every_step() {
         "sp_cw.txt",
         &["10u", "1u", "100n"],
         &[0.3e-2, 0.3e-2, 4e-2],
+    );
+}
+
+// A current ramp into an inductor and a voltage ramp across a capacitor: the trapezoidal rule
+// alone alternates +- after every corner of the ramps, undamped (measured without the damping at
+// the corners: v(2) 283 %, i(v2) 104 % RMS); with it emt equals ngspice (0.1 %: measured v(2)
+// 3e-11 %, i(v2) 0.039 %, v(4) 0.013 % at 10 us; the corners at 3.055 ms and 2.4213 ms lie off
+// the 10 us grid, in the first half of their step or on its middle).
+#[test]
+fn source_corners_into_forced_storage_are_damped() {
+    compare_at_steps(
+        "forced_corners.cir",
+        "forced_corners.txt",
+        &["10u", "5u", "2u"],
+        &[1e-3, 1e-3, 1e-3],
     );
 }
 

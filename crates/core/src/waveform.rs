@@ -114,6 +114,71 @@ impl Waveform {
         }
     }
 
+    /// The first corner of the waveform after `t` (s; infinite: none): an instant where its value
+    /// or its slope jumps, at which ngspice sets a breakpoint and restarts its integration at
+    /// first order (`vsrcacct.c`). PULSE: `td` and the ends of the rise, width and fall of every
+    /// period; PWL: the points' times, repeated with the section they belong to; SIN: `td`, where
+    /// a delayed sine starts. The engine damps the steps at these instants
+    /// (`Sources::pass_corners`). Always greater than `t`.
+    pub(crate) fn next_corner(&self, t: f64) -> f64 {
+        match self {
+            Waveform::Sin { va, td, .. } if *va != 0.0 && *td > t => *td,
+            Waveform::Pulse {
+                td,
+                tr,
+                tf,
+                pw,
+                per,
+                ..
+            } => {
+                let offsets = [0.0, *tr, tr + pw, tr + pw + tf];
+                if !(per.is_finite() && *per > 0.0) {
+                    return offsets
+                        .iter()
+                        .map(|o| td + o)
+                        .find(|&c| c > t)
+                        .unwrap_or(f64::INFINITY);
+                }
+                // the corners of the period containing `t` and of the next two (round-off)
+                let k0 = ((t - td) / per).floor().max(0.0);
+                (0..3)
+                    .flat_map(|j| {
+                        let start = td + (k0 + j as f64) * per;
+                        offsets
+                            .iter()
+                            .filter(|&&o| o < *per)
+                            .map(move |o| start + o)
+                    })
+                    .find(|&c| c > t)
+                    .unwrap_or(f64::INFINITY)
+            }
+            Waveform::Pwl {
+                points,
+                repeat_from,
+            } => {
+                if let Some(&(c, _)) = points.iter().find(|&&(tk, _)| tk > t) {
+                    return c;
+                }
+                let t_last = points[points.len() - 1].0;
+                let Some(r) = repeat_from.filter(|r| *r < t_last) else {
+                    return f64::INFINITY;
+                };
+                // repeated periods of the section from `r`, starting at `t_last + k len`
+                let len = t_last - r;
+                let k0 = ((t - t_last) / len).floor().max(0.0);
+                let section = points.iter().filter(|&&(tk, _)| tk >= r);
+                (0..3)
+                    .flat_map(|j| {
+                        let start = t_last + (k0 + j as f64) * len;
+                        section.clone().map(move |&(tk, _)| start + (tk - r))
+                    })
+                    .find(|&c| c > t)
+                    .unwrap_or(f64::INFINITY)
+            }
+            _ => f64::INFINITY,
+        }
+    }
+
     /// Check the parameters; `Err(reason)` names the bad one.
     pub(crate) fn validate(&self) -> Result<(), (&'static str, f64)> {
         let fin = |w: &'static str, v: f64| if v.is_finite() { Ok(()) } else { Err((w, v)) };
@@ -275,6 +340,60 @@ mod tests {
         assert_eq!(d.eval(7.0), 1.0);
         assert_eq!(d.eval(6.9), 1.0);
         assert!(d.eval(7.05) < 1.0);
+    }
+
+    #[test]
+    fn corners() {
+        let p = Waveform::Pulse {
+            v1: 0.0,
+            v2: 5.0,
+            td: 1.0,
+            tr: 1.0,
+            tf: 2.0,
+            pw: 1.0,
+            per: 10.0,
+        };
+        let mut t = -1.0;
+        let mut got = Vec::new();
+        while got.len() < 9 {
+            t = p.next_corner(t);
+            got.push(t);
+        }
+        assert_eq!(got, [1.0, 2.0, 3.0, 5.0, 11.0, 12.0, 13.0, 15.0, 21.0]);
+        let once = Waveform::Pulse {
+            v1: 0.0,
+            v2: 1.0,
+            td: 0.0,
+            tr: 0.5,
+            tf: 0.5,
+            pw: 1.0,
+            per: f64::INFINITY,
+        };
+        assert_eq!(once.next_corner(0.0), 0.5);
+        assert_eq!(once.next_corner(2.0), f64::INFINITY);
+        let w = Waveform::Pwl {
+            points: vec![(0.0, 0.0), (1.0, 1.0), (2.0, 0.0)],
+            repeat_from: Some(1.0),
+        };
+        let mut t = -1.0;
+        let mut got = Vec::new();
+        while got.len() < 6 {
+            t = w.next_corner(t);
+            got.push(t);
+        }
+        // the repeated section 1..2 has its corners at its start and end: 2, 3, 4, ...
+        assert_eq!(got, [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]);
+        let s = Waveform::Sin {
+            vo: 0.0,
+            va: 1.0,
+            freq: 50.0,
+            td: 0.02,
+            theta: 0.0,
+            phase_deg: 0.0,
+        };
+        assert_eq!(s.next_corner(0.0), 0.02);
+        assert_eq!(s.next_corner(0.02), f64::INFINITY);
+        assert_eq!(Waveform::Dc(1.0).next_corner(0.0), f64::INFINITY);
     }
 
     #[test]

@@ -99,6 +99,11 @@ pub(crate) struct Sources {
     sin_groups: Vec<SinGroup>,
     /// Sine sources.
     sin: Vec<SinSource>,
+    /// The sources with corners ([`Waveform::next_corner`]) and the next corner of each not yet
+    /// passed, s.
+    corners: Vec<(u32, f64)>,
+    /// The first of them (infinite: none), s.
+    pub next_corner: f64,
 }
 
 impl Sources {
@@ -167,7 +172,54 @@ impl Sources {
             generic,
             sin_groups,
             sin,
+            corners: Vec::new(),
+            next_corner: f64::INFINITY,
         }
+    }
+
+    /// Damp the corners of the sources `keep[k]` (the others' none; `keep` may be shorter), from
+    /// t = 0 (time step `dt`, s).
+    pub(crate) fn keep_corners(&mut self, keep: &[bool], dt: f64) {
+        self.corners = (0..self.w.len() as u32)
+            .filter(|&k| keep.get(k as usize) == Some(&true))
+            .map(|k| (k, f64::NEG_INFINITY))
+            .collect();
+        self.reset_corners(0.0, 1e-9 * dt);
+    }
+
+    /// The next corners from `t` on (those within `eps` before it included), after a start or a
+    /// load of the state at `t`.
+    pub(crate) fn reset_corners(&mut self, t: f64, eps: f64) {
+        for (k, c) in &mut self.corners {
+            *c = self.w[*k as usize].next_corner(t - eps);
+        }
+        self.next_corner = self
+            .corners
+            .iter()
+            .map(|c| c.1)
+            .fold(f64::INFINITY, f64::min);
+    }
+
+    /// Pass the corners of the step from `t0` to `t1` (those before `t1 - eps`): the damping half
+    /// steps they need, 2 when every one is in the step's first half (`t0 + h/2 + eps` or
+    /// before: the step's two backward-Euler halves, the second after the corner, give the
+    /// history a consistent start), 4 when one is in its second half (then the next step's two
+    /// halves are after it).
+    pub(crate) fn pass_corners(&mut self, t0: f64, t1: f64, eps: f64) -> u32 {
+        let mid = 0.5 * (t0 + t1) + eps;
+        let mut need = 0;
+        for (k, c) in &mut self.corners {
+            while *c < t1 - eps {
+                need = need.max(if *c > mid { 4 } else { 2 });
+                *c = self.w[*k as usize].next_corner(*c);
+            }
+        }
+        self.next_corner = self
+            .corners
+            .iter()
+            .map(|c| c.1)
+            .fold(f64::INFINITY, f64::min);
+        need
     }
 
     /// The source values at `t` (s; `grid` = Some(n) when t = n dt exactly).

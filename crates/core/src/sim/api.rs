@@ -121,6 +121,9 @@ pub struct RunStats {
     pub cached_states: u64,
     /// Switching events that were placed between grid points by interpolation.
     pub interpolated_events: u64,
+    /// Steps with a corner of a source waveform (PULSE, PWL, a delayed SIN's start), damped by
+    /// backward-Euler half steps as after a switching event.
+    pub damped_corners: u64,
     /// Largest number of re-solves within one step.
     pub max_resolves_in_step: u32,
     /// Cycles of two switching states at one instant settled by keeping the state that agrees

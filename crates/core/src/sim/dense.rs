@@ -2,6 +2,7 @@
 //! inversion and product of small row-major matrices. Pure functions on slices; no engine state.
 
 /// Union-find over `0..n` with path halving; the lower index becomes the root.
+#[derive(Clone)]
 pub(crate) struct Uf {
     /// Parent of each element (a root is its own parent).
     parent: Vec<usize>,

@@ -406,6 +406,7 @@ impl Partition {
             s.cache_hits += st.cache_hits;
             s.cached_states += f.cache.len() as u64;
             s.interpolated_events += st.interpolated_events;
+            s.damped_corners += st.damped_corners;
             s.max_resolves_in_step = s.max_resolves_in_step.max(st.max_resolves_in_step);
             s.unknowns += e.nu as u64;
             s.lu_nonzeros += f.cache.factors[f.active].nonzeros() as u64;

@@ -218,6 +218,8 @@ impl Engine {
         self.fact.active_key.fill(u64::MAX);
         self.nl.invalidate();
         self.cur.ih_ok = false; // see `State::visit_state`
+                                // the corners still to come, as a run that had not stopped has them
+        self.sources.reset_corners(self.t, 1e-9 * self.dt);
         self.ensure_factor().map_err(|e| match e {
             super::StepErr::Singular(nodes) => CoreError::Singular { nodes },
         })

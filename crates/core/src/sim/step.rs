@@ -145,13 +145,21 @@ impl Engine {
     /// step from the run loop in another module, into which it was inlined when they shared one).
     #[inline]
     pub(super) fn advance(&mut self) -> Result<(), SimError> {
+        let dt = self.dt;
+        let target = (self.step + 1) as f64 * dt;
+        let eps = 1e-9 * dt;
+        if self.sources.next_corner < target - eps {
+            // a corner of a source waveform in this step: backward-Euler half steps from its
+            // start, as after a switching event (the trapezoidal rule would carry the jump of
+            // di/dt or dv/dt on as an undamped alternation, ngspice restarts at first order)
+            let need = self.sources.pass_corners(self.t, target, eps);
+            self.damp_left = self.damp_left.max(need);
+            self.stats.damped_corners += 1;
+        }
         if self.kern.plain && self.damp_left == 0 {
             self.advance_plain();
             return Ok(());
         }
-        let dt = self.dt;
-        let target = (self.step + 1) as f64 * dt;
-        let eps = 1e-9 * dt;
         if self.apply_due(false).map_err(|e| e.at(self.t))? && self.opts.damping == Damping::Cda {
             self.damp_left = 2;
         }

@@ -3,6 +3,7 @@
 //! families compile their own elements; this module only calls them in a fixed order.
 
 mod check;
+mod forced;
 pub(crate) mod incidence;
 mod numbering;
 mod sources;
@@ -554,6 +555,14 @@ impl Engine {
             kern: Kernel::default(),
         };
         eng.kern = Kernel::of(&eng);
+        // the corners of the sources that force a storage element are damped as the switching
+        // events are, or not at all
+        let damped = if eng.opts.damping == super::Damping::Cda {
+            forced::damped_sources(c, &auto_ground)
+        } else {
+            Vec::new()
+        };
+        eng.sources.keep_corners(&damped, dt);
         eng.init()?;
         Ok(eng)
     }
