@@ -273,12 +273,12 @@ impl ComtradeWriter {
         let mut cfg = AtomicFile::create(&self.cfg_path).map_err(io_err(&self.cfg_path))?;
         cfg.write_all(c.as_bytes())
             .map_err(io_err(&self.cfg_path))?;
-        out.commit_as(&dat).map_err(io_err(&dat))?;
-        if let Err(e) = cfg.commit() {
-            let _ = std::fs::remove_file(&dat);
-            return Err(io_err(&self.cfg_path)(e));
-        }
-        Ok(())
+        // the two syncs at once, then the `.dat` and last the `.cfg` renamed into place
+        out.commit_pair(&dat, cfg)
+            .map_err(|(which, e)| match which {
+                0 => io_err(&dat)(e),
+                _ => io_err(&self.cfg_path)(e),
+            })
     }
 
     /// Encode the `.dat` from the spool, a block of rows at a time, each written with one call by a
