@@ -18,7 +18,10 @@ def cpu_children():
 
 
 def timed(cmd, cwd):
-    """Run `cmd` in `cwd`; (wall time, CPU time of all its threads), s. Exits with its stderr if it fails."""
+    """Run `cmd` in `cwd`; (wall time, CPU time of all its threads), s. Exits with its stderr if it fails.
+    `os.sync()` first, outside the timing: no run waits behind the write-back of the previous run's
+    files (emt syncs its result files before renaming them; see docs/performance.md)."""
+    os.sync()
     c0 = cpu_children()
     t0 = time.perf_counter()
     r = subprocess.run(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
