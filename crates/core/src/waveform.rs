@@ -156,8 +156,10 @@ impl Waveform {
                 points,
                 repeat_from,
             } => {
-                if let Some(&(c, _)) = points.iter().find(|&&(tk, _)| tk > t) {
-                    return c;
+                // (binary searches: a PWL of a million points costs a few dozen compares)
+                let k = points.partition_point(|&(tk, _)| tk <= t);
+                if k < points.len() {
+                    return points[k].0;
                 }
                 let t_last = points[points.len() - 1].0;
                 let Some(r) = repeat_from.filter(|r| *r < t_last) else {
@@ -165,14 +167,14 @@ impl Waveform {
                 };
                 // repeated periods of the section from `r`, starting at `t_last + k len`
                 let len = t_last - r;
+                let section = &points[points.partition_point(|&(tk, _)| tk < r)..];
                 let k0 = ((t - t_last) / len).floor().max(0.0);
-                let section = points.iter().filter(|&&(tk, _)| tk >= r);
                 (0..3)
-                    .flat_map(|j| {
+                    .find_map(|j| {
                         let start = t_last + (k0 + j as f64) * len;
-                        section.clone().map(move |&(tk, _)| start + (tk - r))
+                        let i = section.partition_point(|&(tk, _)| start + (tk - r) <= t);
+                        section.get(i).map(|&(tk, _)| start + (tk - r))
                     })
-                    .find(|&c| c > t)
                     .unwrap_or(f64::INFINITY)
             }
             _ => f64::INFINITY,
