@@ -152,6 +152,31 @@ def run_ngspice(deck, tmp):
     return (names, vals), None
 
 
+def run_ngspice45(deck, tmp):
+    """The deck in ngspice 45.2 (WebAssembly, `ngspice_wasm.mjs`): (names, values) or an error."""
+    path = os.path.join(tmp, "ng45.cir")
+    out = os.path.join(tmp, "ng45.csv")
+    with open(path, "w") as f:
+        f.write(deck)
+    try:
+        p = subprocess.run(["node", os.path.join(HERE, "ngspice_wasm.mjs"), path, out],
+                           capture_output=True, text=True, timeout=120, cwd=tmp)
+    except subprocess.TimeoutExpired:
+        return None, "ngspice 45 timed out"
+    lines = open(out).read().splitlines() if os.path.exists(out) else []
+    if p.returncode != 0 or len(lines) < 2:
+        err = [l for l in p.stderr.splitlines() if l.strip()]
+        return None, (err[0].strip() if err else f"exit {p.returncode}")
+    names = lines[0].split(",")
+    if names[0] != "time":
+        return None, "no transient output"
+    try:
+        vals = np.array([[float(x) for x in l.split(",")] for l in lines[1:]])
+    except ValueError:
+        return None, "unreadable output"
+    return (names, vals), None
+
+
 def run_emt(emt, path, probes, tmp):
     out = os.path.join(tmp, "emt.csv")
     cmd = [emt, "sim", path, "-o", out]
@@ -205,6 +230,8 @@ def main():
     ap.add_argument("--refine", type=int, default=0,
                     help="also compare against ngspice with TMAX = TSTEP/N")
     ap.add_argument("--only", default="", help="run only the netlists whose name contains this")
+    ap.add_argument("--ngspice45", action="store_true",
+                    help="also compare against ngspice 45.2 (WebAssembly, see ngspice_wasm.mjs)")
     a = ap.parse_args()
     emt = os.path.abspath(a.emt)
     files = sorted(f for f in os.listdir(NETLISTS)
@@ -218,7 +245,12 @@ def main():
             deck, has_tran = ngspice_deck(text)
             ng, ng_err = run_ngspice(deck, tmp) if has_tran else (None, "no transient analysis")
             row = {"name": name, "ngspice": ng_err or "ok"}
-            if ng is None:
+            ng45 = None
+            if a.ngspice45:
+                ng45, ng45_err = run_ngspice45(deck, tmp) if has_tran else (None, "no transient analysis")
+                row["ngspice45"] = ng45_err or "ok"
+                row["rms45"] = "-"
+            if ng is None and ng45 is None:
                 row.update(emt="-", scope="-", rms="-")
                 rows.append(row)
                 continue
@@ -227,40 +259,60 @@ def main():
                 row.update(emt="refused: " + em_err, scope=scope(em_err) or "in scope", rms="-")
                 rows.append(row)
                 continue
-            # the node voltages ngspice writes at the top level, as emt probes
-            volts = [n for n in ng[0][1:] if n.startswith("v(") and "." not in n and "#" not in n]
+            # the node voltages ngspice writes at the top level, as emt probes (both references')
+            volts = []
+            for ref in (ng, ng45):
+                for n in ref[0][1:] if ref else []:
+                    if n.startswith("v(") and "." not in n and "#" not in n and n not in volts:
+                        volts.append(n)
             em2, err2 = run_emt(emt, path, volts, tmp) if volts else (None, "no node voltages")
             if em2 is not None:
                 em = em2
-            c = compare(ng, em)
+            c = compare(ng, em) if ng else None
             row.update(emt="accepted", scope="-",
                        rms="-" if c is None else f"{c[0]:.3g} ({c[1]}, {c[2]} probes)")
             row["err"] = None if c is None else c[0]
+            if ng45 is not None:
+                c45 = compare(ng45, em)
+                row["rms45"] = "-" if c45 is None else f"{c45[0]:.3g} ({c45[1]})"
+                row["err45"] = None if c45 is None else c45[0]
             if a.refine and c is not None:
                 fine = refined(deck, a.refine)
                 ngf = run_ngspice(fine, tmp)[0] if fine else None
                 cf = compare(ngf, em) if ngf else None
                 row["fine"] = "-" if cf is None else f"{cf[0]:.3g} ({cf[1]})"
             rows.append(row)
-    ran = [r for r in rows if r["ngspice"] == "ok"]
-    acc = [r for r in ran if r["emt"] == "accepted"]
-    oos = [r for r in ran if r["emt"].startswith("refused") and r["scope"] != "in scope"]
-    agree = [r for r in acc if r.get("err") is not None and r["err"] <= 1.0]
-    compared = [r for r in acc if r.get("err") is not None]
     fine = f" | ngspice at TMAX = TSTEP/{a.refine}" if a.refine else ""
+    n45 = " | ngspice 45.2 | worst % RMS against ngspice 45.2" if a.ngspice45 else ""
     if a.markdown:
-        print(f"| netlist | ngspice | emt | refused feature outside EMT's scope | worst % RMS (probe){fine} |")
-        print("|---|---|---|---|---|" + ("---|" if a.refine else ""))
+        print(f"| netlist | ngspice | emt | refused feature outside EMT's scope | worst % RMS (probe){fine}{n45} |")
+        print("|---|---|---|---|---|" + ("---|" if a.refine else "") + ("---|---|" if a.ngspice45 else ""))
         for r in rows:
             extra = f" | {r.get('fine', '-')}" if a.refine else ""
+            if a.ngspice45:
+                extra += f" | {r['ngspice45']} | {r['rms45']}"
             print(f"| {r['name']} | {r['ngspice']} | {r['emt'].replace('|', '/')} | {r['scope']} | {r['rms']}{extra} |")
     else:
         for r in rows:
             extra = f"; against ngspice at TMAX = TSTEP/{a.refine}: {r.get('fine', '-')}" if a.refine else ""
+            if a.ngspice45:
+                extra += f"; ngspice 45.2 {r['ngspice45']}, rms {r['rms45']}"
             print(f"{r['name']}: ngspice {r['ngspice']}; emt {r['emt']}; scope {r['scope']}; rms {r['rms']}{extra}")
     print()
+    summary(rows, "ngspice", "err", "ngspice")
+    if a.ngspice45:
+        summary(rows, "ngspice45", "err45", "ngspice 45.2")
+
+
+def summary(rows, key, err, label):
+    """The two targets' lines against the reference `key` (its verdict) and `err` (its RMS)."""
+    ran = [r for r in rows if r.get(key) == "ok"]
+    acc = [r for r in ran if r["emt"] == "accepted"]
+    oos = [r for r in ran if r["emt"].startswith("refused") and r["scope"] != "in scope"]
+    agree = [r for r in acc if r.get(err) is not None and r[err] <= 1.0]
+    compared = [r for r in acc if r.get(err) is not None]
     n = max(len(ran), 1)
-    print(f"ngspice runs {len(ran)} of {len(rows)}; of those emt accepts {len(acc)} and refuses "
+    print(f"{label} runs {len(ran)} of {len(rows)}; of those emt accepts {len(acc)} and refuses "
           f"{len(oos)} for features outside its scope: {100.0 * (len(acc) + len(oos)) / n:.0f} % "
           f"(target >= 90 %)")
     m = max(len(compared), 1)
