@@ -143,6 +143,39 @@ pub enum ElementKind {
 }
 
 impl ElementKind {
+    /// The two terminals of a two-terminal branch (a switch's or a controlled source's output,
+    /// without its controls); `None` for couplings, transformers, coupled R-L groups and lines.
+    pub(crate) fn branch_terminals(&self) -> Option<(NodeId, NodeId)> {
+        match self {
+            Self::Resistor { a, b, .. }
+            | Self::Inductor { a, b, .. }
+            | Self::SaturableInductor { a, b, .. }
+            | Self::Capacitor { a, b, .. }
+            | Self::VoltageSource { pos: a, neg: b, .. }
+            | Self::CurrentSource { pos: a, neg: b, .. }
+            | Self::TimeSwitch { a, b, .. }
+            | Self::VoltageSwitch { a, b, .. }
+            | Self::CurrentSwitch { a, b, .. }
+            | Self::GateSwitch { a, b, .. }
+            | Self::Nonlinear { a, b, .. }
+            | Self::Controlled { pos: a, neg: b, .. }
+            | Self::Diode {
+                anode: a,
+                cathode: b,
+                ..
+            }
+            | Self::IgbtDiode {
+                collector: a,
+                emitter: b,
+                ..
+            } => Some((*a, *b)),
+            Self::Coupling { .. }
+            | Self::Transformer { .. }
+            | Self::CoupledRl { .. }
+            | Self::Line { .. } => None,
+        }
+    }
+
     /// The element's terminal nodes (circuit indices) in terminal order; a transformer lists each
     /// winding's terminals and then its magnetising node twice; a coupling has none.
     pub(crate) fn nodes(&self) -> Vec<usize> {

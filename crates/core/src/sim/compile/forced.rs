@@ -29,35 +29,42 @@ pub(crate) fn damped_sources(c: &Circuit, auto_ground: &[usize]) -> Vec<bool> {
     let mut corner_v: Vec<(usize, usize, usize)> = Vec::new(); // (source index, pos, neg)
     let mut sources: Vec<(usize, usize, bool, bool)> = Vec::new(); // (pos, neg, current, corners)
     for e in &c.elements {
-        let mut join_l = |a: usize, b: usize| {
-            l.union(a, b);
+        let Some((pa, pb)) = e.kind.branch_terminals() else {
+            // each end of a line conducts to its reference (its surge impedance); windings,
+            // coupled R-L groups and couplings are inductive: no join
+            if let ElementKind::Line { ends, refs, .. } = &e.kind {
+                for (end, r) in ends.iter().zip(refs) {
+                    for n in end {
+                        l.union(n.index(), r.index());
+                    }
+                }
+            }
+            continue;
         };
+        let (p, q) = (pa.index(), pb.index());
         match &e.kind {
-            ElementKind::Resistor { a, b, .. }
-            | ElementKind::TimeSwitch { a, b, .. }
-            | ElementKind::VoltageSwitch { a, b, .. }
-            | ElementKind::CurrentSwitch { a, b, .. }
-            | ElementKind::GateSwitch { a, b, .. }
-            | ElementKind::Diode {
-                anode: a,
-                cathode: b,
+            // inductive and current-like (G, F, behavioural current sources): no join
+            ElementKind::Inductor { .. }
+            | ElementKind::SaturableInductor { .. }
+            | ElementKind::Controlled {
+                by: Controlled::Vccs { .. } | Controlled::Cccs { .. },
                 ..
             }
-            | ElementKind::IgbtDiode {
-                collector: a,
-                emitter: b,
+            | ElementKind::Nonlinear {
+                dev: NlDevice::Behavioural(_),
                 ..
-            } => join_l(a.index(), b.index()),
-            ElementKind::Nonlinear { a, b, dev } if !matches!(dev, NlDevice::Behavioural(_)) => {
-                join_l(a.index(), b.index())
+            } => {}
+            ElementKind::CurrentSource { w, .. } => {
+                let corners = w.next_corner(f64::NEG_INFINITY).is_finite();
+                sources.push((p, q, true, corners));
             }
-            ElementKind::Capacitor { a, b, .. } => {
-                join_l(a.index(), b.index());
-                cv.union(a.index(), b.index());
+            ElementKind::Capacitor { .. } | ElementKind::Controlled { .. } => {
+                // (the controlled sources left are E and H: voltage sources)
+                l.union(p, q);
+                cv.union(p, q);
             }
-            ElementKind::VoltageSource { pos, neg, w } => {
-                let (p, q) = (pos.index(), neg.index());
-                join_l(p, q);
+            ElementKind::VoltageSource { w, .. } => {
+                l.union(p, q);
                 let corners = w.next_corner(f64::NEG_INFINITY).is_finite();
                 if corners {
                     corner_v.push((sources.len(), p, q));
@@ -66,30 +73,10 @@ pub(crate) fn damped_sources(c: &Circuit, auto_ground: &[usize]) -> Vec<bool> {
                 }
                 sources.push((p, q, false, corners));
             }
-            ElementKind::CurrentSource { pos, neg, w } => {
-                let corners = w.next_corner(f64::NEG_INFINITY).is_finite();
-                sources.push((pos.index(), neg.index(), true, corners));
+            // resistive: resistors, switches, diodes, IGBTs, junctions, arresters
+            _ => {
+                l.union(p, q);
             }
-            ElementKind::Controlled {
-                pos,
-                neg,
-                by: Controlled::Vcvs { .. } | Controlled::Ccvs { .. },
-                ..
-            } => {
-                join_l(pos.index(), neg.index());
-                cv.union(pos.index(), neg.index());
-            }
-            // each end of a line conducts to its reference (its surge impedance)
-            ElementKind::Line { ends, refs, .. } => {
-                for (end, r) in ends.iter().zip(refs) {
-                    for n in end {
-                        join_l(n.index(), r.index());
-                    }
-                }
-            }
-            // inductive (windings, coupled R-L, saturable and plain inductors), current-like (G,
-            // F, behavioural current sources) and couplings: no join
-            _ => {}
         }
     }
     let mut damped: Vec<bool> = sources
