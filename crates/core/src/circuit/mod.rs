@@ -192,26 +192,6 @@ impl ElementKind {
             return v;
         }
         match self {
-            Self::Resistor { a, b, .. }
-            | Self::Inductor { a, b, .. }
-            | Self::SaturableInductor { a, b, .. }
-            | Self::Capacitor { a, b, .. }
-            | Self::VoltageSource { pos: a, neg: b, .. }
-            | Self::CurrentSource { pos: a, neg: b, .. }
-            | Self::TimeSwitch { a, b, .. }
-            | Self::CurrentSwitch { a, b, .. }
-            | Self::GateSwitch { a, b, .. }
-            | Self::Nonlinear { a, b, .. }
-            | Self::Diode {
-                anode: a,
-                cathode: b,
-                ..
-            }
-            | Self::IgbtDiode {
-                collector: a,
-                emitter: b,
-                ..
-            } => vec![a.index(), b.index()],
             Self::VoltageSwitch {
                 a,
                 b,
@@ -230,12 +210,12 @@ impl ElementKind {
                 v.push(mid.index());
                 v
             }
-            Self::Controlled { pos, neg, by, .. } => match by {
-                Controlled::Vcvs { cp, cn } | Controlled::Vccs { cp, cn } => {
-                    vec![pos.index(), neg.index(), cp.index(), cn.index()]
-                }
-                _ => vec![pos.index(), neg.index()],
-            },
+            Self::Controlled {
+                pos,
+                neg,
+                by: Controlled::Vcvs { cp, cn } | Controlled::Vccs { cp, cn },
+                ..
+            } => vec![pos.index(), neg.index(), cp.index(), cn.index()],
             Self::CoupledRl { a, b, .. } => a
                 .iter()
                 .zip(b)
@@ -247,6 +227,10 @@ impl ElementKind {
                 .flat_map(|(e, r)| e.iter().flat_map(move |n| [n.index(), r.index()]))
                 .collect(),
             Self::Coupling { .. } => vec![],
+            // the other two-terminal branches: their two terminals
+            _ => self
+                .branch_terminals()
+                .map_or_else(Vec::new, |(a, b)| vec![a.index(), b.index()]),
         }
     }
 }
