@@ -73,6 +73,36 @@ pub enum Op {
     Max,
     /// `c ? a : b` (pops `c`, `a`, `b` pushed in that order)
     Select,
+    /// `asin a`
+    Asin,
+    /// `acos a`
+    Acos,
+    /// `atan a`
+    Atan,
+    /// `sinh a`
+    Sinh,
+    /// `cosh a`
+    Cosh,
+    /// `tanh a`
+    Tanh,
+    /// `asinh a`
+    Asinh,
+    /// `acosh a`
+    Acosh,
+    /// `atanh a`
+    Atanh,
+    /// base-10 logarithm (ngspice's `log10`; 0 gives -1e99 as for `ln`)
+    Log10,
+    /// `floor a` (zero partials)
+    Floor,
+    /// `ceil a` (zero partials)
+    Ceil,
+    /// nearest integer, halves to even (ngspice's `nint`, C's `nearbyint`; zero partials)
+    Nint,
+    /// unit step: 0 below 0, 1/2 at 0, 1 above (ngspice's `u`; zero partials)
+    Step,
+    /// `a` above 0, else 0 (ngspice's `uramp`)
+    Uramp,
     /// `ddt(a)`, occurrence `k` of the expression (its own past value): see [`DdtIo`].
     Ddt(u32),
 }
@@ -117,6 +147,21 @@ impl Op {
             | Op::Sqrt
             | Op::Abs
             | Op::Sgn
+            | Op::Asin
+            | Op::Acos
+            | Op::Atan
+            | Op::Sinh
+            | Op::Cosh
+            | Op::Tanh
+            | Op::Asinh
+            | Op::Acosh
+            | Op::Atanh
+            | Op::Log10
+            | Op::Floor
+            | Op::Ceil
+            | Op::Nint
+            | Op::Step
+            | Op::Uramp
             | Op::Ddt(_) => 1,
             Op::Select => 3,
             _ => 2,
@@ -280,7 +325,37 @@ impl Expr {
                             let e = v.exp();
                             (e, e)
                         }
+                        // ngspice's `PTlog`: ln 0 is -1e99, finite
+                        Op::Ln if v == 0.0 => (-1e99, 1.0 / v),
                         Op::Ln => (v.ln(), 1.0 / v),
+                        Op::Log10 if v == 0.0 => (-1e99, 1.0 / v),
+                        Op::Log10 => (v.log10(), std::f64::consts::LOG10_E / v),
+                        Op::Asin => (v.asin(), 1.0 / (1.0 - v * v).sqrt()),
+                        Op::Acos => (v.acos(), -1.0 / (1.0 - v * v).sqrt()),
+                        Op::Atan => (v.atan(), 1.0 / (1.0 + v * v)),
+                        Op::Sinh => (v.sinh(), v.cosh()),
+                        Op::Cosh => (v.cosh(), v.sinh()),
+                        Op::Tanh => {
+                            let t = v.tanh();
+                            (t, 1.0 - t * t)
+                        }
+                        Op::Asinh => (v.asinh(), 1.0 / (v * v + 1.0).sqrt()),
+                        Op::Acosh => (v.acosh(), 1.0 / (v * v - 1.0).sqrt()),
+                        Op::Atanh => (v.atanh(), 1.0 / (1.0 - v * v)),
+                        Op::Floor => (v.floor(), 0.0),
+                        Op::Ceil => (v.ceil(), 0.0),
+                        Op::Nint => (v.round_ties_even(), 0.0),
+                        Op::Step => (
+                            if v > 0.0 {
+                                1.0
+                            } else if v < 0.0 {
+                                0.0
+                            } else {
+                                0.5
+                            },
+                            0.0,
+                        ),
+                        Op::Uramp => (v.max(0.0), truth(v > 0.0)),
                         Op::Sqrt => {
                             let r = v.sqrt();
                             (r, 0.5 / r)
@@ -301,6 +376,9 @@ impl Expr {
                         }
                         _ => unreachable!("unary"),
                     };
+                    // an infinite slope (`sqrt` or `ln` at 0, `asin` at 1) is linearised as flat:
+                    // the value stays exact, the Newton iteration moves on from it
+                    let d = if d.is_finite() { d } else { 0.0 };
                     s[0] = f;
                     for g in &mut s[1..] {
                         *g = if *g != 0.0 { *g * d } else { 0.0 };
@@ -488,6 +566,51 @@ mod tests {
         let mut g = [9.0];
         assert_eq!(p.eval_grad(&[0.0], &mut st, &mut g), 0.0);
         assert_eq!(g[0], 0.0);
+    }
+
+    #[test]
+    fn inverse_hyperbolic_rounding_functions_as_ngspice() {
+        use Op::*;
+        let one = |op: Op, x: f64| prog(vec![Input(0), op], 1).eval(&[x]);
+        // values of libm's functions, partials against central differences inside each domain
+        for (op, x, want) in [
+            (Atan, 0.7, 0.7f64.atan()),
+            (Asin, 0.3, 0.3f64.asin()),
+            (Acos, -0.4, (-0.4f64).acos()),
+            (Sinh, 1.2, 1.2f64.sinh()),
+            (Cosh, -0.8, (-0.8f64).cosh()),
+            (Tanh, 0.5, 0.5f64.tanh()),
+            (Asinh, -2.0, (-2.0f64).asinh()),
+            (Acosh, 3.0, 3.0f64.acosh()),
+            (Atanh, 0.25, 0.25f64.atanh()),
+            (Log10, 250.0, 250f64.log10()),
+            (Uramp, 1.5, 1.5),
+        ] {
+            assert_eq!(one(op, x), want, "{op:?}({x})");
+            check_grad(&prog(vec![Input(0), op], 1), &[x]);
+        }
+        // rounding: nint halves to even (C's nearbyint, ngspice's PTnint), zero partials
+        assert_eq!(one(Nint, 2.5), 2.0);
+        assert_eq!(one(Nint, 3.5), 4.0);
+        assert_eq!(one(Nint, -0.6), -1.0);
+        assert_eq!(one(Floor, -1.5), -2.0);
+        assert_eq!(one(Ceil, -1.5), -1.0);
+        assert_eq!(
+            (one(Step, -1.0), one(Step, 0.0), one(Step, 2.0)),
+            (0.0, 0.5, 1.0)
+        );
+        assert_eq!(one(Uramp, -1.0), 0.0);
+        // ngspice's PTlog: ln 0 and log10 0 are -1e99, not -inf
+        assert_eq!(one(Ln, 0.0), -1e99);
+        assert_eq!(one(Log10, 0.0), -1e99);
+        // an infinite slope is linearised flat, the value exact (sqrt at 0 in a DC start from 0 V)
+        let r = prog(vec![Input(0), Sqrt, Const(2.0), Mul], 1);
+        let mut st = vec![0.0; r.stack_len()];
+        let mut g = vec![7.0];
+        assert_eq!(r.eval_grad(&[0.0], &mut st, &mut g), 0.0);
+        assert_eq!(g, [0.0]);
+        assert_eq!(r.eval_grad(&[4.0], &mut st, &mut g), 4.0);
+        assert_eq!(g, [0.5]);
     }
 
     #[test]

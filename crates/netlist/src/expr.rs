@@ -98,6 +98,81 @@ pub(crate) enum Func {
     Pwr,
     /// `ddt(x)`: the time derivative (B sources only)
     Ddt,
+    /// A one-argument function of ngspice's B sources beyond the above (`atan`, `sinh`,
+    /// `log10`, `floor`, `nint`, `u`, ...): its instruction, evaluated by `emt_core::behav`.
+    Fn1(Fn1),
+}
+
+/// The further one-argument functions of ngspice's B-source parser (`inpptree.c`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Fn1 {
+    Asin,
+    Acos,
+    Atan,
+    Sinh,
+    Cosh,
+    Tanh,
+    Asinh,
+    Acosh,
+    Atanh,
+    Log10,
+    Floor,
+    Ceil,
+    Nint,
+    Step,
+    Uramp,
+}
+
+impl Fn1 {
+    /// The `emt_core::behav` instruction.
+    pub(crate) fn op(self) -> emt_core::behav::Op {
+        use emt_core::behav::Op;
+        match self {
+            Fn1::Asin => Op::Asin,
+            Fn1::Acos => Op::Acos,
+            Fn1::Atan => Op::Atan,
+            Fn1::Sinh => Op::Sinh,
+            Fn1::Cosh => Op::Cosh,
+            Fn1::Tanh => Op::Tanh,
+            Fn1::Asinh => Op::Asinh,
+            Fn1::Acosh => Op::Acosh,
+            Fn1::Atanh => Op::Atanh,
+            Fn1::Log10 => Op::Log10,
+            Fn1::Floor => Op::Floor,
+            Fn1::Ceil => Op::Ceil,
+            Fn1::Nint => Op::Nint,
+            Fn1::Step => Op::Step,
+            Fn1::Uramp => Op::Uramp,
+        }
+    }
+
+    /// Its value at `x` (the same arithmetic as in a B source).
+    pub(crate) fn value(self, x: f64) -> f64 {
+        emt_core::behav::Expr::new(vec![emt_core::behav::Op::Input(0), self.op()], 1)
+            .expect("a unary program")
+            .eval(&[x])
+    }
+
+    fn from_name(s: &str) -> Option<Fn1> {
+        Some(match s {
+            "asin" => Fn1::Asin,
+            "acos" => Fn1::Acos,
+            "atan" => Fn1::Atan,
+            "sinh" => Fn1::Sinh,
+            "cosh" => Fn1::Cosh,
+            "tanh" => Fn1::Tanh,
+            "asinh" => Fn1::Asinh,
+            "acosh" => Fn1::Acosh,
+            "atanh" => Fn1::Atanh,
+            "log10" => Fn1::Log10,
+            "floor" => Fn1::Floor,
+            "ceil" => Fn1::Ceil,
+            "nint" => Fn1::Nint,
+            "u" => Fn1::Step,
+            "uramp" => Fn1::Uramp,
+            _ => return None,
+        })
+    }
 }
 
 impl Func {
@@ -116,7 +191,7 @@ impl Func {
             "pow" => (Func::Pow, 2),
             "pwr" => (Func::Pwr, 2),
             "ddt" => (Func::Ddt, 1),
-            _ => return None,
+            _ => return Fn1::from_name(s).map(|f| (Func::Fn1(f), 1)),
         })
     }
 }
@@ -547,6 +622,7 @@ impl Expr {
                     }
                     Func::Pow => x.powf(args[1].eval(lookup)?),
                     Func::Pwr => x.signum() * x.abs().powf(args[1].eval(lookup)?),
+                    Func::Fn1(f) => f.value(x),
                     Func::Ddt => {
                         return Err(ExprError {
                             message: "`ddt(...)` is allowed only in a B source's expression".into(),

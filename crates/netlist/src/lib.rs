@@ -26,7 +26,7 @@ pub use elab::{
 pub use error::{NetlistError, ProbeError};
 pub use lex::parse_number;
 pub use lower::{build, Built, NetlistControl};
-pub use parse::{parse_probe, ExprOp, Files, ProbeExpr, ProbeWhat};
+pub use parse::{parse_probe, ExprOp, Files, ProbeExpr, ProbeFn, ProbeWhat};
 pub use step::{choose_step, StepChoice, MAX_STEPS_PER_TSTEP};
 
 use diag::Diagnostics;

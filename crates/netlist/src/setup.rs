@@ -397,6 +397,7 @@ enum Op {
     Sub,
     Mul,
     Div,
+    Call(crate::ProbeFn),
 }
 
 /// The columns computed from the simulation's probe values when some are probe expressions:
@@ -428,6 +429,7 @@ impl Calc {
                                 n += 1;
                             }
                             Op::Neg => st[n - 1] = -st[n - 1],
+                            Op::Call(f) => st[n - 1] = f.apply(st[n - 1]),
                             Op::Add | Op::Sub | Op::Mul | Op::Div => {
                                 let (a, b) = (st[n - 2], st[n - 1]);
                                 n -= 1;
@@ -485,6 +487,7 @@ fn compile_columns(all: &[(String, ProbeWhat)]) -> (Vec<(String, ProbeWhat)>, Op
                 ExprOp::Sub => Op::Sub,
                 ExprOp::Mul => Op::Mul,
                 ExprOp::Div => Op::Div,
+                ExprOp::Call(f) => Op::Call(*f),
             });
         }
         *c = Col::Expr(ops);

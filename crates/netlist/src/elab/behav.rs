@@ -133,6 +133,7 @@ impl Elab<'_> {
                     Func::Max => Op::Max,
                     Func::Pow => Op::Pow,
                     Func::Pwr => Op::Pwr,
+                    Func::Fn1(f) => f.op(),
                     Func::Ddt => unreachable!("ddt is compiled above"),
                 });
             }

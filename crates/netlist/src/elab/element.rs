@@ -287,10 +287,10 @@ impl Elab<'_> {
         let (tstep, tstop) = self.tstop_hint.unwrap_or((0.0, 0.0));
         Some(match w {
             WaveSyn::Dc(v) => Waveform::Dc(self.eval(v, scope)?),
-            WaveSyn::Am(_) | WaveSyn::Sffm(_) => {
+            WaveSyn::Am(_) | WaveSyn::Sffm(_) | WaveSyn::Exp(_) => {
                 self.diags.error(
                     span,
-                    "`AM` and `SFFM` are waveforms of V and I elements only",
+                    "`AM`, `SFFM` and `EXP` are waveforms of V and I elements only",
                 );
                 return None;
             }
@@ -378,8 +378,8 @@ impl Elab<'_> {
         })
     }
 
-    /// An independent `V` (`is_v`) or `I` source `name` between `n` with waveform `w`; an `AM`
-    /// or `SFFM` waveform makes it a behavioural source of `time` (`modulated.rs`).
+    /// An independent `V` (`is_v`) or `I` source `name` between `n` with waveform `w`; an `AM`,
+    /// `SFFM` or `EXP` waveform makes it a behavioural source of `time` (`modulated.rs`).
     fn independent(
         &mut self,
         name: &str,

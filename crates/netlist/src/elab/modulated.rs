@@ -1,7 +1,9 @@
-//! ngspice's modulated sources `AM(...)` and `SFFM(...)` of a `V` or `I` element, which emt's
-//! waveforms do not hold: each becomes a behavioural source of `time` (`B ... V=` or `I=`) whose
-//! program is ngspice's formula (`vsrcload.c`), defaults and limits included. Solved by the
-//! Newton iteration in one iteration per solve (no sensed voltages), exactly `f(t)`.
+//! ngspice's modulated sources `AM(...)` and `SFFM(...)` and SPICE's `EXP(...)` of a `V` or `I`
+//! element, which emt's waveforms do not hold: each becomes a behavioural source of `time`
+//! (`B ... V=` or `I=`) whose program is ngspice's formula (`vsrcload.c`), defaults and limits
+//! included. Solved by the Newton iteration in one iteration per solve (no sensed voltages),
+//! exactly `f(t)`. Not seen by the automatic step (`step.rs`) and no breakpoints at `EXP`'s
+//! `td1`/`td2`: `.tran`'s TSTEP, TMAX or `--dt` set the step.
 
 use super::{Elab, ElementKind};
 use crate::diag::Span;
@@ -37,6 +39,7 @@ impl Elab<'_> {
         let (args, am): (&[Val], bool) = match w {
             WaveSyn::Am(a) => (a, true),
             WaveSyn::Sffm(a) => (a, false),
+            WaveSyn::Exp(a) => return self.exp_source((name, voltage), (pos, neg), a, scope),
             _ => return Some(None),
         };
         let mut v = Vec::with_capacity(args.len());
@@ -93,6 +96,90 @@ impl Elab<'_> {
             ops.extend([Op::Mul, Op::Add, Op::Sin, Op::Mul, Op::Add]);
         }
         ops.push(Op::Select);
+        Some(Some(ElementKind::Behav {
+            pos: pos.to_string(),
+            neg: neg.to_string(),
+            ops,
+            sense: Vec::new(),
+            voltage,
+        }))
+    }
+
+    /// `EXP(v1 v2 td1 tau1 td2 tau2)` of `V`/`I` element `name` as ngspice's `vsrcload.c`:
+    /// `v1` up to `td1`, then `v1 + (v2 - v1) (1 - e^(-(t - td1)/tau1))`, after `td2` plus
+    /// `(v1 - v2) (1 - e^(-(t - td2)/tau2))`; a `td1`, `tau1` or `tau2` missing or 0 is TSTEP, a
+    /// `td2` missing or 0 is `td1 + TSTEP` (said, as these replace a value written as 0).
+    fn exp_source(
+        &mut self,
+        (name, voltage): (&str, bool),
+        (pos, neg): (&str, &str),
+        args: &[Val],
+        scope: &Rc<Scope>,
+    ) -> Option<Option<ElementKind>> {
+        let mut v = Vec::with_capacity(args.len());
+        for a in args {
+            v.push(self.eval(a, scope)?);
+        }
+        let (tstep, _) = self.tstop_hint.unwrap_or((0.0, 0.0));
+        let span = &args[0].span;
+        let mut given = |i: usize, d: f64, what: &str| -> Option<f64> {
+            match v.get(i) {
+                Some(&x) if x != 0.0 => Some(x),
+                got => {
+                    if d <= 0.0 {
+                        self.diags.error(
+                            span,
+                            format!(
+                                "`{name}`: `EXP` without its {what} needs `.tran` (default TSTEP)"
+                            ),
+                        );
+                        return None;
+                    }
+                    if got.is_some() {
+                        self.diags.warning(
+                            span,
+                            format!("`{name}`: `EXP` {what} 0 is {d:e} s, as in SPICE (the .tran default)"),
+                        );
+                    }
+                    Some(d)
+                }
+            }
+        };
+        let (v1, v2) = (v[0], v[1]);
+        let td1 = given(2, tstep, "delay td1")?;
+        let tau1 = given(3, tstep, "time constant tau1")?;
+        let td2 = given(4, td1 + tstep, "delay td2")?;
+        let tau2 = given(5, tstep, "time constant tau2")?;
+        for (i, tau, what) in [(3, tau1, "tau1"), (5, tau2, "tau2")] {
+            if tau.is_nan() || tau <= 0.0 {
+                let at = args.get(i).map_or(span, |a| &a.span);
+                self.diags.error(
+                    at,
+                    format!("`{name}`: the `EXP` time constant {what} must be positive, got {tau}"),
+                );
+                return None;
+            }
+        }
+        // (1 - e^(-(t - td)/tau)) onto the stack
+        let rise = |ops: &mut Vec<Op>, td: f64, tau: f64| {
+            ops.push(Op::Const(1.0));
+            shifted_time(ops, td);
+            ops.extend([Op::Neg, Op::Const(tau), Op::Div, Op::Exp, Op::Sub]);
+        };
+        let mut ops = Vec::new();
+        // t <= td1 ? v1 : (t <= td2 ? first : first + second)
+        ops.extend([Op::Input(0), Op::Const(td1), Op::Le, Op::Const(v1)]);
+        ops.extend([Op::Input(0), Op::Const(td2), Op::Le]);
+        let first = |ops: &mut Vec<Op>| {
+            ops.extend([Op::Const(v1), Op::Const(v2 - v1)]);
+            rise(ops, td1, tau1);
+            ops.extend([Op::Mul, Op::Add]);
+        };
+        first(&mut ops);
+        first(&mut ops);
+        ops.push(Op::Const(v1 - v2));
+        rise(&mut ops, td2, tau2);
+        ops.extend([Op::Mul, Op::Add, Op::Select, Op::Select]);
         Some(Some(ElementKind::Behav {
             pos: pos.to_string(),
             neg: neg.to_string(),

@@ -58,11 +58,19 @@ impl Parser<'_> {
             "ltra" => ModelType::Ltra,
             "vswitch" => ModelType::Vswitch,
             "csw" => ModelType::Csw,
-            _ => {
+            other => {
+                // a transistor model names its device kind (outside emt: no Q, M, J, Z elements)
+                let device = match other {
+                    "npn" | "pnp" => " (a BJT model)",
+                    "nmos" | "pmos" | "vdmos" => " (a MOSFET model)",
+                    "njf" | "pjf" => " (a JFET model)",
+                    "nmf" | "pmf" => " (a MESFET model)",
+                    _ => "",
+                };
                 self.diags.error(
                     &ty.span,
                     format!(
-                        "model type `{}` is not supported (SW, VSWITCH, CSW, D and LTRA are)",
+                        "model type `{}`{device} is not supported (SW, VSWITCH, CSW, D and LTRA are)",
                         ty.text
                     ),
                 );

@@ -488,7 +488,7 @@ impl Parser<'_> {
                 w => w.to_string(),
             };
             if t.kind == TokKind::Word
-                && matches!(kw.as_str(), "sin" | "pulse" | "pwl" | "am" | "sffm")
+                && matches!(kw.as_str(), "sin" | "pulse" | "pwl" | "am" | "sffm" | "exp")
             {
                 k += 1;
                 let mut args = Vec::new();
@@ -502,6 +502,7 @@ impl Parser<'_> {
                 let (lo, hi) = match kw.as_str() {
                     "sin" => (2, 6),
                     "pulse" => (2, 7),
+                    "exp" => (2, 6),
                     "am" | "sffm" => (2, 8),
                     _ => (2, usize::MAX),
                 };
@@ -551,6 +552,7 @@ impl Parser<'_> {
                     "pulse" => WaveSyn::Pulse(args),
                     "am" => WaveSyn::Am(args),
                     "sffm" => WaveSyn::Sffm(args),
+                    "exp" => WaveSyn::Exp(args),
                     _ => WaveSyn::Pwl(args, r, td),
                 };
                 if tran.is_some() {
@@ -562,7 +564,6 @@ impl Parser<'_> {
             }
             if t.kind == TokKind::Word {
                 let feature = match kw.as_str() {
-                    "exp" => Some("exponential source `EXP`"),
                     "trnoise" => Some("transient noise source `TRNOISE`"),
                     "trrandom" => Some("random source `TRRANDOM`"),
                     "pat" => Some("pattern source `PAT`"),
@@ -571,7 +572,7 @@ impl Parser<'_> {
                 if let Some(f) = feature {
                     self.diags.error(
                         &t.span,
-                        format!("the ngspice {f} of `{}` is not supported by emt (SIN, PULSE, PWL, AM, SFFM and DC are)", elem.text),
+                        format!("the ngspice {f} of `{}` is not supported by emt (SIN, PULSE, PWL, EXP, AM, SFFM and DC are)", elem.text),
                     );
                     return None;
                 }

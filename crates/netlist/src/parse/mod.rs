@@ -15,7 +15,7 @@ mod value;
 
 pub(crate) use meas::MeasKindSyn;
 pub use probe::{parse_probe, ProbeWhat};
-pub use probe_expr::{ExprOp, ProbeExpr};
+pub use probe_expr::{ExprOp, ProbeExpr, ProbeFn};
 pub(crate) use syntax::*;
 
 use crate::diag::Diagnostics;

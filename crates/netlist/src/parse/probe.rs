@@ -1,7 +1,7 @@
 //! Probe expressions `v(a)`, `v(a,b)`, `i(x)`, `phi(x)`: what a probe measures and its parser. Checks syntax
 //! only: whether the node or element exists is the elaborator's (and the lowering's) business.
 
-use super::probe_expr::{parse_expr, ProbeExpr};
+use super::probe_expr::{parse_expr, ProbeExpr, ProbeFn};
 use crate::error::ProbeError;
 
 /// What a probe measures.
@@ -22,7 +22,8 @@ pub enum ProbeWhat {
 }
 
 /// Parse a probe `v(a)`, `v(a,b)`, `i(x)`, `e(x)`, `phi(x)`, or an expression of them and
-/// constants with `+ - * /` and parentheses (case-insensitive; whitespace allowed). One pair of
+/// constants with `+ - * /`, parentheses and one-argument functions ([`ProbeFn`]: `int(v(1))`)
+/// (case-insensitive; whitespace allowed). One pair of
 /// braces around the whole, as Xyce and ngspice write an expression in `.print` (`{v(2)+0.2}`),
 /// is the same expression.
 pub fn parse_probe(s: &str) -> Result<ProbeWhat, ProbeError> {
@@ -38,7 +39,11 @@ pub fn parse_probe(s: &str) -> Result<ProbeWhat, ProbeError> {
     match parse_simple(&t) {
         Ok(w) => Ok(w),
         Err(e) => {
-            if t.contains(['+', '-', '*', '/']) || t.starts_with('(') {
+            let call = t
+                .split('(')
+                .next()
+                .is_some_and(|f| ProbeFn::from_name(f).is_some());
+            if t.contains(['+', '-', '*', '/']) || t.starts_with('(') || call {
                 parse_expr(&t, s).map(ProbeWhat::Expr)
             } else {
                 Err(e)

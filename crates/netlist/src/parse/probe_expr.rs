@@ -1,6 +1,7 @@
 //! Probe expressions: sums, differences, products and quotients of probes and constants
-//! (`v(2)+0.2`, `v(a)-v(b)`, `v(out)*i(vin)`, `2*v(x)`, with unary minus and parentheses), as
-//! ngspice's `.print`/`.plot` and `--probe` take them. Parsed to a postfix program over the
+//! (`v(2)+0.2`, `v(a)-v(b)`, `v(out)*i(vin)`, `2*v(x)`, with unary minus and parentheses) and
+//! one-argument functions of them (`abs(v(1))`, `int(v(1))`, `nint(v(1)+6)`: [`ProbeFn`]), as
+//! ngspice's and Xyce's `.print`/`.plot` and `--probe` take them. Parsed to a postfix program over the
 //! leaf probes; the output layer (`setup`) evaluates it per output row. Syntax only.
 
 use super::probe::{parse_simple, ProbeWhat};
@@ -25,6 +26,92 @@ pub enum ExprOp {
     Mul,
     /// Pop two, push their quotient (below over top).
     Div,
+    /// Replace the top by a function of it.
+    Call(ProbeFn),
+}
+
+/// A one-argument function in a probe expression.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ProbeFn {
+    /// `abs`
+    Abs,
+    /// `sqrt`
+    Sqrt,
+    /// `exp`
+    Exp,
+    /// `ln` (also `log`, as in ngspice)
+    Ln,
+    /// `log10`
+    Log10,
+    /// `sin`
+    Sin,
+    /// `cos`
+    Cos,
+    /// `tan`
+    Tan,
+    /// `atan`
+    Atan,
+    /// `floor`
+    Floor,
+    /// `ceil`
+    Ceil,
+    /// `int`: the integer part, towards zero
+    Int,
+    /// `nint`: the nearest integer, halves to even (ngspice's and C's `nearbyint`)
+    Nint,
+    /// `sgn`: -1, 0 or 1
+    Sgn,
+}
+
+impl ProbeFn {
+    /// The function named `name` (lower case), if it is one.
+    pub fn from_name(name: &str) -> Option<ProbeFn> {
+        Some(match name {
+            "abs" => ProbeFn::Abs,
+            "sqrt" => ProbeFn::Sqrt,
+            "exp" => ProbeFn::Exp,
+            "ln" | "log" => ProbeFn::Ln,
+            "log10" => ProbeFn::Log10,
+            "sin" => ProbeFn::Sin,
+            "cos" => ProbeFn::Cos,
+            "tan" => ProbeFn::Tan,
+            "atan" => ProbeFn::Atan,
+            "floor" => ProbeFn::Floor,
+            "ceil" => ProbeFn::Ceil,
+            "int" => ProbeFn::Int,
+            "nint" => ProbeFn::Nint,
+            "sgn" | "sign" => ProbeFn::Sgn,
+            _ => return None,
+        })
+    }
+
+    /// Its value at `x`.
+    pub fn apply(self, x: f64) -> f64 {
+        match self {
+            ProbeFn::Abs => x.abs(),
+            ProbeFn::Sqrt => x.sqrt(),
+            ProbeFn::Exp => x.exp(),
+            ProbeFn::Ln => x.ln(),
+            ProbeFn::Log10 => x.log10(),
+            ProbeFn::Sin => x.sin(),
+            ProbeFn::Cos => x.cos(),
+            ProbeFn::Tan => x.tan(),
+            ProbeFn::Atan => x.atan(),
+            ProbeFn::Floor => x.floor(),
+            ProbeFn::Ceil => x.ceil(),
+            ProbeFn::Int => x.trunc(),
+            ProbeFn::Nint => x.round_ties_even(),
+            ProbeFn::Sgn => {
+                if x > 0.0 {
+                    1.0
+                } else if x < 0.0 {
+                    -1.0
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
 }
 
 /// A probe expression as a postfix program (at least one probe among its leaves).
@@ -49,7 +136,7 @@ impl ProbeExpr {
         for o in &self.ops {
             match o {
                 ExprOp::Probe(_) | ExprOp::Num(_) => d += 1,
-                ExprOp::Neg => {}
+                ExprOp::Neg | ExprOp::Call(_) => {}
                 _ => d = d.saturating_sub(1),
             }
             max = max.max(d);
@@ -126,7 +213,7 @@ impl P<'_> {
         Ok(())
     }
 
-    /// unary := ('-' | '+') unary | number | probe | '(' sum ')'
+    /// unary := ('-' | '+') unary | number | probe | function '(' sum ')' | '(' sum ')'
     fn unary(&mut self, depth: usize) -> Result<(), ProbeError> {
         if depth > MAX_EXPR_DEPTH {
             return Err(self.bad());
@@ -157,6 +244,21 @@ impl P<'_> {
                 self.push(ExprOp::Num(v.to_bits()))
             }
             Some(c) if c.is_ascii_alphabetic() => {
+                let name_len = self.src[self.i..]
+                    .find(|c: char| !c.is_ascii_alphanumeric())
+                    .unwrap_or(self.src.len() - self.i);
+                let name = &self.src[self.i..self.i + name_len];
+                if let Some(f) = ProbeFn::from_name(name) {
+                    if self.s.get(self.i + name_len) == Some(&b'(') {
+                        self.i += name_len + 1;
+                        self.sum(depth + 1)?;
+                        if self.peek() != Some(b')') {
+                            return Err(self.bad());
+                        }
+                        self.i += 1;
+                        return self.push(ExprOp::Call(f));
+                    }
+                }
                 let open = self.src[self.i..].find('(').ok_or_else(|| self.bad())?;
                 let close = self.src[self.i..].find(')').ok_or_else(|| self.bad())?;
                 if close < open {

@@ -48,6 +48,8 @@ pub(crate) enum WaveSyn {
     Am(Vec<Val>),
     /// ngspice's `SFFM(vo va fc mdi fm td phasem phasec)` arguments.
     Sffm(Vec<Val>),
+    /// SPICE's `EXP(v1 v2 td1 tau1 td2 tau2)` arguments.
+    Exp(Vec<Val>),
     /// `PWL(...)` arguments, `r=` and `td=`.
     Pwl(Vec<Val>, Option<Val>, Option<Val>),
 }

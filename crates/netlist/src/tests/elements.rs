@@ -239,7 +239,7 @@ fn model_errors() {
     let msgs = located(&e);
     assert!(
         msgs.contains(
-            &"4:11 model type `NPN` is not supported (SW, VSWITCH, CSW, D and LTRA are)"
+            &"4:11 model type `NPN` (a BJT model) is not supported (SW, VSWITCH, CSW, D and LTRA are)"
                 .to_string()
         ),
         "{msgs:?}"

@@ -219,3 +219,76 @@ fn user_function_errors_name_the_function() {
         e[0].message
     );
 }
+
+#[test]
+fn exp_sources_follow_ngspice_with_its_defaults() {
+    // EXP(v1 v2 td1 tau1 td2 tau2) as ngspice's vsrcload.c; td1, tau2 written 0 take TSTEP
+    let n = ok(
+        "t\nV1 a 0 EXP(1 5 2u 1u 6u 3u)\nR1 a 0 1\nI2 0 b exp(0 2 0 1u 4u 0)\nR2 b 0 1\n\
+                V3 c 0 EXP(0 1)\nR3 c 0 1\n.tran 0.5u 20u\n",
+    )
+    .netlist;
+    let f = |t: f64, v1: f64, v2: f64, td1: f64, tau1: f64, td2: f64, tau2: f64| {
+        if t <= td1 {
+            v1
+        } else if t <= td2 {
+            v1 + (v2 - v1) * (1.0 - (-(t - td1) / tau1).exp())
+        } else {
+            v1 + (v2 - v1) * (1.0 - (-(t - td1) / tau1).exp())
+                + (v1 - v2) * (1.0 - (-(t - td2) / tau2).exp())
+        }
+    };
+    let wave = |name: &str| match elem(&n, name) {
+        ElementKind::Behav { ops, sense, .. } => {
+            assert!(sense.is_empty());
+            emt_core::behav::Expr::new(ops.clone(), 1).unwrap()
+        }
+        k => panic!("{k:?}"),
+    };
+    let (v1, i2, v3) = (wave("v1"), wave("i2"), wave("v3"));
+    for k in 0..=40 {
+        let t = k as f64 * 0.5e-6;
+        assert!(
+            close(v1.eval(&[t]), f(t, 1.0, 5.0, 2e-6, 1e-6, 6e-6, 3e-6)),
+            "{t}"
+        );
+        assert!(
+            close(i2.eval(&[t]), f(t, 0.0, 2.0, 0.5e-6, 1e-6, 4e-6, 0.5e-6)),
+            "{t}"
+        );
+        // only v1 v2 given: td1 = tau1 = tau2 = TSTEP, td2 = td1 + TSTEP
+        assert!(
+            close(v3.eval(&[t]), f(t, 0.0, 1.0, 0.5e-6, 0.5e-6, 1e-6, 0.5e-6)),
+            "{t}"
+        );
+    }
+    let e = errs("t\nV1 a 0 EXP(0 1 0 -1u)\nR1 a 0 1\n.tran 1u 1m\n");
+    assert!(
+        e[0].message
+            .contains("the `EXP` time constant tau1 must be positive, got -0.000001"),
+        "{}",
+        e[0].message
+    );
+    assert_eq!((e[0].span.line, e[0].span.col), (2, 18));
+}
+
+#[test]
+fn b_source_functions_of_ngspice() {
+    let n = ok("t\nV1 in 0 0.5\nB1 b 0 V={atan(v(in)) + sinh(v(in)) * log10(100) + nint(2.5) + floor(-v(in)) + u(v(in)) + uramp(-1)}\nR2 b 0 1\n\
+                .param p = {atan(1) * 4 + acosh(1) + ceil(0.2)}\nR1 in 0 {p}\n.tran 1u 1m\n")
+    .netlist;
+    match elem(&n, "b1") {
+        ElementKind::Behav { ops, .. } => {
+            let e = emt_core::behav::Expr::new(ops.clone(), 2).unwrap();
+            let want = 0.5f64.atan() + 0.5f64.sinh() * 2.0 + 2.0 - 1.0 + 1.0 + 0.0;
+            assert!(close(e.eval(&[0.0, 0.5]), want), "{}", e.eval(&[0.0, 0.5]));
+        }
+        k => panic!("{k:?}"),
+    }
+    match elem(&n, "r1") {
+        ElementKind::Resistor { ohm, .. } => {
+            assert!(close(*ohm, std::f64::consts::PI + 1.0), "{ohm}")
+        }
+        k => panic!("{k:?}"),
+    }
+}

@@ -222,3 +222,59 @@ fn the_first_row_holds_the_initial_conditions() {
     );
     assert_eq!(r[0].1, [10.0, 0.0]);
 }
+
+#[test]
+fn probe_functions_as_xyce_prints_them() {
+    let v1 = ExprOp::Probe(ProbeWhat::V("1".into(), None));
+    let prog = |s: &str| match parse_probe(s) {
+        Ok(ProbeWhat::Expr(x)) => x.ops,
+        other => panic!("{s}: {other:?}"),
+    };
+    assert_eq!(prog("int(v(1))"), [v1.clone(), ExprOp::Call(ProbeFn::Int)]);
+    assert_eq!(
+        prog("{NINT(V(1) + 6.0)}"),
+        [
+            v1.clone(),
+            ExprOp::Num(6.0f64.to_bits()),
+            ExprOp::Add,
+            ExprOp::Call(ProbeFn::Nint)
+        ]
+    );
+    assert_eq!(
+        prog("2*abs(v(1))"),
+        [
+            ExprOp::Num(2.0f64.to_bits()),
+            v1,
+            ExprOp::Call(ProbeFn::Abs),
+            ExprOp::Mul
+        ]
+    );
+    // a function of no probe, or an unknown one, is no probe
+    for bad in ["int(2)", "foo(v(1))", "int(v(1)", "int v(1)"] {
+        assert!(parse_probe(bad).is_err(), "{bad}");
+    }
+    assert_eq!(ProbeFn::Int.apply(-2.7), -2.0);
+    assert_eq!(ProbeFn::Nint.apply(2.5), 2.0);
+    assert_eq!(ProbeFn::Nint.apply(-3.5), -4.0);
+    assert_eq!(ProbeFn::Floor.apply(-2.2), -3.0);
+    assert_eq!(ProbeFn::Ceil.apply(-2.2), -2.0);
+    // per row, from the leaf probe
+    let net = "t\nV1 1 0 sin(0 5 1k)\nR1 1 0 1\n.tran 10u 2m\n";
+    let (_, r) = rows(
+        net,
+        &[
+            "v(1)",
+            "int(v(1))",
+            "{floor(v(1))}",
+            "ceil(v(1))",
+            "nint(v(1)+6)",
+        ],
+    );
+    assert!(r.len() > 100);
+    for (t, v) in &r {
+        assert_eq!(v[1], v[0].trunc(), "t = {t}");
+        assert_eq!(v[2], v[0].floor(), "t = {t}");
+        assert_eq!(v[3], v[0].ceil(), "t = {t}");
+        assert_eq!(v[4], (v[0] + 6.0).round_ties_even(), "t = {t}");
+    }
+}
