@@ -151,3 +151,12 @@ fn ddt_as_a_capacitor_inside_the_newton_iteration_matches_the_rc_solution() {
     );
     assert!(err < 5e-4, "v(a) {:.4} % RMS", 100.0 * err);
 }
+
+#[test]
+fn exp_sources_and_further_b_functions_match_ngspice() {
+    // EXP into an RC and (as a current) into R || L, and atan/tanh/sinh/log10 of the nodes
+    let cols = compare("bexp.cir", "b_exp.txt");
+    // the RC's voltage rises towards 2 V after 0.1 ms and falls back after 0.6 ms
+    let peak = cols[1].iter().fold(0.0f64, |m, &v| m.max(v));
+    assert!(peak > 1.0 && peak < 2.0, "v(a) peak {peak}");
+}
