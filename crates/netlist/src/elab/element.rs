@@ -431,7 +431,11 @@ impl Elab<'_> {
         // the hidden elements of a B source's `i(...)` (after the source)
         let mut extra = Vec::new();
         let kind = match &e.syn {
-            ElemSyn::R { nodes: n, value: v } => {
+            ElemSyn::R {
+                nodes: n,
+                value: v,
+                temp,
+            } => {
                 let (a, b) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
                 let x = self.eval(v, scope);
                 let Some(ohm) = x.filter(|x| *x != 0.0) else {
@@ -440,6 +444,13 @@ impl Elab<'_> {
                             .error(&v.span, format!("resistor `{name}` has zero resistance"));
                     }
                     return;
+                };
+                let ohm = match temp {
+                    Some(rt) => match self.at_temperature(&name, ohm, rt, (v, scope)) {
+                        Some(ohm) => ohm,
+                        None => return,
+                    },
+                    None => ohm,
                 };
                 ElementKind::Resistor { a, b, ohm }
             }

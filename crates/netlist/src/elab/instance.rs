@@ -49,6 +49,9 @@ impl Elab<'_> {
                 Stmt::Tran(t) if !scope.prefix.is_empty() || !chain.is_empty() => {
                     self.diags.error(&t.span, "`.tran` inside a subcircuit")
                 }
+                Stmt::Temp { span, .. } if !chain.is_empty() => {
+                    self.diags.error(span, "`.temp` inside a subcircuit")
+                }
                 Stmt::Meas(m) if !chain.is_empty() => {
                     self.diags.error(&m.span, "`.meas` inside a subcircuit")
                 }

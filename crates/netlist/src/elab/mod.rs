@@ -16,6 +16,7 @@ pub(crate) use probe::xyce_hierarchy;
 mod saturable;
 mod scope;
 mod size;
+mod temperature;
 mod types;
 
 pub(crate) use element::line_parts;
@@ -52,6 +53,9 @@ struct Elab<'d> {
     sensed: Vec<(String, Span)>,
     /// The voltage sources an `i(...)` of a B source reads (full names), with its position.
     sensed_src: Vec<(String, Span)>,
+    /// The circuit temperature TEMP and TNOM, degrees C (`.temp`, `.options temp= tnom=`;
+    /// SPICE's 27 and 27 by default).
+    temp: (f64, f64),
 }
 
 /// A name written with a `.` inside: it may collide with an instance's path.
@@ -134,6 +138,7 @@ pub(crate) fn elaborate(
         pi_elements: 0,
         sensed: Vec::new(),
         sensed_src: Vec::new(),
+        temp: (temperature::TNOM_DEFAULT, temperature::TNOM_DEFAULT),
     };
     let top = el.new_scope(
         &parsed.stmts,
@@ -145,6 +150,7 @@ pub(crate) fn elaborate(
     el.overrides(&top, overrides, origin);
     // .tran first: SIN and PULSE defaults depend on it
     el.tran(&parsed.stmts, &top);
+    el.temperature(&parsed.stmts, &top);
     if !el.size_ok(&parsed.stmts) {
         return el.out;
     }

@@ -17,8 +17,6 @@ const KNOWN_OPTIONS: &[&str] = &[
     "itl2",
     "itl4",
     "gmin",
-    "temp",
-    "tnom",
     "maxord",
     "noacct",
     "nopage",
@@ -261,14 +259,26 @@ impl Parser<'_> {
         (out, all)
     }
 
-    pub(super) fn options(&mut self, line: &Line) {
+    /// `.options`: the known ones accepted (`method` other than trapezoidal warned), `temp=` and
+    /// `tnom=` as [`Stmt::Temp`], the unknown ones warned.
+    pub(super) fn options(&mut self, line: &Line) -> Vec<super::Stmt> {
         let toks = &line.tokens;
         let mut k = 1;
+        let mut out = Vec::new();
         while k < toks.len() {
             let t = &toks[k];
             if t.kind == TokKind::Word {
                 let key = t.lower();
-                if !KNOWN_OPTIONS.contains(&key.as_str()) {
+                let eq = toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq);
+                if (key == "temp" || key == "tnom") && eq {
+                    if let Some(v) = toks.get(k + 2).and_then(|v| self.value(v)) {
+                        out.push(super::Stmt::Temp {
+                            vals: vec![v],
+                            tnom: key == "tnom",
+                            span: t.span.clone(),
+                        });
+                    }
+                } else if !KNOWN_OPTIONS.contains(&key.as_str()) {
                     self.diags
                         .warning(&t.span, format!("unknown option `{}` ignored", t.text));
                 } else if key == "method" {
@@ -291,6 +301,7 @@ impl Parser<'_> {
                 1
             };
         }
+        out
     }
 }
 

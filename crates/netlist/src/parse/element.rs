@@ -371,6 +371,7 @@ impl Parser<'_> {
         let mut k = 3;
         let mut val = None;
         let mut ic = None;
+        let (mut tc, mut temp) = ([None, None], [None, None]);
         while k < toks.len() {
             let t = toks[k];
             if t.kind == TokKind::Word && toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq) {
@@ -382,6 +383,18 @@ impl Parser<'_> {
                 }
                 match key.as_str() {
                     "ic" if letter != 'r' => ic = v,
+                    "tc1" if letter == 'r' => tc[0] = v,
+                    "tc2" if letter == 'r' => tc[1] = v,
+                    "tc" if letter == 'r' => {
+                        // `tc=tc1[,tc2]`
+                        tc[0] = v;
+                        if let Some(t2) = toks.get(k + 3).filter(|x| x.after_comma) {
+                            tc[1] = self.value(t2);
+                            k += 1;
+                        }
+                    }
+                    "temp" if letter == 'r' => temp[0] = v,
+                    "dtemp" if letter == 'r' => temp[1] = v,
                     k1 if k1 == letter.to_string() => val = val.or(v),
                     _ => self
                         .diags
@@ -412,6 +425,8 @@ impl Parser<'_> {
             'r' => ElemSyn::R {
                 nodes: n,
                 value: val,
+                temp: (tc.iter().chain(&temp).any(Option::is_some))
+                    .then(|| Box::new(super::RTemp { tc, t: temp })),
             },
             'l' => ElemSyn::L {
                 nodes: n,

@@ -308,7 +308,15 @@ impl<'a> Parser<'a> {
                             out.push(Stmt::Meas(Box::new(m)));
                         }
                     }
-                    ".options" | ".option" | ".opt" => self.options(line),
+                    ".options" | ".option" | ".opt" => out.extend(self.options(line)),
+                    ".temp" => out.push(Stmt::Temp {
+                        vals: line.tokens[1..]
+                            .iter()
+                            .filter_map(|t| self.value(t))
+                            .collect(),
+                        tnom: false,
+                        span: first.span.clone(),
+                    }),
                     ".func" => self.func(line),
                     ".ic" => out.push(Stmt::Ic(self.ic(line))),
                     ".emt" => {
@@ -316,8 +324,8 @@ impl<'a> Parser<'a> {
                             out.push(Stmt::Elem(Box::new(e)));
                         }
                     }
-                    ".op" | ".ac" | ".dc" | ".four" | ".fourier" | ".temp" | ".width" | ".pss"
-                    | ".noise" | ".tf" | ".sens" | ".pz" | ".disto" => self.diags.warning(
+                    ".op" | ".ac" | ".dc" | ".four" | ".fourier" | ".width" | ".pss" | ".noise"
+                    | ".tf" | ".sens" | ".pz" | ".disto" => self.diags.warning(
                         &first.span,
                         format!("`{kw}` is not supported by emt and is ignored"),
                     ),

@@ -81,15 +81,26 @@ pub(crate) enum EmtKind {
     Nlind,
 }
 
+/// A resistor's temperature parameters as written.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct RTemp {
+    /// The temperature coefficients TC1 (1/K) and TC2 (1/K^2).
+    pub tc: [Option<Val>; 2],
+    /// The instance's temperature `temp=` (default the circuit's) and its offset `dtemp=`, C.
+    pub t: [Option<Val>; 2],
+}
+
 /// The element kinds as written.
 #[derive(Clone, Debug)]
 pub(crate) enum ElemSyn {
-    /// `R n1 n2 value`
+    /// `R n1 n2 value [tc1= tc2= | tc=tc1[,tc2]] [temp=] [dtemp=]`
     R {
         /// n1, n2.
         nodes: [Name; 2],
-        /// Resistance, ohm.
+        /// Resistance at TNOM, ohm.
         value: Val,
+        /// Its temperature dependence, when any of it is given.
+        temp: Option<Box<RTemp>>,
     },
     /// `L n1 n2 value [IC=]`
     L {
@@ -329,6 +340,16 @@ pub(crate) enum Stmt {
     Meas(Box<MeasSyn>),
     /// `.ic v(node)=value ...`: initial node voltages.
     Ic(Vec<(Name, Val)>),
+    /// `.temp T ...` or `.options temp=T`: the circuit temperature (degrees C), the first value
+    /// of the line, and where it is written (`tnom` false); `.options tnom=T` (`tnom` true).
+    Temp {
+        /// The temperatures written (`.temp` may list several).
+        vals: Vec<Val>,
+        /// TNOM rather than TEMP.
+        tnom: bool,
+        /// Where.
+        span: Span,
+    },
     /// `.if (cond) ... [.elseif (cond) ...]... [.else ...] .endif` (ngspice): the branches in order, each
     /// with its condition (`None` for `.else`); the first whose condition is non-zero is elaborated.
     If(Vec<(Option<Val>, Vec<Stmt>)>),

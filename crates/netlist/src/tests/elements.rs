@@ -456,3 +456,48 @@ fn a_coarse_tstep_without_tmax_gets_a_step_from_the_network() {
     let c = crate::choose_step(&n, n.tran.as_ref().unwrap());
     assert_eq!((c.every, c.dt), (1, 1e-6));
 }
+
+#[test]
+fn resistor_temperature_coefficients_follow_temp() {
+    let ohm = |l: &Loaded, name: &str| match elem(&l.netlist, name) {
+        ElementKind::Resistor { ohm, .. } => *ohm,
+        k => panic!("{k:?}"),
+    };
+    // ngspice's restemp.c: R (1 + TC1 dT + TC2 dT^2), dT = T - TNOM; T = temp= or TEMP, + dtemp=
+    let l = ok(
+        "t\nV1 a 0 1\nR1 a 0 1k tc1=0.03125\nR2 a 0 1k tc=0.01,1e-4\n\
+                R3 a 0 1k tc1=0.01 temp=37\nR4 a 0 1k tc1=0.01 dtemp=-10\nR5 a 0 1k\n\
+                .temp 91\n.tran 1u 1m\n",
+    );
+    assert!(close(ohm(&l, "r1"), 1000.0 * (1.0 + 0.03125 * 64.0)));
+    assert!(close(
+        ohm(&l, "r2"),
+        1000.0 * (1.0 + 0.01 * 64.0 + 1e-4 * 64.0 * 64.0)
+    ));
+    assert!(close(ohm(&l, "r3"), 1000.0 * (1.0 + 0.01 * 10.0)));
+    assert!(close(ohm(&l, "r4"), 1000.0 * (1.0 + 0.01 * 54.0)));
+    assert_eq!(ohm(&l, "r5"), 1000.0);
+    assert!(l.diagnostics.iter().any(|d| d.severity == Severity::Warning
+        && d.span.line == 8
+        && d.message.contains("TEMP = 91 C (TNOM 27 C)")));
+    // `.options temp= tnom=`; at TEMP = TNOM no warning and no change
+    let l = ok("t\nV1 a 0 1\nR1 a 0 1k tc1=0.01\n.options tnom=50 temp=60\n.tran 1u 1m\n");
+    assert!(close(ohm(&l, "r1"), 1100.0));
+    let l = ok("t\nV1 a 0 1\nR1 a 0 1k tc1=0.01\n.options temp=27\n.tran 1u 1m\n");
+    assert_eq!(ohm(&l, "r1"), 1000.0);
+    assert!(!l.diagnostics.iter().any(|d| d.message.contains("TEMP =")));
+    // several temperatures: the first, with a warning
+    let l = ok("t\nV1 a 0 1\nR1 a 0 1k tc1=0.01\n.temp 37 50\n.tran 1u 1m\n");
+    assert!(close(ohm(&l, "r1"), 1100.0));
+    assert!(l
+        .diagnostics
+        .iter()
+        .any(|d| d.message.contains("lists 2 temperatures")));
+    // a factor that is not positive is an error at the value
+    let e = errs("t\nV1 a 0 1\nR1 a 0 1k tc1=-0.1\n.temp 47\n.tran 1u 1m\n");
+    assert!(e.iter().any(|d| d.span.line == 3
+        && d.message.contains("`r1` at 47 C")
+        && d.message.contains("not a positive factor")));
+    let e = errs("t\nV1 a 0 1\nR1 a 0 1k\n.temp -300\n.tran 1u 1m\n");
+    assert!(e.iter().any(|d| d.message.contains("below absolute zero")));
+}
