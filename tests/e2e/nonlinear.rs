@@ -107,9 +107,8 @@ fn arrester_matches_ngspice(stem: &str, ng_out: &str) {
 }
 
 #[test]
-fn diode_charge_parameters_are_warned_and_a_100khz_rectifier_still_agrees() {
-    // CJO and TT are not modelled: each is a warning naming it (never silent); at 100 kHz with
-    // CJO = 4 pF behind 50 ohm the charge is 0.13 % of ngspice's i(v1), within the 1 % target
+fn diode_charge_is_modelled_not_warned_and_a_100khz_rectifier_agrees() {
+    // CJO, VJ, M, FC and TT are modelled (no warning); sidewall charge still warns (unit tests)
     compare("rect_100k_charge.cir", "nl_rect100k.txt");
     let path = crate::util::repo_root().join("netlists/nonlinear/reverse_recovery.cir");
     let mut c = crate::util::emt();
@@ -120,10 +119,49 @@ fn diode_charge_parameters_are_warned_and_a_100khz_rectifier_still_agrees() {
     let out = crate::util::run(c);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
-    for p in ["cjo", "tt"] {
-        assert!(
-            err.contains(&format!("`{p}` ignored: junction and diffusion charge")),
-            "{err}"
-        );
+    assert!(!err.contains("ignored"), "{err}");
+}
+
+/// The time (s) after `t0` for which `x` stays above `level` on the grid `t`.
+fn time_above(t: &[f64], x: &[f64], t0: f64, level: f64) -> f64 {
+    let k0 = t.partition_point(|&v| v < t0);
+    let n = x[k0..].iter().take_while(|&&v| v > level).count();
+    t[k0 + n] - t[k0]
+}
+
+#[test]
+fn reverse_recovery_of_the_stored_charge_matches_ngspice() {
+    // +1 V to -5 V through 100 ohm, TT = 5 ns (without the charge: 19.9 % RMS on i(v1))
+    compare("reverse_recovery.cir", "nl_rr.txt");
+    // the 1N4148 model (TT = 20 ns, CJO = 4 pF), +-5 V through 100 ohm: after the falling edges
+    // at 0.5 us and 1.5 us a reverse current of about 57 mA (i(v1) > 0) for the storage time
+    // TT ln(1 + IF / IR) = 20 ns ln(1 + 42 / 57) = 11 ns, then the depletion charge's recovery
+    let (t, cols) = compare("recovery_1n4148.cir", "nl_rr4148.txt");
+    for t0 in [0.501e-6, 1.501e-6] {
+        let ts = time_above(&t, &cols[1], t0, 0.025);
+        assert!(ts > 8e-9 && ts < 14e-9, "storage time {ts} s after {t0} s");
     }
+}
+
+#[test]
+fn a_1n4148_rectifier_at_1mhz_matches_ngspice() {
+    // a 1 MHz half-wave rectifier: the recovery current (TT = 20 ns) each cycle, CJO = 4 pF
+    let (t, cols) = compare("rect_1meg_1n4148.cir", "nl_rect1meg.txt");
+    // the recovery: i(v1) positive (a reverse diode current, 3.4 mA at its largest) after the
+    // source's positive half cycles, where the static law's is below 1 uA
+    let most = t
+        .iter()
+        .zip(&cols[2])
+        .filter(|(&t, _)| t > 2e-6)
+        .fold(0.0f64, |m, (_, &i)| m.max(i));
+    assert!(most > 1e-3, "largest reverse current {most} A");
+}
+
+#[test]
+fn a_reverse_biased_diode_is_a_varactor_like_ngspice() {
+    // the depletion charge alone (CJO = 100 pF, VJ = 0.7 V, M = 0.5) charged through 10 kOhm
+    let (t, cols) = compare("varactor.cir", "nl_varactor.txt");
+    // a capacitance, not a static law: 100 ns after the edge the node is still far below 10 V
+    let k = t.partition_point(|&v| v < 0.62e-6);
+    assert!(cols[0][k] > 0.5 && cols[0][k] < 5.0, "v(k) {}", cols[0][k]);
 }

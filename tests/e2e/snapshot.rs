@@ -68,6 +68,7 @@ fn a_resumed_run_equals_the_uninterrupted_one() {
         ("netlists/lines/ferranti_300km.cir", &[]),
         ("netlists/saturable/inrush.cir", &[]),
         ("netlists/nonlinear/arrester_bank.cir", &[]),
+        ("netlists/nonlinear/recovery_1n4148.cir", &[]),
         ("netlists/spice/cw_multiplier.cir", &[]),
         ("netlists/behavioural/bddt_cap.cir", &[]),
         ("netlists/behavioural/bddt.cir", &[]),

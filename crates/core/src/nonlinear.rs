@@ -10,7 +10,9 @@ pub const VT_27C: f64 = 1.38064852e-23 / 1.6021766208e-19 * 300.15;
 /// reverse `Is (exp(v / (N Vt)) - 1)` (below `-3 N Vt` ngspice's cubic reverse law), breakdown
 /// `-Is exp(-(v + BV') / (NBV Vt))` below `-BV'`, `BV'` matched to `IBV` at `BV` as ngspice does;
 /// `gmin` (1e-12 S) across the junction. The series resistance `Rs` is a separate resistor to an
-/// internal node (`Circuit::add_spice_diode`).
+/// internal node (`Circuit::add_spice_diode`). Its charge (ngspice `dioload.c`): the depletion
+/// charge of `CJO`, `VJ`, `M` (linearised above `FC VJ`) and the diffusion charge `TT` times the
+/// junction current (without `gmin`); none when `cjo` and `tt` are 0.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpiceDiode {
     /// Saturation current `IS` times the area factor, A.
@@ -25,10 +27,28 @@ pub struct SpiceDiode {
     pub ibv: f64,
     /// Breakdown emission coefficient `NBV` (ngspice's default: `N`).
     pub nbv: f64,
+    /// Zero-bias junction capacitance `CJO` times the area factor, F (0: no depletion charge).
+    pub cjo: f64,
+    /// Junction potential `VJ`, V (ngspice's default 1).
+    pub vj: f64,
+    /// Grading coefficient `M` (ngspice's default 0.5; below 1).
+    pub m: f64,
+    /// Forward-bias depletion capacitance coefficient `FC` (ngspice's default 0.5; below 1).
+    pub fc: f64,
+    /// Transit time `TT`, s (0: no diffusion charge).
+    pub tt: f64,
+}
+
+impl SpiceDiode {
+    /// Whether the junction stores charge (`CJO` or `TT` nonzero).
+    pub fn has_charge(&self) -> bool {
+        self.cjo != 0.0 || self.tt != 0.0
+    }
 }
 
 impl Default for SpiceDiode {
-    /// ngspice's defaults: `IS` 1e-14 A, `N` 1, no `RS`, no breakdown, `IBV` 1e-3 A, `NBV` = `N`.
+    /// ngspice's defaults: `IS` 1e-14 A, `N` 1, no `RS`, no breakdown, `IBV` 1e-3 A, `NBV` = `N`,
+    /// no charge (`CJO` 0, `TT` 0; `VJ` 1 V, `M` 0.5, `FC` 0.5).
     fn default() -> Self {
         SpiceDiode {
             is: 1e-14,
@@ -37,6 +57,11 @@ impl Default for SpiceDiode {
             bv: None,
             ibv: 1e-3,
             nbv: 1.0,
+            cjo: 0.0,
+            vj: 1.0,
+            m: 0.5,
+            fc: 0.5,
+            tt: 0.0,
         }
     }
 }

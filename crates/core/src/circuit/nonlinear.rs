@@ -1,14 +1,15 @@
 //! The builder methods of the nonlinear devices (SPICE diode, surge arrester), validated as they
 //! are added.
 
-use super::{check_pos, Circuit, ElementKind};
+use super::{check_nonneg, check_pos, Circuit, ElementKind};
 use crate::{ArresterLaw, BehavLaw, CoreError, ElementId, NlDevice, NodeId, SpiceDiode};
 
 impl Circuit {
     /// A SPICE diode from `anode` to `cathode` (its current positive from anode to cathode),
     /// solved by the Newton iteration of the step. A series resistance `d.rs > 0` becomes a
     /// resistor `<name>#rs` from the anode to an internal node `<name>#rs`, and the junction runs
-    /// from there; the returned element is the junction (its current is the diode's).
+    /// from there; the returned element is the junction (its current is the diode's, with the
+    /// current of its charge when `d.has_charge()`).
     pub fn add_spice_diode(
         &mut self,
         name: &str,
@@ -31,6 +32,19 @@ impl Circuit {
                 what: "series resistance RS",
                 value: d.rs,
             });
+        }
+        check_nonneg(name, "junction capacitance CJO", d.cjo)?;
+        check_nonneg(name, "transit time TT", d.tt)?;
+        check_pos(name, "junction potential VJ", d.vj)?;
+        for (what, v) in [("grading coefficient M", d.m), ("coefficient FC", d.fc)] {
+            // ngspice limits them to 0.9 and 0.95; at 1 the charge is infinite
+            if !(0.0..1.0).contains(&v) {
+                return Err(CoreError::InvalidValue {
+                    element: name.to_string(),
+                    what,
+                    value: v,
+                });
+            }
         }
         let a = if d.rs > 0.0 {
             let inner = format!("{name}#rs");

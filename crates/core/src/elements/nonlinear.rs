@@ -1,6 +1,7 @@
 //! The nonlinear two-terminal devices (SPICE junction diodes, surge arresters): their laws
 //! `i(v)` with the derivative, the voltage limiting of one Newton update (SPICE's `pnjlim` for
-//! junctions, the same rule on `log |v|` for arresters), and their compile (a constant
+//! junctions, the same rule on `log |v|` for arresters), a junction's charge (depletion and
+//! diffusion, [`Charge`]), and their compile (a constant
 //! conductance `g0` in the matrix, the rest of the current compensated by the Newton iteration of
 //! `sim/newton.rs`). No I/O; knows no other family.
 
@@ -79,6 +80,90 @@ fn matched_breakdown(d: &SpiceDiode, bv: f64) -> f64 {
         }
     }
     xbv
+}
+
+/// The junction current (A, without `gmin`) and its derivative (S) at `v` (ngspice's `cdb`, `gdb`):
+/// `(is, vte, vtebrk, tbv)` as in [`Law::Junction`].
+#[inline(always)]
+fn junction(v: f64, (is, vte, vtebrk, tbv): (f64, f64, f64, f64)) -> (f64, f64) {
+    if v >= -3.0 * vte {
+        let e = (v / vte).exp();
+        (is * (e - 1.0), is * e / vte)
+    } else if v >= -tbv {
+        let a = 3.0 * vte / (v * std::f64::consts::E);
+        let a = a * a * a;
+        (-is * (1.0 + a), is * 3.0 * a / v)
+    } else {
+        let e = (-(tbv + v) / vtebrk).exp();
+        (-is * e, is * e / vtebrk)
+    }
+}
+
+/// The charge of a SPICE junction (ngspice `dioload.c`, `diotemp.c` at TEMP = TNOM = 27 °C):
+/// the depletion charge of `CJO`, `VJ`, `M`, continued above `FC VJ` by its linear capacitance
+/// extension, plus `TT` times the junction current.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Charge {
+    /// `CJO` (times the area), F.
+    cz: f64,
+    /// `VJ`, V.
+    vj: f64,
+    /// `M`.
+    m: f64,
+    /// `TT`, s.
+    tt: f64,
+    /// `FC VJ` (ngspice `DIOtDepCap`), V.
+    dep: f64,
+    /// `VJ (1 - (1 - FC)^(1 - M)) / (1 - M)` (`DIOtF1`), V.
+    f1: f64,
+    /// `(1 - FC)^(1 + M)` (`DIOtF2`).
+    f2: f64,
+    /// `1 - FC (1 + M)` (`DIOtF3`).
+    f3: f64,
+}
+
+impl Charge {
+    /// The charge of diode `d`; `None` without `CJO` and `TT`.
+    pub(crate) fn new(d: &SpiceDiode) -> Option<Charge> {
+        if !d.has_charge() {
+            return None;
+        }
+        let xfc = (1.0 - d.fc).ln();
+        Some(Charge {
+            cz: d.cjo,
+            vj: d.vj,
+            m: d.m,
+            tt: d.tt,
+            dep: d.fc * d.vj,
+            f1: d.vj * (1.0 - ((1.0 - d.m) * xfc).exp()) / (1.0 - d.m),
+            f2: ((1.0 + d.m) * xfc).exp(),
+            f3: 1.0 - d.fc * (1.0 + d.m),
+        })
+    }
+
+    /// The small-signal capacitance of diode `d` at zero voltage (`CJO + TT IS / (N Vt)`), F.
+    pub(crate) fn zero_bias(d: &SpiceDiode) -> f64 {
+        Charge::new(d).map_or(0.0, |c| c.eval(0.0, 0.0, d.is / (d.n * VT_27C)).1)
+    }
+
+    /// The charge (C) and the capacitance `dq/dv` (F) at `v`, with the junction current `cdb` and
+    /// its derivative `gdb` at `v` (without `gmin`).
+    #[inline]
+    pub(crate) fn eval(&self, v: f64, cdb: f64, gdb: f64) -> (f64, f64) {
+        let (cz, vj, m) = (self.cz, self.vj, self.m);
+        let (qd, cd) = if v < self.dep {
+            let arg = 1.0 - v / vj;
+            let sarg = (-m * arg.ln()).exp();
+            (vj * cz * (1.0 - arg * sarg) / (1.0 - m), cz * sarg)
+        } else {
+            let czof2 = cz / self.f2;
+            let dep = self.dep;
+            let q = cz * self.f1
+                + czof2 * (self.f3 * (v - dep) + (m / (vj + vj)) * (v * v - dep * dep));
+            (q, czof2 * (self.f3 + m * v / vj))
+        };
+        (self.tt * cdb + qd, self.tt * gdb + cd)
+    }
 }
 
 /// SPICE's `pnjlim`: limit the new junction voltage `vnew` against the previous `vold`
@@ -167,17 +252,7 @@ impl Law {
                 tbv,
                 ..
             } => {
-                let (cd, gd) = if v >= -3.0 * vte {
-                    let e = (v / vte).exp();
-                    (is * (e - 1.0), is * e / vte)
-                } else if v >= -tbv {
-                    let a = 3.0 * vte / (v * std::f64::consts::E);
-                    let a = a * a * a;
-                    (-is * (1.0 + a), is * 3.0 * a / v)
-                } else {
-                    let e = (-(tbv + v) / vtebrk).exp();
-                    (-is * e, is * e / vtebrk)
-                };
+                let (cd, gd) = junction(v, (*is, *vte, *vtebrk, *tbv));
                 (cd + GMIN * v, gd + GMIN)
             }
             Law::Power { vref, iref, alpha } => {
@@ -209,6 +284,22 @@ impl Law {
             }
             // not a function of its own voltage (the Newton rows evaluate the expression)
             Law::Behav { .. } => (0.0, 0.0),
+        }
+    }
+
+    /// A junction's current without `gmin` (A) and its derivative (S) at `v`; `(0, 0)` for the
+    /// other laws.
+    #[inline]
+    fn junction_dc(&self, v: f64) -> (f64, f64) {
+        match self {
+            Law::Junction {
+                is,
+                vte,
+                vtebrk,
+                tbv,
+                ..
+            } => junction(v, (*is, *vte, *vtebrk, *tbv)),
+            _ => (0.0, 0.0),
         }
     }
 
@@ -272,6 +363,8 @@ pub(crate) struct Nonlinear {
     pub law: Vec<Law>,
     /// The circuit element of each device.
     pub owner: Vec<u32>,
+    /// The charge of each device (a SPICE junction with `CJO` or `TT`).
+    pub q: Vec<Option<Charge>>,
 }
 
 impl Nonlinear {
@@ -284,6 +377,46 @@ impl Nonlinear {
                 _ => 0,
             })
             .sum()
+    }
+
+    /// Whether some device stores charge.
+    pub(crate) fn has_charge(&self) -> bool {
+        self.q.iter().any(Option::is_some)
+    }
+
+    /// Device `k`'s charge at its voltage `v`, C (0 without one).
+    pub(crate) fn charge_at(&self, k: usize, v: f64) -> f64 {
+        match &self.q[k] {
+            Some(c) => {
+                let (cd, gd) = self.law[k].junction_dc(v);
+                c.eval(v, cd, gd).0
+            }
+            None => 0.0,
+        }
+    }
+
+    /// Device `k`'s current (A) and conductance (S) at `v` with its charge's companion (SPICE's
+    /// `NIintegrate`): `alpha (q(v) - qp) - qi` and `alpha dq/dv` added to the junction's
+    /// (`alpha` 2/h, `qp` the charge at the solve's start, `qi` the trapezoidal rule's previous
+    /// charge current or 0 for backward Euler); the law alone without a charge.
+    #[inline]
+    pub(crate) fn eval_charged(
+        &self,
+        k: usize,
+        v: f64,
+        (alpha, qp, qi): (f64, f64, f64),
+    ) -> (f64, f64) {
+        match &self.q[k] {
+            Some(c) => {
+                let (cd, gd) = self.law[k].junction_dc(v);
+                let (q, cq) = c.eval(v, cd, gd);
+                (
+                    cd + GMIN * v + (alpha * (q - qp) - qi),
+                    gd + GMIN + alpha * cq,
+                )
+            }
+            None => self.law[k].eval(v),
+        }
     }
 
     /// Number of devices.
@@ -336,6 +469,10 @@ impl Nonlinear {
         self.g0.push(g0);
         self.law.push(law);
         self.owner.push(ei as u32);
+        self.q.push(match dev {
+            NlDevice::Junction(d) => Charge::new(d),
+            _ => None,
+        });
         k
     }
 }

@@ -225,10 +225,17 @@ pub(super) fn entries(
                 s.resistor(*a, *b, if on(ei) { m.ron } else { m.roff });
             }
             ElementKind::Diode { anode, cathode, m } => s.resistor(*anode, *cathode, m.roff),
-            // a nonlinear device: its small-signal conductance at zero voltage
+            // a nonlinear device: its small-signal conductance (and a junction's capacitance)
+            // at zero voltage
             ElementKind::Nonlinear { a, b, dev } => {
                 let g = crate::elements::nonlinear::Law::new(dev).0.eval(0.0).1;
                 s.admittance(*a, *b, C::new(g, 0.0));
+                if let crate::NlDevice::Junction(d) = dev {
+                    let c = crate::elements::nonlinear::Charge::zero_bias(d);
+                    if c > 0.0 {
+                        s.admittance(*a, *b, jw * c);
+                    }
+                }
             }
             ElementKind::IgbtDiode {
                 collector,

@@ -3,7 +3,7 @@
 //! writes a 0 Hz steady state (inductor, winding and line currents, capacitor voltages, node
 //! voltages, the lines' past waves), and in addition the conduction states of the diodes and
 //! threshold switches, the saturable inductors' segments and currents, and the nonlinear devices'
-//! voltages and currents (the first step's Newton guess).
+//! voltages and currents (the first step's Newton guess) and charges.
 
 use super::api::Simulation;
 use super::init::InWhole;
@@ -49,6 +49,11 @@ impl Engine {
                     let v = op.ss.voltage(*a, 0.0) - op.ss.voltage(*b, 0.0);
                     self.cur.nl_v[k] = v;
                     self.cur.nl_i[k] = self.nl.dev.current_at(k, v, &self.cur.x);
+                    if !self.cur.nl_q.is_empty() {
+                        // the charge at the operating point, no charge current
+                        self.cur.nl_q[k] = self.nl.dev.charge_at(k, v);
+                        self.cur.nl_iq[k] = 0.0;
+                    }
                 }
                 _ => {}
             }

@@ -13,7 +13,7 @@
 //! linearisation (the linear part is eliminated exactly), without a factorisation per iteration.
 //! Used only when the circuit has nonlinear devices; allocates nothing after the first solve.
 
-use super::Engine;
+use super::{Engine, Method};
 use crate::behav::DdtIo;
 use crate::elements::nonlinear::{Law, Nonlinear};
 use crate::elements::supernode::Supernodes;
@@ -64,6 +64,12 @@ pub(crate) struct Newton {
     ih: Vec<f64>,
     /// The run's first failure: (device, iterations, last voltage change).
     pub failed: Option<(usize, u32, f64)>,
+    /// The charges' companion of the present solve (with junction charge only): `2 / dt`, each
+    /// device's charge at the solve's start and the trapezoidal rule's previous charge current
+    /// (0 for backward Euler at half a step).
+    alpha: f64,
+    qp: Vec<f64>,
+    qi: Vec<f64>,
     /// Behavioural sources (multi-port rows): device `j`'s sensed voltages are
     /// `soff[j]..soff[j + 1]` (empty for a two-terminal device) of the MNA pairs `sab`.
     soff: Vec<usize>,
@@ -140,6 +146,10 @@ impl Newton {
         };
         s.prepare(ntot, nwords);
         s.prepare_behav();
+        if s.dev.has_charge() {
+            s.qp = vec![0.0; s.dev.len()];
+            s.qi = vec![0.0; s.dev.len()];
+        }
         s
     }
 
@@ -238,9 +248,10 @@ impl Newton {
     /// Iterate from the device voltages `guess` (with the currents `guess_i` of the same solve)
     /// to the solution at time `t`; `x` holds the linear solution and becomes the full one; the
     /// devices' voltages and currents go to `v_out`, `i_out`. `dd`: the `ddt()` arguments at the
-    /// previous point, this solve's (out, at the solution), and `1 / h` of the solve. Returns the
-    /// iterations, or the failing device with the iterations and its last change.
-    fn iterate(
+    /// previous point, this solve's (out, at the solution), and `1 / h` of the solve. `Q`: with
+    /// the junctions' charge (its companion in `alpha`, `qp`, `qi`). Returns the iterations, or
+    /// the failing device with the iterations and its last change.
+    fn iterate<const Q: bool>(
         &mut self,
         x: &mut [f64],
         t: f64,
@@ -298,7 +309,12 @@ impl Newton {
                     self.u[j] = rhs;
                     continue;
                 }
-                let (i, g) = self.dev.law[j].eval(self.vs[j]);
+                let (i, g) = if Q {
+                    let c = (self.alpha, self.qp[j], self.qi[j]);
+                    self.dev.eval_charged(j, self.vs[j], c)
+                } else {
+                    self.dev.law[j].eval(self.vs[j])
+                };
                 self.is[j] = i;
                 self.gs[j] = g;
                 let d = g - self.dev.g0[j];
@@ -350,7 +366,12 @@ impl Newton {
                 // the current of the linearised device against the law at the new iterate
                 let ihat = self.is[j] + self.gs[j] * (v - vs);
                 self.ih[j] = ihat;
-                let (inew, _) = self.dev.law[j].eval(v);
+                let (inew, _) = if Q {
+                    let c = (self.alpha, self.qp[j], self.qi[j]);
+                    self.dev.eval_charged(j, v, c)
+                } else {
+                    self.dev.law[j].eval(v)
+                };
                 let ok_i = (inew - ihat).abs() <= RELTOL * inew.abs().max(ihat.abs()) + ABSTOL;
                 let (vl, limited) = self.dev.law[j].limit(v, vs);
                 conv &= ok_v && ok_i && !limited;
@@ -470,7 +491,7 @@ impl Engine {
     /// The Newton iteration of the present solve (`next.x` holds the linear solution): devices'
     /// voltages, currents and absorbed energies into `next`; a failure is recorded in
     /// `nl.failed` (the step loop reports it).
-    pub(super) fn newton(&mut self, t_cur: f64, t_to: f64) {
+    pub(super) fn newton(&mut self, t_cur: f64, t_to: f64, method: Method) {
         let f = &self.fact.cache.factors[self.fact.active];
         let key = &self.fact.active_key;
         self.nl
@@ -482,13 +503,30 @@ impl Engine {
         let next = &mut self.next;
         let h = t_to - t_cur;
         let inv_h = if h > 0.0 { 1.0 / h } else { 0.0 };
-        let r = self.nl.iterate(
-            &mut next.x,
-            t_to,
-            (&self.cur.nl_v, &self.cur.nl_i),
-            (&mut next.nl_v[..], &mut next.nl_i[..]),
-            (&self.cur.dd_x, &mut next.dd_x, inv_h),
-        );
+        let guess = (&self.cur.nl_v[..], &self.cur.nl_i[..]);
+        let out = (&mut next.nl_v[..], &mut next.nl_i[..]);
+        let dd = (&self.cur.dd_x[..], &mut next.dd_x[..], inv_h);
+        let r = if self.cur.nl_q.is_empty() {
+            self.nl.iterate::<false>(&mut next.x, t_to, guess, out, dd)
+        } else {
+            // the charges' companion: the trapezoidal rule over the step, backward Euler over
+            // half a step (the capacitors' rules, `elements/capacitor.rs`): the same 2 / dt
+            let nl = &mut self.nl;
+            nl.alpha = 2.0 / self.dt;
+            nl.qp.copy_from_slice(&self.cur.nl_q);
+            if method == Method::Trap {
+                nl.qi.copy_from_slice(&self.cur.nl_iq);
+            } else {
+                nl.qi.fill(0.0);
+            }
+            let r = nl.iterate::<true>(&mut next.x, t_to, guess, out, dd);
+            for j in 0..nl.qp.len() {
+                let q = nl.dev.charge_at(j, next.nl_v[j]);
+                next.nl_q[j] = q;
+                next.nl_iq[j] = nl.alpha * (q - nl.qp[j]) - nl.qi[j];
+            }
+            r
+        };
         match r {
             Ok(it) => {
                 self.stats.newton_iterations += it as u64;

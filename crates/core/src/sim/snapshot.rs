@@ -183,6 +183,11 @@ impl State {
         v.f64s("state.nl_e", &mut self.nl_e);
         v.f64s("state.sat_i", &mut self.sat_i);
         v.f64s("state.sat_v", &mut self.sat_v);
+        if !self.nl_q.is_empty() {
+            // (only with junction charge, as `dd_x`)
+            v.f64s("state.nl_q", &mut self.nl_q);
+            v.f64s("state.nl_iq", &mut self.nl_iq);
+        }
         if !self.dd_x.is_empty() {
             // (only with `ddt()`: the saved states of other networks keep their fields)
             v.f64s("state.dd_x", &mut self.dd_x);

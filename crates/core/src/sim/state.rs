@@ -20,6 +20,10 @@ pub(crate) struct State {
     pub nl_v: Vec<f64>,
     pub nl_i: Vec<f64>,
     pub nl_e: Vec<f64>,
+    /// Nonlinear device charges (C) and their currents (A), one per device when some device
+    /// stores charge (a SPICE junction with `CJO` or `TT`), else empty.
+    pub nl_q: Vec<f64>,
+    pub nl_iq: Vec<f64>,
     /// Saturable-inductor currents, A.
     pub sat_i: Vec<f64>,
     /// Saturable-inductor voltages, V.
@@ -54,6 +58,8 @@ impl State {
         l(&mut self.nl_v, &a.nl_v, &b.nl_v, f);
         l(&mut self.nl_i, &a.nl_i, &b.nl_i, f);
         l(&mut self.nl_e, &a.nl_e, &b.nl_e, f);
+        l(&mut self.nl_q, &a.nl_q, &b.nl_q, f);
+        l(&mut self.nl_iq, &a.nl_iq, &b.nl_iq, f);
         l(&mut self.sat_i, &a.sat_i, &b.sat_i, f);
         l(&mut self.sat_v, &a.sat_v, &b.sat_v, f);
         l(&mut self.dd_x, &a.dd_x, &b.dd_x, f);

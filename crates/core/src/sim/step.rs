@@ -110,7 +110,7 @@ impl Engine {
         }
         self.solve_rows(true);
         if !self.nl.dev.is_empty() {
-            self.newton(t_cur, t_to);
+            self.newton(t_cur, t_to, method);
         }
         // the branch states at `t_to`, and their history currents for the next trapezoidal step
         // (the expressions of `history` on the same values, so the bits are the same)

@@ -227,7 +227,8 @@ fn switch_and_diode_models() {
                 rs: 0.0,
                 bv: None,
                 ibv: 1e-3,
-                nbv: 1.0
+                nbv: 1.0,
+                ..Default::default()
             }
         }
     );

@@ -269,11 +269,46 @@ fn silent_substitutions_are_errors() {
     assert!(matches!(elem(&l.netlist, "d1"), ElementKind::SpiceDiode { d, .. } if d.rs == 0.0));
     // a given parameter emt does not model is a warning, never silent
     let l = ok(&format!(
-        "t\n.model dd D(cjo=10p ikf=1 tt=0)\nD1 a b dd\nR2 b 0 1\n{TAIL}"
+        "t\n.model dd D(cjo=10p ikf=1 tt=0 cjsw=1p cjp=0)\nD1 a b dd\nR2 b 0 1\n{TAIL}"
     ));
-    assert!(warned(&l, "`cjo` ignored: junction and diffusion charge"));
+    assert!(warned(&l, "`cjsw` ignored: sidewall (perimeter) charge"));
     assert!(warned(&l, "`ikf` ignored: not modelled"));
+    assert!(!warned(&l, "`cjo` ignored"));
     assert!(!warned(&l, "`tt` ignored"));
+    assert!(!warned(&l, "`cjp` ignored"));
+    // the junction and diffusion charge (CJO with its aliases, VJ/PB, M/MJ, FC, TT), the area
+    // scaling CJO, ngspice's limits on M, FC and VJ as warnings
+    let l = ok(&format!(
+        "t\n.model dd D(cj0=4p pb=0.7 mj=0.33 fc=0.6 tt=20n area=2)\nD1 a b dd\nR2 b 0 1\n{TAIL}"
+    ));
+    let ElementKind::SpiceDiode { d, .. } = elem(&l.netlist, "d1") else {
+        panic!("not a SPICE diode");
+    };
+    assert_eq!(
+        (d.cjo, d.vj, d.m, d.fc, d.tt),
+        (8e-12, 0.7, 0.33, 0.6, 20e-9)
+    );
+    assert!(!warned(&l, "ignored") && !warned(&l, "limited"));
+    let l = ok(&format!(
+        "t\n.model dd D(cj=1p m=0.95 fc=0.99 vj=3)\nD1 a b dd\nR2 b 0 1\n{TAIL}"
+    ));
+    let ElementKind::SpiceDiode { d, .. } = elem(&l.netlist, "d1") else {
+        panic!("not a SPICE diode");
+    };
+    assert_eq!((d.cjo, d.m, d.fc, d.vj), (1e-12, 0.9, 0.95, 1.0 / 0.95));
+    assert!(warned(
+        &l,
+        "`m` = 0.95 limited to 0.9 (as ngspice limits it)"
+    ));
+    assert!(warned(&l, "`fc` = 0.99 limited to 0.95"));
+    assert!(warned(&l, "`vj` = 3 limited to"));
+    let e = msgs(&format!(
+        "t\n.model dd D(m=-0.5 fc=-1)\nD1 a b dd\nR2 b 0 1\n{TAIL}"
+    ));
+    assert!(
+        has(&e, "`m` must be zero or positive") && has(&e, "`fc` must be zero or positive"),
+        "{e:?}"
+    );
 }
 
 #[cfg(unix)]

@@ -499,6 +499,9 @@ impl Engine {
             nl_v: vec![0.0; f.nl.len()],
             nl_i: vec![0.0; f.nl.len()],
             nl_e: vec![0.0; f.nl.len()],
+            // (the charge at zero voltage is 0)
+            nl_q: vec![0.0; if f.nl.has_charge() { f.nl.len() } else { 0 }],
+            nl_iq: vec![0.0; if f.nl.has_charge() { f.nl.len() } else { 0 }],
             sat_i: f.sat.i0.clone(),
             sat_v: vec![0.0; f.sat.len()],
             dd_x: vec![0.0; f.nl.ddts()],
