@@ -476,3 +476,56 @@ impl Nonlinear {
         k
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The 1N4148 model's charge (`CJO` 4 pF, `M` 0.4, `TT` 20 ns, `VJ` 1 V, `FC` 0.5).
+    fn d1n4148() -> (Law, Charge) {
+        let d = SpiceDiode {
+            is: 2.52e-9,
+            n: 1.752,
+            cjo: 4e-12,
+            m: 0.4,
+            tt: 20e-9,
+            ..Default::default()
+        };
+        (Law::new(&NlDevice::Junction(d)).0, Charge::new(&d).unwrap())
+    }
+
+    fn q_c(law: &Law, c: &Charge, v: f64) -> (f64, f64) {
+        let (cd, gd) = law.junction_dc(v);
+        c.eval(v, cd, gd)
+    }
+
+    #[test]
+    fn the_charge_is_zero_at_zero_continuous_at_fc_vj_and_its_derivative_is_the_capacitance() {
+        let (law, c) = d1n4148();
+        let (q0, c0) = q_c(&law, &c, 0.0);
+        let want = 4e-12 + 20e-9 * 2.52e-9 / (1.752 * VT_27C);
+        assert!(q0 == 0.0 && (c0 - want).abs() <= 1e-12 * want, "{q0} {c0}");
+        // the linear extension joins at FC VJ = 0.5 V: charge and capacitance continuous
+        let (below, above) = (q_c(&law, &c, 0.5 - 1e-12), q_c(&law, &c, 0.5));
+        assert!(
+            (below.0 - above.0).abs() <= 1e-9 * above.0.abs(),
+            "{below:?} {above:?}"
+        );
+        assert!(
+            (below.1 - above.1).abs() <= 1e-6 * above.1,
+            "{below:?} {above:?}"
+        );
+        // dq/dv by central differences in reverse bias, below and above FC VJ, forward
+        for v in [-20.0, -1.0, -0.01, 0.3, 0.49, 0.51, 0.6, 0.75] {
+            let h = 1e-6;
+            let fd = (q_c(&law, &c, v + h).0 - q_c(&law, &c, v - h).0) / (2.0 * h);
+            let cap = q_c(&law, &c, v).1;
+            assert!((fd - cap).abs() <= 1e-5 * cap, "v {v}: {fd} vs {cap}");
+        }
+        // the depletion capacitance CJO (1 - v/VJ)^-M in reverse bias (the diffusion part ~0)
+        let cap = q_c(&law, &c, -3.0).1;
+        assert!((cap - 4e-12 * 4f64.powf(-0.4)).abs() <= 1e-6 * cap, "{cap}");
+        // no charge without CJO and TT
+        assert!(Charge::new(&SpiceDiode::default()).is_none());
+    }
+}

@@ -11,7 +11,11 @@
 //! (`W` the port rows of `Z`) by Newton's method with SPICE's junction limiting, and the solution
 //! is `x = x0 + Z u`. Every iterate is the full-system Newton iterate of SPICE's companion
 //! linearisation (the linear part is eliminated exactly), without a factorisation per iteration.
-//! Used only when the circuit has nonlinear devices; allocates nothing after the first solve.
+//! A junction's charge `q(v)` adds its companion `2/dt (q(v) - q_n) - i_n` (trapezoidal; without
+//! `i_n`, backward Euler over half a step) to `i_j(v)` and `2/dt dq/dv` to its conductance, in a
+//! separate instance of the iteration (`iterate::<true>`) used only when some junction stores
+//! charge. Used only when the circuit has nonlinear devices; allocates nothing after the first
+//! solve.
 
 use super::{Engine, Method};
 use crate::behav::DdtIo;
