@@ -1,8 +1,10 @@
 //! SPICE diodes through the Newton iteration (issue 18) against ngspice: the netlists in
 //! `netlists/nonlinear/` (a half-wave rectifier with an RC load, a clipper of two back-to-back
-//! zeners with BV = 10 V, a bridge rectifier with a capacitor filter) run unchanged in
-//! `ngspice -b` and in `emt sim`; every recorded signal must agree within 1 % RMS (the RMS of the
-//! difference over the RMS of ngspice's waveform, on emt's time grid), the issue's target.
+//! zeners with BV = 10 V, a bridge rectifier with a capacitor filter; with the junction and
+//! diffusion charge: two reverse-recovery decks, a 1 MHz and a 100 kHz rectifier, a varactor) run
+//! unchanged in `ngspice -b` and in `emt sim`; every recorded signal must agree within 1 % RMS (the
+//! RMS of the difference over the RMS of ngspice's waveform, on emt's time grid), the issue's
+//! target.
 
 use crate::xval::{agrees_with_ngspice, rms_error};
 
@@ -164,4 +166,30 @@ fn a_reverse_biased_diode_is_a_varactor_like_ngspice() {
     // a capacitance, not a static law: 100 ns after the edge the node is still far below 10 V
     let k = t.partition_point(|&v| v < 0.62e-6);
     assert!(cols[0][k] > 0.5 && cols[0][k] < 5.0, "v(k) {}", cols[0][k]);
+}
+
+#[test]
+fn the_frequency_scan_sees_a_junction_s_zero_bias_capacitance() {
+    // varactor.cir at node k: 10 kOhm (the source a short) // the junction's CJO = 100 pF at 0 V
+    // (its conductance Is / Vt + gmin is negligible)
+    let dir = crate::util::scratch("nl_scan_varactor");
+    let csv = dir.join("scan.csv");
+    let mut c = crate::util::emt();
+    c.arg("scan")
+        .arg(crate::util::repo_root().join("netlists/nonlinear/varactor.cir"))
+        .args(["--port", "k", "--from", "1e3", "--to", "1e7", "-o"])
+        .arg(&csv);
+    let out = crate::util::run(c);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let t = crate::xval::read_table(&csv, true);
+    let (mut worst, w) = (0.0f64, 2.0 * std::f64::consts::PI);
+    for (f, z) in t.cols[0].iter().zip(&t.cols[1]) {
+        let y = (1e-4f64.powi(2) + (w * f * 100e-12).powi(2)).sqrt();
+        worst = worst.max((z * y - 1.0).abs());
+    }
+    assert!(worst < 1e-6, "|Z| against 10 k // 100 pF: {worst}");
 }
