@@ -143,6 +143,23 @@ fn reverse_recovery_of_the_stored_charge_matches_ngspice() {
         let ts = time_above(&t, &cols[1], t0, 0.025);
         assert!(ts > 8e-9 && ts < 14e-9, "storage time {ts} s after {t0} s");
     }
+    // the same from the DC operating point (no UIC): the charge starts at the operating point's
+    let (t, cols) = compare("recovery_1n4148_op.cir", "nl_rr4148op.txt");
+    // a steady start: v(a) stays at the operating point's until the first edge (a charge started
+    // at 0 instead would pull it to 0.51 V in the first step and recover over ~20 ns)
+    let before = t.partition_point(|&v| v < 0.5e-6);
+    let drift = cols[0][..before]
+        .iter()
+        .fold(0.0f64, |m, &v| m.max((v - cols[0][0]).abs()));
+    assert!(
+        drift < 1e-6,
+        "v(a) moved by {drift} V before the first edge"
+    );
+    let ts = time_above(&t, &cols[1], 0.501e-6, 0.025);
+    assert!(
+        ts > 8e-9 && ts < 14e-9,
+        "storage time {ts} s after the first edge"
+    );
 }
 
 #[test]
