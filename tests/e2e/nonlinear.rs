@@ -210,3 +210,39 @@ fn the_frequency_scan_sees_a_junction_s_zero_bias_capacitance() {
     }
     assert!(worst < 1e-6, "|Z| against 10 k // 100 pF: {worst}");
 }
+
+#[test]
+fn a_switch_between_grid_points_interrupts_a_charged_diode_consistently() {
+    // recovery_switched.cir: a switch closing half-way between two 0.1 ns grid points reverses the
+    // conducting 1N4148; the state (the junction's charge with it) is interpolated to the instant.
+    // Against emt at a 5x finer step (ngspice's switch, found at its own time points, is 2.3 % RMS
+    // off on i(v2) with and without the charge, so it cannot judge the interpolation)
+    use crate::xval::sim_table;
+    let dir = crate::util::scratch("nl_recovery_switched");
+    let path = crate::util::repo_root().join("netlists/nonlinear/recovery_switched.cir");
+    let coarse = sim_table(&path, &[], &dir.join("a.csv"));
+    let fine = sim_table(&path, &["--dt", "2e-11"], &dir.join("b.csv"));
+    for k in 1..coarse.names.len() {
+        let err = rms_error(
+            &coarse.cols[0],
+            &coarse.cols[k],
+            &fine.cols[0],
+            &fine.cols[k],
+        );
+        eprintln!(
+            "  {}: {:.3e} % RMS from emt at 0.02 ns",
+            coarse.names[k],
+            100.0 * err
+        );
+        assert!(
+            err < 0.3e-2,
+            "{}: {:.4} % RMS",
+            coarse.names[k],
+            100.0 * err
+        );
+    }
+    // the recovery: a reverse current above the 0.13 A the static law ends with, just after closing
+    let i = &coarse.cols[2];
+    let most = i.iter().fold(0.0f64, |m, &v| m.max(v));
+    assert!(most > 0.25, "largest i(v2) {most} A");
+}
