@@ -70,6 +70,8 @@ fn a_resumed_run_equals_the_uninterrupted_one() {
         ("netlists/nonlinear/arrester_bank.cir", &[]),
         ("netlists/nonlinear/recovery_1n4148.cir", &[]),
         ("netlists/spice/cw_multiplier.cir", &[]),
+        // saved at 2.5 ms, on a corner of `I1` (its corners are damped: issue 18)
+        ("netlists/spice/forced_corners.cir", &[]),
         ("netlists/behavioural/bddt_cap.cir", &[]),
         ("netlists/behavioural/bddt.cir", &[]),
         ("netlists/grid/grid20.cir", &["--split", "always"]),

@@ -143,6 +143,39 @@ pub enum ElementKind {
 }
 
 impl ElementKind {
+    /// The two terminals of a two-terminal branch (a switch's or a controlled source's output,
+    /// without its controls); `None` for couplings, transformers, coupled R-L groups and lines.
+    pub(crate) fn branch_terminals(&self) -> Option<(NodeId, NodeId)> {
+        match self {
+            Self::Resistor { a, b, .. }
+            | Self::Inductor { a, b, .. }
+            | Self::SaturableInductor { a, b, .. }
+            | Self::Capacitor { a, b, .. }
+            | Self::VoltageSource { pos: a, neg: b, .. }
+            | Self::CurrentSource { pos: a, neg: b, .. }
+            | Self::TimeSwitch { a, b, .. }
+            | Self::VoltageSwitch { a, b, .. }
+            | Self::CurrentSwitch { a, b, .. }
+            | Self::GateSwitch { a, b, .. }
+            | Self::Nonlinear { a, b, .. }
+            | Self::Controlled { pos: a, neg: b, .. }
+            | Self::Diode {
+                anode: a,
+                cathode: b,
+                ..
+            }
+            | Self::IgbtDiode {
+                collector: a,
+                emitter: b,
+                ..
+            } => Some((*a, *b)),
+            Self::Coupling { .. }
+            | Self::Transformer { .. }
+            | Self::CoupledRl { .. }
+            | Self::Line { .. } => None,
+        }
+    }
+
     /// The element's terminal nodes (circuit indices) in terminal order; a transformer lists each
     /// winding's terminals and then its magnetising node twice; a coupling has none.
     pub(crate) fn nodes(&self) -> Vec<usize> {
@@ -159,26 +192,6 @@ impl ElementKind {
             return v;
         }
         match self {
-            Self::Resistor { a, b, .. }
-            | Self::Inductor { a, b, .. }
-            | Self::SaturableInductor { a, b, .. }
-            | Self::Capacitor { a, b, .. }
-            | Self::VoltageSource { pos: a, neg: b, .. }
-            | Self::CurrentSource { pos: a, neg: b, .. }
-            | Self::TimeSwitch { a, b, .. }
-            | Self::CurrentSwitch { a, b, .. }
-            | Self::GateSwitch { a, b, .. }
-            | Self::Nonlinear { a, b, .. }
-            | Self::Diode {
-                anode: a,
-                cathode: b,
-                ..
-            }
-            | Self::IgbtDiode {
-                collector: a,
-                emitter: b,
-                ..
-            } => vec![a.index(), b.index()],
             Self::VoltageSwitch {
                 a,
                 b,
@@ -197,12 +210,12 @@ impl ElementKind {
                 v.push(mid.index());
                 v
             }
-            Self::Controlled { pos, neg, by, .. } => match by {
-                Controlled::Vcvs { cp, cn } | Controlled::Vccs { cp, cn } => {
-                    vec![pos.index(), neg.index(), cp.index(), cn.index()]
-                }
-                _ => vec![pos.index(), neg.index()],
-            },
+            Self::Controlled {
+                pos,
+                neg,
+                by: Controlled::Vcvs { cp, cn } | Controlled::Vccs { cp, cn },
+                ..
+            } => vec![pos.index(), neg.index(), cp.index(), cn.index()],
             Self::CoupledRl { a, b, .. } => a
                 .iter()
                 .zip(b)
@@ -214,6 +227,10 @@ impl ElementKind {
                 .flat_map(|(e, r)| e.iter().flat_map(move |n| [n.index(), r.index()]))
                 .collect(),
             Self::Coupling { .. } => vec![],
+            // the other two-terminal branches: their two terminals
+            _ => self
+                .branch_terminals()
+                .map_or_else(Vec::new, |(a, b)| vec![a.index(), b.index()]),
         }
     }
 }
