@@ -1,8 +1,10 @@
 //! SPICE diodes through the Newton iteration (issue 18) against ngspice: the netlists in
 //! `netlists/nonlinear/` (a half-wave rectifier with an RC load, a clipper of two back-to-back
-//! zeners with BV = 10 V, a bridge rectifier with a capacitor filter) run unchanged in
-//! `ngspice -b` and in `emt sim`; every recorded signal must agree within 1 % RMS (the RMS of the
-//! difference over the RMS of ngspice's waveform, on emt's time grid), the issue's target.
+//! zeners with BV = 10 V, a bridge rectifier with a capacitor filter; with the junction and
+//! diffusion charge: two reverse-recovery decks, a 1 MHz and a 100 kHz rectifier, a varactor) run
+//! unchanged in `ngspice -b` and in `emt sim`; every recorded signal must agree within 1 % RMS (the
+//! RMS of the difference over the RMS of ngspice's waveform, on emt's time grid), the issue's
+//! target.
 
 use crate::xval::{agrees_with_ngspice, rms_error};
 
@@ -107,9 +109,8 @@ fn arrester_matches_ngspice(stem: &str, ng_out: &str) {
 }
 
 #[test]
-fn diode_charge_parameters_are_warned_and_a_100khz_rectifier_still_agrees() {
-    // CJO and TT are not modelled: each is a warning naming it (never silent); at 100 kHz with
-    // CJO = 4 pF behind 50 ohm the charge is 0.13 % of ngspice's i(v1), within the 1 % target
+fn diode_charge_is_modelled_not_warned_and_a_100khz_rectifier_agrees() {
+    // CJO, VJ, M, FC and TT are modelled (no warning); sidewall charge still warns (unit tests)
     compare("rect_100k_charge.cir", "nl_rect100k.txt");
     let path = crate::util::repo_root().join("netlists/nonlinear/reverse_recovery.cir");
     let mut c = crate::util::emt();
@@ -120,10 +121,128 @@ fn diode_charge_parameters_are_warned_and_a_100khz_rectifier_still_agrees() {
     let out = crate::util::run(c);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
-    for p in ["cjo", "tt"] {
+    assert!(!err.contains("ignored"), "{err}");
+}
+
+/// The time (s) after `t0` for which `x` stays above `level` on the grid `t`.
+fn time_above(t: &[f64], x: &[f64], t0: f64, level: f64) -> f64 {
+    let k0 = t.partition_point(|&v| v < t0);
+    let n = x[k0..].iter().take_while(|&&v| v > level).count();
+    t[k0 + n] - t[k0]
+}
+
+#[test]
+fn reverse_recovery_of_the_stored_charge_matches_ngspice() {
+    // +1 V to -5 V through 100 ohm, TT = 5 ns (without the charge: 19.9 % RMS on i(v1))
+    compare("reverse_recovery.cir", "nl_rr.txt");
+    // the 1N4148 model (TT = 20 ns, CJO = 4 pF), +-5 V through 100 ohm: after the falling edges
+    // at 0.5 us and 1.5 us a reverse current of about 57 mA (i(v1) > 0) for the storage time
+    // TT ln(1 + IF / IR) = 20 ns ln(1 + 42 / 57) = 11 ns, then the depletion charge's recovery
+    let (t, cols) = compare("recovery_1n4148.cir", "nl_rr4148.txt");
+    for t0 in [0.501e-6, 1.501e-6] {
+        let ts = time_above(&t, &cols[1], t0, 0.025);
+        assert!(ts > 8e-9 && ts < 14e-9, "storage time {ts} s after {t0} s");
+    }
+    // the same from the DC operating point (no UIC): the charge starts at the operating point's
+    let (t, cols) = compare("recovery_1n4148_op.cir", "nl_rr4148op.txt");
+    // a steady start: v(a) stays at the operating point's until the first edge (a charge started
+    // at 0 instead would pull it to 0.51 V in the first step and recover over ~20 ns)
+    let before = t.partition_point(|&v| v < 0.5e-6);
+    let drift = cols[0][..before]
+        .iter()
+        .fold(0.0f64, |m, &v| m.max((v - cols[0][0]).abs()));
+    assert!(
+        drift < 1e-6,
+        "v(a) moved by {drift} V before the first edge"
+    );
+    let ts = time_above(&t, &cols[1], 0.501e-6, 0.025);
+    assert!(
+        ts > 8e-9 && ts < 14e-9,
+        "storage time {ts} s after the first edge"
+    );
+}
+
+#[test]
+fn a_1n4148_rectifier_at_1mhz_matches_ngspice() {
+    // a 1 MHz half-wave rectifier: the recovery current (TT = 20 ns) each cycle, CJO = 4 pF
+    let (t, cols) = compare("rect_1meg_1n4148.cir", "nl_rect1meg.txt");
+    // the recovery: i(v1) positive (a reverse diode current, 3.4 mA at its largest) after the
+    // source's positive half cycles, where the static law's is below 1 uA
+    let most = t
+        .iter()
+        .zip(&cols[2])
+        .filter(|(&t, _)| t > 2e-6)
+        .fold(0.0f64, |m, (_, &i)| m.max(i));
+    assert!(most > 1e-3, "largest reverse current {most} A");
+}
+
+#[test]
+fn a_reverse_biased_diode_is_a_varactor_like_ngspice() {
+    // the depletion charge alone (CJO = 100 pF, VJ = 0.7 V, M = 0.5) charged through 10 kOhm
+    let (t, cols) = compare("varactor.cir", "nl_varactor.txt");
+    // a capacitance, not a static law: 100 ns after the edge the node is still far below 10 V
+    let k = t.partition_point(|&v| v < 0.62e-6);
+    assert!(cols[0][k] > 0.5 && cols[0][k] < 5.0, "v(k) {}", cols[0][k]);
+}
+
+#[test]
+fn the_frequency_scan_sees_a_junction_s_zero_bias_capacitance() {
+    // varactor.cir at node k: 10 kOhm (the source a short) // the junction's CJO = 100 pF at 0 V
+    // (its conductance Is / Vt + gmin is negligible)
+    let dir = crate::util::scratch("nl_scan_varactor");
+    let csv = dir.join("scan.csv");
+    let mut c = crate::util::emt();
+    c.arg("scan")
+        .arg(crate::util::repo_root().join("netlists/nonlinear/varactor.cir"))
+        .args(["--port", "k", "--from", "1e3", "--to", "1e7", "-o"])
+        .arg(&csv);
+    let out = crate::util::run(c);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let t = crate::xval::read_table(&csv, true);
+    let (mut worst, w) = (0.0f64, 2.0 * std::f64::consts::PI);
+    for (f, z) in t.cols[0].iter().zip(&t.cols[1]) {
+        let y = (1e-4f64.powi(2) + (w * f * 100e-12).powi(2)).sqrt();
+        worst = worst.max((z * y - 1.0).abs());
+    }
+    assert!(worst < 1e-6, "|Z| against 10 k // 100 pF: {worst}");
+}
+
+#[test]
+fn a_switch_between_grid_points_interrupts_a_charged_diode_consistently() {
+    // recovery_switched.cir: a switch closing half-way between two 0.1 ns grid points reverses the
+    // conducting 1N4148; the state (the junction's charge with it) is interpolated to the instant.
+    // Against emt at a 5x finer step (ngspice's switch, found at its own time points, is 2.3 % RMS
+    // off on i(v2) with and without the charge, so it cannot judge the interpolation)
+    use crate::xval::sim_table;
+    let dir = crate::util::scratch("nl_recovery_switched");
+    let path = crate::util::repo_root().join("netlists/nonlinear/recovery_switched.cir");
+    let coarse = sim_table(&path, &[], &dir.join("a.csv"));
+    let fine = sim_table(&path, &["--dt", "2e-11"], &dir.join("b.csv"));
+    for k in 1..coarse.names.len() {
+        let err = rms_error(
+            &coarse.cols[0],
+            &coarse.cols[k],
+            &fine.cols[0],
+            &fine.cols[k],
+        );
+        eprintln!(
+            "  {}: {:.3e} % RMS from emt at 0.02 ns",
+            coarse.names[k],
+            100.0 * err
+        );
         assert!(
-            err.contains(&format!("`{p}` ignored: junction and diffusion charge")),
-            "{err}"
+            err < 0.3e-2,
+            "{}: {:.4} % RMS",
+            coarse.names[k],
+            100.0 * err
         );
     }
+    // the recovery: a reverse current above the 0.13 A the static law ends with, just after closing
+    let i = &coarse.cols[2];
+    let most = i.iter().fold(0.0f64, |m, &v| m.max(v));
+    assert!(most > 0.25, "largest i(v2) {most} A");
 }

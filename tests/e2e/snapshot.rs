@@ -68,6 +68,7 @@ fn a_resumed_run_equals_the_uninterrupted_one() {
         ("netlists/lines/ferranti_300km.cir", &[]),
         ("netlists/saturable/inrush.cir", &[]),
         ("netlists/nonlinear/arrester_bank.cir", &[]),
+        ("netlists/nonlinear/recovery_1n4148.cir", &[]),
         ("netlists/spice/cw_multiplier.cir", &[]),
         // saved at 2.5 ms, on a corner of `I1` (its corners are damped: issue 18)
         ("netlists/spice/forced_corners.cir", &[]),
