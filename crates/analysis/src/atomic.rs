@@ -125,15 +125,16 @@ impl AtomicFile {
 
     /// Count `n` bytes written; past [`EARLY_SYNC_BYTES`], ask the write-back thread (started the
     /// first time) to sync what the file holds so far.
-    fn count(&mut self, n: usize) -> io::Result<()> {
+    fn count(&mut self, n: usize) {
         self.since_sync += n as u64;
         if self.since_sync < EARLY_SYNC_BYTES {
-            return Ok(());
+            return;
         }
         self.since_sync = 0;
         if self.syncer.is_none() {
+            // (an optimisation only: a thread that cannot start leaves the sync to the commit)
             let out = self.out.as_ref().expect("AtomicFile written after commit");
-            self.syncer = Some(Syncer::start(out.get_ref())?);
+            self.syncer = Syncer::start(out.get_ref()).ok();
         }
         if let Some(s) = &self.syncer {
             match s.tx.try_send(()) {
@@ -143,7 +144,6 @@ impl AtomicFile {
                 Err(TrySendError::Disconnected(())) => {}
             }
         }
-        Ok(())
     }
 
     /// Flush the buffer and stop the write-back thread: the file is complete, not yet synced.
@@ -226,7 +226,7 @@ impl Write for AtomicFile {
             .as_mut()
             .expect("AtomicFile written after commit")
             .write(buf)?;
-        self.count(n)?;
+        self.count(n);
         Ok(n)
     }
 
@@ -235,7 +235,8 @@ impl Write for AtomicFile {
             .as_mut()
             .expect("AtomicFile written after commit")
             .write_all(buf)?;
-        self.count(buf.len())
+        self.count(buf.len());
+        Ok(())
     }
 
     fn flush(&mut self) -> io::Result<()> {
