@@ -149,9 +149,10 @@ impl Engine {
         let target = (self.step + 1) as f64 * dt;
         let eps = 1e-9 * dt;
         if self.sources.next_corner < target - eps {
-            // a corner of a source waveform in this step: backward-Euler half steps from its
-            // start, as after a switching event (the trapezoidal rule would carry the jump of
-            // di/dt or dv/dt on as an undamped alternation, ngspice restarts at first order)
+            // a corner of the waveform of a source that forces a storage element (the only ones
+            // `Sources` keeps, `compile/forced.rs`) in this step: backward-Euler half steps from
+            // its start, as after a switching event (the trapezoidal rule would carry the jump of
+            // di/dt or dv/dt on as an undamped alternation; ngspice restarts at first order)
             let need = self.sources.pass_corners(self.t, target, eps);
             self.damp_left = self.damp_left.max(need);
             self.stats.damped_corners += 1;
