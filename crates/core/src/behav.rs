@@ -454,8 +454,8 @@ impl Expr {
     }
 }
 
-/// -1, 0 or 1 (ngspice's `sgn`).
-fn sgn(v: f64) -> f64 {
+/// -1, 0 or 1 (ngspice's `sgn`; 0 for NaN).
+pub fn sgn(v: f64) -> f64 {
     if v > 0.0 {
         1.0
     } else if v < 0.0 {

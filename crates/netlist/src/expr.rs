@@ -103,47 +103,37 @@ pub(crate) enum Func {
     Fn1(Fn1),
 }
 
-/// The further one-argument functions of ngspice's B-source parser (`inpptree.c`).
+/// The further one-argument functions of ngspice's B-source parser (`inpptree.c`): each name
+/// and the `emt_core::behav` instruction that computes it (`Func::Fn1` holds the index).
+const FN1: &[(&str, emt_core::behav::Op)] = {
+    use emt_core::behav::Op;
+    &[
+        ("asin", Op::Asin),
+        ("acos", Op::Acos),
+        ("atan", Op::Atan),
+        ("sinh", Op::Sinh),
+        ("cosh", Op::Cosh),
+        ("tanh", Op::Tanh),
+        ("asinh", Op::Asinh),
+        ("acosh", Op::Acosh),
+        ("atanh", Op::Atanh),
+        ("log10", Op::Log10),
+        ("floor", Op::Floor),
+        ("ceil", Op::Ceil),
+        ("nint", Op::Nint),
+        ("u", Op::Step),
+        ("uramp", Op::Uramp),
+    ]
+};
+
+/// A function of [`FN1`] (its index).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Fn1 {
-    Asin,
-    Acos,
-    Atan,
-    Sinh,
-    Cosh,
-    Tanh,
-    Asinh,
-    Acosh,
-    Atanh,
-    Log10,
-    Floor,
-    Ceil,
-    Nint,
-    Step,
-    Uramp,
-}
+pub(crate) struct Fn1(u8);
 
 impl Fn1 {
     /// The `emt_core::behav` instruction.
     pub(crate) fn op(self) -> emt_core::behav::Op {
-        use emt_core::behav::Op;
-        match self {
-            Fn1::Asin => Op::Asin,
-            Fn1::Acos => Op::Acos,
-            Fn1::Atan => Op::Atan,
-            Fn1::Sinh => Op::Sinh,
-            Fn1::Cosh => Op::Cosh,
-            Fn1::Tanh => Op::Tanh,
-            Fn1::Asinh => Op::Asinh,
-            Fn1::Acosh => Op::Acosh,
-            Fn1::Atanh => Op::Atanh,
-            Fn1::Log10 => Op::Log10,
-            Fn1::Floor => Op::Floor,
-            Fn1::Ceil => Op::Ceil,
-            Fn1::Nint => Op::Nint,
-            Fn1::Step => Op::Step,
-            Fn1::Uramp => Op::Uramp,
-        }
+        FN1[self.0 as usize].1
     }
 
     /// Its value at `x` (the same arithmetic as in a B source).
@@ -154,24 +144,7 @@ impl Fn1 {
     }
 
     fn from_name(s: &str) -> Option<Fn1> {
-        Some(match s {
-            "asin" => Fn1::Asin,
-            "acos" => Fn1::Acos,
-            "atan" => Fn1::Atan,
-            "sinh" => Fn1::Sinh,
-            "cosh" => Fn1::Cosh,
-            "tanh" => Fn1::Tanh,
-            "asinh" => Fn1::Asinh,
-            "acosh" => Fn1::Acosh,
-            "atanh" => Fn1::Atanh,
-            "log10" => Fn1::Log10,
-            "floor" => Fn1::Floor,
-            "ceil" => Fn1::Ceil,
-            "nint" => Fn1::Nint,
-            "u" => Fn1::Step,
-            "uramp" => Fn1::Uramp,
-            _ => return None,
-        })
+        FN1.iter().position(|(n, _)| *n == s).map(|k| Fn1(k as u8))
     }
 }
 
@@ -611,15 +584,7 @@ impl Expr {
                     Func::Min => x.min(args[1].eval(lookup)?),
                     Func::Max => x.max(args[1].eval(lookup)?),
                     Func::Tan => x.tan(),
-                    Func::Sgn => {
-                        if x > 0.0 {
-                            1.0
-                        } else if x < 0.0 {
-                            -1.0
-                        } else {
-                            0.0
-                        }
-                    }
+                    Func::Sgn => emt_core::behav::sgn(x),
                     Func::Pow => x.powf(args[1].eval(lookup)?),
                     Func::Pwr => x.signum() * x.abs().powf(args[1].eval(lookup)?),
                     Func::Fn1(f) => f.value(x),

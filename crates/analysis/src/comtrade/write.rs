@@ -361,14 +361,7 @@ impl ComtradeWriter {
         st.row.clear();
         st.row.push(t);
         st.row.extend_from_slice(values);
-        let enc = Encoding {
-            fmt: DataFormat::Float32,
-            a: &st.ones,
-            b: &st.zeros,
-            imax: 0.0,
-            first_t,
-            tick,
-        };
+        let enc = Encoding::float32((&st.ones, &st.zeros), first_t, tick);
         enc.block(&mut st.buf, self.rows as u64, &st.row);
         if st.buf.len() >= STREAM_CHUNK {
             let dat = dat_path(&self.cfg_path);
@@ -414,14 +407,7 @@ impl ComtradeWriter {
             return Ok(());
         };
         let n = self.channels.len();
-        let enc = Encoding {
-            fmt: DataFormat::Float32,
-            a: &st.ones,
-            b: &st.zeros,
-            imax: 0.0,
-            first_t,
-            tick: 1e-6 * st.timemult.1,
-        };
+        let enc = Encoding::float32((&st.ones, &st.zeros), first_t, 1e-6 * st.timemult.1);
         enc.block(&mut st.buf, self.rows as u64, rows);
         if st.buf.len() >= STREAM_CHUNK {
             if let Some(out) = self.dat.as_mut() {
@@ -540,7 +526,18 @@ struct Encoding<'a> {
     tick: f64,
 }
 
-impl Encoding<'_> {
+impl<'a> Encoding<'a> {
+    /// FLOAT32's encoding (`a` = 1 and `b` = 0 per channel), from `first_t` in ticks of `tick` s.
+    fn float32((a, b): (&'a [f64], &'a [f64]), first_t: f64, tick: f64) -> Self {
+        Encoding {
+            fmt: DataFormat::Float32,
+            a,
+            b,
+            imax: 0.0,
+            first_t,
+            tick,
+        }
+    }
     /// Append the records of the rows of `block` (time then one value per channel), numbered from
     /// `last + 1`, to `out`; returns the last sample number. Non-finite values get the "missing" code.
     fn block(&self, out: &mut Vec<u8>, last: u64, block: &[f64]) -> u64 {

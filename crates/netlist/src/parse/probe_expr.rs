@@ -101,15 +101,7 @@ impl ProbeFn {
             ProbeFn::Ceil => x.ceil(),
             ProbeFn::Int => x.trunc(),
             ProbeFn::Nint => x.round_ties_even(),
-            ProbeFn::Sgn => {
-                if x > 0.0 {
-                    1.0
-                } else if x < 0.0 {
-                    -1.0
-                } else {
-                    0.0
-                }
-            }
+            ProbeFn::Sgn => emt_core::behav::sgn(x),
         }
     }
 }
