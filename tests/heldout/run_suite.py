@@ -163,15 +163,15 @@ def run_ngspice45(deck, tmp):
                            capture_output=True, text=True, timeout=120, cwd=tmp)
     except subprocess.TimeoutExpired:
         return None, "ngspice 45 timed out"
-    lines = open(out).read().splitlines() if os.path.exists(out) else []
-    if p.returncode != 0 or len(lines) < 2:
+    if p.returncode != 0 or not os.path.exists(out):
         err = [l for l in p.stderr.splitlines() if l.strip()]
         return None, (err[0].strip() if err else f"exit {p.returncode}")
-    names = lines[0].split(",")
+    with open(out) as f:
+        names = f.readline().strip().split(",")
     if names[0] != "time":
         return None, "no transient output"
     try:
-        vals = np.array([[float(x) for x in l.split(",")] for l in lines[1:]])
+        vals = np.loadtxt(out, delimiter=",", skiprows=1, ndmin=2)
     except ValueError:
         return None, "unreadable output"
     return (names, vals), None
