@@ -665,6 +665,7 @@ impl Prepared {
                         .find(|(name, _)| name == n)
                         .map(|(_, r)| r.as_ref().ok().copied())
                 }),
+                MeasKind::Failed(why) => Err(why.clone()),
             };
             let r = r.and_then(|v| {
                 if v.is_finite() {

@@ -12,11 +12,68 @@ use std::rc::Rc;
 const SW_PARAMS: &[&str] = &["vt", "vh", "ron", "roff"];
 const VSWITCH_PARAMS: &[&str] = &["von", "voff", "ron", "roff"];
 pub(super) const D_PARAMS: &[&str] = &[
-    "is", "js", "n", "rs", "cjo", "cj0", "cj", "vj", "pb", "m", "mj", "tt", "bv", "vb", "ibv",
-    "ib", "eg", "xti", "kf", "af", "fc", "tnom", "tref", "area", "cjsw", "cjp", "php", "mjsw",
-    "ikf", "ik", "ikr", "isr", "nr", "nbv", "ibvl", "nbvl", "trs", "tbv", "tcv", "level", "vf",
-    "roff", "lm", "lp", "xm", "xp", "jsw", "ns", "rsw",
+    "is",
+    "js",
+    "n",
+    "rs",
+    "cjo",
+    "cj0",
+    "cj",
+    "vj",
+    "pb",
+    "m",
+    "mj",
+    "tt",
+    "bv",
+    "vb",
+    "ibv",
+    "ib",
+    "eg",
+    "xti",
+    "kf",
+    "af",
+    "fc",
+    "tnom",
+    "tref",
+    "area",
+    "cjsw",
+    "cjp",
+    "php",
+    "mjsw",
+    "ikf",
+    "ik",
+    "ikr",
+    "isr",
+    "nr",
+    "nbv",
+    "ibvl",
+    "nbvl",
+    "trs",
+    "tbv",
+    "tcv",
+    "level",
+    "vf",
+    "roff",
+    "lm",
+    "lp",
+    "xm",
+    "xp",
+    "jsw",
+    "ns",
+    "rsw",
+    "ron",
+    "vfwd",
+    "vrev",
+    "rrev",
+    "ilimit",
+    "revilimit",
+    "epsilon",
+    "revepsilon",
 ];
+
+/// The parameters that select emt's two-state diode: its own `vf` and `roff`, and LTspice's
+/// `vfwd` and `ron` of its piecewise-linear ("ideal") diode, which mean the same.
+const D_TWO_STATE: &[&str] = &["vf", "vfwd", "roff", "ron"];
 
 /// Diode model parameters with a physical range: (name, must be strictly positive, the range in
 /// words). Others are not negative when listed with `false`.
@@ -27,7 +84,9 @@ const D_RANGES: &[(&str, bool, &str)] = &[
         "zero or positive (0 or absent: the default on-resistance 1 mOhm)",
     ),
     ("roff", true, "positive"),
+    ("ron", false, "zero or positive"),
     ("vf", false, "zero or positive"),
+    ("vfwd", false, "zero or positive"),
     ("is", false, "zero or positive"),
     ("js", false, "zero or positive"),
     ("n", true, "positive"),
@@ -247,6 +306,62 @@ impl Elab<'_> {
 
     /// Physical ranges of the diode model parameters (used and ignored alike): a value outside is
     /// an error, not a silent substitute (`Rs=-1` was the default 1 mOhm). `false` when reported.
+    /// emt's two-state diode of `model` (values `p`, at least one of [`D_TWO_STATE`] given):
+    /// on-resistance `ron` or `Rs` (1 mOhm when neither is given or 0), forward voltage `vf` or
+    /// `vfwd`, off-resistance `roff`; a warning for every other given parameter, which it has no
+    /// counterpart for.
+    fn two_state_diode(
+        &mut self,
+        model: &ModelSyn,
+        p: &HashMap<String, f64>,
+        (anode, cathode): (String, String),
+    ) -> Option<ElementKind> {
+        let mname = &model.name.name;
+        for (n, _) in &model.params {
+            let name = n.name.as_str();
+            let used = match name {
+                "vf" | "roff" | "ron" => true,
+                "vfwd" => !p.contains_key("vf"),
+                "rs" => !p.contains_key("ron"),
+                "area" | "level" => p.get(name) == Some(&1.0),
+                _ => false,
+            };
+            if !used && p.contains_key(name) {
+                self.diags.warning(
+                    &n.span,
+                    format!(
+                        "model `{mname}`: `{name}` ignored: emt's two-state diode (chosen by \
+                         `vf`, `vfwd`, `roff` or `ron`) has an on-resistance (`ron`, else `Rs`), \
+                         a forward voltage (`vf`, else `vfwd`) and an off-resistance (`roff`) only"
+                    ),
+                );
+            }
+        }
+        let ron = (p.get("ron").or_else(|| p.get("rs")).copied())
+            .filter(|r| *r > 0.0)
+            .unwrap_or(1e-3);
+        let roff = p.get("roff").copied().unwrap_or(1e6);
+        let vf = p
+            .get("vf")
+            .or_else(|| p.get("vfwd"))
+            .copied()
+            .unwrap_or(0.0);
+        if roff.is_nan() || roff <= ron || vf.is_nan() || vf < 0.0 {
+            self.diags.error(
+                &model.name.span,
+                format!("model `{mname}`: roff must exceed the on-resistance and vf must not be negative"),
+            );
+            return None;
+        }
+        Some(ElementKind::Diode {
+            anode,
+            cathode,
+            ron,
+            roff,
+            vf,
+        })
+    }
+
     fn d_ranges_ok(&mut self, model: &ModelSyn, p: &HashMap<String, f64>) -> bool {
         let mut ok = true;
         for (n, v) in &model.params {
@@ -544,33 +659,15 @@ impl Elab<'_> {
                 if !self.d_ranges_ok(&model, &p) {
                     return;
                 }
-                if !p.contains_key("vf") && !p.contains_key("roff") {
+                let k = if !D_TWO_STATE.iter().any(|n| p.contains_key(*n)) {
                     // no EMT parameter: SPICE's exponential law, through the Newton iteration
-                    match self.spice_diode(&model, &p, (anode, cathode)) {
-                        Some(k) => k,
-                        None => return,
-                    }
+                    self.spice_diode(&model, &p, (anode, cathode))
                 } else {
-                    let ron = p.get("rs").copied().filter(|r| *r > 0.0).unwrap_or(1e-3);
-                    let roff = p.get("roff").copied().unwrap_or(1e6);
-                    let vf = p.get("vf").copied().unwrap_or(0.0);
-                    if roff.is_nan() || roff <= ron || vf < 0.0 {
-                        self.diags.error(
-                            &model.name.span,
-                            format!(
-                                "model `{}`: roff must exceed Rs and vf must not be negative",
-                                model.name.name
-                            ),
-                        );
-                        return;
-                    }
-                    ElementKind::Diode {
-                        anode,
-                        cathode,
-                        ron,
-                        roff,
-                        vf,
-                    }
+                    self.two_state_diode(&model, &p, (anode, cathode))
+                };
+                match k {
+                    Some(k) => k,
+                    None => return,
                 }
             }
             ElemSyn::Ctrl { .. } => {

@@ -28,6 +28,8 @@ pub enum MeasKind {
     Probe(Kind<ProbeReq>),
     /// `PARAM='expr'` of earlier results and top-level parameters.
     Param(MeasExpr),
+    /// A measurement written so that ngspice reports it as failed (the reason); so does emt.
+    Failed(String),
 }
 
 /// A `PARAM=` expression with the values of the top-level parameters it names.
@@ -150,6 +152,7 @@ impl Elab<'_> {
                         params,
                     })
                 }
+                MeasKindSyn::Failed(why) => MeasKind::Failed(why.clone()),
             };
             seen.entry(m.name.name.clone())
                 .or_insert_with(|| m.name.span.clone());

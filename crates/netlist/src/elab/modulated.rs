@@ -66,6 +66,19 @@ impl Elab<'_> {
             let (vmo, vma) = (v[1], g(2, 1.0));
             let fm = g(3, 5.0 / tstop);
             let fc = g(4, 500.0 / tstop);
+            if v.len() >= 5 && fc == 0.0 {
+                // the older order AM(VA VO MF FC TD) with TD = 0 reads as a carrier of 0 Hz
+                let old = format!("AM(0 {} {} {} {} {})", v[0] * v[1], v[0], v[2], v[3], v[4]);
+                self.diags.warning(
+                    span,
+                    format!(
+                        "`{name}`: AM's carrier frequency FC (its fifth value) is 0, so the source \
+                         is the constant VO = {vo}: emt reads AM as ngspice 43 and later do, \
+                         AM(VO VMO VMA FM FC TD PHASEM PHASEC); ngspice 42 and earlier (and \
+                         SpiceSharp) read AM(VA VO MF FC TD), which is {old} in this order"
+                    ),
+                );
+            }
             ops.extend([Op::Const(vo), Op::Const(vmo), Op::Const(vma)]);
             sine(&mut ops, 2.0 * PI * fm, td, pm);
             ops.extend([Op::Mul, Op::Add]);

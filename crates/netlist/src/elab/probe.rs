@@ -62,10 +62,13 @@ impl Netlist {
 }
 
 impl Elab<'_> {
-    /// The probes selected by `.save`/`.probe`/`.print` (checked against the circuit), then with
-    /// `all` every top-level node voltage not selected yet, into `out.probes`.
+    /// The probes selected by `.save`/`.probe`/`.print`/`.plot` (checked against the circuit),
+    /// each once (a probe named by several lines, `.save v(a)` and `.plot tran v(a)`, is one
+    /// column), then with `all` every top-level node voltage not selected yet, into `out.probes`.
     pub(super) fn select_probes(&mut self, stmts: &[Stmt]) {
         let mut probes = Vec::new();
+        // a set, not a search of the list: linear in the number of probes
+        let mut seen: std::collections::HashSet<String> = std::collections::HashSet::new();
         let mut all = false;
         for s in stmts {
             if let Stmt::Save {
@@ -76,6 +79,7 @@ impl Elab<'_> {
                 all |= a.is_some();
                 for p in list {
                     match self.out.check_probe(&p.what) {
+                        Ok(()) if !seen.insert(p.label.clone()) => {}
                         Ok(()) => probes.push(ProbeReq {
                             label: p.label.clone(),
                             what: p.what.clone(),
@@ -86,9 +90,6 @@ impl Elab<'_> {
             }
         }
         if all {
-            // a set, not a search of the list: linear in the number of nodes
-            let mut seen: std::collections::HashSet<String> =
-                probes.iter().map(|p: &ProbeReq| p.label.clone()).collect();
             for n in self.out.top_nodes.clone() {
                 let label = format!("v({n})");
                 if seen.insert(label.clone()) {

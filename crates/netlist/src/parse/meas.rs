@@ -155,6 +155,16 @@ impl Parser<'_> {
             c.k += 1;
             let targ = trigger(c)?;
             MeasKindSyn::Kind(Kind::TrigTarg { trig, targ })
+        } else if lower == "param" && c.peek_at(1).is_some_and(|t| t.kind != TokKind::Eq) {
+            // `PARAM expr` without `=`: ngspice runs the deck and prints this result as failed
+            let why = "`PARAM` without `=` (write `PARAM='expression'`); ngspice reports it as \
+                       failed too";
+            self.diags.warning(
+                &kw.span,
+                format!("`.meas {}`: {why}: the run goes on without it", name.name),
+            );
+            c.k = c.line.tokens.len();
+            MeasKindSyn::Failed(why.to_string())
         } else if lower == "param" {
             let t = c.peek_at(1).filter(|t| t.kind == TokKind::Eq);
             let e = c.peek_at(2).filter(|_| t.is_some());
@@ -212,6 +222,8 @@ pub(crate) enum MeasKindSyn {
     Kind(Kind<ProbeSyn>),
     /// `PARAM='expr'` of earlier results.
     Param(crate::expr::Expr),
+    /// A measurement that ngspice accepts and reports as failed (the reason).
+    Failed(String),
 }
 
 /// A probe `v(a)`, `v(a,b)`, `i(x)` at the cursor, or ngspice's `par('expression')` of probes

@@ -235,6 +235,52 @@ fn switch_and_diode_models() {
 }
 
 #[test]
+fn ltspice_ideal_diode_parameters_select_the_two_state_diode() {
+    // LTspice's piecewise-linear diode: Ron, Roff, Vfwd (ngspice 39 ignores all three, each with
+    // "unrecognized parameter"); Vrev has no counterpart and is a warning, as is Is beside vf
+    let l = ok(
+        "t\n.model dor D(Ron=50m Roff=1G Vfwd=10m Vrev=20)\n.model dv D(vf=0.7 is=1e-9)\n\
+                D1 a 0 dor\nD2 a 0 dv\nV1 a 0 1\n.tran 1u 1m uic\n",
+    );
+    assert_eq!(
+        *elem(&l.netlist, "d1"),
+        ElementKind::Diode {
+            anode: "a".into(),
+            cathode: "0".into(),
+            ron: 50e-3,
+            roff: 1e9,
+            vf: 10e-3
+        }
+    );
+    let w: Vec<String> = (l.diagnostics.iter())
+        .filter(|d| d.severity == Severity::Warning)
+        .map(|d| format!("{}:{} {}", d.span.line, d.span.col, d.message))
+        .collect();
+    assert_eq!(w.len(), 2, "{w:?}");
+    assert!(
+        w[0].starts_with("2:39 model `dor`: `vrev` ignored"),
+        "{w:?}"
+    );
+    assert!(w[1].starts_with("3:20 model `dv`: `is` ignored"), "{w:?}");
+}
+
+#[test]
+fn an_am_source_without_a_carrier_names_the_older_order() {
+    // SpiceSharp's `AM(1 2 100 20k 0)` (VA VO MF FC TD) is a constant in ngspice 43 and later
+    let l = ok("t\nV1 a 0 AM(1 2 100 20k 0 0 0)\nR1 a 0 1\n.tran 1u 1m\n");
+    let w: Vec<&str> = l.diagnostics.iter().map(|d| d.message.as_str()).collect();
+    assert!(
+        w.iter().any(
+            |m| m.contains("carrier frequency FC (its fifth value) is 0")
+                && m.contains("AM(0 2 1 100 20000 0)")
+        ),
+        "{w:?}"
+    );
+    let l = ok("t\nV1 a 0 AM(0 2 1 100 20k 0)\nR1 a 0 1\n.tran 1u 1m\n");
+    assert!(l.diagnostics.is_empty(), "{:?}", l.diagnostics);
+}
+
+#[test]
 fn model_errors() {
     let e = errs("t\n.model sw1 SW(Ron=1)\n.model d1 D(rs=1)\n.model q1 NPN(bf=100)\nS1 a 0 c 0 d1\nD1 a 0 nomodel\nD2 a 0 sw1\n.model sw1 sw(ron=2)\n");
     let msgs = located(&e);

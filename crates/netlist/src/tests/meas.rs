@@ -30,7 +30,7 @@ fn statistics_find_when_trig_targ() {
     assert_eq!(names, ["vmax", "vpp", "q", "f1", "f2", "w", "d", "d2", "r"]);
     let k = |i: usize| match &m[i].kind {
         MeasKind::Probe(k) => k.clone(),
-        MeasKind::Param(_) => panic!("param"),
+        MeasKind::Param(_) | MeasKind::Failed(_) => panic!("param"),
     };
     assert_eq!(
         k(0),
@@ -176,6 +176,22 @@ fn other_analyses_are_warned_about_and_ignored() {
 }
 
 #[test]
+fn param_without_equals_is_a_failed_result_as_in_ngspice() {
+    // ngspice 39 runs `.meas tran b param a*2` and prints `b = failed` (checked with `ngspice -b`)
+    let l = ok(&format!(
+        "{CIRCUIT}.meas tran a max v(out)\n.meas tran b param a*2\n.meas tran c param='b+1'\n"
+    ));
+    let m = &l.netlist.meas;
+    assert_eq!(m.len(), 3);
+    assert!(matches!(&m[1].kind, MeasKind::Failed(w) if w.contains("without `=`")));
+    assert!(matches!(&m[2].kind, MeasKind::Param(_)));
+    let w = (l.diagnostics.iter())
+        .find(|d| d.severity == Severity::Warning && d.message.contains("`.meas b`"))
+        .expect("a warning");
+    assert_eq!((w.span.line, w.span.col), (8, 14), "{w:?}");
+}
+
+#[test]
 fn too_many_measurements_are_refused() {
     let max = crate::limits::MAX_MEAS;
     let mut t = String::from(CIRCUIT);
@@ -217,7 +233,7 @@ fn max_at_min_at_probe_equalities_and_par_expressions() {
     );
     let k = |i: usize| match &m[i].kind {
         MeasKind::Probe(k) => k.clone(),
-        MeasKind::Param(_) => panic!("param"),
+        MeasKind::Param(_) | MeasKind::Failed(_) => panic!("param"),
     };
     assert!(
         matches!(k(0), Kind::Stat { stat: Stat::MaxAt, from, to: Some(to), .. }

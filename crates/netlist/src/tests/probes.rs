@@ -4,9 +4,13 @@ use super::*;
 
 #[test]
 fn probes_selection() {
-    let n = ok("t\nV1 in 0 1\nR1 in out 1\nR2 out 0 1\n.save v(OUT) i(V1)\n.probe v(in, out)\n.print tran i(r1) out\n.tran 1u 1m uic\n").netlist;
+    let n = ok("t\nV1 in 0 1\nR1 in out 1\nR2 out 0 1\n.save v(OUT) i(V1)\n.probe v(in, out)\n.print tran i(r1) out\n.plot tran V(out) i(r1) v(in)\n.tran 1u 1m uic\n").netlist;
     let labels: Vec<&str> = n.probes.iter().map(|p| p.label.as_str()).collect();
-    assert_eq!(labels, ["v(out)", "i(v1)", "v(in, out)", "i(r1)", "out"]);
+    // a probe named again (`.plot` after `.save`) is one column
+    assert_eq!(
+        labels,
+        ["v(out)", "i(v1)", "v(in, out)", "i(r1)", "out", "v(in)"]
+    );
     assert_eq!(
         n.probes[2].what,
         ProbeWhat::V("in".into(), Some("out".into()))
