@@ -15,6 +15,11 @@ use std::path::Path;
 /// ten-digit writer spelled a negative zero `0.000000000e0`, so it read back as +0.0; now it is
 /// `-0.0`. Checked field by field against the previous binary's CSV: in (a), (b) and (c) exactly three
 /// fields differ, all signed zeros in the t = 0 row; (d) has none and keeps its hash.
+/// `line_c_switched_rl.cir` regenerated (`EMT_BLESS=1`, 2026-12-18) when steps became split at
+/// source corners between grid points: its control PWL's corner at 150.01 us lies inside a
+/// 0.1 us step, so the switch now closes at the control's true crossing (150.006 us, was
+/// 150.06 us); against ngspice 39 on the same netlist i(ll) went from 0.0131 % to 0.0002 % RMS,
+/// v(b) from 0.0230 % to 0.0053 %. The other seven netlists kept their hashes.
 const GOLDEN: &[(&str, u64, usize)] = &[
     ("a_rl_load.cir", 0xdcd1222d3b963db9, 1600008),
     ("b_diode_bridge.cir", 0x209c152ae614b324, 1200006),
@@ -23,7 +28,7 @@ const GOLDEN: &[(&str, u64, usize)] = &[
     // the transmission-line netlists (issue 17), blessed when they were added
     ("line_a_resistive.cir", 0x623d6c746930feb1, 16004),
     ("line_b_rc.cir", 0xab2de5219823f353, 24004),
-    ("line_c_switched_rl.cir", 0x3a5b53dae4a1de40, 50005),
+    ("line_c_switched_rl.cir", 0xec5a84b8e9ef36e0, 50005),
     ("line_d_ltra.cir", 0x1a7db8882db55ab7, 40004),
 ];
 

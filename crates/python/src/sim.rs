@@ -84,6 +84,7 @@ fn stats_dict<'py>(py: Python<'py>, s: &RunStats, wall: f64) -> PyResult<Bound<'
     d.set_item("cache_hits", s.cache_hits)?;
     d.set_item("interpolated_events", s.interpolated_events)?;
     d.set_item("damped_corners", s.damped_corners)?;
+    d.set_item("split_corners", s.split_corners)?;
     d.set_item("unknowns", s.unknowns)?;
     d.set_item("wall_time_s", wall)?;
     Ok(d)

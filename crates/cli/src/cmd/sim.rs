@@ -283,8 +283,8 @@ pub(crate) fn stats_table(s: &emt_core::RunStats, simulated_s: f64) -> String {
     );
     let _ = writeln!(
         o,
-        "  network: {} unknowns, {} nonzeros in L+U (critical path {}); {} solves, {} re-solves (max {} in a step), {} interpolated events, {} settled switching cycles, {} steps damped at source corners",
-        s.unknowns, s.lu_nonzeros, s.solve_critical_path, s.solves, s.resolves, s.max_resolves_in_step, s.interpolated_events, s.settled_cycles, s.damped_corners
+        "  network: {} unknowns, {} nonzeros in L+U (critical path {}); {} solves, {} re-solves (max {} in a step), {} interpolated events, {} settled switching cycles, {} steps damped at source corners, {} steps split at source corners",
+        s.unknowns, s.lu_nonzeros, s.solve_critical_path, s.solves, s.resolves, s.max_resolves_in_step, s.interpolated_events, s.settled_cycles, s.damped_corners, s.split_corners
     );
     let _ = writeln!(
         o,

@@ -104,6 +104,15 @@ pub(crate) struct Sources {
     corners: Vec<(u32, f64)>,
     /// The first of them (infinite: none), s.
     pub next_corner: f64,
+    /// The other sources with corners (not external), whose corners split the step they fall in
+    /// (`Engine::advance`: the step is solved to the corner and goes on from there, as at an
+    /// interpolated switching event), and the next corner of each not yet passed, s.
+    split: Vec<(u32, f64)>,
+    /// The first of them (infinite: none), s.
+    pub next_split: f64,
+    /// The corner the last [`Sources::extend_segments`] extended the segments to (infinite:
+    /// none), s.
+    pub split_at: f64,
 }
 
 impl Sources {
@@ -174,30 +183,77 @@ impl Sources {
             sin,
             corners: Vec::new(),
             next_corner: f64::INFINITY,
+            split: Vec::new(),
+            next_split: f64::INFINITY,
+            split_at: f64::INFINITY,
         }
     }
 
     /// Damp the corners of the sources `keep[k]` (the others' none; `keep` may be shorter), from
-    /// t = 0 (time step `dt`, s).
+    /// t = 0 (time step `dt`, s); every other source with corners splits the steps they fall in.
     pub(crate) fn keep_corners(&mut self, keep: &[bool], dt: f64) {
+        let kept = |k: u32| keep.get(k as usize) == Some(&true);
+        let w = &self.w;
+        let ext = &self.ext;
+        let has_corners =
+            |k: u32| !ext[k as usize] && w[k as usize].next_corner(f64::NEG_INFINITY).is_finite();
         self.corners = (0..self.w.len() as u32)
-            .filter(|&k| keep.get(k as usize) == Some(&true))
+            .filter(|&k| kept(k))
+            .map(|k| (k, f64::NEG_INFINITY))
+            .collect();
+        self.split = (0..self.w.len() as u32)
+            .filter(|&k| !kept(k) && has_corners(k))
             .map(|k| (k, f64::NEG_INFINITY))
             .collect();
         self.reset_corners(0.0, 1e-9 * dt);
     }
 
-    /// The next corners from `t` on (those within `eps` before it included), after a start or a
-    /// load of the state at `t`.
+    /// The next corners from `t` on (the damped ones within `eps` before it included, the
+    /// splitting ones from `t + eps` on), after a start or a load of the state at `t`.
     pub(crate) fn reset_corners(&mut self, t: f64, eps: f64) {
         for (k, c) in &mut self.corners {
             *c = self.w[*k as usize].next_corner(t - eps);
         }
-        self.next_corner = self
-            .corners
-            .iter()
-            .map(|c| c.1)
-            .fold(f64::INFINITY, f64::min);
+        self.next_corner = first(&self.corners);
+        for (k, c) in &mut self.split {
+            *c = self.w[*k as usize].next_corner(t + eps);
+        }
+        self.next_split = first(&self.split);
+    }
+
+    /// Pass the splitting corners up to `t + eps`.
+    pub(crate) fn pass_split(&mut self, t: f64, eps: f64) {
+        for (k, c) in &mut self.split {
+            while *c <= t + eps {
+                *c = self.w[*k as usize].next_corner(*c);
+            }
+        }
+        self.next_split = first(&self.split);
+    }
+
+    /// For a solve from `t_cur` to `t_to` with splitting corners inside (after `t_cur + eps`,
+    /// before `t_to - eps`): the value at `t_to` of every source with such a corner on its
+    /// segment before the corner, extended (the straight line through its values at `t_cur` and
+    /// at the corner: PULSE and PWL are straight between corners, a delayed SIN constant before
+    /// its start), so that the solve sees no corner and its state interpolated to the corner is
+    /// the state there; the earliest such corner into [`Sources::split_at`]. A segment that
+    /// would be stretched more than `max_stretch` times its change up to the corner (a steep edge
+    /// early in the step) keeps its sampled value and its corner does not split the step.
+    pub(crate) fn extend_segments(&mut self, t_cur: f64, t_to: f64, eps: f64, max_stretch: f64) {
+        self.split_at = f64::INFINITY;
+        let stretch = |c: f64| (t_to - t_cur) / (c - t_cur);
+        for &(k, c) in &self.split {
+            if c > t_cur + eps && c < t_to - eps {
+                let w = &self.w[k as usize];
+                let (v0, vc) = (w.eval(t_cur), w.eval(c));
+                let f = stretch(c);
+                if vc != v0 && f > max_stretch {
+                    continue;
+                }
+                self.val[k as usize] = v0 + (vc - v0) * f;
+                self.split_at = self.split_at.min(c);
+            }
+        }
     }
 
     /// Pass the corners of the step from `t0` to `t1` (those before `t1 - eps`): the damping half
@@ -214,11 +270,7 @@ impl Sources {
                 *c = self.w[*k as usize].next_corner(*c);
             }
         }
-        self.next_corner = self
-            .corners
-            .iter()
-            .map(|c| c.1)
-            .fold(f64::INFINITY, f64::min);
+        self.next_corner = first(&self.corners);
         need
     }
 
@@ -444,4 +496,9 @@ impl Sources {
             g.c = p[1];
         }
     }
+}
+
+/// The earliest corner of a list of (source, next corner) (infinite: none), s.
+fn first(corners: &[(u32, f64)]) -> f64 {
+    corners.iter().map(|c| c.1).fold(f64::INFINITY, f64::min)
 }

@@ -124,6 +124,9 @@ pub struct RunStats {
     /// Steps with a corner of a source waveform (PULSE, PWL, a delayed SIN's start), damped by
     /// backward-Euler half steps as after a switching event.
     pub damped_corners: u64,
+    /// Corners of source waveforms between grid points at which a step was split (solved to the
+    /// corner and on from there).
+    pub split_corners: u64,
     /// Largest number of re-solves within one step.
     pub max_resolves_in_step: u32,
     /// Cycles of two switching states at one instant settled by keeping the state that agrees

@@ -407,6 +407,7 @@ impl Partition {
             s.cached_states += f.cache.len() as u64;
             s.interpolated_events += st.interpolated_events;
             s.damped_corners += st.damped_corners;
+            s.split_corners += st.split_corners;
             s.max_resolves_in_step = s.max_resolves_in_step.max(st.max_resolves_in_step);
             s.unknowns += e.nu as u64;
             s.lu_nonzeros += f.cache.factors[f.active].nonzeros() as u64;

@@ -11,6 +11,11 @@ use crate::elements::source::{inject_current_sources, inject_mna_sources};
 use crate::elements::{Cur, ElemRef};
 use crate::{Location, SimError};
 
+/// With Newton devices in the network, the most a source's segment before a corner is stretched
+/// over a step to split it there (`Sources::extend_segments`): the iteration sees the stretched
+/// values, so a steep edge early in a step is sampled as before rather than extrapolated far.
+const MAX_STRETCH_NEWTON: f64 = 4.0;
+
 impl Engine {
     /// The solve of the assembled rows `inj` into `next.x`: the known node values (sources to
     /// ground, ground) and, with `members`, the supernode members' offsets; the known columns'
@@ -65,6 +70,20 @@ impl Engine {
     /// One solve from `cur` (at time `t_cur`) to `t_to`, writing `next`.
     pub(super) fn solve(&mut self, t_cur: f64, t_to: f64, grid: Option<u64>, method: Method) {
         self.sources.eval(t_to, grid, self.dt);
+        let eps = 1e-9 * self.dt;
+        if self.sources.next_split < t_to - eps {
+            // a corner inside: the sources that have it as if it were not there (`advance`
+            // interpolates the state to the corner and goes on from there); with Newton devices
+            // a steep edge is stretched at most 4 times (their iteration sees the values)
+            let stretch = if self.nl.dev.is_empty() {
+                f64::INFINITY
+            } else {
+                MAX_STRETCH_NEWTON
+            };
+            self.sources.extend_segments(t_cur, t_to, eps, stretch);
+        } else {
+            self.sources.split_at = f64::INFINITY;
+        }
         let trap = method == Method::Trap;
         // the history currents of the present state: made by the update phase that produced it
         // (trapezoidal, the same expressions on the same values) unless it was interpolated since
@@ -141,23 +160,32 @@ impl Engine {
         self.prof.lap(PH_UPDATE);
     }
 
-    /// Advance one grid step, handling switching events inside it (`#[inline]`: called once per
-    /// step from the run loop in another module, into which it was inlined when they shared one).
+    /// Advance one grid step, handling switching events and the corners of source waveforms
+    /// inside it (`#[inline]`: called once per step from the run loop in another module, into
+    /// which it was inlined when they shared one).
     #[inline]
     pub(super) fn advance(&mut self) -> Result<(), SimError> {
         let dt = self.dt;
         let target = (self.step + 1) as f64 * dt;
         let eps = 1e-9 * dt;
         if self.sources.next_corner < target - eps {
-            // a corner of the waveform of a source that forces a storage element (the only ones
-            // `Sources` keeps, `compile/forced.rs`) in this step: backward-Euler half steps from
+            // a corner of the waveform of a source that forces a storage element (the damped
+            // ones of `Sources`, `compile/forced.rs`) in this step: backward-Euler half steps from
             // its start, as after a switching event (the trapezoidal rule would carry the jump of
             // di/dt or dv/dt on as an undamped alternation; ngspice restarts at first order)
             let need = self.sources.pass_corners(self.t, target, eps);
             self.damp_left = self.damp_left.max(need);
             self.stats.damped_corners += 1;
         }
-        if self.kern.plain && self.damp_left == 0 {
+        // a corner of a source waveform inside the step (one passed on the grid point the step
+        // starts from, or within rounding after it, is passed first)
+        let split = self.sources.next_split < target - eps && {
+            if self.sources.next_split <= self.t + eps {
+                self.sources.pass_split(self.t, eps);
+            }
+            self.sources.next_split < target - eps
+        };
+        if self.kern.plain && self.damp_left == 0 && !split {
             self.advance_plain();
             return Ok(());
         }
@@ -204,6 +232,20 @@ impl Engine {
                 amin = amin.min(self.sat.find_events(is, self.opts.interpolation));
             }
             let t_ev = t_cur + amin * h;
+            let corner = self.sources.split_at;
+            if corner < t_ev {
+                // a corner of a source waveform first (PULSE, PWL, a delayed SIN's start): the
+                // solve saw its segment before the corner extended, so the state interpolated to
+                // the corner is the state there; go on from the corner, as after a switching
+                // event that changed nothing (no damping: the network is the same)
+                std::mem::swap(&mut self.tmp, &mut self.cur);
+                self.cur.lerp(&self.tmp, &self.next, (corner - t_cur) / h);
+                t_cur = corner;
+                self.sources.pass_split(corner, eps);
+                self.stats.split_corners += 1;
+                still = None;
+                continue;
+            }
             if amin <= 1.0 && t_ev <= target + eps {
                 resolves += 1;
                 self.stats.resolves += 1;

@@ -38,6 +38,11 @@ const LTRA_FLAGS: &[&str] = &[
     "steplimit",
 ];
 
+/// The analyses other than `tran` that a `.print`/`.plot` line may name (ngspice's).
+const OTHER_ANALYSES: &[&str] = &[
+    "ac", "dc", "op", "noise", "tf", "disto", "sens", "pz", "sp", "pss",
+];
+
 impl Parser<'_> {
     pub(super) fn model(&mut self, line: &Line) -> Option<ModelSyn> {
         let toks: Vec<&Token> = line
@@ -183,6 +188,21 @@ impl Parser<'_> {
         let mut k = 1;
         if toks.get(1).is_some_and(|t| t.is_word("tran")) {
             k = 2;
+        }
+        let printing = toks[0].is_word(".print") || toks[0].is_word(".plot");
+        if let Some(an) = toks
+            .get(1)
+            .filter(|t| printing && OTHER_ANALYSES.iter().any(|a| t.is_word(a)))
+        {
+            // `.plot ac vm(out)`: the output of an analysis emt does not run
+            self.diags.warning(
+                &an.span,
+                format!(
+                    "`{} {}` is ignored: emt runs transient analyses only",
+                    toks[0].text, an.text
+                ),
+            );
+            return (out, all);
         }
         while k < toks.len() {
             let t = &toks[k];

@@ -21,6 +21,24 @@ fn probes_selection() {
 }
 
 #[test]
+fn print_and_plot_lines_of_other_analyses_are_ignored_with_a_warning() {
+    // SpiceSharp's `active-anti-alias-filter.cir` ends with `.PLOT AC VM(pole1) VM(adc)`
+    let l = ok("t\nV1 in 0 1\nR1 in out 1\nR2 out 0 1\n.PLOT AC VM(out)\n.print dc v(in)\n.plot tran v(out)\n.tran 1u 1m uic\n");
+    let labels: Vec<&str> = l.netlist.probes.iter().map(|p| p.label.as_str()).collect();
+    assert_eq!(labels, ["v(out)"]);
+    let w: Vec<String> = (l.diagnostics.iter())
+        .map(|d| format!("{}:{} {}", d.span.line, d.span.col, d.message))
+        .collect();
+    assert_eq!(
+        w,
+        [
+            "5:7 `.PLOT AC` is ignored: emt runs transient analyses only",
+            "6:8 `.print dc` is ignored: emt runs transient analyses only"
+        ]
+    );
+}
+
+#[test]
 fn probe_expression_parser() {
     assert_eq!(
         parse_probe("V(x1.Node)"),
