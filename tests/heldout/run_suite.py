@@ -99,14 +99,18 @@ def ngspice_deck(text):
 
 
 def read_raw(path):
-    """An ASCII ngspice raw file: (names, values[points, vars])."""
-    names, rows, n = [], [], 0
+    """An ASCII ngspice raw file's transient plot: (names, values[points, vars]); its first plot
+    when none is named a transient analysis (a deck with `.op` or `.ac` beside its `.tran` writes
+    a plot for each, in the order ngspice runs them)."""
     with open(path, errors="replace") as f:
         lines = f.read().splitlines()
-    i = 0
+    plots = []
+    i, n, names, plotname = 0, 0, [], ""
     while i < len(lines):
         l = lines[i]
-        if l.startswith("No. Variables:"):
+        if l.startswith("Plotname:"):
+            plotname, names, n = l.split(":", 1)[1].strip().lower(), [], 0
+        elif l.startswith("No. Variables:"):
             n = int(l.split(":")[1])
         elif l.startswith("Variables:"):
             for k in range(n):
@@ -114,16 +118,23 @@ def read_raw(path):
             i += n
         elif l.startswith("Values:"):
             vals = []
-            for l2 in lines[i + 1:]:
+            i += 1
+            while i < len(lines):
+                l2 = lines[i]
                 parts = l2.split()
-                if not parts:
-                    continue
-                if l2[0].isalpha():
-                    break  # the header of a further plot (e.g. a `.pss` after the `.tran`)
-                vals.append(float(parts[-1].split(",")[0]))
-            rows = np.array(vals[: (len(vals) // n) * n]).reshape(-1, n)
-            break
+                if parts and l2[0].isalpha():
+                    break  # the header of a further plot
+                if parts:
+                    vals.append(float(parts[-1].split(",")[0]))
+                i += 1
+            rows = np.array(vals[: (len(vals) // n) * n]).reshape(-1, n) if n else np.array([])
+            plots.append((plotname, names, rows))
+            continue
         i += 1
+    if not plots:
+        return [], np.array([])
+    tran = [p for p in plots if p[0].startswith("transient")]
+    _, names, rows = (tran or plots)[0]
     return names, rows
 
 
