@@ -362,6 +362,25 @@ impl Elab<'_> {
         })
     }
 
+    /// An `R`/`L`/`C`'s `m=` and `scale=` (1 when absent), each positive, else an error at it.
+    fn multiplier(
+        &mut self,
+        mult: &Option<Box<[Option<Val>; 2]>>,
+        scope: &Rc<Scope>,
+    ) -> Option<(f64, f64)> {
+        let Some(ms) = mult else {
+            return Some((1.0, 1.0));
+        };
+        let mut out = [1.0, 1.0];
+        for (k, what) in ["m", "scale"].iter().enumerate() {
+            if let Some(v) = &ms[k] {
+                let x = self.eval(v, scope);
+                out[k] = self.positive(x, &v.span, &format!("`{what}=`"))?;
+            }
+        }
+        Some((out[0], out[1]))
+    }
+
     fn d_ranges_ok(&mut self, model: &ModelSyn, p: &HashMap<String, f64>) -> bool {
         let mut ok = true;
         for (n, v) in &model.params {
@@ -553,6 +572,7 @@ impl Elab<'_> {
                 nodes: n,
                 value: v,
                 temp,
+                mult,
             } => {
                 let (a, b) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
                 let x = self.eval(v, scope);
@@ -570,17 +590,24 @@ impl Elab<'_> {
                     },
                     None => ohm,
                 };
+                // ngspice's `restemp.c`: the conductance m / (R factor scale)
+                let Some((m, scale)) = self.multiplier(mult, scope) else {
+                    return;
+                };
+                let ohm = ohm * scale / m;
                 ElementKind::Resistor { a, b, ohm }
             }
             ElemSyn::L {
                 nodes: n,
                 value: v,
                 ic,
+                mult,
             }
             | ElemSyn::C {
                 nodes: n,
                 value: v,
                 ic,
+                mult,
             } => {
                 let (a, b) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
                 let x = self.eval(v, scope);
@@ -594,7 +621,18 @@ impl Elab<'_> {
                 let Some(x) = self.positive(x, &v.span, &format!("the value of `{name}`")) else {
                     return;
                 };
-                if matches!(e.syn, ElemSyn::L { .. }) {
+                // ngspice's `indtemp.c`/`indload.c` (L scale / m) and `captemp.c`/`capload.c`
+                // (C scale m)
+                let Some((m, scale)) = self.multiplier(mult, scope) else {
+                    return;
+                };
+                let inductor = matches!(e.syn, ElemSyn::L { .. });
+                let x = if inductor {
+                    x * scale / m
+                } else {
+                    x * scale * m
+                };
+                if inductor {
                     ElementKind::Inductor { a, b, henry: x, ic }
                 } else {
                     ElementKind::Capacitor { a, b, farad: x, ic }

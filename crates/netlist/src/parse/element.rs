@@ -372,6 +372,7 @@ impl Parser<'_> {
         let mut val = None;
         let mut ic = None;
         let (mut tc, mut temp) = ([None, None], [None, None]);
+        let mut mult: [Option<Val>; 2] = [None, None];
         while k < toks.len() {
             let t = toks[k];
             if t.kind == TokKind::Word && toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq) {
@@ -395,6 +396,8 @@ impl Parser<'_> {
                     }
                     "temp" if letter == 'r' => temp[0] = v,
                     "dtemp" if letter == 'r' => temp[1] = v,
+                    "m" => mult[0] = v,
+                    "scale" => mult[1] = v,
                     k1 if k1 == letter.to_string() => val = val.or(v),
                     _ => self
                         .diags
@@ -421,22 +424,26 @@ impl Parser<'_> {
                 .error(&first.span, format!("`{}` has no value", first.text));
             return None;
         };
+        let mult = mult.iter().any(Option::is_some).then(|| Box::new(mult));
         Some(match letter {
             'r' => ElemSyn::R {
                 nodes: n,
                 value: val,
                 temp: (tc.iter().chain(&temp).any(Option::is_some))
                     .then(|| Box::new(super::RTemp { tc, t: temp })),
+                mult,
             },
             'l' => ElemSyn::L {
                 nodes: n,
                 value: val,
                 ic,
+                mult,
             },
             _ => ElemSyn::C {
                 nodes: n,
                 value: val,
                 ic,
+                mult,
             },
         })
     }

@@ -93,7 +93,7 @@ pub(crate) struct RTemp {
 /// The element kinds as written.
 #[derive(Clone, Debug)]
 pub(crate) enum ElemSyn {
-    /// `R n1 n2 value [tc1= tc2= | tc=tc1[,tc2]] [temp=] [dtemp=]`
+    /// `R n1 n2 value [tc1= tc2= | tc=tc1[,tc2]] [temp=] [dtemp=] [m=] [scale=]`
     R {
         /// n1, n2.
         nodes: [Name; 2],
@@ -101,8 +101,10 @@ pub(crate) enum ElemSyn {
         value: Val,
         /// Its temperature dependence, when any of it is given.
         temp: Option<Box<RTemp>>,
+        /// ngspice's multiplier `m=` (elements in parallel) and `scale=`, when either is given.
+        mult: Option<Box<[Option<Val>; 2]>>,
     },
-    /// `L n1 n2 value [IC=]`
+    /// `L n1 n2 value [IC=] [m=] [scale=]`
     L {
         /// n1, n2.
         nodes: [Name; 2],
@@ -110,8 +112,10 @@ pub(crate) enum ElemSyn {
         value: Val,
         /// Initial current, A.
         ic: Option<Val>,
+        /// `m=` and `scale=`, as for `R`.
+        mult: Option<Box<[Option<Val>; 2]>>,
     },
-    /// `C n1 n2 value [IC=]`
+    /// `C n1 n2 value [IC=] [m=] [scale=]`
     C {
         /// n1, n2.
         nodes: [Name; 2],
@@ -119,6 +123,8 @@ pub(crate) enum ElemSyn {
         value: Val,
         /// Initial voltage, V.
         ic: Option<Val>,
+        /// `m=` and `scale=`, as for `R`.
+        mult: Option<Box<[Option<Val>; 2]>>,
     },
     /// `K L1 L2 k`
     K {

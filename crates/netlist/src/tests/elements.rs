@@ -281,6 +281,24 @@ fn an_am_source_without_a_carrier_names_the_older_order() {
 }
 
 #[test]
+fn m_and_scale_of_r_l_c_as_ngspice() {
+    // ngspice 39: R m / (R scale) as a conductance (`restemp.c`), L scale / m, C scale m
+    let n = ok("t\nV1 a 0 1\nR1 a 0 10k m=2\nR2 a 0 10 scale=1k\nL1 a b 1m m=4\nC1 b 0 1u m=3 scale=2\n.tran 1u 1m uic\n").netlist;
+    assert_eq!(res(&n, "r1"), 5e3);
+    assert_eq!(res(&n, "r2"), 1e4);
+    match elem(&n, "l1") {
+        ElementKind::Inductor { henry, .. } => assert_eq!(*henry, 0.25e-3),
+        k => panic!("{k:?}"),
+    }
+    match elem(&n, "c1") {
+        ElementKind::Capacitor { farad, .. } => assert_eq!(*farad, 6e-6),
+        k => panic!("{k:?}"),
+    }
+    let e = errs("t\nV1 a 0 1\nR1 a 0 10k m=0\n.tran 1u 1m uic\n");
+    assert!(e[0].message.contains("`m=` must be positive"), "{e:?}");
+}
+
+#[test]
 fn model_errors() {
     let e = errs("t\n.model sw1 SW(Ron=1)\n.model d1 D(rs=1)\n.model q1 NPN(bf=100)\nS1 a 0 c 0 d1\nD1 a 0 nomodel\nD2 a 0 sw1\n.model sw1 sw(ron=2)\n");
     let msgs = located(&e);
