@@ -4,7 +4,8 @@
 //! diffusion charge: two reverse-recovery decks, a 1 MHz and a 100 kHz rectifier, a varactor) run
 //! unchanged in `ngspice -b` and in `emt sim`; every recorded signal must agree within 1 % RMS (the
 //! RMS of the difference over the RMS of ngspice's waveform, on emt's time grid), the issue's
-//! target.
+//! target. With the temperature law (ngspice 39's `diotemp.c`): `netlists/spice/diode_temp_*.cir`
+//! at four temperatures, `recovery_1n4148_125.cir`.
 
 use crate::xval::{agrees_with_ngspice, rms_error};
 
@@ -245,4 +246,44 @@ fn a_switch_between_grid_points_interrupts_a_charged_diode_consistently() {
     let i = &coarse.cols[2];
     let most = i.iter().fold(0.0f64, |m, &v| m.max(v));
     assert!(most > 0.25, "largest i(v2) {most} A");
+}
+
+#[test]
+fn the_diode_temperature_law_matches_ngspice_from_minus_40_to_125_c() {
+    // netlists/spice/diode_temp_*.cir: a 1N4148 rectifier (CJO, TT, BV = 100 V), a clipper of two
+    // 5.6 V zeners (TNOM = 25 C, TRS1/TRS2, TCV, TTT1, CJO, TT) and a zener clamp at TEMP + 30 K
+    // (dtemp=30) at .temp -40, 27, 85 and 125 C: every node voltage and i(v1) within 0.2 % RMS of
+    // ngspice 39 (measured 0.0003-0.009 %; without the law, emt at 27 C: 0.4-5.7 %)
+    let mut peaks = Vec::new();
+    for t in ["m40", "27", "85", "125"] {
+        let et = agrees_with_ngspice(
+            "spice",
+            &format!("diode_temp_{t}.cir"),
+            &format!("sp_dtemp_{t}.txt"),
+            2e-3,
+        );
+        // v(mid): the clipper's zener in breakdown; v(e): the hot clamp's forward drop
+        let top = |c: &[f64]| c.iter().fold(0.0f64, |m, &v| m.max(v));
+        peaks.push((top(&et.cols[3]), top(&et.cols[4])));
+    }
+    // the law acts: BV(T) rises (TCV = -2 mV/K), the forward drop falls as the temperature rises
+    // (emt: v(mid) 5.52, 5.66, 5.79, 5.88 V; v(e) 0.82, 0.73, 0.64, 0.59 V)
+    assert!(
+        peaks
+            .windows(2)
+            .all(|w| w[1].0 > w[0].0 + 0.05 && w[1].1 < w[0].1 - 0.03),
+        "peaks of v(mid), v(e): {peaks:?}"
+    );
+}
+
+#[test]
+fn a_1n4148_s_reverse_recovery_at_125_c_and_at_minus_40_c_matches_ngspice() {
+    // recovery_1n4148.cir's square wave at .temp 125 (D1) and at 125 - 165 = -40 C (D2,
+    // dtemp=-165): within 1 % RMS of ngspice (measured 0.04-0.07 %; without the law 1.4-4.4 %)
+    agrees_with_ngspice(
+        "spice",
+        "recovery_1n4148_125.cir",
+        "sp_rr4148_125.txt",
+        RMS_TOL,
+    );
 }

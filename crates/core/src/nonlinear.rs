@@ -2,11 +2,14 @@
 //! (`sim/newton.rs`): the SPICE junction diode and the surge arrester. Plain data; the device
 //! equations are in `elements/nonlinear.rs` and `docs/models.md`.
 
-/// Thermal voltage kT/q at ngspice's default temperature 27 °C (300.15 K), with ngspice's
-/// constants (`CONSTboltz` 1.38064852e-23 J/K, `CHARGE` 1.6021766208e-19 C), V.
-pub const VT_27C: f64 = 1.38064852e-23 / 1.6021766208e-19 * 300.15;
+/// Boltzmann's constant over the elementary charge with ngspice's constants (`CONSTKoverQ` =
+/// `CONSTboltz` 1.38064852e-23 J/K / `CHARGE` 1.6021766208e-19 C), V/K.
+pub const K_OVER_Q: f64 = 1.38064852e-23 / 1.6021766208e-19;
 
-/// The static law of a SPICE diode (ngspice's `D` model at `TEMP` = `TNOM` = 27 °C): forward and
+/// Thermal voltage kT/q at ngspice's default temperature 27 °C (300.15 K), V.
+pub const VT_27C: f64 = K_OVER_Q * 300.15;
+
+/// The static law of a SPICE diode (ngspice's `D` model, its parameters at the device's temperature: `vt`): forward and
 /// reverse `Is (exp(v / (N Vt)) - 1)` (below `-3 N Vt` ngspice's cubic reverse law), breakdown
 /// `-Is exp(-(v + BV') / (NBV Vt))` below `-BV'`, `BV'` matched to `IBV` at `BV` as ngspice does;
 /// `gmin` (1e-12 S) across the junction. The series resistance `Rs` is a separate resistor to an
@@ -37,6 +40,9 @@ pub struct SpiceDiode {
     pub fc: f64,
     /// Transit time `TT`, s (0: no diffusion charge).
     pub tt: f64,
+    /// The thermal voltage `k T / q` at the device's temperature, V ([`VT_27C`] at 27 °C; the
+    /// other parameters are the ones at that temperature, from ngspice's `diotemp.c`).
+    pub vt: f64,
 }
 
 impl SpiceDiode {
@@ -48,7 +54,7 @@ impl SpiceDiode {
 
 impl Default for SpiceDiode {
     /// ngspice's defaults: `IS` 1e-14 A, `N` 1, no `RS`, no breakdown, `IBV` 1e-3 A, `NBV` = `N`,
-    /// no charge (`CJO` 0, `TT` 0; `VJ` 1 V, `M` 0.5, `FC` 0.5).
+    /// no charge (`CJO` 0, `TT` 0; `VJ` 1 V, `M` 0.5, `FC` 0.5), at 27 °C.
     fn default() -> Self {
         SpiceDiode {
             is: 1e-14,
@@ -62,6 +68,7 @@ impl Default for SpiceDiode {
             m: 0.5,
             fc: 0.5,
             tt: 0.0,
+            vt: VT_27C,
         }
     }
 }

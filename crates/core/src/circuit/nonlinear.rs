@@ -23,6 +23,7 @@ impl Circuit {
         check_pos(name, "emission coefficient N", d.n)?;
         check_pos(name, "breakdown emission coefficient NBV", d.nbv)?;
         check_pos(name, "breakdown current IBV", d.ibv)?;
+        check_pos(name, "thermal voltage kT/q", d.vt)?;
         if let Some(bv) = d.bv {
             check_pos(name, "breakdown voltage BV", bv)?;
         }

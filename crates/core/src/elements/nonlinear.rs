@@ -6,7 +6,7 @@
 //! `sim/newton.rs`). No I/O; knows no other family.
 
 use crate::sim::compile::stamps::Stamper;
-use crate::{ArresterLaw, NlDevice, SpiceDiode, VT_27C};
+use crate::{ArresterLaw, NlDevice, SpiceDiode};
 
 /// SPICE's `gmin` across every junction, S.
 pub(crate) const GMIN: f64 = 1e-12;
@@ -18,7 +18,7 @@ const G0_JUNCTION: f64 = 1e-3;
 /// One device's law with its precomputed constants.
 #[derive(Debug, Clone)]
 pub(crate) enum Law {
-    /// A SPICE junction (ngspice `dioload.c` at 27 °C).
+    /// A SPICE junction (ngspice `dioload.c` at the device's temperature).
     Junction {
         /// Saturation current, A.
         is: f64,
@@ -63,7 +63,7 @@ pub(crate) enum Law {
 
 /// ngspice's breakdown voltage matched to `ibv` at `bv` (`diotemp.c`, `CKTreltol` 1e-3).
 fn matched_breakdown(d: &SpiceDiode, bv: f64) -> f64 {
-    let vt = VT_27C;
+    let vt = d.vt;
     let nbv = d.nbv;
     let cbv = d.ibv;
     if cbv < d.is * bv / vt {
@@ -99,7 +99,7 @@ fn junction(v: f64, (is, vte, vtebrk, tbv): (f64, f64, f64, f64)) -> (f64, f64) 
     }
 }
 
-/// The charge of a SPICE junction (ngspice `dioload.c`, `diotemp.c` at TEMP = TNOM = 27 °C):
+/// The charge of a SPICE junction (ngspice `dioload.c`, `diotemp.c`, its parameters at the device's temperature):
 /// the depletion charge of `CJO`, `VJ`, `M`, continued above `FC VJ` by its linear capacitance
 /// extension, plus `TT` times the junction current.
 #[derive(Debug, Clone, Copy)]
@@ -143,7 +143,7 @@ impl Charge {
 
     /// The small-signal capacitance of diode `d` at zero voltage (`CJO + TT IS / (N Vt)`), F.
     pub(crate) fn zero_bias(d: &SpiceDiode) -> f64 {
-        Charge::new(d).map_or(0.0, |c| c.eval(0.0, 0.0, d.is / (d.n * VT_27C)).1)
+        Charge::new(d).map_or(0.0, |c| c.eval(0.0, 0.0, d.is / (d.n * d.vt)).1)
     }
 
     /// The charge (C) and the capacitance `dq/dv` (F) at `v`, with the junction current `cdb` and
@@ -201,13 +201,13 @@ impl Law {
     pub(crate) fn new(dev: &NlDevice) -> (Law, f64) {
         match dev {
             NlDevice::Junction(d) => {
-                let vte = d.n * VT_27C;
+                let vte = d.n * d.vt;
                 let tbv = d.bv.map_or(f64::INFINITY, |bv| matched_breakdown(d, bv));
                 let vcrit = vte * (vte / (std::f64::consts::SQRT_2 * d.is)).ln();
                 let law = Law::Junction {
                     is: d.is,
                     vte,
-                    vtebrk: d.nbv * VT_27C,
+                    vtebrk: d.nbv * d.vt,
                     tbv,
                     vcrit,
                 };
@@ -480,6 +480,7 @@ impl Nonlinear {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::VT_27C;
 
     /// The 1N4148 model's charge (`CJO` 4 pF, `M` 0.4, `TT` 20 ns, `VJ` 1 V, `FC` 0.5).
     fn d1n4148() -> (Law, Charge) {

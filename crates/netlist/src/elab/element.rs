@@ -15,7 +15,9 @@ pub(super) const D_PARAMS: &[&str] = &[
     "is", "js", "n", "rs", "cjo", "cj0", "cj", "vj", "pb", "m", "mj", "tt", "bv", "vb", "ibv",
     "ib", "eg", "xti", "kf", "af", "fc", "tnom", "tref", "area", "cjsw", "cjp", "php", "mjsw",
     "ikf", "ik", "ikr", "isr", "nr", "nbv", "ibvl", "nbvl", "trs", "tbv", "tcv", "level", "vf",
-    "roff", "lm", "lp", "xm", "xp", "jsw", "ns", "rsw",
+    "roff", "lm", "lp", "xm", "xp", "jsw", "ns", "rsw", "trs1", "trs2", "tm1", "tm2", "ttt1",
+    "ttt2", "tlev", "tlevc", "cta", "ctc", "ctp", "tpb", "tvj", "tphp", "fcs", "jtun", "jtunsw",
+    "ntun", "xtitun", "keg",
 ];
 
 /// Diode model parameters with a physical range: (name, must be strictly positive, the range in
@@ -45,6 +47,7 @@ const D_RANGES: &[(&str, bool, &str)] = &[
     ("ibv", false, "zero or positive"),
     ("ib", false, "zero or positive"),
     ("area", true, "positive"),
+    ("eg", true, "positive"),
 ];
 
 impl Elab<'_> {
@@ -243,6 +246,58 @@ impl Elab<'_> {
             }
         }
         out
+    }
+
+    /// A `D` element: SPICE's law (`spice_diode`) for a model without emt's `vf=`/`roff=`, else
+    /// the two-state diode.
+    fn diode(&mut self, syn: &ElemSyn, scope: &Rc<Scope>) -> Option<ElementKind> {
+        let ElemSyn::D {
+            nodes: n,
+            model: m,
+            inst,
+        } = syn
+        else {
+            return None;
+        };
+        let (anode, cathode) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
+        let (model, mscope) = self.model(scope, m, ModelType::D)?;
+        let p = self.model_params(&model, &mscope, D_PARAMS);
+        if !self.d_ranges_ok(&model, &p) {
+            return None;
+        }
+        if !p.contains_key("vf") && !p.contains_key("roff") {
+            // no EMT parameter: SPICE's exponential law, through the Newton iteration
+            self.spice_diode(&model, &p, (inst, scope), (anode, cathode))
+        } else {
+            let given = [&inst.area, &inst.mult, &inst.temp, &inst.dtemp];
+            if let Some(v) = given.into_iter().flatten().next() {
+                self.diags.warning(
+                    &v.span,
+                    "the two-state diode (vf=, roff=) has no area, multiplier or \
+                     temperature: its instance parameters are ignored",
+                );
+            }
+            let ron = p.get("rs").copied().filter(|r| *r > 0.0).unwrap_or(1e-3);
+            let roff = p.get("roff").copied().unwrap_or(1e6);
+            let vf = p.get("vf").copied().unwrap_or(0.0);
+            if roff.is_nan() || roff <= ron || vf < 0.0 {
+                self.diags.error(
+                    &model.name.span,
+                    format!(
+                        "model `{}`: roff must exceed Rs and vf must not be negative",
+                        model.name.name
+                    ),
+                );
+                return None;
+            }
+            Some(ElementKind::Diode {
+                anode,
+                cathode,
+                ron,
+                roff,
+                vf,
+            })
+        }
     }
 
     /// Physical ranges of the diode model parameters (used and ignored alike): a value outside is
@@ -535,43 +590,11 @@ impl Elab<'_> {
                 extra = sensors;
                 k
             }
-            ElemSyn::D { nodes: n, model: m } => {
-                let (anode, cathode) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
-                let Some((model, mscope)) = self.model(scope, m, ModelType::D) else {
+            ElemSyn::D { .. } => {
+                let Some(k) = self.diode(&e.syn, scope) else {
                     return;
                 };
-                let p = self.model_params(&model, &mscope, D_PARAMS);
-                if !self.d_ranges_ok(&model, &p) {
-                    return;
-                }
-                if !p.contains_key("vf") && !p.contains_key("roff") {
-                    // no EMT parameter: SPICE's exponential law, through the Newton iteration
-                    match self.spice_diode(&model, &p, (anode, cathode)) {
-                        Some(k) => k,
-                        None => return,
-                    }
-                } else {
-                    let ron = p.get("rs").copied().filter(|r| *r > 0.0).unwrap_or(1e-3);
-                    let roff = p.get("roff").copied().unwrap_or(1e6);
-                    let vf = p.get("vf").copied().unwrap_or(0.0);
-                    if roff.is_nan() || roff <= ron || vf < 0.0 {
-                        self.diags.error(
-                            &model.name.span,
-                            format!(
-                                "model `{}`: roff must exceed Rs and vf must not be negative",
-                                model.name.name
-                            ),
-                        );
-                        return;
-                    }
-                    ElementKind::Diode {
-                        anode,
-                        cathode,
-                        ron,
-                        roff,
-                        vf,
-                    }
-                }
+                k
             }
             ElemSyn::Ctrl { .. } => {
                 let Some(k) = self.controlled(&e.syn, scope) else {

@@ -3,6 +3,7 @@
 //! and probes. Every error is collected. This module holds the pass's state and its top-level order.
 
 mod behav;
+mod diode_temp;
 mod element;
 mod emt;
 mod ic;

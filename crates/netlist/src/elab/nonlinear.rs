@@ -1,32 +1,39 @@
 //! The nonlinear devices: a SPICE `D` model without emt's `vf=`/`roff=` (SPICE's law with its
-//! junction and diffusion charge, solved by the Newton iteration of the step) with a warning for every given parameter that
-//! would change the result but is not modelled; `.emt mov` surge arresters.
+//! junction and diffusion charge at the device's temperature, solved by the Newton iteration of
+//! the step) with a warning for every given parameter that would change the result but is not
+//! modelled; `.emt mov` surge arresters.
 
+use super::diode_temp::{self, Nominal, C_TO_K};
 use super::emt::EmtLine;
+use super::scope::Scope;
 use super::{Elab, ElementKind};
-use crate::parse::ModelSyn;
+use crate::parse::{DInst, ModelSyn, Val};
 use std::collections::HashMap;
+use std::rc::Rc;
 
 /// Parameters modelled by the SPICE diode (aliases included).
 const MODELLED: &[&str] = &[
     "is", "js", "n", "rs", "bv", "vb", "ibv", "ib", "nbv", "area", "level", "cjo", "cj0", "cj",
-    "vj", "pb", "m", "mj", "fc", "tt",
+    "vj", "pb", "m", "mj", "fc", "tt", "eg", "xti", "tnom", "tref", "trs", "trs1", "trs2", "tm1",
+    "tm2", "ttt1", "ttt2", "tcv", "tlev", "tlevc", "cta", "ctc", "tpb", "tvj",
 ];
 
-/// Parameters without effect at TEMP = TNOM = 27 °C (the temperature law), without sidewall
-/// charge (its shape), or at any value (noise).
-const NO_EFFECT: &[&str] = &["kf", "af", "eg", "xti", "php", "mjsw", "trs", "tbv", "tcv"];
+/// Parameters without effect without sidewall charge (its shape and temperature coefficients)
+/// or at any value (noise).
+const NO_EFFECT: &[&str] = &["kf", "af", "php", "mjsw", "fcs", "ctp", "tphp"];
 
 /// Sidewall charge parameters: not modelled (a warning when nonzero).
 const SIDEWALL: &[&str] = &["cjsw", "cjp"];
 
 impl Elab<'_> {
-    /// SPICE's diode of `model` (values `p`) from `anode` to `cathode`; warnings for given
-    /// parameters emt does not model.
+    /// SPICE's diode of `model` (values `p`) from `anode` to `cathode` with its instance
+    /// parameters `inst` (evaluated in `scope`), at its temperature (ngspice 39's `diotemp.c`,
+    /// `diode_temp.rs`); warnings for given parameters emt does not model.
     pub(super) fn spice_diode(
         &mut self,
         model: &ModelSyn,
         p: &HashMap<String, f64>,
+        (inst, scope): (&DInst, &Rc<Scope>),
         (anode, cathode): (String, String),
     ) -> Option<ElementKind> {
         let get = |a: &str, b: &str| p.get(a).or_else(|| p.get(b)).copied();
@@ -38,44 +45,67 @@ impl Elab<'_> {
                     continue;
                 }
                 "sidewall (perimeter) charge is not modelled (emt's SPICE diode has the junction's CJO and TT)"
-            } else if name == "tnom" || name == "tref" {
-                if v == 27.0 {
-                    continue;
-                }
-                "emt's SPICE diode is at TEMP = TNOM = 27 C (no temperature law)"
             } else if MODELLED.contains(&name) || NO_EFFECT.contains(&name) {
                 continue;
             } else {
-                "not modelled by emt's SPICE diode (IS N RS BV IBV NBV CJO VJ M FC TT AREA are)"
+                "not modelled by emt's SPICE diode (IS N RS BV IBV NBV CJO VJ M FC TT AREA and the \
+                 temperature law's TNOM EG XTI TRS1 TRS2 TM1 TM2 TTT1 TTT2 TCV TLEV TLEVC CTA TPB are)"
             };
             self.diags.warning(
                 &n.span,
                 format!("model `{}`: `{name}` ignored: {what}", model.name.name),
             );
         }
-        let area = p.get("area").copied().unwrap_or(1.0);
+        let level = |this: &mut Self, k: &str| {
+            let v = p.get(k).copied().unwrap_or(0.0);
+            if v == 0.0 || v == 1.0 {
+                return Some(v as u8);
+            }
+            this.diags.error(
+                &model.name.span,
+                format!("model `{}`: `{k}` must be 0 or 1, got {v}", model.name.name),
+            );
+            None
+        };
+        let (tlev, tlevc) = (level(self, "tlev")?, level(self, "tlevc")?);
+        let (area, mult, t) = self.diode_instance(inst, scope, p)?;
         let n = p.get("n").copied().unwrap_or(1.0);
         let (m, fc, vj) = self.charge_shape(model, p);
-        let d = emt_core::SpiceDiode {
-            is: get("is", "js").unwrap_or(1e-14) * area,
+        let pair = |a: &str, b: &str| [get(a, a).unwrap_or(0.0), get(b, b).unwrap_or(0.0)];
+        let nom = Nominal {
+            is: get("is", "js").unwrap_or(1e-14),
             n,
-            rs: get("rs", "rs").unwrap_or(0.0) / area,
+            rs: get("rs", "rs").unwrap_or(0.0),
             bv: get("bv", "vb").filter(|&b| b > 0.0),
-            ibv: get("ibv", "ib").unwrap_or(1e-3) * area,
+            ibv: get("ibv", "ib").unwrap_or(1e-3),
             nbv: p.get("nbv").copied().unwrap_or(n),
             cjo: p
                 .get("cjo")
                 .or_else(|| p.get("cj0"))
                 .or_else(|| p.get("cj"))
                 .copied()
-                .unwrap_or(0.0)
-                * area,
+                .unwrap_or(0.0),
             vj,
             m,
             fc,
             tt: p.get("tt").copied().unwrap_or(0.0),
+            eg: get("eg", "eg").unwrap_or(1.11),
+            xti: get("xti", "xti").unwrap_or(3.0),
+            trs: [
+                get("trs1", "trs").unwrap_or(0.0),
+                get("trs2", "trs2").unwrap_or(0.0),
+            ],
+            tm: pair("tm1", "tm2"),
+            ttt: pair("ttt1", "ttt2"),
+            tcv: get("tcv", "tcv").unwrap_or(0.0),
+            tlev,
+            tlevc,
+            cta: get("cta", "ctc").unwrap_or(0.0),
+            tpb: get("tpb", "tvj").unwrap_or(0.0),
+            area,
+            mult,
         };
-        if d.is <= 0.0 || d.ibv <= 0.0 || d.nbv <= 0.0 {
+        if nom.is <= 0.0 || nom.ibv <= 0.0 || nom.nbv <= 0.0 {
             self.diags.error(
                 &model.name.span,
                 format!(
@@ -85,7 +115,80 @@ impl Elab<'_> {
             );
             return None;
         }
-        Some(ElementKind::SpiceDiode { anode, cathode, d })
+        let tnom = get("tnom", "tref").unwrap_or(self.temp.1);
+        if !(tnom > -C_TO_K && tnom.is_finite()) {
+            self.diags.error(
+                &model.name.span,
+                format!(
+                    "model `{}`: TNOM {tnom} C is below absolute zero",
+                    model.name.name
+                ),
+            );
+            return None;
+        }
+        let at = format!("model `{}` at {} C", model.name.name, t);
+        match diode_temp::at_temperature(&nom, t + C_TO_K, tnom + C_TO_K) {
+            Ok((d, lim)) => {
+                for (what, x, to) in [("m", lim.m, d.m), ("vj", lim.vj, d.vj)] {
+                    if let Some(x) = x {
+                        self.diags.warning(
+                            &model.name.span,
+                            format!("{at}: `{what}` = {x} limited to {to} (as ngspice limits it)"),
+                        );
+                    }
+                }
+                Some(ElementKind::SpiceDiode { anode, cathode, d })
+            }
+            Err(e) => {
+                self.diags.error(&model.name.span, format!("{at}: {e}"));
+                None
+            }
+        }
+    }
+
+    /// The instance's area factor times its multiplier, the multiplier, and its temperature (C):
+    /// its `temp=` if given (its `dtemp=` then unused, as in ngspice 39), else TEMP + `dtemp=`.
+    fn diode_instance(
+        &mut self,
+        inst: &DInst,
+        scope: &Rc<Scope>,
+        p: &HashMap<String, f64>,
+    ) -> Option<(f64, f64, f64)> {
+        let mut ev = |x: &Option<Val>, what: &str, positive: bool| -> Option<Option<f64>> {
+            let Some(x) = x else {
+                return Some(None);
+            };
+            let v = self.eval(x, scope)?;
+            if positive && !(v > 0.0 && v.is_finite()) {
+                self.diags
+                    .error(&x.span, format!("diode `{what}` must be positive, got {v}"));
+                return None;
+            }
+            Some(Some(v))
+        };
+        let area = ev(&inst.area, "area", true)?;
+        let mult = ev(&inst.mult, "m", true)?.unwrap_or(1.0);
+        let temp = ev(&inst.temp, "temp", false)?;
+        let dtemp = ev(&inst.dtemp, "dtemp", false)?;
+        if let (Some(_), Some(d), Some(x)) = (temp, dtemp, &inst.dtemp) {
+            self.diags.warning(
+                &x.span,
+                format!("`dtemp={d}` ignored: `temp=` is given (as ngspice 39 does)"),
+            );
+        }
+        let area = area.unwrap_or_else(|| p.get("area").copied().unwrap_or(1.0));
+        let t = temp.unwrap_or(self.temp.0 + dtemp.unwrap_or(0.0));
+        if !(t > -C_TO_K && t.is_finite()) {
+            let at = inst.temp.as_ref().or(inst.dtemp.as_ref());
+            if let Some(x) = at {
+                self.diags.error(
+                    &x.span,
+                    format!("diode temperature {t} C is below absolute zero"),
+                );
+            }
+            return None;
+        }
+        Some((area * mult, mult, t))
     }
 }
 

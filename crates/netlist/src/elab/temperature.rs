@@ -1,6 +1,7 @@
 //! The circuit temperature (`.temp`, `.options temp= tnom=`) and what follows it: a resistor's
 //! `TC1`/`TC2` at its temperature (`temp=`, `dtemp=`), as ngspice's `restemp.c`
-//! (`R (1 + TC1 dT + TC2 dT^2)`, `dT = T - TNOM`). emt's other models have no temperature law.
+//! (`R (1 + TC1 dT + TC2 dT^2)`, `dT = T - TNOM`). The SPICE diode's law is `diode_temp.rs`;
+//! emt's other models have no temperature law.
 
 use super::scope::Scope;
 use super::Elab;
@@ -15,7 +16,7 @@ impl Elab<'_> {
     /// The circuit temperature and TNOM from the top level's `.temp` and `.options temp= tnom=`
     /// (the last of each; of a `.temp` that lists several, the first, with a warning: emt runs one
     /// analysis). A TEMP other than TNOM is a warning that says what follows it: the resistors'
-    /// TC1/TC2, and nothing else (emt's other models have no temperature law).
+    /// TC1/TC2 and the SPICE diodes, and nothing else (emt's other models have no temperature law).
     pub(super) fn temperature(&mut self, stmts: &[Stmt], top: &Rc<Scope>) {
         let mut at: Option<Span> = None;
         for s in stmts {
@@ -56,8 +57,8 @@ impl Elab<'_> {
                 &span,
                 format!(
                     "TEMP = {t} C (TNOM {tn} C) sets the resistors' TC1/TC2 \
-                     (R (1 + TC1 dT + TC2 dT^2)); emt's other models have no temperature law \
-                     and stay at TNOM"
+                     (R (1 + TC1 dT + TC2 dT^2)) and the SPICE diodes' temperature law \
+                     (ngspice's); emt's other models have no temperature law and stay at TNOM"
                 ),
             );
         }

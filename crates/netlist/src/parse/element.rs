@@ -81,25 +81,11 @@ impl Parser<'_> {
                         .error(&first.span, format!("`{}` needs a model name", first.text));
                     return None;
                 };
-                // area factor, `off`, `key=value` instance parameters: accepted (no EMT meaning)
-                let mut k = 4;
-                while k < toks.len() {
-                    let t = toks[k];
-                    if t.kind == TokKind::Word
-                        && toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq)
-                    {
-                        k += 3;
-                        continue;
-                    }
-                    if !(Self::is_value(t) || t.is_word("off")) {
-                        self.diags
-                            .error(&t.span, format!("unexpected `{}`", t.text));
-                    }
-                    k += 1;
-                }
+                let inst = Box::new(self.diode_instance(&toks[4..]));
                 ElemSyn::D {
                     nodes: n,
                     model: Self::name(m),
+                    inst,
                 }
             }
             'x' => self.instance(line, &toks, first)?,
@@ -362,6 +348,59 @@ impl Parser<'_> {
             }
         }
         ok.then_some(out)
+    }
+
+    /// A diode's instance parameters after its model: the area factor (unlabelled or `area=`),
+    /// `m=`, `temp=`, `dtemp=`; the others ngspice knows (`pj=`, `ic=`, `off`, ...) are
+    /// warnings (emt does not model them).
+    fn diode_instance(&mut self, toks: &[&Token]) -> super::DInst {
+        let mut d = super::DInst::default();
+        let mut k = 0;
+        while k < toks.len() {
+            let t = toks[k];
+            if t.kind == TokKind::Word && toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq) {
+                let v = toks.get(k + 2).and_then(|v| self.value(v));
+                if toks.get(k + 2).is_none() {
+                    self.diags
+                        .error(&t.span, format!("`{}=` has no value", t.text));
+                }
+                let slot = match t.lower().as_str() {
+                    "area" => Some(&mut d.area),
+                    "m" => Some(&mut d.mult),
+                    "temp" => Some(&mut d.temp),
+                    "dtemp" => Some(&mut d.dtemp),
+                    _ => None,
+                };
+                match slot {
+                    Some(s) if s.is_some() => self
+                        .diags
+                        .error(&t.span, format!("`{}` given twice", t.text)),
+                    Some(s) => *s = v,
+                    None => self.diags.warning(
+                        &t.span,
+                        format!(
+                            "instance parameter `{}` ignored (emt's diode has area=, m=, temp=, dtemp=)",
+                            t.text
+                        ),
+                    ),
+                }
+                k += 3;
+                continue;
+            }
+            if t.is_word("off") {
+                self.diags.warning(
+                    &t.span,
+                    "`off` ignored: emt's operating point has no initial-guess hints",
+                );
+            } else if Self::is_value(t) && k == 0 {
+                d.area = self.value(t);
+            } else {
+                self.diags
+                    .error(&t.span, format!("unexpected `{}`", t.text));
+            }
+            k += 1;
+        }
+        d
     }
 
     /// `R`, `L` or `C` (`letter`): two nodes, the value (or `r=`/`l=`/`c=`), `IC=` for L and C.

@@ -90,6 +90,19 @@ pub(crate) struct RTemp {
     pub t: [Option<Val>; 2],
 }
 
+/// A diode's instance parameters as written (ngspice's `dio.c` names).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct DInst {
+    /// The area factor (`area=` or the unlabelled number after the model).
+    pub area: Option<Val>,
+    /// The multiplier `m=` (parallel devices).
+    pub mult: Option<Val>,
+    /// The instance's temperature `temp=`, C (then `dtemp=` is not used, as in ngspice).
+    pub temp: Option<Val>,
+    /// The offset `dtemp=` from the circuit's temperature, K.
+    pub dtemp: Option<Val>,
+}
+
 /// The element kinds as written.
 #[derive(Clone, Debug)]
 pub(crate) enum ElemSyn {
@@ -197,12 +210,14 @@ pub(crate) enum ElemSyn {
         /// `V=` (a voltage source), not `I=`.
         voltage: bool,
     },
-    /// `D anode cathode model`
+    /// `D anode cathode model [area] [area=] [m=] [temp=] [dtemp=]`
     D {
         /// Anode, cathode.
         nodes: [Name; 2],
         /// The D model.
         model: Name,
+        /// The instance parameters as written.
+        inst: Box<DInst>,
     },
     /// `X nodes... subckt params`
     X {

@@ -502,3 +502,59 @@ fn resistor_temperature_coefficients_follow_temp() {
     let e = errs("t\nV1 a 0 1\nR1 a 0 1k\n.temp -300\n.tran 1u 1m\n");
     assert!(e.iter().any(|d| d.message.contains("below absolute zero")));
 }
+
+#[test]
+fn diode_instance_parameters_and_temperature() {
+    let d = |l: &Loaded, name: &str| match elem(&l.netlist, name) {
+        ElementKind::SpiceDiode { d, .. } => *d,
+        k => panic!("{k:?}"),
+    };
+    let model = ".model dm D(IS=1e-14 RS=1.2 CJO=2p BV=50 IBV=1m TT=1n)\n";
+    // the unlabelled area and m=: IS, CJO times area m, RS over it, IBV times m (ngspice 39)
+    let l = ok(&format!(
+        "t\nV1 a 0 1\nD1 a 0 dm 2 m=3\nD2 a 0 dm area=2\n{model}.tran 1u 1m\n"
+    ));
+    let d1 = d(&l, "d1");
+    assert!(close(d1.is, 6e-14) && close(d1.cjo, 12e-12) && close(d1.rs, 0.2));
+    assert!(
+        close(d1.ibv, 3e-3) && close(d(&l, "d2").ibv, 1e-3),
+        "{d1:?}"
+    );
+    assert_eq!(d1.vt, emt_core::VT_27C);
+    // temp= is the instance's temperature; dtemp= adds to TEMP, and is not used with temp=
+    let l = ok(&format!(
+        "t\nV1 a 0 1\nD1 a 0 dm temp=85\nD2 a 0 dm dtemp=58\nD3 a 0 dm temp=85 dtemp=5\n\
+         D4 a 0 dm pj=0.5 off\n{model}.tran 1u 1m\n"
+    ));
+    let d1 = d(&l, "d1");
+    assert_eq!(d1, d(&l, "d2"));
+    assert_eq!(d1, d(&l, "d3"));
+    assert!(close(d1.vt, emt_core::K_OVER_Q * 358.15));
+    // IS(T) = IS exp((T/TNOM - 1) EG / (N vt) + XTI / N ln(T/TNOM)), EG 1.11, XTI 3
+    let r = 358.15 / 300.15;
+    let want = 1e-14 * ((r - 1.0) * 1.11 / d1.vt + 3.0 * f64::ln(r)).exp();
+    assert!(close(d1.is, want), "{} {want}", d1.is);
+    let warned = |line: u32, what: &str| {
+        l.diagnostics.iter().any(|g| {
+            g.severity == Severity::Warning && g.span.line == line && g.message.contains(what)
+        })
+    };
+    assert!(warned(5, "`dtemp=5` ignored"));
+    assert!(warned(6, "`pj` ignored") && warned(6, "`off` ignored"));
+    // a model measured at TNOM = TEMP: its parameters as given, kT/q at that temperature
+    let l = ok("t\nV1 a 0 1\nD1 a 0 dm\n.model dm D(IS=1e-14 VJ=0.8 CJO=1p TNOM=60)\n.temp 60\n.tran 1u 1m\n");
+    let d1 = d(&l, "d1");
+    assert!(d1.is == 1e-14 && d1.vj == 0.8 && d1.cjo == 1e-12, "{d1:?}");
+    assert!(close(d1.vt, emt_core::K_OVER_Q * 333.15));
+    // TLEVC 2 (not in ngspice 39), a BV driven through 0 by TCV, a temperature below 0 K
+    let e = errs("t\nV1 a 0 1\nD1 a 0 dm\n.model dm D(tlevc=2)\n.tran 1u 1m\n");
+    assert!(e
+        .iter()
+        .any(|g| g.message.contains("`tlevc` must be 0 or 1")));
+    let e = errs("t\nV1 a 0 1\nD1 a 0 dm\n.model dm D(BV=5 TCV=0.1)\n.temp 100\n.tran 1u 1m\n");
+    assert!(e.iter().any(|g| g.message.contains("BV(T)")), "{e:?}");
+    let e = errs("t\nV1 a 0 1\nD1 a 0 dm dtemp=-400\n.model dm D\n.tran 1u 1m\n");
+    assert!(e
+        .iter()
+        .any(|g| g.span.line == 3 && g.message.contains("below absolute zero")));
+}
