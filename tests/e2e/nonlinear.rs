@@ -111,7 +111,7 @@ fn arrester_matches_ngspice(stem: &str, ng_out: &str) {
 
 #[test]
 fn diode_charge_is_modelled_not_warned_and_a_100khz_rectifier_agrees() {
-    // CJO, VJ, M, FC and TT are modelled (no warning); sidewall charge still warns (unit tests)
+    // CJO, VJ, M, FC and TT are modelled (no warning)
     compare("rect_100k_charge.cir", "nl_rect100k.txt");
     let path = crate::util::repo_root().join("netlists/nonlinear/reverse_recovery.cir");
     let mut c = crate::util::emt();
@@ -286,4 +286,12 @@ fn a_1n4148_s_reverse_recovery_at_125_c_and_at_minus_40_c_matches_ngspice() {
         "sp_rr4148_125.txt",
         RMS_TOL,
     );
+}
+
+#[test]
+fn the_sidewall_current_and_charge_match_ngspice() {
+    // diode_sidewall.cir at .temp 85: D1 with JSW and its own NS, CJSW/PHP/MJSW/FCS (pj=4), D2
+    // with JSW joined to IS and TLEVC = 1 (area=2 pj=2): 0.2 % RMS (measured 0.001-0.007 %;
+    // without the sidewall, emt before: 5.3-38 %)
+    agrees_with_ngspice("spice", "diode_sidewall.cir", "sp_sidewall.txt", 2e-3);
 }

@@ -23,7 +23,7 @@ pub use model::{
     Connection, Controlled, DiodeModel, LineMatrixError, LineMode, LineModel, SwitchModel,
     ThreePhaseWinding, VSwitchModel, Winding,
 };
-pub use nonlinear::{ArresterLaw, BehavLaw, NlDevice, SpiceDiode, K_OVER_Q, VT_27C};
+pub use nonlinear::{ArresterLaw, BehavLaw, NlDevice, Sidewall, SpiceDiode, K_OVER_Q, VT_27C};
 pub use sim::{
     Damping, PhaseTimes, Probe, RunStats, Section, SimOptions, Simulation, Snapshot, SplitMode,
     PARALLEL_MIN_UNKNOWNS, PROFILE_SAMPLE, SPLIT_ENGINES, SPLIT_NODES,

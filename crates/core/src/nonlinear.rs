@@ -43,12 +43,34 @@ pub struct SpiceDiode {
     /// The thermal voltage `k T / q` at the device's temperature, V ([`VT_27C`] at 27 °C; the
     /// other parameters are the ones at that temperature, from ngspice's `diotemp.c`).
     pub vt: f64,
+    /// The sidewall (perimeter) junction, when the model has one (`JSW` or `CJSW`/`CJP`).
+    pub sw: Option<Sidewall>,
+}
+
+/// A SPICE diode's sidewall junction (ngspice 39's `dioload.c`): its current `ISW (exp(v/(NS Vt))
+/// - 1)` with the bottom junction's three regions (the breakdown `BV'` and `NBV` the bottom's) when
+/// `NS` is given, else `ISW` added to `IS` in the bottom junction's law; its depletion charge of
+/// `CJSW`, `PHP`, `MJSW` (linearised above `FCS PHP`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sidewall {
+    /// Saturation current `JSW` times the perimeter factor `PJ`, A (0: none).
+    pub is: f64,
+    /// Its own emission coefficient `NS` (`None`: `ISW` joins `IS`).
+    pub ns: Option<f64>,
+    /// Zero-bias capacitance `CJSW` times `PJ`, F (0: no sidewall charge).
+    pub cj: f64,
+    /// Junction potential `PHP`, V (ngspice's default 1).
+    pub vj: f64,
+    /// Grading coefficient `MJSW` (ngspice's default 0.33; below 1).
+    pub m: f64,
+    /// Forward-bias coefficient `FCS` (ngspice's default 0.5; below 1).
+    pub fc: f64,
 }
 
 impl SpiceDiode {
-    /// Whether the junction stores charge (`CJO` or `TT` nonzero).
+    /// Whether the junction stores charge (`CJO`, `TT` or the sidewall's `CJSW` nonzero).
     pub fn has_charge(&self) -> bool {
-        self.cjo != 0.0 || self.tt != 0.0
+        self.cjo != 0.0 || self.tt != 0.0 || self.sw.is_some_and(|s| s.cj != 0.0)
     }
 }
 
@@ -69,6 +91,7 @@ impl Default for SpiceDiode {
             fc: 0.5,
             tt: 0.0,
             vt: VT_27C,
+            sw: None,
         }
     }
 }

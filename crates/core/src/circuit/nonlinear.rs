@@ -37,7 +37,21 @@ impl Circuit {
         check_nonneg(name, "junction capacitance CJO", d.cjo)?;
         check_nonneg(name, "transit time TT", d.tt)?;
         check_pos(name, "junction potential VJ", d.vj)?;
-        for (what, v) in [("grading coefficient M", d.m), ("coefficient FC", d.fc)] {
+        if let Some(sw) = d.sw {
+            check_nonneg(name, "sidewall saturation current ISW", sw.is)?;
+            check_nonneg(name, "sidewall capacitance CJSW", sw.cj)?;
+            check_pos(name, "sidewall junction potential PHP", sw.vj)?;
+            if let Some(ns) = sw.ns {
+                check_pos(name, "sidewall emission coefficient NS", ns)?;
+            }
+        }
+        let sw = d.sw.map_or([0.0; 2], |s| [s.m, s.fc]);
+        for (what, v) in [
+            ("grading coefficient M", d.m),
+            ("coefficient FC", d.fc),
+            ("sidewall grading coefficient MJSW", sw[0]),
+            ("sidewall coefficient FCS", sw[1]),
+        ] {
             // ngspice limits them to 0.9 and 0.95; at 1 the charge is infinite
             if !(0.0..1.0).contains(&v) {
                 return Err(CoreError::InvalidValue {

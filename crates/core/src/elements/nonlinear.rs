@@ -30,6 +30,8 @@ pub(crate) enum Law {
         tbv: f64,
         /// `Vcrit = N Vt ln(N Vt / (sqrt 2 Is))`, V.
         vcrit: f64,
+        /// The sidewall current with its own emission coefficient: `(ISW, NS Vt)`.
+        sw: Option<(f64, f64)>,
     },
     /// `i = iref sgn(v) |v / vref|^alpha`.
     Power {
@@ -120,6 +122,9 @@ pub(crate) struct Charge {
     f2: f64,
     /// `1 - FC (1 + M)` (`DIOtF3`).
     f3: f64,
+    /// The sidewall's depletion charge: `CJSW` (times `PJ`), `PHP`, `MJSW`, `FCS PHP`
+    /// (`DIOtDepSWCap`), `(1 - FCS)^(1 + MJSW)` (`DIOtF2SW`), `1 - FCS (1 + MJSW)` (`DIOtF3SW`).
+    sw: Option<[f64; 6]>,
 }
 
 impl Charge {
@@ -138,6 +143,17 @@ impl Charge {
             f1: d.vj * (1.0 - ((1.0 - d.m) * xfc).exp()) / (1.0 - d.m),
             f2: ((1.0 + d.m) * xfc).exp(),
             f3: 1.0 - d.fc * (1.0 + d.m),
+            sw: d.sw.filter(|s| s.cj != 0.0).map(|s| {
+                let xfcs = (1.0 - s.fc).ln();
+                [
+                    s.cj,
+                    s.vj,
+                    s.m,
+                    s.fc * s.vj,
+                    ((1.0 + s.m) * xfcs).exp(),
+                    1.0 - s.fc * (1.0 + s.m),
+                ]
+            }),
         })
     }
 
@@ -162,7 +178,20 @@ impl Charge {
                 + czof2 * (self.f3 * (v - dep) + (m / (vj + vj)) * (v * v - dep * dep));
             (q, czof2 * (self.f3 + m * v / vj))
         };
-        (self.tt * cdb + qd, self.tt * gdb + cd)
+        let Some([cz, vj, m, dep, f2, f3]) = self.sw else {
+            return (self.tt * cdb + qd, self.tt * gdb + cd);
+        };
+        // ngspice 39's sidewall charge: its linear extension starts from the bottom's `F1`
+        let (qs, cs) = if v < dep {
+            let arg = 1.0 - v / vj;
+            let sarg = (-m * arg.ln()).exp();
+            (vj * cz * (1.0 - arg * sarg) / (1.0 - m), cz * sarg)
+        } else {
+            let czof2 = cz / f2;
+            let q = cz * self.f1 + czof2 * (f3 * (v - dep) + (m / (vj + vj)) * (v * v - dep * dep));
+            (q, czof2 * (f3 + m * v / vj))
+        };
+        (self.tt * cdb + qd + qs, self.tt * gdb + cd + cs)
     }
 }
 
@@ -204,12 +233,22 @@ impl Law {
                 let vte = d.n * d.vt;
                 let tbv = d.bv.map_or(f64::INFINITY, |bv| matched_breakdown(d, bv));
                 let vcrit = vte * (vte / (std::f64::consts::SQRT_2 * d.is)).ln();
+                // ngspice: a sidewall current without NS joins the bottom's saturation current
+                // (after Vcrit and the breakdown match, which are the bottom's)
+                let (is, sw) = match d.sw {
+                    Some(s) if s.is != 0.0 => match s.ns {
+                        Some(ns) => (d.is, Some((s.is, ns * d.vt))),
+                        None => (d.is + s.is, None),
+                    },
+                    _ => (d.is, None),
+                };
                 let law = Law::Junction {
-                    is: d.is,
+                    is,
                     vte,
                     vtebrk: d.nbv * d.vt,
                     tbv,
                     vcrit,
+                    sw,
                 };
                 (law, G0_JUNCTION)
             }
@@ -245,14 +284,8 @@ impl Law {
     #[inline]
     pub(crate) fn eval(&self, v: f64) -> (f64, f64) {
         match self {
-            Law::Junction {
-                is,
-                vte,
-                vtebrk,
-                tbv,
-                ..
-            } => {
-                let (cd, gd) = junction(v, (*is, *vte, *vtebrk, *tbv));
+            Law::Junction { .. } => {
+                let (cd, gd) = self.junction_dc(v);
                 (cd + GMIN * v, gd + GMIN)
             }
             Law::Power { vref, iref, alpha } => {
@@ -297,8 +330,18 @@ impl Law {
                 vte,
                 vtebrk,
                 tbv,
+                sw,
                 ..
-            } => junction(v, (*is, *vte, *vtebrk, *tbv)),
+            } => {
+                let (cd, gd) = junction(v, (*is, *vte, *vtebrk, *tbv));
+                match sw {
+                    None => (cd, gd),
+                    Some((isw, vtesw)) => {
+                        let (c, g) = junction(v, (*isw, *vtesw, *vtebrk, *tbv));
+                        (cd + c, gd + g)
+                    }
+                }
+            }
             _ => (0.0, 0.0),
         }
     }
@@ -528,5 +571,53 @@ mod tests {
         assert!((cap - 4e-12 * 4f64.powf(-0.4)).abs() <= 1e-6 * cap, "{cap}");
         // no charge without CJO and TT
         assert!(Charge::new(&SpiceDiode::default()).is_none());
+    }
+
+    #[test]
+    fn the_sidewall_adds_its_current_and_its_depletion_charge() {
+        let sw = crate::Sidewall {
+            is: 3e-14,
+            ns: Some(1.3),
+            cj: 2e-12,
+            vj: 0.9,
+            m: 0.25,
+            fc: 0.95,
+        };
+        let d = SpiceDiode {
+            cjo: 1e-12,
+            sw: Some(sw),
+            ..Default::default()
+        };
+        let law = Law::new(&NlDevice::Junction(d)).0;
+        let c = Charge::new(&d).unwrap();
+        let vt = VT_27C;
+        for v in [-2.0, -0.05, 0.3, 0.6] {
+            let (cd, _) = law.junction_dc(v);
+            let want = 1e-14 * ((v / vt).exp() - 1.0) + 3e-14 * ((v / (1.3 * vt)).exp() - 1.0);
+            // above -3 N Vt the exponential (below it ngspice's cubic reverse law)
+            if v > -3.0 * vt {
+                assert!((cd - want).abs() <= 1e-12 * want.abs(), "{v}: {cd} {want}");
+            }
+            // dq/dv by central differences is the capacitance; at -2 V CJSW (1 + 2/0.9)^-0.25
+            let h = 1e-6;
+            let q = |v: f64| {
+                let (cd, gd) = law.junction_dc(v);
+                c.eval(v, cd, gd)
+            };
+            let fd = (q(v + h).0 - q(v - h).0) / (2.0 * h);
+            assert!((fd - q(v).1).abs() <= 1e-5 * q(v).1, "{v}: {fd} {}", q(v).1);
+        }
+        let (cd, gd) = law.junction_dc(-2.0);
+        let cap = c.eval(-2.0, cd, gd).1;
+        let want = 1e-12 * 3f64.powf(-0.5) + 2e-12 * (1.0f64 + 2.0 / 0.9).powf(-0.25);
+        assert!((cap - want).abs() <= 1e-9 * want, "{cap} {want}");
+        // without NS the sidewall's current joins IS
+        let merged = SpiceDiode {
+            sw: Some(crate::Sidewall { ns: None, ..sw }),
+            ..d
+        };
+        let (cd, _) = Law::new(&NlDevice::Junction(merged)).0.junction_dc(0.5);
+        let want = 4e-14 * ((0.5 / vt).exp() - 1.0);
+        assert!((cd - want).abs() <= 1e-12 * want, "{cd} {want}");
     }
 }

@@ -2,7 +2,7 @@
 //! parameters at TNOM turned into the ones at the device's temperature. Pure arithmetic; the
 //! elaborator (`nonlinear.rs`) reads the model and reports what this returns.
 
-use emt_core::{SpiceDiode, K_OVER_Q};
+use emt_core::{Sidewall, SpiceDiode, K_OVER_Q};
 
 /// ngspice's `CONSTboltz`, J/K.
 const BOLTZ: f64 = 1.38064852e-23;
@@ -48,6 +48,18 @@ pub(super) struct Nominal {
     /// The instance's area factor (model or instance `AREA`) times its multiplier `m`, and `m`.
     pub area: f64,
     pub mult: f64,
+    /// The sidewall: `JSW` (A; `None`: not given, no sidewall current), `NS` (`None`: not given,
+    /// the current joins `IS`), `CJSW` (F), `PHP` (V), `MJSW`, `FCS`, `CTP`, `TPHP`, and the
+    /// perimeter factor `PJ` times `m`.
+    pub jsw: Option<f64>,
+    pub ns: Option<f64>,
+    pub cjsw: f64,
+    pub php: f64,
+    pub mjsw: f64,
+    pub fcs: f64,
+    pub ctp: f64,
+    pub tphp: f64,
+    pub pj: f64,
 }
 
 /// What the law changed that ngspice reports: the grading coefficient and the junction potential
@@ -58,6 +70,8 @@ pub(super) struct Limited {
     pub m: Option<f64>,
     /// `VJ(T)` above `1 / FC`, before the limit.
     pub vj: Option<f64>,
+    /// The sidewall's `PHP(T)` above `1 / FCS`, before the limit.
+    pub php: Option<f64>,
 }
 
 /// The diode `nom` at `t` (K) with its parameters measured at `tnom` (K), as ngspice 39's
@@ -123,7 +137,9 @@ pub(super) fn at_temperature(
         }
         rs *= f;
     }
+    let sw = sidewall(nom, t, tnom, &mut lim);
     let d = SpiceDiode {
+        sw,
         is,
         n: nom.n,
         rs,
@@ -140,14 +156,54 @@ pub(super) fn at_temperature(
     Ok((d, lim))
 }
 
+/// The sidewall at `t`: `JSW PJ` through the `IS` law with `NS` (1 when not given), `PHP(T)` and
+/// `CJSW(T) PJ` through the junction law with `MJSW` (not temperature-adjusted, as in ngspice 39),
+/// `PHP(T)` limited to `1 / FCS`; `None` without sidewall current and charge.
+fn sidewall(nom: &Nominal, t: f64, tnom: f64, lim: &mut Limited) -> Option<Sidewall> {
+    let isw = nom.jsw.map_or(0.0, |j| j * nom.pj);
+    let cj = nom.cjsw * nom.pj;
+    if isw == 0.0 && cj == 0.0 {
+        return None;
+    }
+    let ns = nom.ns.unwrap_or(1.0);
+    let vts = ns * K_OVER_Q * t;
+    let arg1 = (t / tnom - 1.0) * nom.eg / vts;
+    let arg2 = nom.xti / ns * (t / tnom).ln();
+    let shape = (nom.php, nom.cjsw, nom.tphp, nom.ctp);
+    let (mut vj, c) = junction_law(shape, nom.mjsw, (nom.tlevc, t, tnom));
+    if nom.fcs > 0.0 && vj > 1.0 / nom.fcs {
+        lim.php = Some(vj);
+        vj = 1.0 / nom.fcs;
+    }
+    Some(Sidewall {
+        is: isw * (arg1 + arg2).exp(),
+        ns: nom.ns,
+        cj: c * nom.pj,
+        vj,
+        m: nom.mjsw,
+        fc: nom.fcs,
+    })
+}
+
 /// `VJ(T)` and `CJO(T)` (per unit area) with the grading coefficient `m` at `t`.
 fn junction(nom: &Nominal, m: f64, t: f64, tnom: f64) -> (f64, f64) {
-    if nom.tlevc == 1 {
+    let shape = (nom.vj, nom.cjo, nom.tpb, nom.cta);
+    junction_law(shape, m, (nom.tlevc, t, tnom))
+}
+
+/// A junction's potential and zero-bias capacitance `(vj, cj)` with their `TLEVC` = 1
+/// coefficients `(tpb, cta)` at `t` (the bottom's and the sidewall's alike).
+fn junction_law(
+    (vj0, cj0, tpb, cta): (f64, f64, f64, f64),
+    m: f64,
+    (tlevc, t, tnom): (u8, f64, f64),
+) -> (f64, f64) {
+    if tlevc == 1 {
         let d = t - REFTEMP;
-        return (nom.vj - nom.tpb * d, nom.cjo * (1.0 + nom.cta * d));
+        return (vj0 - tpb * d, cj0 * (1.0 + cta * d));
     }
     if t == tnom {
-        return (nom.vj, nom.cjo);
+        return (vj0, cj0);
     }
     // the gap energy EG(T) = 1.16 - 7.02e-4 T^2 / (T + 1108) of silicon in the junction potential
     let pbfact = |t: f64| {
@@ -156,9 +212,9 @@ fn junction(nom: &Nominal, m: f64, t: f64, tnom: f64) -> (f64, f64) {
         -2.0 * (K_OVER_Q * t) * (1.5 * (t / REFTEMP).ln() + CHARGE * arg)
     };
     let (fact1, fact2) = (tnom / REFTEMP, t / REFTEMP);
-    let pbo = (nom.vj - pbfact(tnom)) / fact1;
-    let gmaold = (nom.vj - pbo) / pbo;
-    let mut cap = nom.cjo / (1.0 + m * (400e-6 * (tnom - REFTEMP) - gmaold));
+    let pbo = (vj0 - pbfact(tnom)) / fact1;
+    let gmaold = (vj0 - pbo) / pbo;
+    let mut cap = cj0 / (1.0 + m * (400e-6 * (tnom - REFTEMP) - gmaold));
     let vj = pbfact(t) + fact2 * pbo;
     let gmanew = (vj - pbo) / pbo;
     cap *= 1.0 + m * (400e-6 * (t - REFTEMP) - gmanew);
@@ -194,6 +250,15 @@ mod tests {
             tpb: 0.0,
             area: 1.0,
             mult: 1.0,
+            jsw: None,
+            ns: None,
+            cjsw: 0.0,
+            php: 1.0,
+            mjsw: 0.33,
+            fcs: 0.5,
+            ctp: 0.0,
+            tphp: 0.0,
+            pj: 0.0,
         }
     }
 
@@ -219,6 +284,7 @@ mod tests {
             fc: nom.fc,
             tt: nom.tt,
             vt: emt_core::VT_27C,
+            sw: None,
         };
         assert_eq!(d, want);
     }
@@ -265,6 +331,57 @@ mod tests {
         close(d.is, 2.809873142282261e-20, "is");
         close(d.vj, 0.8604573068683006, "vj");
         close(d.cjo, 3.651105591718179e-12, "cjo");
+    }
+
+    #[test]
+    fn the_sidewall_at_85_c_is_ngspice_s() {
+        // The same python (pbf, T = 358.15, TN = 300.15), JSW 5e-15, NS 1.3, PJ 4, PHP 0.9,
+        // CJSW 2p, MJSW 0.25:
+        //   ISW = 5e-15*4*exp((T/TN-1)*1.11/(1.3*vt) + 3/1.3*log(T/TN))
+        //   pbo = (0.9-pbf(TN))/(TN/300.15); PHP = pbf(T)+T/300.15*pbo
+        //   CJSW = 4*2e-12/(1+0.25*(0-(0.9-pbo)/pbo))*(1+0.25*(400e-6*58-(PHP-pbo)/pbo))
+        // ISW 6.3073032195997395e-12, PHP 0.8255747665750994, CJSW 8.21178941785295e-12;
+        // TLEVC 1 (PHP 0.8, TPHP 1e-3, CTP 4e-3, PJ 2): 0.8 - 1e-3*58 = 0.742, 2p*(1+4e-3*58)
+        let nom = Nominal {
+            jsw: Some(5e-15),
+            ns: Some(1.3),
+            cjsw: 2e-12,
+            php: 0.9,
+            mjsw: 0.25,
+            pj: 4.0,
+            ..nominal()
+        };
+        let (d, _) = at_temperature(&nom, 85.0 + C_TO_K, REFTEMP).unwrap();
+        let sw = d.sw.unwrap();
+        close(sw.is, 6.3073032195997395e-12, "isw");
+        close(sw.vj, 0.8255747665750994, "php");
+        close(sw.cj, 8.21178941785295e-12, "cjsw");
+        assert_eq!((sw.ns, sw.m, sw.fc), (Some(1.3), 0.25, 0.5));
+        let nom = Nominal {
+            cjsw: 1e-12,
+            php: 0.8,
+            tphp: 1e-3,
+            ctp: 4e-3,
+            tlevc: 1,
+            pj: 2.0,
+            ..nominal()
+        };
+        let (d, _) = at_temperature(&nom, 85.0 + C_TO_K, REFTEMP).unwrap();
+        let sw = d.sw.unwrap();
+        close(sw.vj, 0.742, "php tlevc 1");
+        close(sw.cj, 2.464e-12, "cjsw tlevc 1");
+        assert_eq!(sw.is, 0.0);
+        // no perimeter: no sidewall
+        let nom = Nominal {
+            jsw: Some(1e-14),
+            cjsw: 1e-12,
+            ..nominal()
+        };
+        assert!(at_temperature(&nom, 85.0 + C_TO_K, REFTEMP)
+            .unwrap()
+            .0
+            .sw
+            .is_none());
     }
 
     #[test]

@@ -17,7 +17,7 @@ pub(super) const D_PARAMS: &[&str] = &[
     "ikf", "ik", "ikr", "isr", "nr", "nbv", "ibvl", "nbvl", "trs", "tbv", "tcv", "level", "vf",
     "roff", "lm", "lp", "xm", "xp", "jsw", "ns", "rsw", "trs1", "trs2", "tm1", "tm2", "ttt1",
     "ttt2", "tlev", "tlevc", "cta", "ctc", "ctp", "tpb", "tvj", "tphp", "fcs", "jtun", "jtunsw",
-    "ntun", "xtitun", "keg",
+    "ntun", "xtitun", "keg", "pj",
 ];
 
 /// Diode model parameters with a physical range: (name, must be strictly positive, the range in
@@ -48,6 +48,14 @@ const D_RANGES: &[(&str, bool, &str)] = &[
     ("ib", false, "zero or positive"),
     ("area", true, "positive"),
     ("eg", true, "positive"),
+    ("jsw", false, "zero or positive"),
+    ("ns", true, "positive"),
+    ("cjsw", false, "zero or positive"),
+    ("cjp", false, "zero or positive"),
+    ("php", true, "positive"),
+    ("mjsw", false, "zero or positive"),
+    ("fcs", false, "zero or positive"),
+    ("pj", false, "zero or positive"),
 ];
 
 impl Elab<'_> {
@@ -269,7 +277,7 @@ impl Elab<'_> {
             // no EMT parameter: SPICE's exponential law, through the Newton iteration
             self.spice_diode(&model, &p, (inst, scope), (anode, cathode))
         } else {
-            let given = [&inst.area, &inst.mult, &inst.temp, &inst.dtemp];
+            let given = [&inst.area, &inst.pj, &inst.mult, &inst.temp, &inst.dtemp];
             if let Some(v) = given.into_iter().flatten().next() {
                 self.diags.warning(
                     &v.span,

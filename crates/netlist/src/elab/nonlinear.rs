@@ -15,15 +15,12 @@ use std::rc::Rc;
 const MODELLED: &[&str] = &[
     "is", "js", "n", "rs", "bv", "vb", "ibv", "ib", "nbv", "area", "level", "cjo", "cj0", "cj",
     "vj", "pb", "m", "mj", "fc", "tt", "eg", "xti", "tnom", "tref", "trs", "trs1", "trs2", "tm1",
-    "tm2", "ttt1", "ttt2", "tcv", "tlev", "tlevc", "cta", "ctc", "tpb", "tvj",
+    "tm2", "ttt1", "ttt2", "tcv", "tlev", "tlevc", "cta", "ctc", "tpb", "tvj", "jsw", "ns", "cjsw",
+    "cjp", "php", "mjsw", "fcs", "ctp", "tphp", "pj",
 ];
 
-/// Parameters without effect without sidewall charge (its shape and temperature coefficients)
-/// or at any value (noise).
-const NO_EFFECT: &[&str] = &["kf", "af", "php", "mjsw", "fcs", "ctp", "tphp"];
-
-/// Sidewall charge parameters: not modelled (a warning when nonzero).
-const SIDEWALL: &[&str] = &["cjsw", "cjp"];
+/// Parameters without effect at any value (noise).
+const NO_EFFECT: &[&str] = &["kf", "af"];
 
 impl Elab<'_> {
     /// SPICE's diode of `model` (values `p`) from `anode` to `cathode` with its instance
@@ -39,17 +36,12 @@ impl Elab<'_> {
         let get = |a: &str, b: &str| p.get(a).or_else(|| p.get(b)).copied();
         for (n, _) in &model.params {
             let name = n.name.as_str();
-            let v = p.get(name).copied().unwrap_or(0.0);
-            let what = if SIDEWALL.contains(&name) {
-                if v == 0.0 {
-                    continue;
-                }
-                "sidewall (perimeter) charge is not modelled (emt's SPICE diode has the junction's CJO and TT)"
-            } else if MODELLED.contains(&name) || NO_EFFECT.contains(&name) {
+            let what = if MODELLED.contains(&name) || NO_EFFECT.contains(&name) {
                 continue;
             } else {
-                "not modelled by emt's SPICE diode (IS N RS BV IBV NBV CJO VJ M FC TT AREA and the \
-                 temperature law's TNOM EG XTI TRS1 TRS2 TM1 TM2 TTT1 TTT2 TCV TLEV TLEVC CTA TPB are)"
+                "not modelled by emt's SPICE diode (IS N RS BV IBV NBV CJO VJ M FC TT AREA, the \
+                 sidewall's JSW NS CJSW PHP MJSW FCS PJ and the temperature law's TNOM EG XTI \
+                 TRS1 TRS2 TM1 TM2 TTT1 TTT2 TCV TLEV TLEVC CTA TPB CTP TPHP are)"
             };
             self.diags.warning(
                 &n.span,
@@ -68,7 +60,7 @@ impl Elab<'_> {
             None
         };
         let (tlev, tlevc) = (level(self, "tlev")?, level(self, "tlevc")?);
-        let (area, mult, t) = self.diode_instance(inst, scope, p)?;
+        let (area, mult, pj, t) = self.diode_instance(inst, scope, p)?;
         let n = p.get("n").copied().unwrap_or(1.0);
         let (m, fc, vj) = self.charge_shape(model, p);
         let pair = |a: &str, b: &str| [get(a, a).unwrap_or(0.0), get(b, b).unwrap_or(0.0)];
@@ -104,6 +96,15 @@ impl Elab<'_> {
             tpb: get("tpb", "tvj").unwrap_or(0.0),
             area,
             mult,
+            jsw: p.get("jsw").copied(),
+            ns: p.get("ns").copied(),
+            cjsw: get("cjsw", "cjp").unwrap_or(0.0),
+            php: get("php", "php").unwrap_or(1.0),
+            mjsw: get("mjsw", "mjsw").unwrap_or(0.33),
+            fcs: get("fcs", "fcs").unwrap_or(0.5),
+            ctp: get("ctp", "ctp").unwrap_or(0.0),
+            tphp: get("tphp", "tphp").unwrap_or(0.0),
+            pj,
         };
         if nom.is <= 0.0 || nom.ibv <= 0.0 || nom.nbv <= 0.0 {
             self.diags.error(
@@ -129,7 +130,12 @@ impl Elab<'_> {
         let at = format!("model `{}` at {} C", model.name.name, t);
         match diode_temp::at_temperature(&nom, t + C_TO_K, tnom + C_TO_K) {
             Ok((d, lim)) => {
-                for (what, x, to) in [("m", lim.m, d.m), ("vj", lim.vj, d.vj)] {
+                let php = d.sw.map_or(0.0, |s| s.vj);
+                for (what, x, to) in [
+                    ("m", lim.m, d.m),
+                    ("vj", lim.vj, d.vj),
+                    ("php", lim.php, php),
+                ] {
                     if let Some(x) = x {
                         self.diags.warning(
                             &model.name.span,
@@ -146,14 +152,15 @@ impl Elab<'_> {
         }
     }
 
-    /// The instance's area factor times its multiplier, the multiplier, and its temperature (C):
+    /// The instance's area factor times its multiplier, the multiplier, its perimeter factor (`pj=`,
+    /// else the model's `PJ`, 0) times the multiplier, and its temperature (C):
     /// its `temp=` if given (its `dtemp=` then unused, as in ngspice 39), else TEMP + `dtemp=`.
     fn diode_instance(
         &mut self,
         inst: &DInst,
         scope: &Rc<Scope>,
         p: &HashMap<String, f64>,
-    ) -> Option<(f64, f64, f64)> {
+    ) -> Option<(f64, f64, f64, f64)> {
         let mut ev = |x: &Option<Val>, what: &str, positive: bool| -> Option<Option<f64>> {
             let Some(x) = x else {
                 return Some(None);
@@ -168,6 +175,7 @@ impl Elab<'_> {
         };
         let area = ev(&inst.area, "area", true)?;
         let mult = ev(&inst.mult, "m", true)?.unwrap_or(1.0);
+        let pj = ev(&inst.pj, "pj", false)?;
         let temp = ev(&inst.temp, "temp", false)?;
         let dtemp = ev(&inst.dtemp, "dtemp", false)?;
         if let (Some(_), Some(d), Some(x)) = (temp, dtemp, &inst.dtemp) {
@@ -177,6 +185,14 @@ impl Elab<'_> {
             );
         }
         let area = area.unwrap_or_else(|| p.get("area").copied().unwrap_or(1.0));
+        if let (Some(v), Some(x)) = (pj, &inst.pj) {
+            if !(v >= 0.0 && v.is_finite()) {
+                self.diags
+                    .error(&x.span, format!("diode `pj` must not be negative, got {v}"));
+                return None;
+            }
+        }
+        let pj = pj.unwrap_or_else(|| p.get("pj").copied().unwrap_or(0.0));
         let t = temp.unwrap_or(self.temp.0 + dtemp.unwrap_or(0.0));
         if !(t > -C_TO_K && t.is_finite()) {
             let at = inst.temp.as_ref().or(inst.dtemp.as_ref());
@@ -188,7 +204,7 @@ impl Elab<'_> {
             }
             return None;
         }
-        Some((area * mult, mult, t))
+        Some((area * mult, mult, pj * mult, t))
     }
 }
 

@@ -351,7 +351,7 @@ impl Parser<'_> {
     }
 
     /// A diode's instance parameters after its model: the area factor (unlabelled or `area=`),
-    /// `m=`, `temp=`, `dtemp=`; the others ngspice knows (`pj=`, `ic=`, `off`, ...) are
+    /// `pj=`, `m=`, `temp=`, `dtemp=`; the others ngspice knows (`ic=`, `off`, `w=`, ...) are
     /// warnings (emt does not model them).
     fn diode_instance(&mut self, toks: &[&Token]) -> super::DInst {
         let mut d = super::DInst::default();
@@ -367,6 +367,7 @@ impl Parser<'_> {
                 let slot = match t.lower().as_str() {
                     "area" => Some(&mut d.area),
                     "m" => Some(&mut d.mult),
+                    "pj" => Some(&mut d.pj),
                     "temp" => Some(&mut d.temp),
                     "dtemp" => Some(&mut d.dtemp),
                     _ => None,
@@ -379,7 +380,7 @@ impl Parser<'_> {
                     None => self.diags.warning(
                         &t.span,
                         format!(
-                            "instance parameter `{}` ignored (emt's diode has area=, m=, temp=, dtemp=)",
+                            "instance parameter `{}` ignored (emt's diode has area=, pj=, m=, temp=, dtemp=)",
                             t.text
                         ),
                     ),

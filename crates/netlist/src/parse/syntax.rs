@@ -97,6 +97,8 @@ pub(crate) struct DInst {
     pub area: Option<Val>,
     /// The multiplier `m=` (parallel devices).
     pub mult: Option<Val>,
+    /// The perimeter factor `pj=` (the sidewall's).
+    pub pj: Option<Val>,
     /// The instance's temperature `temp=`, C (then `dtemp=` is not used, as in ngspice).
     pub temp: Option<Val>,
     /// The offset `dtemp=` from the circuit's temperature, K.
@@ -210,7 +212,7 @@ pub(crate) enum ElemSyn {
         /// `V=` (a voltage source), not `I=`.
         voltage: bool,
     },
-    /// `D anode cathode model [area] [area=] [m=] [temp=] [dtemp=]`
+    /// `D anode cathode model [area] [area=] [pj=] [m=] [temp=] [dtemp=]`
     D {
         /// Anode, cathode.
         nodes: [Name; 2],

@@ -524,7 +524,7 @@ fn diode_instance_parameters_and_temperature() {
     // temp= is the instance's temperature; dtemp= adds to TEMP, and is not used with temp=
     let l = ok(&format!(
         "t\nV1 a 0 1\nD1 a 0 dm temp=85\nD2 a 0 dm dtemp=58\nD3 a 0 dm temp=85 dtemp=5\n\
-         D4 a 0 dm pj=0.5 off\n{model}.tran 1u 1m\n"
+         D4 a 0 dm w=1 off\n{model}.tran 1u 1m\n"
     ));
     let d1 = d(&l, "d1");
     assert_eq!(d1, d(&l, "d2"));
@@ -540,7 +540,7 @@ fn diode_instance_parameters_and_temperature() {
         })
     };
     assert!(warned(5, "`dtemp=5` ignored"));
-    assert!(warned(6, "`pj` ignored") && warned(6, "`off` ignored"));
+    assert!(warned(6, "`w` ignored") && warned(6, "`off` ignored"));
     // a model measured at TNOM = TEMP: its parameters as given, kT/q at that temperature
     let l = ok("t\nV1 a 0 1\nD1 a 0 dm\n.model dm D(IS=1e-14 VJ=0.8 CJO=1p TNOM=60)\n.temp 60\n.tran 1u 1m\n");
     let d1 = d(&l, "d1");

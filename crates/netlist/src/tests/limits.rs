@@ -269,9 +269,10 @@ fn silent_substitutions_are_errors() {
     assert!(matches!(elem(&l.netlist, "d1"), ElementKind::SpiceDiode { d, .. } if d.rs == 0.0));
     // a given parameter emt does not model is a warning, never silent
     let l = ok(&format!(
-        "t\n.model dd D(cjo=10p ikf=1 tt=0 cjsw=1p cjp=0)\nD1 a b dd\nR2 b 0 1\n{TAIL}"
+        "t\n.model dd D(cjo=10p ikf=1 tt=0 cjsw=1p cjp=0 isr=1n)\nD1 a b dd\nR2 b 0 1\n{TAIL}"
     ));
-    assert!(warned(&l, "`cjsw` ignored: sidewall (perimeter) charge"));
+    assert!(warned(&l, "`isr` ignored: not modelled"));
+    assert!(!warned(&l, "`cjsw` ignored"));
     assert!(warned(&l, "`ikf` ignored: not modelled"));
     assert!(!warned(&l, "`cjo` ignored"));
     assert!(!warned(&l, "`tt` ignored"));
