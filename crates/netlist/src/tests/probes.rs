@@ -4,9 +4,13 @@ use super::*;
 
 #[test]
 fn probes_selection() {
-    let n = ok("t\nV1 in 0 1\nR1 in out 1\nR2 out 0 1\n.save v(OUT) i(V1)\n.probe v(in, out)\n.print tran i(r1) out\n.tran 1u 1m uic\n").netlist;
+    let n = ok("t\nV1 in 0 1\nR1 in out 1\nR2 out 0 1\n.save v(OUT) i(V1)\n.probe v(in, out)\n.print tran i(r1) out\n.plot tran V(out) i(r1) v(in)\n.tran 1u 1m uic\n").netlist;
     let labels: Vec<&str> = n.probes.iter().map(|p| p.label.as_str()).collect();
-    assert_eq!(labels, ["v(out)", "i(v1)", "v(in, out)", "i(r1)", "out"]);
+    // a probe named again (`.plot` after `.save`) is one column
+    assert_eq!(
+        labels,
+        ["v(out)", "i(v1)", "v(in, out)", "i(r1)", "out", "v(in)"]
+    );
     assert_eq!(
         n.probes[2].what,
         ProbeWhat::V("in".into(), Some("out".into()))
@@ -14,6 +18,24 @@ fn probes_selection() {
     let n = ok("t\nV1 in 0 1\nR1 in out 1\nR2 out 0 1\n.save all\n").netlist;
     let labels: Vec<&str> = n.probes.iter().map(|p| p.label.as_str()).collect();
     assert_eq!(labels, ["v(in)", "v(out)"]);
+}
+
+#[test]
+fn print_and_plot_lines_of_other_analyses_are_ignored_with_a_warning() {
+    // SpiceSharp's `active-anti-alias-filter.cir` ends with `.PLOT AC VM(pole1) VM(adc)`
+    let l = ok("t\nV1 in 0 1\nR1 in out 1\nR2 out 0 1\n.PLOT AC VM(out)\n.print dc v(in)\n.plot tran v(out)\n.tran 1u 1m uic\n");
+    let labels: Vec<&str> = l.netlist.probes.iter().map(|p| p.label.as_str()).collect();
+    assert_eq!(labels, ["v(out)"]);
+    let w: Vec<String> = (l.diagnostics.iter())
+        .map(|d| format!("{}:{} {}", d.span.line, d.span.col, d.message))
+        .collect();
+    assert_eq!(
+        w,
+        [
+            "5:7 `.PLOT AC` is ignored: emt runs transient analyses only",
+            "6:8 `.print dc` is ignored: emt runs transient analyses only"
+        ]
+    );
 }
 
 #[test]
