@@ -69,6 +69,27 @@ pub(super) const D_PARAMS: &[&str] = &[
     "revilimit",
     "epsilon",
     "revepsilon",
+    "trs1",
+    "trs2",
+    "tm1",
+    "tm2",
+    "ttt1",
+    "ttt2",
+    "tlev",
+    "tlevc",
+    "cta",
+    "ctc",
+    "ctp",
+    "tpb",
+    "tvj",
+    "tphp",
+    "fcs",
+    "jtun",
+    "jtunsw",
+    "ntun",
+    "xtitun",
+    "keg",
+    "pj",
 ];
 
 /// The parameters that select emt's two-state diode: its own `vf` and `roff`, and LTspice's
@@ -104,6 +125,15 @@ const D_RANGES: &[(&str, bool, &str)] = &[
     ("ibv", false, "zero or positive"),
     ("ib", false, "zero or positive"),
     ("area", true, "positive"),
+    ("eg", true, "positive"),
+    ("jsw", false, "zero or positive"),
+    ("ns", true, "positive"),
+    ("cjsw", false, "zero or positive"),
+    ("cjp", false, "zero or positive"),
+    ("php", true, "positive"),
+    ("mjsw", false, "zero or positive"),
+    ("fcs", false, "zero or positive"),
+    ("pj", false, "zero or positive"),
 ];
 
 impl Elab<'_> {
@@ -304,8 +334,39 @@ impl Elab<'_> {
         out
     }
 
-    /// Physical ranges of the diode model parameters (used and ignored alike): a value outside is
-    /// an error, not a silent substitute (`Rs=-1` was the default 1 mOhm). `false` when reported.
+    /// A `D` element: SPICE's law (`spice_diode`) for a model without emt's `vf=`/`roff=`, else
+    /// the two-state diode.
+    fn diode(&mut self, syn: &ElemSyn, scope: &Rc<Scope>) -> Option<ElementKind> {
+        let ElemSyn::D {
+            nodes: n,
+            model: m,
+            inst,
+        } = syn
+        else {
+            return None;
+        };
+        let (anode, cathode) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
+        let (model, mscope) = self.model(scope, m, ModelType::D)?;
+        let p = self.model_params(&model, &mscope, D_PARAMS);
+        if !self.d_ranges_ok(&model, &p) {
+            return None;
+        }
+        if !D_TWO_STATE.iter().any(|n| p.contains_key(*n)) {
+            // no EMT parameter: SPICE's exponential law, through the Newton iteration
+            self.spice_diode(&model, &p, (inst, scope), (anode, cathode))
+        } else {
+            let given = [&inst.area, &inst.pj, &inst.mult, &inst.temp, &inst.dtemp];
+            if let Some(v) = given.into_iter().flatten().next() {
+                self.diags.warning(
+                    &v.span,
+                    "the two-state diode (vf=, vfwd=, roff=, ron=) has no area, multiplier or \
+                     temperature: its instance parameters are ignored",
+                );
+            }
+            self.two_state_diode(&model, &p, (anode, cathode))
+        }
+    }
+
     /// emt's two-state diode of `model` (values `p`, at least one of [`D_TWO_STATE`] given):
     /// on-resistance `ron` or `Rs` (1 mOhm when neither is given or 0), forward voltage `vf` or
     /// `vfwd`, off-resistance `roff`; a warning for every other given parameter, which it has no
@@ -381,6 +442,8 @@ impl Elab<'_> {
         Some((out[0], out[1]))
     }
 
+    /// Physical ranges of the diode model parameters (used and ignored alike): a value outside is
+    /// an error, not a silent substitute (`Rs=-1` was the default 1 mOhm). `false` when reported.
     fn d_ranges_ok(&mut self, model: &ModelSyn, p: &HashMap<String, f64>) -> bool {
         let mut ok = true;
         for (n, v) in &model.params {
@@ -688,25 +751,11 @@ impl Elab<'_> {
                 extra = sensors;
                 k
             }
-            ElemSyn::D { nodes: n, model: m } => {
-                let (anode, cathode) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
-                let Some((model, mscope)) = self.model(scope, m, ModelType::D) else {
+            ElemSyn::D { .. } => {
+                let Some(k) = self.diode(&e.syn, scope) else {
                     return;
                 };
-                let p = self.model_params(&model, &mscope, D_PARAMS);
-                if !self.d_ranges_ok(&model, &p) {
-                    return;
-                }
-                let k = if !D_TWO_STATE.iter().any(|n| p.contains_key(*n)) {
-                    // no EMT parameter: SPICE's exponential law, through the Newton iteration
-                    self.spice_diode(&model, &p, (anode, cathode))
-                } else {
-                    self.two_state_diode(&model, &p, (anode, cathode))
-                };
-                match k {
-                    Some(k) => k,
-                    None => return,
-                }
+                k
             }
             ElemSyn::Ctrl { .. } => {
                 let Some(k) = self.controlled(&e.syn, scope) else {
