@@ -156,17 +156,65 @@ fn split_network_with_a_fault_agrees_with_one_engine() {
 #[test]
 fn split_network_is_bit_identical_serial_and_parallel() {
     let (serial, _) = run(grid(110, 2.5004e-3, opts(SplitMode::Always, false)), 3e-3);
+    // 2-4 threads: the caller and 1-3 workers kept across steps (`sim/team.rs`), chunks of
+    // different lengths, a fault's interpolated event in one part
+    for threads in [2, 3, 4] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let (par, st) =
+            pool.install(|| run(grid(110, 2.5004e-3, opts(SplitMode::Always, true)), 3e-3));
+        assert!(
+            st.unknowns >= PARALLEL_MIN_UNKNOWNS,
+            "{} unknowns",
+            st.unknowns
+        );
+        assert!(st.interpolated_events >= 1);
+        assert!(
+            bits(&serial) == bits(&par),
+            "{threads} threads differ from serial"
+        );
+    }
+}
+
+#[test]
+fn split_network_in_parallel_runs_in_segments_and_beside_a_busy_pool() {
+    // the run in several `run` calls (the workers wait parked between them), and on a pool whose
+    // other thread is busy for the whole run (the caller then advances every chunk itself)
+    let (serial, _) = run(grid(110, 2.5004e-3, opts(SplitMode::Always, false)), 3e-3);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
         .build()
         .unwrap();
-    let (par, st) = pool.install(|| run(grid(110, 2.5004e-3, opts(SplitMode::Always, true)), 3e-3));
+    let segments = |mut sim: Simulation| {
+        let mut sink = VecSink::new();
+        for t in [0.4e-3, 1.1e-3, 2.5e-3, 3e-3] {
+            sim.run(t, &mut [], &mut sink).unwrap();
+        }
+        sink
+    };
+    let par = pool.install(|| segments(grid(110, 2.5004e-3, opts(SplitMode::Always, true))));
+    assert!(bits(&serial) == bits(&par), "run in segments differs");
+    let busy = std::sync::atomic::AtomicBool::new(true);
+    let (par, ()) = pool.install(|| {
+        rayon::join(
+            || {
+                let s = segments(grid(110, 2.5004e-3, opts(SplitMode::Always, true)));
+                busy.store(false, std::sync::atomic::Ordering::SeqCst);
+                s
+            },
+            || {
+                while busy.load(std::sync::atomic::Ordering::SeqCst) {
+                    std::thread::yield_now();
+                }
+            },
+        )
+    });
     assert!(
-        st.unknowns >= PARALLEL_MIN_UNKNOWNS,
-        "{} unknowns",
-        st.unknowns
+        bits(&serial) == bits(&par),
+        "run beside a busy pool differs"
     );
-    assert_eq!(bits(&serial), bits(&par));
 }
 
 #[test]

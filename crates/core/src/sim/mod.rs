@@ -20,6 +20,7 @@ pub(crate) mod snapshot;
 mod state;
 mod step;
 mod switching;
+mod team;
 
 pub use api::{Damping, Probe, RunStats, SimOptions, Simulation};
 pub(crate) use partition::Partition;

@@ -1,15 +1,20 @@
 //! Subnetworks (issue 20): a circuit split at its lines (`Circuit::split`) runs as one [`Engine`]
 //! per part, each with its own pattern, ordering, factorisation cache, switching events and
-//! interpolation. Every grid step advances all parts (on the caller's rayon pool when
-//! [`SimOptions::parallel`] and the network is large enough, else in order). The lines' ring
-//! buffers of all parts are one store (`elements::waves`), a cut line's ring in it once: each part
-//! writes its own end's wave of the step there, and reads a cut line's history at least
-//! [`CUT_MIN_STEPS`] back, so only from finished grid steps, also when it interpolates a switching
-//! instant of its own (`docs/models.md`, Subnetworks). No I/O; no threads of its own.
+//! interpolation. Every grid step advances all parts: in order, or, when [`SimOptions::parallel`]
+//! and the network is large enough, on the rayon pool the run is called in. There, on a machine
+//! with more than one core, the parts run on worker jobs started at the first parallel step and
+//! kept until the network is dropped, met at each step by a spin-then-park barrier (`sim::team`:
+//! a rayon fork-join per step cost more than a 2-thread run saves on a 400-bus grid); on one core,
+//! by rayon's parallel iterator. The lines' ring buffers of all parts are one store
+//! (`elements::waves`), a cut line's ring in it once: each part writes its own end's wave of the
+//! step there, and reads a cut line's history at least [`CUT_MIN_STEPS`] back, so only from
+//! finished grid steps, also when it interpolates a switching instant of its own
+//! (`docs/models.md`, Subnetworks). No I/O; no threads but the pool's.
 
 use rayon::prelude::*;
 
 use super::probes::ProbePlan;
+use super::team::Team;
 use super::{Engine, Probe, RunStats, SimOptions};
 use crate::circuit::split::{CutLine, Grouping, Split, CUT_MIN_STEPS};
 use crate::elements::waves::Waves;
@@ -73,8 +78,8 @@ struct Link {
 /// The parts of a split network and the lines between them.
 #[derive(Debug)]
 pub(crate) struct Partition {
-    /// One engine per part.
-    pub engines: Vec<Engine>,
+    /// One engine per part (boxed: a parallel step hands them to the team and back).
+    pub engines: Vec<Box<Engine>>,
     /// The split (node and element maps, cut lines).
     split: Split,
     /// The cut lines' modes.
@@ -83,6 +88,10 @@ pub(crate) struct Partition {
     errs: Vec<Option<SimError>>,
     /// Run the parts on the rayon pool.
     parallel: bool,
+    /// ... on worker jobs kept across steps (`parallel` on a machine of more than one core).
+    keep_workers: bool,
+    /// Those workers, from the first parallel step on.
+    team: Option<Team>,
     /// The first controller error of the present control call.
     ctrl_err: Option<SimError>,
     /// Whether the first `run` has recorded t = 0.
@@ -163,7 +172,7 @@ impl Partition {
         let mut o = opts.clone();
         o.profile = false;
         let mut engines = (split.parts.iter())
-            .map(|p| Engine::build(p, o.clone()))
+            .map(|p| Engine::build(p, o.clone()).map(Box::new))
             .collect::<Result<Vec<_>, _>>()?;
         // each part steps only its own end of a cut line (the other end's waves come from
         // `exchange`), so a cut line costs what it costs in one engine
@@ -191,12 +200,16 @@ impl Partition {
         }
         share_rings(&mut engines, &links);
         let nu: u64 = engines.iter().map(|e| e.nu as u64).sum();
+        let parallel = opts.parallel && nu >= PARALLEL_MIN_UNKNOWNS;
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let mut p = Partition {
             errs: (0..engines.len()).map(|_| None).collect(),
             engines,
             split,
             links,
-            parallel: opts.parallel && nu >= PARALLEL_MIN_UNKNOWNS,
+            parallel,
+            keep_workers: parallel && cores > 1,
+            team: None,
             ctrl_err: None,
             started: false,
             run_ns: 0,
@@ -264,12 +277,20 @@ impl Partition {
     /// failure is the earliest one (the lowest part at equal times), so it does not depend on the
     /// thread count.
     pub(crate) fn advance(&mut self) -> Result<(), SimError> {
-        let one = |(e, err): (&mut Engine, &mut Option<SimError>)| {
+        let one = |(e, err): (&mut Box<Engine>, &mut Option<SimError>)| {
             if let Err(x) = e.advance().and_then(|()| e.check_finite()) {
                 *err = Some(x);
             }
         };
-        if self.parallel {
+        if self.keep_workers && self.team.is_none() {
+            match rayon::current_num_threads() {
+                t if t > 1 => self.team = Some(Team::start(self.engines.len(), t)),
+                _ => self.keep_workers = false,
+            }
+        }
+        if let Some(team) = &self.team {
+            team.advance(&mut self.engines, &mut self.errs);
+        } else if self.parallel {
             let per = self
                 .engines
                 .len()
@@ -503,7 +524,7 @@ impl Partition {
 /// Put the ring buffers of all engines' lines into one store, in engine order and each engine's
 /// modes in order, a cut line's ring once (where its first engine has it), with the values the
 /// engines hold (each the waves of the ends it steps), and point every engine at it.
-fn share_rings(engines: &mut [Engine], links: &[Link]) {
+fn share_rings(engines: &mut [Box<Engine>], links: &[Link]) {
     // per engine and mode: the cut link it is an end of
     let mut link_of: Vec<Vec<Option<usize>>> = (engines.iter())
         .map(|e| vec![None; e.lines.g.len()])

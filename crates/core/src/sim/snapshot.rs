@@ -337,7 +337,7 @@ impl Simulation {
     fn engines_mut(&mut self) -> Vec<&mut Engine> {
         match &mut self.eng {
             Net::One(e) => vec![&mut **e],
-            Net::Many(m) => m.engines.iter_mut().collect(),
+            Net::Many(m) => m.engines.iter_mut().map(|e| &mut **e).collect(),
         }
     }
 }

@@ -1,0 +1,249 @@
+//! The workers of a split network run in parallel (issue 20): jobs started once on the rayon pool
+//! the run is called in and kept for the network's life, met at every grid step by a barrier of
+//! atomics that spins briefly and then parks, instead of a rayon fork-join per step (whose
+//! wake-ups cost futex and `sched_yield` calls every step: measured, `docs/performance.md`, issue
+//! 20). No I/O.
+//!
+//! A step: the caller hands the engines, in runs of consecutive ones ("chunks"), to the team
+//! (each chunk a `Mutex`, uncontended: the hand-off itself orders the memory), publishes the step,
+//! and then claims chunks itself like any worker; a chunk is claimed once (an atomic counter), and
+//! whoever claims it advances its engines. The caller waits until every chunk is done and takes
+//! the engines back before the probes, controllers and sink run on its thread. Which thread
+//! advances which engine changes nothing in the results: an engine's step reads only its own state
+//! and the lines' ring entries of finished steps (`elements::waves`). The caller never waits for a
+//! worker to start: a worker that the pool does not run (its threads busy) leaves its chunks to
+//! the caller, which is slower but finishes.
+
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering::SeqCst};
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock, PoisonError};
+use std::thread::Thread;
+use std::time::{Duration, Instant};
+
+use super::Engine;
+use crate::SimError;
+
+/// How long a thread waiting at the barrier spins before it parks: longer than the caller's
+/// work between two steps (probes, controllers, sink) on the grids that run in parallel, shorter
+/// than a scheduler's time slice, so that a descheduled partner does not cost more than this.
+const SPIN: Duration = Duration::from_micros(50);
+
+/// Spins between two reads of the clock.
+const SPINS_PER_CLOCK: u32 = 64;
+
+/// A run of consecutive engines and their errors of the present step.
+#[derive(Debug, Default)]
+struct Chunk {
+    engines: Vec<Box<Engine>>,
+    errs: Vec<Option<SimError>>,
+}
+
+impl Chunk {
+    /// Advance every engine one grid step, each error kept at its engine.
+    fn advance(&mut self) {
+        for (e, err) in self.engines.iter_mut().zip(self.errs.iter_mut()) {
+            if let Err(x) = e.advance().and_then(|()| e.check_finite()) {
+                *err = Some(x);
+            }
+        }
+    }
+}
+
+/// A worker's parking place.
+#[derive(Debug, Default)]
+struct Slot {
+    /// Set while the worker parks (or is about to).
+    sleeping: AtomicBool,
+    /// The worker's thread, once it runs.
+    thread: OnceLock<Thread>,
+}
+
+/// What the caller and the workers share.
+#[derive(Debug)]
+struct Shared {
+    chunks: Vec<Mutex<Chunk>>,
+    /// The steps published so far: a worker looks for chunks when it changes.
+    epoch: AtomicU64,
+    /// The next chunk to claim (at or above the chunk count: none left).
+    next: AtomicUsize,
+    /// The chunks of the present step done.
+    done: AtomicUsize,
+    /// Set when the network is dropped: the workers return.
+    stop: AtomicBool,
+    slots: Vec<Slot>,
+    /// Set while the caller parks (or is about to).
+    caller_sleeping: AtomicBool,
+    /// The caller's thread, set before it parks.
+    caller: Mutex<Option<Thread>>,
+}
+
+/// A lock that a panic elsewhere does not make unusable (a chunk holds no invariant across it).
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+impl Shared {
+    /// Claim and advance chunks until none is left.
+    fn run_claims(&self) {
+        loop {
+            let k = self.next.fetch_add(1, SeqCst);
+            let Some(c) = self.chunks.get(k) else {
+                return;
+            };
+            lock(c).advance();
+            self.done.fetch_add(1, SeqCst);
+            if self.caller_sleeping.load(SeqCst) {
+                if let Some(t) = lock(&self.caller).as_ref() {
+                    t.unpark();
+                }
+            }
+        }
+    }
+
+    /// A worker's loop: the chunks of every step published, until `stop`.
+    fn work(&self, me: usize) {
+        let slot = &self.slots[me];
+        let _ = slot.thread.set(std::thread::current());
+        let mut seen = self.epoch.load(SeqCst);
+        loop {
+            self.run_claims();
+            let Some(e) = self.wait_epoch(seen, slot) else {
+                return;
+            };
+            seen = e;
+        }
+    }
+
+    /// Wait until a step after `seen` is published (`None`: stop).
+    fn wait_epoch(&self, seen: u64, slot: &Slot) -> Option<u64> {
+        let ready = || {
+            let e = self.epoch.load(SeqCst);
+            match self.stop.load(SeqCst) {
+                true => Some(None),
+                false => (e != seen).then_some(Some(e)),
+            }
+        };
+        let t0 = Instant::now();
+        let mut i = 0u32;
+        loop {
+            if let Some(r) = ready() {
+                return r;
+            }
+            i = i.wrapping_add(1);
+            if i % SPINS_PER_CLOCK != 0 || t0.elapsed() < SPIN {
+                std::hint::spin_loop();
+                continue;
+            }
+            // park: the flag first, then one more look (the caller stores the epoch, then reads
+            // the flag; with the one order of `SeqCst` one of the two sees the other's store)
+            slot.sleeping.store(true, SeqCst);
+            if ready().is_none() {
+                std::thread::park();
+            }
+            slot.sleeping.store(false, SeqCst);
+        }
+    }
+
+    /// Wait until all `n` chunks are done.
+    fn wait_done(&self, n: usize) {
+        let t0 = Instant::now();
+        let mut i = 0u32;
+        while self.done.load(SeqCst) < n {
+            i = i.wrapping_add(1);
+            if i % SPINS_PER_CLOCK != 0 || t0.elapsed() < SPIN {
+                std::hint::spin_loop();
+                continue;
+            }
+            *lock(&self.caller) = Some(std::thread::current());
+            self.caller_sleeping.store(true, SeqCst);
+            while self.done.load(SeqCst) < n {
+                std::thread::park();
+            }
+            self.caller_sleeping.store(false, SeqCst);
+        }
+    }
+}
+
+/// The workers of a split network and the chunks it hands them.
+#[derive(Debug)]
+pub(crate) struct Team {
+    shared: Arc<Shared>,
+    /// Engines per chunk (the last may have fewer).
+    per: usize,
+}
+
+impl Team {
+    /// A team for `n` engines on the present rayon pool (`threads` its size, at least 2): chunks
+    /// of `ceil(n / threads)` consecutive engines, one worker job per chunk but the caller's.
+    pub(crate) fn start(n: usize, threads: usize) -> Self {
+        let per = n.div_ceil(threads.max(1)).max(1);
+        let nchunks = n.div_ceil(per);
+        let chunks = (0..nchunks)
+            .map(|k| {
+                let len = per.min(n - k * per);
+                Mutex::new(Chunk {
+                    engines: Vec::with_capacity(len),
+                    errs: (0..len).map(|_| None).collect(),
+                })
+            })
+            .collect();
+        let workers = nchunks.saturating_sub(1);
+        let shared = Arc::new(Shared {
+            chunks,
+            epoch: AtomicU64::new(0),
+            // nothing to claim before the first step
+            next: AtomicUsize::new(usize::MAX / 2),
+            done: AtomicUsize::new(0),
+            stop: AtomicBool::new(false),
+            slots: (0..workers).map(|_| Slot::default()).collect(),
+            caller_sleeping: AtomicBool::new(false),
+            caller: Mutex::new(None),
+        });
+        for me in 0..workers {
+            let s = Arc::clone(&shared);
+            rayon::spawn(move || s.work(me));
+        }
+        Team { shared, per }
+    }
+
+    /// Advance `engines` one grid step on the team; their errors go to `errs` (same order).
+    pub(crate) fn advance(&self, engines: &mut Vec<Box<Engine>>, errs: &mut [Option<SimError>]) {
+        let sh = &*self.shared;
+        let n = sh.chunks.len();
+        // the engines to the chunks, the last chunk first (each takes the tail)
+        for (k, c) in sh.chunks.iter().enumerate().rev() {
+            lock(c).engines.extend(engines.drain(k * self.per..));
+        }
+        // publish: `done` before `next` (a worker that claims after the new `next` counts in
+        // the new `done`), the epoch last
+        sh.done.store(0, SeqCst);
+        sh.next.store(0, SeqCst);
+        sh.epoch.fetch_add(1, SeqCst);
+        for s in &sh.slots {
+            if s.sleeping.load(SeqCst) {
+                if let Some(t) = s.thread.get() {
+                    t.unpark();
+                }
+            }
+        }
+        sh.run_claims();
+        sh.wait_done(n);
+        for (k, c) in sh.chunks.iter().enumerate() {
+            let mut g = lock(c);
+            engines.append(&mut g.engines);
+            for (to, from) in errs[k * self.per..].iter_mut().zip(g.errs.iter_mut()) {
+                *to = from.take();
+            }
+        }
+    }
+}
+
+impl Drop for Team {
+    fn drop(&mut self) {
+        self.shared.stop.store(true, SeqCst);
+        for s in &self.shared.slots {
+            if let Some(t) = s.thread.get() {
+                t.unpark();
+            }
+        }
+    }
+}
