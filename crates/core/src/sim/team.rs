@@ -6,15 +6,17 @@
 //!
 //! A step: the caller hands the engines, in runs of consecutive ones ("chunks"), to the team
 //! (each chunk a `Mutex`, uncontended: the hand-off itself orders the memory), publishes the step,
-//! and then claims chunks itself like any worker; a chunk is claimed once (an atomic counter), and
-//! whoever claims it advances its engines. The caller waits until every chunk is done and takes
-//! the engines back before the probes, controllers and sink run on its thread. Which thread
+//! and advances chunks itself like any worker. A chunk is claimed once per step (an atomic holding
+//! the last step it was claimed for), each thread first its own (the caller the first chunk,
+//! worker k chunk k + 1, so an engine stays in one core's cache from step to step), then any left;
+//! whoever claims a chunk advances its engines. The caller waits until every chunk is done and
+//! takes the engines back before the probes, controllers and sink run on its thread. Which thread
 //! advances which engine changes nothing in the results: an engine's step reads only its own state
 //! and the lines' ring entries of finished steps (`elements::waves`). The caller never waits for a
-//! worker to start: a worker that the pool does not run (its threads busy) leaves its chunks to
+//! worker to start: a worker that the pool does not run (its threads busy) leaves its chunk to
 //! the caller, which is slower but finishes.
 
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering::SeqCst};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::SeqCst};
 use std::sync::{Arc, Mutex, MutexGuard, OnceLock, PoisonError};
 use std::thread::Thread;
 use std::time::{Duration, Instant};
@@ -48,6 +50,18 @@ impl Chunk {
     }
 }
 
+/// A value on a cache line of its own (no false sharing between the threads' own words).
+#[derive(Debug, Default)]
+#[repr(align(128))]
+struct Line<T>(T);
+
+/// A chunk and the last step it was claimed for.
+#[derive(Debug, Default)]
+struct Place {
+    chunk: Mutex<Chunk>,
+    claimed: AtomicU64,
+}
+
 /// A worker's parking place.
 #[derive(Debug, Default)]
 struct Slot {
@@ -60,18 +74,16 @@ struct Slot {
 /// What the caller and the workers share.
 #[derive(Debug)]
 struct Shared {
-    chunks: Vec<Mutex<Chunk>>,
-    /// The steps published so far: a worker looks for chunks when it changes.
-    epoch: AtomicU64,
-    /// The next chunk to claim (at or above the chunk count: none left).
-    next: AtomicUsize,
-    /// The chunks of the present step done.
-    done: AtomicUsize,
+    places: Vec<Line<Place>>,
+    /// The steps published so far (a step's chunks are claimed with its number, from 1).
+    epoch: Line<AtomicU64>,
+    /// The chunks done over all steps: step `e` is done at `e` times the chunk count.
+    done: Line<AtomicU64>,
     /// Set when the network is dropped: the workers return.
     stop: AtomicBool,
-    slots: Vec<Slot>,
+    slots: Vec<Line<Slot>>,
     /// Set while the caller parks (or is about to).
-    caller_sleeping: AtomicBool,
+    caller_sleeping: Line<AtomicBool>,
     /// The caller's thread, set before it parks.
     caller: Mutex<Option<Thread>>,
 }
@@ -82,16 +94,17 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 }
 
 impl Shared {
-    /// Claim and advance chunks until none is left.
-    fn run_claims(&self) {
-        loop {
-            let k = self.next.fetch_add(1, SeqCst);
-            let Some(c) = self.chunks.get(k) else {
-                return;
-            };
-            lock(c).advance();
-            self.done.fetch_add(1, SeqCst);
-            if self.caller_sleeping.load(SeqCst) {
+    /// Claim and advance the chunks of step `e` not yet claimed, chunk `home` first.
+    fn run_claims(&self, e: u64, home: usize) {
+        let n = self.places.len();
+        for k in (home..n).chain(0..home) {
+            let p = &self.places[k].0;
+            if p.claimed.load(SeqCst) >= e || p.claimed.fetch_max(e, SeqCst) >= e {
+                continue;
+            }
+            lock(&p.chunk).advance();
+            self.done.0.fetch_add(1, SeqCst);
+            if self.caller_sleeping.0.load(SeqCst) {
                 if let Some(t) = lock(&self.caller).as_ref() {
                     t.unpark();
                 }
@@ -99,16 +112,15 @@ impl Shared {
         }
     }
 
-    /// A worker's loop: the chunks of every step published, until `stop`.
+    /// Worker `me`'s loop: the chunks of every step published, its own chunk `me + 1` first,
+    /// until `stop`.
     fn work(&self, me: usize) {
-        let slot = &self.slots[me];
+        let slot = &self.slots[me].0;
         let _ = slot.thread.set(std::thread::current());
-        let mut seen = self.epoch.load(SeqCst);
-        loop {
-            self.run_claims();
-            let Some(e) = self.wait_epoch(seen, slot) else {
-                return;
-            };
+        // a step published before the worker ran: claimed by then or still open, either is right
+        let mut seen = 0;
+        while let Some(e) = self.wait_epoch(seen, slot) {
+            self.run_claims(e, me + 1);
             seen = e;
         }
     }
@@ -116,7 +128,7 @@ impl Shared {
     /// Wait until a step after `seen` is published (`None`: stop).
     fn wait_epoch(&self, seen: u64, slot: &Slot) -> Option<u64> {
         let ready = || {
-            let e = self.epoch.load(SeqCst);
+            let e = self.epoch.0.load(SeqCst);
             match self.stop.load(SeqCst) {
                 true => Some(None),
                 false => (e != seen).then_some(Some(e)),
@@ -134,7 +146,7 @@ impl Shared {
                 continue;
             }
             // park: the flag first, then one more look (the caller stores the epoch, then reads
-            // the flag; with the one order of `SeqCst` one of the two sees the other's store)
+            // the flag; in the one order of `SeqCst` one of the two sees the other's store)
             slot.sleeping.store(true, SeqCst);
             if ready().is_none() {
                 std::thread::park();
@@ -143,22 +155,23 @@ impl Shared {
         }
     }
 
-    /// Wait until all `n` chunks are done.
-    fn wait_done(&self, n: usize) {
+    /// Wait until `done` reaches `target`.
+    fn wait_done(&self, target: u64) {
+        let done = || self.done.0.load(SeqCst) >= target;
         let t0 = Instant::now();
         let mut i = 0u32;
-        while self.done.load(SeqCst) < n {
+        while !done() {
             i = i.wrapping_add(1);
             if i % SPINS_PER_CLOCK != 0 || t0.elapsed() < SPIN {
                 std::hint::spin_loop();
                 continue;
             }
             *lock(&self.caller) = Some(std::thread::current());
-            self.caller_sleeping.store(true, SeqCst);
-            while self.done.load(SeqCst) < n {
+            self.caller_sleeping.0.store(true, SeqCst);
+            while !done() {
                 std::thread::park();
             }
-            self.caller_sleeping.store(false, SeqCst);
+            self.caller_sleeping.0.store(false, SeqCst);
         }
     }
 }
@@ -177,25 +190,26 @@ impl Team {
     pub(crate) fn start(n: usize, threads: usize) -> Self {
         let per = n.div_ceil(threads.max(1)).max(1);
         let nchunks = n.div_ceil(per);
-        let chunks = (0..nchunks)
+        let places = (0..nchunks)
             .map(|k| {
                 let len = per.min(n - k * per);
-                Mutex::new(Chunk {
-                    engines: Vec::with_capacity(len),
-                    errs: (0..len).map(|_| None).collect(),
+                Line(Place {
+                    chunk: Mutex::new(Chunk {
+                        engines: Vec::with_capacity(len),
+                        errs: (0..len).map(|_| None).collect(),
+                    }),
+                    claimed: AtomicU64::new(0),
                 })
             })
             .collect();
         let workers = nchunks.saturating_sub(1);
         let shared = Arc::new(Shared {
-            chunks,
-            epoch: AtomicU64::new(0),
-            // nothing to claim before the first step
-            next: AtomicUsize::new(usize::MAX / 2),
-            done: AtomicUsize::new(0),
+            places,
+            epoch: Line(AtomicU64::new(0)),
+            done: Line(AtomicU64::new(0)),
             stop: AtomicBool::new(false),
-            slots: (0..workers).map(|_| Slot::default()).collect(),
-            caller_sleeping: AtomicBool::new(false),
+            slots: (0..workers).map(|_| Line(Slot::default())).collect(),
+            caller_sleeping: Line(AtomicBool::new(false)),
             caller: Mutex::new(None),
         });
         for me in 0..workers {
@@ -208,27 +222,25 @@ impl Team {
     /// Advance `engines` one grid step on the team; their errors go to `errs` (same order).
     pub(crate) fn advance(&self, engines: &mut Vec<Box<Engine>>, errs: &mut [Option<SimError>]) {
         let sh = &*self.shared;
-        let n = sh.chunks.len();
+        let n = sh.places.len() as u64;
         // the engines to the chunks, the last chunk first (each takes the tail)
-        for (k, c) in sh.chunks.iter().enumerate().rev() {
-            lock(c).engines.extend(engines.drain(k * self.per..));
+        for (k, p) in sh.places.iter().enumerate().rev() {
+            lock(&p.0.chunk)
+                .engines
+                .extend(engines.drain(k * self.per..));
         }
-        // publish: `done` before `next` (a worker that claims after the new `next` counts in
-        // the new `done`), the epoch last
-        sh.done.store(0, SeqCst);
-        sh.next.store(0, SeqCst);
-        sh.epoch.fetch_add(1, SeqCst);
+        let e = sh.epoch.0.fetch_add(1, SeqCst) + 1;
         for s in &sh.slots {
-            if s.sleeping.load(SeqCst) {
-                if let Some(t) = s.thread.get() {
+            if s.0.sleeping.load(SeqCst) {
+                if let Some(t) = s.0.thread.get() {
                     t.unpark();
                 }
             }
         }
-        sh.run_claims();
-        sh.wait_done(n);
-        for (k, c) in sh.chunks.iter().enumerate() {
-            let mut g = lock(c);
+        sh.run_claims(e, 0);
+        sh.wait_done(e * n);
+        for (k, p) in sh.places.iter().enumerate() {
+            let mut g = lock(&p.0.chunk);
             engines.append(&mut g.engines);
             for (to, from) in errs[k * self.per..].iter_mut().zip(g.errs.iter_mut()) {
                 *to = from.take();
@@ -241,7 +253,7 @@ impl Drop for Team {
     fn drop(&mut self) {
         self.shared.stop.store(true, SeqCst);
         for s in &self.shared.slots {
-            if let Some(t) = s.thread.get() {
+            if let Some(t) = s.0.thread.get() {
                 t.unpark();
             }
         }
