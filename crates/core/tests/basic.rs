@@ -158,8 +158,10 @@ fn pulse_corners_between_grid_points_split_the_step() {
     // `pwm-dac` deck of the held-out suite: 0.50 % from ngspice). Split at the corners, each edge's
     // segment is solved as it is and the state interpolated to its corner: that interpolation over
     // the stretched edge leaves at most dV (h - tr) / (2 tau) = 5 (0.5u - 0.1u) / 2m = 1.0 mV, of
-    // opposite signs at a rise and a fall, so the mean does not drift.
-    for td in [0.0, 0.13e-6, 0.37e-6] {
+    // opposite signs at a rise and a fall, so the mean does not drift. (td = 0.37 us: the falls
+    // end past a grid point, 0.45 us: the rises too; such a corner is split within the step it
+    // lies past, and the grid state continued back from after it.)
+    for td in [0.0, 0.13e-6, 0.37e-6, 0.45e-6] {
         let (v, want, st) = pwm_rc(td);
         let n = v.len();
         let err = (v.iter().zip(&want))

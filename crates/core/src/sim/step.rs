@@ -237,7 +237,11 @@ impl Engine {
                 // a corner of a source waveform first (PULSE, PWL, a delayed SIN's start): the
                 // solve saw its segment before the corner extended, so the state interpolated to
                 // the corner is the state there; go on from the corner, as after a switching
-                // event that changed nothing (no damping: the network is the same)
+                // event that changed nothing (no damping: the network is the same). A corner
+                // past the grid point but inside this solve is taken here too: the grid state is
+                // then continued back from after it (docs/models.md: its rows hold the values
+                // after the edge; interpolating forward over the stretched edge instead was
+                // measured worse for the states)
                 std::mem::swap(&mut self.tmp, &mut self.cur);
                 self.cur.lerp(&self.tmp, &self.next, (corner - t_cur) / h);
                 t_cur = corner;
