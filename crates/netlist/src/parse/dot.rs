@@ -336,6 +336,8 @@ fn item_end(text: &str, start: usize, limit: usize) -> usize {
         match c {
             b'(' => depth += 1,
             b')' => depth -= 1,
+            // ngspice separates `.print` items by commas too (`.PRINT TRAN I(VR1), I(VR2)`)
+            b',' if depth <= 0 => return i,
             c if c.is_ascii_whitespace() && depth <= 0 => {
                 let mut j = i;
                 while j < b.len() && b[j].is_ascii_whitespace() {

@@ -445,6 +445,22 @@ impl Parser<'_> {
                 }
                 k += 3;
             } else if val.is_none() {
+                if letter == 'r'
+                    && t.kind == TokKind::Word
+                    && t.text.starts_with(|c: char| c.is_ascii_alphabetic())
+                {
+                    // ngspice reads a name here as the model of a semiconductor resistor
+                    self.diags.error(
+                        &t.span,
+                        format!(
+                            "`{}`: `{}` reads as a resistor model (ngspice's semiconductor \
+                             resistor, `.model {} R(RSH= ...)` with `L=`/`W=`), which emt does not \
+                             support: give the resistance (a parameter in braces, `{{{}}}`)",
+                            first.text, t.text, t.text, t.text
+                        ),
+                    );
+                    return None;
+                }
                 val = self.value(t);
                 val.as_ref()?;
                 k += 1;

@@ -296,6 +296,12 @@ fn m_and_scale_of_r_l_c_as_ngspice() {
     }
     let e = errs("t\nV1 a 0 1\nR1 a 0 10k m=0\n.tran 1u 1m uic\n");
     assert!(e[0].message.contains("`m=` must be positive"), "{e:?}");
+    // ngspice's semiconductor resistor (`ngspice_res_array.cir`): named, at the model name
+    let e = errs(
+        "t\nV1 a 0 1\nR3 a 0 rmodel1 L=11u W=2u\n.model rmodel1 R RSH=1000\n.tran 1u 1m uic\n",
+    );
+    assert_eq!((e[0].span.line, e[0].span.col), (3, 8), "{e:?}");
+    assert!(e[0].message.contains("reads as a resistor model"), "{e:?}");
 }
 
 #[test]

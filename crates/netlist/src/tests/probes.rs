@@ -39,6 +39,14 @@ fn print_and_plot_lines_of_other_analyses_are_ignored_with_a_warning() {
 }
 
 #[test]
+fn print_items_separated_by_commas() {
+    // ngspice's `res_array.cir`: `.PRINT TRAN I(VR1), I(VR2), I(VR3), I(VR4),I(VR5)`
+    let n = ok("t\nV1 a 0 1\nR1 a b 1\nR2 b 0 1\n.PRINT TRAN I(V1), I(R1),I(R2) , v(a,b)\n.tran 1u 1m uic\n").netlist;
+    let labels: Vec<&str> = n.probes.iter().map(|p| p.label.as_str()).collect();
+    assert_eq!(labels, ["i(v1)", "i(r1)", "i(r2)", "v(a,b)"]);
+}
+
+#[test]
 fn probe_expression_parser() {
     assert_eq!(
         parse_probe("V(x1.Node)"),
