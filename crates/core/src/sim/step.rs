@@ -242,8 +242,7 @@ impl Engine {
                 // then continued back from after it (docs/models.md: its rows hold the values
                 // after the edge; interpolating forward over the stretched edge instead was
                 // measured worse for the states)
-                std::mem::swap(&mut self.tmp, &mut self.cur);
-                self.cur.lerp(&self.tmp, &self.next, (corner - t_cur) / h);
+                self.move_toward_next((corner - t_cur) / h);
                 t_cur = corner;
                 self.sources.pass_split(corner, eps);
                 self.stats.split_corners += 1;
@@ -269,9 +268,7 @@ impl Engine {
                 let moved = amin > 1e-12;
                 if moved {
                     // move to the event instant
-                    let f = amin;
-                    std::mem::swap(&mut self.tmp, &mut self.cur);
-                    self.cur.lerp(&self.tmp, &self.next, f);
+                    self.move_toward_next(amin);
                     t_cur = t_ev;
                     if amin < 1.0 - 1e-12 {
                         self.stats.interpolated_events += 1;
@@ -332,8 +329,7 @@ impl Engine {
             if t_to >= target - eps {
                 if t_to > target + eps {
                     let f = (target - t_cur) / h;
-                    std::mem::swap(&mut self.tmp, &mut self.cur);
-                    self.cur.lerp(&self.tmp, &self.next, f);
+                    self.move_toward_next(f);
                 } else {
                     std::mem::swap(&mut self.cur, &mut self.next);
                 }
@@ -361,6 +357,14 @@ impl Engine {
             self.stats.max_resolves_in_step = resolves;
         }
         Ok(())
+    }
+
+    /// The present state moved the fraction `f` of the way to `next` (linearly; the previous
+    /// present state is kept in `tmp`): to an event, a corner or the grid point inside a solve.
+    #[inline]
+    fn move_toward_next(&mut self, f: f64) {
+        std::mem::swap(&mut self.tmp, &mut self.cur);
+        self.cur.lerp(&self.tmp, &self.next, f);
     }
 
     /// Fail with the first non-finite node voltage or inductive current of the present state.
