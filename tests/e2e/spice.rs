@@ -110,6 +110,30 @@ fn source_corners_into_forced_storage_are_damped() {
     );
 }
 
+// ngspice's semiconductor resistor (`R ... rmodel L= W=`, `.model rmodel R(RSH= NARROW= ...)`)
+// with its model's temperature coefficients at `.temp 50`, `m=`, `scale=`, `dtemp=`, TCE and an
+// infinite (open) one: the resistances are ngspice's, so the currents agree to the 12 digits
+// ngspice writes (measured 7.1e-13 to 8.2e-13 of ngspice's RMS, the RC node among them, at the
+// deck's TMAX = TSTEP); 1e-8 allows the two solvers' rounding and nothing more.
+#[test]
+fn semiconductor_resistors_are_ngspice_s() {
+    let ngt = ngspice("semiconductor_r.cir", "sp_semir.txt");
+    let path = repo_root().join("netlists/spice/semiconductor_r.cir");
+    let et = emt_sim(&path, &[], "semir");
+    assert_eq!(ngt.names, et.names, "the same signals in the same order");
+    // i(vr3): the open resistor carries nothing in either
+    assert_eq!(et.names[1], "i(vr3)");
+    assert!(et.cols[1].iter().chain(&ngt.cols[1]).all(|x| *x == 0.0));
+    for k in 2..et.names.len() {
+        let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
+        eprintln!(
+            "  semiconductor_r {:<8} RMS difference {err:.3e} of ngspice's RMS",
+            et.names[k]
+        );
+        assert!(err < 1e-8, "{}: {err:.3e} RMS", et.names[k]);
+    }
+}
+
 #[test]
 fn a_bridge_whose_diodes_graze_zero_current_runs() {
     // ideal diodes (vf = 0, 1 MOhm off) and a floating DC side: the conduction of D1 and D4 ends at

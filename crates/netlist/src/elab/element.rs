@@ -296,6 +296,7 @@ impl Elab<'_> {
                         ModelType::Ltra => "LTRA",
                         ModelType::Vswitch => "VSWITCH",
                         ModelType::Csw => "CSW",
+                        ModelType::R => "R",
                     };
                     self.diags.error(
                         &name.span,
@@ -424,7 +425,7 @@ impl Elab<'_> {
     }
 
     /// An `R`/`L`/`C`'s `m=` and `scale=` (1 when absent), each positive, else an error at it.
-    fn multiplier(
+    pub(super) fn multiplier(
         &mut self,
         mult: &Option<Box<[Option<Val>; 2]>>,
         scope: &Rc<Scope>,
@@ -631,35 +632,10 @@ impl Elab<'_> {
         // the hidden elements of a B source's `i(...)` (after the source)
         let mut extra = Vec::new();
         let kind = match &e.syn {
-            ElemSyn::R {
-                nodes: n,
-                value: v,
-                temp,
-                mult,
-            } => {
-                let (a, b) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
-                let x = self.eval(v, scope);
-                let Some(ohm) = x.filter(|x| *x != 0.0) else {
-                    if x.is_some() {
-                        self.diags
-                            .error(&v.span, format!("resistor `{name}` has zero resistance"));
-                    }
-                    return;
-                };
-                let ohm = match temp {
-                    Some(rt) => match self.at_temperature(&name, ohm, rt, (v, scope)) {
-                        Some(ohm) => ohm,
-                        None => return,
-                    },
-                    None => ohm,
-                };
-                // ngspice's `restemp.c`: the conductance m / (R factor scale)
-                let Some((m, scale)) = self.multiplier(mult, scope) else {
-                    return;
-                };
-                let ohm = ohm * scale / m;
-                ElementKind::Resistor { a, b, ohm }
-            }
+            ElemSyn::R { .. } => match self.resistor(&name, &e.syn, scope) {
+                Some(k) => k,
+                None => return,
+            },
             ElemSyn::L {
                 nodes: n,
                 value: v,

@@ -13,6 +13,7 @@ mod meas;
 mod modulated;
 mod nonlinear;
 mod probe;
+mod resistor;
 pub(crate) use probe::xyce_hierarchy;
 mod saturable;
 mod scope;

@@ -61,6 +61,7 @@ impl Parser<'_> {
             "ltra" => ModelType::Ltra,
             "vswitch" => ModelType::Vswitch,
             "csw" => ModelType::Csw,
+            "r" => ModelType::R,
             other => {
                 // a transistor model names its device kind (outside emt: no Q, M, J, Z elements)
                 let device = match other {
@@ -73,7 +74,7 @@ impl Parser<'_> {
                 self.diags.error(
                     &ty.span,
                     format!(
-                        "model type `{}`{device} is not supported (SW, VSWITCH, CSW, D and LTRA are)",
+                        "model type `{}`{device} is not supported (SW, VSWITCH, CSW, D, R and LTRA are)",
                         ty.text
                     ),
                 );

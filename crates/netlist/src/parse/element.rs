@@ -404,15 +404,17 @@ impl Parser<'_> {
         d
     }
 
-    /// `R`, `L` or `C` (`letter`): two nodes, the value (or `r=`/`l=`/`c=`), `IC=` for L and C.
+    /// `R`, `L` or `C` (`letter`): two nodes, the value (or `r=`/`l=`/`c=`), `IC=` for L and C; for
+    /// R also a model name (ngspice's semiconductor resistor, `inp2r.c`: `[value] [model]`).
     fn rlc(&mut self, toks: &[&Token], first: &Token, letter: char) -> Option<ElemSyn> {
         let n: [Name; 2] = self.nodes(toks, first)?;
         // value, possibly `r=value`, then key=value options
         let mut k = 3;
         let mut val = None;
         let mut ic = None;
-        let (mut tc, mut temp) = ([None, None], [None, None]);
+        let (mut tc, mut temp, mut tce) = ([None, None], [None, None], None);
         let mut mult: [Option<Val>; 2] = [None, None];
+        let (mut model, mut lw): (Option<Name>, [Option<Val>; 2]) = (None, [None, None]);
         while k < toks.len() {
             let t = toks[k];
             if t.kind == TokKind::Word && toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq) {
@@ -434,8 +436,11 @@ impl Parser<'_> {
                             k += 1;
                         }
                     }
+                    "tce" if letter == 'r' => tce = v,
                     "temp" if letter == 'r' => temp[0] = v,
                     "dtemp" if letter == 'r' => temp[1] = v,
+                    "l" if letter == 'r' => lw[0] = v,
+                    "w" if letter == 'r' => lw[1] = v,
                     "m" => mult[0] = v,
                     "scale" => mult[1] = v,
                     k1 if k1 == letter.to_string() => val = val.or(v),
@@ -444,23 +449,16 @@ impl Parser<'_> {
                         .warning(&t.span, format!("instance parameter `{}` ignored", t.text)),
                 }
                 k += 3;
-            } else if val.is_none() {
-                if letter == 'r'
-                    && t.kind == TokKind::Word
-                    && t.text.starts_with(|c: char| c.is_ascii_alphabetic())
-                {
-                    // ngspice reads a name here as the model of a semiconductor resistor
-                    self.diags.error(
-                        &t.span,
-                        format!(
-                            "`{}`: `{}` reads as a resistor model (ngspice's semiconductor \
-                             resistor, `.model {} R(RSH= ...)` with `L=`/`W=`), which emt does not \
-                             support: give the resistance (a parameter in braces, `{{{}}}`)",
-                            first.text, t.text, t.text, t.text
-                        ),
-                    );
-                    return None;
-                }
+            } else if letter == 'r'
+                && model.is_none()
+                && t.kind == TokKind::Word
+                && t.text.starts_with(|c: char| c.is_ascii_alphabetic())
+            {
+                // ngspice reads a name after the nodes (or after the value) as the model of a
+                // semiconductor resistor; the elaboration checks that it names one
+                model = Some(Self::name(t));
+                k += 1;
+            } else if val.is_none() && model.is_none() {
                 val = self.value(t);
                 val.as_ref()?;
                 k += 1;
@@ -475,32 +473,49 @@ impl Parser<'_> {
                 k += 1;
             }
         }
-        let Some(val) = val else {
+        if letter == 'r' && model.is_none() {
+            if let Some(g) = lw.iter().flatten().next() {
+                self.diags.warning(
+                    &g.span,
+                    format!(
+                        "`l=`/`w=` of `{}` ignored: they are the geometry of a resistor model \
+                         (`.model NAME R(RSH= ...)`), and none is named",
+                        first.text
+                    ),
+                );
+            }
+        }
+        if val.is_none() && model.is_none() {
             self.diags
                 .error(&first.span, format!("`{}` has no value", first.text));
             return None;
-        };
+        }
         let mult = mult.iter().any(Option::is_some).then(|| Box::new(mult));
-        Some(match letter {
-            'r' => ElemSyn::R {
+        if letter == 'r' {
+            let any_temp = tc.iter().chain(&temp).chain([&tce]).any(Option::is_some);
+            return Some(ElemSyn::R {
                 nodes: n,
                 value: val,
-                temp: (tc.iter().chain(&temp).any(Option::is_some))
-                    .then(|| Box::new(super::RTemp { tc, t: temp })),
+                temp: any_temp.then(|| Box::new(super::RTemp { tc, t: temp, tce })),
+                model: model.map(|model| Box::new(super::RModelUse { model, lw })),
                 mult,
-            },
-            'l' => ElemSyn::L {
+            });
+        }
+        let value = val?;
+        Some(if letter == 'l' {
+            ElemSyn::L {
                 nodes: n,
-                value: val,
+                value,
                 ic,
                 mult,
-            },
-            _ => ElemSyn::C {
+            }
+        } else {
+            ElemSyn::C {
                 nodes: n,
-                value: val,
+                value,
                 ic,
                 mult,
-            },
+            }
         })
     }
 

@@ -88,6 +88,17 @@ pub(crate) struct RTemp {
     pub tc: [Option<Val>; 2],
     /// The instance's temperature `temp=` (default the circuit's) and its offset `dtemp=`, C.
     pub t: [Option<Val>; 2],
+    /// The exponential coefficient `tce=` (%/K: the factor `1.01^(TCE dT)`, ngspice's).
+    pub tce: Option<Val>,
+}
+
+/// The model of a semiconductor resistor as written (`R n1 n2 [value] rmod [l=] [w=]`).
+#[derive(Clone, Debug)]
+pub(crate) struct RModelUse {
+    /// The `.model ... R(...)` named.
+    pub model: Name,
+    /// The instance's length `l=` and width `w=`, m (defaults the model's `DEFL`/`DEFW`).
+    pub lw: [Option<Val>; 2],
 }
 
 /// A diode's instance parameters as written (ngspice's `dio.c` names).
@@ -108,14 +119,17 @@ pub(crate) struct DInst {
 /// The element kinds as written.
 #[derive(Clone, Debug)]
 pub(crate) enum ElemSyn {
-    /// `R n1 n2 value [tc1= tc2= | tc=tc1[,tc2]] [temp=] [dtemp=] [m=] [scale=]`
+    /// `R n1 n2 [value] [rmodel [l=] [w=]] [tc1= tc2= | tc=tc1[,tc2]] [tce=] [temp=] [dtemp=]
+    /// [m=] [scale=]`
     R {
         /// n1, n2.
         nodes: [Name; 2],
-        /// Resistance at TNOM, ohm.
-        value: Val,
+        /// Resistance at TNOM, ohm (`None`: from the model's geometry).
+        value: Option<Val>,
         /// Its temperature dependence, when any of it is given.
         temp: Option<Box<RTemp>>,
+        /// The semiconductor resistor's model and geometry, when a model is named.
+        model: Option<Box<RModelUse>>,
         /// ngspice's multiplier `m=` (elements in parallel) and `scale=`, when either is given.
         mult: Option<Box<[Option<Val>; 2]>>,
     },
@@ -293,6 +307,8 @@ pub(crate) enum ModelType {
     Csw,
     /// PSpice's voltage-controlled switch (`VON`, `VOFF`, `RON`, `ROFF`), read as an SW switch.
     Vswitch,
+    /// ngspice's semiconductor resistor (`RSH`, `NARROW`, `SHORT`, `DEFW`, `DEFL`, `TC1`, ...).
+    R,
 }
 
 /// A `.model` card.

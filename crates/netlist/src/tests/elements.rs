@@ -296,12 +296,75 @@ fn m_and_scale_of_r_l_c_as_ngspice() {
     }
     let e = errs("t\nV1 a 0 1\nR1 a 0 10k m=0\n.tran 1u 1m uic\n");
     assert!(e[0].message.contains("`m=` must be positive"), "{e:?}");
-    // ngspice's semiconductor resistor (`ngspice_res_array.cir`): named, at the model name
-    let e = errs(
-        "t\nV1 a 0 1\nR3 a 0 rmodel1 L=11u W=2u\n.model rmodel1 R RSH=1000\n.tran 1u 1m uic\n",
+}
+
+#[test]
+fn semiconductor_resistor_as_ngspice() {
+    let ohm = |l: &Loaded, name: &str| match elem(&l.netlist, name) {
+        ElementKind::Resistor { ohm, .. } => *ohm,
+        k => panic!("{k:?}"),
+    };
+    // ngspice's ressetup.c/restemp.c: (L - 2 SHORT) / (W - 2 NARROW) RSH, L and W from the
+    // instance or the model's L/DEFW (10 um), TC1/TC2 of the model at its TNOM unless the
+    // instance gives them; a value given wins over the geometry
+    let l = ok(
+        "t\nV1 a 0 1\nR1 a 0 rm L=11u W=2u\nR2 a 0 rm\nR3 a 0 500 rm l=20u\n\
+                R4 a 0 rm tc1=0\nR5 a 0 rq w=4u\nR6 a 0 rr\n\
+                .model rm R RSH=1000 NARROW=0.5u short=1u tc1=0.01 tnom=20\n\
+                .model rq r(rsh=100 dw=1u dlr=2u defw=3u l=30u)\n.model rr R(r=47 tce=2)\n\
+                .tran 1u 1m\n",
     );
+    assert!(close(ohm(&l, "r1"), 9000.0 * 1.07), "{}", ohm(&l, "r1"));
+    assert!(close(ohm(&l, "r2"), 8e-6 / 9e-6 * 1000.0 * 1.07));
+    assert!(close(ohm(&l, "r3"), 500.0 * 1.07));
+    // the instance's TC1 = 0 overrides the model's: no temperature factor
+    assert!(close(ohm(&l, "r4"), 8e-6 / 9e-6 * 1000.0));
+    assert!(close(ohm(&l, "r5"), (30e-6 - 4e-6) / (4e-6 - 2e-6) * 100.0));
+    // no geometry (RSH 0): the model's R=, here with the exponential TCE at TEMP = TNOM: 1
+    assert!(close(ohm(&l, "r6"), 47.0));
+    // `ngspice_res_array.cir`: W = 2 NARROW is an infinite resistance, open in ngspice: left out
+    let l = ok("t\nV1 a 0 1\nR3 a 0 rmodel1 L=11u W=2u\nR4 a 0 1k\n\
+                .model rmodel1 R RSH=1000 NARROW=1u\n.tran 1u 1m uic\n");
+    assert!(l.netlist.elements.iter().all(|e| e.name != "r3"));
+    let w = located(&l.diagnostics);
+    assert!(
+        w.iter()
+            .any(|m| m.starts_with("3:8 ") && m.contains("infinite")),
+        "{w:?}"
+    );
+    // no model and no geometry: ngspice's 1 mOhm, with a warning; the TCE law at another TEMP
+    let l = ok("t\nV1 a 0 1\nR1 a 0 rz\nR2 a 0 5 rz tce=1\n.model rz R()\n.temp 37\n.tran 1u 1m\n");
+    assert_eq!(ohm(&l, "r1"), 1e-3);
+    assert!(close(ohm(&l, "r2"), 5.0 * 1.01_f64.powf(10.0)));
+    assert!(located(&l.diagnostics)
+        .iter()
+        .any(|m| m.contains("set to 1 mOhm")));
+    // a name that is no model: named, with the braces a parameter needs
+    let e = errs("t\nV1 a 0 1\nR3 a 0 rval\n.param rval=1k\n.tran 1u 1m uic\n");
     assert_eq!((e[0].span.line, e[0].span.col), (3, 8), "{e:?}");
-    assert!(e[0].message.contains("reads as a resistor model"), "{e:?}");
+    assert!(
+        e[0].message
+            .contains("neither a value nor a resistor model"),
+        "{e:?}"
+    );
+    assert!(e[0].message.contains("{rval}"), "{e:?}");
+    // a model of another type
+    let e = errs("t\nV1 a 0 1\nR3 a 0 dd\n.model dd D\n.tran 1u 1m uic\n");
+    assert!(e[0].message.contains("is not a R model"), "{e:?}");
+    // geometry without a model, noise parameters, and dtemp= beside temp=: warnings
+    let l = ok(
+        "t\nV1 a 0 1\nR1 a 0 1k l=2u\nR2 a 0 1k tc1=0.01 temp=37 dtemp=5\n\
+                R3 a 0 rk\n.model rk R(rsh=1 kf=1e-25)\n.tran 1u 1m\n",
+    );
+    let w = located(&l.diagnostics);
+    assert!(
+        w.iter()
+            .any(|m| m.starts_with("3:13 ") && m.contains("`l=`/`w=`")),
+        "{w:?}"
+    );
+    assert!(w.iter().any(|m| m.contains("`dtemp=` ignored")), "{w:?}");
+    assert!(w.iter().any(|m| m.contains("`kf` ignored")), "{w:?}");
+    assert!(close(ohm(&l, "r2"), 1100.0));
 }
 
 #[test]
@@ -310,7 +373,7 @@ fn model_errors() {
     let msgs = located(&e);
     assert!(
         msgs.contains(
-            &"4:11 model type `NPN` (a BJT model) is not supported (SW, VSWITCH, CSW, D and LTRA are)"
+            &"4:11 model type `NPN` (a BJT model) is not supported (SW, VSWITCH, CSW, D, R and LTRA are)"
                 .to_string()
         ),
         "{msgs:?}"
