@@ -134,6 +134,26 @@ fn semiconductor_resistors_are_ngspice_s() {
     }
 }
 
+// EXP's time constants set the automatic step (`.tran 10u 200u`, no TMAX): against ngspice at
+// TMAX = 1 ns, v(a) 6.9e-6 and v(in) 5.8e-5 of ngspice's RMS (measured; the R-C's step alone, 3.3 us,
+// gave v(a) 0.75 % before EXP was seen by the step choice); 1e-3 leaves the interpolation of
+// ngspice's points onto emt's rows.
+#[test]
+fn exp_time_constants_set_the_automatic_step() {
+    let ngt = ngspice("exp_slow_rc.cir", "sp_exp_rc.txt");
+    let path = repo_root().join("netlists/spice/exp_slow_rc.cir");
+    let et = emt_sim(&path, &[], "exp_rc");
+    assert_eq!(ngt.names, et.names, "the same signals in the same order");
+    for k in 1..et.names.len() {
+        let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
+        eprintln!(
+            "  exp_slow_rc {:<6} RMS difference {err:.3e} of ngspice's RMS",
+            et.names[k]
+        );
+        assert!(err < 1e-3, "{}: {err:.3e} RMS", et.names[k]);
+    }
+}
+
 #[test]
 fn a_bridge_whose_diodes_graze_zero_current_runs() {
     // ideal diodes (vf = 0, 1 MOhm off) and a floating DC side: the conduction of D1 and D4 ends at

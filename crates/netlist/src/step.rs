@@ -3,7 +3,7 @@
 //! integer fraction of TSTEP so that every TSTEP falls on the step grid and the output is the
 //! simulation's own rows there (decimation, no interpolation). Pure arithmetic on the netlist.
 
-use crate::elab::{ElementKind, Netlist, Tran};
+use crate::elab::{ElementKind, Netlist, SourceScale, Tran};
 use emt_core::Waveform;
 use std::collections::HashMap;
 
@@ -39,7 +39,8 @@ pub struct StepChoice {
 /// The step for `tran` without TMAX: `TSTEP / n` with the smallest `n` (at most
 /// [`MAX_STEPS_PER_TSTEP`]) that makes the step no longer than any of: a 200th of the period of every
 /// SIN source's frequency; a 5th of every PULSE rise, fall and width (non-zero) and a 100th of its
-/// period; a 5th of every PWL segment; a 20th of every R-C time constant and L/R time constant formed
+/// period; a 5th of every PWL segment; a 20th of every `EXP` time constant and a 200th of the period of
+/// the highest frequency of every `AM`/`SFFM` source; a 20th of every R-C time constant and L/R time constant formed
 /// by a capacitor or inductor with a resistor at one of its nodes (the smallest such R for C, the
 /// largest for L); a 200th of the period `2 pi sqrt(L C)` of every inductor and capacitor sharing a
 /// node; a 10th of the shortest modal travel time of every Bergeron line, and for a line built as `N`
@@ -111,6 +112,16 @@ pub fn choose_step(nl: &Netlist, tran: &Tran) -> StepChoice {
             }
             ElementKind::Line { model, pi, .. } => line_needs(model, pi.as_ref(), name, &mut take),
             _ => {}
+        }
+    }
+    for (name, scale) in &nl.source_scales {
+        match *scale {
+            SourceScale::TimeConstant(tau) => take(tau / PER_TIME_CONSTANT, &|| {
+                format!("the EXP time constant of {name} ({tau:.3e} s)")
+            }),
+            SourceScale::Frequency(f) => take(1.0 / (f * PER_SOURCE_PERIOD), &|| {
+                format!("the {f:.4e} Hz modulated source {name}")
+            }),
         }
     }
     let tstep = tran.tstep;

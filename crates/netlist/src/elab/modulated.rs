@@ -2,10 +2,11 @@
 //! element, which emt's waveforms do not hold: each becomes a behavioural source of `time`
 //! (`B ... V=` or `I=`) whose program is ngspice's formula (`vsrcload.c`), defaults and limits
 //! included. Solved by the Newton iteration in one iteration per solve (no sensed voltages),
-//! exactly `f(t)`. Not seen by the automatic step (`step.rs`) and no breakpoints at `EXP`'s
-//! `td1`/`td2`: `.tran`'s TSTEP, TMAX or `--dt` set the step.
+//! exactly `f(t)`. Their time scales (`EXP`'s time constants, the modulated sources' highest
+//! frequency) go to `Netlist::source_scales` for the automatic step (`step.rs`); `EXP`'s
+//! `td1`/`td2` are not breakpoints (no step is split there).
 
-use super::{Elab, ElementKind};
+use super::{Elab, ElementKind, SourceScale};
 use crate::diag::Span;
 use crate::parse::{Val, WaveSyn};
 use emt_core::behav::Op;
@@ -79,6 +80,8 @@ impl Elab<'_> {
                     ),
                 );
             }
+            let top = fc.abs() + fm.abs();
+            (self.out.source_scales).push((name.to_string(), SourceScale::Frequency(top)));
             ops.extend([Op::Const(vo), Op::Const(vmo), Op::Const(vma)]);
             sine(&mut ops, 2.0 * PI * fm, td, pm);
             ops.extend([Op::Mul, Op::Add]);
@@ -101,6 +104,8 @@ impl Elab<'_> {
                 );
                 mdi = lim;
             }
+            let top = fc.abs() + mdi * fm.abs();
+            (self.out.source_scales).push((name.to_string(), SourceScale::Frequency(top)));
             ops.extend([Op::Const(vo), Op::Const(va)]);
             ops.push(Op::Const(2.0 * PI * fc));
             shifted_time(&mut ops, td);
@@ -172,6 +177,9 @@ impl Elab<'_> {
                 );
                 return None;
             }
+        }
+        for tau in [tau1, tau2] {
+            (self.out.source_scales).push((name.to_string(), SourceScale::TimeConstant(tau)));
         }
         // (1 - e^(-(t - td)/tau)) onto the stack
         let rise = |ops: &mut Vec<Op>, td: f64, tau: f64| {

@@ -589,6 +589,20 @@ fn a_coarse_tstep_without_tmax_gets_a_step_from_the_network() {
     let n = ok("t\nV1 in 0 SIN(0 1 50)\nR1 in a 1k\nC1 a 0 1u\n.tran 1u 10m uic\n").netlist;
     let c = crate::choose_step(&n, n.tran.as_ref().unwrap());
     assert_eq!((c.every, c.dt), (1, 1e-6));
+    // the sources lowered to behavioural ones: EXP's shorter time constant (3 us: 0.15 us, so
+    // 10 us / 67), AM's FC + FM (107.3 kHz: 46.6 ns, 10 us / 215), SFFM's FC + MDI FM (10 kHz +
+    // 5 x 1.13 kHz: 319 ns, 10 us / 32)
+    let step = |src: &str| {
+        let n = ok(&format!("t\nV1 in 0 {src}\nR1 in 0 10\n.tran 10u 1m uic\n")).netlist;
+        crate::choose_step(&n, n.tran.as_ref().unwrap())
+    };
+    let c = step("EXP(0 1 10u 5u 100u 3u)");
+    assert_eq!(c.every, 67);
+    assert!(c.reason.contains("EXP time constant of v1"), "{}", c.reason);
+    let c = step("AM(0 1 1 10k 97.3k)");
+    assert_eq!(c.every, 215);
+    assert!(c.reason.contains("modulated source v1"), "{}", c.reason);
+    assert_eq!(step("SFFM(0 1 10k 5 1.13k)").every, 32);
 }
 
 #[test]
