@@ -740,9 +740,10 @@ impl Elab<'_> {
                 k
             }
             ElemSyn::T { .. } | ElemSyn::O { .. } => {
-                let Some(k) = self.spice_line(&name, sp, &e.syn, scope) else {
+                let Some((k, hidden)) = self.spice_line(&name, sp, &e.syn, scope) else {
                     return;
                 };
+                extra = hidden;
                 k
             }
             ElemSyn::X {

@@ -38,18 +38,20 @@ const LTRA_PARAMS: &[&str] = &[
 ];
 
 impl Elab<'_> {
-    /// A SPICE `T` or `O` element (`syn`), its nodes in `scope`.
+    /// A SPICE `T` or `O` element (`syn`), its nodes in `scope`, and the hidden elements it
+    /// adds (a zero-length line's second conductor).
     pub(super) fn spice_line(
         &mut self,
         name: &str,
         sp: &Span,
         syn: &ElemSyn,
         scope: &Rc<Scope>,
-    ) -> Option<ElementKind> {
+    ) -> Option<(ElementKind, Vec<(String, ElementKind)>)> {
         match syn {
             ElemSyn::T { nodes, params } => {
                 let nodes = nodes.clone().map(|x| self.node(scope, &x));
-                self.spice_t(name, sp, nodes, params, scope)
+                let k = self.spice_t(name, sp, nodes, params, scope)?;
+                Some((k, Vec::new()))
             }
             ElemSyn::O { nodes, model } => {
                 let nodes = nodes.clone().map(|x| self.node(scope, &x));
@@ -130,7 +132,8 @@ impl Elab<'_> {
     }
 
     /// SPICE `O n1 n2 n3 n4 model` with `.model NAME LTRA R= L= G= C= LEN=`: the Bergeron line
-    /// of the same data with its resistance lumped (G must be 0).
+    /// of the same data with its resistance lumped (G must be 0); with `LEN=0`, whatever the
+    /// per-metre data, its two conductors as direct connections (`zero_length`).
     fn spice_o(
         &mut self,
         name: &str,
@@ -138,7 +141,7 @@ impl Elab<'_> {
         nodes: [String; 4],
         m: &Name,
         scope: &Rc<Scope>,
-    ) -> Option<ElementKind> {
+    ) -> Option<(ElementKind, Vec<(String, ElementKind)>)> {
         let (model, mscope) = self.model(scope, m, ModelType::Ltra)?;
         for (n, _) in &model.params {
             if LTRA_PARAMS[5..].contains(&n.name.as_str()) {
@@ -154,6 +157,9 @@ impl Elab<'_> {
         let p = self.model_params(&model, &mscope, &LTRA_PARAMS[..5]);
         let msp = &model.name.span;
         let mname = &model.name.name;
+        if p.get("len") == Some(&0.0) {
+            return self.zero_length(name, sp, nodes, mname);
+        }
         let g = p.get("g").copied().unwrap_or(0.0);
         if g != 0.0 {
             self.diags.error(
@@ -185,7 +191,50 @@ impl Elab<'_> {
         let len = need(self, "len", false);
         let (r, l, c, len) = (r?, l?, c?, len?);
         let mode = LineMode::from_per_metre(r, l, c, len);
-        self.two_port(name, sp, nodes, LineModel::single(mode), true)
+        let k = self.two_port(name, sp, nodes, LineModel::single(mode), true)?;
+        Some((k, Vec::new()))
+    }
+
+    /// An LTRA line of zero length (ngspice gives each end the other's voltage and current,
+    /// whatever R, L, G and C): its conductor `n1`-`n3` as a 0 V source named as the line (so that
+    /// `i(NAME)` is the current into port 1), and its reference conductor `n2`-`n4`, when those are
+    /// different nodes, as a hidden second one; said with a warning.
+    fn zero_length(
+        &mut self,
+        name: &str,
+        sp: &Span,
+        nodes: [String; 4],
+        mname: &str,
+    ) -> Option<(ElementKind, Vec<(String, ElementKind)>)> {
+        let [a1, r1, a2, r2] = nodes;
+        if a1 == a2 {
+            self.diags.error(
+                sp,
+                format!(
+                    "line `{name}` has LEN = 0 and both ends at node `{a1}`: it connects nothing"
+                ),
+            );
+            return None;
+        }
+        self.diags.warning(
+            sp,
+            format!(
+                "line `{name}` (model `{mname}`) has LEN = 0: its ends are connected directly \
+                 ({a1} to {a2}, {r1} to {r2}), as ngspice's zero-length line"
+            ),
+        );
+        let short = |pos: String, neg: String| ElementKind::Vsource {
+            pos,
+            neg,
+            wave: emt_core::Waveform::Dc(0.0),
+            init: None,
+        };
+        let extra = if r1 == r2 {
+            Vec::new()
+        } else {
+            vec![(format!("{name}#ref"), short(r1, r2))]
+        };
+        Some((short(a1, a2), extra))
     }
 
     /// A single-conductor line between ports n1-n2 and n3-n4 (a shorted port is an error).

@@ -82,6 +82,43 @@ R1 b 0 1
 }
 
 #[test]
+fn a_zero_length_ltra_line_connects_its_ends() {
+    // Xyce's `zero_length_rc_rg_line.cir`: LEN = 0 whatever R, L, G and C (here an RG line,
+    // which emt refuses at non-zero length): 0 V sources for both conductors, the reference's
+    // only when the ends' references differ; a warning names it
+    let l = ok(
+        "t\nV1 1 0 1\nO1 1 0 out 0 rg\n.model rg ltra r=0.05 g=20 LEN=0\n\
+                O2 1 0 x y rc\n.model rc ltra r=0.05 C=20pF LEN=0\nR1 out 0 10\nR2 x y 10\n\
+                R3 y 0 1\n.tran 1n 10n\n",
+    );
+    let src = |name: &str| match elem(&l.netlist, name) {
+        ElementKind::Vsource { pos, neg, wave, .. } => {
+            assert_eq!(*wave, emt_core::Waveform::Dc(0.0));
+            (pos.clone(), neg.clone())
+        }
+        k => panic!("{k:?}"),
+    };
+    assert_eq!(src("o1"), ("1".into(), "out".into()));
+    assert!(l.netlist.elements.iter().all(|e| e.name != "o1#ref"));
+    assert_eq!(src("o2"), ("1".into(), "x".into()));
+    assert_eq!(src("o2#ref"), ("0".into(), "y".into()));
+    let w = located(&l.diagnostics);
+    assert!(
+        w.iter()
+            .any(|m| m.starts_with("3:1 ") && m.contains("LEN = 0")),
+        "{w:?}"
+    );
+    let e =
+        errs("t\nV1 1 0 1\nO1 1 0 1 2 z\n.model z ltra L=1u C=1p LEN=0\nR1 2 0 1\n.tran 1n 10n\n");
+    assert!(
+        located(&e)
+            .iter()
+            .any(|m| m.starts_with("3:1 ") && m.contains("connects nothing")),
+        "{e:?}"
+    );
+}
+
+#[test]
 fn bad_lines_are_errors_at_their_position() {
     let e = errs(
         "t
