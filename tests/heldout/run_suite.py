@@ -15,6 +15,7 @@ netlists as written (the first comparison). Needs ngspice on PATH. Deterministic
 import argparse
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -247,12 +248,22 @@ def main():
     emt = os.path.abspath(a.emt)
     files = sorted(f for f in os.listdir(NETLISTS)
                    if re.search(r"\.(cir|sp|net|spice|spi)$", f) and a.only in f)
+    # the sixth collection: decks in folders of their own, beside the files they include
+    esim = os.path.join(NETLISTS, "esim")
+    for d in sorted(os.listdir(esim)) if os.path.isdir(esim) else []:
+        files += [f"esim/{d}/{f}" for f in sorted(os.listdir(os.path.join(esim, d)))
+                  if f.endswith(".cir.out") and a.only in f"esim/{d}/{f}"]
     rows = []
     for name in files:
         path = os.path.join(NETLISTS, name)
         with open(path, errors="replace") as f:
             text = f.read()
         with tempfile.TemporaryDirectory() as tmp:
+            if "/" in name:
+                # ngspice reads its copy of the deck from `tmp`: the included files beside it
+                folder = os.path.dirname(path)
+                for f in os.listdir(folder):
+                    shutil.copy(os.path.join(folder, f), tmp)
             deck, has_tran = ngspice_deck(text)
             ng, ng_err = run_ngspice(deck, tmp) if has_tran else (None, "no transient analysis")
             row = {"name": name, "ngspice": ng_err or "ok"}

@@ -123,6 +123,9 @@ pub struct Times {
     pub every: u64,
     /// Why the step is finer than TSTEP, for the caller to say (`None` when it is not).
     pub note: Option<String>,
+    /// The step is coarser than the network asks for (limited per row or by `max_steps`): the
+    /// caller says the note as a warning.
+    pub coarse: bool,
 }
 
 /// The default limit of steps in one run (`emt sim --max-steps`, Python's `simulate`).
@@ -144,7 +147,7 @@ pub fn times(
         (None, Some(t)) => t.tstop,
         (None, None) => return Err(SetupError::NoTran { what: "tstop" }),
     };
-    let (mut every, mut note) = (1, None);
+    let (mut every, mut note, mut coarse) = (1, None, false);
     let dt = match (dt, tran) {
         (Some(s), _) => s,
         (None, Some(t)) if t.tmax.is_none_or(|m| m <= 0.0) && t.tstep <= tstop => {
@@ -154,11 +157,22 @@ pub fn times(
             every = c.every.min(fit);
             let dt = t.tstep / every as f64;
             if every > 1 {
+                let limit = if every < c.every {
+                    ", limited by --max-steps".to_string()
+                } else if c.need < dt * (1.0 - 1e-9) {
+                    format!(
+                        ", limited to {} steps per row: it needs {:.3e} s (give TMAX, the `.tran`'s \
+                         fourth value, or --dt for a finer step)",
+                        crate::MAX_STEPS_PER_TSTEP,
+                        c.need
+                    )
+                } else {
+                    String::new()
+                };
+                coarse = !limit.is_empty();
                 note = Some(format!(
-                    "`.tran` TSTEP {} s is the print interval: step {dt:.6e} s ({every} steps per row) for {}{}",
-                    t.tstep,
-                    c.reason,
-                    if every < c.every { ", limited by --max-steps" } else { "" }
+                    "`.tran` TSTEP {} s is the print interval: step {dt:.6e} s ({every} steps per row) for {}{limit}",
+                    t.tstep, c.reason,
                 ));
             }
             dt
@@ -176,6 +190,7 @@ pub fn times(
         tstart,
         every,
         note,
+        coarse,
     })
 }
 

@@ -34,6 +34,9 @@ pub struct StepChoice {
     /// What set it ("the 1 kHz source V1", "the resonance of L1 and C1 (15.9 kHz)"); empty when
     /// TSTEP itself is fine enough.
     pub reason: String,
+    /// The step the network asks for, s (at most TSTEP); above `dt` only when the step was
+    /// limited to [`MAX_STEPS_PER_TSTEP`] per row.
+    pub need: f64,
 }
 
 /// The step for `tran` without TMAX: `TSTEP / n` with the smallest `n` (at most
@@ -130,6 +133,7 @@ pub fn choose_step(nl: &Netlist, tran: &Tran) -> StepChoice {
             dt: tstep,
             every: 1,
             reason: String::new(),
+            need: tstep,
         };
     }
     let n = ((tstep / need).ceil() as u64).clamp(1, MAX_STEPS_PER_TSTEP);
@@ -137,6 +141,7 @@ pub fn choose_step(nl: &Netlist, tran: &Tran) -> StepChoice {
         dt: tstep / n as f64,
         every: n,
         reason,
+        need,
     }
 }
 

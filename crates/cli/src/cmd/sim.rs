@@ -400,7 +400,8 @@ fn times(args: &Args, nl: &Netlist) -> Result<Times, Exit> {
         e => Exit::bad_input(e),
     })?;
     if let Some(note) = &t.note {
-        eprintln!("note: {}: {note}", args.netlist.display());
+        let what = if t.coarse { "warning" } else { "note" };
+        eprintln!("{what}: {}: {note}", args.netlist.display());
     }
     crate::exit::check_steps(
         &args.netlist.display().to_string(),

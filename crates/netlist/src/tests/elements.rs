@@ -603,6 +603,20 @@ fn a_coarse_tstep_without_tmax_gets_a_step_from_the_network() {
     assert_eq!(c.every, 215);
     assert!(c.reason.contains("modulated source v1"), "{}", c.reason);
     assert_eq!(step("SFFM(0 1 10k 5 1.13k)").every, 32);
+    // a time constant (1 ns) that would need more than 1000 steps per row: the step is limited,
+    // and the note, said as a warning, gives the step the network asks for
+    let n = ok("t\nV1 in 0 SIN(0 1 1k)\nR1 in a 1\nC1 a 0 1n\n.tran 10u 1m\n").netlist;
+    let t = crate::setup::times(&n, None, None, crate::setup::DEFAULT_MAX_STEPS).unwrap();
+    assert_eq!(t.every, 1000);
+    assert!(t.coarse);
+    let note = t.note.unwrap();
+    assert!(
+        note.contains("limited to 1000 steps per row: it needs 5.000e-11 s"),
+        "{note}"
+    );
+    let n = ok("t\nV1 in 0 SIN(0 1 1k)\nR1 in a 1\nC1 a 0 1u\n.tran 10u 1m\n").netlist;
+    let t = crate::setup::times(&n, None, None, crate::setup::DEFAULT_MAX_STEPS).unwrap();
+    assert!(!t.coarse && !t.note.unwrap().contains("limited"));
 }
 
 #[test]
