@@ -295,3 +295,20 @@ fn the_sidewall_current_and_charge_match_ngspice() {
     // without the sidewall, emt before: 5.3-38 %)
     agrees_with_ngspice("spice", "diode_sidewall.cir", "sp_sidewall.txt", 2e-3);
 }
+
+#[test]
+fn the_knees_and_the_recombination_current_match_ngspice() {
+    // netlists/spice/diode_knee_fwd.cir (IKF, area=2: a sine through 0.5 Ohm to 50 x IKF),
+    // diode_knee_rev.cir (IKR below breakdown on a leaky junction and in a zener's breakdown),
+    // diode_isr.cir (ISR/NR on a 0 - 0.62 V ramp, m=2) and diode_hi_rect_85.cir (a rectifier with
+    // IKF, ISR/NR, CJO, TT, BV at .temp 85, TNOM 25): 0.1 % RMS of ngspice 39, run live (measured
+    // 1e-8 to 5e-3 %; without the knees and ISR, as emt was: 0.6 to 100 %)
+    for (deck, ng) in [
+        ("diode_knee_fwd.cir", "sp_knee_fwd.txt"),
+        ("diode_knee_rev.cir", "sp_knee_rev.txt"),
+        ("diode_isr.cir", "sp_isr.txt"),
+        ("diode_hi_rect_85.cir", "sp_hi_rect.txt"),
+    ] {
+        agrees_with_ngspice("spice", deck, ng, 1e-3);
+    }
+}

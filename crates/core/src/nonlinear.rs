@@ -15,7 +15,11 @@ pub const VT_27C: f64 = K_OVER_Q * 300.15;
 /// `gmin` (1e-12 S) across the junction. The series resistance `Rs` is a separate resistor to an
 /// internal node (`Circuit::add_spice_diode`). Its charge (ngspice `dioload.c`): the depletion
 /// charge of `CJO`, `VJ`, `M` (linearised above `FC VJ`) and the diffusion charge `TT` times the
-/// junction current (without `gmin`); none when `cjo` and `tt` are 0.
+/// junction current (without `gmin`); none when `cjo` and `tt` are 0. With `ISR` the
+/// recombination current `ISR (exp(v/(NR Vt)) - 1) ((1 - v/VJ)^2 + 0.005)^(M/2)` joins the forward
+/// region (`v >= -3 N Vt`); the high-injection knee `IKF` divides the total forward current `i > 0`
+/// by `1 + sqrt(i/IKF)`, the reverse knee `IKR` a reverse current below `-3 N Vt` (breakdown
+/// included) by `1 + sqrt(-i/IKR)` (ngspice 39's `dioload.c`; `gmin` added after the knee).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpiceDiode {
     /// Saturation current `IS` times the area factor, A.
@@ -45,6 +49,15 @@ pub struct SpiceDiode {
     pub vt: f64,
     /// The sidewall (perimeter) junction, when the model has one (`JSW` or `CJSW`/`CJP`).
     pub sw: Option<Sidewall>,
+    /// The forward knee current `IKF` times the area factor, A (`None`: no knee; positive).
+    pub ikf: Option<f64>,
+    /// The reverse knee current `IKR` times the area factor, A (`None`: no knee; positive).
+    pub ikr: Option<f64>,
+    /// The recombination saturation current `ISR` times the area factor at the device's
+    /// temperature (ngspice's `DIOtRecSatCur`), A (0: no recombination current).
+    pub isr: f64,
+    /// The recombination emission coefficient `NR` (ngspice's default 1).
+    pub nr: f64,
 }
 
 /// A SPICE diode's sidewall junction (ngspice 39's `dioload.c`): its current `ISW (exp(v/(NS Vt))
@@ -76,7 +89,8 @@ impl SpiceDiode {
 
 impl Default for SpiceDiode {
     /// ngspice's defaults: `IS` 1e-14 A, `N` 1, no `RS`, no breakdown, `IBV` 1e-3 A, `NBV` = `N`,
-    /// no charge (`CJO` 0, `TT` 0; `VJ` 1 V, `M` 0.5, `FC` 0.5), at 27 °C.
+    /// no charge (`CJO` 0, `TT` 0; `VJ` 1 V, `M` 0.5, `FC` 0.5), no knees, no recombination
+    /// current (`NR` 1), at 27 °C.
     fn default() -> Self {
         SpiceDiode {
             is: 1e-14,
@@ -92,6 +106,10 @@ impl Default for SpiceDiode {
             tt: 0.0,
             vt: VT_27C,
             sw: None,
+            ikf: None,
+            ikr: None,
+            isr: 0.0,
+            nr: 1.0,
         }
     }
 }

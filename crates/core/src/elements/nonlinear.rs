@@ -32,6 +32,8 @@ pub(crate) enum Law {
         vcrit: f64,
         /// The sidewall current with its own emission coefficient: `(ISW, NS Vt)`.
         sw: Option<(f64, f64)>,
+        /// The knees and the recombination current (`None` without `IKF`, `IKR` and `ISR`).
+        hi: Option<Box<HighLevel>>,
     },
     /// `i = iref sgn(v) |v / vref|^alpha`.
     Power {
@@ -82,6 +84,72 @@ fn matched_breakdown(d: &SpiceDiode, bv: f64) -> f64 {
         }
     }
     xbv
+}
+
+/// A junction's knees and recombination current (ngspice 39's `dioload.c`), beside the basic law.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct HighLevel {
+    /// `IKF` (times the area), A.
+    ikf: Option<f64>,
+    /// `IKR` (times the area), A.
+    ikr: Option<f64>,
+    /// The recombination current: `ISR` (times the area, at the temperature, A), `NR Vt` (V), `VJ`
+    /// (V) and `M` (at the temperature).
+    rec: Option<[f64; 4]>,
+}
+
+impl HighLevel {
+    /// Those of `d`; `None` when it has none.
+    fn new(d: &SpiceDiode) -> Option<Box<HighLevel>> {
+        let rec = (d.isr != 0.0).then_some([d.isr, d.nr * d.vt, d.vj, d.m]);
+        if d.ikf.is_none() && d.ikr.is_none() && rec.is_none() {
+            return None;
+        }
+        Some(Box::new(HighLevel {
+            ikf: d.ikf,
+            ikr: d.ikr,
+            rec,
+        }))
+    }
+
+    /// The recombination current (A) and its derivative (S) at `v`:
+    /// `ISR (exp(v/(NR Vt)) - 1) g(v)` with the generation factor `g = ((1 - v/VJ)^2 + 0.005)^(M/2)`
+    /// (ngspice's `gen_fac`). The derivative is the exact one: ngspice 39's `gdb_rec` multiplies
+    /// the factor's derivative by the current already times the factor and leaves out its `1/VJ`,
+    /// which changes its Jacobian only, not the converged current.
+    #[inline]
+    fn recombination(&self, v: f64) -> (f64, f64) {
+        let Some([isr, vtr, vj, m]) = self.rec else {
+            return (0.0, 0.0);
+        };
+        let e = (v / vtr).exp();
+        let u = 1.0 - v / vj;
+        let t1 = u * u + 0.005;
+        let gen = t1.powf(m / 2.0);
+        let dgen = -m / vj * u * t1.powf(m / 2.0 - 1.0);
+        let c = isr * (e - 1.0);
+        (c * gen, isr * e / vtr * gen + c * dgen)
+    }
+
+    /// The knee of the total current `cd` (conductance `gd`) at a forward (`v >= -3 N Vt`) or
+    /// reverse voltage: `cd / (1 + sqrt(cd / IKF))` for `cd > 1e-18 A`, `cd / (1 + sqrt(-cd / IKR))`
+    /// for `cd < -1e-18 A`, with their exact derivatives (ngspice's).
+    #[inline]
+    fn knee(&self, forward: bool, cd: f64, gd: f64) -> (f64, f64) {
+        match (forward, self.ikf, self.ikr) {
+            (true, Some(ik), _) if cd > 1e-18 => {
+                let s = (cd / ik).sqrt();
+                let g = ((1.0 + s) * gd - cd * gd / (2.0 * s * ik)) / (1.0 + 2.0 * s + cd / ik);
+                (cd / (1.0 + s), g)
+            }
+            (false, _, Some(ik)) if cd < -1e-18 => {
+                let s = (cd / -ik).sqrt();
+                let g = ((1.0 + s) * gd + cd * gd / (2.0 * s * ik)) / (1.0 + 2.0 * s - cd / ik);
+                (cd / (1.0 + s), g)
+            }
+            _ => (cd, gd),
+        }
+    }
 }
 
 /// The junction current (A, without `gmin`) and its derivative (S) at `v` (ngspice's `cdb`, `gdb`):
@@ -157,9 +225,11 @@ impl Charge {
         })
     }
 
-    /// The small-signal capacitance of diode `d` at zero voltage (`CJO + TT IS / (N Vt)`), F.
+    /// The small-signal capacitance of diode `d` at zero voltage (`CJO + TT gd(0)`, `gd(0)` the
+    /// junction's conductance without `gmin`: `IS / (N Vt)` for the bottom junction alone), F.
     pub(crate) fn zero_bias(d: &SpiceDiode) -> f64 {
-        Charge::new(d).map_or(0.0, |c| c.eval(0.0, 0.0, d.is / (d.n * d.vt)).1)
+        let gd = Law::new(&NlDevice::Junction(*d)).0.junction_dc(0.0).1;
+        Charge::new(d).map_or(0.0, |c| c.eval(0.0, 0.0, gd).1)
     }
 
     /// The charge (C) and the capacitance `dq/dv` (F) at `v`, with the junction current `cdb` and
@@ -249,6 +319,7 @@ impl Law {
                     tbv,
                     vcrit,
                     sw,
+                    hi: HighLevel::new(d),
                 };
                 (law, G0_JUNCTION)
             }
@@ -331,15 +402,24 @@ impl Law {
                 vtebrk,
                 tbv,
                 sw,
+                hi,
                 ..
             } => {
-                let (cd, gd) = junction(v, (*is, *vte, *vtebrk, *tbv));
-                match sw {
-                    None => (cd, gd),
-                    Some((isw, vtesw)) => {
-                        let (c, g) = junction(v, (*isw, *vtesw, *vtebrk, *tbv));
-                        (cd + c, gd + g)
+                let (mut cd, mut gd) = junction(v, (*is, *vte, *vtebrk, *tbv));
+                let forward = v >= -3.0 * vte;
+                if let Some(h) = hi {
+                    if forward {
+                        let (c, g) = h.recombination(v);
+                        (cd, gd) = (cd + c, gd + g);
                     }
+                }
+                if let Some((isw, vtesw)) = sw {
+                    let (c, g) = junction(v, (*isw, *vtesw, *vtebrk, *tbv));
+                    (cd, gd) = (cd + c, gd + g);
+                }
+                match hi {
+                    None => (cd, gd),
+                    Some(h) => h.knee(forward, cd, gd),
                 }
             }
             _ => (0.0, 0.0),
@@ -619,5 +699,118 @@ mod tests {
         let (cd, _) = Law::new(&NlDevice::Junction(merged)).0.junction_dc(0.5);
         let want = 4e-14 * ((0.5 / vt).exp() - 1.0);
         assert!((cd - want).abs() <= 1e-12 * want, "{cd} {want}");
+    }
+
+    /// A diode with both knees, recombination current and breakdown (and an own-`NS` sidewall).
+    fn high_level() -> SpiceDiode {
+        SpiceDiode {
+            is: 1e-14,
+            n: 1.05,
+            bv: Some(12.0),
+            ibv: 1e-4,
+            ikf: Some(0.05),
+            ikr: Some(2e-3),
+            isr: 2e-10,
+            nr: 2.1,
+            vj: 0.75,
+            m: 0.4,
+            sw: Some(crate::Sidewall {
+                is: 1e-15,
+                ns: Some(1.2),
+                cj: 0.0,
+                vj: 1.0,
+                m: 0.33,
+                fc: 0.5,
+            }),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn the_knees_and_recombination_follow_ngspice_s_law_and_their_conductance_is_the_derivative() {
+        let d = high_level();
+        let law = Law::new(&NlDevice::Junction(d)).0;
+        let vt = VT_27C;
+        let vte = d.n * vt;
+        // every region: breakdown (below -BV'), cubic reverse, -3 N Vt .. 0, low and high forward
+        for v in [
+            -14.0, -12.5, -11.0, -5.0, -0.2, -0.05, -0.01, 0.0, 0.1, 0.3, 0.55, 0.7, 0.8, 0.95, 1.2,
+        ] {
+            let (i, g) = law.eval(v);
+            let h = 1e-7 * v.abs().max(1.0);
+            let fd = (law.eval(v + h).0 - law.eval(v - h).0) / (2.0 * h);
+            assert!(
+                (fd - g).abs() <= 1e-6 * g.abs() + 1e-15,
+                "v {v}: g {g} vs finite difference {fd}"
+            );
+            // the law written out from ngspice 39's dioload.c (forward region here)
+            if v >= -3.0 * vte {
+                let u = 1.0 - v / d.vj;
+                let gen = (u * u + 0.005).powf(d.m / 2.0);
+                let rec = d.isr * ((v / (d.nr * vt)).exp() - 1.0) * gen;
+                let cd =
+                    d.is * ((v / vte).exp() - 1.0) + rec + 1e-15 * ((v / (1.2 * vt)).exp() - 1.0);
+                let want = if cd > 1e-18 {
+                    cd / (1.0 + (cd / 0.05).sqrt())
+                } else {
+                    cd
+                } + GMIN * v;
+                assert!(
+                    (i - want).abs() <= 1e-12 * want.abs() + 1e-30,
+                    "v {v}: {i} {want}"
+                );
+            }
+        }
+        // far above IKF the current grows as sqrt(IKF IS) exp(v / (2 N Vt)): half the slope
+        let (i1, i2) = (law.eval(1.1).0, law.eval(1.2).0);
+        let slope = (i2 / i1).ln() / 0.1;
+        assert!(
+            (slope * 2.0 * vte - 1.0).abs() < 0.02,
+            "d ln i / dv {slope}"
+        );
+        // low forward bias: the recombination current (NR 2.1) dominates IS's at 0.2 V
+        let (i, _) = law.eval(0.2);
+        let diff = 1e-14 * ((0.2 / vte).exp() - 1.0);
+        assert!(i > 10.0 * diff, "{i} vs diffusion {diff}");
+        // the reverse knee acts on breakdown too: at -14 V the breakdown current without it
+        // (about 1e-4 exp(2 / (N Vt))) is cut to about -sqrt(IKR |i|)
+        let plain = SpiceDiode { ikr: None, ..d };
+        let (ib, _) = Law::new(&NlDevice::Junction(plain)).0.junction_dc(-14.0);
+        let (ik, _) = law.junction_dc(-14.0);
+        let want = ib / (1.0 + (ib / -2e-3).sqrt());
+        assert!(
+            ib < -1.0 && (ik - want).abs() <= 1e-12 * want.abs(),
+            "{ib} {ik} {want}"
+        );
+        // the knees only: below 1e-18 A of forward current, and in -3 N Vt .. 0, nothing changes
+        let bare = SpiceDiode {
+            ikf: None,
+            ikr: None,
+            ..d
+        };
+        let bare = Law::new(&NlDevice::Junction(bare)).0;
+        for v in [-0.05, -0.01, 1e-11] {
+            assert_eq!(law.eval(v), bare.eval(v), "v {v}");
+        }
+    }
+
+    #[test]
+    fn the_diffusion_charge_holds_the_knee_limited_current() {
+        let d = SpiceDiode {
+            tt: 10e-9,
+            ..high_level()
+        };
+        let law = Law::new(&NlDevice::Junction(d)).0;
+        let c = Charge::new(&d).unwrap();
+        for v in [0.6, 0.9] {
+            let (cd, gd) = law.junction_dc(v);
+            let (q, cq) = c.eval(v, cd, gd);
+            assert!((q - 10e-9 * cd).abs() <= 1e-12 * q, "{q} {cd}");
+            assert!((cq - 10e-9 * gd).abs() <= 1e-12 * cq, "{cq} {gd}");
+        }
+        // the zero-bias capacitance includes the recombination current's conductance at 0 V
+        let g0 = law.junction_dc(0.0).1;
+        assert!(g0 > 1.5 * d.is / (d.n * d.vt));
+        assert!((Charge::zero_bias(&d) - 10e-9 * g0).abs() <= 1e-12 * 10e-9 * g0);
     }
 }

@@ -60,6 +60,12 @@ pub(super) struct Nominal {
     pub ctp: f64,
     pub tphp: f64,
     pub pj: f64,
+    /// `IKF` (alias `IK`) and `IKR`, A (`None`: not given, or below ngspice's 1e-28 A, which
+    /// disables them); `ISR`, A (`None`: no recombination current); `NR` (1).
+    pub ikf: Option<f64>,
+    pub ikr: Option<f64>,
+    pub isr: Option<f64>,
+    pub nr: f64,
 }
 
 /// What the law changed that ngspice reports: the grading coefficient and the junction potential
@@ -138,7 +144,18 @@ pub(super) fn at_temperature(
         rs *= f;
     }
     let sw = sidewall(nom, t, tnom, &mut lim);
+    // ngspice's `DIOtRecSatCur`: the `IS` law with `NR`
+    let isr = nom.isr.map_or(0.0, |isr| {
+        let vtr = nom.nr * vt;
+        let arg1 = (t / tnom - 1.0) * nom.eg / vtr;
+        let arg2 = nom.xti / nom.nr * (t / tnom).ln();
+        isr * nom.area * (arg1 + arg2).exp()
+    });
     let d = SpiceDiode {
+        ikf: nom.ikf.map(|k| k * nom.area),
+        ikr: nom.ikr.map(|k| k * nom.area),
+        isr,
+        nr: nom.nr,
         sw,
         is,
         n: nom.n,
@@ -259,6 +276,10 @@ mod tests {
             ctp: 0.0,
             tphp: 0.0,
             pj: 0.0,
+            ikf: None,
+            ikr: None,
+            isr: None,
+            nr: 1.0,
         }
     }
 
@@ -285,8 +306,26 @@ mod tests {
             tt: nom.tt,
             vt: emt_core::VT_27C,
             sw: None,
+            ikf: None,
+            ikr: None,
+            isr: 0.0,
+            nr: 1.0,
         };
         assert_eq!(d, want);
+        // the knees and ISR times the area (which holds the multiplier), ISR itself at TNOM
+        let nom = Nominal {
+            ikf: Some(0.1),
+            ikr: Some(1e-3),
+            isr: Some(1e-11),
+            nr: 2.0,
+            area: 3.0,
+            ..nominal()
+        };
+        let (d, _) = at_temperature(&nom, REFTEMP, REFTEMP).unwrap();
+        assert_eq!(
+            (d.ikf, d.ikr, d.isr, d.nr),
+            (Some(0.1 * 3.0), Some(1e-3 * 3.0), 1e-11 * 3.0, 2.0)
+        );
     }
 
     #[test]
@@ -331,6 +370,42 @@ mod tests {
         close(d.is, 2.809873142282261e-20, "is");
         close(d.vj, 0.8604573068683006, "vj");
         close(d.cjo, 3.651105591718179e-12, "cjo");
+    }
+
+    #[test]
+    fn the_recombination_current_at_85_c_and_at_minus_40_c_is_ngspice_s() {
+        // diotemp.c's DIOtRecSatCur in python3 (k, q as above): ISR AREA exp((T/TN - 1) EG /
+        // (NR vt) + XTI/NR log(T/TN)); ISR 1e-11, NR 2.1, AREA 2 at T = 358.15, TN = 300.15 K:
+        // 7.045546343730061e-10; ISR 1e-11, NR 1.8, EG 1.2, XTI 2.5 at 233.15 K, TN 298.15 K:
+        // 5.128339341333274e-15
+        let nom = Nominal {
+            isr: Some(1e-11),
+            nr: 2.1,
+            area: 2.0,
+            ..nominal()
+        };
+        let (d, _) = at_temperature(&nom, 85.0 + C_TO_K, REFTEMP).unwrap();
+        close(d.isr, 7.045546343730061e-10, "isr 85 C");
+        let nom = Nominal {
+            isr: Some(1e-11),
+            nr: 1.8,
+            eg: 1.2,
+            xti: 2.5,
+            ..nominal()
+        };
+        let (d, _) = at_temperature(&nom, -40.0 + C_TO_K, 25.0 + C_TO_K).unwrap();
+        close(d.isr, 5.128339341333274e-15, "isr -40 C");
+        // without ISR none, whatever NR
+        let (d, _) = at_temperature(
+            &Nominal {
+                nr: 3.0,
+                ..nominal()
+            },
+            358.15,
+            REFTEMP,
+        )
+        .unwrap();
+        assert_eq!(d.isr, 0.0);
     }
 
     #[test]

@@ -134,6 +134,11 @@ const D_RANGES: &[(&str, bool, &str)] = &[
     ("mjsw", false, "zero or positive"),
     ("fcs", false, "zero or positive"),
     ("pj", false, "zero or positive"),
+    ("ikf", false, "zero or positive"),
+    ("ik", false, "zero or positive"),
+    ("ikr", false, "zero or positive"),
+    ("isr", false, "zero or positive"),
+    ("nr", true, "positive"),
 ];
 
 impl Elab<'_> {

@@ -16,7 +16,7 @@ const MODELLED: &[&str] = &[
     "is", "js", "n", "rs", "bv", "vb", "ibv", "ib", "nbv", "area", "level", "cjo", "cj0", "cj",
     "vj", "pb", "m", "mj", "fc", "tt", "eg", "xti", "tnom", "tref", "trs", "trs1", "trs2", "tm1",
     "tm2", "ttt1", "ttt2", "tcv", "tlev", "tlevc", "cta", "ctc", "tpb", "tvj", "jsw", "ns", "cjsw",
-    "cjp", "php", "mjsw", "fcs", "ctp", "tphp", "pj",
+    "cjp", "php", "mjsw", "fcs", "ctp", "tphp", "pj", "ikf", "ik", "ikr", "isr", "nr",
 ];
 
 /// Parameters without effect at any value (noise).
@@ -39,9 +39,9 @@ impl Elab<'_> {
             let what = if MODELLED.contains(&name) || NO_EFFECT.contains(&name) {
                 continue;
             } else {
-                "not modelled by emt's SPICE diode (IS N RS BV IBV NBV CJO VJ M FC TT AREA, the \
-                 sidewall's JSW NS CJSW PHP MJSW FCS PJ and the temperature law's TNOM EG XTI \
-                 TRS1 TRS2 TM1 TM2 TTT1 TTT2 TCV TLEV TLEVC CTA TPB CTP TPHP are)"
+                "not modelled by emt's SPICE diode (IS N RS BV IBV NBV IKF IKR ISR NR CJO VJ M FC \
+                 TT AREA, the sidewall's JSW NS CJSW PHP MJSW FCS PJ and the temperature law's \
+                 TNOM EG XTI TRS1 TRS2 TM1 TM2 TTT1 TTT2 TCV TLEV TLEVC CTA TPB CTP TPHP are)"
             };
             self.diags.warning(
                 &n.span,
@@ -105,7 +105,20 @@ impl Elab<'_> {
             ctp: get("ctp", "ctp").unwrap_or(0.0),
             tphp: get("tphp", "tphp").unwrap_or(0.0),
             pj,
+            ikf: self.knee(model, "ikf", get("ikf", "ik")),
+            ikr: self.knee(model, "ikr", get("ikr", "ikr")),
+            isr: get("isr", "isr"),
+            nr: get("nr", "nr").unwrap_or(1.0),
         };
+        if nom.isr.is_none() && p.contains_key("nr") {
+            self.diags.warning(
+                param_span(model, &["nr"]),
+                format!(
+                    "model `{}`: `nr` has no effect without `isr` (as in ngspice)",
+                    model.name.name
+                ),
+            );
+        }
         if nom.is <= 0.0 || nom.ibv <= 0.0 || nom.nbv <= 0.0 {
             self.diags.error(
                 &model.name.span,
@@ -208,7 +221,38 @@ impl Elab<'_> {
     }
 }
 
+/// The span of the first of `names` given in `model` (else the model's name).
+fn param_span<'a>(model: &'a ModelSyn, names: &[&str]) -> &'a crate::diag::Span {
+    model
+        .params
+        .iter()
+        .find(|(n, _)| names.contains(&n.name.as_str()))
+        .map_or(&model.name.span, |(n, _)| &n.span)
+}
+
 impl Elab<'_> {
+    /// A knee current `IKF` (`which`, alias `IK`) or `IKR` of `model` as ngspice 39 takes it
+    /// (`diosetup.c`): below `CKTepsmin` (1e-28 A; 0 included) it disables the knee, a warning.
+    fn knee(&mut self, model: &ModelSyn, which: &str, v: Option<f64>) -> Option<f64> {
+        let v = v?;
+        if v >= 1e-28 {
+            return Some(v);
+        }
+        let names: &[&str] = if which == "ikf" {
+            &["ikf", "ik"]
+        } else {
+            &["ikr"]
+        };
+        self.diags.warning(
+            param_span(model, names),
+            format!(
+                "model `{}`: `{which}` = {v} below 1e-28 A disables the knee (as ngspice does)",
+                model.name.name
+            ),
+        );
+        None
+    }
+
     /// The depletion charge's `M` (alias `MJ`, default 0.5), `FC` (0.5) and `VJ` (alias `PB`, 1 V)
     /// of `model`, limited as ngspice limits them (`M` to 0.9, `FC` to 0.95, `VJ` to 1 / `FC`),
     /// each limit a warning.

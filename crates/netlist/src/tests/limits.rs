@@ -269,14 +269,45 @@ fn silent_substitutions_are_errors() {
     assert!(matches!(elem(&l.netlist, "d1"), ElementKind::SpiceDiode { d, .. } if d.rs == 0.0));
     // a given parameter emt does not model is a warning, never silent
     let l = ok(&format!(
-        "t\n.model dd D(cjo=10p ikf=1 tt=0 cjsw=1p cjp=0 isr=1n)\nD1 a b dd\nR2 b 0 1\n{TAIL}"
+        "t\n.model dd D(cjo=10p ikf=1 tt=0 cjsw=1p cjp=0 isr=1n jtun=1e-12)\nD1 a b dd\nR2 b 0 1\n{TAIL}"
     ));
-    assert!(warned(&l, "`isr` ignored: not modelled"));
+    assert!(warned(&l, "`jtun` ignored: not modelled"));
+    assert!(!warned(&l, "`isr` ignored"));
     assert!(!warned(&l, "`cjsw` ignored"));
-    assert!(warned(&l, "`ikf` ignored: not modelled"));
+    assert!(!warned(&l, "`ikf` ignored"));
     assert!(!warned(&l, "`cjo` ignored"));
     assert!(!warned(&l, "`tt` ignored"));
     assert!(!warned(&l, "`cjp` ignored"));
+    // the knees (IKF alias IK, IKR) and ISR times area times m, NR; ngspice 39 disables a knee
+    // below 1e-28 A (a warning); NR without ISR has no effect (a warning); negative is an error
+    let l = ok(&format!(
+        "t\n.model dd D(ik=0.2 ikr=3m isr=1e-10 nr=2 area=2)\nD1 a b dd m=3\nR2 b 0 1\n{TAIL}"
+    ));
+    let ElementKind::SpiceDiode { d, .. } = elem(&l.netlist, "d1") else {
+        panic!("not a SPICE diode");
+    };
+    assert_eq!(
+        (d.ikf, d.ikr, d.isr, d.nr),
+        (Some(0.2 * 6.0), Some(3e-3 * 6.0), 1e-10 * 6.0, 2.0)
+    );
+    assert!(!warned(&l, "ignored") && !warned(&l, "effect"));
+    let l = ok(&format!(
+        "t\n.model dd D(ikf=0 ikr=1e-30 nr=2)\nD1 a b dd\nR2 b 0 1\n{TAIL}"
+    ));
+    let ElementKind::SpiceDiode { d, .. } = elem(&l.netlist, "d1") else {
+        panic!("not a SPICE diode");
+    };
+    assert_eq!((d.ikf, d.ikr, d.isr), (None, None, 0.0));
+    assert!(warned(&l, "`ikf` = 0 below 1e-28 A disables the knee"));
+    assert!(warned(&l, "2:19 model `dd`: `ikr` = 0.0000"));
+    assert!(warned(&l, "`nr` has no effect without `isr`"));
+    let e = msgs(&format!(
+        "t\n.model dd D(ikf=-1 nr=0)\nD1 a b dd\nR2 b 0 1\n{TAIL}"
+    ));
+    assert!(
+        has(&e, "`ikf` must be zero or positive") && has(&e, "`nr` must be positive"),
+        "{e:?}"
+    );
     // the junction and diffusion charge (CJO with its aliases, VJ/PB, M/MJ, FC, TT), the area
     // scaling CJO, ngspice's limits on M, FC and VJ as warnings
     let l = ok(&format!(
