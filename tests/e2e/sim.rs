@@ -156,6 +156,38 @@ fn rc_charge_matches_the_exponential_and_tstart_drops_rows() {
 }
 
 #[test]
+fn rows_that_alias_a_source_are_warned_and_every_step_writes_them_all() {
+    // eSim's half-wave rectifier's `.tran`: a row every 10 ms on a 50 Hz sine is a zero crossing
+    // every row; the warning names it, and --every-step writes the chosen step's rows (0.1 ms)
+    let d = scratch("sim_every_step");
+    let n = write(
+        &d,
+        "hw.cir",
+        "hw\nv1 in gnd sine(0 20 50 0 0)\nd1 in out dd\nr1 out gnd 1k\n.model dd D(is=2.5n n=1.7 rs=0.5)\n\
+         .tran 10e-03 100e-03 0e-03\n",
+    );
+    let (code, out, err) = sim(&[n.to_str().unwrap(), "--probe", "v(in)"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("warning:") && err.contains("2.000 rows per period of the SIN source v1"),
+        "{err}"
+    );
+    let (_, r) = rows(&out);
+    assert_eq!(r.len(), 11);
+    assert!(
+        r.iter().all(|x| x[1].abs() < 1e-12),
+        "every row a zero crossing"
+    );
+    let (code, out, err) = sim(&[n.to_str().unwrap(), "--probe", "v(in)", "--every-step"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains("rows per period"), "{err}");
+    let (_, r) = rows(&out);
+    assert_eq!(r.len(), 1001, "a row every 0.1 ms");
+    let peak = r.iter().map(|x| x[1]).fold(f64::MIN, f64::max);
+    assert!((peak - 20.0).abs() < 1e-9, "the 20 V peak at 5 ms: {peak}");
+}
+
+#[test]
 fn subcircuit_names_and_dt_override() {
     let d = scratch("sim_subckt");
     let n = write(&d, "sub.cir", "sub\n.subckt half a b params: r=1k\nR1 a m {r}\nR2 m b {r}\n.ends\nV1 in 0 4\nX1 in 0 half r=2k\n.tran 1u 5u uic\n");

@@ -126,6 +126,9 @@ pub struct Times {
     /// The step is coarser than the network asks for (limited per row or by `max_steps`): the
     /// caller says the note as a warning.
     pub coarse: bool,
+    /// Rows every TSTEP sample a periodic source fewer than twice per period: a warning for the
+    /// caller to say (`None` when they do not).
+    pub alias: Option<String>,
 }
 
 /// The default limit of steps in one run (`emt sim --max-steps`, Python's `simulate`).
@@ -147,7 +150,7 @@ pub fn times(
         (None, Some(t)) => t.tstop,
         (None, None) => return Err(SetupError::NoTran { what: "tstop" }),
     };
-    let (mut every, mut note, mut coarse) = (1, None, false);
+    let (mut every, mut note, mut coarse, mut alias) = (1, None, false, None);
     let dt = match (dt, tran) {
         (Some(s), _) => s,
         (None, Some(t)) if t.tmax.is_none_or(|m| m <= 0.0) && t.tstep <= tstop => {
@@ -156,6 +159,19 @@ pub fn times(
             let fit = (max_steps * t.tstep / tstop).floor().max(1.0) as u64;
             every = c.every.min(fit);
             let dt = t.tstep / every as f64;
+            alias = c
+                .fastest
+                .as_ref()
+                .filter(|(f, _)| f * t.tstep >= 0.5)
+                .map(|(f, what)| {
+                    format!(
+                    "`.tran` TSTEP {} s gives {:.3} rows per period of {what} ({f:.4e} Hz): rows \
+                     one TSTEP apart cannot show it (they alias it); give a smaller TSTEP, or \
+                     --every-step for a row at every step ({dt:.3e} s)",
+                    t.tstep,
+                    1.0 / (f * t.tstep),
+                )
+                });
             if every > 1 {
                 let limit = if every < c.every {
                     ", limited by --max-steps".to_string()
@@ -191,6 +207,7 @@ pub fn times(
         every,
         note,
         coarse,
+        alias,
     })
 }
 

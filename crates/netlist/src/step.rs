@@ -37,6 +37,37 @@ pub struct StepChoice {
     /// The step the network asks for, s (at most TSTEP); above `dt` only when the step was
     /// limited to [`MAX_STEPS_PER_TSTEP`] per row.
     pub need: f64,
+    /// The fastest periodic source (its frequency, Hz, and what it is: "the SIN source v1"),
+    /// which rows every TSTEP sample; `None` without one.
+    pub fastest: Option<(f64, String)>,
+}
+
+/// The fastest periodic source of `nl`: SIN frequencies, PULSE periods and the modulated
+/// sources' highest frequency.
+fn fastest_source(nl: &Netlist) -> Option<(f64, String)> {
+    let mut best: Option<(f64, String)> = None;
+    let mut see = |f: f64, what: &dyn Fn() -> String| {
+        if f.is_finite() && f > 0.0 && best.as_ref().is_none_or(|b| f > b.0) {
+            best = Some((f, what()));
+        }
+    };
+    for e in &nl.elements {
+        if let ElementKind::Vsource { wave, .. } | ElementKind::Isource { wave, .. } = &e.kind {
+            match wave {
+                Waveform::Sin { freq, .. } => see(*freq, &|| format!("the SIN source {}", e.name)),
+                Waveform::Pulse { per, .. } => {
+                    see(1.0 / per, &|| format!("the PULSE train of {}", e.name))
+                }
+                _ => {}
+            }
+        }
+    }
+    for (name, scale) in &nl.source_scales {
+        if let SourceScale::Frequency(f) = scale {
+            see(*f, &|| format!("the modulated source {name}"));
+        }
+    }
+    best
 }
 
 /// The step for `tran` without TMAX: `TSTEP / n` with the smallest `n` (at most
@@ -134,6 +165,7 @@ pub fn choose_step(nl: &Netlist, tran: &Tran) -> StepChoice {
             every: 1,
             reason: String::new(),
             need: tstep,
+            fastest: fastest_source(nl),
         };
     }
     let n = ((tstep / need).ceil() as u64).clamp(1, MAX_STEPS_PER_TSTEP);
@@ -142,6 +174,7 @@ pub fn choose_step(nl: &Netlist, tran: &Tran) -> StepChoice {
         every: n,
         reason,
         need,
+        fastest: fastest_source(nl),
     }
 }
 

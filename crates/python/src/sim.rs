@@ -127,6 +127,7 @@ pub fn simulate<'py>(
         setup::prepare(nl, file, &selected, times.clone(), opts).map_err(|e| from_setup(py, &e))?;
     p.start(nl, file, start).map_err(|e| from_setup(py, &e))?;
     warnings.extend(times.note.clone());
+    warnings.extend(times.alias.clone());
     warnings.append(&mut p.warnings);
     let rows = ((times.tstop - times.tstart) / times.dt).ceil() + 2.0;
     let reserve = if rows.is_finite() && rows > 0.0 {

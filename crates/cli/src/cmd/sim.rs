@@ -41,6 +41,10 @@ pub struct Args {
     /// Print the step loop's statistics and profile by phase to standard error.
     #[arg(long)]
     pub stats: bool,
+    /// Write a row at every simulation step, not only every `.tran` TSTEP (when the step was
+    /// chosen finer than a TSTEP that is SPICE's print interval).
+    #[arg(long)]
+    pub every_step: bool,
     /// Write the `.meas tran` results to this JSON file (`{"name": value, ...}`, `null` for a
     /// measurement without a value); they are printed on standard error in any case.
     #[arg(long, value_name = "FILE.json")]
@@ -392,7 +396,7 @@ fn times(args: &Args, nl: &Netlist) -> Result<Times, Exit> {
         .map(|s| seconds(s, "tstop"))
         .transpose()?;
     let dt = args.dt.as_deref().map(|s| seconds(s, "dt")).transpose()?;
-    let t = setup::times(nl, tstop, dt, args.max_steps).map_err(|e| match e {
+    let mut t = setup::times(nl, tstop, dt, args.max_steps).map_err(|e| match e {
         SetupError::NoTran { what } => Exit::bad_input(format!(
             "{}: no `.tran` in the netlist and no --{what}",
             args.netlist.display()
@@ -402,6 +406,11 @@ fn times(args: &Args, nl: &Netlist) -> Result<Times, Exit> {
     if let Some(note) = &t.note {
         let what = if t.coarse { "warning" } else { "note" };
         eprintln!("{what}: {}: {note}", args.netlist.display());
+    }
+    if args.every_step {
+        t.every = 1;
+    } else if let Some(alias) = &t.alias {
+        eprintln!("warning: {}: {alias}", args.netlist.display());
     }
     crate::exit::check_steps(
         &args.netlist.display().to_string(),

@@ -617,6 +617,32 @@ fn a_coarse_tstep_without_tmax_gets_a_step_from_the_network() {
     let n = ok("t\nV1 in 0 SIN(0 1 1k)\nR1 in a 1\nC1 a 0 1u\n.tran 10u 1m\n").netlist;
     let t = crate::setup::times(&n, None, None, crate::setup::DEFAULT_MAX_STEPS).unwrap();
     assert!(!t.coarse && !t.note.unwrap().contains("limited"));
+    assert!(t.alias.is_none());
+}
+
+#[test]
+fn rows_that_alias_a_periodic_source_are_warned_about() {
+    // eSim's half-wave rectifier: `.tran 10e-03 100e-03` with a 50 Hz sine, a row at every zero
+    // crossing: 2 rows per period, said with the source; TMAX given (a row at every step) is fine
+    let at = |tran: &str| {
+        let n = ok(&format!(
+            "t\nV1 in 0 sine(0 20 50 0 0)\nR1 in 0 1k\n{tran}\n"
+        ))
+        .netlist;
+        crate::setup::times(&n, None, None, crate::setup::DEFAULT_MAX_STEPS).unwrap()
+    };
+    let a = at(".tran 10e-03 100e-03 0e-03").alias.expect("warned");
+    assert!(
+        a.contains("2.000 rows per period of the SIN source v1 (5.0000e1 Hz)"),
+        "{a}"
+    );
+    assert!(a.contains("--every-step"), "{a}");
+    assert!(at(".tran 1m 100m").alias.is_none());
+    assert!(at(".tran 10m 100m 0 10m").alias.is_none());
+    // a PULSE train of period TSTEP
+    let n = ok("t\nV1 in 0 PULSE(0 1 0 1u 1u 4u 10u)\nR1 in 0 1k\n.tran 10u 1m\n").netlist;
+    let t = crate::setup::times(&n, None, None, crate::setup::DEFAULT_MAX_STEPS).unwrap();
+    assert!(t.alias.unwrap().contains("the PULSE train of v1"));
 }
 
 #[test]
