@@ -47,27 +47,51 @@ fn emt_sim(netlist: &Path, args: &[&str], tag: &str) -> Table {
     read_table(&csv, true)
 }
 
-/// Run `netlist` in emt at each step of `dts` and compare every column with ngspice's; `tol` is the
-/// RMS tolerance (relative to ngspice's RMS) per column, in the columns' order.
-fn compare_at_steps(netlist: &str, ng_file: &str, dts: &[&str], tol: &[f64]) {
-    let ngt = ngspice(netlist, ng_file);
+/// emt's run of `netlist` with `args` (`tag` names its scratch folder) against ngspice's table
+/// `ngt`, column by column: `tol` is the RMS tolerance (relative to ngspice's RMS) per column, in
+/// the columns' order; a column that ngspice writes as zero throughout must be zero in emt too.
+/// Returns the failures.
+fn compare_run(netlist: &str, ngt: &Table, args: &[&str], tag: &str, tol: &[f64]) -> Vec<String> {
     let path = repo_root().join("netlists/spice").join(netlist);
+    let et = emt_sim(&path, args, tag);
+    assert_eq!(ngt.names, et.names, "the same signals in the same order");
     let mut failures = Vec::new();
-    for dt in dts {
-        let et = emt_sim(&path, &["--dt", dt], &format!("{netlist}_{dt}"));
-        assert_eq!(ngt.names, et.names, "the same signals in the same order");
-        for k in 1..et.names.len() {
-            let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
-            eprintln!(
-                "  {netlist} dt {dt} {:<8} RMS difference {:.3} % of ngspice's RMS",
-                et.names[k],
-                100.0 * err
-            );
-            if err.is_nan() || err > tol[k - 1] {
-                failures.push(format!("dt {dt} {}: {:.3} % RMS", et.names[k], 100.0 * err));
+    for k in 1..et.names.len() {
+        if ngt.cols[k].iter().all(|x| *x == 0.0) {
+            eprintln!("  {netlist} {args:?} {:<8} zero in ngspice", et.names[k]);
+            if et.cols[k].iter().any(|x| *x != 0.0) {
+                failures.push(format!("{args:?} {}: not zero", et.names[k]));
             }
+            continue;
+        }
+        let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
+        eprintln!(
+            "  {netlist} {args:?} {:<8} RMS difference {err:.3e} of ngspice's RMS",
+            et.names[k]
+        );
+        if err.is_nan() || err > tol[k - 1] {
+            failures.push(format!("{args:?} {}: {err:.3e} RMS", et.names[k]));
         }
     }
+    failures
+}
+
+/// Run `netlist` in emt at each step of `dts` and compare every column with ngspice's
+/// (`compare_run`).
+fn compare_at_steps(netlist: &str, ng_file: &str, dts: &[&str], tol: &[f64]) {
+    let ngt = ngspice(netlist, ng_file);
+    let mut failures = Vec::new();
+    for dt in dts {
+        let tag = format!("{netlist}_{dt}");
+        failures.extend(compare_run(netlist, &ngt, &["--dt", dt], &tag, tol));
+    }
+    assert!(failures.is_empty(), "{netlist}: {}", failures.join(", "));
+}
+
+/// Run `netlist` in emt as written (its own `.tran`) and compare every column with ngspice's.
+fn compare_as_written(netlist: &str, ng_file: &str, tol: &[f64]) {
+    let ngt = ngspice(netlist, ng_file);
+    let failures = compare_run(netlist, &ngt, &[], netlist, tol);
     assert!(failures.is_empty(), "{netlist}: {}", failures.join(", "));
 }
 
@@ -117,21 +141,8 @@ fn source_corners_into_forced_storage_are_damped() {
 // deck's TMAX = TSTEP); 1e-8 allows the two solvers' rounding and nothing more.
 #[test]
 fn semiconductor_resistors_are_ngspice_s() {
-    let ngt = ngspice("semiconductor_r.cir", "sp_semir.txt");
-    let path = repo_root().join("netlists/spice/semiconductor_r.cir");
-    let et = emt_sim(&path, &[], "semir");
-    assert_eq!(ngt.names, et.names, "the same signals in the same order");
-    // i(vr3): the open resistor carries nothing in either
-    assert_eq!(et.names[1], "i(vr3)");
-    assert!(et.cols[1].iter().chain(&ngt.cols[1]).all(|x| *x == 0.0));
-    for k in 2..et.names.len() {
-        let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
-        eprintln!(
-            "  semiconductor_r {:<8} RMS difference {err:.3e} of ngspice's RMS",
-            et.names[k]
-        );
-        assert!(err < 1e-8, "{}: {err:.3e} RMS", et.names[k]);
-    }
+    // i(vr3), the open resistor, carries nothing in either
+    compare_as_written("semiconductor_r.cir", "sp_semir.txt", &[1e-8; 8]);
 }
 
 // EXP's time constants set the automatic step (`.tran 10u 200u`, no TMAX): against ngspice at
@@ -140,18 +151,7 @@ fn semiconductor_resistors_are_ngspice_s() {
 // ngspice's points onto emt's rows.
 #[test]
 fn exp_time_constants_set_the_automatic_step() {
-    let ngt = ngspice("exp_slow_rc.cir", "sp_exp_rc.txt");
-    let path = repo_root().join("netlists/spice/exp_slow_rc.cir");
-    let et = emt_sim(&path, &[], "exp_rc");
-    assert_eq!(ngt.names, et.names, "the same signals in the same order");
-    for k in 1..et.names.len() {
-        let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
-        eprintln!(
-            "  exp_slow_rc {:<6} RMS difference {err:.3e} of ngspice's RMS",
-            et.names[k]
-        );
-        assert!(err < 1e-3, "{}: {err:.3e} RMS", et.names[k]);
-    }
+    compare_as_written("exp_slow_rc.cir", "sp_exp_rc.txt", &[1e-3; 2]);
 }
 
 #[test]
