@@ -248,11 +248,13 @@ def main():
     emt = os.path.abspath(a.emt)
     files = sorted(f for f in os.listdir(NETLISTS)
                    if re.search(r"\.(cir|sp|net|spice|spi)$", f) and a.only in f)
-    # the sixth collection: decks in folders of their own, beside the files they include
-    esim = os.path.join(NETLISTS, "esim")
-    for d in sorted(os.listdir(esim)) if os.path.isdir(esim) else []:
-        files += [f"esim/{d}/{f}" for f in sorted(os.listdir(os.path.join(esim, d)))
-                  if f.endswith(".cir.out") and a.only in f"esim/{d}/{f}"]
+    # the sixth and seventh collections: decks in folders of their own, beside the files they
+    # include
+    for coll in ("esim", "kicad"):
+        top = os.path.join(NETLISTS, coll)
+        for d in sorted(os.listdir(top)) if os.path.isdir(top) else []:
+            files += [f"{coll}/{d}/{f}" for f in sorted(os.listdir(os.path.join(top, d)))
+                      if re.search(r"\.(cir|cir\.out)$", f) and a.only in f"{coll}/{d}/{f}"]
     rows = []
     for name in files:
         path = os.path.join(NETLISTS, name)
