@@ -93,7 +93,7 @@ fn stats_dict<'py>(py: Python<'py>, s: &RunStats, wall: f64) -> PyResult<Bound<'
 /// Simulate a netlist; returns a dict (`time`, `names`, `columns`, `stats`, `meas`, `warnings`)
 /// that the Python `Result` wraps.
 #[pyfunction]
-#[pyo3(signature = (source, is_text, probes, tstop, dt, params, init, progress))]
+#[pyo3(signature = (source, is_text, probes, tstop, dt, params, init, progress, every_step))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
@@ -105,6 +105,7 @@ pub fn simulate<'py>(
     params: Vec<(String, f64)>,
     init: Vec<(String, f64)>,
     progress: Option<Py<PyAny>>,
+    every_step: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let tstop = positive("tstop", tstop)?;
     let dt = positive("dt", dt)?;
@@ -112,8 +113,13 @@ pub fn simulate<'py>(
     let mut warnings = warnings_of(&loaded);
     let nl = &mut loaded.netlist;
     setup::set_initial_voltages(nl, &init).map_err(|e| from_setup(py, &e))?;
-    let times =
+    let mut times =
         setup::times(nl, tstop, dt, setup::DEFAULT_MAX_STEPS).map_err(|e| from_setup(py, &e))?;
+    // as `emt sim --every-step`: a row at every step, else the warning of rows that alias
+    if every_step {
+        times.every = 1;
+        times.alias = None;
+    }
     let selected = setup::select_probes(nl, &probes).map_err(|e| from_setup(py, &e))?;
     let file = Path::new(if is_text { "<string>" } else { source });
     // the start `emt sim` gives the netlist (`--init auto`): the DC operating point for a `.tran`

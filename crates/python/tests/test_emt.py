@@ -110,6 +110,23 @@ def test_rc_from_text_init_and_pandas():
     assert list(df.columns) == ["v(out)"] and df.index.name == "time" and len(df) == len(t)
 
 
+def test_rows_that_alias_are_warned_and_every_step_writes_them_all(tmp_path):
+    # eSim's rectifier `.tran`: a row every 10 ms on a 50 Hz sine, each a zero crossing
+    hw = "hw\nv1 in gnd sine(0 20 50 0 0)\nr1 in gnd 1k\n.tran 10e-03 100e-03 0e-03\n"
+    with pytest.warns(UserWarning, match="2.000 rows per period of the SIN source v1"):
+        r = emt.simulate(hw, probes=["v(in)"])
+    assert len(r) == 11 and np.max(np.abs(r["v(in)"])) < 1e-12
+    net = tmp_path / "hw.cir"
+    net.write_text(hw)
+    out = tmp_path / "hw.csv"
+    p = cli("sim", net, "--probe", "v(in)", "--every-step", "-o", out)
+    assert p.returncode == 0, p.stderr
+    names, rows = read_csv(out)
+    r = emt.simulate(hw, probes=["v(in)"], every_step=True)
+    assert len(r) == rows.shape[0] == 1001
+    assert np.array_equal(r["v(in)"], rows[:, 1])
+
+
 def test_netlist_errors_carry_positions():
     with pytest.raises(emt.NetlistError) as e:
         emt.simulate("bad\nR1 a\nC2 a 0 xyz\n.tran 1u 1m\n")

@@ -118,6 +118,7 @@ def simulate(
     params: Optional[Mapping[str, float]] = None,
     init: Optional[Mapping[str, float]] = None,
     progress: Progress = None,
+    every_step: bool = False,
 ) -> Result:
     """Simulate a netlist as ``emt sim`` does and return its waveforms.
 
@@ -130,6 +131,8 @@ def simulate(
         run starts as ``emt sim`` starts it: from the DC operating point for a ``.tran`` without
         UIC, else from the elements' initial conditions.
     progress: called as ``progress(t, tstop)`` about every 50 ms of wall time and at the end.
+    every_step: a row at every step of the chosen step, not only every ``.tran`` TSTEP
+        (``emt sim --every-step``).
 
     Raises NetlistError (bad netlist or settings), SimulationError (failed run, with ``.time`` and
     ``.where``), KeyboardInterrupt (Ctrl-C).
@@ -146,6 +149,7 @@ def simulate(
         _pairs(params, "params"),
         _pairs(init, "init"),
         progress,
+        bool(every_step),
     )
     _warn(r["warnings"])
     return Result(r["time"], r["names"], r["columns"], r["stats"], r["meas"])
