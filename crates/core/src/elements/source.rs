@@ -48,7 +48,7 @@ impl SinGroup {
             Some(n) => {
                 let (s, c) = if n == self.grid.wrapping_add(1)
                     && n % 1024 != 0
-                    && (n - 1) as f64 * dt > self.td
+                    && (n - 1) as i64 as f64 * dt > self.td
                 {
                     (
                         self.s * self.rot_c + self.c * self.rot_s,
@@ -275,7 +275,7 @@ impl Sources {
     }
 
     /// The source values at `t` (s; `grid` = Some(n) when t = n dt exactly).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn eval(&mut self, t: f64, grid: Option<u64>, dt: f64) {
         for &k in &self.generic {
             self.val[k as usize] = self.w[k as usize].eval(t);

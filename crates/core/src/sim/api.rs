@@ -460,9 +460,12 @@ impl Simulation {
                 return Ok(());
             }
         }
+        let control = !controllers.is_empty();
+        if !control && self.block.on() {
+            return self.run_blocks(n_end, k, sink);
+        }
         // steps to the next recorded one (`step % k == 0`), counted down instead of divided
         let mut left = k - self.eng.one().step % k;
-        let control = !controllers.is_empty();
         while self.eng.one().step < n_end {
             let eng = self.eng.one();
             eng.prof.begin_step();
@@ -492,6 +495,53 @@ impl Simulation {
                 }
             }
             self.eng.one().prof.end_step();
+        }
+        Ok(())
+    }
+
+    /// `run_inner` without controllers into a block sink (every `emt sim` run of one engine):
+    /// the same steps, checks and rows, the engine and the block bound once, the step and the
+    /// row's gather inlined into the loop.
+    fn run_blocks(&mut self, n_end: u64, k: u64, sink: &mut dyn Sink) -> Result<(), SimError> {
+        let Net::One(eng) = &mut self.eng else {
+            unreachable!("the one-engine path of a split network")
+        };
+        let (block, gather) = (&mut self.block, &self.gather);
+        // steps to the next recorded one (`step % k == 0`), counted down instead of divided
+        let mut left = k - eng.step % k;
+        while eng.step < n_end {
+            eng.prof.begin_step();
+            eng.advance()?;
+            if let Err(e) = eng.check_finite() {
+                return Err(self.name_elements(e));
+            }
+            eng.prof.lap(PH_OTHER);
+            eng.prof.lap(PH_CONTROL);
+            left -= 1;
+            debug_assert_eq!(left == 0, eng.step % k == 0);
+            if left == 0 {
+                left = k;
+                // `record_in_block`
+                let row = block.next_row();
+                row[0] = eng.t;
+                eng.gather(gather, &mut row[1..]);
+                if !all_finite(&row[1..]) {
+                    let i = row[1..].iter().position(|v| !v.is_finite());
+                    return Err(self.non_finite_probe(i.unwrap_or(0)));
+                }
+                if block.keep() {
+                    let (n, rows) = block.take();
+                    let go_on = sink.record_rows(n, rows).map_err(|e| SimError::Sink {
+                        t: e.t,
+                        source: e.source,
+                    })?;
+                    if !go_on {
+                        eng.prof.end_step();
+                        break;
+                    }
+                }
+            }
+            eng.prof.end_step();
         }
         Ok(())
     }

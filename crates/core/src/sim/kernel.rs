@@ -53,12 +53,11 @@ impl Kernel {
 }
 
 impl Engine {
-    /// The grid step of a plain network ([`Kernel::plain`], no damping half steps left): the one
-    /// trapezoidal solve to the next grid point that [`Engine::advance`] takes when nothing
-    /// switches, and its bookkeeping.
-    #[inline]
-    pub(super) fn advance_plain(&mut self) {
-        let target = (self.step + 1) as f64 * self.dt;
+    /// The grid step of a plain network ([`Kernel::plain`], no damping half steps left) to
+    /// `target`, the next grid point: the one trapezoidal solve that [`Engine::advance`] takes
+    /// when nothing switches, and its bookkeeping.
+    #[inline(always)]
+    pub(super) fn advance_plain(&mut self, target: f64) {
         self.prof.lap(PH_SWITCHING);
         self.solve_plain(target, self.step + 1);
         std::mem::swap(&mut self.cur, &mut self.next);
@@ -70,7 +69,7 @@ impl Engine {
 
     /// [`Engine::solve`] of a plain network, trapezoidal, to grid step `grid` at `t_to`: only the
     /// passes of the families it has.
-    #[inline]
+    #[inline(always)]
     fn solve_plain(&mut self, t_to: f64, grid: u64) {
         let k = self.kern;
         self.sources.eval(t_to, Some(grid), self.dt);

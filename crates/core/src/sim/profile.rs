@@ -123,19 +123,26 @@ impl Prof {
     }
 
     /// Charge the time since the previous lap to `phase`.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn lap(&mut self, phase: usize) {
         if self.on {
-            let now = Instant::now();
-            if let Some(l) = self.last {
-                // (the clock's cost is taken off the phase's sum of laps, not off each lap: a
-                // phase shorter than a clock read is not rounded to 0 every time)
-                let ns = now.saturating_duration_since(l).as_nanos() as u64;
-                self.step_acc[phase] += ns;
-                self.step_laps[phase] += 1;
-            }
-            self.last = Some(now);
+            self.lap_on(phase);
         }
+    }
+
+    /// [`Prof::lap`] of a sampled step (out of line: the unsampled steps' code stays a branch).
+    #[cold]
+    #[inline(never)]
+    fn lap_on(&mut self, phase: usize) {
+        let now = Instant::now();
+        if let Some(l) = self.last {
+            // (the clock's cost is taken off the phase's sum of laps, not off each lap: a
+            // phase shorter than a clock read is not rounded to 0 every time)
+            let ns = now.saturating_duration_since(l).as_nanos() as u64;
+            self.step_acc[phase] += ns;
+            self.step_laps[phase] += 1;
+        }
+        self.last = Some(now);
     }
 
     /// Forget the time since the previous lap (it was measured exactly elsewhere).
@@ -149,11 +156,17 @@ impl Prof {
     /// Close a sampled step. A step that took more than 20 times the mean of the steps kept so far
     /// (after 64 of them) is dropped: the thread was descheduled in it, which would charge the wait
     /// to one phase (steps with many re-solves stay well within that bound).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn end_step(&mut self) {
-        if !self.on {
-            return;
+        if self.on {
+            self.end_sampled_step();
         }
+    }
+
+    /// [`Prof::end_step`] of a sampled step.
+    #[cold]
+    #[inline(never)]
+    fn end_sampled_step(&mut self) {
         self.lap(PH_OUTPUT);
         self.on = false;
         let total: u64 = self.step_acc.iter().sum();

@@ -22,7 +22,7 @@ impl Engine {
     /// terms moved to the rows; the factorisation's solve; with `members`, the members' voltages
     /// from their roots'. Shared by the general step and the plain kernel, so both are the same
     /// operations on the same values (`members` false only where there are none).
-    #[inline]
+    #[inline(always)]
     pub(super) fn solve_rows(&mut self, members: bool) {
         let (val, inj) = (&self.sources.val, &mut self.inj);
         let xn = &mut self.next.x;
@@ -163,10 +163,10 @@ impl Engine {
     /// Advance one grid step, handling switching events and the corners of source waveforms
     /// inside it (`#[inline]`: called once per step from the run loop in another module, into
     /// which it was inlined when they shared one).
-    #[inline]
+    #[inline(always)]
     pub(super) fn advance(&mut self) -> Result<(), SimError> {
         let dt = self.dt;
-        let target = (self.step + 1) as f64 * dt;
+        let target = grid_time(self.step + 1, dt);
         let eps = 1e-9 * dt;
         if self.sources.next_corner < target - eps {
             // a corner of the waveform of a source that forces a storage element (the damped
@@ -186,9 +186,17 @@ impl Engine {
             self.sources.next_split < target - eps
         };
         if self.kern.plain && self.damp_left == 0 && !split {
-            self.advance_plain();
+            self.advance_plain(target);
             return Ok(());
         }
+        self.advance_events(target, eps)
+    }
+
+    /// The rest of [`Engine::advance`] when the step is not a plain one (switches, due commands,
+    /// damping half steps, a source corner inside): the grid step to `target` with its events.
+    #[inline(never)]
+    fn advance_events(&mut self, target: f64, eps: f64) -> Result<(), SimError> {
+        let dt = self.dt;
         if self.apply_due(false).map_err(|e| e.at(self.t))? && self.opts.damping == Damping::Cda {
             self.damp_left = 2;
         }
@@ -368,10 +376,10 @@ impl Engine {
     }
 
     /// Fail with the first non-finite node voltage or inductive current of the present state.
-    #[inline]
+    #[inline(always)]
     pub(super) fn check_finite(&self) -> Result<(), SimError> {
         // (only the families the network has)
-        let k = self.kern;
+        let k = &self.kern;
         if all_finite(&self.cur.x)
             && (!k.rl || all_finite(&self.cur.rl_i))
             && (!k.groups || all_finite(&self.cur.grp_i))
@@ -381,6 +389,14 @@ impl Engine {
         {
             return Ok(());
         }
+        Err(self.non_finite_state())
+    }
+
+    /// The error of [`Engine::check_finite`]: the first non-finite node voltage, else the element
+    /// of the first non-finite inductive current.
+    #[cold]
+    #[inline(never)]
+    fn non_finite_state(&self) -> SimError {
         let location = if let Some(i) = self.cur.x.iter().position(|v| !v.is_finite()) {
             Location::Node {
                 name: self.names[i].clone(),
@@ -409,9 +425,17 @@ impl Engine {
                 })
                 .unwrap_or(Location::InductiveBranch)
         };
-        Err(SimError::NonFinite {
+        SimError::NonFinite {
             t: self.t,
             location,
-        })
+        }
     }
+}
+
+/// The time of grid step `step` (s): `step as f64 * dt`, converted through `i64` (the same value
+/// for every step count below 2^63, and a shorter conversion than the unsigned one).
+#[inline(always)]
+pub(super) fn grid_time(step: u64, dt: f64) -> f64 {
+    debug_assert!(step < 1 << 63);
+    step as i64 as f64 * dt
 }

@@ -29,6 +29,8 @@ pub(crate) struct Incidence {
     rows: Vec<u32>,
     /// The terms, row by row.
     terms: Vec<(u32, f64)>,
+    /// The rows without terms (only cleared).
+    bare: Vec<u32>,
 }
 
 impl Incidence {
@@ -76,11 +78,13 @@ impl Incidence {
             start[r + 1] = start[r] + count[r] as usize;
         }
         // rows by (number of terms, row); rows without terms are only cleared
-        let mut rows: Vec<u32> = (0..nu as u32).filter(|&r| count[r as usize] > 0).collect();
+        let (mut rows, bare): (Vec<u32>, Vec<u32>) =
+            (0..nu as u32).partition(|&r| count[r as usize] > 0);
         rows.sort_by_key(|&r| (count[r as usize], r));
         let mut inc = Incidence {
             ih_cap0,
             ih_grp0,
+            bare,
             ..Incidence::default()
         };
         for &r in &rows {
@@ -97,10 +101,14 @@ impl Incidence {
     }
 
     /// The history currents `ihs` into the rows `inj[..nu]`: every row from +0.0, its terms in
-    /// the stamping order (rows without terms are cleared).
-    #[inline]
+    /// the stamping order (rows without terms are cleared; each of the others is written once, so
+    /// the rows are not cleared first).
+    #[inline(always)]
     pub(crate) fn inject(&self, ihs: &[f64], inj: &mut [f64], nu: usize) {
-        inj[..nu].fill(0.0);
+        let inj = &mut inj[..nu];
+        for &r in &self.bare {
+            inj[r as usize] = 0.0;
+        }
         let (mut rows, mut terms) = (&self.rows[..], &self.terms[..]);
         for &(k, m) in &self.class {
             let (k, m) = (k as usize, m as usize);
