@@ -462,14 +462,19 @@ impl Simulation {
         }
         let control = !controllers.is_empty();
         if !control && self.block.on() {
-            return self.run_blocks(n_end, k, sink);
+            // (without the profiler's laps when it is disabled: its steps are never sampled)
+            return if self.eng.one().prof.enabled() {
+                self.run_blocks::<true>(n_end, k, sink)
+            } else {
+                self.run_blocks::<false>(n_end, k, sink)
+            };
         }
         // steps to the next recorded one (`step % k == 0`), counted down instead of divided
         let mut left = k - self.eng.one().step % k;
         while self.eng.one().step < n_end {
             let eng = self.eng.one();
             eng.prof.begin_step();
-            eng.advance()?;
+            eng.advance::<true>()?;
             if let Err(e) = eng.check_finite() {
                 return Err(self.name_elements(e));
             }
@@ -502,7 +507,12 @@ impl Simulation {
     /// `run_inner` without controllers into a block sink (every `emt sim` run of one engine):
     /// the same steps, checks and rows, the engine and the block bound once, the step and the
     /// row's gather inlined into the loop.
-    fn run_blocks(&mut self, n_end: u64, k: u64, sink: &mut dyn Sink) -> Result<(), SimError> {
+    fn run_blocks<const P: bool>(
+        &mut self,
+        n_end: u64,
+        k: u64,
+        sink: &mut dyn Sink,
+    ) -> Result<(), SimError> {
         let Net::One(eng) = &mut self.eng else {
             unreachable!("the one-engine path of a split network")
         };
@@ -510,13 +520,17 @@ impl Simulation {
         // steps to the next recorded one (`step % k == 0`), counted down instead of divided
         let mut left = k - eng.step % k;
         while eng.step < n_end {
-            eng.prof.begin_step();
-            eng.advance()?;
+            if P {
+                eng.prof.begin_step();
+            }
+            eng.advance::<P>()?;
             if let Err(e) = eng.check_finite() {
                 return Err(self.name_elements(e));
             }
-            eng.prof.lap(PH_OTHER);
-            eng.prof.lap(PH_CONTROL);
+            if P {
+                eng.prof.lap(PH_OTHER);
+                eng.prof.lap(PH_CONTROL);
+            }
             left -= 1;
             debug_assert_eq!(left == 0, eng.step % k == 0);
             if left == 0 {
@@ -536,12 +550,16 @@ impl Simulation {
                         source: e.source,
                     })?;
                     if !go_on {
-                        eng.prof.end_step();
+                        if P {
+                            eng.prof.end_step();
+                        }
                         break;
                     }
                 }
             }
-            eng.prof.end_step();
+            if P {
+                eng.prof.end_step();
+            }
         }
         Ok(())
     }

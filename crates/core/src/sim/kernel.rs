@@ -57,11 +57,15 @@ impl Engine {
     /// `target`, the next grid point: the one trapezoidal solve that [`Engine::advance`] takes
     /// when nothing switches, and its bookkeeping.
     #[inline(always)]
-    pub(super) fn advance_plain(&mut self, target: f64) {
-        self.prof.lap(PH_SWITCHING);
-        self.solve_plain(target, self.step + 1);
+    pub(super) fn advance_plain<const P: bool>(&mut self, target: f64) {
+        if P {
+            self.prof.lap(PH_SWITCHING);
+        }
+        self.solve_plain::<P>(target, self.step + 1);
         std::mem::swap(&mut self.cur, &mut self.next);
-        self.prof.lap(PH_SWITCHING);
+        if P {
+            self.prof.lap(PH_SWITCHING);
+        }
         self.step += 1;
         self.t = target;
         self.stats.steps += 1;
@@ -70,8 +74,8 @@ impl Engine {
     /// [`Engine::solve`] of a plain network, trapezoidal, to grid step `grid` at `t_to`: only the
     /// passes of the families it has.
     #[inline(always)]
-    fn solve_plain(&mut self, t_to: f64, grid: u64) {
-        let k = self.kern;
+    fn solve_plain<const P: bool>(&mut self, t_to: f64, grid: u64) {
+        // (the flags read where they are tested, not the kernel copied)
         self.sources.eval(t_to, Some(grid), self.dt);
         if !self.cur.ih_ok {
             self.history(true);
@@ -79,27 +83,29 @@ impl Engine {
         let inj = &mut self.inj;
         self.inc.inject(&self.cur.ih, inj, self.nu);
         let val = &self.sources.val;
-        if k.mna {
+        if self.kern.mna {
             inject_mna_sources(&self.mna, val, inj);
         }
-        self.solve_rows(k.members);
+        self.solve_rows::<P>(self.kern.members);
         let (ih, next) = (&self.cur.ih, &mut self.next);
         let (ih_cap0, ih_grp0) = (self.inc.ih_cap0, self.inc.ih_grp0);
         let xn = &next.x;
         let (rl_ih, rest) = next.ih.split_at_mut(ih_cap0);
         let (cap_ih, grp_ih) = rest.split_at_mut(ih_grp0 - ih_cap0);
-        if k.rl {
+        if self.kern.rl {
             self.rl.update(xn, &ih[..ih_cap0], &mut next.rl_i, rl_ih);
         }
-        if k.caps {
+        if self.kern.caps {
             let cap_out = (&mut next.cap_v[..], &mut next.cap_i[..]);
             self.caps.update(xn, &ih[ih_cap0..ih_grp0], cap_out, cap_ih);
         }
-        if k.groups {
+        if self.kern.groups {
             self.groups
                 .update(xn, &ih[ih_grp0..], &mut next.grp_i, grp_ih);
         }
         next.ih_ok = true;
-        self.prof.lap(PH_UPDATE);
+        if P {
+            self.prof.lap(PH_UPDATE);
+        }
     }
 }

@@ -278,7 +278,7 @@ impl Partition {
     /// thread count.
     pub(crate) fn advance(&mut self) -> Result<(), SimError> {
         let one = |(e, err): (&mut Box<Engine>, &mut Option<SimError>)| {
-            if let Err(x) = e.advance().and_then(|()| e.check_finite()) {
+            if let Err(x) = e.advance::<true>().and_then(|()| e.check_finite()) {
                 *err = Some(x);
             }
         };

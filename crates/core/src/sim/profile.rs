@@ -122,6 +122,12 @@ impl Prof {
         }
     }
 
+    /// Whether steps are sampled at all ([`SimOptions::profile`]); if not, `on` stays false.
+    #[inline]
+    pub(crate) fn enabled(&self) -> bool {
+        self.enabled
+    }
+
     /// Charge the time since the previous lap to `phase`.
     #[inline(always)]
     pub(crate) fn lap(&mut self, phase: usize) {

@@ -22,8 +22,9 @@ impl Engine {
     /// terms moved to the rows; the factorisation's solve; with `members`, the members' voltages
     /// from their roots'. Shared by the general step and the plain kernel, so both are the same
     /// operations on the same values (`members` false only where there are none).
+    /// `P`: the profiler may sample (its laps are taken; else they are left out, as it is off).
     #[inline(always)]
-    pub(super) fn solve_rows(&mut self, members: bool) {
+    pub(super) fn solve_rows<const P: bool>(&mut self, members: bool) {
         let (val, inj) = (&self.sources.val, &mut self.inj);
         let xn = &mut self.next.x;
         self.known.set(val, xn);
@@ -35,9 +36,13 @@ impl Engine {
         for &(r, c, v) in &f.uk {
             inj[r as usize] -= v * xn[c as usize];
         }
-        self.prof.lap(PH_ASSEMBLY);
+        if P {
+            self.prof.lap(PH_ASSEMBLY);
+        }
         f.solve(&inj[..self.nu], &mut self.ysc, &mut xn[..self.nu]);
-        self.prof.lap(PH_SOLVE);
+        if P {
+            self.prof.lap(PH_SOLVE);
+        }
         self.stats.solves += 1;
         if members {
             self.supernodes.set_voltages(xn);
@@ -127,7 +132,7 @@ impl Engine {
         if member_inj {
             self.supernodes.fold_rows(inj);
         }
-        self.solve_rows(true);
+        self.solve_rows::<true>(true);
         if !self.nl.dev.is_empty() {
             self.newton(t_cur, t_to, method);
         }
@@ -163,8 +168,10 @@ impl Engine {
     /// Advance one grid step, handling switching events and the corners of source waveforms
     /// inside it (`#[inline]`: called once per step from the run loop in another module, into
     /// which it was inlined when they shared one).
+    /// `P`: the profiler may sample (false only when it is disabled: its laps are left out of the
+    /// plain step).
     #[inline(always)]
-    pub(super) fn advance(&mut self) -> Result<(), SimError> {
+    pub(super) fn advance<const P: bool>(&mut self) -> Result<(), SimError> {
         let dt = self.dt;
         let target = grid_time(self.step + 1, dt);
         let eps = 1e-9 * dt;
@@ -186,7 +193,7 @@ impl Engine {
             self.sources.next_split < target - eps
         };
         if self.kern.plain && self.damp_left == 0 && !split {
-            self.advance_plain(target);
+            self.advance_plain::<P>(target);
             return Ok(());
         }
         self.advance_events(target, eps)

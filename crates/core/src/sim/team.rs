@@ -43,7 +43,7 @@ impl Chunk {
     /// Advance every engine one grid step, each error kept at its engine.
     fn advance(&mut self) {
         for (e, err) in self.engines.iter_mut().zip(self.errs.iter_mut()) {
-            if let Err(x) = e.advance().and_then(|()| e.check_finite()) {
+            if let Err(x) = e.advance::<true>().and_then(|()| e.check_finite()) {
                 *err = Some(x);
             }
         }
