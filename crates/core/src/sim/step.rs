@@ -39,7 +39,11 @@ impl Engine {
         if P {
             self.prof.lap(PH_ASSEMBLY);
         }
-        f.solve(&inj[..self.nu], &mut self.ysc, &mut xn[..self.nu]);
+        if self.nu > 0 {
+            // (a network whose nodes are all known, e.g. grounded sources behind R-L branches,
+            // has nothing to solve)
+            f.solve(&inj[..self.nu], &mut self.ysc, &mut xn[..self.nu]);
+        }
         if P {
             self.prof.lap(PH_SOLVE);
         }
@@ -445,4 +449,37 @@ impl Engine {
 pub(super) fn grid_time(step: u64, dt: f64) -> f64 {
     debug_assert!(step < 1 << 63);
     step as i64 as f64 * dt
+}
+
+#[cfg(test)]
+mod tests {
+    use super::grid_time;
+
+    /// The grid time through `i64` is the unsigned conversion's value, bit for bit, on both sides
+    /// of 2^53 (where `f64` stops holding every integer) and up to 2^63 - 1.
+    #[test]
+    fn grid_time_is_the_unsigned_conversion() {
+        let steps = [
+            0u64,
+            1,
+            2,
+            1023,
+            1024,
+            1_100_000,
+            (1 << 53) - 1,
+            1 << 53,
+            (1 << 53) + 1,
+        ]
+        .into_iter()
+        .chain([(1 << 53) + 3, (1 << 62) + 12_345, (1 << 63) - 1]);
+        for n in steps {
+            for dt in [1e-6, 0.37e-6, 5e-5, 1.0] {
+                assert_eq!(
+                    grid_time(n, dt).to_bits(),
+                    (n as f64 * dt).to_bits(),
+                    "{n} {dt}"
+                );
+            }
+        }
+    }
 }
