@@ -226,3 +226,36 @@ fn a_failing_run_hands_a_block_sink_every_row_before_the_failure() {
         .zip(&expect)
         .all(|(x, y)| x.to_bits() == y.to_bits()));
 }
+
+/// With the phase profile on (the block loop with the profiler's laps), a block sink gets the rows
+/// it gets without it, bit for bit, on the plain and on the general step, and steps are sampled.
+#[test]
+fn a_block_sink_gets_the_same_rows_with_the_phase_profile() {
+    for (name, net) in [("rlc", rlc as fn() -> _), ("rectifier", rectifier)] {
+        let run = |profile: bool| {
+            let (c, probes) = net();
+            let mut o = SimOptions::new(1e-6);
+            o.profile = profile;
+            let mut sim = Simulation::new(c, o).unwrap();
+            for &p in &probes {
+                sim.add_probe(p).unwrap();
+            }
+            let mut b = Blocks::new(256);
+            let st = sim.run(0.02, &mut [], &mut b).unwrap();
+            (st, b.rows)
+        };
+        let (off, rows_off) = run(false);
+        let (on, rows_on) = run(true);
+        assert_eq!(rows_off.len(), rows_on.len(), "{name}");
+        assert_eq!(rows_off.len() % 20_001, 0, "{name}");
+        let same = rows_off
+            .iter()
+            .zip(&rows_on)
+            .all(|(x, y)| x.to_bits() == y.to_bits());
+        assert!(same, "{name}: the profile changed the rows");
+        assert_eq!(off.phases.sampled_steps, 0, "{name}");
+        let sampled = on.phases.sampled_steps + on.phases.dropped_samples;
+        assert!(sampled > 0, "{name}: no step sampled in {}", on.steps);
+        assert!(on.phases.solve_ns > 0, "{name}: {:?}", on.phases);
+    }
+}
