@@ -31,6 +31,9 @@ pub(crate) struct Incidence {
     terms: Vec<(u32, f64)>,
     /// The rows without terms (only cleared).
     bare: Vec<u32>,
+    /// Clear all `nu` rows at once (one `fill`) instead of the rows of `bare` one by one: when
+    /// there are many of them (the fill's call costs about as much as clearing 8 rows).
+    clear_all: bool,
 }
 
 impl Incidence {
@@ -84,6 +87,7 @@ impl Incidence {
         let mut inc = Incidence {
             ih_cap0,
             ih_grp0,
+            clear_all: bare.len() > 8 + nu / 12,
             bare,
             ..Incidence::default()
         };
@@ -102,12 +106,16 @@ impl Incidence {
 
     /// The history currents `ihs` into the rows `inj[..nu]`: every row from +0.0, its terms in
     /// the stamping order (rows without terms are cleared; each of the others is written once, so
-    /// the rows are not cleared first).
+    /// they need no clearing first: the same values either way).
     #[inline(always)]
     pub(crate) fn inject(&self, ihs: &[f64], inj: &mut [f64], nu: usize) {
         let inj = &mut inj[..nu];
-        for &r in &self.bare {
-            inj[r as usize] = 0.0;
+        if self.clear_all {
+            inj.fill(0.0);
+        } else {
+            for &r in &self.bare {
+                inj[r as usize] = 0.0;
+            }
         }
         let (mut rows, mut terms) = (&self.rows[..], &self.terms[..]);
         for &(k, m) in &self.class {
