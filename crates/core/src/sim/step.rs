@@ -22,8 +22,9 @@ impl Engine {
     /// terms moved to the rows; the factorisation's solve; with `members`, the members' voltages
     /// from their roots'. Shared by the general step and the plain kernel, so both are the same
     /// operations on the same values (`members` false only where there are none).
-    #[inline]
-    pub(super) fn solve_rows(&mut self, members: bool) {
+    /// `P`: the profiler may sample (its laps are taken; else they are left out, as it is off).
+    #[inline(always)]
+    pub(super) fn solve_rows<const P: bool>(&mut self, members: bool) {
         let (val, inj) = (&self.sources.val, &mut self.inj);
         let xn = &mut self.next.x;
         self.known.set(val, xn);
@@ -35,9 +36,17 @@ impl Engine {
         for &(r, c, v) in &f.uk {
             inj[r as usize] -= v * xn[c as usize];
         }
-        self.prof.lap(PH_ASSEMBLY);
-        f.solve(&inj[..self.nu], &mut self.ysc, &mut xn[..self.nu]);
-        self.prof.lap(PH_SOLVE);
+        if P {
+            self.prof.lap(PH_ASSEMBLY);
+        }
+        if self.nu > 0 {
+            // (a network whose nodes are all known, e.g. grounded sources behind R-L branches,
+            // has nothing to solve)
+            f.solve(&inj[..self.nu], &mut self.ysc, &mut xn[..self.nu]);
+        }
+        if P {
+            self.prof.lap(PH_SOLVE);
+        }
         self.stats.solves += 1;
         if members {
             self.supernodes.set_voltages(xn);
@@ -127,7 +136,7 @@ impl Engine {
         if member_inj {
             self.supernodes.fold_rows(inj);
         }
-        self.solve_rows(true);
+        self.solve_rows::<true>(true);
         if !self.nl.dev.is_empty() {
             self.newton(t_cur, t_to, method);
         }
@@ -163,10 +172,12 @@ impl Engine {
     /// Advance one grid step, handling switching events and the corners of source waveforms
     /// inside it (`#[inline]`: called once per step from the run loop in another module, into
     /// which it was inlined when they shared one).
-    #[inline]
-    pub(super) fn advance(&mut self) -> Result<(), SimError> {
+    /// `P`: the profiler may sample (false only when it is disabled: its laps are left out of the
+    /// plain step).
+    #[inline(always)]
+    pub(super) fn advance<const P: bool>(&mut self) -> Result<(), SimError> {
         let dt = self.dt;
-        let target = (self.step + 1) as f64 * dt;
+        let target = grid_time(self.step + 1, dt);
         let eps = 1e-9 * dt;
         if self.sources.next_corner < target - eps {
             // a corner of the waveform of a source that forces a storage element (the damped
@@ -186,9 +197,17 @@ impl Engine {
             self.sources.next_split < target - eps
         };
         if self.kern.plain && self.damp_left == 0 && !split {
-            self.advance_plain();
+            self.advance_plain::<P>(target);
             return Ok(());
         }
+        self.advance_events(target, eps)
+    }
+
+    /// The rest of [`Engine::advance`] when the step is not a plain one (switches, due commands,
+    /// damping half steps, a source corner inside): the grid step to `target` with its events.
+    #[inline(never)]
+    fn advance_events(&mut self, target: f64, eps: f64) -> Result<(), SimError> {
+        let dt = self.dt;
         if self.apply_due(false).map_err(|e| e.at(self.t))? && self.opts.damping == Damping::Cda {
             self.damp_left = 2;
         }
@@ -368,10 +387,10 @@ impl Engine {
     }
 
     /// Fail with the first non-finite node voltage or inductive current of the present state.
-    #[inline]
+    #[inline(always)]
     pub(super) fn check_finite(&self) -> Result<(), SimError> {
         // (only the families the network has)
-        let k = self.kern;
+        let k = &self.kern;
         if all_finite(&self.cur.x)
             && (!k.rl || all_finite(&self.cur.rl_i))
             && (!k.groups || all_finite(&self.cur.grp_i))
@@ -381,6 +400,14 @@ impl Engine {
         {
             return Ok(());
         }
+        Err(self.non_finite_state())
+    }
+
+    /// The error of [`Engine::check_finite`]: the first non-finite node voltage, else the element
+    /// of the first non-finite inductive current.
+    #[cold]
+    #[inline(never)]
+    fn non_finite_state(&self) -> SimError {
         let location = if let Some(i) = self.cur.x.iter().position(|v| !v.is_finite()) {
             Location::Node {
                 name: self.names[i].clone(),
@@ -409,9 +436,50 @@ impl Engine {
                 })
                 .unwrap_or(Location::InductiveBranch)
         };
-        Err(SimError::NonFinite {
+        SimError::NonFinite {
             t: self.t,
             location,
-        })
+        }
+    }
+}
+
+/// The time of grid step `step` (s): `step as f64 * dt`, converted through `i64` (the same value
+/// for every step count below 2^63, and a shorter conversion than the unsigned one).
+#[inline(always)]
+pub(super) fn grid_time(step: u64, dt: f64) -> f64 {
+    debug_assert!(step < 1 << 63);
+    step as i64 as f64 * dt
+}
+
+#[cfg(test)]
+mod tests {
+    use super::grid_time;
+
+    /// The grid time through `i64` is the unsigned conversion's value, bit for bit, on both sides
+    /// of 2^53 (where `f64` stops holding every integer) and up to 2^63 - 1.
+    #[test]
+    fn grid_time_is_the_unsigned_conversion() {
+        let steps = [
+            0u64,
+            1,
+            2,
+            1023,
+            1024,
+            1_100_000,
+            (1 << 53) - 1,
+            1 << 53,
+            (1 << 53) + 1,
+        ]
+        .into_iter()
+        .chain([(1 << 53) + 3, (1 << 62) + 12_345, (1 << 63) - 1]);
+        for n in steps {
+            for dt in [1e-6, 0.37e-6, 5e-5, 1.0] {
+                assert_eq!(
+                    grid_time(n, dt).to_bits(),
+                    (n as f64 * dt).to_bits(),
+                    "{n} {dt}"
+                );
+            }
+        }
     }
 }

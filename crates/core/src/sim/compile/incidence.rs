@@ -29,6 +29,11 @@ pub(crate) struct Incidence {
     rows: Vec<u32>,
     /// The terms, row by row.
     terms: Vec<(u32, f64)>,
+    /// The rows without terms (only cleared).
+    bare: Vec<u32>,
+    /// Clear all `nu` rows at once (one `fill`) instead of the rows of `bare` one by one: when
+    /// there are many of them (the fill's call costs about as much as clearing 8 rows).
+    clear_all: bool,
 }
 
 impl Incidence {
@@ -76,11 +81,14 @@ impl Incidence {
             start[r + 1] = start[r] + count[r] as usize;
         }
         // rows by (number of terms, row); rows without terms are only cleared
-        let mut rows: Vec<u32> = (0..nu as u32).filter(|&r| count[r as usize] > 0).collect();
+        let (mut rows, bare): (Vec<u32>, Vec<u32>) =
+            (0..nu as u32).partition(|&r| count[r as usize] > 0);
         rows.sort_by_key(|&r| (count[r as usize], r));
         let mut inc = Incidence {
             ih_cap0,
             ih_grp0,
+            clear_all: bare.len() > 8 + nu / 12,
+            bare,
             ..Incidence::default()
         };
         for &r in &rows {
@@ -97,10 +105,18 @@ impl Incidence {
     }
 
     /// The history currents `ihs` into the rows `inj[..nu]`: every row from +0.0, its terms in
-    /// the stamping order (rows without terms are cleared).
-    #[inline]
+    /// the stamping order (rows without terms are cleared; each of the others is written once, so
+    /// they need no clearing first: the same values either way).
+    #[inline(always)]
     pub(crate) fn inject(&self, ihs: &[f64], inj: &mut [f64], nu: usize) {
-        inj[..nu].fill(0.0);
+        let inj = &mut inj[..nu];
+        if self.clear_all {
+            inj.fill(0.0);
+        } else {
+            for &r in &self.bare {
+                inj[r as usize] = 0.0;
+            }
+        }
         let (mut rows, mut terms) = (&self.rows[..], &self.terms[..]);
         for &(k, m) in &self.class {
             let (k, m) = (k as usize, m as usize);
