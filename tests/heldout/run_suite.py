@@ -250,11 +250,11 @@ def main():
                    if re.search(r"\.(cir|sp|net|spice|spi)$", f) and a.only in f)
     # the sixth and seventh collections: decks in folders of their own, beside the files they
     # include
-    for coll in ("esim", "kicad"):
+    for coll in ("esim", "kicad", "pess"):
         top = os.path.join(NETLISTS, coll)
         for d in sorted(os.listdir(top)) if os.path.isdir(top) else []:
             files += [f"{coll}/{d}/{f}" for f in sorted(os.listdir(os.path.join(top, d)))
-                      if re.search(r"\.(cir|cir\.out)$", f) and a.only in f"{coll}/{d}/{f}"]
+                      if re.search(r"\.(cir|cir\.out|net)$", f) and a.only in f"{coll}/{d}/{f}"]
     rows = []
     for name in files:
         path = os.path.join(NETLISTS, name)
