@@ -366,11 +366,14 @@ impl<'a> P<'a> {
             Some(c) => c,
             None => return self.err("expression ends where a value is expected"),
         };
-        if c == b'(' {
+        if c == b'(' || c == b'{' {
+            // `{N}` inside an expression (`V = i(vs1)*{N}`): ngspice's parameter substitution,
+            // a group as `(N)` is
+            let close = if c == b'(' { b')' } else { b'}' };
             self.i += 1;
             let e = self.expr()?;
-            if self.peek() != Some(b')') {
-                return self.err("missing `)`");
+            if self.peek() != Some(close) {
+                return self.err(format!("missing `{}`", close as char));
             }
             self.i += 1;
             return Ok(e);
@@ -656,6 +659,10 @@ mod tests {
         assert_eq!(ev("11k*2"), 22000.0);
         assert_eq!(ev("1e-3*a"), 2e-3);
         assert_eq!(ev("2*-a"), -4.0);
+        // `{...}` inside an expression is a group, as ngspice's substitution makes it
+        assert_eq!(ev("{1+2}*3"), 9.0);
+        assert_eq!(ev("a*{b_2}"), 6.0);
+        assert!(parse("{1+2)").unwrap_err().message.contains('}'));
     }
 
     #[test]

@@ -225,10 +225,13 @@ impl Elab<'_> {
                 }
                 Stmt::Model(m) => {
                     if let Some(prev) = models.get(&m.name.name) {
-                        self.diags.error(
+                        // ngspice keeps the first definition (checked: a second `.model dd D(is=...)`
+                        // changes nothing), as when a library is included twice
+                        self.diags.warning(
                             &m.name.span,
                             format!(
-                                "duplicate model `{}` (first defined at {})",
+                                "model `{}` defined again: the first definition (at {}) is used, as \
+                                 in ngspice",
                                 m.name.name, prev.name.span
                             ),
                         );

@@ -101,6 +101,16 @@ impl Parser<'_> {
                         k += 2;
                     }
                 }
+            } else if t.kind == TokKind::Word
+                && !Self::is_value(t)
+                && toks.get(k + 1).is_some_and(|v| Self::is_value(v))
+                && !(mtype == ModelType::Ltra && LTRA_FLAGS.contains(&t.lower().as_str()))
+            {
+                // `RON 0.001`: SPICE's model cards take `name value` as `name=value`
+                if let Some(v) = self.value(toks[k + 1]) {
+                    params.push((Self::name(t), v));
+                }
+                k += 2;
             } else if mtype == ModelType::Ltra
                 && t.kind == TokKind::Word
                 && LTRA_FLAGS.contains(&t.lower().as_str())

@@ -330,6 +330,9 @@ impl<'a> Parser<'a> {
                         format!("`{kw}` is not supported by emt and is ignored"),
                     ),
                     ".endc" => self.diags.error(&first.span, "`.endc` without `.control`"),
+                    // ngspice's title line as a directive (KiCad writes it first in the netlists
+                    // it exports, which decks then `.include`): a title, nothing to simulate
+                    ".title" => {}
                     _ => self.diags.error(
                         &first.span,
                         format!("unknown or unsupported directive `{}`", first.text),

@@ -390,11 +390,32 @@ fn model_errors() {
         msgs.contains(&"7:8 model `sw1` is not a D model".to_string()),
         "{msgs:?}"
     );
+    // a model defined again is ngspice's first definition, with a warning (not an error)
+    assert!(!msgs.iter().any(|m| m.starts_with("8:8 ")), "{msgs:?}");
+}
+
+#[test]
+fn a_model_defined_again_keeps_the_first_and_model_values_need_no_equals() {
+    // ngspice 39 (checked on a deck): the first `.model dd` is used; `RON 0.001` without `=` is
+    // `RON=0.001` (SPICE's model cards allow both)
+    let l = ok("t\nV1 a 0 1\nD1 a 0 dd\n.model dd D(is=1e-14)\n.model dd D(is=1e-9)\n\
+                S1 a c a 0 sw1\nR2 c 0 1\n.model sw1 SW( RON 0.001 roff 1meg vt 0.5)\n.tran 1u 2u\n");
+    match elem(&l.netlist, "d1") {
+        ElementKind::SpiceDiode { d, .. } => assert_eq!(d.is, 1e-14),
+        k => panic!("{k:?}"),
+    }
+    let w = located(&l.diagnostics);
     assert!(
-        msgs.iter()
-            .any(|m| m.starts_with("8:8 duplicate model `sw1`")),
-        "{msgs:?}"
+        w.iter()
+            .any(|m| m.starts_with("5:8 model `dd` defined again")),
+        "{w:?}"
     );
+    match elem(&l.netlist, "s1") {
+        ElementKind::VSwitch { ron, roff, vt, .. } => {
+            assert_eq!((*ron, *roff, *vt), (0.001, 1e6, 0.5))
+        }
+        k => panic!("{k:?}"),
+    }
 }
 
 #[test]
