@@ -204,3 +204,28 @@ fn a_switch_that_opens_its_own_control_is_reported() {
         "{err}"
     );
 }
+
+// Switches without hysteresis whose control sits exactly on the threshold (ngspice 39's SW/CSW
+// rule, `netlists/spice/sw_exact_threshold.cir`): a 0/1 control on VT = 0 opens the switch when it
+// returns to 0, a control rising to exactly VT closes it, and the DC start closes a switch whose
+// control is exactly VT. Measured at the deck's 0.1 us rows: v(b1) 1.0 %, v(b2) 1.8 %, v(b3) 1.6 %,
+// v(b4) (with hysteresis) 0.12 %, v(bw) 0.39 % of ngspice's RMS, the rest being a row's shift at an
+// edge (0.08-0.73 % at `--dt 10n`); holding the state instead, as emt did, gave 100 %, 100 %, 135 %,
+// 0.12 % and 100 %.
+#[test]
+fn a_switch_without_hysteresis_at_its_threshold_is_ngspice_s() {
+    compare_as_written(
+        "sw_exact_threshold.cir",
+        "sp_swexact.txt",
+        &[1.5e-2, 2.7e-2, 2.4e-2, 2e-3, 6e-3],
+    );
+}
+
+// ngspice's nonlinear capacitor (`C n+ n- c='expr of v()'`, as the eighth held-out collection's
+// gyrator-capacitor transformer models saturation), solved as the B-source current C(v) dv/dt:
+// measured 1.6e-5 of ngspice's RMS on each of v(a), v(b) (with m=2) and v(d) (a law of another
+// node); against scipy's solution of the same ODE (rtol 1e-10) v(a) is 1.6e-5 too, ngspice 3e-7.
+#[test]
+fn a_capacitance_that_reads_the_circuit_is_ngspice_s_nonlinear_capacitor() {
+    compare_as_written("nonlinear_cap.cir", "sp_nlcap.txt", &[3e-5; 3]);
+}

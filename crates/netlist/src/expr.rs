@@ -38,6 +38,20 @@ pub(crate) enum Expr {
     Curr(String, usize),
 }
 
+impl Expr {
+    /// Whether the expression reads the circuit (`v(...)` or `i(...)` anywhere in it).
+    pub(crate) fn reads_circuit(&self) -> bool {
+        match self {
+            Expr::Volt(..) | Expr::Curr(..) => true,
+            Expr::Num(_) | Expr::Var(..) => false,
+            Expr::Neg(a) | Expr::Not(a) => a.reads_circuit(),
+            Expr::Bin(_, a, b) => a.reads_circuit() || b.reads_circuit(),
+            Expr::Call(_, args) => args.iter().any(Expr::reads_circuit),
+            Expr::Cond(c, a, b) => c.reads_circuit() || a.reads_circuit() || b.reads_circuit(),
+        }
+    }
+}
+
 /// Binary operators.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Op {

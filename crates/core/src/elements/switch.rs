@@ -458,7 +458,12 @@ impl Switches {
                     let q1 = x1[*cp as usize] - x1[*cn as usize];
                     let th = if on { *voff } else { *von };
                     let (d0, d1) = (q0 - th, q1 - th);
-                    let crossed = if on { d1 < 0.0 } else { d1 > 0.0 };
+                    // without hysteresis (ngspice 39's `SWvHysteresis > 0` is false, its SW and
+                    // CSW loads): a control arriving exactly at the threshold from beyond it
+                    // changes the state (on -> off from above, off -> on from below) and one that
+                    // stays there keeps it, as a 0/1 gate on `vt=0` does
+                    let exact = von == voff && d1 == 0.0 && if on { d0 > 0.0 } else { d0 < 0.0 };
+                    let crossed = exact || if on { d1 < 0.0 } else { d1 > 0.0 };
                     if crossed {
                         let (c0, c1) = (x1[*cp as usize], x1[*cn as usize]);
                         v = violation(if on { -d1 } else { d1 }, c0, c1);

@@ -657,8 +657,15 @@ impl Problem<'_> {
     }
 }
 
-/// How far a threshold switch in state `on` is from agreeing with its control `u`.
+/// How far a threshold switch in state `on` is from agreeing with its control `u`. Without
+/// hysteresis a control exactly on the threshold closes the switch, as in ngspice 39 (its SW and
+/// CSW loads take a zero hysteresis as a negative one, and a state found "really off" before the
+/// first iteration goes to "on in the band"); the amount is then the control's own scale, so the
+/// state counts as beyond the tolerance.
 fn switch_violation(on: bool, u: f64, von: f64, voff: f64) -> f64 {
+    if von == voff && u == von {
+        return if on { 0.0 } else { 1.0 + u.abs() };
+    }
     if on {
         (voff - u).max(0.0)
     } else {

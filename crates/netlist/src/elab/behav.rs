@@ -61,6 +61,67 @@ impl Elab<'_> {
         Some((kind, cx.sensors))
     }
 
+    /// ngspice's nonlinear capacitor, `C n+ n- c='expr'` whose expression reads `v()` or `i()`:
+    /// the current `i = m scale expr dv/dt` of a B source `I = {expr * ddt(v(n+, n-))}` (checked
+    /// against ngspice 39: `c='1u*(1+v(a))'` charged through 1 kohm follows `C(v) dv/dt`, not the
+    /// derivative of `C(v) v`, within 0.1 % of an ODE solution). Its `IC=` has no state to set:
+    /// a warning.
+    /// An inductance that reads the circuit is an error naming `.emt nlind`.
+    pub(super) fn nonlinear_reactor(
+        &mut self,
+        name: &str,
+        inductor: bool,
+        (nodes, value, ic): (&[Name; 2], &Val, Option<&Val>),
+        mult: &Option<Box<[Option<Val>; 2]>>,
+        scope: &Rc<Scope>,
+    ) -> Option<(ElementKind, Sensors)> {
+        let ValueKind::Expr(e) = &value.kind else {
+            unreachable!("only an expression reads the circuit")
+        };
+        if inductor {
+            self.diags.error(
+                &value.span,
+                format!(
+                    "`{name}`: an inductance that is an expression of `v()`/`i()` (a nonlinear \
+                     inductor) is not supported; a saturable inductor is `.emt nlind NAME n1 n2 \
+                     table=(i1 flux1 ...)`"
+                ),
+            );
+            return None;
+        }
+        // ngspice's `captemp.c`/`capload.c`: C scale m
+        let (m, scale) = self.multiplier(mult, scope)?;
+        let m = m * scale;
+        if let Some(ic) = ic {
+            self.diags.warning(
+                &ic.span,
+                format!(
+                    "`ic=` of `{name}` ignored: its capacitance is an expression of the circuit \
+                     (a nonlinear capacitor, solved as the current C(v) dv/dt), which keeps no \
+                     initial voltage of its own"
+                ),
+            );
+        }
+        let dv = Expr::Call(
+            Func::Ddt,
+            vec![Expr::Volt(
+                nodes[0].name.clone(),
+                Some(nodes[1].name.clone()),
+                0,
+            )],
+        );
+        let c = if m == 1.0 {
+            e.clone()
+        } else {
+            Expr::Bin(B::Mul, Box::new(Expr::Num(m)), Box::new(e.clone()))
+        };
+        let val = Val {
+            kind: ValueKind::Expr(Expr::Bin(B::Mul, Box::new(c), Box::new(dv))),
+            span: value.span.clone(),
+        };
+        self.behavioural(name, (nodes, &val, false), scope)
+    }
+
     /// Postfix code of `e` into `ops`; `None` after an error (reported).
     fn behav_ops(
         &mut self,

@@ -4,7 +4,9 @@
 use super::scope::Scope;
 use super::{Elab, ElementKind};
 use crate::diag::Span;
-use crate::parse::{CtrlSyn, ElemStmt, ElemSyn, ModelSyn, ModelType, Name, Val, WaveSyn};
+use crate::parse::{
+    CtrlSyn, ElemStmt, ElemSyn, ModelSyn, ModelType, Name, Val, ValueKind, WaveSyn,
+};
 use emt_core::Waveform;
 use std::collections::HashMap;
 use std::rc::Rc;
@@ -653,33 +655,45 @@ impl Elab<'_> {
                 ic,
                 mult,
             } => {
-                let (a, b) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
-                let x = self.eval(v, scope);
-                let ic = match ic {
-                    Some(ic) => match self.eval(ic, scope) {
-                        Some(x) => Some(x),
-                        None => return,
-                    },
-                    None => None,
-                };
-                let Some(x) = self.positive(x, &v.span, &format!("the value of `{name}`")) else {
-                    return;
-                };
-                // ngspice's `indtemp.c`/`indload.c` (L scale / m) and `captemp.c`/`capload.c`
-                // (C scale m)
-                let Some((m, scale)) = self.multiplier(mult, scope) else {
-                    return;
-                };
                 let inductor = matches!(e.syn, ElemSyn::L { .. });
-                let x = if inductor {
-                    x * scale / m
+                if matches!(&v.kind, ValueKind::Expr(x) if x.reads_circuit()) {
+                    let at = (n, v, ic.as_ref());
+                    let Some((k, sensors)) =
+                        self.nonlinear_reactor(&name, inductor, at, mult, scope)
+                    else {
+                        return;
+                    };
+                    extra = sensors;
+                    k
                 } else {
-                    x * scale * m
-                };
-                if inductor {
-                    ElementKind::Inductor { a, b, henry: x, ic }
-                } else {
-                    ElementKind::Capacitor { a, b, farad: x, ic }
+                    let (a, b) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
+                    let x = self.eval(v, scope);
+                    let ic = match ic {
+                        Some(ic) => match self.eval(ic, scope) {
+                            Some(x) => Some(x),
+                            None => return,
+                        },
+                        None => None,
+                    };
+                    let Some(x) = self.positive(x, &v.span, &format!("the value of `{name}`"))
+                    else {
+                        return;
+                    };
+                    // ngspice's `indtemp.c`/`indload.c` (L scale / m) and `captemp.c`/`capload.c`
+                    // (C scale m)
+                    let Some((m, scale)) = self.multiplier(mult, scope) else {
+                        return;
+                    };
+                    let x = if inductor {
+                        x * scale / m
+                    } else {
+                        x * scale * m
+                    };
+                    if inductor {
+                        ElementKind::Inductor { a, b, henry: x, ic }
+                    } else {
+                        ElementKind::Capacitor { a, b, farad: x, ic }
+                    }
                 }
             }
             ElemSyn::K { l1, l2, k } => {

@@ -16,7 +16,7 @@ impl Parser<'_> {
         let name = Self::name(first);
         let letter = name.name.chars().next().unwrap_or(' ');
         let syn = match letter {
-            'r' | 'l' | 'c' => self.rlc(&toks, first, letter)?,
+            'r' | 'l' | 'c' => self.rlc(line, &toks, first, letter)?,
             'k' => {
                 if toks.len() < 4 {
                     self.diags.error(
@@ -406,7 +406,13 @@ impl Parser<'_> {
 
     /// `R`, `L` or `C` (`letter`): two nodes, the value (or `r=`/`l=`/`c=`), `IC=` for L and C; for
     /// R also a model name (ngspice's semiconductor resistor, `inp2r.c`: `[value] [model]`).
-    fn rlc(&mut self, toks: &[&Token], first: &Token, letter: char) -> Option<ElemSyn> {
+    fn rlc(
+        &mut self,
+        line: &Line,
+        toks: &[&Token],
+        first: &Token,
+        letter: char,
+    ) -> Option<ElemSyn> {
         let n: [Name; 2] = self.nodes(toks, first)?;
         // value, possibly `r=value`, then key=value options
         let mut k = 3;
@@ -419,6 +425,9 @@ impl Parser<'_> {
             let t = toks[k];
             if t.kind == TokKind::Word && toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq) {
                 let key = t.lower();
+                if key == letter.to_string() && self.bare_value(line, toks, k + 1).is_some() {
+                    return None;
+                }
                 let v = toks.get(k + 2).and_then(|v| self.value(v));
                 if toks.get(k + 2).is_none() {
                     self.diags
@@ -517,6 +526,34 @@ impl Parser<'_> {
                 mult,
             }
         })
+    }
+
+    /// The value after the `=` of `toks[eq]` when it spans more than one token up to the next
+    /// `name =` (`c = (v(a) < 5) ? 1u : 2u`): an error (ngspice 39 does not read it as that
+    /// expression: checked, a capacitor so written charges as if of about 1 F, the same law in
+    /// quotes as the law).
+    fn bare_value(&mut self, line: &Line, toks: &[&Token], eq: usize) -> Option<()> {
+        let at = |t: &Token| line.tokens.iter().position(|x| std::ptr::eq(x, t));
+        let (i_eq, all) = (at(toks[eq])?, &line.tokens);
+        let key_at = |j: usize| {
+            all[j].kind == TokKind::Word && all.get(j + 1).map(|x| x.kind) == Some(TokKind::Eq)
+        };
+        let end = (i_eq + 1..all.len())
+            .find(|&j| key_at(j))
+            .unwrap_or(all.len());
+        if end <= i_eq + 2 {
+            return None;
+        }
+        self.diags.error(
+            &all[i_eq + 1].span,
+            format!(
+                "`{}=` is followed by an expression without quotes or braces, which ngspice 39 \
+                 does not read as one expression: write it in single quotes, `{}='...'`",
+                toks[eq - 1].text,
+                toks[eq - 1].text
+            ),
+        );
+        Some(())
     }
 
     /// `X`: nodes, the subcircuit name, then `[params:] name=value ...`.

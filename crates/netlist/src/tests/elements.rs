@@ -766,3 +766,40 @@ fn diode_instance_parameters_and_temperature() {
         .iter()
         .any(|g| g.span.line == 3 && g.message.contains("below absolute zero")));
 }
+
+#[test]
+fn a_capacitance_of_the_circuit_is_a_behavioural_current_and_an_inductance_an_error() {
+    // ngspice's nonlinear capacitor: C(v) dv/dt, a B source; its ic= has no state to set
+    let l = ok("t\nV1 a 0 1\nR1 a b 1k\nC1 b 0 c='1u*(1+v(b))' ic=2 m=3\n.tran 1u 2u\n");
+    assert!(
+        matches!(
+            elem(&l.netlist, "c1"),
+            ElementKind::Behav { voltage: false, .. }
+        ),
+        "{:?}",
+        elem(&l.netlist, "c1")
+    );
+    let w = located(&l.diagnostics);
+    assert!(
+        w.iter()
+            .any(|m| m.starts_with("4:27 `ic=` of `c1` ignored")),
+        "{w:?}"
+    );
+    // unquoted over several tokens: ngspice reads something else (a capacitor of about 1 F)
+    let e = located(&errs(
+        "t\nV1 a 0 1\nR1 a b 1k\nC1 b 0 c = (v(b) < 2) ? 1u : 2u\n.tran 1u 2u\n",
+    ));
+    assert_eq!(e.len(), 1, "{e:?}");
+    assert!(
+        e[0].starts_with("4:12 `c=` is followed by an expression without quotes"),
+        "{e:?}"
+    );
+    let e = located(&errs(
+        "t\nV1 a 0 1\nR1 a b 1k\nL1 b 0 l='1m*(1+i(v1))'\n.tran 1u 2u\n",
+    ));
+    assert!(
+        e.iter()
+            .any(|m| m.contains("`l1`: an inductance that is an expression")),
+        "{e:?}"
+    );
+}
