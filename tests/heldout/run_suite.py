@@ -158,6 +158,11 @@ def run_ngspice(deck, tmp):
                if "aborted" in l or "too small" in l]
     if p.returncode != 0 and aborted:
         return None, "failed: " + aborted[0].strip()
+    # an include file it cannot find: ngspice 39 prints the error, drops the including file's
+    # lines and simulates what is left (often nothing but the time vector), with exit code 0
+    missing = [l for l in (p.stdout + p.stderr).splitlines() if "Could not find include file" in l]
+    if missing:
+        return None, "failed: " + missing[0].strip()
     names, vals = read_raw(raw)
     if len(vals) == 0 or not names or names[0] != "time":
         return None, "no transient output"

@@ -212,8 +212,15 @@ impl Elab<'_> {
         for s in stmts {
             if let Stmt::Tran(t) = s {
                 if let Some(first) = &tran_span {
-                    self.diags
-                        .error(&t.span, format!("second `.tran` (first at {first})"));
+                    // ngspice runs each `.tran` in turn (a deck that includes a netlist with a
+                    // `.tran` of its own); emt runs one
+                    self.diags.warning(
+                        &t.span,
+                        format!(
+                            "second `.tran` ignored: emt runs one transient analysis, the first \
+                             (at {first}), where ngspice runs each in turn"
+                        ),
+                    );
                     continue;
                 }
                 tran_span = Some(t.span.clone());

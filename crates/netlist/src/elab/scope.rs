@@ -212,10 +212,13 @@ impl Elab<'_> {
                 Stmt::Subckt(sc) => {
                     if let Some(prev) = subckts.get(&sc.name.name) {
                         let prev: &Rc<Subckt> = prev;
-                        self.diags.error(
+                        // ngspice 39: "redefinition of .subckt NAME, ignored" (a library included
+                        // twice); the first definition stands
+                        self.diags.warning(
                             &sc.name.span,
                             format!(
-                                "duplicate subcircuit `{}` (first defined at {})",
+                                "subcircuit `{}` defined again: the first definition (at {}) is \
+                                 used, as in ngspice",
                                 sc.name.name, prev.name.span
                             ),
                         );

@@ -198,3 +198,35 @@ fn includes_relative_and_recursive() {
     assert!(e[1].message.contains("cannot read include file"));
     assert_eq!((e[1].span.line, e[1].span.col), (3, 10));
 }
+
+#[test]
+fn a_subcircuit_defined_again_keeps_the_first_as_ngspice() {
+    // ngspice 39: "redefinition of .subckt div, ignored"; v(m) = 0.5 with the first (1k)
+    let l = ok(
+        ".title t\n.subckt div a b\nR1 a b 1k\n.ends\n.subckt div a b\nR1 a b 3k\n.ends\n\
+                V1 in 0 1\nR0 in m 1k\nX1 m 0 div\n.tran 1u 2u\n",
+    );
+    match elem(&l.netlist, "x1.r1") {
+        ElementKind::Resistor { ohm, .. } => assert_eq!(*ohm, 1e3),
+        k => panic!("{k:?}"),
+    }
+    let w = located(&l.diagnostics);
+    assert!(
+        w.iter()
+            .any(|m| m.starts_with("5:9 subcircuit `div` defined again")),
+        "{w:?}"
+    );
+}
+
+#[test]
+fn a_second_tran_is_ignored_with_a_warning() {
+    // a deck that includes a netlist with its own `.tran`: the first is run
+    let l = ok("t\nV1 a 0 1\nR1 a 0 1k\n.tran 1u 5m\n.tran 10u 1m\n");
+    assert_eq!(l.netlist.tran.as_ref().map(|t| t.tstop), Some(5e-3));
+    let w = located(&l.diagnostics);
+    assert!(
+        w.iter()
+            .any(|m| m.starts_with("5:1 second `.tran` ignored")),
+        "{w:?}"
+    );
+}
