@@ -541,7 +541,12 @@ impl Parser<'_> {
         let end = (i_eq + 1..all.len())
             .find(|&j| key_at(j))
             .unwrap_or(all.len());
-        if end <= i_eq + 2 {
+        // parentheses alone do not make a value several tokens (`c=(1u)`)
+        let words = all[i_eq + 1..end]
+            .iter()
+            .filter(|t| !matches!(t.kind, TokKind::LParen | TokKind::RParen))
+            .count();
+        if words <= 1 {
             return None;
         }
         self.diags.error(

@@ -785,6 +785,12 @@ fn a_capacitance_of_the_circuit_is_a_behavioural_current_and_an_inductance_an_er
             .any(|m| m.starts_with("4:27 `ic=` of `c1` ignored")),
         "{w:?}"
     );
+    // a value in parentheses is one value
+    let l = ok("t\nV1 a 0 1\nR1 a b r=(1k)\nC1 b 0 c = (2u) ic=1\n.tran 1u 2u\n");
+    match elem(&l.netlist, "c1") {
+        ElementKind::Capacitor { farad, .. } => assert_eq!(*farad, 2e-6),
+        k => panic!("{k:?}"),
+    }
     // unquoted over several tokens: ngspice reads something else (a capacitor of about 1 F)
     let e = located(&errs(
         "t\nV1 a 0 1\nR1 a b 1k\nC1 b 0 c = (v(b) < 2) ? 1u : 2u\n.tran 1u 2u\n",
