@@ -110,11 +110,7 @@ impl Elab<'_> {
                 0,
             )],
         );
-        let c = if m == 1.0 {
-            e.clone()
-        } else {
-            Expr::Bin(B::Mul, Box::new(Expr::Num(m)), Box::new(e.clone()))
-        };
+        let c = Expr::Bin(B::Mul, Box::new(Expr::Num(m)), Box::new(e.clone()));
         let val = Val {
             kind: ValueKind::Expr(Expr::Bin(B::Mul, Box::new(c), Box::new(dv))),
             span: value.span.clone(),

@@ -6,7 +6,7 @@ use super::Elab;
 use crate::diag::Span;
 use crate::expr::ExprError;
 use crate::limits::MAX_PARAM_DEPTH;
-use crate::parse::{ModelSyn, Stmt, Subckt, Val, ValueKind};
+use crate::parse::{ModelSyn, Name, Stmt, Subckt, Val, ValueKind};
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::rc::Rc;
@@ -180,6 +180,25 @@ impl Elab<'_> {
         }
     }
 
+    /// Whether `name`, a `what` (subcircuit or model), is defined here for the first time; if not
+    /// (first at `prev`), a warning, and the first definition stands, as in ngspice 39
+    /// ("redefinition of .subckt NAME, ignored"; a second `.model` changes nothing): a library
+    /// included twice.
+    fn first_definition(&mut self, what: &str, name: &Name, prev: Option<&Span>) -> bool {
+        let Some(prev) = prev else {
+            return true;
+        };
+        self.diags.warning(
+            &name.span,
+            format!(
+                "{what} `{}` defined again: the first definition (at {prev}) is used, as in \
+                 ngspice",
+                name.name
+            ),
+        );
+        false
+    }
+
     pub(super) fn new_scope(
         &mut self,
         stmts: &[Stmt],
@@ -210,37 +229,18 @@ impl Elab<'_> {
                     }
                 }
                 Stmt::Subckt(sc) => {
-                    if let Some(prev) = subckts.get(&sc.name.name) {
-                        let prev: &Rc<Subckt> = prev;
-                        // ngspice 39: "redefinition of .subckt NAME, ignored" (a library included
-                        // twice); the first definition stands
-                        self.diags.warning(
-                            &sc.name.span,
-                            format!(
-                                "subcircuit `{}` defined again: the first definition (at {}) is \
-                                 used, as in ngspice",
-                                sc.name.name, prev.name.span
-                            ),
-                        );
-                        continue;
+                    let prev = subckts
+                        .get(&sc.name.name)
+                        .map(|p: &Rc<Subckt>| &p.name.span);
+                    if self.first_definition("subcircuit", &sc.name, prev) {
+                        subckts.insert(sc.name.name.clone(), sc.clone());
                     }
-                    subckts.insert(sc.name.name.clone(), sc.clone());
                 }
                 Stmt::Model(m) => {
-                    if let Some(prev) = models.get(&m.name.name) {
-                        // ngspice keeps the first definition (checked: a second `.model dd D(is=...)`
-                        // changes nothing), as when a library is included twice
-                        self.diags.warning(
-                            &m.name.span,
-                            format!(
-                                "model `{}` defined again: the first definition (at {}) is used, as \
-                                 in ngspice",
-                                m.name.name, prev.name.span
-                            ),
-                        );
-                        continue;
+                    let prev = models.get(&m.name.name).map(|p| &p.name.span);
+                    if self.first_definition("model", &m.name, prev) {
+                        models.insert(m.name.name.clone(), m.clone());
                     }
-                    models.insert(m.name.name.clone(), m.clone());
                 }
                 _ => {}
             }

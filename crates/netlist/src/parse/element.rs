@@ -425,7 +425,7 @@ impl Parser<'_> {
             let t = toks[k];
             if t.kind == TokKind::Word && toks.get(k + 1).map(|x| x.kind) == Some(TokKind::Eq) {
                 let key = t.lower();
-                if key == letter.to_string() && self.bare_value(line, toks, k + 1).is_some() {
+                if key == letter.to_string() && self.unquoted_expression(line, toks, k + 1) {
                     return None;
                 }
                 let v = toks.get(k + 2).and_then(|v| self.value(v));
@@ -528,37 +528,33 @@ impl Parser<'_> {
         })
     }
 
-    /// The value after the `=` of `toks[eq]` when it spans more than one token up to the next
-    /// `name =` (`c = (v(a) < 5) ? 1u : 2u`): an error (ngspice 39 does not read it as that
-    /// expression: checked, a capacitor so written charges as if of about 1 F, the same law in
-    /// quotes as the law).
-    fn bare_value(&mut self, line: &Line, toks: &[&Token], eq: usize) -> Option<()> {
-        let at = |t: &Token| line.tokens.iter().position(|x| std::ptr::eq(x, t));
-        let (i_eq, all) = (at(toks[eq])?, &line.tokens);
-        let key_at = |j: usize| {
-            all[j].kind == TokKind::Word && all.get(j + 1).map(|x| x.kind) == Some(TokKind::Eq)
+    /// Whether the value after the `=` of `toks[eq]` spans more than one token up to the next
+    /// `name =` (`c = (v(a) < 5) ? 1u : 2u`), which is reported as an error (ngspice 39 does not
+    /// read it as that expression: checked, a capacitor so written charges as if of about 1 F,
+    /// the same law in quotes as the law).
+    fn unquoted_expression(&mut self, line: &Line, toks: &[&Token], eq: usize) -> bool {
+        let all = &line.tokens;
+        let Some(i_eq) = all.iter().position(|x| std::ptr::eq(x, toks[eq])) else {
+            return false;
         };
-        let end = (i_eq + 1..all.len())
-            .find(|&j| key_at(j))
-            .unwrap_or(all.len());
+        let end = Self::value_end(all, i_eq + 1);
         // parentheses alone do not make a value several tokens (`c=(1u)`)
         let words = all[i_eq + 1..end]
             .iter()
             .filter(|t| !matches!(t.kind, TokKind::LParen | TokKind::RParen))
             .count();
         if words <= 1 {
-            return None;
+            return false;
         }
+        let key = &toks[eq - 1].text;
         self.diags.error(
             &all[i_eq + 1].span,
             format!(
-                "`{}=` is followed by an expression without quotes or braces, which ngspice 39 \
-                 does not read as one expression: write it in single quotes, `{}='...'`",
-                toks[eq - 1].text,
-                toks[eq - 1].text
+                "`{key}=` is followed by an expression without quotes or braces, which ngspice 39 \
+                 does not read as one expression: write it in single quotes, `{key}='...'`"
             ),
         );
-        Some(())
+        true
     }
 
     /// `X`: nodes, the subcircuit name, then `[params:] name=value ...`.

@@ -59,6 +59,17 @@ impl Parser<'_> {
             || (t.kind == TokKind::Word && lex::number_prefix(&t.text).is_some())
     }
 
+    /// The end of a value starting at `toks[from]`: the index of the next `word =`, else the
+    /// line's end.
+    pub(super) fn value_end(toks: &[Token], from: usize) -> usize {
+        let key_at = |j: usize| {
+            toks[j].kind == TokKind::Word && toks.get(j + 1).map(|x| x.kind) == Some(TokKind::Eq)
+        };
+        (from..toks.len())
+            .find(|&j| key_at(j))
+            .unwrap_or(toks.len())
+    }
+
     /// `name=value` pairs from token `from` on. With `bare_expr`, a value may be an unbraced expression
     /// spanning tokens up to the next `name =`.
     pub(super) fn assignments(
@@ -83,13 +94,7 @@ impl Parser<'_> {
             let name = Self::name(t);
             i += 2;
             let start = i;
-            // the value runs to the next `word =`
-            while i < toks.len()
-                && !(toks[i].kind == TokKind::Word
-                    && toks.get(i + 1).map(|x| x.kind) == Some(TokKind::Eq))
-            {
-                i += 1;
-            }
+            i = Self::value_end(toks, i);
             if start == i {
                 self.diags
                     .error(&t.span, format!("`{}=` has no value", t.text));
