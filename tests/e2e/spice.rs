@@ -208,7 +208,8 @@ fn a_switch_that_opens_its_own_control_is_reported() {
 // Switches without hysteresis whose control sits exactly on the threshold (ngspice 39's SW/CSW
 // rule, `netlists/spice/sw_exact_threshold.cir`): a 0/1 control on VT = 0 opens the switch when it
 // returns to 0, a control rising to exactly VT closes it, and the DC start closes a switch whose
-// control is exactly VT. Measured at the deck's 0.1 us rows: v(b1) 1.0 %, v(b2) 1.8 %, v(b3) 1.6 %,
+// control is exactly VT. Measured at the deck's 0.1 us rows: v(b1) 1.0 %, v(b2) 1.8 %, v(b3) 0.65 %
+// (1.6 % before the comparator's edges were placed where its inputs cross, below),
 // v(b4) (with hysteresis) 0.12 %, v(bw) 0.39 % of ngspice's RMS, the rest being a row's shift at an
 // edge (0.08-0.73 % at `--dt 10n`); holding the state instead, as emt did, gave 100 %, 100 %, 135 %,
 // 0.12 % and 100 %.
@@ -217,7 +218,7 @@ fn a_switch_without_hysteresis_at_its_threshold_is_ngspice_s() {
     compare_as_written(
         "sw_exact_threshold.cir",
         "sp_swexact.txt",
-        &[1.5e-2, 2.7e-2, 2.4e-2, 2e-3, 6e-3],
+        &[1.5e-2, 2.7e-2, 1e-2, 2e-3, 6e-3],
     );
 }
 
@@ -228,4 +229,58 @@ fn a_switch_without_hysteresis_at_its_threshold_is_ngspice_s() {
 #[test]
 fn a_capacitance_that_reads_the_circuit_is_ngspice_s_nonlinear_capacitor() {
     compare_as_written("nonlinear_cap.cir", "sp_nlcap.txt", &[3e-5; 3]);
+}
+
+// A B-source PWM comparator driving a switch (the eighth held-out collection's converters): the
+// switch's events where the comparator's inputs cross along the step, not where the interpolation
+// of its 0/1 output puts them (at the end of the step on VT = 0). Against the exact charge after
+// ten periods of 37.5 us on: measured 1e-8 relative at the deck's 1 us, 4.7e-7 at 7 us; with the
+// output interpolated 2.1e-2 and 0.17 (a step late at each turn-off, and at the turn-ons where the
+// PULSE's restart falls just before a grid point, a step early).
+#[test]
+fn a_pwm_comparator_s_edges_are_where_its_inputs_cross() {
+    let exact = 1.0 - (-375e-6f64 / 1.001).exp();
+    let net = repo_root().join("netlists/spice/pwm_comparator_edges.cir");
+    for dt in [None, Some("3u"), Some("7u")] {
+        let args: Vec<&str> = dt.map(|d| vec!["--dt", d]).unwrap_or_default();
+        let t = emt_sim(&net, &args, &format!("pwm_edges_{}", dt.unwrap_or("deck")));
+        let v = *t.cols[1].last().expect("rows");
+        let rel = (v - exact).abs() / exact;
+        eprintln!("  pwm_comparator_edges {dt:?}: v(c) {v:.10e}, exact {exact:.10e}, {rel:.2e}");
+        assert!(
+            rel < 1e-5,
+            "{dt:?}: v(c) {v:e} against {exact:e} ({rel:.2e} relative)"
+        );
+    }
+}
+
+// A SPICE junction left behind an open switch (ROFF 1e12 ohm) beside a conducting one: the Newton
+// iteration's port system has rows 12 decades apart; with unscaled pivoting the iteration cycled
+// and the run failed at 150 us ("did not converge at `dblock`"). Measured against ngspice past the
+// t = 0 row (emt's holds the initial conditions, ngspice's a solution with the inductor's current
+// 0): 7.2e-6, 2.0e-5 and 2.6e-7 of ngspice's RMS on v(x), v(out) and v(y) (the same against
+// ngspice at TMAX = 10 ns).
+#[test]
+fn a_junction_behind_an_open_switch_converges() {
+    let netlist = "junction_behind_open_switch.cir";
+    let ngt = ngspice(netlist, "sp_junction_open_sw.txt");
+    let et = emt_sim(
+        &repo_root().join("netlists/spice").join(netlist),
+        &[],
+        netlist,
+    );
+    assert_eq!(ngt.names, et.names, "the same signals in the same order");
+    for k in 1..et.names.len() {
+        let err = rms_error(
+            &et.cols[0][1..],
+            &et.cols[k][1..],
+            &ngt.cols[0],
+            &ngt.cols[k],
+        );
+        eprintln!(
+            "  {netlist} {:<8} RMS difference {err:.3e} past t = 0",
+            et.names[k]
+        );
+        assert!(err < 1e-4, "{}: {err:.3e} of ngspice's RMS", et.names[k]);
+    }
 }

@@ -129,6 +129,34 @@ fn violation(d: f64, va: f64, vb: f64) -> f64 {
     d.max(0.0) / (1.0 + va.abs() + vb.abs())
 }
 
+/// Whether a voltage-controlled switch (`on`, thresholds `(von, voff)`) changes state when its
+/// control moves from `q0` to `q1` over a solve: the fraction of the solve at which it crosses
+/// (linear in between) and how far `q1` is beyond the threshold. Without hysteresis (ngspice
+/// 39's `SWvHysteresis > 0` is false, its SW and CSW loads) a control arriving exactly at the
+/// threshold from beyond it changes the state (on -> off from above, off -> on from below) and
+/// one that stays there keeps it, as a 0/1 gate on `vt=0` does.
+#[inline]
+pub(crate) fn vswitch_crossing(
+    on: bool,
+    (von, voff): (f64, f64),
+    q0: f64,
+    q1: f64,
+) -> Option<(f64, f64)> {
+    let th = if on { voff } else { von };
+    let (d0, d1) = (q0 - th, q1 - th);
+    let exact = von == voff && d1 == 0.0 && if on { d0 > 0.0 } else { d0 < 0.0 };
+    let crossed = exact || if on { d1 < 0.0 } else { d1 > 0.0 };
+    if !crossed {
+        return None;
+    }
+    let a = if (on && d0 <= 0.0) || (!on && d0 >= 0.0) {
+        0.0
+    } else {
+        d0 / (d0 - d1)
+    };
+    Some((a, if on { -d1 } else { d1 }))
+}
+
 impl Switches {
     /// Number of devices.
     pub(crate) fn len(&self) -> usize {
@@ -456,22 +484,10 @@ impl Switches {
                 SwKind::VSwitch { cp, cn, von, voff } => {
                     let q0 = x0[*cp as usize] - x0[*cn as usize];
                     let q1 = x1[*cp as usize] - x1[*cn as usize];
-                    let th = if on { *voff } else { *von };
-                    let (d0, d1) = (q0 - th, q1 - th);
-                    // without hysteresis (ngspice 39's `SWvHysteresis > 0` is false, its SW and
-                    // CSW loads): a control arriving exactly at the threshold from beyond it
-                    // changes the state (on -> off from above, off -> on from below) and one that
-                    // stays there keeps it, as a 0/1 gate on `vt=0` does
-                    let exact = von == voff && d1 == 0.0 && if on { d0 > 0.0 } else { d0 < 0.0 };
-                    let crossed = exact || if on { d1 < 0.0 } else { d1 > 0.0 };
-                    if crossed {
+                    if let Some((af, d)) = vswitch_crossing(on, (*von, *voff), q0, q1) {
                         let (c0, c1) = (x1[*cp as usize], x1[*cn as usize]);
-                        v = violation(if on { -d1 } else { d1 }, c0, c1);
-                        a = if (on && d0 <= 0.0) || (!on && d0 >= 0.0) {
-                            0.0
-                        } else {
-                            d0 / (d0 - d1)
-                        };
+                        v = violation(d, c0, c1);
+                        a = af;
                     }
                 }
                 SwKind::Time {
@@ -503,6 +519,43 @@ impl Switches {
             }
         }
         amin
+    }
+
+    /// The event fraction of voltage-controlled switch `k` found by the last
+    /// [`Switches::find_events`], with its state and thresholds `(von, voff)` (`None` when it has
+    /// no event or is no voltage-controlled switch).
+    pub(crate) fn vswitch_event(&self, k: usize) -> Option<(f64, bool, (f64, f64))> {
+        let SwKind::VSwitch { von, voff, .. } = self.kind[k] else {
+            return None;
+        };
+        let a = self.alpha[k];
+        (self.ev.contains(&(k as u32)) && a.is_finite()).then_some((a, self.on[k], (von, voff)))
+    }
+
+    /// Move the event of device `k` (one of the last search's) to fraction `a`; returns the
+    /// earliest event fraction of the search after the change.
+    pub(crate) fn move_event(&mut self, k: usize, a: f64) -> f64 {
+        self.alpha[k] = a;
+        self.ev
+            .iter()
+            .map(|&e| self.alpha[e as usize])
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The control pair (MNA indices) of voltage-controlled switch `k` (`(0, 0)` for another).
+    pub(crate) fn control_pair(&self, k: usize) -> (usize, usize) {
+        match self.kind[k] {
+            SwKind::VSwitch { cp, cn, .. } => (cp as usize, cn as usize),
+            _ => (0, 0),
+        }
+    }
+
+    /// Hold device `k` in its state for the rest of the grid step (its events are not searched).
+    pub(crate) fn hold(&mut self, k: usize) {
+        if !self.held[k] {
+            self.held[k] = true;
+            self.held_list.push(k as u32);
+        }
     }
 
     /// Apply the changes of all devices in `ev` whose event fraction is within `amax`; returns whether

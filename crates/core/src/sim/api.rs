@@ -121,6 +121,9 @@ pub struct RunStats {
     pub cached_states: u64,
     /// Switching events that were placed between grid points by interpolation.
     pub interpolated_events: u64,
+    /// Events of switches driven by behavioural sources placed where the source's expression
+    /// crosses the threshold along the solve (not where the interpolation of its output does).
+    pub placed_driven_events: u64,
     /// Steps with a corner of a source waveform (PULSE, PWL, a delayed SIN's start), damped by
     /// backward-Euler half steps as after a switching event.
     pub damped_corners: u64,

@@ -88,6 +88,8 @@ pub(crate) struct Engine {
     supernodes: Supernodes,
     /// Switches, diodes and IGBTs.
     switches: Switches,
+    /// The switches whose control is a behavioural voltage source's output, with the source.
+    driven: Vec<compile::driven::Driven>,
     /// Distributed-parameter lines.
     lines: Lines,
     /// Nonlinear devices and their Newton iteration.

@@ -95,8 +95,22 @@ pub(crate) struct Newton {
 }
 
 /// Solve `a x = b` in place (`a` row-major `m x m`, destroyed; `b` becomes `x`) by Gaussian
-/// elimination with partial pivoting; false when a pivot vanishes.
+/// elimination with partial pivoting on rows scaled to a largest entry in [1, 2); false when a
+/// pivot vanishes. The rows' scales differ by many decades (a device's row is `1 - (g - g0) W`:
+/// an off junction behind 1e12 ohm has a diagonal of 1e-8 beside a conducting one's 1e4), and
+/// unscaled pivoting lets the large row swamp the small one's equation in rounding: a 2-cycle of
+/// the iteration behind a 1e12 ohm switch, `netlists/spice/junction_behind_open_switch.cir`.
 fn dense_solve(m: usize, a: &mut [f64], b: &mut [f64]) -> bool {
+    for r in 0..m {
+        let row = &mut a[r * m..(r + 1) * m];
+        let s = row.iter().fold(0.0f64, |s, x| s.max(x.abs()));
+        if s > 0.0 && s.is_finite() {
+            // a power of two: the scaling itself rounds nothing
+            let inv = (-s.log2().floor()).exp2();
+            row.iter_mut().for_each(|x| *x *= inv);
+            b[r] *= inv;
+        }
+    }
     for c in 0..m {
         let mut p = c;
         for r in c + 1..m {
@@ -459,6 +473,29 @@ impl Newton {
         self.ys[l0..l1].copy_from_slice(&self.yn[l0..l1]);
         let limited = halved > 0;
         Ok((dmax, ok_v && ok_i && !limited, ok_f && ok_i && !limited))
+    }
+}
+
+impl Newton {
+    /// Whether device `j` is a behavioural source without `ddt()` (its value a function of the
+    /// time and its sensed voltages alone).
+    pub(crate) fn is_algebraic_behav(&self, j: usize) -> bool {
+        matches!(self.dev.law[j], Law::Behav { .. }) && self.ddt_off[j] == self.ddt_off[j + 1]
+    }
+
+    /// The value of algebraic behavioural source `j` (see [`Newton::is_algebraic_behav`]) at time
+    /// `t` with the MNA values `node(i)`. Allocates nothing.
+    pub(crate) fn behav_at(&mut self, j: usize, t: f64, node: impl Fn(usize) -> f64) -> f64 {
+        let Law::Behav { expr, sense } = &self.dev.law[j] else {
+            return f64::NAN;
+        };
+        let n = 1 + sense.len();
+        self.xin[0] = t;
+        for (l, &(p, q)) in sense.iter().enumerate() {
+            self.xin[1 + l] = node(p as usize) - node(q as usize);
+        }
+        let (xs, g) = (&self.xin[..n], &mut self.grad[..n]);
+        expr.eval_grad(xs, &mut self.stack, g)
     }
 }
 

@@ -427,6 +427,7 @@ impl Partition {
             s.cache_hits += st.cache_hits;
             s.cached_states += f.cache.len() as u64;
             s.interpolated_events += st.interpolated_events;
+            s.placed_driven_events += st.placed_driven_events;
             s.damped_corners += st.damped_corners;
             s.split_corners += st.split_corners;
             s.max_resolves_in_step = s.max_resolves_in_step.max(st.max_resolves_in_step);

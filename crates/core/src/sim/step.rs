@@ -246,6 +246,9 @@ impl Engine {
                 self.switches
                     .find_events(xs, t_cur, h, self.opts.interpolation)
             };
+            if !self.driven.is_empty() && amin <= 1.0 && self.opts.interpolation {
+                amin = self.place_driven_events((t_cur, t_to), amin);
+            }
             if !self.sat.is_empty() {
                 let is = (&self.cur.sat_i[..], &self.next.sat_i[..]);
                 amin = amin.min(self.sat.find_events(is, self.opts.interpolation));
@@ -294,6 +297,19 @@ impl Engine {
                     }
                 }
                 self.switches.begin_apply();
+                // a switch driven by a behavioural source keeps the state its event gives for the
+                // rest of the grid step: the interpolated state at the event holds a blend of the
+                // source's two values, not its value after the edge
+                for d in &self.driven {
+                    let k = d.sw as usize;
+                    if self
+                        .switches
+                        .vswitch_event(k)
+                        .is_some_and(|(a, ..)| a <= tol)
+                    {
+                        self.switches.hold(k);
+                    }
+                }
                 let (mut changed, dev) = self.switches.apply_events(tol);
                 if dev != usize::MAX {
                     last_elem = self.switches.owner[dev] as usize;
@@ -376,6 +392,69 @@ impl Engine {
             self.stats.max_resolves_in_step = resolves;
         }
         Ok(())
+    }
+
+    /// The events of the switches driven by behavioural sources (`driven`) placed where the
+    /// source's expression, along the solve from `t_cur` to `t_to` (its sensed voltages and the
+    /// time linear between the solve's ends), first takes the switch across its threshold: by
+    /// bisection to 1e-12 of the solve, between the start (no crossing) and the fraction the
+    /// linear interpolation of the output found (one). A PWM comparator's output jumps from one
+    /// value to the other at the crossing of its inputs, which the interpolation of the output
+    /// puts at the end of the solve (a threshold equal to the low value) or half-way; this puts
+    /// it at the inputs' crossing. Returns the earliest event fraction after the change.
+    #[inline(never)]
+    fn place_driven_events(&mut self, (t_cur, t_to): (f64, f64), mut amin: f64) -> f64 {
+        let h = t_to - t_cur;
+        for i in 0..self.driven.len() {
+            let d = self.driven[i];
+            let k = d.sw as usize;
+            let Some((a_lin, on, th)) = self.switches.vswitch_event(k) else {
+                continue;
+            };
+            let (x0, x1) = (&self.cur.x[..], &self.next.x[..]);
+            let (cp, cn) = self.switches.control_pair(k);
+            let q0 = x0[cp] - x0[cn];
+            let j = d.dev as usize;
+            let (known, src) = (&self.known, &self.sources);
+            let crosses = |nl: &mut super::newton::Newton, f: f64| {
+                let t = if f >= 1.0 { t_to } else { t_cur + f * h };
+                // a node a source fixes: its waveform at `t` (exact, and across a corner at the
+                // solve's start, where the interpolation would stretch its jump over the solve)
+                let node = |i: usize| match known.pos.get(i) {
+                    Some(&p) if p != u32::MAX && !src.ext[known.list[p as usize].src as usize] => {
+                        let kn = known.list[p as usize];
+                        kn.sign * src.w[kn.src as usize].eval(t)
+                    }
+                    _ => x0[i] + f * (x1[i] - x0[i]),
+                };
+                let q = d.sign * nl.behav_at(j, t, node);
+                crate::elements::switch::vswitch_crossing(on, th, q0, q).is_some()
+            };
+            // the bracket: no crossing at the start, one at the fraction found
+            // (a control that sits on the threshold at the start, as a 0/1 gate on `vt=0` does,
+            // gives the linear fraction 0: the whole solve is searched)
+            let mut hi = if a_lin > 0.0 { a_lin.min(1.0) } else { 1.0 };
+            if !crosses(&mut self.nl, hi) {
+                continue;
+            }
+            let mut lo = 0.0;
+            if crosses(&mut self.nl, 0.0) {
+                hi = 0.0;
+            }
+            while hi - lo > 1e-12 {
+                let mid = 0.5 * (lo + hi);
+                if crosses(&mut self.nl, mid) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            if hi != a_lin {
+                amin = self.switches.move_event(k, hi);
+                self.stats.placed_driven_events += 1;
+            }
+        }
+        amin
     }
 
     /// The present state moved the fraction `f` of the way to `next` (linearly; the previous

@@ -3,6 +3,7 @@
 //! families compile their own elements; this module only calls them in a fixed order.
 
 mod check;
+pub(crate) mod driven;
 mod forced;
 pub(crate) mod incidence;
 mod numbering;
@@ -511,7 +512,12 @@ impl Engine {
         };
         // the factorisation's key: the switches' words, then one word per saturable inductor
         let nwords = f.switches.key.len() + f.sat.len();
+        let driven = driven::driven_switches(c, &f.elem);
         let nl = super::newton::Newton::new(f.nl, ntot, nwords);
+        let driven: Vec<_> = driven
+            .into_iter()
+            .filter(|d| nl.is_algebraic_behav(d.dev as usize))
+            .collect();
         let mut eng = Engine {
             t: 0.0,
             dt,
@@ -536,6 +542,7 @@ impl Engine {
             isrc: f.isrc,
             supernodes,
             switches: f.switches,
+            driven,
             lines: f.lines,
             nl,
             sat: f.sat,
