@@ -102,7 +102,10 @@ def ngspice_deck(text):
 def read_raw(path):
     """An ASCII ngspice raw file's transient plot: (names, values[points, vars]); its first plot
     when none is named a transient analysis (a deck with `.op` or `.ac` beside its `.tran` writes
-    a plot for each, in the order ngspice runs them)."""
+    a plot for each, in the order ngspice runs them). Of several transient plots, the last:
+    ngspice 39 runs a deck's `.tran` lines from the last written to the first (checked on an R-C
+    deck with two), so its last plot is the first `.tran`'s, the one emt runs and the one a
+    deck's `.control` commands after `run` show."""
     with open(path, errors="replace") as f:
         lines = f.read().splitlines()
     plots = []
@@ -135,7 +138,7 @@ def read_raw(path):
     if not plots:
         return [], np.array([])
     tran = [p for p in plots if p[0].startswith("transient")]
-    _, names, rows = (tran or plots)[0]
+    _, names, rows = tran[-1] if tran else plots[0]
     return names, rows
 
 
