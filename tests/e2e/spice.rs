@@ -284,3 +284,16 @@ fn a_junction_behind_an_open_switch_converges() {
         assert!(err < 1e-4, "{}: {err:.3e} of ngspice's RMS", et.names[k]);
     }
 }
+
+// Sources on a floating neutral held by junctions only (the eighth held-out collection's broken
+// 3-phase rectifier, reduced): the DC operating point's iteration stalls at 1e-8 V on 300 V, short
+// of emt's own 1e-10 relative, and is accepted within SPICE's tolerances (it used to fail, "no DC
+// operating point"). Measured 1.7e-6, 1.3e-6 and 1.2e-6 of ngspice's RMS on v(n), v(pa), v(fl).
+#[test]
+fn sources_on_a_neutral_held_by_junctions_only_have_an_operating_point() {
+    compare_as_written(
+        "floating_neutral_behind_junctions.cir",
+        "sp_floating_neutral.txt",
+        &[1e-5; 3],
+    );
+}

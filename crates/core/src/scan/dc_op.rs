@@ -16,6 +16,11 @@ const MAX_NEWTON: u32 = 100;
 /// Convergence of an unknown: relative change, and absolute (V or A).
 const RELTOL: f64 = 1e-10;
 const ABSTOL: f64 = 1e-12;
+/// SPICE's default tolerances (`RELTOL` 1e-3, `VNTOL` 1e-6 V), accepted when the iteration
+/// makes no more progress (its changes at the rounding floor of an ill-conditioned matrix).
+const FLOOR_RELTOL: f64 = 1e-3;
+/// See [`FLOOR_RELTOL`], V.
+const FLOOR_VNTOL: f64 = 1e-6;
 /// Source steps of the fallback (sources at 1/N, 2/N, ... of their value).
 const SOURCE_STEPS: u32 = 20;
 /// A device state counts as violated beyond this relative amount (see `violation`).
@@ -493,6 +498,8 @@ impl Problem<'_> {
             .collect();
         // the device whose voltage moved most in the last iteration (named on failure)
         let mut worst = (0usize, 0.0f64);
+        let nodes = self.c.node_count() - 1;
+        let mut last_change = f64::INFINITY;
         for it in 1..=MAX_NEWTON {
             stats.newton_iterations += 1;
             let mut s = Sys {
@@ -564,11 +571,26 @@ impl Problem<'_> {
                 return Ok(xn);
             }
             let mut conv = it > 1;
-            for (&a, &b) in xn.iter().zip(&x) {
-                if (a - b).abs() > RELTOL * a.abs().max(b.abs()) + ABSTOL {
+            // (and within SPICE's own tolerances, for the rounding floor below)
+            let mut floor = it > 1;
+            let mut change = 0.0f64;
+            for (k, (&a, &b)) in xn.iter().zip(&x).enumerate() {
+                let d = (a - b).abs();
+                let scale = a.abs().max(b.abs());
+                change = change.max(d / (scale + 1.0));
+                if d > RELTOL * scale + ABSTOL {
                     conv = false;
                 }
+                let abs = if k < nodes { FLOOR_VNTOL } else { ABSTOL };
+                if d > FLOOR_RELTOL * scale + abs {
+                    floor = false;
+                }
             }
+            // at the rounding floor of an ill-conditioned matrix (a node held by nothing but
+            // off junctions and a small gmin: changes of 1e-8 V on 300 V that never shrink),
+            // within SPICE's tolerances and without progress over the last iteration
+            conv |= floor && it >= 5 && change >= 0.5 * last_change;
+            last_change = change;
             worst = (0, 0.0);
             for (j, n) in self.nls.iter().enumerate() {
                 let vnew = at(lay, &xn, n.a) - at(lay, &xn, n.b);
