@@ -212,13 +212,13 @@ impl Elab<'_> {
         for s in stmts {
             if let Stmt::Tran(t) = s {
                 if let Some(first) = &tran_span {
-                    // ngspice runs each `.tran` in turn (a deck that includes a netlist with a
-                    // `.tran` of its own); emt runs one
+                    // ngspice runs each `.tran`, the last written first (a deck that includes a
+                    // netlist with a `.tran` of its own); emt runs one
                     self.diags.warning(
                         &t.span,
                         format!(
                             "second `.tran` ignored: emt runs one transient analysis, the first \
-                             (at {first}), where ngspice runs each in turn"
+                             (at {first}), where ngspice 39 runs each, the last written first"
                         ),
                     );
                     continue;
