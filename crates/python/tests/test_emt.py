@@ -187,6 +187,9 @@ def test_two_threads_simulate_at_once():
 def test_ctrl_c_raises_keyboard_interrupt_quickly():
     code = (
         "import emt, os, signal, threading, time, sys\n"
+        # Python keeps SIGINT ignored when it starts with it ignored (a CI job started in the
+        # background of a non-interactive shell): the handler Ctrl-C raises through
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "def hit():\n"
         "    global t0\n"
         "    t0 = time.perf_counter(); os.kill(os.getpid(), signal.SIGINT)\n"
