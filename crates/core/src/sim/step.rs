@@ -398,7 +398,7 @@ impl Engine {
     /// source's expression, along the solve from `t_cur` to `t_to` (its sensed voltages and the
     /// time linear between the solve's ends), first takes the switch across its threshold: by
     /// bisection to 1e-12 of the solve, between the start (no crossing) and the fraction the
-    /// linear interpolation of the output found (one). A PWM comparator's output jumps from one
+    /// linear interpolation of the output found (one; else the solve's end). A PWM comparator's output jumps from one
     /// value to the other at the crossing of its inputs, which the interpolation of the output
     /// puts at the end of the solve (a threshold equal to the low value) or half-way; this puts
     /// it at the inputs' crossing. Returns the earliest event fraction after the change.
@@ -430,12 +430,15 @@ impl Engine {
                 let q = d.sign * nl.behav_at(j, t, node);
                 crate::elements::switch::vswitch_crossing(on, th, q0, q).is_some()
             };
-            // the bracket: no crossing at the start, one at the fraction found
+            // the bracket: no crossing at the start, one at the fraction found, else at the end
             // (a control that sits on the threshold at the start, as a 0/1 gate on `vt=0` does,
             // gives the linear fraction 0: the whole solve is searched)
             let mut hi = if a_lin > 0.0 { a_lin.min(1.0) } else { 1.0 };
             if !crosses(&mut self.nl, hi) {
-                continue;
+                hi = 1.0;
+                if !crosses(&mut self.nl, hi) {
+                    continue;
+                }
             }
             let mut lo = 0.0;
             if crosses(&mut self.nl, 0.0) {
