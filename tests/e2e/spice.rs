@@ -234,9 +234,10 @@ fn a_capacitance_that_reads_the_circuit_is_ngspice_s_nonlinear_capacitor() {
 // A B-source PWM comparator driving a switch (the eighth held-out collection's converters): the
 // switch's events where the comparator's inputs cross along the step, not where the interpolation
 // of its 0/1 output puts them (at the end of the step on VT = 0). Against the exact charge after
-// ten periods of 37.5 us on: measured 1e-8 relative at the deck's 1 us, 4.7e-7 at 7 us; with the
-// output interpolated 2.1e-2 and 0.17 (a step late at each turn-off, and at the turn-ons where the
-// PULSE's restart falls just before a grid point, a step early).
+// ten periods of 37.5 us on: measured 1e-8 relative at the deck's 1 us, 4.7e-7 at 7 us, on VT = 0
+// (v(c)) and on VT = 0.5 (v(c2)); with the output interpolated, v(c) 2.1e-2 and 0.17 (a step late at
+// each turn-off, and at the turn-ons where the PULSE's restart falls just before a grid point, a
+// step early), v(c2) 1.1e-2 and 1.4e-2.
 #[test]
 fn a_pwm_comparator_s_edges_are_where_its_inputs_cross() {
     let exact = 1.0 - (-375e-6f64 / 1.001).exp();
@@ -244,13 +245,17 @@ fn a_pwm_comparator_s_edges_are_where_its_inputs_cross() {
     for dt in [None, Some("3u"), Some("7u")] {
         let args: Vec<&str> = dt.map(|d| vec!["--dt", d]).unwrap_or_default();
         let t = emt_sim(&net, &args, &format!("pwm_edges_{}", dt.unwrap_or("deck")));
-        let v = *t.cols[1].last().expect("rows");
-        let rel = (v - exact).abs() / exact;
-        eprintln!("  pwm_comparator_edges {dt:?}: v(c) {v:.10e}, exact {exact:.10e}, {rel:.2e}");
-        assert!(
-            rel < 1e-5,
-            "{dt:?}: v(c) {v:e} against {exact:e} ({rel:.2e} relative)"
-        );
+        for (k, name) in [(1, "v(c)"), (2, "v(c2)")] {
+            let v = *t.cols[k].last().expect("rows");
+            let rel = (v - exact).abs() / exact;
+            eprintln!(
+                "  pwm_comparator_edges {dt:?}: {name} {v:.10e}, exact {exact:.10e}, {rel:.2e}"
+            );
+            assert!(
+                rel < 1e-5,
+                "{dt:?}: {name} {v:e} against {exact:e} ({rel:.2e} relative)"
+            );
+        }
     }
 }
 
