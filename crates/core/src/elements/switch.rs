@@ -157,6 +157,19 @@ pub(crate) fn vswitch_crossing(
     Some((a, if on { -d1 } else { d1 }))
 }
 
+/// A voltage-controlled switch's event of the last search ([`Switches::vswitch_event`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct VSwitchEvent {
+    /// The event fraction of the solve.
+    pub alpha: f64,
+    /// The switch's state.
+    pub on: bool,
+    /// Its thresholds `(von, voff)`, V.
+    pub th: (f64, f64),
+    /// Its control pair (MNA indices).
+    pub ctrl: (usize, usize),
+}
+
 impl Switches {
     /// Number of devices.
     pub(crate) fn len(&self) -> usize {
@@ -522,14 +535,19 @@ impl Switches {
     }
 
     /// The event fraction of voltage-controlled switch `k` found by the last
-    /// [`Switches::find_events`], with its state and thresholds `(von, voff)` (`None` when it has
-    /// no event or is no voltage-controlled switch).
-    pub(crate) fn vswitch_event(&self, k: usize) -> Option<(f64, bool, (f64, f64))> {
-        let SwKind::VSwitch { von, voff, .. } = self.kind[k] else {
+    /// [`Switches::find_events`], with its state, thresholds `(von, voff)` and control pair (MNA
+    /// indices) (`None` when it has no event or is no voltage-controlled switch).
+    pub(crate) fn vswitch_event(&self, k: usize) -> Option<VSwitchEvent> {
+        let SwKind::VSwitch { cp, cn, von, voff } = self.kind[k] else {
             return None;
         };
         let a = self.alpha[k];
-        (self.ev.contains(&(k as u32)) && a.is_finite()).then_some((a, self.on[k], (von, voff)))
+        (self.ev.contains(&(k as u32)) && a.is_finite()).then_some(VSwitchEvent {
+            alpha: a,
+            on: self.on[k],
+            th: (von, voff),
+            ctrl: (cp as usize, cn as usize),
+        })
     }
 
     /// Move the event of device `k` (one of the last search's) to fraction `a`; returns the
@@ -540,14 +558,6 @@ impl Switches {
             .iter()
             .map(|&e| self.alpha[e as usize])
             .fold(f64::INFINITY, f64::min)
-    }
-
-    /// The control pair (MNA indices) of voltage-controlled switch `k` (`(0, 0)` for another).
-    pub(crate) fn control_pair(&self, k: usize) -> (usize, usize) {
-        match self.kind[k] {
-            SwKind::VSwitch { cp, cn, .. } => (cp as usize, cn as usize),
-            _ => (0, 0),
-        }
     }
 
     /// Hold device `k` in its state for the rest of the grid step (its events are not searched).

@@ -305,7 +305,7 @@ impl Engine {
                     if self
                         .switches
                         .vswitch_event(k)
-                        .is_some_and(|(a, ..)| a <= tol)
+                        .is_some_and(|e| e.alpha <= tol)
                     {
                         self.switches.hold(k);
                     }
@@ -408,11 +408,11 @@ impl Engine {
         for i in 0..self.driven.len() {
             let d = self.driven[i];
             let k = d.sw as usize;
-            let Some((a_lin, on, th)) = self.switches.vswitch_event(k) else {
+            let Some(ev) = self.switches.vswitch_event(k) else {
                 continue;
             };
+            let (a_lin, on, th, (cp, cn)) = (ev.alpha, ev.on, ev.th, ev.ctrl);
             let (x0, x1) = (&self.cur.x[..], &self.next.x[..]);
-            let (cp, cn) = self.switches.control_pair(k);
             let q0 = x0[cp] - x0[cn];
             let j = d.dev as usize;
             let (known, src) = (&self.known, &self.sources);
@@ -435,10 +435,10 @@ impl Engine {
             // gives the linear fraction 0: the whole solve is searched)
             let mut hi = if a_lin > 0.0 { a_lin.min(1.0) } else { 1.0 };
             if !crosses(&mut self.nl, hi) {
-                hi = 1.0;
-                if !crosses(&mut self.nl, hi) {
+                if hi == 1.0 || !crosses(&mut self.nl, 1.0) {
                     continue;
                 }
+                hi = 1.0;
             }
             let mut lo = 0.0;
             if crosses(&mut self.nl, 0.0) {

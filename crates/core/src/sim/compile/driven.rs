@@ -76,6 +76,21 @@ fn behavioural_outputs(c: &Circuit, elem: &[ElemRef]) -> Vec<(NodeId, NodeId, f6
 /// The voltage-controlled switches of `c` whose control pair is a behavioural voltage source's
 /// output (either way round).
 pub(crate) fn driven_switches(c: &Circuit, elem: &[ElemRef]) -> Vec<Driven> {
+    // (the search of the outputs touches every element: only for circuits it can serve)
+    let has = |f: fn(&ElementKind) -> bool| c.elements.iter().any(|e| f(&e.kind));
+    if !has(|k| matches!(k, ElementKind::VoltageSwitch { .. }))
+        || !has(|k| {
+            matches!(
+                k,
+                ElementKind::Nonlinear {
+                    dev: NlDevice::Behavioural(_),
+                    ..
+                }
+            )
+        })
+    {
+        return Vec::new();
+    }
     let outs = behavioural_outputs(c, elem);
     if outs.is_empty() {
         return Vec::new();
