@@ -13,7 +13,11 @@ const G: NodeId = NodeId::GROUND;
 /// through 1 ohm at bus 1 closing at `t_fault` (a time switch, between grid points). Probes:
 /// every bus voltage, v(b0a, b2a) across parts, and both ends' currents of the first line.
 fn grid(n: usize, t_fault: f64, opts: SimOptions) -> Simulation {
-    let mut c = Circuit::new();
+    grid_into(Circuit::new(), n, t_fault, opts)
+}
+
+/// [`grid`] added to circuit `c`.
+fn grid_into(mut c: Circuit, n: usize, t_fault: f64, opts: SimOptions) -> Simulation {
     let ph = ["a", "b", "c"];
     let bus: Vec<[NodeId; 3]> = (0..n)
         .map(|i| ph.map(|p| c.node(&format!("b{i}{p}"))))
@@ -305,4 +309,116 @@ fn split_network_from_the_operating_point_is_the_one_engine_run() {
         "12-bus ring from the operating point, fault at 2.5004 ms: largest difference {d:.3e}"
     );
     assert!(d < 2e-3, "split and one engine differ by {d:e}");
+}
+
+/// A controller that does nothing: a split network with a controller meets every step.
+struct Idle;
+impl Controller for Idle {
+    fn update(&mut self, _t: f64, _io: &mut ControlIo<'_>) {}
+}
+
+/// Run `sim` to `t`, step by step (with a controller that does nothing) or in blocks.
+fn run_stepwise(mut sim: Simulation, t: f64, stepwise: bool) -> (VecSink, Result<(), String>) {
+    let mut sink = VecSink::new();
+    let mut idle = Idle;
+    let mut ctl: Vec<&mut dyn Controller> = Vec::new();
+    if stepwise {
+        ctl.push(&mut idle);
+    }
+    let r = sim
+        .run(t, &mut ctl, &mut sink)
+        .map(|_| ())
+        .map_err(|e| e.to_string());
+    let st = sim.stats();
+    assert!(st.parts >= 2 && st.block_steps == 149, "{st:?}");
+    match stepwise {
+        true => assert_eq!(st.meetings, st.steps),
+        false => assert!(st.meetings <= st.steps / 100 + 1, "{st:?}"),
+    }
+    (sink, r)
+}
+
+#[test]
+fn split_network_in_blocks_is_the_step_by_step_run() {
+    // without controllers the parts advance in blocks of up to one less than the shortest cut
+    // line's travel time in steps (here 149) between meetings: the same rows, bit for bit, as
+    // meeting every step; serial, on 2 threads, in segments of a length that is no multiple of a
+    // block, and with every third row recorded
+    let every3 = |mut o: SimOptions| {
+        o.record_every = 3;
+        o
+    };
+    for (par, o) in [
+        (false, opts(SplitMode::Always, false)),
+        (true, opts(SplitMode::Always, true)),
+        (false, every3(opts(SplitMode::Auto, false))),
+    ] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(if par { 2 } else { 1 })
+            .build()
+            .unwrap();
+        let (step, r1) = pool.install(|| run_stepwise(grid(60, 2.5004e-3, o.clone()), 3e-3, true));
+        let (block, r2) =
+            pool.install(|| run_stepwise(grid(60, 2.5004e-3, o.clone()), 3e-3, false));
+        r1.unwrap();
+        r2.unwrap();
+        assert!(step.t.len() > 900, "{} rows", step.t.len());
+        assert_eq!(step.t, block.t);
+        assert!(
+            bits(&step) == bits(&block),
+            "blocks differ from steps (parallel: {par})"
+        );
+        let mut sim = grid(60, 2.5004e-3, o.clone());
+        let mut seg = VecSink::new();
+        for t in [0.2371e-3, 0.9e-3, 2.5e-3, 3e-3] {
+            pool.install(|| sim.run(t, &mut [], &mut seg)).unwrap();
+        }
+        assert_eq!(step.t, seg.t);
+        assert!(
+            bits(&step) == bits(&seg),
+            "segments differ (parallel: {par})"
+        );
+    }
+}
+
+#[test]
+fn a_part_failing_inside_a_block_fails_the_run_where_steps_would() {
+    // a current source jumping to 1e300 A into 1e10 ohm at 1.2345 ms, in one part: the node
+    // voltage overflows. In blocks the run fails with the error of the step-by-step run, and the
+    // rows before it are the same
+    let mk = |o: SimOptions| {
+        let mut c = Circuit::new();
+        let n = c.node("ov");
+        c.add_resistor("rov", n, G, 1e10).unwrap();
+        let w = Waveform::Pwl {
+            points: vec![(0.0, 0.0), (1.2345e-3, 0.0), (1.2355e-3, 1e300)],
+            repeat_from: None,
+        };
+        c.add_current_source("iov", G, n, w).unwrap();
+        grid_into(c, 30, 1.0, o)
+    };
+    for par in [false, true] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(if par { 2 } else { 1 })
+            .build()
+            .unwrap();
+        let o = opts(SplitMode::Always, par);
+        let (step, r1) = pool.install(|| run_stepwise(mk(o.clone()), 3e-3, true));
+        let (block, r2) = pool.install(|| run_stepwise(mk(o.clone()), 3e-3, false));
+        let (e1, e2) = (r1.unwrap_err(), r2.unwrap_err());
+        eprintln!(
+            "step by step: {e1}; blocks: {e2}; rows {} and {}",
+            step.t.len(),
+            block.t.len()
+        );
+        assert_eq!(e1, e2);
+        assert!(e1.contains("ov"), "{e1}");
+        assert!(
+            (1000..1240).contains(&step.t.len()),
+            "{} rows",
+            step.t.len()
+        );
+        assert_eq!(step.t, block.t);
+        assert!(bits(&step) == bits(&block));
+    }
 }

@@ -298,8 +298,8 @@ pub(crate) fn stats_table(s: &emt_core::RunStats, simulated_s: f64) -> String {
     if s.parts > 0 {
         let _ = writeln!(
             o,
-            "  split at lines: {} engines, each its own matrix, switching events and interpolation",
-            s.parts
+            "  split at lines: {} engines, each its own matrix, switching events and interpolation; they met {} times (blocks of up to {} steps between meetings without controllers)",
+            s.parts, s.meetings, s.block_steps
         );
     }
     let _ = writeln!(

@@ -4,7 +4,8 @@
 //! holding the `f64`'s bits, read and written with `Relaxed` ordering (plain loads and stores on
 //! the usual targets): within a grid step an engine writes only the wave of its own end at the
 //! present step and reads only waves at least two steps old (`CUT_MIN_STEPS`), which the other
-//! engine finished before the step began (the step's barrier orders them). No I/O, no threads.
+//! engine finished before the step began (the step's barrier orders them); within a block of
+//! steps (`Partition::advance_block`), only waves written before the block. No I/O, no threads.
 
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 use std::sync::Arc;

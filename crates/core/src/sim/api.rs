@@ -155,6 +155,12 @@ pub struct RunStats {
     pub max_newton_iterations: u32,
     /// Engines the network was split into at its lines (0: not split, one engine).
     pub parts: u64,
+    /// A split network: the grid steps its parts take between two meetings, at most (one less
+    /// than the shortest cut line's whole steps of travel time; 1: every step). Runs with
+    /// controllers meet every step.
+    pub block_steps: u64,
+    /// A split network: the times its parts met (once per step, or once per block).
+    pub meetings: u64,
     /// Where the time went (see [`PhaseTimes`]).
     pub phases: PhaseTimes,
 }
@@ -586,6 +592,9 @@ impl Simulation {
                 return Ok(());
             }
         }
+        if controllers.is_empty() && self.eng.many().lookahead > 1 {
+            return self.run_many_blocks(n_end, k, sink);
+        }
         while self.eng.many().step() < n_end {
             let m = self.eng.many();
             if let Err(e) = m.advance() {
@@ -595,6 +604,39 @@ impl Simulation {
             m.call_controllers(controllers, false)?;
             if m.step() % k == 0 && !self.record(sink)? {
                 break;
+            }
+        }
+        Ok(())
+    }
+
+    /// `run_many` without controllers: the parts advance in blocks of up to `lookahead` steps
+    /// without meeting (`Partition::advance_block`), then the block's rows go to the sink from
+    /// the parts' tapes, the same rows as step by step. Should the sink stop the run, the
+    /// network has gone on to the block's end (`time` says where).
+    fn run_many_blocks(
+        &mut self,
+        n_end: u64,
+        every: u64,
+        sink: &mut dyn Sink,
+    ) -> Result<(), SimError> {
+        self.eng.many().prepare_tapes(&self.plans);
+        while self.eng.many().step() < n_end {
+            let m = self.eng.many();
+            let base = m.step();
+            let (rows, err) = m.advance_block(m.lookahead.min(n_end - base));
+            for j in 0..rows {
+                if (base + j as u64 + 1) % every != 0 {
+                    continue;
+                }
+                self.eng.many().set_cursor(Some(j));
+                let go = self.record(sink);
+                self.eng.many().set_cursor(None);
+                if !go? {
+                    return Ok(());
+                }
+            }
+            if let Some(e) = err {
+                return Err(self.name_elements(e));
             }
         }
         Ok(())
@@ -720,6 +762,7 @@ impl Simulation {
 fn gather_row(eng: &Net, gather: &Gather, plans: &[Plan], out: &mut [f64]) {
     match eng {
         Net::One(e) => e.gather(gather, out),
+        Net::Many(m) if m.on_tape() => m.tape_row(out),
         Net::Many(_) => {
             for (v, p) in out.iter_mut().zip(plans) {
                 *v = eng.plan_value(p);

@@ -127,6 +127,8 @@ pub(crate) struct Engine {
     steady_started: bool,
     /// The passes of a step this network needs.
     kern: Kernel,
+    /// The probe values of the steps of a block, for a part of a split network (`partition`).
+    tape: partition::Tape,
 }
 
 /// The integration rule of one solve.

@@ -1,9 +1,10 @@
 //! Subnetworks (issue 20): a circuit split at its lines (`Circuit::split`) runs as one [`Engine`]
 //! per part, each with its own pattern, ordering, factorisation cache, switching events and
-//! interpolation. Every grid step advances all parts: in order, or, when [`SimOptions::parallel`]
+//! interpolation. Every grid step advances all parts (without controllers, every block of up to
+//! [`Partition::lookahead`] steps, each part's probe values on its [`Tape`]): in order, or, when [`SimOptions::parallel`]
 //! and the network is large enough, on the rayon pool the run is called in. There, on a machine
 //! with more than one core, the parts run on worker jobs started at the first parallel step and
-//! kept until the network is dropped, met at each step by a spin-then-park barrier (`sim::team`:
+//! kept until the network is dropped, met at each step or block by a spin-then-park barrier (`sim::team`:
 //! a rayon fork-join per step cost more than a 2-thread run saves on a 400-bus grid); on one core,
 //! by rayon's parallel iterator. The lines' ring buffers of all parts are one store
 //! (`elements::waves`), a cut line's ring in it once: each part writes its own end's wave of the
@@ -98,6 +99,18 @@ pub(crate) struct Partition {
     pub started: bool,
     /// Wall time of the `run` calls, ns.
     pub run_ns: u64,
+    /// The grid steps every part can take before it needs another part's result: one less than
+    /// the shortest cut line's whole steps of travel time (1: the parts meet every step).
+    pub lookahead: u64,
+    /// Each planned probe's place on the tapes ([`Partition::prepare_tapes`]).
+    tape_map: Vec<TapeRef>,
+    /// While a block's rows are handed over: the step of the block whose values `t`, `step` and
+    /// the probes read (from the tapes).
+    cursor: Option<usize>,
+    /// The grid steps taken before the present block.
+    block_base: u64,
+    /// The times the parts met (`advance` and `advance_block` calls).
+    meetings: u64,
 }
 
 /// A simulation's network: one engine, or the parts of a split network.
@@ -153,6 +166,62 @@ pub(crate) enum MultiPlan {
     Diff(u32, ProbePlan, u32, ProbePlan),
 }
 
+/// One part's probe values over the steps of a block: a split network without controllers
+/// advances each part several grid steps before the parts meet ([`Partition::lookahead`]), and
+/// the rows of those steps are assembled from the tapes afterwards ([`Partition::tape_row`]).
+#[derive(Debug, Default)]
+pub(crate) struct Tape {
+    /// The part's plans, in the order of their values in a step's entry.
+    plans: Vec<ProbePlan>,
+    /// The time of each step of the block, s.
+    t: Vec<f64>,
+    /// Step `j`'s values: `vals[j * plans.len()..][..plans.len()]`.
+    vals: Vec<f64>,
+    /// The steps of the present block done.
+    done: usize,
+}
+
+impl Engine {
+    /// Advance up to `steps` grid steps (at most the tape's length), each step's time and probe
+    /// values onto the tape; at the first error, the tape holds the steps before it.
+    fn advance_block(&mut self, steps: u64) -> Result<(), SimError> {
+        self.tape.done = 0;
+        let np = self.tape.plans.len();
+        for j in 0..(steps as usize).min(self.tape.t.len()) {
+            self.advance::<true>()?;
+            self.check_finite()?;
+            self.tape.t[j] = self.t;
+            for a in 0..np {
+                let p = self.tape.plans[a];
+                let v = self.plan_value(&p);
+                self.tape.vals[j * np + a] = v;
+            }
+            self.tape.done = j + 1;
+        }
+        Ok(())
+    }
+
+    /// One grid step (`steps` = 0) or a block of `steps` on the tape; an error to `err`.
+    #[inline]
+    pub(super) fn advance_part(&mut self, steps: u64, err: &mut Option<SimError>) {
+        let r = match steps {
+            0 => self.advance::<true>().and_then(|()| self.check_finite()),
+            n => self.advance_block(n),
+        };
+        if let Err(x) = r {
+            *err = Some(x);
+        }
+    }
+}
+
+/// Where a planned probe's values are on the tapes: the part and the entry, or two of them for a
+/// voltage between parts.
+#[derive(Debug, Clone, Copy)]
+enum TapeRef {
+    One(u32, u32),
+    Diff(u32, u32, u32, u32),
+}
+
 /// The mode of line `id` (of `eng`) at local mode `k`.
 fn line_mode(eng: &Engine, id: ElementId, k: usize) -> u32 {
     match eng.elem[id.index()] {
@@ -198,7 +267,14 @@ impl Partition {
                 });
             }
         }
-        share_rings(&mut engines, &links);
+        // a part may run `lookahead` steps ahead of another: it reads a cut line's far-end waves
+        // of at least `nd - lookahead` steps back, which the other part wrote before the block
+        let lookahead = (links.iter())
+            .map(|l| engines[l.parts[0] as usize].lines.nd[l.mode[0] as usize])
+            .min()
+            .map_or(1, |nd| nd.saturating_sub(1).max(1));
+        // ... and the far end, that far ahead, must not overwrite them: its ring longer by as much
+        share_rings(&mut engines, &links, lookahead);
         let nu: u64 = engines.iter().map(|e| e.nu as u64).sum();
         let parallel = opts.parallel && nu >= PARALLEL_MIN_UNKNOWNS;
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -213,6 +289,11 @@ impl Partition {
             ctrl_err: None,
             started: false,
             run_ns: 0,
+            lookahead,
+            tape_map: Vec::new(),
+            cursor: None,
+            block_base: 0,
+            meetings: 0,
         };
         p.exchange_initial();
         Ok(p)
@@ -256,12 +337,18 @@ impl Partition {
 
     /// The present time, s.
     pub(crate) fn t(&self) -> f64 {
-        self.engines[0].t
+        match self.cursor {
+            Some(j) => self.engines[0].tape.t[j],
+            None => self.engines[0].t,
+        }
     }
 
     /// Grid steps taken.
     pub(crate) fn step(&self) -> u64 {
-        self.engines[0].step
+        match self.cursor {
+            Some(j) => self.block_base + j as u64 + 1,
+            None => self.engines[0].step,
+        }
     }
 
     /// Settle the initial states of every part (due commands at t = 0).
@@ -277,19 +364,41 @@ impl Partition {
     /// failure is the earliest one (the lowest part at equal times), so it does not depend on the
     /// thread count.
     pub(crate) fn advance(&mut self) -> Result<(), SimError> {
-        let one = |(e, err): (&mut Box<Engine>, &mut Option<SimError>)| {
-            if let Err(x) = e.advance::<true>().and_then(|()| e.check_finite()) {
-                *err = Some(x);
-            }
-        };
+        self.advance_parts(0);
+        if self.errs.iter().any(Option::is_some) {
+            return Err(self.first_error());
+        }
+        Ok(())
+    }
+
+    /// Advance every part `steps` grid steps (at most the tapes' length, `prepare_tapes`) without
+    /// meeting, each step's probe values onto its tape: the steps whose rows are on every tape,
+    /// and the earliest error (the lowest part at equal times), after which no part went on.
+    /// The same states, bit for bit, as that many calls of `advance`: a part reads another's
+    /// waves only at least `lookahead` steps old, written before the block.
+    pub(crate) fn advance_block(&mut self, steps: u64) -> (usize, Option<SimError>) {
+        debug_assert!(steps >= 1 && steps <= self.lookahead);
+        self.block_base = self.step();
+        self.advance_parts(steps);
+        let rows = self.engines.iter().map(|e| e.tape.done).min().unwrap_or(0);
+        match self.errs.iter().any(Option::is_some) {
+            true => (rows, Some(self.first_error())),
+            false => (rows, None),
+        }
+    }
+
+    /// Every part one step (`steps` = 0) or a block of `steps`: on the team, the pool or in order.
+    fn advance_parts(&mut self, steps: u64) {
+        self.meetings += 1;
         if self.keep_workers && self.team.is_none() {
             match rayon::current_num_threads() {
                 t if t > 1 => self.team = Some(Team::start(self.engines.len(), t)),
                 _ => self.keep_workers = false,
             }
         }
+        let one = |(e, err): (&mut Box<Engine>, &mut Option<SimError>)| e.advance_part(steps, err);
         if let Some(team) = &self.team {
-            team.advance(&mut self.engines, &mut self.errs);
+            team.advance(&mut self.engines, &mut self.errs, steps);
         } else if self.parallel {
             let per = self
                 .engines
@@ -304,10 +413,67 @@ impl Partition {
                 .zip(self.errs.iter_mut())
                 .for_each(one);
         }
-        if self.errs.iter().any(Option::is_some) {
-            return Err(self.first_error());
+    }
+
+    /// Put the probes of `plans` on the parts' tapes, for blocks of up to `lookahead` steps
+    /// (allocates only when they need more room than a previous run's).
+    pub(crate) fn prepare_tapes(&mut self, plans: &[Plan]) {
+        let steps = self.lookahead as usize;
+        for e in &mut self.engines {
+            e.tape.plans.clear();
         }
-        Ok(())
+        self.tape_map.clear();
+        let put = |engines: &mut [Box<Engine>], k: u32, q: ProbePlan| {
+            let plans = &mut engines[k as usize].tape.plans;
+            plans.push(q);
+            plans.len() as u32 - 1
+        };
+        for p in plans {
+            let r = match p {
+                Plan::Many(MultiPlan::One(k, q)) => {
+                    TapeRef::One(*k, put(&mut self.engines, *k, *q))
+                }
+                Plan::Many(MultiPlan::Diff(ka, qa, kb, qb)) => {
+                    let a = put(&mut self.engines, *ka, *qa);
+                    TapeRef::Diff(*ka, a, *kb, put(&mut self.engines, *kb, *qb))
+                }
+                Plan::One(_) => unreachable!("a split network's plans are `Many`"),
+            };
+            self.tape_map.push(r);
+        }
+        for e in &mut self.engines {
+            e.tape.t.resize(steps, 0.0);
+            e.tape.vals.resize(steps * e.tape.plans.len(), 0.0);
+            e.tape.done = 0;
+        }
+    }
+
+    /// Read the tapes at step `j` of the present block (`Some`) or the present state (`None`):
+    /// [`Partition::t`], [`Partition::step`] and the row of [`Partition::tape_row`].
+    pub(crate) fn set_cursor(&mut self, j: Option<usize>) {
+        self.cursor = j;
+    }
+
+    /// Whether the probes read the tapes ([`Partition::set_cursor`]).
+    #[inline]
+    pub(crate) fn on_tape(&self) -> bool {
+        self.cursor.is_some()
+    }
+
+    /// The probe values of step `cursor` of the block (as `plan_value` of each plan of
+    /// `prepare_tapes` would have given after that step) into `out`.
+    pub(crate) fn tape_row(&self, out: &mut [f64]) {
+        let j = self.cursor.unwrap_or(0);
+        let val = |k: u32, a: u32| {
+            let t = &self.engines[k as usize].tape;
+            t.vals[j * t.plans.len() + a as usize]
+        };
+        for (v, r) in out.iter_mut().zip(&self.tape_map) {
+            *v = match *r {
+                TapeRef::One(k, a) => val(k, a),
+                TapeRef::Diff(ka, a, kb, b) => val(ka, a) - val(kb, b),
+            };
+        }
     }
 
     /// The earliest error of the step (cold path: takes them all).
@@ -442,6 +608,8 @@ impl Partition {
         }
         s.steps = self.engines[0].stats.steps;
         s.parts = self.engines.len() as u64;
+        s.block_steps = self.lookahead;
+        s.meetings = self.meetings;
         s
     }
 
@@ -525,8 +693,9 @@ impl Partition {
 
 /// Put the ring buffers of all engines' lines into one store, in engine order and each engine's
 /// modes in order, a cut line's ring once (where its first engine has it), with the values the
-/// engines hold (each the waves of the ends it steps), and point every engine at it.
-fn share_rings(engines: &mut [Box<Engine>], links: &[Link]) {
+/// engines hold (each the waves of the ends it steps), and point every engine at it. A cut line's
+/// ring is `grow` entries longer than its compile made it (a part may run that far ahead).
+fn share_rings(engines: &mut [Box<Engine>], links: &[Link], grow: u64) {
     // per engine and mode: the cut link it is an end of
     let mut link_of: Vec<Vec<Option<usize>>> = (engines.iter())
         .map(|e| vec![None; e.lines.g.len()])
@@ -542,20 +711,20 @@ fn share_rings(engines: &mut [Box<Engine>], links: &[Link]) {
     for (eng, links_here) in engines.iter().zip(&link_of) {
         let mut b = Vec::with_capacity(links_here.len());
         for (m, link) in links_here.iter().enumerate() {
-            let fresh = |len: &mut usize| {
+            let fresh = |len: &mut usize, grow: u64| {
                 let at = *len;
-                *len += 2 * eng.lines.cap[m] as usize;
+                *len += 2 * (eng.lines.cap[m] + grow) as usize;
                 at
             };
             b.push(match *link {
-                Some(k) => *link_off[k].get_or_insert_with(|| fresh(&mut len)),
-                None => fresh(&mut len),
+                Some(k) => *link_off[k].get_or_insert_with(|| fresh(&mut len, grow)),
+                None => fresh(&mut len, 0),
             });
         }
         boffs.push(b);
     }
     let store = Waves::zeros(len);
-    for (eng, boff) in engines.iter_mut().zip(boffs) {
+    for ((eng, boff), links_here) in engines.iter_mut().zip(boffs).zip(&link_of) {
         let lines = &mut eng.lines;
         for (m, &to) in boff.iter().enumerate() {
             let (lo, hi) = lines.ends[lines.mode_line(m)];
@@ -567,6 +736,11 @@ fn share_rings(engines: &mut [Box<Engine>], links: &[Link]) {
             }
         }
         lines.boff = boff;
+        for (m, link) in links_here.iter().enumerate() {
+            if link.is_some() {
+                lines.cap[m] += grow;
+            }
+        }
         lines.buf_len = store.len();
         lines.buf = store.share();
     }

@@ -1,5 +1,6 @@
 //! The workers of a split network run in parallel (issue 20): jobs started once on the rayon pool
-//! the run is called in and kept for the network's life, met at every grid step by a barrier of
+//! the run is called in and kept for the network's life, met at every grid step (or block of steps,
+//! `Partition::advance_block`) by a barrier of
 //! atomics that spins briefly and then parks, instead of a rayon fork-join per step (whose
 //! wake-ups cost futex and `sched_yield` calls every step: measured, `docs/performance.md`, issue
 //! 20). No I/O.
@@ -40,12 +41,11 @@ struct Chunk {
 }
 
 impl Chunk {
-    /// Advance every engine one grid step, each error kept at its engine.
-    fn advance(&mut self) {
+    /// Advance every engine one grid step (`steps` = 0) or a block of `steps` on its tape, each
+    /// error kept at its engine.
+    fn advance(&mut self, steps: u64) {
         for (e, err) in self.engines.iter_mut().zip(self.errs.iter_mut()) {
-            if let Err(x) = e.advance::<true>().and_then(|()| e.check_finite()) {
-                *err = Some(x);
-            }
+            e.advance_part(steps, err);
         }
     }
 }
@@ -79,6 +79,8 @@ struct Shared {
     epoch: Line<AtomicU64>,
     /// The chunks done over all steps: step `e` is done at `e` times the chunk count.
     done: Line<AtomicU64>,
+    /// What a published epoch advances: one step (0) or a block of that many steps.
+    steps: AtomicU64,
     /// Set when the network is dropped: the workers return.
     stop: AtomicBool,
     slots: Vec<Line<Slot>>,
@@ -102,7 +104,7 @@ impl Shared {
             if p.claimed.load(SeqCst) >= e || p.claimed.fetch_max(e, SeqCst) >= e {
                 continue;
             }
-            lock(&p.chunk).advance();
+            lock(&p.chunk).advance(self.steps.load(SeqCst));
             self.done.0.fetch_add(1, SeqCst);
             if self.caller_sleeping.0.load(SeqCst) {
                 if let Some(t) = lock(&self.caller).as_ref() {
@@ -207,6 +209,7 @@ impl Team {
             places,
             epoch: Line(AtomicU64::new(0)),
             done: Line(AtomicU64::new(0)),
+            steps: AtomicU64::new(0),
             stop: AtomicBool::new(false),
             slots: (0..workers).map(|_| Line(Slot::default())).collect(),
             caller_sleeping: Line(AtomicBool::new(false)),
@@ -219,9 +222,17 @@ impl Team {
         Team { shared, per }
     }
 
-    /// Advance `engines` one grid step on the team; their errors go to `errs` (same order).
-    pub(crate) fn advance(&self, engines: &mut Vec<Box<Engine>>, errs: &mut [Option<SimError>]) {
+    /// Advance `engines` one grid step (`steps` = 0) or a block of `steps` on the team; their
+    /// errors go to `errs` (same order).
+    pub(crate) fn advance(
+        &self,
+        engines: &mut Vec<Box<Engine>>,
+        errs: &mut [Option<SimError>],
+        steps: u64,
+    ) {
         let sh = &*self.shared;
+        // (stored before the epoch is published: a worker that sees the epoch sees this)
+        sh.steps.store(steps, SeqCst);
         let n = sh.places.len() as u64;
         // the engines to the chunks, the last chunk first (each takes the tail)
         for (k, p) in sh.places.iter().enumerate().rev() {

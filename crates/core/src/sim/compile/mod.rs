@@ -554,6 +554,7 @@ impl Engine {
             ysc: vec![0.0; nu],
             elem: f.elem,
             ctrl_err: None,
+            tape: Default::default(),
             stats: RunStats {
                 subnetworks,
                 largest_subnetwork,
