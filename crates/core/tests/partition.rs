@@ -318,7 +318,17 @@ impl Controller for Idle {
 }
 
 /// Run `sim` to `t`, step by step (with a controller that does nothing) or in blocks.
-fn run_stepwise(mut sim: Simulation, t: f64, stepwise: bool) -> (VecSink, Result<(), String>) {
+fn run_stepwise(sim: Simulation, t: f64, stepwise: bool) -> (VecSink, Result<(), String>) {
+    run_stepwise_with(sim, t, stepwise, 149)
+}
+
+/// [`run_stepwise`] of a network whose blocks are `block` steps.
+fn run_stepwise_with(
+    mut sim: Simulation,
+    t: f64,
+    stepwise: bool,
+    block: u64,
+) -> (VecSink, Result<(), String>) {
     let mut sink = VecSink::new();
     let mut idle = Idle;
     let mut ctl: Vec<&mut dyn Controller> = Vec::new();
@@ -330,7 +340,7 @@ fn run_stepwise(mut sim: Simulation, t: f64, stepwise: bool) -> (VecSink, Result
         .map(|_| ())
         .map_err(|e| e.to_string());
     let st = sim.stats();
-    assert!(st.parts >= 2 && st.block_steps == 149, "{st:?}");
+    assert!(st.parts >= 2 && st.block_steps == block, "{st:?}");
     match stepwise {
         true => assert_eq!(st.meetings, st.steps),
         false => assert!(st.meetings <= st.steps / 100 + 1, "{st:?}"),
@@ -421,4 +431,45 @@ fn a_part_failing_inside_a_block_fails_the_run_where_steps_would() {
         assert_eq!(step.t, block.t);
         assert!(bits(&step) == bits(&block));
     }
+}
+
+#[test]
+fn a_long_line_s_blocks_are_capped() {
+    // a 5 ms line (5 000 steps): blocks of at most 1 024 steps, the tapes' length; a pulse
+    // source's edges travel and reflect through several blocks, the same bits as step by step
+    let mk = || {
+        let mut c = Circuit::new();
+        let (s, a, b) = (c.node("s"), c.node("a"), c.node("b"));
+        let w = Waveform::Pulse {
+            v1: 0.0,
+            v2: 1.0,
+            td: 0.1e-3,
+            tr: 10e-6,
+            tf: 10e-6,
+            pw: 1.3e-3,
+            per: 4.1e-3,
+        };
+        c.add_voltage_source("v", s, G, w).unwrap();
+        c.add_resistor("r", s, a, 20.0).unwrap();
+        c.add_resistor("rl", b, G, 300.0).unwrap();
+        let m = LineModel::single(LineMode {
+            zc: 100.0,
+            tau: 5e-3,
+            r: 2.0,
+        });
+        c.add_line("t", (&[a], G), (&[b], G), m).unwrap();
+        let mut sim = Simulation::new(c, opts(SplitMode::Always, false)).unwrap();
+        sim.add_probe(Probe::Voltage(a, G)).unwrap();
+        sim.add_probe(Probe::Voltage(b, G)).unwrap();
+        sim.add_probe(Probe::Voltage(a, b)).unwrap();
+        sim
+    };
+    let (step, r1) = run_stepwise_with(mk(), 21e-3, true, 1024);
+    let (block, r2) = run_stepwise_with(mk(), 21e-3, false, 1024);
+    r1.unwrap();
+    r2.unwrap();
+    assert_eq!(step.t, block.t);
+    assert!(bits(&step) == bits(&block));
+    let peak = block.values[1].iter().fold(0.0f64, |m, v| m.max(*v));
+    assert!(peak > 0.5, "the far end saw {peak}");
 }

@@ -37,6 +37,12 @@ pub const SPLIT_ENGINES: usize = 8;
 /// (below it the dispatch costs more than it saves: measured, `docs/performance.md`).
 pub const PARALLEL_MIN_UNKNOWNS: u64 = 300;
 
+/// The most grid steps of a block between two meetings of the parts ([`Partition::lookahead`]):
+/// the tapes hold this many rows of probe values, and a cut line's ring this many more entries.
+/// A block of 149 steps already runs a 2 000-bus grid's part in its core's cache (measured,
+/// `docs/performance.md`, issue 20, round 7); longer ones would only cost memory.
+pub(crate) const MAX_BLOCK_STEPS: u64 = 1024;
+
 /// Whether and how finely to split a circuit into subnetworks at its lines.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
@@ -272,7 +278,7 @@ impl Partition {
         let lookahead = (links.iter())
             .map(|l| engines[l.parts[0] as usize].lines.nd[l.mode[0] as usize])
             .min()
-            .map_or(1, |nd| nd.saturating_sub(1).max(1));
+            .map_or(1, |nd| nd.saturating_sub(1).clamp(1, MAX_BLOCK_STEPS));
         // ... and the far end, that far ahead, must not overwrite them: its ring longer by as much
         share_rings(&mut engines, &links, lookahead);
         let nu: u64 = engines.iter().map(|e| e.nu as u64).sum();
