@@ -26,6 +26,7 @@ pub use model::{
 pub use nonlinear::{ArresterLaw, BehavLaw, NlDevice, Sidewall, SpiceDiode, K_OVER_Q, VT_27C};
 pub use sim::{
     Damping, PhaseTimes, Probe, RunStats, Section, SimOptions, Simulation, Snapshot, SplitMode,
-    PARALLEL_MIN_UNKNOWNS, PROFILE_SAMPLE, SPLIT_ENGINES, SPLIT_NODES,
+    PARALLEL_MIN_UNKNOWNS, PARALLEL_MIN_UNKNOWNS_BLOCKS, PROFILE_SAMPLE, SPLIT_ENGINES,
+    SPLIT_NODES,
 };
 pub use waveform::Waveform;

@@ -24,7 +24,9 @@ mod team;
 
 pub use api::{Damping, Probe, RunStats, SimOptions, Simulation};
 pub(crate) use partition::Partition;
-pub use partition::{SplitMode, PARALLEL_MIN_UNKNOWNS, SPLIT_ENGINES, SPLIT_NODES};
+pub use partition::{
+    SplitMode, PARALLEL_MIN_UNKNOWNS, PARALLEL_MIN_UNKNOWNS_BLOCKS, SPLIT_ENGINES, SPLIT_NODES,
+};
 pub use profile::{PhaseTimes, PROFILE_SAMPLE};
 pub use snapshot::{Section, Snapshot};
 

@@ -33,8 +33,9 @@ pub const SPLIT_NODES: usize = 64;
 /// not depend on the threads, so that the results do not either.
 pub const SPLIT_ENGINES: usize = 8;
 
-/// Run the parts in parallel only when their solved unknowns add up to at least this many
-/// (below it the dispatch costs more than it saves: measured, `docs/performance.md`).
+/// Run the parts that meet every step (a run with controllers) in parallel only when their solved
+/// unknowns add up to at least this many (below it the dispatch costs more than it saves:
+/// `docs/performance.md`).
 pub const PARALLEL_MIN_UNKNOWNS: u64 = 300;
 
 /// The most grid steps of a block between two meetings of the parts ([`Partition::lookahead`]):
@@ -42,6 +43,13 @@ pub const PARALLEL_MIN_UNKNOWNS: u64 = 300;
 /// A block of 149 steps already runs a 2 000-bus grid's part in its core's cache (measured,
 /// `docs/performance.md`, issue 20, round 7); longer ones would only cost memory.
 pub(crate) const MAX_BLOCK_STEPS: u64 = 1024;
+
+/// Run the parts of a split network that advance in blocks of steps (a run without controllers)
+/// in parallel when their solved unknowns add up to at least this many: a block is up to
+/// hundreds of steps of work per meeting. Measured (`docs/performance.md`, issue 20, round 7):
+/// 2 threads against 1, 16 unknowns in 3 engines 1.2x, 31 in 6 engines 1.5x, 61 (the 20-bus grid)
+/// 1.6-1.9x; 2 unknowns in 2 engines 0.8-1.0x.
+pub const PARALLEL_MIN_UNKNOWNS_BLOCKS: u64 = 16;
 
 /// Whether and how finely to split a circuit into subnetworks at its lines.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -93,9 +101,11 @@ pub(crate) struct Partition {
     links: Vec<Link>,
     /// Each part's error of the present step.
     errs: Vec<Option<SimError>>,
-    /// Run the parts on the rayon pool.
+    /// Run the parts on the rayon pool when they meet every step ...
     parallel: bool,
-    /// ... on worker jobs kept across steps (`parallel` on a machine of more than one core).
+    /// ... and when they advance in blocks ([`PARALLEL_MIN_UNKNOWNS_BLOCKS`]).
+    parallel_blocks: bool,
+    /// ... on worker jobs kept across meetings (on a machine of more than one core).
     keep_workers: bool,
     /// Those workers, from the first parallel step on.
     team: Option<Team>,
@@ -283,6 +293,7 @@ impl Partition {
         share_rings(&mut engines, &links, lookahead);
         let nu: u64 = engines.iter().map(|e| e.nu as u64).sum();
         let parallel = opts.parallel && nu >= PARALLEL_MIN_UNKNOWNS;
+        let parallel_blocks = opts.parallel && nu >= PARALLEL_MIN_UNKNOWNS_BLOCKS;
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let mut p = Partition {
             errs: (0..engines.len()).map(|_| None).collect(),
@@ -290,7 +301,8 @@ impl Partition {
             split,
             links,
             parallel,
-            keep_workers: parallel && cores > 1,
+            parallel_blocks,
+            keep_workers: (parallel || parallel_blocks) && cores > 1,
             team: None,
             ctrl_err: None,
             started: false,
@@ -396,28 +408,33 @@ impl Partition {
     /// Every part one step (`steps` = 0) or a block of `steps`: on the team, the pool or in order.
     fn advance_parts(&mut self, steps: u64) {
         self.meetings += 1;
-        if self.keep_workers && self.team.is_none() {
+        let parallel = match steps {
+            0 => self.parallel,
+            _ => self.parallel_blocks,
+        };
+        if parallel && self.keep_workers && self.team.is_none() {
             match rayon::current_num_threads() {
                 t if t > 1 => self.team = Some(Team::start(self.engines.len(), t)),
                 _ => self.keep_workers = false,
             }
         }
         let one = |(e, err): (&mut Box<Engine>, &mut Option<SimError>)| e.advance_part(steps, err);
-        if let Some(team) = &self.team {
-            team.advance(&mut self.engines, &mut self.errs, steps);
-        } else if self.parallel {
-            let per = self
+        match (parallel, &self.team) {
+            (true, Some(team)) => team.advance(&mut self.engines, &mut self.errs, steps),
+            (true, None) => {
+                let per = self
+                    .engines
+                    .len()
+                    .div_ceil(rayon::current_num_threads().max(1));
+                (self.engines.par_iter_mut().zip(self.errs.par_iter_mut()))
+                    .with_min_len(per.max(1))
+                    .for_each(one)
+            }
+            (false, _) => self
                 .engines
-                .len()
-                .div_ceil(rayon::current_num_threads().max(1));
-            (self.engines.par_iter_mut().zip(self.errs.par_iter_mut()))
-                .with_min_len(per.max(1))
-                .for_each(one);
-        } else {
-            self.engines
                 .iter_mut()
                 .zip(self.errs.iter_mut())
-                .for_each(one);
+                .for_each(one),
         }
     }
 
