@@ -77,7 +77,7 @@ fn fastest_source(nl: &Netlist) -> Option<(f64, String)> {
 /// the highest frequency of every `AM`/`SFFM` source; a 20th of every R-C time constant and L/R time constant formed
 /// by a capacitor or inductor with a resistor at one of its nodes (the smallest such R for C, the
 /// largest for L); a 200th of the period `2 pi sqrt(L C)` of every inductor and capacitor sharing a
-/// node; a 10th of the shortest modal travel time of every Bergeron line, and for a line built as `N`
+/// node, and of every inductor and SPICE diode sharing a node with the diode's `CJO` as `C`; a 10th of the shortest modal travel time of every Bergeron line, and for a line built as `N`
 /// pi sections a 200th of a section's L-C period `2 pi tau / N` (its shortest mode's `tau`).
 pub fn choose_step(nl: &Netlist, tran: &Tran) -> StepChoice {
     let mut need = f64::INFINITY;
@@ -91,7 +91,10 @@ pub fn choose_step(nl: &Netlist, tran: &Tran) -> StepChoice {
     // resistors by node: the smallest and the largest
     let mut rmin: HashMap<&str, f64> = HashMap::new();
     let mut rmax: HashMap<&str, f64> = HashMap::new();
-    let mut caps: HashMap<&str, Vec<(&str, f64)>> = HashMap::new();
+    // capacitances by node: capacitors, and SPICE diodes' zero-bias junction capacitance (with an
+    // inductor it rings, e.g. a converter's diode and choke in discontinuous conduction; the
+    // capacitance falls with reverse bias, so the ringing is at least as fast as at CJO)
+    let mut caps: HashMap<&str, Vec<(String, f64)>> = HashMap::new();
     for e in &nl.elements {
         if let ElementKind::Resistor { a, b, ohm } = &e.kind {
             for n in [a.as_str(), b.as_str()] {
@@ -103,7 +106,15 @@ pub fn choose_step(nl: &Netlist, tran: &Tran) -> StepChoice {
         }
         if let ElementKind::Capacitor { a, b, farad, .. } = &e.kind {
             for n in [a.as_str(), b.as_str()] {
-                caps.entry(n).or_default().push((e.name.as_str(), *farad));
+                caps.entry(n).or_default().push((e.name.clone(), *farad));
+            }
+        }
+        if let ElementKind::SpiceDiode { anode, cathode, d } = &e.kind {
+            if d.cjo > 0.0 {
+                for n in [anode.as_str(), cathode.as_str()] {
+                    let what = format!("the junction capacitance of {}", e.name);
+                    caps.entry(n).or_default().push((what, d.cjo));
+                }
             }
         }
     }

@@ -642,6 +642,30 @@ fn a_coarse_tstep_without_tmax_gets_a_step_from_the_network() {
 }
 
 #[test]
+fn a_spice_diode_s_junction_capacitance_rings_with_an_inductor() {
+    // a buck converter's freewheeling diode (CJO 1 pF) and its 10 mH choke ring at 1.59 MHz in
+    // discontinuous conduction (period 628 ns: 3.14 ns, 100 ns / 32); without CJO, or with
+    // emt's two-state diode, the step is TSTEP
+    let deck = |model: &str| {
+        let n = ok(&format!(
+            "t\nV1 a 0 PULSE(0 12 0 1u 1u 40u 100u)\nD1 0 b dm\nR0 a b 1\nL1 b c 10m\nC1 c 0 100u\nR1 c 0 100\n.model dm D({model})\n.tran 0.1u 1m\n"
+        ))
+        .netlist;
+        crate::choose_step(&n, n.tran.as_ref().unwrap())
+    };
+    let c = deck("IS=1e-15 CJO=1p");
+    assert_eq!((c.every, c.dt), (32, 0.1e-6 / 32.0));
+    assert!(
+        c.reason
+            .contains("resonance of l1 and the junction capacitance of d1"),
+        "{}",
+        c.reason
+    );
+    assert_eq!(deck("IS=1e-15").every, 1);
+    assert_eq!(deck("vf=0.7 CJO=1p").every, 1);
+}
+
+#[test]
 fn rows_that_alias_a_periodic_source_are_warned_about() {
     // eSim's half-wave rectifier: `.tran 10e-03 100e-03` with a 50 Hz sine, a row at every zero
     // crossing: 2 rows per period, said with the source; TMAX given (a row at every step) is fine
