@@ -111,9 +111,9 @@ pub fn choose_step(nl: &Netlist, tran: &Tran) -> StepChoice {
         }
         if let ElementKind::SpiceDiode { anode, cathode, d } = &e.kind {
             if d.cjo > 0.0 {
+                let what = format!("the junction capacitance of {}", e.name);
                 for n in [anode.as_str(), cathode.as_str()] {
-                    let what = format!("the junction capacitance of {}", e.name);
-                    caps.entry(n).or_default().push((what, d.cjo));
+                    caps.entry(n).or_default().push((what.clone(), d.cjo));
                 }
             }
         }
