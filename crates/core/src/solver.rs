@@ -121,26 +121,87 @@ struct Entry {
     v: f64,
 }
 
-/// Reorder a substitution stream (L by ascending or U by descending column) into dependency levels,
-/// so that consecutive entries are independent and the processor overlaps them instead of waiting
-/// for each `y[c]` a few entries back. Entry `e` goes to the first level after the last write into
-/// its `y[c]` (so `y[c]` is final when read) and after the previous write into its `y[r]` (so every
-/// row receives its updates in the original order: the same operations on the same values, the same
-/// bits). Entries of one level are independent (no two write one row, none reads a row written in
-/// it); the order within a level is the original one.
-fn schedule(entries: &mut Vec<Entry>, n: usize) {
-    // next_free[r]: 1 + the level of the last entry so far that writes y[r] (0: none)
-    let mut next_free = vec![0u32; n];
-    let mut level: Vec<(u32, Entry)> = Vec::with_capacity(entries.len());
-    for &e in entries.iter() {
-        // in the original order every write into y[c] comes before the entries that read it
-        let t = next_free[e.c as usize].max(next_free[e.r as usize]);
-        next_free[e.r as usize] = t + 1;
-        level.push((t, e));
+/// One triangular substitution by rows: row `heads[k].r` is `acc = base[heads[k].s]`, minus the
+/// terms `heads[k-1].end..heads[k].end` (`acc -= val * x[col]`, in the order of the column-oriented
+/// substitution: ascending columns for L, descending for U), so every row receives the same
+/// operations on the same values as column by column, the same bits. The rows are in dependency
+/// levels (a row comes after every row it reads), so consecutive rows are independent and the
+/// processor overlaps them; each row is one register sum and one store.
+#[derive(Debug, Clone, Default)]
+struct Rows {
+    heads: Vec<RowHead>,
+    col: Vec<u32>,
+    val: Vec<f64>,
+}
+
+/// A row of [`Rows`]: the row it finishes, where its base value comes from, the end of its terms.
+#[derive(Debug, Clone, Copy)]
+struct RowHead {
+    r: u32,
+    s: u32,
+    end: u32,
+}
+
+impl Rows {
+    /// The rows of `entries` (in column order, ascending for L and descending for U: `ascending`),
+    /// each row's terms in that order; `src[r]` is row `r`'s base index, `map[c]` the index a term of
+    /// column `c` reads.
+    fn new(entries: &[Entry], n: usize, ascending: bool, src: &[u32], map: &[u32]) -> Rows {
+        let mut count = vec![0u32; n + 1];
+        for e in entries {
+            count[e.r as usize + 1] += 1;
+        }
+        for r in 0..n {
+            count[r + 1] += count[r];
+        }
+        let mut fill = count.clone();
+        let mut terms = vec![(0u32, 0.0f64); entries.len()];
+        for e in entries {
+            let k = &mut fill[e.r as usize];
+            terms[*k as usize] = (e.c, e.v);
+            *k += 1;
+        }
+        // level of a row: one after the latest row it reads (L reads lower rows, U higher ones)
+        let mut level = vec![0u32; n];
+        let order: Vec<usize> = if ascending {
+            (0..n).collect()
+        } else {
+            (0..n).rev().collect()
+        };
+        for &r in &order {
+            let t = terms[count[r] as usize..count[r + 1] as usize]
+                .iter()
+                .map(|&(c, _)| level[c as usize] + 1)
+                .max()
+                .unwrap_or(0);
+            level[r] = t;
+        }
+        // within a level, rows of equal length together: the inner loop's trip count then repeats
+        // and its exit branch is predicted
+        let mut rows = order;
+        rows.sort_by_key(|&r| (level[r], count[r + 1] - count[r])); // stable
+        let mut out = Rows {
+            heads: Vec::with_capacity(n),
+            col: Vec::with_capacity(entries.len()),
+            val: Vec::with_capacity(entries.len()),
+        };
+        for r in rows {
+            for &(c, v) in &terms[count[r] as usize..count[r + 1] as usize] {
+                out.col.push(map[c as usize]);
+                out.val.push(v);
+            }
+            out.heads.push(RowHead {
+                r: r as u32,
+                s: src[r],
+                end: out.col.len() as u32,
+            });
+        }
+        out
     }
-    level.sort_by_key(|&(t, _)| t); // stable
-    entries.clear();
-    entries.extend(level.into_iter().map(|(_, e)| e));
+
+    fn len(&self) -> usize {
+        self.val.len()
+    }
 }
 
 impl Pattern {
@@ -269,24 +330,20 @@ pub(crate) fn nested_dissection(
     (perm, inv)
 }
 
-/// LU factors of one switching state, in flat arrays.
+/// LU factors of one switching state, as two row-by-row substitutions.
 ///
-/// The triangular solves run over one flat stream of entries each, ordered by column (ascending for L,
-/// descending for U), so that there is no per-column loop overhead; the arithmetic and its order are
-/// those of the column-oriented substitution.
+/// Each triangular solve runs over its rows in dependency levels, each row one register sum of its
+/// terms (see [`Rows`]); the arithmetic and its order are those of the column-oriented substitution.
 #[derive(Debug, Clone)]
 pub(crate) struct Factor {
-    /// y[p] = b[row_perm[p]].
-    row_perm: Vec<u32>,
-    /// Strictly lower part of L (permuted row indices), in the dependency levels of [`schedule`] of
-    /// the ascending-column order.
-    l: Vec<Entry>,
-    /// Strictly upper part of U, in the dependency levels of the descending-column order.
-    u: Vec<Entry>,
+    /// Strictly lower part of L by rows (permuted row indices; a row's base is `b[row_perm[r]]`).
+    l: Rows,
+    /// Strictly upper part of U by rows (a row's base is L's result; terms read the solution
+    /// `x[col_perm[c]]`, which the row writes at `x[col_perm[r]]`).
+    u: Rows,
     u_dinv: Vec<f64>,
     /// Longest dependency chain of a solve (see `critical_path`), computed once.
     depth: usize,
-    col_perm: Vec<u32>,
     /// Coupling to known node voltages: rhs[row] -= val * x[col].
     pub uk: Vec<(u32, u32, f64)>,
 }
@@ -308,12 +365,10 @@ impl Factor {
                 .collect();
         if n == 0 {
             return Ok(Factor {
-                row_perm: vec![],
-                l: vec![],
-                u: vec![],
+                l: Rows::default(),
+                u: Rows::default(),
                 u_dinv: vec![],
                 depth: 0,
-                col_perm: vec![],
                 uk,
             });
         }
@@ -343,15 +398,10 @@ impl Factor {
         }
         let l = lu.l_factor_unsorted();
         let u = lu.u_factor_unsorted();
-        let mut f = Factor {
-            row_perm: row_perm.iter().map(|&r| r as u32).collect(),
-            l: Vec::new(),
-            u: Vec::new(),
-            u_dinv: vec![0.0; n],
-            depth: 0,
-            col_perm: p.col_perm.iter().map(|&c| c as u32).collect(),
-            uk,
-        };
+        let row_perm: Vec<u32> = row_perm.iter().map(|&r| r as u32).collect();
+        let col_perm: Vec<u32> = p.col_perm.iter().map(|&c| c as u32).collect();
+        let mut u_dinv = Vec::with_capacity(n);
+        let mut l_ent: Vec<Entry> = Vec::new();
         let tol = 1e-13 * amax.max(f64::MIN_POSITIVE);
         // U by columns, collected per column and then laid out in descending column order
         let mut u_cols: Vec<(usize, usize)> = Vec::with_capacity(n);
@@ -359,7 +409,7 @@ impl Factor {
         for j in 0..n {
             for (&r, &v) in l.row_idx_of_col_raw(j).iter().zip(l.val_of_col(j)) {
                 if r > j && v != 0.0 {
-                    f.l.push(Entry {
+                    l_ent.push(Entry {
                         r: r as u32,
                         c: j as u32,
                         v,
@@ -383,34 +433,26 @@ impl Factor {
             if diag.abs() <= tol || !diag.is_finite() {
                 return Err(FactorError::Singular(p.col_perm[j]));
             }
-            f.u_dinv[j] = 1.0 / diag;
+            u_dinv.push(1.0 / diag);
         }
-        f.u.reserve_exact(u_tmp.len());
+        let mut u_ent: Vec<Entry> = Vec::with_capacity(u_tmp.len());
         for &(s0, s1) in u_cols.iter().rev() {
-            f.u.extend_from_slice(&u_tmp[s0..s1]);
+            u_ent.extend_from_slice(&u_tmp[s0..s1]);
         }
-        schedule(&mut f.l, n);
-        schedule(&mut f.u, n);
-        f.depth = f.compute_depth();
-        Ok(f)
+        let identity: Vec<u32> = (0..n as u32).collect();
+        Ok(Factor {
+            l: Rows::new(&l_ent, n, true, &row_perm, &identity),
+            u: Rows::new(&u_ent, n, false, &col_perm, &col_perm),
+            u_dinv,
+            depth: depth(&l_ent, &u_ent, n),
+            uk,
+        })
     }
 
     /// Longest chain of dependent updates through the forward and backward substitution (the
     /// latency bound of a solve, in entries).
     pub fn critical_path(&self) -> usize {
         self.depth
-    }
-
-    fn compute_depth(&self) -> usize {
-        let n = self.u_dinv.len();
-        let mut d = vec![0usize; n];
-        for e in self.l.iter().chain(&self.u) {
-            let v = d[e.c as usize] + 1;
-            if v > d[e.r as usize] {
-                d[e.r as usize] = v;
-            }
-        }
-        d.into_iter().max().unwrap_or(0)
     }
 
     /// Estimated cost of one solve in units of one independent multiply-subtract: the entries, or the
@@ -429,26 +471,45 @@ impl Factor {
     pub fn solve(&self, b: &[f64], y: &mut [f64], x: &mut [f64]) {
         let n = self.u_dinv.len();
         let y = &mut y[..n];
-        for (yp, &r) in y.iter_mut().zip(&self.row_perm) {
-            *yp = b[r as usize];
+        let x = &mut x[..n];
+        // L: y[r] = b[row_perm[r]] - sum L[r, c] y[c] (the rows are in dependency levels: every y[c]
+        // read is final)
+        let mut k = 0;
+        for h in &self.l.heads {
+            let end = h.end as usize;
+            let mut acc = b[h.s as usize];
+            for (&c, &v) in self.l.col[k..end].iter().zip(&self.l.val[k..end]) {
+                acc -= v * y[c as usize];
+            }
+            y[h.r as usize] = acc;
+            k = end;
         }
-        // L: y[c] is final once the entries of the columns before c are applied (the streams are in
-        // dependency levels, see `schedule`: every read comes after the writes it needs)
-        for e in &self.l {
-            let yc = y[e.c as usize];
-            y[e.r as usize] -= e.v * yc;
-        }
-        // U: y[c] is final (before scaling) once the columns after c are applied; scaling it on use
-        // gives the same product as scaling it once
-        let d = &self.u_dinv;
-        for e in &self.u {
-            let yc = y[e.c as usize] * d[e.c as usize];
-            y[e.r as usize] -= e.v * yc;
-        }
-        for ((&c, &yj), &dj) in self.col_perm.iter().zip(y.iter()).zip(d) {
-            x[c as usize] = yj * dj;
+        // U: x[col_perm[r]] = (y[r] - sum U[r, c] x[col_perm[c]]) / U[r, r]; each x read is final and
+        // already scaled, the same product as scaling y[c] on use
+        let mut k = 0;
+        for h in &self.u.heads {
+            let end = h.end as usize;
+            let mut acc = y[h.r as usize];
+            for (&c, &v) in self.u.col[k..end].iter().zip(&self.u.val[k..end]) {
+                acc -= v * x[c as usize];
+            }
+            x[h.s as usize] = acc * self.u_dinv[h.r as usize];
+            k = end;
         }
     }
+}
+
+/// Longest chain of dependent updates through the forward and backward substitution of the entries
+/// of L (ascending columns) and U (descending), in entries.
+fn depth(l: &[Entry], u: &[Entry], n: usize) -> usize {
+    let mut d = vec![0usize; n];
+    for e in l.iter().chain(u) {
+        let v = d[e.c as usize] + 1;
+        if v > d[e.r as usize] {
+            d[e.r as usize] = v;
+        }
+    }
+    d.into_iter().max().unwrap_or(0)
 }
 
 /// Bounded cache of factorisations keyed by the switching-state bit vector (least recently used evicted).
@@ -515,25 +576,62 @@ impl FactorCache {
 mod tests {
     use super::*;
 
-    /// The column-oriented substitution the flat entry streams replace (reference for bit equality).
+    /// The entries (row, column, value) of L and U in the factor's own index space, and the row and
+    /// column permutations, read back from the row form.
+    #[allow(clippy::type_complexity)]
+    fn entries(f: &Factor) -> (Vec<Entry>, Vec<Entry>, Vec<u32>, Vec<u32>) {
+        let n = f.u_dinv.len();
+        let (mut row_perm, mut col_perm) = (vec![0u32; n], vec![0u32; n]);
+        for h in &f.l.heads {
+            row_perm[h.r as usize] = h.s;
+        }
+        for h in &f.u.heads {
+            col_perm[h.r as usize] = h.s;
+        }
+        let mut col_inv = vec![0u32; n];
+        for (j, &c) in col_perm.iter().enumerate() {
+            col_inv[c as usize] = j as u32;
+        }
+        let read = |rows: &Rows, map: &dyn Fn(u32) -> u32| {
+            let mut out = vec![];
+            let mut k = 0;
+            for h in &rows.heads {
+                for t in k..h.end as usize {
+                    out.push(Entry {
+                        r: h.r,
+                        c: map(rows.col[t]),
+                        v: rows.val[t],
+                    });
+                }
+                k = h.end as usize;
+            }
+            out
+        };
+        let l = read(&f.l, &|c| c);
+        let u = read(&f.u, &|c| col_inv[c as usize]);
+        (l, u, row_perm, col_perm)
+    }
+
+    /// The column-oriented substitution the row form replaces (reference for bit equality).
     fn solve_by_columns(f: &Factor, b: &[f64]) -> Vec<f64> {
         let n = f.u_dinv.len();
-        let mut y: Vec<f64> = f.row_perm.iter().map(|&r| b[r as usize]).collect();
+        let (l, u, row_perm, col_perm) = entries(f);
+        let mut y: Vec<f64> = row_perm.iter().map(|&r| b[r as usize]).collect();
         for j in 0..n {
             let yj = y[j];
-            for e in f.l.iter().filter(|e| e.c as usize == j) {
+            for e in l.iter().filter(|e| e.c as usize == j) {
                 y[e.r as usize] -= e.v * yj;
             }
         }
         for j in (0..n).rev() {
             let yj = y[j] * f.u_dinv[j];
             y[j] = yj;
-            for e in f.u.iter().filter(|e| e.c as usize == j) {
+            for e in u.iter().filter(|e| e.c as usize == j) {
                 y[e.r as usize] -= e.v * yj;
             }
         }
         let mut x = vec![0.0; n];
-        for (&c, &yj) in f.col_perm.iter().zip(&y) {
+        for (&c, &yj) in col_perm.iter().zip(&y) {
             x[c as usize] = yj;
         }
         x
@@ -631,16 +729,22 @@ mod tests {
             for k in 0..n {
                 assert_eq!(x[k].to_bits(), want[k].to_bits(), "n = {n}, x[{k}]");
             }
-            // the level-scheduled streams: no row is written after it was read
-            for stream in [&f.l, &f.u] {
-                let mut read = vec![false; n];
-                for e in stream.iter() {
-                    assert!(
-                        !read[e.r as usize],
-                        "n = {n}: y[{}] written after a read",
-                        e.r
-                    );
-                    read[e.c as usize] = true;
+            // the rows in dependency levels: every row is written once, before any row reads it,
+            // each L row's terms in ascending columns and each U row's in descending ones
+            let (l, u, _, _) = entries(&f);
+            for (rows, stream, ascending) in [(&f.l, &l, true), (&f.u, &u, false)] {
+                assert_eq!(rows.heads.len(), n);
+                let mut written = vec![false; n];
+                let mut k = 0;
+                for h in &rows.heads {
+                    let terms = &stream[k..h.end as usize];
+                    for e in terms {
+                        assert!(written[e.c as usize], "n = {n}: row {} read early", e.c);
+                    }
+                    assert!(terms.windows(2).all(|w| (w[0].c < w[1].c) == ascending));
+                    assert!(!written[h.r as usize]);
+                    written[h.r as usize] = true;
+                    k = h.end as usize;
                 }
             }
         }
