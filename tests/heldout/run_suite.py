@@ -223,6 +223,21 @@ def scope(reason):
     return None
 
 
+def signal_rms(t, y, rows):
+    """RMS over time of ngspice's waveform (t, y) across the span of emt's rows (trapezoidal rule
+    over ngspice's own points), the normaliser of the % RMS difference. Not the RMS of the samples
+    at emt's rows: rows that all fall on a sine's zero crossings (a 50 Hz deck printed every 10 ms)
+    would make that tens of mV and any difference look like 100 %. One row only: its value."""
+    t0, t1 = rows[0], rows[-1]
+    if len(rows) < 2 or t1 <= t0:
+        return float(np.sqrt(np.mean(np.interp(rows, t, y) ** 2)))
+    inside = (t > t0) & (t < t1)
+    tt = np.concatenate(([t0], t[inside], [t1]))
+    yy = np.interp(tt, t, y)
+    trapezoid = getattr(np, "trapezoid", None) or np.trapz  # numpy < 2.0: trapz
+    return float(np.sqrt(trapezoid(yy ** 2, tt) / (t1 - t0)))
+
+
 def compare(ng, em):
     """Worst % RMS difference over the node voltages both have (relative to ngspice's RMS)."""
     (nn, nv), (en, ev) = ng, em
@@ -235,7 +250,7 @@ def compare(ng, em):
         k = nn.index(name)
         ref = np.interp(t_em[keep], t_ng, nv[:, k])
         got = ev[keep, j]
-        scale = max(np.sqrt(np.mean(ref ** 2)), 1e-9)
+        scale = max(signal_rms(t_ng, nv[:, k], t_em[keep]), 1e-9)
         err = 100.0 * np.sqrt(np.mean((got - ref) ** 2)) / scale
         common += 1
         if err >= worst:
