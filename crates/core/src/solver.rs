@@ -121,25 +121,34 @@ struct Entry {
     v: f64,
 }
 
-/// One triangular substitution by rows: row `heads[k].r` is `acc = base[heads[k].s]`, minus the
-/// terms `heads[k-1].end..heads[k].end` (`acc -= val * x[col]`, in the order of the column-oriented
+/// One triangular substitution by rows: row `heads[k].r` is `acc = base[heads[k].s]`, minus its
+/// `heads[k].len` terms, the next ones of the stream (`acc -= v * x[c]`, in the order of the column-oriented
 /// substitution: ascending columns for L, descending for U), so every row receives the same
 /// operations on the same values as column by column, the same bits. The rows are in dependency
 /// levels (a row comes after every row it reads), so consecutive rows are independent and the
-/// processor overlaps them; each row is one register sum and one store.
+/// processor overlaps them; each row is one register sum and one store. The rows without terms
+/// (level 0) come first, `bare` of them: a plain copy.
 #[derive(Debug, Clone, Default)]
 struct Rows {
     heads: Vec<RowHead>,
-    col: Vec<u32>,
-    val: Vec<f64>,
+    bare: usize,
+    terms: Vec<Term>,
 }
 
-/// A row of [`Rows`]: the row it finishes, where its base value comes from, the end of its terms.
+/// A term of a row of [`Rows`]: `acc -= v * x[c]`.
+#[derive(Debug, Clone, Copy)]
+struct Term {
+    c: u32,
+    v: f64,
+}
+
+/// A row of [`Rows`]: the row it finishes, where its base value comes from, its number of terms
+/// (the next ones of the stream).
 #[derive(Debug, Clone, Copy)]
 struct RowHead {
     r: u32,
     s: u32,
-    end: u32,
+    len: u32,
 }
 
 impl Rows {
@@ -181,26 +190,29 @@ impl Rows {
         let mut rows = order;
         rows.sort_by_key(|&r| (level[r], count[r + 1] - count[r])); // stable
         let mut out = Rows {
+            bare: (0..n).filter(|&r| count[r] == count[r + 1]).count(),
             heads: Vec::with_capacity(n),
-            col: Vec::with_capacity(entries.len()),
-            val: Vec::with_capacity(entries.len()),
+            terms: Vec::with_capacity(entries.len()),
         };
         for r in rows {
-            for &(c, v) in &terms[count[r] as usize..count[r + 1] as usize] {
-                out.col.push(map[c as usize]);
-                out.val.push(v);
+            let row = &terms[count[r] as usize..count[r + 1] as usize];
+            for &(c, v) in row {
+                out.terms.push(Term {
+                    c: map[c as usize],
+                    v,
+                });
             }
             out.heads.push(RowHead {
                 r: r as u32,
                 s: src[r],
-                end: out.col.len() as u32,
+                len: row.len() as u32,
             });
         }
         out
     }
 
     fn len(&self) -> usize {
-        self.val.len()
+        self.terms.len()
     }
 }
 
@@ -467,34 +479,42 @@ impl Factor {
     }
 
     /// Solve A x = b; `y` is scratch of length n; the result goes to `x[..n]`.
-    #[inline]
+    #[inline(always)]
     pub fn solve(&self, b: &[f64], y: &mut [f64], x: &mut [f64]) {
         let n = self.u_dinv.len();
         let y = &mut y[..n];
         let x = &mut x[..n];
         // L: y[r] = b[row_perm[r]] - sum L[r, c] y[c] (the rows are in dependency levels: every y[c]
         // read is final)
-        let mut k = 0;
-        for h in &self.l.heads {
-            let end = h.end as usize;
+        let (bare, rows) = self.l.heads.split_at(self.l.bare);
+        for h in bare {
+            y[h.r as usize] = b[h.s as usize];
+        }
+        let mut terms = &self.l.terms[..];
+        for h in rows {
+            let (row, rest) = terms.split_at(h.len as usize);
             let mut acc = b[h.s as usize];
-            for (&c, &v) in self.l.col[k..end].iter().zip(&self.l.val[k..end]) {
-                acc -= v * y[c as usize];
+            for t in row {
+                acc -= t.v * y[t.c as usize];
             }
             y[h.r as usize] = acc;
-            k = end;
+            terms = rest;
         }
         // U: x[col_perm[r]] = (y[r] - sum U[r, c] x[col_perm[c]]) / U[r, r]; each x read is final and
         // already scaled, the same product as scaling y[c] on use
-        let mut k = 0;
-        for h in &self.u.heads {
-            let end = h.end as usize;
+        let (bare, rows) = self.u.heads.split_at(self.u.bare);
+        for h in bare {
+            x[h.s as usize] = y[h.r as usize] * self.u_dinv[h.r as usize];
+        }
+        let mut terms = &self.u.terms[..];
+        for h in rows {
+            let (row, rest) = terms.split_at(h.len as usize);
             let mut acc = y[h.r as usize];
-            for (&c, &v) in self.u.col[k..end].iter().zip(&self.u.val[k..end]) {
-                acc -= v * x[c as usize];
+            for t in row {
+                acc -= t.v * x[t.c as usize];
             }
             x[h.s as usize] = acc * self.u_dinv[h.r as usize];
-            k = end;
+            terms = rest;
         }
     }
 }
@@ -596,14 +616,14 @@ mod tests {
             let mut out = vec![];
             let mut k = 0;
             for h in &rows.heads {
-                for t in k..h.end as usize {
+                for t in &rows.terms[k..k + h.len as usize] {
                     out.push(Entry {
                         r: h.r,
-                        c: map(rows.col[t]),
-                        v: rows.val[t],
+                        c: map(t.c),
+                        v: t.v,
                     });
                 }
-                k = h.end as usize;
+                k += h.len as usize;
             }
             out
         };
@@ -734,17 +754,20 @@ mod tests {
             let (l, u, _, _) = entries(&f);
             for (rows, stream, ascending) in [(&f.l, &l, true), (&f.u, &u, false)] {
                 assert_eq!(rows.heads.len(), n);
+                for (j, h) in rows.heads.iter().enumerate() {
+                    assert_eq!(j < rows.bare, h.len == 0, "n = {n}: bare rows first");
+                }
                 let mut written = vec![false; n];
                 let mut k = 0;
                 for h in &rows.heads {
-                    let terms = &stream[k..h.end as usize];
+                    let terms = &stream[k..k + h.len as usize];
                     for e in terms {
                         assert!(written[e.c as usize], "n = {n}: row {} read early", e.c);
                     }
                     assert!(terms.windows(2).all(|w| (w[0].c < w[1].c) == ascending));
                     assert!(!written[h.r as usize]);
                     written[h.r as usize] = true;
-                    k = h.end as usize;
+                    k += h.len as usize;
                 }
             }
         }
