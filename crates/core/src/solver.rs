@@ -185,10 +185,12 @@ impl Rows {
                 .unwrap_or(0);
             level[r] = t;
         }
-        // within a level, rows of equal length together: the inner loop's trip count then repeats
-        // and its exit branch is predicted
-        let mut rows = order;
-        rows.sort_by_key(|&r| (level[r], count[r + 1] - count[r])); // stable
+        // by level and, within a level, rows of equal length together (the inner loop's trip count
+        // then repeats and its exit branch is predicted): two stable counting sorts, by length and
+        // then by level
+        let len = |r: usize| (count[r + 1] - count[r]) as usize;
+        let rows = counting_sort(&order, len);
+        let rows = counting_sort(&rows, |r| level[r] as usize);
         let mut out = Rows {
             bare: (0..n).filter(|&r| count[r] == count[r + 1]).count(),
             heads: Vec::with_capacity(n),
@@ -214,6 +216,25 @@ impl Rows {
     fn len(&self) -> usize {
         self.terms.len()
     }
+}
+
+/// `items` stably sorted by `key` (small integers: one bucket per value up to the largest).
+fn counting_sort(items: &[usize], key: impl Fn(usize) -> usize) -> Vec<usize> {
+    let top = items.iter().map(|&r| key(r)).max().unwrap_or(0);
+    let mut start = vec![0usize; top + 2];
+    for &r in items {
+        start[key(r) + 1] += 1;
+    }
+    for k in 0..=top {
+        start[k + 1] += start[k];
+    }
+    let mut out = vec![0usize; items.len()];
+    for &r in items {
+        let k = &mut start[key(r)];
+        out[*k] = r;
+        *k += 1;
+    }
+    out
 }
 
 impl Pattern {
@@ -771,6 +792,17 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn counting_sorts_are_the_stable_sort_by_level_and_length() {
+        let items: Vec<usize> = (0..50).map(|i| (i * 37) % 50).collect();
+        let (level, len) = (|r: usize| (r * 7) % 5, |r: usize| (r * 3) % 4);
+        let got = counting_sort(&counting_sort(&items, len), level);
+        let mut want = items.clone();
+        want.sort_by_key(|&r| (level(r), len(r)));
+        assert_eq!(got, want);
+        assert!(counting_sort(&[], level).is_empty());
     }
 
     #[test]
