@@ -122,9 +122,9 @@ struct Entry {
 }
 
 /// One triangular substitution by rows: row `heads[k].r` is `acc = base[heads[k].s]`, minus its
-/// `heads[k].len` terms, the next ones of the stream (`acc -= v * x[c]`, in the order of the column-oriented
-/// substitution: ascending columns for L, descending for U), so every row receives the same
-/// operations on the same values as column by column, the same bits. The rows are in dependency
+/// `heads[k].len` terms, the next ones of the stream (`acc -= v * x[c]`, in the order of the
+/// column-oriented substitution: ascending columns for L, descending for U), so every row receives
+/// the same operations on the same values as column by column, the same bits. The rows are in dependency
 /// levels (a row comes after every row it reads), so consecutive rows are independent and the
 /// processor overlaps them; each row is one register sum and one store. The rows without terms
 /// (level 0) come first, `bare` of them: a plain copy.
