@@ -153,9 +153,15 @@ struct RowHead {
 
 impl Rows {
     /// The rows of `entries` (in column order, ascending for L and descending for U: `ascending`),
-    /// each row's terms in that order; `src[r]` is row `r`'s base index, `map[c]` the index a term of
+    /// each row's terms in that order; `src[r]` is row `r`'s base index, `map(c)` the index a term of
     /// column `c` reads.
-    fn new(entries: &[Entry], n: usize, ascending: bool, src: &[u32], map: &[u32]) -> Rows {
+    fn new(
+        entries: &[Entry],
+        n: usize,
+        ascending: bool,
+        src: &[u32],
+        map: impl Fn(u32) -> u32,
+    ) -> Rows {
         let mut count = vec![0u32; n + 1];
         for e in entries {
             count[e.r as usize + 1] += 1;
@@ -199,10 +205,7 @@ impl Rows {
         for r in rows {
             let row = &terms[count[r] as usize..count[r + 1] as usize];
             for &(c, v) in row {
-                out.terms.push(Term {
-                    c: map[c as usize],
-                    v,
-                });
+                out.terms.push(Term { c: map(c), v });
             }
             out.heads.push(RowHead {
                 r: r as u32,
@@ -472,10 +475,9 @@ impl Factor {
         for &(s0, s1) in u_cols.iter().rev() {
             u_ent.extend_from_slice(&u_tmp[s0..s1]);
         }
-        let identity: Vec<u32> = (0..n as u32).collect();
         Ok(Factor {
-            l: Rows::new(&l_ent, n, true, &row_perm, &identity),
-            u: Rows::new(&u_ent, n, false, &col_perm, &col_perm),
+            l: Rows::new(&l_ent, n, true, &row_perm, |c| c),
+            u: Rows::new(&u_ent, n, false, &col_perm, |c| col_perm[c as usize]),
             u_dinv,
             depth: depth(&l_ent, &u_ent, n),
             uk,
