@@ -5,6 +5,7 @@
 
 use crate::elab::{ElementKind, Netlist, SourceScale, Tran};
 use emt_core::Waveform;
+use std::borrow::Cow;
 use std::collections::HashMap;
 
 /// The largest number of steps per TSTEP the choice may take (a coarser step is then used and said).
@@ -94,7 +95,7 @@ pub fn choose_step(nl: &Netlist, tran: &Tran) -> StepChoice {
     // capacitances by node: capacitors, and SPICE diodes' zero-bias junction capacitance (with an
     // inductor it rings, e.g. a converter's diode and choke in discontinuous conduction; the
     // capacitance falls with reverse bias, so the ringing is at least as fast as at CJO)
-    let mut caps: HashMap<&str, Vec<(String, f64)>> = HashMap::new();
+    let mut caps: HashMap<&str, Vec<(Cow<str>, f64)>> = HashMap::new();
     for e in &nl.elements {
         if let ElementKind::Resistor { a, b, ohm } = &e.kind {
             for n in [a.as_str(), b.as_str()] {
@@ -106,12 +107,14 @@ pub fn choose_step(nl: &Netlist, tran: &Tran) -> StepChoice {
         }
         if let ElementKind::Capacitor { a, b, farad, .. } = &e.kind {
             for n in [a.as_str(), b.as_str()] {
-                caps.entry(n).or_default().push((e.name.clone(), *farad));
+                caps.entry(n)
+                    .or_default()
+                    .push((Cow::Borrowed(&e.name), *farad));
             }
         }
         if let ElementKind::SpiceDiode { anode, cathode, d } = &e.kind {
             if d.cjo > 0.0 {
-                let what = format!("the junction capacitance of {}", e.name);
+                let what: Cow<str> = Cow::Owned(format!("the junction capacitance of {}", e.name));
                 for n in [anode.as_str(), cathode.as_str()] {
                     caps.entry(n).or_default().push((what.clone(), d.cjo));
                 }
