@@ -145,6 +145,16 @@ fn semiconductor_resistors_are_ngspice_s() {
     compare_as_written("semiconductor_r.cir", "sp_semir.txt", &[1e-8; 8]);
 }
 
+// ngspice's capacitor and inductor models (`.model ... C(cap= tc1= tnom=)`, `L(ind= ...)`, the
+// passives KiCad exports with temperature data), instance TC1/TC2, `temp=`, `dtemp=`, `m=`,
+// `scale=` at `.temp 37`: the eight time constants are ngspice's (1.1 to 3.6 ms, from its
+// waveforms); measured 6.5e-6 to 1.8e-5 of ngspice's RMS (its points onto emt's rows at the deck's
+// TMAX 1 us). A model's `c=`/`l=` (ngspice's kind flag: 0 F / 0 H) is an error (unit test).
+#[test]
+fn capacitor_and_inductor_models_are_ngspice_s() {
+    compare_as_written("cl_models.cir", "sp_clmod.txt", &[1e-4; 8]);
+}
+
 // EXP's time constants set the automatic step (`.tran 10u 200u`, no TMAX): against ngspice at
 // TMAX = 1 ns, v(a) 6.9e-6 and v(in) 5.8e-5 of ngspice's RMS (measured; the R-C's step alone, 3.3 us,
 // gave v(a) 0.75 % before EXP was seen by the step choice); 1e-3 leaves the interpolation of

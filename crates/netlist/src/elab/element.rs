@@ -4,9 +4,7 @@
 use super::scope::Scope;
 use super::{Elab, ElementKind};
 use crate::diag::Span;
-use crate::parse::{
-    CtrlSyn, ElemStmt, ElemSyn, ModelSyn, ModelType, Name, Val, ValueKind, WaveSyn,
-};
+use crate::parse::{CtrlSyn, ElemStmt, ElemSyn, ModelSyn, ModelType, Name, Val, WaveSyn};
 use emt_core::Waveform;
 use std::collections::HashMap;
 use std::rc::Rc;
@@ -304,6 +302,8 @@ impl Elab<'_> {
                         ModelType::Vswitch => "VSWITCH",
                         ModelType::Csw => "CSW",
                         ModelType::R => "R",
+                        ModelType::C => "C",
+                        ModelType::L => "L",
                     };
                     self.diags.error(
                         &name.span,
@@ -643,59 +643,13 @@ impl Elab<'_> {
                 Some(k) => k,
                 None => return,
             },
-            ElemSyn::L {
-                nodes: n,
-                value: v,
-                ic,
-                mult,
-            }
-            | ElemSyn::C {
-                nodes: n,
-                value: v,
-                ic,
-                mult,
-            } => {
-                let inductor = matches!(e.syn, ElemSyn::L { .. });
-                if matches!(&v.kind, ValueKind::Expr(x) if x.reads_circuit()) {
-                    let at = (n, v, ic.as_ref());
-                    let Some((k, sensors)) =
-                        self.nonlinear_reactor(&name, inductor, at, mult, scope)
-                    else {
-                        return;
-                    };
+            ElemSyn::L { .. } | ElemSyn::C { .. } => match self.reactor(&name, &e.syn, scope) {
+                Some((k, sensors)) => {
                     extra = sensors;
                     k
-                } else {
-                    let (a, b) = (self.node(scope, &n[0]), self.node(scope, &n[1]));
-                    let x = self.eval(v, scope);
-                    let ic = match ic {
-                        Some(ic) => match self.eval(ic, scope) {
-                            Some(x) => Some(x),
-                            None => return,
-                        },
-                        None => None,
-                    };
-                    let Some(x) = self.positive(x, &v.span, &format!("the value of `{name}`"))
-                    else {
-                        return;
-                    };
-                    // ngspice's `indtemp.c`/`indload.c` (L scale / m) and `captemp.c`/`capload.c`
-                    // (C scale m)
-                    let Some((m, scale)) = self.multiplier(mult, scope) else {
-                        return;
-                    };
-                    let x = if inductor {
-                        x * scale / m
-                    } else {
-                        x * scale * m
-                    };
-                    if inductor {
-                        ElementKind::Inductor { a, b, henry: x, ic }
-                    } else {
-                        ElementKind::Capacitor { a, b, farad: x, ic }
-                    }
                 }
-            }
+                None => return,
+            },
             ElemSyn::K { l1, l2, k } => {
                 let Some(kv) = self.eval(k, scope) else {
                     return;

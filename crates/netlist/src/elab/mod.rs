@@ -13,6 +13,7 @@ mod meas;
 mod modulated;
 mod nonlinear;
 mod probe;
+mod reactive;
 mod resistor;
 pub(crate) use probe::xyce_hierarchy;
 mod saturable;

@@ -23,21 +23,22 @@ const R_MODEL_IGNORED: &[&str] = &["kf", "af", "lf", "wf", "ef", "bv_max"];
 const DEFAULT_WIDTH: f64 = 10e-6;
 const DEFAULT_LENGTH: f64 = 10e-6;
 
-/// What a resistor model contributes, evaluated.
+/// What a resistor, capacitor or inductor model contributes, evaluated.
 #[derive(Default)]
-struct RModel {
+pub(super) struct RModel {
     /// Its parameters by ngspice's primary name (aliases folded in).
-    p: HashMap<&'static str, f64>,
+    pub(super) p: HashMap<&'static str, f64>,
 }
 
 impl RModel {
-    fn get(&self, k: &str) -> Option<f64> {
+    pub(super) fn get(&self, k: &str) -> Option<f64> {
         self.p.get(k).copied()
     }
 }
 
-/// A resistor's temperature coefficients after the instance's override the model's.
-struct Coeffs {
+/// A resistor's, capacitor's or inductor's temperature coefficients after the instance's override
+/// the model's.
+pub(super) struct Coeffs {
     tc: [f64; 2],
     /// `TCE` when the instance or the model gives it (then the factor is `1.01^(TCE dT)`).
     tce: Option<f64>,
@@ -93,7 +94,7 @@ impl Elab<'_> {
             return None;
         }
         let c = self.r_coeffs(temp, model.as_ref(), scope)?;
-        let ohm = self.at_temperature(name, ohm, &c, (temp, scope, &at))?;
+        let ohm = self.at_temperature(("resistor", name), ohm, &c, (temp, scope, &at))?;
         // ngspice's `restemp.c`: the conductance m / (R factor scale)
         let (m, scale) = self.multiplier(mult, scope)?;
         Some(ElementKind::Resistor {
@@ -151,7 +152,7 @@ impl Elab<'_> {
     }
 
     /// Whether a model named `name` is visible from `scope`.
-    fn has_model(&self, scope: &Rc<Scope>, name: &str) -> bool {
+    pub(super) fn has_model(&self, scope: &Rc<Scope>, name: &str) -> bool {
         let mut s = Some(scope.clone());
         while let Some(sc) = s {
             if sc.models.contains_key(name) {
@@ -209,8 +210,9 @@ impl Elab<'_> {
         Some(1e-3)
     }
 
-    /// The temperature coefficients of a resistor: the instance's, else its model's.
-    fn r_coeffs(
+    /// The temperature coefficients of a resistor, capacitor or inductor: the instance's, else its
+    /// model's.
+    pub(super) fn r_coeffs(
         &mut self,
         temp: &Option<Box<RTemp>>,
         model: Option<&RModel>,
@@ -238,13 +240,13 @@ impl Elab<'_> {
         Some(c)
     }
 
-    /// The resistance `ohm` (at TNOM) of resistor `name` at its temperature (the instance's
-    /// `temp=`, else TEMP plus `dtemp=`), as ngspice's `restemp.c`: `1 + TC1 dT + TC2 dT^2`, or
-    /// `1.01^(TCE dT)` when a `TCE` is given; `None` (an error at `at`) when the factor is not
-    /// positive.
-    fn at_temperature(
+    /// The value `ohm` (at TNOM) of resistor (capacitor, inductor: `what`) `name` at its
+    /// temperature (the instance's `temp=`, else TEMP plus `dtemp=`), as ngspice's `restemp.c`
+    /// (`captemp.c`, `indtemp.c`): `1 + TC1 dT + TC2 dT^2`, or `1.01^(TCE dT)` when a `TCE` is
+    /// given; `None` (an error at `at`) when the factor is not positive.
+    pub(super) fn at_temperature(
         &mut self,
-        name: &str,
+        (what, name): (&str, &str),
         ohm: f64,
         c: &Coeffs,
         (rt, scope, at): (&Option<Box<RTemp>>, &Rc<Scope>, &Span),
@@ -277,7 +279,7 @@ impl Elab<'_> {
             self.diags.error(
                 at,
                 format!(
-                    "resistor `{name}` at {t} C: 1 + TC1 dT + TC2 dT^2 = {f} (dT = {dt} K) is not \
+                    "{what} `{name}` at {t} C: 1 + TC1 dT + TC2 dT^2 = {f} (dT = {dt} K) is not \
                      a positive factor"
                 ),
             );

@@ -1,5 +1,6 @@
 //! The circuit temperature (`.temp`, `.options temp= tnom=`). What follows it: a resistor's
-//! `TC1`/`TC2`/`TCE` (`resistor.rs`, ngspice's `restemp.c`) and the SPICE diode's law
+//! `TC1`/`TC2`/`TCE` (`resistor.rs`, ngspice's `restemp.c`), a capacitor's or inductor's
+//! `TC1`/`TC2` (`reactive.rs`) and the SPICE diode's law
 //! (`diode_temp.rs`); emt's other models have no temperature law.
 
 use super::scope::Scope;
@@ -14,8 +15,9 @@ pub(super) const TNOM_DEFAULT: f64 = 27.0;
 impl Elab<'_> {
     /// The circuit temperature and TNOM from the top level's `.temp` and `.options temp= tnom=`
     /// (the last of each; of a `.temp` that lists several, the first, with a warning: emt runs one
-    /// analysis). A TEMP other than TNOM is a warning that says what follows it: the resistors'
-    /// TC1/TC2 and the SPICE diodes, and nothing else (emt's other models have no temperature law).
+    /// analysis). A TEMP other than TNOM is a warning that says what follows it: the resistors',
+    /// capacitors' and inductors' TC1/TC2 and the SPICE diodes, and nothing else (emt's other
+    /// models have no temperature law).
     pub(super) fn temperature(&mut self, stmts: &[Stmt], top: &Rc<Scope>) {
         let mut at: Option<Span> = None;
         for s in stmts {
@@ -55,9 +57,10 @@ impl Elab<'_> {
             self.diags.warning(
                 &span,
                 format!(
-                    "TEMP = {t} C (TNOM {tn} C) sets the resistors' TC1/TC2 \
-                     (R (1 + TC1 dT + TC2 dT^2)) or TCE (R 1.01^(TCE dT)) and the SPICE diodes' temperature law \
-                     (ngspice's); emt's other models have no temperature law and stay at TNOM"
+                    "TEMP = {t} C (TNOM {tn} C) sets the resistors', capacitors' and \
+                     inductors' TC1/TC2 (R (1 + TC1 dT + TC2 dT^2)), the resistors' TCE \
+                     (R 1.01^(TCE dT)) and the SPICE diodes' temperature law (ngspice's); emt's \
+                     other models have no temperature law and stay at TNOM"
                 ),
             );
         }

@@ -62,6 +62,8 @@ impl Parser<'_> {
             "vswitch" => ModelType::Vswitch,
             "csw" => ModelType::Csw,
             "r" => ModelType::R,
+            "c" => ModelType::C,
+            "l" => ModelType::L,
             other => {
                 // a transistor model names its device kind (outside emt: no Q, M, J, Z elements)
                 let device = match other {
@@ -74,7 +76,7 @@ impl Parser<'_> {
                 self.diags.error(
                     &ty.span,
                     format!(
-                        "model type `{}`{device} is not supported (SW, VSWITCH, CSW, D, R and LTRA are)",
+                        "model type `{}`{device} is not supported (SW, VSWITCH, CSW, D, R, C, L and LTRA are)",
                         ty.text
                     ),
                 );

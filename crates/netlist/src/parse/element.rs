@@ -404,8 +404,10 @@ impl Parser<'_> {
         d
     }
 
-    /// `R`, `L` or `C` (`letter`): two nodes, the value (or `r=`/`l=`/`c=`), `IC=` for L and C; for
-    /// R also a model name (ngspice's semiconductor resistor, `inp2r.c`: `[value] [model]`).
+    /// `R`, `L` or `C` (`letter`): two nodes, the value (or `r=`/`l=`/`c=`), `IC=` for L and C, the
+    /// temperature coefficients `tc1=`/`tc2=` and `temp=`/`dtemp=`; a model name (ngspice's
+    /// semiconductor resistor, `inp2r.c`, and its capacitor and inductor models, `inp2c.c`,
+    /// `inp2l.c`: `[value] [model]`).
     fn rlc(
         &mut self,
         line: &Line,
@@ -435,8 +437,8 @@ impl Parser<'_> {
                 }
                 match key.as_str() {
                     "ic" if letter != 'r' => ic = v,
-                    "tc1" if letter == 'r' => tc[0] = v,
-                    "tc2" if letter == 'r' => tc[1] = v,
+                    "tc1" => tc[0] = v,
+                    "tc2" => tc[1] = v,
                     "tc" if letter == 'r' => {
                         // `tc=tc1[,tc2]`
                         tc[0] = v;
@@ -446,8 +448,8 @@ impl Parser<'_> {
                         }
                     }
                     "tce" if letter == 'r' => tce = v,
-                    "temp" if letter == 'r' => temp[0] = v,
-                    "dtemp" if letter == 'r' => temp[1] = v,
+                    "temp" => temp[0] = v,
+                    "dtemp" => temp[1] = v,
                     "l" if letter == 'r' => lw[0] = v,
                     "w" if letter == 'r' => lw[1] = v,
                     "m" => mult[0] = v,
@@ -458,16 +460,18 @@ impl Parser<'_> {
                         .warning(&t.span, format!("instance parameter `{}` ignored", t.text)),
                 }
                 k += 3;
-            } else if letter == 'r'
-                && model.is_none()
+            } else if model.is_none()
                 && t.kind == TokKind::Word
-                && t.text.starts_with(|c: char| c.is_ascii_alphabetic())
+                && t.text
+                    .starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
             {
                 // ngspice reads a name after the nodes (or after the value) as the model of a
-                // semiconductor resistor; the elaboration checks that it names one
+                // semiconductor resistor, a capacitor or an inductor; the elaboration checks that
+                // it names one
                 model = Some(Self::name(t));
                 k += 1;
-            } else if val.is_none() && model.is_none() {
+            } else if val.is_none() && (model.is_none() || letter != 'r') {
+                // (ngspice's capacitor and inductor also take the value after the model)
                 val = self.value(t);
                 val.as_ref()?;
                 k += 1;
@@ -500,31 +504,32 @@ impl Parser<'_> {
             return None;
         }
         let mult = mult.iter().any(Option::is_some).then(|| Box::new(mult));
-        if letter == 'r' {
-            let any_temp = tc.iter().chain(&temp).chain([&tce]).any(Option::is_some);
-            return Some(ElemSyn::R {
+        let any_temp = tc.iter().chain(&temp).chain([&tce]).any(Option::is_some);
+        let temp = any_temp.then(|| Box::new(super::RTemp { tc, t: temp, tce }));
+        Some(match letter {
+            'r' => ElemSyn::R {
                 nodes: n,
                 value: val,
-                temp: any_temp.then(|| Box::new(super::RTemp { tc, t: temp, tce })),
+                temp,
                 model: model.map(|model| Box::new(super::RModelUse { model, lw })),
                 mult,
-            });
-        }
-        let value = val?;
-        Some(if letter == 'l' {
-            ElemSyn::L {
+            },
+            'l' => ElemSyn::L {
                 nodes: n,
-                value,
+                value: val,
                 ic,
+                temp,
+                model,
                 mult,
-            }
-        } else {
-            ElemSyn::C {
+            },
+            _ => ElemSyn::C {
                 nodes: n,
-                value,
+                value: val,
                 ic,
+                temp,
+                model,
                 mult,
-            }
+            },
         })
     }
 

@@ -81,7 +81,7 @@ pub(crate) enum EmtKind {
     Nlind,
 }
 
-/// A resistor's temperature parameters as written.
+/// A resistor's, capacitor's or inductor's temperature parameters as written.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct RTemp {
     /// The temperature coefficients TC1 (1/K) and TC2 (1/K^2).
@@ -133,25 +133,33 @@ pub(crate) enum ElemSyn {
         /// ngspice's multiplier `m=` (elements in parallel) and `scale=`, when either is given.
         mult: Option<Box<[Option<Val>; 2]>>,
     },
-    /// `L n1 n2 value [IC=] [m=] [scale=]`
+    /// `L n1 n2 [value] [lmodel] [IC=] [tc1= tc2=] [temp=] [dtemp=] [m=] [scale=]`
     L {
         /// n1, n2.
         nodes: [Name; 2],
-        /// Inductance, H.
-        value: Val,
+        /// Inductance at TNOM, H (`None`: the model's `IND`).
+        value: Option<Val>,
         /// Initial current, A.
         ic: Option<Val>,
+        /// Its temperature dependence, when any of it is given (`tce` unused).
+        temp: Option<Box<RTemp>>,
+        /// The `.model ... L(...)` named.
+        model: Option<Name>,
         /// `m=` and `scale=`, as for `R`.
         mult: Option<Box<[Option<Val>; 2]>>,
     },
-    /// `C n1 n2 value [IC=] [m=] [scale=]`
+    /// `C n1 n2 [value] [cmodel] [IC=] [tc1= tc2=] [temp=] [dtemp=] [m=] [scale=]`
     C {
         /// n1, n2.
         nodes: [Name; 2],
-        /// Capacitance, F.
-        value: Val,
+        /// Capacitance at TNOM, F (`None`: the model's `CAP`).
+        value: Option<Val>,
         /// Initial voltage, V.
         ic: Option<Val>,
+        /// Its temperature dependence, when any of it is given (`tce` unused).
+        temp: Option<Box<RTemp>>,
+        /// The `.model ... C(...)` named.
+        model: Option<Name>,
         /// `m=` and `scale=`, as for `R`.
         mult: Option<Box<[Option<Val>; 2]>>,
     },
@@ -309,6 +317,10 @@ pub(crate) enum ModelType {
     Vswitch,
     /// ngspice's semiconductor resistor (`RSH`, `NARROW`, `SHORT`, `DEFW`, `DEFL`, `TC1`, ...).
     R,
+    /// ngspice's capacitor model (`CAP`, `TC1`, `TC2`, `TNOM`).
+    C,
+    /// ngspice's inductor model (`IND`, `TC1`, `TC2`, `TNOM`).
+    L,
 }
 
 /// A `.model` card.

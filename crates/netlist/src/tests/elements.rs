@@ -373,7 +373,7 @@ fn model_errors() {
     let msgs = located(&e);
     assert!(
         msgs.contains(
-            &"4:11 model type `NPN` (a BJT model) is not supported (SW, VSWITCH, CSW, D, R and LTRA are)"
+            &"4:11 model type `NPN` (a BJT model) is not supported (SW, VSWITCH, CSW, D, R, C, L and LTRA are)"
                 .to_string()
         ),
         "{msgs:?}"

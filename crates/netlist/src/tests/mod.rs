@@ -10,6 +10,7 @@ mod lower;
 mod meas;
 mod params;
 mod probes;
+mod reactive;
 mod saturable;
 mod subckt;
 
