@@ -271,9 +271,9 @@ def main():
     emt = os.path.abspath(a.emt)
     files = sorted(f for f in os.listdir(NETLISTS)
                    if re.search(r"\.(cir|sp|net|spice|spi)$", f) and a.only in f)
-    # the sixth and seventh collections: decks in folders of their own, beside the files they
-    # include
-    for coll in ("esim", "kicad", "pess"):
+    # the sixth, seventh, eighth and ninth collections: decks in folders of their own, beside the
+    # files they include
+    for coll in ("esim", "kicad", "pess", "learn"):
         top = os.path.join(NETLISTS, coll)
         for d in sorted(os.listdir(top)) if os.path.isdir(top) else []:
             files += [f"{coll}/{d}/{f}" for f in sorted(os.listdir(os.path.join(top, d)))
