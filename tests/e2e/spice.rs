@@ -134,6 +134,44 @@ fn source_corners_into_forced_storage_are_damped() {
     );
 }
 
+// An EXP current source into an inductor (`exp_forced_corner.cir`): the corners at td1 and td2
+// (off the step grid) damped as PULSE and PWL corners are, against the exact v(b) = R i + L di/dt
+// on the rows more than 25 us from a corner. Measured: 2.48 V, 1.3 % of the rows' peak (191 V), at
+// the automatic step (2.5 us, a 20th of tau), 9.96 V (5.2 %) at 10 us; as a behavioural source
+// (before 2026-12-18 evening, no damping) 94.7 V and 178 V, the trapezoidal rule's undamped
+// alternation. What remains is the
+// same alternation started by the second half step's average slope (about h / (4 tau) of the
+// jump), which the trapezoidal rule then keeps.
+#[test]
+fn exp_corners_into_an_inductor_are_damped() {
+    let (td1, tau1, td2, tau2) = (0.1234e-3, 50e-6, 0.5678e-3, 50e-6);
+    let exact = |t: f64| {
+        let (mut i, mut di) = (0.0, 0.0);
+        if t > td1 {
+            i += 1.0 - (-(t - td1) / tau1).exp();
+            di += (-(t - td1) / tau1).exp() / tau1;
+        }
+        if t > td2 {
+            i -= 1.0 - (-(t - td2) / tau2).exp();
+            di -= (-(t - td2) / tau2).exp() / tau2;
+        }
+        1e-3 * i + 10e-3 * di
+    };
+    let net = repo_root().join("netlists/spice/exp_forced_corner.cir");
+    for (args, tol) in [(vec![], 0.02), (vec!["--dt", "10u"], 0.07)] {
+        let t = emt_sim(&net, &args, &format!("exp_corner_{}", args.len()));
+        let (mut worst, mut peak) = (0.0f64, 0.0f64);
+        for (&tk, &v) in t.cols[0].iter().zip(&t.cols[1]) {
+            peak = peak.max(exact(tk).abs());
+            if (tk - td1).abs() > 25e-6 && (tk - td2).abs() > 25e-6 {
+                worst = worst.max((v - exact(tk)).abs());
+            }
+        }
+        eprintln!("  exp_forced_corner {args:?}: {worst:.3} V of the peak {peak:.1} V");
+        assert!(worst < tol * peak, "{args:?}: {worst} V against {peak} V");
+    }
+}
+
 // ngspice's semiconductor resistor (`R ... rmodel L= W=`, `.model rmodel R(RSH= NARROW= ...)`)
 // with its model's temperature coefficients at `.temp 50`, `m=`, `scale=`, `dtemp=`, TCE and an
 // infinite (open) one: the resistances are ngspice's, so the currents agree to the 12 digits

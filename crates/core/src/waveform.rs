@@ -1,4 +1,5 @@
-//! Source waveforms with SPICE semantics (DC, SIN, PULSE, PWL) and controller-set external values.
+//! Source waveforms with SPICE semantics (DC, SIN, PULSE, PWL, EXP) and controller-set external
+//! values.
 
 use std::f64::consts::PI;
 
@@ -49,6 +50,24 @@ pub enum Waveform {
         points: Vec<(f64, f64)>,
         /// Start of the repeated section, s.
         repeat_from: Option<f64>,
+    },
+    /// SPICE `EXP(v1 v2 td1 tau1 td2 tau2)` (ngspice's `vsrcload.c`): `v1` up to `td1`, then
+    /// `v1 + (v2 - v1)(1 - e^(-(t - td1)/tau1))`, after `td2` plus `(v1 - v2)(1 - e^(-(t -
+    /// td2)/tau2))`. The netlist resolves SPICE's defaults (TSTEP); the time constants are
+    /// positive.
+    Exp {
+        /// Initial value.
+        v1: f64,
+        /// Pulsed value.
+        v2: f64,
+        /// Rise delay, s.
+        td1: f64,
+        /// Rise time constant, s.
+        tau1: f64,
+        /// Fall delay, s.
+        td2: f64,
+        /// Fall time constant, s.
+        tau2: f64,
     },
     /// Value set by a [`crate::Controller`] through [`crate::ControlIo::set_source`]; 0 until set.
     External,
@@ -110,6 +129,24 @@ impl Waveform {
                 points,
                 repeat_from,
             } => pwl_eval(points, *repeat_from, t),
+            Waveform::Exp {
+                v1,
+                v2,
+                td1,
+                tau1,
+                td2,
+                tau2,
+            } => {
+                // ngspice's expressions and order (`vsrcload.c`, `isrcload.c`)
+                if t <= *td1 {
+                    *v1
+                } else if t <= *td2 {
+                    v1 + (v2 - v1) * (1.0 - (-(t - td1) / tau1).exp())
+                } else {
+                    v1 + (v2 - v1) * (1.0 - (-(t - td1) / tau1).exp())
+                        + (v1 - v2) * (1.0 - (-(t - td2) / tau2).exp())
+                }
+            }
             Waveform::External => 0.0,
         }
     }
@@ -118,11 +155,18 @@ impl Waveform {
     /// or its slope jumps, at which ngspice sets a breakpoint and restarts its integration at
     /// first order (`vsrcacct.c`). PULSE: `td` and the ends of the rise, width and fall of every
     /// period; PWL: the points' times, repeated with the section they belong to; SIN: `td`, where
-    /// a delayed sine starts. The engine damps the steps at these instants
+    /// a delayed sine starts; EXP: `td1` and `td2`, where its slope jumps (ngspice's breakpoints
+    /// there). The engine damps the steps at these instants
     /// (`Sources::pass_corners`). Always greater than `t`.
     pub(crate) fn next_corner(&self, t: f64) -> f64 {
         match self {
             Waveform::Sin { va, td, .. } if *va != 0.0 && *td > t => *td,
+            Waveform::Exp {
+                v1, v2, td1, td2, ..
+            } if v1 != v2 => [*td1, *td2]
+                .into_iter()
+                .find(|&c| c > t)
+                .unwrap_or(f64::INFINITY),
             Waveform::Pulse {
                 td,
                 tr,
@@ -245,6 +289,28 @@ impl Waveform {
                 if let Some(r) = repeat_from {
                     if !(*r >= points[0].0.min(0.0) && *r < last) {
                         return Err(("pwl repeat time", *r));
+                    }
+                }
+                Ok(())
+            }
+            Waveform::Exp {
+                v1,
+                v2,
+                td1,
+                tau1,
+                td2,
+                tau2,
+            } => {
+                fin("exp v1", *v1)?;
+                fin("exp v2", *v2)?;
+                fin("exp delay td1", *td1)?;
+                fin("exp delay td2", *td2)?;
+                for (w, v) in [
+                    ("exp time constant tau1", *tau1),
+                    ("exp time constant tau2", *tau2),
+                ] {
+                    if !(v.is_finite() && v > 0.0) {
+                        return Err((w, v));
                     }
                 }
                 Ok(())
@@ -373,6 +439,33 @@ mod tests {
         };
         assert_eq!(once.next_corner(0.0), 0.5);
         assert_eq!(once.next_corner(2.0), f64::INFINITY);
+        // EXP: td1 and td2, where its slope jumps; none when v1 = v2
+        let e = Waveform::Exp {
+            v1: 1.0,
+            v2: 3.0,
+            td1: 2.0,
+            tau1: 0.5,
+            td2: 5.0,
+            tau2: 1.0,
+        };
+        let c: Vec<f64> = [-1.0, 2.0, 4.0, 5.0].map(|t| e.next_corner(t)).into();
+        assert_eq!(c, [2.0, 5.0, 5.0, f64::INFINITY]);
+        // the value continuous at both corners, ngspice's expressions between
+        assert_eq!(e.eval(2.0), 1.0);
+        let at5 = 1.0 + 2.0 * (1.0 - (-6.0f64).exp());
+        assert_eq!(e.eval(5.0), at5);
+        assert!((e.eval(5.0 + 1e-12) - at5).abs() < 1e-11);
+        let exp = |v2: f64, tau2: f64| Waveform::Exp {
+            v1: 1.0,
+            v2,
+            td1: 2.0,
+            tau1: 0.5,
+            td2: 5.0,
+            tau2,
+        };
+        assert_eq!(exp(1.0, 1.0).next_corner(0.0), f64::INFINITY);
+        let bad = exp(3.0, 0.0);
+        assert_eq!(bad.validate(), Err(("exp time constant tau2", 0.0)));
         let w = Waveform::Pwl {
             points: vec![(0.0, 0.0), (1.0, 1.0), (2.0, 0.0)],
             repeat_from: Some(1.0),

@@ -64,9 +64,8 @@ fn fastest_source(nl: &Netlist) -> Option<(f64, String)> {
         }
     }
     for (name, scale) in &nl.source_scales {
-        if let SourceScale::Frequency(f) = scale {
-            see(*f, &|| format!("the modulated source {name}"));
-        }
+        let SourceScale::Frequency(f) = scale;
+        see(*f, &|| format!("the modulated source {name}"));
     }
     best
 }
@@ -163,14 +162,10 @@ pub fn choose_step(nl: &Netlist, tran: &Tran) -> StepChoice {
         }
     }
     for (name, scale) in &nl.source_scales {
-        match *scale {
-            SourceScale::TimeConstant(tau) => take(tau / PER_TIME_CONSTANT, &|| {
-                format!("the EXP time constant of {name} ({tau:.3e} s)")
-            }),
-            SourceScale::Frequency(f) => take(1.0 / (f * PER_SOURCE_PERIOD), &|| {
-                format!("the {f:.4e} Hz modulated source {name}")
-            }),
-        }
+        let SourceScale::Frequency(f) = *scale;
+        take(1.0 / (f * PER_SOURCE_PERIOD), &|| {
+            format!("the {f:.4e} Hz modulated source {name}")
+        });
     }
     let tstep = tran.tstep;
     if need >= tstep {
@@ -240,6 +235,13 @@ fn wave_needs(wave: &Waveform, name: &str, take: &mut impl FnMut(f64, &dyn Fn() 
             take(per / 100.0, &|| {
                 format!("the pulse period of {name} ({per:.3e} s)")
             });
+        }
+        Waveform::Exp { tau1, tau2, .. } => {
+            for tau in [tau1, tau2] {
+                take(tau / PER_TIME_CONSTANT, &|| {
+                    format!("the EXP time constant of {name} ({tau:.3e} s)")
+                });
+            }
         }
         Waveform::Pwl { points, .. } => {
             for w in points.windows(2) {

@@ -201,8 +201,12 @@ impl Sources {
             .filter(|&k| kept(k))
             .map(|k| (k, f64::NEG_INFINITY))
             .collect();
+        // (an EXP curves away from its corners: the grid state continued back from after one
+        // would be a chord of it, measured worse than the solve that samples it at the grid
+        // points, so its corners are only damped where it forces storage, never split)
+        let splits = |k: u32| !matches!(w[k as usize], Waveform::Exp { .. });
         self.split = (0..self.w.len() as u32)
-            .filter(|&k| !kept(k) && has_corners(k))
+            .filter(|&k| !kept(k) && has_corners(k) && splits(k))
             .map(|k| (k, f64::NEG_INFINITY))
             .collect();
         self.reset_corners(0.0, 1e-9 * dt);

@@ -52,8 +52,8 @@ fn phasors(w: &Waveform) -> Result<Vec<(f64, C)>, String> {
         }
         // a controller's source is 0 until the controller sets it
         Waveform::External => Ok(vec![]),
-        Waveform::Pulse { .. } | Waveform::Pwl { .. } => {
-            Err("its waveform (PULSE or PWL) is not a sinusoid or DC".into())
+        Waveform::Pulse { .. } | Waveform::Pwl { .. } | Waveform::Exp { .. } => {
+            Err("its waveform (PULSE, PWL or EXP) is not a sinusoid or DC".into())
         }
     }
 }

@@ -213,7 +213,7 @@ impl Simulation {
     /// must be off in that state.
     ///
     /// # Errors
-    /// [`CoreError::SteadyState`] naming the element that prevents it (a PULSE or PWL source, a
+    /// [`CoreError::SteadyState`] naming the element that prevents it (a PULSE, PWL or EXP source, a
     /// delayed or damped SIN, a diode the steady state would forward-bias),
     /// [`CoreError::SingularAt`], or a simulation that has already advanced.
     pub fn start_steady(&mut self) -> Result<(), CoreError> {

@@ -586,8 +586,8 @@ impl Elab<'_> {
         })
     }
 
-    /// An independent `V` (`is_v`) or `I` source `name` between `n` with waveform `w`; an `AM`,
-    /// `SFFM` or `EXP` waveform makes it a behavioural source of `time` (`modulated.rs`).
+    /// An independent `V` (`is_v`) or `I` source `name` between `n` with waveform `w`; an `AM` or
+    /// `SFFM` waveform makes it a behavioural source of `time` (`modulated.rs`).
     fn independent(
         &mut self,
         name: &str,
@@ -598,7 +598,10 @@ impl Elab<'_> {
         if let Some(k) = self.modulated((name, is_v), (&pos, &neg), w, (scope, sp))? {
             return Some(k);
         }
-        let wave = self.wave(w, scope, sp)?;
+        let wave = match w {
+            WaveSyn::Exp(a) => self.exp_wave(name, a, scope)?,
+            _ => self.wave(w, scope, sp)?,
+        };
         Some(if is_v {
             ElementKind::Vsource {
                 pos,

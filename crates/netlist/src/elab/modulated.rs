@@ -1,15 +1,16 @@
-//! ngspice's modulated sources `AM(...)` and `SFFM(...)` and SPICE's `EXP(...)` of a `V` or `I`
-//! element, which emt's waveforms do not hold: each becomes a behavioural source of `time`
-//! (`B ... V=` or `I=`) whose program is ngspice's formula (`vsrcload.c`), defaults and limits
-//! included. Solved by the Newton iteration in one iteration per solve (no sensed voltages),
-//! exactly `f(t)`. Their time scales (`EXP`'s time constants, the modulated sources' highest
-//! frequency) go to `Netlist::source_scales` for the automatic step (`step.rs`); `EXP`'s
-//! `td1`/`td2` are not breakpoints (no step is split there).
+//! ngspice's modulated sources `AM(...)` and `SFFM(...)` of a `V` or `I` element, which emt's
+//! waveforms do not hold: each becomes a behavioural source of `time` (`B ... V=` or `I=`) whose
+//! program is ngspice's formula (`vsrcload.c`), defaults and limits included. Solved by the
+//! Newton iteration in one iteration per solve (no sensed voltages), exactly `f(t)`. Their
+//! highest frequency goes to `Netlist::source_scales` for the automatic step (`step.rs`). SPICE's
+//! `EXP(...)`, with SPICE's defaults resolved here ([`Elab::exp_wave`]), is a waveform of the
+//! core (`Waveform::Exp`, its `td1`/`td2` corners breakpoints as ngspice's).
 
 use super::{Elab, ElementKind, SourceScale};
 use crate::diag::Span;
 use crate::parse::{Val, WaveSyn};
 use emt_core::behav::Op;
+use emt_core::Waveform;
 use std::f64::consts::PI;
 use std::rc::Rc;
 
@@ -40,7 +41,6 @@ impl Elab<'_> {
         let (args, am): (&[Val], bool) = match w {
             WaveSyn::Am(a) => (a, true),
             WaveSyn::Sffm(a) => (a, false),
-            WaveSyn::Exp(a) => return self.exp_source((name, voltage), (pos, neg), a, scope),
             _ => return Some(None),
         };
         let mut v = Vec::with_capacity(args.len());
@@ -123,17 +123,15 @@ impl Elab<'_> {
         }))
     }
 
-    /// `EXP(v1 v2 td1 tau1 td2 tau2)` of `V`/`I` element `name` as ngspice's `vsrcload.c`:
-    /// `v1` up to `td1`, then `v1 + (v2 - v1) (1 - e^(-(t - td1)/tau1))`, after `td2` plus
-    /// `(v1 - v2) (1 - e^(-(t - td2)/tau2))`; a `td1`, `tau1` or `tau2` missing or 0 is TSTEP, a
-    /// `td2` missing or 0 is `td1 + TSTEP` (said, as these replace a value written as 0).
-    fn exp_source(
+    /// `EXP(v1 v2 td1 tau1 td2 tau2)` as ngspice's `vsrcload.c` reads it: a `td1`, `tau1` or
+    /// `tau2` missing or 0 is TSTEP, a `td2` missing or 0 is `td1 + TSTEP` (said, as these
+    /// replace a value written as 0); a time constant that is not positive is an error at it.
+    pub(super) fn exp_wave(
         &mut self,
-        (name, voltage): (&str, bool),
-        (pos, neg): (&str, &str),
+        name: &str,
         args: &[Val],
         scope: &Rc<Scope>,
-    ) -> Option<Option<ElementKind>> {
+    ) -> Option<Waveform> {
         let mut v = Vec::with_capacity(args.len());
         for a in args {
             v.push(self.eval(a, scope)?);
@@ -178,35 +176,13 @@ impl Elab<'_> {
                 return None;
             }
         }
-        for tau in [tau1, tau2] {
-            (self.out.source_scales).push((name.to_string(), SourceScale::TimeConstant(tau)));
-        }
-        // (1 - e^(-(t - td)/tau)) onto the stack
-        let rise = |ops: &mut Vec<Op>, td: f64, tau: f64| {
-            ops.push(Op::Const(1.0));
-            shifted_time(ops, td);
-            ops.extend([Op::Neg, Op::Const(tau), Op::Div, Op::Exp, Op::Sub]);
-        };
-        let mut ops = Vec::new();
-        // t <= td1 ? v1 : (t <= td2 ? first : first + second)
-        ops.extend([Op::Input(0), Op::Const(td1), Op::Le, Op::Const(v1)]);
-        ops.extend([Op::Input(0), Op::Const(td2), Op::Le]);
-        let first = |ops: &mut Vec<Op>| {
-            ops.extend([Op::Const(v1), Op::Const(v2 - v1)]);
-            rise(ops, td1, tau1);
-            ops.extend([Op::Mul, Op::Add]);
-        };
-        first(&mut ops);
-        first(&mut ops);
-        ops.push(Op::Const(v1 - v2));
-        rise(&mut ops, td2, tau2);
-        ops.extend([Op::Mul, Op::Add, Op::Select, Op::Select]);
-        Some(Some(ElementKind::Behav {
-            pos: pos.to_string(),
-            neg: neg.to_string(),
-            ops,
-            sense: Vec::new(),
-            voltage,
-        }))
+        Some(Waveform::Exp {
+            v1,
+            v2,
+            td1,
+            tau1,
+            td2,
+            tau2,
+        })
     }
 }

@@ -405,16 +405,14 @@ pub struct Netlist {
     /// The top level's `.ic` node voltages (node, V) in order: the capacitors' initial voltages
     /// with `UIC`; held during the DC operating point without it (as ngspice).
     pub ic: Vec<(String, f64)>,
-    /// The time scales of the sources lowered to behavioural sources (`EXP`, `AM`, `SFFM`), by
-    /// element name, for the automatic step (`step.rs`), which reads the other waveforms directly.
+    /// The time scales of the sources lowered to behavioural sources (`AM`, `SFFM`), by element
+    /// name, for the automatic step (`step.rs`), which reads the other waveforms directly.
     pub source_scales: Vec<(String, SourceScale)>,
 }
 
 /// A time scale of a source that emt lowers to a behavioural source of `time`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SourceScale {
-    /// A time constant, s (`EXP`'s tau1 and tau2).
-    TimeConstant(f64),
     /// The highest instantaneous frequency, Hz (`AM`'s FC + FM, `SFFM`'s FC + MDI FM).
     Frequency(f64),
 }

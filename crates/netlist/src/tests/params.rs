@@ -238,27 +238,25 @@ fn exp_sources_follow_ngspice_with_its_defaults() {
                 + (v1 - v2) * (1.0 - (-(t - td2) / tau2).exp())
         }
     };
+    // a waveform of the core (its td1, td2 corners breakpoints), not a behavioural source
     let wave = |name: &str| match elem(&n, name) {
-        ElementKind::Behav { ops, sense, .. } => {
-            assert!(sense.is_empty());
-            emt_core::behav::Expr::new(ops.clone(), 1).unwrap()
-        }
+        ElementKind::Vsource { wave, .. } | ElementKind::Isource { wave, .. } => wave.clone(),
         k => panic!("{k:?}"),
     };
     let (v1, i2, v3) = (wave("v1"), wave("i2"), wave("v3"));
     for k in 0..=40 {
         let t = k as f64 * 0.5e-6;
         assert!(
-            close(v1.eval(&[t]), f(t, 1.0, 5.0, 2e-6, 1e-6, 6e-6, 3e-6)),
+            close(v1.eval(t), f(t, 1.0, 5.0, 2e-6, 1e-6, 6e-6, 3e-6)),
             "{t}"
         );
         assert!(
-            close(i2.eval(&[t]), f(t, 0.0, 2.0, 0.5e-6, 1e-6, 4e-6, 0.5e-6)),
+            close(i2.eval(t), f(t, 0.0, 2.0, 0.5e-6, 1e-6, 4e-6, 0.5e-6)),
             "{t}"
         );
         // only v1 v2 given: td1 = tau1 = tau2 = TSTEP, td2 = td1 + TSTEP
         assert!(
-            close(v3.eval(&[t]), f(t, 0.0, 1.0, 0.5e-6, 0.5e-6, 1e-6, 0.5e-6)),
+            close(v3.eval(t), f(t, 0.0, 1.0, 0.5e-6, 0.5e-6, 1e-6, 0.5e-6)),
             "{t}"
         );
     }
