@@ -193,6 +193,15 @@ fn capacitor_and_inductor_models_are_ngspice_s() {
     compare_as_written("cl_models.cir", "sp_clmod.txt", &[1e-4; 8]);
 }
 
+// PSpice-style `E ... VALUE={expr}` / `vol=` and `G ... VALUE={expr}` / `cur=` (as ngspice reads
+// them: B sources), and unbraced B expressions with `>=`, `<=`, `!=`, `==` (the ninth held-out
+// collection's ADC deck: its `V = (V(vin_adc) >= 2.5 ? 5 : 0)` was cut at the `=` of `>=`).
+// Measured 4.7e-8 to 4.1e-6 of ngspice's RMS at the deck's TMAX 0.1 us.
+#[test]
+fn value_forms_and_unbraced_comparisons_are_ngspice_s() {
+    compare_as_written("value_forms.cir", "sp_valforms.txt", &[1e-5; 8]);
+}
+
 // EXP's time constants set the automatic step (`.tran 10u 200u`, no TMAX): against ngspice at
 // TMAX = 1 ns, v(a) 6.9e-6 and v(in) 5.8e-5 of ngspice's RMS (measured; the R-C's step alone, 3.3 us,
 // gave v(a) 0.75 % before EXP was seen by the step choice); 1e-3 leaves the interpolation of

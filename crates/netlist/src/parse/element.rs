@@ -89,7 +89,7 @@ impl Parser<'_> {
                 }
             }
             'x' => self.instance(line, &toks, first)?,
-            'e' | 'f' | 'g' | 'h' => self.controlled(&toks, first, letter)?,
+            'e' | 'f' | 'g' | 'h' => self.controlled(line, &toks, first, letter)?,
             't' => {
                 let n: [Name; 4] = self.nodes(&toks, first)?;
                 let params = self.key_values(&toks[5..])?;
@@ -241,10 +241,60 @@ impl Parser<'_> {
         })
     }
 
-    /// `E|G n+ n- nc+ nc- gain`, `F|H n+ n- vname gain`; the behavioural forms (`VALUE=`,
-    /// `POLY`, `TABLE`, ...) are errors naming the form.
-    fn controlled(&mut self, toks: &[&Token], first: &Token, letter: char) -> Option<ElemSyn> {
+    /// The behavioural form `E n+ n- VALUE={expr}` (`voltage`) or `G n+ n- VALUE={expr}` (`key`
+    /// the `VALUE`, `VOL` or `CUR` token) of `first`: its one `key=expression`, as a B source's.
+    fn value_form(
+        &mut self,
+        line: &Line,
+        nodes: [Name; 2],
+        (first, key): (&Token, &Token),
+        voltage: bool,
+    ) -> Option<ElemSyn> {
+        let list = self.assignments(line, 3, true);
+        let mut it = list.into_iter();
+        let value = match (it.next(), it.next()) {
+            (Some((k, v)), None) if k.name == key.lower() => v,
+            (Some(_), Some((k, _))) | (Some((k, _)), None) => {
+                self.diags.error(
+                    &k.span,
+                    format!(
+                        "unexpected `{}=` in the `{}` form of `{}` (one expression)",
+                        k.name,
+                        key.text.to_ascii_uppercase(),
+                        first.text
+                    ),
+                );
+                return None;
+            }
+            (None, _) => return None, // its expression's error is reported
+        };
+        Some(ElemSyn::B {
+            nodes,
+            value,
+            voltage,
+        })
+    }
+
+    /// `E|G n+ n- nc+ nc- gain`, `F|H n+ n- vname gain`; `E n+ n- VALUE={expr}` (also `VOL=`)
+    /// and `G n+ n- VALUE={expr}` (`CUR=`) are the B sources `V={expr}` and `I={expr}`, as ngspice
+    /// reads them; the other behavioural forms (`POLY`, `TABLE`, ...) are errors naming the form.
+    fn controlled(
+        &mut self,
+        line: &Line,
+        toks: &[&Token],
+        first: &Token,
+        letter: char,
+    ) -> Option<ElemSyn> {
         let n: [Name; 2] = self.nodes(toks, first)?;
+        let b_form =
+            |w: &str| w == "value" || (w, letter) == ("vol", 'e') || (w, letter) == ("cur", 'g');
+        if let Some(t) = toks.get(3).filter(|t| {
+            t.kind == TokKind::Word
+                && b_form(&t.lower())
+                && toks.get(4).map(|x| x.kind) == Some(TokKind::Eq)
+        }) {
+            return self.value_form(line, n, (first, t), letter == 'e');
+        }
         if let Some(t) = toks.get(3).filter(|t| {
             let w = t.lower();
             t.kind == TokKind::Word

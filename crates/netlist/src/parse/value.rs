@@ -59,11 +59,19 @@ impl Parser<'_> {
             || (t.kind == TokKind::Word && lex::number_prefix(&t.text).is_some())
     }
 
-    /// The end of a value starting at `toks[from]`: the index of the next `word =`, else the
-    /// line's end.
+    /// The end of a value starting at `toks[from]`: the index of the next `name =` (a name that
+    /// starts with a letter or `_`, the `=` not doubled), else the line's end. The comparisons of
+    /// an unbraced expression, `v(a) >= 2.5`, `x != 1`, `a == b`, are no keys.
     pub(super) fn value_end(toks: &[Token], from: usize) -> usize {
+        let eq = |j: usize| toks.get(j).map(|x| x.kind) == Some(TokKind::Eq);
         let key_at = |j: usize| {
-            toks[j].kind == TokKind::Word && toks.get(j + 1).map(|x| x.kind) == Some(TokKind::Eq)
+            toks[j].kind == TokKind::Word
+                && toks[j]
+                    .text
+                    .starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
+                && eq(j + 1)
+                && !eq(j + 2)
+                && !(j > 0 && eq(j - 1))
         };
         (from..toks.len())
             .find(|&j| key_at(j))

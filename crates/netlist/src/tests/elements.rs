@@ -480,7 +480,7 @@ R5 e 0 1
     let e = errs(
         "t
 V1 a 0 1
-E1 b 0 VALUE={v(a)*2}
+E1 b 0 POLY(1) a 0 0 2
 F1 c 0 VNONE 2
 H1 d 0 R1 2
 G1 e 0 a 0
@@ -490,8 +490,26 @@ R1 a 0 1
     let msgs = located(&e);
     let has = |s: &str| msgs.iter().any(|m| m.contains(s));
     assert!(
-        has("3:8 the `VALUE` form of `E1` is not supported"),
+        has("3:8 the `POLY` form of `E1` is not supported"),
         "{msgs:?}"
+    );
+    // `VALUE=` is a B source (ngspice's reading); a second key is an error
+    let l =
+        ok("t\nV1 a 0 1\nE1 b 0 VALUE={v(a)*2}\nG1 0 c value = 'v(a) * 1m'\nR1 b 0 1\nR2 c 0 1\n");
+    assert!(matches!(
+        elem(&l.netlist, "e1"),
+        ElementKind::Behav { voltage: true, .. }
+    ));
+    assert!(matches!(
+        elem(&l.netlist, "g1"),
+        ElementKind::Behav { voltage: false, .. }
+    ));
+    let e = errs("t\nV1 a 0 1\nE1 b 0 VALUE={v(a)} tc1=1\nR1 b 0 1\n");
+    assert!(
+        located(&e)
+            .iter()
+            .any(|m| m.starts_with("3:21 unexpected `tc1=` in the `VALUE` form of `E1`")),
+        "{e:?}"
     );
     assert!(has("6:1 `G1` needs a gain"), "{msgs:?}");
     // the lowering's errors: an unknown or wrong controlling element
