@@ -101,6 +101,51 @@ fn init_op_on_a_uic_netlist_and_a_bad_init_value() {
     assert_eq!(out.status.code(), Some(2));
 }
 
+// A loop of a sine source (0 V at t = 0) and an inductor, which was "the DC matrix is singular"
+// (the ninth held-out collection's half-wave rectifier): the loop's current 0, as ngspice's
+// transient-op fallback gives. Its start equals the rest start (the source is 0 at t = 0), so only
+// the agreement is checked here; measured in the test's output.
+#[test]
+fn a_source_inductor_loop_starts_with_the_loop_at_zero_as_ngspice() {
+    let (ngt, et) = run_both_in(
+        "dcop",
+        "dc_vloop.txt",
+        "source_inductor_loop.cir",
+        "dc_vloop.txt",
+    );
+    assert_eq!(ngt.names, et.names);
+    for k in 1..et.names.len() {
+        let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
+        eprintln!(
+            "  source_inductor_loop {:<8} {:.3e} % RMS",
+            et.names[k],
+            100.0 * err
+        );
+        assert!(err < TOL, "{}: {err:e}", et.names[k]);
+    }
+    // a loop whose voltages do not agree (1 V across an inductor) stays an error
+    let dir = scratch("dcop_loop_bad");
+    let path = dir.join("bad.cir");
+    std::fs::write(
+        &path,
+        "t\nV1 a 0 DC 1\nL1 a 0 1m\nR1 a 0 1\n.tran 1u 1m\n.end\n",
+    )
+    .unwrap();
+    let mut c = emt();
+    c.arg("sim").arg(&path).arg("-o").arg(dir.join("x.csv"));
+    let out = run(c);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("the DC matrix is singular"), "{err}");
+}
+
+// `.ic` without UIC on a node an inductor shorts to ground (the ninth collection's LC switch,
+// "the DC matrix is singular" before): ngspice's `ZeroNoncurRow` rule.
+#[test]
+fn an_ic_node_shorted_by_an_inductor_is_held_as_ngspice_holds_it() {
+    assert!(compare("ic_inductor.cir", "dc_icl.txt") > 0.1);
+}
+
 #[test]
 fn ic_without_uic_holds_the_node_during_the_operating_point() {
     assert!(compare("ic_hold.cir", "dc_ic.txt") > 0.1);

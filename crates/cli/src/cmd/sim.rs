@@ -674,10 +674,11 @@ pub fn run(args: Args) -> CmdResult {
             },
             st.newton_iterations,
             st.state_passes,
-            if st.source_stepping {
-                ", source stepping"
-            } else {
-                ""
+            match (st.source_stepping, st.diag_gmin) {
+                (false, false) => "",
+                (true, false) => ", source stepping",
+                (false, true) => ", a loop of voltage sources and inductors carries 0 A",
+                (true, true) => ", source stepping, a loop of sources and inductors carries 0 A",
             },
             st.diodes_on
         ),

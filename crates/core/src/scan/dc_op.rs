@@ -25,6 +25,9 @@ const FLOOR_VNTOL: f64 = 1e-6;
 const SOURCE_STEPS: u32 = 20;
 /// A device state counts as violated beyond this relative amount (see `violation`).
 const STATE_TOL: f64 = 1e-9;
+/// The resistance in series with every inductor of a singular DC matrix (a loop of voltage
+/// sources and inductors), ohm: ngspice's `gmin` value.
+const L_GMIN: f64 = 1e-12;
 
 /// How the operating point was found.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -37,6 +40,10 @@ pub struct OpStats {
     pub source_stepping: bool,
     /// Two-state diodes (and IGBT diodes) conducting at the operating point.
     pub diodes_on: u32,
+    /// Whether the DC matrix was singular (a loop of voltage sources and inductors whose
+    /// voltages agree) and its point, independent of it, was solved with 1e-12 ohm in series
+    /// with every inductor: the loop's current 0.
+    pub diag_gmin: bool,
 }
 
 /// A DC operating point: the unknowns of the scan's layout and the conduction states.
@@ -390,7 +397,16 @@ impl OperatingPoint {
                 *s = false;
             }
         }
-        let p = Problem {
+        let lrows: Vec<usize> = (c.elements.iter().enumerate())
+            .filter(|(_, e)| {
+                matches!(
+                    e.kind,
+                    ElementKind::Inductor { .. } | ElementKind::SaturableInductor { .. }
+                )
+            })
+            .map(|(ei, _)| lay.first(ei))
+            .collect();
+        let mut p = Problem {
             c,
             lay: &lay,
             base: &base,
@@ -398,6 +414,8 @@ impl OperatingPoint {
             nls: &nls,
             external,
             forced,
+            lrows: &lrows,
+            gmin: 0.0,
         };
         let mut stats = OpStats::default();
         let max_pass = 4 * devs.len() as u32 + 10;
@@ -405,7 +423,24 @@ impl OperatingPoint {
         let mut last_flip: Option<usize> = None;
         for pass in 1..=max_pass {
             stats.state_passes = pass;
-            let x = p.solve_states(&st, &x0, &mut stats)?;
+            let mut x = p.solve_states(&st, &x0, &mut stats)?;
+            if !x.iter().all(|v| v.is_finite()) && p.gmin == 0.0 && !lrows.is_empty() {
+                // a loop of voltage sources and inductors: a tiny resistance in series with every
+                // inductor, kept when the point does not depend on it (the loop's voltages
+                // agree, so its current is 0: what ngspice's transient-op fallback gives from
+                // rest); a loop whose voltages do not agree drives 1/gmin and stays an error
+                let with = |g: f64| Problem { gmin: g, ..p };
+                let x1 = with(L_GMIN).solve_states(&st, &x0, &mut stats)?;
+                let x2 = with(100.0 * L_GMIN).solve_states(&st, &x0, &mut stats)?;
+                let same = x1.iter().zip(&x2).all(|(a, b)| {
+                    a.is_finite() && (a - b).abs() <= 1e-6 * a.abs().max(b.abs()) + 1e-9
+                });
+                if same {
+                    p.gmin = L_GMIN;
+                    stats.diag_gmin = true;
+                    x = x1;
+                }
+            }
             if !x.iter().all(|v| v.is_finite()) {
                 let names = if isolated.is_empty() {
                     "the network".to_string()
@@ -441,6 +476,7 @@ impl OperatingPoint {
 }
 
 /// What every pass needs.
+#[derive(Clone, Copy)]
 struct Problem<'a> {
     c: &'a Circuit,
     lay: &'a Layout,
@@ -449,6 +485,11 @@ struct Problem<'a> {
     nls: &'a [Nl],
     external: &'a [(ElementId, f64)],
     forced: &'a [(NodeId, f64)],
+    /// The inductors' branch rows (their DC rows `v_a - v_b = 0`).
+    lrows: &'a [usize],
+    /// The resistance put in series with every inductor (ohm; 0: none, [`L_GMIN`] for a
+    /// singular matrix whose point does not depend on it).
+    gmin: f64,
 }
 
 impl Problem<'_> {
@@ -507,6 +548,10 @@ impl Problem<'_> {
                 a: self.base.clone(),
                 b: rhs.clone(),
             };
+            // (a series resistance of `gmin` ohm: the branch row `v_a - v_b - gmin i = 0`)
+            for &k in self.lrows {
+                s.a[(k, k)] -= self.gmin;
+            }
             for (d, &on) in self.devs.iter().zip(st) {
                 let g = if on { d.gon } else { d.goff };
                 s.g(d.a, d.b, g);
@@ -541,13 +586,18 @@ impl Problem<'_> {
                     s.current(n.a, n.b, i - g * vd[j]);
                 }
             }
+            // ngspice's `.ic` without UIC (`cktload.c`, `ZeroNoncurRow`): the node's row loses
+            // its node columns; with a branch current left in it (an inductor, a source at the
+            // node) it becomes `1e10 v + currents = 1e10 value`, else `v = value`
             for &(nd, v) in self.forced {
                 if let Some(k) = lay.node(nd) {
-                    for c in 0..lay.dim {
+                    for c in 0..nodes {
                         s.a[(k, c)] = 0.0;
                     }
-                    s.a[(k, k)] = 1.0;
-                    s.b[k] = f * v;
+                    let currents = (nodes..lay.dim).any(|c| s.a[(k, c)] != 0.0);
+                    let big = if currents { 1e10 } else { 1.0 };
+                    s.a[(k, k)] = big;
+                    s.b[k] = big * f * v;
                 }
             }
             let b = faer::Mat::<f64>::from_fn(lay.dim, 1, |i, _| s.b[i]);
