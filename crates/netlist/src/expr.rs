@@ -112,6 +112,9 @@ pub(crate) enum Func {
     Pwr,
     /// `ddt(x)`: the time derivative (B sources only)
     Ddt,
+    /// `limit(x, lo, hi)`: `x` clamped to `[lo, hi]` (PSpice's, LTspice's and Xyce's; ngspice 39
+    /// evaluates it in a B source as 0, which the B source's compile says in a warning)
+    Limit,
     /// A one-argument function of ngspice's B sources beyond the above (`atan`, `sinh`,
     /// `log10`, `floor`, `nint`, `u`, ...): its instruction, evaluated by `emt_core::behav`.
     Fn1(Fn1),
@@ -178,6 +181,7 @@ impl Func {
             "pow" => (Func::Pow, 2),
             "pwr" => (Func::Pwr, 2),
             "ddt" => (Func::Ddt, 1),
+            "limit" => (Func::Limit, 3),
             _ => return Fn1::from_name(s).map(|f| (Func::Fn1(f), 1)),
         })
     }
@@ -604,6 +608,7 @@ impl Expr {
                     Func::Sgn => emt_core::behav::sgn(x),
                     Func::Pow => x.powf(args[1].eval(lookup)?),
                     Func::Pwr => x.signum() * x.abs().powf(args[1].eval(lookup)?),
+                    Func::Limit => x.max(args[1].eval(lookup)?).min(args[2].eval(lookup)?),
                     Func::Fn1(f) => f.value(x),
                     Func::Ddt => {
                         return Err(ExprError {

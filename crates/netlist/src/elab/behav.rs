@@ -173,6 +173,20 @@ impl Elab<'_> {
                 ops.push(Op::Ddt(cx.ddts));
                 cx.ddts += 1;
             }
+            Expr::Call(Func::Limit, args) => {
+                // max(x, lo) then min(.., hi)
+                self.diags.warning(
+                    span,
+                    "`limit(x, lo, hi)` is read as the clamp of x to [lo, hi] (PSpice, LTspice, \
+                     Xyce); ngspice 39 evaluates it in a B source as 0 (its `limit` is a \
+                     statistical function), so ngspice gives this source another value",
+                );
+                self.behav_ops(&args[0], at, ops, cx)?;
+                self.behav_ops(&args[1], at, ops, cx)?;
+                ops.push(Op::Max);
+                self.behav_ops(&args[2], at, ops, cx)?;
+                ops.push(Op::Min);
+            }
             Expr::Call(f, args) => {
                 for a in args {
                     self.behav_ops(a, at, ops, cx)?;
@@ -191,7 +205,7 @@ impl Elab<'_> {
                     Func::Pow => Op::Pow,
                     Func::Pwr => Op::Pwr,
                     Func::Fn1(f) => f.op(),
-                    Func::Ddt => unreachable!("ddt is compiled above"),
+                    Func::Ddt | Func::Limit => unreachable!("compiled above"),
                 });
             }
             Expr::Cond(c, a, b) => {

@@ -290,3 +290,30 @@ fn b_source_functions_of_ngspice() {
         k => panic!("{k:?}"),
     }
 }
+
+#[test]
+fn limit_is_a_clamp_with_a_warning_that_ngspice_39_reads_it_otherwise() {
+    let l = ok(
+        "t\nV1 in 0 0.5\nB1 b 0 V={limit(v(in), 0, 0.3) + limit(-v(in), -0.2, 1)}\nR1 b 0 1\n\
+                .param p = {limit(7, 1, 2)}\nR2 in 0 {p}\n.tran 1u 1m\n",
+    );
+    match elem(&l.netlist, "b1") {
+        ElementKind::Behav { ops, .. } => {
+            let e = emt_core::behav::Expr::new(ops.clone(), 2).unwrap();
+            assert!(
+                close(e.eval(&[0.0, 0.5]), 0.3 - 0.2),
+                "{}",
+                e.eval(&[0.0, 0.5])
+            );
+            assert!(close(e.eval(&[0.0, 0.1]), 0.1 - 0.1));
+        }
+        k => panic!("{k:?}"),
+    }
+    assert!(close(res(&l.netlist, "r2"), 2.0));
+    let w = located(&l.diagnostics);
+    assert!(
+        w.iter()
+            .any(|m| m.starts_with("3:11 ") && m.contains("ngspice 39 evaluates it")),
+        "{w:?}"
+    );
+}
