@@ -35,7 +35,8 @@ impl Elab<'_> {
         syn: &ElemSyn,
         scope: &Rc<Scope>,
     ) -> Option<(ElementKind, Sensors)> {
-        let (inductor, n, v, ic, temp, model, mult) = match syn {
+        let inductor = matches!(syn, ElemSyn::L { .. });
+        let (n, v, ic, temp, model, mult) = match syn {
             ElemSyn::L {
                 nodes,
                 value,
@@ -43,15 +44,15 @@ impl Elab<'_> {
                 temp,
                 model,
                 mult,
-            } => (true, nodes, value, ic, temp, model, mult),
-            ElemSyn::C {
+            }
+            | ElemSyn::C {
                 nodes,
                 value,
                 ic,
                 temp,
                 model,
                 mult,
-            } => (false, nodes, value, ic, temp, model, mult),
+            } => (nodes, value, ic, temp, model, mult),
             _ => return None,
         };
         if let Some(v) = v.as_ref() {
