@@ -674,7 +674,7 @@ pub fn run(args: Args) -> CmdResult {
             },
             st.newton_iterations,
             st.state_passes,
-            match (st.source_stepping, st.diag_gmin) {
+            match (st.source_stepping, st.inductor_loop) {
                 (false, false) => "",
                 (true, false) => ", source stepping",
                 (false, true) => ", a loop of voltage sources and inductors carries 0 A",

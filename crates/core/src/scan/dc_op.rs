@@ -43,7 +43,7 @@ pub struct OpStats {
     /// Whether the DC matrix was singular (a loop of voltage sources and inductors whose
     /// voltages agree) and its point, independent of it, was solved with 1e-12 ohm in series
     /// with every inductor: the loop's current 0.
-    pub diag_gmin: bool,
+    pub inductor_loop: bool,
 }
 
 /// A DC operating point: the unknowns of the scan's layout and the conduction states.
@@ -437,7 +437,7 @@ impl OperatingPoint {
                 });
                 if same {
                     p.gmin = L_GMIN;
-                    stats.diag_gmin = true;
+                    stats.inductor_loop = true;
                     x = x1;
                 }
             }
