@@ -4,7 +4,7 @@
 //! Newton iteration in one iteration per solve (no sensed voltages), exactly `f(t)`. Their
 //! highest frequency goes to `Netlist::source_scales` for the automatic step (`step.rs`). SPICE's
 //! `EXP(...)`, with SPICE's defaults resolved here ([`Elab::exp_wave`]), is a waveform of the
-//! core (`Waveform::Exp`, its `td1`/`td2` corners breakpoints as ngspice's).
+//! core (`Waveform::Exp`: its `td1`/`td2` corners damped where it forces storage, not split).
 
 use super::{Elab, ElementKind, SourceScale};
 use crate::diag::Span;

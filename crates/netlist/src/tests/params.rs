@@ -238,7 +238,7 @@ fn exp_sources_follow_ngspice_with_its_defaults() {
                 + (v1 - v2) * (1.0 - (-(t - td2) / tau2).exp())
         }
     };
-    // a waveform of the core (its td1, td2 corners breakpoints), not a behavioural source
+    // a waveform of the core (its td1, td2 corners), not a behavioural source
     let wave = |name: &str| match elem(&n, name) {
         ElementKind::Vsource { wave, .. } | ElementKind::Isource { wave, .. } => wave.clone(),
         k => panic!("{k:?}"),
