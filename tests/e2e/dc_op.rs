@@ -139,6 +139,30 @@ fn a_source_inductor_loop_starts_with_the_loop_at_zero_as_ngspice() {
     assert!(err.contains("the DC matrix is singular"), "{err}");
 }
 
+// A B-source latch whose linearisation at t = 0 is singular (the ninth collection's 555 timer
+// model, "the DC matrix is singular" before): the iterate solved with gmin from every node, the
+// point checked not to depend on it; the latch starts reset as in ngspice, sets at 1 ms and holds.
+// Measured: t = 0 rows 0 in both, waveforms 1.7e-2 % (v(set)) and 5.7e-3 % (v(q)) RMS.
+#[test]
+fn a_b_source_latch_starts_reset_as_ngspice() {
+    let (ngt, et) = run_both_in("dcop", "dc_latch.txt", "b_latch.cir", "dc_latch.txt");
+    assert_eq!(ngt.names, et.names);
+    for k in 1..et.names.len() {
+        let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
+        eprintln!(
+            "  b_latch {:<8} t = 0: {:e}, {:.3e} % RMS",
+            et.names[k],
+            et.cols[k][0],
+            100.0 * err
+        );
+        assert!(
+            et.cols[k][0] == 0.0 && err < TOL,
+            "{}: {err:e}",
+            et.names[k]
+        );
+    }
+}
+
 // `.ic` without UIC on a node an inductor shorts to ground (the ninth collection's LC switch,
 // "the DC matrix is singular" before): ngspice's `ZeroNoncurRow` rule.
 #[test]

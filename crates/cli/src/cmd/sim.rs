@@ -674,12 +674,22 @@ pub fn run(args: Args) -> CmdResult {
             },
             st.newton_iterations,
             st.state_passes,
-            match (st.source_stepping, st.inductor_loop) {
-                (false, false) => "",
-                (true, false) => ", source stepping",
-                (false, true) => ", a loop of voltage sources and inductors carries 0 A",
-                (true, true) => ", source stepping, a loop of sources and inductors carries 0 A",
-            },
+            [
+                (st.source_stepping, ", source stepping"),
+                (
+                    st.inductor_loop,
+                    ", a loop of voltage sources and inductors carries 0 A",
+                ),
+                (
+                    st.latch,
+                    ", a B source's linearisation singular at the point (a latch): its state from \
+                     gmin 1e-12 S, as ngspice's",
+                ),
+            ]
+            .iter()
+            .filter(|(on, _)| *on)
+            .map(|(_, s)| *s)
+            .collect::<String>(),
             st.diodes_on
         ),
         setup::Started::Rest => {}

@@ -25,6 +25,9 @@ const FLOOR_VNTOL: f64 = 1e-6;
 const SOURCE_STEPS: u32 = 20;
 /// A device state counts as violated beyond this relative amount (see `violation`).
 const STATE_TOL: f64 = 1e-9;
+/// ngspice's `gmin` (S) from every node to ground for a Newton iterate whose linearisation is
+/// singular.
+const ITER_GMIN: f64 = 1e-12;
 /// The resistance in series with every inductor of a singular DC matrix (a loop of voltage
 /// sources and inductors), ohm: ngspice's `gmin` value.
 const L_GMIN: f64 = 1e-12;
@@ -40,6 +43,11 @@ pub struct OpStats {
     pub source_stepping: bool,
     /// Two-state diodes (and IGBT diodes) conducting at the operating point.
     pub diodes_on: u32,
+    /// Whether the last Newton iterate was solved with gmin from every node (a linearisation
+    /// singular at the point: a B-source latch holding its state).
+    pub iterate_gmin: bool,
+    /// Whether the point is such a latch's, checked not to depend on the gmin.
+    pub latch: bool,
     /// Whether the DC matrix was singular (a loop of voltage sources and inductors whose
     /// voltages agree) and its point, independent of it, was solved with 1e-12 ohm in series
     /// with every inductor: the loop's current 0.
@@ -416,6 +424,7 @@ impl OperatingPoint {
             forced,
             lrows: &lrows,
             gmin: 0.0,
+            iter_gmin: ITER_GMIN,
         };
         let mut stats = OpStats::default();
         let max_pass = 4 * devs.len() as u32 + 10;
@@ -424,6 +433,24 @@ impl OperatingPoint {
         for pass in 1..=max_pass {
             stats.state_passes = pass;
             let mut x = p.solve_states(&st, &x0, &mut stats)?;
+            if stats.iterate_gmin && x.iter().all(|v| v.is_finite()) {
+                // the point came from an iterate whose linearisation is singular (a B-source
+                // latch holding its state), solved with gmin: kept when it does not depend on it
+                // (the latch's state then 0, as ngspice's gmin stepping leaves it), else the
+                // error below
+                let check = Problem {
+                    iter_gmin: 100.0 * ITER_GMIN,
+                    ..p
+                };
+                let x2 = check.solve_states(&st, &x0, &mut stats)?;
+                let same = x.iter().zip(&x2).all(|(a, b)| {
+                    b.is_finite() && (a - b).abs() <= 1e-6 * a.abs().max(b.abs()) + 1e-9
+                });
+                if !same {
+                    x.fill(f64::NAN);
+                }
+                stats.latch = true;
+            }
             if !x.iter().all(|v| v.is_finite()) && p.gmin == 0.0 && !lrows.is_empty() {
                 // a loop of voltage sources and inductors: a tiny resistance in series with every
                 // inductor, kept when the point does not depend on it (the loop's voltages
@@ -487,6 +514,9 @@ struct Problem<'a> {
     forced: &'a [(NodeId, f64)],
     /// The inductors' branch rows (their DC rows `v_a - v_b = 0`).
     lrows: &'a [usize],
+    /// The conductance (S) from every node to ground of a Newton iterate whose linearisation is
+    /// singular ([`ITER_GMIN`]; 100 times it for the check that the point does not depend on it).
+    iter_gmin: f64,
     /// The resistance put in series with every inductor (ohm; 0: none, [`L_GMIN`] for a
     /// singular matrix whose point does not depend on it).
     gmin: f64,
@@ -602,7 +632,20 @@ impl Problem<'_> {
             }
             let b = faer::Mat::<f64>::from_fn(lay.dim, 1, |i, _| s.b[i]);
             let sol = faer::linalg::solvers::Solve::solve(&s.a.partial_piv_lu(), &b);
-            let xn: Vec<f64> = (0..lay.dim).map(|i| sol[(i, 0)]).collect();
+            let mut xn: Vec<f64> = (0..lay.dim).map(|i| sol[(i, 0)]).collect();
+            // a linearisation singular at this iterate only (a B source's branch that passes one
+            // of its inputs through, a latch holding its state): ngspice's gmin from every node to
+            // ground for this iterate; the iteration then goes on, and a point is only accepted
+            // from an iterate solved without it
+            let mut with_gmin = false;
+            if !self.nls.is_empty() && xn.iter().any(|v| !v.is_finite()) {
+                for k in 0..nodes {
+                    s.a[(k, k)] += self.iter_gmin;
+                }
+                let sol = faer::linalg::solvers::Solve::solve(&s.a.partial_piv_lu(), &b);
+                xn = (0..lay.dim).map(|i| sol[(i, 0)]).collect();
+                with_gmin = true;
+            }
             if let Some(k) = xn.iter().position(|v| !v.is_finite()) {
                 // a regular matrix solves the scaled-down sources finitely: the point overflows
                 let small = faer::Mat::<f64>::from_fn(lay.dim, 1, |i, _| s.b[i] * 2f64.powi(-900));
@@ -656,6 +699,9 @@ impl Problem<'_> {
             }
             x = xn;
             if conv {
+                // (a point from an iterate solved with gmin: the caller checks that it does not
+                // depend on it)
+                stats.iterate_gmin = with_gmin;
                 return Ok(x);
             }
         }
