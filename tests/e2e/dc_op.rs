@@ -105,24 +105,28 @@ fn init_op_on_a_uic_netlist_and_a_bad_init_value() {
 // (the ninth held-out collection's half-wave rectifier): the loop's current 0, as ngspice's
 // transient-op fallback gives. Its start equals the rest start (the source is 0 at t = 0), so only
 // the agreement is checked here; measured in the test's output.
-#[test]
-fn a_source_inductor_loop_starts_with_the_loop_at_zero_as_ngspice() {
-    let (ngt, et) = run_both_in(
-        "dcop",
-        "dc_vloop.txt",
-        "source_inductor_loop.cir",
-        "dc_vloop.txt",
-    );
+/// `netlist` against ngspice, every signal's waveform within `TOL` (no rest-start check: these
+/// start where a rest start does); returns emt's table.
+fn waveforms_agree(netlist: &str, ng_file: &str) -> crate::xval::Table {
+    let (ngt, et) = run_both_in("dcop", ng_file, netlist, ng_file);
     assert_eq!(ngt.names, et.names);
     for k in 1..et.names.len() {
         let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
         eprintln!(
-            "  source_inductor_loop {:<8} {:.3e} % RMS",
+            "  {netlist} {:<8} t = 0: emt {:e} ngspice {:e}; {:.3e} % RMS",
             et.names[k],
+            et.cols[k][0],
+            ngt.cols[k][0],
             100.0 * err
         );
-        assert!(err < TOL, "{}: {err:e}", et.names[k]);
+        assert!(err < TOL, "{netlist} {}: {err:e}", et.names[k]);
     }
+    et
+}
+
+#[test]
+fn a_source_inductor_loop_starts_with_the_loop_at_zero_as_ngspice() {
+    waveforms_agree("source_inductor_loop.cir", "dc_vloop.txt");
     // a loop whose voltages do not agree (1 V across an inductor) stays an error
     let dir = scratch("dcop_loop_bad");
     let path = dir.join("bad.cir");
@@ -145,20 +149,11 @@ fn a_source_inductor_loop_starts_with_the_loop_at_zero_as_ngspice() {
 // Measured: t = 0 rows 0 in both, waveforms 1.7e-2 % (v(set)) and 5.7e-3 % (v(q)) RMS.
 #[test]
 fn a_b_source_latch_starts_reset_as_ngspice() {
-    let (ngt, et) = run_both_in("dcop", "dc_latch.txt", "b_latch.cir", "dc_latch.txt");
-    assert_eq!(ngt.names, et.names);
-    for k in 1..et.names.len() {
-        let err = rms_error(&et.cols[0], &et.cols[k], &ngt.cols[0], &ngt.cols[k]);
-        eprintln!(
-            "  b_latch {:<8} t = 0: {:e}, {:.3e} % RMS",
-            et.names[k],
-            et.cols[k][0],
-            100.0 * err
-        );
-        assert!(
-            et.cols[k][0] == 0.0 && err < TOL,
-            "{}: {err:e}",
-            et.names[k]
+    let et = waveforms_agree("b_latch.cir", "dc_latch.txt");
+    for (k, name) in et.names.iter().enumerate().skip(1) {
+        assert_eq!(
+            et.cols[k][0], 0.0,
+            "{name} at t = 0: the latch starts reset"
         );
     }
 }
