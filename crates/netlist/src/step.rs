@@ -3,7 +3,7 @@
 //! integer fraction of TSTEP so that every TSTEP falls on the step grid and the output is the
 //! simulation's own rows there (decimation, no interpolation). Pure arithmetic on the netlist.
 
-use crate::elab::{ElementKind, Netlist, SourceScale, Tran};
+use crate::elab::{ElementKind, Netlist, Tran};
 use emt_core::Waveform;
 use std::borrow::Cow;
 use std::collections::HashMap;
@@ -63,8 +63,7 @@ fn fastest_source(nl: &Netlist) -> Option<(f64, String)> {
             }
         }
     }
-    for (name, scale) in &nl.source_scales {
-        let SourceScale::Frequency(f) = scale;
+    for (name, f) in &nl.source_freqs {
         see(*f, &|| format!("the modulated source {name}"));
     }
     best
@@ -161,8 +160,7 @@ pub fn choose_step(nl: &Netlist, tran: &Tran) -> StepChoice {
             _ => {}
         }
     }
-    for (name, scale) in &nl.source_scales {
-        let SourceScale::Frequency(f) = *scale;
+    for (name, f) in &nl.source_freqs {
         take(1.0 / (f * PER_SOURCE_PERIOD), &|| {
             format!("the {f:.4e} Hz modulated source {name}")
         });

@@ -2,11 +2,11 @@
 //! waveforms do not hold: each becomes a behavioural source of `time` (`B ... V=` or `I=`) whose
 //! program is ngspice's formula (`vsrcload.c`), defaults and limits included. Solved by the
 //! Newton iteration in one iteration per solve (no sensed voltages), exactly `f(t)`. Their
-//! highest frequency goes to `Netlist::source_scales` for the automatic step (`step.rs`). SPICE's
+//! highest frequency goes to `Netlist::source_freqs` for the automatic step (`step.rs`). SPICE's
 //! `EXP(...)`, with SPICE's defaults resolved here ([`Elab::exp_wave`]), is a waveform of the
 //! core (`Waveform::Exp`: its `td1`/`td2` corners damped where it forces storage, not split).
 
-use super::{Elab, ElementKind, SourceScale};
+use super::{Elab, ElementKind};
 use crate::diag::Span;
 use crate::parse::{Val, WaveSyn};
 use emt_core::behav::Op;
@@ -81,7 +81,7 @@ impl Elab<'_> {
                 );
             }
             let top = fc.abs() + fm.abs();
-            (self.out.source_scales).push((name.to_string(), SourceScale::Frequency(top)));
+            (self.out.source_freqs).push((name.to_string(), top));
             ops.extend([Op::Const(vo), Op::Const(vmo), Op::Const(vma)]);
             sine(&mut ops, 2.0 * PI * fm, td, pm);
             ops.extend([Op::Mul, Op::Add]);
@@ -105,7 +105,7 @@ impl Elab<'_> {
                 mdi = lim;
             }
             let top = fc.abs() + mdi * fm.abs();
-            (self.out.source_scales).push((name.to_string(), SourceScale::Frequency(top)));
+            (self.out.source_freqs).push((name.to_string(), top));
             ops.extend([Op::Const(vo), Op::Const(va)]);
             ops.push(Op::Const(2.0 * PI * fc));
             shifted_time(&mut ops, td);

@@ -405,16 +405,10 @@ pub struct Netlist {
     /// The top level's `.ic` node voltages (node, V) in order: the capacitors' initial voltages
     /// with `UIC`; held during the DC operating point without it (as ngspice).
     pub ic: Vec<(String, f64)>,
-    /// The time scales of the sources lowered to behavioural sources (`AM`, `SFFM`), by element
-    /// name, for the automatic step (`step.rs`), which reads the other waveforms directly.
-    pub source_scales: Vec<(String, SourceScale)>,
-}
-
-/// A time scale of a source that emt lowers to a behavioural source of `time`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum SourceScale {
-    /// The highest instantaneous frequency, Hz (`AM`'s FC + FM, `SFFM`'s FC + MDI FM).
-    Frequency(f64),
+    /// The highest instantaneous frequency (Hz: `AM`'s FC + FM, `SFFM`'s FC + MDI FM) of each
+    /// source lowered to a behavioural source, by element name, for the automatic step
+    /// (`step.rs`), which reads the other waveforms directly.
+    pub source_freqs: Vec<(String, f64)>,
 }
 
 /// A transformer's saturable magnetising branch: the curve of winding 1 (current A, flux linkage
