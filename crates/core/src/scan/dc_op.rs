@@ -44,8 +44,8 @@ pub struct OpStats {
     /// Two-state diodes (and IGBT diodes) conducting at the operating point.
     pub diodes_on: u32,
     /// Whether the last Newton iterate was solved with gmin from every node (a linearisation
-    /// singular at the point: a B-source latch holding its state).
-    pub iterate_gmin: bool,
+    /// singular at the point: a B-source latch holding its state); `solve`'s signal to check it.
+    pub(crate) iterate_gmin: bool,
     /// Whether the point is such a latch's, checked not to depend on the gmin.
     pub latch: bool,
     /// Whether the DC matrix was singular (a loop of voltage sources and inductors whose
@@ -443,10 +443,7 @@ impl OperatingPoint {
                     ..p
                 };
                 let x2 = check.solve_states(&st, &x0, &mut stats)?;
-                let same = x.iter().zip(&x2).all(|(a, b)| {
-                    b.is_finite() && (a - b).abs() <= 1e-6 * a.abs().max(b.abs()) + 1e-9
-                });
-                if !same {
+                if !same_point(&x, &x2) {
                     x.fill(f64::NAN);
                 }
                 stats.latch = true;
@@ -459,10 +456,7 @@ impl OperatingPoint {
                 let with = |g: f64| Problem { gmin: g, ..p };
                 let x1 = with(L_GMIN).solve_states(&st, &x0, &mut stats)?;
                 let x2 = with(100.0 * L_GMIN).solve_states(&st, &x0, &mut stats)?;
-                let same = x1.iter().zip(&x2).all(|(a, b)| {
-                    a.is_finite() && (a - b).abs() <= 1e-6 * a.abs().max(b.abs()) + 1e-9
-                });
-                if same {
+                if same_point(&x1, &x2) {
                     p.gmin = L_GMIN;
                     stats.inductor_loop = true;
                     x = x1;
@@ -500,6 +494,15 @@ impl OperatingPoint {
             ),
         ))
     }
+}
+
+/// Whether two solutions of a singular DC matrix regularised by a gmin and by 100 times it are
+/// the same point (finite, every unknown within 1e-6 relative plus 1e-9): the point does not
+/// depend on the gmin.
+fn same_point(x1: &[f64], x2: &[f64]) -> bool {
+    x1.iter().zip(x2).all(|(a, b)| {
+        a.is_finite() && b.is_finite() && (a - b).abs() <= 1e-6 * a.abs().max(b.abs()) + 1e-9
+    })
 }
 
 /// What every pass needs.
