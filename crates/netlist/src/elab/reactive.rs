@@ -10,21 +10,16 @@ use super::{Elab, ElementKind};
 use crate::parse::{ElemSyn, ModelType, Name, ValueKind};
 use std::rc::Rc;
 
-/// The model parameters emt reads, per kind: the value (ngspice's primary name), the temperature
-/// law; and those it refuses (geometry), with why.
-const C_MODEL_PARAMS: &[&str] = &[
-    "cap", "tc1", "tc2", "tnom", "c", "cj", "cox", "cjsw", "capsw", "defw", "w", "defl", "l",
-    "narrow", "short", "del", "di", "thick", "bv_max",
-];
-const L_MODEL_PARAMS: &[&str] = &[
-    "ind", "tc1", "tc2", "tnom", "l", "csect", "length", "nt", "mu",
-];
+/// The model parameters emt reads, per kind (ngspice's `cap.c`, `ind.c`): the value, the kind
+/// flag (`c`, `l`), the temperature law, and `bv_max` (ignored with a warning).
+const C_READ: &[&str] = &["cap", "c", "tc1", "tc2", "tnom", "bv_max"];
+const L_READ: &[&str] = &["ind", "l", "tc1", "tc2", "tnom"];
 
-/// The geometry parameters of the two models, which emt does not compute from.
-const GEOMETRY: &[&str] = &[
-    "cj", "cox", "cjsw", "capsw", "defw", "w", "defl", "l", "narrow", "short", "del", "di",
-    "thick", "csect", "length", "nt", "mu",
+/// The geometry parameters of each model, which ngspice computes a value from and emt refuses.
+const C_GEOMETRY: &[&str] = &[
+    "cj", "cox", "cjsw", "capsw", "defw", "w", "defl", "l", "narrow", "short", "del", "di", "thick",
 ];
+const L_GEOMETRY: &[&str] = &["csect", "length", "nt", "mu"];
 
 impl Elab<'_> {
     /// The inductor or capacitor `name` from its syntax, with the hidden sensors of a capacitance
@@ -144,12 +139,13 @@ impl Elab<'_> {
         }
         let want = if inductor { ModelType::L } else { ModelType::C };
         let (model, mscope) = self.model(scope, m, want)?;
-        let known = if inductor {
-            L_MODEL_PARAMS
+        let (read, geometry) = if inductor {
+            (L_READ, L_GEOMETRY)
         } else {
-            C_MODEL_PARAMS
+            (C_READ, C_GEOMETRY)
         };
-        let p = self.model_params(&model, &mscope, known);
+        let known: Vec<&str> = read.iter().chain(geometry).copied().collect();
+        let p = self.model_params(&model, &mscope, &known);
         let mut ok = true;
         for (k, _) in &model.params {
             if k.name == "bv_max" {
@@ -158,7 +154,7 @@ impl Elab<'_> {
                     "model parameter `bv_max` ignored (ngspice's safe-operating-area check; emt \
                      has none)",
                 );
-            } else if GEOMETRY.contains(&k.name.as_str()) && !(inductor && k.name == "l") {
+            } else if geometry.contains(&k.name.as_str()) {
                 self.diags.error(
                     &k.span,
                     format!(
@@ -173,7 +169,7 @@ impl Elab<'_> {
             }
         }
         let mut out = RModel::default();
-        for k in ["cap", "ind", "tc1", "tc2", "tnom", "c", "l"] {
+        for &k in read {
             if let Some(x) = p.get(k) {
                 out.p.insert(k, *x);
             }
